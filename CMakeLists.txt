@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.20)
+project(bimslam VERSION 0.1.0 LANGUAGES CXX)
+
+# bimslam: BIM-informed RGB-D SLAM (slam/) and its simulation harness (bim/, scenes/, sim/, bench/).
+# One library target per module; the allowed dependency direction (DESIGN.md) is what the
+# target_link_libraries lines below express, and each target exposes only its own include folder.
+
+option(BIMSLAM_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(BIMSLAM_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
+option(BIMSLAM_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(cmake/BimslamTargets.cmake)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(CLI11 2.1 REQUIRED)
+find_package(Threads REQUIRED)
+include(cmake/FindIfcPlusPlus.cmake)
+
+add_subdirectory(slam)
+add_subdirectory(bim)
+add_subdirectory(bench)
+
+if(BIMSLAM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

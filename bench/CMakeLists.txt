@@ -1,0 +1,15 @@
+# The bimslam command-line tool. Evaluation, the scenario runner and the peers join here as
+# bimslam::bench when they exist; bench/ is the one place allowed to see every module.
+add_executable(bimslam
+  cli/bim_commands.cc
+  cli/main.cc)
+target_link_libraries(bimslam PRIVATE bimslam::bim bimslam::core CLI11::CLI11)
+target_compile_definitions(bimslam PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
+bimslam_set_warnings(bimslam)
+
+if(BIMSLAM_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(bimslam_micro_benchmarks micro/bim_load_benchmark.cc)
+  target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::bim benchmark::benchmark)
+  bimslam_set_warnings(bimslam_micro_benchmarks)
+endif()

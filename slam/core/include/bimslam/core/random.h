@@ -1,0 +1,33 @@
+// Reproducible random numbers. std::uniform_*_distribution are implementation-defined, so the
+// same seed could give other numbers with another standard library; these helpers turn the raw
+// output of std::mt19937_64 (which the standard fixes bit for bit) into values portably.
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+namespace bimslam {
+
+using Rng = std::mt19937_64;
+
+// Uniform in [0, 1) with 53 random bits.
+inline double UniformUnit(Rng& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+inline double UniformReal(Rng& rng, double lo, double hi) {
+  return lo + (hi - lo) * UniformUnit(rng);
+}
+
+// Uniform integer in [0, n) without modulo bias; n > 0.
+inline std::uint64_t UniformIndex(Rng& rng, std::uint64_t n) {
+  const std::uint64_t limit = UINT64_MAX - UINT64_MAX % n;
+  std::uint64_t x;
+  do {
+    x = rng();
+  } while (x >= limit);
+  return x % n;
+}
+
+// +1 or -1 with equal probability.
+inline double RandomSign(Rng& rng) { return (rng() >> 63) ? 1.0 : -1.0; }
+
+}  // namespace bimslam

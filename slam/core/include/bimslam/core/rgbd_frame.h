@@ -1,0 +1,40 @@
+// What an RGB-D camera delivers to the SLAM core at one instant.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+
+#include "bimslam/core/image.h"
+
+namespace bimslam {
+
+// Semantic classes of the pixel labels (simulation ground truth, or a segmenter's output).
+enum class SemanticClass : std::uint8_t {
+  kUnknown = 0,
+  kWall = 1,
+  kFloor = 2,
+  kCeiling = 3,
+  kDoor = 4,
+  kWindow = 5,
+  kColumn = 6,
+  kClutter = 7,
+};
+
+// Per-pixel labels. wall_index indexes the walls of the bim::Model the scene was built from
+// (-1: not a wall); wall_face is +1 or -1 for the wall face seen (0: none).
+struct PixelLabels {
+  Image<SemanticClass> semantic;
+  Image<std::uint32_t> instance;
+  Image<std::int32_t> wall_index;
+  Image<std::int8_t> wall_face;
+};
+
+struct RgbdFrame {
+  std::int64_t t_ns = 0;
+  Image<Rgb8> colour;
+  // Metres along the optical axis, registered to the colour camera; NaN where invalid.
+  Image<float> depth;
+  std::optional<PixelLabels> labels;
+};
+
+}  // namespace bimslam

@@ -1,0 +1,43 @@
+include(GoogleTest)
+
+# bimslam_add_test(NAME SOURCES ... LIBS ... [LABELS ...]): one GoogleTest binary; each test case
+# becomes a ctest test, run from the repository root so that ../shared/data resolves.
+function(bimslam_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    BIMSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    BIMSLAM_CLI="$<TARGET_FILE:bimslam>")
+  bimslam_set_warnings(${name})
+  set(labels unit)
+  if(ARG_LABELS)
+    set(labels ${ARG_LABELS})
+  endif()
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+bimslam_add_test(test_core
+  SOURCES
+    slam/core/test_camera_model.cc
+    slam/core/test_plane.cc
+    slam/core/test_pose.cc
+    slam/core/test_trajectory_io.cc
+  LIBS bimslam::core)
+
+bimslam_add_test(test_bim
+  SOURCES
+    bim/test_csv_json.cc
+    bim/test_ifc_loader.cc
+    bim/test_perturb.cc
+    bim/test_plan.cc
+    bim/test_wall.cc
+    bim/test_wall_fit.cc
+  LIBS bimslam::bim)
+
+bimslam_add_test(test_cli
+  SOURCES bench/test_cli.cc
+  LIBS bimslam::bim)
+add_dependencies(test_cli bimslam)

@@ -1,0 +1,132 @@
+// The bimslam executable end to end: exit codes, messages and files, as a user meets them.
+#include <gtest/gtest.h>
+
+#include "bimslam/bim/io.h"
+#include "support/test_support.h"
+
+namespace bimslam {
+namespace {
+
+using testing::ReadText;
+using testing::RunCommand;
+using testing::SharedData;
+using testing::SourcePath;
+using testing::TempDir;
+using testing::WriteText;
+
+const std::string kCli = BIMSLAM_CLI;
+const std::string kDemo = SourcePath("scenarios/bim/demo-site.json");
+
+TEST(Cli, VersionAndHelp) {
+  const auto version = RunCommand(kCli + " --version");
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_NE(version.out.find("bimslam 0."), std::string::npos) << version.out;
+  for (const char* command : {"", " bim", " bim info", " bim convert", " bim plan", " bim perturb"}) {
+    const auto help = RunCommand(kCli + command + " --help");
+    EXPECT_EQ(help.exit_code, 0) << command;
+    EXPECT_NE(help.out.find("Usage"), std::string::npos) << command;
+  }
+  EXPECT_NE(RunCommand(kCli).exit_code, 0);  // a subcommand is required
+}
+
+TEST(Cli, InfoTableAndJson) {
+  const auto info = RunCommand(kCli + " bim info " + kDemo);
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("walls    7 loaded, 0 skipped"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("W05"), std::string::npos);
+  const auto json = RunCommand(kCli + " bim info --json " + kDemo);
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  const bim::Model parsed = bim::ParseJson(json.out, "stdout");
+  EXPECT_EQ(bim::ToJson(parsed), bim::ToJson(bim::LoadJson(kDemo)));
+  EXPECT_NE(json.out.find("\"centroid\""), std::string::npos);
+}
+
+TEST(Cli, InfoListsSkippedWallsOfARealModel) {
+  const std::string path = SharedData("ifc/AC20-FZK-Haus.ifc");
+  BIMSLAM_REQUIRE_SHARED(path);
+  const auto info = RunCommand(kCli + " bim info " + path);
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  const bim::Model model = bim::LoadIfc(path);
+  for (const auto& s : model.skipped) {
+    EXPECT_NE(info.out.find(s.id), std::string::npos);
+    EXPECT_NE(info.out.find(s.reason), std::string::npos);
+  }
+  const auto storey = RunCommand(kCli + " bim info --json --storey Erdgeschoss " + path);
+  ASSERT_EQ(storey.exit_code, 0) << storey.err;
+  EXPECT_LT(bim::ParseJson(storey.out, "stdout").walls.size(), model.walls.size());
+}
+
+TEST(Cli, ConvertPlanPerturb) {
+  TempDir dir;
+  const auto convert = RunCommand(kCli + " bim convert " + kDemo + " " + dir.File("demo.csv"));
+  ASSERT_EQ(convert.exit_code, 0) << convert.err;
+  EXPECT_EQ(bim::LoadCsv(dir.File("demo.csv")).walls.size(), 7u);
+  for (const char* plan : {"plan.png", "plan.svg"}) {
+    const auto r = RunCommand(kCli + " bim plan " + kDemo + " --out " + dir.File(plan));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_GT(ReadText(dir.File(plan)).size(), 1000u);
+  }
+  const auto perturb = RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("p.json") +
+                           " --omit 0.3 --deviate moderate --seed 5");
+  ASSERT_EQ(perturb.exit_code, 0) << perturb.err;
+  const bim::Model p = bim::LoadJson(dir.File("p.json"));
+  EXPECT_EQ(p.walls.size(), 5u);  // round(0.3 * 7) = 2 omitted
+  EXPECT_EQ(p.perturbation.size(), 7u);
+  const auto again = RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("q.json") +
+                         " --omit 0.3 --deviate moderate --seed 5");
+  EXPECT_EQ(ReadText(dir.File("p.json")), ReadText(dir.File("q.json")));
+  const auto custom = RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("c.json") +
+                          " --deviate 0.05,2 --seed 1");
+  ASSERT_EQ(custom.exit_code, 0) << custom.err;
+  for (const auto& w : bim::LoadJson(dir.File("c.json")).perturbation) {
+    EXPECT_LE(std::abs(w.offset), 0.05);
+    EXPECT_LE(std::abs(w.angle), 2.0 * M_PI / 180.0 + 1e-15);
+  }
+}
+
+// Bad input: one line naming the file, exit status 2, and the output left as it was.
+void ExpectCleanFailure(const std::string& args, const std::string& named,
+                        const std::string& words) {
+  TempDir dir;
+  const std::string out = dir.File("out.json");
+  WriteText(out, "previous result\n");
+  const auto r = RunCommand(kCli + " " + args + " " + out);
+  EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("bimslam: error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(named), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
+  EXPECT_EQ(ReadText(out), "previous result\n");
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
+}
+
+TEST(Cli, BadInputGivesOneClearErrorAndWritesNothing) {
+  TempDir dir;
+  ExpectCleanFailure("bim convert /nonexistent/model.ifc", "/nonexistent/model.ifc",
+                     "no such file");
+  WriteText(dir.File("notifc.ifc"), "hello\n");
+  ExpectCleanFailure("bim convert " + dir.File("notifc.ifc"), dir.File("notifc.ifc"),
+                     "not an IFC file");
+  WriteText(dir.File("bad.csv"),
+            "TAG,X-min,Y-min,Z-min,X-nor,Y-nor,Length,thickness\nw1,1,x,0,0,1,8,0.2\n");
+  ExpectCleanFailure("bim convert " + dir.File("bad.csv"), dir.File("bad.csv") + ":2",
+                     "'x' is not a finite number");
+  WriteText(dir.File("bad.json"), R"({"format": "bimslam-bim", "version": 1, "walls": [], "x": 1})");
+  ExpectCleanFailure("bim convert " + dir.File("bad.json"), dir.File("bad.json"), "key 'x'");
+  ExpectCleanFailure("bim perturb " + kDemo + " --seed 1 --deviate wild", "--deviate",
+                     "is not moderate");
+  ExpectCleanFailure("bim convert --storey Attic " + kDemo, "--storey", "no storey 'Attic'");
+}
+
+TEST(Cli, TruncatedIfcIsRejected) {
+  const std::string source = SharedData("ifc/IfcOpenHouse_IFC4.ifc");
+  BIMSLAM_REQUIRE_SHARED(source);
+  TempDir dir;
+  const std::string text = ReadText(source);
+  WriteText(dir.File("cut.ifc"), text.substr(0, text.size() * 2 / 3));
+  ExpectCleanFailure("bim convert " + dir.File("cut.ifc"), dir.File("cut.ifc"), "truncated");
+}
+
+}  // namespace
+}  // namespace bimslam
