@@ -2,8 +2,10 @@
 # bimslam::bench when they exist; bench/ is the one place allowed to see every module.
 add_executable(bimslam
   cli/bim_commands.cc
-  cli/main.cc)
-target_link_libraries(bimslam PRIVATE bimslam::bim bimslam::core CLI11::CLI11)
+  cli/main.cc
+  cli/scene_commands.cc)
+target_link_libraries(bimslam PRIVATE bimslam::scenes bimslam::bim bimslam::core CLI11::CLI11
+  nlohmann_json::nlohmann_json)
 target_compile_definitions(bimslam PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 bimslam_set_warnings(bimslam)
 

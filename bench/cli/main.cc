@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "bim_commands.h"
+#include "scene_commands.h"
 #include "bimslam/core/input_error.h"
 
 int main(int argc, char** argv) {
@@ -12,6 +13,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("bimslam ") + BIMSLAM_VERSION);
   app.require_subcommand(1);
   bimslam::cli::AddBimCommands(app);
+  bimslam::cli::AddSceneCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

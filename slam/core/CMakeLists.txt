@@ -6,5 +6,6 @@ bimslam_add_library(bimslam_core bimslam::core
     src/input_error.cc
     src/plane.cc
     src/pose.cc
+    src/rgbd_frame.cc
     src/trajectory_io.cc)
 target_link_libraries(bimslam_core PUBLIC Eigen3::Eigen)

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
 
 #include "bimslam/core/image.h"
 
@@ -17,8 +18,19 @@ enum class SemanticClass : std::uint8_t {
   kDoor = 4,
   kWindow = 5,
   kColumn = 6,
-  kClutter = 7,
+  kClutter = 7,       // anything loose: debris, buckets, pallets, boxes
+  kFurniture = 8,     // desks, chairs, shelves, cabinets
+  kScaffold = 9,
+  kPipe = 10,         // pipes, ducts and cable trays of the building services
+  kFixture = 11,      // on-wall items: skirting, posters, signs, sockets, switches
+  kBoardStack = 12,   // drywall and board stacks, panels leaning on walls
+  kStud = 13,         // metal studs of unfinished partitions
 };
+inline constexpr int kSemanticClassCount = 14;
+
+const char* ToString(SemanticClass c);
+// False for an unknown name.
+bool ParseSemanticClass(const std::string& text, SemanticClass* c);
 
 // Per-pixel labels. wall_index indexes the walls of the bim::Model the scene was built from
 // (-1: not a wall); wall_face is +1 or -1 for the wall face seen (0: none).

@@ -1,0 +1,161 @@
+#include "scene_commands.h"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "bimslam/bim/io.h"
+#include "bimslam/bim/plan.h"
+#include "bimslam/scenes/builder.h"
+#include "bimslam/scenes/floor_plan.h"
+#include "bimslam/scenes/gltf_io.h"
+
+namespace bimslam::cli {
+namespace {
+
+struct SceneArgs {
+  std::string preset;
+  std::string bim;
+  std::string storey;
+  std::string stage;
+  std::uint64_t seed = 1;
+  std::string out;
+  std::string plan;
+  std::string input;
+  bool json = false;
+};
+
+// The storey to build: the one named, or the lowest storey that has walls.
+bim::Model PickStorey(const bim::Model& model, const std::string& storey) {
+  if (!storey.empty()) {
+    for (const bim::Storey& s : model.storeys) {
+      if (s.id == storey || s.name == storey) return model.OnlyStorey(s.id);
+    }
+    for (const bim::Wall& w : model.walls) {
+      if (w.storey == storey) return model.OnlyStorey(storey);
+    }
+    throw InputError(model.source, "no storey '" + storey + "'", 0, "--storey");
+  }
+  for (const bim::Storey& s : model.storeys) {
+    const bim::Model one = model.OnlyStorey(s.id);
+    if (!one.walls.empty()) {
+      if (model.storeys.size() > 1) {
+        std::fprintf(stderr, "bimslam: building storey '%s' (choose another with --storey)\n",
+                     (s.name.empty() ? s.id : s.name).c_str());
+      }
+      return one;
+    }
+  }
+  return model;
+}
+
+std::uint64_t Mix(std::uint64_t a, std::uint64_t b) {
+  std::uint64_t z = a * 0x9e3779b97f4a7c15ull + b;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  return z ^ (z >> 31);
+}
+
+void RunBuild(const SceneArgs& args) {
+  if (args.preset.empty() == args.bim.empty()) {
+    throw InputError("", "give exactly one of --preset and --bim", 0, "--preset/--bim");
+  }
+  scenes::SceneOptions options;
+  options.seed = args.seed;
+  bim::Model plan;
+  std::vector<scenes::Space> spaces;
+  const auto start = std::chrono::steady_clock::now();
+  if (!args.preset.empty()) {
+    const scenes::Preset& preset = scenes::FindPreset(args.preset);
+    scenes::FloorPlanOptions plan_options = preset.plan;
+    plan_options.seed = Mix(preset.plan.seed, args.seed);
+    scenes::FloorPlan floor_plan = scenes::GenerateFloorPlan(plan_options);
+    plan = std::move(floor_plan.model);
+    plan.source = "preset:" + preset.name;
+    spaces = std::move(floor_plan.spaces);
+    options.stage = preset.stage;
+  } else {
+    plan = PickStorey(bim::LoadModel(args.bim), args.storey);
+  }
+  if (!args.stage.empty() && !scenes::ParseStage(args.stage, &options.stage)) {
+    throw InputError("", "unknown stage '" + args.stage + "' (finished, cs-early, cs-mid, cs-furn)",
+                     0, "--stage");
+  }
+  const scenes::Scene scene = scenes::BuildScene(plan, spaces, options);
+  scenes::SaveGlb(args.out, scene);
+  if (!args.plan.empty()) bim::WritePlan(plan, args.plan);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("wrote %s: %zu walls, %zu triangles, stage %s, %.2f s\n", args.out.c_str(),
+              plan.walls.size(), scene.TriangleCount(), scenes::ToString(scene.stage), seconds);
+}
+
+nlohmann::json Summary(const scenes::Scene& scene) {
+  size_t built = 0, missing = 0, partial = 0;
+  nlohmann::json deviations = nlohmann::json::array();
+  for (const scenes::WallBuild& b : scene.walls) {
+    missing += b.state == scenes::WallBuild::State::kMissing;
+    partial += b.state == scenes::WallBuild::State::kPartial;
+    built += b.state != scenes::WallBuild::State::kMissing;
+    if (b.state != scenes::WallBuild::State::kMissing) {
+      deviations.push_back({{"bim_id", b.bim_id}, {"offset_m", b.offset_m}, {"angle_rad", b.angle_rad}});
+    }
+  }
+  nlohmann::json materials = nlohmann::json::array();
+  for (const scenes::Material& m : scene.materials) {
+    materials.push_back({{"name", m.name}, {"texel_size_m", m.texel_size_m},
+                         {"ir_reflectance", m.ir_reflectance}, {"specularity", m.specularity}});
+  }
+  return {{"triangles", scene.TriangleCount()}, {"walls_planned", scene.walls.size()},
+          {"walls_built", built}, {"walls_missing", missing}, {"walls_partial", partial},
+          {"deviations", deviations}, {"spaces", scene.spaces.size()},
+          {"area_m2", scene.FloorArea()}, {"stage", scenes::ToString(scene.stage)},
+          {"lights", scene.lights.size()}, {"materials", materials}};
+}
+
+void RunInfo(const SceneArgs& args) {
+  const scenes::Scene scene = scenes::LoadGlb(args.input);
+  const nlohmann::json s = Summary(scene);
+  if (args.json) {
+    std::cout << s.dump(2) << "\n";
+    return;
+  }
+  std::printf("scene      %s\nstage      %s\ntriangles  %zu\nwalls      %zu planned, %zu built, "
+              "%zu partial, %zu missing\nspaces     %zu, %.1f m2\nlights     %zu\n",
+              args.input.c_str(), scenes::ToString(scene.stage), scene.TriangleCount(),
+              s["walls_planned"].get<size_t>(), s["walls_built"].get<size_t>(),
+              s["walls_partial"].get<size_t>(), s["walls_missing"].get<size_t>(),
+              scene.spaces.size(), scene.FloorArea(), scene.lights.size());
+  std::printf("\n%-24s %-11s %9s %9s\n", "wall", "state", "offset m", "angle deg");
+  for (const scenes::WallBuild& b : scene.walls) {
+    std::printf("%-24s %-11s %9.4f %9.3f%s\n", b.bim_id.c_str(), scenes::ToString(b.state),
+                b.offset_m, b.angle_rad * 180.0 / M_PI, b.studs_only ? "  studs only" : "");
+  }
+}
+
+}  // namespace
+
+void AddSceneCommands(CLI::App& app) {
+  auto args = std::make_shared<SceneArgs>();
+  CLI::App* scene = app.add_subcommand("scene", "Build and inspect as-built scenes");
+  scene->require_subcommand(1);
+
+  CLI::App* build = scene->add_subcommand("build", "Build an as-built scene (glTF binary)");
+  build->add_option("--preset", args->preset, "office1, office2, cs1, cs2-mid or cs3-furn");
+  build->add_option("--bim", args->bim, "BIM file (.ifc, .csv or .json) to build instead");
+  build->add_option("--storey", args->storey, "Storey of --bim to build (id or name)");
+  build->add_option("--stage", args->stage, "finished, cs-early, cs-mid or cs-furn");
+  build->add_option("--seed", args->seed, "Random seed (layout of presets, deviations, clutter)");
+  build->add_option("--out", args->out, "Output .glb")->required();
+  build->add_option("--plan", args->plan, "Also draw the plan (.png or .svg)");
+  build->callback([args] { RunBuild(*args); });
+
+  CLI::App* info = scene->add_subcommand("info", "Summarise a scene");
+  info->add_option("file", args->input, "Scene .glb")->required();
+  info->add_flag("--json", args->json, "Print the summary as JSON");
+  info->callback([args] { RunInfo(*args); });
+}
+
+}  // namespace bimslam::cli

@@ -1,0 +1,37 @@
+// The site's materials, with procedural textures generated deterministically from a seed.
+// Texture density is physical: each texture has a texel size in metres, so a wall 3 m wide
+// shows the same number of masonry blocks at any image resolution. The set spans the feature
+// density a feature-based SLAM meets: from nearly textureless gypsum and paint to busy masonry,
+// formwork and tiles.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bimslam/scenes/scene.h"
+
+namespace bimslam::scenes {
+
+enum class MaterialKind {
+  kBareConcrete,
+  kGypsumBoard,
+  kMasonry,
+  kPaint,
+  kFormworkPlywood,
+  kScreed,
+  kTiles,
+  kMetal,      // studs, scaffold tubes, ducts, cable trays
+  kWood,       // furniture, pallets
+  kPlastic,    // buckets, sockets, signs
+  kPrint,      // posters and signs: busy printed patterns
+  kGlass,      // windows: specular, transparent to depth
+};
+inline constexpr int kMaterialKindCount = 12;
+
+const char* ToString(MaterialKind kind);
+
+// A material of the given kind, its texture drawn from `seed` (same seed, same pixels).
+Material MakeMaterial(MaterialKind kind, std::uint64_t seed);
+
+}  // namespace bimslam::scenes

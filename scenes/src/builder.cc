@@ -1,0 +1,724 @@
+#include "bimslam/scenes/builder.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "bimslam/core/input_error.h"
+#include "bimslam/core/random.h"
+#include "bimslam/scenes/materials.h"
+#include "mesh_builder.h"
+
+namespace bimslam::scenes {
+namespace {
+
+using internal::MeshBuilder;
+using V3 = Eigen::Vector3d;
+
+// Independent random streams, so that e.g. more clutter leaves the deviations unchanged.
+enum Stream : std::uint64_t { kBuildStream = 1, kClutterStream = 2, kMaterialStream = 3 };
+std::uint64_t StreamSeed(std::uint64_t seed, Stream stream) {
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ull * (stream + 1);  // splitmix64
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
+// The planned wall moved as built: shifted along its normal, then turned about the vertical
+// through its (shifted) centroid.
+bim::Wall AsBuilt(const bim::Wall& planned, double offset, double angle) {
+  bim::Wall w = planned;
+  w.start += offset * w.normal;
+  w.end += offset * w.normal;
+  const V3 pivot = 0.5 * (w.start + w.end);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, V3::UnitZ()).toRotationMatrix();
+  w.start = pivot + R * (w.start - pivot);
+  w.end = pivot + R * (w.end - pivot);
+  w.normal = bim::Wall::NormalFor(w.start, w.end);
+  return w;
+}
+
+struct Rect {
+  double a0, a1, z0, z1;  // along the wall, and up from its base
+};
+
+class SceneAssembler {
+ public:
+  SceneAssembler(Scene* scene) : scene_(scene) {}
+
+  // A mesh with a label and material; returns a builder for its triangles.
+  MeshBuilder NewMesh(const std::string& name, MaterialKind material, const SurfaceLabel& label) {
+    Mesh mesh;
+    mesh.name = name;
+    mesh.material = static_cast<std::uint32_t>(material);
+    mesh.label = label;
+    scene_->meshes.push_back(std::move(mesh));
+    const Material& m = scene_->materials[static_cast<size_t>(material)];
+    return MeshBuilder(&scene_->meshes, scene_->meshes.size() - 1, m.texel_size_m * m.texture.width());
+  }
+
+  std::uint32_t NextInstance() { return next_instance_++; }
+
+ private:
+  Scene* scene_;
+  std::uint32_t next_instance_ = 1;
+};
+
+// One slab of wall material between across-offsets v0 < v1 (from the centre line, along the
+// normal), over [0, length] x [0, height], with rectangular holes. Faces at v1 and v0 get the
+// labels `plus` and `minus`; ends, top and reveals get `edge`.
+void AddSlab(SceneAssembler& out, const std::string& name, const bim::Wall& w, double length,
+             double height, double v0, double v1, const std::vector<Rect>& holes,
+             MaterialKind material, const SurfaceLabel& plus, const SurfaceLabel& minus,
+             const SurfaceLabel& edge) {
+  const V3 d = w.direction(), n = w.normal, up = V3::UnitZ();
+  const auto P = [&](double a, double v, double z) { return w.start + a * d + v * n + z * up; };
+  MeshBuilder face_plus = out.NewMesh(name + "/face+", material, plus);
+  MeshBuilder face_minus = out.NewMesh(name + "/face-", material, minus);
+  MeshBuilder edges = out.NewMesh(name + "/edges", material, edge);
+
+  // Faces: vertical strips between hole edges, each strip's solid z-intervals as rectangles.
+  std::vector<double> cuts = {0.0, length};
+  for (const Rect& h : holes) {
+    cuts.push_back(h.a0);
+    cuts.push_back(h.a1);
+  }
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+  for (size_t i = 0; i + 1 < cuts.size(); ++i) {
+    const double a0 = cuts[i], a1 = cuts[i + 1];
+    if (a1 - a0 < 1e-6) continue;
+    std::vector<std::pair<double, double>> blocked;
+    for (const Rect& h : holes) {
+      if (h.a0 <= a0 + 1e-9 && h.a1 >= a1 - 1e-9) blocked.emplace_back(h.z0, h.z1);
+    }
+    std::sort(blocked.begin(), blocked.end());
+    double z = 0.0;
+    auto emit = [&](double za, double zb) {
+      if (zb - za < 1e-6) return;
+      face_plus.OrientedQuad(P(a0, v1, za), P(a1, v1, za), P(a1, v1, zb), P(a0, v1, zb), n, d);
+      face_minus.OrientedQuad(P(a0, v0, za), P(a1, v0, za), P(a1, v0, zb), P(a0, v0, zb), -n, d);
+    };
+    for (const auto& [zb0, zb1] : blocked) {
+      emit(z, zb0);
+      z = std::max(z, zb1);
+    }
+    emit(z, height);
+  }
+  // Reveals of every hole: jambs, head and (for windows) sill.
+  for (const Rect& h : holes) {
+    edges.OrientedQuad(P(h.a0, v0, h.z0), P(h.a0, v1, h.z0), P(h.a0, v1, h.z1), P(h.a0, v0, h.z1), d, n);
+    edges.OrientedQuad(P(h.a1, v0, h.z0), P(h.a1, v1, h.z0), P(h.a1, v1, h.z1), P(h.a1, v0, h.z1), -d, n);
+    if (h.z1 < height - 1e-6) {
+      edges.OrientedQuad(P(h.a0, v0, h.z1), P(h.a1, v0, h.z1), P(h.a1, v1, h.z1), P(h.a0, v1, h.z1), -up, d);
+    }
+    if (h.z0 > 1e-6) {
+      edges.OrientedQuad(P(h.a0, v0, h.z0), P(h.a1, v0, h.z0), P(h.a1, v1, h.z0), P(h.a0, v1, h.z0), up, d);
+    }
+  }
+  // Ends and top (the bottom stands on the slab).
+  edges.OrientedQuad(P(0, v0, 0), P(0, v1, 0), P(0, v1, height), P(0, v0, height), -d, n);
+  edges.OrientedQuad(P(length, v0, 0), P(length, v1, 0), P(length, v1, height), P(length, v0, height), d, n);
+  std::vector<double> top_cuts = {0.0, length};
+  for (const Rect& h : holes) {
+    if (h.z1 >= height - 1e-6) {
+      top_cuts.push_back(h.a0);
+      top_cuts.push_back(h.a1);
+    }
+  }
+  std::sort(top_cuts.begin(), top_cuts.end());
+  for (size_t i = 0; i + 1 < top_cuts.size(); i += 2) {
+    const double a0 = top_cuts[i], a1 = top_cuts[i + 1];
+    if (a1 - a0 > 1e-6) {
+      edges.OrientedQuad(P(a0, v0, height), P(a1, v0, height), P(a1, v1, height), P(a0, v1, height), up, d);
+    }
+  }
+}
+
+// Metal studs at 0.6 m centres with top and bottom tracks: a partition not yet boarded.
+void AddStuds(SceneAssembler& out, const std::string& name, const bim::Wall& w, double length,
+              double height, const std::vector<Rect>& holes, const SurfaceLabel& label) {
+  MeshBuilder studs = out.NewMesh(name + "/studs", MaterialKind::kMetal, label);
+  const V3 d = w.direction(), n = w.normal, up = V3::UnitZ();
+  const double depth = std::max(0.05, w.thickness - 0.025);
+  const auto stud = [&](double a, double z0, double z1) {
+    studs.Parallelepiped(w.start + (a - 0.025) * d - 0.5 * depth * n + z0 * up, 0.05 * d,
+                         depth * n, (z1 - z0) * up);
+  };
+  for (double a = 0.025; a < length; a += 0.6) {
+    bool in_hole = false;
+    for (const Rect& h : holes) in_hole = in_hole || (a > h.a0 - 0.03 && a < h.a1 + 0.03);
+    if (!in_hole) stud(a, 0.05, height - 0.05);
+  }
+  stud(length - 0.025, 0.05, height - 0.05);
+  for (double z : {0.0, height - 0.05}) {
+    studs.Parallelepiped(w.start - 0.5 * depth * n + z * up, length * d, depth * n, 0.05 * up);
+  }
+}
+
+MaterialKind WallMaterial(Stage stage, bool exterior, Rng& rng) {
+  switch (stage) {
+    case Stage::kFinished:
+      return MaterialKind::kPaint;
+    case Stage::kCsEarly:
+      return exterior || UniformUnit(rng) < 0.4 ? MaterialKind::kBareConcrete : MaterialKind::kMasonry;
+    case Stage::kCsMid:
+      return exterior ? MaterialKind::kMasonry : MaterialKind::kGypsumBoard;
+    case Stage::kCsFurn:
+      return UniformUnit(rng) < 0.7 ? MaterialKind::kPaint : MaterialKind::kGypsumBoard;
+  }
+  return MaterialKind::kPaint;
+}
+
+// A wall is exterior when one of its faces looks out of every space (or, without spaces, it
+// lies on the footprint's boundary box).
+bool IsExterior(const bim::Wall& w, const std::vector<Space>& spaces, const Eigen::AlignedBox3d& box) {
+  if (spaces.empty()) {
+    const Eigen::Vector2d c = w.centroid().head<2>();
+    const double margin = w.thickness + 0.05;
+    return c.x() < box.min().x() + margin || c.x() > box.max().x() - margin ||
+           c.y() < box.min().y() + margin || c.y() > box.max().y() - margin;
+  }
+  for (int side : {-1, 1}) {
+    const Eigen::Vector2d probe = (w.face_centroid(side) + 0.3 * side * w.normal).head<2>();
+    bool inside = false;
+    for (const Space& s : spaces) inside = inside || s.Contains(probe);
+    if (!inside) return true;
+  }
+  return false;
+}
+
+// --- clutter -------------------------------------------------------------------------------
+
+// A place in front of a wall face for an item: the item's frame has x along the wall, y out of
+// the face into the room, z up, origin on the face at the item's left end, floor level.
+struct Anchor {
+  V3 origin, x, y;
+  double length, depth;  // what the item may occupy
+  bool corridor;
+};
+
+class ClutterPlacer {
+ public:
+  ClutterPlacer(const Scene& scene, const std::vector<bim::Wall>& built,
+                const std::vector<bool>& standing, Rng& rng)
+      : scene_(scene), built_(built), standing_(standing), rng_(rng) {
+    for (size_t i = 0; i < built.size(); ++i) {
+      if (!standing[i]) continue;
+      for (int side : {-1, 1}) {
+        if (FaceIsIndoor(built[i], side)) faces_.push_back({i, side});
+      }
+    }
+  }
+
+  // A random free stretch of `length` in front of an indoor face, clear of openings and wall
+  // ends; nullopt when none was found in a few tries.
+  std::optional<Anchor> Find(double length, double depth) {
+    for (int attempt = 0; attempt < 30 && !faces_.empty(); ++attempt) {
+      const auto [index, side] = faces_[UniformIndex(rng_, faces_.size())];
+      const bim::Wall& w = built_[index];
+      const double L = w.length();
+      const double end_clearance = 0.45;  // a perpendicular wall may join here
+      if (L < length + 2 * end_clearance) continue;
+      const double a0 = UniformReal(rng_, end_clearance, L - end_clearance - length);
+      const double a1 = a0 + length;
+      bool clear = true;
+      for (const bim::Opening& o : w.openings) {
+        const double keep = o.kind == bim::OpeningKind::kDoor || o.sill < 0.05 ? 0.6 : 0.1;
+        clear = clear && (a1 < o.offset - keep || a0 > o.offset + o.width + keep);
+      }
+      auto& used = used_[{index, side}];
+      for (const auto& [u0, u1] : used) clear = clear && (a1 < u0 - 0.1 || a0 > u1 + 0.1);
+      if (!clear) continue;
+      const bool corridor = InCorridor(w, side, 0.5 * (a0 + a1));
+      if (corridor && depth > 0.3) continue;  // keep corridors walkable
+      used.emplace_back(a0, a1);
+      // On face -1 the item's x runs the other way, so that y = x-axis x z points out.
+      const V3 out = side * w.normal;
+      const V3 along = side > 0 ? w.direction() : V3(-w.direction());
+      const double start = side > 0 ? a0 : a1;
+      const V3 origin = w.start + start * w.direction() + 0.5 * w.thickness * out;
+      return Anchor{origin, along, out, length, depth, corridor};
+    }
+    return std::nullopt;
+  }
+
+  // Stretches of every indoor face free of openings (skirting runs along these).
+  std::vector<std::pair<const bim::Wall*, int>> IndoorFaces() const {
+    std::vector<std::pair<const bim::Wall*, int>> result;
+    for (const auto& [index, side] : faces_) result.emplace_back(&built_[index], side);
+    return result;
+  }
+
+ private:
+  bool InSpaces(const Eigen::Vector2d& p, bool* corridor) const {
+    for (const Space& s : scene_.spaces) {
+      if (s.Contains(p)) {
+        if (corridor) *corridor = s.corridor;
+        return true;
+      }
+    }
+    return false;
+  }
+  bool FaceIsIndoor(const bim::Wall& w, int side) const {
+    if (scene_.spaces.empty()) return true;
+    return InSpaces((w.face_centroid(side) + 0.3 * side * w.normal).head<2>(), nullptr);
+  }
+  bool InCorridor(const bim::Wall& w, int side, double along) const {
+    bool corridor = false;
+    const V3 p = w.start + along * w.direction() + (0.5 * w.thickness + 0.3) * side * w.normal;
+    InSpaces(p.head<2>(), &corridor);
+    return corridor;
+  }
+
+  const Scene& scene_;
+  const std::vector<bim::Wall>& built_;
+  const std::vector<bool>& standing_;
+  Rng& rng_;
+  std::vector<std::pair<size_t, int>> faces_;
+  std::map<std::pair<size_t, int>, std::vector<std::pair<double, double>>> used_;
+};
+
+// Point in an anchor's frame.
+V3 At(const Anchor& a, double x, double y, double z) {
+  return a.origin + x * a.x + y * a.y + z * V3::UnitZ();
+}
+
+void AddBoxAt(MeshBuilder& b, const Anchor& a, double x0, double y0, double z0, double sx,
+              double sy, double sz) {
+  b.Parallelepiped(At(a, x0, y0, z0), sx * a.x, sy * a.y, sz * V3::UnitZ());
+}
+
+struct ClutterContext {
+  SceneAssembler& out;
+  ClutterPlacer& placer;
+  Rng& rng;
+  double ceiling;
+  double density;
+  double wall_length;  // total indoor face length, for item counts
+};
+
+SurfaceLabel ItemLabel(ClutterContext& c, SemanticClass semantic) {
+  return {semantic, c.out.NextInstance(), -1, 0};
+}
+
+int Count(ClutterContext& c, double per_10m) {
+  const double expected = c.density * per_10m * c.wall_length / 10.0;
+  const int whole = static_cast<int>(std::floor(expected));
+  return whole + (UniformUnit(c.rng) < expected - whole ? 1 : 0);
+}
+
+void AddDesk(ClutterContext& c) {
+  const auto a = c.placer.Find(1.6, 0.8);
+  if (!a) return;
+  MeshBuilder desk = c.out.NewMesh("desk", MaterialKind::kWood, ItemLabel(c, SemanticClass::kFurniture));
+  AddBoxAt(desk, *a, 0.0, 0.0, 0.72, 1.6, 0.8, 0.03);
+  for (double x : {0.02, 1.53}) {
+    for (double y : {0.02, 0.73}) AddBoxAt(desk, *a, x, y, 0.0, 0.05, 0.05, 0.72);
+  }
+  MeshBuilder chair = c.out.NewMesh("chair", MaterialKind::kPlastic, ItemLabel(c, SemanticClass::kFurniture));
+  const double x = UniformReal(c.rng, 0.3, 0.8);
+  AddBoxAt(chair, *a, x, 0.45, 0.0, 0.45, 0.3, 0.45);   // seat block, tucked under the desk edge
+  AddBoxAt(chair, *a, x, 0.72, 0.45, 0.45, 0.06, 0.5);  // back rest
+  // A monitor on the desk.
+  MeshBuilder screen = c.out.NewMesh("monitor", MaterialKind::kPlastic, ItemLabel(c, SemanticClass::kFurniture));
+  AddBoxAt(screen, *a, x, 0.12, 0.75, 0.55, 0.04, 0.35);
+}
+
+void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticClass semantic) {
+  const double width = UniformReal(c.rng, 0.8, 1.2);
+  const auto a = c.placer.Find(width, 0.45);
+  if (!a) return;
+  MeshBuilder shelf = c.out.NewMesh("cabinet", material, ItemLabel(c, semantic));
+  AddBoxAt(shelf, *a, 0.0, 0.0, 0.0, width, 0.42, height);
+}
+
+void AddOnWall(ClutterContext& c, const char* name, double w, double h, double z, double t,
+               MaterialKind material) {
+  const auto a = c.placer.Find(w, 0.02);
+  if (!a) return;
+  MeshBuilder item = c.out.NewMesh(name, material, ItemLabel(c, SemanticClass::kFixture));
+  AddBoxAt(item, *a, 0.0, 0.0, z, w, t, h);
+}
+
+void AddSkirting(ClutterContext& c) {
+  MeshBuilder skirting = c.out.NewMesh("skirting", MaterialKind::kWood, ItemLabel(c, SemanticClass::kFixture));
+  for (const auto& [w, side] : c.placer.IndoorFaces()) {
+    std::vector<std::pair<double, double>> runs = {{0.0, w->length()}};
+    for (const bim::Opening& o : w->openings) {
+      if (o.sill > 0.05) continue;
+      std::vector<std::pair<double, double>> next;
+      for (const auto& [r0, r1] : runs) {
+        if (o.offset > r0) next.emplace_back(r0, std::min(r1, o.offset));
+        if (o.offset + o.width < r1) next.emplace_back(std::max(r0, o.offset + o.width), r1);
+      }
+      runs = next;
+    }
+    const V3 out = side * w->normal;
+    for (const auto& [r0, r1] : runs) {
+      if (r1 - r0 < 0.05) continue;
+      const V3 origin = w->start + r0 * w->direction() + 0.5 * w->thickness * out;
+      skirting.Parallelepiped(origin, (r1 - r0) * w->direction(), 0.015 * out, 0.08 * V3::UnitZ());
+    }
+  }
+}
+
+void AddServices(ClutterContext& c) {
+  // Pipes, ducts and cable trays run along walls under the slab.
+  for (int i = Count(c, 1.5); i > 0; --i) {
+    const double length = UniformReal(c.rng, 1.5, 4.0);
+    const auto a = c.placer.Find(length, 0.05);
+    if (!a) continue;
+    const double kind = UniformUnit(c.rng);
+    const double z = c.ceiling - UniformReal(c.rng, 0.15, 0.45);
+    if (kind < 0.45) {
+      MeshBuilder pipe = c.out.NewMesh("pipe", MaterialKind::kMetal, ItemLabel(c, SemanticClass::kPipe));
+      const double r = UniformReal(c.rng, 0.02, 0.08), off = UniformReal(c.rng, 0.1, 0.3);
+      pipe.Cylinder(At(*a, 0.0, off, z), At(*a, length, off, z), r);
+    } else if (kind < 0.75) {
+      MeshBuilder duct = c.out.NewMesh("duct", MaterialKind::kMetal, ItemLabel(c, SemanticClass::kPipe));
+      AddBoxAt(duct, *a, 0.0, 0.15, c.ceiling - 0.35, length, 0.4, 0.3);
+    } else {
+      MeshBuilder tray = c.out.NewMesh("cable-tray", MaterialKind::kMetal, ItemLabel(c, SemanticClass::kPipe));
+      AddBoxAt(tray, *a, 0.0, 0.05, z, length, 0.3, 0.06);
+    }
+  }
+}
+
+void AddScaffold(ClutterContext& c) {
+  const auto a = c.placer.Find(1.3, 0.6);
+  if (!a) return;
+  MeshBuilder s = c.out.NewMesh("scaffold", MaterialKind::kMetal, ItemLabel(c, SemanticClass::kScaffold));
+  const double h = std::min(2.0, c.ceiling - 0.3);
+  for (double x : {0.0, 1.26}) {
+    for (double y : {0.05, 0.55}) s.Cylinder(At(*a, x, y, 0.0), At(*a, x, y, h), 0.024, 6);
+  }
+  for (double z : {0.1, 1.0, h - 0.05}) {
+    for (double y : {0.05, 0.55}) s.Cylinder(At(*a, 0.0, y, z), At(*a, 1.26, y, z), 0.024, 6);
+  }
+  AddBoxAt(s, *a, 0.0, 0.05, h - 0.1, 1.26, 0.5, 0.04);  // platform
+}
+
+void AddPalletOrDebris(ClutterContext& c, bool pallet) {
+  if (pallet) {
+    const auto a = c.placer.Find(1.0, 0.6);
+    if (!a) return;
+    MeshBuilder p = c.out.NewMesh("pallet", MaterialKind::kWood, ItemLabel(c, SemanticClass::kClutter));
+    AddBoxAt(p, *a, 0.0, 0.0, 0.0, 1.0, 0.6, 0.14);
+    if (UniformUnit(c.rng) < 0.6) {  // with a load of blocks or bags
+      MeshBuilder load = c.out.NewMesh("pallet-load", MaterialKind::kMasonry, ItemLabel(c, SemanticClass::kClutter));
+      AddBoxAt(load, *a, 0.05, 0.05, 0.14, 0.9, 0.5, UniformReal(c.rng, 0.2, 0.7));
+    }
+    return;
+  }
+  const auto a = c.placer.Find(0.5, 0.5);
+  if (!a) return;
+  MeshBuilder d = c.out.NewMesh("debris", MaterialKind::kBareConcrete, ItemLabel(c, SemanticClass::kClutter));
+  for (int k = 0; k < 4; ++k) {
+    const double s = UniformReal(c.rng, 0.04, 0.18);
+    AddBoxAt(d, *a, UniformReal(c.rng, 0.0, 0.5 - s), UniformReal(c.rng, 0.02, 0.5 - s), 0.0, s,
+             s * UniformReal(c.rng, 0.5, 1.5), s * UniformReal(c.rng, 0.3, 1.0));
+  }
+}
+
+void AddLeaningBoards(ClutterContext& c, bool ladder) {
+  const double width = ladder ? 0.45 : 1.2;
+  const double height = ladder ? std::min(2.4, c.ceiling - 0.2) : std::min(2.5, c.ceiling - 0.1);
+  const double lean = UniformReal(c.rng, 0.12, 0.2);  // rad from vertical
+  const auto a = c.placer.Find(width, height * std::sin(lean) + 0.1);
+  if (!a) return;
+  const V3 up = std::cos(lean) * V3::UnitZ() - std::sin(lean) * a->y;  // top rests on the wall
+  const V3 foot = At(*a, 0.0, height * std::sin(lean) + 0.02, 0.0);
+  if (ladder) {
+    MeshBuilder l = c.out.NewMesh("ladder", MaterialKind::kMetal, ItemLabel(c, SemanticClass::kClutter));
+    for (double x : {0.0, 0.41}) l.Parallelepiped(foot + x * a->x, 0.04 * a->x, 0.06 * a->y, height * up);
+    for (double t = 0.25; t < height; t += 0.28) {
+      l.Cylinder(foot + t * up + 0.04 * a->x + 0.03 * a->y, foot + t * up + 0.41 * a->x + 0.03 * a->y, 0.015, 6);
+    }
+    return;
+  }
+  MeshBuilder s = c.out.NewMesh("drywall-stack", MaterialKind::kGypsumBoard, ItemLabel(c, SemanticClass::kBoardStack));
+  const double stack = UniformReal(c.rng, 0.03, 0.12);
+  s.Parallelepiped(foot - stack * a->y, width * a->x, stack * a->y, height * up);
+}
+
+void AddBucket(ClutterContext& c) {
+  const auto a = c.placer.Find(0.32, 0.32);
+  if (!a) return;
+  MeshBuilder b = c.out.NewMesh("bucket", MaterialKind::kPlastic, ItemLabel(c, SemanticClass::kClutter));
+  b.Cylinder(At(*a, 0.16, 0.17, 0.0), At(*a, 0.16, 0.17, 0.35), 0.15, 12);
+}
+
+void AddPanel(ClutterContext& c) {
+  // A large flat panel standing just off a wall: planar and wall-like, a segmenter's trap.
+  const double width = UniformReal(c.rng, 1.0, 2.0);
+  const auto a = c.placer.Find(width, 0.2);
+  if (!a) return;
+  MeshBuilder p = c.out.NewMesh("panel", UniformUnit(c.rng) < 0.5 ? MaterialKind::kPaint : MaterialKind::kGypsumBoard,
+                                ItemLabel(c, SemanticClass::kFurniture));
+  AddBoxAt(p, *a, 0.0, UniformReal(c.rng, 0.05, 0.15), 0.0, width, 0.03, std::min(2.2, c.ceiling - 0.2));
+}
+
+void AddClutter(ClutterContext& c, Stage stage) {
+  switch (stage) {
+    case Stage::kFinished:
+      AddSkirting(c);
+      for (int i = Count(c, 1.2); i > 0; --i) AddDesk(c);
+      for (int i = Count(c, 0.8); i > 0; --i) AddShelf(c, UniformReal(c.rng, 0.8, 2.0), MaterialKind::kWood, SemanticClass::kFurniture);
+      for (int i = Count(c, 1.5); i > 0; --i) AddOnWall(c, "poster", 0.6, 0.85, UniformReal(c.rng, 1.1, 1.5), 0.005, MaterialKind::kPrint);
+      for (int i = Count(c, 0.8); i > 0; --i) AddOnWall(c, "sign", 0.3, 0.15, 1.9, 0.01, MaterialKind::kPrint);
+      for (int i = Count(c, 2.0); i > 0; --i) AddOnWall(c, "socket", 0.08, 0.08, 0.3, 0.02, MaterialKind::kPlastic);
+      for (int i = Count(c, 1.0); i > 0; --i) AddOnWall(c, "switch", 0.08, 0.08, 1.05, 0.02, MaterialKind::kPlastic);
+      break;
+    case Stage::kCsEarly:
+      AddServices(c);
+      for (int i = Count(c, 0.5); i > 0; --i) AddScaffold(c);
+      for (int i = Count(c, 0.8); i > 0; --i) AddPalletOrDebris(c, true);
+      for (int i = Count(c, 2.0); i > 0; --i) AddPalletOrDebris(c, false);
+      break;
+    case Stage::kCsMid:
+      AddServices(c);
+      for (int i = Count(c, 0.8); i > 0; --i) AddLeaningBoards(c, false);
+      for (int i = Count(c, 0.4); i > 0; --i) AddLeaningBoards(c, true);
+      for (int i = Count(c, 1.0); i > 0; --i) AddBucket(c);
+      for (int i = Count(c, 1.0); i > 0; --i) AddPalletOrDebris(c, false);
+      break;
+    case Stage::kCsFurn:
+      AddSkirting(c);
+      for (int i = Count(c, 0.8); i > 0; --i) AddDesk(c);
+      for (int i = Count(c, 0.8); i > 0; --i) AddShelf(c, UniformReal(c.rng, 1.6, 2.1), MaterialKind::kPaint, SemanticClass::kFurniture);
+      for (int i = Count(c, 0.6); i > 0; --i) AddPanel(c);
+      for (int i = Count(c, 1.0); i > 0; --i) AddOnWall(c, "socket", 0.08, 0.08, 0.3, 0.02, MaterialKind::kPlastic);
+      for (int i = Count(c, 0.4); i > 0; --i) AddBucket(c);
+      break;
+  }
+}
+
+std::vector<size_t> ChooseFraction(const std::vector<size_t>& candidates, double fraction, Rng& rng) {
+  std::vector<size_t> pool = candidates;
+  const size_t count = static_cast<size_t>(std::llround(fraction * static_cast<double>(pool.size())));
+  for (size_t i = 0; i < count; ++i) std::swap(pool[i], pool[i + UniformIndex(rng, pool.size() - i)]);
+  pool.resize(count);
+  return pool;
+}
+
+}  // namespace
+
+const char* ToString(Stage stage) {
+  switch (stage) {
+    case Stage::kFinished: return "finished";
+    case Stage::kCsEarly: return "cs-early";
+    case Stage::kCsMid: return "cs-mid";
+    case Stage::kCsFurn: return "cs-furn";
+  }
+  return "finished";
+}
+
+bool ParseStage(const std::string& text, Stage* stage) {
+  for (Stage s : {Stage::kFinished, Stage::kCsEarly, Stage::kCsMid, Stage::kCsFurn}) {
+    if (text == ToString(s)) {
+      *stage = s;
+      return true;
+    }
+  }
+  return false;
+}
+
+const char* ToString(WallBuild::State state) {
+  switch (state) {
+    case WallBuild::State::kAsPlanned: return "as-planned";
+    case WallBuild::State::kDeviated: return "deviated";
+    case WallBuild::State::kPartial: return "partial";
+    case WallBuild::State::kMissing: return "missing";
+  }
+  return "as-planned";
+}
+
+std::vector<std::string> SceneOptions::Validate() const {
+  std::vector<std::string> problems;
+  if (!(tolerance_offset_m >= 0.0 && tolerance_offset_m <= 0.5)) problems.push_back("tolerance_offset_m must be in [0, 0.5]");
+  if (!(tolerance_angle_rad >= 0.0 && tolerance_angle_rad <= 0.5)) problems.push_back("tolerance_angle_rad must be in [0, 0.5]");
+  if (!(not_built_fraction >= 0.0 && not_built_fraction <= 1.0)) problems.push_back("not_built_fraction must be in [0, 1]");
+  if (!(partial_fraction >= 0.0 && partial_fraction <= 1.0)) problems.push_back("partial_fraction must be in [0, 1]");
+  if (!(clutter_density >= 0.0 && clutter_density <= 10.0)) problems.push_back("clutter_density must be in [0, 10]");
+  return problems;
+}
+
+Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const SceneOptions& options) {
+  const auto problems = options.Validate();
+  if (!problems.empty()) throw InputError("scene options", problems.front());
+  if (plan.walls.empty()) throw InputError(plan.source, "the BIM has no walls to build");
+  const auto check_ids = [&](const std::vector<std::string>& ids, const char* what) {
+    for (const std::string& id : ids) {
+      if (!plan.FindWall(id)) throw InputError(plan.source, std::string("no wall '") + id + "' (" + what + ")");
+    }
+  };
+  check_ids(options.not_built, "not_built");
+  check_ids(options.partial, "partial");
+  for (const WallDeviation& d : options.deviations) check_ids({d.id}, "deviations");
+
+  Scene scene;
+  scene.plan = plan;
+  scene.stage = options.stage;
+  scene.seed = options.seed;
+  scene.spaces = spaces;
+  for (int k = 0; k < kMaterialKindCount; ++k) {
+    scene.materials.push_back(MakeMaterial(static_cast<MaterialKind>(k), StreamSeed(options.seed, kMaterialStream)));
+  }
+
+  // How each wall stands: tolerance for all, given deviations, not built, partly built.
+  Rng build_rng(StreamSeed(options.seed, kBuildStream));
+  const size_t n = plan.walls.size();
+  scene.walls.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    WallBuild& b = scene.walls[i];
+    b.bim_id = plan.walls[i].id;
+    b.offset_m = UniformReal(build_rng, -options.tolerance_offset_m, options.tolerance_offset_m);
+    b.angle_rad = UniformReal(build_rng, -options.tolerance_angle_rad, options.tolerance_angle_rad);
+    b.state = b.offset_m == 0.0 && b.angle_rad == 0.0 ? WallBuild::State::kAsPlanned : WallBuild::State::kDeviated;
+  }
+  for (const WallDeviation& d : options.deviations) {
+    WallBuild& b = scene.walls[*plan.WallIndex(d.id)];
+    b.offset_m += d.offset_m;
+    b.angle_rad += d.angle_rad;
+    b.state = WallBuild::State::kDeviated;
+  }
+  std::set<size_t> missing, partial;
+  for (const std::string& id : options.not_built) missing.insert(*plan.WallIndex(id));
+  for (const std::string& id : options.partial) partial.insert(*plan.WallIndex(id));
+  std::vector<size_t> others;
+  for (size_t i = 0; i < n; ++i) {
+    if (!missing.count(i) && !partial.count(i)) others.push_back(i);
+  }
+  for (size_t i : ChooseFraction(others, options.not_built_fraction, build_rng)) missing.insert(i);
+  others.erase(std::remove_if(others.begin(), others.end(), [&](size_t i) { return missing.count(i) > 0; }), others.end());
+  for (size_t i : ChooseFraction(others, options.partial_fraction, build_rng)) partial.insert(i);
+  for (size_t i : missing) scene.walls[i].state = WallBuild::State::kMissing;
+  for (size_t i : partial) {
+    WallBuild& b = scene.walls[i];
+    b.state = WallBuild::State::kPartial;
+    if (UniformUnit(build_rng) < 0.5) {
+      b.built_height_fraction = UniformReal(build_rng, 0.3, 0.7);  // masonry laid halfway up
+    } else {
+      b.built_length_fraction = UniformReal(build_rng, 0.3, 0.7);
+    }
+  }
+  const Eigen::AlignedBox3d box = plan.BoundingBox();
+  std::vector<bool> exterior(n);
+  for (size_t i = 0; i < n; ++i) exterior[i] = IsExterior(plan.walls[i], spaces, box);
+  // cs-mid: some partitions are still studs only.
+  if (options.stage == Stage::kCsMid) {
+    for (size_t i = 0; i < n; ++i) {
+      WallBuild& b = scene.walls[i];
+      if (!exterior[i] && b.state != WallBuild::State::kMissing && UniformUnit(build_rng) < 0.25) {
+        b.studs_only = true;
+        b.state = WallBuild::State::kPartial;
+      }
+    }
+  }
+
+  // Walls.
+  SceneAssembler out(&scene);
+  std::vector<bim::Wall> built(n);
+  std::vector<bool> standing(n, false);
+  double floor_z = box.isEmpty() ? 0.0 : box.min().z();
+  std::vector<double> tops;
+  for (size_t i = 0; i < n; ++i) {
+    const bim::Wall& planned = plan.walls[i];
+    tops.push_back(planned.base_elevation() + planned.height);
+    const std::uint32_t instance = out.NextInstance();
+    const WallBuild& b = scene.walls[i];
+    if (b.state == WallBuild::State::kMissing) continue;
+    built[i] = AsBuilt(planned, b.offset_m, b.angle_rad);
+    standing[i] = true;
+    const double length = planned.length() * b.built_length_fraction;
+    const double height = planned.height * b.built_height_fraction;
+    std::vector<Rect> holes;
+    for (const bim::Opening& o : planned.openings) {
+      const Rect r{std::max(0.0, o.offset), std::min(length, o.offset + o.width), std::max(0.0, o.sill),
+                   std::min(height, o.sill + o.height)};
+      if (r.a1 - r.a0 > 0.01 && r.z1 - r.z0 > 0.01) holes.push_back(r);
+    }
+    const SurfaceLabel face_a{SemanticClass::kWall, instance, static_cast<std::int32_t>(i), +1};
+    const SurfaceLabel face_b{SemanticClass::kWall, instance, static_cast<std::int32_t>(i), -1};
+    const SurfaceLabel edge{SemanticClass::kWall, instance, static_cast<std::int32_t>(i), 0};
+    const double t = planned.thickness;
+    if (b.studs_only) {
+      AddStuds(out, planned.id, built[i], length, height, holes, {SemanticClass::kStud, instance, static_cast<std::int32_t>(i), 0});
+    } else {
+      AddSlab(out, planned.id, built[i], length, height, -t / 2, t / 2, holes,
+              WallMaterial(options.stage, exterior[i], build_rng), face_a, face_b, edge);
+    }
+    // Glass in the windows of finished buildings.
+    if (options.stage == Stage::kFinished || options.stage == Stage::kCsFurn) {
+      for (const bim::Opening& o : planned.openings) {
+        if (o.kind != bim::OpeningKind::kWindow || o.sill + o.height > height || o.offset + o.width > length) continue;
+        MeshBuilder glass = out.NewMesh(o.id + "/glass", MaterialKind::kGlass, {SemanticClass::kWindow, out.NextInstance(), -1, 0});
+        const bim::Wall& w = built[i];
+        glass.Parallelepiped(w.start + o.offset * w.direction() - 0.005 * w.normal + o.sill * V3::UnitZ(),
+                             o.width * w.direction(), 0.01 * w.normal, o.height * V3::UnitZ());
+      }
+    }
+  }
+
+  // Slabs: floor and ceiling over the footprint, at the storey's base and its walls' usual top.
+  std::nth_element(tops.begin(), tops.begin() + tops.size() / 2, tops.end());
+  const double ceiling = tops[tops.size() / 2];
+  const bool finished = options.stage == Stage::kFinished || options.stage == Stage::kCsFurn;
+  {
+    const V3 lo(box.min().x(), box.min().y(), floor_z), hi(box.max().x(), box.max().y(), ceiling);
+    MeshBuilder floor = out.NewMesh("floor", finished ? MaterialKind::kTiles : MaterialKind::kScreed,
+                                    {SemanticClass::kFloor, out.NextInstance(), -1, 0});
+    floor.OrientedQuad(V3(lo.x(), lo.y(), floor_z), V3(hi.x(), lo.y(), floor_z), V3(hi.x(), hi.y(), floor_z),
+                       V3(lo.x(), hi.y(), floor_z), V3::UnitZ(), V3::UnitX());
+    MeshBuilder ceil = out.NewMesh("ceiling", finished ? MaterialKind::kPaint : MaterialKind::kBareConcrete,
+                                   {SemanticClass::kCeiling, out.NextInstance(), -1, 0});
+    ceil.OrientedQuad(V3(lo.x(), lo.y(), ceiling), V3(hi.x(), lo.y(), ceiling), V3(hi.x(), hi.y(), ceiling),
+                      V3(lo.x(), hi.y(), ceiling), -V3::UnitZ(), V3::UnitX());
+  }
+
+  // Clutter of the stage, against the walls (the middle of every space stays walkable).
+  Rng clutter_rng(StreamSeed(options.seed, kClutterStream));
+  if (options.clutter_density > 0.0) {
+    ClutterPlacer placer(scene, built, standing, clutter_rng);
+    double indoor_length = 0.0;
+    for (const auto& [w, side] : placer.IndoorFaces()) indoor_length += w->length();
+    ClutterContext context{out, placer, clutter_rng, ceiling - floor_z, options.clutter_density, indoor_length};
+    AddClutter(context, options.stage);
+  }
+
+  // Lights: a ceiling fixture per space (or per ~15 m2 of footprint) and daylight.
+  std::vector<Eigen::Vector2d> fixtures;
+  if (!spaces.empty()) {
+    for (const Space& s : spaces) fixtures.push_back(0.5 * (s.min + s.max));
+  } else if (!box.isEmpty()) {
+    const Eigen::Vector2d size = (box.max() - box.min()).head<2>();
+    const int nx = std::max(1, static_cast<int>(std::round(size.x() / 4.0)));
+    const int ny = std::max(1, static_cast<int>(std::round(size.y() / 4.0)));
+    for (int ix = 0; ix < nx; ++ix) {
+      for (int iy = 0; iy < ny; ++iy) {
+        fixtures.push_back(box.min().head<2>() + Eigen::Vector2d((ix + 0.5) * size.x() / nx, (iy + 0.5) * size.y() / ny));
+      }
+    }
+  }
+  for (size_t i = 0; i < fixtures.size(); ++i) {
+    Light light;
+    light.kind = Light::Kind::kPoint;
+    light.name = "ceiling-" + std::to_string(i + 1);
+    light.position = V3(fixtures[i].x(), fixtures[i].y(), ceiling - 0.1);
+    light.colour = finished ? V3(1.0, 0.97, 0.92) : V3(1.0, 0.93, 0.8);  // site lamps are warmer
+    light.intensity = finished ? 300.0 : 200.0;
+    scene.lights.push_back(light);
+  }
+  Light sun;
+  sun.kind = Light::Kind::kDirectional;
+  sun.name = "daylight";
+  sun.direction = V3(0.4, 0.3, -0.87).normalized();
+  sun.intensity = 800.0;
+  scene.lights.push_back(sun);
+  return scene;
+}
+
+}  // namespace bimslam::scenes

@@ -1,0 +1,31 @@
+#include "bimslam/scenes/scene.h"
+
+namespace bimslam::scenes {
+
+double Mesh::Area() const {
+  double area = 0.0;
+  for (const auto& t : triangles) {
+    const Eigen::Vector3d a = positions[t[0]].cast<double>(), b = positions[t[1]].cast<double>(),
+                          c = positions[t[2]].cast<double>();
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  return area;
+}
+
+size_t Scene::TriangleCount() const {
+  size_t count = 0;
+  for (const Mesh& m : meshes) count += m.triangles.size();
+  return count;
+}
+
+double Scene::FloorArea() const {
+  // Gross floor area: the box of the walls' centre lines (exact for rectangular footprints).
+  Eigen::AlignedBox2d box;
+  for (const bim::Wall& w : plan.walls) {
+    box.extend(w.start.head<2>());
+    box.extend(w.end.head<2>());
+  }
+  return box.isEmpty() ? 0.0 : box.sizes().prod();
+}
+
+}  // namespace bimslam::scenes
