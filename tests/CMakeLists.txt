@@ -41,3 +41,11 @@ bimslam_add_test(test_cli
   SOURCES bench/test_cli.cc
   LIBS bimslam::bim)
 add_dependencies(test_cli bimslam)
+
+bimslam_add_test(test_scenes
+  SOURCES
+    scenes/test_builder.cc
+    scenes/test_floor_plan.cc
+    scenes/test_gltf.cc
+    scenes/test_materials.cc
+  LIBS bimslam::scenes)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "bimslam/core/input_error.h"
@@ -122,43 +123,6 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
   std::vector<Segment> inner;
   for (double x : partitions) inner.push_back({{x, 0}, {x, y_corr}, t_int});
 
-  // Adjust to the target wall count: merge collinear splits first, then split long walls.
-  auto count = [&] {
-    return south.size() + east.size() + north.size() + west.size() + corridor_wall.size() +
-           inner.size();
-  };
-  auto merge = [](std::vector<Segment>& walls) {
-    if (walls.size() > 1) walls = {{walls.front().a, walls.back().b, walls.front().thickness}};
-  };
-  for (std::vector<Segment>* group : {&south, &north, &corridor_wall, &east, &west}) {
-    if (count() <= static_cast<size_t>(options.walls)) break;
-    const size_t excess = count() - options.walls;
-    if (group->size() - 1 <= excess) merge(*group);
-  }
-  if (count() > static_cast<size_t>(options.walls)) {
-    throw InputError("floor plan", "impossible layout: " + std::to_string(n) + " spaces need at least " +
-                                       std::to_string(count()) + " walls, " +
-                                       std::to_string(options.walls) + " requested");
-  }
-  while (count() < static_cast<size_t>(options.walls)) {
-    // Split the longest wall segment in the middle (BIM authors split long walls too).
-    std::vector<Segment>* best_group = nullptr;
-    size_t best = 0;
-    for (std::vector<Segment>* group : {&north, &south, &east, &west, &corridor_wall, &inner}) {
-      for (size_t i = 0; i < group->size(); ++i) {
-        if (!best_group || SegmentLength((*group)[i]) > SegmentLength((*best_group)[best])) {
-          best_group = group;
-          best = i;
-        }
-      }
-    }
-    const Segment s = (*best_group)[best];
-    if (SegmentLength(s) < 2.0) break;  // nothing sensible left to split
-    const Eigen::Vector2d mid = 0.5 * (s.a + s.b);
-    (*best_group)[best] = {s.a, mid, s.thickness};
-    best_group->insert(best_group->begin() + best + 1, Segment{mid, s.b, s.thickness});
-  }
-
   // Doors: one per room into the corridor (or through the partitions without one), and the
   // entrance; windows in the facade, one or two per room.
   for (int i = 0; i < rooms; ++i) {
@@ -182,6 +146,69 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
     holes.push_back({{0.0, UniformReal(rng, room_depth_lo, room_depth_hi)}, bim::OpeningKind::kDoor, kDoorWidth, 0.0, kDoorHeight});
   } else {
     holes.push_back({{0.0, y_corr + c / 2}, bim::OpeningKind::kDoor, std::min(kDoorWidth, c - 0.2), 0.0, kDoorHeight});
+  }
+
+  // Adjust to the target wall count: merge collinear splits first, then split long walls.
+  auto count = [&] {
+    return south.size() + east.size() + north.size() + west.size() + corridor_wall.size() +
+           inner.size();
+  };
+  auto merge = [](std::vector<Segment>& walls) {
+    if (walls.size() > 1) walls = {{walls.front().a, walls.back().b, walls.front().thickness}};
+  };
+  for (std::vector<Segment>* group : {&south, &north, &corridor_wall, &east, &west}) {
+    if (count() <= static_cast<size_t>(options.walls)) break;
+    const size_t excess = count() - options.walls;
+    if (group->size() - 1 <= excess) merge(*group);
+  }
+  if (count() > static_cast<size_t>(options.walls)) {
+    throw InputError("floor plan", "impossible layout: " + std::to_string(n) + " spaces need at least " +
+                                       std::to_string(count()) + " walls, " +
+                                       std::to_string(options.walls) + " requested");
+  }
+  // A split point on a segment that keeps clear of its openings, or nullopt.
+  auto split_point = [&](const Segment& seg) -> std::optional<double> {
+    const double L = SegmentLength(seg);
+    const Eigen::Vector2d d = (seg.b - seg.a) / L;
+    std::vector<std::pair<double, double>> blocked;
+    for (const Hole& h : holes) {
+      const Eigen::Vector2d rel = h.centre - seg.a;
+      if (std::abs(rel.x() * d.y() - rel.y() * d.x()) > 1e-6) continue;
+      const double along = rel.dot(d);
+      blocked.emplace_back(along - h.width / 2 - kDoorClearance, along + h.width / 2 + kDoorClearance);
+    }
+    for (double candidate : {0.5 * L, 0.35 * L, 0.65 * L, 0.25 * L, 0.75 * L}) {
+      bool free = candidate >= 1.0 && candidate <= L - 1.0;
+      for (const auto& [lo, hi] : blocked) free = free && (candidate < lo || candidate > hi);
+      if (free) return candidate;
+    }
+    return std::nullopt;
+  };
+  while (count() < static_cast<size_t>(options.walls)) {
+    // Split the longest splittable segment (BIM authors split long walls too).
+    std::vector<Segment>* best_group = nullptr;
+    size_t best = 0;
+    double best_length = 0.0, best_at = 0.0;
+    for (std::vector<Segment>* group : {&north, &south, &east, &west, &corridor_wall, &inner}) {
+      for (size_t i = 0; i < group->size(); ++i) {
+        const double L = SegmentLength((*group)[i]);
+        if (L <= best_length) continue;
+        if (const auto at = split_point((*group)[i])) {
+          best_group = group;
+          best = i;
+          best_length = L;
+          best_at = *at;
+        }
+      }
+    }
+    if (!best_group) {
+      throw InputError("floor plan", "cannot reach " + std::to_string(options.walls) +
+                                         " walls: no wall left long enough to split");
+    }
+    const Segment s = (*best_group)[best];
+    const Eigen::Vector2d cut = s.a + best_at * (s.b - s.a).normalized();
+    (*best_group)[best] = {s.a, cut, s.thickness};
+    best_group->insert(best_group->begin() + best + 1, Segment{cut, s.b, s.thickness});
   }
 
   FloorPlan plan;

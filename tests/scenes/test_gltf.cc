@@ -1,0 +1,103 @@
+#include "bimslam/scenes/gltf_io.h"
+
+#include <gtest/gtest.h>
+
+#include "bimslam/bim/io.h"
+#include "bimslam/core/input_error.h"
+#include "bimslam/scenes/builder.h"
+#include "bimslam/scenes/floor_plan.h"
+#include "support/test_support.h"
+
+namespace bimslam::scenes {
+namespace {
+
+using bimslam::testing::ReadText;
+using bimslam::testing::TempDir;
+using bimslam::testing::WriteText;
+
+Scene Sample() {
+  const FloorPlan plan = GenerateFloorPlan(FindPreset("cs2-mid").plan);
+  SceneOptions options;
+  options.stage = Stage::kCsMid;
+  options.seed = 123456789012345ull;
+  options.not_built = {"W04"};
+  return BuildScene(plan.model, plan.spaces, options);
+}
+
+TEST(Gltf, RoundTripPreservesGeometryMaterialsAndLabels) {
+  TempDir dir;
+  const Scene scene = Sample();
+  SaveGlb(dir.File("s.glb"), scene);
+  const Scene back = LoadGlb(dir.File("s.glb"));
+  EXPECT_EQ(back.stage, scene.stage);
+  EXPECT_EQ(back.seed, scene.seed);
+  EXPECT_EQ(bim::ToJson(back.plan), bim::ToJson(scene.plan));
+  ASSERT_EQ(back.materials.size(), scene.materials.size());
+  for (size_t i = 0; i < scene.materials.size(); ++i) {
+    const Material &a = scene.materials[i], &b = back.materials[i];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.texel_size_m, b.texel_size_m);
+    EXPECT_EQ(a.ir_reflectance, b.ir_reflectance);
+    EXPECT_EQ(a.specularity, b.specularity);
+    ASSERT_EQ(a.texture.width(), b.texture.width());
+    ASSERT_EQ(a.texture.height(), b.texture.height());
+    EXPECT_EQ(0, std::memcmp(a.texture.data(), b.texture.data(), 3 * a.texture.width() * a.texture.height()))
+        << a.name;
+  }
+  ASSERT_EQ(back.meshes.size(), scene.meshes.size());
+  for (size_t i = 0; i < scene.meshes.size(); ++i) {
+    const Mesh &a = scene.meshes[i], &b = back.meshes[i];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.material, b.material);
+    EXPECT_TRUE(a.label == b.label) << a.name;
+    EXPECT_EQ(a.positions, b.positions);
+    EXPECT_EQ(a.normals, b.normals);
+    EXPECT_EQ(a.uvs, b.uvs);
+    EXPECT_EQ(a.triangles, b.triangles);
+  }
+  ASSERT_EQ(back.lights.size(), scene.lights.size());
+  for (size_t i = 0; i < scene.lights.size(); ++i) {
+    EXPECT_EQ(back.lights[i].kind, scene.lights[i].kind);
+    EXPECT_EQ(back.lights[i].position, scene.lights[i].position);
+    EXPECT_EQ(back.lights[i].direction, scene.lights[i].direction);
+    EXPECT_EQ(back.lights[i].intensity, scene.lights[i].intensity);
+  }
+  ASSERT_EQ(back.walls.size(), scene.walls.size());
+  for (size_t i = 0; i < scene.walls.size(); ++i) {
+    EXPECT_EQ(back.walls[i].bim_id, scene.walls[i].bim_id);
+    EXPECT_EQ(back.walls[i].state, scene.walls[i].state);
+    EXPECT_EQ(back.walls[i].offset_m, scene.walls[i].offset_m);
+    EXPECT_EQ(back.walls[i].angle_rad, scene.walls[i].angle_rad);
+    EXPECT_EQ(back.walls[i].studs_only, scene.walls[i].studs_only);
+  }
+  ASSERT_EQ(back.spaces.size(), scene.spaces.size());
+  EXPECT_EQ(back.spaces[0].max, scene.spaces[0].max);
+  // Writing what was read gives the same file.
+  EXPECT_EQ(ToGlb(back), ReadText(dir.File("s.glb")));
+}
+
+TEST(Gltf, IsValidGlbContainer) {
+  const std::string glb = ToGlb(Sample());
+  ASSERT_GT(glb.size(), 20u);
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
+  std::uint32_t version, length;
+  std::memcpy(&version, glb.data() + 4, 4);
+  std::memcpy(&length, glb.data() + 8, 4);
+  EXPECT_EQ(version, 2u);
+  EXPECT_EQ(length, glb.size());
+  EXPECT_NE(glb.find("KHR_lights_punctual"), std::string::npos);
+  EXPECT_NE(glb.find("\"bim_wall\""), std::string::npos);
+}
+
+TEST(Gltf, CorruptOrForeignFilesAreErrors) {
+  TempDir dir;
+  const std::string glb = ToGlb(Sample());
+  WriteText(dir.File("cut.glb"), glb.substr(0, glb.size() / 3));
+  EXPECT_THROW(LoadGlb(dir.File("cut.glb")), InputError);
+  WriteText(dir.File("text.glb"), "hello");
+  EXPECT_THROW(LoadGlb(dir.File("text.glb")), InputError);
+  EXPECT_THROW(LoadGlb(dir.File("absent.glb")), InputError);
+}
+
+}  // namespace
+}  // namespace bimslam::scenes
