@@ -26,6 +26,9 @@ struct SceneArgs {
   std::string plan;
   std::string input;
   bool json = false;
+  double area = 0.0;
+  int spaces = 0;
+  int walls = 0;
 };
 
 // The storey to build: the one named, or the lowest storey that has walls.
@@ -59,8 +62,10 @@ std::uint64_t Mix(std::uint64_t a, std::uint64_t b) {
 }
 
 void RunBuild(const SceneArgs& args) {
-  if (args.preset.empty() == args.bim.empty()) {
-    throw InputError("", "give exactly one of --preset and --bim", 0, "--preset/--bim");
+  const int sources = !args.preset.empty() + !args.bim.empty() + (args.area > 0.0);
+  if (sources != 1) {
+    throw InputError("", "give exactly one of --preset, --bim and --area (with --spaces, --walls)",
+                     0, "--preset/--bim/--area");
   }
   scenes::SceneOptions options;
   options.seed = args.seed;
@@ -76,6 +81,15 @@ void RunBuild(const SceneArgs& args) {
     plan.source = "preset:" + preset.name;
     spaces = std::move(floor_plan.spaces);
     options.stage = preset.stage;
+  } else if (args.area > 0.0) {
+    scenes::FloorPlanOptions plan_options;
+    plan_options.area_m2 = args.area;
+    plan_options.spaces = args.spaces > 0 ? args.spaces : 4;
+    plan_options.walls = args.walls > 0 ? args.walls : 3 * (plan_options.spaces - 1) + 4;
+    plan_options.seed = args.seed;
+    scenes::FloorPlan floor_plan = scenes::GenerateFloorPlan(plan_options);
+    plan = std::move(floor_plan.model);
+    spaces = std::move(floor_plan.spaces);
   } else {
     plan = PickStorey(bim::LoadModel(args.bim), args.storey);
   }
@@ -146,6 +160,9 @@ void AddSceneCommands(CLI::App& app) {
   build->add_option("--preset", args->preset, "office1, office2, cs1, cs2-mid or cs3-furn");
   build->add_option("--bim", args->bim, "BIM file (.ifc, .csv or .json) to build instead");
   build->add_option("--storey", args->storey, "Storey of --bim to build (id or name)");
+  build->add_option("--area", args->area, "Generate a plan of this footprint (m2) instead");
+  build->add_option("--spaces", args->spaces, "With --area: rooms + corridor (default 4)");
+  build->add_option("--walls", args->walls, "With --area: target wall count");
   build->add_option("--stage", args->stage, "finished, cs-early, cs-mid or cs-furn");
   build->add_option("--seed", args->seed, "Random seed (layout of presets, deviations, clutter)");
   build->add_option("--out", args->out, "Output .glb")->required();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <tuple>
 
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/random.h"
@@ -215,7 +216,10 @@ class ClutterPlacer {
 
   // A random free stretch of `length` in front of an indoor face, clear of openings and wall
   // ends; nullopt when none was found in a few tries.
-  std::optional<Anchor> Find(double length, double depth) {
+  // Items at different heights (on the floor, on the wall, under the slab) may overlap in plan:
+  // each layer keeps its own record of used stretches.
+  enum Layer { kFloorLayer = 0, kWallLayer = 1, kCeilingLayer = 2 };
+  std::optional<Anchor> Find(double length, double depth, Layer layer = kFloorLayer) {
     for (int attempt = 0; attempt < 30 && !faces_.empty(); ++attempt) {
       const auto [index, side] = faces_[UniformIndex(rng_, faces_.size())];
       const bim::Wall& w = built_[index];
@@ -229,7 +233,7 @@ class ClutterPlacer {
         const double keep = o.kind == bim::OpeningKind::kDoor || o.sill < 0.05 ? 0.6 : 0.1;
         clear = clear && (a1 < o.offset - keep || a0 > o.offset + o.width + keep);
       }
-      auto& used = used_[{index, side}];
+      auto& used = used_[{index, side, layer}];
       for (const auto& [u0, u1] : used) clear = clear && (a1 < u0 - 0.1 || a0 > u1 + 0.1);
       if (!clear) continue;
       const bool corridor = InCorridor(w, side, 0.5 * (a0 + a1));
@@ -278,7 +282,7 @@ class ClutterPlacer {
   const std::vector<bool>& standing_;
   Rng& rng_;
   std::vector<std::pair<size_t, int>> faces_;
-  std::map<std::pair<size_t, int>, std::vector<std::pair<double, double>>> used_;
+  std::map<std::tuple<size_t, int, int>, std::vector<std::pair<double, double>>> used_;
 };
 
 // Point in an anchor's frame.
@@ -337,7 +341,7 @@ void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticC
 
 void AddOnWall(ClutterContext& c, const char* name, double w, double h, double z, double t,
                MaterialKind material) {
-  const auto a = c.placer.Find(w, 0.02);
+  const auto a = c.placer.Find(w, 0.02, ClutterPlacer::kWallLayer);
   if (!a) return;
   MeshBuilder item = c.out.NewMesh(name, material, ItemLabel(c, SemanticClass::kFixture));
   AddBoxAt(item, *a, 0.0, 0.0, z, w, t, h);
@@ -368,8 +372,8 @@ void AddSkirting(ClutterContext& c) {
 void AddServices(ClutterContext& c) {
   // Pipes, ducts and cable trays run along walls under the slab.
   for (int i = Count(c, 1.5); i > 0; --i) {
-    const double length = UniformReal(c.rng, 1.5, 4.0);
-    const auto a = c.placer.Find(length, 0.05);
+    const double length = UniformReal(c.rng, 1.0, 2.6);
+    const auto a = c.placer.Find(length, 0.05, ClutterPlacer::kCeilingLayer);
     if (!a) continue;
     const double kind = UniformUnit(c.rng);
     const double z = c.ceiling - UniformReal(c.rng, 0.15, 0.45);

@@ -130,3 +130,66 @@ TEST(Cli, TruncatedIfcIsRejected) {
 
 }  // namespace
 }  // namespace bimslam
+
+namespace bimslam {
+namespace {
+
+TEST(CliScene, BuildIsDeterministicAndInfoSummarises) {
+  TempDir dir;
+  const std::string build = kCli + " scene build --preset cs1 --seed 4 --out ";
+  const auto a = RunCommand(build + dir.File("a.glb") + " --plan " + dir.File("plan.svg"));
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  ASSERT_EQ(RunCommand(build + dir.File("b.glb")).exit_code, 0);
+  EXPECT_EQ(ReadText(dir.File("a.glb")), ReadText(dir.File("b.glb")));
+  EXPECT_NE(ReadText(dir.File("plan.svg")).find("<svg"), std::string::npos);
+  ASSERT_EQ(RunCommand(kCli + " scene build --preset cs1 --seed 5 --out " + dir.File("c.glb")).exit_code, 0);
+  EXPECT_NE(ReadText(dir.File("a.glb")), ReadText(dir.File("c.glb")));
+  const auto info = RunCommand(kCli + " scene info --json " + dir.File("a.glb"));
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  for (const char* key : {"\"triangles\"", "\"walls_planned\": 16", "\"walls_built\": 16",
+                          "\"walls_missing\": 0", "\"walls_partial\"", "\"deviations\"",
+                          "\"spaces\": 5", "\"area_m2\"", "\"materials\""}) {
+    EXPECT_NE(info.out.find(key), std::string::npos) << key << "\n" << info.out;
+  }
+  const auto table = RunCommand(kCli + " scene info " + dir.File("a.glb"));
+  EXPECT_EQ(table.exit_code, 0);
+  EXPECT_NE(table.out.find("W16"), std::string::npos);
+}
+
+TEST(CliScene, BuildsFromABimAndFromAreaAndStage) {
+  TempDir dir;
+  const auto bim = RunCommand(kCli + " scene build --bim " + kDemo + " --stage cs-mid --out " + dir.File("d.glb"));
+  ASSERT_EQ(bim.exit_code, 0) << bim.err;
+  const auto area = RunCommand(kCli + " scene build --area 60 --spaces 3 --stage cs-early --out " + dir.File("e.glb"));
+  ASSERT_EQ(area.exit_code, 0) << area.err;
+  EXPECT_NE(RunCommand(kCli + " scene info " + dir.File("e.glb")).out.find("cs-early"), std::string::npos);
+}
+
+TEST(CliScene, BadRequestsGiveOneClearError) {
+  TempDir dir;
+  WriteText(dir.File("empty.json"), R"({"format": "bimslam-bim", "version": 1, "walls": []})");
+  struct Case {
+    std::string args, words;
+  } cases[] = {
+      {"--preset office9", "unknown preset 'office9'"},
+      {"--preset cs1 --stage painted", "unknown stage 'painted'"},
+      {"--bim " + dir.File("empty.json"), "no walls"},
+      {"--area 20 --spaces 40 --walls 150", "impossible layout"},
+      {"--preset cs1 --bim " + kDemo, "exactly one of"},
+  };
+  for (const Case& c : cases) {
+    const std::string out = dir.File("s.glb");
+    WriteText(out, "old");
+    const auto r = RunCommand(kCli + " scene build " + c.args + " --out " + out);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find(c.words), std::string::npos) << r.err;
+    EXPECT_EQ(ReadText(out), "old");
+  }
+  const auto corrupt = RunCommand(kCli + " scene info " + dir.File("empty.json"));
+  EXPECT_EQ(corrupt.exit_code, 2);
+  EXPECT_NE(corrupt.err.find("empty.json"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace bimslam
