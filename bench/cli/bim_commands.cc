@@ -29,14 +29,10 @@ struct BimArgs {
 // The walls of one storey, named by id or name; all walls when `storey` is empty.
 bim::Model SelectStorey(const bim::Model& model, const std::string& storey) {
   if (storey.empty()) return model;
+  if (const auto id = model.ResolveStorey(storey)) return model.OnlyStorey(*id);
   std::string names;
   for (const bim::Storey& s : model.storeys) {
-    if (s.id == storey || s.name == storey) return model.OnlyStorey(s.id);
     names += (names.empty() ? "" : ", ") + (s.name.empty() ? s.id : s.name);
-  }
-  // CSV and JSON models may name storeys only on the walls.
-  for (const bim::Wall& w : model.walls) {
-    if (w.storey == storey) return model.OnlyStorey(storey);
   }
   throw InputError(model.source, "no storey '" + storey + "' (storeys: " +
                                      (names.empty() ? "none" : names) + ")",

@@ -34,12 +34,7 @@ struct SceneArgs {
 // The storey to build: the one named, or the lowest storey that has walls.
 bim::Model PickStorey(const bim::Model& model, const std::string& storey) {
   if (!storey.empty()) {
-    for (const bim::Storey& s : model.storeys) {
-      if (s.id == storey || s.name == storey) return model.OnlyStorey(s.id);
-    }
-    for (const bim::Wall& w : model.walls) {
-      if (w.storey == storey) return model.OnlyStorey(storey);
-    }
+    if (const auto id = model.ResolveStorey(storey)) return model.OnlyStorey(*id);
     throw InputError(model.source, "no storey '" + storey + "'", 0, "--storey");
   }
   for (const bim::Storey& s : model.storeys) {

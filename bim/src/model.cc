@@ -38,6 +38,16 @@ Eigen::AlignedBox3d Model::BoundingBox() const {
   return box;
 }
 
+std::optional<std::string> Model::ResolveStorey(const std::string& id_or_name) const {
+  for (const Storey& s : storeys) {
+    if (s.id == id_or_name || s.name == id_or_name) return s.id;
+  }
+  for (const Wall& w : walls) {
+    if (w.storey == id_or_name) return w.storey;
+  }
+  return std::nullopt;
+}
+
 Model Model::OnlyStorey(const std::string& storey_id) const {
   Model result = *this;
   if (storey_id.empty()) return result;

@@ -20,6 +20,18 @@ WallPerturbation& RecordFor(Model* model, const std::string& id) {
 
 }  // namespace
 
+Wall Moved(const Wall& wall, double offset, double angle) {
+  Wall w = wall;
+  w.start += offset * w.normal;
+  w.end += offset * w.normal;
+  const Eigen::Vector3d pivot = 0.5 * (w.start + w.end);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  w.start = pivot + R * (w.start - pivot);
+  w.end = pivot + R * (w.end - pivot);
+  w.normal = Wall::NormalFor(w.start, w.end);
+  return w;
+}
+
 Model Omit(const Model& model, double fraction, std::uint64_t seed) {
   assert(fraction >= 0.0 && fraction <= 1.0);
   const size_t n = model.walls.size();
@@ -54,14 +66,7 @@ Model Deviate(const Model& model, double max_offset_m, double max_angle_rad, std
   for (Wall& wall : result.walls) {
     const double offset = UniformReal(rng, 0.0, max_offset_m) * RandomSign(rng);
     const double angle = UniformReal(rng, 0.0, max_angle_rad) * RandomSign(rng);
-    wall.start += offset * wall.normal;
-    wall.end += offset * wall.normal;
-    const Eigen::Vector3d pivot = 0.5 * (wall.start + wall.end);
-    const Eigen::Matrix3d R =
-        Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    wall.start = pivot + R * (wall.start - pivot);
-    wall.end = pivot + R * (wall.end - pivot);
-    wall.normal = Wall::NormalFor(wall.start, wall.end);
+    wall = Moved(wall, offset, angle);
     WallPerturbation& record = RecordFor(&result, wall.id);
     record.offset += offset;
     record.angle += angle;

@@ -7,6 +7,7 @@
 #include <set>
 #include <tuple>
 
+#include "bimslam/bim/perturb.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/random.h"
 #include "bimslam/scenes/materials.h"
@@ -25,20 +26,6 @@ std::uint64_t StreamSeed(std::uint64_t seed, Stream stream) {
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
   return z ^ (z >> 31);
-}
-
-// The planned wall moved as built: shifted along its normal, then turned about the vertical
-// through its (shifted) centroid.
-bim::Wall AsBuilt(const bim::Wall& planned, double offset, double angle) {
-  bim::Wall w = planned;
-  w.start += offset * w.normal;
-  w.end += offset * w.normal;
-  const V3 pivot = 0.5 * (w.start + w.end);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, V3::UnitZ()).toRotationMatrix();
-  w.start = pivot + R * (w.start - pivot);
-  w.end = pivot + R * (w.end - pivot);
-  w.normal = bim::Wall::NormalFor(w.start, w.end);
-  return w;
 }
 
 struct Rect {
@@ -635,7 +622,7 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     const std::uint32_t instance = out.NextInstance();
     const WallBuild& b = scene.walls[i];
     if (b.state == WallBuild::State::kMissing) continue;
-    built[i] = AsBuilt(planned, b.offset_m, b.angle_rad);
+    built[i] = bim::Moved(planned, b.offset_m, b.angle_rad);
     standing[i] = true;
     const double length = planned.length() * b.built_length_fraction;
     const double height = planned.height * b.built_height_fraction;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "bimslam/bim/io.h"
+#include "bimslam/bim/perturb.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/floor_plan.h"
 #include "bimslam/scenes/gltf_io.h"
@@ -77,14 +78,7 @@ TEST(SceneBuilder, FacesLieOnTheAsBuiltPlanes) {
   EXPECT_EQ(b.state, WallBuild::State::kDeviated);
   EXPECT_GT(std::abs(b.offset_m), 0.19);
   // Expected as-built face A: planned wall moved by the recorded offset and turned by the angle.
-  bim::Wall w = plan.model.walls[i];
-  w.start += b.offset_m * w.normal;
-  w.end += b.offset_m * w.normal;
-  const Eigen::Vector3d pivot = 0.5 * (w.start + w.end);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(b.angle_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  w.start = pivot + R * (w.start - pivot);
-  w.end = pivot + R * (w.end - pivot);
-  w.normal = bim::Wall::NormalFor(w.start, w.end);
+  const bim::Wall w = bim::Moved(plan.model.walls[i], b.offset_m, b.angle_rad);
   size_t checked = 0;
   for (const Mesh& m : scene.meshes) {
     if (m.label.wall_index != static_cast<int>(i) || m.label.face == 0) continue;

@@ -46,6 +46,9 @@ struct Model {
   const Storey* FindStorey(const std::string& id) const;
   // Axis-aligned box around every wall's solid (empty box when there are no walls).
   Eigen::AlignedBox3d BoundingBox() const;
+  // The id of the storey named by id or name, also accepting storey ids that only walls carry
+  // (CSV and JSON models); nullopt when there is none.
+  std::optional<std::string> ResolveStorey(const std::string& id_or_name) const;
   // A copy holding only the walls of one storey (all storeys when id is empty).
   Model OnlyStorey(const std::string& storey_id) const;
 

@@ -17,6 +17,11 @@ struct DeviationLevel {
 inline constexpr DeviationLevel kModerateDeviation{0.2, 5.0 * 3.14159265358979323846 / 180.0};
 inline constexpr DeviationLevel kSevereDeviation{0.8, 15.0 * 3.14159265358979323846 / 180.0};
 
+// The wall shifted by `offset` along its normal, then turned by `angle` (CCW) about the
+// vertical axis through its shifted centroid: how Deviate moves walls, and how as-built scenes
+// place theirs.
+Wall Moved(const Wall& wall, double offset, double angle);
+
 // Removes round(fraction * N) walls chosen uniformly at random; fraction in [0, 1].
 Model Omit(const Model& model, double fraction, std::uint64_t seed);
 
