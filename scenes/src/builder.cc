@@ -703,6 +703,12 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     light.intensity = finished ? 300.0 : 200.0;
     scene.lights.push_back(light);
   }
+  // Groups that received no triangles (a skirting with no free wall, say) are dropped: glTF
+  // accessors must not be empty.
+  scene.meshes.erase(std::remove_if(scene.meshes.begin(), scene.meshes.end(),
+                                    [](const Mesh& m) { return m.triangles.empty(); }),
+                     scene.meshes.end());
+
   Light sun;
   sun.kind = Light::Kind::kDirectional;
   sun.name = "daylight";

@@ -277,7 +277,9 @@ Scene FromModel(const tinygltf::Model& model, const std::string& path) {
     b.studs_only = GetBool(w, "studs_only", path);
     scene.walls.push_back(b);
   }
-  const Value& spaces = Get(meta, "spaces", path);
+  // tinygltf leaves empty arrays out of extras: no "spaces" is a plan without a space layout.
+  const Value no_spaces{Value::Array{}};
+  const Value& spaces = meta.Has("spaces") ? meta.Get("spaces") : no_spaces;
   for (size_t i = 0; i < spaces.ArrayLen(); ++i) {
     const Value& s = spaces.Get(static_cast<int>(i));
     scene.spaces.push_back({GetString(s, "name", path), GetBool(s, "corridor", path),

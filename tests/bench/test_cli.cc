@@ -160,6 +160,9 @@ TEST(CliScene, BuildsFromABimAndFromAreaAndStage) {
   TempDir dir;
   const auto bim = RunCommand(kCli + " scene build --bim " + kDemo + " --stage cs-mid --out " + dir.File("d.glb"));
   ASSERT_EQ(bim.exit_code, 0) << bim.err;
+  const auto bim_info = RunCommand(kCli + " scene info --json " + dir.File("d.glb"));
+  ASSERT_EQ(bim_info.exit_code, 0) << bim_info.err;
+  EXPECT_NE(bim_info.out.find("\"walls_planned\": 7"), std::string::npos) << bim_info.out;
   const auto area = RunCommand(kCli + " scene build --area 60 --spaces 3 --stage cs-early --out " + dir.File("e.glb"));
   ASSERT_EQ(area.exit_code, 0) << area.err;
   EXPECT_NE(RunCommand(kCli + " scene info " + dir.File("e.glb")).out.find("cs-early"), std::string::npos);

@@ -160,6 +160,7 @@ TEST(SceneBuilder, LabelsAreComplete) {
     EXPECT_LT(m.material, scene.materials.size());
     EXPECT_EQ(m.positions.size(), m.normals.size());
     EXPECT_EQ(m.positions.size(), m.uvs.size());
+    EXPECT_FALSE(m.triangles.empty()) << m.name;
     EXPECT_LT(m.label.wall_index, static_cast<int>(plan.model.walls.size())) << m.name;
     ++classes[m.label.semantic];
   }

@@ -76,6 +76,20 @@ TEST(Gltf, RoundTripPreservesGeometryMaterialsAndLabels) {
   EXPECT_EQ(ToGlb(back), ReadText(dir.File("s.glb")));
 }
 
+TEST(Gltf, SceneOfABimWithoutSpacesRoundTrips) {
+  TempDir dir;
+  const bim::Model plan = bim::LoadJson(bimslam::testing::SourcePath("scenarios/bim/demo-site.json"));
+  SceneOptions options;
+  options.stage = Stage::kCsEarly;
+  const Scene scene = BuildScene(plan, {}, options);
+  ASSERT_TRUE(scene.spaces.empty());
+  SaveGlb(dir.File("s.glb"), scene);
+  const Scene back = LoadGlb(dir.File("s.glb"));
+  EXPECT_TRUE(back.spaces.empty());
+  EXPECT_EQ(back.meshes.size(), scene.meshes.size());
+  EXPECT_EQ(ToGlb(back), ReadText(dir.File("s.glb")));
+}
+
 TEST(Gltf, IsValidGlbContainer) {
   const std::string glb = ToGlb(Sample());
   ASSERT_GT(glb.size(), 20u);
