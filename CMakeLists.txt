@@ -27,11 +27,13 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(CLI11 2.1 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TinyGLTF REQUIRED)
+find_package(yaml-cpp REQUIRED)
 include(cmake/FindIfcPlusPlus.cmake)
 
 add_subdirectory(slam)
 add_subdirectory(bim)
 add_subdirectory(scenes)
+add_subdirectory(sim)
 add_subdirectory(bench)
 
 if(BIMSLAM_BUILD_TESTS)

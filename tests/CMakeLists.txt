@@ -49,3 +49,9 @@ bimslam_add_test(test_scenes
     scenes/test_gltf.cc
     scenes/test_materials.cc
   LIBS bimslam::scenes)
+
+bimslam_add_test(test_sim
+  SOURCES
+    sim/test_depth_model.cc
+    sim/test_profile.cc
+  LIBS bimslam::sim)

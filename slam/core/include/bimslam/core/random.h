@@ -3,6 +3,7 @@
 // output of std::mt19937_64 (which the standard fixes bit for bit) into values portably.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <random>
 
@@ -25,6 +26,13 @@ inline std::uint64_t UniformIndex(Rng& rng, std::uint64_t n) {
     x = rng();
   } while (x >= limit);
   return x % n;
+}
+
+// Standard normal by Box-Muller from two portable uniforms (one value per call).
+inline double StandardNormal(Rng& rng) {
+  const double u1 = 1.0 - UniformUnit(rng);  // (0, 1]: log is finite
+  const double u2 = UniformUnit(rng);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
 }
 
 // +1 or -1 with equal probability.

@@ -1,0 +1,9 @@
+# Where frames come from. So far: the sensor profiles and the per-pixel depth physics; the
+# Embree renderer, trajectories, IMU and dataset readers join here (issue 4).
+bimslam_add_library(bimslam_sim bimslam::sim
+  INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
+  SOURCES
+    src/d435i_profile.cc)
+target_link_libraries(bimslam_sim
+  PUBLIC bimslam::core
+  PRIVATE yaml-cpp)

@@ -1,0 +1,60 @@
+// The physics of active stereo depth, per pixel: what the D435i reports for a surface point at
+// true depth z. Depth comes from disparity d = f*b/z; the matcher's subpixel error is Gaussian
+// in disparity, so the depth error grows as z^2 * sigma / (f*b); depth is quantised to the
+// depth unit; disparities beyond the search range (too close) are invalid; past a few metres
+// the return weakens and pixels drop out; dark or specular surfaces give no depth. The
+// renderer adds the geometric effects (stereo shadow, the left invalid band, flying pixels).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "bimslam/core/random.h"
+#include "bimslam/sim/d435i_profile.h"
+
+namespace bimslam::sim {
+
+// Smallest measurable depth: the disparity search range's limit f*b/d_max.
+inline double MinDepth(const DepthImagerProfile& p) {
+  return p.fx * p.baseline_m / p.disparity_search_px;
+}
+
+// RMS depth error at depth z from the subpixel disparity noise.
+inline double DepthErrorRms(const DepthImagerProfile& p, double z) {
+  return z * z * p.subpixel_sigma_px / (p.fx * p.baseline_m);
+}
+
+// Width in pixels of the band at the left edge of the left imager that the right imager cannot
+// see, for a scene at depth z: the disparity b*f/z.
+inline double LeftInvalidBandPx(const DepthImagerProfile& p, double z) {
+  return p.fx * p.baseline_m / z;
+}
+
+// Probability that a valid-looking return at depth z is dropped (range falloff).
+inline double DropoutProbability(const DepthImagerProfile& p, double z) {
+  if (z >= p.max_range_m) return 1.0;
+  return std::clamp((z - p.dropout_start_m) * p.dropout_per_m, 0.0, 1.0);
+}
+
+// The measured depth (metres, quantised) for a point at true depth z on a surface with the
+// given IR reflectance and specularity; NaN where the sensor reports no depth.
+inline float MeasureDepth(const DepthImagerProfile& p, double z, double ir_reflectance,
+                          double specularity, Rng& rng) {
+  constexpr float kInvalid = std::numeric_limits<float>::quiet_NaN();
+  // Draw every random number in a fixed order whatever the outcome, so that one pixel's
+  // validity never shifts the noise of the next (determinism across small scene changes).
+  const double noise = StandardNormal(rng);
+  const double drop = UniformUnit(rng);
+  if (!(z > 0.0) || ir_reflectance < p.min_ir_reflectance || specularity > p.max_specularity) {
+    return kInvalid;
+  }
+  const double focal_baseline = p.fx * p.baseline_m;
+  const double disparity = focal_baseline / z + p.subpixel_sigma_px * noise;
+  if (disparity > p.disparity_search_px || disparity <= 0.0) return kInvalid;
+  if (drop < DropoutProbability(p, z)) return kInvalid;
+  const double measured = focal_baseline / disparity;
+  return static_cast<float>(std::round(measured / p.depth_unit_m) * p.depth_unit_m);
+}
+
+}  // namespace bimslam::sim
