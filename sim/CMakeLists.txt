@@ -3,7 +3,8 @@
 bimslam_add_library(bimslam_sim bimslam::sim
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
-    src/d435i_profile.cc)
+    src/d435i_profile.cc
+    src/trajectory.cc)
 target_link_libraries(bimslam_sim
-  PUBLIC bimslam::core
+  PUBLIC bimslam::core bimslam::bim bimslam::scenes
   PRIVATE yaml-cpp)

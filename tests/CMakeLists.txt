@@ -54,4 +54,5 @@ bimslam_add_test(test_sim
   SOURCES
     sim/test_depth_model.cc
     sim/test_profile.cc
+    sim/test_trajectory.cc
   LIBS bimslam::sim)
