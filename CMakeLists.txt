@@ -28,6 +28,7 @@ find_package(CLI11 2.1 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(embree 3 REQUIRED)
 include(cmake/FindIfcPlusPlus.cmake)
 
 add_subdirectory(slam)

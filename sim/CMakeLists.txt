@@ -4,7 +4,8 @@ bimslam_add_library(bimslam_sim bimslam::sim
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/d435i_profile.cc
+    src/renderer.cc
     src/trajectory.cc)
 target_link_libraries(bimslam_sim
   PUBLIC bimslam::core bimslam::bim bimslam::scenes
-  PRIVATE yaml-cpp)
+  PRIVATE yaml-cpp embree Threads::Threads)
