@@ -54,5 +54,6 @@ bimslam_add_test(test_sim
   SOURCES
     sim/test_depth_model.cc
     sim/test_profile.cc
+    sim/test_renderer.cc
     sim/test_trajectory.cc
   LIBS bimslam::sim)
