@@ -140,7 +140,20 @@ struct Renderer::Impl {
   CameraModel depth_cam, colour_cam;
   Pose T_depth_colour;
   std::vector<MipTexture> textures;
+  // Per-pixel ray directions (z = 1) of both cameras, and the depth pixels' corner directions.
+  std::vector<Eigen::Vector3d> depth_rays, colour_rays, depth_corners;
   mutable std::atomic<std::uint64_t> rays{0};
+
+  static std::vector<Eigen::Vector3d> RayTable(const CameraModel& cam, double offset, int w, int h) {
+    std::vector<Eigen::Vector3d> table(static_cast<size_t>(w) * h);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) table[v * w + u] = cam.Unproject(Eigen::Vector2d(u + offset, v + offset), 1.0);
+    }
+    return table;
+  }
+  const std::vector<Eigen::Vector3d>& RaysOf(const CameraModel& cam) const {
+    return &cam == &depth_cam ? depth_rays : colour_rays;
+  }
 
   Impl(const scenes::Scene& s, const RenderOptions& o, const EmbreeDevice& device) : scene(s), options(o) {
     const auto problems = o.Validate();
@@ -150,6 +163,9 @@ struct Renderer::Impl {
     depth_cam = ToCamera(d.width, d.height, d.fx, d.fy, d.cx, d.cy);
     colour_cam = ToCamera(c.width, c.height, c.fx, c.fy, c.cx, c.cy);
     T_depth_colour = Pose(Eigen::Quaterniond::Identity(), c.t_depth_colour);
+    depth_rays = RayTable(depth_cam, 0.0, depth_cam.width, depth_cam.height);
+    colour_rays = RayTable(colour_cam, 0.0, colour_cam.width, colour_cam.height);
+    depth_corners = RayTable(depth_cam, -0.5, depth_cam.width + 1, depth_cam.height + 1);
     for (const scenes::Material& m : s.materials) textures.emplace_back(m);
     rtc = rtcNewScene(device.get());
     rtcSetSceneFlags(rtc, RTC_SCENE_FLAG_NONE);
@@ -191,7 +207,7 @@ struct Renderer::Impl {
         valid[k] = (u < cam.width && v < cam.height) ? -1 : 0;
         const Pose& T = pose_of_row[std::min(v, cam.height - 1)];
         // Direction with unit z in the camera: the hit distance is then the depth z.
-        const Eigen::Vector3d d_c = cam.Unproject(Eigen::Vector2d(u, v), 1.0);
+        const Eigen::Vector3d& d_c = RaysOf(cam)[std::min(v, cam.height - 1) * cam.width + std::min(u, cam.width - 1)];
         const Eigen::Vector3d o = T.translation(), d = T.quaternion() * d_c;
         rh.ray.org_x[k] = static_cast<float>(o.x());
         rh.ray.org_y[k] = static_cast<float>(o.y());
@@ -224,26 +240,35 @@ struct Renderer::Impl {
     rays += 64;
   }
 
-  bool Occluded(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
+  // Occlusion of up to 16 segments from[k] -> to (one packet); blocked[k] is set for each.
+  void OccludedPacket(const Eigen::Vector3d* from, const bool* active, int count,
+                      const Eigen::Vector3d& to, bool* blocked) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
-    RTCRay ray;
-    const Eigen::Vector3d d = to - from;
-    ray.org_x = static_cast<float>(from.x());
-    ray.org_y = static_cast<float>(from.y());
-    ray.org_z = static_cast<float>(from.z());
-    ray.dir_x = static_cast<float>(d.x());
-    ray.dir_y = static_cast<float>(d.y());
-    ray.dir_z = static_cast<float>(d.z());
-    ray.tnear = 1e-3f / static_cast<float>(d.norm());  // 1 mm off the surface
-    ray.tfar = 1.0f - 1e-4f;
-    ray.time = 0.0f;
-    ray.mask = 0xFFFFFFFFu;
-    ray.id = 0;
-    ray.flags = 0;
-    rtcOccluded1(rtc, &context, &ray);
-    ++rays;
-    return ray.tfar < 0.0f;  // Embree sets tfar to -inf on occlusion
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    RTCRay16 ray;
+    alignas(64) int valid[16];
+    for (int k = 0; k < 16; ++k) {
+      valid[k] = k < count && active[k] ? -1 : 0;
+      const Eigen::Vector3d o = k < count ? from[k] : to;
+      const Eigen::Vector3d d = to - o;
+      const double length = std::max(d.norm(), 1e-9);
+      ray.org_x[k] = static_cast<float>(o.x());
+      ray.org_y[k] = static_cast<float>(o.y());
+      ray.org_z[k] = static_cast<float>(o.z());
+      ray.dir_x[k] = static_cast<float>(d.x());
+      ray.dir_y[k] = static_cast<float>(d.y());
+      ray.dir_z[k] = static_cast<float>(d.z());
+      ray.tnear[k] = static_cast<float>(1e-3 / length);  // 1 mm off the surface
+      ray.tfar[k] = 1.0f - 1e-4f;
+      ray.time[k] = 0.0f;
+      ray.mask[k] = 0xFFFFFFFFu;
+      ray.id[k] = k;
+      ray.flags[k] = 0;
+    }
+    rtcOccluded16(valid, rtc, &context, &ray);
+    for (int k = 0; k < count; ++k) blocked[k] = active[k] && ray.tfar[k] < 0.0f;
+    rays += count;
   }
 
   void Label(const Hit& h, PixelLabels& labels, int u, int v) const {
@@ -273,6 +298,23 @@ struct Renderer::Impl {
       const int tx = tile % tiles_x, ty = tile / tiles_x;
       Hit hits[kTile * kTile];
       CastTile(depth_cam, rows, tx, ty, hits);
+      // The right imager must see each point: inside its image and not occluded.
+      Eigen::Vector3d points_w[kTile * kTile];
+      bool candidate[kTile * kTile], blocked[kTile * kTile];
+      for (int k = 0; k < kTile * kTile; ++k) {
+        const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+        candidate[k] = false;
+        blocked[k] = true;
+        const Hit& h = hits[k];
+        if (u >= W || v >= H || h.mesh < 0) continue;
+        const Eigen::Vector3d point_c = h.t * depth_rays[v * W + u];
+        const auto uv_right = depth_cam.Project(point_c - Eigen::Vector3d(p.baseline_m, 0.0, 0.0));
+        candidate[k] = uv_right && depth_cam.InImage(*uv_right);
+        points_w[k] = T_w_d * point_c;
+      }
+      for (int k = 0; k < kTile * kTile; k += 16) {
+        OccludedPacket(points_w + k, candidate + k, 16, right_imager, blocked + k);
+      }
       Rng rng(seed ^ (0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(tile + 1)));
       for (int k = 0; k < kTile * kTile; ++k) {
         const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
@@ -284,12 +326,7 @@ struct Renderer::Impl {
         }
         f.depth_gt(u, v) = h.t;
         Label(h, f.labels_depth, u, v);
-        const Eigen::Vector3d point_c = depth_cam.Unproject(Eigen::Vector2d(u, v), h.t);
-        // The right imager must see the point: inside its image and not occluded.
-        const Eigen::Vector3d in_right = point_c - Eigen::Vector3d(p.baseline_m, 0.0, 0.0);
-        const auto uv_right = depth_cam.Project(in_right);
-        const bool seen = uv_right && depth_cam.InImage(*uv_right) &&
-                          !Occluded(T_w_d * point_c, right_imager);
+        const bool seen = candidate[k] && !blocked[k];
         const scenes::Material& m = scene.materials[scene.meshes[h.mesh].material];
         const float z = options.noise
                             ? MeasureDepth(p, h.t, m.ir_reflectance, m.specularity, rng)
@@ -319,37 +356,52 @@ struct Renderer::Impl {
     }
   }
 
-  // rs2::align-style registration of the depth image into the colour camera.
-  Image<float> AlignToColour(const Image<float>& depth) const {
-    Image<float> aligned(colour_cam.width, colour_cam.height, std::numeric_limits<float>::infinity());
+  // rs2::align-style registration of the depth image into the colour camera: every valid depth
+  // pixel's footprint (its four corners at its depth) is projected into the colour image and
+  // filled with a z-buffer. Bands of depth rows run in parallel into private buffers, merged by
+  // the minimum, which is order-independent and so deterministic.
+  Image<float> AlignToColour(const Image<float>& depth, const WorkerPool& pool) const {
+    const float inf = std::numeric_limits<float>::infinity();
+    const int bands = pool.threads();
+    std::vector<Image<float>> partial(bands, Image<float>(colour_cam.width, colour_cam.height, inf));
     const Pose T_c_d = T_depth_colour.Inverse();
-    for (int v = 0; v < depth.height(); ++v) {
-      for (int u = 0; u < depth.width(); ++u) {
-        const float z = depth(u, v);
-        if (std::isnan(z)) continue;
-        double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, zc = 0.0;
-        for (double du : {-0.5, 0.5}) {
-          for (double dv : {-0.5, 0.5}) {
-            const Eigen::Vector3d p_c = T_c_d * depth_cam.Unproject(Eigen::Vector2d(u + du, v + dv), z);
-            const auto uv = colour_cam.Project(p_c);
-            if (!uv) continue;
-            u0 = std::min(u0, uv->x());
-            u1 = std::max(u1, uv->x());
-            v0 = std::min(v0, uv->y());
-            v1 = std::max(v1, uv->y());
+    const int stride = depth.width() + 1;
+    pool.Run(bands, [&](int band) {
+      Image<float>& aligned = partial[band];
+      const int v_begin = band * depth.height() / bands, v_end = (band + 1) * depth.height() / bands;
+      for (int v = v_begin; v < v_end; ++v) {
+        for (int u = 0; u < depth.width(); ++u) {
+          const float z = depth(u, v);
+          if (std::isnan(z)) continue;
+          double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, zc = 0.0;
+          for (int corner = 0; corner < 4; ++corner) {
+            const int cu = u + (corner & 1), cv = v + (corner >> 1);
+            const Eigen::Vector3d p_c = T_c_d * (z * depth_corners[cv * stride + cu]);
+            if (!(p_c.z() > 0.0)) continue;
+            const double x = colour_cam.fx * p_c.x() / p_c.z() + colour_cam.cx;
+            const double y = colour_cam.fy * p_c.y() / p_c.z() + colour_cam.cy;
+            u0 = std::min(u0, x);
+            u1 = std::max(u1, x);
+            v0 = std::min(v0, y);
+            v1 = std::max(v1, y);
             zc = p_c.z();
           }
-        }
-        const int a0 = std::max(0, static_cast<int>(std::ceil(u0 - 0.5))), a1 = std::min(colour_cam.width - 1, static_cast<int>(std::floor(u1 + 0.5)));
-        const int b0 = std::max(0, static_cast<int>(std::ceil(v0 - 0.5))), b1 = std::min(colour_cam.height - 1, static_cast<int>(std::floor(v1 + 0.5)));
-        for (int b = b0; b <= b1; ++b) {
-          for (int a = a0; a <= a1; ++a) aligned(a, b) = std::min(aligned(a, b), static_cast<float>(zc));
+          const int a0 = std::max(0, static_cast<int>(std::ceil(u0 - 0.5)));
+          const int a1 = std::min(colour_cam.width - 1, static_cast<int>(std::floor(u1 + 0.5)));
+          const int b0 = std::max(0, static_cast<int>(std::ceil(v0 - 0.5)));
+          const int b1 = std::min(colour_cam.height - 1, static_cast<int>(std::floor(v1 + 0.5)));
+          for (int b = b0; b <= b1; ++b) {
+            for (int a = a0; a <= a1; ++a) aligned(a, b) = std::min(aligned(a, b), static_cast<float>(zc));
+          }
         }
       }
-    }
+    });
+    Image<float> aligned = std::move(partial[0]);
     for (int v = 0; v < aligned.height(); ++v) {
       for (int u = 0; u < aligned.width(); ++u) {
-        if (std::isinf(aligned(u, v))) aligned(u, v) = kNaN;
+        float z = aligned(u, v);
+        for (int band = 1; band < bands; ++band) z = std::min(z, partial[band](u, v));
+        aligned(u, v) = std::isinf(z) ? kNaN : z;
       }
     }
     return aligned;
@@ -380,7 +432,7 @@ struct Renderer::Impl {
         if (h.mesh < 0) continue;
         f.depth_aligned_gt(u, v) = h.t;
         Label(h, f.labels_colour, u, v);
-        radiance(u, v) = Shade(h, rows[v], colour_cam.Unproject(Eigen::Vector2d(u, v), 1.0));
+        radiance(u, v) = Shade(h, rows[v], colour_rays[v * W + u]);
       }
     });
     // Auto-exposure to a mid-grey mean, vignetting, sensor noise, gamma, 8 bits.
@@ -389,27 +441,31 @@ struct Renderer::Impl {
       for (int u = 0; u < W; ++u) sum += radiance(u, v).mean();
     }
     const double gain = sum > 0.0 ? 0.18 * W * H / sum : 1.0;
-    Rng rng(seed ^ 0xc2b2ae3d27d4eb4full);
     f.colour = Image<Rgb8>(W, H);
-    for (int v = 0; v < H; ++v) {
-      for (int u = 0; u < W; ++u) {
-        const double x = (u - colour_cam.cx) / colour_cam.fx, y = (v - colour_cam.cy) / colour_cam.fy;
-        const double cos2 = 1.0 / (1.0 + x * x + y * y);
-        const double vignette = cos2 * cos2;
-        std::uint8_t out[3];
-        for (int c = 0; c < 3; ++c) {
-          double signal = std::min(1.0, gain * vignette * radiance(u, v)[c]);
-          if (options.noise) {
-            const double shot = std::sqrt(std::max(signal, 0.0) / p.full_well_e);
-            signal += shot * StandardNormal(rng);
+    // sRGB-like encoding through a table: 4096 linear steps are finer than 8-bit output.
+    std::vector<double> encode(4097);
+    for (int i = 0; i <= 4096; ++i) encode[i] = 255.0 * std::pow(i / 4096.0, 1.0 / 2.2);
+    constexpr int kRowsPerTask = 16;
+    pool.Run((H + kRowsPerTask - 1) / kRowsPerTask, [&](int task) {
+      Rng rng(seed ^ (0xc2b2ae3d27d4eb4full * static_cast<std::uint64_t>(task + 1)));
+      NormalPairs normal;
+      for (int v = task * kRowsPerTask; v < std::min(H, (task + 1) * kRowsPerTask); ++v) {
+        for (int u = 0; u < W; ++u) {
+          const double x = (u - colour_cam.cx) / colour_cam.fx, y = (v - colour_cam.cy) / colour_cam.fy;
+          const double cos2 = 1.0 / (1.0 + x * x + y * y);
+          const double vignette = cos2 * cos2;
+          std::uint8_t out[3];
+          for (int c = 0; c < 3; ++c) {
+            double signal = std::min(1.0, gain * vignette * radiance(u, v)[c]);
+            if (options.noise) signal += std::sqrt(std::max(signal, 0.0) / p.full_well_e) * normal.Next(rng);
+            double dn = encode[static_cast<int>(std::lround(4096.0 * std::clamp(signal, 0.0, 1.0)))];
+            if (options.noise) dn += p.read_noise_dn * normal.Next(rng);
+            out[c] = static_cast<std::uint8_t>(std::clamp(std::lround(dn), 0L, 255L));
           }
-          double dn = 255.0 * std::pow(std::clamp(signal, 0.0, 1.0), 1.0 / 2.2);
-          if (options.noise) dn += p.read_noise_dn * StandardNormal(rng);
-          out[c] = static_cast<std::uint8_t>(std::clamp(std::lround(dn), 0L, 255L));
+          f.colour(u, v) = {out[0], out[1], out[2]};
         }
-        f.colour(u, v) = {out[0], out[1], out[2]};
       }
-    }
+    });
   }
 
   Eigen::Vector3f Shade(const Hit& h, const Pose& T_w_c, const Eigen::Vector3d& ray_c) const {
@@ -454,7 +510,7 @@ RenderedFrame Renderer::Render(const std::function<Pose(std::int64_t)>& T_w_dept
   f.t_ns = t_ns;
   f.T_w_depth = T_w_depth_at(t_ns);
   impl_->RenderDepth(f.T_w_depth, noise_seed, f, *pool_);
-  f.depth_aligned = impl_->AlignToColour(f.depth);
+  f.depth_aligned = impl_->AlignToColour(f.depth, *pool_);
   impl_->RenderColour(T_w_depth_at, t_ns, noise_seed, f, *pool_);
   return f;
 }

@@ -14,6 +14,7 @@ bool CameraModel::HasDistortion() const {
 }
 
 Eigen::Vector2d CameraModel::Distort(const Eigen::Vector2d& xy) const {
+  if (!HasDistortion()) return xy;
   const auto& [k1, k2, p1, p2, k3] = distortion;
   const double x = xy.x();
   const double y = xy.y();

@@ -35,6 +35,26 @@ inline double StandardNormal(Rng& rng) {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
 }
 
+// Standard normals two at a time (both Box-Muller outputs), for hot loops.
+class NormalPairs {
+ public:
+  double Next(Rng& rng) {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    const double u1 = 1.0 - UniformUnit(rng), u2 = UniformUnit(rng);
+    const double r = std::sqrt(-2.0 * std::log(u1)), a = 6.283185307179586 * u2;
+    spare_ = r * std::sin(a);
+    has_spare_ = true;
+    return r * std::cos(a);
+  }
+
+ private:
+  double spare_ = 0.0;
+  bool has_spare_ = false;
+};
+
 // +1 or -1 with equal probability.
 inline double RandomSign(Rng& rng) { return (rng() >> 63) ? 1.0 : -1.0; }
 
