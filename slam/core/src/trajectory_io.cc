@@ -71,8 +71,8 @@ std::string FormatNsAsSeconds(std::int64_t t_ns) {
   return buffer;
 }
 
-Trajectory ParseTumTrajectory(std::istream& in, const std::string& source_name) {
-  Trajectory trajectory;
+StampedTrajectory ParseTumTrajectory(std::istream& in, const std::string& source_name) {
+  StampedTrajectory trajectory;
   std::string line;
   int line_number = 0;
   while (std::getline(in, line)) {
@@ -114,12 +114,12 @@ Trajectory ParseTumTrajectory(std::istream& in, const std::string& source_name) 
   return trajectory;
 }
 
-Trajectory ReadTumTrajectory(const std::string& path) {
+StampedTrajectory ReadTumTrajectory(const std::string& path) {
   std::istringstream in(ReadFileBytes(path));
   return ParseTumTrajectory(in, path);
 }
 
-void FormatTumTrajectory(std::ostream& out, const Trajectory& trajectory) {
+void FormatTumTrajectory(std::ostream& out, const StampedTrajectory& trajectory) {
   char buffer[256];
   for (const StampedPose& sample : trajectory) {
     const Eigen::Vector3d& t = sample.T_w_c.translation();
@@ -130,7 +130,7 @@ void FormatTumTrajectory(std::ostream& out, const Trajectory& trajectory) {
   }
 }
 
-void WriteTumTrajectory(const std::string& path, const Trajectory& trajectory) {
+void WriteTumTrajectory(const std::string& path, const StampedTrajectory& trajectory) {
   WriteFileAtomically(path, [&](std::ostream& out) {
     out << "# timestamp tx ty tz qx qy qz qw\n";
     FormatTumTrajectory(out, trajectory);

@@ -34,8 +34,8 @@ TEST(TrajectoryIo, SecondsParseExactlyToNanoseconds) {
   EXPECT_EQ(FormatNsAsSeconds(-1500000000), "-1.500000000");
 }
 
-Trajectory Sample() {
-  Trajectory t;
+StampedTrajectory Sample() {
+  StampedTrajectory t;
   for (int i = 0; i < 20; ++i) {
     Pose::Vector6 xi;
     xi << 0.1 * i, -0.05 * i, 1.0 + 0.01 * i, 0.03 * i, -0.02 * i, 0.1 * i;
@@ -48,11 +48,11 @@ TEST(TrajectoryIo, RoundTripIsExact) {
   TempDir dir;
   const std::string first = dir.File("a.txt"), second = dir.File("b.txt");
   WriteTumTrajectory(first, Sample());
-  const Trajectory read = ReadTumTrajectory(first);
+  const StampedTrajectory read = ReadTumTrajectory(first);
   ASSERT_EQ(read.size(), Sample().size());
   WriteTumTrajectory(second, read);
   EXPECT_EQ(ReadText(first), ReadText(second));
-  const Trajectory again = ReadTumTrajectory(second);
+  const StampedTrajectory again = ReadTumTrajectory(second);
   for (size_t i = 0; i < read.size(); ++i) {
     EXPECT_EQ(again[i].t_ns, Sample()[i].t_ns);
     EXPECT_EQ(again[i].T_w_c.translation(), read[i].T_w_c.translation());
@@ -63,7 +63,7 @@ TEST(TrajectoryIo, RoundTripIsExact) {
 
 TEST(TrajectoryIo, CommentsAndBlankLinesAreAllowed) {
   std::istringstream in("# ground truth\n\n1.0 1 2 3 0 0 0 1  # first\n   \n2.5 0 0 0 0 0 1 0\n");
-  const Trajectory t = ParseTumTrajectory(in, "mem.txt");
+  const StampedTrajectory t = ParseTumTrajectory(in, "mem.txt");
   ASSERT_EQ(t.size(), 2u);
   EXPECT_EQ(t[1].t_ns, 2500000000);
   EXPECT_EQ(t[0].T_w_c.translation(), Eigen::Vector3d(1, 2, 3));
@@ -97,7 +97,7 @@ TEST(TrajectoryIo, MissingFileIsAnError) {
 TEST(TrajectoryIo, ReadsRealTumFiles) {
   const std::string path = testing::SharedData("trajectories/freiburg1_xyz-groundtruth.txt");
   BIMSLAM_REQUIRE_SHARED(path);
-  const Trajectory t = ReadTumTrajectory(path);
+  const StampedTrajectory t = ReadTumTrajectory(path);
   // One pose per non-comment line of the file.
   std::istringstream lines(ReadText(path));
   size_t expected = 0;

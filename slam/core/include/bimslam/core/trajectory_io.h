@@ -18,16 +18,16 @@ struct StampedPose {
   Pose T_w_c;
 };
 
-using Trajectory = std::vector<StampedPose>;
+using StampedTrajectory = std::vector<StampedPose>;
 
 // Throws InputError naming the file and line for a malformed line (wrong field count, a field
 // that is not a number, a quaternion far from unit norm).
-Trajectory ReadTumTrajectory(const std::string& path);
-Trajectory ParseTumTrajectory(std::istream& in, const std::string& source_name);
+StampedTrajectory ReadTumTrajectory(const std::string& path);
+StampedTrajectory ParseTumTrajectory(std::istream& in, const std::string& source_name);
 
 // Writes with 9 decimals (nanosecond timestamps, nanometre translations); atomically.
-void WriteTumTrajectory(const std::string& path, const Trajectory& trajectory);
-void FormatTumTrajectory(std::ostream& out, const Trajectory& trajectory);
+void WriteTumTrajectory(const std::string& path, const StampedTrajectory& trajectory);
+void FormatTumTrajectory(std::ostream& out, const StampedTrajectory& trajectory);
 
 // Decimal seconds text <-> nanoseconds, exact. ParseSecondsToNs returns false on bad text.
 bool ParseSecondsToNs(const std::string& text, std::int64_t* t_ns);

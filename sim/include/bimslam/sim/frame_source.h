@@ -1,0 +1,113 @@
+// Where the SLAM core's frames come from, behind one interface: the simulator (streaming,
+// nothing written), TUM RGB-D folders (also what `sim export` writes) and ICL-NUIM folders.
+// Every source gives colour with depth registered to it, and the colour camera's ground-truth
+// pose where the recording has one.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimslam/core/camera_model.h"
+#include "bimslam/core/pose.h"
+#include "bimslam/core/rgbd_frame.h"
+#include "bimslam/core/trajectory_io.h"
+#include "bimslam/sim/renderer.h"
+#include "bimslam/sim/trajectory.h"
+
+namespace bimslam::sim {
+
+struct SourceFrame {
+  RgbdFrame frame;
+  std::optional<Pose> T_w_c;  // ground truth of the colour camera
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual CameraModel camera() const = 0;
+  // Frames in time order; nullopt at the end.
+  virtual std::optional<SourceFrame> Next() = 0;
+  // How many frames the source has in all.
+  virtual size_t size() const = 0;
+};
+
+// Camera presets of the real recordings and of the simulated D435i colour camera:
+// tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i. Throws InputError for an unknown name.
+CameraModel CameraPreset(const std::string& name);
+std::vector<std::string> CameraPresetNames();
+
+// A TUM RGB-D folder: rgb.txt and depth.txt (timestamp filename), depth PNGs in units of
+// 1/depth_factor m (5000 for TUM), groundtruth.txt in TUM format. Colour and depth are paired by
+// nearest timestamp within max_difference_s, ground truth likewise (TUM and evo use 0.02 s).
+class TumSource : public FrameSource {
+ public:
+  TumSource(const std::string& folder, const CameraModel& camera, double depth_factor = 5000.0,
+            double max_difference_s = 0.02);
+  CameraModel camera() const override { return camera_; }
+  std::optional<SourceFrame> Next() override;
+  size_t size() const override { return pairs_.size(); }
+
+ private:
+  struct Pair {
+    std::int64_t t_ns;
+    std::string rgb, depth;
+    std::optional<Pose> T_w_c;
+  };
+  std::string folder_;
+  CameraModel camera_;
+  double depth_factor_;
+  std::vector<Pair> pairs_;
+  size_t next_ = 0;
+};
+
+// An ICL-NUIM folder: associations.txt (index depth/N.png index rgb/N.png), groundtruth.txt
+// whose "timestamp" is the frame index, 30 Hz. The published poses belong to a camera with y
+// up (fy < 0); with reflect_y they are mirrored (T' = S T S, S = diag(1, -1, 1)) into the
+// y-down convention of the images as stored, which the data themselves favour (see tests).
+class IclSource : public FrameSource {
+ public:
+  explicit IclSource(const std::string& folder, bool reflect_y = true);
+  CameraModel camera() const override { return camera_; }
+  std::optional<SourceFrame> Next() override;
+  size_t size() const override { return entries_.size(); }
+
+ private:
+  struct Entry {
+    int index;
+    std::string rgb, depth;
+    std::optional<Pose> T_w_c;
+  };
+  std::string folder_;
+  CameraModel camera_;
+  std::vector<Entry> entries_;
+  size_t next_ = 0;
+};
+
+// The simulator as a source: renders frames along a trajectory at the depth imager's rate.
+class SimulatorSource : public FrameSource {
+ public:
+  SimulatorSource(const Renderer& renderer, const Trajectory& trajectory, std::uint64_t seed,
+                  size_t max_frames = 0 /* 0: the whole trajectory */);
+  CameraModel camera() const override { return renderer_.colour_camera(); }
+  std::optional<SourceFrame> Next() override;
+  size_t size() const override { return count_; }
+  // The full rendering of the last frame (raw depth, exact depth, both label images).
+  const RenderedFrame& last() const { return last_; }
+
+ private:
+  const Renderer& renderer_;
+  const Trajectory& trajectory_;
+  std::uint64_t seed_;
+  size_t count_;
+  size_t next_ = 0;
+  RenderedFrame last_;
+};
+
+// Reads a depth PNG (16-bit) into metres (0 = invalid -> NaN) and an 8-bit colour image;
+// throw InputError naming the file when it is missing, unreadable or not the camera's size.
+Image<float> ReadDepthPng(const std::string& path, double depth_factor, const CameraModel& camera);
+Image<Rgb8> ReadColourPng(const std::string& path, const CameraModel& camera);
+
+}  // namespace bimslam::sim
