@@ -3,9 +3,10 @@
 add_executable(bimslam
   cli/bim_commands.cc
   cli/main.cc
-  cli/scene_commands.cc)
-target_link_libraries(bimslam PRIVATE bimslam::scenes bimslam::bim bimslam::core CLI11::CLI11
-  nlohmann_json::nlohmann_json)
+  cli/scene_commands.cc
+  cli/sim_commands.cc)
+target_link_libraries(bimslam PRIVATE bimslam::sim bimslam::scenes bimslam::bim bimslam::core
+  CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(bimslam PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 bimslam_set_warnings(bimslam)
 

@@ -4,9 +4,11 @@ bimslam_add_library(bimslam_sim bimslam::sim
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/d435i_profile.cc
+    src/dataset_writer.cc
     src/frame_source.cc
     src/renderer.cc
+    src/sim_scenario.cc
     src/trajectory.cc)
 target_link_libraries(bimslam_sim
   PUBLIC bimslam::core bimslam::bim bimslam::scenes
-  PRIVATE yaml-cpp embree Threads::Threads opencv_core opencv_imgcodecs)
+  PRIVATE yaml-cpp embree Threads::Threads opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)

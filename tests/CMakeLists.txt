@@ -53,8 +53,9 @@ bimslam_add_test(test_scenes
 bimslam_add_test(test_sim
   SOURCES
     sim/test_depth_model.cc
+    sim/test_export.cc
     sim/test_frame_source.cc
     sim/test_profile.cc
     sim/test_renderer.cc
     sim/test_trajectory.cc
-  LIBS bimslam::sim)
+  LIBS bimslam::sim opencv_core opencv_imgcodecs)

@@ -6,6 +6,7 @@
 
 #include "bim_commands.h"
 #include "scene_commands.h"
+#include "sim_commands.h"
 #include "bimslam/core/input_error.h"
 
 int main(int argc, char** argv) {
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   bimslam::cli::AddBimCommands(app);
   bimslam::cli::AddSceneCommands(app);
+  bimslam::cli::AddSimCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -48,7 +48,7 @@ std::vector<std::string> WalkOptions::Validate() const {
 }
 
 Trajectory Trajectory::Walk(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
-                            std::int64_t start_ns) {
+                            std::int64_t start_ns, double max_duration_s) {
   const auto problems = options.Validate();
   if (!problems.empty()) throw InputError("walk", problems.front());
   std::vector<Eigen::Vector3d> points;
@@ -77,23 +77,26 @@ Trajectory Trajectory::Walk(const std::vector<Eigen::Vector3d>& floor_points, co
     t.phases_.push_back({now, duration, points[i], points[i + 1], yaw, yaw, true});
     now += duration;
   }
+  t.end_s_ = max_duration_s > 0.0 ? std::min(now, max_duration_s) : now;
   return t;
 }
 
 std::int64_t Trajectory::end_ns() const {
-  const Phase& last = phases_.back();
-  return start_ns_ + static_cast<std::int64_t>(std::floor((last.t0 + last.duration) * 1e9));
+  return start_ns_ + static_cast<std::int64_t>(std::floor(end_s_ * 1e9));
 }
 
 double Trajectory::PathLength() const {
   double length = 0.0;
-  for (const Phase& p : phases_) length += (p.to - p.from).norm();
+  for (const Phase& p : phases_) {
+    if (p.t0 >= end_s_) break;
+    const double fraction = p.t0 + p.duration <= end_s_ ? 1.0 : QuinticEase((end_s_ - p.t0) / p.duration).h;
+    length += fraction * (p.to - p.from).norm();
+  }
   return length;
 }
 
 MotionState Trajectory::StateAt(std::int64_t t_ns) const {
-  const double t = std::clamp(static_cast<double>(t_ns - start_ns_) * 1e-9, 0.0,
-                              phases_.back().t0 + phases_.back().duration);
+  const double t = std::clamp(static_cast<double>(t_ns - start_ns_) * 1e-9, 0.0, end_s_);
   const auto it = std::upper_bound(phases_.begin(), phases_.end(), t,
                                    [](double value, const Phase& p) { return value < p.t0; });
   const Phase& ph = *std::prev(it == phases_.begin() ? std::next(it) : it);

@@ -196,3 +196,32 @@ TEST(CliScene, BadRequestsGiveOneClearError) {
 
 }  // namespace
 }  // namespace bimslam
+
+namespace bimslam {
+namespace {
+
+TEST(CliSim, RenderAndExport) {
+  TempDir dir;
+  WriteText(dir.File("s.yaml"), "preset: cs1\nsensor: d435i-640\nduration_s: 3\n");
+  const auto render = RunCommand(kCli + " sim render " + dir.File("s.yaml") + " --at 1.5 --out " + dir.File("sheet.png"));
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  EXPECT_EQ(ReadText(dir.File("sheet.png")).substr(1, 3), "PNG");
+  const auto exp = RunCommand(kCli + " sim export " + dir.File("s.yaml") + " --out " + dir.File("ds") + " --frames 2");
+  ASSERT_EQ(exp.exit_code, 0) << exp.err;
+  EXPECT_NE(exp.out.find("2 frames"), std::string::npos) << exp.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.File("ds/associations.txt")));
+  // Bad input: one line, exit 2.
+  WriteText(dir.File("bad.yaml"), "preset: cs1\nsensr: d435i\n");
+  const auto bad = RunCommand(kCli + " sim render " + dir.File("bad.yaml") + " --at 1 --out " + dir.File("x.png"));
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("bad.yaml:2: key 'sensr'"), std::string::npos) << bad.err;
+  const auto late = RunCommand(kCli + " sim render " + dir.File("s.yaml") + " --at 99 --out " + dir.File("x.png"));
+  EXPECT_EQ(late.exit_code, 2);
+  EXPECT_FALSE(std::filesystem::exists(dir.File("x.png")));
+  const auto again = RunCommand(kCli + " sim export " + dir.File("s.yaml") + " --out " + dir.File("ds"));
+  EXPECT_EQ(again.exit_code, 2);
+  EXPECT_NE(again.err.find("not empty"), std::string::npos) << again.err;
+}
+
+}  // namespace
+}  // namespace bimslam

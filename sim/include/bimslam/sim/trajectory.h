@@ -46,8 +46,9 @@ class Trajectory {
  public:
   // A walk through the points (at least two; eye height is added to their z). Throws
   // InputError for fewer than two points or invalid options.
+  // max_duration_s > 0 ends the walk early (wherever it is then).
   static Trajectory Walk(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
-                         std::int64_t start_ns = 0);
+                         std::int64_t start_ns = 0, double max_duration_s = 0.0);
 
   std::int64_t start_ns() const { return start_ns_; }
   std::int64_t end_ns() const;
@@ -64,6 +65,7 @@ class Trajectory {
     bool move;
   };
   std::vector<Phase> phases_;
+  double end_s_ = 0.0;
   WalkOptions options_;
   std::int64_t start_ns_ = 0;
 };

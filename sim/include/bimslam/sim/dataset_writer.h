@@ -1,0 +1,39 @@
+// Writes a simulated sequence as an ordinary RGB-D dataset that any SLAM system can read:
+//
+//   rgb/T.png, depth/T.png   colour and depth registered to it (16-bit, 5000 per metre, as TUM)
+//   rgb.txt, depth.txt, associations.txt, groundtruth.txt (colour camera in the BIM frame)
+//   depth_gt/T.tiff          exact depth along the colour camera's rays (32-bit float, metres)
+//   depth_raw/T.png          the depth imager's own view (16-bit, millimetres)
+//   labels/T.png             instance ids of the colour pixels (16-bit), legend in labels.json
+//   imu.txt                  timestamp gx gy gz ax ay az (depth camera frame)
+//   calibration.yaml         intrinsics, depth factor, baseline, extrinsics
+//   orbslam3_rgbd.yaml       the same as an ORB-SLAM3 RGB-D settings file
+//   bim.json, as_built.json, scene.glb   the as-planned prior, how it was built, the scene
+//
+// T is the timestamp in seconds with 6 decimals. The folder is written beside its final name and
+// renamed when complete; an existing non-empty folder is never touched.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "bimslam/sim/renderer.h"
+#include "bimslam/sim/sim_scenario.h"
+
+namespace bimslam::sim {
+
+struct ExportSummary {
+  size_t frames = 0;
+  size_t imu_samples = 0;
+  double seconds = 0.0;  // wall time
+};
+
+// Throws InputError naming the folder when it exists and is not empty or cannot be written.
+ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, const EmbreeDevice& device,
+                            const WorkerPool& pool, const std::string& folder, size_t max_frames);
+
+// Depth factor of the exported depth PNGs (TUM's convention).
+inline constexpr double kExportDepthFactor = 5000.0;
+
+}  // namespace bimslam::sim

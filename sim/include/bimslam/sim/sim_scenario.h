@@ -1,0 +1,45 @@
+// The small scenario the simulator needs until the benchmark's full scenario schema exists:
+// which building, stage and seed, which sensor, and how to walk.
+//
+//   preset: cs1            # or  bim: path/to/model.ifc  (with optional storey: NAME)
+//   stage: cs-early        # optional: the preset's own stage
+//   seed: 1
+//   sensor: d435i-640      # a profile name, or a mapping {base: NAME, depth: {...}, ...}
+//   walk: {peak_speed: 0.4, look_amplitude: 0.3}   # optional WalkOptions fields
+//   duration_s: 20         # optional: stop the walk after this long
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "bimslam/scenes/scene.h"
+#include "bimslam/sim/d435i_profile.h"
+#include "bimslam/sim/trajectory.h"
+
+namespace bimslam::sim {
+
+struct SimScenario {
+  std::string source;  // the YAML file
+  std::string preset;
+  std::string bim;
+  std::string storey;
+  std::optional<scenes::Stage> stage;
+  std::uint64_t seed = 1;
+  SensorProfile sensor = NamedProfile("d435i-640");
+  WalkOptions walk;
+  double duration_s = 0.0;  // 0: the whole walk
+};
+
+// Strict: unknown keys and wrong types are errors naming the file, line and key.
+SimScenario ParseSimScenario(const std::string& text, const std::string& source_name);
+SimScenario LoadSimScenario(const std::string& path);
+
+// The scene and walk of a scenario (the walk truncated to duration_s).
+struct SimSetup {
+  scenes::Scene scene;
+  Trajectory trajectory;
+};
+SimSetup BuildSimSetup(const SimScenario& scenario);
+
+}  // namespace bimslam::sim

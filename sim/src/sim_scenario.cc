@@ -1,0 +1,145 @@
+#include "bimslam/sim/sim_scenario.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+
+#include "bimslam/bim/io.h"
+#include "bimslam/core/atomic_file.h"
+#include "bimslam/core/input_error.h"
+#include "bimslam/scenes/builder.h"
+#include "bimslam/scenes/floor_plan.h"
+
+namespace bimslam::sim {
+namespace {
+
+int LineOf(const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
+
+template <typename T>
+T As(const YAML::Node& node, const std::string& source, const std::string& key, const char* what) {
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(source, std::string("must be ") + what, LineOf(node), key);
+  }
+}
+
+}  // namespace
+
+SimScenario ParseSimScenario(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, "invalid YAML: " + e.msg, e.mark.line + 1);
+  }
+  if (!root.IsMap()) throw InputError(source, "a scenario must be a YAML mapping");
+  SimScenario s;
+  s.source = source;
+  for (const auto& entry : root) {
+    const std::string key = entry.first.as<std::string>();
+    const YAML::Node& value = entry.second;
+    if (key == "preset") {
+      s.preset = As<std::string>(value, source, key, "a preset name");
+    } else if (key == "bim") {
+      s.bim = As<std::string>(value, source, key, "a file path");
+    } else if (key == "storey") {
+      s.storey = As<std::string>(value, source, key, "a storey id or name");
+    } else if (key == "stage") {
+      scenes::Stage stage;
+      if (!scenes::ParseStage(As<std::string>(value, source, key, "a stage"), &stage)) {
+        throw InputError(source, "unknown stage (finished, cs-early, cs-mid, cs-furn)", LineOf(value), key);
+      }
+      s.stage = stage;
+    } else if (key == "seed") {
+      s.seed = As<std::uint64_t>(value, source, key, "a non-negative integer");
+    } else if (key == "duration_s") {
+      s.duration_s = As<double>(value, source, key, "a number");
+      if (!(s.duration_s >= 0.0)) throw InputError(source, "must be >= 0", LineOf(value), key);
+    } else if (key == "sensor") {
+      if (value.IsScalar()) {
+        try {
+          s.sensor = NamedProfile(value.as<std::string>());
+        } catch (const InputError& e) {
+          throw InputError(source, e.problem(), LineOf(value), key);
+        }
+      } else {
+        YAML::Emitter out;
+        out << value;
+        try {
+          s.sensor = ParseProfileYaml(out.c_str(), source);
+        } catch (const InputError& e) {
+          // Lines inside the re-emitted mapping do not match the file; name the section.
+          throw InputError(source, e.problem(), LineOf(value), "sensor." + e.key());
+        }
+      }
+    } else if (key == "walk") {
+      if (!value.IsMap()) throw InputError(source, "must be a mapping", LineOf(value), key);
+      for (const auto& item : value) {
+        const std::string name = item.first.as<std::string>();
+        const std::string path = "walk." + name;
+        double* field = name == "peak_speed" ? &s.walk.peak_speed
+                        : name == "peak_turn_rate" ? &s.walk.peak_turn_rate
+                        : name == "eye_height" ? &s.walk.eye_height
+                        : name == "gaze_pitch" ? &s.walk.gaze_pitch
+                        : name == "bob_amplitude" ? &s.walk.bob_amplitude
+                        : name == "step_frequency" ? &s.walk.step_frequency
+                        : name == "sway_amplitude" ? &s.walk.sway_amplitude
+                        : name == "look_amplitude" ? &s.walk.look_amplitude
+                        : name == "look_period_s" ? &s.walk.look_period_s
+                                                  : nullptr;
+        if (!field) throw InputError(source, "unknown key", LineOf(item.first), path);
+        *field = As<double>(item.second, source, path, "a number");
+      }
+      const auto problems = s.walk.Validate();
+      if (!problems.empty()) throw InputError(source, problems.front(), LineOf(value), key);
+    } else {
+      throw InputError(source, "unknown key (preset, bim, storey, stage, seed, sensor, walk, duration_s)",
+                       LineOf(entry.first), key);
+    }
+  }
+  if (s.preset.empty() == s.bim.empty()) {
+    throw InputError(source, "give exactly one of 'preset' and 'bim'", 0, "preset/bim");
+  }
+  return s;
+}
+
+SimScenario LoadSimScenario(const std::string& path) { return ParseSimScenario(ReadFileBytes(path), path); }
+
+SimSetup BuildSimSetup(const SimScenario& scenario) {
+  scenes::SceneOptions options;
+  options.seed = scenario.seed;
+  bim::Model plan;
+  std::vector<scenes::Space> spaces;
+  if (!scenario.preset.empty()) {
+    const scenes::Preset& preset = scenes::FindPreset(scenario.preset);
+    scenes::FloorPlanOptions plan_options = preset.plan;
+    plan_options.seed = preset.plan.seed * 1000003ull + scenario.seed;
+    scenes::FloorPlan floor_plan = scenes::GenerateFloorPlan(plan_options);
+    plan = std::move(floor_plan.model);
+    plan.source = "preset:" + preset.name;
+    spaces = std::move(floor_plan.spaces);
+    options.stage = preset.stage;
+  } else {
+    const bim::Model model = bim::LoadModel(scenario.bim);
+    const auto storey = scenario.storey.empty() ? std::optional<std::string>(std::string())
+                                                : model.ResolveStorey(scenario.storey);
+    if (!storey) throw InputError(scenario.source, "no storey '" + scenario.storey + "'", 0, "storey");
+    plan = model.OnlyStorey(*storey);
+  }
+  if (scenario.stage) options.stage = *scenario.stage;
+  scenes::Scene scene = scenes::BuildScene(plan, spaces, options);
+  std::vector<Eigen::Vector3d> points;
+  if (!scene.spaces.empty()) {
+    points = WalkThroughSpaces(scene);
+  } else {
+    // A BIM without spaces: walk the diagonal of the footprint at mid-height of the walls.
+    const Eigen::AlignedBox3d box = scene.plan.BoundingBox();
+    const Eigen::Vector3d lo = box.min() + Eigen::Vector3d(1, 1, 0), hi = box.max() - Eigen::Vector3d(1, 1, 0);
+    points = {Eigen::Vector3d(lo.x(), lo.y(), box.min().z()), Eigen::Vector3d(hi.x(), hi.y(), box.min().z())};
+  }
+  Trajectory walk = Trajectory::Walk(points, scenario.walk, 0, scenario.duration_s);
+  return SimSetup{std::move(scene), std::move(walk)};
+}
+
+}  // namespace bimslam::sim

@@ -1,0 +1,111 @@
+#include "bimslam/sim/dataset_writer.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "bimslam/bim/io.h"
+#include "bimslam/core/input_error.h"
+#include "bimslam/scenes/gltf_io.h"
+#include "bimslam/sim/frame_source.h"
+#include "support/test_support.h"
+
+namespace bimslam::sim {
+namespace {
+
+using bimslam::testing::ReadText;
+using bimslam::testing::TempDir;
+using bimslam::testing::WriteText;
+
+SimScenario Short() {
+  return ParseSimScenario("preset: cs2-mid\nseed: 3\nsensor: d435i-640\nduration_s: 4\n", "short.yaml");
+}
+
+TEST(Export, ReadsBackAsTheFramesThatWereRendered) {
+  TempDir dir;
+  const SimScenario scenario = Short();
+  const SimSetup setup = BuildSimSetup(scenario);
+  const EmbreeDevice device;
+  const WorkerPool pool(2);
+  const std::string out = dir.File("ds");
+  const ExportSummary summary = ExportDataset(setup, scenario, device, pool, out, 4);
+  EXPECT_EQ(summary.frames, 4u);
+  EXPECT_GT(summary.imu_samples, 15u);  // 0.1 s at 200 Hz
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
+
+  // Render the same frames directly and compare with what the TUM reader gives back.
+  RenderOptions options;
+  options.profile = scenario.sensor;
+  const Renderer renderer(setup.scene, options, device, pool);
+  SimulatorSource direct(renderer, setup.trajectory, scenario.seed, 4);
+  CameraModel camera = CameraPreset("d435i");
+  TumSource read(out, camera, kExportDepthFactor);
+  ASSERT_EQ(read.size(), 4u);
+  while (auto expected = direct.Next()) {
+    const auto got = read.Next();
+    ASSERT_TRUE(got);
+    EXPECT_LE(std::llabs(got->frame.t_ns - expected->frame.t_ns), 500);  // 6 decimals in the file
+    EXPECT_EQ(0, std::memcmp(got->frame.colour.data(), expected->frame.colour.data(), 3 * 640 * 480));
+    for (int v = 0; v < 480; v += 3) {
+      for (int u = 0; u < 640; u += 3) {
+        const float a = got->frame.depth(u, v), b = expected->frame.depth(u, v);
+        ASSERT_EQ(std::isnan(a), std::isnan(b)) << u << "," << v;
+        if (!std::isnan(a)) {
+          EXPECT_NEAR(a, b, 0.5 / kExportDepthFactor + 1e-6);  // PNG quantisation
+        }
+      }
+    }
+    ASSERT_TRUE(got->T_w_c);
+    EXPECT_TRUE(got->T_w_c->IsApprox(*expected->T_w_c, 1e-8, 1e-8));
+  }
+  // The exact depth, labels, prior and scene are there and readable.
+  const cv::Mat gt = cv::imread(out + "/depth_gt/0.000000.tiff", cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(gt.empty());
+  EXPECT_EQ(gt.type(), CV_32FC1);
+  EXPECT_EQ(cv::imread(out + "/labels/0.000000.png", cv::IMREAD_UNCHANGED).type(), CV_16UC1);
+  EXPECT_EQ(cv::imread(out + "/depth_raw/0.000000.png", cv::IMREAD_UNCHANGED).cols, 640);
+  EXPECT_EQ(bim::LoadJson(out + "/bim.json").walls.size(), setup.scene.plan.walls.size());
+  EXPECT_EQ(scenes::LoadGlb(out + "/scene.glb").meshes.size(), setup.scene.meshes.size());
+  EXPECT_NE(ReadText(out + "/orbslam3_rgbd.yaml").find("RGBD.DepthMapFactor: 5000.0"), std::string::npos);
+  EXPECT_NE(ReadText(out + "/labels.json").find("\"bim_wall\""), std::string::npos);
+}
+
+TEST(Export, NeverTouchesAFolderInUse) {
+  TempDir dir;
+  const SimScenario scenario = Short();
+  const SimSetup setup = BuildSimSetup(scenario);
+  const EmbreeDevice device;
+  const WorkerPool pool(1);
+  std::filesystem::create_directories(dir.File("busy"));
+  WriteText(dir.File("busy/notes.txt"), "mine");
+  EXPECT_THROW(ExportDataset(setup, scenario, device, pool, dir.File("busy"), 1), InputError);
+  EXPECT_EQ(ReadText(dir.File("busy/notes.txt")), "mine");
+}
+
+void ExpectScenarioError(const std::string& text, int line, const std::string& key, const std::string& words) {
+  try {
+    ParseSimScenario(text, "s.yaml");
+    FAIL() << text;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), line) << e.what();
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+  }
+}
+
+TEST(SimScenario, StrictParsing) {
+  ExpectScenarioError("preset: cs1\ncolour: red\n", 2, "colour", "unknown key");
+  ExpectScenarioError("preset: cs1\nstage: painted\n", 2, "stage", "unknown stage");
+  ExpectScenarioError("preset: cs1\nseed: -4\n", 2, "seed", "non-negative integer");
+  ExpectScenarioError("preset: cs1\nwalk: {speed: 1}\n", 2, "walk.speed", "unknown key");
+  ExpectScenarioError("preset: cs1\nsensor: zed\n", 2, "sensor", "unknown sensor profile");
+  ExpectScenarioError("stage: cs-mid\n", 0, "preset/bim", "exactly one");
+  const SimScenario s = ParseSimScenario(
+      "preset: office1\nsensor: {base: d435i-848, depth: {subpixel_sigma_px: 0.1}}\nwalk: {peak_speed: 0.3}\n", "s.yaml");
+  EXPECT_EQ(s.sensor.depth.width, 848);
+  EXPECT_EQ(s.sensor.depth.subpixel_sigma_px, 0.1);
+  EXPECT_EQ(s.walk.peak_speed, 0.3);
+}
+
+}  // namespace
+}  // namespace bimslam::sim
