@@ -12,8 +12,11 @@ bimslam_set_warnings(bimslam)
 
 if(BIMSLAM_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
-  add_executable(bimslam_micro_benchmarks micro/bim_load_benchmark.cc micro/scene_benchmark.cc)
-  target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::scenes bimslam::bim
+  add_executable(bimslam_micro_benchmarks
+    micro/bim_load_benchmark.cc
+    micro/render_benchmark.cc
+    micro/scene_benchmark.cc)
+  target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::sim bimslam::scenes bimslam::bim
     benchmark::benchmark)
   bimslam_set_warnings(bimslam_micro_benchmarks)
 endif()

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <atomic>
+#include <condition_variable>
+#include <mutex>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -104,18 +106,67 @@ EmbreeDevice::EmbreeDevice() : device_(rtcNewDevice("threads=1,set_affinity=0"))
 }
 EmbreeDevice::~EmbreeDevice() { rtcReleaseDevice(device_); }
 
-WorkerPool::WorkerPool(int threads) : threads_(std::max(1, threads)) {}
+struct WorkerPool::State {
+  std::mutex mutex;
+  std::condition_variable wake, done;
+  std::vector<std::thread> threads;
+  const std::function<void(int)>* task = nullptr;
+  int tasks = 0;
+  std::atomic<int> next{0};
+  int busy = 0;
+  std::uint64_t generation = 0;
+  bool stop = false;
+
+  void Work() {
+    for (int i = next++; i < tasks; i = next++) (*task)(i);
+  }
+};
+
+WorkerPool::WorkerPool(int threads) : threads_(std::max(1, threads)), state_(std::make_unique<State>()) {
+  State& s = *state_;
+  for (int k = 1; k < threads_; ++k) {
+    s.threads.emplace_back([&s] {
+      SetFtzDaz();
+      std::uint64_t seen = 0;
+      for (;;) {
+        {
+          std::unique_lock<std::mutex> lock(s.mutex);
+          s.wake.wait(lock, [&] { return s.stop || s.generation != seen; });
+          if (s.stop) return;
+          seen = s.generation;
+        }
+        s.Work();
+        std::lock_guard<std::mutex> lock(s.mutex);
+        if (--s.busy == 0) s.done.notify_one();
+      }
+    });
+  }
+}
+
+WorkerPool::~WorkerPool() {
+  {
+    std::lock_guard<std::mutex> lock(state_->mutex);
+    state_->stop = true;
+  }
+  state_->wake.notify_all();
+  for (std::thread& t : state_->threads) t.join();
+}
 
 void WorkerPool::Run(int tasks, const std::function<void(int)>& task) const {
-  std::atomic<int> next{0};
-  const auto worker = [&] {
-    SetFtzDaz();
-    for (int i = next++; i < tasks; i = next++) task(i);
-  };
-  std::vector<std::thread> threads;
-  for (int k = 1; k < threads_; ++k) threads.emplace_back(worker);
-  worker();
-  for (std::thread& t : threads) t.join();
+  State& s = *state_;
+  {
+    std::lock_guard<std::mutex> lock(s.mutex);
+    s.task = &task;
+    s.tasks = tasks;
+    s.next = 0;
+    s.busy = threads_ - 1;
+    ++s.generation;
+  }
+  s.wake.notify_all();
+  SetFtzDaz();
+  s.Work();
+  std::unique_lock<std::mutex> lock(s.mutex);
+  s.done.wait(lock, [&] { return s.busy == 0; });
 }
 
 std::vector<std::string> RenderOptions::Validate() const {
@@ -294,8 +345,10 @@ struct Renderer::Impl {
     const std::vector<Pose> rows(H, T_w_d);
     const Eigen::Vector3d right_imager = T_w_d * Eigen::Vector3d(p.baseline_m, 0.0, 0.0);
     const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile;
-    pool.Run(tiles_x * tiles_y, [&](int tile) {
-      const int tx = tile % tiles_x, ty = tile / tiles_x;
+    // One task per row of tiles, with one noise stream each: reproducible whatever the threads.
+    pool.Run(tiles_y, [&](int ty) {
+     Rng rng(seed ^ (0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(ty + 1)));
+     for (int tx = 0; tx < tiles_x; ++tx) {
       Hit hits[kTile * kTile];
       CastTile(depth_cam, rows, tx, ty, hits);
       // The right imager must see each point: inside its image and not occluded.
@@ -315,7 +368,6 @@ struct Renderer::Impl {
       for (int k = 0; k < kTile * kTile; k += 16) {
         OccludedPacket(points_w + k, candidate + k, 16, right_imager, blocked + k);
       }
-      Rng rng(seed ^ (0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(tile + 1)));
       for (int k = 0; k < kTile * kTile; ++k) {
         const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
         if (u >= W || v >= H) continue;
@@ -333,6 +385,7 @@ struct Renderer::Impl {
                             : static_cast<float>(std::round(h.t / p.depth_unit_m) * p.depth_unit_m);
         if (seen) f.depth(u, v) = z;
       }
+     }
     });
     if (options.flying_pixels && options.noise) AddFlyingPixels(f.depth, seed);
   }
@@ -502,6 +555,36 @@ CameraModel Renderer::depth_camera() const { return impl_->depth_cam; }
 CameraModel Renderer::colour_camera() const { return impl_->colour_cam; }
 const RenderOptions& Renderer::options() const { return impl_->options; }
 std::uint64_t Renderer::last_ray_count() const { return impl_->rays.load(); }
+
+std::uint64_t Renderer::TraceOnly(const Pose& T_w_d) const {
+  impl_->rays = 0;
+  const Impl& im = *impl_;
+  const CameraModel& dc = im.depth_cam;
+  const std::vector<Pose> depth_rows(dc.height, T_w_d);
+  const Eigen::Vector3d right = T_w_d * Eigen::Vector3d(im.options.profile.depth.baseline_m, 0, 0);
+  const int dtx = (dc.width + kTile - 1) / kTile, dty = (dc.height + kTile - 1) / kTile;
+  pool_->Run(dtx * dty, [&](int tile) {
+    Hit hits[kTile * kTile];
+    im.CastTile(dc, depth_rows, tile % dtx, tile / dtx, hits);
+    Eigen::Vector3d points[kTile * kTile];
+    bool active[kTile * kTile], blocked[kTile * kTile];
+    for (int k = 0; k < kTile * kTile; ++k) {
+      active[k] = hits[k].mesh >= 0;
+      const int u = std::min((tile % dtx) * kTile + k % kTile, dc.width - 1);
+      const int v = std::min((tile / dtx) * kTile + k / kTile, dc.height - 1);
+      points[k] = T_w_d * (hits[k].t * im.depth_rays[v * dc.width + u]);
+    }
+    for (int k = 0; k < kTile * kTile; k += 16) im.OccludedPacket(points + k, active + k, 16, right, blocked + k);
+  });
+  const CameraModel& cc = im.colour_cam;
+  const std::vector<Pose> colour_rows(cc.height, T_w_d * im.T_depth_colour);
+  const int ctx = (cc.width + kTile - 1) / kTile, cty = (cc.height + kTile - 1) / kTile;
+  pool_->Run(ctx * cty, [&](int tile) {
+    Hit hits[kTile * kTile];
+    im.CastTile(cc, colour_rows, tile % ctx, tile / ctx, hits);
+  });
+  return impl_->rays.load();
+}
 
 RenderedFrame Renderer::Render(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
                                std::uint64_t noise_seed) const {

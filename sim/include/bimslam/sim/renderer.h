@@ -40,15 +40,21 @@ class EmbreeDevice {
   RTCDeviceTy* device_;
 };
 
-// Runs tasks 0..n-1 on a fixed number of threads (the caller's cores budget).
+// Runs tasks 0..n-1 on a fixed set of threads (the caller's budget of cores), kept alive
+// between runs. Run blocks until every task is done; the calling thread works too.
 class WorkerPool {
  public:
   explicit WorkerPool(int threads);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
   int threads() const { return threads_; }
   void Run(int tasks, const std::function<void(int)>& task) const;
 
  private:
+  struct State;
   int threads_;
+  std::unique_ptr<State> state_;
 };
 
 struct RenderOptions {
@@ -95,6 +101,11 @@ class Renderer {
 
   // Rays cast for the last frame (for throughput reports).
   std::uint64_t last_ray_count() const;
+
+  // Casts exactly the rays Render would (both cameras' primary rays and the right imager's
+  // visibility rays) and nothing else: Embree's own ceiling for a frame, for benchmarks.
+  // Returns the number of rays.
+  std::uint64_t TraceOnly(const Pose& T_w_depth) const;
 
  private:
   struct Impl;

@@ -1,0 +1,71 @@
+// Frames per second of the simulated D435i (640x480 depth + colour + labels) on office1 at the
+// cs-mid stage, with the pool's threads; and, on the same rays, Embree alone, so that the ratio
+// shows how close the renderer is to Embree's own ceiling.
+#include <benchmark/benchmark.h>
+
+#include "bimslam/scenes/builder.h"
+#include "bimslam/scenes/floor_plan.h"
+#include "bimslam/sim/renderer.h"
+#include "bimslam/sim/trajectory.h"
+
+namespace {
+
+using namespace bimslam;
+
+struct Setup {
+  scenes::Scene scene;
+  sim::Trajectory walk;
+  Setup()
+      : scene([] {
+          const auto plan = scenes::GenerateFloorPlan(scenes::FindPreset("office1").plan);
+          scenes::SceneOptions options;
+          options.stage = scenes::Stage::kCsMid;
+          return scenes::BuildScene(plan.model, plan.spaces, options);
+        }()),
+        walk(sim::Trajectory::Walk(sim::WalkThroughSpaces(scene), sim::WalkOptions{})) {}
+};
+
+const Setup& Shared() {
+  static const Setup setup;
+  return setup;
+}
+
+void BM_RenderFrame(benchmark::State& state) {
+  const Setup& s = Shared();
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(static_cast<int>(state.range(0)));
+  sim::RenderOptions options;
+  options.profile = sim::NamedProfile("d435i-640");
+  const sim::Renderer renderer(s.scene, options, device, pool);
+  const std::int64_t span = s.walk.end_ns() - s.walk.start_ns();
+  std::int64_t frame = 0, rays = 0;
+  for (auto _ : state) {
+    const std::int64_t t = s.walk.start_ns() + (frame * 33333333) % span;
+    benchmark::DoNotOptimize(renderer.Render([&](std::int64_t at) { return s.walk.PoseAt(at); }, t, frame));
+    rays += renderer.last_ray_count();
+    ++frame;
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frame), benchmark::Counter::kIsRate);
+  state.counters["Mrays/s"] = benchmark::Counter(rays * 1e-6, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_RenderFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_EmbreeRaysOnly(benchmark::State& state) {
+  const Setup& s = Shared();
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(static_cast<int>(state.range(0)));
+  sim::RenderOptions options;
+  options.profile = sim::NamedProfile("d435i-640");
+  const sim::Renderer renderer(s.scene, options, device, pool);
+  const std::int64_t span = s.walk.end_ns() - s.walk.start_ns();
+  std::int64_t frame = 0, rays = 0;
+  for (auto _ : state) {
+    rays += renderer.TraceOnly(s.walk.PoseAt(s.walk.start_ns() + (frame * 33333333) % span));
+    ++frame;
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frame), benchmark::Counter::kIsRate);
+  state.counters["Mrays/s"] = benchmark::Counter(rays * 1e-6, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_EmbreeRaysOnly)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
