@@ -30,6 +30,7 @@ find_package(TinyGLTF REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(embree 3 REQUIRED)
 include(cmake/FindIfcPlusPlus.cmake)
+include(cmake/FindRosbagStorage.cmake)
 
 add_subdirectory(slam)
 add_subdirectory(bim)

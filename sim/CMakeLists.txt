@@ -3,12 +3,15 @@
 bimslam_add_library(bimslam_sim bimslam::sim
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
+    src/bag_source.cc
     src/d435i_profile.cc
     src/dataset_writer.cc
+    src/depth_alignment.cc
     src/frame_source.cc
     src/renderer.cc
     src/sim_scenario.cc
     src/trajectory.cc)
 target_link_libraries(bimslam_sim
   PUBLIC bimslam::core bimslam::bim bimslam::scenes
-  PRIVATE yaml-cpp embree Threads::Threads opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
+  PRIVATE yaml-cpp embree Threads::Threads opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
+          RosbagStorage::RosbagStorage)

@@ -52,6 +52,7 @@ bimslam_add_test(test_scenes
 
 bimslam_add_test(test_sim
   SOURCES
+    sim/test_bag_source.cc
     sim/test_depth_model.cc
     sim/test_export.cc
     sim/test_frame_source.cc

@@ -14,6 +14,7 @@
 
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/random.h"
+#include "bimslam/sim/depth_alignment.h"
 #include "bimslam/sim/depth_model.h"
 
 namespace bimslam::sim {
@@ -192,13 +193,14 @@ struct Renderer::Impl {
   Pose T_depth_colour;
   std::vector<MipTexture> textures;
   // Per-pixel ray directions (z = 1) of both cameras, and the depth pixels' corner directions.
-  std::vector<Eigen::Vector3d> depth_rays, colour_rays, depth_corners;
+  std::vector<Eigen::Vector3d> depth_rays, colour_rays;
+  std::unique_ptr<DepthAligner> aligner;
   mutable std::atomic<std::uint64_t> rays{0};
 
-  static std::vector<Eigen::Vector3d> RayTable(const CameraModel& cam, double offset, int w, int h) {
-    std::vector<Eigen::Vector3d> table(static_cast<size_t>(w) * h);
-    for (int v = 0; v < h; ++v) {
-      for (int u = 0; u < w; ++u) table[v * w + u] = cam.Unproject(Eigen::Vector2d(u + offset, v + offset), 1.0);
+  static std::vector<Eigen::Vector3d> RayTable(const CameraModel& cam) {
+    std::vector<Eigen::Vector3d> table(static_cast<size_t>(cam.width) * cam.height);
+    for (int v = 0; v < cam.height; ++v) {
+      for (int u = 0; u < cam.width; ++u) table[v * cam.width + u] = cam.Unproject(Eigen::Vector2d(u, v), 1.0);
     }
     return table;
   }
@@ -214,9 +216,9 @@ struct Renderer::Impl {
     depth_cam = ToCamera(d.width, d.height, d.fx, d.fy, d.cx, d.cy);
     colour_cam = ToCamera(c.width, c.height, c.fx, c.fy, c.cx, c.cy);
     T_depth_colour = Pose(Eigen::Quaterniond::Identity(), c.t_depth_colour);
-    depth_rays = RayTable(depth_cam, 0.0, depth_cam.width, depth_cam.height);
-    colour_rays = RayTable(colour_cam, 0.0, colour_cam.width, colour_cam.height);
-    depth_corners = RayTable(depth_cam, -0.5, depth_cam.width + 1, depth_cam.height + 1);
+    depth_rays = RayTable(depth_cam);
+    colour_rays = RayTable(colour_cam);
+    aligner = std::make_unique<DepthAligner>(depth_cam, colour_cam, T_depth_colour.Inverse());
     for (const scenes::Material& m : s.materials) textures.emplace_back(m);
     rtc = rtcNewScene(device.get());
     rtcSetSceneFlags(rtc, RTC_SCENE_FLAG_NONE);
@@ -409,57 +411,6 @@ struct Renderer::Impl {
     }
   }
 
-  // rs2::align-style registration of the depth image into the colour camera: every valid depth
-  // pixel's footprint (its four corners at its depth) is projected into the colour image and
-  // filled with a z-buffer. Bands of depth rows run in parallel into private buffers, merged by
-  // the minimum, which is order-independent and so deterministic.
-  Image<float> AlignToColour(const Image<float>& depth, const WorkerPool& pool) const {
-    const float inf = std::numeric_limits<float>::infinity();
-    const int bands = pool.threads();
-    std::vector<Image<float>> partial(bands, Image<float>(colour_cam.width, colour_cam.height, inf));
-    const Pose T_c_d = T_depth_colour.Inverse();
-    const int stride = depth.width() + 1;
-    pool.Run(bands, [&](int band) {
-      Image<float>& aligned = partial[band];
-      const int v_begin = band * depth.height() / bands, v_end = (band + 1) * depth.height() / bands;
-      for (int v = v_begin; v < v_end; ++v) {
-        for (int u = 0; u < depth.width(); ++u) {
-          const float z = depth(u, v);
-          if (std::isnan(z)) continue;
-          double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, zc = 0.0;
-          for (int corner = 0; corner < 4; ++corner) {
-            const int cu = u + (corner & 1), cv = v + (corner >> 1);
-            const Eigen::Vector3d p_c = T_c_d * (z * depth_corners[cv * stride + cu]);
-            if (!(p_c.z() > 0.0)) continue;
-            const double x = colour_cam.fx * p_c.x() / p_c.z() + colour_cam.cx;
-            const double y = colour_cam.fy * p_c.y() / p_c.z() + colour_cam.cy;
-            u0 = std::min(u0, x);
-            u1 = std::max(u1, x);
-            v0 = std::min(v0, y);
-            v1 = std::max(v1, y);
-            zc = p_c.z();
-          }
-          const int a0 = std::max(0, static_cast<int>(std::ceil(u0 - 0.5)));
-          const int a1 = std::min(colour_cam.width - 1, static_cast<int>(std::floor(u1 + 0.5)));
-          const int b0 = std::max(0, static_cast<int>(std::ceil(v0 - 0.5)));
-          const int b1 = std::min(colour_cam.height - 1, static_cast<int>(std::floor(v1 + 0.5)));
-          for (int b = b0; b <= b1; ++b) {
-            for (int a = a0; a <= a1; ++a) aligned(a, b) = std::min(aligned(a, b), static_cast<float>(zc));
-          }
-        }
-      }
-    });
-    Image<float> aligned = std::move(partial[0]);
-    for (int v = 0; v < aligned.height(); ++v) {
-      for (int u = 0; u < aligned.width(); ++u) {
-        float z = aligned(u, v);
-        for (int band = 1; band < bands; ++band) z = std::min(z, partial[band](u, v));
-        aligned(u, v) = std::isinf(z) ? kNaN : z;
-      }
-    }
-    return aligned;
-  }
-
   void RenderColour(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
                     std::uint64_t seed, RenderedFrame& f, const WorkerPool& pool) const {
     const ColourCameraProfile& p = options.profile.colour;
@@ -593,7 +544,7 @@ RenderedFrame Renderer::Render(const std::function<Pose(std::int64_t)>& T_w_dept
   f.t_ns = t_ns;
   f.T_w_depth = T_w_depth_at(t_ns);
   impl_->RenderDepth(f.T_w_depth, noise_seed, f, *pool_);
-  f.depth_aligned = impl_->AlignToColour(f.depth, *pool_);
+  f.depth_aligned = impl_->aligner->Align(f.depth, pool_);
   impl_->RenderColour(T_w_depth_at, t_ns, noise_seed, f, *pool_);
   return f;
 }
