@@ -99,8 +99,9 @@ ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, 
   try {
     RenderOptions options;
     options.profile = scenario.sensor;
+    options.motion_blur_samples = scenario.motion_blur_samples;
     const Renderer renderer(setup.scene, options, device, pool);
-    SimulatorSource source(renderer, setup.trajectory, scenario.seed, max_frames);
+    SimulatorSource source(renderer, setup.trajectory, scenario.seed, max_frames, scenario.timing);
     std::ofstream rgb(work / "rgb.txt"), depth(work / "depth.txt"), assoc(work / "associations.txt"),
         truth(work / "groundtruth.txt");
     rgb << "# color images\n# timestamp filename\n";
@@ -111,7 +112,7 @@ ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, 
     StampedTrajectory poses;
     while (auto frame = source.Next()) {
       const RenderedFrame& f = source.last();
-      const std::string t = Stamp(f.t_ns);
+      const std::string t = Stamp(frame->frame.t_ns);  // the reported (jittered) time
       cv::Mat colour(f.colour.height(), f.colour.width(), CV_8UC3);
       for (int v = 0; v < f.colour.height(); ++v) {
         for (int u = 0; u < f.colour.width(); ++u) {
@@ -141,12 +142,12 @@ ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, 
       rgb << t << " rgb/" << t << ".png\n";
       depth << t << " depth/" << t << ".png\n";
       assoc << t << " rgb/" << t << ".png " << t << " depth/" << t << ".png\n";
-      poses.push_back({f.t_ns, f.T_w_colour});
+      poses.push_back({frame->frame.t_ns, *frame->T_w_c});
       ++summary.frames;
     }
     FormatTumTrajectory(truth, poses);
     Rng imu_rng(scenario.seed ^ 0x1a2b3c4d5e6f7081ull);
-    const auto imu = SimulateImu(setup.trajectory, scenario.sensor.imu, imu_rng);
+    const auto imu = SimulateImu(setup.trajectory, scenario.sensor.imu, imu_rng, scenario.timing.jitter_sigma_s);
     std::ofstream imu_out(work / "imu.txt");
     imu_out << "# timestamp gx gy gz ax ay az (rad/s, m/s^2, depth camera frame)\n";
     char line[256];

@@ -207,25 +207,46 @@ std::optional<SourceFrame> IclSource::Next() {
   return f;
 }
 
+std::vector<std::string> StreamTiming::Validate() const {
+  std::vector<std::string> problems;
+  if (!(jitter_sigma_s >= 0.0 && jitter_sigma_s < 0.005)) problems.push_back("jitter_sigma_s must be in [0, 5 ms)");
+  if (!(drop_probability >= 0.0 && drop_probability < 1.0)) problems.push_back("drop_probability must be in [0, 1)");
+  return problems;
+}
+
 SimulatorSource::SimulatorSource(const Renderer& renderer, const Trajectory& trajectory, std::uint64_t seed,
-                                 size_t max_frames)
-    : renderer_(renderer), trajectory_(trajectory), seed_(seed) {
+                                 size_t max_frames, const StreamTiming& timing)
+    : renderer_(renderer), trajectory_(trajectory), seed_(seed), timing_(timing),
+      timing_rng_(seed ^ 0x7f4a7c159e3779b9ull) {
+  const auto problems = timing.Validate();
+  if (!problems.empty()) throw InputError("stream timing", problems.front());
   const double rate = renderer.options().profile.depth.rate_hz;
   const auto frames = static_cast<size_t>(std::floor((trajectory.end_ns() - trajectory.start_ns()) * 1e-9 * rate)) + 1;
   count_ = max_frames > 0 ? std::min(max_frames, frames) : frames;
 }
 
 std::optional<SourceFrame> SimulatorSource::Next() {
-  if (next_ >= count_) return std::nullopt;
   const double rate = renderer_.options().profile.depth.rate_hz;
-  const std::int64_t t = trajectory_.start_ns() + static_cast<std::int64_t>(std::llround(next_ * 1e9 / rate));
-  last_ = renderer_.Render([this](std::int64_t at) { return trajectory_.PoseAt(at); }, t,
-                           seed_ ^ (0x9e3779b97f4a7c15ull * (next_ + 1)));
-  ++next_;
-  SourceFrame f;
-  f.frame = last_.ToRgbdFrame();
-  f.T_w_c = last_.T_w_colour;
-  return f;
+  while (next_ < count_) {
+    const size_t k = next_++;
+    // Drawn for every frame whatever happens to it, so a drop does not shift later jitter.
+    const double drop = UniformUnit(timing_rng_);
+    const double jitter = timing_.jitter_sigma_s * StandardNormal(timing_rng_);
+    if (k > 0 && drop < timing_.drop_probability) continue;  // the first frame always arrives
+    const std::int64_t capture = trajectory_.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
+    last_ = renderer_.Render([this](std::int64_t at) { return trajectory_.PoseAt(at); }, capture,
+                             seed_ ^ (0x9e3779b97f4a7c15ull * (k + 1)));
+    SourceFrame f;
+    f.frame = last_.ToRgbdFrame();
+    // Reported time: capture plus jitter, kept increasing (jitter is far below the period) and
+    // not before the walk starts.
+    f.frame.t_ns = std::max({capture + static_cast<std::int64_t>(std::llround(jitter * 1e9)), last_reported_ns_ + 1,
+                             trajectory_.start_ns()});
+    last_reported_ns_ = f.frame.t_ns;
+    f.T_w_c = last_.T_w_colour;
+    return f;
+  }
+  return std::nullopt;
 }
 
 }  // namespace bimslam::sim

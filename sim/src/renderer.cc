@@ -173,6 +173,7 @@ void WorkerPool::Run(int tasks, const std::function<void(int)>& task) const {
 std::vector<std::string> RenderOptions::Validate() const {
   std::vector<std::string> problems = profile.Validate();
   if (!(ambient >= 0.0 && ambient <= 1.0)) problems.push_back("ambient must be in [0, 1]");
+  if (motion_blur_samples < 1 || motion_blur_samples > 16) problems.push_back("motion_blur_samples must be in [1, 16]");
   return problems;
 }
 
@@ -415,28 +416,42 @@ struct Renderer::Impl {
                     std::uint64_t seed, RenderedFrame& f, const WorkerPool& pool) const {
     const ColourCameraProfile& p = options.profile.colour;
     const int W = colour_cam.width, H = colour_cam.height;
-    std::vector<Pose> rows(H);
-    for (int v = 0; v < H; ++v) {
-      const std::int64_t row_ns = t_ns + static_cast<std::int64_t>(std::llround(p.rolling_shutter_s * 1e9 * v / H));
-      rows[v] = T_w_depth_at(row_ns) * T_depth_colour;
+    // Rolling shutter: each row is exposed from its own start time. Motion blur: the exposure is
+    // sampled at `samples` instants and the radiance averaged; labels and exact depth come from
+    // the sample nearest the middle of the exposure.
+    const int samples = options.motion_blur_samples;
+    std::vector<std::vector<Pose>> rows(samples, std::vector<Pose>(H));
+    for (int s = 0; s < samples; ++s) {
+      const double within = samples == 1 ? 0.0 : p.exposure_s * (s + 0.5) / samples - 0.5 * p.exposure_s;
+      for (int v = 0; v < H; ++v) {
+        const std::int64_t row_ns =
+            t_ns + static_cast<std::int64_t>(std::llround((p.rolling_shutter_s * v / H + within) * 1e9));
+        rows[s][v] = T_w_depth_at(row_ns) * T_depth_colour;
+      }
     }
-    f.T_w_colour = rows[0];
+    const int middle = samples / 2;
+    f.T_w_colour = rows[middle][0];
     f.depth_aligned_gt = Image<float>(W, H, kNaN);
     f.labels_colour = EmptyLabels(W, H);
     Image<Eigen::Vector3f> radiance(W, H, Eigen::Vector3f::Zero());
     const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile;
+    const float weight = 1.0f / static_cast<float>(samples);
     pool.Run(tiles_x * tiles_y, [&](int tile) {
       const int tx = tile % tiles_x, ty = tile / tiles_x;
       Hit hits[kTile * kTile];
-      CastTile(colour_cam, rows, tx, ty, hits);
-      for (int k = 0; k < kTile * kTile; ++k) {
-        const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
-        if (u >= W || v >= H) continue;
-        const Hit& h = hits[k];
-        if (h.mesh < 0) continue;
-        f.depth_aligned_gt(u, v) = h.t;
-        Label(h, f.labels_colour, u, v);
-        radiance(u, v) = Shade(h, rows[v], colour_rays[v * W + u]);
+      for (int s = 0; s < samples; ++s) {
+        CastTile(colour_cam, rows[s], tx, ty, hits);
+        for (int k = 0; k < kTile * kTile; ++k) {
+          const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+          if (u >= W || v >= H) continue;
+          const Hit& h = hits[k];
+          if (h.mesh < 0) continue;
+          if (s == middle) {
+            f.depth_aligned_gt(u, v) = h.t;
+            Label(h, f.labels_colour, u, v);
+          }
+          radiance(u, v) += weight * Shade(h, rows[s][v], colour_rays[v * W + u]);
+        }
       }
     });
     // Auto-exposure to a mid-grey mean, vignetting, sensor noise, gamma, 8 bits.

@@ -93,8 +93,26 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
       }
       const auto problems = s.walk.Validate();
       if (!problems.empty()) throw InputError(source, problems.front(), LineOf(value), key);
+    } else if (key == "motion_blur_samples") {
+      s.motion_blur_samples = As<int>(value, source, key, "an integer");
+      if (s.motion_blur_samples < 1 || s.motion_blur_samples > 16) {
+        throw InputError(source, "must be in [1, 16]", LineOf(value), key);
+      }
+    } else if (key == "timing") {
+      if (!value.IsMap()) throw InputError(source, "must be a mapping", LineOf(value), key);
+      for (const auto& item : value) {
+        const std::string name = item.first.as<std::string>();
+        double* field = name == "jitter_sigma_s" ? &s.timing.jitter_sigma_s
+                        : name == "drop_probability" ? &s.timing.drop_probability
+                                                     : nullptr;
+        if (!field) throw InputError(source, "unknown key", LineOf(item.first), "timing." + name);
+        *field = As<double>(item.second, source, "timing." + name, "a number");
+      }
+      const auto problems = s.timing.Validate();
+      if (!problems.empty()) throw InputError(source, problems.front(), LineOf(value), key);
     } else {
-      throw InputError(source, "unknown key (preset, bim, storey, stage, seed, sensor, walk, duration_s)",
+      throw InputError(source, "unknown key (preset, bim, storey, stage, seed, sensor, walk, duration_s, timing, "
+                               "motion_blur_samples)",
                        LineOf(entry.first), key);
     }
   }

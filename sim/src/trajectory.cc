@@ -153,7 +153,8 @@ MotionState Trajectory::StateAt(std::int64_t t_ns) const {
   return state;
 }
 
-std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfile& imu, Rng& rng) {
+std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfile& imu, Rng& rng,
+                                   double timestamp_jitter_s) {
   const double dt = 1.0 / imu.rate_hz;
   const std::int64_t step_ns = static_cast<std::int64_t>(std::llround(dt * 1e9));
   const double gyro_sigma = imu.gyro_noise_density * std::sqrt(imu.rate_hz);
@@ -170,7 +171,9 @@ std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfil
     const MotionState s = trajectory.StateAt(t);
     const Eigen::Matrix3d R_c_w = s.T_w_c.rotation().transpose();
     ImuSample sample;
-    sample.t_ns = t;
+    const double jitter = timestamp_jitter_s > 0.0 ? timestamp_jitter_s * StandardNormal(rng) : 0.0;
+    sample.t_ns = std::max(t + static_cast<std::int64_t>(std::llround(jitter * 1e9)),
+                           samples.empty() ? trajectory.start_ns() : samples.back().t_ns + 1);
     sample.accel = R_c_w * (s.acceleration_w + Eigen::Vector3d(0, 0, kGravity)) + accel_bias +
                    accel_sigma * normal3();
     sample.gyro = s.angular_velocity_c + gyro_bias + gyro_sigma * normal3();

@@ -159,3 +159,82 @@ TEST(SimulatorSource, StreamsFramesWithGroundTruth) {
 
 }  // namespace
 }  // namespace bimslam::sim
+
+namespace bimslam::sim {
+namespace {
+
+// A small fast setup for stream tests: a 160 x 120 camera pair in cs1.
+struct SmallSim {
+  scenes::Scene scene;
+  Trajectory walk;
+  RenderOptions options;
+  EmbreeDevice device;
+  WorkerPool pool{2};
+  SmallSim()
+      : scene(scenes::BuildScene(scenes::GenerateFloorPlan(scenes::FindPreset("cs1").plan).model, {}, {})),
+        walk(Trajectory::Walk({{1, 1, 0}, {4, 1.5, 0}}, WalkOptions{})) {
+    options.profile = NamedProfile("d435i-640");
+    for (auto* cam : {&options.profile.depth.width, &options.profile.colour.width}) *cam = 160;
+    for (auto* cam : {&options.profile.depth.height, &options.profile.colour.height}) *cam = 120;
+    options.profile.depth.cx = options.profile.colour.cx = 79.5;
+    options.profile.depth.cy = options.profile.colour.cy = 59.5;
+    options.profile.depth.fx = options.profile.depth.fy = 96.0;
+    options.profile.colour.fx = options.profile.colour.fy = 154.0;
+  }
+};
+
+TEST(SimulatorSource, TimestampJitterAndFrameDrops) {
+  SmallSim sim;
+  const Renderer renderer(sim.scene, sim.options, sim.device, sim.pool);
+  StreamTiming timing;
+  timing.jitter_sigma_s = 0.001;
+  SimulatorSource jittered(renderer, sim.walk, 1, 200, timing);
+  double sum2 = 0.0;
+  int n = 0;
+  std::int64_t last = -1;
+  while (auto f = jittered.Next()) {
+    const double nominal = n * 1e9 / 30.0;
+    sum2 += std::pow((f->frame.t_ns - nominal) * 1e-9, 2);
+    EXPECT_GT(f->frame.t_ns, last);
+    last = f->frame.t_ns;
+    ++n;
+  }
+  ASSERT_EQ(n, 200);
+  EXPECT_NEAR(std::sqrt(sum2 / n), 0.001, 0.0002);  // 200 samples: ~5 % sampling error
+  timing = StreamTiming{};
+  timing.drop_probability = 0.3;
+  SimulatorSource dropping(renderer, sim.walk, 2, 200, timing);
+  int arrived = 0;
+  while (dropping.Next()) ++arrived;
+  EXPECT_NEAR(arrived, 140, 4 * std::sqrt(200 * 0.3 * 0.7));  // binomial, 4 sd
+  timing.drop_probability = 1.5;
+  EXPECT_THROW(SimulatorSource(renderer, sim.walk, 2, 10, timing), InputError);
+}
+
+TEST(Renderer, MotionBlurAveragesTheExposure) {
+  SmallSim sim;
+  RenderOptions blurred = sim.options;
+  blurred.motion_blur_samples = 5;
+  blurred.noise = false;
+  RenderOptions sharp = blurred;
+  sharp.motion_blur_samples = 1;
+  const Renderer a(sim.scene, sharp, sim.device, sim.pool), b(sim.scene, blurred, sim.device, sim.pool);
+  // Standing still, blur changes nothing (up to rounding); turning fast, it does.
+  const auto still = [](std::int64_t) { return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())), Eigen::Vector3d(2, 2, 1.5)); };
+  const RenderedFrame s1 = a.Render(still, 0, 1), s5 = b.Render(still, 0, 1);
+  int max_diff = 0;
+  for (int i = 0; i < 160 * 120; ++i) max_diff = std::max(max_diff, std::abs(int(s1.colour.data()[i].g) - int(s5.colour.data()[i].g)));
+  EXPECT_LE(max_diff, 1);
+  const auto turning = [](std::int64_t t) {
+    const double yaw = 20.0 * t * 1e-9;  // 20 rad/s: a whip pan
+    return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())),
+                Eigen::Vector3d(2, 2, 1.5));
+  };
+  const RenderedFrame t1 = a.Render(turning, 0, 1), t5 = b.Render(turning, 0, 1);
+  long changed = 0;
+  for (int i = 0; i < 160 * 120; ++i) changed += std::abs(int(t1.colour.data()[i].g) - int(t5.colour.data()[i].g)) > 3;
+  EXPECT_GT(changed, 160 * 120 / 20);
+}
+
+}  // namespace
+}  // namespace bimslam::sim

@@ -4,6 +4,7 @@
 // pose where the recording has one.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -85,11 +86,20 @@ class IclSource : public FrameSource {
   size_t next_ = 0;
 };
 
+// How the simulated stream's timestamps behave: each frame is captured on the nominal clock, and
+// reported with Gaussian jitter (as host timestamps are); frames may be dropped (fault
+// injection). Ground truth is the pose at the capture time.
+struct StreamTiming {
+  double jitter_sigma_s = 0.0;
+  double drop_probability = 0.0;
+  std::vector<std::string> Validate() const;
+};
+
 // The simulator as a source: renders frames along a trajectory at the depth imager's rate.
 class SimulatorSource : public FrameSource {
  public:
   SimulatorSource(const Renderer& renderer, const Trajectory& trajectory, std::uint64_t seed,
-                  size_t max_frames = 0 /* 0: the whole trajectory */);
+                  size_t max_frames = 0 /* 0: the whole trajectory */, const StreamTiming& timing = {});
   CameraModel camera() const override { return renderer_.colour_camera(); }
   std::optional<SourceFrame> Next() override;
   size_t size() const override { return count_; }
@@ -101,6 +111,9 @@ class SimulatorSource : public FrameSource {
   const Trajectory& trajectory_;
   std::uint64_t seed_;
   size_t count_;
+  StreamTiming timing_;
+  Rng timing_rng_;
+  std::int64_t last_reported_ns_ = std::numeric_limits<std::int64_t>::min();
   size_t next_ = 0;
   RenderedFrame last_;
 };

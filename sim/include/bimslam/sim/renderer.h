@@ -62,6 +62,8 @@ struct RenderOptions {
   bool noise = true;          // off: exact depth (still quantised) and noiseless colour
   bool flying_pixels = true;
   double ambient = 0.3;       // fraction of the light that reaches every surface
+  // Instants over the colour exposure averaged for motion blur (1: none; each costs a ray cast).
+  int motion_blur_samples = 1;
   std::vector<std::string> Validate() const;
 };
 

@@ -7,6 +7,8 @@
 //   sensor: d435i-640      # a profile name, or a mapping {base: NAME, depth: {...}, ...}
 //   walk: {peak_speed: 0.4, look_amplitude: 0.3}   # optional WalkOptions fields
 //   duration_s: 20         # optional: stop the walk after this long
+//   timing: {jitter_sigma_s: 0.0005, drop_probability: 0.01}   # optional, see StreamTiming
+//   motion_blur_samples: 3 # optional, 1 = none
 #pragma once
 
 #include <cstdint>
@@ -15,6 +17,7 @@
 
 #include "bimslam/scenes/scene.h"
 #include "bimslam/sim/d435i_profile.h"
+#include "bimslam/sim/frame_source.h"
 #include "bimslam/sim/trajectory.h"
 
 namespace bimslam::sim {
@@ -29,6 +32,8 @@ struct SimScenario {
   SensorProfile sensor = NamedProfile("d435i-640");
   WalkOptions walk;
   double duration_s = 0.0;  // 0: the whole walk
+  StreamTiming timing;
+  int motion_blur_samples = 1;
 };
 
 // Strict: unknown keys and wrong types are errors naming the file, line and key.

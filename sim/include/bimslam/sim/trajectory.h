@@ -76,7 +76,9 @@ class Trajectory {
 std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene);
 
 // Inertial measurements along a trajectory, in the depth camera frame: specific force
-// R_w_c^T (a - g) and angular rate, with white noise and bias random walks of the profile.
-std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfile& imu, Rng& rng);
+// R_w_c^T (a - g) and angular rate, with white noise and bias random walks of the profile,
+// sampled on the nominal clock and reported with Gaussian timestamp jitter (kept increasing).
+std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfile& imu, Rng& rng,
+                                   double timestamp_jitter_s = 0.0);
 
 }  // namespace bimslam::sim
