@@ -93,6 +93,19 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
       }
       const auto problems = s.walk.Validate();
       if (!problems.empty()) throw InputError(source, problems.front(), LineOf(value), key);
+    } else if (key == "path_length_m") {
+      s.path_length_m = As<double>(value, source, key, "a number");
+      if (!(s.path_length_m > 0.0)) throw InputError(source, "must be positive", LineOf(value), key);
+    } else if (key == "waypoints") {
+      if (!value.IsSequence()) throw InputError(source, "must be a list of [x, y]", LineOf(value), key);
+      for (const auto& point : value) {
+        if (!point.IsSequence() || point.size() != 2) {
+          throw InputError(source, "each waypoint must be [x, y]", LineOf(point), key);
+        }
+        s.waypoints.emplace_back(As<double>(point[0], source, key, "a number"),
+                                 As<double>(point[1], source, key, "a number"));
+      }
+      if (s.waypoints.size() < 2) throw InputError(source, "needs at least two waypoints", LineOf(value), key);
     } else if (key == "motion_blur_samples") {
       s.motion_blur_samples = As<int>(value, source, key, "an integer");
       if (s.motion_blur_samples < 1 || s.motion_blur_samples > 16) {
@@ -111,13 +124,16 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
       const auto problems = s.timing.Validate();
       if (!problems.empty()) throw InputError(source, problems.front(), LineOf(value), key);
     } else {
-      throw InputError(source, "unknown key (preset, bim, storey, stage, seed, sensor, walk, duration_s, timing, "
-                               "motion_blur_samples)",
+      throw InputError(source, "unknown key (preset, bim, storey, stage, seed, sensor, walk, duration_s, "
+                               "path_length_m, waypoints, timing, motion_blur_samples)",
                        LineOf(entry.first), key);
     }
   }
   if (s.preset.empty() == s.bim.empty()) {
     throw InputError(source, "give exactly one of 'preset' and 'bim'", 0, "preset/bim");
+  }
+  if (s.path_length_m > 0.0 && !(s.duration_s > 0.0)) {
+    throw InputError(source, "path_length_m needs duration_s", 0, "duration_s");
   }
   return s;
 }
@@ -148,7 +164,10 @@ SimSetup BuildSimSetup(const SimScenario& scenario) {
   if (scenario.stage) options.stage = *scenario.stage;
   scenes::Scene scene = scenes::BuildScene(plan, spaces, options);
   std::vector<Eigen::Vector3d> points;
-  if (!scene.spaces.empty()) {
+  const double floor_z = scene.plan.walls.front().base_elevation();
+  if (!scenario.waypoints.empty()) {
+    for (const Eigen::Vector2d& w : scenario.waypoints) points.emplace_back(w.x(), w.y(), floor_z);
+  } else if (!scene.spaces.empty()) {
     points = WalkThroughSpaces(scene);
   } else {
     // A BIM without spaces: walk the diagonal of the footprint at mid-height of the walls.
@@ -156,7 +175,9 @@ SimSetup BuildSimSetup(const SimScenario& scenario) {
     const Eigen::Vector3d lo = box.min() + Eigen::Vector3d(1, 1, 0), hi = box.max() - Eigen::Vector3d(1, 1, 0);
     points = {Eigen::Vector3d(lo.x(), lo.y(), box.min().z()), Eigen::Vector3d(hi.x(), hi.y(), box.min().z())};
   }
-  Trajectory walk = Trajectory::Walk(points, scenario.walk, 0, scenario.duration_s);
+  Trajectory walk = scenario.path_length_m > 0.0
+                        ? Trajectory::WalkFor(points, scenario.walk, scenario.path_length_m, scenario.duration_s)
+                        : Trajectory::Walk(points, scenario.walk, 0, scenario.duration_s);
   return SimSetup{std::move(scene), std::move(walk)};
 }
 

@@ -81,6 +81,66 @@ Trajectory Trajectory::Walk(const std::vector<Eigen::Vector3d>& floor_points, co
   return t;
 }
 
+Trajectory Trajectory::WalkFor(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
+                               double path_length_m, double duration_s, std::int64_t start_ns) {
+  if (!(path_length_m > 0.0) || !(duration_s > 0.0)) {
+    throw InputError("walk", "path length and duration must be positive");
+  }
+  // The tour there and back, repeated until it is long enough, cut to the exact length.
+  std::vector<Eigen::Vector3d> tour = floor_points;
+  for (size_t i = floor_points.size(); i-- > 1;) tour.push_back(floor_points[i - 1]);
+  if (tour.size() < 2) throw InputError("walk", "a walk needs at least two distinct points");
+  std::vector<Eigen::Vector3d> points = {tour[0]};
+  double length = 0.0;
+  for (size_t i = 1; length < path_length_m; i = i % (tour.size() - 1) + 1) {
+    const Eigen::Vector3d step = tour[i] - points.back();
+    const double d = step.norm();
+    if (d < 1e-9) continue;
+    if (length + d >= path_length_m) {
+      points.push_back(points.back() + (path_length_m - length) / d * step);
+      length = path_length_m;
+    } else {
+      points.push_back(tour[i]);
+      length += d;
+    }
+  }
+  // Time for the turns at the peak turn rate, then the speed for the rest.
+  WalkOptions o = options;
+  const Trajectory probe = Walk(points, o, start_ns);
+  double turn_time = 0.0;
+  for (const Phase& p : probe.phases_) turn_time += p.move ? 0.0 : p.duration;
+  const double move_time = duration_s - turn_time;
+  const double needed_peak = 1.875 * path_length_m / std::max(move_time, 1e-9);
+  if (move_time <= 0.0 || needed_peak > 0.6) {
+    throw InputError("walk", "walking " + std::to_string(path_length_m) + " m in " + std::to_string(duration_s) +
+                                 " s needs more than a handheld walk's 0.6 m/s peak speed");
+  }
+  o.peak_speed = std::max(needed_peak, 0.3);
+  Trajectory t = Walk(points, o, start_ns);
+  // Spread the time left over as pauses at the waypoints (after each move).
+  const double spare = duration_s - t.end_s_;
+  size_t moves = 0;
+  for (const Phase& p : t.phases_) moves += p.move;
+  if (spare > 1e-9 && moves > 0) {
+    const double pause = spare / moves;
+    std::vector<Phase> phases;
+    double now = 0.0;
+    for (const Phase& p : t.phases_) {
+      Phase q = p;
+      q.t0 = now;
+      phases.push_back(q);
+      now += q.duration;
+      if (p.move) {
+        phases.push_back({now, pause, p.to, p.to, p.yaw_to, p.yaw_to, false});
+        now += pause;
+      }
+    }
+    t.phases_ = phases;
+    t.end_s_ = now;
+  }
+  return t;
+}
+
 std::int64_t Trajectory::end_ns() const {
   return start_ns_ + static_cast<std::int64_t>(std::floor(end_s_ * 1e9));
 }

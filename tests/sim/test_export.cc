@@ -100,11 +100,29 @@ TEST(SimScenario, StrictParsing) {
   ExpectScenarioError("preset: cs1\nwalk: {speed: 1}\n", 2, "walk.speed", "unknown key");
   ExpectScenarioError("preset: cs1\nsensor: zed\n", 2, "sensor", "unknown sensor profile");
   ExpectScenarioError("stage: cs-mid\n", 0, "preset/bim", "exactly one");
+  ExpectScenarioError("preset: cs1\nwaypoints: [[1, 2, 3]]\n", 2, "waypoints", "[x, y]");
+  ExpectScenarioError("preset: cs1\npath_length_m: 40\n", 0, "duration_s", "needs duration_s");
+  ExpectScenarioError("preset: cs1\ntiming: {jitter_sigma_s: 0.5}\n", 2, "timing", "jitter_sigma_s");
   const SimScenario s = ParseSimScenario(
       "preset: office1\nsensor: {base: d435i-848, depth: {subpixel_sigma_px: 0.1}}\nwalk: {peak_speed: 0.3}\n", "s.yaml");
   EXPECT_EQ(s.sensor.depth.width, 848);
   EXPECT_EQ(s.sensor.depth.subpixel_sigma_px, 0.1);
   EXPECT_EQ(s.walk.peak_speed, 0.3);
+}
+
+}  // namespace
+}  // namespace bimslam::sim
+
+namespace bimslam::sim {
+namespace {
+
+TEST(SimScenario, SetupWalksTheRequestedLengthAndTime) {
+  const SimSetup a = BuildSimSetup(ParseSimScenario("preset: cs1\npath_length_m: 25\nduration_s: 150\n", "a.yaml"));
+  EXPECT_NEAR(a.trajectory.PathLength(), 25.0, 1e-9);
+  EXPECT_NEAR((a.trajectory.end_ns() - a.trajectory.start_ns()) * 1e-9, 150.0, 1e-6);
+  const SimSetup b = BuildSimSetup(ParseSimScenario("preset: cs1\nwaypoints: [[1, 1], [3, 1.5]]\n", "b.yaml"));
+  EXPECT_NEAR(b.trajectory.PathLength(), std::hypot(2.0, 0.5), 1e-9);
+  EXPECT_NEAR(b.trajectory.PoseAt(b.trajectory.end_ns()).translation().x(), 3.0, 1e-9);
 }
 
 }  // namespace

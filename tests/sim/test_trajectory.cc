@@ -144,3 +144,28 @@ TEST(WalkThroughSpaces, VisitsEverySpaceThroughDoorCentresClearOfWalls) {
 
 }  // namespace
 }  // namespace bimslam::sim
+
+namespace bimslam::sim {
+namespace {
+
+TEST(Trajectory, ReproducesAPapersPathLengthAndDuration) {
+  // office1-1 of the paper: 90 m in 670 s.
+  const std::vector<Eigen::Vector3d> points = {{0, 0, 0}, {6, 0, 0}, {6, 4, 0}, {2, 4, 0}};
+  const Trajectory t = Trajectory::WalkFor(points, WalkOptions{}, 90.0, 670.0);
+  EXPECT_NEAR(t.PathLength(), 90.0, 1e-9);
+  EXPECT_NEAR((t.end_ns() - t.start_ns()) * 1e-9, 670.0, 1e-6);
+  double peak = 0.0, moving_time = 0.0;
+  for (std::int64_t at = t.start_ns(); at <= t.end_ns(); at += 50000000) {
+    const double speed = t.StateAt(at).velocity_w.head<2>().norm();
+    peak = std::max(peak, speed);
+    moving_time += speed > 0.05 ? 0.05 : 0.0;
+  }
+  EXPECT_LE(peak, 0.6 + 1e-9);
+  EXPECT_GE(peak, 0.3 - 1e-6);
+  EXPECT_LT(moving_time, 670.0);  // there are pauses
+  // Faster than a person walks with a camera: refused.
+  EXPECT_THROW(Trajectory::WalkFor(points, WalkOptions{}, 90.0, 100.0), InputError);
+}
+
+}  // namespace
+}  // namespace bimslam::sim

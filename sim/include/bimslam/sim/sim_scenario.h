@@ -7,6 +7,8 @@
 //   sensor: d435i-640      # a profile name, or a mapping {base: NAME, depth: {...}, ...}
 //   walk: {peak_speed: 0.4, look_amplitude: 0.3}   # optional WalkOptions fields
 //   duration_s: 20         # optional: stop the walk after this long
+//   waypoints: [[1, 1], [4, 1], [4, 3]]   # optional floor points (m); default: every space
+//   path_length_m: 90      # optional: walk exactly this far, in duration_s (e.g. 90 m in 670 s)
 //   timing: {jitter_sigma_s: 0.0005, drop_probability: 0.01}   # optional, see StreamTiming
 //   motion_blur_samples: 3 # optional, 1 = none
 #pragma once
@@ -14,6 +16,9 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "bimslam/scenes/scene.h"
 #include "bimslam/sim/d435i_profile.h"
@@ -32,6 +37,8 @@ struct SimScenario {
   SensorProfile sensor = NamedProfile("d435i-640");
   WalkOptions walk;
   double duration_s = 0.0;  // 0: the whole walk
+  double path_length_m = 0.0;  // > 0: the walk is exactly this long and lasts duration_s
+  std::vector<Eigen::Vector2d> waypoints;
   StreamTiming timing;
   int motion_blur_samples = 1;
 };

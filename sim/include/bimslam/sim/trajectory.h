@@ -50,6 +50,14 @@ class Trajectory {
   static Trajectory Walk(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
                          std::int64_t start_ns = 0, double max_duration_s = 0.0);
 
+  // A walk along the points (repeated there and back as often as needed) of exactly
+  // `path_length_m`, lasting `duration_s`: the peak speed is chosen for the time (0.3-0.6 m/s
+  // at the middle of a move, i.e. 0.16-0.32 m/s on average), and what time is left over
+  // becomes pauses at the waypoints. Throws InputError when the walk would have to be faster
+  // than a handheld walk.
+  static Trajectory WalkFor(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
+                            double path_length_m, double duration_s, std::int64_t start_ns = 0);
+
   std::int64_t start_ns() const { return start_ns_; }
   std::int64_t end_ns() const;
   double PathLength() const;
