@@ -30,7 +30,10 @@ const Setup& Shared() {
   return setup;
 }
 
-void BM_RenderFrame(benchmark::State& state) {
+// Runs `frame_work(renderer, time, frame)` once per iteration along the walk, and reports
+// frames/s and the rays it cast.
+template <typename FrameWork>
+void RunAlongTheWalk(benchmark::State& state, const FrameWork& frame_work) {
   const Setup& s = Shared();
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(static_cast<int>(state.range(0)));
@@ -38,33 +41,30 @@ void BM_RenderFrame(benchmark::State& state) {
   options.profile = sim::NamedProfile("d435i-640");
   const sim::Renderer renderer(s.scene, options, device, pool);
   const std::int64_t span = s.walk.end_ns() - s.walk.start_ns();
-  std::int64_t frame = 0, rays = 0;
+  std::int64_t frame = 0;
+  std::uint64_t rays = 0;
   for (auto _ : state) {
-    const std::int64_t t = s.walk.start_ns() + (frame * 33333333) % span;
-    benchmark::DoNotOptimize(renderer.Render([&](std::int64_t at) { return s.walk.PoseAt(at); }, t, frame));
-    rays += renderer.last_ray_count();
+    rays += frame_work(renderer, s.walk.start_ns() + (frame * 33333333) % span, frame);
     ++frame;
   }
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frame), benchmark::Counter::kIsRate);
   state.counters["Mrays/s"] = benchmark::Counter(rays * 1e-6, benchmark::Counter::kIsRate);
 }
+
+void BM_RenderFrame(benchmark::State& state) {
+  const Setup& s = Shared();
+  RunAlongTheWalk(state, [&](const sim::Renderer& renderer, std::int64_t t, std::int64_t frame) {
+    benchmark::DoNotOptimize(renderer.Render([&](std::int64_t at) { return s.walk.PoseAt(at); }, t, frame));
+    return renderer.last_ray_count();
+  });
+}
 BENCHMARK(BM_RenderFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_EmbreeRaysOnly(benchmark::State& state) {
   const Setup& s = Shared();
-  const sim::EmbreeDevice device;
-  const sim::WorkerPool pool(static_cast<int>(state.range(0)));
-  sim::RenderOptions options;
-  options.profile = sim::NamedProfile("d435i-640");
-  const sim::Renderer renderer(s.scene, options, device, pool);
-  const std::int64_t span = s.walk.end_ns() - s.walk.start_ns();
-  std::int64_t frame = 0, rays = 0;
-  for (auto _ : state) {
-    rays += renderer.TraceOnly(s.walk.PoseAt(s.walk.start_ns() + (frame * 33333333) % span));
-    ++frame;
-  }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frame), benchmark::Counter::kIsRate);
-  state.counters["Mrays/s"] = benchmark::Counter(rays * 1e-6, benchmark::Counter::kIsRate);
+  RunAlongTheWalk(state, [&](const sim::Renderer& renderer, std::int64_t t, std::int64_t) {
+    return renderer.TraceOnly(s.walk.PoseAt(t));
+  });
 }
 BENCHMARK(BM_EmbreeRaysOnly)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -15,16 +15,9 @@
 namespace bimslam::sim {
 namespace {
 
-CameraModel Pinhole(double fx, double fy, double cx, double cy, std::array<double, 5> k = {0, 0, 0, 0, 0}) {
-  CameraModel c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = fx;
-  c.fy = fy;
-  c.cx = cx;
-  c.cy = cy;
-  c.distortion = k;
-  return c;
+// The recordings' cameras are all 640 x 480.
+CameraModel Pinhole(double fx, double fy, double cx, double cy, const std::array<double, 5>& k = {0, 0, 0, 0, 0}) {
+  return CameraModel::Pinhole(640, 480, fx, fy, cx, cy, k);
 }
 
 struct Stamped {

@@ -29,17 +29,6 @@ void SetFtzDaz() {
   _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
 }
 
-CameraModel ToCamera(int w, int h, double fx, double fy, double cx, double cy) {
-  CameraModel c;
-  c.width = w;
-  c.height = h;
-  c.fx = fx;
-  c.fy = fy;
-  c.cx = cx;
-  c.cy = cy;
-  return c;
-}
-
 // A material's texture with box-filtered mip levels, in linear [0, 1] RGB.
 struct MipTexture {
   std::vector<std::vector<Eigen::Vector3f>> levels;
@@ -214,8 +203,8 @@ struct Renderer::Impl {
     if (!problems.empty()) throw InputError("render options", problems.front());
     const DepthImagerProfile& d = o.profile.depth;
     const ColourCameraProfile& c = o.profile.colour;
-    depth_cam = ToCamera(d.width, d.height, d.fx, d.fy, d.cx, d.cy);
-    colour_cam = ToCamera(c.width, c.height, c.fx, c.fy, c.cx, c.cy);
+    depth_cam = CameraModel::Pinhole(d.width, d.height, d.fx, d.fy, d.cx, d.cy);
+    colour_cam = CameraModel::Pinhole(c.width, c.height, c.fx, c.fy, c.cx, c.cy);
     T_depth_colour = Pose(Eigen::Quaterniond::Identity(), c.t_depth_colour);
     depth_rays = RayTable(depth_cam);
     colour_rays = RayTable(colour_cam);

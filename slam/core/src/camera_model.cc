@@ -6,6 +6,19 @@
 
 namespace bimslam {
 
+CameraModel CameraModel::Pinhole(int width, int height, double fx, double fy, double cx, double cy,
+                                 const std::array<double, 5>& distortion) {
+  CameraModel c;
+  c.width = width;
+  c.height = height;
+  c.fx = fx;
+  c.fy = fy;
+  c.cx = cx;
+  c.cy = cy;
+  c.distortion = distortion;
+  return c;
+}
+
 bool CameraModel::HasDistortion() const {
   for (double k : distortion) {
     if (k != 0.0) return true;

@@ -21,6 +21,10 @@ struct CameraModel {
   // Brown-Conrady coefficients k1, k2, p1, p2, k3 (all zero: an ideal pinhole).
   std::array<double, 5> distortion{0.0, 0.0, 0.0, 0.0, 0.0};
 
+  // An ideal pinhole of the given size and intrinsics.
+  static CameraModel Pinhole(int width, int height, double fx, double fy, double cx, double cy,
+                             const std::array<double, 5>& distortion = {0.0, 0.0, 0.0, 0.0, 0.0});
+
   bool HasDistortion() const;
 
   // Pixel of a camera-frame point (z forward); nullopt behind the camera.
