@@ -1,11 +1,19 @@
+# Scoring: trajectories (ATE, RPE), later wall matching, map accuracy and runtime.
+bimslam_add_library(bimslam_bench bimslam::bench
+  INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
+  SOURCES
+    src/eval.cc)
+target_link_libraries(bimslam_bench PUBLIC bimslam::core)
+
 # The bimslam command-line tool. Evaluation, the scenario runner and the peers join here as
 # bimslam::bench when they exist; bench/ is the one place allowed to see every module.
 add_executable(bimslam
   cli/bim_commands.cc
+  cli/eval_commands.cc
   cli/main.cc
   cli/scene_commands.cc
   cli/sim_commands.cc)
-target_link_libraries(bimslam PRIVATE bimslam::sim bimslam::scenes bimslam::bim bimslam::core
+target_link_libraries(bimslam PRIVATE bimslam::bench bimslam::sim bimslam::scenes bimslam::bim bimslam::core
   CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(bimslam PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 bimslam_set_warnings(bimslam)

@@ -60,3 +60,7 @@ bimslam_add_test(test_sim
     sim/test_renderer.cc
     sim/test_trajectory.cc
   LIBS bimslam::sim opencv_core opencv_imgcodecs)
+
+bimslam_add_test(test_eval
+  SOURCES bench/test_eval.cc
+  LIBS bimslam::bench)

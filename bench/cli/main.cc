@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "bim_commands.h"
+#include "eval_commands.h"
 #include "scene_commands.h"
 #include "sim_commands.h"
 #include "bimslam/core/input_error.h"
@@ -16,6 +17,7 @@ int main(int argc, char** argv) {
   bimslam::cli::AddBimCommands(app);
   bimslam::cli::AddSceneCommands(app);
   bimslam::cli::AddSimCommands(app);
+  bimslam::cli::AddEvalCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -225,3 +225,29 @@ TEST(CliSim, RenderAndExport) {
 
 }  // namespace
 }  // namespace bimslam
+
+namespace bimslam {
+namespace {
+
+TEST(CliEval, PrintsAteAndRpe) {
+  const std::string gt = SharedData("trajectories/freiburg1_xyz-groundtruth.txt");
+  const std::string est = SharedData("trajectories/freiburg1_xyz-rgbdslam.txt");
+  BIMSLAM_REQUIRE_SHARED(gt);
+  BIMSLAM_REQUIRE_SHARED(est);
+  const auto table = RunCommand(kCli + " eval " + gt + " " + est);
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("rmse"), std::string::npos);
+  const auto json = RunCommand(kCli + " eval --json " + gt + " " + est);
+  ASSERT_EQ(json.exit_code, 0);
+  EXPECT_NE(json.out.find("\"ate_m\""), std::string::npos);
+  EXPECT_NE(json.out.find("\"rpe_m_per_m\""), std::string::npos);
+  const auto bad = RunCommand(kCli + " eval " + gt + " " + est + " --align sim3");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--align"), std::string::npos);
+  const auto missing = RunCommand(kCli + " eval " + gt + " /nonexistent.txt");
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("/nonexistent.txt: no such file"), std::string::npos) << missing.err;
+}
+
+}  // namespace
+}  // namespace bimslam
