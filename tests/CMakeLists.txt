@@ -64,3 +64,8 @@ bimslam_add_test(test_sim
 bimslam_add_test(test_eval
   SOURCES bench/test_eval.cc
   LIBS bimslam::bench)
+
+bimslam_add_test(test_peers_e2e
+  SOURCES bench/test_peers_e2e.cc
+  LIBS bimslam::bench bimslam::sim
+  LABELS e2e)

@@ -6,6 +6,7 @@
 
 #include "bim_commands.h"
 #include "eval_commands.h"
+#include "replay_commands.h"
 #include "scene_commands.h"
 #include "sim_commands.h"
 #include "bimslam/core/input_error.h"
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
   bimslam::cli::AddSceneCommands(app);
   bimslam::cli::AddSimCommands(app);
   bimslam::cli::AddEvalCommand(app);
+  bimslam::cli::AddReplayCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

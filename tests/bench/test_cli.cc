@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "bimslam/bim/io.h"
+#include "bimslam/core/trajectory_io.h"
 #include "support/test_support.h"
 
 namespace bimslam {
@@ -247,6 +248,32 @@ TEST(CliEval, PrintsAteAndRpe) {
   const auto missing = RunCommand(kCli + " eval " + gt + " /nonexistent.txt");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.err.find("/nonexistent.txt: no such file"), std::string::npos) << missing.err;
+}
+
+}  // namespace
+}  // namespace bimslam
+
+namespace bimslam {
+namespace {
+
+TEST(CliReplay, WritesTrajectoriesAndMetrics) {
+  const std::string folder = SharedData("rgbd/tum_fr2_desk_50");
+  BIMSLAM_REQUIRE_SHARED(folder);
+  TempDir dir;
+  const auto r = RunCommand(kCli + " replay " + folder + " --camera tum-fr2 --mode opencv-odometry --frames 10 --out " +
+                            dir.File("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string metrics = ReadText(dir.File("run/metrics.json"));
+  for (const char* key : {"\"ate_rmse_m\"", "\"tracked_fraction\"", "\"frames\": 10", "\"mode\": \"opencv-odometry\""}) {
+    EXPECT_NE(metrics.find(key), std::string::npos) << key << "\n" << metrics;
+  }
+  EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 10u);
+  const auto bad = RunCommand(kCli + " replay " + folder + " --mode orb-slam9");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("unknown mode 'orb-slam9'"), std::string::npos) << bad.err;
+  const auto missing = RunCommand(kCli + " replay /nonexistent --format icl");
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("/nonexistent"), std::string::npos) << missing.err;
 }
 
 }  // namespace

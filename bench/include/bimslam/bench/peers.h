@@ -1,0 +1,31 @@
+// External RGB-D odometry from Debian's libraries, run on the same frames as the SLAM core and
+// scored the same way: `open3d-odometry` (Open3D's RGB-D odometry with the hybrid photometric
+// and geometric term, frame to frame) and `opencv-odometry` (OpenCV contrib's
+// cv::rgbd::RgbdICPOdometry). Both chain frame-to-frame motion with a constant-velocity guess.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimslam/core/camera_model.h"
+#include "bimslam/core/pose.h"
+#include "bimslam/core/rgbd_frame.h"
+
+namespace bimslam::bench {
+
+class Peer {
+ public:
+  virtual ~Peer() = default;
+  virtual std::string name() const = 0;
+  // The camera pose of this frame in the first frame's frame; nullopt when odometry failed
+  // (the frame is then counted as not tracked, and the next one is matched to the last good one).
+  virtual std::optional<Pose> Track(const RgbdFrame& frame) = 0;
+};
+
+std::vector<std::string> PeerNames();
+// Throws InputError naming the known peers for an unknown name.
+std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera);
+
+}  // namespace bimslam::bench
