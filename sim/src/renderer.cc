@@ -451,8 +451,10 @@ struct Renderer::Impl {
     const double gain = sum > 0.0 ? 0.18 * W * H / sum : 1.0;
     f.colour = Image<Rgb8>(W, H);
     // sRGB-like encoding through a table: 4096 linear steps are finer than 8-bit output.
-    std::vector<double> encode(4097);
+    std::vector<double> encode(4097), slope(4097);
     for (int i = 0; i <= 4096; ++i) encode[i] = 255.0 * std::pow(i / 4096.0, 1.0 / 2.2);
+    // d(encoded)/d(linear), floored where the curve is steepest so that black stays finite.
+    for (int i = 0; i <= 4096; ++i) slope[i] = 255.0 / 2.2 * std::pow(std::max(i / 4096.0, 1e-3), 1.0 / 2.2 - 1.0);
     constexpr int kRowsPerTask = 16;
     pool.Run((H + kRowsPerTask - 1) / kRowsPerTask, [&](int task) {
       Rng rng(seed ^ (0xc2b2ae3d27d4eb4full * static_cast<std::uint64_t>(task + 1)));
@@ -464,11 +466,17 @@ struct Renderer::Impl {
           const double vignette = cos2 * cos2;
           std::uint8_t out[3];
           for (int c = 0; c < 3; ++c) {
-            double signal = std::min(1.0, gain * vignette * radiance(u, v)[c]);
-            if (options.noise) signal += std::sqrt(std::max(signal, 0.0) / p.full_well_e) * normal.Next(rng);
-            double dn = encode[static_cast<int>(std::lround(4096.0 * std::clamp(signal, 0.0, 1.0)))];
-            if (options.noise) dn += p.read_noise_dn * normal.Next(rng);
-            out[c] = static_cast<std::uint8_t>(std::clamp(std::lround(dn), 0L, 255L));
+            const double signal = std::min(1.0, gain * vignette * radiance(u, v)[c]);
+            const int level = static_cast<int>(4096.0 * std::clamp(signal, 0.0, 1.0) + 0.5);
+            double dn = encode[level];
+            if (options.noise) {
+              // Shot noise (Poisson, ~Gaussian: variance signal / full well, in linear units) and
+              // read noise (in output digital numbers) are independent Gaussians: one draw with
+              // their combined variance, the shot part carried through the encoding's slope.
+              const double shot_dn = slope[level] * std::sqrt(std::max(signal, 0.0) / p.full_well_e);
+              dn += std::sqrt(shot_dn * shot_dn + p.read_noise_dn * p.read_noise_dn) * normal.Next(rng);
+            }
+            out[c] = static_cast<std::uint8_t>(std::clamp(dn + 0.5, 0.0, 255.0));
           }
           f.colour(u, v) = {out[0], out[1], out[2]};
         }
