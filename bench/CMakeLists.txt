@@ -3,9 +3,12 @@ bimslam_add_library(bimslam_bench bimslam::bench
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/eval.cc
-    src/peers.cc)
-target_link_libraries(bimslam_bench PUBLIC bimslam::core
-  PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_rgbd)
+    src/peers.cc
+    src/runner.cc
+    src/scenario.cc)
+target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim
+  PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 
 # The bimslam command-line tool. Evaluation, the scenario runner and the peers join here as
 # bimslam::bench when they exist; bench/ is the one place allowed to see every module.
@@ -14,6 +17,7 @@ add_executable(bimslam
   cli/eval_commands.cc
   cli/main.cc
   cli/replay_commands.cc
+  cli/run_commands.cc
   cli/scene_commands.cc
   cli/sim_commands.cc)
 target_link_libraries(bimslam PRIVATE bimslam::bench bimslam::sim bimslam::scenes bimslam::bim bimslam::core

@@ -62,10 +62,14 @@ bimslam_add_test(test_sim
   LIBS bimslam::sim opencv_core opencv_imgcodecs)
 
 bimslam_add_test(test_eval
-  SOURCES bench/test_eval.cc
+  SOURCES
+    bench/test_eval.cc
+    bench/test_scenario.cc
   LIBS bimslam::bench)
 
 bimslam_add_test(test_peers_e2e
-  SOURCES bench/test_peers_e2e.cc
+  SOURCES
+    bench/test_peers_e2e.cc
+    bench/test_run_e2e.cc
   LIBS bimslam::bench bimslam::sim
   LABELS e2e)

@@ -7,6 +7,7 @@
 #include "bim_commands.h"
 #include "eval_commands.h"
 #include "replay_commands.h"
+#include "run_commands.h"
 #include "scene_commands.h"
 #include "sim_commands.h"
 #include "bimslam/core/input_error.h"
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   bimslam::cli::AddSimCommands(app);
   bimslam::cli::AddEvalCommand(app);
   bimslam::cli::AddReplayCommand(app);
+  bimslam::cli::AddRunCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

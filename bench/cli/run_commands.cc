@@ -1,0 +1,103 @@
+#include "run_commands.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include "bimslam/bench/runner.h"
+#include "bimslam/bench/scenario.h"
+#include "bimslam/core/input_error.h"
+
+namespace bimslam::cli {
+namespace {
+
+struct RunArgs {
+  std::vector<std::string> scenarios;
+  std::string modes;
+  int runs = 0;
+  std::vector<std::string> overrides;
+  std::string out = "out/run";
+  int threads = 2;
+};
+
+// A progress bar on a terminal; a plain line every 10 % otherwise (CI logs).
+class ProgressReport {
+ public:
+  explicit ProgressReport(std::string label) : label_(std::move(label)), tty_(isatty(fileno(stderr))),
+                                               start_(std::chrono::steady_clock::now()) {}
+  void operator()(size_t done, size_t total) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double rate = done / std::max(elapsed, 1e-9);
+    const double eta = (total - done) / std::max(rate, 1e-9);
+    if (tty_) {
+      const int width = 30, filled = static_cast<int>(width * done / std::max<size_t>(total, 1));
+      std::fprintf(stderr, "\r%s [%s%s] %zu/%zu frames, %.1f frames/s, ETA %.0f s ", label_.c_str(),
+                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), done, total, rate, eta);
+      if (done == total) std::fprintf(stderr, "\n");
+    } else if (done == total || done * 10 / std::max<size_t>(total, 1) > last_decile_) {
+      last_decile_ = done * 10 / std::max<size_t>(total, 1);
+      std::fprintf(stderr, "%s: %zu/%zu frames, %.1f frames/s, ETA %.0f s\n", label_.c_str(), done, total, rate, eta);
+    }
+  }
+
+ private:
+  std::string label_;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_;
+  size_t last_decile_ = 0;
+};
+
+std::vector<std::string> SplitModes(const std::string& text) {
+  std::vector<std::string> modes;
+  std::stringstream s(text);
+  for (std::string m; std::getline(s, m, ',');) {
+    if (!m.empty()) modes.push_back(m);
+  }
+  return modes;
+}
+
+void Run(const RunArgs& args) {
+  // Read every scenario first: a typo in the last file fails before hours of rendering.
+  std::vector<bench::Scenario> scenarios;
+  for (const std::string& path : args.scenarios) scenarios.push_back(bench::LoadScenario(path, args.overrides));
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(args.threads);
+  std::vector<bench::RunResult> results;
+  for (const bench::Scenario& s : scenarios) {
+    const std::vector<std::string> modes = args.modes.empty() ? std::vector<std::string>{s.mode} : SplitModes(args.modes);
+    const int runs = args.runs > 0 ? args.runs : s.runs;
+    for (const std::string& mode : modes) {
+      for (int k = 0; k < runs; ++k) {
+        const std::string dir = (std::filesystem::path(args.out) / s.name / mode / ("run" + std::to_string(k))).string();
+        ProgressReport progress(s.name + " " + mode + " run " + std::to_string(k));
+        results.push_back(bench::RunScenario(s, mode, k, device, pool, dir, std::ref(progress)));
+        const bench::RunResult& r = results.back();
+        std::printf("%s %s run %d: %zu frames (%.1f m, %.0f s), tracked %.0f %%, ATE %s mm\n", s.name.c_str(),
+                    mode.c_str(), k, r.frames, r.path_length_m, r.duration_s, 100.0 * r.tracked_fraction,
+                    r.ate_rmse_m ? std::to_string(1000.0 * *r.ate_rmse_m).c_str() : "n/a");
+      }
+    }
+  }
+  bench::WriteSummary(results, args.out);
+  std::printf("\n%s\nwrote %s/summary.md and summary.csv\n", bench::SummaryMarkdown(results).c_str(), args.out.c_str());
+}
+
+}  // namespace
+
+void AddRunCommand(CLI::App& app) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* run = app.add_subcommand("run", "Run scenarios through SLAM modes and peers and tabulate the scores");
+  run->add_option("scenarios", args->scenarios, "Scenario YAML files (schema: scenarios/README.md)")->required();
+  run->add_option("--mode", args->modes, "Comma-separated modes/peers (default: each scenario's slam.mode)");
+  run->add_option("--runs", args->runs, "Runs (seeds) per scenario and mode (default: the scenario's)");
+  run->add_option("--set", args->overrides, "Override a field: key.path=value (repeatable)");
+  run->add_option("--out", args->out, "Output folder (default out/run)");
+  run->add_option("--threads", args->threads, "Rendering threads");
+  run->callback([args] { Run(*args); });
+}
+
+}  // namespace bimslam::cli

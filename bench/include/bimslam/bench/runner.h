@@ -1,0 +1,40 @@
+// The scenario runner: scenario -> scene -> simulated frames (streamed, nothing written unless
+// asked) -> a SLAM mode or peer -> scoring; and the summary tables over many runs.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimslam/bench/scenario.h"
+#include "bimslam/sim/renderer.h"
+
+namespace bimslam::bench {
+
+struct RunResult {
+  std::string scenario, mode;
+  std::uint64_t seed = 0;
+  size_t frames = 0;
+  double tracked_fraction = 0.0;
+  std::optional<double> ate_rmse_m, rpe_m_per_m;
+  double path_length_m = 0.0, duration_s = 0.0;
+  double fps = 0.0;
+  bool failed() const { return tracked_fraction < 0.5; }  // the paper's dashes
+};
+
+// progress(frames done, frames in all) is called after every frame.
+using Progress = std::function<void(size_t, size_t)>;
+
+// One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
+// metrics.json, trajectory.tum, groundtruth.tum, bim_prior.json and plan.png.
+RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run_index,
+                      const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
+                      const std::string& out_dir, const Progress& progress = {});
+
+// summary.md and summary.csv: one row per scenario, one column per mode, means over runs, the
+// best ATE per row in bold, failed runs (tracked < 50 %) as a dash.
+void WriteSummary(const std::vector<RunResult>& results, const std::string& out_dir);
+std::string SummaryMarkdown(const std::vector<RunResult>& results);
+
+}  // namespace bimslam::bench

@@ -1,0 +1,207 @@
+#include "bimslam/bench/runner.h"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "bimslam/bench/eval.h"
+#include "bimslam/bench/peers.h"
+#include "bimslam/bim/io.h"
+#include "bimslam/bim/plan.h"
+#include "bimslam/core/atomic_file.h"
+#include "bimslam/core/input_error.h"
+#include "bimslam/scenes/floor_plan.h"
+
+namespace bimslam::bench {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Setup {
+  bim::Model plan;
+  scenes::Scene scene;
+  sim::Trajectory trajectory;
+};
+
+Setup Build(const Scenario& s) {
+  bim::Model plan;
+  std::vector<scenes::Space> spaces;
+  scenes::SceneOptions options = s.as_built;
+  options.seed = s.seed;
+  if (!s.preset.empty()) {
+    const scenes::Preset& preset = scenes::FindPreset(s.preset);
+    scenes::FloorPlanOptions plan_options = preset.plan;
+    plan_options.seed = preset.plan.seed * 1000003ull + s.seed;
+    scenes::FloorPlan floor_plan = scenes::GenerateFloorPlan(plan_options);
+    plan = std::move(floor_plan.model);
+    plan.source = "preset:" + preset.name;
+    spaces = std::move(floor_plan.spaces);
+    options.stage = preset.stage;
+  } else {
+    const bim::Model model = bim::LoadModel(s.bim);
+    const auto storey = s.storey.empty() ? std::optional<std::string>(std::string()) : model.ResolveStorey(s.storey);
+    if (!storey) throw InputError(s.source, "no storey '" + s.storey + "' in " + s.bim, 0, "building.storey");
+    plan = model.OnlyStorey(*storey);
+  }
+  if (s.stage) options.stage = *s.stage;
+  for (const std::string& id : s.init_walls) {
+    if (!plan.FindWall(id)) throw InputError(s.source, "no wall '" + id + "' in the plan", 0, "init_walls");
+  }
+  scenes::Scene scene = scenes::BuildScene(plan, spaces, options);
+  std::vector<Eigen::Vector3d> points;
+  const double floor_z = plan.walls.front().base_elevation();
+  if (!s.waypoints.empty()) {
+    for (const Eigen::Vector2d& w : s.waypoints) points.emplace_back(w.x(), w.y(), floor_z);
+  } else if (!scene.spaces.empty()) {
+    points = sim::WalkThroughSpaces(scene);
+  } else {
+    const Eigen::AlignedBox3d box = plan.BoundingBox();
+    points = {Eigen::Vector3d(box.min().x() + 1, box.min().y() + 1, floor_z),
+              Eigen::Vector3d(box.max().x() - 1, box.max().y() - 1, floor_z)};
+  }
+  sim::Trajectory trajectory = s.path_length_m > 0.0
+                                   ? sim::Trajectory::WalkFor(points, s.walk, s.path_length_m, s.duration_s)
+                                   : sim::Trajectory::Walk(points, s.walk, 0, s.duration_s);
+  return {std::move(plan), std::move(scene), std::move(trajectory)};
+}
+
+std::string Millimetres(const std::optional<double>& m) {
+  if (!m) return "n/a";
+  char b[32];
+  std::snprintf(b, sizeof(b), "%.1f", 1000.0 * *m);
+  return b;
+}
+
+}  // namespace
+
+RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index, const sim::EmbreeDevice& device,
+                      const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress) {
+  const Setup setup = Build(s);
+  const std::uint64_t seed = s.seed + static_cast<std::uint64_t>(run_index);
+  // The prior handed to the SLAM: the plan with walls omitted and moved (recorded per wall).
+  bim::Model prior = bim::Omit(setup.plan, s.prior_omit, s.prior_seed);
+  if (s.prior_deviation.max_offset_m > 0.0 || s.prior_deviation.max_angle_rad > 0.0) {
+    prior = bim::Deviate(prior, s.prior_deviation.max_offset_m, s.prior_deviation.max_angle_rad, s.prior_seed ^ 0x9e3779b97f4a7c15ull);
+  }
+  sim::RenderOptions options;
+  options.profile = s.sensor;
+  const sim::Renderer renderer(setup.scene, options, device, pool);
+  sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
+  auto peer = MakePeer(mode, source.camera());
+  StampedTrajectory estimate, truth;
+  size_t frames = 0;
+  std::optional<Pose> first_truth;
+  const auto start = std::chrono::steady_clock::now();
+  while (auto f = source.Next()) {
+    ++frames;
+    if (!first_truth) first_truth = f->T_w_c;
+    truth.push_back({f->frame.t_ns, *f->T_w_c});
+    if (const auto pose = peer->Track(f->frame)) estimate.push_back({f->frame.t_ns, *first_truth * *pose});
+    if (progress) progress(frames, source.size());
+  }
+  RunResult r;
+  r.scenario = s.name;
+  r.mode = mode;
+  r.seed = seed;
+  r.frames = frames;
+  r.fps = frames / std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  r.tracked_fraction = TrackedFraction(estimate.size(), frames);
+  r.path_length_m = setup.trajectory.PathLength();
+  r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;
+  if (estimate.size() >= 3) {
+    r.ate_rmse_m = ComputeAte(truth, estimate).stats.rmse;
+    try {
+      r.rpe_m_per_m = ComputeRpe(truth, estimate, 1.0, RpeUnit::kMetres).rmse;
+    } catch (const InputError&) {
+    }  // walked less than a metre
+  }
+  if (!out_dir.empty()) {
+    fs::create_directories(out_dir);
+    const auto null_or = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
+    const nlohmann::json metrics = {
+        {"version", BIMSLAM_VERSION}, {"scenario", s.name}, {"mode", mode}, {"seed", seed}, {"frames", frames},
+        {"tracked_fraction", r.tracked_fraction}, {"failed", r.failed()}, {"ate_rmse_m", null_or(r.ate_rmse_m)},
+        // The odometry peers do not place themselves in the BIM frame; the SLAM modes will.
+        {"ate_bim_frame_rmse_m", nullptr}, {"rpe_m_per_m", null_or(r.rpe_m_per_m)}, {"map_rmse_m", nullptr},
+        {"wall_matching", nullptr}, {"path_length_m", r.path_length_m}, {"duration_s", r.duration_s},
+        {"runtime", {{"fps", r.fps}}}};
+    WriteFileAtomically((fs::path(out_dir) / "metrics.json").string(), metrics.dump(2) + "\n");
+    WriteTumTrajectory((fs::path(out_dir) / "trajectory.tum").string(), estimate);
+    WriteTumTrajectory((fs::path(out_dir) / "groundtruth.tum").string(), truth);
+    bim::SaveJson((fs::path(out_dir) / "bim_prior.json").string(), prior);
+    bim::WritePlan(setup.plan, (fs::path(out_dir) / "plan.png").string());
+  }
+  return r;
+}
+
+std::string SummaryMarkdown(const std::vector<RunResult>& results) {
+  std::vector<std::string> scenarios, modes;
+  std::map<std::pair<std::string, std::string>, std::vector<const RunResult*>> cells;
+  for (const RunResult& r : results) {
+    if (std::find(scenarios.begin(), scenarios.end(), r.scenario) == scenarios.end()) scenarios.push_back(r.scenario);
+    if (std::find(modes.begin(), modes.end(), r.mode) == modes.end()) modes.push_back(r.mode);
+    cells[{r.scenario, r.mode}].push_back(&r);
+  }
+  // Mean ATE over the runs that did not fail; a cell fails when most of its runs did.
+  const auto mean_ate = [&](const std::string& sc, const std::string& mo) -> std::optional<double> {
+    const auto it = cells.find({sc, mo});
+    if (it == cells.end()) return std::nullopt;
+    double sum = 0.0;
+    size_t ok = 0;
+    for (const RunResult* r : it->second) {
+      if (!r->failed() && r->ate_rmse_m) {
+        sum += *r->ate_rmse_m;
+        ++ok;
+      }
+    }
+    if (ok == 0 || 2 * ok < it->second.size()) return std::nullopt;
+    return sum / ok;
+  };
+  std::ostringstream md;
+  md << "ATE RMSE in mm (mean over runs; - = tracked on less than half the frames)\n\n| scenario |";
+  for (const std::string& m : modes) md << ' ' << m << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < modes.size(); ++i) md << "---|";
+  md << '\n';
+  for (const std::string& sc : scenarios) {
+    std::optional<double> best;
+    for (const std::string& m : modes) {
+      const auto v = mean_ate(sc, m);
+      if (v && (!best || *v < *best)) best = v;
+    }
+    md << "| " << sc << " |";
+    for (const std::string& m : modes) {
+      const auto v = mean_ate(sc, m);
+      if (!v) {
+        md << " - |";
+      } else if (best && *v == *best && modes.size() > 1) {
+        md << " **" << Millimetres(v) << "** |";
+      } else {
+        md << ' ' << Millimetres(v) << " |";
+      }
+    }
+    md << '\n';
+  }
+  return md.str();
+}
+
+void WriteSummary(const std::vector<RunResult>& results, const std::string& out_dir) {
+  fs::create_directories(out_dir);
+  WriteFileAtomically((fs::path(out_dir) / "summary.md").string(), SummaryMarkdown(results));
+  std::ostringstream csv;
+  csv << "scenario,mode,seed,frames,tracked_fraction,ate_rmse_m,rpe_m_per_m,fps\n";
+  for (const RunResult& r : results) {
+    csv << r.scenario << ',' << r.mode << ',' << r.seed << ',' << r.frames << ',' << r.tracked_fraction << ','
+        << (r.ate_rmse_m ? std::to_string(*r.ate_rmse_m) : "") << ',' << (r.rpe_m_per_m ? std::to_string(*r.rpe_m_per_m) : "")
+        << ',' << r.fps << '\n';
+  }
+  WriteFileAtomically((fs::path(out_dir) / "summary.csv").string(), csv.str());
+}
+
+}  // namespace bimslam::bench

@@ -1,0 +1,236 @@
+#include "bimslam/bench/scenario.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include "bimslam/core/atomic_file.h"
+#include "bimslam/core/input_error.h"
+
+namespace bimslam::bench {
+namespace {
+
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
+int LineOf(const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
+
+class Reader {
+ public:
+  explicit Reader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key, const std::string& what) const {
+    throw InputError(source_, what, LineOf(node), key);
+  }
+
+  void Keys(const YAML::Node& map, const std::string& path, std::initializer_list<const char*> allowed) const {
+    if (!map.IsMap()) Fail(map, path, "must be a mapping");
+    const std::set<std::string> keys(allowed.begin(), allowed.end());
+    for (const auto& item : map) {
+      const std::string key = item.first.as<std::string>();
+      if (!keys.count(key)) Fail(item.first, path.empty() ? key : path + "." + key, "unknown key");
+    }
+  }
+
+  template <typename T>
+  T Get(const YAML::Node& node, const std::string& key, const char* what) const {
+    try {
+      return node.as<T>();
+    } catch (const YAML::Exception&) {
+      Fail(node, key, std::string("must be ") + what);
+    }
+  }
+
+  std::vector<std::string> Ids(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsSequence()) Fail(node, key, "must be a list of wall ids");
+    std::vector<std::string> ids;
+    for (const auto& n : node) ids.push_back(Get<std::string>(n, key, "a wall id"));
+    return ids;
+  }
+
+  const std::string& source() const { return source_; }
+
+ private:
+  std::string source_;
+};
+
+// Applies "a.b.c=value" to the document: the value is read as YAML (so numbers, lists and
+// mappings work), and every path component must exist but the last.
+void ApplyOverride(YAML::Node root, const std::string& assignment, const std::string& source) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw InputError(source, "--set needs key.path=value, got '" + assignment + "'", 0, "--set");
+  }
+  const std::string path = assignment.substr(0, eq);
+  YAML::Node value;
+  try {
+    value = YAML::Load(assignment.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, "--set value for '" + path + "' is not valid YAML: " + e.msg, 0, path);
+  }
+  std::vector<std::string> parts;
+  std::stringstream stream(path);
+  for (std::string part; std::getline(stream, part, '.');) parts.push_back(part);
+  std::vector<YAML::Node> chain = {root};
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = chain.back()[parts[i]];
+    if (!next.IsDefined() || next.IsNull()) next = YAML::Node(YAML::NodeType::Map);
+    chain.push_back(next);
+  }
+  chain.back()[parts.back()] = value;
+  for (size_t i = chain.size() - 1; i > 0; --i) chain[i - 1][parts[i - 1]] = chain[i];
+}
+
+}  // namespace
+
+Scenario ParseScenario(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, "invalid YAML: " + e.msg, e.mark.line + 1);
+  }
+  if (!root.IsMap()) throw InputError(source, "a scenario must be a YAML mapping");
+  for (const std::string& o : overrides) ApplyOverride(root, o, source);
+  const Reader r(source);
+  r.Keys(root, "", {"name", "building", "stage", "as_built", "trajectory", "sensor", "prior", "init_walls", "slam",
+                    "runs", "seed"});
+  Scenario s;
+  s.source = source;
+  s.name = root["name"] ? r.Get<std::string>(root["name"], "name", "a string")
+                        : std::filesystem::path(source).stem().string();
+  if (!root["building"]) throw InputError(source, "missing", 0, "building");
+  const YAML::Node building = root["building"];
+  r.Keys(building, "building", {"preset", "bim", "storey"});
+  if (building["preset"]) s.preset = r.Get<std::string>(building["preset"], "building.preset", "a preset name");
+  if (building["bim"]) {
+    s.bim = r.Get<std::string>(building["bim"], "building.bim", "a file path");
+    if (std::filesystem::path(s.bim).is_relative()) {
+      s.bim = (std::filesystem::path(source).parent_path() / s.bim).string();  // relative to the scenario
+    }
+  }
+  if (building["storey"]) s.storey = r.Get<std::string>(building["storey"], "building.storey", "a storey");
+  if (s.preset.empty() == s.bim.empty()) r.Fail(building, "building", "give exactly one of preset and bim");
+  if (root["stage"]) {
+    scenes::Stage stage;
+    if (!scenes::ParseStage(r.Get<std::string>(root["stage"], "stage", "a stage"), &stage)) {
+      r.Fail(root["stage"], "stage", "unknown stage (finished, cs-early, cs-mid, cs-furn)");
+    }
+    s.stage = stage;
+  }
+  if (root["seed"]) s.seed = r.Get<std::uint64_t>(root["seed"], "seed", "a non-negative integer");
+  if (root["runs"]) {
+    s.runs = r.Get<int>(root["runs"], "runs", "an integer");
+    if (s.runs < 1 || s.runs > 100) r.Fail(root["runs"], "runs", "must be in [1, 100]");
+  }
+  if (const YAML::Node a = root["as_built"]) {
+    r.Keys(a, "as_built", {"tolerance_offset_m", "tolerance_angle_deg", "deviations", "not_built",
+                           "not_built_fraction", "partial", "partial_fraction", "clutter_density"});
+    scenes::SceneOptions& o = s.as_built;
+    if (a["tolerance_offset_m"]) o.tolerance_offset_m = r.Get<double>(a["tolerance_offset_m"], "as_built.tolerance_offset_m", "a number");
+    if (a["tolerance_angle_deg"]) o.tolerance_angle_rad = kDegree * r.Get<double>(a["tolerance_angle_deg"], "as_built.tolerance_angle_deg", "a number");
+    if (a["not_built"]) o.not_built = r.Ids(a["not_built"], "as_built.not_built");
+    if (a["partial"]) o.partial = r.Ids(a["partial"], "as_built.partial");
+    if (a["not_built_fraction"]) o.not_built_fraction = r.Get<double>(a["not_built_fraction"], "as_built.not_built_fraction", "a number");
+    if (a["partial_fraction"]) o.partial_fraction = r.Get<double>(a["partial_fraction"], "as_built.partial_fraction", "a number");
+    if (a["clutter_density"]) o.clutter_density = r.Get<double>(a["clutter_density"], "as_built.clutter_density", "a number");
+    if (const YAML::Node d = a["deviations"]) {
+      if (!d.IsSequence()) r.Fail(d, "as_built.deviations", "must be a list");
+      for (const auto& item : d) {
+        r.Keys(item, "as_built.deviations[]", {"id", "offset_m", "angle_deg"});
+        scenes::WallDeviation dev;
+        dev.id = r.Get<std::string>(item["id"], "as_built.deviations[].id", "a wall id");
+        if (item["offset_m"]) dev.offset_m = r.Get<double>(item["offset_m"], "as_built.deviations[].offset_m", "a number");
+        if (item["angle_deg"]) dev.angle_rad = kDegree * r.Get<double>(item["angle_deg"], "as_built.deviations[].angle_deg", "a number");
+        o.deviations.push_back(dev);
+      }
+    }
+    const auto problems = o.Validate();
+    if (!problems.empty()) r.Fail(a, "as_built", problems.front());
+  }
+  if (const YAML::Node t = root["trajectory"]) {
+    r.Keys(t, "trajectory", {"waypoints", "path_length_m", "duration_s", "walk", "timing"});
+    if (t["path_length_m"]) s.path_length_m = r.Get<double>(t["path_length_m"], "trajectory.path_length_m", "a number");
+    if (t["duration_s"]) s.duration_s = r.Get<double>(t["duration_s"], "trajectory.duration_s", "a number");
+    if (s.path_length_m < 0.0 || s.duration_s < 0.0) r.Fail(t, "trajectory", "lengths and durations must be >= 0");
+    if (s.path_length_m > 0.0 && !(s.duration_s > 0.0)) r.Fail(t, "trajectory.duration_s", "path_length_m needs duration_s");
+    if (const YAML::Node w = t["waypoints"]) {
+      if (!w.IsSequence()) r.Fail(w, "trajectory.waypoints", "must be a list of [x, y]");
+      for (const auto& p : w) {
+        if (!p.IsSequence() || p.size() != 2) r.Fail(p, "trajectory.waypoints", "each waypoint must be [x, y]");
+        s.waypoints.emplace_back(r.Get<double>(p[0], "trajectory.waypoints", "a number"),
+                                 r.Get<double>(p[1], "trajectory.waypoints", "a number"));
+      }
+    }
+    if (const YAML::Node w = t["walk"]) {
+      r.Keys(w, "trajectory.walk", {"peak_speed", "peak_turn_rate", "eye_height", "gaze_pitch", "bob_amplitude",
+                                    "step_frequency", "sway_amplitude", "look_amplitude", "look_period_s"});
+      sim::WalkOptions& o = s.walk;
+      for (const auto& [key, field] : std::initializer_list<std::pair<const char*, double*>>{
+               {"peak_speed", &o.peak_speed}, {"peak_turn_rate", &o.peak_turn_rate}, {"eye_height", &o.eye_height},
+               {"gaze_pitch", &o.gaze_pitch}, {"bob_amplitude", &o.bob_amplitude}, {"step_frequency", &o.step_frequency},
+               {"sway_amplitude", &o.sway_amplitude}, {"look_amplitude", &o.look_amplitude},
+               {"look_period_s", &o.look_period_s}}) {
+        if (w[key]) *field = r.Get<double>(w[key], std::string("trajectory.walk.") + key, "a number");
+      }
+      const auto problems = o.Validate();
+      if (!problems.empty()) r.Fail(w, "trajectory.walk", problems.front());
+    }
+    if (const YAML::Node tm = t["timing"]) {
+      r.Keys(tm, "trajectory.timing", {"jitter_sigma_s", "drop_probability"});
+      if (tm["jitter_sigma_s"]) s.timing.jitter_sigma_s = r.Get<double>(tm["jitter_sigma_s"], "trajectory.timing.jitter_sigma_s", "a number");
+      if (tm["drop_probability"]) s.timing.drop_probability = r.Get<double>(tm["drop_probability"], "trajectory.timing.drop_probability", "a number");
+      const auto problems = s.timing.Validate();
+      if (!problems.empty()) r.Fail(tm, "trajectory.timing", problems.front());
+    }
+  }
+  if (const YAML::Node sensor = root["sensor"]) {
+    try {
+      if (sensor.IsScalar()) {
+        s.sensor = sim::NamedProfile(sensor.as<std::string>());
+      } else {
+        YAML::Emitter out;
+        out << sensor;
+        s.sensor = sim::ParseProfileYaml(out.c_str(), source);
+      }
+    } catch (const InputError& e) {
+      r.Fail(sensor, "sensor" + (e.key().empty() ? std::string() : "." + e.key()), e.problem());
+    }
+  }
+  if (const YAML::Node p = root["prior"]) {
+    r.Keys(p, "prior", {"omit", "deviate", "seed"});
+    if (p["omit"]) {
+      s.prior_omit = r.Get<double>(p["omit"], "prior.omit", "a fraction");
+      if (!(s.prior_omit >= 0.0 && s.prior_omit <= 1.0)) r.Fail(p["omit"], "prior.omit", "must be in [0, 1]");
+    }
+    if (const YAML::Node d = p["deviate"]) {
+      if (d.IsScalar() && d.as<std::string>() == "moderate") {
+        s.prior_deviation = bim::kModerateDeviation;
+      } else if (d.IsScalar() && d.as<std::string>() == "severe") {
+        s.prior_deviation = bim::kSevereDeviation;
+      } else if (d.IsSequence() && d.size() == 2) {
+        s.prior_deviation = {r.Get<double>(d[0], "prior.deviate", "a number"), kDegree * r.Get<double>(d[1], "prior.deviate", "a number")};
+      } else {
+        r.Fail(d, "prior.deviate", "must be moderate, severe or [offset_m, angle_deg]");
+      }
+    }
+    if (p["seed"]) s.prior_seed = r.Get<std::uint64_t>(p["seed"], "prior.seed", "a non-negative integer");
+  }
+  if (root["init_walls"]) {
+    s.init_walls = r.Ids(root["init_walls"], "init_walls");
+    if (s.init_walls.size() != 2) r.Fail(root["init_walls"], "init_walls", "must name exactly two walls");
+  }
+  if (const YAML::Node slam = root["slam"]) {
+    r.Keys(slam, "slam", {"mode"});
+    if (slam["mode"]) s.mode = r.Get<std::string>(slam["mode"], "slam.mode", "a mode name");
+  }
+  return s;
+}
+
+Scenario LoadScenario(const std::string& path, const std::vector<std::string>& overrides) {
+  return ParseScenario(ReadFileBytes(path), path, overrides);
+}
+
+}  // namespace bimslam::bench

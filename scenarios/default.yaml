@@ -1,0 +1,19 @@
+# The default scenario: a short walk through an early-phase construction site (the cs1 preset),
+# 60 s of sensor time from a D435i in its 424x240 mode at 15 Hz (the low-bandwidth setting
+# handheld rigs use), scored with the OpenCV RGB-D odometry peer until the SLAM modes land.
+# README's first command runs it.
+name: default
+building: {preset: cs1}
+stage: cs-early
+seed: 1
+trajectory:
+  path_length_m: 9
+  duration_s: 60
+  walk: {peak_turn_rate: 1.2}
+sensor:
+  base: d435i-848
+  depth: {width: 424, height: 240, fx: 212, fy: 212, cx: 211.5, cy: 119.5, rate_hz: 15}
+  colour: {width: 424, height: 240, fx: 307.5, fy: 307.5, cx: 211.5, cy: 119.5}
+prior: {omit: 0.0, seed: 1}
+slam: {mode: opencv-odometry}
+runs: 1

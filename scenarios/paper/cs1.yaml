@@ -1,0 +1,17 @@
+# cs1 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 16 visible walls,
+# 5 spaces, 48 m2, 51 m walked in 377 s. Environment preset cs1, stage cs-early;
+# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+name: cs1
+building: {preset: cs1}
+stage: cs-early
+seed: 1
+trajectory:
+  path_length_m: 51
+  walk: {peak_turn_rate: 1.5}   # people turn a handheld camera briskly
+  duration_s: 377
+sensor:
+  base: d435i-848
+  depth: {rate_hz: 30}
+prior: {omit: 0.0, seed: 1}
+slam: {mode: opencv-odometry}
+runs: 1

@@ -1,0 +1,17 @@
+# cs3-furn of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 13 visible walls,
+# 4 spaces, 95 m2, 30 m walked in 180 s. Environment preset cs3-furn, stage cs-furn;
+# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+name: cs3-furn
+building: {preset: cs3-furn}
+stage: cs-furn
+seed: 1
+trajectory:
+  path_length_m: 30
+  walk: {peak_turn_rate: 1.5}   # people turn a handheld camera briskly
+  duration_s: 180
+sensor:
+  base: d435i-848
+  depth: {rate_hz: 30}
+prior: {omit: 0.0, seed: 1}
+slam: {mode: opencv-odometry}
+runs: 1

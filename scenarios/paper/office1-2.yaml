@@ -1,0 +1,17 @@
+# office1-2 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 12 visible walls,
+# 3 spaces, 109 m2, 48 m walked in 265 s. Environment preset office1, stage finished;
+# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+name: office1-2
+building: {preset: office1}
+stage: finished
+seed: 1
+trajectory:
+  path_length_m: 48
+  walk: {peak_turn_rate: 1.5}   # people turn a handheld camera briskly
+  duration_s: 265
+sensor:
+  base: d435i-848
+  depth: {rate_hz: 30}
+prior: {omit: 0.0, seed: 1}
+slam: {mode: opencv-odometry}
+runs: 1

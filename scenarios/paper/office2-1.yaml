@@ -1,0 +1,17 @@
+# office2-1 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 10 visible walls,
+# 3 spaces, 168 m2, 68 m walked in 268 s. Environment preset office2, stage finished;
+# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+name: office2-1
+building: {preset: office2}
+stage: finished
+seed: 1
+trajectory:
+  path_length_m: 68
+  walk: {peak_turn_rate: 1.5}   # people turn a handheld camera briskly
+  duration_s: 268
+sensor:
+  base: d435i-848
+  depth: {rate_hz: 30}
+prior: {omit: 0.0, seed: 1}
+slam: {mode: opencv-odometry}
+runs: 1

@@ -1,0 +1,49 @@
+// The default scenario end to end (label e2e), shortened: scene, simulated frames, a peer,
+// scoring and the outputs a user reads.
+#include <gtest/gtest.h>
+
+#include "bimslam/bench/runner.h"
+#include "bimslam/bim/io.h"
+#include "bimslam/core/trajectory_io.h"
+#include "support/test_support.h"
+
+namespace bimslam::bench {
+namespace {
+
+TEST(RunE2e, DefaultScenarioWithAPeer) {
+  bimslam::testing::TempDir dir;
+  const Scenario s = LoadScenario(bimslam::testing::SourcePath("scenarios/default.yaml"),
+                                  {"trajectory.duration_s=8", "trajectory.path_length_m=0.8"});
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(2);
+  const RunResult r = RunScenario(s, s.mode, 0, device, pool, dir.File("run"));
+  EXPECT_EQ(r.frames, 121u);  // 8 s at 15 Hz, both ends
+  EXPECT_EQ(r.tracked_fraction, 1.0);
+  ASSERT_TRUE(r.ate_rmse_m);
+  // Over 0.8 m, frame-to-frame odometry drifts by centimetres, not metres.
+  EXPECT_LT(*r.ate_rmse_m, 0.3);
+  const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
+  for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"opencv-odometry\"", "\"tracked_fraction\"",
+                          "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
+                          "\"wall_matching\"", "\"runtime\"", "\"version\""}) {
+    EXPECT_NE(metrics.find(key), std::string::npos) << key;
+  }
+  EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 121u);
+  EXPECT_EQ(ReadTumTrajectory(dir.File("run/groundtruth.tum")).size(), 121u);
+  EXPECT_FALSE(bim::LoadJson(dir.File("run/bim_prior.json")).walls.empty());
+  WriteSummary({r}, dir.File("summary"));
+  const std::string summary = bimslam::testing::ReadText(dir.File("summary/summary.md"));
+  EXPECT_NE(summary.find("| default |"), std::string::npos) << summary;
+  EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,opencv-odometry"), std::string::npos);
+}
+
+TEST(Summary, BestInBoldAndFailuresAsDashes) {
+  RunResult a{"s1", "m1", 1, 100, 1.0, 0.02, std::nullopt, 1, 1, 30};
+  RunResult b{"s1", "m2", 1, 100, 1.0, 0.01, std::nullopt, 1, 1, 30};
+  RunResult c{"s1", "m3", 1, 100, 0.3, 0.001, std::nullopt, 1, 1, 30};  // tracked 30 %: failed
+  const std::string md = SummaryMarkdown({a, b, c});
+  EXPECT_NE(md.find("| s1 | 20.0 | **10.0** | - |"), std::string::npos) << md;
+}
+
+}  // namespace
+}  // namespace bimslam::bench

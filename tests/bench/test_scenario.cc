@@ -1,0 +1,102 @@
+#include "bimslam/bench/scenario.h"
+
+#include <gtest/gtest.h>
+
+#include "bimslam/core/input_error.h"
+#include "support/test_support.h"
+
+namespace bimslam::bench {
+namespace {
+
+void ExpectError(const std::string& text, int line, const std::string& key, const std::string& words,
+                 const std::vector<std::string>& overrides = {}) {
+  try {
+    ParseScenario(text, "s.yaml", overrides);
+    FAIL() << text;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "s.yaml");
+    EXPECT_EQ(e.line(), line) << e.what();
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+  }
+}
+
+TEST(Scenario, ReadsEveryField) {
+  const Scenario s = ParseScenario(R"(
+name: test
+building: {preset: cs2-mid}
+stage: cs-mid
+seed: 7
+as_built:
+  tolerance_offset_m: 0.02
+  tolerance_angle_deg: 0.5
+  deviations: [{id: W03, offset_m: 0.1, angle_deg: 2}]
+  not_built: [W05]
+  partial_fraction: 0.2
+trajectory:
+  path_length_m: 20
+  duration_s: 100
+  walk: {peak_speed: 0.5}
+  timing: {jitter_sigma_s: 0.0005}
+sensor: {base: d435i-640, depth: {rate_hz: 15}}
+prior: {omit: 0.25, deviate: moderate, seed: 3}
+init_walls: [W01, W04]
+slam: {mode: open3d-odometry}
+runs: 3
+)", "s.yaml");
+  EXPECT_EQ(s.name, "test");
+  EXPECT_EQ(s.preset, "cs2-mid");
+  EXPECT_EQ(*s.stage, scenes::Stage::kCsMid);
+  EXPECT_EQ(s.seed, 7u);
+  EXPECT_EQ(s.as_built.tolerance_offset_m, 0.02);
+  EXPECT_NEAR(s.as_built.tolerance_angle_rad, 0.5 * M_PI / 180, 1e-15);
+  ASSERT_EQ(s.as_built.deviations.size(), 1u);
+  EXPECT_NEAR(s.as_built.deviations[0].angle_rad, 2 * M_PI / 180, 1e-15);
+  EXPECT_EQ(s.as_built.not_built, std::vector<std::string>{"W05"});
+  EXPECT_EQ(s.as_built.partial_fraction, 0.2);
+  EXPECT_EQ(s.path_length_m, 20);
+  EXPECT_EQ(s.walk.peak_speed, 0.5);
+  EXPECT_EQ(s.timing.jitter_sigma_s, 0.0005);
+  EXPECT_EQ(s.sensor.depth.rate_hz, 15);
+  EXPECT_EQ(s.prior_omit, 0.25);
+  EXPECT_EQ(s.prior_deviation.max_offset_m, bim::kModerateDeviation.max_offset_m);
+  EXPECT_EQ(s.init_walls.size(), 2u);
+  EXPECT_EQ(s.mode, "open3d-odometry");
+  EXPECT_EQ(s.runs, 3);
+}
+
+TEST(Scenario, SetOverridesAnyField) {
+  const std::string base = "building: {preset: cs1}\ntrajectory: {duration_s: 30}\n";
+  const Scenario s = ParseScenario(base, "s.yaml",
+                                   {"trajectory.duration_s=12", "sensor.depth.rate_hz=6", "stage=cs-mid", "runs=2"});
+  EXPECT_EQ(s.duration_s, 12);
+  EXPECT_EQ(s.sensor.depth.rate_hz, 6);
+  EXPECT_EQ(*s.stage, scenes::Stage::kCsMid);
+  EXPECT_EQ(s.runs, 2);
+  ExpectError(base, 0, "--set", "key.path=value", {"runs"});
+  ExpectError(base, 0, "colour", "unknown key", {"colour=red"});
+}
+
+TEST(Scenario, BadInputNamesFileLineAndKey) {
+  ExpectError("building: {preset: cs1}\ncolor: red\n", 2, "color", "unknown key");
+  ExpectError("building: {preset: cs1, bim: x.ifc}\n", 1, "building", "exactly one");
+  ExpectError("building: {preset: cs1}\nruns: many\n", 2, "runs", "must be an integer");
+  ExpectError("building: {preset: cs1}\ntrajectory: {path_length_m: 10}\n", 2, "trajectory.duration_s", "needs duration_s");
+  ExpectError("building: {preset: cs1}\nprior: {deviate: extreme}\n", 2, "prior.deviate", "moderate, severe");
+  ExpectError("building: {preset: cs1}\ninit_walls: [W01]\n", 2, "init_walls", "exactly two");
+  ExpectError("building: {preset: cs1}\nsensor: {depth: {fps: 30}}\n", 2, "sensor.depth.fps", "unknown key");
+  ExpectError("stage: cs-mid\n", 0, "building", "missing");
+}
+
+TEST(Scenario, BundledScenariosParse) {
+  for (const char* path : {"scenarios/default.yaml", "scenarios/paper/office1-1.yaml", "scenarios/paper/cs3-furn.yaml"}) {
+    const Scenario s = LoadScenario(bimslam::testing::SourcePath(path));
+    EXPECT_FALSE(s.preset.empty()) << path;
+  }
+  const Scenario cs1 = LoadScenario(bimslam::testing::SourcePath("scenarios/paper/cs1.yaml"));
+  EXPECT_EQ(cs1.path_length_m, 51);  // the paper's table
+  EXPECT_EQ(cs1.duration_s, 377);
+}
+
+}  // namespace
+}  // namespace bimslam::bench
