@@ -4,10 +4,11 @@ bimslam_add_library(bimslam_bench bimslam::bench
   SOURCES
     src/eval.cc
     src/peers.cc
+    src/plots.cc
     src/runner.cc
     src/scenario.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim
-  PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 
 # The bimslam command-line tool. Evaluation, the scenario runner and the peers join here as

@@ -12,6 +12,7 @@
 
 #include "bimslam/bench/eval.h"
 #include "bimslam/bench/peers.h"
+#include "bimslam/bench/plots.h"
 #include "bimslam/bim/io.h"
 #include "bimslam/bim/plan.h"
 #include "bimslam/core/atomic_file.h"
@@ -114,8 +115,10 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   r.tracked_fraction = TrackedFraction(estimate.size(), frames);
   r.path_length_m = setup.trajectory.PathLength();
   r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;
+  std::optional<AteResult> ate;
   if (estimate.size() >= 3) {
-    r.ate_rmse_m = ComputeAte(truth, estimate).stats.rmse;
+    ate = ComputeAte(truth, estimate);
+    r.ate_rmse_m = ate->stats.rmse;
     try {
       r.rpe_m_per_m = ComputeRpe(truth, estimate, 1.0, RpeUnit::kMetres).rmse;
     } catch (const InputError&) {
@@ -135,7 +138,9 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     WriteTumTrajectory((fs::path(out_dir) / "trajectory.tum").string(), estimate);
     WriteTumTrajectory((fs::path(out_dir) / "groundtruth.tum").string(), truth);
     bim::SaveJson((fs::path(out_dir) / "bim_prior.json").string(), prior);
-    bim::WritePlan(setup.plan, (fs::path(out_dir) / "plan.png").string());
+    WritePlanOverlay(setup.plan, truth, estimate, ate ? ate->T_reference_estimate : Pose(),
+                     (fs::path(out_dir) / "plan_overlay.png").string());
+    if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
   }
   return r;
 }

@@ -149,6 +149,20 @@ cv::Mat DrawPng(const Model& model, const PlanOptions& options) {
                   1, cv::LINE_AA);
     }
   }
+  int legend_x = frame.margin() + 420;
+  for (const PlanPath& path : options.paths) {
+    const cv::Scalar colour(path.rgb[2], path.rgb[1], path.rgb[0]);
+    std::vector<cv::Point> points;
+    for (const Eigen::Vector2d& p : path.points) {
+      const Eigen::Vector2d px = frame.ToPixel(Eigen::Vector3d(p.x(), p.y(), 0.0));
+      points.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
+    }
+    if (points.size() >= 2) cv::polylines(image, points, false, colour, 2, cv::LINE_AA);
+    cv::line(image, cv::Point(legend_x, 25), cv::Point(legend_x + 30, 25), colour, 3, cv::LINE_AA);
+    cv::putText(image, path.label, cv::Point(legend_x + 36, 30), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
+    legend_x += 60 + 9 * static_cast<int>(path.label.size());
+  }
   cv::putText(image, TitleOf(model, options), cv::Point(frame.margin(), 30),
               cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   // Scale bar, bottom left.

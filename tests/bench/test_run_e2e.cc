@@ -31,6 +31,9 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 121u);
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/groundtruth.tum")).size(), 121u);
   EXPECT_FALSE(bim::LoadJson(dir.File("run/bim_prior.json")).walls.empty());
+  for (const char* figure : {"run/plan_overlay.png", "run/ate_over_time.png"}) {
+    EXPECT_EQ(bimslam::testing::ReadText(dir.File(figure)).substr(1, 3), "PNG") << figure;
+  }
   WriteSummary({r}, dir.File("summary"));
   const std::string summary = bimslam::testing::ReadText(dir.File("summary/summary.md"));
   EXPECT_NE(summary.find("| default |"), std::string::npos) << summary;

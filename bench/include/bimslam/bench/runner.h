@@ -27,7 +27,8 @@ struct RunResult {
 using Progress = std::function<void(size_t, size_t)>;
 
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
-// metrics.json, trajectory.tum, groundtruth.tum, bim_prior.json and plan.png.
+// metrics.json, trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png and
+// ate_over_time.png.
 RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run_index,
                       const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
                       const std::string& out_dir, const Progress& progress = {});

@@ -2,17 +2,30 @@
 // picture a site engineer reads to name the two walls for the initial alignment.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "bimslam/bim/model.h"
 
 namespace bimslam::bim {
+
+// A path drawn over the plan (trajectories): points in the BIM frame (x, y), colour as RGB.
+struct PlanPath {
+  std::vector<Eigen::Vector2d> points;
+  std::array<std::uint8_t, 3> rgb{0, 0, 0};
+  std::string label;
+};
 
 struct PlanOptions {
   int max_size_px = 1600;     // longer side of the drawing area, excluding margins
   int margin_px = 60;
   bool show_ids = true;
   std::string title;          // drawn at the top; empty: the model's source file name
+  std::vector<PlanPath> paths;  // drawn over the walls, with a legend
   std::vector<std::string> Validate() const;
 };
 
