@@ -18,6 +18,7 @@
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/floor_plan.h"
+#include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::bench {
 namespace {
@@ -31,45 +32,16 @@ struct Setup {
 };
 
 Setup Build(const Scenario& s) {
-  bim::Model plan;
-  std::vector<scenes::Space> spaces;
+  sim::Building building = sim::LoadBuilding(s.preset, s.bim, s.storey, s.seed, s.source);
+  for (const std::string& id : s.init_walls) {
+    if (!building.plan.FindWall(id)) throw InputError(s.source, "no wall '" + id + "' in the plan", 0, "init_walls");
+  }
   scenes::SceneOptions options = s.as_built;
   options.seed = s.seed;
-  if (!s.preset.empty()) {
-    const scenes::Preset& preset = scenes::FindPreset(s.preset);
-    scenes::FloorPlanOptions plan_options = preset.plan;
-    plan_options.seed = preset.plan.seed * 1000003ull + s.seed;
-    scenes::FloorPlan floor_plan = scenes::GenerateFloorPlan(plan_options);
-    plan = std::move(floor_plan.model);
-    plan.source = "preset:" + preset.name;
-    spaces = std::move(floor_plan.spaces);
-    options.stage = preset.stage;
-  } else {
-    const bim::Model model = bim::LoadModel(s.bim);
-    const auto storey = s.storey.empty() ? std::optional<std::string>(std::string()) : model.ResolveStorey(s.storey);
-    if (!storey) throw InputError(s.source, "no storey '" + s.storey + "' in " + s.bim, 0, "building.storey");
-    plan = model.OnlyStorey(*storey);
-  }
-  if (s.stage) options.stage = *s.stage;
-  for (const std::string& id : s.init_walls) {
-    if (!plan.FindWall(id)) throw InputError(s.source, "no wall '" + id + "' in the plan", 0, "init_walls");
-  }
-  scenes::Scene scene = scenes::BuildScene(plan, spaces, options);
-  std::vector<Eigen::Vector3d> points;
-  const double floor_z = plan.walls.front().base_elevation();
-  if (!s.waypoints.empty()) {
-    for (const Eigen::Vector2d& w : s.waypoints) points.emplace_back(w.x(), w.y(), floor_z);
-  } else if (!scene.spaces.empty()) {
-    points = sim::WalkThroughSpaces(scene);
-  } else {
-    const Eigen::AlignedBox3d box = plan.BoundingBox();
-    points = {Eigen::Vector3d(box.min().x() + 1, box.min().y() + 1, floor_z),
-              Eigen::Vector3d(box.max().x() - 1, box.max().y() - 1, floor_z)};
-  }
-  sim::Trajectory trajectory = s.path_length_m > 0.0
-                                   ? sim::Trajectory::WalkFor(points, s.walk, s.path_length_m, s.duration_s)
-                                   : sim::Trajectory::Walk(points, s.walk, 0, s.duration_s);
-  return {std::move(plan), std::move(scene), std::move(trajectory)};
+  options.stage = s.stage.value_or(building.stage);
+  scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, options);
+  sim::Trajectory trajectory = sim::WalkScene(scene, s.waypoints, s.walk, s.path_length_m, s.duration_s);
+  return {std::move(building.plan), std::move(scene), std::move(trajectory)};
 }
 
 std::string Millimetres(const std::optional<double>& m) {

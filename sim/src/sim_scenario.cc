@@ -140,44 +140,51 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
 
 SimScenario LoadSimScenario(const std::string& path) { return ParseSimScenario(ReadFileBytes(path), path); }
 
-SimSetup BuildSimSetup(const SimScenario& scenario) {
-  scenes::SceneOptions options;
-  options.seed = scenario.seed;
-  bim::Model plan;
-  std::vector<scenes::Space> spaces;
-  if (!scenario.preset.empty()) {
-    const scenes::Preset& preset = scenes::FindPreset(scenario.preset);
+Building LoadBuilding(const std::string& preset_name, const std::string& bim_path, const std::string& storey,
+                      std::uint64_t seed, const std::string& source) {
+  Building b;
+  if (!preset_name.empty()) {
+    const scenes::Preset& preset = scenes::FindPreset(preset_name);
     scenes::FloorPlanOptions plan_options = preset.plan;
-    plan_options.seed = preset.plan.seed * 1000003ull + scenario.seed;
+    plan_options.seed = preset.plan.seed * 1000003ull + seed;  // the scenario's seed varies the layout
     scenes::FloorPlan floor_plan = scenes::GenerateFloorPlan(plan_options);
-    plan = std::move(floor_plan.model);
-    plan.source = "preset:" + preset.name;
-    spaces = std::move(floor_plan.spaces);
-    options.stage = preset.stage;
-  } else {
-    const bim::Model model = bim::LoadModel(scenario.bim);
-    const auto storey = scenario.storey.empty() ? std::optional<std::string>(std::string())
-                                                : model.ResolveStorey(scenario.storey);
-    if (!storey) throw InputError(scenario.source, "no storey '" + scenario.storey + "'", 0, "storey");
-    plan = model.OnlyStorey(*storey);
+    b.plan = std::move(floor_plan.model);
+    b.plan.source = "preset:" + preset.name;
+    b.spaces = std::move(floor_plan.spaces);
+    b.stage = preset.stage;
+    return b;
   }
-  if (scenario.stage) options.stage = *scenario.stage;
-  scenes::Scene scene = scenes::BuildScene(plan, spaces, options);
+  const bim::Model model = bim::LoadModel(bim_path);
+  const auto id = storey.empty() ? std::optional<std::string>(std::string()) : model.ResolveStorey(storey);
+  if (!id) throw InputError(source, "no storey '" + storey + "' in " + bim_path, 0, "storey");
+  b.plan = model.OnlyStorey(*id);
+  return b;
+}
+
+Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints,
+                     const WalkOptions& walk, double path_length_m, double duration_s) {
   std::vector<Eigen::Vector3d> points;
   const double floor_z = scene.plan.walls.front().base_elevation();
-  if (!scenario.waypoints.empty()) {
-    for (const Eigen::Vector2d& w : scenario.waypoints) points.emplace_back(w.x(), w.y(), floor_z);
+  if (!waypoints.empty()) {
+    for (const Eigen::Vector2d& w : waypoints) points.emplace_back(w.x(), w.y(), floor_z);
   } else if (!scene.spaces.empty()) {
     points = WalkThroughSpaces(scene);
   } else {
-    // A BIM without spaces: walk the diagonal of the footprint at mid-height of the walls.
     const Eigen::AlignedBox3d box = scene.plan.BoundingBox();
-    const Eigen::Vector3d lo = box.min() + Eigen::Vector3d(1, 1, 0), hi = box.max() - Eigen::Vector3d(1, 1, 0);
-    points = {Eigen::Vector3d(lo.x(), lo.y(), box.min().z()), Eigen::Vector3d(hi.x(), hi.y(), box.min().z())};
+    points = {Eigen::Vector3d(box.min().x() + 1, box.min().y() + 1, floor_z),
+              Eigen::Vector3d(box.max().x() - 1, box.max().y() - 1, floor_z)};
   }
-  Trajectory walk = scenario.path_length_m > 0.0
-                        ? Trajectory::WalkFor(points, scenario.walk, scenario.path_length_m, scenario.duration_s)
-                        : Trajectory::Walk(points, scenario.walk, 0, scenario.duration_s);
+  return path_length_m > 0.0 ? Trajectory::WalkFor(points, walk, path_length_m, duration_s)
+                             : Trajectory::Walk(points, walk, 0, duration_s);
+}
+
+SimSetup BuildSimSetup(const SimScenario& scenario) {
+  Building building = LoadBuilding(scenario.preset, scenario.bim, scenario.storey, scenario.seed, scenario.source);
+  scenes::SceneOptions options;
+  options.seed = scenario.seed;
+  options.stage = scenario.stage.value_or(building.stage);
+  scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, options);
+  Trajectory walk = WalkScene(scene, scenario.waypoints, scenario.walk, scenario.path_length_m, scenario.duration_s);
   return SimSetup{std::move(scene), std::move(walk)};
 }
 

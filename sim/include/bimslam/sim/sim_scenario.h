@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 
+#include "bimslam/bim/model.h"
 #include "bimslam/scenes/scene.h"
 #include "bimslam/sim/d435i_profile.h"
 #include "bimslam/sim/frame_source.h"
@@ -46,6 +47,23 @@ struct SimScenario {
 // Strict: unknown keys and wrong types are errors naming the file, line and key.
 SimScenario ParseSimScenario(const std::string& text, const std::string& source_name);
 SimScenario LoadSimScenario(const std::string& path);
+
+// A building to simulate: a preset's generated plan (seeded) with its spaces and stage, or one
+// storey of a BIM file. Shared by the simulator's scenarios and the benchmark's.
+struct Building {
+  bim::Model plan;
+  std::vector<scenes::Space> spaces;
+  scenes::Stage stage = scenes::Stage::kFinished;
+};
+// Exactly one of preset and bim_path; source names the scenario file in errors.
+Building LoadBuilding(const std::string& preset, const std::string& bim_path, const std::string& storey,
+                      std::uint64_t seed, const std::string& source);
+
+// The walk of a scene: waypoints (floor x, y) if given, else through every space and door, else
+// (a BIM without spaces) across the footprint's diagonal; exactly path_length_m long in
+// duration_s when a length is given, else cut at duration_s (0: whole).
+Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints,
+                     const WalkOptions& walk, double path_length_m, double duration_s);
 
 // The scene and walk of a scenario (the walk truncated to duration_s).
 struct SimSetup {
