@@ -12,6 +12,7 @@
 #include "bimslam/scenes/builder.h"
 #include "bimslam/scenes/floor_plan.h"
 #include "bimslam/scenes/gltf_io.h"
+#include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::cli {
 namespace {
@@ -31,31 +32,6 @@ struct SceneArgs {
   int walls = 0;
 };
 
-// The storey to build: the one named, or the lowest storey that has walls.
-bim::Model PickStorey(const bim::Model& model, const std::string& storey) {
-  if (!storey.empty()) {
-    if (const auto id = model.ResolveStorey(storey)) return model.OnlyStorey(*id);
-    throw InputError(model.source, "no storey '" + storey + "'", 0, "--storey");
-  }
-  for (const bim::Storey& s : model.storeys) {
-    const bim::Model one = model.OnlyStorey(s.id);
-    if (!one.walls.empty()) {
-      if (model.storeys.size() > 1) {
-        std::fprintf(stderr, "bimslam: building storey '%s' (choose another with --storey)\n",
-                     (s.name.empty() ? s.id : s.name).c_str());
-      }
-      return one;
-    }
-  }
-  return model;
-}
-
-std::uint64_t Mix(std::uint64_t a, std::uint64_t b) {
-  std::uint64_t z = a * 0x9e3779b97f4a7c15ull + b;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  return z ^ (z >> 31);
-}
-
 void RunBuild(const SceneArgs& args) {
   const int sources = !args.preset.empty() + !args.bim.empty() + (args.area > 0.0);
   if (sources != 1) {
@@ -67,16 +43,7 @@ void RunBuild(const SceneArgs& args) {
   bim::Model plan;
   std::vector<scenes::Space> spaces;
   const auto start = std::chrono::steady_clock::now();
-  if (!args.preset.empty()) {
-    const scenes::Preset& preset = scenes::FindPreset(args.preset);
-    scenes::FloorPlanOptions plan_options = preset.plan;
-    plan_options.seed = Mix(preset.plan.seed, args.seed);
-    scenes::FloorPlan floor_plan = scenes::GenerateFloorPlan(plan_options);
-    plan = std::move(floor_plan.model);
-    plan.source = "preset:" + preset.name;
-    spaces = std::move(floor_plan.spaces);
-    options.stage = preset.stage;
-  } else if (args.area > 0.0) {
+  if (args.area > 0.0) {
     scenes::FloorPlanOptions plan_options;
     plan_options.area_m2 = args.area;
     plan_options.spaces = args.spaces > 0 ? args.spaces : 4;
@@ -86,7 +53,14 @@ void RunBuild(const SceneArgs& args) {
     plan = std::move(floor_plan.model);
     spaces = std::move(floor_plan.spaces);
   } else {
-    plan = PickStorey(bim::LoadModel(args.bim), args.storey);
+    // The same building a scenario with this preset (or BIM) and seed simulates.
+    sim::Building building = sim::LoadBuilding(args.preset, args.bim, args.storey, args.seed, "--storey");
+    if (!building.storey.empty() && args.storey.empty()) {
+      std::fprintf(stderr, "bimslam: building storey '%s' (choose another with --storey)\n", building.storey.c_str());
+    }
+    plan = std::move(building.plan);
+    spaces = std::move(building.spaces);
+    options.stage = building.stage;
   }
   if (!args.stage.empty() && !scenes::ParseStage(args.stage, &options.stage)) {
     throw InputError("", "unknown stage '" + args.stage + "' (finished, cs-early, cs-mid, cs-furn)",

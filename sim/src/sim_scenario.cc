@@ -155,9 +155,22 @@ Building LoadBuilding(const std::string& preset_name, const std::string& bim_pat
     return b;
   }
   const bim::Model model = bim::LoadModel(bim_path);
-  const auto id = storey.empty() ? std::optional<std::string>(std::string()) : model.ResolveStorey(storey);
-  if (!id) throw InputError(source, "no storey '" + storey + "' in " + bim_path, 0, "storey");
-  b.plan = model.OnlyStorey(*id);
+  if (!storey.empty()) {
+    const auto id = model.ResolveStorey(storey);
+    if (!id) throw InputError(source, "no storey '" + storey + "' in " + bim_path, 0, "storey");
+    b.plan = model.OnlyStorey(*id);
+    b.storey = storey;
+    return b;
+  }
+  // One storey at a time: the lowest that has walls (storeys are sorted by elevation).
+  for (const bim::Storey& s : model.storeys) {
+    bim::Model one = model.OnlyStorey(s.id);
+    if (one.walls.empty()) continue;
+    if (model.storeys.size() > 1) b.storey = s.name.empty() ? s.id : s.name;
+    b.plan = std::move(one);
+    return b;
+  }
+  b.plan = model;  // no storeys: the whole model
   return b;
 }
 

@@ -49,13 +49,15 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source_
 SimScenario LoadSimScenario(const std::string& path);
 
 // A building to simulate: a preset's generated plan (seeded) with its spaces and stage, or one
-// storey of a BIM file. Shared by the simulator's scenarios and the benchmark's.
+// storey of a BIM file (the one named, else the lowest storey that has walls). Shared by
+// `scene build`, the simulator's scenarios and the benchmark's.
 struct Building {
   bim::Model plan;
   std::vector<scenes::Space> spaces;
   scenes::Stage stage = scenes::Stage::kFinished;
+  std::string storey;  // the storey chosen from a multi-storey BIM (its name, else id); else empty
 };
-// Exactly one of preset and bim_path; source names the scenario file in errors.
+// Exactly one of preset and bim_path; source names the scenario file (or option) in errors.
 Building LoadBuilding(const std::string& preset, const std::string& bim_path, const std::string& storey,
                       std::uint64_t seed, const std::string& source);
 
