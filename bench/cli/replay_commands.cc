@@ -2,13 +2,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 
 #include "bimslam/bench/eval.h"
 #include "bimslam/bench/peers.h"
+#include "bimslam/bench/runner.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/trajectory_io.h"
@@ -38,46 +38,28 @@ std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
 void Run(const ReplayArgs& args) {
   auto source = OpenSource(args);
   auto peer = bench::MakePeer(args.mode, source->camera());
-  StampedTrajectory estimate, truth;
-  size_t frames = 0;
-  std::optional<Pose> first_truth;
-  const auto start = std::chrono::steady_clock::now();
-  while (auto f = source->Next()) {
-    if (args.frames && frames >= args.frames) break;
-    ++frames;
-    const std::optional<Pose> pose = peer->Track(f->frame);
-    if (f->T_w_c) {
-      if (!first_truth) first_truth = f->T_w_c;
-      truth.push_back({f->frame.t_ns, *f->T_w_c});
-    }
-    // Odometry starts at the identity: express it in the ground truth's frame from the first
-    // frame on, so that trajectories overlay; ATE aligns anyway.
-    if (pose) estimate.push_back({f->frame.t_ns, first_truth ? *first_truth * *pose : *pose});
-    std::fprintf(stderr, "\rframe %zu/%zu", frames, source->size());
-  }
+  const bench::PeerRun run = bench::RunPeer(*source, *peer, args.frames, [](size_t done, size_t total) {
+    std::fprintf(stderr, "\rframe %zu/%zu", done, total);
+  });
   std::fprintf(stderr, "\n");
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  bench::RunResult scores;
+  const bool scored = bench::Score(run, &scores).has_value();
+  const size_t frames = run.frames;
   nlohmann::json metrics = {{"version", BIMSLAM_VERSION},
                             {"scenario", args.input},
                             {"mode", args.mode},
                             {"frames", frames},
-                            {"tracked_fraction", bench::TrackedFraction(estimate.size(), frames)},
-                            {"runtime", {{"fps", frames / std::max(seconds, 1e-9)}}}};
-  if (truth.size() >= 3 && estimate.size() >= 3) {
-    const bench::AteResult ate = bench::ComputeAte(truth, estimate);
-    metrics["ate_rmse_m"] = ate.stats.rmse;
-    try {
-      metrics["rpe_m_per_m"] = bench::ComputeRpe(truth, estimate, 1.0, bench::RpeUnit::kMetres).rmse;
-    } catch (const InputError&) {
-      metrics["rpe_m_per_m"] = nullptr;  // walked less than a metre
-    }
-  } else {
-    metrics["ate_rmse_m"] = nullptr;  // no ground truth
+                            {"tracked_fraction", scores.tracked_fraction},
+                            {"runtime", {{"fps", scores.fps}}}};
+  metrics["ate_rmse_m"] = scored ? nlohmann::json(*scores.ate_rmse_m) : nlohmann::json(nullptr);  // null: no ground truth
+  if (scored) {
+    // null: walked less than a metre
+    metrics["rpe_m_per_m"] = scores.rpe_m_per_m ? nlohmann::json(*scores.rpe_m_per_m) : nlohmann::json(nullptr);
   }
   if (!args.out.empty()) {
     std::filesystem::create_directories(args.out);
-    WriteTumTrajectory((std::filesystem::path(args.out) / "trajectory.tum").string(), estimate);
-    if (!truth.empty()) WriteTumTrajectory((std::filesystem::path(args.out) / "groundtruth.tum").string(), truth);
+    WriteTumTrajectory((std::filesystem::path(args.out) / "trajectory.tum").string(), run.estimate);
+    if (!run.truth.empty()) WriteTumTrajectory((std::filesystem::path(args.out) / "groundtruth.tum").string(), run.truth);
     WriteFileAtomically((std::filesystem::path(args.out) / "metrics.json").string(), metrics.dump(2) + "\n");
   }
   std::printf("%s on %s: %zu frames, tracked %.0f %%, ATE %s, %.1f frames/s\n", args.mode.c_str(), args.input.c_str(),

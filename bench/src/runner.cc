@@ -7,17 +7,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include <set>
 #include <sstream>
 
 #include "bimslam/bench/eval.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/plots.h"
 #include "bimslam/bim/io.h"
-#include "bimslam/bim/plan.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
-#include "bimslam/scenes/floor_plan.h"
 #include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::bench {
@@ -53,6 +50,40 @@ std::string Millimetres(const std::optional<double>& m) {
 
 }  // namespace
 
+PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const Progress& progress) {
+  PeerRun run;
+  std::optional<Pose> first_truth;
+  const auto start = std::chrono::steady_clock::now();
+  while (auto f = source.Next()) {
+    ++run.frames;
+    if (f->T_w_c) {
+      if (!first_truth) first_truth = f->T_w_c;
+      run.truth.push_back({f->frame.t_ns, *f->T_w_c});
+    }
+    if (const auto pose = peer.Track(f->frame)) {
+      run.estimate.push_back({f->frame.t_ns, first_truth ? *first_truth * *pose : *pose});
+    }
+    if (progress) progress(run.frames, source.size());
+    if (max_frames && run.frames >= max_frames) break;
+  }
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return run;
+}
+
+std::optional<AteResult> Score(const PeerRun& run, RunResult* r) {
+  r->frames = run.frames;
+  r->fps = run.frames / std::max(run.seconds, 1e-9);
+  r->tracked_fraction = TrackedFraction(run.estimate.size(), run.frames);
+  if (run.estimate.size() < 3 || run.truth.size() < 3) return std::nullopt;
+  AteResult ate = ComputeAte(run.truth, run.estimate);
+  r->ate_rmse_m = ate.stats.rmse;
+  try {
+    r->rpe_m_per_m = ComputeRpe(run.truth, run.estimate, 1.0, RpeUnit::kMetres).rmse;
+  } catch (const InputError&) {
+  }  // walked less than a metre
+  return ate;
+}
+
 RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index, const sim::EmbreeDevice& device,
                       const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress) {
   const Setup setup = Build(s);
@@ -67,35 +98,15 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   const sim::Renderer renderer(setup.scene, options, device, pool);
   sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
   auto peer = MakePeer(mode, source.camera());
-  StampedTrajectory estimate, truth;
-  size_t frames = 0;
-  std::optional<Pose> first_truth;
-  const auto start = std::chrono::steady_clock::now();
-  while (auto f = source.Next()) {
-    ++frames;
-    if (!first_truth) first_truth = f->T_w_c;
-    truth.push_back({f->frame.t_ns, *f->T_w_c});
-    if (const auto pose = peer->Track(f->frame)) estimate.push_back({f->frame.t_ns, *first_truth * *pose});
-    if (progress) progress(frames, source.size());
-  }
+  const PeerRun run = RunPeer(source, *peer, 0, progress);
   RunResult r;
   r.scenario = s.name;
   r.mode = mode;
   r.seed = seed;
-  r.frames = frames;
-  r.fps = frames / std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  r.tracked_fraction = TrackedFraction(estimate.size(), frames);
   r.path_length_m = setup.trajectory.PathLength();
   r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;
-  std::optional<AteResult> ate;
-  if (estimate.size() >= 3) {
-    ate = ComputeAte(truth, estimate);
-    r.ate_rmse_m = ate->stats.rmse;
-    try {
-      r.rpe_m_per_m = ComputeRpe(truth, estimate, 1.0, RpeUnit::kMetres).rmse;
-    } catch (const InputError&) {
-    }  // walked less than a metre
-  }
+  const std::optional<AteResult> ate = Score(run, &r);
+  const size_t frames = r.frames;
   if (!out_dir.empty()) {
     fs::create_directories(out_dir);
     const auto null_or = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
@@ -107,10 +118,10 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
         {"wall_matching", nullptr}, {"path_length_m", r.path_length_m}, {"duration_s", r.duration_s},
         {"runtime", {{"fps", r.fps}}}};
     WriteFileAtomically((fs::path(out_dir) / "metrics.json").string(), metrics.dump(2) + "\n");
-    WriteTumTrajectory((fs::path(out_dir) / "trajectory.tum").string(), estimate);
-    WriteTumTrajectory((fs::path(out_dir) / "groundtruth.tum").string(), truth);
+    WriteTumTrajectory((fs::path(out_dir) / "trajectory.tum").string(), run.estimate);
+    WriteTumTrajectory((fs::path(out_dir) / "groundtruth.tum").string(), run.truth);
     bim::SaveJson((fs::path(out_dir) / "bim_prior.json").string(), prior);
-    WritePlanOverlay(setup.plan, truth, estimate, ate ? ate->T_reference_estimate : Pose(),
+    WritePlanOverlay(setup.plan, run.truth, run.estimate, ate ? ate->T_reference_estimate : Pose(),
                      (fs::path(out_dir) / "plan_overlay.png").string());
     if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
   }

@@ -7,7 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "bimslam/bench/eval.h"
+#include "bimslam/bench/peers.h"
 #include "bimslam/bench/scenario.h"
+#include "bimslam/sim/frame_source.h"
 #include "bimslam/sim/renderer.h"
 
 namespace bimslam::bench {
@@ -25,6 +28,19 @@ struct RunResult {
 
 // progress(frames done, frames in all) is called after every frame.
 using Progress = std::function<void(size_t, size_t)>;
+
+// A source's frames through a peer: the estimate (anchored at the first ground-truth pose, when
+// the source has one, so that the trajectories overlay) and the ground truth where there is one.
+struct PeerRun {
+  StampedTrajectory estimate, truth;
+  size_t frames = 0;
+  double seconds = 0.0;  // wall time
+};
+PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames = 0, const Progress& progress = {});
+
+// Frames, frames/s, tracked fraction, ATE and RPE of a peer run into `result`; returns the ATE
+// (for the figures) when at least three poses have ground truth.
+std::optional<AteResult> Score(const PeerRun& run, RunResult* result);
 
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
 // metrics.json, trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png and
