@@ -10,15 +10,7 @@ namespace {
 
 void ExpectError(const std::string& text, int line, const std::string& key, const std::string& words,
                  const std::vector<std::string>& overrides = {}) {
-  try {
-    ParseScenario(text, "s.yaml", overrides);
-    FAIL() << text;
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), "s.yaml");
-    EXPECT_EQ(e.line(), line) << e.what();
-    EXPECT_EQ(e.key(), key) << e.what();
-    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
-  }
+  bimslam::testing::ExpectInputError([&] { ParseScenario(text, "s.yaml", overrides); }, "s.yaml", line, key, words, text);
 }
 
 TEST(Scenario, ReadsEveryField) {

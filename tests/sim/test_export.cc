@@ -83,14 +83,7 @@ TEST(Export, NeverTouchesAFolderInUse) {
 }
 
 void ExpectScenarioError(const std::string& text, int line, const std::string& key, const std::string& words) {
-  try {
-    ParseSimScenario(text, "s.yaml");
-    FAIL() << text;
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.line(), line) << e.what();
-    EXPECT_EQ(e.key(), key) << e.what();
-    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
-  }
+  bimslam::testing::ExpectInputError([&] { ParseSimScenario(text, "s.yaml"); }, "s.yaml", line, key, words, text);
 }
 
 TEST(SimScenario, StrictParsing) {

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "bimslam/core/input_error.h"
+#include "support/test_support.h"
 
 namespace bimslam::sim {
 namespace {
@@ -91,15 +92,7 @@ TEST(SensorProfile, OverridesApplyOnTheirBase) {
 }
 
 void ExpectYamlError(const std::string& text, int line, const std::string& key, const std::string& words) {
-  try {
-    ParseProfileYaml(text, "p.yaml");
-    FAIL() << "no error for:\n" << text;
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.file(), "p.yaml");
-    EXPECT_EQ(e.line(), line) << e.what();
-    EXPECT_EQ(e.key(), key) << e.what();
-    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
-  }
+  bimslam::testing::ExpectInputError([&] { ParseProfileYaml(text, "p.yaml"); }, "p.yaml", line, key, words, text);
 }
 
 TEST(SensorProfile, BadYamlNamesFileLineAndKey) {

@@ -12,6 +12,8 @@
 #include <string>
 #include <sys/wait.h>
 
+#include "bimslam/core/input_error.h"
+
 namespace bimslam::testing {
 
 // The real recordings and models made by others live beside the checkout, never inside it.
@@ -64,6 +66,22 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+// Expects parse() to throw InputError naming `file`, `line` (0: none) and `key` (empty: none),
+// with `words` in its message: the contract of every reader of user input.
+template <typename Parse>
+void ExpectInputError(const Parse& parse, const std::string& file, int line, const std::string& key,
+                      const std::string& words, const std::string& context) {
+  try {
+    parse();
+    ADD_FAILURE() << "no error for: " << context;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file) << e.what();
+    EXPECT_EQ(e.line(), line) << e.what();
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+  }
+}
 
 struct CommandResult {
   int exit_code = -1;
