@@ -6,8 +6,9 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/peers.cc
     src/plots.cc
     src/runner.cc
-    src/scenario.cc)
-target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim
+    src/scenario.cc
+    src/slam_mode.cc)
+target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim bimslam::slam
   PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 

@@ -1,3 +1,24 @@
-# The SLAM core. Only the vocabulary (core/) exists so far; frontend, map, walls, bim and backend
-# join as their own sub-targets under bimslam::slam. slam/ never links sim, scenes or bench.
+# The SLAM core. core/ is the vocabulary every module speaks (Eigen only); bimslam::slam is the
+# RGB-D SLAM system on top of it: frontend (ORB features, matching), map, backend (Ceres),
+# tracking, local mapping and the System. slam/ never links sim, scenes or bench.
 add_subdirectory(core)
+
+find_package(Ceres 2.1 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
+
+bimslam_add_library(bimslam_slam bimslam::slam
+  INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
+  SOURCES
+    src/backend/optimizer.cc
+    src/frontend/matcher.cc
+    src/local_mapper.cc
+    src/map.cc
+    src/options.cc
+    src/orb_extractor.cc
+    src/system.cc
+    src/tracker.cc)
+# src/ holds the internal headers (tests of the residuals and matchers include them too).
+target_include_directories(bimslam_slam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(bimslam_slam
+  PUBLIC bimslam::core
+  PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d Threads::Threads)

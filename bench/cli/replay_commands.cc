@@ -9,6 +9,7 @@
 #include "bimslam/bench/eval.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/slam_mode.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/trajectory_io.h"
@@ -61,6 +62,9 @@ void Run(const ReplayArgs& args) {
     WriteTumTrajectory((std::filesystem::path(args.out) / "trajectory.tum").string(), run.estimate);
     if (!run.truth.empty()) WriteTumTrajectory((std::filesystem::path(args.out) / "groundtruth.tum").string(), run.truth);
     WriteFileAtomically((std::filesystem::path(args.out) / "metrics.json").string(), metrics.dump(2) + "\n");
+    if (const auto* slam = dynamic_cast<const bench::SlamMode*>(peer.get())) {
+      WriteFileAtomically((std::filesystem::path(args.out) / "frames.csv").string(), slam->ReportsCsv());
+    }
   }
   std::printf("%s on %s: %zu frames, tracked %.0f %%, ATE %s, %.1f frames/s\n", args.mode.c_str(), args.input.c_str(),
               frames, 100.0 * metrics["tracked_fraction"].get<double>(),

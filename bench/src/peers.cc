@@ -1,4 +1,5 @@
 #include "bimslam/bench/peers.h"
+#include "bimslam/bench/slam_mode.h"
 
 #include <open3d/geometry/Image.h>
 #include <open3d/geometry/RGBDImage.h>
@@ -114,11 +115,15 @@ class OpenCvOdometry : public Peer {
 }  // namespace
 
 std::vector<std::string> PeerNames() { return {"open3d-odometry", "opencv-odometry"}; }
+std::vector<std::string> ModeNames() { return {"orb"}; }
 
-std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera) {
+std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
+                               const slam::SystemOptions& slam_options) {
+  if (name == "orb") return std::make_unique<SlamMode>(name, slam_options, camera);
   if (name == "open3d-odometry") return std::make_unique<Open3dOdometry>(camera);
   if (name == "opencv-odometry") return std::make_unique<OpenCvOdometry>(camera);
   std::string known;
+  for (const std::string& n : ModeNames()) known += (known.empty() ? "" : ", ") + n;
   for (const std::string& n : PeerNames()) known += (known.empty() ? "" : ", ") + n;
   throw InputError("--mode", "unknown mode '" + name + "' (available: " + known + ")");
 }

@@ -1,4 +1,5 @@
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/slam_mode.h"
 
 #include <nlohmann/json.hpp>
 
@@ -66,6 +67,7 @@ PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const P
     if (progress) progress(run.frames, source.size());
     if (max_frames && run.frames >= max_frames) break;
   }
+  peer.Finish(first_truth.value_or(Pose()), &run.estimate);
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return run;
 }
@@ -97,7 +99,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   options.profile = s.sensor;
   const sim::Renderer renderer(setup.scene, options, device, pool);
   sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
-  auto peer = MakePeer(mode, source.camera());
+  auto peer = MakePeer(mode, source.camera(), s.slam);
   const PeerRun run = RunPeer(source, *peer, 0, progress);
   RunResult r;
   r.scenario = s.name;
@@ -124,6 +126,9 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     WritePlanOverlay(setup.plan, run.truth, run.estimate, ate ? ate->T_reference_estimate : Pose(),
                      (fs::path(out_dir) / "plan_overlay.png").string());
     if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
+    if (const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get())) {
+      WriteFileAtomically((fs::path(out_dir) / "frames.csv").string(), slam_mode->ReportsCsv());
+    }
   }
   return r;
 }

@@ -2,7 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <filesystem>
 #include <set>
 #include <sstream>
@@ -83,7 +85,111 @@ void ApplyOverride(YAML::Node root, const std::string& assignment, const std::st
   for (size_t i = chain.size() - 1; i > 0; --i) chain[i - 1][parts[i - 1]] = chain[i];
 }
 
+// One table of the SLAM options' YAML keys for reading and writing, so the two cannot disagree.
+struct SlamKey {
+  const char* section;  // "" for top level
+  const char* key;
+  std::function<void*(slam::SystemOptions&)> field;
+  char type;  // 'i'nt, 'd'ouble, 'b'ool
+};
+
+#define BIMSLAM_SLAM_KEY(section, member, key, type_char, type)                                          \
+  SlamKey {                                                                                             \
+    section, key, [](slam::SystemOptions& o) -> void* { return static_cast<type*>(&o.member); }, type_char \
+  }
+
+const std::vector<SlamKey>& SlamKeys() {
+  static const std::vector<SlamKey> keys = {
+      BIMSLAM_SLAM_KEY("", threaded, "threaded", 'b', bool),
+      BIMSLAM_SLAM_KEY("extractor", extractor.features, "features", 'i', int),
+      BIMSLAM_SLAM_KEY("extractor", extractor.scale_factor, "scale_factor", 'd', double),
+      BIMSLAM_SLAM_KEY("extractor", extractor.levels, "levels", 'i', int),
+      BIMSLAM_SLAM_KEY("extractor", extractor.fast_threshold, "fast_threshold", 'i', int),
+      BIMSLAM_SLAM_KEY("extractor", extractor.fast_min_threshold, "fast_min_threshold", 'i', int),
+      BIMSLAM_SLAM_KEY("tracker", tracker.virtual_baseline_m, "virtual_baseline_m", 'd', double),
+      BIMSLAM_SLAM_KEY("tracker", tracker.close_depth_baselines, "close_depth_baselines", 'd', double),
+      BIMSLAM_SLAM_KEY("tracker", tracker.max_depth_m, "max_depth_m", 'd', double),
+      BIMSLAM_SLAM_KEY("tracker", tracker.min_initial_keypoints, "min_initial_keypoints", 'i', int),
+      BIMSLAM_SLAM_KEY("tracker", tracker.min_inliers, "min_inliers", 'i', int),
+      BIMSLAM_SLAM_KEY("tracker", tracker.min_inliers_after_relocalisation, "min_inliers_after_relocalisation", 'i', int),
+      BIMSLAM_SLAM_KEY("tracker", tracker.keyframe_max_interval_frames, "keyframe_max_interval_frames", 'i', int),
+      BIMSLAM_SLAM_KEY("tracker", tracker.keyframe_tracked_ratio, "keyframe_tracked_ratio", 'd', double),
+      BIMSLAM_SLAM_KEY("tracker", tracker.local_keyframes_max, "local_keyframes_max", 'i', int),
+      BIMSLAM_SLAM_KEY("tracker", tracker.relocalisation_candidates, "relocalisation_candidates", 'i', int),
+      BIMSLAM_SLAM_KEY("tracker", tracker.lost_frames_before_new_map, "lost_frames_before_new_map", 'i', int),
+      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_window, "local_ba_window", 'i', int),
+      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_max_fixed, "local_ba_max_fixed", 'i', int),
+      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_iterations, "local_ba_iterations", 'i', int),
+      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_refine_iterations, "local_ba_refine_iterations", 'i', int),
+      BIMSLAM_SLAM_KEY("mapping", mapping.triangulation_neighbours, "triangulation_neighbours", 'i', int),
+      BIMSLAM_SLAM_KEY("mapping", mapping.keyframe_redundancy, "keyframe_redundancy", 'd', double),
+      BIMSLAM_SLAM_KEY("mapping", mapping.cull_keyframes, "cull_keyframes", 'b', bool),
+  };
+  return keys;
+}
+#undef BIMSLAM_SLAM_KEY
+
+void ReadSlamOptions(const YAML::Node& slam, const Reader& r, slam::SystemOptions* options) {
+  std::set<std::string> sections{"mode"};
+  for (const SlamKey& k : SlamKeys()) sections.insert(*k.section ? k.section : k.key);
+  for (const auto& item : slam) {
+    const std::string key = item.first.as<std::string>();
+    if (!sections.count(key)) r.Fail(item.first, "slam." + key, "unknown key");
+  }
+  for (const std::string& section : sections) {
+    if (section == "mode") continue;
+    const YAML::Node node = slam[section];
+    if (!node) continue;
+    const bool is_section = std::any_of(SlamKeys().begin(), SlamKeys().end(),
+                                        [&](const SlamKey& k) { return section == k.section; });
+    if (is_section) {
+      if (!node.IsMap()) r.Fail(node, "slam." + section, "must be a mapping");
+      for (const auto& item : node) {
+        const std::string key = item.first.as<std::string>();
+        const bool known = std::any_of(SlamKeys().begin(), SlamKeys().end(),
+                                       [&](const SlamKey& k) { return section == k.section && key == k.key; });
+        if (!known) r.Fail(item.first, "slam." + section + "." + key, "unknown key");
+      }
+    }
+  }
+  for (const SlamKey& k : SlamKeys()) {
+    if (*k.section && !slam[k.section]) continue;
+    const YAML::Node node = *k.section ? slam[k.section][k.key] : slam[k.key];
+    if (!node) continue;
+    const std::string path = std::string("slam.") + (*k.section ? std::string(k.section) + "." : "") + k.key;
+    void* field = k.field(*options);
+    if (k.type == 'i') *static_cast<int*>(field) = r.Get<int>(node, path, "an integer");
+    if (k.type == 'd') *static_cast<double*>(field) = r.Get<double>(node, path, "a number");
+    if (k.type == 'b') *static_cast<bool*>(field) = r.Get<bool>(node, path, "true or false");
+  }
+  if (const auto problems = options->Validate(); !problems.empty()) {
+    r.Fail(slam, "slam." + problems.front().substr(0, problems.front().find(' ')), problems.front());
+  }
+}
+
 }  // namespace
+
+std::string SlamOptionsYaml(const slam::SystemOptions& options) {
+  slam::SystemOptions copy = options;
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  std::string open_section;
+  for (const SlamKey& k : SlamKeys()) {
+    if (open_section != k.section) {
+      if (!open_section.empty()) out << YAML::EndMap;
+      open_section = k.section;
+      if (!open_section.empty()) out << YAML::Key << open_section << YAML::Value << YAML::BeginMap;
+    }
+    out << YAML::Key << k.key << YAML::Value;
+    void* field = k.field(copy);
+    if (k.type == 'i') out << *static_cast<int*>(field);
+    if (k.type == 'd') out << YAML::Precision(17) << *static_cast<double*>(field);
+    if (k.type == 'b') out << *static_cast<bool*>(field);
+  }
+  if (!open_section.empty()) out << YAML::EndMap;
+  out << YAML::EndMap;
+  return out.c_str();
+}
 
 Scenario ParseScenario(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
   YAML::Node root;
@@ -223,8 +329,9 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
     if (s.init_walls.size() != 2) r.Fail(root["init_walls"], "init_walls", "must name exactly two walls");
   }
   if (const YAML::Node slam = root["slam"]) {
-    r.Keys(slam, "slam", {"mode"});
+    if (!slam.IsMap()) r.Fail(slam, "slam", "must be a mapping");
     if (slam["mode"]) s.mode = r.Get<std::string>(slam["mode"], "slam.mode", "a mode name");
+    ReadSlamOptions(slam, r, &s.slam);
   }
   return s;
 }

@@ -12,6 +12,8 @@
 #include "bimslam/core/camera_model.h"
 #include "bimslam/core/pose.h"
 #include "bimslam/core/rgbd_frame.h"
+#include "bimslam/core/trajectory_io.h"
+#include "bimslam/slam/options.h"
 
 namespace bimslam::bench {
 
@@ -22,10 +24,20 @@ class Peer {
   // The camera pose of this frame in the first frame's frame; nullopt when odometry failed
   // (the frame is then counted as not tracked, and the next one is matched to the last good one).
   virtual std::optional<Pose> Track(const RgbdFrame& frame) = 0;
+  // After the last frame. A SLAM mode replaces the estimate with its final poses (refined by
+  // the bundle adjustments since each frame was tracked), each as anchor * pose; odometry keeps
+  // the poses Track gave.
+  virtual void Finish(const Pose& anchor, StampedTrajectory* estimate) {
+    (void)anchor;
+    (void)estimate;
+  }
 };
 
+// The SLAM core's modes that exist ("orb"), then the odometry peers.
+std::vector<std::string> ModeNames();
 std::vector<std::string> PeerNames();
-// Throws InputError naming the known peers for an unknown name.
-std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera);
+// A SLAM mode or a peer by name; throws InputError naming the known ones for an unknown name.
+std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
+                               const slam::SystemOptions& slam_options = {});
 
 }  // namespace bimslam::bench

@@ -12,6 +12,7 @@
 #include "bimslam/sim/d435i_profile.h"
 #include "bimslam/sim/frame_source.h"
 #include "bimslam/sim/trajectory.h"
+#include "bimslam/slam/options.h"
 
 namespace bimslam::bench {
 
@@ -37,6 +38,7 @@ struct Scenario {
   std::vector<std::string> init_walls;  // two perpendicular BIM wall ids
   // SLAM
   std::string mode = "opencv-odometry";
+  slam::SystemOptions slam;  // for the SLAM modes; the peers have none
   int runs = 1;
   std::uint64_t seed = 1;
 };
@@ -46,5 +48,9 @@ struct Scenario {
 Scenario ParseScenario(const std::string& text, const std::string& source_name,
                        const std::vector<std::string>& overrides = {});
 Scenario LoadScenario(const std::string& path, const std::vector<std::string>& overrides = {});
+
+// The `slam:` options other than the mode as YAML text ("extractor: {...}" etc.), every field
+// written; ParseScenario reads it back to the same options.
+std::string SlamOptionsYaml(const slam::SystemOptions& options);
 
 }  // namespace bimslam::bench

@@ -1,0 +1,37 @@
+// The SLAM core run as the benchmark runs a peer: frames in, poses out, plus what only the SLAM
+// has (the map, its final refined trajectory, per-stage timings).
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimslam/bench/peers.h"
+#include "bimslam/slam/options.h"
+#include "bimslam/slam/system.h"
+
+namespace bimslam::bench {
+
+class SlamMode : public Peer {
+ public:
+  SlamMode(std::string mode, const slam::SystemOptions& options, const CameraModel& camera);
+  std::string name() const override { return mode_; }
+  std::optional<Pose> Track(const RgbdFrame& frame) override;
+  void Finish(const Pose& anchor, StampedTrajectory* estimate) override;
+
+  // After Finish: everything the system returned.
+  const std::optional<slam::Result>& result() const { return result_; }
+  // One report per frame, as tracked.
+  const std::vector<slam::FrameReport>& reports() const { return reports_; }
+  // frames.csv: t, status, keypoints, inliers, keyframe, extract and track milliseconds.
+  std::string ReportsCsv() const;
+
+ private:
+  std::string mode_;
+  std::unique_ptr<slam::System> system_;
+  std::optional<slam::Result> result_;
+  std::vector<slam::FrameReport> reports_;
+};
+
+}  // namespace bimslam::bench

@@ -1,0 +1,45 @@
+#include "bimslam/bench/slam_mode.h"
+
+#include <cstdio>
+#include <stdexcept>
+
+#include "bimslam/core/input_error.h"
+
+namespace bimslam::bench {
+
+SlamMode::SlamMode(std::string mode, const slam::SystemOptions& options, const CameraModel& camera)
+    : mode_(std::move(mode)) {
+  try {
+    system_ = std::make_unique<slam::System>(options, camera);
+  } catch (const std::invalid_argument& e) {
+    throw InputError("", e.what(), 0, "slam");
+  }
+}
+
+std::optional<Pose> SlamMode::Track(const RgbdFrame& frame) {
+  const slam::FrameReport report = system_->Track(frame);
+  reports_.push_back(report);
+  if (!slam::IsTracked(report.status)) return std::nullopt;
+  return report.T_w_c;
+}
+
+void SlamMode::Finish(const Pose& anchor, StampedTrajectory* estimate) {
+  result_ = system_->Finish();
+  estimate->clear();
+  for (const slam::FramePose& f : result_->frames) {
+    if (slam::IsTracked(f.status)) estimate->push_back(StampedPose{f.t_ns, anchor * f.T_w_c});
+  }
+}
+
+std::string SlamMode::ReportsCsv() const {
+  std::string csv = "t_s,status,keypoints,inliers,keyframe,extract_ms,track_ms\n";
+  char line[160];
+  for (const slam::FrameReport& r : reports_) {
+    std::snprintf(line, sizeof line, "%.6f,%s,%d,%d,%d,%.3f,%.3f\n", r.t_ns * 1e-9, slam::ToString(r.status),
+                  r.keypoints, r.inliers, r.keyframe ? 1 : 0, r.extract_ms, r.track_ms);
+    csv += line;
+  }
+  return csv;
+}
+
+}  // namespace bimslam::bench

@@ -1,0 +1,87 @@
+// The SLAM core's entry point: RGB-D frames in, poses, keyframes and the map out.
+//
+// System runs tracking in the caller's thread and local mapping either inline after each new
+// keyframe (deterministic: the same frames give bit-identical results) or in a thread of its
+// own (real time: tracking never waits for a bundle adjustment).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "bimslam/core/camera_model.h"
+#include "bimslam/core/pose.h"
+#include "bimslam/core/rgbd_frame.h"
+#include "bimslam/slam/options.h"
+
+namespace bimslam::slam {
+
+enum class TrackStatus {
+  kNotInitialised,  // no map yet (too few keypoints with depth)
+  kInitialised,     // a map was started at this frame
+  kTracked,
+  kRelocalised,     // found again in the map after being lost
+  kLost,
+  kNewMap,          // relocalisation failed for long: a new map started where the camera was last
+};
+const char* ToString(TrackStatus status);
+inline bool IsTracked(TrackStatus s) {
+  return s == TrackStatus::kInitialised || s == TrackStatus::kTracked || s == TrackStatus::kRelocalised ||
+         s == TrackStatus::kNewMap;
+}
+
+struct FrameReport {
+  std::int64_t t_ns = 0;
+  TrackStatus status = TrackStatus::kNotInitialised;
+  Pose T_w_c;         // the estimate at this frame (the last good one while lost)
+  int keypoints = 0;
+  int inliers = 0;    // map points matched after pose optimisation
+  bool keyframe = false;
+  double extract_ms = 0.0, track_ms = 0.0;
+};
+
+struct FramePose {
+  std::int64_t t_ns = 0;
+  Pose T_w_c;
+  TrackStatus status = TrackStatus::kNotInitialised;
+};
+
+struct Timings {
+  double extract_ms_mean = 0.0, track_ms_mean = 0.0;  // per frame (track includes extract)
+  double local_ba_ms_mean = 0.0, mapping_ms_mean = 0.0;  // per keyframe
+  int local_ba_calls = 0;
+  double wall_seconds = 0.0;  // from the first Track to Finish
+};
+
+struct Result {
+  // Every frame, in the final map's estimate (refined by the bundle adjustments since).
+  std::vector<FramePose> frames;
+  std::vector<FramePose> keyframes;
+  std::vector<Eigen::Vector3d> map_points_w;
+  int maps = 0;  // 1 + new maps started after losses
+  Timings timings;
+};
+
+class System {
+ public:
+  // Throws std::invalid_argument for invalid options or camera.
+  System(const SystemOptions& options, const CameraModel& camera);
+  ~System();
+  System(const System&) = delete;
+  System& operator=(const System&) = delete;
+
+  // Tracks one frame. Frames must come in increasing time (std::invalid_argument otherwise) and
+  // at the camera's size; the first map starts at the identity pose, or at `T_w_c0`.
+  FrameReport Track(const RgbdFrame& frame);
+  void SetInitialPose(const Pose& T_w_c0);
+
+  // Waits for the mapping to finish its queue and returns everything.
+  Result Finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace bimslam::slam

@@ -1,0 +1,48 @@
+// Local mapping for each new keyframe: culling of recent points seldom found, new points by
+// triangulation with covisible keyframes, fusion of duplicate points, local bundle adjustment
+// over the covisible window, and culling of redundant keyframes.
+#pragma once
+
+#include <mutex>
+#include <vector>
+
+#include "backend/reprojection.h"
+#include "bimslam/slam/map.h"
+#include "bimslam/slam/options.h"
+
+namespace bimslam::slam {
+
+struct MappingStats {
+  double local_ba_ms = 0.0;  // of the last call
+  double total_ms = 0.0;
+  int points_created = 0, points_culled = 0, keyframes_culled = 0;
+};
+
+class LocalMapper {
+ public:
+  LocalMapper(const MappingOptions& options, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
+              double close_depth_m, int solver_threads);
+
+  // Every step for keyframe `kf`; takes `mutex` for each touch of the map and releases it while
+  // the bundle adjustment solves. A keyframe that is gone (new map) is skipped.
+  MappingStats Process(KeyFrameId kf, Map& map, std::mutex& mutex);
+  // Forgets the points it was watching (call with the map's mutex held, when the map is cleared).
+  void Reset() { recent_points_.clear(); }
+
+ private:
+  void CullRecentPoints(KeyFrameId kf, Map& map, MappingStats* stats);
+  void Triangulate(KeyFrameId kf, Map& map, MappingStats* stats);
+  void Fuse(KeyFrameId kf, Map& map);
+  int FuseInto(KeyFrameId target, const std::vector<PointId>& points, Map& map) const;
+  void CullKeyFrames(KeyFrameId kf, Map& map, MappingStats* stats);
+  double LocalBundleAdjustment(KeyFrameId kf, Map& map, std::mutex& mutex);
+
+  MappingOptions options_;
+  PinholeIntrinsics intrinsics_;
+  ScalePyramid pyramid_;
+  double close_depth_m_;
+  int solver_threads_;
+  std::vector<PointId> recent_points_;
+};
+
+}  // namespace bimslam::slam

@@ -1,0 +1,282 @@
+#include "bimslam/slam/system.h"
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include "bimslam/slam/map.h"
+#include "bimslam/slam/orb_extractor.h"
+#include "local_mapper.h"
+#include "tracker.h"
+
+namespace bimslam::slam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+std::string Join(const std::vector<std::string>& problems) {
+  std::string s;
+  for (const auto& p : problems) s += (s.empty() ? "" : "; ") + p;
+  return s;
+}
+
+}  // namespace
+
+const char* ToString(TrackStatus status) {
+  switch (status) {
+    case TrackStatus::kNotInitialised: return "not_initialised";
+    case TrackStatus::kInitialised: return "initialised";
+    case TrackStatus::kTracked: return "tracked";
+    case TrackStatus::kRelocalised: return "relocalised";
+    case TrackStatus::kLost: return "lost";
+    case TrackStatus::kNewMap: return "new_map";
+  }
+  return "unknown";
+}
+
+struct System::Impl {
+  // A frame's pose is kept relative to its reference keyframe, so that later bundle
+  // adjustments move it with the map; frames of earlier maps (and lost ones) are absolute.
+  struct FrameRecord {
+    std::int64_t t_ns;
+    TrackStatus status;
+    KeyFrameId reference;
+    Pose T_c_ref;
+    std::optional<Pose> T_w_c;
+  };
+
+  Impl(const SystemOptions& o, const CameraModel& c)
+      : options(o),
+        camera(c),
+        extractor(o.extractor, c),
+        map(extractor.pyramid()),
+        tracker(o.tracker, c, extractor.pyramid()),
+        mapper(o.mapping, tracker.intrinsics(), extractor.pyramid(),
+               o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {}
+
+  SystemOptions options;
+  CameraModel camera;
+  OrbExtractor extractor;
+  Map map;
+  std::mutex map_mutex;  // guards map, tracker-to-mapper hand-over and the mapper's state
+  Tracker tracker;
+  LocalMapper mapper;
+
+  std::vector<FrameRecord> records;
+  std::vector<FramePose> archived_keyframes;
+  std::vector<Eigen::Vector3d> archived_points;
+  int maps = 0;
+  std::optional<std::int64_t> last_t_ns;
+  std::optional<Clock::time_point> first_track;
+  double extract_ms_sum = 0.0, track_ms_sum = 0.0, ba_ms_sum = 0.0, mapping_ms_sum = 0.0;
+  int mapping_calls = 0;
+
+  // The mapping thread (threaded mode only).
+  std::thread worker;
+  std::mutex queue_mutex;
+  std::condition_variable queue_changed;
+  std::deque<KeyFrameId> queue;
+  bool busy = false, stopping = false;
+
+  void RunMapping(KeyFrameId kf) {
+    const MappingStats stats = mapper.Process(kf, map, map_mutex);
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    ba_ms_sum += stats.local_ba_ms;
+    mapping_ms_sum += stats.total_ms;
+    ++mapping_calls;
+  }
+
+  void WorkerLoop() {
+    while (true) {
+      KeyFrameId kf;
+      {
+        std::unique_lock<std::mutex> lock(queue_mutex);
+        queue_changed.wait(lock, [&] { return stopping || !queue.empty(); });
+        if (queue.empty()) return;
+        kf = queue.front();
+        queue.pop_front();
+        busy = true;
+      }
+      RunMapping(kf);
+      {
+        std::lock_guard<std::mutex> lock(queue_mutex);
+        busy = false;
+      }
+      queue_changed.notify_all();
+    }
+  }
+
+  bool MappingIdle() {
+    if (!options.threaded) return true;
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    return queue.empty() && !busy;
+  }
+
+  void WaitForMapping() {
+    if (!options.threaded) return;
+    std::unique_lock<std::mutex> lock(queue_mutex);
+    queue_changed.wait(lock, [&] { return queue.empty() && !busy; });
+  }
+
+  // Fixes every frame's pose and keeps the map's keyframes and points before it is cleared.
+  void ArchiveMap() {
+    for (FrameRecord& r : records) {
+      if (r.T_w_c) continue;
+      const std::optional<Pose> T_ref_w = map.KeyFramePose(r.reference);
+      r.T_w_c = T_ref_w ? (r.T_c_ref * *T_ref_w).Inverse() : Pose();
+    }
+    for (const auto& [id, kf] : map.keyframes()) archived_keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked});
+    for (const auto& [id, p] : map.points()) archived_points.push_back(p.p_w);
+    map.Clear();
+    mapper.Reset();
+  }
+};
+
+System::System(const SystemOptions& options, const CameraModel& camera) {
+  if (const auto problems = options.Validate(); !problems.empty()) {
+    throw std::invalid_argument("SLAM options: " + Join(problems));
+  }
+  impl_ = std::make_unique<Impl>(options, camera);
+  if (options.threaded) impl_->worker = std::thread([this] { impl_->WorkerLoop(); });
+}
+
+System::~System() {
+  if (impl_ && impl_->worker.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(impl_->queue_mutex);
+      impl_->stopping = true;
+      impl_->queue.clear();
+    }
+    impl_->queue_changed.notify_all();
+    impl_->worker.join();
+  }
+}
+
+void System::SetInitialPose(const Pose& T_w_c0) {
+  std::lock_guard<std::mutex> lock(impl_->map_mutex);
+  impl_->tracker.SetInitialPose(T_w_c0);
+}
+
+FrameReport System::Track(const RgbdFrame& frame) {
+  Impl& m = *impl_;
+  if (frame.colour.width() != m.camera.width || frame.colour.height() != m.camera.height) {
+    throw std::invalid_argument("frame at t=" + std::to_string(frame.t_ns) + " ns is " +
+                                std::to_string(frame.colour.width()) + "x" + std::to_string(frame.colour.height()) +
+                                ", the camera is " + std::to_string(m.camera.width) + "x" +
+                                std::to_string(m.camera.height));
+  }
+  if (!frame.depth.empty() && (frame.depth.width() != frame.colour.width() || frame.depth.height() != frame.colour.height())) {
+    throw std::invalid_argument("frame at t=" + std::to_string(frame.t_ns) + " ns: depth and colour differ in size");
+  }
+  if (m.last_t_ns && frame.t_ns <= *m.last_t_ns) {
+    throw std::invalid_argument("frame at t=" + std::to_string(frame.t_ns) + " ns does not come after the one at t=" +
+                                std::to_string(*m.last_t_ns) + " ns");
+  }
+  m.last_t_ns = frame.t_ns;
+  const auto t0 = Clock::now();
+  if (!m.first_track) m.first_track = t0;
+
+  Frame input;
+  input.t_ns = frame.t_ns;
+  input.features = m.extractor.Extract(frame, m.tracker.intrinsics().baseline_fx, m.options.tracker.max_depth_m);
+  const auto t1 = Clock::now();
+  const int keypoints = static_cast<int>(input.features.size());
+
+  const bool idle = m.MappingIdle();
+  TrackOutcome outcome;
+  {
+    std::unique_lock<std::mutex> lock(m.map_mutex);
+    outcome = m.tracker.Track(std::move(input), m.map, idle);
+    if (m.tracker.WantsNewMap()) {
+      lock.unlock();
+      {
+        std::lock_guard<std::mutex> q(m.queue_mutex);
+        m.queue.clear();
+      }
+      m.WaitForMapping();
+      lock.lock();
+      m.ArchiveMap();
+      outcome = m.tracker.StartNewMap(m.map);
+    }
+    if (outcome.status == TrackStatus::kInitialised || outcome.status == TrackStatus::kNewMap) ++m.maps;
+    Impl::FrameRecord record{frame.t_ns, outcome.status, kNoId, Pose(), std::nullopt};
+    const KeyFrame* ref = IsTracked(outcome.status) ? m.map.keyframe(outcome.reference_keyframe) : nullptr;
+    if (ref) {
+      record.reference = ref->id;
+      record.T_c_ref = outcome.T_c_w * ref->T_c_w.Inverse();
+    } else {
+      record.T_w_c = outcome.T_c_w.Inverse();
+    }
+    m.records.push_back(record);
+  }
+
+  if (outcome.new_keyframe != kNoId) {
+    if (m.options.threaded) {
+      {
+        std::lock_guard<std::mutex> q(m.queue_mutex);
+        m.queue.push_back(outcome.new_keyframe);
+      }
+      m.queue_changed.notify_all();
+    } else {
+      m.RunMapping(outcome.new_keyframe);
+    }
+  }
+  const auto t2 = Clock::now();
+
+  FrameReport report;
+  report.t_ns = frame.t_ns;
+  report.status = outcome.status;
+  report.T_w_c = outcome.T_c_w.Inverse();
+  report.keypoints = keypoints;
+  report.inliers = outcome.inliers;
+  report.keyframe = outcome.new_keyframe != kNoId;
+  report.extract_ms = Ms(t0, t1);
+  report.track_ms = Ms(t0, t2);
+  m.extract_ms_sum += report.extract_ms;
+  m.track_ms_sum += report.track_ms;
+  return report;
+}
+
+Result System::Finish() {
+  Impl& m = *impl_;
+  m.WaitForMapping();
+  std::lock_guard<std::mutex> lock(m.map_mutex);
+  Result result;
+  for (const Impl::FrameRecord& r : m.records) {
+    Pose T_w_c;
+    if (r.T_w_c) {
+      T_w_c = *r.T_w_c;
+    } else {
+      const std::optional<Pose> T_ref_w = m.map.KeyFramePose(r.reference);
+      T_w_c = T_ref_w ? (r.T_c_ref * *T_ref_w).Inverse() : Pose();
+    }
+    result.frames.push_back({r.t_ns, T_w_c, r.status});
+  }
+  result.keyframes = m.archived_keyframes;
+  for (const auto& [id, kf] : m.map.keyframes()) result.keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked});
+  result.map_points_w = m.archived_points;
+  for (const auto& [id, p] : m.map.points()) result.map_points_w.push_back(p.p_w);
+  result.maps = m.maps;
+  const double frames = std::max<size_t>(1, m.records.size());
+  result.timings.extract_ms_mean = m.extract_ms_sum / frames;
+  result.timings.track_ms_mean = m.track_ms_sum / frames;
+  {
+    std::lock_guard<std::mutex> q(m.queue_mutex);
+    result.timings.local_ba_calls = m.mapping_calls;
+    if (m.mapping_calls > 0) {
+      result.timings.local_ba_ms_mean = m.ba_ms_sum / m.mapping_calls;
+      result.timings.mapping_ms_mean = m.mapping_ms_sum / m.mapping_calls;
+    }
+  }
+  if (m.first_track) result.timings.wall_seconds = std::chrono::duration<double>(Clock::now() - *m.first_track).count();
+  return result;
+}
+
+}  // namespace bimslam::slam

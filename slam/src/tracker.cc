@@ -1,0 +1,455 @@
+#include "tracker.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "backend/optimizer.h"
+#include "frontend/matcher.h"
+
+namespace bimslam::slam {
+namespace {
+
+Eigen::Vector3d Backproject(const Keypoint& k, const PinholeIntrinsics& in) {
+  const double z = k.depth;
+  return Eigen::Vector3d((k.uv_undistorted.x() - in.cx) * z / in.fx, (k.uv_undistorted.y() - in.cy) * z / in.fy, z);
+}
+
+// Keypoints with depth, nearest first (ties by index).
+std::vector<std::pair<double, int>> ByDepth(const Features& f) {
+  std::vector<std::pair<double, int>> out;
+  for (int i = 0; i < static_cast<int>(f.size()); ++i) {
+    if (f.keypoints[i].has_depth()) out.emplace_back(f.keypoints[i].depth, i);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// ORB-SLAM's rule for points from depth: every keypoint closer than the close depth, and at
+// least the 100 nearest.
+constexpr int kMinDepthPoints = 100;
+
+}  // namespace
+
+Tracker::Tracker(const TrackerOptions& options, const CameraModel& camera, const ScalePyramid& pyramid)
+    : options_(options),
+      camera_(camera),
+      pyramid_(pyramid),
+      intrinsics_{camera.fx, camera.fy, camera.cx, camera.cy, options.virtual_baseline_m * camera.fx},
+      close_depth_m_(options.close_depth_baselines * options.virtual_baseline_m) {}
+
+const Eigen::Vector3d* Tracker::PointPosition(const Map& map, PointId id) const {
+  if (IsTemporary(id)) {
+    const size_t index = static_cast<size_t>(kTemporaryBase - id);
+    return index < temporary_points_.size() ? &temporary_points_[index] : nullptr;
+  }
+  const MapPoint* p = map.point(id);
+  return p ? &p->p_w : nullptr;
+}
+
+TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
+  current_ = std::move(frame);
+  current_.points.assign(current_.features.size(), kNoId);
+  current_.outlier.assign(current_.features.size(), false);
+  ++frames_since_keyframe_;
+  ++frames_since_relocalisation_;
+  TrackOutcome out;
+  if (state_ == State::kNoMap) {
+    if (!Initialise(map, &out)) {
+      out.status = TrackStatus::kNotInitialised;
+      out.T_c_w = initial_T_c_w_;
+    }
+    return out;
+  }
+
+  bool ok = false;
+  if (state_ == State::kOk) {
+    if (velocity_ && frames_since_relocalisation_ > 2) ok = TrackWithMotionModel(map);
+    if (!ok) ok = TrackReferenceKeyFrame(map);
+    if (ok) ok = TrackLocalMap(map);
+    out.status = ok ? TrackStatus::kTracked : TrackStatus::kLost;
+  } else {
+    ok = Relocalise(map);
+    if (ok) {
+      frames_since_relocalisation_ = 0;
+      ok = TrackLocalMap(map);
+    }
+    out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
+  }
+
+  if (!ok) {
+    if (state_ == State::kOk) lost_frames_ = 0;
+    state_ = State::kLost;
+    ++lost_frames_;
+    velocity_.reset();
+    out.T_c_w = last_.T_c_w;
+    out.reference_keyframe = reference_keyframe_;
+    return out;
+  }
+
+  state_ = State::kOk;
+  lost_frames_ = 0;
+  velocity_ = current_.T_c_w * last_.T_c_w.Inverse();
+  if (NeedKeyFrame(map, mapping_idle)) out.new_keyframe = MakeKeyFrame(map);
+  for (int i = 0; i < static_cast<int>(current_.points.size()); ++i) {
+    if (current_.outlier[i]) current_.points[i] = kNoId;
+  }
+  MakeTemporaryPoints(map);
+  out.T_c_w = current_.T_c_w;
+  out.inliers = inliers_;
+  out.reference_keyframe = reference_keyframe_;
+  last_ = current_;
+  return out;
+}
+
+bool Tracker::WantsNewMap() const {
+  return state_ == State::kLost && lost_frames_ > options_.lost_frames_before_new_map;
+}
+
+TrackOutcome Tracker::StartNewMap(Map& map) {
+  // The new map starts where the camera was last known; the old map is gone (the caller kept
+  // what it needed of it).
+  initial_T_c_w_ = last_.T_c_w;
+  state_ = State::kNoMap;
+  velocity_.reset();
+  temporary_points_.clear();
+  reference_keyframe_ = last_keyframe_ = kNoId;
+  TrackOutcome out;
+  out.map_reset = true;
+  if (Initialise(map, &out)) {
+    out.status = TrackStatus::kNewMap;
+  } else {
+    out.status = TrackStatus::kLost;
+    out.T_c_w = initial_T_c_w_;
+  }
+  return out;
+}
+
+bool Tracker::Initialise(Map& map, TrackOutcome* out) {
+  const auto with_depth = ByDepth(current_.features);
+  if (static_cast<int>(with_depth.size()) < options_.min_initial_keypoints) return false;
+  current_.T_c_w = initial_T_c_w_;
+  const Pose T_w_c = current_.T_c_w.Inverse();
+  KeyFrame& kf = map.AddKeyFrame(current_.t_ns, current_.T_c_w, current_.features);
+  for (const auto& [z, i] : with_depth) {
+    current_.points[i] = map.AddPoint(T_w_c * Backproject(current_.features.keypoints[i], intrinsics_), kf.id, i);
+  }
+  state_ = State::kOk;
+  reference_keyframe_ = last_keyframe_ = kf.id;
+  frames_since_keyframe_ = 0;
+  velocity_.reset();
+  inliers_ = static_cast<int>(with_depth.size());
+  temporary_points_.clear();
+  last_ = current_;
+  out->status = TrackStatus::kInitialised;
+  out->T_c_w = current_.T_c_w;
+  out->inliers = inliers_;
+  out->new_keyframe = kf.id;
+  out->reference_keyframe = kf.id;
+  return true;
+}
+
+int Tracker::OptimiseAndDropOutliers(const Map& map) {
+  std::vector<PoseObservation> observations;
+  std::vector<int> index;
+  for (int i = 0; i < static_cast<int>(current_.points.size()); ++i) {
+    if (current_.points[i] == kNoId) continue;
+    const Eigen::Vector3d* p = PointPosition(map, current_.points[i]);
+    if (!p) {
+      current_.points[i] = kNoId;
+      continue;
+    }
+    observations.push_back({*p, Measurement::Of(current_.features.keypoints[i])});
+    index.push_back(i);
+  }
+  if (observations.size() < 3) return 0;
+  const PoseOptimization result = OptimizePose(current_.T_c_w, observations, intrinsics_, pyramid_);
+  current_.T_c_w = result.T_c_w;
+  int in_map = 0;
+  for (size_t j = 0; j < index.size(); ++j) {
+    const int i = index[j];
+    if (!result.inlier[j]) {
+      current_.points[i] = kNoId;
+      continue;
+    }
+    if (!IsTemporary(current_.points[i])) ++in_map;
+  }
+  return in_map;
+}
+
+bool Tracker::TrackWithMotionModel(const Map& map) {
+  current_.T_c_w = *velocity_ * last_.T_c_w;
+  std::vector<ProjectedPoint> points;
+  for (int i = 0; i < static_cast<int>(last_.points.size()); ++i) {
+    const PointId id = last_.points[i];
+    if (id == kNoId) continue;
+    const Eigen::Vector3d* p = PointPosition(map, id);
+    if (!p) continue;
+    const Keypoint& k = last_.features.keypoints[i];
+    ProjectedPoint pp;
+    pp.id = id;
+    pp.p_w = *p;
+    const MapPoint* mp = IsTemporary(id) ? nullptr : map.point(id);
+    pp.descriptor = mp ? mp->descriptor : last_.features.descriptors[i];
+    pp.min_level = std::max(0, k.octave - 1);
+    pp.max_level = std::min(pyramid_.levels() - 1, k.octave + 1);
+    pp.radius = 15.0 * pyramid_.scale[k.octave];
+    pp.angle_deg = k.angle_deg;
+    points.push_back(pp);
+  }
+  ProjectionSearch search;
+  search.check_orientation = true;
+  int n = SearchByProjection(current_.features, current_.T_c_w, intrinsics_, points, search, &current_.points);
+  if (n < 20) {
+    // A faster move than predicted: search twice as wide.
+    std::fill(current_.points.begin(), current_.points.end(), kNoId);
+    for (auto& pp : points) pp.radius *= 2.0;
+    n = SearchByProjection(current_.features, current_.T_c_w, intrinsics_, points, search, &current_.points);
+  }
+  if (n < 20) return false;
+  return OptimiseAndDropOutliers(map) >= 10;
+}
+
+bool Tracker::TrackReferenceKeyFrame(const Map& map) {
+  const KeyFrame* ref = map.keyframe(reference_keyframe_);
+  if (!ref) return false;
+  int n = 0;
+  current_.points = MatchByDescriptor(ref->features, ref->points, current_.features, 0.7, &n);
+  if (n < 15) return false;
+  current_.T_c_w = last_.T_c_w;
+  return OptimiseAndDropOutliers(map) >= 10;
+}
+
+bool Tracker::TrackLocalMap(Map& map) {
+  for (PointId& id : current_.points) {
+    if (IsTemporary(id) || (id != kNoId && !map.point(id))) id = kNoId;
+  }
+  // Local keyframes: those seeing the matched points, then their best covisible neighbours.
+  std::map<KeyFrameId, int> votes;
+  for (PointId id : current_.points) {
+    if (id == kNoId) continue;
+    for (const auto& [kf, feature] : map.point(id)->observations) ++votes[kf];
+  }
+  if (votes.empty()) return false;
+  std::vector<std::pair<int, KeyFrameId>> ranked;
+  for (const auto& [kf, v] : votes) ranked.emplace_back(-v, kf);
+  std::sort(ranked.begin(), ranked.end());
+  local_keyframes_.clear();
+  std::set<KeyFrameId> in_local;
+  for (const auto& [v, kf] : ranked) {
+    if (static_cast<int>(local_keyframes_.size()) >= options_.local_keyframes_max) break;
+    local_keyframes_.push_back(kf);
+    in_local.insert(kf);
+  }
+  reference_keyframe_ = local_keyframes_.front();
+  const size_t direct = local_keyframes_.size();
+  for (size_t i = 0; i < direct && static_cast<int>(local_keyframes_.size()) < options_.local_keyframes_max; ++i) {
+    for (KeyFrameId neighbour : map.BestCovisible(local_keyframes_[i], 10)) {
+      if (in_local.insert(neighbour).second) local_keyframes_.push_back(neighbour);
+      if (static_cast<int>(local_keyframes_.size()) >= options_.local_keyframes_max) break;
+    }
+  }
+
+  // Local points in view, predicted at their scale.
+  std::set<PointId> considered(current_.points.begin(), current_.points.end());
+  for (PointId id : current_.points) {
+    if (id != kNoId) ++map.point(id)->visible;
+  }
+  const Eigen::Vector3d centre = current_.T_c_w.Inverse().translation();
+  const double th = frames_since_relocalisation_ < 2 ? 5.0 : 3.0;
+  std::vector<ProjectedPoint> candidates;
+  for (KeyFrameId kf_id : local_keyframes_) {
+    for (PointId id : map.keyframe(kf_id)->points) {
+      if (id == kNoId || !considered.insert(id).second) continue;
+      MapPoint& p = *map.point(id);
+      const Eigen::Vector3d p_c = current_.T_c_w * p.p_w;
+      Eigen::Vector2d uv;
+      if (!ProjectToPixel(p_c, intrinsics_, &uv)) continue;
+      if (uv.x() < 0.0 || uv.y() < 0.0 || uv.x() >= camera_.width || uv.y() >= camera_.height) continue;
+      const Eigen::Vector3d ray = p.p_w - centre;
+      const double distance = ray.norm();
+      if (distance < 0.8 * p.min_distance || distance > 1.2 * p.max_distance) continue;
+      const double view_cos = ray.dot(p.view_direction_w) / distance;
+      if (view_cos < 0.5) continue;
+      ++p.visible;
+      const int level = p.PredictLevel(distance, pyramid_);
+      ProjectedPoint pp;
+      pp.id = id;
+      pp.p_w = p.p_w;
+      pp.descriptor = p.descriptor;
+      pp.min_level = std::max(0, level - 1);
+      pp.max_level = level;
+      pp.radius = th * pyramid_.scale[level] * (view_cos > 0.998 ? 2.5 : 4.0);
+      candidates.push_back(pp);
+    }
+  }
+  ProjectionSearch search;
+  search.ratio = 0.8;
+  SearchByProjection(current_.features, current_.T_c_w, intrinsics_, candidates, search, &current_.points);
+  inliers_ = OptimiseAndDropOutliers(map);
+  for (PointId id : current_.points) {
+    if (id != kNoId) ++map.point(id)->found;
+  }
+  if (frames_since_relocalisation_ < options_.keyframe_max_interval_frames &&
+      inliers_ < options_.min_inliers_after_relocalisation) {
+    return false;
+  }
+  return inliers_ >= options_.min_inliers;
+}
+
+int Tracker::CloseDepthKeypoints(bool tracked) const {
+  int n = 0;
+  for (int i = 0; i < static_cast<int>(current_.features.size()); ++i) {
+    const Keypoint& k = current_.features.keypoints[i];
+    if (!k.has_depth() || k.depth > close_depth_m_) continue;
+    const bool is_tracked = current_.points[i] != kNoId && !IsTemporary(current_.points[i]);
+    if (is_tracked == tracked) ++n;
+  }
+  return n;
+}
+
+bool Tracker::NeedKeyFrame(const Map& map, bool mapping_idle) const {
+  const int keyframes = static_cast<int>(map.keyframes().size());
+  if (frames_since_relocalisation_ < options_.keyframe_max_interval_frames &&
+      keyframes > options_.keyframe_max_interval_frames) {
+    return false;
+  }
+  if (!map.keyframe(reference_keyframe_)) return true;
+  const int reference_matches = map.TrackedPoints(reference_keyframe_, keyframes <= 2 ? 2 : 3);
+  // Close points carry the depth that keeps scale and translation well observed.
+  const bool need_close = CloseDepthKeypoints(true) < 100 && CloseDepthKeypoints(false) > 70;
+  const double ratio = keyframes < 2 ? 0.4 : options_.keyframe_tracked_ratio;
+  const bool long_since = frames_since_keyframe_ >= options_.keyframe_max_interval_frames;
+  const bool weak = inliers_ < 0.25 * reference_matches || need_close;
+  const bool fewer = (inliers_ < ratio * reference_matches || need_close) && inliers_ > 15;
+  return (long_since || mapping_idle || weak) && fewer;
+}
+
+KeyFrameId Tracker::MakeKeyFrame(Map& map) {
+  KeyFrame& kf = map.AddKeyFrame(current_.t_ns, current_.T_c_w, current_.features);
+  const KeyFrameId id = kf.id;
+  for (int i = 0; i < static_cast<int>(current_.points.size()); ++i) {
+    const PointId p = current_.points[i];
+    if (p == kNoId || IsTemporary(p) || current_.outlier[i] || !map.point(p)) continue;
+    map.AddObservation(p, id, i);
+    map.UpdatePointDescription(p);
+  }
+  const Pose T_w_c = current_.T_c_w.Inverse();
+  int count = 0;
+  for (const auto& [z, i] : ByDepth(current_.features)) {
+    if (current_.points[i] == kNoId || IsTemporary(current_.points[i])) {
+      current_.points[i] = map.AddPoint(T_w_c * Backproject(current_.features.keypoints[i], intrinsics_), id, i);
+    }
+    ++count;
+    if (z > close_depth_m_ && count > kMinDepthPoints) break;
+  }
+  map.UpdateCovisibility(id);
+  reference_keyframe_ = last_keyframe_ = id;
+  frames_since_keyframe_ = 0;
+  return id;
+}
+
+void Tracker::MakeTemporaryPoints(const Map& map) {
+  (void)map;
+  temporary_points_.clear();
+  const Pose T_w_c = current_.T_c_w.Inverse();
+  int count = 0;
+  for (const auto& [z, i] : ByDepth(current_.features)) {
+    if (current_.points[i] == kNoId) {
+      current_.points[i] = kTemporaryBase - static_cast<PointId>(temporary_points_.size());
+      temporary_points_.push_back(T_w_c * Backproject(current_.features.keypoints[i], intrinsics_));
+    }
+    ++count;
+    if (z > close_depth_m_ && count > kMinDepthPoints) break;
+  }
+}
+
+bool Tracker::Relocalise(const Map& map) {
+  // Rank keyframes by how many of a sample of this frame's descriptors they hold.
+  const Features& f = current_.features;
+  if (f.size() < 20) return false;
+  const int stride = std::max<int>(1, static_cast<int>(f.size()) / 150);
+  std::vector<std::pair<int, KeyFrameId>> scores;
+  for (const auto& [id, kf] : map.keyframes()) {
+    int score = 0;
+    for (int i = 0; i < static_cast<int>(f.size()); i += stride) {
+      int best = 256;
+      for (int j = 0; j < static_cast<int>(kf.points.size()); ++j) {
+        if (kf.points[j] != kNoId) best = std::min(best, HammingDistance(f.descriptors[i], kf.features.descriptors[j]));
+      }
+      if (best <= kDescriptorLow) ++score;
+    }
+    if (score >= 10) scores.emplace_back(-score, id);
+  }
+  std::sort(scores.begin(), scores.end());
+  if (static_cast<int>(scores.size()) > options_.relocalisation_candidates) scores.resize(options_.relocalisation_candidates);
+
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0, intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
+  for (const auto& [negative_score, kf_id] : scores) {
+    const KeyFrame& kf = *map.keyframe(kf_id);
+    int n = 0;
+    std::vector<PointId> matches = MatchByDescriptor(kf.features, kf.points, f, 0.75, &n);
+    if (n < 15) continue;
+    std::vector<cv::Point3d> object;
+    std::vector<cv::Point2d> image;
+    std::vector<int> index;
+    for (int i = 0; i < static_cast<int>(matches.size()); ++i) {
+      const MapPoint* p = matches[i] == kNoId ? nullptr : map.point(matches[i]);
+      if (!p) continue;
+      object.emplace_back(p->p_w.x(), p->p_w.y(), p->p_w.z());
+      image.emplace_back(f.keypoints[i].uv_undistorted.x(), f.keypoints[i].uv_undistorted.y());
+      index.push_back(i);
+    }
+    if (object.size() < 15) continue;
+    cv::Mat rvec, tvec;
+    std::vector<int> pnp_inliers;
+    // OpenCV's RANSAC draws from a fixed-seed generator: deterministic.
+    if (!cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false, 300, 4.0f, 0.99, pnp_inliers,
+                            cv::SOLVEPNP_EPNP) ||
+        pnp_inliers.size() < 10) {
+      continue;
+    }
+    cv::Mat R_cv;
+    cv::Rodrigues(rvec, R_cv);
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    cv::cv2eigen(R_cv, R);
+    cv::cv2eigen(tvec, t);
+    current_.T_c_w = Pose(R, t);
+    std::fill(current_.points.begin(), current_.points.end(), kNoId);
+    for (int j : pnp_inliers) current_.points[index[j]] = matches[index[j]];
+    int inliers = OptimiseAndDropOutliers(map);
+    if (inliers < 10) continue;
+    if (inliers < options_.min_inliers_after_relocalisation) {
+      // More of the keyframe's points, searched around their projections.
+      std::vector<ProjectedPoint> points;
+      std::set<PointId> have(current_.points.begin(), current_.points.end());
+      for (int i = 0; i < static_cast<int>(kf.points.size()); ++i) {
+        const PointId id = kf.points[i];
+        if (id == kNoId || have.count(id)) continue;
+        const MapPoint* p = map.point(id);
+        if (!p) continue;
+        ProjectedPoint pp;
+        pp.id = id;
+        pp.p_w = p->p_w;
+        pp.descriptor = p->descriptor;
+        pp.radius = 10.0 * pyramid_.scale[kf.features.keypoints[i].octave];
+        points.push_back(pp);
+      }
+      ProjectionSearch search;
+      search.check_orientation = true;
+      SearchByProjection(f, current_.T_c_w, intrinsics_, points, search, &current_.points);
+      inliers = OptimiseAndDropOutliers(map);
+    }
+    if (inliers >= options_.min_inliers_after_relocalisation) {
+      reference_keyframe_ = kf_id;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace bimslam::slam

@@ -1,0 +1,88 @@
+// Frame-to-map tracking: motion model, reference keyframe and local-map search, pose-only
+// optimisation, keyframe decisions, relocalisation and new maps after loss. Works on the Map
+// the caller has locked (see map.h).
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "backend/reprojection.h"
+#include "bimslam/core/camera_model.h"
+#include "bimslam/slam/map.h"
+#include "bimslam/slam/options.h"
+#include "bimslam/slam/system.h"
+
+namespace bimslam::slam {
+
+struct Frame {
+  std::int64_t t_ns = 0;
+  Features features;
+  Pose T_c_w;
+  std::vector<PointId> points;  // per keypoint; map points, or kTemporary ids (see below)
+  std::vector<bool> outlier;
+};
+
+struct TrackOutcome {
+  TrackStatus status = TrackStatus::kNotInitialised;
+  Pose T_c_w;
+  int inliers = 0;
+  KeyFrameId reference_keyframe = kNoId;
+  KeyFrameId new_keyframe = kNoId;  // made at this frame, for the mapper
+  bool map_reset = false;           // the map was cleared before this frame (a new map)
+};
+
+class Tracker {
+ public:
+  Tracker(const TrackerOptions& options, const CameraModel& camera, const ScalePyramid& pyramid);
+
+  void SetInitialPose(const Pose& T_w_c0) { initial_T_c_w_ = T_w_c0.Inverse(); }
+  // mapping_idle: the mapper has nothing queued (it gates keyframes as in ORB-SLAM).
+  TrackOutcome Track(Frame frame, Map& map, bool mapping_idle);
+  // Lost for longer than relocalisation may take: the caller should save what it needs of the
+  // map, clear it, and call StartNewMap, which starts a map at the last known pose.
+  bool WantsNewMap() const;
+  TrackOutcome StartNewMap(Map& map);
+
+  const PinholeIntrinsics& intrinsics() const { return intrinsics_; }
+
+ private:
+  enum class State { kNoMap, kOk, kLost };
+
+  bool Initialise(Map& map, TrackOutcome* out);
+  bool TrackWithMotionModel(const Map& map);
+  bool TrackReferenceKeyFrame(const Map& map);
+  bool TrackLocalMap(Map& map);
+  bool Relocalise(const Map& map);
+  int OptimiseAndDropOutliers(const Map& map);
+  bool NeedKeyFrame(const Map& map, bool mapping_idle) const;
+  KeyFrameId MakeKeyFrame(Map& map);
+  void MakeTemporaryPoints(const Map& map);
+  const Eigen::Vector3d* PointPosition(const Map& map, PointId id) const;
+  int CloseDepthKeypoints(bool tracked) const;
+
+  TrackerOptions options_;
+  CameraModel camera_;
+  ScalePyramid pyramid_;
+  PinholeIntrinsics intrinsics_;
+  double close_depth_m_;
+
+  State state_ = State::kNoMap;
+  Frame current_, last_;
+  std::optional<Pose> velocity_;  // T_c(k)_c(k-1)
+  Pose initial_T_c_w_;
+  KeyFrameId reference_keyframe_ = kNoId;
+  KeyFrameId last_keyframe_ = kNoId;
+  int frames_since_keyframe_ = 0;
+  int frames_since_relocalisation_ = 1 << 20;
+  int lost_frames_ = 0;
+  int inliers_ = 0;
+  std::vector<KeyFrameId> local_keyframes_;
+  // Points from the last frame's depth that are not in the map, for the motion model only
+  // (ORB-SLAM's visual-odometry points); ids kTemporaryBase - index.
+  std::vector<Eigen::Vector3d> temporary_points_;
+};
+
+inline constexpr PointId kTemporaryBase = -2;
+inline bool IsTemporary(PointId id) { return id <= kTemporaryBase; }
+
+}  // namespace bimslam::slam
