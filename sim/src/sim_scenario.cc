@@ -78,6 +78,10 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
       for (const auto& item : value) {
         const std::string name = item.first.as<std::string>();
         const std::string path = "walk." + name;
+        if (name == "seed") {
+          s.walk.seed = As<std::uint64_t>(item.second, source, path, "a non-negative integer");
+          continue;
+        }
         double* field = name == "peak_speed" ? &s.walk.peak_speed
                         : name == "peak_turn_rate" ? &s.walk.peak_turn_rate
                         : name == "eye_height" ? &s.walk.eye_height
@@ -87,6 +91,8 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
                         : name == "sway_amplitude" ? &s.walk.sway_amplitude
                         : name == "look_amplitude" ? &s.walk.look_amplitude
                         : name == "look_period_s" ? &s.walk.look_period_s
+                        : name == "pause_s" ? &s.walk.pause_s
+                        : name == "corner_cut_m" ? &s.walk.corner_cut_m
                                                   : nullptr;
         if (!field) throw InputError(source, "unknown key", LineOf(item.first), path);
         *field = As<double>(item.second, source, path, "a number");
@@ -187,8 +193,8 @@ Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector
     points = {Eigen::Vector3d(box.min().x() + 1, box.min().y() + 1, floor_z),
               Eigen::Vector3d(box.max().x() - 1, box.max().y() - 1, floor_z)};
   }
-  return path_length_m > 0.0 ? Trajectory::WalkFor(points, walk, path_length_m, duration_s)
-                             : Trajectory::Walk(points, walk, 0, duration_s);
+  return path_length_m > 0.0 ? Trajectory::WalkFor(points, walk, path_length_m, duration_s, 0, &scene)
+                             : Trajectory::Walk(points, walk, 0, duration_s, &scene);
 }
 
 SimSetup BuildSimSetup(const SimScenario& scenario) {

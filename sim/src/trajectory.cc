@@ -4,14 +4,29 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <set>
 
+#include "bimslam/bim/perturb.h"
 #include "bimslam/core/input_error.h"
 
 namespace bimslam::sim {
 namespace {
 
 constexpr double kGravity = 9.81;
+constexpr double kAccel = 0.35;            // m/s^2, peak along-path acceleration of a speed ramp
+constexpr double kRampK = 2.0 * kAccel / 1.875;  // v1^2 - v0^2 = kRampK * ramp length
+constexpr double kSharpTurn = 1.75;        // rad: sharper corners are stops with a turn on the spot
+constexpr double kMinBlendSpeed = 0.12;    // m/s: tighter corners (at peak_turn_rate) are stops
+constexpr double kClearance = 0.32;        // m kept from the walls by the corner blends
+constexpr double kMinCut = 0.08;           // m: smaller blends are stops instead
+constexpr double kRefSpeed = 0.45;         // m/s at which bob and sway have their amplitudes
+constexpr double kHandheldSpeed = 0.6;     // m/s
+constexpr double kMinCruise = 0.15;        // m/s, WalkFor's slowest cruise
+constexpr double kPauseFraction = 0.2;     // of WalkFor's time, left for pauses when it can be
+constexpr double kMaxRun = 10.0;           // m walked without a pause, where a straight allows one
+constexpr int kBlendNodes = 32;
+constexpr double kMinRamp = 1.0;          // s: shortest speed ramp
 
 // Quintic ease 0 -> 1 on [0, 1] with zero first and second derivatives at both ends.
 struct Ease {
@@ -23,8 +38,16 @@ Ease QuinticEase(double tau) {
   return {t3 * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - 2.0 * tau + t2),
           60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2)};
 }
+// Integral of the ease from 0 to tau (1/2 at tau = 1).
+double QuinticEaseIntegral(double tau) {
+  tau = std::clamp(tau, 0.0, 1.0);
+  const double t4 = tau * tau * tau * tau;
+  return t4 * (2.5 - 3.0 * tau + tau * tau);
+}
 
 double WrapAngle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
+Eigen::Vector2d Heading(double a) { return {std::cos(a), std::sin(a)}; }
 
 // Body (x forward, y left, z up) to OpenCV camera (x right, y down, z forward).
 Eigen::Matrix3d BodyToCamera() {
@@ -35,7 +58,654 @@ Eigen::Matrix3d BodyToCamera() {
   return R;
 }
 
+using Piece = Trajectory::Piece;
+
+// 8-point Gauss-Legendre on [0, 1].
+constexpr double kGaussX[8] = {0.019855071751231856, 0.10166676129318664, 0.2372337950418355, 0.4082826787521751,
+                               0.5917173212478249,   0.7627662049581645,  0.8983332387068134, 0.9801449282487681};
+constexpr double kGaussW[8] = {0.05061426814518813, 0.11119051722668724, 0.15685332293894363, 0.18134189168918100,
+                               0.18134189168918100, 0.15685332293894363, 0.11119051722668724, 0.05061426814518813};
+
+// Blend heading at fraction x of its full length: heading0 + turn * ease(x), so the curvature
+// turn * ease'(x) / length rises from and falls back to zero.
+Eigen::Vector2d BlendDisplacement(const Piece& b, double x0, double x1) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  const double h = x1 - x0;
+  for (int k = 0; k < 8; ++k) sum += kGaussW[k] * Heading(b.heading0 + b.turn * QuinticEase(x0 + h * kGaussX[k]).h);
+  return b.full_length * h * sum;
+}
+
+Piece MakeBlend(const Eigen::Vector2d& start, double heading0, double turn, double full_length, double s0) {
+  Piece b;
+  b.s0 = s0;
+  b.start = start;
+  b.heading0 = heading0;
+  b.turn = turn;
+  b.full_length = b.length = full_length;
+  b.table.resize(kBlendNodes + 1);
+  b.table[0] = start;
+  for (int j = 0; j < kBlendNodes; ++j) {
+    b.table[j + 1] = b.table[j] + BlendDisplacement(b, double(j) / kBlendNodes, double(j + 1) / kBlendNodes);
+  }
+  return b;
+}
+
+Piece MakeLine(const Eigen::Vector2d& start, double heading, double length, double s0) {
+  Piece l;
+  l.s0 = s0;
+  l.start = start;
+  l.heading0 = heading;
+  l.length = l.full_length = length;
+  return l;
+}
+
+struct PathPoint {
+  Eigen::Vector2d p, tangent;
+  double kappa, heading;
+};
+
+PathPoint EvalPiece(const Piece& pc, double sigma) {
+  sigma = std::clamp(sigma, 0.0, pc.length);
+  PathPoint out;
+  if (pc.table.empty()) {
+    out.heading = pc.heading0;
+    out.tangent = Heading(pc.heading0);
+    out.p = pc.start + sigma * out.tangent;
+    out.kappa = 0.0;
+    return out;
+  }
+  const double x = sigma / pc.full_length;
+  const int j = std::clamp(static_cast<int>(std::floor(x * kBlendNodes)), 0, kBlendNodes - 1);
+  out.p = pc.table[j] + BlendDisplacement(pc, double(j) / kBlendNodes, x);
+  const Ease e = QuinticEase(x);
+  out.heading = pc.heading0 + pc.turn * e.h;
+  out.tangent = Heading(out.heading);
+  out.kappa = pc.turn * e.dh / pc.full_length;
+  return out;
+}
+
+// The unit blend of a turn (full length 1): how far before (and after) the corner it starts
+// (ends), and how far its middle passes from the corner.
+struct BlendShape {
+  double cut, apex;
+};
+BlendShape UnitBlend(double turn) {
+  const double a = std::abs(turn);
+  const Piece b = MakeBlend(Eigen::Vector2d::Zero(), 0.0, a, 1.0, 0.0);
+  const Eigen::Vector2d end = b.table.back();
+  const double cut = end.y() / std::sin(a);
+  return {cut, (EvalPiece(b, 0.5).p - Eigen::Vector2d(cut, 0.0)).norm()};
+}
+
+// The walls of a scene as they stand, in plan: for clearance (footprints minus door openings)
+// and for aiming (faces minus every opening, of walls fully built).
+struct PlanWall {
+  Eigen::Vector2d a, dir, n;
+  double length, half_t;
+  std::vector<std::pair<double, double>> solid_doors, solid_all;
+  bool target;
+};
+
+std::vector<std::pair<double, double>> SolidParts(const bim::Wall& w, bool doors_only) {
+  std::vector<std::pair<double, double>> solid = {{0.0, w.length()}};
+  for (const bim::Opening& o : w.openings) {
+    if (doors_only && o.kind != bim::OpeningKind::kDoor) continue;
+    std::vector<std::pair<double, double>> next;
+    for (const auto& [a, b] : solid) {
+      if (o.offset > a) next.emplace_back(a, std::min(b, o.offset));
+      if (o.offset + o.width < b) next.emplace_back(std::max(a, o.offset + o.width), b);
+    }
+    solid = next;
+  }
+  return solid;
+}
+
+struct SceneGeometry {
+  std::vector<PlanWall> walls;
+  std::vector<Eigen::Vector2d> doors;
+
+  bool empty() const { return walls.empty(); }
+
+  double Clearance(const Eigen::Vector2d& p) const {
+    double best = std::numeric_limits<double>::infinity();
+    for (const PlanWall& w : walls) {
+      const Eigen::Vector2d rel = p - w.a;
+      const double across = std::max(0.0, std::abs(rel.dot(w.n)) - w.half_t);
+      const double u = rel.dot(w.dir);
+      for (const auto& [a, b] : w.solid_doors) best = std::min(best, std::hypot(std::max({0.0, a - u, u - b}), across));
+    }
+    return best;
+  }
+
+  // The first wall face a horizontal ray meets (openings let it through): distance, wall
+  // index and the face's outward normal; distance infinite for none.
+  double Cast(const Eigen::Vector2d& p, const Eigen::Vector2d& dir, int* wall, Eigen::Vector2d* normal) const {
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < walls.size(); ++i) {
+      const PlanWall& w = walls[i];
+      for (const double side : {1.0, -1.0}) {
+        const Eigen::Vector2d n = side * w.n;
+        const double dn = dir.dot(n);
+        if (dn > -1e-9) continue;  // only faces turned towards the ray
+        const Eigen::Vector2d a = w.a + w.half_t * n;
+        const double t = (a - p).dot(n) / dn;
+        if (!(t > 1e-6) || t >= best) continue;
+        const double u = (p + t * dir - a).dot(w.dir);
+        for (const auto& [lo, hi] : w.solid_all) {
+          if (u >= lo && u <= hi) {
+            best = t;
+            *wall = static_cast<int>(i);
+            *normal = n;
+          }
+        }
+      }
+    }
+    return best;
+  }
+};
+
+SceneGeometry GeometryOf(const scenes::Scene* scene) {
+  SceneGeometry g;
+  if (!scene) return g;
+  for (size_t i = 0; i < scene->plan.walls.size(); ++i) {
+    const bim::Wall& planned = scene->plan.walls[i];
+    bim::Wall w = planned;
+    bool target = true;
+    if (i < scene->walls.size()) {
+      const scenes::WallBuild& b = scene->walls[i];
+      if (b.state == scenes::WallBuild::State::kMissing) continue;
+      if (b.offset_m != 0.0 || b.angle_rad != 0.0) w = bim::Moved(planned, b.offset_m, b.angle_rad);
+      target = b.state != scenes::WallBuild::State::kPartial && !b.studs_only && b.built_length_fraction >= 1.0 &&
+               b.built_height_fraction >= 1.0;
+    }
+    if (w.length() < 1e-6) continue;
+    PlanWall p;
+    p.a = w.start.head<2>();
+    p.dir = w.direction().head<2>().normalized();
+    p.n = w.normal.head<2>().normalized();
+    p.length = w.length();
+    p.half_t = 0.5 * w.thickness;
+    p.solid_doors = SolidParts(w, true);
+    p.solid_all = SolidParts(w, false);
+    p.target = target;
+    g.walls.push_back(p);
+    for (const bim::Opening& o : planned.openings) {
+      if (o.kind == bim::OpeningKind::kDoor) {
+        g.doors.push_back((planned.start + (o.offset + 0.5 * o.width) * planned.direction()).head<2>());
+      }
+    }
+  }
+  return g;
+}
+
+double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d d = b - a;
+  const double u = std::clamp((p - a).dot(d) / std::max(d.squaredNorm(), 1e-18), 0.0, 1.0);
+  return (p - a - u * d).norm();
+}
+
 }  // namespace
+
+struct TrajectoryBuilder {
+  using Knot = Trajectory::Knot;
+  using Look = Trajectory::Look;
+
+  struct GeoStop {
+    double s, heading_in, turn;
+  };
+  struct Geometry {
+    std::vector<Piece> pieces;
+    std::vector<double> factor;  // cruise speed factor of each piece
+    std::vector<GeoStop> stops;  // the start, every stop, the end
+    double length = 0.0;
+    bool complete = true;  // reached the requested cut length
+  };
+
+  // The path through the points: straights, corner blends and stops. cut_length > 0 ends it
+  // exactly there (complete = false when the points are not long enough).
+  static Geometry BuildGeometry(const std::vector<Eigen::Vector2d>& points, const WalkOptions& o,
+                                const SceneGeometry& scene, double cut_length) {
+    std::vector<Eigen::Vector2d> q;
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (!q.empty() && (points[i] - q.back()).norm() <= 1e-6) continue;
+      if (q.size() >= 2) {
+        const Eigen::Vector2d d1 = q.back() - q[q.size() - 2], d2 = points[i] - q.back();
+        const double turn = WrapAngle(std::atan2(d2.y(), d2.x()) - std::atan2(d1.y(), d1.x()));
+        if (std::abs(turn) < 1e-9) q.pop_back();  // straight on: the point is on the way
+      }
+      q.push_back(points[i]);
+    }
+    const size_t m = q.size();
+    std::vector<double> len(m - 1), h(m - 1);
+    for (size_t i = 0; i + 1 < m; ++i) {
+      const Eigen::Vector2d d = q[i + 1] - q[i];
+      len[i] = d.norm();
+      h[i] = std::atan2(d.y(), d.x());
+    }
+    // Corners: blend cut distance (0: a stop) and the blend's full length.
+    std::vector<double> turn(m, 0.0), cut(m, 0.0), full(m, 0.0);
+    for (size_t i = 1; i + 1 < m; ++i) {
+      turn[i] = WrapAngle(h[i] - h[i - 1]);
+      if (std::abs(turn[i]) > kSharpTurn) continue;
+      const BlendShape shape = UnitBlend(turn[i]);
+      double D = std::min({o.corner_cut_m, 0.45 * len[i - 1], 0.45 * len[i]});
+      for (const Eigen::Vector2d& c : scene.doors) {
+        const double r = (c - q[i]).norm();
+        if (r <= 0.01) {
+          D = std::min(D, 0.02 / std::max(shape.apex, 1e-9));  // a door at the corner: pass within 2 cm
+        } else if (DistanceToSegment(c, q[i - 1], q[i]) < 0.02 || DistanceToSegment(c, q[i], q[i + 1]) < 0.02) {
+          D = std::min(D, r - 0.05);  // a door on a straight: the blend starts after it
+        }
+      }
+      for (; D >= kMinCut; D *= 0.75) {
+        const double length = D / shape.cut;
+        if (o.peak_turn_rate * length / (1.875 * std::abs(turn[i])) < kMinBlendSpeed) break;
+        if (!scene.empty()) {
+          const Piece b = MakeBlend(q[i] - D * Heading(h[i - 1]), h[i - 1], turn[i], length, 0.0);
+          bool clear = true;
+          for (int k = 0; k <= 24 && clear; ++k) clear = scene.Clearance(EvalPiece(b, length * k / 24.0).p) >= kClearance;
+          if (!clear) continue;
+        }
+        cut[i] = D;
+        full[i] = length;
+        break;
+      }
+    }
+    Geometry g;
+    Rng rng(o.seed * 0x9E3779B97F4A7C15ull + 1);
+    double s = 0.0, H = h[0];
+    Eigen::Vector2d pos = q[0];
+    g.stops.push_back({0.0, H, 0.0});
+    bool done = false;
+    const auto add = [&](Piece piece, double factor) {
+      if (cut_length > 0.0 && s + piece.length >= cut_length) {
+        piece.length = cut_length - s;
+        done = true;
+      }
+      if (piece.length > 1e-12) {
+        g.pieces.push_back(piece);
+        g.factor.push_back(factor);
+      }
+    };
+    for (size_t i = 0; i + 1 < m && !done; ++i) {
+      const double lambda = std::max(0.0, len[i] - cut[i] - cut[i + 1]);
+      add(MakeLine(pos, H, lambda, s), UniformReal(rng, 0.85, 1.15));
+      if (done) break;
+      pos += lambda * Heading(H);
+      s += lambda;
+      if (i + 2 < m) {
+        if (cut[i + 1] == 0.0) {
+          g.stops.push_back({s, H, turn[i + 1]});
+        } else {
+          const Piece b = MakeBlend(pos, H, turn[i + 1], full[i + 1], s);
+          add(b, 1.0);
+          if (done) break;
+          pos = b.table.back();
+          s += b.full_length;
+        }
+        H += turn[i + 1];
+      }
+    }
+    if (done) s = cut_length;
+    g.complete = cut_length <= 0.0 || done;
+    g.length = s;
+    g.stops.push_back({s, g.pieces.empty() ? H : EvalPiece(g.pieces.back(), g.pieces.back().length).heading, 0.0});
+    return g;
+  }
+
+  // Pauses on long stretches: a stop in the middle of the straight nearest the middle of every
+  // run longer than kMaxRun.
+  static void SplitLongRuns(Geometry& g) {
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (size_t k = 0; k + 1 < g.stops.size() && !changed; ++k) {
+        const double a = g.stops[k].s, b = g.stops[k + 1].s;
+        if (b - a <= kMaxRun) continue;
+        int best = -1;
+        for (size_t j = 0; j < g.pieces.size(); ++j) {
+          const Piece& p = g.pieces[j];
+          if (!p.table.empty() || p.length < 2.0 || p.s0 < a - 1e-9 || p.s0 + p.length > b + 1e-9) continue;
+          const double mid = p.s0 + 0.5 * p.length;
+          if (best < 0 || std::abs(mid - 0.5 * (a + b)) <
+                              std::abs(g.pieces[best].s0 + 0.5 * g.pieces[best].length - 0.5 * (a + b))) {
+            best = static_cast<int>(j);
+          }
+        }
+        if (best < 0) continue;
+        Piece first = g.pieces[best];
+        first.length = first.full_length = 0.5 * g.pieces[best].length;
+        Piece second = MakeLine(first.start + first.length * Heading(first.heading0), first.heading0,
+                                g.pieces[best].length - first.length, first.s0 + first.length);
+        g.pieces[best] = first;
+        g.pieces.insert(g.pieces.begin() + best + 1, second);
+        g.factor.insert(g.factor.begin() + best + 1, g.factor[best]);
+        g.stops.insert(g.stops.begin() + k + 1, GeoStop{second.s0, first.heading0, 0.0});
+        changed = true;
+      }
+    }
+  }
+
+  static double BlendSpeed(const Piece& p, const WalkOptions& o) {
+    return o.peak_turn_rate * p.full_length / (1.875 * std::abs(p.turn));
+  }
+
+  // The speed profile of the run from rest at arc length a to rest at b, at cruise speed
+  // `cruise`: knots (t from the run's start, s, v).
+  static std::vector<Knot> PlanRun(const Geometry& g, double a, double b, double cruise, const WalkOptions& o) {
+    struct Zone {
+      bool constant;
+      double s0, s1, cap;
+    };
+    std::vector<Zone> zones;
+    const double top_cruise = std::max(cruise, kHandheldSpeed);
+    for (size_t j = 0; j < g.pieces.size(); ++j) {
+      const Piece& p = g.pieces[j];
+      if (p.s0 < a - 1e-9 || p.s0 >= b - 1e-9) continue;
+      const bool blend = !p.table.empty();
+      const bool constant = blend && p.length == p.full_length;
+      const double cap = blend ? std::min(BlendSpeed(p, o), cruise) : std::min(cruise * g.factor[j], top_cruise);
+      if (!constant && !zones.empty() && !zones.back().constant) {
+        zones.back().s1 = p.s0 + p.length;
+        zones.back().cap = std::min(zones.back().cap, cap);
+        continue;
+      }
+      if (constant && (zones.empty() || zones.back().constant)) {
+        zones.push_back({false, p.s0, p.s0, std::numeric_limits<double>::infinity()});
+      }
+      zones.push_back({constant, p.s0, p.s0 + p.length, cap});
+    }
+    if (zones.empty()) return {{0.0, a, 0.0}};
+    if (zones.back().constant) zones.push_back({false, b, b, std::numeric_limits<double>::infinity()});
+    zones.front().s0 = a;
+    zones.back().s1 = b;
+    // Constant zones (blends): no faster than the straights around them, and reachable from
+    // rest at both ends at the ramps' acceleration.
+    for (size_t j = 1; j + 1 < zones.size(); j += 2) {
+      zones[j].cap = std::min({zones[j].cap, zones[j - 1].cap, zones[j + 1].cap});
+    }
+    // Reachable at the ramps' acceleration, with every ramp lasting at least kMinRamp (a
+    // bounded jerk): blends too close together for a ramp between them share a speed.
+    const auto ramp = [](double v0, double v1) {
+      return v0 == v1 ? 0.0 : std::max(std::abs(v1 * v1 - v0 * v0) / kRampK, 0.5 * kMinRamp * (v0 + v1));
+    };
+    const auto from_rest = [](double lambda) { return std::min(std::sqrt(kRampK * lambda), 2.0 * lambda / kMinRamp); };
+    const size_t last = zones.size() - 1;
+    for (int iteration = 0; iteration < 100; ++iteration) {
+      bool changed = false;
+      double prev = 0.0;
+      for (size_t j = 1; j < last; j += 2) {
+        const double lambda = zones[j - 1].s1 - zones[j - 1].s0;
+        const double reach = j == 1 ? from_rest(lambda) : std::sqrt(prev * prev + kRampK * lambda);
+        if (reach < zones[j].cap) zones[j].cap = reach, changed = true;
+        prev = zones[j].cap;
+      }
+      double next = 0.0;
+      for (std::ptrdiff_t j = static_cast<std::ptrdiff_t>(last) - 1; j >= 1; j -= 2) {
+        const double lambda = zones[j + 1].s1 - zones[j + 1].s0;
+        const double reach = j + 1 == static_cast<std::ptrdiff_t>(last) ? from_rest(lambda) : std::sqrt(next * next + kRampK * lambda);
+        if (reach < zones[j].cap) zones[j].cap = reach, changed = true;
+        next = zones[j].cap;
+      }
+      for (size_t j = 2; j < last; j += 2) {
+        double& a_cap = zones[j - 1].cap;
+        double& b_cap = zones[j + 1].cap;
+        if (ramp(a_cap, b_cap) > zones[j].s1 - zones[j].s0) {
+          a_cap = b_cap = std::min(a_cap, b_cap);
+          changed = true;
+        }
+      }
+      if (!changed) break;
+    }
+    std::vector<Knot> knots = {{0.0, a, 0.0}};
+    const auto push = [&](double s, double v) {
+      if (s <= knots.back().s + 1e-9) return;
+      const Knot& k = knots.back();
+      knots.push_back({k.t + 2.0 * (s - k.s) / (k.v + v), s, v});
+    };
+    for (size_t j = 0; j < zones.size(); j += 2) {
+      const double v_in = j == 0 ? 0.0 : zones[j - 1].cap, v_out = j + 1 < zones.size() ? zones[j + 1].cap : 0.0;
+      const double lambda = zones[j].s1 - zones[j].s0;
+      const auto fits = [&](double top) { return ramp(v_in, top) + ramp(v_out, top) <= lambda; };
+      double top = std::max(v_in, v_out);
+      if (fits(zones[j].cap) && zones[j].cap > top) {
+        top = zones[j].cap;
+      } else if (top == 0.0) {  // a short run: as fast as the ramps allow
+        top = std::min(zones[j].cap, from_rest(0.5 * lambda));
+      } else {
+        double lo = top, hi = std::max(top, zones[j].cap);
+        for (int i = 0; i < 50; ++i) {
+          const double mid = 0.5 * (lo + hi);
+          (fits(mid) ? lo : hi) = mid;
+        }
+        top = lo;
+      }
+      double r_in = ramp(v_in, top), r_out = ramp(v_out, top);
+      if (r_in + r_out > lambda) {  // rounding only
+        const double scale = lambda / std::max(r_in + r_out, 1e-300);
+        r_in *= scale;
+        r_out *= scale;
+      }
+      push(zones[j].s0 + r_in, top);
+      push(zones[j].s1 - r_out, top);
+      push(zones[j].s1, v_out);
+      if (j + 1 < zones.size()) push(zones[j + 1].s1, zones[j + 1].cap);
+    }
+    return knots;
+  }
+
+  static double RunTime(const Geometry& g, size_t k, double cruise, const WalkOptions& o) {
+    return PlanRun(g, g.stops[k].s, g.stops[k + 1].s, cruise, o).back().t;
+  }
+  static double MovingTime(const Geometry& g, double cruise, const WalkOptions& o) {
+    double t = 0.0;
+    for (size_t k = 0; k + 1 < g.stops.size(); ++k) t += RunTime(g, k, cruise, o);
+    return t;
+  }
+  static double TurnDuration(const GeoStop& s, const WalkOptions& o) {
+    return std::abs(s.turn) > 1e-9 ? 1.875 * std::abs(s.turn) / o.peak_turn_rate : 0.0;
+  }
+  static double TurnTime(const Geometry& g, const WalkOptions& o) {
+    double t = 0.0;
+    for (const GeoStop& s : g.stops) t += TurnDuration(s, o);
+    return t;
+  }
+
+  // Stops (turn, then pause) and runs in time.
+  static void Assemble(Trajectory& tr, const Geometry& g, double cruise, const std::vector<double>& pauses) {
+    const WalkOptions& o = tr.options_;
+    tr.pieces_ = g.pieces;
+    tr.knots_ = {{0.0, 0.0, 0.0}};
+    tr.stops_.clear();
+    double t = 0.0;
+    for (size_t k = 0; k < g.stops.size(); ++k) {
+      const GeoStop& gs = g.stops[k];
+      const double turn_duration = TurnDuration(gs, o), duration = turn_duration + pauses[k];
+      if (duration > 0.0) {
+        tr.stops_.push_back({t, turn_duration, duration, gs.heading_in, gs.turn});
+        t += duration;
+        tr.knots_.push_back({t, gs.s, 0.0});
+      }
+      if (k + 1 == g.stops.size()) break;
+      const std::vector<Knot> run = PlanRun(g, gs.s, g.stops[k + 1].s, cruise, o);
+      for (size_t j = 1; j < run.size(); ++j) tr.knots_.push_back({t + run[j].t, run[j].s, run[j].v});
+      t += run.back().t;
+    }
+    if (tr.knots_.size() < 2) tr.knots_.push_back({t, g.length, 0.0});
+    tr.end_s_ = t;
+  }
+
+  struct Base {
+    Eigen::Vector2d p, vel, acc;
+    double speed, dspeed, ddspeed, s, yaw, yaw_rate;
+  };
+
+  static Base BaseAt(const Trajectory& tr, double t) {
+    Base b;
+    const auto& knots = tr.knots_;
+    const auto kit = std::upper_bound(knots.begin(), knots.end(), t, [](double v, const Knot& k) { return v < k.t; });
+    const std::ptrdiff_t found = kit - knots.begin() - 1;
+    const size_t k = std::min(static_cast<size_t>(std::max<std::ptrdiff_t>(found, 0)), knots.size() - 2);
+    const Knot &k0 = knots[k], &k1 = knots[k + 1];
+    const double dt = k1.t - k0.t, x = std::clamp((t - k0.t) / dt, 0.0, 1.0), dv = k1.v - k0.v;
+    const Ease e = QuinticEase(x);
+    b.speed = k0.v + dv * e.h;
+    b.dspeed = dv * e.dh / dt;
+    b.ddspeed = dv * e.ddh / (dt * dt);
+    b.s = k0.s + dt * (k0.v * x + dv * QuinticEaseIntegral(x));
+    const auto& pieces = tr.pieces_;
+    // The piece of this knot interval's run: at a run's end (a corner with a stop) the piece
+    // arriving there, not the one leaving.
+    const double s_lookup = k1.s > k0.s ? std::clamp(b.s, k0.s, k1.s) : b.s;
+    const auto pit = std::upper_bound(pieces.begin(), pieces.end(), s_lookup, [](double v, const Piece& p) { return v < p.s0; });
+    std::ptrdiff_t j = std::max<std::ptrdiff_t>(pit - pieces.begin() - 1, 0);
+    if (k1.s > k0.s && j > 0 && pieces[j].s0 >= k1.s) --j;
+    const Piece& piece = pieces[j];
+    const PathPoint pp = EvalPiece(piece, b.s - piece.s0);
+    const Eigen::Vector2d normal(-pp.tangent.y(), pp.tangent.x());
+    b.p = pp.p;
+    b.vel = b.speed * pp.tangent;
+    b.acc = pp.kappa * b.speed * b.speed * normal + b.dspeed * pp.tangent;
+    b.yaw = pp.heading;
+    b.yaw_rate = pp.kappa * b.speed;
+    const auto& stops = tr.stops_;
+    const auto sit = std::upper_bound(stops.begin(), stops.end(), t, [](double v, const Trajectory::Stop& s) { return v < s.t0; });
+    if (sit != stops.begin()) {
+      const Trajectory::Stop& st = *std::prev(sit);
+      if (t <= st.t0 + st.duration) {
+        b.yaw = st.yaw0;
+        b.yaw_rate = 0.0;
+        if (st.turn_duration > 0.0) {
+          const Ease turn = QuinticEase((t - st.t0) / st.turn_duration);
+          b.yaw += st.turn * turn.h;
+          b.yaw_rate = st.turn * turn.dh / st.turn_duration;
+        }
+      }
+    }
+    return b;
+  }
+
+  static double LookWeight(const Look& l, double t, double* dw) {
+    const double u = t - l.t0;
+    *dw = 0.0;
+    if (u <= 0.0 || u >= 2.0 * l.rise + l.hold) return 0.0;
+    if (u < l.rise) {
+      const Ease e = QuinticEase(u / l.rise);
+      *dw = e.dh / l.rise;
+      return e.h;
+    }
+    if (u <= l.rise + l.hold) return 1.0;
+    const Ease e = QuinticEase((u - l.rise - l.hold) / l.rise);
+    *dw = -e.dh / l.rise;
+    return 1.0 - e.h;
+  }
+
+  // The yaw a look-around adds to the base yaw, and its rate.
+  static void LookYaw(const Look& l, const Base& b, double t, double* yaw, double* yaw_rate) {
+    double dw;
+    const double w = LookWeight(l, t, &dw);
+    double delta = l.offset, ddelta = 0.0;
+    if (l.aimed) {
+      const Eigen::Vector2d d = l.target - b.p;
+      delta = WrapAngle(std::atan2(d.y(), d.x()) - b.yaw);
+      ddelta = (-d.x() * b.vel.y() + d.y() * b.vel.x()) / d.squaredNorm() - b.yaw_rate;
+    }
+    *yaw = w * delta;
+    *yaw_rate = dw * delta + w * ddelta;
+  }
+
+  static double LookEnd(const Look& l) { return l.t0 + 2.0 * l.rise + l.hold; }
+
+  // Look-arounds now and then: towards a wall seen from where the camera is then (with a
+  // scene), else by a fixed angle, alternating sides.
+  static void ScheduleLooks(Trajectory& tr, const SceneGeometry& scene) {
+    const WalkOptions& o = tr.options_;
+    tr.looks_.clear();
+    if (!(o.look_amplitude > 0.0)) return;
+    Rng rng(o.seed * 0x9E3779B97F4A7C15ull + 2);
+    double side = 1.0, last_end = 0.0;
+    for (double centre = o.look_period_s * UniformReal(rng, 0.3, 0.7); centre < tr.end_s_;) {
+      const Base b = BaseAt(tr, centre);
+      const bool standing = b.speed < 0.02;
+      const double limit = standing ? std::min(2.6, 2.0 * o.look_amplitude) : o.look_amplitude;
+      const double hold = UniformReal(rng, 1.5, 3.0);
+      bool accepted = false;
+      if (!scene.empty()) {
+        struct Candidate {
+          double score, alpha;
+          Eigen::Vector2d target;
+          int wall;
+        };
+        std::vector<Candidate> candidates;
+        const int steps = static_cast<int>(std::ceil(2.0 * limit / 0.05));
+        for (int i = 0; i <= steps; ++i) {
+          const double alpha = -limit + 2.0 * limit * i / steps;
+          if (std::abs(alpha) < std::min(0.35, 0.5 * limit)) continue;
+          const Eigen::Vector2d dir = Heading(b.yaw + alpha);
+          int wall = -1;
+          Eigen::Vector2d n = Eigen::Vector2d::Zero();
+          const double d = scene.Cast(b.p, dir, &wall, &n);
+          if (!(d >= 1.0 && d <= 5.0) || !scene.walls[wall].target) continue;
+          const double incidence = -dir.dot(n);
+          if (incidence < 0.5) continue;
+          candidates.push_back({incidence + 0.5 * (alpha * side > 0.0) + 0.3 * UniformUnit(rng), alpha,
+                                b.p + d * dir, wall});
+        }
+        std::sort(candidates.begin(), candidates.end(),
+                  [](const Candidate& x, const Candidate& y) { return x.score > y.score; });
+        for (size_t c = 0; c < std::min<size_t>(candidates.size(), 4) && !accepted; ++c) {
+          const double rise = std::max(1.0, 1.875 * (std::abs(candidates[c].alpha) + 0.3) / o.peak_turn_rate);
+          const Look l{centre - 0.5 * hold - rise, rise, hold, true, candidates[c].target, 0.0};
+          if (l.t0 < last_end + 0.3 || LookEnd(l) > tr.end_s_ || !Valid(tr, scene, l, candidates[c].wall)) continue;
+          tr.looks_.push_back(l);
+          side = candidates[c].alpha > 0.0 ? -1.0 : 1.0;
+          accepted = true;
+        }
+      } else {
+        const double offset = side * limit * UniformReal(rng, 0.6, 1.0);
+        const double rise = std::max(1.0, 1.875 * std::abs(offset) / o.peak_turn_rate);
+        const Look l{centre - 0.5 * hold - rise, rise, hold, false, Eigen::Vector2d::Zero(), offset};
+        if (l.t0 >= last_end + 0.3 && LookEnd(l) <= tr.end_s_) {
+          tr.looks_.push_back(l);
+          side = -side;
+          accepted = true;
+        }
+      }
+      if (accepted) {
+        last_end = LookEnd(tr.looks_.back());
+        centre = std::max(centre + o.look_period_s * UniformReal(rng, 0.6, 1.4), last_end + 3.0);
+      } else {
+        centre += 1.0;
+      }
+    }
+  }
+
+  // A look-around at a wall point is kept when the turn stays moderate and continuous, and the
+  // point stays in sight (the first wall along the ray) while the gaze holds on it.
+  static bool Valid(const Trajectory& tr, const SceneGeometry& scene, const Look& l, int wall) {
+    const double rate = tr.options_.peak_turn_rate;
+    double previous = 0.0;
+    const int n = static_cast<int>(std::ceil((LookEnd(l) - l.t0) / 0.05));
+    for (int i = 0; i <= n; ++i) {
+      const double t = l.t0 + (LookEnd(l) - l.t0) * i / n;
+      const Base b = BaseAt(tr, t);
+      const Eigen::Vector2d d = l.target - b.p;
+      if (d.norm() < 0.7) return false;
+      const double delta = WrapAngle(std::atan2(d.y(), d.x()) - b.yaw);
+      if (std::abs(delta) > 2.8 || (i > 0 && std::abs(delta - previous) > 0.3)) return false;
+      previous = delta;
+      double yaw, yaw_rate;
+      LookYaw(l, b, t, &yaw, &yaw_rate);
+      if (std::abs(yaw_rate) > 1.5 * rate) return false;
+      if (t >= l.t0 + l.rise && t <= l.t0 + l.rise + l.hold) {
+        int hit = -1;
+        Eigen::Vector2d normal = Eigen::Vector2d::Zero();
+        const double reach = scene.Cast(b.p, d.normalized(), &hit, &normal);
+        if (hit != wall || std::abs(reach - d.norm()) > 0.05) return false;
+      }
+    }
+    return true;
+  }
+};
 
 std::vector<std::string> WalkOptions::Validate() const {
   std::vector<std::string> problems;
@@ -44,100 +714,102 @@ std::vector<std::string> WalkOptions::Validate() const {
   if (!(eye_height > 0.2 && eye_height < 3.0)) problems.push_back("eye_height must be in (0.2, 3) m");
   if (!(step_frequency > 0.0) || !(look_period_s > 0.0)) problems.push_back("frequencies must be positive");
   if (!(std::abs(gaze_pitch) < 1.2)) problems.push_back("gaze_pitch must be within +-1.2 rad");
+  if (!(look_amplitude >= 0.0 && look_amplitude <= 2.6)) problems.push_back("look_amplitude must be in [0, 2.6] rad");
+  if (!(pause_s >= 0.0 && pause_s <= 600.0)) problems.push_back("pause_s must be in [0, 600] s");
+  if (!(corner_cut_m >= 0.0 && corner_cut_m <= 5.0)) problems.push_back("corner_cut_m must be in [0, 5] m");
+  if (!(std::abs(bob_amplitude) <= 0.1) || !(std::abs(sway_amplitude) <= 0.3)) {
+    problems.push_back("bob_amplitude must be within 0.1 m and sway_amplitude within 0.3 rad");
+  }
   return problems;
 }
 
-Trajectory Trajectory::Walk(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
-                            std::int64_t start_ns, double max_duration_s) {
-  const auto problems = options.Validate();
-  if (!problems.empty()) throw InputError("walk", problems.front());
-  std::vector<Eigen::Vector3d> points;
+namespace {
+
+std::vector<Eigen::Vector2d> Distinct(const std::vector<Eigen::Vector3d>& floor_points) {
+  std::vector<Eigen::Vector2d> points;
   for (const Eigen::Vector3d& p : floor_points) {
-    const Eigen::Vector3d eye = p + Eigen::Vector3d(0, 0, options.eye_height);
-    if (points.empty() || (eye - points.back()).norm() > 1e-6) points.push_back(eye);
+    if (points.empty() || (p.head<2>() - points.back()).norm() > 1e-6) points.push_back(p.head<2>());
   }
   if (points.size() < 2) throw InputError("walk", "a walk needs at least two distinct points");
+  return points;
+}
+
+}  // namespace
+
+Trajectory Trajectory::Walk(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
+                            std::int64_t start_ns, double max_duration_s, const scenes::Scene* scene) {
+  const auto problems = options.Validate();
+  if (!problems.empty()) throw InputError("walk", problems.front());
+  const std::vector<Eigen::Vector2d> points = Distinct(floor_points);
+  const SceneGeometry geometry = GeometryOf(scene);
+  TrajectoryBuilder::Geometry g = TrajectoryBuilder::BuildGeometry(points, options, geometry, 0.0);
+  TrajectoryBuilder::SplitLongRuns(g);
   Trajectory t;
   t.options_ = options;
   t.start_ns_ = start_ns;
-  double now = 0.0;
-  double yaw = std::atan2(points[1].y() - points[0].y(), points[1].x() - points[0].x());
-  for (size_t i = 0; i + 1 < points.size(); ++i) {
-    const Eigen::Vector3d d = points[i + 1] - points[i];
-    const double heading = std::atan2(d.y(), d.x());
-    const double turn = WrapAngle(heading - yaw);
-    if (std::abs(turn) > 1e-6) {
-      // The quintic's peak rate is 15/8 of its mean.
-      const double duration = 1.875 * std::abs(turn) / options.peak_turn_rate;
-      t.phases_.push_back({now, duration, points[i], points[i], yaw, yaw + turn, false});
-      now += duration;
-      yaw += turn;
-    }
-    const double duration = 1.875 * d.norm() / options.peak_speed;
-    t.phases_.push_back({now, duration, points[i], points[i + 1], yaw, yaw, true});
-    now += duration;
-  }
-  t.end_s_ = max_duration_s > 0.0 ? std::min(now, max_duration_s) : now;
+  t.z_ = floor_points.front().z() + options.eye_height;
+  TrajectoryBuilder::Assemble(t, g, options.peak_speed, std::vector<double>(g.stops.size(), options.pause_s));
+  if (max_duration_s > 0.0) t.end_s_ = std::min(t.end_s_, max_duration_s);
+  TrajectoryBuilder::ScheduleLooks(t, geometry);
   return t;
 }
 
 Trajectory Trajectory::WalkFor(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
-                               double path_length_m, double duration_s, std::int64_t start_ns) {
+                               double path_length_m, double duration_s, std::int64_t start_ns,
+                               const scenes::Scene* scene) {
+  const auto problems = options.Validate();
+  if (!problems.empty()) throw InputError("walk", problems.front());
   if (!(path_length_m > 0.0) || !(duration_s > 0.0)) {
     throw InputError("walk", "path length and duration must be positive");
   }
-  // The tour there and back, repeated until it is long enough, cut to the exact length.
-  std::vector<Eigen::Vector3d> tour = floor_points;
-  for (size_t i = floor_points.size(); i-- > 1;) tour.push_back(floor_points[i - 1]);
-  if (tour.size() < 2) throw InputError("walk", "a walk needs at least two distinct points");
-  std::vector<Eigen::Vector3d> points = {tour[0]};
-  double length = 0.0;
-  for (size_t i = 1; length < path_length_m; i = i % (tour.size() - 1) + 1) {
-    const Eigen::Vector3d step = tour[i] - points.back();
-    const double d = step.norm();
-    if (d < 1e-9) continue;
-    if (length + d >= path_length_m) {
-      points.push_back(points.back() + (path_length_m - length) / d * step);
-      length = path_length_m;
-    } else {
-      points.push_back(tour[i]);
-      length += d;
+  // The tour there and back, repeated until the rounded path is long enough, cut to the exact
+  // length.
+  std::vector<Eigen::Vector2d> tour = Distinct(floor_points);
+  for (size_t i = tour.size() - 1; i-- > 0;) tour.push_back(tour[i]);
+  const SceneGeometry geometry = GeometryOf(scene);
+  std::vector<Eigen::Vector2d> points = {tour[0]};
+  double polyline = 0.0;
+  size_t next = 1;
+  TrajectoryBuilder::Geometry g;
+  for (double wanted = 1.3 * path_length_m + 2.0;; wanted *= 1.5) {
+    for (; polyline < wanted; next = next % (tour.size() - 1) + 1) {
+      polyline += (tour[next] - points.back()).norm();
+      points.push_back(tour[next]);
     }
+    g = TrajectoryBuilder::BuildGeometry(points, options, geometry, path_length_m);
+    if (g.complete) break;
   }
-  // Time for the turns at the peak turn rate, then the speed for the rest.
-  WalkOptions o = options;
-  const Trajectory probe = Walk(points, o, start_ns);
-  double turn_time = 0.0;
-  for (const Phase& p : probe.phases_) turn_time += p.move ? 0.0 : p.duration;
-  const double move_time = duration_s - turn_time;
-  const double needed_peak = 1.875 * path_length_m / std::max(move_time, 1e-9);
-  if (move_time <= 0.0 || needed_peak > 0.6) {
+  TrajectoryBuilder::SplitLongRuns(g);
+  const double turn_time = TrajectoryBuilder::TurnTime(g, options);
+  const auto moving = [&](double cruise) { return TrajectoryBuilder::MovingTime(g, cruise, options); };
+  const double available = duration_s - turn_time;
+  if (available <= 0.0 || moving(kHandheldSpeed) > available) {
     throw InputError("walk", "walking " + std::to_string(path_length_m) + " m in " + std::to_string(duration_s) +
-                                 " s needs more than a handheld walk's 0.6 m/s peak speed");
+                                 " s needs more than a handheld walk's 0.6 m/s");
   }
-  o.peak_speed = std::max(needed_peak, 0.3);
-  Trajectory t = Walk(points, o, start_ns);
-  // Spread the time left over as pauses at the waypoints (after each move).
-  const double spare = duration_s - t.end_s_;
-  size_t moves = 0;
-  for (const Phase& p : t.phases_) moves += p.move;
-  if (spare > 1e-9 && moves > 0) {
-    const double pause = spare / moves;
-    std::vector<Phase> phases;
-    double now = 0.0;
-    for (const Phase& p : t.phases_) {
-      Phase q = p;
-      q.t0 = now;
-      phases.push_back(q);
-      now += q.duration;
-      if (p.move) {
-        phases.push_back({now, pause, p.to, p.to, p.yaw_to, p.yaw_to, false});
-        now += pause;
+  // The cruise speed that leaves about kPauseFraction of the time for pauses.
+  const double target = (1.0 - kPauseFraction) * duration_s - turn_time;
+  double cruise = kMinCruise;
+  if (moving(kMinCruise) > target) {
+    double lo = kMinCruise, hi = kHandheldSpeed;
+    if (moving(hi) >= target) {
+      cruise = hi;
+    } else {
+      for (int i = 0; i < 60; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (moving(mid) > target ? lo : hi) = mid;
       }
+      cruise = hi;
     }
-    t.phases_ = phases;
-    t.end_s_ = now;
   }
+  const double spare = std::max(0.0, available - moving(cruise));
+  Trajectory t;
+  t.options_ = options;
+  t.start_ns_ = start_ns;
+  t.z_ = floor_points.front().z() + options.eye_height;
+  TrajectoryBuilder::Assemble(t, g, cruise, std::vector<double>(g.stops.size(), spare / g.stops.size()));
+  t.end_s_ = duration_s;
+  TrajectoryBuilder::ScheduleLooks(t, geometry);
   return t;
 }
 
@@ -145,56 +817,35 @@ std::int64_t Trajectory::end_ns() const {
   return start_ns_ + static_cast<std::int64_t>(std::floor(end_s_ * 1e9));
 }
 
-double Trajectory::PathLength() const {
-  double length = 0.0;
-  for (const Phase& p : phases_) {
-    if (p.t0 >= end_s_) break;
-    const double fraction = p.t0 + p.duration <= end_s_ ? 1.0 : QuinticEase((end_s_ - p.t0) / p.duration).h;
-    length += fraction * (p.to - p.from).norm();
-  }
-  return length;
-}
+double Trajectory::PathLength() const { return TrajectoryBuilder::BaseAt(*this, end_s_).s; }
 
 MotionState Trajectory::StateAt(std::int64_t t_ns) const {
   const double t = std::clamp(static_cast<double>(t_ns - start_ns_) * 1e-9, 0.0, end_s_);
-  const auto it = std::upper_bound(phases_.begin(), phases_.end(), t,
-                                   [](double value, const Phase& p) { return value < p.t0; });
-  const Phase& ph = *std::prev(it == phases_.begin() ? std::next(it) : it);
-  const double tau = (t - ph.t0) / ph.duration;
-  const Ease e = QuinticEase(tau);
-  const double T = ph.duration;
-
-  // Base motion along the phase.
-  const Eigen::Vector3d delta = ph.to - ph.from;
-  Eigen::Vector3d p = ph.from + e.h * delta;
-  Eigen::Vector3d v = (e.dh / T) * delta;
-  Eigen::Vector3d a = (e.ddh / (T * T)) * delta;
-  double yaw = ph.yaw_from + e.h * (ph.yaw_to - ph.yaw_from);
-  double yaw_rate = (e.dh / T) * (ph.yaw_to - ph.yaw_from);
-
-  const WalkOptions& o = options_;
-  // Head bob while walking: an envelope sin^4(pi tau) over the move (zero with its first two
-  // derivatives at both ends, so acceleration stays continuous) times the step oscillation.
-  if (ph.move) {
-    const double s = std::sin(M_PI * tau), c = std::cos(M_PI * tau);
-    const double env = s * s * s * s, denv = 4.0 * M_PI * s * s * s * c / T,
-                 ddenv = M_PI * M_PI * (12.0 * s * s * c * c - 4.0 * s * s * s * s) / (T * T);
-    const double w = 2.0 * M_PI * o.step_frequency;
-    const double osc = std::sin(w * t), dosc = w * std::cos(w * t), ddosc = -w * w * osc;
-    p.z() += o.bob_amplitude * env * osc;
-    v.z() += o.bob_amplitude * (denv * osc + env * dosc);
-    a.z() += o.bob_amplitude * (ddenv * osc + 2.0 * denv * dosc + env * ddosc);
+  const TrajectoryBuilder::Base b = TrajectoryBuilder::BaseAt(*this, t);
+  Eigen::Vector3d p(b.p.x(), b.p.y(), z_), v(b.vel.x(), b.vel.y(), 0.0), a(b.acc.x(), b.acc.y(), 0.0);
+  double yaw = b.yaw, yaw_rate = b.yaw_rate;
+  const auto lit = std::upper_bound(looks_.begin(), looks_.end(), t, [](double value, const Look& l) { return value < l.t0; });
+  if (lit != looks_.begin()) {
+    double dyaw, dyaw_rate;
+    TrajectoryBuilder::LookYaw(*std::prev(lit), b, t, &dyaw, &dyaw_rate);
+    yaw += dyaw;
+    yaw_rate += dyaw_rate;
   }
-  // Look-around, gaze and sway (roll at half the step frequency).
-  const double wl = 2.0 * M_PI / o.look_period_s;
-  yaw += o.look_amplitude * std::sin(wl * t);
-  yaw_rate += o.look_amplitude * wl * std::cos(wl * t);
-  const double wp = 2.0 * M_PI / (1.7 * o.look_period_s);
-  const double pitch = o.gaze_pitch + 0.3 * o.look_amplitude * std::sin(wp * t);
-  const double pitch_rate = 0.3 * o.look_amplitude * wp * std::cos(wp * t);
-  const double ws = M_PI * o.step_frequency;
-  const double roll = o.sway_amplitude * std::sin(ws * t);
-  const double roll_rate = o.sway_amplitude * ws * std::cos(ws * t);
+  const WalkOptions& o = options_;
+  // Head bob and sway grow with the speed (g = v / kRefSpeed), so they vanish at rest.
+  const double g = b.speed / kRefSpeed, dg = b.dspeed / kRefSpeed, ddg = b.ddspeed / kRefSpeed;
+  const double w = 2.0 * M_PI * o.step_frequency;
+  const double osc = std::sin(w * t), dosc = w * std::cos(w * t), ddosc = -w * w * osc;
+  p.z() += o.bob_amplitude * g * osc;
+  v.z() += o.bob_amplitude * (dg * osc + g * dosc);
+  a.z() += o.bob_amplitude * (ddg * osc + 2.0 * dg * dosc + g * ddosc);
+  const double ws = 0.5 * w;
+  const double roll = o.sway_amplitude * g * std::sin(ws * t);
+  const double roll_rate = o.sway_amplitude * (dg * std::sin(ws * t) + g * ws * std::cos(ws * t));
+  // A slowly wandering gaze around the lowered pitch.
+  const double wp = 2.0 * M_PI / (1.7 * o.look_period_s), wander = 0.03 * o.look_amplitude;
+  const double pitch = o.gaze_pitch + wander * std::sin(wp * t);
+  const double pitch_rate = wander * wp * std::cos(wp * t);
 
   // R_w_b = Rz(yaw) Ry(pitch) Rx(roll); pitch > 0 lowers the gaze (x forward turns to -z).
   const Eigen::Matrix3d Rz = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -211,6 +862,29 @@ MotionState Trajectory::StateAt(std::int64_t t_ns) const {
   state.acceleration_w = a;
   state.angular_velocity_c = R_w_c.transpose() * omega_w;
   return state;
+}
+
+std::vector<LookAround> Trajectory::LookArounds() const {
+  const auto ns = [this](double t) { return start_ns_ + static_cast<std::int64_t>(std::llround(t * 1e9)); };
+  std::vector<LookAround> out;
+  for (const Look& l : looks_) {
+    LookAround a;
+    a.start_ns = ns(l.t0);
+    a.hold_start_ns = ns(l.t0 + l.rise);
+    a.hold_end_ns = ns(l.t0 + l.rise + l.hold);
+    a.end_ns = ns(l.t0 + 2.0 * l.rise + l.hold);
+    a.at_wall = l.aimed;
+    a.target_w = Eigen::Vector3d(l.target.x(), l.target.y(), z_);
+    out.push_back(a);
+  }
+  return out;
+}
+
+std::vector<std::pair<std::int64_t, std::int64_t>> Trajectory::Stops() const {
+  const auto ns = [this](double t) { return start_ns_ + static_cast<std::int64_t>(std::llround(t * 1e9)); };
+  std::vector<std::pair<std::int64_t, std::int64_t>> out;
+  for (const Stop& s : stops_) out.emplace_back(ns(s.t0), ns(std::min(s.t0 + s.duration, end_s_)));
+  return out;
 }
 
 std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfile& imu, Rng& rng,

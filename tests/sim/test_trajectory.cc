@@ -30,25 +30,45 @@ TEST(Trajectory, DerivativesMatchFiniteDifferences) {
   }
 }
 
-TEST(Trajectory, PassesThroughItsPointsAtWalkingSpeeds) {
+// The old walks went corner to corner in straight moves; now corners are rounded by blends
+// that cut them by at most corner_cut_m, so the path is shorter and passes near (not through)
+// the corner.
+TEST(Trajectory, RoundsCornersSmoothlyAtWalkingSpeeds) {
   const std::vector<Eigen::Vector3d> points = {{0, 0, 0}, {4, 0, 0}, {4, 3, 0}};
   const WalkOptions options;
   const Trajectory t = Trajectory::Walk(points, options);
-  EXPECT_NEAR(t.PathLength(), 7.0, 1e-12);
-  double peak = 0.0, closest = 1e9;
-  for (std::int64_t at = t.start_ns(); at <= t.end_ns(); at += 10000000) {
+  EXPECT_LT(t.PathLength(), 7.0 - 0.1);
+  EXPECT_GT(t.PathLength(), 7.0 - 2.0 * options.corner_cut_m);
+  double peak = 0.0, closest = 1e9, jump = 0.0;
+  Eigen::Vector3d previous_a = t.StateAt(t.start_ns()).acceleration_w;
+  for (std::int64_t at = t.start_ns(); at <= t.end_ns(); at += 1000000) {
     const MotionState s = t.StateAt(at);
     peak = std::max(peak, s.velocity_w.head<2>().norm());
     closest = std::min(closest, (s.T_w_c.translation().head<2>() - Eigen::Vector2d(4, 0)).norm());
-    EXPECT_NEAR(s.T_w_c.translation().z(), options.eye_height, options.bob_amplitude + 1e-12);
+    // Bob grows with the speed: bob_amplitude at 0.45 m/s.
+    EXPECT_NEAR(s.T_w_c.translation().z(), options.eye_height, options.bob_amplitude * 0.6 / 0.45 + 1e-12);
+    // C2: the acceleration is continuous (no jumps between 1 ms samples, also where a blend
+    // meets a straight and where a speed ramp starts).
+    jump = std::max(jump, (s.acceleration_w.head<2>() - previous_a.head<2>()).norm());
+    previous_a = s.acceleration_w;
   }
-  EXPECT_LE(peak, options.peak_speed + 1e-9);
-  EXPECT_GT(peak, 0.95 * options.peak_speed);
-  EXPECT_LT(closest, 1e-3);  // the corner is reached, not cut
+  EXPECT_LE(peak, 0.6 + 1e-9);
+  EXPECT_GT(peak, 0.3);
+  EXPECT_GT(closest, 0.05);  // the corner is cut ...
+  EXPECT_LT(closest, 0.5);   // ... but not by much
+  EXPECT_LT(jump, 0.01);
   // Ends at rest at the last point.
   const MotionState end = t.StateAt(t.end_ns());
   EXPECT_LT((end.T_w_c.translation().head<2>() - Eigen::Vector2d(4, 3)).norm(), 1e-9);
+  EXPECT_LT(end.velocity_w.norm(), 1e-12);
   EXPECT_THROW(Trajectory::Walk({{0, 0, 0}}, options), InputError);
+  // A turn back is a stop with a turn on the spot: the walk reaches the point.
+  const Trajectory back = Trajectory::Walk({{0, 0, 0}, {3, 0, 0}, {0, 0.2, 0}}, options);
+  double reach = 0.0;
+  for (std::int64_t at = back.start_ns(); at <= back.end_ns(); at += 10000000) {
+    reach = std::max(reach, back.PoseAt(at).translation().x());
+  }
+  EXPECT_NEAR(reach, 3.0, 1e-9);
 }
 
 TEST(Imu, AtRestReadsMinusGravityInTheCameraFrame) {
@@ -148,23 +168,249 @@ TEST(WalkThroughSpaces, VisitsEverySpaceThroughDoorCentresClearOfWalls) {
 namespace bimslam::sim {
 namespace {
 
+// Speeds of a walk sampled every 10 ms: at most 0.6 m/s, and below 0.1 m/s only while
+// starting or stopping (within 2 s of standing still).
+void ExpectHandheldSpeeds(const Trajectory& t, const std::string& what) {
+  std::vector<std::int64_t> rest;
+  std::vector<std::pair<std::int64_t, double>> samples;
+  for (std::int64_t at = t.start_ns(); at <= t.end_ns(); at += 10000000) {
+    const double speed = t.StateAt(at).velocity_w.head<2>().norm();
+    samples.emplace_back(at, speed);
+    if (speed < 1e-3) rest.push_back(at);
+  }
+  ASSERT_FALSE(rest.empty()) << what;
+  double peak = 0.0;
+  int slow = 0;
+  for (const auto& [at, speed] : samples) {
+    peak = std::max(peak, speed);
+    if (speed < 1e-3 || speed >= 0.1) continue;
+    const auto it = std::lower_bound(rest.begin(), rest.end(), at);
+    std::int64_t gap = INT64_MAX;
+    if (it != rest.end()) gap = *it - at;
+    if (it != rest.begin()) gap = std::min(gap, at - *std::prev(it));
+    slow += gap > 2000000000;
+  }
+  EXPECT_LE(peak, 0.6 + 1e-9) << what;
+  EXPECT_EQ(slow, 0) << what << ": slower than 0.1 m/s away from a stop";
+}
+
+// The old walk chose a peak speed of 0.3-0.6 m/s for WalkFor; now the cruise is 0.15-0.6 m/s
+// with about a fifth of the time left for pauses.
 TEST(Trajectory, ReproducesAPapersPathLengthAndDuration) {
   // office1-1 of the paper: 90 m in 670 s.
   const std::vector<Eigen::Vector3d> points = {{0, 0, 0}, {6, 0, 0}, {6, 4, 0}, {2, 4, 0}};
   const Trajectory t = Trajectory::WalkFor(points, WalkOptions{}, 90.0, 670.0);
   EXPECT_NEAR(t.PathLength(), 90.0, 1e-9);
   EXPECT_NEAR((t.end_ns() - t.start_ns()) * 1e-9, 670.0, 1e-6);
-  double peak = 0.0, moving_time = 0.0;
+  double moving_time = 0.0;
   for (std::int64_t at = t.start_ns(); at <= t.end_ns(); at += 50000000) {
-    const double speed = t.StateAt(at).velocity_w.head<2>().norm();
-    peak = std::max(peak, speed);
-    moving_time += speed > 0.05 ? 0.05 : 0.0;
+    moving_time += t.StateAt(at).velocity_w.head<2>().norm() > 0.05 ? 0.05 : 0.0;
   }
-  EXPECT_LE(peak, 0.6 + 1e-9);
-  EXPECT_GE(peak, 0.3 - 1e-6);
-  EXPECT_LT(moving_time, 670.0);  // there are pauses
+  EXPECT_LT(moving_time, 0.9 * 670.0);  // there are pauses
+  EXPECT_GT(moving_time, 0.5 * 670.0);
+  ExpectHandheldSpeeds(t, "office1-1");
   // Faster than a person walks with a camera: refused.
   EXPECT_THROW(Trajectory::WalkFor(points, WalkOptions{}, 90.0, 100.0), InputError);
+  // A brisk one needs the top speed, a short one is exact too.
+  const Trajectory brisk = Trajectory::WalkFor(points, WalkOptions{}, 40.0, 110.0);
+  EXPECT_NEAR(brisk.PathLength(), 40.0, 1e-9);
+  EXPECT_NEAR((brisk.end_ns() - brisk.start_ns()) * 1e-9, 110.0, 1e-6);
+  ExpectHandheldSpeeds(brisk, "brisk");
+  const Trajectory tiny = Trajectory::WalkFor(points, WalkOptions{}, 0.8, 8.0);
+  EXPECT_NEAR(tiny.PathLength(), 0.8, 1e-9);
+}
+
+}  // namespace
+}  // namespace bimslam::sim
+
+namespace bimslam::sim {
+namespace {
+
+struct PresetScene {
+  std::string name;
+  scenes::FloorPlan plan;
+  scenes::Scene scene;
+};
+
+const std::vector<PresetScene>& PresetScenes() {
+  static const std::vector<PresetScene> scenes = [] {
+    std::vector<PresetScene> out;
+    for (const scenes::Preset& preset : scenes::Presets()) {
+      scenes::FloorPlan plan = scenes::GenerateFloorPlan(preset.plan);
+      scenes::Scene scene = scenes::BuildScene(plan.model, plan.spaces, {});
+      out.push_back({preset.name, std::move(plan), std::move(scene)});
+    }
+    return out;
+  }();
+  return scenes;
+}
+
+// The first surface a ray meets in the scene's meshes (Moeller-Trumbore), or nullptr.
+const scenes::Mesh* FirstHit(const scenes::Scene& scene, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                             double* distance) {
+  const scenes::Mesh* best = nullptr;
+  *distance = 1e9;
+  for (const scenes::Mesh& mesh : scene.meshes) {
+    for (const auto& tri : mesh.triangles) {
+      const Eigen::Vector3d a = mesh.positions[tri[0]].cast<double>(), b = mesh.positions[tri[1]].cast<double>(),
+                            c = mesh.positions[tri[2]].cast<double>();
+      const Eigen::Vector3d e1 = b - a, e2 = c - a, p = d.cross(e2);
+      const double det = e1.dot(p);
+      if (std::abs(det) < 1e-12) continue;
+      const Eigen::Vector3d s = o - a;
+      const double u = s.dot(p) / det;
+      if (u < 0.0 || u > 1.0) continue;
+      const Eigen::Vector3d q = s.cross(e1);
+      const double v = d.dot(q) / det;
+      if (v < 0.0 || u + v > 1.0) continue;
+      const double t = e2.dot(q) / det;
+      if (t > 1e-6 && t < *distance) {
+        *distance = t;
+        best = &mesh;
+      }
+    }
+  }
+  return best;
+}
+
+void ExpectExactDerivatives(const Trajectory& t, const std::vector<std::int64_t>& times, const std::string& what) {
+  const std::int64_t h = 100000;  // 0.1 ms
+  double worst_v = 0.0, worst_a = 0.0, worst_w = 0.0;
+  for (std::int64_t at : times) {
+    at = std::clamp(at, t.start_ns() + h, t.end_ns() - h);
+    const MotionState s = t.StateAt(at), before = t.StateAt(at - h), after = t.StateAt(at + h);
+    const double dt = 2e-9 * h;
+    worst_v = std::max(worst_v, ((after.T_w_c.translation() - before.T_w_c.translation()) / dt - s.velocity_w).norm());
+    worst_a = std::max(worst_a, ((after.velocity_w - before.velocity_w) / dt - s.acceleration_w).norm());
+    const Pose relative = before.T_w_c.Inverse() * after.T_w_c;
+    worst_w = std::max(worst_w, (relative.Log().tail<3>() / dt - s.angular_velocity_c).norm());
+  }
+  EXPECT_LT(worst_v, 1e-6) << what;
+  EXPECT_LT(worst_a, 1e-5) << what;
+  EXPECT_LT(worst_w, 1e-5) << what;
+}
+
+TEST(Trajectory, DerivativesAreExactAlongWholeSceneWalks) {
+  const PresetScene& p = PresetScenes().front();
+  const Trajectory walk = Trajectory::Walk(WalkThroughSpaces(p.scene), WalkOptions{}, 0, 0.0, &p.scene);
+  const Trajectory timed = Trajectory::WalkFor(WalkThroughSpaces(p.scene), WalkOptions{}, 60.0, 400.0, 0, &p.scene);
+  for (const Trajectory* t : {&walk, &timed}) {
+    // Every 37 ms from start to end, and around every stop and look-around boundary.
+    std::vector<std::int64_t> times;
+    for (std::int64_t at = t->start_ns(); at <= t->end_ns(); at += 37000000) times.push_back(at);
+    for (const auto& [a, b] : t->Stops()) {
+      for (const std::int64_t e : {a, b}) times.insert(times.end(), {e - 300000, e + 300000});
+    }
+    for (const LookAround& l : t->LookArounds()) {
+      for (const std::int64_t e : {l.start_ns, l.hold_start_ns, l.hold_end_ns, l.end_ns}) {
+        times.insert(times.end(), {e - 300000, e + 300000});
+      }
+    }
+    ExpectExactDerivatives(*t, times, t == &walk ? "walk" : "timed walk");
+    EXPECT_FALSE(t->LookArounds().empty());
+  }
+}
+
+TEST(WalkThroughSpaces, SceneWalksKeepClearOfWallsAndPassDoorCentres) {
+  for (const PresetScene& p : PresetScenes()) {
+    const std::vector<Eigen::Vector3d> points = WalkThroughSpaces(p.scene);
+    const Trajectory walk = Trajectory::Walk(points, WalkOptions{}, 0, 0.0, &p.scene);
+    const Trajectory timed = Trajectory::WalkFor(points, WalkOptions{}, 50.0, 300.0, 0, &p.scene);
+    for (const Trajectory* t : {&walk, &timed}) {
+      const std::string what = p.name + (t == &walk ? " walk" : " timed walk");
+      std::vector<Eigen::Vector2d> path;
+      double clearance = 1e9;
+      for (std::int64_t at = t->start_ns(); at <= t->end_ns(); at += 10000000) {
+        path.push_back(t->PoseAt(at).translation().head<2>());
+        for (const bim::Wall& w : p.plan.model.walls) clearance = std::min(clearance, DistanceToWallSolid(w, path.back()));
+      }
+      EXPECT_GE(clearance, 0.3) << what;
+      ExpectHandheldSpeeds(*t, what);
+      // Every door centre among the waypoints that the walk gets to is passed within 3 cm.
+      for (const bim::Wall& w : p.plan.model.walls) {
+        for (const bim::Opening& o : w.openings) {
+          if (o.kind != bim::OpeningKind::kDoor) continue;
+          const Eigen::Vector2d c = (w.start + (o.offset + o.width / 2) * w.direction()).head<2>();
+          bool waypoint = false;
+          for (const Eigen::Vector3d& q : points) waypoint = waypoint || (q.head<2>() - c).norm() < 1e-9;
+          if (!waypoint) continue;
+          double closest = 1e9;
+          for (const Eigen::Vector2d& q : path) closest = std::min(closest, (q - c).norm());
+          if (t == &walk) {
+            EXPECT_LT(closest, 0.03) << what << " door " << o.id;
+          } else if (closest < 0.5) {  // the timed walk may end before it gets to every door
+            EXPECT_LT(closest, 0.03) << what << " door " << o.id;
+          }
+        }
+      }
+    }
+    EXPECT_NEAR(timed.PathLength(), 50.0, 1e-9) << p.name;
+    EXPECT_NEAR((timed.end_ns() - timed.start_ns()) * 1e-9, 300.0, 1e-6) << p.name;
+  }
+}
+
+TEST(Trajectory, LooksAroundAtTheWallsOfTheScene) {
+  for (const PresetScene& p : PresetScenes()) {
+    const Trajectory t = Trajectory::Walk(WalkThroughSpaces(p.scene), WalkOptions{}, 0, 0.0, &p.scene);
+    const std::vector<LookAround> looks = t.LookArounds();
+    const double duration = (t.end_ns() - t.start_ns()) * 1e-9;
+    EXPECT_GE(looks.size(), static_cast<size_t>(duration / (3.0 * WalkOptions{}.look_period_s))) << p.name;
+    int samples = 0, on_wall = 0;
+    double turned = 0.0;
+    for (const LookAround& l : looks) {
+      EXPECT_TRUE(l.at_wall) << p.name;
+      EXPECT_LT(l.start_ns, l.hold_start_ns);
+      EXPECT_LT(l.hold_end_ns, l.end_ns);
+      for (int k = 0; k < 3; ++k) {
+        const std::int64_t at = l.hold_start_ns + (l.hold_end_ns - l.hold_start_ns) * (2 * k + 1) / 6;
+        const Pose pose = t.PoseAt(at);
+        const Eigen::Vector3d axis = pose.rotation().col(2);
+        // The gaze holds on the target (in plan) ...
+        const Eigen::Vector2d to_target = (l.target_w - pose.translation()).head<2>().normalized();
+        EXPECT_GT(axis.head<2>().normalized().dot(to_target), std::cos(1e-6)) << p.name;
+        // ... and the optical axis meets a wall there first.
+        double distance;
+        const scenes::Mesh* hit = FirstHit(p.scene, pose.translation(), axis, &distance);
+        ++samples;
+        // (A wall, something on it, or furniture standing against it.)
+        const double wall_distance = (l.target_w - pose.translation()).head<2>().norm() / axis.head<2>().norm();
+        on_wall += hit && (hit->label.semantic == SemanticClass::kWall || hit->label.semantic == SemanticClass::kFixture ||
+                           (hit->label.semantic == SemanticClass::kFurniture && distance > wall_distance - 0.7));
+        // How far the look turns from the way ahead (the velocity's direction while walking).
+        const Eigen::Vector3d v = t.StateAt(at).velocity_w;
+        if (v.head<2>().norm() > 0.05) {
+          turned = std::max(turned, std::acos(std::clamp(v.head<2>().normalized().dot(axis.head<2>().normalized()), -1.0, 1.0)));
+        }
+      }
+    }
+    EXPECT_GE(on_wall, 0.9 * samples) << p.name;
+    EXPECT_GT(turned, 0.5) << p.name << ": looks to the side while walking";
+  }
+  // Without a scene the look-arounds are blind turns to either side.
+  const Trajectory blind = Sample();
+  for (const LookAround& l : blind.LookArounds()) EXPECT_FALSE(l.at_wall);
+}
+
+TEST(Trajectory, IsDeterministic) {
+  const PresetScene& p = PresetScenes().back();
+  const std::vector<Eigen::Vector3d> points = WalkThroughSpaces(p.scene);
+  const Trajectory a = Trajectory::WalkFor(points, WalkOptions{}, 40.0, 250.0, 7, &p.scene);
+  const Trajectory b = Trajectory::WalkFor(points, WalkOptions{}, 40.0, 250.0, 7, &p.scene);
+  WalkOptions other;
+  other.seed = 2;
+  const Trajectory c = Trajectory::WalkFor(points, other, 40.0, 250.0, 7, &p.scene);
+  ASSERT_EQ(a.end_ns(), b.end_ns());
+  bool differs = false;
+  for (std::int64_t at = a.start_ns(); at <= a.end_ns(); at += 123456789) {
+    const MotionState x = a.StateAt(at), y = b.StateAt(at), z = c.StateAt(at);
+    EXPECT_EQ(x.T_w_c.translation(), y.T_w_c.translation());
+    EXPECT_EQ(x.T_w_c.rotation(), y.T_w_c.rotation());
+    EXPECT_EQ(x.acceleration_w, y.acceleration_w);
+    EXPECT_EQ(x.angular_velocity_c, y.angular_velocity_c);
+    differs = differs || !(x.T_w_c.rotation() == z.T_w_c.rotation());
+  }
+  EXPECT_TRUE(differs);  // the walk's seed changes speeds and look-arounds
+  EXPECT_NEAR(c.PathLength(), 40.0, 1e-9);
 }
 
 }  // namespace

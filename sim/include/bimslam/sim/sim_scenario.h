@@ -5,7 +5,8 @@
 //   stage: cs-early        # optional: the preset's own stage
 //   seed: 1
 //   sensor: d435i-640      # a profile name, or a mapping {base: NAME, depth: {...}, ...}
-//   walk: {peak_speed: 0.4, look_amplitude: 0.3}   # optional WalkOptions fields
+//   walk: {peak_speed: 0.4, look_amplitude: 0.3}   # optional WalkOptions fields (also pause_s,
+//                                                   # corner_cut_m and seed, see trajectory.h)
 //   duration_s: 20         # optional: stop the walk after this long
 //   waypoints: [[1, 1], [4, 1], [4, 3]]   # optional floor points (m); default: every space
 //   path_length_m: 90      # optional: walk exactly this far, in duration_s (e.g. 90 m in 670 s)
@@ -63,7 +64,8 @@ Building LoadBuilding(const std::string& preset, const std::string& bim_path, co
 
 // The walk of a scene: waypoints (floor x, y) if given, else through every space and door, else
 // (a BIM without spaces) across the footprint's diagonal; exactly path_length_m long in
-// duration_s when a length is given, else cut at duration_s (0: whole).
+// duration_s when a length is given, else cut at duration_s (0: whole). The walk keeps its
+// corners clear of the scene's walls and looks around at them.
 Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints,
                      const WalkOptions& walk, double path_length_m, double duration_s);
 

@@ -1,12 +1,24 @@
-// Scripted handheld walks with exact derivatives. A walk is a sequence of straight moves between
-// waypoints, each with a quintic ease (zero velocity and acceleration at both ends, so the path
-// is C2 and never cuts a corner), and turns on the spot between moves; head bob, sway, a
-// slightly lowered gaze and slow look-around turns are added analytically. Pose, velocity,
-// angular velocity and acceleration are exact at any time (no finite differences), which is
-// what the IMU synthesis needs.
+// Scripted handheld walks with exact derivatives.
+//
+// A walk follows its waypoints on a C2 path: straight stretches, and corners rounded by short
+// clothoid-like blends (the curvature rises and falls smoothly, zero where a blend meets a
+// straight, so position, velocity and acceleration are continuous). A blend cuts its corner by
+// at most `corner_cut_m` and less where the scene's walls or a door centre are near; corners
+// that are too sharp (above ~100 degrees, e.g. turning back at a room's centre) or too tight
+// become stops with a turn on the spot. The camera moves at handheld speeds: smooth starts and
+// stops (quintic speed ramps, limited acceleration), a cruise speed on each straight (varying
+// around `peak_speed`), slower in the blends so that it never turns faster than
+// `peak_turn_rate`, and pauses at the stops. Yaw follows the direction of travel, with
+// look-around turns now and then: given the scene, towards a wall seen from where the camera is
+// (the optical axis is held on a point of that wall), otherwise by a fixed angle to either
+// side. Head bob and roll sway grow with the speed. Pose, velocity, angular velocity and
+// acceleration are exact at any time (no finite differences), which is what the IMU synthesis
+// needs: position is an explicit function of arc length s(t) whose first two derivatives are
+// known in closed form.
 //
 // Frames: the trajectory is the depth camera's, T_w_c with the camera in OpenCV convention
-// (x right, y down, z forward) and the world z up.
+// (x right, y down, z forward) and the world z up. The walk is level, at the first point's
+// height plus the eye height.
 #pragma once
 
 #include <Eigen/Core>
@@ -23,15 +35,19 @@
 namespace bimslam::sim {
 
 struct WalkOptions {
-  double peak_speed = 0.45;        // m/s at the middle of a move (average is 8/15 of it)
-  double peak_turn_rate = 0.9;     // rad/s at the middle of a turn on the spot
+  double peak_speed = 0.45;        // m/s: cruise on straights (each varies by +-15 %, within 0.6)
+  double peak_turn_rate = 0.9;     // rad/s: turns on the spot, rounded corners, look-arounds
   double eye_height = 1.5;         // m above the floor
   double gaze_pitch = 0.12;        // rad, looking slightly down
-  double bob_amplitude = 0.012;    // m, vertical, while walking
+  double bob_amplitude = 0.012;    // m, vertical, at 0.45 m/s (proportional to the speed)
   double step_frequency = 1.8;     // Hz
-  double sway_amplitude = 0.02;    // rad of roll, at half the step frequency
-  double look_amplitude = 0.35;    // rad of yaw, towards the walls on either side
-  double look_period_s = 9.0;
+  double sway_amplitude = 0.02;    // rad of roll at half the step frequency, at 0.45 m/s
+  double look_amplitude = 1.2;     // rad: largest look-around away from the way ahead while
+                                   // walking (twice that, at most 2.6, while standing); 0: none
+  double look_period_s = 9.0;      // mean time from one look-around to the next
+  double pause_s = 1.5;            // s standing at each stop of Walk (WalkFor fills its spare time)
+  double corner_cut_m = 1.0;       // m: how far before a corner its blend may start
+  std::uint64_t seed = 1;          // speed variations and look-around choices
   std::vector<std::string> Validate() const;
 };
 
@@ -42,21 +58,31 @@ struct MotionState {
   Eigen::Vector3d angular_velocity_c = Eigen::Vector3d::Zero();  // rad/s, in the camera frame
 };
 
+// A look-around: the yaw turns away from the way ahead, holds, and turns back. With a scene
+// the held direction is towards `target_w`, a point on a wall face at eye height.
+struct LookAround {
+  std::int64_t start_ns = 0, hold_start_ns = 0, hold_end_ns = 0, end_ns = 0;
+  bool at_wall = false;
+  Eigen::Vector3d target_w = Eigen::Vector3d::Zero();
+};
+
 class Trajectory {
  public:
-  // A walk through the points (at least two; eye height is added to their z). Throws
-  // InputError for fewer than two points or invalid options.
-  // max_duration_s > 0 ends the walk early (wherever it is then).
+  // A walk through the points (at least two; eye height is added to the first one's z). Throws
+  // InputError for fewer than two points or invalid options. max_duration_s > 0 ends the walk
+  // early (wherever it is then). With a scene (optional), corners keep >= 0.3 m from its walls
+  // and door centres stay on the path, and look-arounds aim at its walls.
   static Trajectory Walk(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
-                         std::int64_t start_ns = 0, double max_duration_s = 0.0);
+                         std::int64_t start_ns = 0, double max_duration_s = 0.0,
+                         const scenes::Scene* scene = nullptr);
 
   // A walk along the points (repeated there and back as often as needed) of exactly
-  // `path_length_m`, lasting `duration_s`: the peak speed is chosen for the time (0.3-0.6 m/s
-  // at the middle of a move, i.e. 0.16-0.32 m/s on average), and what time is left over
-  // becomes pauses at the waypoints. Throws InputError when the walk would have to be faster
-  // than a handheld walk.
+  // `path_length_m`, lasting `duration_s`: the cruise speed (0.15-0.6 m/s) is chosen so that
+  // about 15 % of the time is left over, and what time is left over becomes pauses at the
+  // stops. Throws InputError when the walk would have to be faster than a handheld walk.
   static Trajectory WalkFor(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
-                            double path_length_m, double duration_s, std::int64_t start_ns = 0);
+                            double path_length_m, double duration_s, std::int64_t start_ns = 0,
+                            const scenes::Scene* scene = nullptr);
 
   std::int64_t start_ns() const { return start_ns_; }
   std::int64_t end_ns() const;
@@ -65,17 +91,43 @@ class Trajectory {
   MotionState StateAt(std::int64_t t_ns) const;
   Pose PoseAt(std::int64_t t_ns) const { return StateAt(t_ns).T_w_c; }
 
- private:
-  struct Phase {
-    double t0, duration;       // s from the start
-    Eigen::Vector3d from, to;  // eye positions (equal for a turn)
-    double yaw_from, yaw_to;
-    bool move;
+  std::vector<LookAround> LookArounds() const;
+  // Times at which the walk stands still (start and end of each stop), for inspection.
+  std::vector<std::pair<std::int64_t, std::int64_t>> Stops() const;
+
+  // Pieces of the path (public for the implementation's helpers; not part of the API).
+  struct Piece {
+    double s0 = 0.0, length = 0.0;    // arc length at the start (from the walk's start), length
+    Eigen::Vector2d start = Eigen::Vector2d::Zero();
+    double heading0 = 0.0;            // rad, unwrapped
+    double turn = 0.0;                // rad over the full blend; 0 for a straight
+    double full_length = 0.0;         // of the full blend (a truncated blend is shorter)
+    std::vector<Eigen::Vector2d> table;  // blend: position at kBlendNodes + 1 nodes
   };
-  std::vector<Phase> phases_;
+  struct Knot {  // speed profile: quintic speed ramps between knots
+    double t, s, v;
+  };
+  struct Stop {
+    double t0, turn_duration, duration, yaw0, turn;
+  };
+  struct Look {
+    double t0, rise, hold;
+    bool aimed;
+    Eigen::Vector2d target;
+    double offset;
+  };
+
+ private:
+  std::vector<Piece> pieces_;
+  std::vector<Knot> knots_;
+  std::vector<Stop> stops_;
+  std::vector<Look> looks_;
+  double z_ = 0.0;
   double end_s_ = 0.0;
   WalkOptions options_;
   std::int64_t start_ns_ = 0;
+
+  friend struct TrajectoryBuilder;
 };
 
 // Floor points of a walk through every space of a scene, through the middle of every door it
