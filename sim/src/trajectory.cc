@@ -27,6 +27,7 @@ constexpr double kPauseFraction = 0.2;     // of WalkFor's time, left for pauses
 constexpr double kMaxRun = 10.0;           // m walked without a pause, where a straight allows one
 constexpr int kBlendNodes = 32;
 constexpr double kMinRamp = 1.0;          // s: shortest speed ramp
+constexpr double kEndRoom = 0.1;          // m: a cut this close after a blend makes its corner a stop
 
 // Quintic ease 0 -> 1 on [0, 1] with zero first and second derivatives at both ends.
 struct Ease {
@@ -265,6 +266,20 @@ struct TrajectoryBuilder {
   // exactly there (complete = false when the points are not long enough).
   static Geometry BuildGeometry(const std::vector<Eigen::Vector2d>& points, const WalkOptions& o,
                                 const SceneGeometry& scene, double cut_length) {
+    // A cut inside a blend, or too soon after one for the walk to come to rest at a walking
+    // pace, makes that corner a stop.
+    std::set<size_t> stops;
+    for (;;) {
+      int late_corner = -1;
+      Geometry g = BuildGeometry(points, o, scene, cut_length, stops, &late_corner);
+      if (late_corner < 0) return g;
+      stops.insert(static_cast<size_t>(late_corner));
+    }
+  }
+
+  static Geometry BuildGeometry(const std::vector<Eigen::Vector2d>& points, const WalkOptions& o,
+                                const SceneGeometry& scene, double cut_length, const std::set<size_t>& forced,
+                                int* late_corner) {
     std::vector<Eigen::Vector2d> q;
     for (size_t i = 0; i < points.size(); ++i) {
       if (!q.empty() && (points[i] - q.back()).norm() <= 1e-6) continue;
@@ -286,7 +301,7 @@ struct TrajectoryBuilder {
     std::vector<double> turn(m, 0.0), cut(m, 0.0), full(m, 0.0);
     for (size_t i = 1; i + 1 < m; ++i) {
       turn[i] = WrapAngle(h[i] - h[i - 1]);
-      if (std::abs(turn[i]) > kSharpTurn) continue;
+      if (std::abs(turn[i]) > kSharpTurn || forced.count(i)) continue;
       const BlendShape shape = UnitBlend(turn[i]);
       double D = std::min({o.corner_cut_m, 0.45 * len[i - 1], 0.45 * len[i]});
       for (const Eigen::Vector2d& c : scene.doors) {
@@ -330,7 +345,10 @@ struct TrajectoryBuilder {
     for (size_t i = 0; i + 1 < m && !done; ++i) {
       const double lambda = std::max(0.0, len[i] - cut[i] - cut[i + 1]);
       add(MakeLine(pos, H, lambda, s), UniformReal(rng, 0.85, 1.15));
-      if (done) break;
+      if (done) {
+        if (i > 0 && cut[i] > 0.0 && cut_length - s < kEndRoom) *late_corner = static_cast<int>(i);
+        break;
+      }
       pos += lambda * Heading(H);
       s += lambda;
       if (i + 2 < m) {
@@ -339,7 +357,10 @@ struct TrajectoryBuilder {
         } else {
           const Piece b = MakeBlend(pos, H, turn[i + 1], full[i + 1], s);
           add(b, 1.0);
-          if (done) break;
+          if (done) {
+            *late_corner = static_cast<int>(i + 1);
+            break;
+          }
           pos = b.table.back();
           s += b.full_length;
         }

@@ -5,6 +5,7 @@
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/builder.h"
 #include "bimslam/scenes/floor_plan.h"
+#include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::sim {
 namespace {
@@ -411,6 +412,45 @@ TEST(Trajectory, IsDeterministic) {
   }
   EXPECT_TRUE(differs);  // the walk's seed changes speeds and look-arounds
   EXPECT_NEAR(c.PathLength(), 40.0, 1e-9);
+}
+
+// Every sequence of the paper (scenarios/paper/) walks its length in its time at handheld speeds.
+TEST(Trajectory, WalksEveryPaperSequence) {
+  struct Sequence {
+    const char* preset;
+    scenes::Stage stage;
+    double length, duration;
+  };
+  using scenes::Stage;
+  const Sequence sequences[] = {{"cs1", Stage::kCsEarly, 51, 377},       {"cs2-mid", Stage::kCsMid, 46, 215},
+                                {"cs3-furn", Stage::kCsFurn, 30, 180},   {"office1", Stage::kFinished, 90, 670},
+                                {"office1", Stage::kFinished, 48, 265},  {"office1", Stage::kFinished, 99, 524},
+                                {"office1", Stage::kFinished, 37, 169},  {"office2", Stage::kFinished, 68, 268},
+                                {"office2", Stage::kFinished, 73, 370},  {"office2", Stage::kFinished, 41, 172},
+                                {"office2", Stage::kFinished, 53, 260}};
+  WalkOptions walk;
+  walk.peak_turn_rate = 1.5;  // as the paper's scenario files set it
+  for (const Sequence& q : sequences) {
+    const Building b = LoadBuilding(q.preset, "", "", 1, "test");
+    scenes::SceneOptions options;
+    options.stage = q.stage;
+    const scenes::Scene scene = scenes::BuildScene(b.plan, b.spaces, options);
+    const Trajectory t = WalkScene(scene, {}, walk, q.length, q.duration);
+    const std::string what = std::string(q.preset) + " " + std::to_string(q.length);
+    EXPECT_NEAR(t.PathLength(), q.length, 1e-9) << what;
+    EXPECT_NEAR((t.end_ns() - t.start_ns()) * 1e-9, q.duration, 1e-6) << what;
+    ExpectHandheldSpeeds(t, what);
+    EXPECT_FALSE(t.LookArounds().empty()) << what;
+  }
+}
+
+TEST(SimScenario, ReadsTheWalksNewKeys) {
+  const SimScenario s = ParseSimScenario("preset: cs1\nwalk: {pause_s: 3, corner_cut_m: 0.5, seed: 9}\n", "w.yaml");
+  EXPECT_EQ(s.walk.pause_s, 3.0);
+  EXPECT_EQ(s.walk.corner_cut_m, 0.5);
+  EXPECT_EQ(s.walk.seed, 9u);
+  EXPECT_THROW(ParseSimScenario("preset: cs1\nwalk: {pause_s: -1}\n", "w.yaml"), InputError);
+  EXPECT_THROW(ParseSimScenario("preset: cs1\nwalk: {seed: -1}\n", "w.yaml"), InputError);
 }
 
 }  // namespace
