@@ -16,7 +16,10 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/options.cc
     src/orb_extractor.cc
     src/system.cc
-    src/tracker.cc)
+    src/tracker.cc
+    src/walls/detector.cc
+    src/walls/segmenter.cc
+    src/walls/wall_mapper.cc)
 # src/ holds the internal headers (tests of the residuals and matchers include them too).
 target_include_directories(bimslam_slam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(bimslam_slam

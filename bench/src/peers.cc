@@ -115,11 +115,21 @@ class OpenCvOdometry : public Peer {
 }  // namespace
 
 std::vector<std::string> PeerNames() { return {"open3d-odometry", "opencv-odometry"}; }
-std::vector<std::string> ModeNames() { return {"orb"}; }
+std::vector<std::string> ModeNames() { return {"orb", "walls"}; }
 
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options) {
-  if (name == "orb") return std::make_unique<SlamMode>(name, slam_options, camera);
+                               const slam::SystemOptions& slam_options, bool labelled) {
+  if (name == "orb") {
+    slam::SystemOptions o = slam_options;
+    o.walls.enabled = false;
+    return std::make_unique<SlamMode>(name, o, camera);
+  }
+  if (name == "walls") {
+    slam::SystemOptions o = slam_options;
+    o.walls.enabled = true;
+    o.walls.segmenter = labelled ? "simulated" : "geometric";
+    return std::make_unique<SlamMode>(name, o, camera);
+  }
   if (name == "open3d-odometry") return std::make_unique<Open3dOdometry>(camera);
   if (name == "opencv-odometry") return std::make_unique<OpenCvOdometry>(camera);
   std::string known;

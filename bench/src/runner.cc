@@ -58,7 +58,11 @@ PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const P
   while (auto f = source.Next()) {
     ++run.frames;
     if (f->T_w_c) {
-      if (!first_truth) first_truth = f->T_w_c;
+      if (!first_truth) {
+        first_truth = f->T_w_c;
+        // The simulator's exact attitude stands in for the gravity an IMU measures at rest.
+        peer.SetGravity(f->T_w_c->quaternion().conjugate() * Eigen::Vector3d::UnitZ());
+      }
       run.truth.push_back({f->frame.t_ns, *f->T_w_c});
     }
     if (const auto pose = peer.Track(f->frame)) {
@@ -99,7 +103,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   options.profile = s.sensor;
   const sim::Renderer renderer(setup.scene, options, device, pool);
   sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
-  auto peer = MakePeer(mode, source.camera(), s.slam);
+  auto peer = MakePeer(mode, source.camera(), s.slam, /*labelled=*/true);
   const PeerRun run = RunPeer(source, *peer, 0, progress);
   RunResult r;
   r.scenario = s.name;

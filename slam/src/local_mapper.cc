@@ -55,11 +55,17 @@ double ReprojectionChi2(const Eigen::Vector3d& p_w, const KeyFrame& kf, int feat
   return e2 * pyramid.inv_sigma2[k.octave];
 }
 
+// The point map's hold on relative keyframe poses in the structural optimisation: locally it
+// is far tighter than the walls; over many keyframes its drift is what the walls correct.
+constexpr double kRelativeSigmaT = 0.01;                              // m
+constexpr double kRelativeSigmaR = 0.5 * 3.14159265358979323846 / 180.0;  // rad
+
 }  // namespace
 
-LocalMapper::LocalMapper(const MappingOptions& options, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
-                         double close_depth_m, int solver_threads)
+LocalMapper::LocalMapper(const MappingOptions& options, const WallsOptions& walls, const PinholeIntrinsics& intrinsics,
+                         const ScalePyramid& pyramid, double close_depth_m, int solver_threads)
     : options_(options),
+      walls_(walls),
       intrinsics_(intrinsics),
       pyramid_(pyramid),
       close_depth_m_(close_depth_m),
@@ -82,6 +88,11 @@ MappingStats LocalMapper::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex)
     Fuse(kf_id, map);
   }
   stats.local_ba_ms = LocalBundleAdjustment(kf_id, map, mutex);
+  ++keyframes_processed_;
+  if (walls_.enabled && keyframes_processed_ % walls_.structural_every_keyframes == 0) {
+    stats.structure_ms = StructuralOptimisation(map, mutex);
+    stats.structure_ran = true;
+  }
   {
     std::lock_guard<std::mutex> lock(mutex);
     if (options_.cull_keyframes && map.keyframe(kf_id)) CullKeyFrames(kf_id, map, &stats);
@@ -274,12 +285,25 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
         problem.observations.push_back({kf, p, Measurement::Of(map.keyframe(kf)->features.keypoints[feature])});
       }
     }
+    // The walls the window sees, with every observation of them by the problem's keyframes.
+    for (KeyFrameId id : window) {
+      for (const auto& [wall, observation] : map.keyframe(id)->walls) {
+        if (map.walls().count(wall)) problem.walls.emplace(wall, map.walls().at(wall).plane_w);
+      }
+    }
+    for (const auto& [id, T] : problem.T_c_w) {
+      for (const auto& [wall, observation] : map.keyframe(id)->walls) {
+        if (problem.walls.count(wall)) problem.wall_observations.push_back({id, wall, observation});
+      }
+    }
   }
   const auto t0 = std::chrono::steady_clock::now();
   BundleSettings settings;
   settings.robust_iterations = options_.local_ba_iterations;
   settings.refine_iterations = options_.local_ba_refine_iterations;
   settings.threads = solver_threads_;
+  settings.wall_sigma_scale = walls_.wall_sigma_scale;
+  settings.wall_huber = walls_.huber_width;
   const BundleResult result = SolveBundle(problem, intrinsics_, pyramid_, settings);
   const double ms = MillisecondsSince(t0);
   if (!result.usable) return ms;
@@ -299,6 +323,65 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
       p->p_w = p_w;
       map.UpdatePointDescription(id);
     }
+  }
+  for (const auto& [id, plane] : result.walls) {
+    const auto it = map.walls().find(id);
+    if (it != map.walls().end()) it->second.plane_w = plane;
+  }
+  return ms;
+}
+
+double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
+  StructureProblem problem;
+  std::map<KeyFrameId, Pose> before;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (map.walls().empty() || map.keyframes().size() < 3) return 0.0;
+    for (const auto& [id, kf] : map.keyframes()) problem.T_c_w[id] = kf.T_c_w;
+    problem.fixed = map.keyframes().begin()->first;
+    for (const auto& [id, kf] : map.keyframes()) {
+      for (KeyFrameId other : map.BestCovisible(id, 3)) {
+        if (other < id) continue;  // each pair once
+        const Pose T_i_j = kf.T_c_w * map.keyframe(other)->T_c_w.Inverse();
+        problem.edges.push_back({id, other, T_i_j, kRelativeSigmaT, kRelativeSigmaR});
+      }
+      if (kf.parent != kNoId && map.keyframe(kf.parent)) {
+        const Pose T_i_j = kf.T_c_w * map.keyframe(kf.parent)->T_c_w.Inverse();
+        problem.edges.push_back({id, kf.parent, T_i_j, kRelativeSigmaT, kRelativeSigmaR});
+      }
+      for (const auto& [wall, observation] : kf.walls) {
+        if (!map.walls().count(wall)) continue;
+        problem.walls.emplace(wall, map.walls().at(wall).plane_w);
+        problem.wall_observations.push_back({id, wall, observation});
+      }
+    }
+    before = problem.T_c_w;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  BundleSettings settings;
+  settings.threads = solver_threads_;
+  settings.wall_sigma_scale = walls_.wall_sigma_scale;
+  settings.wall_huber = walls_.huber_width;
+  const StructureResult result = SolveStructure(problem, settings, 10);
+  const double ms = MillisecondsSince(t0);
+  if (!result.usable) return ms;
+
+  std::lock_guard<std::mutex> lock(mutex);
+  // Points move with their reference keyframe's correction.
+  std::map<KeyFrameId, Pose> correction;  // T_w_new * T_old_w... as a map of points
+  for (const auto& [id, T_new] : result.T_c_w) {
+    KeyFrame* kf = map.keyframe(id);
+    if (!kf) continue;
+    correction[id] = T_new.Inverse() * before.at(id);
+    kf->T_c_w = T_new;
+  }
+  for (const auto& [id, p] : map.points()) {
+    const auto it = correction.find(p.reference_keyframe);
+    if (it != correction.end()) map.point(id)->p_w = it->second * p.p_w;
+  }
+  for (const auto& [id, plane] : result.walls) {
+    const auto it = map.walls().find(id);
+    if (it != map.walls().end()) it->second.plane_w = plane;
   }
   return ms;
 }

@@ -14,14 +14,16 @@ namespace bimslam::slam {
 
 struct MappingStats {
   double local_ba_ms = 0.0;  // of the last call
+  double structure_ms = 0.0;  // of the structural optimisation, when it ran (walls mode)
+  bool structure_ran = false;
   double total_ms = 0.0;
   int points_created = 0, points_culled = 0, keyframes_culled = 0;
 };
 
 class LocalMapper {
  public:
-  LocalMapper(const MappingOptions& options, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
-              double close_depth_m, int solver_threads);
+  LocalMapper(const MappingOptions& options, const WallsOptions& walls, const PinholeIntrinsics& intrinsics,
+              const ScalePyramid& pyramid, double close_depth_m, int solver_threads);
 
   // Every step for keyframe `kf`; takes `mutex` for each touch of the map and releases it while
   // the bundle adjustment solves. A keyframe that is gone (new map) is skipped.
@@ -36,8 +38,11 @@ class LocalMapper {
   int FuseInto(KeyFrameId target, const std::vector<PointId>& points, Map& map) const;
   void CullKeyFrames(KeyFrameId kf, Map& map, MappingStats* stats);
   double LocalBundleAdjustment(KeyFrameId kf, Map& map, std::mutex& mutex);
+  double StructuralOptimisation(Map& map, std::mutex& mutex);
 
   MappingOptions options_;
+  WallsOptions walls_;
+  int keyframes_processed_ = 0;
   PinholeIntrinsics intrinsics_;
   ScalePyramid pyramid_;
   double close_depth_m_;

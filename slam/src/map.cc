@@ -121,6 +121,10 @@ void Map::EraseKeyFrame(KeyFrameId kf_id) {
     KeyFrame* o = keyframe(other);
     if (o) o->covisibility.erase(kf_id);
   }
+  for (const auto& [wall, observation] : kf->walls) {
+    const auto it = walls_.find(wall);
+    if (it != walls_.end()) --it->second.observations;
+  }
   // Children adopt the best covisible keyframe still there as their parent.
   for (auto& [id, other] : keyframes_) {
     if (other.parent != kf_id) continue;
@@ -276,6 +280,7 @@ void Map::Clear() {
   keyframes_.clear();
   points_.clear();
   erased_.clear();
+  walls_.clear();
 }
 
 }  // namespace bimslam::slam

@@ -65,6 +65,64 @@ std::vector<std::string> SystemOptions::Validate() const {
   Append("extractor.", extractor.Validate(), &p);
   Append("tracker.", tracker.Validate(), &p);
   Append("mapping.", mapping.Validate(), &p);
+  Append("walls.", walls.Validate(), &p);
+  return p;
+}
+
+std::vector<std::string> SimulatedSegmenterOptions::Validate() const {
+  std::vector<std::string> p;
+  const auto probability = [&](double v, const char* name) { Require(v >= 0.0 && v <= 1.0, name, "in [0, 1]", v, &p); };
+  probability(miss_probability, "miss_probability");
+  probability(hole_probability, "hole_probability");
+  probability(bleed_probability, "bleed_probability");
+  probability(false_positive_probability, "false_positive_probability");
+  Require(border_pixels >= 0 && border_pixels <= 20, "border_pixels", "in [0, 20]", border_pixels, &p);
+  return p;
+}
+
+std::vector<std::string> GeometricSegmenterOptions::Validate() const {
+  std::vector<std::string> p;
+  Require(cell_pixels >= 4 && cell_pixels <= 64, "cell_pixels", "in [4, 64]", cell_pixels, &p);
+  Require(cell_max_rms_m > 0.0, "cell_max_rms_m", "positive", cell_max_rms_m, &p);
+  Require(merge_angle_deg > 0.0 && merge_angle_deg < 45.0, "merge_angle_deg", "in (0, 45)", merge_angle_deg, &p);
+  Require(merge_distance_m > 0.0, "merge_distance_m", "positive", merge_distance_m, &p);
+  Require(min_region_cells >= 1, "min_region_cells", ">= 1", min_region_cells, &p);
+  Require(vertical_tolerance_deg > 0.0 && vertical_tolerance_deg < 45.0, "vertical_tolerance_deg", "in (0, 45)",
+          vertical_tolerance_deg, &p);
+  Require(floor_tolerance_deg > 0.0 && floor_tolerance_deg < 45.0, "floor_tolerance_deg", "in (0, 45)",
+          floor_tolerance_deg, &p);
+  return p;
+}
+
+std::vector<std::string> WallDetectorOptions::Validate() const {
+  std::vector<std::string> p;
+  Require(sample_stride >= 1 && sample_stride <= 16, "sample_stride", "in [1, 16]", sample_stride, &p);
+  Require(ransac_iterations >= 1, "ransac_iterations", ">= 1", ransac_iterations, &p);
+  Require(noise_at_1m > 0.0, "noise_at_1m", "positive", noise_at_1m, &p);
+  Require(min_inlier_band_m > 0.0, "min_inlier_band_m", "positive", min_inlier_band_m, &p);
+  Require(min_inlier_fraction > 0.0 && min_inlier_fraction <= 1.0, "min_inlier_fraction", "in (0, 1]",
+          min_inlier_fraction, &p);
+  Require(min_points >= 3, "min_points", ">= 3", min_points, &p);
+  Require(min_length_m >= 0.0, "min_length_m", ">= 0", min_length_m, &p);
+  Require(min_height_m >= 0.0, "min_height_m", ">= 0", min_height_m, &p);
+  Require(max_tilt_deg > 0.0 && max_tilt_deg < 45.0, "max_tilt_deg", "in (0, 45)", max_tilt_deg, &p);
+  Require(max_depth_m > 0.0, "max_depth_m", "positive", max_depth_m, &p);
+  return p;
+}
+
+std::vector<std::string> WallsOptions::Validate() const {
+  std::vector<std::string> p;
+  Require(segmenter == "simulated" || segmenter == "geometric", "segmenter", "simulated or geometric", segmenter, &p);
+  Append("simulated.", simulated.Validate(), &p);
+  Append("geometric.", geometric.Validate(), &p);
+  Append("detector.", detector.Validate(), &p);
+  Require(associate_angle_deg > 0.0 && associate_angle_deg < 45.0, "associate_angle_deg", "in (0, 45)",
+          associate_angle_deg, &p);
+  Require(associate_distance_m > 0.0, "associate_distance_m", "positive", associate_distance_m, &p);
+  Require(associate_gap_m >= 0.0, "associate_gap_m", ">= 0", associate_gap_m, &p);
+  Require(wall_sigma_scale > 0.0, "wall_sigma_scale", "positive", wall_sigma_scale, &p);
+  Require(huber_width > 0.0, "huber_width", "positive", huber_width, &p);
+  Require(structural_every_keyframes >= 1, "structural_every_keyframes", ">= 1", structural_every_keyframes, &p);
   return p;
 }
 

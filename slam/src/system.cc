@@ -13,6 +13,7 @@
 #include "bimslam/slam/orb_extractor.h"
 #include "local_mapper.h"
 #include "tracker.h"
+#include "bimslam/core/random.h"
 
 namespace bimslam::slam {
 namespace {
@@ -57,9 +58,19 @@ struct System::Impl {
         camera(c),
         extractor(o.extractor, c),
         map(extractor.pyramid()),
-        tracker(o.tracker, c, extractor.pyramid()),
-        mapper(o.mapping, tracker.intrinsics(), extractor.pyramid(),
-               o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {}
+        tracker(o.tracker, o.walls, c, extractor.pyramid()),
+        mapper(o.mapping, o.walls, tracker.intrinsics(), extractor.pyramid(),
+               o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {
+    if (o.walls.enabled) {
+      segmenter = o.walls.segmenter == "simulated" ? MakeSimulatedSegmenter(o.walls.simulated, o.walls.seed)
+                                                   : MakeGeometricSegmenter(o.walls.geometric);
+      detector = std::make_unique<PlaneDetector>(c, o.walls.detector);
+    }
+    // Until told otherwise the camera starts upright: world x ahead, z up.
+    Eigen::Matrix3d R_w_c;
+    R_w_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+    tracker.SetInitialPose(Pose(R_w_c, Eigen::Vector3d::Zero()));
+  }
 
   SystemOptions options;
   CameraModel camera;
@@ -68,10 +79,15 @@ struct System::Impl {
   std::mutex map_mutex;  // guards map, tracker-to-mapper hand-over and the mapper's state
   Tracker tracker;
   LocalMapper mapper;
+  std::unique_ptr<Segmenter> segmenter;
+  std::unique_ptr<PlaneDetector> detector;
+  double segment_ms_sum = 0.0, detect_ms_sum = 0.0, structure_ms_sum = 0.0;
+  int structure_calls = 0;
 
   std::vector<FrameRecord> records;
   std::vector<FramePose> archived_keyframes;
   std::vector<Eigen::Vector3d> archived_points;
+  std::vector<MapWall> archived_walls;
   int maps = 0;
   std::optional<std::int64_t> last_t_ns;
   std::optional<Clock::time_point> first_track;
@@ -91,6 +107,10 @@ struct System::Impl {
     ba_ms_sum += stats.local_ba_ms;
     mapping_ms_sum += stats.total_ms;
     ++mapping_calls;
+    if (stats.structure_ran) {
+      structure_ms_sum += stats.structure_ms;
+      ++structure_calls;
+    }
   }
 
   void WorkerLoop() {
@@ -134,6 +154,7 @@ struct System::Impl {
     }
     for (const auto& [id, kf] : map.keyframes()) archived_keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked});
     for (const auto& [id, p] : map.points()) archived_points.push_back(p.p_w);
+    for (const auto& [id, w] : map.walls()) archived_walls.push_back(w);
     map.Clear();
     mapper.Reset();
   }
@@ -188,6 +209,23 @@ FrameReport System::Track(const RgbdFrame& frame) {
   input.features = m.extractor.Extract(frame, m.tracker.intrinsics().baseline_fx, m.options.tracker.max_depth_m);
   const auto t1 = Clock::now();
   const int keypoints = static_cast<int>(input.features.size());
+  double segment_ms = 0.0, detect_ms = 0.0;
+  if (m.segmenter) {
+    Pose expected;
+    {
+      std::lock_guard<std::mutex> lock(m.map_mutex);
+      expected = m.tracker.ExpectedPose();
+    }
+    const Eigen::Vector3d up_c = expected.quaternion() * Eigen::Vector3d::UnitZ();
+    const auto s0 = Clock::now();
+    const Segmentation segmentation = m.segmenter->Segment(frame, m.camera, up_c);
+    const auto s1 = Clock::now();
+    Rng rng(m.options.walls.seed ^ (0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(frame.t_ns)));
+    input.planes = m.detector->Detect(frame, segmentation, up_c, rng);
+    segment_ms = Ms(s0, s1);
+    detect_ms = Ms(s1, Clock::now());
+  }
+  const int planes = static_cast<int>(input.planes.size());
 
   const bool idle = m.MappingIdle();
   TrackOutcome outcome;
@@ -237,6 +275,10 @@ FrameReport System::Track(const RgbdFrame& frame) {
   report.keypoints = keypoints;
   report.inliers = outcome.inliers;
   report.keyframe = outcome.new_keyframe != kNoId;
+  report.planes = planes;
+  report.plane_inliers = IsTracked(outcome.status) ? m.tracker.plane_inliers() : 0;
+  m.segment_ms_sum += segment_ms;
+  m.detect_ms_sum += detect_ms;
   report.extract_ms = Ms(t0, t1);
   report.track_ms = Ms(t0, t2);
   m.extract_ms_sum += report.extract_ms;
@@ -262,11 +304,15 @@ Result System::Finish() {
   result.keyframes = m.archived_keyframes;
   for (const auto& [id, kf] : m.map.keyframes()) result.keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked});
   result.map_points_w = m.archived_points;
+  result.walls = m.archived_walls;
+  for (const auto& [id, wall] : m.map.walls()) result.walls.push_back(wall);
   for (const auto& [id, p] : m.map.points()) result.map_points_w.push_back(p.p_w);
   result.maps = m.maps;
   const double frames = std::max<size_t>(1, m.records.size());
   result.timings.extract_ms_mean = m.extract_ms_sum / frames;
   result.timings.track_ms_mean = m.track_ms_sum / frames;
+  result.timings.segment_ms_mean = m.segment_ms_sum / frames;
+  result.timings.detect_ms_mean = m.detect_ms_sum / frames;
   {
     std::lock_guard<std::mutex> q(m.queue_mutex);
     result.timings.local_ba_calls = m.mapping_calls;
@@ -274,6 +320,8 @@ Result System::Finish() {
       result.timings.local_ba_ms_mean = m.ba_ms_sum / m.mapping_calls;
       result.timings.mapping_ms_mean = m.mapping_ms_sum / m.mapping_calls;
     }
+    result.timings.structure_calls = m.structure_calls;
+    if (m.structure_calls > 0) result.timings.structure_ms_mean = m.structure_ms_sum / m.structure_calls;
   }
   if (m.first_track) result.timings.wall_seconds = std::chrono::duration<double>(Clock::now() - *m.first_track).count();
   return result;

@@ -9,6 +9,7 @@
 
 #include "backend/optimizer.h"
 #include "frontend/matcher.h"
+#include "walls/wall_mapper.h"
 
 namespace bimslam::slam {
 namespace {
@@ -34,8 +35,10 @@ constexpr int kMinDepthPoints = 100;
 
 }  // namespace
 
-Tracker::Tracker(const TrackerOptions& options, const CameraModel& camera, const ScalePyramid& pyramid)
+Tracker::Tracker(const TrackerOptions& options, const WallsOptions& walls, const CameraModel& camera,
+                 const ScalePyramid& pyramid)
     : options_(options),
+      walls_(walls),
       camera_(camera),
       pyramid_(pyramid),
       intrinsics_{camera.fx, camera.fy, camera.cx, camera.cy, options.virtual_baseline_m * camera.fx},
@@ -137,6 +140,7 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   for (const auto& [z, i] : with_depth) {
     current_.points[i] = map.AddPoint(T_w_c * Backproject(current_.features.keypoints[i], intrinsics_), kf.id, i);
   }
+  if (walls_.enabled) InsertWallObservations(map, kf.id, current_.planes, walls_, Eigen::Vector3d::UnitZ());
   state_ = State::kOk;
   reference_keyframe_ = last_keyframe_ = kf.id;
   frames_since_keyframe_ = 0;
@@ -152,6 +156,16 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   return true;
 }
 
+std::vector<PlaneConstraint> Tracker::PlaneConstraints(const Map& map) const {
+  std::vector<PlaneConstraint> out;
+  if (!walls_.enabled || !walls_.track_with_planes) return out;
+  for (const PlaneObservation& o : current_.planes) {
+    const WallId id = AssociateWall(map, o, current_.T_c_w, walls_, Eigen::Vector3d::UnitZ());
+    if (id != kNoId) out.push_back({o, map.walls().at(id).plane_w});
+  }
+  return out;
+}
+
 int Tracker::OptimiseAndDropOutliers(const Map& map) {
   std::vector<PoseObservation> observations;
   std::vector<int> index;
@@ -165,9 +179,13 @@ int Tracker::OptimiseAndDropOutliers(const Map& map) {
     observations.push_back({*p, Measurement::Of(current_.features.keypoints[i])});
     index.push_back(i);
   }
-  if (observations.size() < 3) return 0;
-  const PoseOptimization result = OptimizePose(current_.T_c_w, observations, intrinsics_, pyramid_);
+  const std::vector<PlaneConstraint> planes = PlaneConstraints(map);
+  plane_inliers_ = 0;
+  if (observations.size() + 3 * planes.size() < 6) return 0;
+  const PoseOptimization result =
+      OptimizePose(current_.T_c_w, observations, intrinsics_, pyramid_, planes, walls_.wall_sigma_scale);
   current_.T_c_w = result.T_c_w;
+  for (bool b : result.plane_inlier) plane_inliers_ += b ? 1 : 0;
   int in_map = 0;
   for (size_t j = 0; j < index.size(); ++j) {
     const int i = index[j];
@@ -209,8 +227,9 @@ bool Tracker::TrackWithMotionModel(const Map& map) {
     for (auto& pp : points) pp.radius *= 2.0;
     n = SearchByProjection(current_.features, current_.T_c_w, intrinsics_, points, search, &current_.points);
   }
-  if (n < 20) return false;
-  return OptimiseAndDropOutliers(map) >= 10;
+  if (n < 20 && PlaneConstraints(map).size() < 2) return false;
+  const int in_map = OptimiseAndDropOutliers(map);
+  return in_map >= 10 || (in_map >= 5 && plane_inliers_ >= 2);
 }
 
 bool Tracker::TrackReferenceKeyFrame(const Map& map) {
@@ -297,7 +316,8 @@ bool Tracker::TrackLocalMap(Map& map) {
       inliers_ < options_.min_inliers_after_relocalisation) {
     return false;
   }
-  return inliers_ >= options_.min_inliers;
+  // On bare walls the planes carry the pose where the points alone would be too few.
+  return inliers_ >= options_.min_inliers || (plane_inliers_ >= 2 && 3 * inliers_ >= options_.min_inliers);
 }
 
 int Tracker::CloseDepthKeypoints(bool tracked) const {
@@ -347,6 +367,7 @@ KeyFrameId Tracker::MakeKeyFrame(Map& map) {
     if (z > close_depth_m_ && count > kMinDepthPoints) break;
   }
   map.UpdateCovisibility(id);
+  if (walls_.enabled) InsertWallObservations(map, id, current_.planes, walls_, Eigen::Vector3d::UnitZ());
   reference_keyframe_ = last_keyframe_ = id;
   frames_since_keyframe_ = 0;
   return id;

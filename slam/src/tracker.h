@@ -6,6 +6,7 @@
 #include <optional>
 #include <vector>
 
+#include "backend/optimizer.h"
 #include "backend/reprojection.h"
 #include "bimslam/core/camera_model.h"
 #include "bimslam/slam/map.h"
@@ -20,6 +21,7 @@ struct Frame {
   Pose T_c_w;
   std::vector<PointId> points;  // per keypoint; map points, or kTemporary ids (see below)
   std::vector<bool> outlier;
+  std::vector<PlaneObservation> planes;  // detected walls and floor (walls mode)
 };
 
 struct TrackOutcome {
@@ -33,7 +35,8 @@ struct TrackOutcome {
 
 class Tracker {
  public:
-  Tracker(const TrackerOptions& options, const CameraModel& camera, const ScalePyramid& pyramid);
+  Tracker(const TrackerOptions& options, const WallsOptions& walls, const CameraModel& camera,
+          const ScalePyramid& pyramid);
 
   void SetInitialPose(const Pose& T_w_c0) { initial_T_c_w_ = T_w_c0.Inverse(); }
   // mapping_idle: the mapper has nothing queued (it gates keyframes as in ORB-SLAM).
@@ -44,6 +47,11 @@ class Tracker {
   TrackOutcome StartNewMap(Map& map);
 
   const PinholeIntrinsics& intrinsics() const { return intrinsics_; }
+  // The last tracked pose (the prediction for the next frame's plane detection).
+  const Pose& last_T_c_w() const { return last_.T_c_w; }
+  // The pose the next frame is expected near: the last one, or the start pose before a map.
+  const Pose& ExpectedPose() const { return state_ == State::kNoMap ? initial_T_c_w_ : last_.T_c_w; }
+  int plane_inliers() const { return plane_inliers_; }
 
  private:
   enum class State { kNoMap, kOk, kLost };
@@ -55,12 +63,14 @@ class Tracker {
   bool Relocalise(const Map& map);
   int OptimiseAndDropOutliers(const Map& map);
   bool NeedKeyFrame(const Map& map, bool mapping_idle) const;
+  std::vector<PlaneConstraint> PlaneConstraints(const Map& map) const;
   KeyFrameId MakeKeyFrame(Map& map);
   void MakeTemporaryPoints(const Map& map);
   const Eigen::Vector3d* PointPosition(const Map& map, PointId id) const;
   int CloseDepthKeypoints(bool tracked) const;
 
   TrackerOptions options_;
+  WallsOptions walls_;
   CameraModel camera_;
   ScalePyramid pyramid_;
   PinholeIntrinsics intrinsics_;
@@ -76,6 +86,7 @@ class Tracker {
   int frames_since_relocalisation_ = 1 << 20;
   int lost_frames_ = 0;
   int inliers_ = 0;
+  int plane_inliers_ = 0;
   std::vector<KeyFrameId> local_keyframes_;
   // Points from the last frame's depth that are not in the map, for the motion model only
   // (ORB-SLAM's visual-odometry points); ids kTemporaryBase - index.

@@ -8,12 +8,12 @@ namespace {
 
 using PoseBlock = std::array<double, 7>;  // quaternion x, y, z, w, then translation
 
-PoseBlock ToBlock(const Pose& T) {
+PoseBlock PoseToBlock(const Pose& T) {
   const Eigen::Quaterniond& q = T.quaternion();
   return {q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(), T.translation().z()};
 }
 
-Pose FromBlock(const PoseBlock& b) {
+Pose PoseFromBlock(const PoseBlock& b) {
   return Pose(Eigen::Quaterniond(b[3], b[0], b[1], b[2]), Eigen::Vector3d(b[4], b[5], b[6]));
 }
 
@@ -23,7 +23,7 @@ bool IsStereo(const Measurement& m) { return m.u_right >= 0.0; }
 double Chi2(const PoseBlock& pose, const Eigen::Vector3d& p_w, const Measurement& m, const PinholeIntrinsics& k,
             const ScalePyramid& pyramid) {
   const double inv_sigma = std::sqrt(pyramid.inv_sigma2[m.octave]);
-  const Pose T = FromBlock(pose);
+  const Pose T = PoseFromBlock(pose);
   if ((T * p_w).z() <= 0.0) return std::numeric_limits<double>::infinity();
   if (IsStereo(m)) {
     double r[3];
@@ -50,8 +50,9 @@ ceres::Solver::Options SolverOptions(int iterations, int threads) {
 }  // namespace
 
 PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseObservation>& observations,
-                              const PinholeIntrinsics& k, const ScalePyramid& pyramid) {
-  PoseBlock pose = ToBlock(initial_T_c_w);
+                              const PinholeIntrinsics& k, const ScalePyramid& pyramid,
+                              const std::vector<PlaneConstraint>& planes, double plane_sigma_scale) {
+  PoseBlock pose = PoseToBlock(initial_T_c_w);
   const int n = static_cast<int>(observations.size());
   PoseOptimization out;
   out.inlier.assign(n, true);
@@ -68,6 +69,20 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
     }
   }
   ceres::HuberLoss huber_mono(std::sqrt(kChi2Mono)), huber_stereo(std::sqrt(kChi2Stereo));
+  const int np = static_cast<int>(planes.size());
+  out.plane_inlier.assign(np, true);
+  std::vector<std::unique_ptr<ceres::CostFunction>> plane_costs(np);
+  std::vector<PoseWallResidual> plane_residuals;
+  for (int i = 0; i < np; ++i) {
+    plane_residuals.emplace_back(planes[i].observation, plane_sigma_scale);
+    plane_costs[i].reset(PoseFixedWallResidual::Create(plane_residuals.back(), planes[i].wall_w));
+  }
+  const auto plane_chi2 = [&](int i) {
+    double r[3];
+    const PlaneBlock wall = ToBlock(planes[i].wall_w);
+    plane_residuals[i](pose.data(), pose.data() + 4, wall.data(), r);
+    return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+  };
 
   constexpr int kRounds = 4;
   for (int round = 0; round < kRounds; ++round) {
@@ -86,6 +101,11 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
       problem.AddResidualBlock(costs[i].get(), loss, pose.data(), pose.data() + 4);
       ++used;
     }
+    for (int i = 0; i < np; ++i) {
+      if (!out.plane_inlier[i]) continue;
+      problem.AddResidualBlock(plane_costs[i].get(), robust ? &huber_stereo : nullptr, pose.data(), pose.data() + 4);
+      used += 3;  // a plane constrains three degrees of freedom
+    }
     if (used < 3) break;
     ceres::Solver::Options options = SolverOptions(10, 1);
     options.linear_solver_type = ceres::DENSE_QR;
@@ -95,8 +115,9 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
       out.inlier[i] = Chi2(pose, observations[i].p_w, observations[i].measurement, k, pyramid) <=
                       Gate(observations[i].measurement);
     }
+    for (int i = 0; i < np; ++i) out.plane_inlier[i] = plane_chi2(i) <= kChi2Stereo;
   }
-  out.T_c_w = FromBlock(pose);
+  out.T_c_w = PoseFromBlock(pose);
   out.inliers = 0;
   for (bool b : out.inlier) out.inliers += b ? 1 : 0;
   return out;
@@ -105,7 +126,7 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
 BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, const ScalePyramid& pyramid,
                          const BundleSettings& settings) {
   std::map<KeyFrameId, PoseBlock> poses;
-  for (const auto& [id, T] : bp.T_c_w) poses[id] = ToBlock(T);
+  for (const auto& [id, T] : bp.T_c_w) poses[id] = PoseToBlock(T);
   std::map<PointId, Eigen::Vector3d> points = bp.p_w;
   const int n = static_cast<int>(bp.observations.size());
   std::vector<bool> inlier(n, true);
@@ -116,6 +137,9 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
   if (fixed.empty() && !poses.empty()) fixed.insert(poses.begin()->first);
 
   ceres::HuberLoss huber_mono(std::sqrt(kChi2Mono)), huber_stereo(std::sqrt(kChi2Stereo));
+  ceres::HuberLoss huber_wall(settings.wall_huber);
+  std::map<WallId, PlaneBlock> walls;
+  for (const auto& [id, plane] : bp.walls) walls[id] = ToBlock(plane);
   auto solve = [&](bool robust, int iterations) {
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -147,6 +171,17 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
       problem.AddResidualBlock(cost, loss, pose.data(), pose.data() + 4, p.data());
       if (!ordering->IsMember(p.data())) ordering->AddElementToGroup(p.data(), 0);
     }
+    for (const auto& wo : bp.wall_observations) {
+      if (!used_poses.count(wo.keyframe) || !walls.count(wo.wall)) continue;
+      PoseBlock& pose = poses.at(wo.keyframe);
+      PlaneBlock& wall = walls.at(wo.wall);
+      if (!problem.HasParameterBlock(wall.data())) {
+        problem.AddParameterBlock(wall.data(), 4, NewPlaneManifold());
+        ordering->AddElementToGroup(wall.data(), 1);
+      }
+      problem.AddResidualBlock(PoseWallResidual::Create(wo.observation, settings.wall_sigma_scale), &huber_wall,
+                               pose.data(), pose.data() + 4, wall.data());
+    }
     if (problem.NumResidualBlocks() == 0) return false;
     ceres::Solver::Options options = SolverOptions(iterations, settings.threads);
     options.linear_solver_type = used_poses.size() <= 40 ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
@@ -171,9 +206,58 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
   out.outlier.resize(n);
   for (int i = 0; i < n; ++i) out.outlier[i] = !inlier[i];
   for (const auto& [id, block] : poses) {
-    if (!fixed.count(id)) out.T_c_w[id] = FromBlock(block);
+    if (!fixed.count(id)) out.T_c_w[id] = PoseFromBlock(block);
   }
   out.p_w = std::move(points);
+  for (const auto& [id, block] : walls) out.walls.emplace(id, FromBlock(block));
+  return out;
+}
+
+StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings& settings, int iterations) {
+  std::map<KeyFrameId, PoseBlock> poses;
+  for (const auto& [id, T] : sp.T_c_w) poses[id] = PoseToBlock(T);
+  std::map<WallId, PlaneBlock> walls;
+  for (const auto& [id, plane] : sp.walls) walls[id] = ToBlock(plane);
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::HuberLoss huber_wall(settings.wall_huber);
+  auto add_pose = [&](KeyFrameId id) {
+    PoseBlock& b = poses.at(id);
+    if (problem.HasParameterBlock(b.data())) return;
+    problem.AddParameterBlock(b.data(), 4, new ceres::EigenQuaternionManifold);
+    problem.AddParameterBlock(b.data() + 4, 3);
+    if (id == sp.fixed) {
+      problem.SetParameterBlockConstant(b.data());
+      problem.SetParameterBlockConstant(b.data() + 4);
+    }
+  };
+  for (const auto& e : sp.edges) {
+    if (!poses.count(e.i) || !poses.count(e.j)) continue;
+    add_pose(e.i);
+    add_pose(e.j);
+    problem.AddResidualBlock(RelativePoseResidual::Create(e.T_i_j, e.sigma_t, e.sigma_r), nullptr, poses[e.i].data(),
+                             poses[e.i].data() + 4, poses[e.j].data(), poses[e.j].data() + 4);
+  }
+  for (const auto& wo : sp.wall_observations) {
+    if (!poses.count(wo.keyframe) || !walls.count(wo.wall)) continue;
+    add_pose(wo.keyframe);
+    PlaneBlock& wall = walls.at(wo.wall);
+    if (!problem.HasParameterBlock(wall.data())) problem.AddParameterBlock(wall.data(), 4, NewPlaneManifold());
+    problem.AddResidualBlock(PoseWallResidual::Create(wo.observation, settings.wall_sigma_scale), &huber_wall,
+                             poses[wo.keyframe].data(), poses[wo.keyframe].data() + 4, wall.data());
+  }
+  StructureResult out;
+  if (problem.NumResidualBlocks() == 0) return out;
+  ceres::Solver::Options options = SolverOptions(iterations, settings.threads);
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  out.usable = summary.IsSolutionUsable();
+  for (const auto& [id, b] : poses) {
+    if (id != sp.fixed) out.T_c_w[id] = PoseFromBlock(b);
+  }
+  for (const auto& [id, b] : walls) out.walls.emplace(id, FromBlock(b));
   return out;
 }
 

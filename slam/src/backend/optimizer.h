@@ -5,6 +5,7 @@
 #include <set>
 #include <vector>
 
+#include "backend/plane_factor.h"
 #include "backend/reprojection.h"
 #include "bimslam/core/pose.h"
 #include "bimslam/slam/features.h"
@@ -25,17 +26,25 @@ struct PoseObservation {
   Measurement measurement;
 };
 
+// A detected plane matched to a map wall, held fixed while the frame's pose is optimised.
+struct PlaneConstraint {
+  PlaneObservation observation;
+  Plane wall_w;
+};
+
 struct PoseOptimization {
   Pose T_c_w;
   std::vector<bool> inlier;  // per observation
   int inliers = 0;
+  std::vector<bool> plane_inlier;  // per plane constraint
 };
 
 // Four rounds of ten Levenberg-Marquardt iterations; after each round every observation is
 // classified by its chi-square (outliers sit out the next round but may return); the last two
 // rounds drop the Huber kernel, as ORB-SLAM does.
 PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseObservation>& observations,
-                              const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid);
+                              const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
+                              const std::vector<PlaneConstraint>& planes = {}, double plane_sigma_scale = 1.0);
 
 struct BundleProblem {
   std::map<KeyFrameId, Pose> T_c_w;  // every keyframe with observations below
@@ -47,12 +56,21 @@ struct BundleProblem {
     Measurement measurement;
   };
   std::vector<Observation> observations;
+  // Walls (free) and their observations by the keyframes above.
+  std::map<WallId, Plane> walls;
+  struct WallObservation {
+    KeyFrameId keyframe;
+    WallId wall;
+    PlaneObservation observation;
+  };
+  std::vector<WallObservation> wall_observations;
 };
 
 struct BundleResult {
   std::map<KeyFrameId, Pose> T_c_w;  // the free keyframes
   std::map<PointId, Eigen::Vector3d> p_w;
   std::vector<bool> outlier;  // per observation, after the refinement
+  std::map<WallId, Plane> walls;
   bool usable = false;
 };
 
@@ -60,7 +78,33 @@ struct BundleSettings {
   int robust_iterations = 5;
   int refine_iterations = 10;
   int threads = 1;
+  double wall_sigma_scale = 1.0;
+  double wall_huber = 2.0;
 };
+
+// The structural optimisation: keyframe poses and walls, with every wall observation and a
+// relative-pose factor from each keyframe to its covisible neighbours (their current relative
+// poses, standing in for the point map), the oldest keyframe fixed.
+struct StructureProblem {
+  std::map<KeyFrameId, Pose> T_c_w;
+  KeyFrameId fixed = kNoId;
+  struct Edge {
+    KeyFrameId i, j;
+    Pose T_i_j;
+    double sigma_t, sigma_r;
+  };
+  std::vector<Edge> edges;
+  std::map<WallId, Plane> walls;
+  std::vector<BundleProblem::WallObservation> wall_observations;
+};
+
+struct StructureResult {
+  std::map<KeyFrameId, Pose> T_c_w;
+  std::map<WallId, Plane> walls;
+  bool usable = false;
+};
+
+StructureResult SolveStructure(const StructureProblem& problem, const BundleSettings& settings, int iterations);
 
 // Local BA: a robust pass, then outliers (chi-square, or behind the camera) removed and a
 // refinement without the kernel.

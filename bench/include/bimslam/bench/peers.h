@@ -24,6 +24,8 @@ class Peer {
   // The camera pose of this frame in the first frame's frame; nullopt when odometry failed
   // (the frame is then counted as not tracked, and the next one is matched to the last good one).
   virtual std::optional<Pose> Track(const RgbdFrame& frame) = 0;
+  // The world's up in the first frame's camera frame, as an IMU gives it (before the first Track).
+  virtual void SetGravity(const Eigen::Vector3d& up_c) { (void)up_c; }
   // After the last frame. A SLAM mode replaces the estimate with its final poses (refined by
   // the bundle adjustments since each frame was tracked), each as anchor * pose; odometry keeps
   // the poses Track gave.
@@ -33,11 +35,13 @@ class Peer {
   }
 };
 
-// The SLAM core's modes that exist ("orb"), then the odometry peers.
+// The SLAM core's modes that exist ("orb", "walls"), then the odometry peers.
 std::vector<std::string> ModeNames();
 std::vector<std::string> PeerNames();
 // A SLAM mode or a peer by name; throws InputError naming the known ones for an unknown name.
+// `labelled`: the frames carry ground-truth labels (simulation), so the walls mode segments them
+// with the simulated segmenter; otherwise geometrically.
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options = {});
+                               const slam::SystemOptions& slam_options = {}, bool labelled = false);
 
 }  // namespace bimslam::bench

@@ -18,9 +18,10 @@ class SlamMode : public Peer {
   SlamMode(std::string mode, const slam::SystemOptions& options, const CameraModel& camera);
   std::string name() const override { return mode_; }
   std::optional<Pose> Track(const RgbdFrame& frame) override;
+  void SetGravity(const Eigen::Vector3d& up_c) override;
   void Finish(const Pose& anchor, StampedTrajectory* estimate) override;
 
-  // After Finish: everything the system returned.
+  // After Finish: everything the system returned (in the SLAM's own world frame).
   const std::optional<slam::Result>& result() const { return result_; }
   // One report per frame, as tracked.
   const std::vector<slam::FrameReport>& reports() const { return reports_; }
@@ -32,6 +33,9 @@ class SlamMode : public Peer {
   std::unique_ptr<slam::System> system_;
   std::optional<slam::Result> result_;
   std::vector<slam::FrameReport> reports_;
+  // The SLAM's world to the first tracked camera: poses are reported in that camera's frame,
+  // as the peers report theirs.
+  std::optional<Pose> T_c0_slam_;
 };
 
 }  // namespace bimslam::bench

@@ -16,6 +16,7 @@
 
 #include "bimslam/core/pose.h"
 #include "bimslam/slam/features.h"
+#include "bimslam/slam/walls.h"
 
 namespace bimslam::slam {
 
@@ -47,6 +48,8 @@ struct KeyFrame {
   std::vector<PointId> points;             // per feature; kNoId where none
   std::map<KeyFrameId, int> covisibility;  // keyframe -> shared points (>= 15, or the best one)
   KeyFrameId parent = kNoId;               // the keyframe it was most covisible with when made
+  // Walls and floor seen from here, with the map wall each was associated with.
+  std::vector<std::pair<WallId, PlaneObservation>> walls;
   Eigen::Vector3d Centre() const { return T_c_w.Inverse().translation(); }
 };
 
@@ -57,6 +60,9 @@ class Map {
   const ScalePyramid& pyramid() const { return pyramid_; }
   const std::map<KeyFrameId, KeyFrame>& keyframes() const { return keyframes_; }
   const std::map<PointId, MapPoint>& points() const { return points_; }
+  const std::map<WallId, MapWall>& walls() const { return walls_; }
+  std::map<WallId, MapWall>& walls() { return walls_; }
+  WallId NextWallId() { return next_wall_id_++; }
 
   KeyFrame& AddKeyFrame(std::int64_t t_ns, const Pose& T_c_w, Features features);
   // A point seen by feature `feature` of keyframe `kf`.
@@ -102,6 +108,8 @@ class Map {
   std::map<KeyFrameId, Erased> erased_;
   KeyFrameId next_keyframe_id_ = 0;
   PointId next_point_id_ = 0;
+  std::map<WallId, MapWall> walls_;
+  WallId next_wall_id_ = 0;
 };
 
 }  // namespace bimslam::slam

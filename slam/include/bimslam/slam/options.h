@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "bimslam/slam/walls.h"
+
 namespace bimslam::slam {
 
 struct ExtractorOptions {
@@ -56,6 +58,7 @@ struct SystemOptions {
   ExtractorOptions extractor;
   TrackerOptions tracker;
   MappingOptions mapping;
+  WallsOptions walls;  // enabled: the walls mode
   std::vector<std::string> Validate() const;
 };
 

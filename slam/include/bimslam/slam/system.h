@@ -14,6 +14,7 @@
 #include "bimslam/core/pose.h"
 #include "bimslam/core/rgbd_frame.h"
 #include "bimslam/slam/options.h"
+#include "bimslam/slam/walls.h"
 
 namespace bimslam::slam {
 
@@ -37,6 +38,8 @@ struct FrameReport {
   Pose T_w_c;         // the estimate at this frame (the last good one while lost)
   int keypoints = 0;
   int inliers = 0;    // map points matched after pose optimisation
+  int planes = 0;     // walls and floor detected (walls mode)
+  int plane_inliers = 0;  // of them, matched to map walls and kept by the pose optimisation
   bool keyframe = false;
   double extract_ms = 0.0, track_ms = 0.0;
 };
@@ -51,6 +54,9 @@ struct Timings {
   double extract_ms_mean = 0.0, track_ms_mean = 0.0;  // per frame (track includes extract)
   double local_ba_ms_mean = 0.0, mapping_ms_mean = 0.0;  // per keyframe
   int local_ba_calls = 0;
+  double segment_ms_mean = 0.0, detect_ms_mean = 0.0;  // per frame (walls mode)
+  double structure_ms_mean = 0.0;                      // per structural optimisation
+  int structure_calls = 0;
   double wall_seconds = 0.0;  // from the first Track to Finish
 };
 
@@ -59,6 +65,7 @@ struct Result {
   std::vector<FramePose> frames;
   std::vector<FramePose> keyframes;
   std::vector<Eigen::Vector3d> map_points_w;
+  std::vector<MapWall> walls;  // walls mode: the map's walls and floor
   int maps = 0;  // 1 + new maps started after losses
   Timings timings;
 };

@@ -1,0 +1,153 @@
+// Walls as landmarks (the vS-Graphs analog): which pixels are wall (a segmenter), the wall and
+// floor planes they lie on (RANSAC detection with a covariance and the segment's extent), and
+// the walls of the map they are associated with.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimslam/core/camera_model.h"
+#include "bimslam/core/plane.h"
+#include "bimslam/core/pose.h"
+#include "bimslam/core/random.h"
+#include "bimslam/core/rgbd_frame.h"
+
+namespace bimslam::slam {
+
+// ---- segmentation --------------------------------------------------------------------------
+
+enum class RegionKind : std::uint8_t { kWall, kFloor };
+
+struct Segmentation {
+  Image<std::int32_t> region;  // per pixel: region index, -1 for none
+  std::vector<RegionKind> kinds;  // per region
+};
+
+// Stands in for a panoptic network on simulated frames: the ground-truth wall and floor labels,
+// with the errors such a network makes. Rates are per wall region and frame.
+struct SimulatedSegmenterOptions {
+  double miss_probability = 0.05;       // a whole wall region not found
+  double hole_probability = 0.25;       // a blob of the region missed
+  int border_pixels = 2;                // borders eroded or dilated by up to this many pixels
+  double bleed_probability = 0.15;      // the wall label bleeding onto adjacent clutter
+  double false_positive_probability = 0.3;  // wall-like planar clutter (cabinets, board stacks) called wall
+  std::vector<std::string> Validate() const;
+};
+
+// Large planar regions from depth alone, for recordings without labels: planes fitted on a
+// grid of cells, grown over neighbouring cells that agree, kept when large; vertical ones are
+// walls, those facing up are floor (given the up direction in the camera frame).
+struct GeometricSegmenterOptions {
+  int cell_pixels = 8;
+  double cell_max_rms_m = 0.01;          // a cell is planar when its fit is this good (at 1 m; grows with z^2)
+  double merge_angle_deg = 8.0;          // neighbouring cells' normals within this
+  double merge_distance_m = 0.03;        // and the neighbour's centre this close to the region's plane (at 1 m)
+  int min_region_cells = 40;
+  double vertical_tolerance_deg = 12.0;  // wall normals this close to horizontal
+  double floor_tolerance_deg = 12.0;     // floor normals this close to up
+  std::vector<std::string> Validate() const;
+};
+
+class Segmenter {
+ public:
+  virtual ~Segmenter() = default;
+  // up_c: the world's up in the camera frame (gravity or the floor), when known.
+  virtual Segmentation Segment(const RgbdFrame& frame, const CameraModel& camera,
+                               const std::optional<Eigen::Vector3d>& up_c) = 0;
+};
+
+std::unique_ptr<Segmenter> MakeSimulatedSegmenter(const SimulatedSegmenterOptions& options, std::uint64_t seed);
+std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOptions& options);
+
+// ---- detection -----------------------------------------------------------------------------
+
+struct WallDetectorOptions {
+  int sample_stride = 2;               // every n-th pixel in u and v
+  int ransac_iterations = 60;
+  // Depth noise sigma_z = noise_at_1m * z^2 (structured light and stereo both grow with z^2);
+  // the RANSAC inlier band is 3 sigma at the sample's depth, at least min_inlier_band_m.
+  double noise_at_1m = 0.003;
+  double min_inlier_band_m = 0.01;
+  double min_inlier_fraction = 0.6;
+  int min_points = 150;
+  double min_length_m = 0.4;
+  double min_height_m = 0.4;
+  double max_tilt_deg = 8.0;           // walls: normal this close to horizontal
+  double max_depth_m = 6.0;
+  std::vector<std::string> Validate() const;
+};
+
+// One detected plane in the camera frame: a wall face (normal towards the camera) or the floor.
+struct PlaneObservation {
+  Plane plane_c{Eigen::Vector3d::UnitX(), 0.0};
+  // Covariance of the plane's minimal form (azimuth, elevation, distance) as fitted, expressed
+  // in the frame R_fit_c * camera, where R_fit_c keeps the normal away from the form's poles.
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R_fit_c = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d centroid_c = Eigen::Vector3d::Zero();
+  // Inlier points in the camera frame (subsampled), for the extent once the pose is known.
+  std::vector<Eigen::Vector3d> points_c;
+  int inliers = 0;
+  bool floor = false;
+  // Ground-truth label votes of the inlier pixels: key wall_index * 2 + (face > 0), count
+  // (from the frame's labels when it has them; for evaluation only, never for estimation).
+  std::map<std::int64_t, int> votes;
+};
+
+// RANSAC per region (seeded), weighted least-squares refit, covariance, checks; walls oriented
+// towards the camera. Holds the camera's ray table.
+class PlaneDetector {
+ public:
+  PlaneDetector(const CameraModel& camera, const WallDetectorOptions& options);
+  std::vector<PlaneObservation> Detect(const RgbdFrame& frame, const Segmentation& segmentation,
+                                       const std::optional<Eigen::Vector3d>& up_c, Rng& rng) const;
+
+ private:
+  CameraModel camera_;
+  WallDetectorOptions options_;
+  std::vector<Eigen::Vector3f> rays_;  // per pixel, z = 1
+};
+
+// ---- map walls -------------------------------------------------------------------------------
+
+using WallId = std::int64_t;
+
+struct MapWall {
+  WallId id = -1;
+  Plane plane_w{Eigen::Vector3d::UnitX(), 0.0};
+  bool floor = false;
+  // Extent seen so far: along the wall's horizontal direction (up x normal) from its anchor,
+  // and in height; it grows as more of the wall is seen.
+  Eigen::Vector3d anchor_w = Eigen::Vector3d::Zero();
+  double along_min = 0.0, along_max = 0.0, z_min = 0.0, z_max = 0.0;
+  int observations = 0;
+  std::map<std::int64_t, int> votes;  // accumulated label votes (evaluation)
+  double Length() const { return along_max - along_min; }
+  Eigen::Vector3d Centre(const Eigen::Vector3d& up_w) const;
+};
+
+struct WallsOptions {
+  bool enabled = false;
+  std::string segmenter = "simulated";  // simulated (frames with labels) or geometric
+  SimulatedSegmenterOptions simulated;
+  GeometricSegmenterOptions geometric;
+  WallDetectorOptions detector;
+  // Association of an observation (in the world) with a map wall: normals within this angle,
+  // planes this close (absolute offset), and segments overlapping or this close along the wall.
+  double associate_angle_deg = 8.0;
+  double associate_distance_m = 0.15;
+  double associate_gap_m = 0.5;
+  double wall_sigma_scale = 1.0;          // on the fit's covariance in the factors
+  double huber_width = 2.0;               // on the whitened pose-wall residual
+  int structural_every_keyframes = 5;     // the structural optimisation's period
+  bool track_with_planes = true;          // frame pose optimisation uses walls and floor too
+  std::uint64_t seed = 11;                // segmentation errors and RANSAC
+  std::vector<std::string> Validate() const;
+};
+
+}  // namespace bimslam::slam

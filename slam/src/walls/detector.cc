@@ -1,0 +1,180 @@
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+
+#include "bimslam/slam/walls.h"
+
+namespace bimslam::slam {
+namespace {
+
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+constexpr int kMaxExtentPoints = 300;
+
+// Of the identity and quarter turns about x and y, the rotation that puts the normal closest
+// to the equator of the minimal form (away from its poles at +-z).
+Eigen::Matrix3d FitFrame(const Eigen::Vector3d& n) {
+  const Eigen::Matrix3d candidates[3] = {Eigen::Matrix3d::Identity(),
+                                         Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+                                         Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix()};
+  int best = 0;
+  for (int i = 1; i < 3; ++i) {
+    if (std::abs((candidates[i] * n).z()) < std::abs((candidates[best] * n).z()) - 1e-9) best = i;
+  }
+  return candidates[best];
+}
+
+}  // namespace
+
+Eigen::Vector3d MapWall::Centre(const Eigen::Vector3d& up_w) const {
+  const Eigen::Vector3d along = up_w.cross(plane_w.normal()).normalized();
+  Eigen::Vector3d c = anchor_w + along * (0.5 * (along_min + along_max));
+  c += up_w * (0.5 * (z_min + z_max) - up_w.dot(c));
+  return c;
+}
+
+PlaneDetector::PlaneDetector(const CameraModel& camera, const WallDetectorOptions& options)
+    : camera_(camera), options_(options), rays_(static_cast<size_t>(camera.width) * camera.height) {
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      rays_[static_cast<size_t>(v) * camera.width + u] = camera.Unproject(Eigen::Vector2d(u, v), 1.0).cast<float>();
+    }
+  }
+}
+
+std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, const Segmentation& seg,
+                                                    const std::optional<Eigen::Vector3d>& up_c, Rng& rng) const {
+  const int w = frame.depth.width(), h = frame.depth.height();
+  const int regions = static_cast<int>(seg.kinds.size());
+  std::vector<std::vector<int>> pixels(regions);
+  for (int v = 0; v < h; v += options_.sample_stride) {
+    for (int u = 0; u < w; u += options_.sample_stride) {
+      const int r = seg.region(u, v);
+      if (r < 0) continue;
+      const float z = frame.depth(u, v);
+      if (std::isfinite(z) && z > 0.f && z <= options_.max_depth_m) pixels[r].push_back(v * w + u);
+    }
+  }
+  std::vector<PlaneObservation> out;
+  for (int r = 0; r < regions; ++r) {
+    const std::vector<int>& px = pixels[r];
+    const int n = static_cast<int>(px.size());
+    if (n < options_.min_points) continue;
+    std::vector<Eigen::Vector3d> p(n);
+    std::vector<double> band(n);
+    for (int i = 0; i < n; ++i) {
+      const double z = frame.depth.data()[px[i]];
+      p[i] = rays_[px[i]].cast<double>() * z;
+      band[i] = std::max(options_.min_inlier_band_m, 3.0 * options_.noise_at_1m * z * z);
+    }
+    // RANSAC on three points.
+    int best_count = 0;
+    Eigen::Vector3d best_n = Eigen::Vector3d::UnitZ();
+    double best_d = 0.0;
+    for (int it = 0; it < options_.ransac_iterations; ++it) {
+      const int a = static_cast<int>(UniformIndex(rng, n)), b = static_cast<int>(UniformIndex(rng, n)),
+                c = static_cast<int>(UniformIndex(rng, n));
+      Eigen::Vector3d normal = (p[b] - p[a]).cross(p[c] - p[a]);
+      if (normal.norm() < 1e-9) continue;
+      normal.normalize();
+      const double d = -normal.dot(p[a]);
+      int count = 0;
+      for (int i = 0; i < n; ++i) count += std::abs(normal.dot(p[i]) + d) <= band[i] ? 1 : 0;
+      if (count > best_count) {
+        best_count = count;
+        best_n = normal;
+        best_d = d;
+      }
+    }
+    if (best_count < options_.min_inlier_fraction * n || best_count < options_.min_points) continue;
+
+    // Weighted least squares on the inliers (weights 1 / sigma_z^2).
+    std::vector<int> inliers;
+    for (int i = 0; i < n; ++i) {
+      if (std::abs(best_n.dot(p[i]) + best_d) <= band[i]) inliers.push_back(i);
+    }
+    double weight_sum = 0.0;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    std::vector<double> weight(n, 0.0);
+    for (int i : inliers) {
+      const double sigma = options_.noise_at_1m * p[i].z() * p[i].z();
+      weight[i] = 1.0 / std::max(sigma * sigma, 1e-8);
+      weight_sum += weight[i];
+      mean += weight[i] * p[i];
+    }
+    mean /= weight_sum;
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (int i : inliers) scatter += weight[i] * (p[i] - mean) * (p[i] - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+    Eigen::Vector3d normal = eig.eigenvectors().col(0);
+    double d = -normal.dot(mean);
+    if (d < 0.0) {  // oriented towards the camera: the origin on the normal's side
+      normal = -normal;
+      d = -d;
+    }
+    const bool floor = seg.kinds[r] == RegionKind::kFloor;
+    if (up_c) {
+      const double along_up = normal.dot(up_c->normalized());
+      if (floor && along_up < std::cos(options_.max_tilt_deg * kDegree)) continue;
+      if (!floor && std::abs(along_up) > std::sin(options_.max_tilt_deg * kDegree)) continue;
+    }
+    PlaneObservation o;
+    o.plane_c = Plane(normal, d);
+    o.floor = floor;
+    o.centroid_c = mean;
+    o.inliers = static_cast<int>(inliers.size());
+
+    // Extent checks (walls): horizontal length and height of the inliers.
+    if (!floor) {
+      const Eigen::Vector3d up = up_c ? up_c->normalized() : Eigen::Vector3d(0, -1, 0);
+      const Eigen::Vector3d along = up.cross(normal).normalized();
+      double s0 = 1e9, s1 = -1e9, z0 = 1e9, z1 = -1e9;
+      for (int i : inliers) {
+        const double s = along.dot(p[i]), z = up.dot(p[i]);
+        s0 = std::min(s0, s);
+        s1 = std::max(s1, s);
+        z0 = std::min(z0, z);
+        z1 = std::max(z1, z);
+      }
+      if (s1 - s0 < options_.min_length_m || z1 - z0 < options_.min_height_m) continue;
+    }
+
+    // Covariance of the residual (true (-) fit) in the fit frame, from the linearised point
+    // residuals r_i = n . p_i + d under the perturbation Oplus(delta).
+    o.R_fit_c = FitFrame(normal);
+    const Plane in_fit = o.plane_c.Transformed(Pose(o.R_fit_c, Eigen::Vector3d::Zero()));
+    const Eigen::Matrix3d basis = in_fit.Basis();
+    Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+    double chi2 = 0.0;
+    for (int i : inliers) {
+      const Eigen::Vector3d q = o.R_fit_c * p[i];
+      const Eigen::Vector3d J(basis.col(1).dot(q), basis.col(2).dot(q), -1.0);
+      information += weight[i] * J * J.transpose();
+      const double residual = in_fit.SignedDistance(q);
+      chi2 += weight[i] * residual * residual;
+    }
+    // Subsampled neighbouring pixels are not independent, and the model ignores bias: scale by
+    // the reduced chi-square when it exceeds one, and keep a floor for unmodelled error.
+    const double dof = std::max<double>(1.0, static_cast<double>(inliers.size()) - 3.0);
+    Eigen::Matrix3d covariance = information.inverse() * std::max(1.0, chi2 / dof) * options_.sample_stride *
+                                 options_.sample_stride;
+    const Eigen::Vector3d floor_sigma(0.3 * kDegree, 0.3 * kDegree, 0.005);
+    covariance += floor_sigma.cwiseAbs2().asDiagonal();
+    // (-) flips the distance component: true (-) true.Oplus(delta) = (d_az, d_el, -d_dist).
+    const Eigen::Matrix3d S = Eigen::Vector3d(1.0, 1.0, -1.0).asDiagonal();
+    o.covariance = S * covariance * S;
+
+    const int stride = std::max<int>(1, static_cast<int>(inliers.size()) / kMaxExtentPoints);
+    for (size_t k = 0; k < inliers.size(); k += stride) o.points_c.push_back(p[inliers[k]]);
+    if (frame.labels) {
+      for (int i : inliers) {
+        const int wall = frame.labels->wall_index.data()[px[i]];
+        if (wall >= 0) ++o.votes[static_cast<std::int64_t>(wall) * 2 + (frame.labels->wall_face.data()[px[i]] > 0 ? 1 : 0)];
+      }
+    }
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
+}  // namespace bimslam::slam
