@@ -127,7 +127,7 @@ std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camer
   if (name == "walls") {
     slam::SystemOptions o = slam_options;
     o.walls.enabled = true;
-    o.walls.segmenter = labelled ? "simulated" : "geometric";
+    if (o.walls.segmenter == "auto") o.walls.segmenter = labelled ? "simulated" : "geometric";
     return std::make_unique<SlamMode>(name, o, camera);
   }
   if (name == "open3d-odometry") return std::make_unique<Open3dOdometry>(camera);

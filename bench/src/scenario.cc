@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <filesystem>
 #include <set>
@@ -124,43 +125,88 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("mapping", mapping.triangulation_neighbours, "triangulation_neighbours", 'i', int),
       BIMSLAM_SLAM_KEY("mapping", mapping.keyframe_redundancy, "keyframe_redundancy", 'd', double),
       BIMSLAM_SLAM_KEY("mapping", mapping.cull_keyframes, "cull_keyframes", 'b', bool),
+      BIMSLAM_SLAM_KEY("walls", walls.segmenter, "segmenter", 's', std::string),
+      BIMSLAM_SLAM_KEY("walls", walls.associate_angle_deg, "associate_angle_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("walls", walls.associate_distance_m, "associate_distance_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls", walls.associate_gap_m, "associate_gap_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls", walls.wall_sigma_scale, "wall_sigma_scale", 'd', double),
+      BIMSLAM_SLAM_KEY("walls", walls.huber_width, "huber_width", 'd', double),
+      BIMSLAM_SLAM_KEY("walls", walls.structural_every_keyframes, "structural_every_keyframes", 'i', int),
+      BIMSLAM_SLAM_KEY("walls", walls.track_with_planes, "track_with_planes", 'b', bool),
+      BIMSLAM_SLAM_KEY("walls", walls.seed, "seed", 'u', std::uint64_t),
+      BIMSLAM_SLAM_KEY("walls.simulated", walls.simulated.miss_probability, "miss_probability", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.simulated", walls.simulated.hole_probability, "hole_probability", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.simulated", walls.simulated.border_pixels, "border_pixels", 'i', int),
+      BIMSLAM_SLAM_KEY("walls.simulated", walls.simulated.bleed_probability, "bleed_probability", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.simulated", walls.simulated.false_positive_probability, "false_positive_probability", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.cell_pixels, "cell_pixels", 'i', int),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.cell_max_rms_m, "cell_max_rms_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.merge_angle_deg, "merge_angle_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.merge_distance_m, "merge_distance_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.min_region_cells, "min_region_cells", 'i', int),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.vertical_tolerance_deg, "vertical_tolerance_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.floor_tolerance_deg, "floor_tolerance_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.sample_stride, "sample_stride", 'i', int),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.ransac_iterations, "ransac_iterations", 'i', int),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.noise_at_1m, "noise_at_1m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_inlier_band_m, "min_inlier_band_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_inlier_fraction, "min_inlier_fraction", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_points, "min_points", 'i', int),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_length_m, "min_length_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_height_m, "min_height_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_tilt_deg, "max_tilt_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_depth_m, "max_depth_m", 'd', double),
   };
   return keys;
 }
 #undef BIMSLAM_SLAM_KEY
 
-void ReadSlamOptions(const YAML::Node& slam, const Reader& r, slam::SystemOptions* options) {
-  std::set<std::string> sections{"mode"};
-  for (const SlamKey& k : SlamKeys()) sections.insert(*k.section ? k.section : k.key);
-  for (const auto& item : slam) {
-    const std::string key = item.first.as<std::string>();
-    if (!sections.count(key)) r.Fail(item.first, "slam." + key, "unknown key");
+std::string KeyPath(const SlamKey& k) { return *k.section ? std::string(k.section) + "." + k.key : std::string(k.key); }
+
+// The node at a dotted path below `root`, or an undefined node when a part is missing.
+YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
+  YAML::Node node;
+  node.reset(root);  // rebinds; assignment would overwrite the document's nodes
+  std::stringstream stream(path);
+  for (std::string part; std::getline(stream, part, '.');) {
+    const YAML::Node& current = node;
+    if (!current.IsMap() || !current[part]) return YAML::Node(YAML::NodeType::Undefined);
+    node.reset(current[part]);
   }
-  for (const std::string& section : sections) {
-    if (section == "mode") continue;
-    const YAML::Node node = slam[section];
-    if (!node) continue;
-    const bool is_section = std::any_of(SlamKeys().begin(), SlamKeys().end(),
-                                        [&](const SlamKey& k) { return section == k.section; });
-    if (is_section) {
-      if (!node.IsMap()) r.Fail(node, "slam." + section, "must be a mapping");
-      for (const auto& item : node) {
-        const std::string key = item.first.as<std::string>();
-        const bool known = std::any_of(SlamKeys().begin(), SlamKeys().end(),
-                                       [&](const SlamKey& k) { return section == k.section && key == k.key; });
-        if (!known) r.Fail(item.first, "slam." + section + "." + key, "unknown key");
-      }
+  return node;
+}
+
+// Every key below `node` (at `path`) must be a section or a field of the table.
+void CheckSlamKeys(const YAML::Node& node, const std::string& path, const Reader& r) {
+  for (const auto& item : node) {
+    const std::string key = item.first.as<std::string>();
+    const std::string full = path.empty() ? key : path + "." + key;
+    if (path.empty() && key == "mode") continue;
+    bool field = false, section = false;
+    for (const SlamKey& k : SlamKeys()) {
+      field = field || KeyPath(k) == full;
+      section = section || (std::string(k.section) + ".").rfind(full + ".", 0) == 0;
+    }
+    if (!field && !section) r.Fail(item.first, "slam." + full, "unknown key");
+    if (section) {
+      if (!item.second.IsMap()) r.Fail(item.second, "slam." + full, "must be a mapping");
+      CheckSlamKeys(item.second, full, r);
     }
   }
+}
+
+void ReadSlamOptions(const YAML::Node& slam, const Reader& r, slam::SystemOptions* options) {
+  CheckSlamKeys(slam, "", r);
   for (const SlamKey& k : SlamKeys()) {
-    if (*k.section && !slam[k.section]) continue;
-    const YAML::Node node = *k.section ? slam[k.section][k.key] : slam[k.key];
-    if (!node) continue;
-    const std::string path = std::string("slam.") + (*k.section ? std::string(k.section) + "." : "") + k.key;
+    const YAML::Node node = NodeAt(slam, KeyPath(k));
+    if (!node.IsDefined()) continue;
+    const std::string path = "slam." + KeyPath(k);
     void* field = k.field(*options);
     if (k.type == 'i') *static_cast<int*>(field) = r.Get<int>(node, path, "an integer");
+    if (k.type == 'u') *static_cast<std::uint64_t*>(field) = r.Get<std::uint64_t>(node, path, "a non-negative integer");
     if (k.type == 'd') *static_cast<double*>(field) = r.Get<double>(node, path, "a number");
     if (k.type == 'b') *static_cast<bool*>(field) = r.Get<bool>(node, path, "true or false");
+    if (k.type == 's') *static_cast<std::string*>(field) = r.Get<std::string>(node, path, "a string");
   }
   if (const auto problems = options->Validate(); !problems.empty()) {
     r.Fail(slam, "slam." + problems.front().substr(0, problems.front().find(' ')), problems.front());
@@ -171,23 +217,33 @@ void ReadSlamOptions(const YAML::Node& slam, const Reader& r, slam::SystemOption
 
 std::string SlamOptionsYaml(const slam::SystemOptions& options) {
   slam::SystemOptions copy = options;
-  YAML::Emitter out;
-  out << YAML::BeginMap;
-  std::string open_section;
+  YAML::Node root(YAML::NodeType::Map);
   for (const SlamKey& k : SlamKeys()) {
-    if (open_section != k.section) {
-      if (!open_section.empty()) out << YAML::EndMap;
-      open_section = k.section;
-      if (!open_section.empty()) out << YAML::Key << open_section << YAML::Value << YAML::BeginMap;
+    std::vector<std::string> parts;
+    std::stringstream stream(KeyPath(k));
+    for (std::string part; std::getline(stream, part, '.');) parts.push_back(part);
+    std::vector<YAML::Node> chain{root};
+    for (size_t i = 0; i + 1 < parts.size(); ++i) {
+      YAML::Node next = chain.back()[parts[i]];
+      if (!next.IsDefined() || next.IsNull()) next = YAML::Node(YAML::NodeType::Map);
+      chain.push_back(next);
     }
-    out << YAML::Key << k.key << YAML::Value;
     void* field = k.field(copy);
-    if (k.type == 'i') out << *static_cast<int*>(field);
-    if (k.type == 'd') out << YAML::Precision(17) << *static_cast<double*>(field);
-    if (k.type == 'b') out << *static_cast<bool*>(field);
+    YAML::Node value;
+    if (k.type == 'i') value = *static_cast<int*>(field);
+    if (k.type == 'u') value = *static_cast<std::uint64_t*>(field);
+    if (k.type == 'b') value = *static_cast<bool*>(field);
+    if (k.type == 's') value = *static_cast<std::string*>(field);
+    if (k.type == 'd') {
+      char text[40];
+      std::snprintf(text, sizeof text, "%.17g", *static_cast<double*>(field));
+      value = YAML::Load(text);
+    }
+    chain.back()[parts.back()] = value;
+    for (size_t i = chain.size() - 1; i > 0; --i) chain[i - 1][parts[i - 1]] = chain[i];
   }
-  if (!open_section.empty()) out << YAML::EndMap;
-  out << YAML::EndMap;
+  YAML::Emitter out;
+  out << root;
   return out.c_str();
 }
 

@@ -112,7 +112,8 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
 
 std::vector<std::string> WallsOptions::Validate() const {
   std::vector<std::string> p;
-  Require(segmenter == "simulated" || segmenter == "geometric", "segmenter", "simulated or geometric", segmenter, &p);
+  Require(segmenter == "auto" || segmenter == "simulated" || segmenter == "geometric", "segmenter",
+          "auto, simulated or geometric", segmenter, &p);
   Append("simulated.", simulated.Validate(), &p);
   Append("geometric.", geometric.Validate(), &p);
   Append("detector.", detector.Validate(), &p);

@@ -61,11 +61,7 @@ struct System::Impl {
         tracker(o.tracker, o.walls, c, extractor.pyramid()),
         mapper(o.mapping, o.walls, tracker.intrinsics(), extractor.pyramid(),
                o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {
-    if (o.walls.enabled) {
-      segmenter = o.walls.segmenter == "simulated" ? MakeSimulatedSegmenter(o.walls.simulated, o.walls.seed)
-                                                   : MakeGeometricSegmenter(o.walls.geometric);
-      detector = std::make_unique<PlaneDetector>(c, o.walls.detector);
-    }
+    if (o.walls.enabled) detector = std::make_unique<PlaneDetector>(c, o.walls.detector);
     // Until told otherwise the camera starts upright: world x ahead, z up.
     Eigen::Matrix3d R_w_c;
     R_w_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
@@ -210,6 +206,16 @@ FrameReport System::Track(const RgbdFrame& frame) {
   const auto t1 = Clock::now();
   const int keypoints = static_cast<int>(input.features.size());
   double segment_ms = 0.0, detect_ms = 0.0;
+  if (m.detector && !m.segmenter) {
+    const std::string& kind = m.options.walls.segmenter;
+    const bool simulated = kind == "simulated" || (kind == "auto" && frame.labels.has_value());
+    if (simulated && !frame.labels) {
+      throw std::invalid_argument("the simulated wall segmenter needs frames with labels (frame at t=" +
+                                  std::to_string(frame.t_ns) + " ns has none)");
+    }
+    m.segmenter = simulated ? MakeSimulatedSegmenter(m.options.walls.simulated, m.options.walls.seed)
+                            : MakeGeometricSegmenter(m.options.walls.geometric);
+  }
   if (m.segmenter) {
     Pose expected;
     {

@@ -20,10 +20,11 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_EQ(r.frames, 121u);  // 8 s at 15 Hz, both ends
   EXPECT_EQ(r.tracked_fraction, 1.0);
   ASSERT_TRUE(r.ate_rmse_m);
-  // Over 0.8 m, frame-to-frame odometry drifts by centimetres, not metres.
-  EXPECT_LT(*r.ate_rmse_m, 0.3);
+  // Over 0.8 m the SLAM drifts by centimetres, not decimetres.
+  EXPECT_EQ(s.mode, "walls");
+  EXPECT_LT(*r.ate_rmse_m, 0.1);
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
-  for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"opencv-odometry\"", "\"tracked_fraction\"",
+  for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"walls\"", "\"tracked_fraction\"",
                           "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
                           "\"wall_matching\"", "\"runtime\"", "\"version\""}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key;
@@ -37,7 +38,7 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   WriteSummary({r}, dir.File("summary"));
   const std::string summary = bimslam::testing::ReadText(dir.File("summary/summary.md"));
   EXPECT_NE(summary.find("| default |"), std::string::npos) << summary;
-  EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,opencv-odometry"), std::string::npos);
+  EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,walls"), std::string::npos);
 }
 
 TEST(Summary, BestInBoldAndFailuresAsDashes) {

@@ -133,7 +133,9 @@ struct MapWall {
 
 struct WallsOptions {
   bool enabled = false;
-  std::string segmenter = "simulated";  // simulated (frames with labels) or geometric
+  // simulated (frames must carry labels), geometric, or auto: simulated when the first frame
+  // has labels, else geometric.
+  std::string segmenter = "auto";
   SimulatedSegmenterOptions simulated;
   GeometricSegmenterOptions geometric;
   WallDetectorOptions detector;
