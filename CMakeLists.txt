@@ -30,6 +30,7 @@ find_package(Threads REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(embree 3 REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
 include(cmake/FindIfcPlusPlus.cmake)
 include(cmake/FindRosbagStorage.cmake)
 

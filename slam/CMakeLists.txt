@@ -3,7 +3,7 @@
 # tracking, local mapping and the System. slam/ never links sim, scenes or bench.
 add_subdirectory(core)
 
-find_package(Ceres 2.1 REQUIRED)
+
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
 
 bimslam_add_library(bimslam_slam bimslam::slam

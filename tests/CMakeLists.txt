@@ -73,3 +73,8 @@ bimslam_add_test(test_peers_e2e
     bench/test_run_e2e.cc
   LIBS bimslam::bench bimslam::sim
   LABELS e2e)
+
+bimslam_add_test(test_walls
+  SOURCES slam/test_walls.cc
+  LIBS bimslam::slam bimslam::sim Ceres::ceres GTest::gmock)
+target_include_directories(test_walls PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)

@@ -1,0 +1,295 @@
+// The walls mode's pieces: the plane manifold and the pose-wall factor (against numerical
+// derivatives), wall detection on rendered frames of known walls, association and merging of
+// map walls on a scripted sequence, and the geometric segmenter on ICL-NUIM's office walls.
+#include <ceres/gradient_checker.h>
+#include <ceres/manifold_test_utils.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "backend/plane_factor.h"
+#include "bimslam/core/random.h"
+#include "bimslam/scenes/materials.h"
+#include "bimslam/scenes/scene.h"
+#include "bimslam/sim/frame_source.h"
+#include "bimslam/sim/renderer.h"
+#include "bimslam/slam/map.h"
+#include "bimslam/slam/walls.h"
+#include "support/test_support.h"
+#include "walls/wall_mapper.h"
+
+namespace bimslam::slam {
+namespace {
+
+constexpr double kDegree = M_PI / 180.0;
+
+double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0));
+}
+
+TEST(PlaneManifold, InvariantsHoldForWallsAndFloors) {
+  const std::unique_ptr<ceres::Manifold> manifold(NewPlaneManifold());
+  Rng rng(3);
+  // A wall-like normal (equatorial chart) and a floor-like one (the turned chart near the pole).
+  for (const Eigen::Vector3d& n : {Eigen::Vector3d(0.8, -0.6, 0.05), Eigen::Vector3d(0.05, 0.02, 1.0)}) {
+    const PlaneBlock x = ToBlock(Plane(n, -2.5));
+    for (int trial = 0; trial < 5; ++trial) {
+      const Eigen::Vector3d delta(0.1 * StandardNormal(rng), 0.1 * StandardNormal(rng), 0.2 * StandardNormal(rng));
+      const PlaneBlock y = ToBlock(Plane(Eigen::Vector3d(n.x() + 0.05 * StandardNormal(rng), n.y(), n.z()), -2.3));
+      using namespace ceres;  // the invariants macro names ceres' matchers and Vector unqualified
+      const Vector xv = Eigen::Map<const Eigen::Vector4d>(x.data());
+      const Vector yv = Eigen::Map<const Eigen::Vector4d>(y.data());
+      const Vector dv = delta;
+      const ceres::Manifold& plane_manifold = *manifold;
+      EXPECT_THAT_MANIFOLD_INVARIANTS_HOLD(plane_manifold, xv, dv, yv, 1e-9);
+    }
+  }
+}
+
+TEST(PlaneManifold, PlusMovesLikeThePlaneOplus) {
+  // In the equatorial chart Plus is the core Plane::Oplus.
+  const Plane p(Eigen::Vector3d(0.3, 0.9, -0.1), 1.7);
+  const Eigen::Vector3d delta(0.02, -0.03, 0.05);
+  PlaneBlock out;
+  const PlaneBlock x = ToBlock(p);
+  PlaneManifoldFunctor().Plus(x.data(), delta.data(), out.data());
+  EXPECT_TRUE(FromBlock(out).IsApprox(p.Oplus(delta), 1e-12));
+}
+
+PlaneObservation ObservationOf(const Plane& plane_c, double sigma_angle, double sigma_distance) {
+  PlaneObservation o;
+  o.plane_c = plane_c;
+  o.covariance = Eigen::Vector3d(sigma_angle * sigma_angle, sigma_angle * sigma_angle, sigma_distance * sigma_distance)
+                     .asDiagonal();
+  return o;
+}
+
+TEST(PoseWallResidual, ZeroWhenConsistentAndThePapersDifferenceOtherwise) {
+  const Pose T_c_w(Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.1, 1, 0.2).normalized())),
+                   Eigen::Vector3d(0.5, -0.2, 1.0));
+  const Plane wall_w(Eigen::Vector3d(0.6, 0.8, 0.0), -3.0);
+  const Plane seen_c = wall_w.Transformed(T_c_w);
+  const PlaneBlock wall = ToBlock(wall_w);
+  const Eigen::Quaterniond& q = T_c_w.quaternion();
+  const double q_block[4] = {q.x(), q.y(), q.z(), q.w()};
+  double r[3];
+  PoseWallResidual(ObservationOf(seen_c, 0.01, 0.01), 1.0)(q_block, T_c_w.translation().data(), wall.data(), r);
+  EXPECT_NEAR(Eigen::Vector3d(r[0], r[1], r[2]).norm(), 0.0, 1e-9);
+
+  // Unwhitened (unit sigmas) and with the fit frame the camera's, it is (T_c_w pi_w) (-) pi~_c.
+  const Plane other_c = seen_c.Oplus(Eigen::Vector3d(0.03, -0.02, 0.04));
+  PoseWallResidual(ObservationOf(other_c, 1.0, 1.0), 1.0)(q_block, T_c_w.translation().data(), wall.data(), r);
+  const Eigen::Vector3d expected = Ominus(seen_c, other_c);
+  EXPECT_NEAR(r[0], expected.x(), 1e-9);
+  EXPECT_NEAR(r[1], expected.y(), 1e-9);
+  EXPECT_NEAR(r[2], expected.z(), 1e-9);
+}
+
+TEST(PoseWallResidual, JacobiansMatchNumericalDerivatives) {
+  Rng rng(5);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Eigen::Vector3d axis(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
+    const Pose T_c_w(Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * UniformUnit(rng), axis.normalized())),
+                     Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng)));
+    const Plane wall_w(Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), 0.1 * StandardNormal(rng)),
+                       -2.0 - UniformUnit(rng));
+    // The observation a little off the prediction, with an anisotropic covariance.
+    PlaneObservation o = ObservationOf(wall_w.Transformed(T_c_w).Oplus(Eigen::Vector3d(0.02, 0.01, -0.03)), 0.01, 0.02);
+    o.covariance(0, 2) = o.covariance(2, 0) = 0.5 * 0.01 * 0.02;
+    std::unique_ptr<ceres::CostFunction> cost(PoseWallResidual::Create(o, 1.0));
+    ceres::EigenQuaternionManifold quaternion_manifold;
+    std::unique_ptr<ceres::Manifold> plane_manifold(NewPlaneManifold());
+    const std::vector<const ceres::Manifold*> manifolds{&quaternion_manifold, nullptr, plane_manifold.get()};
+    ceres::NumericDiffOptions numeric;
+    ceres::GradientChecker checker(cost.get(), &manifolds, numeric);
+    const Eigen::Quaterniond& q = T_c_w.quaternion();
+    const double q_block[4] = {q.x(), q.y(), q.z(), q.w()};
+    const PlaneBlock wall = ToBlock(wall_w);
+    const double* parameters[3] = {q_block, T_c_w.translation().data(), wall.data()};
+    ceres::GradientChecker::ProbeResults results;
+    EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
+  }
+}
+
+// ---- detection on rendered frames -------------------------------------------------------------
+
+void AddQuad(scenes::Scene& scene, const std::array<Eigen::Vector3f, 4>& corners, SemanticClass semantic,
+             std::uint32_t instance, std::int32_t wall_index) {
+  scenes::Mesh m;
+  m.name = "quad";
+  m.material = 0;
+  m.label = {semantic, instance, wall_index, static_cast<std::int8_t>(wall_index >= 0 ? 1 : 0)};
+  m.positions.assign(corners.begin(), corners.end());
+  const Eigen::Vector3f normal = (corners[1] - corners[0]).cross(corners[2] - corners[0]).normalized();
+  m.normals.assign(4, normal);
+  m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}, {0, 2, 1}, {0, 3, 2}};  // both sides
+  scene.meshes.push_back(m);
+}
+
+TEST(PlaneDetector, RenderedWallAtTwoMetresWithinADegreeAndTwoCentimetres) {
+  // World = the depth camera at the identity pose (x right, y down, z ahead). A wall turned 25
+  // degrees about the vertical, 2 m ahead, and the floor 0.8 m below the camera.
+  scenes::Scene scene;
+  scene.materials.push_back(scenes::MakeMaterial(scenes::MaterialKind::kPaint, 1));
+  const double yaw = 25.0 * kDegree;
+  const Eigen::Vector3d n_w(std::sin(yaw), 0.0, -std::cos(yaw));  // towards the camera
+  const Eigen::Vector3d along(std::cos(yaw), 0.0, std::sin(yaw));
+  const Eigen::Vector3d centre(0.0, 0.0, 2.0);
+  const auto corner = [&](double s, double y) -> Eigen::Vector3f {
+    const Eigen::Vector3d p = centre + s * along + Eigen::Vector3d(0, y, 0);
+    return p.cast<float>();
+  };
+  AddQuad(scene, {corner(-4, -2), corner(4, -2), corner(4, 0.8), corner(-4, 0.8)}, SemanticClass::kWall, 1, 0);
+  AddQuad(scene, {Eigen::Vector3f(-5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 6),
+                  Eigen::Vector3f(-5, 0.8f, 6)},
+          SemanticClass::kFloor, 2, -1);
+  const Plane wall_w = Plane::FromPointNormal(centre, n_w);
+  const Plane floor_w(Eigen::Vector3d(0, -1, 0), 0.8);
+
+  sim::RenderOptions options;
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(2);
+  const sim::Renderer renderer(scene, options, device, pool);
+  const sim::RenderedFrame f = renderer.Render([](std::int64_t) { return Pose::Identity(); }, 0, 7);
+  const RgbdFrame frame = f.ToRgbdFrame();
+  const CameraModel camera = renderer.colour_camera();
+
+  SimulatedSegmenterOptions perfect;
+  perfect.miss_probability = perfect.hole_probability = perfect.bleed_probability = 0.0;
+  perfect.false_positive_probability = 0.0;
+  perfect.border_pixels = 0;
+  const auto segmenter = MakeSimulatedSegmenter(perfect, 1);
+  const Eigen::Vector3d up_c = f.T_w_colour.quaternion().conjugate() * Eigen::Vector3d(0, -1, 0);
+  const Segmentation segmentation = segmenter->Segment(frame, camera, up_c);
+  ASSERT_EQ(segmentation.kinds.size(), 2u);
+  Rng rng(9);
+  const PlaneDetector detector(camera, {});
+  const std::vector<PlaneObservation> planes = detector.Detect(frame, segmentation, up_c, rng);
+  ASSERT_EQ(planes.size(), 2u);
+  const Pose T_colour_w = f.T_w_colour.Inverse();
+  for (const PlaneObservation& o : planes) {
+    const Plane truth = (o.floor ? floor_w : wall_w).Transformed(T_colour_w);
+    EXPECT_LT(AngleBetween(o.plane_c.normal(), truth.normal()), 1.0 * kDegree) << (o.floor ? "floor" : "wall");
+    EXPECT_LT(std::abs(o.plane_c.d() - truth.d()), 0.02) << (o.floor ? "floor" : "wall");
+    EXPECT_GT(o.plane_c.d(), 0.0);  // oriented towards the camera
+    // The covariance says how well: the angle sigma is well below a degree at 2 m.
+    EXPECT_LT(std::sqrt(o.covariance(0, 0)), 1.0 * kDegree);
+    if (!o.floor) {
+      ASSERT_EQ(o.votes.size(), 1u);
+      EXPECT_EQ(o.votes.begin()->first, 1);  // wall 0, face +1
+    }
+  }
+}
+
+// ---- association and merging --------------------------------------------------------------------
+
+// An observation of the wall x = x0 (normal -x, facing a camera at smaller x... in the world)
+// seen over y in [y0, y1], from a keyframe at the identity pose with the world as its frame.
+PlaneObservation WallSegment(const Plane& plane_w, const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+  PlaneObservation o;
+  o.plane_c = plane_w;
+  o.covariance = Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal();
+  for (int i = 0; i <= 20; ++i) {
+    const Eigen::Vector3d p = from + (to - from) * (i / 20.0);
+    o.points_c.push_back(p);
+    o.points_c.push_back(p + Eigen::Vector3d(0, 0, 2.0));
+  }
+  o.centroid_c = 0.5 * (from + to) + Eigen::Vector3d(0, 0, 1.0);
+  return o;
+}
+
+TEST(WallMapper, AssociatesGrowsKeepsFacesApartAndMerges) {
+  Map map(ScalePyramid(8, 1.2));
+  const WallsOptions options;
+  const Eigen::Vector3d up(0, 0, 1);
+  const Plane face_a(Eigen::Vector3d(-1, 0, 0), 3.0);   // x = 3, facing -x
+  const Plane face_b(Eigen::Vector3d(1, 0, 0), -3.15);  // x = 3.15, the wall's other face, facing +x
+  auto keyframe = [&]() { return map.AddKeyFrame(0, Pose::Identity(), Features{}).id; };
+
+  InsertWallObservations(map, keyframe(), {WallSegment(face_a, {3, 0, 0}, {3, 2, 0})}, options, up);
+  ASSERT_EQ(map.walls().size(), 1u);
+  // The same face seen further along, overlapping: the same wall, now longer.
+  InsertWallObservations(map, keyframe(), {WallSegment(face_a, {3, 1.5, 0}, {3, 3.5, 0})}, options, up);
+  ASSERT_EQ(map.walls().size(), 1u);
+  EXPECT_NEAR(map.walls().begin()->second.Length(), 3.5, 1e-9);
+  EXPECT_EQ(map.walls().begin()->second.observations, 2);
+  // The other face 15 cm behind: anti-parallel, a wall of its own.
+  InsertWallObservations(map, keyframe(), {WallSegment(face_b, {3.15, 0, 0}, {3.15, 2, 0})}, options, up);
+  EXPECT_EQ(map.walls().size(), 2u);
+  // Far along the first face after a gap: a separate wall until a view bridges the two.
+  InsertWallObservations(map, keyframe(), {WallSegment(face_a, {3, 5, 0}, {3, 7, 0})}, options, up);
+  EXPECT_EQ(map.walls().size(), 3u);
+  const int merges =
+      InsertWallObservations(map, keyframe(), {WallSegment(face_a, {3, 3.2, 0}, {3, 5.3, 0})}, options, up);
+  EXPECT_EQ(merges, 1);
+  EXPECT_EQ(map.walls().size(), 2u);
+  int face_a_walls = 0;
+  for (const auto& [id, w] : map.walls()) {
+    if (w.plane_w.normal().x() < 0) {
+      ++face_a_walls;
+      EXPECT_NEAR(w.Length(), 7.0, 1e-9);
+      EXPECT_EQ(w.observations, 4);
+    }
+  }
+  EXPECT_EQ(face_a_walls, 1);
+  // Every keyframe's observation points at a wall that exists.
+  for (const auto& [kid, kf] : map.keyframes()) {
+    for (const auto& [wall, o] : kf.walls) EXPECT_TRUE(map.walls().count(wall)) << kid;
+  }
+  // A plane 30 cm off is not the same wall.
+  EXPECT_EQ(AssociateWall(map, WallSegment(Plane(Eigen::Vector3d(-1, 0, 0), 3.3), {3.3, 0, 0}, {3.3, 2, 0}), Pose(),
+                          options, up),
+            kNoId);
+}
+
+// ---- the geometric segmenter on real walls ----------------------------------------------------------
+
+TEST(GeometricSegmenter, IclOfficeWallsAgreeAcrossFramesUnderGroundTruthPoses) {
+  const std::string folder = bimslam::testing::SharedData("rgbd/icl_office_kt3_100");
+  BIMSLAM_REQUIRE_SHARED(folder);
+  sim::IclSource source(folder);
+  const CameraModel camera = source.camera();
+  const auto segmenter = MakeGeometricSegmenter({});
+  const PlaneDetector detector(camera, {});
+  // Every tenth frame's wall detections, put in the world by the ground-truth poses. Detections
+  // of one wall from different frames (normals within 10 degrees, planes within 0.3 m) must
+  // agree to within what the depth noise allows at a few metres: 3 degrees and 5 cm.
+  std::vector<std::pair<int, Plane>> walls_w;
+  int frames = 0, sampled = 0, with_walls = 0;
+  while (auto f = source.Next()) {
+    if (frames++ % 10 != 0) continue;
+    ++sampled;
+    ASSERT_TRUE(f->T_w_c);
+    // ICL-NUIM's camera is held upright: up is the camera's -y.
+    const Eigen::Vector3d up_c(0, -1, 0);
+    const Segmentation segmentation = segmenter->Segment(f->frame, camera, up_c);
+    Rng rng(frames);
+    bool any = false;
+    for (const PlaneObservation& o : detector.Detect(f->frame, segmentation, up_c, rng)) {
+      if (o.floor) continue;
+      walls_w.emplace_back(frames, o.plane_c.Transformed(*f->T_w_c));
+      any = true;
+    }
+    with_walls += any ? 1 : 0;
+  }
+  EXPECT_GE(with_walls, sampled / 2) << "walls found in " << with_walls << " of " << sampled << " frames";
+  int compared = 0, agreeing = 0;
+  for (size_t i = 0; i < walls_w.size(); ++i) {
+    for (size_t j = i + 1; j < walls_w.size(); ++j) {
+      if (walls_w[i].first == walls_w[j].first) continue;
+      const Plane& a = walls_w[i].second;
+      const Plane& b = walls_w[j].second;
+      const double angle = AngleBetween(a.normal(), b.normal());
+      if (angle > 10 * kDegree || std::abs(a.d() - b.d()) > 0.3) continue;
+      ++compared;
+      if (angle < 3 * kDegree && std::abs(a.d() - b.d()) < 0.05) ++agreeing;
+    }
+  }
+  ASSERT_GE(compared, 5);
+  EXPECT_GE(agreeing, 0.8 * compared) << agreeing << " of " << compared;
+}
+
+}  // namespace
+}  // namespace bimslam::slam
