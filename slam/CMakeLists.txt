@@ -10,6 +10,8 @@ bimslam_add_library(bimslam_slam bimslam::slam
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/backend/optimizer.cc
+    src/bim/bim_prior.cc
+    src/bim/bim_state.cc
     src/frontend/matcher.cc
     src/local_mapper.cc
     src/map.cc
@@ -23,5 +25,5 @@ bimslam_add_library(bimslam_slam bimslam::slam
 # src/ holds the internal headers (tests of the residuals and matchers include them too).
 target_include_directories(bimslam_slam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(bimslam_slam
-  PUBLIC bimslam::core
+  PUBLIC bimslam::core bimslam::bim
   PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d Threads::Threads)

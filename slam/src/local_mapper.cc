@@ -86,10 +86,12 @@ MappingStats LocalMapper::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex)
     CullRecentPoints(kf_id, map, &stats);
     Triangulate(kf_id, map, &stats);
     Fuse(kf_id, map);
+    if (bim_) stats.new_bim_matches = bim_->Update(map);
   }
   stats.local_ba_ms = LocalBundleAdjustment(kf_id, map, mutex);
   ++keyframes_processed_;
-  if (walls_.enabled && keyframes_processed_ % walls_.structural_every_keyframes == 0) {
+  // The structural optimisation runs periodically, and at once when the BIM gave new matches.
+  if (walls_.enabled && (stats.new_bim_matches || keyframes_processed_ % walls_.structural_every_keyframes == 0)) {
     stats.structure_ms = StructuralOptimisation(map, mutex);
     stats.structure_ran = true;
   }
@@ -296,6 +298,11 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
         if (problem.walls.count(wall)) problem.wall_observations.push_back({id, wall, observation});
       }
     }
+    if (bim_) {
+      for (const auto& [wall, target] : bim_->Targets()) {
+        if (problem.walls.count(wall)) problem.bim_targets.emplace(wall, target);
+      }
+    }
   }
   const auto t0 = std::chrono::steady_clock::now();
   BundleSettings settings;
@@ -353,6 +360,11 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
         if (!map.walls().count(wall)) continue;
         problem.walls.emplace(wall, map.walls().at(wall).plane_w);
         problem.wall_observations.push_back({id, wall, observation});
+      }
+    }
+    if (bim_) {
+      for (const auto& [wall, target] : bim_->Targets()) {
+        if (problem.walls.count(wall)) problem.bim_targets.emplace(wall, target);
       }
     }
     before = problem.T_c_w;

@@ -3,11 +3,13 @@
 // over the covisible window, and culling of redundant keyframes.
 #pragma once
 
+#include <memory>
 #include <mutex>
 #include <vector>
 
 #include "backend/reprojection.h"
 #include "bimslam/slam/map.h"
+#include "bim/bim_state.h"
 #include "bimslam/slam/options.h"
 
 namespace bimslam::slam {
@@ -16,6 +18,7 @@ struct MappingStats {
   double local_ba_ms = 0.0;  // of the last call
   double structure_ms = 0.0;  // of the structural optimisation, when it ran (walls mode)
   bool structure_ran = false;
+  bool new_bim_matches = false;
   double total_ms = 0.0;
   int points_created = 0, points_culled = 0, keyframes_culled = 0;
 };
@@ -28,8 +31,15 @@ class LocalMapper {
   // Every step for keyframe `kf`; takes `mutex` for each touch of the map and releases it while
   // the bundle adjustment solves. A keyframe that is gone (new map) is skipped.
   MappingStats Process(KeyFrameId kf, Map& map, std::mutex& mutex);
-  // Forgets the points it was watching (call with the map's mutex held, when the map is cleared).
-  void Reset() { recent_points_.clear(); }
+  // Forgets the points it was watching and the BIM state (call with the map's mutex held,
+  // when the map is cleared).
+  void Reset() {
+    recent_points_.clear();
+    if (bim_) bim_->Reset();
+  }
+  // The BIM mode: the prior to align to and match against (before the first keyframe).
+  void SetBimPrior(const BimOptions& options, const bim::Model& prior) { bim_ = std::make_unique<BimState>(options, prior); }
+  const BimState* bim() const { return bim_.get(); }
 
  private:
   void CullRecentPoints(KeyFrameId kf, Map& map, MappingStats* stats);
@@ -48,6 +58,8 @@ class LocalMapper {
   double close_depth_m_;
   int solver_threads_;
   std::vector<PointId> recent_points_;
+  std::unique_ptr<BimState> bim_;
+  double bim_huber_ = 1.0;
 };
 
 }  // namespace bimslam::slam

@@ -66,6 +66,8 @@ std::vector<std::string> SystemOptions::Validate() const {
   Append("tracker.", tracker.Validate(), &p);
   Append("mapping.", mapping.Validate(), &p);
   Append("walls.", walls.Validate(), &p);
+  Append("bim.", bim.Validate(), &p);
+  if (bim.enabled && !walls.enabled) p.push_back("bim.enabled needs walls.enabled");
   return p;
 }
 

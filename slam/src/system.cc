@@ -181,6 +181,12 @@ void System::SetInitialPose(const Pose& T_w_c0) {
   impl_->tracker.SetInitialPose(T_w_c0);
 }
 
+void System::SetBimPrior(const bim::Model& prior) {
+  std::lock_guard<std::mutex> lock(impl_->map_mutex);
+  if (!impl_->options.bim.enabled) throw std::invalid_argument("SetBimPrior needs bim.enabled");
+  impl_->mapper.SetBimPrior(impl_->options.bim, prior);
+}
+
 FrameReport System::Track(const RgbdFrame& frame) {
   Impl& m = *impl_;
   if (frame.colour.width() != m.camera.width || frame.colour.height() != m.camera.height) {
@@ -314,6 +320,19 @@ Result System::Finish() {
   for (const auto& [id, wall] : m.map.walls()) result.walls.push_back(wall);
   for (const auto& [id, p] : m.map.points()) result.map_points_w.push_back(p.p_w);
   result.maps = m.maps;
+  if (const BimState* bim = m.mapper.bim()) {
+    BimReport b;
+    b.aligned = bim->aligned() && bim->validated();
+    b.alignment = bim->alignment();
+    b.rejected_alignments = bim->rejected_alignments() / 2;
+    b.matches = bim->matches();
+    const BimTimings& t = bim->timings();
+    b.align_calls = t.align_calls;
+    b.match_calls = t.match_calls;
+    if (t.align_calls) b.align_ms_mean = t.align_ms / t.align_calls;
+    if (t.match_calls) b.match_ms_mean = t.match_ms / t.match_calls;
+    result.bim = b;
+  }
   const double frames = std::max<size_t>(1, m.records.size());
   result.timings.extract_ms_mean = m.extract_ms_sum / frames;
   result.timings.track_ms_mean = m.track_ms_sum / frames;

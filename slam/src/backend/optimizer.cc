@@ -137,7 +137,7 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
   if (fixed.empty() && !poses.empty()) fixed.insert(poses.begin()->first);
 
   ceres::HuberLoss huber_mono(std::sqrt(kChi2Mono)), huber_stereo(std::sqrt(kChi2Stereo));
-  ceres::HuberLoss huber_wall(settings.wall_huber);
+  ceres::HuberLoss huber_wall(settings.wall_huber), huber_bim(settings.bim_huber);
   std::map<WallId, PlaneBlock> walls;
   for (const auto& [id, plane] : bp.walls) walls[id] = ToBlock(plane);
   auto solve = [&](bool robust, int iterations) {
@@ -182,6 +182,11 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
       problem.AddResidualBlock(PoseWallResidual::Create(wo.observation, settings.wall_sigma_scale), &huber_wall,
                                pose.data(), pose.data() + 4, wall.data());
     }
+    for (const auto& [id, target] : bp.bim_targets) {
+      const auto it = walls.find(id);
+      if (it == walls.end() || !problem.HasParameterBlock(it->second.data())) continue;
+      problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim, it->second.data());
+    }
     if (problem.NumResidualBlocks() == 0) return false;
     ceres::Solver::Options options = SolverOptions(iterations, settings.threads);
     options.linear_solver_type = used_poses.size() <= 40 ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
@@ -221,7 +226,7 @@ StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings&
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  ceres::HuberLoss huber_wall(settings.wall_huber);
+  ceres::HuberLoss huber_wall(settings.wall_huber), huber_bim(settings.bim_huber);
   auto add_pose = [&](KeyFrameId id) {
     PoseBlock& b = poses.at(id);
     if (problem.HasParameterBlock(b.data())) return;
@@ -246,6 +251,11 @@ StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings&
     if (!problem.HasParameterBlock(wall.data())) problem.AddParameterBlock(wall.data(), 4, NewPlaneManifold());
     problem.AddResidualBlock(PoseWallResidual::Create(wo.observation, settings.wall_sigma_scale), &huber_wall,
                              poses[wo.keyframe].data(), poses[wo.keyframe].data() + 4, wall.data());
+  }
+  for (const auto& [id, target] : sp.bim_targets) {
+    const auto it = walls.find(id);
+    if (it == walls.end() || !problem.HasParameterBlock(it->second.data())) continue;
+    problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim, it->second.data());
   }
   StructureResult out;
   if (problem.NumResidualBlocks() == 0) return out;

@@ -64,6 +64,8 @@ struct BundleProblem {
     PlaneObservation observation;
   };
   std::vector<WallObservation> wall_observations;
+  // Matched walls' BIM faces in the map frame (fixed) with the factor's sqrt information.
+  std::map<WallId, std::pair<Plane, double>> bim_targets;
 };
 
 struct BundleResult {
@@ -80,6 +82,7 @@ struct BundleSettings {
   int threads = 1;
   double wall_sigma_scale = 1.0;
   double wall_huber = 2.0;
+  double bim_huber = 1.0;
 };
 
 // The structural optimisation: keyframe poses and walls, with every wall observation and a
@@ -96,6 +99,7 @@ struct StructureProblem {
   std::vector<Edge> edges;
   std::map<WallId, Plane> walls;
   std::vector<BundleProblem::WallObservation> wall_observations;
+  std::map<WallId, std::pair<Plane, double>> bim_targets;
 };
 
 struct StructureResult {

@@ -141,6 +141,30 @@ struct PoseFixedWallResidual {
   PlaneBlock wall_;
 };
 
+// A matched map wall pulled onto its BIM face (fixed, in the map frame): w_S (-) w_BIM,
+// whitened by the information (beta * max(s, s_min))^-1 I of the match's score s.
+struct WallToBimResidual {
+  WallToBimResidual(const Plane& bim_face_map, double sqrt_information)
+      : n_bim_(bim_face_map.normal()), dist_bim_(bim_face_map.distance()), sqrt_information_(sqrt_information) {}
+
+  template <typename T>
+  bool operator()(const T* wall_w, T* residual) const {
+    const Eigen::Matrix<T, 3, 1> n(wall_w[0], wall_w[1], wall_w[2]);
+    const Eigen::Matrix<T, 3, 1> e = PlaneOminus<T, double>(n, -wall_w[3], n_bim_, dist_bim_);
+    for (int k = 0; k < 3; ++k) residual[k] = e[k] * T(sqrt_information_);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Plane& bim_face_map, double sqrt_information) {
+    return new ceres::AutoDiffCostFunction<WallToBimResidual, 3, 4>(new WallToBimResidual(bim_face_map, sqrt_information));
+  }
+
+ private:
+  Eigen::Vector3d n_bim_;
+  double dist_bim_;
+  double sqrt_information_;
+};
+
 // Relative pose of two keyframes held near its value at the optimisation's start (the point
 // map's constraint on the structure optimisation): translation and rotation errors of
 // T_i_j = T_i_w T_j_w^-1, whitened by the given sigmas.

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "bimslam/slam/bim_prior.h"
 #include "bimslam/slam/walls.h"
 
 namespace bimslam::slam {
@@ -59,6 +60,7 @@ struct SystemOptions {
   TrackerOptions tracker;
   MappingOptions mapping;
   WallsOptions walls;  // enabled: the walls mode
+  BimOptions bim;      // enabled (with walls): the bim mode
   std::vector<std::string> Validate() const;
 };
 

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "bimslam/core/camera_model.h"
@@ -15,6 +16,8 @@
 #include "bimslam/core/rgbd_frame.h"
 #include "bimslam/slam/options.h"
 #include "bimslam/slam/walls.h"
+#include "bimslam/slam/bim_prior.h"
+#include "bimslam/bim/model.h"
 
 namespace bimslam::slam {
 
@@ -60,12 +63,23 @@ struct Timings {
   double wall_seconds = 0.0;  // from the first Track to Finish
 };
 
+// The bim mode's outcome: the alignment, the matches, and what they cost.
+struct BimReport {
+  bool aligned = false;  // accepted and confirmed by the next walls
+  AlignmentResult alignment;
+  int rejected_alignments = 0;
+  std::vector<WallMatch> matches;
+  double align_ms_mean = 0.0, match_ms_mean = 0.0;
+  int align_calls = 0, match_calls = 0;
+};
+
 struct Result {
   // Every frame, in the final map's estimate (refined by the bundle adjustments since).
   std::vector<FramePose> frames;
   std::vector<FramePose> keyframes;
   std::vector<Eigen::Vector3d> map_points_w;
   std::vector<MapWall> walls;  // walls mode: the map's walls and floor
+  std::optional<BimReport> bim;  // bim mode
   int maps = 0;  // 1 + new maps started after losses
   Timings timings;
 };
@@ -82,6 +96,8 @@ class System {
   // at the camera's size; the first map starts at the identity pose, or at `T_w_c0`.
   FrameReport Track(const RgbdFrame& frame);
   void SetInitialPose(const Pose& T_w_c0);
+  // The bim mode's prior (the as-planned walls, possibly perturbed); before the first Track.
+  void SetBimPrior(const bim::Model& prior);
 
   // Waits for the mapping to finish its queue and returns everything.
   Result Finish();

@@ -1,0 +1,92 @@
+// The BIM in the loop (ivS-Graphs, paper Sec. III-C and III-D): the as-planned wall faces as
+// fixed landmarks, the initial alignment of the map to the BIM from two named perpendicular
+// walls, the continuous matching of map walls to BIM faces, and what the back-end needs to
+// pull matched walls onto their faces.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimslam/bim/model.h"
+#include "bimslam/core/plane.h"
+#include "bimslam/core/pose.h"
+#include "bimslam/slam/walls.h"
+
+namespace bimslam::slam {
+
+struct BimOptions {
+  bool enabled = false;
+  std::vector<std::string> init_walls;   // the two perpendicular BIM walls named by the user
+  double tau_perpendicular = 0.17;       // rad: |angle - 90 deg| of the map wall pair
+  double tau_init = 0.30;                // m: largest alignment residual accepted
+  double tau_p = 0.77;                   // plane-difference gate of matching
+  double tau_c = 6.0;                    // m: lateral gate of matching
+  double alpha = 0.70;                   // weight of the plane difference in the score
+  double beta = 1e-2;                    // covariance scale of the wall-to-BIM factor
+  double score_floor = 0.05;             // s is floored here in the covariance beta * s
+  double huber_width = 1.0;              // on the whitened wall-to-BIM residual
+  std::string lateral = "centroid";      // centroid (the paper) or overlap
+  int min_observations = 3;              // a map wall is stable when seen this often...
+  double min_length_m = 0.8;             // ...and this long
+  // Beyond the paper: after an alignment, this many new stable walls are checked against the
+  // BIM; if most find no face within validation_angle / validation_offset, it is rejected.
+  int validation_walls = 3;
+  double validation_angle_deg = 6.0;
+  double validation_offset_m = 0.35;
+  std::vector<std::string> Validate() const;
+};
+
+// One face of a BIM wall, in the BIM frame.
+struct BimFace {
+  std::string wall_id;
+  int side = 1;
+  Plane plane{Eigen::Vector3d::UnitX(), 0.0};
+  Eigen::Vector3d start = Eigen::Vector3d::Zero(), end = Eigen::Vector3d::UnitX();  // at the base
+  double height = 3.0;
+  Eigen::Vector3d Centroid() const { return 0.5 * (start + end) + Eigen::Vector3d(0, 0, 0.5 * height); }
+};
+
+std::vector<BimFace> FacesOf(const bim::Model& model);
+// The BIM's floor level: the lowest wall base.
+double FloorElevation(const bim::Model& model);
+
+struct AlignmentResult {
+  bool accepted = false;
+  double residual = 0.0;  // m
+  Pose T_map_bim;
+  WallId wall_a = -1, wall_b = -1;  // the map walls paired with the named walls
+  int side_a = 1, side_b = 1;       // and the faces they are
+  std::string reason;               // why not accepted, in words
+};
+
+// Tries every map-wall pair perpendicular within tau_perpendicular against the named walls
+// (both pairings, both faces each: the geometry decides), with yaw and horizontal translation
+// from the two walls' planes and height from the floor (or the walls' bottoms), the map being
+// gravity-aligned. The residual is the RMS of how far the seen wall segments reach beyond the
+// planned ones. Pairs in `rejected` are skipped.
+AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                           const BimOptions& options, double bim_floor_z,
+                           const std::vector<std::pair<WallId, WallId>>& rejected = {});
+
+struct WallMatch {
+  WallId wall = -1;
+  std::string bim_wall;
+  int side = 1;
+  double d_plane = 0.0, d_lat = 0.0, score = 0.0;
+};
+
+// The best BIM face for a map wall (faces already in the map frame), or nullopt when none is
+// within the gates; faces in `taken` (indices) are not offered.
+std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFace>& faces_map,
+                                   const std::vector<bool>& taken, const BimOptions& options, int* face_index);
+
+// The lateral distances of the score: between centroids across the wall's normal (the paper),
+// or the gap along the wall between the seen and the planned segments (0 when inside).
+double LateralCentroidDistance(const MapWall& wall, const BimFace& face);
+double LateralOverlapGap(const MapWall& wall, const BimFace& face);
+
+BimFace Transformed(const BimFace& face, const Pose& T_map_bim);
+
+}  // namespace bimslam::slam

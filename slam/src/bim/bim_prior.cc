@@ -1,0 +1,218 @@
+#include "bimslam/slam/bim_prior.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace bimslam::slam {
+namespace {
+
+const Eigen::Vector3d kUp = Eigen::Vector3d::UnitZ();  // the map is gravity-aligned
+
+Eigen::Vector3d AlongOf(const Plane& p) {
+  const Eigen::Vector3d a = kUp.cross(p.normal());
+  return a.norm() > 1e-9 ? a.normalized() : Eigen::Vector3d::UnitX();
+}
+
+void SegmentEnds(const MapWall& w, Eigen::Vector3d* e0, Eigen::Vector3d* e1) {
+  const Eigen::Vector3d a = AlongOf(w.plane_w);
+  *e0 = w.anchor_w + a * w.along_min;
+  *e1 = w.anchor_w + a * w.along_max;
+}
+
+// How far a point lies beyond the face's segment, along the face.
+double Beyond(const BimFace& f, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d d = (f.end - f.start);
+  const double length = d.head<2>().norm();
+  const double s = (p - f.start).head<2>().dot(d.head<2>()) / std::max(length, 1e-9);
+  return std::max({0.0, -s, s - length});
+}
+
+bool Stable(const MapWall& w, const BimOptions& o) {
+  return !w.floor && w.observations >= o.min_observations && w.Length() >= o.min_length_m;
+}
+
+}  // namespace
+
+std::vector<std::string> BimOptions::Validate() const {
+  std::vector<std::string> p;
+  if (enabled && init_walls.size() != 2) p.push_back("init_walls must name two BIM walls");
+  if (!(tau_perpendicular > 0.0 && tau_perpendicular < 0.8)) p.push_back("tau_perpendicular must be in (0, 0.8) rad");
+  if (!(tau_init > 0.0)) p.push_back("tau_init must be positive");
+  if (!(tau_p > 0.0)) p.push_back("tau_p must be positive");
+  if (!(tau_c > 0.0)) p.push_back("tau_c must be positive");
+  if (!(alpha >= 0.0 && alpha <= 1.0)) p.push_back("alpha must be in [0, 1]");
+  if (!(beta > 0.0)) p.push_back("beta must be positive");
+  if (!(score_floor > 0.0)) p.push_back("score_floor must be positive");
+  if (!(huber_width > 0.0)) p.push_back("huber_width must be positive");
+  if (lateral != "centroid" && lateral != "overlap") p.push_back("lateral must be centroid or overlap");
+  if (min_observations < 1) p.push_back("min_observations must be >= 1");
+  if (!(min_length_m >= 0.0)) p.push_back("min_length_m must be >= 0");
+  if (validation_walls < 0) p.push_back("validation_walls must be >= 0");
+  return p;
+}
+
+std::vector<BimFace> FacesOf(const bim::Model& model) {
+  std::vector<BimFace> faces;
+  for (const bim::Wall& w : model.walls) {
+    for (int side : {1, -1}) {
+      BimFace f;
+      f.wall_id = w.id;
+      f.side = side;
+      f.plane = w.face(side);
+      const Eigen::Vector3d shift = w.normal * (0.5 * w.thickness * side);
+      f.start = w.start + shift;
+      f.end = w.end + shift;
+      f.height = w.height;
+      faces.push_back(f);
+    }
+  }
+  return faces;
+}
+
+double FloorElevation(const bim::Model& model) {
+  double z = std::numeric_limits<double>::infinity();
+  for (const bim::Wall& w : model.walls) z = std::min(z, w.base_elevation());
+  return std::isfinite(z) ? z : 0.0;
+}
+
+BimFace Transformed(const BimFace& f, const Pose& T) {
+  BimFace out = f;
+  out.plane = f.plane.Transformed(T);
+  out.start = T * f.start;
+  out.end = T * f.end;
+  return out;
+}
+
+AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                           const BimOptions& o, double bim_floor_z,
+                           const std::vector<std::pair<WallId, WallId>>& rejected) {
+  AlignmentResult best;
+  best.reason = "no pair of stable map walls perpendicular within tau_perpendicular yet";
+  if (o.init_walls.size() != 2) {
+    best.reason = "init_walls must name two walls";
+    return best;
+  }
+  std::vector<const BimFace*> named[2];
+  for (const BimFace& f : faces) {
+    for (int k = 0; k < 2; ++k) {
+      if (f.wall_id == o.init_walls[k]) named[k].push_back(&f);
+    }
+  }
+  if (named[0].empty() || named[1].empty()) {
+    best.reason = "an initial-alignment wall is not in the BIM prior";
+    return best;
+  }
+  std::vector<const MapWall*> stable;
+  const MapWall* floor = nullptr;
+  for (const MapWall& w : map_walls) {
+    if (Stable(w, o)) stable.push_back(&w);
+    if (w.floor && (!floor || w.observations > floor->observations)) floor = &w;
+  }
+  double best_residual = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < stable.size(); ++i) {
+    for (size_t j = i + 1; j < stable.size(); ++j) {
+      const MapWall& wi = *stable[i];
+      const MapWall& wj = *stable[j];
+      if (std::find(rejected.begin(), rejected.end(), std::make_pair(wi.id, wj.id)) != rejected.end()) continue;
+      const double angle = std::acos(std::clamp(wi.plane_w.normal().dot(wj.plane_w.normal()), -1.0, 1.0));
+      if (std::abs(angle - M_PI / 2) >= o.tau_perpendicular) continue;
+      for (int pairing = 0; pairing < 2; ++pairing) {
+        const MapWall* m[2] = {pairing == 0 ? &wi : &wj, pairing == 0 ? &wj : &wi};
+        for (const BimFace* fa : named[0]) {
+          for (const BimFace* fb : named[1]) {
+            const BimFace* f[2] = {fa, fb};
+            // Yaw: least squares over both normal pairs (horizontal parts).
+            double sin_sum = 0.0, cos_sum = 0.0;
+            for (int k = 0; k < 2; ++k) {
+              const Eigen::Vector2d b = f[k]->plane.normal().head<2>(), n = m[k]->plane_w.normal().head<2>();
+              sin_sum += b.x() * n.y() - b.y() * n.x();
+              cos_sum += b.dot(n);
+            }
+            const double yaw = std::atan2(sin_sum, cos_sum);
+            const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, kUp).toRotationMatrix();
+            bool consistent = true;
+            for (int k = 0; k < 2; ++k) {
+              const double a = std::acos(std::clamp((R * f[k]->plane.normal()).dot(m[k]->plane_w.normal()), -1.0, 1.0));
+              consistent = consistent && a < o.tau_perpendicular;
+            }
+            if (!consistent) continue;
+            // Horizontal translation: each face's points onto its map wall's plane.
+            Eigen::Matrix2d A;
+            Eigen::Vector2d rhs;
+            for (int k = 0; k < 2; ++k) {
+              const Eigen::Vector3d& n = m[k]->plane_w.normal();
+              A.row(k) = n.head<2>().transpose();
+              rhs(k) = -m[k]->plane_w.d() - n.dot(R * f[k]->start);
+            }
+            if (std::abs(A.determinant()) < 1e-3) continue;
+            const Eigen::Vector2d t_xy = A.colPivHouseholderQr().solve(rhs);
+            // Height: the detected floor on the BIM's floor level, else the walls' lowest seen points.
+            const double map_floor = floor ? -floor->plane_w.d() / floor->plane_w.normal().z()
+                                           : std::min(m[0]->z_min, m[1]->z_min);
+            const Pose T(R, Eigen::Vector3d(t_xy.x(), t_xy.y(), map_floor - bim_floor_z));
+            // Residual: how far the seen segments reach beyond the planned ones, and how far
+            // the seen walls' centres sit off the planned faces.
+            double sum2 = 0.0;
+            for (int k = 0; k < 2; ++k) {
+              const BimFace face_map = Transformed(*f[k], T);
+              Eigen::Vector3d e0, e1;
+              SegmentEnds(*m[k], &e0, &e1);
+              const double beyond = std::max(Beyond(face_map, e0), Beyond(face_map, e1));
+              const double offset = face_map.plane.SignedDistance(m[k]->Centre(kUp));
+              sum2 += beyond * beyond + offset * offset;
+            }
+            const double residual = std::sqrt(sum2 / 2.0);
+            if (residual < best_residual) {
+              best_residual = residual;
+              best.T_map_bim = T;
+              best.residual = residual;
+              best.wall_a = m[0]->id;
+              best.wall_b = m[1]->id;
+              best.side_a = fa->side;
+              best.side_b = fb->side;
+            }
+          }
+        }
+      }
+    }
+  }
+  if (std::isfinite(best_residual)) {
+    best.accepted = best_residual <= o.tau_init;
+    best.reason = best.accepted ? "" : "residual above tau_init";
+  }
+  return best;
+}
+
+double LateralCentroidDistance(const MapWall& wall, const BimFace& face) {
+  const Eigen::Vector3d dc = wall.Centre(kUp) - face.Centroid();
+  const double across = dc.dot(wall.plane_w.normal());
+  return std::sqrt(std::max(0.0, dc.squaredNorm() - across * across));
+}
+
+double LateralOverlapGap(const MapWall& wall, const BimFace& face) {
+  Eigen::Vector3d e0, e1;
+  SegmentEnds(wall, &e0, &e1);
+  return std::max(Beyond(face, e0), Beyond(face, e1));
+}
+
+std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFace>& faces_map,
+                                   const std::vector<bool>& taken, const BimOptions& o, int* face_index) {
+  std::optional<WallMatch> best;
+  for (int i = 0; i < static_cast<int>(faces_map.size()); ++i) {
+    if (!taken.empty() && taken[i]) continue;
+    const BimFace& f = faces_map[i];
+    const double d_plane = Ominus(wall.plane_w, f.plane).norm();
+    if (d_plane > o.tau_p) continue;
+    const double d_lat = o.lateral == "overlap" ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
+    if (d_lat > o.tau_c) continue;
+    const double score = o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c;
+    if (!best || score < best->score) {
+      best = WallMatch{wall.id, f.wall_id, f.side, d_plane, d_lat, score};
+      if (face_index) *face_index = i;
+    }
+  }
+  return best;
+}
+
+}  // namespace bimslam::slam

@@ -1,0 +1,121 @@
+#include "bim/bim_state.h"
+
+#include <chrono>
+#include <cmath>
+
+namespace bimslam::slam {
+namespace {
+
+constexpr double kDegree = M_PI / 180.0;
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+BimState::BimState(const BimOptions& options, const bim::Model& prior)
+    : options_(options), faces_(FacesOf(prior)), floor_z_(FloorElevation(prior)) {}
+
+void BimState::Reset() {
+  aligned_ = false;
+  validated_ = false;
+  alignment_ = {};
+  matches_.clear();
+  match_face_.clear();
+  taken_.clear();
+  faces_map_.clear();
+  checked_ = failed_ = 0;
+}
+
+void BimState::Reject() {
+  rejected_.emplace_back(alignment_.wall_a, alignment_.wall_b);
+  rejected_.emplace_back(alignment_.wall_b, alignment_.wall_a);
+  const std::vector<std::pair<WallId, WallId>> keep = rejected_;
+  Reset();
+  rejected_ = keep;
+  alignment_.reason = "rejected: the next walls found no BIM face under it";
+}
+
+// A wall supports the alignment when some BIM face lies close to it (tight gates).
+bool BimState::Validate(const MapWall& wall) {
+  for (const BimFace& f : faces_map_) {
+    const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(f.plane.normal()), -1.0, 1.0));
+    if (angle > options_.validation_angle_deg * kDegree) continue;
+    if (std::abs(f.plane.SignedDistance(wall.Centre(Eigen::Vector3d::UnitZ()))) > options_.validation_offset_m) continue;
+    if (LateralOverlapGap(wall, f) > options_.validation_offset_m + 0.5) continue;
+    return true;
+  }
+  return false;
+}
+
+bool BimState::Update(const Map& map) {
+  // Matches of walls that merged into others are dropped, freeing their faces.
+  for (size_t i = 0; i < matches_.size();) {
+    if (map.walls().count(matches_[i].wall)) {
+      ++i;
+      continue;
+    }
+    taken_[match_face_[i]] = false;
+    matches_.erase(matches_.begin() + i);
+    match_face_.erase(match_face_.begin() + i);
+  }
+  std::vector<MapWall> walls;
+  for (const auto& [id, w] : map.walls()) walls.push_back(w);
+
+  if (!aligned_) {
+    const auto t0 = std::chrono::steady_clock::now();
+    alignment_ = AlignToBim(walls, faces_, options_, floor_z_, rejected_);
+    timings_.align_ms += MsSince(t0);
+    ++timings_.align_calls;
+    if (!alignment_.accepted) return false;
+    aligned_ = true;
+    faces_map_.clear();
+    for (const BimFace& f : faces_) faces_map_.push_back(Transformed(f, alignment_.T_map_bim));
+    taken_.assign(faces_map_.size(), false);
+    checked_ = failed_ = 0;
+    validated_ = options_.validation_walls == 0;
+  }
+
+  bool added = false;
+  for (const MapWall& w : walls) {
+    if (w.floor || w.observations < options_.min_observations || w.Length() < options_.min_length_m) continue;
+    bool matched = false;
+    for (const WallMatch& m : matches_) matched = matched || m.wall == w.id;
+    if (matched) continue;
+    if (!validated_ && w.id != alignment_.wall_a && w.id != alignment_.wall_b) {
+      ++checked_;
+      if (!Validate(w)) ++failed_;
+      if (checked_ >= options_.validation_walls) {
+        if (2 * failed_ > checked_) {
+          Reject();
+          return false;
+        }
+        validated_ = true;
+      }
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    int face = -1;
+    const std::optional<WallMatch> m = MatchWall(w, faces_map_, taken_, options_, &face);
+    timings_.match_ms += MsSince(t0);
+    ++timings_.match_calls;
+    if (!m) continue;
+    matches_.push_back(*m);
+    match_face_.push_back(face);
+    taken_[face] = true;
+    added = true;
+  }
+  return added;
+}
+
+std::map<WallId, std::pair<Plane, double>> BimState::Targets() const {
+  std::map<WallId, std::pair<Plane, double>> out;
+  if (!aligned_ || !validated_) return out;  // nothing pulls the map before the alignment is confirmed
+  for (size_t i = 0; i < matches_.size(); ++i) {
+    const double s = std::max(matches_[i].score, options_.score_floor);
+    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, 1.0 / std::sqrt(options_.beta * s)));
+  }
+  return out;
+}
+
+}  // namespace bimslam::slam

@@ -1,0 +1,56 @@
+// The BIM side of the mapper: waits for the initial alignment, validates it by the next walls,
+// matches every stable map wall to a BIM face once, and hands the matches to the back-end.
+// Used under the map's mutex.
+#pragma once
+
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "bimslam/slam/bim_prior.h"
+#include "bimslam/slam/map.h"
+
+namespace bimslam::slam {
+
+struct BimTimings {
+  double align_ms = 0.0, match_ms = 0.0;
+  int align_calls = 0, match_calls = 0;
+};
+
+class BimState {
+ public:
+  BimState(const BimOptions& options, const bim::Model& prior);
+
+  // After a keyframe's walls are in the map. True when new matches appeared.
+  bool Update(const Map& map);
+  // The matched walls' faces in the map frame, with the factor's sqrt information.
+  std::map<WallId, std::pair<Plane, double>> Targets() const;
+
+  bool aligned() const { return aligned_; }
+  bool validated() const { return validated_; }
+  const AlignmentResult& alignment() const { return alignment_; }
+  const std::vector<WallMatch>& matches() const { return matches_; }
+  const BimTimings& timings() const { return timings_; }
+  int rejected_alignments() const { return static_cast<int>(rejected_.size()); }
+  void Reset();  // a new map: everything starts again
+
+ private:
+  bool Validate(const MapWall& wall);
+  void Reject();
+
+  BimOptions options_;
+  std::vector<BimFace> faces_;      // BIM frame
+  std::vector<BimFace> faces_map_;  // map frame, once aligned
+  double floor_z_ = 0.0;
+  bool aligned_ = false;
+  AlignmentResult alignment_;
+  std::vector<std::pair<WallId, WallId>> rejected_;
+  std::vector<WallMatch> matches_;
+  std::vector<int> match_face_;  // face index per match
+  std::vector<bool> taken_;
+  int checked_ = 0, failed_ = 0;
+  bool validated_ = false;
+  BimTimings timings_;
+};
+
+}  // namespace bimslam::slam
