@@ -15,3 +15,9 @@ target_link_libraries(bimslam_sim
   PUBLIC bimslam::core bimslam::bim bimslam::scenes
   PRIVATE yaml-cpp embree Threads::Threads opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
           RosbagStorage::RosbagStorage)
+# The renderer's per-pixel loops vectorise only when sqrt need not set errno (it never does for
+# their non-negative arguments) and comparisons and conversions need not keep the floating-point
+# exception flags (nothing reads them). Neither changes a computed value, nor the instruction
+# set, so results stay bit-identical on any x86-64.
+set_source_files_properties(src/renderer.cc src/depth_alignment.cc PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

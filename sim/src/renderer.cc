@@ -9,6 +9,7 @@
 #include <condition_variable>
 #include <mutex>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <thread>
 
@@ -16,12 +17,17 @@
 #include "bimslam/core/random.h"
 #include "bimslam/sim/depth_alignment.h"
 #include "bimslam/sim/depth_model.h"
+#include "bimslam/sim/noise_stream.h"
 
 namespace bimslam::sim {
 namespace {
 
 constexpr int kTile = 8;
+constexpr int kTilePixels = kTile * kTile;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// Noise streams of a frame (see noise_stream.h): one key per stream and image row.
+enum NoiseStream : std::uint32_t { kDepthNoise = 1, kDepthDropout = 2, kFlyingPixels = 3, kColourNoise = 4 };
 
 // Flush denormals to zero in the rendering threads, as Embree recommends.
 void SetFtzDaz() {
@@ -29,65 +35,133 @@ void SetFtzDaz() {
   _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
 }
 
-// A material's texture with box-filtered mip levels, in linear [0, 1] RGB.
-struct MipTexture {
-  std::vector<std::vector<Eigen::Vector3f>> levels;
-  std::vector<int> sizes;
-  double texel_m = 0.005;
+// u - floor(u) for any float (large values have no fraction left).
+inline float Frac(float u) {
+  if (!(std::fabs(u) < 8388608.0f)) return 0.0f;
+  const float i = static_cast<float>(static_cast<int>(u));
+  return u - (u < i ? i - 1.0f : i);
+}
 
-  explicit MipTexture(const scenes::Material& m) : texel_m(m.texel_size_m) {
+// floor(x) for x in [-1, 2^31).
+inline int FloorSmall(float x) {
+  const int i = static_cast<int>(x);
+  return x < static_cast<float>(i) ? i - 1 : i;
+}
+
+struct Texel {
+  float r, g, b;
+};
+
+// A material's texture with box-filtered mip levels, in linear [0, 1] RGB, all levels in one
+// array.
+struct MipTexture {
+  std::vector<Texel> texels;
+  std::vector<int> offsets, sizes;
+  float inv_texel_m = 200.0f;
+
+  explicit MipTexture(const scenes::Material& m) : inv_texel_m(static_cast<float>(1.0 / m.texel_size_m)) {
     const int n = m.texture.width();
-    std::vector<Eigen::Vector3f> base(static_cast<size_t>(n) * n);
+    std::vector<Texel> level(static_cast<size_t>(n) * n);
     for (int v = 0; v < n; ++v) {
       for (int u = 0; u < n; ++u) {
         const Rgb8& p = m.texture(u, std::min(v, m.texture.height() - 1));
-        base[v * n + u] = Eigen::Vector3f(std::pow(p.r / 255.0f, 2.2f), std::pow(p.g / 255.0f, 2.2f),
-                                          std::pow(p.b / 255.0f, 2.2f));
+        level[v * n + u] = {std::pow(p.r / 255.0f, 2.2f), std::pow(p.g / 255.0f, 2.2f), std::pow(p.b / 255.0f, 2.2f)};
       }
     }
-    levels.push_back(base);
-    sizes.push_back(n);
-    while (sizes.back() > 1) {
-      const int s = sizes.back() / 2;
-      const auto& prev = levels.back();
-      std::vector<Eigen::Vector3f> next(static_cast<size_t>(s) * s);
+    for (int size = n;; size /= 2) {
+      offsets.push_back(static_cast<int>(texels.size()));
+      sizes.push_back(size);
+      texels.insert(texels.end(), level.begin(), level.end());
+      if (size <= 1) break;
+      const int s = size / 2;
+      std::vector<Texel> next(static_cast<size_t>(s) * s);
       for (int v = 0; v < s; ++v) {
         for (int u = 0; u < s; ++u) {
-          const int ps = sizes.back();
-          next[v * s + u] = 0.25f * (prev[2 * v * ps + 2 * u] + prev[2 * v * ps + 2 * u + 1] +
-                                     prev[(2 * v + 1) * ps + 2 * u] + prev[(2 * v + 1) * ps + 2 * u + 1]);
+          const Texel& a = level[2 * v * size + 2 * u];
+          const Texel& b = level[2 * v * size + 2 * u + 1];
+          const Texel& c = level[(2 * v + 1) * size + 2 * u];
+          const Texel& d = level[(2 * v + 1) * size + 2 * u + 1];
+          next[v * s + u] = {0.25f * (a.r + b.r + c.r + d.r), 0.25f * (a.g + b.g + c.g + d.g),
+                             0.25f * (a.b + b.b + c.b + d.b)};
         }
       }
-      levels.push_back(next);
-      sizes.push_back(s);
+      level.swap(next);
     }
   }
 
   // Bilinear lookup (wrapping) at uv in texture repeats, on the level whose texel matches a
-  // footprint of `footprint_m` metres.
-  Eigen::Vector3f Sample(float u, float v, double footprint_m) const {
-    const int level = std::clamp(static_cast<int>(std::floor(std::log2(std::max(1.0, footprint_m / texel_m)))), 0,
-                                 static_cast<int>(levels.size()) - 1);
+  // footprint of `footprint_m` metres: floor(log2(footprint / texel)), clamped to the levels.
+  Texel Sample(float u, float v, float footprint_m) const {
+    const float ratio = std::max(1.0f, footprint_m * inv_texel_m);
+    std::uint32_t bits;
+    std::memcpy(&bits, &ratio, sizeof bits);
+    const int level = std::min(static_cast<int>(bits >> 23) - 127, static_cast<int>(sizes.size()) - 1);
     const int n = sizes[level];
-    const float x = (u - std::floor(u)) * n - 0.5f, y = (v - std::floor(v)) * n - 0.5f;
-    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    const Texel* t = texels.data() + offsets[level];
+    const float x = Frac(u) * n - 0.5f, y = Frac(v) * n - 0.5f;
+    int x0 = FloorSmall(x), y0 = FloorSmall(y);
     const float fx = x - x0, fy = y - y0;
-    const auto at = [&](int xi, int yi) {
-      xi = ((xi % n) + n) % n;
-      yi = ((yi % n) + n) % n;
-      return levels[level][yi * n + xi];
-    };
-    return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) +
-           fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+    int x1 = x0 + 1, y1 = y0 + 1;
+    x0 = x0 < 0 ? x0 + n : x0;
+    y0 = y0 < 0 ? y0 + n : y0;
+    x1 = x1 >= n ? x1 - n : x1;
+    y1 = y1 >= n ? y1 - n : y1;
+    const Texel& a = t[y0 * n + x0];
+    const Texel& b = t[y0 * n + x1];
+    const Texel& c = t[y1 * n + x0];
+    const Texel& d = t[y1 * n + x1];
+    return {(1 - fy) * ((1 - fx) * a.r + fx * b.r) + fy * ((1 - fx) * c.r + fx * d.r),
+            (1 - fy) * ((1 - fx) * a.g + fx * b.g) + fy * ((1 - fx) * c.g + fx * d.g),
+            (1 - fy) * ((1 - fx) * a.b + fx * b.b) + fy * ((1 - fx) * c.b + fx * d.b)};
   }
 };
 
-struct Hit {
-  float t = std::numeric_limits<float>::infinity();  // along the unnormalised ray: camera z
-  int mesh = -1;
-  int triangle = -1;
-  float u = 0.0f, v = 0.0f;
+// A camera's pose for one image row, in single precision for building rays.
+struct RowPose {
+  float r[9];  // rotation, row-major
+  float o[3];  // centre
+  static RowPose Of(const Pose& T) {
+    RowPose p;
+    const Eigen::Matrix3d R = T.rotation();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) p.r[3 * i + j] = static_cast<float>(R(i, j));
+      p.o[i] = static_cast<float>(T.translation()[i]);
+    }
+    return p;
+  }
 };
+
+// The primary rays of one 8x8 tile and what they hit, structure of arrays, pixel k at
+// (tx * 8 + k % 8, ty * 8 + k / 8).
+struct TileHits {
+  alignas(64) float dx[kTilePixels], dy[kTilePixels], dz[kTilePixels];  // world direction, camera z = 1
+  alignas(64) float t[kTilePixels];  // along the ray: camera z
+  alignas(64) float bu[kTilePixels], bv[kTilePixels];
+  alignas(64) int mesh[kTilePixels];  // -1: nothing (or outside the image)
+  alignas(64) int triangle[kTilePixels];
+};
+
+// What shading needs of a mesh, flat.
+struct MeshInfo {
+  scenes::SurfaceLabel label;
+  const MipTexture* texture;
+  const Eigen::Vector3f* normals;
+  const Eigen::Vector2f* uvs;
+  const scenes::Mesh* mesh;
+  double ir_reflectance, specularity;
+};
+
+template <typename T>
+void EnsureSize(Image<T>& image, int width, int height) {
+  if (image.width() != width || image.height() != height) image = Image<T>(width, height);
+}
+
+void EnsureSize(PixelLabels& labels, int width, int height) {
+  EnsureSize(labels.semantic, width, height);
+  EnsureSize(labels.instance, width, height);
+  EnsureSize(labels.wall_index, width, height);
+  EnsureSize(labels.wall_face, width, height);
+}
 
 }  // namespace
 
@@ -182,20 +256,30 @@ struct Renderer::Impl {
   CameraModel depth_cam, colour_cam;
   Pose T_depth_colour;
   std::vector<MipTexture> textures;
-  // Per-pixel ray directions (z = 1) of both cameras, and the depth pixels' corner directions.
-  std::vector<Eigen::Vector3d> depth_rays, colour_rays;
+  std::vector<MeshInfo> meshes;
+  // Point lights (structure of arrays) with their factor (1 - ambient) * 0.01 * intensity.
+  std::vector<float> light_x, light_y, light_z, light_k;
+  // Pinhole ray directions (z = 1): (ray_x[u], ray_y[v], 1), for both cameras.
+  std::vector<double> depth_ray_x, depth_ray_y, colour_ray_x, colour_ray_y;
+  // Squared normalised colour coordinates: y per row, x per row entry (3 per pixel: R, G, B).
+  std::vector<float> vignette_x2_rgb, vignette_y2;
+  // sRGB-like encoding through a table: 4096 linear steps are finer than 8-bit output; and
+  // d(encoded)/d(linear), floored where the curve is steepest so that black stays finite.
+  std::vector<float> encode, slope;
   std::unique_ptr<DepthAligner> aligner;
-  mutable std::atomic<std::uint64_t> rays{0};
+  std::atomic<std::uint64_t> rays{0};  // cast for the last frame
 
-  static std::vector<Eigen::Vector3d> RayTable(const CameraModel& cam) {
-    std::vector<Eigen::Vector3d> table(static_cast<size_t>(cam.width) * cam.height);
-    for (int v = 0; v < cam.height; ++v) {
-      for (int u = 0; u < cam.width; ++u) table[v * cam.width + u] = cam.Unproject(Eigen::Vector2d(u, v), 1.0);
-    }
-    return table;
-  }
-  const std::vector<Eigen::Vector3d>& RaysOf(const CameraModel& cam) const {
-    return &cam == &depth_cam ? depth_rays : colour_rays;
+  // Work space reused between frames (Render holds the mutex).
+  std::mutex frame_mutex;
+  Image<float> raw_depth;  // before flying pixels
+  Image<float> radiance;   // linear RGB, 3 floats per pixel
+  std::vector<RowPose> depth_rows, colour_rows;
+  std::vector<double> tile_sums;
+
+  static std::vector<double> Axis(int n, double c, double f) {
+    std::vector<double> axis(n);
+    for (int i = 0; i < n; ++i) axis[i] = (i - c) / f;
+    return axis;
   }
 
   Impl(const scenes::Scene& s, const RenderOptions& o, const EmbreeDevice& device) : scene(s), options(o) {
@@ -206,10 +290,34 @@ struct Renderer::Impl {
     depth_cam = CameraModel::Pinhole(d.width, d.height, d.fx, d.fy, d.cx, d.cy);
     colour_cam = CameraModel::Pinhole(c.width, c.height, c.fx, c.fy, c.cx, c.cy);
     T_depth_colour = Pose(Eigen::Quaterniond::Identity(), c.t_depth_colour);
-    depth_rays = RayTable(depth_cam);
-    colour_rays = RayTable(colour_cam);
+    // Pinhole cameras: Unproject((u, v), 1) is exactly ((u - cx) / fx, (v - cy) / fy, 1).
+    depth_ray_x = Axis(depth_cam.width, depth_cam.cx, depth_cam.fx);
+    depth_ray_y = Axis(depth_cam.height, depth_cam.cy, depth_cam.fy);
+    colour_ray_x = Axis(colour_cam.width, colour_cam.cx, colour_cam.fx);
+    colour_ray_y = Axis(colour_cam.height, colour_cam.cy, colour_cam.fy);
+    for (double x : colour_ray_x) vignette_x2_rgb.insert(vignette_x2_rgb.end(), 3, static_cast<float>(x * x));
+    for (double y : colour_ray_y) vignette_y2.push_back(static_cast<float>(y * y));
+    encode.resize(4097);
+    slope.resize(4097);
+    for (int i = 0; i <= 4096; ++i) {
+      encode[i] = static_cast<float>(255.0 * std::pow(i / 4096.0, 1.0 / 2.2));
+      slope[i] = static_cast<float>(255.0 / 2.2 * std::pow(std::max(i / 4096.0, 1e-3), 1.0 / 2.2 - 1.0));
+    }
     aligner = std::make_unique<DepthAligner>(depth_cam, colour_cam, T_depth_colour.Inverse());
+    textures.reserve(s.materials.size());
     for (const scenes::Material& m : s.materials) textures.emplace_back(m);
+    for (const scenes::Mesh& mesh : s.meshes) {
+      const scenes::Material& m = s.materials[mesh.material];
+      meshes.push_back({mesh.label, &textures[mesh.material], mesh.normals.data(), mesh.uvs.data(), &mesh,
+                        m.ir_reflectance, m.specularity});
+    }
+    for (const scenes::Light& l : s.lights) {
+      if (l.kind == scenes::Light::Kind::kDirectional) continue;  // daylight needs windows and shadows
+      light_x.push_back(static_cast<float>(l.position.x()));
+      light_y.push_back(static_cast<float>(l.position.y()));
+      light_z.push_back(static_cast<float>(l.position.z()));
+      light_k.push_back(static_cast<float>((1.0 - options.ambient) * 0.01 * l.intensity));
+    }
     rtc = rtcNewScene(device.get());
     rtcSetSceneFlags(rtc, RTC_SCENE_FLAG_NONE);
     rtcSetSceneBuildQuality(rtc, RTC_BUILD_QUALITY_HIGH);
@@ -235,29 +343,36 @@ struct Renderer::Impl {
   ~Impl() { rtcReleaseScene(rtc); }
 
   // Casts the rays of one 8x8 tile of a camera, each pixel through its centre, in four
-  // coherent 4x4 packets. pose_of_row gives the camera pose per image row.
-  void CastTile(const CameraModel& cam, const std::vector<Pose>& pose_of_row, int tx, int ty,
-                Hit* hits /* kTile*kTile */) const {
+  // coherent 4x4 packets. rows gives the camera pose per image row; ray_x, ray_y the camera's
+  // directions. Returns the number of rays cast.
+  int CastTile(const CameraModel& cam, const RowPose* rows, const double* ray_x, const double* ray_y, int tx,
+               int ty, TileHits& out) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    int cast = 0;
     for (int packet = 0; packet < 4; ++packet) {
       RTCRayHit16 rh;
       alignas(64) int valid[16];
-      const int px = tx * kTile + (packet % 2) * 4, py = ty * kTile + (packet / 2) * 4;
+      const int lu0 = (packet % 2) * 4, lv0 = (packet / 2) * 4;
       for (int k = 0; k < 16; ++k) {
-        const int u = px + k % 4, v = py + k / 4;
+        const int lu = lu0 + k % 4, lv = lv0 + k / 4, p = lv * kTile + lu;
+        const int u = tx * kTile + lu, v = ty * kTile + lv;
         valid[k] = (u < cam.width && v < cam.height) ? -1 : 0;
-        const Pose& T = pose_of_row[std::min(v, cam.height - 1)];
+        cast += valid[k] & 1;
+        const RowPose& T = rows[std::min(v, cam.height - 1)];
         // Direction with unit z in the camera: the hit distance is then the depth z.
-        const Eigen::Vector3d& d_c = RaysOf(cam)[std::min(v, cam.height - 1) * cam.width + std::min(u, cam.width - 1)];
-        const Eigen::Vector3d o = T.translation(), d = T.quaternion() * d_c;
-        rh.ray.org_x[k] = static_cast<float>(o.x());
-        rh.ray.org_y[k] = static_cast<float>(o.y());
-        rh.ray.org_z[k] = static_cast<float>(o.z());
-        rh.ray.dir_x[k] = static_cast<float>(d.x());
-        rh.ray.dir_y[k] = static_cast<float>(d.y());
-        rh.ray.dir_z[k] = static_cast<float>(d.z());
+        const float x = static_cast<float>(ray_x[std::min(u, cam.width - 1)]);
+        const float y = static_cast<float>(ray_y[std::min(v, cam.height - 1)]);
+        out.dx[p] = T.r[0] * x + T.r[1] * y + T.r[2];
+        out.dy[p] = T.r[3] * x + T.r[4] * y + T.r[5];
+        out.dz[p] = T.r[6] * x + T.r[7] * y + T.r[8];
+        rh.ray.org_x[k] = T.o[0];
+        rh.ray.org_y[k] = T.o[1];
+        rh.ray.org_z[k] = T.o[2];
+        rh.ray.dir_x[k] = out.dx[p];
+        rh.ray.dir_y[k] = out.dy[p];
+        rh.ray.dir_z[k] = out.dz[p];
         rh.ray.tnear[k] = 0.0f;
         rh.ray.tfar[k] = std::numeric_limits<float>::infinity();
         rh.ray.time[k] = 0.0f;
@@ -269,40 +384,41 @@ struct Renderer::Impl {
       }
       rtcIntersect16(valid, rtc, &context, &rh);
       for (int k = 0; k < 16; ++k) {
-        const int lu = (packet % 2) * 4 + k % 4, lv = (packet / 2) * 4 + k / 4;
-        Hit& h = hits[lv * kTile + lu];
-        h = Hit{};
-        if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-        h.t = rh.ray.tfar[k];
-        h.mesh = static_cast<int>(rh.hit.geomID[k]);
-        h.triangle = static_cast<int>(rh.hit.primID[k]);
-        h.u = rh.hit.u[k];
-        h.v = rh.hit.v[k];
+        const int p = (lv0 + k / 4) * kTile + lu0 + k % 4;
+        const bool hit = valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+        out.t[p] = hit ? rh.ray.tfar[k] : std::numeric_limits<float>::infinity();
+        out.mesh[p] = hit ? static_cast<int>(rh.hit.geomID[k]) : -1;
+        out.triangle[p] = hit ? static_cast<int>(rh.hit.primID[k]) : -1;
+        out.bu[p] = hit ? rh.hit.u[k] : 0.0f;
+        out.bv[p] = hit ? rh.hit.v[k] : 0.0f;
       }
     }
-    rays += 64;
+    return cast;
   }
 
-  // Occlusion of up to 16 segments from[k] -> to (one packet); blocked[k] is set for each.
-  void OccludedPacket(const Eigen::Vector3d* from, const bool* active, int count,
-                      const Eigen::Vector3d& to, bool* blocked) const {
+  // Occlusion of up to 16 segments from (x, y, z)[k] -> to (one packet); blocked[k] is set for
+  // each active one. Returns the number of rays cast.
+  int OccludedPacket(const float* x, const float* y, const float* z, const bool* active, const float* to,
+                     bool* blocked) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     RTCRay16 ray;
     alignas(64) int valid[16];
+    int cast = 0;
     for (int k = 0; k < 16; ++k) {
-      valid[k] = k < count && active[k] ? -1 : 0;
-      const Eigen::Vector3d o = k < count ? from[k] : to;
-      const Eigen::Vector3d d = to - o;
-      const double length = std::max(d.norm(), 1e-9);
-      ray.org_x[k] = static_cast<float>(o.x());
-      ray.org_y[k] = static_cast<float>(o.y());
-      ray.org_z[k] = static_cast<float>(o.z());
-      ray.dir_x[k] = static_cast<float>(d.x());
-      ray.dir_y[k] = static_cast<float>(d.y());
-      ray.dir_z[k] = static_cast<float>(d.z());
-      ray.tnear[k] = static_cast<float>(1e-3 / length);  // 1 mm off the surface
+      valid[k] = active[k] ? -1 : 0;
+      cast += active[k];
+      const float ox = active[k] ? x[k] : to[0], oy = active[k] ? y[k] : to[1], oz = active[k] ? z[k] : to[2];
+      const float dx = to[0] - ox, dy = to[1] - oy, dz = to[2] - oz;
+      const float length = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), 1e-9f);
+      ray.org_x[k] = ox;
+      ray.org_y[k] = oy;
+      ray.org_z[k] = oz;
+      ray.dir_x[k] = dx;
+      ray.dir_y[k] = dy;
+      ray.dir_z[k] = dz;
+      ray.tnear[k] = 1e-3f / length;  // 1 mm off the surface
       ray.tfar[k] = 1.0f - 1e-4f;
       ray.time[k] = 0.0f;
       ray.mask[k] = 0xFFFFFFFFu;
@@ -310,200 +426,299 @@ struct Renderer::Impl {
       ray.flags[k] = 0;
     }
     rtcOccluded16(valid, rtc, &context, &ray);
-    for (int k = 0; k < count; ++k) blocked[k] = active[k] && ray.tfar[k] < 0.0f;
-    rays += count;
+    for (int k = 0; k < 16; ++k) blocked[k] = active[k] && ray.tfar[k] < 0.0f;
+    return cast;
   }
 
-  void Label(const Hit& h, PixelLabels& labels, int u, int v) const {
-    if (h.mesh < 0) return;
-    const scenes::SurfaceLabel& l = scene.meshes[h.mesh].label;
-    labels.semantic(u, v) = l.semantic;
-    labels.instance(u, v) = l.instance;
-    labels.wall_index(u, v) = l.wall_index;
-    labels.wall_face(u, v) = l.face;
+  void WriteLabel(int mesh, PixelLabels& labels, size_t index) const {
+    static const scenes::SurfaceLabel kNone{SemanticClass::kUnknown, 0, -1, 0};
+    const scenes::SurfaceLabel& l = mesh >= 0 ? meshes[mesh].label : kNone;
+    labels.semantic.data()[index] = l.semantic;
+    labels.instance.data()[index] = l.instance;
+    labels.wall_index.data()[index] = l.wall_index;
+    labels.wall_face.data()[index] = l.face;
   }
 
-  static PixelLabels EmptyLabels(int w, int h) {
-    return {Image<SemanticClass>(w, h, SemanticClass::kUnknown), Image<std::uint32_t>(w, h, 0),
-            Image<std::int32_t>(w, h, -1), Image<std::int8_t>(w, h, 0)};
-  }
-
-  void RenderDepth(const Pose& T_w_d, std::uint64_t seed, RenderedFrame& f, const WorkerPool& pool) const {
+  // The right imager's visibility rays for the hits of one depth tile; seen[k] tells whether
+  // the right imager sees pixel k's point (inside its image and unoccluded).
+  int RightImagerSees(const TileHits& hits, const RowPose& T, int tx, int ty, const float* right, bool* seen) const {
     const DepthImagerProfile& p = options.profile.depth;
     const int W = depth_cam.width, H = depth_cam.height;
-    f.depth = Image<float>(W, H, kNaN);
-    f.depth_gt = Image<float>(W, H, kNaN);
-    f.labels_depth = EmptyLabels(W, H);
-    const std::vector<Pose> rows(H, T_w_d);
-    const Eigen::Vector3d right_imager = T_w_d * Eigen::Vector3d(p.baseline_m, 0.0, 0.0);
+    alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels];
+    bool candidate[kTilePixels];
+    for (int k = 0; k < kTilePixels; ++k) {
+      const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+      candidate[k] = false;
+      if (hits.mesh[k] < 0) continue;
+      // The point in the depth camera is t * (x, y, 1); the right imager is b along x.
+      const double t = hits.t[k];
+      const double x = t * depth_ray_x[u] - p.baseline_m, y = t * depth_ray_y[v];
+      const double ur = depth_cam.fx * (x / t) + depth_cam.cx, vr = depth_cam.fy * (y / t) + depth_cam.cy;
+      candidate[k] = t > 0.0 && ur >= -0.5 && vr >= -0.5 && ur < W - 0.5 && vr < H - 0.5;
+      px[k] = T.o[0] + hits.t[k] * hits.dx[k];
+      py[k] = T.o[1] + hits.t[k] * hits.dy[k];
+      pz[k] = T.o[2] + hits.t[k] * hits.dz[k];
+    }
+    bool blocked[kTilePixels];
+    int cast = 0;
+    for (int k = 0; k < kTilePixels; k += 16) cast += OccludedPacket(px + k, py + k, pz + k, candidate + k, right, blocked + k);
+    for (int k = 0; k < kTilePixels; ++k) seen[k] = candidate[k] && !blocked[k];
+    return cast;
+  }
+
+  std::uint64_t RenderDepth(const Pose& T_w_d, std::uint64_t seed, RenderedFrame& f, const WorkerPool& pool) {
+    const DepthImagerProfile& p = options.profile.depth;
+    const int W = depth_cam.width, H = depth_cam.height;
+    EnsureSize(f.depth, W, H);
+    EnsureSize(f.depth_gt, W, H);
+    EnsureSize(f.labels_depth, W, H);
+    const bool flying = options.flying_pixels && options.noise;
+    if (flying) EnsureSize(raw_depth, W, H);
+    Image<float>& measured = flying ? raw_depth : f.depth;
+    depth_rows.assign(H, RowPose::Of(T_w_d));
+    const Eigen::Vector3d right_w = T_w_d * Eigen::Vector3d(p.baseline_m, 0.0, 0.0);
+    const float right[3] = {static_cast<float>(right_w.x()), static_cast<float>(right_w.y()),
+                            static_cast<float>(right_w.z())};
     const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile;
-    // One task per row of tiles, with one noise stream each: reproducible whatever the threads.
+    std::atomic<std::uint64_t> cast_total{0};
     pool.Run(tiles_y, [&](int ty) {
-     Rng rng(seed ^ (0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(ty + 1)));
-     for (int tx = 0; tx < tiles_x; ++tx) {
-      Hit hits[kTile * kTile];
-      CastTile(depth_cam, rows, tx, ty, hits);
-      // The right imager must see each point: inside its image and not occluded.
-      Eigen::Vector3d points_w[kTile * kTile];
-      bool candidate[kTile * kTile], blocked[kTile * kTile];
-      for (int k = 0; k < kTile * kTile; ++k) {
-        const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
-        candidate[k] = false;
-        blocked[k] = true;
-        const Hit& h = hits[k];
-        if (u >= W || v >= H || h.mesh < 0) continue;
-        const Eigen::Vector3d point_c = h.t * depth_rays[v * W + u];
-        const auto uv_right = depth_cam.Project(point_c - Eigen::Vector3d(p.baseline_m, 0.0, 0.0));
-        candidate[k] = uv_right && depth_cam.InImage(*uv_right);
-        points_w[k] = T_w_d * point_c;
+      // The disparity noise of this band of rows (one stream per row, pairs along it).
+      const int v_begin = ty * kTile, rows_here = std::min(kTile, H - v_begin);
+      const int pairs = (W + 1) / 2;
+      std::vector<float> disparity_noise(options.noise ? static_cast<size_t>(2 * pairs) * kTile : 0);
+      for (int r = 0; options.noise && r < rows_here; ++r) {
+        noise::NormalPairs(noise::RowKey(seed, kDepthNoise, v_begin + r), 0, pairs,
+                           disparity_noise.data() + 2 * pairs * r);
       }
-      for (int k = 0; k < kTile * kTile; k += 16) {
-        OccludedPacket(points_w + k, candidate + k, 16, right_imager, blocked + k);
-      }
-      for (int k = 0; k < kTile * kTile; ++k) {
-        const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
-        if (u >= W || v >= H) continue;
-        const Hit& h = hits[k];
-        if (h.mesh < 0) {
-          MeasureDepth(p, 0.0, 0.0, 0.0, rng);  // keep the stream aligned
-          continue;
+      std::uint64_t cast = 0;
+      TileHits hits;
+      bool seen[kTilePixels];
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        cast += CastTile(depth_cam, depth_rows.data(), depth_ray_x.data(), depth_ray_y.data(), tx, ty, hits);
+        cast += RightImagerSees(hits, depth_rows[0], tx, ty, right, seen);
+        for (int k = 0; k < kTilePixels; ++k) {
+          const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+          if (u >= W || v >= H) continue;
+          const size_t index = static_cast<size_t>(v) * W + u;
+          const int mesh = hits.mesh[k];
+          WriteLabel(mesh, f.labels_depth, index);
+          if (mesh < 0) {
+            f.depth_gt.data()[index] = kNaN;
+            measured.data()[index] = kNaN;
+            continue;
+          }
+          const float t = hits.t[k];
+          f.depth_gt.data()[index] = t;
+          float z;
+          if (options.noise) {
+            const MeshInfo& m = meshes[mesh];
+            const double drop = noise::UniformUnit(noise::Bits(noise::RowKey(seed, kDepthDropout, v), u));
+            z = MeasureDepthWith(p, t, m.ir_reflectance, m.specularity,
+                                 disparity_noise[2 * pairs * (v - v_begin) + u], drop);
+          } else {
+            z = static_cast<float>(std::round(t / p.depth_unit_m) * p.depth_unit_m);
+          }
+          measured.data()[index] = seen[k] ? z : kNaN;
         }
-        f.depth_gt(u, v) = h.t;
-        Label(h, f.labels_depth, u, v);
-        const bool seen = candidate[k] && !blocked[k];
-        const scenes::Material& m = scene.materials[scene.meshes[h.mesh].material];
-        const float z = options.noise
-                            ? MeasureDepth(p, h.t, m.ir_reflectance, m.specularity, rng)
-                            : static_cast<float>(std::round(h.t / p.depth_unit_m) * p.depth_unit_m);
-        if (seen) f.depth(u, v) = z;
       }
-     }
+      cast_total += cast;
     });
-    if (options.flying_pixels && options.noise) AddFlyingPixels(f.depth, seed);
+    if (flying) AddFlyingPixels(raw_depth, f.depth, seed, pool);
+    return cast_total.load();
   }
 
   // At depth edges a stereo matcher mixes the two surfaces: some edge pixels land in between.
-  static void AddFlyingPixels(Image<float>& depth, std::uint64_t seed) {
-    Rng rng(seed ^ 0x5bd1e995ull);
-    const Image<float> source = depth;
-    for (int v = 1; v + 1 < depth.height(); ++v) {
-      for (int u = 1; u + 1 < depth.width(); ++u) {
-        const float z = source(u, v);
-        if (std::isnan(z)) continue;
-        const float right = source(u + 1, v), down = source(u, v + 1);
-        const float other = !std::isnan(right) && std::abs(right - z) > 0.1f * z ? right
-                            : !std::isnan(down) && std::abs(down - z) > 0.1f * z ? down
-                                                                                 : kNaN;
-        if (std::isnan(other)) continue;
-        const double r = UniformUnit(rng);
-        if (r < 0.5) depth(u, v) = static_cast<float>(z + (other - z) * UniformUnit(rng));
+  static void AddFlyingPixels(const Image<float>& source, Image<float>& depth, std::uint64_t seed,
+                              const WorkerPool& pool) {
+    const int W = source.width(), H = source.height();
+    constexpr int kRowsPerTask = 16;
+    pool.Run((H + kRowsPerTask - 1) / kRowsPerTask, [&](int task) {
+      for (int v = task * kRowsPerTask; v < std::min(H, (task + 1) * kRowsPerTask); ++v) {
+        const float* in = source.row(v);
+        float* out = depth.row(v);
+        std::copy(in, in + W, out);
+        if (v == 0 || v + 1 >= H) continue;
+        const float* below = source.row(v + 1);
+        const std::uint64_t key = noise::RowKey(seed, kFlyingPixels, v);
+        for (int u = 1; u + 1 < W; ++u) {
+          const float z = in[u];
+          if (std::isnan(z)) continue;
+          const float right = in[u + 1], down = below[u];
+          const float other = !std::isnan(right) && std::abs(right - z) > 0.1f * z ? right
+                              : !std::isnan(down) && std::abs(down - z) > 0.1f * z ? down
+                                                                                   : kNaN;
+          if (std::isnan(other)) continue;
+          if (noise::UniformUnit(noise::Bits(key, 2 * u)) < 0.5) {
+            out[u] = static_cast<float>(z + (other - z) * noise::UniformUnit(noise::Bits(key, 2 * u + 1)));
+          }
+        }
       }
+    });
+  }
+
+  // Shades the hits of one colour tile into rgb (3 floats per pixel, 0 where nothing is hit).
+  void ShadeTile(const TileHits& hits, const RowPose* rows, int ty, float* rgb) const {
+    alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels];
+    alignas(64) float nx[kTilePixels], ny[kTilePixels], nz[kTilePixels];
+    alignas(64) float light[kTilePixels];
+    const float fx = static_cast<float>(colour_cam.fx);
+    for (int k = 0; k < kTilePixels; ++k) {
+      const int mesh = hits.mesh[k];
+      if (mesh < 0) {
+        px[k] = py[k] = pz[k] = 0.0f;
+        nx[k] = ny[k] = nz[k] = 0.0f;
+        rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = 0.0f;
+        continue;
+      }
+      const MeshInfo& m = meshes[mesh];
+      const auto& tri = m.mesh->triangles[hits.triangle[k]];
+      const float w0 = 1.0f - hits.bu[k] - hits.bv[k];
+      const Eigen::Vector2f uv = w0 * m.uvs[tri[0]] + hits.bu[k] * m.uvs[tri[1]] + hits.bv[k] * m.uvs[tri[2]];
+      const Eigen::Vector3f& n = m.normals[tri[0]];
+      const float rx = hits.dx[k], ry = hits.dy[k], rz = hits.dz[k];
+      const float n_dot_ray = n.x() * rx + n.y() * ry + n.z() * rz;
+      const float ray_norm = std::sqrt(rx * rx + ry * ry + rz * rz);
+      const float cos_view = std::max(0.05f, std::abs(n_dot_ray) / ray_norm);
+      const float footprint = hits.t[k] * ray_norm / (fx * cos_view);
+      const Texel albedo = m.texture->Sample(uv.x(), uv.y(), footprint);
+      rgb[3 * k] = albedo.r;
+      rgb[3 * k + 1] = albedo.g;
+      rgb[3 * k + 2] = albedo.b;
+      const RowPose& T = rows[ty * kTile + k / kTile];
+      px[k] = T.o[0] + hits.t[k] * rx;
+      py[k] = T.o[1] + hits.t[k] * ry;
+      pz[k] = T.o[2] + hits.t[k] * rz;
+      const float side = n_dot_ray < 0.0f ? 1.0f : -1.0f;  // the face towards the camera
+      nx[k] = side * n.x();
+      ny[k] = side * n.y();
+      nz[k] = side * n.z();
+    }
+    // Lambertian point lights plus ambient: one light at a time over the tile (vectorised).
+    const float ambient = static_cast<float>(options.ambient);
+    for (int k = 0; k < kTilePixels; ++k) light[k] = ambient;
+    for (size_t l = 0; l < light_k.size(); ++l) {
+      const float lx = light_x[l], ly = light_y[l], lz = light_z[l], lk = light_k[l];
+      for (int k = 0; k < kTilePixels; ++k) {
+        const float dx = lx - px[k], dy = ly - py[k], dz = lz - pz[k];
+        const float d2 = dx * dx + dy * dy + dz * dz;
+        const float cosine = std::max(0.0f, nx[k] * dx + ny[k] * dy + nz[k] * dz);
+        light[k] += lk * cosine / (std::sqrt(std::max(d2, 1e-30f)) * std::max(0.25f, d2));
+      }
+    }
+    for (int k = 0; k < kTilePixels; ++k) {
+      rgb[3 * k] *= light[k];
+      rgb[3 * k + 1] *= light[k];
+      rgb[3 * k + 2] *= light[k];
     }
   }
 
-  void RenderColour(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
-                    std::uint64_t seed, RenderedFrame& f, const WorkerPool& pool) const {
+  std::uint64_t RenderColour(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
+                             std::uint64_t seed, RenderedFrame& f, const WorkerPool& pool) {
     const ColourCameraProfile& p = options.profile.colour;
     const int W = colour_cam.width, H = colour_cam.height;
     // Rolling shutter: each row is exposed from its own start time. Motion blur: the exposure is
     // sampled at `samples` instants and the radiance averaged; labels and exact depth come from
     // the sample nearest the middle of the exposure.
     const int samples = options.motion_blur_samples;
-    std::vector<std::vector<Pose>> rows(samples, std::vector<Pose>(H));
+    const int middle = samples / 2;
+    colour_rows.resize(static_cast<size_t>(samples) * H);
     for (int s = 0; s < samples; ++s) {
       const double within = samples == 1 ? 0.0 : p.exposure_s * (s + 0.5) / samples - 0.5 * p.exposure_s;
       for (int v = 0; v < H; ++v) {
         const std::int64_t row_ns =
             t_ns + static_cast<std::int64_t>(std::llround((p.rolling_shutter_s * v / H + within) * 1e9));
-        rows[s][v] = T_w_depth_at(row_ns) * T_depth_colour;
+        const Pose T = T_w_depth_at(row_ns) * T_depth_colour;
+        if (s == middle && v == 0) f.T_w_colour = T;
+        colour_rows[static_cast<size_t>(s) * H + v] = RowPose::Of(T);
       }
     }
-    const int middle = samples / 2;
-    f.T_w_colour = rows[middle][0];
-    f.depth_aligned_gt = Image<float>(W, H, kNaN);
-    f.labels_colour = EmptyLabels(W, H);
-    Image<Eigen::Vector3f> radiance(W, H, Eigen::Vector3f::Zero());
+    EnsureSize(f.depth_aligned_gt, W, H);
+    EnsureSize(f.labels_colour, W, H);
+    EnsureSize(radiance, 3 * W, H);
     const int tiles_x = (W + kTile - 1) / kTile, tiles_y = (H + kTile - 1) / kTile;
+    tile_sums.assign(static_cast<size_t>(tiles_x) * tiles_y, 0.0);
     const float weight = 1.0f / static_cast<float>(samples);
+    std::atomic<std::uint64_t> cast_total{0};
     pool.Run(tiles_x * tiles_y, [&](int tile) {
       const int tx = tile % tiles_x, ty = tile / tiles_x;
-      Hit hits[kTile * kTile];
+      TileHits hits;
+      alignas(64) float rgb[3 * kTilePixels], sum[3 * kTilePixels];
+      std::uint64_t cast = 0;
       for (int s = 0; s < samples; ++s) {
-        CastTile(colour_cam, rows[s], tx, ty, hits);
-        for (int k = 0; k < kTile * kTile; ++k) {
-          const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
-          if (u >= W || v >= H) continue;
-          const Hit& h = hits[k];
-          if (h.mesh < 0) continue;
-          if (s == middle) {
-            f.depth_aligned_gt(u, v) = h.t;
-            Label(h, f.labels_colour, u, v);
+        const RowPose* rows = colour_rows.data() + static_cast<size_t>(s) * H;
+        cast += CastTile(colour_cam, rows, colour_ray_x.data(), colour_ray_y.data(), tx, ty, hits);
+        if (s == middle) {
+          for (int k = 0; k < kTilePixels; ++k) {
+            const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+            if (u >= W || v >= H) continue;
+            const size_t index = static_cast<size_t>(v) * W + u;
+            f.depth_aligned_gt.data()[index] = hits.mesh[k] >= 0 ? hits.t[k] : kNaN;
+            WriteLabel(hits.mesh[k], f.labels_colour, index);
           }
-          radiance(u, v) += weight * Shade(h, rows[s][v], colour_rays[v * W + u]);
         }
+        ShadeTile(hits, rows, ty, rgb);
+        for (int i = 0; i < 3 * kTilePixels; ++i) sum[i] = (s == 0 ? 0.0f : sum[i]) + weight * rgb[i];
       }
+      double tile_sum = 0.0;
+      for (int k = 0; k < kTilePixels; ++k) {
+        const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+        if (u >= W || v >= H) continue;
+        float* out = radiance.row(v) + 3 * u;
+        out[0] = sum[3 * k];
+        out[1] = sum[3 * k + 1];
+        out[2] = sum[3 * k + 2];
+        tile_sum += (sum[3 * k] + sum[3 * k + 1] + sum[3 * k + 2]) / 3.0f;
+      }
+      tile_sums[tile] = tile_sum;
+      cast_total += cast;
     });
-    // Auto-exposure to a mid-grey mean, vignetting, sensor noise, gamma, 8 bits.
-    double sum = 0.0;
-    for (int v = 0; v < H; ++v) {
-      for (int u = 0; u < W; ++u) sum += radiance(u, v).mean();
-    }
-    const double gain = sum > 0.0 ? 0.18 * W * H / sum : 1.0;
-    f.colour = Image<Rgb8>(W, H);
-    // sRGB-like encoding through a table: 4096 linear steps are finer than 8-bit output.
-    std::vector<double> encode(4097), slope(4097);
-    for (int i = 0; i <= 4096; ++i) encode[i] = 255.0 * std::pow(i / 4096.0, 1.0 / 2.2);
-    // d(encoded)/d(linear), floored where the curve is steepest so that black stays finite.
-    for (int i = 0; i <= 4096; ++i) slope[i] = 255.0 / 2.2 * std::pow(std::max(i / 4096.0, 1e-3), 1.0 / 2.2 - 1.0);
+    // Auto-exposure to a mid-grey mean (tile sums added in tile order: thread-independent),
+    // vignetting, sensor noise, gamma, 8 bits.
+    double total = 0.0;
+    for (double s : tile_sums) total += s;
+    const float gain = static_cast<float>(total > 0.0 ? 0.18 * W * H / total : 1.0);
+    EnsureSize(f.colour, W, H);
+    const float inv_full_well = static_cast<float>(1.0 / p.full_well_e);
+    const float read2 = static_cast<float>(p.read_noise_dn * p.read_noise_dn);
+    const bool noisy = options.noise;
     constexpr int kRowsPerTask = 16;
     pool.Run((H + kRowsPerTask - 1) / kRowsPerTask, [&](int task) {
-      Rng rng(seed ^ (0xc2b2ae3d27d4eb4full * static_cast<std::uint64_t>(task + 1)));
-      NormalPairs normal;
+      const int n = 3 * W;
+      std::vector<float> normal(noisy ? static_cast<size_t>(n + 1) : 0), signal(n), dn(n), dn_slope(n);
+      std::vector<int> level(n);
       for (int v = task * kRowsPerTask; v < std::min(H, (task + 1) * kRowsPerTask); ++v) {
-        for (int u = 0; u < W; ++u) {
-          const double x = (u - colour_cam.cx) / colour_cam.fx, y = (v - colour_cam.cy) / colour_cam.fy;
-          const double cos2 = 1.0 / (1.0 + x * x + y * y);
-          const double vignette = cos2 * cos2;
-          std::uint8_t out[3];
-          for (int c = 0; c < 3; ++c) {
-            const double signal = std::min(1.0, gain * vignette * radiance(u, v)[c]);
-            const int level = static_cast<int>(4096.0 * std::clamp(signal, 0.0, 1.0) + 0.5);
-            double dn = encode[level];
-            if (options.noise) {
-              // Shot noise (Poisson, ~Gaussian: variance signal / full well, in linear units) and
-              // read noise (in output digital numbers) are independent Gaussians: one draw with
-              // their combined variance, the shot part carried through the encoding's slope.
-              const double shot_dn = slope[level] * std::sqrt(std::max(signal, 0.0) / p.full_well_e);
-              dn += std::sqrt(shot_dn * shot_dn + p.read_noise_dn * p.read_noise_dn) * normal.Next(rng);
-            }
-            out[c] = static_cast<std::uint8_t>(std::clamp(dn + 0.5, 0.0, 255.0));
-          }
-          f.colour(u, v) = {out[0], out[1], out[2]};
+        // One stream per row; channel c of pixel u takes normal 3u + c.
+        if (noisy) noise::NormalPairs(noise::RowKey(seed, kColourNoise, v), 0, (n + 1) / 2, normal.data());
+        const float* rad = radiance.row(v);
+        const float y2 = vignette_y2[v];
+        const float* x2 = vignette_x2_rgb.data();
+        float* sig = signal.data();
+        int* lev = level.data();
+        for (int i = 0; i < n; ++i) {
+          const float cos2 = 1.0f / (1.0f + x2[i] + y2);
+          const float linear = gain * (cos2 * cos2) * rad[i];
+          const float clamped = linear < 1.0f ? linear : 1.0f;
+          sig[i] = clamped;
+          lev[i] = static_cast<int>(4096.0f * (clamped > 0.0f ? clamped : 0.0f) + 0.5f);
         }
+        for (int i = 0; i < n; ++i) {
+          dn[i] = encode[level[i]];
+          dn_slope[i] = slope[level[i]];
+        }
+        if (noisy) {
+          // Shot noise (Poisson, ~Gaussian: variance signal / full well, in linear units) and
+          // read noise (in output digital numbers) are independent Gaussians: one draw with
+          // their combined variance, the shot part carried through the encoding's slope.
+          for (int i = 0; i < n; ++i) {
+            const float shot2 = dn_slope[i] * dn_slope[i] * (std::max(signal[i], 0.0f) * inv_full_well);
+            dn[i] += std::sqrt(shot2 + read2) * normal[i];
+          }
+        }
+        auto* out = reinterpret_cast<std::uint8_t*>(f.colour.row(v));
+        for (int i = 0; i < n; ++i) out[i] = static_cast<std::uint8_t>(std::min(255.0f, std::max(0.0f, dn[i] + 0.5f)));
       }
     });
-  }
-
-  Eigen::Vector3f Shade(const Hit& h, const Pose& T_w_c, const Eigen::Vector3d& ray_c) const {
-    const scenes::Mesh& mesh = scene.meshes[h.mesh];
-    const auto& tri = mesh.triangles[h.triangle];
-    const float w0 = 1.0f - h.u - h.v;
-    const Eigen::Vector2f uv = w0 * mesh.uvs[tri[0]] + h.u * mesh.uvs[tri[1]] + h.v * mesh.uvs[tri[2]];
-    const Eigen::Vector3d n = mesh.normals[tri[0]].cast<double>();
-    const Eigen::Vector3d ray_w = T_w_c.quaternion() * ray_c;
-    const Eigen::Vector3d point = T_w_c.translation() + h.t * ray_w;
-    const double cos_view = std::max(0.05, std::abs(n.dot(ray_w.normalized())));
-    const double footprint = h.t * ray_c.norm() / (colour_cam.fx * cos_view);
-    const Eigen::Vector3f albedo = textures[mesh.material].Sample(uv.x(), uv.y(), footprint);
-    double light = options.ambient;
-    const Eigen::Vector3d facing = n.dot(ray_w) < 0.0 ? n : Eigen::Vector3d(-n);
-    for (const scenes::Light& l : scene.lights) {
-      if (l.kind == scenes::Light::Kind::kDirectional) continue;  // daylight needs windows and shadows
-      const Eigen::Vector3d to_light = l.position - point;
-      const double r2 = std::max(0.25, to_light.squaredNorm());
-      light += (1.0 - options.ambient) * 0.01 * l.intensity * std::max(0.0, facing.dot(to_light.normalized())) / r2;
-    }
-    return albedo * static_cast<float>(light);
+    return cast_total.load();
   }
 };
 
@@ -520,45 +735,54 @@ const RenderOptions& Renderer::options() const { return impl_->options; }
 std::uint64_t Renderer::last_ray_count() const { return impl_->rays.load(); }
 
 std::uint64_t Renderer::TraceOnly(const Pose& T_w_d) const {
-  impl_->rays = 0;
-  const Impl& im = *impl_;
+  Impl& im = *impl_;
+  std::lock_guard<std::mutex> lock(im.frame_mutex);
   const CameraModel& dc = im.depth_cam;
-  const std::vector<Pose> depth_rows(dc.height, T_w_d);
-  const Eigen::Vector3d right = T_w_d * Eigen::Vector3d(im.options.profile.depth.baseline_m, 0, 0);
+  im.depth_rows.assign(dc.height, RowPose::Of(T_w_d));
+  const Eigen::Vector3d right_w = T_w_d * Eigen::Vector3d(im.options.profile.depth.baseline_m, 0, 0);
+  const float right[3] = {static_cast<float>(right_w.x()), static_cast<float>(right_w.y()),
+                          static_cast<float>(right_w.z())};
+  std::atomic<std::uint64_t> cast_total{0};
   const int dtx = (dc.width + kTile - 1) / kTile, dty = (dc.height + kTile - 1) / kTile;
-  pool_->Run(dtx * dty, [&](int tile) {
-    Hit hits[kTile * kTile];
-    im.CastTile(dc, depth_rows, tile % dtx, tile / dtx, hits);
-    Eigen::Vector3d points[kTile * kTile];
-    bool active[kTile * kTile], blocked[kTile * kTile];
-    for (int k = 0; k < kTile * kTile; ++k) {
-      active[k] = hits[k].mesh >= 0;
-      const int u = std::min((tile % dtx) * kTile + k % kTile, dc.width - 1);
-      const int v = std::min((tile / dtx) * kTile + k / kTile, dc.height - 1);
-      points[k] = T_w_d * (hits[k].t * im.depth_rays[v * dc.width + u]);
+  pool_->Run(dty, [&](int ty) {
+    TileHits hits;
+    bool seen[kTilePixels];
+    std::uint64_t cast = 0;
+    for (int tx = 0; tx < dtx; ++tx) {
+      cast += im.CastTile(dc, im.depth_rows.data(), im.depth_ray_x.data(), im.depth_ray_y.data(), tx, ty, hits);
+      cast += im.RightImagerSees(hits, im.depth_rows[0], tx, ty, right, seen);
     }
-    for (int k = 0; k < kTile * kTile; k += 16) im.OccludedPacket(points + k, active + k, 16, right, blocked + k);
+    cast_total += cast;
   });
   const CameraModel& cc = im.colour_cam;
-  const std::vector<Pose> colour_rows(cc.height, T_w_d * im.T_depth_colour);
+  im.colour_rows.assign(cc.height, RowPose::Of(T_w_d * im.T_depth_colour));
   const int ctx = (cc.width + kTile - 1) / kTile, cty = (cc.height + kTile - 1) / kTile;
   pool_->Run(ctx * cty, [&](int tile) {
-    Hit hits[kTile * kTile];
-    im.CastTile(cc, colour_rows, tile % ctx, tile / ctx, hits);
+    TileHits hits;
+    cast_total += im.CastTile(cc, im.colour_rows.data(), im.colour_ray_x.data(), im.colour_ray_y.data(), tile % ctx,
+                        tile / ctx, hits);
   });
-  return impl_->rays.load();
+  im.rays = cast_total.load();
+  return im.rays.load();
 }
 
 RenderedFrame Renderer::Render(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
                                std::uint64_t noise_seed) const {
-  impl_->rays = 0;
   RenderedFrame f;
+  Render(T_w_depth_at, t_ns, noise_seed, f);
+  return f;
+}
+
+void Renderer::Render(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
+                      std::uint64_t noise_seed, RenderedFrame& f) const {
+  Impl& im = *impl_;
+  std::lock_guard<std::mutex> lock(im.frame_mutex);
   f.t_ns = t_ns;
   f.T_w_depth = T_w_depth_at(t_ns);
-  impl_->RenderDepth(f.T_w_depth, noise_seed, f, *pool_);
-  f.depth_aligned = impl_->aligner->Align(f.depth, pool_);
-  impl_->RenderColour(T_w_depth_at, t_ns, noise_seed, f, *pool_);
-  return f;
+  std::uint64_t rays = im.RenderDepth(f.T_w_depth, noise_seed, f, *pool_);
+  im.aligner->Align(f.depth, f.depth_aligned, pool_);
+  rays += im.RenderColour(T_w_depth_at, t_ns, noise_seed, f, *pool_);
+  im.rays = rays;
 }
 
 }  // namespace bimslam::sim

@@ -38,14 +38,12 @@ inline double DropoutProbability(const DepthImagerProfile& p, double z) {
 }
 
 // The measured depth (metres, quantised) for a point at true depth z on a surface with the
-// given IR reflectance and specularity; NaN where the sensor reports no depth.
-inline float MeasureDepth(const DepthImagerProfile& p, double z, double ir_reflectance,
-                          double specularity, Rng& rng) {
+// given IR reflectance and specularity, given the draws: `noise` standard normal (the subpixel
+// disparity error in units of sigma) and `drop` uniform in [0, 1) (range dropout); NaN where the
+// sensor reports no depth.
+inline float MeasureDepthWith(const DepthImagerProfile& p, double z, double ir_reflectance, double specularity,
+                              double noise, double drop) {
   constexpr float kInvalid = std::numeric_limits<float>::quiet_NaN();
-  // Draw every random number in a fixed order whatever the outcome, so that one pixel's
-  // validity never shifts the noise of the next (determinism across small scene changes).
-  const double noise = StandardNormal(rng);
-  const double drop = UniformUnit(rng);
   if (!(z > 0.0) || ir_reflectance < p.min_ir_reflectance || specularity > p.max_specularity) {
     return kInvalid;
   }
@@ -55,6 +53,16 @@ inline float MeasureDepth(const DepthImagerProfile& p, double z, double ir_refle
   if (drop < DropoutProbability(p, z)) return kInvalid;
   const double measured = focal_baseline / disparity;
   return static_cast<float>(std::round(measured / p.depth_unit_m) * p.depth_unit_m);
+}
+
+// The same, drawing from rng: every random number in a fixed order whatever the outcome, so
+// that one pixel's validity never shifts the noise of the next (determinism across small scene
+// changes).
+inline float MeasureDepth(const DepthImagerProfile& p, double z, double ir_reflectance,
+                          double specularity, Rng& rng) {
+  const double noise = StandardNormal(rng);
+  const double drop = UniformUnit(rng);
+  return MeasureDepthWith(p, z, ir_reflectance, specularity, noise, drop);
 }
 
 }  // namespace bimslam::sim

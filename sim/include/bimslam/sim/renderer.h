@@ -100,6 +100,10 @@ class Renderer {
   // one). noise_seed makes the frame's noise reproducible.
   RenderedFrame Render(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
                        std::uint64_t noise_seed) const;
+  // The same into `frame`, reusing its images' memory when they already have the cameras'
+  // sizes (a stream of frames then allocates nothing and takes no page faults).
+  void Render(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns, std::uint64_t noise_seed,
+              RenderedFrame& frame) const;
 
   // Rays cast for the last frame (for throughput reports).
   std::uint64_t last_ray_count() const;
