@@ -51,14 +51,28 @@ void RunAlongTheWalk(benchmark::State& state, const FrameWork& frame_work) {
   state.counters["Mrays/s"] = benchmark::Counter(rays * 1e-6, benchmark::Counter::kIsRate);
 }
 
+// A stream of frames: each rendered into the same RenderedFrame, whose images are reused (as
+// sim::SimulatorSource does).
 void BM_RenderFrame(benchmark::State& state) {
   const Setup& s = Shared();
-  RunAlongTheWalk(state, [&](const sim::Renderer& renderer, std::int64_t t, std::int64_t frame) {
-    benchmark::DoNotOptimize(renderer.Render([&](std::int64_t at) { return s.walk.PoseAt(at); }, t, frame));
+  sim::RenderedFrame frame;
+  RunAlongTheWalk(state, [&](const sim::Renderer& renderer, std::int64_t t, std::int64_t seed) {
+    renderer.Render([&](std::int64_t at) { return s.walk.PoseAt(at); }, t, seed, frame);
+    benchmark::DoNotOptimize(frame.colour.data());
     return renderer.last_ray_count();
   });
 }
 BENCHMARK(BM_RenderFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same with a new RenderedFrame per call (fresh images: allocation and page faults).
+void BM_RenderNewFrame(benchmark::State& state) {
+  const Setup& s = Shared();
+  RunAlongTheWalk(state, [&](const sim::Renderer& renderer, std::int64_t t, std::int64_t seed) {
+    benchmark::DoNotOptimize(renderer.Render([&](std::int64_t at) { return s.walk.PoseAt(at); }, t, seed));
+    return renderer.last_ray_count();
+  });
+}
+BENCHMARK(BM_RenderNewFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_EmbreeRaysOnly(benchmark::State& state) {
   const Setup& s = Shared();

@@ -18,6 +18,8 @@ DepthAligner::DepthAligner(const CameraModel& depth_camera, const CameraModel& c
       corners_[v * w + u] = T_colour_depth.quaternion() * depth_camera.Unproject(Eigen::Vector2d(u - 0.5, v - 0.5), 1.0);
     }
   }
+  pinhole_translation_ = T_colour_depth.quaternion().coeffs() == Eigen::Quaterniond::Identity().coeffs() &&
+                         !depth_camera.HasDistortion() && !colour_camera.HasDistortion();
 }
 
 Image<float> DepthAligner::Align(const Image<float>& depth, const WorkerPool* pool) const {
@@ -47,45 +49,76 @@ void DepthAligner::Align(const Image<float>& depth, Image<float>& aligned, const
   };
   // 1. Each valid depth pixel's footprint: its four corners at its depth, carried into the colour
   //    camera, bound the colour pixels whose centres it covers.
+  const auto bounds = [&](double u0, double u1, double v0, double v1, double zc, Splat& s) {
+    // ceil(x - 0.5) and floor(x + 0.5), clamped to the image (the clamp first keeps the
+    // conversions in range).
+    const auto ceil_int = [](double x) {
+      x = std::clamp(x, -1e9, 1e9);
+      const int i = static_cast<int>(x);
+      return x > i ? i + 1 : i;
+    };
+    const auto floor_int = [](double x) {
+      x = std::clamp(x, -1e9, 1e9);
+      const int i = static_cast<int>(x);
+      return x < i ? i - 1 : i;
+    };
+    const int a0 = std::max(0, ceil_int(u0 - 0.5)), a1 = std::min(cc.width - 1, floor_int(u1 + 0.5));
+    const int b0 = std::max(0, ceil_int(v0 - 0.5)), b1 = std::min(cc.height - 1, floor_int(v1 + 0.5));
+    if (a0 > a1 || b0 > b1) return false;
+    s = {static_cast<std::int16_t>(a0), static_cast<std::int16_t>(a1), static_cast<std::int16_t>(b0),
+         static_cast<std::int16_t>(b1), static_cast<float>(zc)};
+    return true;
+  };
   run((H + kRowsPerTask - 1) / kRowsPerTask, [&](int task) {
     for (int v = task * kRowsPerTask; v < std::min(H, (task + 1) * kRowsPerTask); ++v) {
       int row_b0 = std::numeric_limits<int>::max(), row_b1 = -1;
       const float* in = depth.row(v);
       Splat* out = splats_.data() + static_cast<size_t>(v) * W;
+      const Eigen::Vector3d* top = corners_.data() + static_cast<size_t>(v) * stride;
+      const Eigen::Vector3d* bottom = top + stride;
       for (int u = 0; u < W; ++u) {
         Splat& s = out[u];
         s = {1, 0, 1, 0, 0.0f};
         const float z = in[u];
         if (std::isnan(z)) continue;
-        double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, zc = 0.0;
-        for (int corner = 0; corner < 4; ++corner) {
-          const int cu = u + (corner & 1), cv = v + (corner >> 1);
-          const Eigen::Vector3d p_c = z * corners_[cv * stride + cu] + t;
-          if (!(p_c.z() > 0.0)) continue;
-          double x, y;
-          if (distorted) {
-            const Eigen::Vector2d uv = *cc.Project(p_c);
-            x = uv.x();
-            y = uv.y();
-          } else {
-            x = cc.fx * p_c.x() / p_c.z() + cc.cx;
-            y = cc.fy * p_c.y() / p_c.z() + cc.cy;
+        bool inside;
+        if (pinhole_translation_) {
+          // Corners (X, Y, 1) at depth z land at (z X + tx, z Y + ty, z + tz): one depth for all
+          // four, and x, y grow with X, Y, so the left and right corners bound x, the top and
+          // bottom ones y (the same arithmetic as the general case, so the same numbers).
+          const double zc = z * 1.0 + t.z();
+          if (!(zc > 0.0)) continue;
+          const double u0 = cc.fx * (z * top[u].x() + t.x()) / zc + cc.cx;
+          const double u1 = cc.fx * (z * top[u + 1].x() + t.x()) / zc + cc.cx;
+          const double v0 = cc.fy * (z * top[u].y() + t.y()) / zc + cc.cy;
+          const double v1 = cc.fy * (z * bottom[u].y() + t.y()) / zc + cc.cy;
+          inside = bounds(u0, u1, v0, v1, zc, s);
+        } else {
+          double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, zc = 0.0;
+          for (int corner = 0; corner < 4; ++corner) {
+            const Eigen::Vector3d& c = ((corner >> 1) ? bottom : top)[u + (corner & 1)];
+            const Eigen::Vector3d p_c = z * c + t;
+            if (!(p_c.z() > 0.0)) continue;
+            double x, y;
+            if (distorted) {
+              const Eigen::Vector2d uv = *cc.Project(p_c);
+              x = uv.x();
+              y = uv.y();
+            } else {
+              x = cc.fx * p_c.x() / p_c.z() + cc.cx;
+              y = cc.fy * p_c.y() / p_c.z() + cc.cy;
+            }
+            u0 = std::min(u0, x);
+            u1 = std::max(u1, x);
+            v0 = std::min(v0, y);
+            v1 = std::max(v1, y);
+            zc = p_c.z();
           }
-          u0 = std::min(u0, x);
-          u1 = std::max(u1, x);
-          v0 = std::min(v0, y);
-          v1 = std::max(v1, y);
-          zc = p_c.z();
+          inside = bounds(u0, u1, v0, v1, zc, s);
         }
-        const int a0 = std::max(0, static_cast<int>(std::ceil(u0 - 0.5)));
-        const int a1 = std::min(cc.width - 1, static_cast<int>(std::floor(u1 + 0.5)));
-        const int b0 = std::max(0, static_cast<int>(std::ceil(v0 - 0.5)));
-        const int b1 = std::min(cc.height - 1, static_cast<int>(std::floor(v1 + 0.5)));
-        if (a0 > a1 || b0 > b1) continue;
-        s = {static_cast<std::int16_t>(a0), static_cast<std::int16_t>(a1), static_cast<std::int16_t>(b0),
-             static_cast<std::int16_t>(b1), static_cast<float>(zc)};
-        row_b0 = std::min(row_b0, b0);
-        row_b1 = std::max(row_b1, b1);
+        if (!inside) continue;
+        row_b0 = std::min<int>(row_b0, s.b0);
+        row_b1 = std::max<int>(row_b1, s.b1);
       }
       row_b0_[v] = row_b0;
       row_b1_[v] = row_b1;
@@ -103,6 +136,17 @@ void DepthAligner::Align(const Image<float>& depth, Image<float>& aligned, const
       for (int u = 0; u < W; ++u) {
         const Splat& s = in[u];
         const int b0 = std::max<int>(s.b0, c0), b1 = std::min<int>(s.b1, c1 - 1);
+        if (s.a1 - s.a0 < 3 && s.a0 + 2 < cc.width) {
+          // The usual footprint, at most three columns: branch-free over them.
+          const float z1 = s.a1 >= s.a0 + 1 ? s.z : inf, z2 = s.a1 >= s.a0 + 2 ? s.z : inf;
+          for (int b = b0; b <= b1; ++b) {
+            float* row = aligned.row(b) + s.a0;
+            row[0] = std::min(row[0], s.z);
+            row[1] = std::min(row[1], z1);
+            row[2] = std::min(row[2], z2);
+          }
+          continue;
+        }
         for (int b = b0; b <= b1; ++b) {
           float* row = aligned.row(b);
           for (int a = s.a0; a <= s.a1; ++a) row[a] = std::min(row[a], s.z);

@@ -5,6 +5,7 @@
 #include <xmmintrin.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
@@ -147,7 +148,7 @@ struct MeshInfo {
   const MipTexture* texture;
   const Eigen::Vector3f* normals;
   const Eigen::Vector2f* uvs;
-  const scenes::Mesh* mesh;
+  const std::array<std::uint32_t, 3>* triangles;
   double ir_reflectance, specularity;
 };
 
@@ -308,7 +309,7 @@ struct Renderer::Impl {
     for (const scenes::Material& m : s.materials) textures.emplace_back(m);
     for (const scenes::Mesh& mesh : s.meshes) {
       const scenes::Material& m = s.materials[mesh.material];
-      meshes.push_back({mesh.label, &textures[mesh.material], mesh.normals.data(), mesh.uvs.data(), &mesh,
+      meshes.push_back({mesh.label, &textures[mesh.material], mesh.normals.data(), mesh.uvs.data(), mesh.triangles.data(),
                         m.ir_reflectance, m.specularity});
     }
     for (const scenes::Light& l : s.lights) {
@@ -490,6 +491,8 @@ struct Renderer::Impl {
         noise::NormalPairs(noise::RowKey(seed, kDepthNoise, v_begin + r), 0, pairs,
                            disparity_noise.data() + 2 * pairs * r);
       }
+      std::uint64_t drop_keys[kTile];
+      for (int r = 0; r < kTile; ++r) drop_keys[r] = noise::RowKey(seed, kDepthDropout, v_begin + r);
       std::uint64_t cast = 0;
       TileHits hits;
       bool seen[kTilePixels];
@@ -512,11 +515,11 @@ struct Renderer::Impl {
           float z;
           if (options.noise) {
             const MeshInfo& m = meshes[mesh];
-            const double drop = noise::UniformUnit(noise::Bits(noise::RowKey(seed, kDepthDropout, v), u));
+            const double drop = noise::UniformUnit(noise::Bits(drop_keys[v - v_begin], u));
             z = MeasureDepthWith(p, t, m.ir_reflectance, m.specularity,
                                  disparity_noise[2 * pairs * (v - v_begin) + u], drop);
           } else {
-            z = static_cast<float>(std::round(t / p.depth_unit_m) * p.depth_unit_m);
+            z = static_cast<float>(RoundNonNegative(t / p.depth_unit_m) * p.depth_unit_m);
           }
           measured.data()[index] = seen[k] ? z : kNaN;
         }
@@ -571,7 +574,7 @@ struct Renderer::Impl {
         continue;
       }
       const MeshInfo& m = meshes[mesh];
-      const auto& tri = m.mesh->triangles[hits.triangle[k]];
+      const auto& tri = m.triangles[hits.triangle[k]];
       const float w0 = 1.0f - hits.bu[k] - hits.bv[k];
       const Eigen::Vector2f uv = w0 * m.uvs[tri[0]] + hits.bu[k] * m.uvs[tri[1]] + hits.bv[k] * m.uvs[tri[2]];
       const Eigen::Vector3f& n = m.normals[tri[0]];

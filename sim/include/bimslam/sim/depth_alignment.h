@@ -37,6 +37,9 @@ class DepthAligner {
   // Depth pixel corner rays (z = 1, (W+1) x (H+1)) rotated into the colour camera, so that a
   // corner at depth z lands at z * corner + t in the colour camera.
   std::vector<Eigen::Vector3d> corners_;
+  // No rotation and no distortion: every corner of a pixel has the pixel's depth, and
+  // the footprint's bounds come from two corners in x and two in y.
+  bool pinhole_translation_ = false;
   // Per-call work space, reused between calls (Align holds the mutex while it uses them).
   mutable std::mutex mutex_;
   mutable std::vector<Splat> splats_;

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "bimslam/core/random.h"
@@ -37,6 +38,13 @@ inline double DropoutProbability(const DepthImagerProfile& p, double z) {
   return std::clamp((z - p.dropout_start_m) * p.dropout_per_m, 0.0, 1.0);
 }
 
+// std::round (halves away from zero), inline for the non-negative values of a hot loop.
+inline double RoundNonNegative(double x) {
+  if (!(x >= 0.0 && x < 9.0e15)) return std::round(x);
+  const double whole = static_cast<double>(static_cast<std::int64_t>(x));
+  return x - whole >= 0.5 ? whole + 1.0 : whole;  // x - whole is exact
+}
+
 // The measured depth (metres, quantised) for a point at true depth z on a surface with the
 // given IR reflectance and specularity, given the draws: `noise` standard normal (the subpixel
 // disparity error in units of sigma) and `drop` uniform in [0, 1) (range dropout); NaN where the
@@ -52,7 +60,7 @@ inline float MeasureDepthWith(const DepthImagerProfile& p, double z, double ir_r
   if (disparity > p.disparity_search_px || disparity <= 0.0) return kInvalid;
   if (drop < DropoutProbability(p, z)) return kInvalid;
   const double measured = focal_baseline / disparity;
-  return static_cast<float>(std::round(measured / p.depth_unit_m) * p.depth_unit_m);
+  return static_cast<float>(RoundNonNegative(measured / p.depth_unit_m) * p.depth_unit_m);
 }
 
 // The same, drawing from rng: every random number in a fixed order whatever the outcome, so
