@@ -43,7 +43,7 @@ inline float Frac(float u) {
   return u - (u < i ? i - 1.0f : i);
 }
 
-// floor(x) for x in [-1, 2^31).
+// floor(x) for |x| < 2^31.
 inline int FloorSmall(float x) {
   const int i = static_cast<int>(x);
   return x < static_cast<float>(i) ? i - 1 : i;
@@ -56,12 +56,16 @@ struct Texel {
 // A material's texture with box-filtered mip levels, in linear [0, 1] RGB, all levels in one
 // array.
 struct MipTexture {
+  static constexpr int kMaxLevels = 32;
   std::vector<Texel> texels;
-  std::vector<int> offsets, sizes;
+  int offsets[kMaxLevels] = {}, sizes[kMaxLevels] = {};
+  int levels = 0;
+  bool power_of_two = false;  // every level's size: wrap by masks
   float inv_texel_m = 200.0f;
 
   explicit MipTexture(const scenes::Material& m) : inv_texel_m(static_cast<float>(1.0 / m.texel_size_m)) {
     const int n = m.texture.width();
+    power_of_two = n > 0 && (n & (n - 1)) == 0;
     std::vector<Texel> level(static_cast<size_t>(n) * n);
     for (int v = 0; v < n; ++v) {
       for (int u = 0; u < n; ++u) {
@@ -69,9 +73,10 @@ struct MipTexture {
         level[v * n + u] = {std::pow(p.r / 255.0f, 2.2f), std::pow(p.g / 255.0f, 2.2f), std::pow(p.b / 255.0f, 2.2f)};
       }
     }
-    for (int size = n;; size /= 2) {
-      offsets.push_back(static_cast<int>(texels.size()));
-      sizes.push_back(size);
+    for (int size = n; levels < kMaxLevels; size /= 2) {
+      offsets[levels] = static_cast<int>(texels.size());
+      sizes[levels] = size;
+      ++levels;
       texels.insert(texels.end(), level.begin(), level.end());
       if (size <= 1) break;
       const int s = size / 2;
@@ -96,17 +101,36 @@ struct MipTexture {
     const float ratio = std::max(1.0f, footprint_m * inv_texel_m);
     std::uint32_t bits;
     std::memcpy(&bits, &ratio, sizeof bits);
-    const int level = std::min(static_cast<int>(bits >> 23) - 127, static_cast<int>(sizes.size()) - 1);
+    const int level = std::min(static_cast<int>(bits >> 23) - 127, levels - 1);
     const int n = sizes[level];
     const Texel* t = texels.data() + offsets[level];
-    const float x = Frac(u) * n - 0.5f, y = Frac(v) * n - 0.5f;
-    int x0 = FloorSmall(x), y0 = FloorSmall(y);
-    const float fx = x - x0, fy = y - y0;
-    int x1 = x0 + 1, y1 = y0 + 1;
-    x0 = x0 < 0 ? x0 + n : x0;
-    y0 = y0 < 0 ? y0 + n : y0;
-    x1 = x1 >= n ? x1 - n : x1;
-    y1 = y1 >= n ? y1 - n : y1;
+    int x0, y0, x1, y1;
+    float fx, fy;
+    const float un = u * n, vn = v * n;
+    if (power_of_two && std::fabs(un) < 4194304.0f && std::fabs(vn) < 4194304.0f) {
+      // u * n and the half-texel shift are exact here, so this is the same position as
+      // frac(u) * n - 0.5; the masks wrap (also -1 to n - 1).
+      const float x = un - 0.5f, y = vn - 0.5f;
+      const int xi = FloorSmall(x), yi = FloorSmall(y);
+      fx = x - xi;
+      fy = y - yi;
+      x0 = xi & (n - 1);
+      y0 = yi & (n - 1);
+      x1 = (xi + 1) & (n - 1);
+      y1 = (yi + 1) & (n - 1);
+    } else {
+      const float x = Frac(u) * n - 0.5f, y = Frac(v) * n - 0.5f;
+      x0 = FloorSmall(x);
+      y0 = FloorSmall(y);
+      fx = x - x0;
+      fy = y - y0;
+      x1 = x0 + 1;
+      y1 = y0 + 1;
+      x0 = x0 < 0 ? x0 + n : x0;
+      y0 = y0 < 0 ? y0 + n : y0;
+      x1 = x1 >= n ? x1 - n : x1;
+      y1 = y1 >= n ? y1 - n : y1;
+    }
     const Texel& a = t[y0 * n + x0];
     const Texel& b = t[y0 * n + x1];
     const Texel& c = t[y1 * n + x0];
@@ -262,6 +286,7 @@ struct Renderer::Impl {
   std::vector<float> light_x, light_y, light_z, light_k;
   // Pinhole ray directions (z = 1): (ray_x[u], ray_y[v], 1), for both cameras.
   std::vector<double> depth_ray_x, depth_ray_y, colour_ray_x, colour_ray_y;
+  std::vector<float> depth_ray_xf, depth_ray_yf, colour_ray_xf, colour_ray_yf;  // the same, rounded
   // Squared normalised colour coordinates: y per row, x per row entry (3 per pixel: R, G, B).
   std::vector<float> vignette_x2_rgb, vignette_y2;
   // sRGB-like encoding through a table: 4096 linear steps are finer than 8-bit output; and
@@ -296,6 +321,10 @@ struct Renderer::Impl {
     depth_ray_y = Axis(depth_cam.height, depth_cam.cy, depth_cam.fy);
     colour_ray_x = Axis(colour_cam.width, colour_cam.cx, colour_cam.fx);
     colour_ray_y = Axis(colour_cam.height, colour_cam.cy, colour_cam.fy);
+    depth_ray_xf.assign(depth_ray_x.begin(), depth_ray_x.end());
+    depth_ray_yf.assign(depth_ray_y.begin(), depth_ray_y.end());
+    colour_ray_xf.assign(colour_ray_x.begin(), colour_ray_x.end());
+    colour_ray_yf.assign(colour_ray_y.begin(), colour_ray_y.end());
     for (double x : colour_ray_x) vignette_x2_rgb.insert(vignette_x2_rgb.end(), 3, static_cast<float>(x * x));
     for (double y : colour_ray_y) vignette_y2.push_back(static_cast<float>(y * y));
     encode.resize(4097);
@@ -346,8 +375,8 @@ struct Renderer::Impl {
   // Casts the rays of one 8x8 tile of a camera, each pixel through its centre, in four
   // coherent 4x4 packets. rows gives the camera pose per image row; ray_x, ray_y the camera's
   // directions. Returns the number of rays cast.
-  int CastTile(const CameraModel& cam, const RowPose* rows, const double* ray_x, const double* ray_y, int tx,
-               int ty, TileHits& out) const {
+  int CastTile(const CameraModel& cam, const RowPose* rows, const float* ray_x, const float* ray_y, int tx, int ty,
+               TileHits& out) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -356,42 +385,50 @@ struct Renderer::Impl {
       RTCRayHit16 rh;
       alignas(64) int valid[16];
       const int lu0 = (packet % 2) * 4, lv0 = (packet / 2) * 4;
-      for (int k = 0; k < 16; ++k) {
-        const int lu = lu0 + k % 4, lv = lv0 + k / 4, p = lv * kTile + lu;
-        const int u = tx * kTile + lu, v = ty * kTile + lv;
-        valid[k] = (u < cam.width && v < cam.height) ? -1 : 0;
-        cast += valid[k] & 1;
-        const RowPose& T = rows[std::min(v, cam.height - 1)];
+      const int u0 = tx * kTile + lu0, v0 = ty * kTile + lv0;
+      for (int r = 0; r < 4; ++r) {
+        const int v = std::min(v0 + r, cam.height - 1);
+        const RowPose& T = rows[v];
         // Direction with unit z in the camera: the hit distance is then the depth z.
-        const float x = static_cast<float>(ray_x[std::min(u, cam.width - 1)]);
-        const float y = static_cast<float>(ray_y[std::min(v, cam.height - 1)]);
-        out.dx[p] = T.r[0] * x + T.r[1] * y + T.r[2];
-        out.dy[p] = T.r[3] * x + T.r[4] * y + T.r[5];
-        out.dz[p] = T.r[6] * x + T.r[7] * y + T.r[8];
-        rh.ray.org_x[k] = T.o[0];
-        rh.ray.org_y[k] = T.o[1];
-        rh.ray.org_z[k] = T.o[2];
-        rh.ray.dir_x[k] = out.dx[p];
-        rh.ray.dir_y[k] = out.dy[p];
-        rh.ray.dir_z[k] = out.dz[p];
+        const float y = ray_y[v];
+        const float ry0 = T.r[1] * y, ry1 = T.r[4] * y, ry2 = T.r[7] * y;
+        for (int c = 0; c < 4; ++c) {
+          const int k = 4 * r + c, p = (lv0 + r) * kTile + lu0 + c;
+          const float x = ray_x[std::min(u0 + c, cam.width - 1)];
+          out.dx[p] = T.r[0] * x + ry0 + T.r[2];
+          out.dy[p] = T.r[3] * x + ry1 + T.r[5];
+          out.dz[p] = T.r[6] * x + ry2 + T.r[8];
+          valid[k] = (u0 + c < cam.width && v0 + r < cam.height) ? -1 : 0;
+          rh.ray.org_x[k] = T.o[0];
+          rh.ray.org_y[k] = T.o[1];
+          rh.ray.org_z[k] = T.o[2];
+          rh.ray.dir_x[k] = out.dx[p];
+          rh.ray.dir_y[k] = out.dy[p];
+          rh.ray.dir_z[k] = out.dz[p];
+        }
+      }
+      for (int k = 0; k < 16; ++k) {
+        cast += valid[k] & 1;
         rh.ray.tnear[k] = 0.0f;
         rh.ray.tfar[k] = std::numeric_limits<float>::infinity();
         rh.ray.time[k] = 0.0f;
         rh.ray.mask[k] = 0xFFFFFFFFu;  // Debian's Embree has ray masks on: -1 hits everything
-        rh.ray.id[k] = k;
+        rh.ray.id[k] = static_cast<unsigned>(k);
         rh.ray.flags[k] = 0;
         rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
         rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
       }
       rtcIntersect16(valid, rtc, &context, &rh);
-      for (int k = 0; k < 16; ++k) {
-        const int p = (lv0 + k / 4) * kTile + lu0 + k % 4;
-        const bool hit = valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
-        out.t[p] = hit ? rh.ray.tfar[k] : std::numeric_limits<float>::infinity();
-        out.mesh[p] = hit ? static_cast<int>(rh.hit.geomID[k]) : -1;
-        out.triangle[p] = hit ? static_cast<int>(rh.hit.primID[k]) : -1;
-        out.bu[p] = hit ? rh.hit.u[k] : 0.0f;
-        out.bv[p] = hit ? rh.hit.v[k] : 0.0f;
+      for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) {
+          const int k = 4 * r + c, p = (lv0 + r) * kTile + lu0 + c;
+          const bool hit = valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+          out.t[p] = hit ? rh.ray.tfar[k] : std::numeric_limits<float>::infinity();
+          out.mesh[p] = hit ? static_cast<int>(rh.hit.geomID[k]) : -1;
+          out.triangle[p] = hit ? static_cast<int>(rh.hit.primID[k]) : -1;
+          out.bu[p] = hit ? rh.hit.u[k] : 0.0f;
+          out.bv[p] = hit ? rh.hit.v[k] : 0.0f;
+        }
       }
     }
     return cast;
@@ -497,31 +534,41 @@ struct Renderer::Impl {
       TileHits hits;
       bool seen[kTilePixels];
       for (int tx = 0; tx < tiles_x; ++tx) {
-        cast += CastTile(depth_cam, depth_rows.data(), depth_ray_x.data(), depth_ray_y.data(), tx, ty, hits);
+        cast += CastTile(depth_cam, depth_rows.data(), depth_ray_xf.data(), depth_ray_yf.data(), tx, ty, hits);
         cast += RightImagerSees(hits, depth_rows[0], tx, ty, right, seen);
+        // Gather per pixel, then the physics over the whole tile (a loop that vectorises).
+        alignas(64) double z_true[kTilePixels], ir[kTilePixels], spec[kTilePixels], dn[kTilePixels],
+            drop[kTilePixels];
+        alignas(64) float z_measured[kTilePixels];
+        for (int k = 0; k < kTilePixels; ++k) {
+          const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+          const int mesh = hits.mesh[k];
+          z_true[k] = mesh >= 0 ? hits.t[k] : 0.0;
+          const MeshInfo* m = mesh >= 0 ? &meshes[mesh] : nullptr;
+          ir[k] = m ? m->ir_reflectance : 0.0;
+          spec[k] = m ? m->specularity : 1.0;
+          // The dropout draw only where dropout is possible (the draws are per pixel, so
+          // skipping one shifts nothing).
+          drop[k] = options.noise && u < W && v < H && DropoutProbability(p, z_true[k]) > 0.0
+                        ? noise::UniformUnit(noise::Bits(drop_keys[v - v_begin], u))
+                        : 1.0;
+          dn[k] = options.noise && u < W && v < H ? disparity_noise[2 * pairs * (v - v_begin) + u] : 0.0;
+        }
+        if (options.noise) {
+          for (int k = 0; k < kTilePixels; ++k) z_measured[k] = MeasureDepthWith(p, z_true[k], ir[k], spec[k], dn[k], drop[k]);
+        } else {
+          for (int k = 0; k < kTilePixels; ++k) {
+            z_measured[k] = static_cast<float>(RoundNonNegative(z_true[k] / p.depth_unit_m) * p.depth_unit_m);
+          }
+        }
         for (int k = 0; k < kTilePixels; ++k) {
           const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
           if (u >= W || v >= H) continue;
           const size_t index = static_cast<size_t>(v) * W + u;
           const int mesh = hits.mesh[k];
           WriteLabel(mesh, f.labels_depth, index);
-          if (mesh < 0) {
-            f.depth_gt.data()[index] = kNaN;
-            measured.data()[index] = kNaN;
-            continue;
-          }
-          const float t = hits.t[k];
-          f.depth_gt.data()[index] = t;
-          float z;
-          if (options.noise) {
-            const MeshInfo& m = meshes[mesh];
-            const double drop = noise::UniformUnit(noise::Bits(drop_keys[v - v_begin], u));
-            z = MeasureDepthWith(p, t, m.ir_reflectance, m.specularity,
-                                 disparity_noise[2 * pairs * (v - v_begin) + u], drop);
-          } else {
-            z = static_cast<float>(RoundNonNegative(t / p.depth_unit_m) * p.depth_unit_m);
-          }
-          measured.data()[index] = seen[k] ? z : kNaN;
+          f.depth_gt.data()[index] = mesh >= 0 ? hits.t[k] : kNaN;
+          measured.data()[index] = mesh >= 0 && seen[k] ? z_measured[k] : kNaN;
         }
       }
       cast_total += cast;
@@ -649,7 +696,7 @@ struct Renderer::Impl {
       std::uint64_t cast = 0;
       for (int s = 0; s < samples; ++s) {
         const RowPose* rows = colour_rows.data() + static_cast<size_t>(s) * H;
-        cast += CastTile(colour_cam, rows, colour_ray_x.data(), colour_ray_y.data(), tx, ty, hits);
+        cast += CastTile(colour_cam, rows, colour_ray_xf.data(), colour_ray_yf.data(), tx, ty, hits);
         if (s == middle) {
           for (int k = 0; k < kTilePixels; ++k) {
             const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
@@ -752,7 +799,7 @@ std::uint64_t Renderer::TraceOnly(const Pose& T_w_d) const {
     bool seen[kTilePixels];
     std::uint64_t cast = 0;
     for (int tx = 0; tx < dtx; ++tx) {
-      cast += im.CastTile(dc, im.depth_rows.data(), im.depth_ray_x.data(), im.depth_ray_y.data(), tx, ty, hits);
+      cast += im.CastTile(dc, im.depth_rows.data(), im.depth_ray_xf.data(), im.depth_ray_yf.data(), tx, ty, hits);
       cast += im.RightImagerSees(hits, im.depth_rows[0], tx, ty, right, seen);
     }
     cast_total += cast;
@@ -762,7 +809,7 @@ std::uint64_t Renderer::TraceOnly(const Pose& T_w_d) const {
   const int ctx = (cc.width + kTile - 1) / kTile, cty = (cc.height + kTile - 1) / kTile;
   pool_->Run(ctx * cty, [&](int tile) {
     TileHits hits;
-    cast_total += im.CastTile(cc, im.colour_rows.data(), im.colour_ray_x.data(), im.colour_ray_y.data(), tile % ctx,
+    cast_total += im.CastTile(cc, im.colour_rows.data(), im.colour_ray_xf.data(), im.colour_ray_yf.data(), tile % ctx,
                         tile / ctx, hits);
   });
   im.rays = cast_total.load();

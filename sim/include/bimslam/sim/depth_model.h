@@ -34,33 +34,36 @@ inline double LeftInvalidBandPx(const DepthImagerProfile& p, double z) {
 
 // Probability that a valid-looking return at depth z is dropped (range falloff).
 inline double DropoutProbability(const DepthImagerProfile& p, double z) {
-  if (z >= p.max_range_m) return 1.0;
-  return std::clamp((z - p.dropout_start_m) * p.dropout_per_m, 0.0, 1.0);
+  // Branch-free (selects), so that per-pixel loops over it vectorise.
+  const double rising = std::min(1.0, std::max(0.0, (z - p.dropout_start_m) * p.dropout_per_m));
+  return z >= p.max_range_m ? 1.0 : rising;
 }
 
-// std::round (halves away from zero), inline for the non-negative values of a hot loop.
+// std::round (halves away from zero) for x >= 0, branch-free: adding and subtracting 2^52
+// rounds to the nearest integer (ties to even) exactly, and a tie that went down is moved up.
+// Values from 2^52 on are integers already and are returned as they are, as is NaN.
 inline double RoundNonNegative(double x) {
-  if (!(x >= 0.0 && x < 9.0e15)) return std::round(x);
-  const double whole = static_cast<double>(static_cast<std::int64_t>(x));
-  return x - whole >= 0.5 ? whole + 1.0 : whole;  // x - whole is exact
+  constexpr double kTwo52 = 4503599627370496.0;
+  const double nearest = (x + kTwo52) - kTwo52;
+  const double rounded = x - nearest >= 0.5 ? nearest + 1.0 : nearest;
+  return x < kTwo52 ? rounded : x;
 }
 
 // The measured depth (metres, quantised) for a point at true depth z on a surface with the
 // given IR reflectance and specularity, given the draws: `noise` standard normal (the subpixel
 // disparity error in units of sigma) and `drop` uniform in [0, 1) (range dropout); NaN where the
-// sensor reports no depth.
+// sensor reports no depth. Branch-free (every condition a select), so that the renderer's
+// per-pixel loop over it vectorises.
 inline float MeasureDepthWith(const DepthImagerProfile& p, double z, double ir_reflectance, double specularity,
                               double noise, double drop) {
-  constexpr float kInvalid = std::numeric_limits<float>::quiet_NaN();
-  if (!(z > 0.0) || ir_reflectance < p.min_ir_reflectance || specularity > p.max_specularity) {
-    return kInvalid;
-  }
   const double focal_baseline = p.fx * p.baseline_m;
   const double disparity = focal_baseline / z + p.subpixel_sigma_px * noise;
-  if (disparity > p.disparity_search_px || disparity <= 0.0) return kInvalid;
-  if (drop < DropoutProbability(p, z)) return kInvalid;
-  const double measured = focal_baseline / disparity;
-  return static_cast<float>(RoundNonNegative(measured / p.depth_unit_m) * p.depth_unit_m);
+  // Non-short-circuit &: no branches.
+  const bool valid = (z > 0.0) & (ir_reflectance >= p.min_ir_reflectance) & (specularity <= p.max_specularity) &
+                     (disparity <= p.disparity_search_px) & (disparity > 0.0) & !(drop < DropoutProbability(p, z));
+  const double measured = focal_baseline / (valid ? disparity : 1.0);
+  const float value = static_cast<float>(RoundNonNegative(measured / p.depth_unit_m) * p.depth_unit_m);
+  return valid ? value : std::numeric_limits<float>::quiet_NaN();
 }
 
 // The same, drawing from rng: every random number in a fixed order whatever the outcome, so
