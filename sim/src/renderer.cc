@@ -49,8 +49,9 @@ inline int FloorSmall(float x) {
   return x < static_cast<float>(i) ? i - 1 : i;
 }
 
-struct Texel {
-  float r, g, b;
+// Linear RGB and a pad: one aligned SSE load per texel.
+struct alignas(16) Texel {
+  float r, g, b, pad;
 };
 
 // A material's texture with box-filtered mip levels, in linear [0, 1] RGB, all levels in one
@@ -70,7 +71,8 @@ struct MipTexture {
     for (int v = 0; v < n; ++v) {
       for (int u = 0; u < n; ++u) {
         const Rgb8& p = m.texture(u, std::min(v, m.texture.height() - 1));
-        level[v * n + u] = {std::pow(p.r / 255.0f, 2.2f), std::pow(p.g / 255.0f, 2.2f), std::pow(p.b / 255.0f, 2.2f)};
+        level[v * n + u] = {std::pow(p.r / 255.0f, 2.2f), std::pow(p.g / 255.0f, 2.2f), std::pow(p.b / 255.0f, 2.2f),
+                            0.0f};
       }
     }
     for (int size = n; levels < kMaxLevels; size /= 2) {
@@ -88,7 +90,7 @@ struct MipTexture {
           const Texel& c = level[(2 * v + 1) * size + 2 * u];
           const Texel& d = level[(2 * v + 1) * size + 2 * u + 1];
           next[v * s + u] = {0.25f * (a.r + b.r + c.r + d.r), 0.25f * (a.g + b.g + c.g + d.g),
-                             0.25f * (a.b + b.b + c.b + d.b)};
+                             0.25f * (a.b + b.b + c.b + d.b), 0.0f};
         }
       }
       level.swap(next);
@@ -96,9 +98,10 @@ struct MipTexture {
   }
 
   // Bilinear lookup (wrapping) at uv in texture repeats, on the level whose texel matches a
-  // footprint of `footprint_m` metres: floor(log2(footprint / texel)), clamped to the levels.
-  Texel Sample(float u, float v, float footprint_m) const {
-    const float ratio = std::max(1.0f, footprint_m * inv_texel_m);
+  // footprint of `ratio` texels (footprint / texel size): floor(log2(ratio)), clamped to the
+  // levels. The result's lanes are R, G, B and 0.
+  __m128 Sample(float u, float v, float ratio) const {
+    ratio = std::max(1.0f, ratio);
     std::uint32_t bits;
     std::memcpy(&bits, &ratio, sizeof bits);
     const int level = std::min(static_cast<int>(bits >> 23) - 127, levels - 1);
@@ -131,13 +134,14 @@ struct MipTexture {
       x1 = x1 >= n ? x1 - n : x1;
       y1 = y1 >= n ? y1 - n : y1;
     }
-    const Texel& a = t[y0 * n + x0];
-    const Texel& b = t[y0 * n + x1];
-    const Texel& c = t[y1 * n + x0];
-    const Texel& d = t[y1 * n + x1];
-    return {(1 - fy) * ((1 - fx) * a.r + fx * b.r) + fy * ((1 - fx) * c.r + fx * d.r),
-            (1 - fy) * ((1 - fx) * a.g + fx * b.g) + fy * ((1 - fx) * c.g + fx * d.g),
-            (1 - fy) * ((1 - fx) * a.b + fx * b.b) + fy * ((1 - fx) * c.b + fx * d.b)};
+    const __m128 a = _mm_load_ps(&t[y0 * n + x0].r), b = _mm_load_ps(&t[y0 * n + x1].r);
+    const __m128 c = _mm_load_ps(&t[y1 * n + x0].r), d = _mm_load_ps(&t[y1 * n + x1].r);
+    const __m128 wx = _mm_set1_ps(fx), wy = _mm_set1_ps(fy), one = _mm_set1_ps(1.0f);
+    const __m128 ix = _mm_sub_ps(one, wx), iy = _mm_sub_ps(one, wy);
+    // (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d), lane by lane.
+    const __m128 top = _mm_add_ps(_mm_mul_ps(ix, a), _mm_mul_ps(wx, b));
+    const __m128 bottom = _mm_add_ps(_mm_mul_ps(ix, c), _mm_mul_ps(wx, d));
+    return _mm_add_ps(_mm_mul_ps(iy, top), _mm_mul_ps(wy, bottom));
   }
 };
 
@@ -606,42 +610,64 @@ struct Renderer::Impl {
     });
   }
 
-  // Shades the hits of one colour tile into rgb (3 floats per pixel, 0 where nothing is hit).
+  // Shades the hits of one colour tile into rgb (4 floats per pixel, R, G, B, 0; 0 where
+  // nothing is hit).
   void ShadeTile(const TileHits& hits, const RowPose* rows, int ty, float* rgb) const {
-    alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels];
-    alignas(64) float nx[kTilePixels], ny[kTilePixels], nz[kTilePixels];
-    alignas(64) float light[kTilePixels];
-    const float fx = static_cast<float>(colour_cam.fx);
+    alignas(64) float uvx[kTilePixels], uvy[kTilePixels], inv_texel[kTilePixels];
+    alignas(64) float nx[kTilePixels], ny[kTilePixels], nz[kTilePixels], ratio[kTilePixels];
+    alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels], light[kTilePixels];
+    const MipTexture* texture[kTilePixels];
+    // What the hit surfaces are: texture coordinates and the flat normal.
     for (int k = 0; k < kTilePixels; ++k) {
       const int mesh = hits.mesh[k];
       if (mesh < 0) {
-        px[k] = py[k] = pz[k] = 0.0f;
+        uvx[k] = uvy[k] = inv_texel[k] = 0.0f;
         nx[k] = ny[k] = nz[k] = 0.0f;
-        rgb[3 * k] = rgb[3 * k + 1] = rgb[3 * k + 2] = 0.0f;
+        texture[k] = nullptr;
         continue;
       }
       const MeshInfo& m = meshes[mesh];
       const auto& tri = m.triangles[hits.triangle[k]];
       const float w0 = 1.0f - hits.bu[k] - hits.bv[k];
       const Eigen::Vector2f uv = w0 * m.uvs[tri[0]] + hits.bu[k] * m.uvs[tri[1]] + hits.bv[k] * m.uvs[tri[2]];
+      uvx[k] = uv.x();
+      uvy[k] = uv.y();
       const Eigen::Vector3f& n = m.normals[tri[0]];
-      const float rx = hits.dx[k], ry = hits.dy[k], rz = hits.dz[k];
-      const float n_dot_ray = n.x() * rx + n.y() * ry + n.z() * rz;
+      nx[k] = n.x();
+      ny[k] = n.y();
+      nz[k] = n.z();
+      texture[k] = m.texture;
+      inv_texel[k] = m.texture->inv_texel_m;
+    }
+    // The view: footprint in texels, the point, and the face towards the camera (vectorised).
+    const float fx = static_cast<float>(colour_cam.fx);
+    for (int k = 0; k < kTilePixels; ++k) {
+      const float rx = hits.dx[k], ry = hits.dy[k], rz = hits.dz[k], t = hits.mesh[k] >= 0 ? hits.t[k] : 0.0f;
+      const float n_dot_ray = nx[k] * rx + ny[k] * ry + nz[k] * rz;
       const float ray_norm = std::sqrt(rx * rx + ry * ry + rz * rz);
       const float cos_view = std::max(0.05f, std::abs(n_dot_ray) / ray_norm);
-      const float footprint = hits.t[k] * ray_norm / (fx * cos_view);
-      const Texel albedo = m.texture->Sample(uv.x(), uv.y(), footprint);
-      rgb[3 * k] = albedo.r;
-      rgb[3 * k + 1] = albedo.g;
-      rgb[3 * k + 2] = albedo.b;
-      const RowPose& T = rows[ty * kTile + k / kTile];
-      px[k] = T.o[0] + hits.t[k] * rx;
-      py[k] = T.o[1] + hits.t[k] * ry;
-      pz[k] = T.o[2] + hits.t[k] * rz;
-      const float side = n_dot_ray < 0.0f ? 1.0f : -1.0f;  // the face towards the camera
-      nx[k] = side * n.x();
-      ny[k] = side * n.y();
-      nz[k] = side * n.z();
+      const float footprint = t * ray_norm / (fx * cos_view);
+      ratio[k] = footprint * inv_texel[k];
+      const float side = n_dot_ray < 0.0f ? 1.0f : -1.0f;
+      nx[k] *= side;
+      ny[k] *= side;
+      nz[k] *= side;
+      px[k] = t * rx;
+      py[k] = t * ry;
+      pz[k] = t * rz;
+    }
+    for (int r = 0; r < kTile; ++r) {
+      const RowPose& T = rows[ty * kTile + r];
+      for (int c = 0; c < kTile; ++c) {
+        const int k = r * kTile + c;
+        px[k] = T.o[0] + px[k];
+        py[k] = T.o[1] + py[k];
+        pz[k] = T.o[2] + pz[k];
+      }
+    }
+    for (int k = 0; k < kTilePixels; ++k) {
+      const __m128 albedo = texture[k] ? texture[k]->Sample(uvx[k], uvy[k], ratio[k]) : _mm_setzero_ps();
+      _mm_store_ps(rgb + 4 * k, albedo);
     }
     // Lambertian point lights plus ambient: one light at a time over the tile (vectorised).
     const float ambient = static_cast<float>(options.ambient);
@@ -656,9 +682,7 @@ struct Renderer::Impl {
       }
     }
     for (int k = 0; k < kTilePixels; ++k) {
-      rgb[3 * k] *= light[k];
-      rgb[3 * k + 1] *= light[k];
-      rgb[3 * k + 2] *= light[k];
+      _mm_store_ps(rgb + 4 * k, _mm_mul_ps(_mm_load_ps(rgb + 4 * k), _mm_set1_ps(light[k])));
     }
   }
 
@@ -692,7 +716,7 @@ struct Renderer::Impl {
     pool.Run(tiles_x * tiles_y, [&](int tile) {
       const int tx = tile % tiles_x, ty = tile / tiles_x;
       TileHits hits;
-      alignas(64) float rgb[3 * kTilePixels], sum[3 * kTilePixels];
+      alignas(64) float rgb[4 * kTilePixels], sum[4 * kTilePixels];
       std::uint64_t cast = 0;
       for (int s = 0; s < samples; ++s) {
         const RowPose* rows = colour_rows.data() + static_cast<size_t>(s) * H;
@@ -707,17 +731,17 @@ struct Renderer::Impl {
           }
         }
         ShadeTile(hits, rows, ty, rgb);
-        for (int i = 0; i < 3 * kTilePixels; ++i) sum[i] = (s == 0 ? 0.0f : sum[i]) + weight * rgb[i];
+        for (int i = 0; i < 4 * kTilePixels; ++i) sum[i] = (s == 0 ? 0.0f : sum[i]) + weight * rgb[i];
       }
       double tile_sum = 0.0;
       for (int k = 0; k < kTilePixels; ++k) {
         const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
         if (u >= W || v >= H) continue;
         float* out = radiance.row(v) + 3 * u;
-        out[0] = sum[3 * k];
-        out[1] = sum[3 * k + 1];
-        out[2] = sum[3 * k + 2];
-        tile_sum += (sum[3 * k] + sum[3 * k + 1] + sum[3 * k + 2]) / 3.0f;
+        out[0] = sum[4 * k];
+        out[1] = sum[4 * k + 1];
+        out[2] = sum[4 * k + 2];
+        tile_sum += (sum[4 * k] + sum[4 * k + 1] + sum[4 * k + 2]) / 3.0f;
       }
       tile_sums[tile] = tile_sum;
       cast_total += cast;
