@@ -1,5 +1,7 @@
 #include "bimslam/sim/depth_alignment.h"
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -20,6 +22,7 @@ DepthAligner::DepthAligner(const CameraModel& depth_camera, const CameraModel& c
   }
   pinhole_translation_ = T_colour_depth.quaternion().coeffs() == Eigen::Quaterniond::Identity().coeffs() &&
                          !depth_camera.HasDistortion() && !colour_camera.HasDistortion();
+  for (int u = 0; u < w; ++u) corner_x_.push_back(corners_[u].x());
 }
 
 Image<float> DepthAligner::Align(const Image<float>& depth, const WorkerPool* pool) const {
@@ -70,53 +73,101 @@ void DepthAligner::Align(const Image<float>& depth, Image<float>& aligned, const
     return true;
   };
   run((H + kRowsPerTask - 1) / kRowsPerTask, [&](int task) {
+    std::vector<double> bound_u0, bound_u1, bound_v0, bound_v1, bound_z;
+    if (pinhole_translation_) {
+      for (auto* b : {&bound_u0, &bound_u1, &bound_v0, &bound_v1, &bound_z}) b->resize(W);
+    }
     for (int v = task * kRowsPerTask; v < std::min(H, (task + 1) * kRowsPerTask); ++v) {
       int row_b0 = std::numeric_limits<int>::max(), row_b1 = -1;
       const float* in = depth.row(v);
       Splat* out = splats_.data() + static_cast<size_t>(v) * W;
       const Eigen::Vector3d* top = corners_.data() + static_cast<size_t>(v) * stride;
       const Eigen::Vector3d* bottom = top + stride;
+      if (pinhole_translation_) {
+        // Corners (X, Y, 1) at depth z land at (z X + tx, z Y + ty, z + tz): one depth for all
+        // four, and x, y grow with X, Y, so the left and right corners bound x, the top and
+        // bottom ones y (the same arithmetic as the general case, so the same numbers). First
+        // the bounds of the whole row (a loop that vectorises), then the pixel rectangles.
+        const double y_top = top[0].y(), y_bottom = bottom[0].y();
+        const double* x_left = corner_x_.data();
+        double* u0 = bound_u0.data();
+        double* u1 = bound_u1.data();
+        double* v0 = bound_v0.data();
+        double* v1 = bound_v1.data();
+        double* zs = bound_z.data();
+        // Locals, so that the stores below cannot alias them.
+        const double fx = cc.fx, fy = cc.fy, cx = cc.cx, cy = cc.cy, tx = t.x(), ty = t.y(), tz = t.z();
+        const auto scalar_bounds = [&](int u) {
+          const double z = in[u];  // NaN stays NaN: no rectangle
+          const double zc = z * 1.0 + tz;
+          const bool ok = zc > 0.0;
+          const double d = ok ? zc : 1.0;
+          zs[u] = ok ? zc : std::numeric_limits<double>::quiet_NaN();
+          u0[u] = fx * (z * x_left[u] + tx) / d + cx;
+          u1[u] = fx * (z * x_left[u + 1] + tx) / d + cx;
+          v0[u] = fy * (z * y_top + ty) / d + cy;
+          v1[u] = fy * (z * y_bottom + ty) / d + cy;
+        };
+        // Two pixels at a time (SSE2, the x86-64 baseline), the same operations in the same order.
+        const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd();
+        const __m128d nan = _mm_set1_pd(std::numeric_limits<double>::quiet_NaN());
+        const __m128d fxv = _mm_set1_pd(fx), fyv = _mm_set1_pd(fy), cxv = _mm_set1_pd(cx), cyv = _mm_set1_pd(cy);
+        const __m128d txv = _mm_set1_pd(tx), tyv = _mm_set1_pd(ty), tzv = _mm_set1_pd(tz);
+        const __m128d ytv = _mm_set1_pd(y_top), ybv = _mm_set1_pd(y_bottom);
+        int u = 0;
+        for (; u + 2 <= W; u += 2) {
+          const __m128d z = _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(in + u))));
+          const __m128d zc = _mm_add_pd(_mm_mul_pd(z, one), tzv);
+          const __m128d ok = _mm_cmpgt_pd(zc, zero);
+          const __m128d d = _mm_or_pd(_mm_and_pd(ok, zc), _mm_andnot_pd(ok, one));
+          _mm_storeu_pd(zs + u, _mm_or_pd(_mm_and_pd(ok, zc), _mm_andnot_pd(ok, nan)));
+          const auto project = [&](__m128d f, __m128d corner, __m128d shift, __m128d centre) {
+            return _mm_add_pd(_mm_div_pd(_mm_mul_pd(f, _mm_add_pd(_mm_mul_pd(z, corner), shift)), d), centre);
+          };
+          _mm_storeu_pd(u0 + u, project(fxv, _mm_loadu_pd(x_left + u), txv, cxv));
+          _mm_storeu_pd(u1 + u, project(fxv, _mm_loadu_pd(x_left + u + 1), txv, cxv));
+          _mm_storeu_pd(v0 + u, project(fyv, ytv, tyv, cyv));
+          _mm_storeu_pd(v1 + u, project(fyv, ybv, tyv, cyv));
+        }
+        for (; u < W; ++u) scalar_bounds(u);
+        for (u = 0; u < W; ++u) {
+          Splat& s = out[u];
+          s = {1, 0, 1, 0, 0.0f};
+          if (!(zs[u] > 0.0)) continue;
+          if (!bounds(u0[u], u1[u], v0[u], v1[u], zs[u], s)) continue;
+          row_b0 = std::min<int>(row_b0, s.b0);
+          row_b1 = std::max<int>(row_b1, s.b1);
+        }
+        row_b0_[v] = row_b0;
+        row_b1_[v] = row_b1;
+        continue;
+      }
       for (int u = 0; u < W; ++u) {
         Splat& s = out[u];
         s = {1, 0, 1, 0, 0.0f};
         const float z = in[u];
         if (std::isnan(z)) continue;
-        bool inside;
-        if (pinhole_translation_) {
-          // Corners (X, Y, 1) at depth z land at (z X + tx, z Y + ty, z + tz): one depth for all
-          // four, and x, y grow with X, Y, so the left and right corners bound x, the top and
-          // bottom ones y (the same arithmetic as the general case, so the same numbers).
-          const double zc = z * 1.0 + t.z();
-          if (!(zc > 0.0)) continue;
-          const double u0 = cc.fx * (z * top[u].x() + t.x()) / zc + cc.cx;
-          const double u1 = cc.fx * (z * top[u + 1].x() + t.x()) / zc + cc.cx;
-          const double v0 = cc.fy * (z * top[u].y() + t.y()) / zc + cc.cy;
-          const double v1 = cc.fy * (z * bottom[u].y() + t.y()) / zc + cc.cy;
-          inside = bounds(u0, u1, v0, v1, zc, s);
-        } else {
-          double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, zc = 0.0;
-          for (int corner = 0; corner < 4; ++corner) {
-            const Eigen::Vector3d& c = ((corner >> 1) ? bottom : top)[u + (corner & 1)];
-            const Eigen::Vector3d p_c = z * c + t;
-            if (!(p_c.z() > 0.0)) continue;
-            double x, y;
-            if (distorted) {
-              const Eigen::Vector2d uv = *cc.Project(p_c);
-              x = uv.x();
-              y = uv.y();
-            } else {
-              x = cc.fx * p_c.x() / p_c.z() + cc.cx;
-              y = cc.fy * p_c.y() / p_c.z() + cc.cy;
-            }
-            u0 = std::min(u0, x);
-            u1 = std::max(u1, x);
-            v0 = std::min(v0, y);
-            v1 = std::max(v1, y);
-            zc = p_c.z();
+        double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, zc = 0.0;
+        for (int corner = 0; corner < 4; ++corner) {
+          const Eigen::Vector3d& c = ((corner >> 1) ? bottom : top)[u + (corner & 1)];
+          const Eigen::Vector3d p_c = z * c + t;
+          if (!(p_c.z() > 0.0)) continue;
+          double x, y;
+          if (distorted) {
+            const Eigen::Vector2d uv = *cc.Project(p_c);
+            x = uv.x();
+            y = uv.y();
+          } else {
+            x = cc.fx * p_c.x() / p_c.z() + cc.cx;
+            y = cc.fy * p_c.y() / p_c.z() + cc.cy;
           }
-          inside = bounds(u0, u1, v0, v1, zc, s);
+          u0 = std::min(u0, x);
+          u1 = std::max(u1, x);
+          v0 = std::min(v0, y);
+          v1 = std::max(v1, y);
+          zc = p_c.z();
         }
-        if (!inside) continue;
+        if (!bounds(u0, u1, v0, v1, zc, s)) continue;
         row_b0 = std::min<int>(row_b0, s.b0);
         row_b1 = std::max<int>(row_b1, s.b1);
       }

@@ -40,6 +40,7 @@ class DepthAligner {
   // No rotation and no distortion: every corner of a pixel has the pixel's depth, and
   // the footprint's bounds come from two corners in x and two in y.
   bool pinhole_translation_ = false;
+  std::vector<double> corner_x_;  // then the corners' x per column (the same in every row)
   // Per-call work space, reused between calls (Align holds the mutex while it uses them).
   mutable std::mutex mutex_;
   mutable std::vector<Splat> splats_;
