@@ -488,18 +488,25 @@ struct Renderer::Impl {
     const int W = depth_cam.width, H = depth_cam.height;
     alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels];
     bool candidate[kTilePixels];
-    for (int k = 0; k < kTilePixels; ++k) {
-      const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
-      candidate[k] = false;
-      if (hits.mesh[k] < 0) continue;
-      // The point in the depth camera is t * (x, y, 1); the right imager is b along x.
-      const double t = hits.t[k];
-      const double x = t * depth_ray_x[u] - p.baseline_m, y = t * depth_ray_y[v];
-      const double ur = depth_cam.fx * (x / t) + depth_cam.cx, vr = depth_cam.fy * (y / t) + depth_cam.cy;
-      candidate[k] = t > 0.0 && ur >= -0.5 && vr >= -0.5 && ur < W - 0.5 && vr < H - 0.5;
-      px[k] = T.o[0] + hits.t[k] * hits.dx[k];
-      py[k] = T.o[1] + hits.t[k] * hits.dy[k];
-      pz[k] = T.o[2] + hits.t[k] * hits.dz[k];
+    const double fx = depth_cam.fx, fy = depth_cam.fy, cx = depth_cam.cx, cy = depth_cam.cy, b = p.baseline_m;
+    double ray_xs[kTile];
+    for (int c = 0; c < kTile; ++c) ray_xs[c] = depth_ray_x[std::min(tx * kTile + c, W - 1)];
+    for (int r = 0; r < kTile; ++r) {
+      const int v = std::min(ty * kTile + r, H - 1);
+      const double ray_y = depth_ray_y[v];
+      for (int c = 0; c < kTile; ++c) {
+        // Branch-free (misses have t = inf and are masked by their mesh), so this vectorises.
+        const int k = r * kTile + c;
+        const double ray_x = ray_xs[c];
+        // The point in the depth camera is t * (x, y, 1); the right imager is b along x.
+        const double t = hits.t[k];
+        const double x = t * ray_x - b, y = t * ray_y;
+        const double ur = fx * (x / t) + cx, vr = fy * (y / t) + cy;
+        candidate[k] = (hits.mesh[k] >= 0) & (t > 0.0) & (ur >= -0.5) & (vr >= -0.5) & (ur < W - 0.5) & (vr < H - 0.5);
+        px[k] = T.o[0] + hits.t[k] * hits.dx[k];
+        py[k] = T.o[1] + hits.t[k] * hits.dy[k];
+        pz[k] = T.o[2] + hits.t[k] * hits.dz[k];
+      }
     }
     bool blocked[kTilePixels];
     int cast = 0;
@@ -713,11 +720,17 @@ struct Renderer::Impl {
     tile_sums.assign(static_cast<size_t>(tiles_x) * tiles_y, 0.0);
     const float weight = 1.0f / static_cast<float>(samples);
     std::atomic<std::uint64_t> cast_total{0};
-    pool.Run(tiles_x * tiles_y, [&](int tile) {
-      const int tx = tile % tiles_x, ty = tile / tiles_x;
+    // Tasks of up to 8 tiles along a row: few enough that taking them costs nothing.
+    constexpr int kTilesPerTask = 8;
+    const int tasks_x = (tiles_x + kTilesPerTask - 1) / kTilesPerTask;
+    pool.Run(tasks_x * tiles_y, [&](int task) {
+     const int ty = task / tasks_x;
+     const int tx_begin = (task % tasks_x) * kTilesPerTask, tx_end = std::min(tiles_x, tx_begin + kTilesPerTask);
+     std::uint64_t cast = 0;
+     for (int tx = tx_begin; tx < tx_end; ++tx) {
+      const int tile = ty * tiles_x + tx;
       TileHits hits;
       alignas(64) float rgb[4 * kTilePixels], sum[4 * kTilePixels];
-      std::uint64_t cast = 0;
       for (int s = 0; s < samples; ++s) {
         const RowPose* rows = colour_rows.data() + static_cast<size_t>(s) * H;
         cast += CastTile(colour_cam, rows, colour_ray_xf.data(), colour_ray_yf.data(), tx, ty, hits);
@@ -744,7 +757,8 @@ struct Renderer::Impl {
         tile_sum += (sum[4 * k] + sum[4 * k + 1] + sum[4 * k + 2]) / 3.0f;
       }
       tile_sums[tile] = tile_sum;
-      cast_total += cast;
+     }
+     cast_total += cast;
     });
     // Auto-exposure to a mid-grey mean (tile sums added in tile order: thread-independent),
     // vignetting, sensor noise, gamma, 8 bits.
