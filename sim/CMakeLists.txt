@@ -8,6 +8,7 @@ bimslam_add_library(bimslam_sim bimslam::sim
     src/dataset_writer.cc
     src/depth_alignment.cc
     src/frame_source.cc
+    src/noise_stream.cc
     src/renderer.cc
     src/sim_scenario.cc
     src/trajectory.cc)
@@ -17,7 +18,8 @@ target_link_libraries(bimslam_sim
           RosbagStorage::RosbagStorage)
 # The renderer's per-pixel loops vectorise only when sqrt need not set errno (it never does for
 # their non-negative arguments) and comparisons and conversions need not keep the floating-point
-# exception flags (nothing reads them). Neither changes a computed value, nor the instruction
-# set, so results stay bit-identical on any x86-64.
-set_source_files_properties(src/renderer.cc src/depth_alignment.cc PROPERTIES
-  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+# exception flags (nothing reads them). Neither changes a computed value. No FMA contraction
+# (the ISO default, made explicit): the kernels built for several instruction sets
+# (target_clones) then do the same IEEE operations and agree bit for bit on any x86-64.
+set_source_files_properties(src/renderer.cc src/depth_alignment.cc src/noise_stream.cc PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
