@@ -20,6 +20,11 @@
 #include "bimslam/sim/depth_model.h"
 #include "bimslam/sim/noise_stream.h"
 
+// The renderer's vectorised kernels are built for SSE2 (the x86-64 baseline) and AVX2 and chosen
+// at run time. Both clones do the same IEEE operations lane by lane (no FMA contraction, see
+// sim/CMakeLists.txt), so frames are bit-identical whichever runs.
+#define BIMSLAM_KERNEL __attribute__((target_clones("avx2", "default")))
+
 namespace bimslam::sim {
 namespace {
 
@@ -515,6 +520,19 @@ struct Renderer::Impl {
     return cast;
   }
 
+  // The depth physics (depth_model.h) of a tile's pixels, in a loop that vectorises.
+  BIMSLAM_KERNEL void MeasureTile(const double* z_true, const double* ir, const double* spec, const double* dn,
+                                  const double* drop, float* z_measured) const {
+    const DepthImagerProfile& p = options.profile.depth;
+    if (options.noise) {
+      for (int k = 0; k < kTilePixels; ++k) z_measured[k] = MeasureDepthWith(p, z_true[k], ir[k], spec[k], dn[k], drop[k]);
+    } else {
+      for (int k = 0; k < kTilePixels; ++k) {
+        z_measured[k] = static_cast<float>(RoundNonNegative(z_true[k] / p.depth_unit_m) * p.depth_unit_m);
+      }
+    }
+  }
+
   std::uint64_t RenderDepth(const Pose& T_w_d, std::uint64_t seed, RenderedFrame& f, const WorkerPool& pool) {
     const DepthImagerProfile& p = options.profile.depth;
     const int W = depth_cam.width, H = depth_cam.height;
@@ -565,13 +583,7 @@ struct Renderer::Impl {
                         : 1.0;
           dn[k] = options.noise && u < W && v < H ? disparity_noise[2 * pairs * (v - v_begin) + u] : 0.0;
         }
-        if (options.noise) {
-          for (int k = 0; k < kTilePixels; ++k) z_measured[k] = MeasureDepthWith(p, z_true[k], ir[k], spec[k], dn[k], drop[k]);
-        } else {
-          for (int k = 0; k < kTilePixels; ++k) {
-            z_measured[k] = static_cast<float>(RoundNonNegative(z_true[k] / p.depth_unit_m) * p.depth_unit_m);
-          }
-        }
+        MeasureTile(z_true, ir, spec, dn, drop, z_measured);
         for (int k = 0; k < kTilePixels; ++k) {
           const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
           if (u >= W || v >= H) continue;
@@ -619,7 +631,7 @@ struct Renderer::Impl {
 
   // Shades the hits of one colour tile into rgb (4 floats per pixel, R, G, B, 0; 0 where
   // nothing is hit).
-  void ShadeTile(const TileHits& hits, const RowPose* rows, int ty, float* rgb) const {
+  BIMSLAM_KERNEL void ShadeTile(const TileHits& hits, const RowPose* rows, int ty, float* rgb) const {
     alignas(64) float uvx[kTilePixels], uvy[kTilePixels], inv_texel[kTilePixels];
     alignas(64) float nx[kTilePixels], ny[kTilePixels], nz[kTilePixels], ratio[kTilePixels];
     alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels], light[kTilePixels];
@@ -691,6 +703,40 @@ struct Renderer::Impl {
     for (int k = 0; k < kTilePixels; ++k) {
       _mm_store_ps(rgb + 4 * k, _mm_mul_ps(_mm_load_ps(rgb + 4 * k), _mm_set1_ps(light[k])));
     }
+  }
+
+  // One colour row from its radiance: exposure gain, vignetting, sensor noise (`normal`: 3 per
+  // pixel, or null for none), the encoding and 8 bits. signal .. dn_slope: work space of 3W.
+  BIMSLAM_KERNEL void EncodeRow(int v, float gain, const float* normal, float* sig, int* lev, float* dn,
+                                float* dn_slope, std::uint8_t* out) const {
+    const ColourCameraProfile& p = options.profile.colour;
+    const int n = 3 * colour_cam.width;
+    const float inv_full_well = static_cast<float>(1.0 / p.full_well_e);
+    const float read2 = static_cast<float>(p.read_noise_dn * p.read_noise_dn);
+    const float* rad = radiance.row(v);
+    const float y2 = vignette_y2[v];
+    const float* x2 = vignette_x2_rgb.data();
+    for (int i = 0; i < n; ++i) {
+      const float cos2 = 1.0f / (1.0f + x2[i] + y2);
+      const float linear = gain * (cos2 * cos2) * rad[i];
+      const float clamped = linear < 1.0f ? linear : 1.0f;
+      sig[i] = clamped;
+      lev[i] = static_cast<int>(4096.0f * (clamped > 0.0f ? clamped : 0.0f) + 0.5f);
+    }
+    for (int i = 0; i < n; ++i) {
+      dn[i] = encode[lev[i]];
+      dn_slope[i] = slope[lev[i]];
+    }
+    if (normal) {
+      // Shot noise (Poisson, ~Gaussian: variance signal / full well, in linear units) and
+      // read noise (in output digital numbers) are independent Gaussians: one draw with
+      // their combined variance, the shot part carried through the encoding's slope.
+      for (int i = 0; i < n; ++i) {
+        const float shot2 = dn_slope[i] * dn_slope[i] * (std::max(sig[i], 0.0f) * inv_full_well);
+        dn[i] += std::sqrt(shot2 + read2) * normal[i];
+      }
+    }
+    for (int i = 0; i < n; ++i) out[i] = static_cast<std::uint8_t>(std::min(255.0f, std::max(0.0f, dn[i] + 0.5f)));
   }
 
   std::uint64_t RenderColour(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
@@ -766,8 +812,6 @@ struct Renderer::Impl {
     for (double s : tile_sums) total += s;
     const float gain = static_cast<float>(total > 0.0 ? 0.18 * W * H / total : 1.0);
     EnsureSize(f.colour, W, H);
-    const float inv_full_well = static_cast<float>(1.0 / p.full_well_e);
-    const float read2 = static_cast<float>(p.read_noise_dn * p.read_noise_dn);
     const bool noisy = options.noise;
     constexpr int kRowsPerTask = 16;
     pool.Run((H + kRowsPerTask - 1) / kRowsPerTask, [&](int task) {
@@ -777,33 +821,8 @@ struct Renderer::Impl {
       for (int v = task * kRowsPerTask; v < std::min(H, (task + 1) * kRowsPerTask); ++v) {
         // One stream per row; channel c of pixel u takes normal 3u + c.
         if (noisy) noise::NormalPairs(noise::RowKey(seed, kColourNoise, v), 0, (n + 1) / 2, normal.data());
-        const float* rad = radiance.row(v);
-        const float y2 = vignette_y2[v];
-        const float* x2 = vignette_x2_rgb.data();
-        float* sig = signal.data();
-        int* lev = level.data();
-        for (int i = 0; i < n; ++i) {
-          const float cos2 = 1.0f / (1.0f + x2[i] + y2);
-          const float linear = gain * (cos2 * cos2) * rad[i];
-          const float clamped = linear < 1.0f ? linear : 1.0f;
-          sig[i] = clamped;
-          lev[i] = static_cast<int>(4096.0f * (clamped > 0.0f ? clamped : 0.0f) + 0.5f);
-        }
-        for (int i = 0; i < n; ++i) {
-          dn[i] = encode[level[i]];
-          dn_slope[i] = slope[level[i]];
-        }
-        if (noisy) {
-          // Shot noise (Poisson, ~Gaussian: variance signal / full well, in linear units) and
-          // read noise (in output digital numbers) are independent Gaussians: one draw with
-          // their combined variance, the shot part carried through the encoding's slope.
-          for (int i = 0; i < n; ++i) {
-            const float shot2 = dn_slope[i] * dn_slope[i] * (std::max(signal[i], 0.0f) * inv_full_well);
-            dn[i] += std::sqrt(shot2 + read2) * normal[i];
-          }
-        }
-        auto* out = reinterpret_cast<std::uint8_t*>(f.colour.row(v));
-        for (int i = 0; i < n; ++i) out[i] = static_cast<std::uint8_t>(std::min(255.0f, std::max(0.0f, dn[i] + 0.5f)));
+        EncodeRow(v, gain, noisy ? normal.data() : nullptr, signal.data(), level.data(), dn.data(), dn_slope.data(),
+                  reinterpret_cast<std::uint8_t*>(f.colour.row(v)));
       }
     });
     return cast_total.load();
