@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "bimslam/scenes/builder.h"
 #include "bimslam/scenes/floor_plan.h"
 #include "bimslam/scenes/materials.h"
 #include "bimslam/sim/depth_model.h"
+#include "bimslam/sim/noise_stream.h"
 #include "bimslam/sim/trajectory.h"
 
 namespace bimslam::sim {
@@ -168,6 +171,87 @@ TEST(Renderer, AlignedDepthAgreesWithTheColourCamerasOwnRays) {
     }
   }
   EXPECT_GT(compared, 2000);
+}
+
+TEST(NoiseStream, NormalPairsAreIndependentStandardNormals) {
+  // 1M pairs from one row key: moments, tails and the correlation within pairs.
+  constexpr int kPairs = 1000000;
+  std::vector<float> x(2 * kPairs);
+  noise::NormalPairs(noise::RowKey(42, 1, 7), 0, kPairs, x.data());
+  double sum = 0.0, sum2 = 0.0, sum4 = 0.0, cross = 0.0;
+  int beyond2 = 0, beyond3 = 0;
+  for (int i = 0; i < 2 * kPairs; ++i) {
+    const double v = x[i];
+    sum += v;
+    sum2 += v * v;
+    sum4 += v * v * v * v;
+    beyond2 += std::abs(v) > 2.0;
+    beyond3 += std::abs(v) > 3.0;
+    if (i % 2 == 0) cross += v * x[i + 1];
+  }
+  const double n = 2.0 * kPairs;
+  EXPECT_NEAR(sum / n, 0.0, 0.003);
+  EXPECT_NEAR(sum2 / n, 1.0, 0.005);
+  EXPECT_NEAR(sum4 / n, 3.0, 0.03);
+  EXPECT_NEAR(beyond2 / n, 0.0455, 0.001);
+  EXPECT_NEAR(beyond3 / n, 0.0027, 0.0002);
+  EXPECT_NEAR(cross / kPairs, 0.0, 0.004);
+  // A pair is a pure function of (key, index): any sub-range gives the same numbers.
+  std::vector<float> part(2 * 100);
+  noise::NormalPairs(noise::RowKey(42, 1, 7), 123456, 100, part.data());
+  for (int i = 0; i < 200; ++i) EXPECT_EQ(part[i], x[2 * 123456 + i]);
+  // Other rows and streams are other numbers.
+  std::vector<float> other(2);
+  noise::NormalPairs(noise::RowKey(42, 1, 8), 0, 1, other.data());
+  EXPECT_NE(other[0], x[0]);
+  noise::NormalPairs(noise::RowKey(42, 2, 7), 0, 1, other.data());
+  EXPECT_NE(other[0], x[0]);
+}
+
+TEST(NoiseStream, UniformsFillTheUnitInterval) {
+  const std::uint64_t key = noise::RowKey(3, 2, 1);
+  double sum = 0.0;
+  int low = 0;
+  constexpr int kDraws = 1000000;
+  for (int i = 0; i < kDraws; ++i) {
+    const double u = noise::UniformUnit(noise::Bits(key, i));
+    ASSERT_GE(u, 0.0);
+    ASSERT_LT(u, 1.0);
+    sum += u;
+    low += u < 0.1;
+  }
+  EXPECT_NEAR(sum / kDraws, 0.5, 0.002);
+  EXPECT_NEAR(static_cast<double>(low) / kDraws, 0.1, 0.002);
+}
+
+TEST(Renderer, FramesDoNotDependOnTheThreadCountOrTheBuffersReused) {
+  const scenes::FloorPlan plan = scenes::GenerateFloorPlan(scenes::FindPreset("office1").plan);
+  const scenes::Scene scene = scenes::BuildScene(plan.model, plan.spaces, {});
+  const Trajectory walk = Trajectory::Walk(WalkThroughSpaces(scene), WalkOptions{});
+  RenderOptions options;
+  options.profile = NamedProfile("d435i-640");
+  const EmbreeDevice device;
+  const auto pose = [&](std::int64_t t) { return walk.PoseAt(t); };
+  const WorkerPool one(1), three(3);
+  const Renderer a(scene, options, device, one), b(scene, options, device, three);
+  const RenderedFrame fa = a.Render(pose, 7000000000, 5);
+  // b renders another frame first into the frame it then reuses.
+  RenderedFrame fb;
+  b.Render(pose, 2000000000, 9, fb);
+  b.Render(pose, 7000000000, 5, fb);
+  const auto same = [](const auto& x, const auto& y) {
+    return x.width() == y.width() && x.height() == y.height() &&
+           std::memcmp(x.data(), y.data(), sizeof(*x.data()) * x.width() * x.height()) == 0;
+  };
+  EXPECT_TRUE(same(fa.depth, fb.depth));
+  EXPECT_TRUE(same(fa.depth_gt, fb.depth_gt));
+  EXPECT_TRUE(same(fa.depth_aligned, fb.depth_aligned));
+  EXPECT_TRUE(same(fa.depth_aligned_gt, fb.depth_aligned_gt));
+  EXPECT_TRUE(same(fa.colour, fb.colour));
+  EXPECT_TRUE(same(fa.labels_depth.instance, fb.labels_depth.instance));
+  EXPECT_TRUE(same(fa.labels_colour.semantic, fb.labels_colour.semantic));
+  EXPECT_TRUE(same(fa.labels_colour.wall_index, fb.labels_colour.wall_index));
+  EXPECT_TRUE(same(fa.labels_colour.wall_face, fb.labels_colour.wall_face));
 }
 
 }  // namespace
