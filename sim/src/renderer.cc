@@ -384,7 +384,7 @@ struct Renderer::Impl {
   // Casts the rays of one 8x8 tile of a camera, each pixel through its centre, in four
   // coherent 4x4 packets. rows gives the camera pose per image row; ray_x, ray_y the camera's
   // directions. Returns the number of rays cast.
-  int CastTile(const CameraModel& cam, const RowPose* rows, const float* ray_x, const float* ray_y, int tx, int ty,
+  BIMSLAM_KERNEL int CastTile(const CameraModel& cam, const RowPose* rows, const float* ray_x, const float* ray_y, int tx, int ty,
                TileHits& out) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
@@ -445,7 +445,7 @@ struct Renderer::Impl {
 
   // Occlusion of up to 16 segments from (x, y, z)[k] -> to (one packet); blocked[k] is set for
   // each active one. Returns the number of rays cast.
-  int OccludedPacket(const float* x, const float* y, const float* z, const bool* active, const float* to,
+  BIMSLAM_KERNEL int OccludedPacket(const float* x, const float* y, const float* z, const bool* active, const float* to,
                      bool* blocked) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
@@ -488,7 +488,7 @@ struct Renderer::Impl {
 
   // The right imager's visibility rays for the hits of one depth tile; seen[k] tells whether
   // the right imager sees pixel k's point (inside its image and unoccluded).
-  int RightImagerSees(const TileHits& hits, const RowPose& T, int tx, int ty, const float* right, bool* seen) const {
+  BIMSLAM_KERNEL int RightImagerSees(const TileHits& hits, const RowPose& T, int tx, int ty, const float* right, bool* seen) const {
     const DepthImagerProfile& p = options.profile.depth;
     const int W = depth_cam.width, H = depth_cam.height;
     alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels];
