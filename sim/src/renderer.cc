@@ -139,6 +139,11 @@ struct MipTexture {
       x1 = x1 >= n ? x1 - n : x1;
       y1 = y1 >= n ? y1 - n : y1;
     }
+    return Blend(t, n, x0, y0, x1, y1, fx, fy);
+  }
+
+  // The bilinear blend of texels (x0, y0) .. (x1, y1) of a level of size n starting at t.
+  static __m128 Blend(const Texel* t, int n, int x0, int y0, int x1, int y1, float fx, float fy) {
     const __m128 a = _mm_load_ps(&t[y0 * n + x0].r), b = _mm_load_ps(&t[y0 * n + x1].r);
     const __m128 c = _mm_load_ps(&t[y1 * n + x0].r), d = _mm_load_ps(&t[y1 * n + x1].r);
     const __m128 wx = _mm_set1_ps(fx), wy = _mm_set1_ps(fy), one = _mm_set1_ps(1.0f);
@@ -636,6 +641,7 @@ struct Renderer::Impl {
     alignas(64) float nx[kTilePixels], ny[kTilePixels], nz[kTilePixels], ratio[kTilePixels];
     alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels], light[kTilePixels];
     const MipTexture* texture[kTilePixels];
+    alignas(64) int top_level[kTilePixels], size0[kTilePixels], pow2[kTilePixels];
     // What the hit surfaces are: texture coordinates and the flat normal.
     for (int k = 0; k < kTilePixels; ++k) {
       const int mesh = hits.mesh[k];
@@ -643,6 +649,9 @@ struct Renderer::Impl {
         uvx[k] = uvy[k] = inv_texel[k] = 0.0f;
         nx[k] = ny[k] = nz[k] = 0.0f;
         texture[k] = nullptr;
+        top_level[k] = 0;
+        size0[k] = 1;
+        pow2[k] = 0;
         continue;
       }
       const MeshInfo& m = meshes[mesh];
@@ -657,6 +666,9 @@ struct Renderer::Impl {
       nz[k] = n.z();
       texture[k] = m.texture;
       inv_texel[k] = m.texture->inv_texel_m;
+      top_level[k] = m.texture->levels - 1;
+      size0[k] = m.texture->sizes[0];
+      pow2[k] = m.texture->power_of_two ? 1 : 0;
     }
     // The view: footprint in texels, the point, and the face towards the camera (vectorised).
     const float fx = static_cast<float>(colour_cam.fx);
@@ -684,8 +696,42 @@ struct Renderer::Impl {
         pz[k] = T.o[2] + pz[k];
       }
     }
+    // Texture lookups: for power-of-two textures the level, texel coordinates and weights of
+    // the whole tile in one loop that vectorises (MipTexture::Sample's arithmetic), then the
+    // blends; other textures (or huge coordinates) through Sample itself.
+    alignas(64) int level[kTilePixels], size[kTilePixels], tx0[kTilePixels], ty0[kTilePixels], tx1[kTilePixels],
+        ty1[kTilePixels], fast[kTilePixels];
+    alignas(64) float wx[kTilePixels], wy[kTilePixels];
     for (int k = 0; k < kTilePixels; ++k) {
-      const __m128 albedo = texture[k] ? texture[k]->Sample(uvx[k], uvy[k], ratio[k]) : _mm_setzero_ps();
+      const float r = std::max(1.0f, ratio[k]);
+      std::uint32_t bits;
+      std::memcpy(&bits, &r, sizeof bits);
+      const int l = std::min(static_cast<int>(bits >> 23) - 127, top_level[k]);
+      const int n = size0[k] >> l;  // the levels halve
+      const float un = uvx[k] * static_cast<float>(n), vn = uvy[k] * static_cast<float>(n);
+      const int ok = pow2[k] & (std::fabs(un) < 4194304.0f) & (std::fabs(vn) < 4194304.0f);
+      const float x = ok ? un - 0.5f : 0.0f, y = ok ? vn - 0.5f : 0.0f;
+      const int xt = static_cast<int>(x), yt = static_cast<int>(y);
+      const int xi = x < static_cast<float>(xt) ? xt - 1 : xt, yi = y < static_cast<float>(yt) ? yt - 1 : yt;
+      level[k] = l;
+      size[k] = n;
+      fast[k] = ok;
+      wx[k] = x - static_cast<float>(xi);
+      wy[k] = y - static_cast<float>(yi);
+      tx0[k] = xi & (n - 1);
+      ty0[k] = yi & (n - 1);
+      tx1[k] = (xi + 1) & (n - 1);
+      ty1[k] = (yi + 1) & (n - 1);
+    }
+    for (int k = 0; k < kTilePixels; ++k) {
+      const MipTexture* tex = texture[k];
+      __m128 albedo = _mm_setzero_ps();
+      if (tex && fast[k]) {
+        albedo = MipTexture::Blend(tex->texels.data() + tex->offsets[level[k]], size[k], tx0[k], ty0[k], tx1[k],
+                                   ty1[k], wx[k], wy[k]);
+      } else if (tex) {
+        albedo = tex->Sample(uvx[k], uvy[k], ratio[k]);
+      }
       _mm_store_ps(rgb + 4 * k, albedo);
     }
     // Lambertian point lights plus ambient: one light at a time over the tile (vectorised).
