@@ -702,17 +702,21 @@ struct Renderer::Impl {
     alignas(64) int level[kTilePixels], size[kTilePixels], tx0[kTilePixels], ty0[kTilePixels], tx1[kTilePixels],
         ty1[kTilePixels], fast[kTilePixels];
     alignas(64) float wx[kTilePixels], wy[kTilePixels];
+    // (Plain selects and integer arithmetic rather than std::min, std::max and branches: GCC then
+    // vectorises it; the values are those of Sample.)
     for (int k = 0; k < kTilePixels; ++k) {
-      const float r = std::max(1.0f, ratio[k]);
+      const float rk = ratio[k];
+      const float r = rk > 1.0f ? rk : 1.0f;
       std::uint32_t bits;
       std::memcpy(&bits, &r, sizeof bits);
-      const int l = std::min(static_cast<int>(bits >> 23) - 127, top_level[k]);
+      const int e = static_cast<int>(bits >> 23) - 127, top = top_level[k];
+      const int l = e < top ? e : top;
       const int n = size0[k] >> l;  // the levels halve
       const float un = uvx[k] * static_cast<float>(n), vn = uvy[k] * static_cast<float>(n);
-      const int ok = pow2[k] & (std::fabs(un) < 4194304.0f) & (std::fabs(vn) < 4194304.0f);
+      const int ok = pow2[k] & static_cast<int>(std::fabs(un) < 4194304.0f) & static_cast<int>(std::fabs(vn) < 4194304.0f);
       const float x = ok ? un - 0.5f : 0.0f, y = ok ? vn - 0.5f : 0.0f;
       const int xt = static_cast<int>(x), yt = static_cast<int>(y);
-      const int xi = x < static_cast<float>(xt) ? xt - 1 : xt, yi = y < static_cast<float>(yt) ? yt - 1 : yt;
+      const int xi = xt - static_cast<int>(x < static_cast<float>(xt)), yi = yt - static_cast<int>(y < static_cast<float>(yt));
       level[k] = l;
       size[k] = n;
       fast[k] = ok;
