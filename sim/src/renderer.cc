@@ -387,42 +387,46 @@ struct Renderer::Impl {
   ~Impl() { rtcReleaseScene(rtc); }
 
   // Casts the rays of one 8x8 tile of a camera, each pixel through its centre, in four
-  // coherent 4x4 packets. rows gives the camera pose per image row; ray_x, ray_y the camera's
-  // directions. Returns the number of rays cast.
-  BIMSLAM_KERNEL int CastTile(const CameraModel& cam, const RowPose* rows, const float* ray_x, const float* ray_y, int tx, int ty,
-               TileHits& out) const {
+  // coherent packets of two rows (rtcIntersect16). rows gives the camera pose per image row;
+  // ray_x, ray_y the camera's directions. Returns the number of rays cast.
+  BIMSLAM_KERNEL int CastTile(const CameraModel& cam, const RowPose* rows, const float* ray_x, const float* ray_y,
+                              int tx, int ty, TileHits& out) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    const int W = cam.width, H = cam.height, u0 = tx * kTile, v0 = ty * kTile;
+    // Directions with unit z in the camera (the hit distance is then the depth z), row by row.
+    float xs[kTile];
+    for (int c = 0; c < kTile; ++c) xs[c] = ray_x[std::min(u0 + c, W - 1)];
+    for (int r = 0; r < kTile; ++r) {
+      const RowPose& T = rows[std::min(v0 + r, H - 1)];
+      const float y = ray_y[std::min(v0 + r, H - 1)];
+      const float r0 = T.r[0], r3 = T.r[3], r6 = T.r[6];
+      const float ry0 = T.r[1] * y, ry1 = T.r[4] * y, ry2 = T.r[7] * y, r2 = T.r[2], r5 = T.r[5], r8 = T.r[8];
+      for (int c = 0; c < kTile; ++c) {
+        out.dx[r * kTile + c] = r0 * xs[c] + ry0 + r2;
+        out.dy[r * kTile + c] = r3 * xs[c] + ry1 + r5;
+        out.dz[r * kTile + c] = r6 * xs[c] + ry2 + r8;
+      }
+    }
     int cast = 0;
     for (int packet = 0; packet < 4; ++packet) {
       RTCRayHit16 rh;
       alignas(64) int valid[16];
-      const int lu0 = (packet % 2) * 4, lv0 = (packet / 2) * 4;
-      const int u0 = tx * kTile + lu0, v0 = ty * kTile + lv0;
-      for (int r = 0; r < 4; ++r) {
-        const int v = std::min(v0 + r, cam.height - 1);
-        const RowPose& T = rows[v];
-        // Direction with unit z in the camera: the hit distance is then the depth z.
-        const float y = ray_y[v];
-        const float ry0 = T.r[1] * y, ry1 = T.r[4] * y, ry2 = T.r[7] * y;
-        for (int c = 0; c < 4; ++c) {
-          const int k = 4 * r + c, p = (lv0 + r) * kTile + lu0 + c;
-          const float x = ray_x[std::min(u0 + c, cam.width - 1)];
-          out.dx[p] = T.r[0] * x + ry0 + T.r[2];
-          out.dy[p] = T.r[3] * x + ry1 + T.r[5];
-          out.dz[p] = T.r[6] * x + ry2 + T.r[8];
-          valid[k] = (u0 + c < cam.width && v0 + r < cam.height) ? -1 : 0;
-          rh.ray.org_x[k] = T.o[0];
-          rh.ray.org_y[k] = T.o[1];
-          rh.ray.org_z[k] = T.o[2];
-          rh.ray.dir_x[k] = out.dx[p];
-          rh.ray.dir_y[k] = out.dy[p];
-          rh.ray.dir_z[k] = out.dz[p];
-        }
+      const int first = 16 * packet;  // pixels first .. first + 15: rows 2 packet, 2 packet + 1
+      for (int k = 0; k < 16; ++k) {
+        const int v = v0 + 2 * packet + k / kTile, u = u0 + k % kTile;
+        valid[k] = (u < W && v < H) ? -1 : 0;
+        const RowPose& T = rows[std::min(v, H - 1)];
+        rh.ray.org_x[k] = T.o[0];
+        rh.ray.org_y[k] = T.o[1];
+        rh.ray.org_z[k] = T.o[2];
       }
       for (int k = 0; k < 16; ++k) {
         cast += valid[k] & 1;
+        rh.ray.dir_x[k] = out.dx[first + k];
+        rh.ray.dir_y[k] = out.dy[first + k];
+        rh.ray.dir_z[k] = out.dz[first + k];
         rh.ray.tnear[k] = 0.0f;
         rh.ray.tfar[k] = std::numeric_limits<float>::infinity();
         rh.ray.time[k] = 0.0f;
@@ -433,16 +437,13 @@ struct Renderer::Impl {
         rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
       }
       rtcIntersect16(valid, rtc, &context, &rh);
-      for (int r = 0; r < 4; ++r) {
-        for (int c = 0; c < 4; ++c) {
-          const int k = 4 * r + c, p = (lv0 + r) * kTile + lu0 + c;
-          const bool hit = valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
-          out.t[p] = hit ? rh.ray.tfar[k] : std::numeric_limits<float>::infinity();
-          out.mesh[p] = hit ? static_cast<int>(rh.hit.geomID[k]) : -1;
-          out.triangle[p] = hit ? static_cast<int>(rh.hit.primID[k]) : -1;
-          out.bu[p] = hit ? rh.hit.u[k] : 0.0f;
-          out.bv[p] = hit ? rh.hit.v[k] : 0.0f;
-        }
+      for (int k = 0; k < 16; ++k) {
+        const bool hit = valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+        out.t[first + k] = hit ? rh.ray.tfar[k] : std::numeric_limits<float>::infinity();
+        out.mesh[first + k] = hit ? static_cast<int>(rh.hit.geomID[k]) : -1;
+        out.triangle[first + k] = hit ? static_cast<int>(rh.hit.primID[k]) : -1;
+        out.bu[first + k] = hit ? rh.hit.u[k] : 0.0f;
+        out.bv[first + k] = hit ? rh.hit.v[k] : 0.0f;
       }
     }
     return cast;

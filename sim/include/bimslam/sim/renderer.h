@@ -1,8 +1,8 @@
 // The ray-traced D435i: renders what the depth imager, the colour camera and the labels would
 // give at a pose, from an as-built scene, with Embree 3.
 //
-// Depth: primary rays from the left IR imager (the depth origin) in coherent 4x4 packets over
-// 8x8 tiles; a point is measured only if the right imager (baseline b along +x) sees it, inside
+// Depth: primary rays from the left IR imager (the depth origin) in coherent 16-ray packets
+// (two rows of an 8x8 tile); a point is measured only if the right imager (baseline b along +x) sees it, inside
 // its image and unoccluded, which makes the stereo shadow and the invalid band at the left
 // edge; then the per-pixel physics of depth_model.h (disparity noise, min-Z, dropout, material
 // limits, quantisation) and flying pixels at depth edges. The depth is then aligned to the
