@@ -2,11 +2,12 @@
 // give at a pose, from an as-built scene, with Embree 3.
 //
 // Depth: primary rays from the left IR imager (the depth origin) in coherent 16-ray packets
-// (two rows of an 8x8 tile); a point is measured only if the right imager (baseline b along +x) sees it, inside
-// its image and unoccluded, which makes the stereo shadow and the invalid band at the left
-// edge; then the per-pixel physics of depth_model.h (disparity noise, min-Z, dropout, material
-// limits, quantisation) and flying pixels at depth edges. The depth is then aligned to the
-// colour camera as rs2::align does (each depth pixel's footprint splatted with a z-buffer).
+// (two rows of an 8x8 tile); a point is measured only if the right imager (baseline b along +x)
+// sees it, inside its image and unoccluded, which makes the stereo shadow and the invalid band
+// at the left edge; then the per-pixel physics of depth_model.h (disparity noise, min-Z,
+// dropout, material limits, quantisation) and flying pixels at depth edges. The depth is then
+// aligned to the colour camera as rs2::align does (each depth pixel's footprint splatted with a
+// z-buffer).
 // Colour: rays from the colour camera, rolling shutter (each row at its own time), textures
 // filtered by the pixel's footprint, Lambertian lighting from the scene's lights plus ambient,
 // auto-exposure, vignetting, shot, read and quantisation noise. Labels come with both cameras.
