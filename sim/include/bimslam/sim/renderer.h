@@ -1,12 +1,13 @@
 // The ray-traced D435i: renders what the depth imager, the colour camera and the labels would
 // give at a pose, from an as-built scene, with Embree 3.
 //
-// Depth: primary rays from the left IR imager (the depth origin) in coherent 4x4 packets over
-// 8x8 tiles; a point is measured only if the right imager (baseline b along +x) sees it, inside
-// its image and unoccluded, which makes the stereo shadow and the invalid band at the left
-// edge; then the per-pixel physics of depth_model.h (disparity noise, min-Z, dropout, material
-// limits, quantisation) and flying pixels at depth edges. The depth is then aligned to the
-// colour camera as rs2::align does (each depth pixel's footprint splatted with a z-buffer).
+// Depth: primary rays from the left IR imager (the depth origin) in coherent 16-ray packets
+// (two rows of an 8x8 tile); a point is measured only if the right imager (baseline b along +x)
+// sees it, inside its image and unoccluded, which makes the stereo shadow and the invalid band
+// at the left edge; then the per-pixel physics of depth_model.h (disparity noise, min-Z,
+// dropout, material limits, quantisation) and flying pixels at depth edges. The depth is then
+// aligned to the colour camera as rs2::align does (each depth pixel's footprint splatted with a
+// z-buffer).
 // Colour: rays from the colour camera, rolling shutter (each row at its own time), textures
 // filtered by the pixel's footprint, Lambertian lighting from the scene's lights plus ambient,
 // auto-exposure, vignetting, shot, read and quantisation noise. Labels come with both cameras.
@@ -100,6 +101,10 @@ class Renderer {
   // one). noise_seed makes the frame's noise reproducible.
   RenderedFrame Render(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns,
                        std::uint64_t noise_seed) const;
+  // The same into `frame`, reusing its images' memory when they already have the cameras'
+  // sizes (a stream of frames then allocates nothing and takes no page faults).
+  void Render(const std::function<Pose(std::int64_t)>& T_w_depth_at, std::int64_t t_ns, std::uint64_t noise_seed,
+              RenderedFrame& frame) const;
 
   // Rays cast for the last frame (for throughput reports).
   std::uint64_t last_ray_count() const;
