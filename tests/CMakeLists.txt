@@ -73,3 +73,24 @@ bimslam_add_test(test_peers_e2e
     bench/test_run_e2e.cc
   LIBS bimslam::bench bimslam::sim
   LABELS e2e)
+
+# The SLAM core. The internal headers under slam/src (residuals, optimiser, matcher) are tested
+# too, hence that include folder and Ceres.
+find_package(Ceres 2.1 REQUIRED)
+bimslam_add_test(test_slam
+  SOURCES
+    slam/backend/test_optimizer.cc
+    slam/backend/test_reprojection.cc
+    slam/frontend/test_matcher.cc
+    slam/test_map.cc
+    slam/test_options.cc
+    slam/test_orb_extractor.cc
+    slam/test_system.cc
+  LIBS bimslam::slam Ceres::ceres)
+target_include_directories(test_slam PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)
+
+# The SLAM core on rendered and on real sequences (seconds each).
+bimslam_add_test(test_slam_e2e
+  SOURCES slam/test_system_e2e.cc
+  LIBS bimslam::bench bimslam::sim bimslam::slam
+  LABELS e2e)

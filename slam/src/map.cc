@@ -75,9 +75,9 @@ void Map::AddObservation(PointId point_id, KeyFrameId kf_id, int feature) {
   KeyFrame& kf = keyframes_.at(kf_id);
   assert(feature >= 0 && feature < static_cast<int>(kf.points.size()));
   if (kf.points[feature] != kNoId && kf.points[feature] != point_id) {
-    // The feature moves to the new point: the old one loses this observation.
-    MapPoint* old = point(kf.points[feature]);
-    if (old) old->observations.erase(kf_id);
+    // The feature moves to the new point: the old one loses this observation as any erased one
+    // does (a new reference keyframe, or the point gone with its last observation).
+    EraseObservation(kf.points[feature], kf_id);
   }
   const auto existing = p.observations.find(kf_id);
   if (existing != p.observations.end() && existing->second != feature) kf.points[existing->second] = kNoId;

@@ -1,0 +1,274 @@
+// Pose-only optimisation and local bundle adjustment on synthetic correspondences: exact
+// without noise, within the estimate's own covariance with noise, outliers flagged by chi-square.
+#include "backend/optimizer.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <memory>
+#include <random>
+
+namespace bimslam::slam {
+namespace {
+
+const PinholeIntrinsics kIntrinsics{615.0, 615.0, 319.5, 239.5, 0.075 * 615.0};
+
+// What a keypoint at octave 0 would measure of p_w from T_c_w, plus N(0, sigma) pixel noise.
+Measurement Measure(const Pose& T_c_w, const Eigen::Vector3d& p_w, bool stereo, double sigma, std::mt19937_64& rng) {
+  std::normal_distribution<double> noise(0.0, 1.0);
+  const Eigen::Vector3d p_c = T_c_w * p_w;
+  Measurement m;
+  const Eigen::Vector2d uv(kIntrinsics.fx * p_c.x() / p_c.z() + kIntrinsics.cx,
+                           kIntrinsics.fy * p_c.y() / p_c.z() + kIntrinsics.cy);
+  m.uv = uv + sigma * Eigen::Vector2d(noise(rng), noise(rng));
+  // Independent noise on u_r, as the whitened residual assumes.
+  if (stereo) m.u_right = uv.x() - kIntrinsics.baseline_fx / p_c.z() + sigma * noise(rng);
+  m.octave = 0;
+  return m;
+}
+
+// A point 1-5 m in front of the camera, within the image.
+Eigen::Vector3d PointInView(const Pose& T_c_w, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), depth(1.0, 5.0);
+  const double z = depth(rng);
+  return T_c_w.Inverse() * Eigen::Vector3d(0.45 * z * unit(rng), 0.35 * z * unit(rng), z);
+}
+
+Pose Perturbed(const Pose& T, double metres, double radians, std::mt19937_64& rng) {
+  std::normal_distribution<double> noise(0.0, 1.0);
+  Pose::Vector6 xi;
+  for (int i = 0; i < 3; ++i) xi[i] = metres / std::sqrt(3.0) * noise(rng);
+  for (int i = 3; i < 6; ++i) xi[i] = radians / std::sqrt(3.0) * noise(rng);
+  return Pose::Exp(xi) * T;
+}
+
+// The tangent-space error of `estimate` against `truth` as Ceres' EigenQuaternionManifold sees
+// T_c_w: delta with q_est = [cos|delta|, sin|delta| delta/|delta|] q_true (half the rotation
+// vector: the manifold's Plus rotates by 2|delta|), then the translation difference.
+Eigen::Matrix<double, 6, 1> TangentError(const Pose& estimate, const Pose& truth) {
+  const Eigen::AngleAxisd aa(estimate.quaternion() * truth.quaternion().inverse());
+  Eigen::Matrix<double, 6, 1> e;
+  e << 0.5 * aa.angle() * aa.axis(), estimate.translation() - truth.translation();
+  return e;
+}
+
+// The Gauss-Newton information (J^T J, whitened) of the pose from the observations, in the
+// tangent space [rotation delta, translation]: the inverse is the estimate's covariance.
+Eigen::Matrix<double, 6, 6> PoseInformation(const Pose& T_c_w, const std::vector<PoseObservation>& observations) {
+  Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
+  const Eigen::Quaterniond& q = T_c_w.quaternion();
+  double block[7] = {q.x(), q.y(), q.z(), q.w(), T_c_w.translation().x(), T_c_w.translation().y(),
+                     T_c_w.translation().z()};
+  const ceres::EigenQuaternionManifold manifold;
+  Eigen::Matrix<double, 4, 3, Eigen::RowMajor> plus_jacobian;
+  manifold.PlusJacobian(block, plus_jacobian.data());
+  for (const PoseObservation& o : observations) {
+    const bool stereo = o.measurement.u_right >= 0.0;
+    std::unique_ptr<ceres::CostFunction> cost(
+        stereo ? FixedPoint<StereoReprojection, 3>::Create(
+                     StereoReprojection(Eigen::Vector3d(o.measurement.uv.x(), o.measurement.uv.y(), o.measurement.u_right),
+                                        kIntrinsics, 1.0),
+                     o.p_w)
+               : FixedPoint<MonoReprojection, 2>::Create(MonoReprojection(o.measurement.uv, kIntrinsics, 1.0), o.p_w));
+    const int n = stereo ? 3 : 2;
+    double residual[3];
+    const double* parameters[] = {block, block + 4};
+    // Ceres writes row-major Jacobians, n rows by the block's ambient size.
+    Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> jq(n, 4);
+    Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> jt(n, 3);
+    double* jacobians[] = {jq.data(), jt.data()};
+    EXPECT_TRUE(cost->Evaluate(parameters, residual, jacobians));
+    Eigen::Matrix<double, Eigen::Dynamic, 6> J(n, 6);
+    J << jq * plus_jacobian, jt;
+    information += J.transpose() * J;
+  }
+  return information;
+}
+
+struct PoseScene {
+  Pose truth;
+  std::vector<PoseObservation> observations;
+};
+
+PoseScene MakePoseScene(int n, double sigma, std::mt19937_64& rng) {
+  PoseScene s;
+  s.truth = Pose::Exp((Pose::Vector6() << 0.3, -0.1, 1.2, 0.2, -0.4, 0.1).finished());
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d p_w = PointInView(s.truth, rng);
+    s.observations.push_back({p_w, Measure(s.truth, p_w, i % 4 != 0, sigma, rng)});  // a quarter without depth
+  }
+  return s;
+}
+
+TEST(OptimizePose, RecoversAPerturbedPoseExactlyWithoutNoise) {
+  std::mt19937_64 rng(11);
+  const PoseScene s = MakePoseScene(200, 0.0, rng);
+  const ScalePyramid pyramid(8, 1.2);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Pose initial = Perturbed(s.truth, 0.10, 0.05, rng);
+    const PoseOptimization result = OptimizePose(initial, s.observations, kIntrinsics, pyramid);
+    EXPECT_TRUE(result.T_c_w.IsApprox(s.truth, 1e-6, 1e-7)) << result.T_c_w << " vs " << s.truth;
+    EXPECT_EQ(result.inliers, 200);
+  }
+}
+
+TEST(OptimizePose, WithPixelNoiseLiesWithinItsCovariance) {
+  std::mt19937_64 rng(12);
+  const ScalePyramid pyramid(8, 1.2);
+  int within = 0;
+  constexpr int kTrials = 20;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const PoseScene s = MakePoseScene(150, 1.0, rng);
+    const PoseOptimization result = OptimizePose(Perturbed(s.truth, 0.05, 0.03, rng), s.observations, kIntrinsics, pyramid);
+    // With 1 px noise the estimate's error e has covariance (J^T J)^-1: e^T (J^T J) e follows a
+    // chi-square with 6 degrees of freedom. 16.81 is its 99 % quantile.
+    const Eigen::Matrix<double, 6, 1> e = TangentError(result.T_c_w, s.truth);
+    const double mahalanobis2 = e.transpose() * PoseInformation(s.truth, s.observations) * e;
+    within += mahalanobis2 < 16.81;
+    // And in plain units: a few millimetres and tenths of a milliradian here, never centimetres.
+    EXPECT_LT(e.tail<3>().norm(), 0.05);
+    // Observations with noise alone fail the 95 % gate about 5 % of the time.
+    EXPECT_GT(result.inliers, 0.85 * 150);
+  }
+  // 99 % per trial: all 20 (p = 0.82) or 19 (p = 0.16); fewer than 18 is a bug (p < 0.001).
+  EXPECT_GE(within, kTrials - 2);
+}
+
+TEST(OptimizePose, RejectsInjectedOutliersByChiSquare) {
+  std::mt19937_64 rng(13);
+  const ScalePyramid pyramid(8, 1.2);
+  PoseScene s = MakePoseScene(200, 1.0, rng);
+  const std::vector<PoseObservation> good = s.observations;
+  std::uniform_real_distribution<double> offset(20.0, 60.0), sign(-1.0, 1.0);
+  std::vector<bool> injected(s.observations.size(), false);
+  for (size_t i = 0; i < s.observations.size(); i += 7) {  // ~14 % outliers, 20-60 px off
+    Measurement& m = s.observations[i].measurement;
+    const Eigen::Vector2d shift(sign(rng) > 0 ? offset(rng) : -offset(rng), sign(rng) > 0 ? offset(rng) : -offset(rng));
+    m.uv += shift;
+    if (m.u_right >= 0.0) m.u_right += shift.x();
+    injected[i] = true;
+  }
+  const PoseOptimization result = OptimizePose(Perturbed(s.truth, 0.05, 0.03, rng), s.observations, kIntrinsics, pyramid);
+  int good_inliers = 0, good_count = 0;
+  for (size_t i = 0; i < s.observations.size(); ++i) {
+    if (injected[i]) {
+      EXPECT_FALSE(result.inlier[i]) << "outlier " << i << " kept";
+    } else {
+      ++good_count;
+      good_inliers += result.inlier[i];
+    }
+  }
+  EXPECT_GT(good_inliers, 0.85 * good_count);
+  // The outliers did not pull the pose: it is as good as from the clean observations alone.
+  const Eigen::Matrix<double, 6, 1> e = TangentError(result.T_c_w, s.truth);
+  EXPECT_LT(e.transpose() * PoseInformation(s.truth, good) * e, 16.81);
+}
+
+// Four keyframes looking at the same points from a few decimetres apart.
+struct BundleScene {
+  std::map<KeyFrameId, Pose> truth;
+  std::map<PointId, Eigen::Vector3d> points;
+  BundleProblem problem;
+};
+
+BundleScene MakeBundleScene(std::mt19937_64& rng) {
+  BundleScene s;
+  for (KeyFrameId k = 0; k < 4; ++k) {
+    s.truth[k] = Pose::Exp((Pose::Vector6() << 0.15 * k, 0.02 * k, 0.05 * k, 0.0, 0.03 * k, 0.0).finished());
+  }
+  for (PointId p = 0; p < 120; ++p) s.points[p] = PointInView(s.truth[0], rng);
+  for (const auto& [k, T] : s.truth) {
+    for (const auto& [p, p_w] : s.points) {
+      if ((T * p_w).z() <= 0.5) continue;
+      s.problem.observations.push_back({k, p, Measure(T, p_w, (p + k) % 3 != 0, 0.0, rng)});
+    }
+  }
+  for (const auto& [k, T] : s.truth) s.problem.T_c_w[k] = k == 0 ? T : Perturbed(T, 0.03, 0.01, rng);
+  std::normal_distribution<double> noise(0.0, 0.03);
+  for (const auto& [p, p_w] : s.points) s.problem.p_w[p] = p_w + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  return s;
+}
+
+double TotalChi2(const std::map<KeyFrameId, Pose>& poses, const std::map<PointId, Eigen::Vector3d>& points,
+                 const BundleProblem& problem) {
+  double sum = 0.0;
+  for (const auto& o : problem.observations) {
+    const Pose& T = poses.at(o.keyframe);
+    const Eigen::Quaterniond& q = T.quaternion();
+    const double block[7] = {q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(), T.translation().z()};
+    double r[3] = {0.0, 0.0, 0.0};
+    if (o.measurement.u_right >= 0.0) {
+      StereoReprojection(Eigen::Vector3d(o.measurement.uv.x(), o.measurement.uv.y(), o.measurement.u_right), kIntrinsics,
+                         1.0)(block, block + 4, points.at(o.point).data(), r);
+    } else {
+      MonoReprojection(o.measurement.uv, kIntrinsics, 1.0)(block, block + 4, points.at(o.point).data(), r);
+    }
+    sum += r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+  }
+  return sum;
+}
+
+TEST(SolveBundle, ConvergesToTheTruthAndKeepsFixedKeyframesFixed) {
+  std::mt19937_64 rng(21);
+  BundleScene s = MakeBundleScene(rng);
+  s.problem.fixed = {0};
+  const ScalePyramid pyramid(8, 1.2);
+  const double before = TotalChi2(s.problem.T_c_w, s.problem.p_w, s.problem);
+  const BundleResult result = SolveBundle(s.problem, kIntrinsics, pyramid, BundleSettings{});
+  ASSERT_TRUE(result.usable);
+  // Only the free keyframes come back; the fixed one is not an output at all.
+  EXPECT_EQ(result.T_c_w.size(), 3u);
+  EXPECT_FALSE(result.T_c_w.count(0));
+  std::map<KeyFrameId, Pose> after_poses = result.T_c_w;
+  after_poses[0] = s.problem.T_c_w.at(0);
+  const double after = TotalChi2(after_poses, result.p_w, s.problem);
+  EXPECT_LT(after, 1e-6 * before) << before << " -> " << after;
+  // Noise-free stereo fixes scale, and keyframe 0 fixes the gauge: the solution is the truth.
+  for (const auto& [k, T] : result.T_c_w) EXPECT_TRUE(T.IsApprox(s.truth.at(k), 1e-5, 1e-6)) << k;
+  for (const auto& [p, p_w] : result.p_w) EXPECT_LT((p_w - s.points.at(p)).norm(), 1e-4) << p;
+  for (bool outlier : result.outlier) EXPECT_FALSE(outlier);
+}
+
+TEST(SolveBundle, HoldsEveryFixedKeyframeAndTheOldestWithoutAny) {
+  std::mt19937_64 rng(22);
+  BundleScene s = MakeBundleScene(rng);
+  s.problem.fixed = {0, 2};
+  const ScalePyramid pyramid(8, 1.2);
+  const BundleResult two = SolveBundle(s.problem, kIntrinsics, pyramid, BundleSettings{});
+  ASSERT_TRUE(two.usable);
+  EXPECT_EQ(two.T_c_w.size(), 2u);
+  EXPECT_TRUE(two.T_c_w.count(1) && two.T_c_w.count(3));
+  s.problem.fixed.clear();
+  const BundleResult none = SolveBundle(s.problem, kIntrinsics, pyramid, BundleSettings{});
+  EXPECT_EQ(none.T_c_w.size(), 3u);
+  EXPECT_FALSE(none.T_c_w.count(0));
+}
+
+TEST(SolveBundle, FlagsInjectedOutliers) {
+  std::mt19937_64 rng(23);
+  BundleScene s = MakeBundleScene(rng);
+  s.problem.fixed = {0};
+  std::vector<bool> injected(s.problem.observations.size(), false);
+  for (size_t i = 5; i < s.problem.observations.size(); i += 23) {
+    s.problem.observations[i].measurement.uv += Eigen::Vector2d(25.0, -30.0);
+    if (s.problem.observations[i].measurement.u_right >= 0.0) s.problem.observations[i].measurement.u_right += 25.0;
+    injected[i] = true;
+  }
+  const ScalePyramid pyramid(8, 1.2);
+  const BundleResult result = SolveBundle(s.problem, kIntrinsics, pyramid, BundleSettings{});
+  ASSERT_TRUE(result.usable);
+  ASSERT_EQ(result.outlier.size(), injected.size());
+  int false_alarms = 0;
+  for (size_t i = 0; i < injected.size(); ++i) {
+    if (injected[i]) {
+      EXPECT_TRUE(result.outlier[i]) << i;
+    } else {
+      false_alarms += result.outlier[i];
+    }
+  }
+  EXPECT_EQ(false_alarms, 0);  // noise-free: every clean observation fits exactly
+  for (const auto& [k, T] : result.T_c_w) EXPECT_TRUE(T.IsApprox(s.truth.at(k), 1e-4, 1e-5)) << k;
+}
+
+}  // namespace
+}  // namespace bimslam::slam

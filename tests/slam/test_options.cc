@@ -1,0 +1,70 @@
+// Validate() of every SLAM options struct: defaults are valid, each bad field is reported by name.
+#include "bimslam/slam/options.h"
+
+#include <gtest/gtest.h>
+
+#include <functional>
+
+namespace bimslam::slam {
+namespace {
+
+bool Mentions(const std::vector<std::string>& problems, const std::string& field) {
+  for (const std::string& p : problems) {
+    if (p.rfind(field + " ", 0) == 0) return true;
+  }
+  return false;
+}
+
+TEST(SlamOptions, DefaultsAreValid) {
+  EXPECT_TRUE(SystemOptions{}.Validate().empty());
+  SystemOptions threaded;
+  threaded.threaded = true;
+  EXPECT_TRUE(threaded.Validate().empty());
+}
+
+TEST(SlamOptions, ValidateReportsEveryBadField) {
+  struct Case {
+    const char* field;
+    std::function<void(SystemOptions&)> spoil;
+  };
+  const std::vector<Case> cases = {
+      {"extractor.features", [](SystemOptions& o) { o.extractor.features = 10; }},
+      {"extractor.scale_factor", [](SystemOptions& o) { o.extractor.scale_factor = 1.0; }},
+      {"extractor.levels", [](SystemOptions& o) { o.extractor.levels = 0; }},
+      {"extractor.fast_threshold", [](SystemOptions& o) { o.extractor.fast_threshold = 256; }},
+      {"extractor.fast_min_threshold", [](SystemOptions& o) { o.extractor.fast_min_threshold = 0; }},
+      {"tracker.virtual_baseline_m", [](SystemOptions& o) { o.tracker.virtual_baseline_m = 0.0; }},
+      {"tracker.close_depth_baselines", [](SystemOptions& o) { o.tracker.close_depth_baselines = -1.0; }},
+      {"tracker.max_depth_m", [](SystemOptions& o) { o.tracker.max_depth_m = 0.0; }},
+      {"tracker.min_initial_keypoints", [](SystemOptions& o) { o.tracker.min_initial_keypoints = 5; }},
+      {"tracker.min_inliers", [](SystemOptions& o) { o.tracker.min_inliers = 2; }},
+      {"tracker.min_inliers_after_relocalisation", [](SystemOptions& o) { o.tracker.min_inliers_after_relocalisation = 1; }},
+      {"tracker.keyframe_max_interval_frames", [](SystemOptions& o) { o.tracker.keyframe_max_interval_frames = 0; }},
+      {"tracker.keyframe_tracked_ratio", [](SystemOptions& o) { o.tracker.keyframe_tracked_ratio = 1.0; }},
+      {"tracker.local_keyframes_max", [](SystemOptions& o) { o.tracker.local_keyframes_max = 0; }},
+      {"tracker.relocalisation_candidates", [](SystemOptions& o) { o.tracker.relocalisation_candidates = 0; }},
+      {"tracker.lost_frames_before_new_map", [](SystemOptions& o) { o.tracker.lost_frames_before_new_map = -1; }},
+      {"mapping.local_ba_window", [](SystemOptions& o) { o.mapping.local_ba_window = 0; }},
+      {"mapping.local_ba_max_fixed", [](SystemOptions& o) { o.mapping.local_ba_max_fixed = -1; }},
+      {"mapping.local_ba_iterations", [](SystemOptions& o) { o.mapping.local_ba_iterations = -1; }},
+      {"mapping.local_ba_refine_iterations", [](SystemOptions& o) { o.mapping.local_ba_refine_iterations = -1; }},
+      {"mapping.triangulation_neighbours", [](SystemOptions& o) { o.mapping.triangulation_neighbours = -1; }},
+      {"mapping.keyframe_redundancy", [](SystemOptions& o) { o.mapping.keyframe_redundancy = 0.0; }},
+  };
+  SystemOptions all_bad;
+  for (const Case& c : cases) {
+    SystemOptions one_bad;
+    c.spoil(one_bad);
+    const auto problems = one_bad.Validate();
+    EXPECT_EQ(problems.size(), 1u) << c.field;
+    EXPECT_TRUE(Mentions(problems, c.field)) << c.field << ": " << (problems.empty() ? "" : problems.front());
+    c.spoil(all_bad);
+  }
+  // All at once: every one is reported, not just the first.
+  const auto problems = all_bad.Validate();
+  EXPECT_EQ(problems.size(), cases.size());
+  for (const Case& c : cases) EXPECT_TRUE(Mentions(problems, c.field)) << c.field;
+}
+
+}  // namespace
+}  // namespace bimslam::slam
