@@ -65,6 +65,7 @@ bimslam_add_test(test_eval
   SOURCES
     bench/test_eval.cc
     bench/test_scenario.cc
+    bench/test_scenario_slam.cc
   LIBS bimslam::bench)
 
 bimslam_add_test(test_peers_e2e

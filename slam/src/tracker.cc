@@ -58,8 +58,12 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   ++frames_since_relocalisation_;
   TrackOutcome out;
   if (state_ == State::kNoMap) {
-    if (!Initialise(map, &out)) {
-      out.status = TrackStatus::kNotInitialised;
+    if (Initialise(map, &out)) {
+      if (new_map_pending_) out.status = TrackStatus::kNewMap;
+      new_map_pending_ = false;
+    } else {
+      // Before the first map nothing was tracked yet; after a loss the camera is still lost.
+      out.status = new_map_pending_ ? TrackStatus::kLost : TrackStatus::kNotInitialised;
       out.T_c_w = initial_T_c_w_;
     }
     return out;
@@ -122,6 +126,7 @@ TrackOutcome Tracker::StartNewMap(Map& map) {
   if (Initialise(map, &out)) {
     out.status = TrackStatus::kNewMap;
   } else {
+    new_map_pending_ = true;
     out.status = TrackStatus::kLost;
     out.T_c_w = initial_T_c_w_;
   }

@@ -67,6 +67,7 @@ class Tracker {
   double close_depth_m_;
 
   State state_ = State::kNoMap;
+  bool new_map_pending_ = false;  // kNoMap after a loss: the frames are lost until a map starts
   Frame current_, last_;
   std::optional<Pose> velocity_;  // T_c(k)_c(k-1)
   Pose initial_T_c_w_;

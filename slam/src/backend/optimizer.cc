@@ -104,16 +104,30 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
 
 BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, const ScalePyramid& pyramid,
                          const BundleSettings& settings) {
-  std::map<KeyFrameId, PoseBlock> poses;
-  for (const auto& [id, T] : bp.T_c_w) poses[id] = ToBlock(T);
-  std::map<PointId, Eigen::Vector3d> points = bp.p_w;
+  // The parameters live in vectors in id order, not in map nodes: Ceres orders the blocks of an
+  // elimination group by address, so blocks allocated wherever the heap puts them would change
+  // the Schur elimination's summation order, and the result's last bits, from run to run.
+  std::vector<PoseBlock> pose_blocks;
+  std::map<KeyFrameId, size_t> pose_index;
+  for (const auto& [id, T] : bp.T_c_w) {
+    pose_index[id] = pose_blocks.size();
+    pose_blocks.push_back(ToBlock(T));
+  }
+  std::vector<Eigen::Vector3d> point_values;
+  std::map<PointId, size_t> point_index;
+  for (const auto& [id, p] : bp.p_w) {
+    point_index[id] = point_values.size();
+    point_values.push_back(p);
+  }
+  const auto pose_of = [&](KeyFrameId id) -> PoseBlock& { return pose_blocks[pose_index.at(id)]; };
+  const auto point_of = [&](PointId id) -> Eigen::Vector3d& { return point_values[point_index.at(id)]; };
   const int n = static_cast<int>(bp.observations.size());
   std::vector<bool> inlier(n, true);
   BundleResult out;
 
   // The gauge: without a fixed keyframe the oldest one is held.
   std::set<KeyFrameId> fixed = bp.fixed;
-  if (fixed.empty() && !poses.empty()) fixed.insert(poses.begin()->first);
+  if (fixed.empty() && !bp.T_c_w.empty()) fixed.insert(bp.T_c_w.begin()->first);
 
   ceres::HuberLoss huber_mono(std::sqrt(kChi2Mono)), huber_stereo(std::sqrt(kChi2Stereo));
   auto solve = [&](bool robust, int iterations) {
@@ -125,8 +139,8 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
     for (int i = 0; i < n; ++i) {
       if (!inlier[i]) continue;
       const auto& o = bp.observations[i];
-      PoseBlock& pose = poses.at(o.keyframe);
-      Eigen::Vector3d& p = points.at(o.point);
+      PoseBlock& pose = pose_of(o.keyframe);
+      Eigen::Vector3d& p = point_of(o.point);
       const Measurement& m = o.measurement;
       const double inv_sigma = std::sqrt(pyramid.inv_sigma2[m.octave]);
       ceres::CostFunction* cost =
@@ -158,7 +172,7 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
   auto classify = [&]() {
     for (int i = 0; i < n; ++i) {
       const auto& o = bp.observations[i];
-      inlier[i] = Chi2(poses.at(o.keyframe), points.at(o.point), o.measurement, k, pyramid) <= Gate(o.measurement);
+      inlier[i] = Chi2(pose_of(o.keyframe), point_of(o.point), o.measurement, k, pyramid) <= Gate(o.measurement);
     }
   };
 
@@ -170,10 +184,10 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
 
   out.outlier.resize(n);
   for (int i = 0; i < n; ++i) out.outlier[i] = !inlier[i];
-  for (const auto& [id, block] : poses) {
-    if (!fixed.count(id)) out.T_c_w[id] = FromBlock(block);
+  for (const auto& [id, index] : pose_index) {
+    if (!fixed.count(id)) out.T_c_w[id] = FromBlock(pose_blocks[index]);
   }
-  out.p_w = std::move(points);
+  for (const auto& [id, index] : point_index) out.p_w[id] = point_values[index];
   return out;
 }
 

@@ -1,0 +1,152 @@
+// The scenario's `slam:` options: every field through SlamOptionsYaml and back, and unknown or
+// invalid keys as InputErrors naming the key.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "bimslam/bench/scenario.h"
+#include "bimslam/core/input_error.h"
+#include "support/test_support.h"
+
+namespace bimslam::bench {
+namespace {
+
+// Every field differs from its default and from every other field of its type, so a field
+// written or read under another field's key changes the result.
+slam::SystemOptions Distinct() {
+  slam::SystemOptions o;
+  o.threaded = true;
+  o.extractor.features = 1234;
+  o.extractor.scale_factor = 1.25;
+  o.extractor.levels = 7;
+  o.extractor.fast_threshold = 23;
+  o.extractor.fast_min_threshold = 9;
+  o.tracker.virtual_baseline_m = 0.081;
+  o.tracker.close_depth_baselines = 35.5;
+  o.tracker.max_depth_m = 8.25;
+  o.tracker.min_initial_keypoints = 151;
+  o.tracker.min_inliers = 32;
+  o.tracker.min_inliers_after_relocalisation = 53;
+  o.tracker.keyframe_max_interval_frames = 29;
+  o.tracker.keyframe_tracked_ratio = 0.71;
+  o.tracker.local_keyframes_max = 61;
+  o.tracker.relocalisation_candidates = 4;
+  o.tracker.lost_frames_before_new_map = 6;
+  o.mapping.local_ba_window = 11;
+  o.mapping.local_ba_max_fixed = 19;
+  o.mapping.local_ba_iterations = 3;
+  o.mapping.local_ba_refine_iterations = 8;
+  o.mapping.triangulation_neighbours = 12;
+  o.mapping.keyframe_redundancy = 0.85;
+  o.mapping.cull_keyframes = false;
+  return o;
+}
+
+void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& b) {
+  EXPECT_EQ(a.threaded, b.threaded);
+  EXPECT_EQ(a.extractor.features, b.extractor.features);
+  EXPECT_EQ(a.extractor.scale_factor, b.extractor.scale_factor);
+  EXPECT_EQ(a.extractor.levels, b.extractor.levels);
+  EXPECT_EQ(a.extractor.fast_threshold, b.extractor.fast_threshold);
+  EXPECT_EQ(a.extractor.fast_min_threshold, b.extractor.fast_min_threshold);
+  EXPECT_EQ(a.tracker.virtual_baseline_m, b.tracker.virtual_baseline_m);
+  EXPECT_EQ(a.tracker.close_depth_baselines, b.tracker.close_depth_baselines);
+  EXPECT_EQ(a.tracker.max_depth_m, b.tracker.max_depth_m);
+  EXPECT_EQ(a.tracker.min_initial_keypoints, b.tracker.min_initial_keypoints);
+  EXPECT_EQ(a.tracker.min_inliers, b.tracker.min_inliers);
+  EXPECT_EQ(a.tracker.min_inliers_after_relocalisation, b.tracker.min_inliers_after_relocalisation);
+  EXPECT_EQ(a.tracker.keyframe_max_interval_frames, b.tracker.keyframe_max_interval_frames);
+  EXPECT_EQ(a.tracker.keyframe_tracked_ratio, b.tracker.keyframe_tracked_ratio);
+  EXPECT_EQ(a.tracker.local_keyframes_max, b.tracker.local_keyframes_max);
+  EXPECT_EQ(a.tracker.relocalisation_candidates, b.tracker.relocalisation_candidates);
+  EXPECT_EQ(a.tracker.lost_frames_before_new_map, b.tracker.lost_frames_before_new_map);
+  EXPECT_EQ(a.mapping.local_ba_window, b.mapping.local_ba_window);
+  EXPECT_EQ(a.mapping.local_ba_max_fixed, b.mapping.local_ba_max_fixed);
+  EXPECT_EQ(a.mapping.local_ba_iterations, b.mapping.local_ba_iterations);
+  EXPECT_EQ(a.mapping.local_ba_refine_iterations, b.mapping.local_ba_refine_iterations);
+  EXPECT_EQ(a.mapping.triangulation_neighbours, b.mapping.triangulation_neighbours);
+  EXPECT_EQ(a.mapping.keyframe_redundancy, b.mapping.keyframe_redundancy);
+  EXPECT_EQ(a.mapping.cull_keyframes, b.mapping.cull_keyframes);
+}
+
+// A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
+std::string ScenarioWithSlam(const std::string& slam_yaml) {
+  std::ostringstream text;
+  text << "building: {preset: cs1}\nslam:\n  mode: orb\n";
+  std::istringstream lines(slam_yaml);
+  for (std::string line; std::getline(lines, line);) text << "  " << line << "\n";
+  return text.str();
+}
+
+TEST(ScenarioSlam, EveryOptionRoundTripsThroughYaml) {
+  const slam::SystemOptions distinct = Distinct();
+  ASSERT_TRUE(distinct.Validate().empty());
+  const Scenario s = ParseScenario(ScenarioWithSlam(SlamOptionsYaml(distinct)), "s.yaml");
+  EXPECT_EQ(s.mode, "orb");
+  ExpectSameOptions(s.slam, distinct);
+  // The defaults as well, and a scenario without slam options keeps them.
+  ExpectSameOptions(ParseScenario(ScenarioWithSlam(SlamOptionsYaml({})), "s.yaml").slam, slam::SystemOptions{});
+  ExpectSameOptions(ParseScenario("building: {preset: cs1}\n", "s.yaml").slam, slam::SystemOptions{});
+}
+
+// The keys as a user writes them (scenarios/README.md), independent of the table that both
+// reads and writes them: a field swapped with another in that table round-trips unnoticed
+// above, but reads the wrong value here.
+TEST(ScenarioSlam, EveryKeyReadsItsOwnField) {
+  const Scenario s = ParseScenario(R"(building: {preset: cs1}
+slam:
+  mode: orb
+  threaded: true
+  extractor: {features: 1234, scale_factor: 1.25, levels: 7, fast_threshold: 23, fast_min_threshold: 9}
+  tracker:
+    virtual_baseline_m: 0.081
+    close_depth_baselines: 35.5
+    max_depth_m: 8.25
+    min_initial_keypoints: 151
+    min_inliers: 32
+    min_inliers_after_relocalisation: 53
+    keyframe_max_interval_frames: 29
+    keyframe_tracked_ratio: 0.71
+    local_keyframes_max: 61
+    relocalisation_candidates: 4
+    lost_frames_before_new_map: 6
+  mapping:
+    local_ba_window: 11
+    local_ba_max_fixed: 19
+    local_ba_iterations: 3
+    local_ba_refine_iterations: 8
+    triangulation_neighbours: 12
+    keyframe_redundancy: 0.85
+    cull_keyframes: false
+)",
+                                   "s.yaml");
+  ExpectSameOptions(s.slam, Distinct());
+}
+
+TEST(ScenarioSlam, OptionsAreSetOneByOne) {
+  const Scenario s = ParseScenario("building: {preset: cs1}\nslam: {mode: orb, tracker: {min_inliers: 40}}\n", "s.yaml",
+                                   {"slam.mapping.local_ba_window=7", "slam.threaded=true"});
+  slam::SystemOptions expected;
+  expected.tracker.min_inliers = 40;
+  expected.tracker.min_inliers_after_relocalisation = 50;
+  expected.mapping.local_ba_window = 7;
+  expected.threaded = true;
+  ExpectSameOptions(s.slam, expected);
+}
+
+TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
+  const auto expect_error = [](const std::string& slam, int line, const std::string& key, const std::string& words) {
+    const std::string text = "building: {preset: cs1}\nslam: " + slam + "\n";
+    bimslam::testing::ExpectInputError([&] { ParseScenario(text, "s.yaml"); }, "s.yaml", line, key, words, text);
+  };
+  expect_error("{mode: orb, featurs: 10}", 2, "slam.featurs", "unknown key");
+  expect_error("{mode: orb, tracker: {min_inlier: 10}}", 2, "slam.tracker.min_inlier", "unknown key");
+  expect_error("{mode: orb, mapping: {threaded: true}}", 2, "slam.mapping.threaded", "unknown key");
+  expect_error("{mode: orb, extractor: 5}", 2, "slam.extractor", "must be a mapping");
+  expect_error("{mode: orb, extractor: {levels: many}}", 2, "slam.extractor.levels", "an integer");
+  expect_error("{mode: orb, threaded: maybe}", 2, "slam.threaded", "true or false");
+  expect_error("{mode: orb, extractor: {levels: 0}}", 2, "slam.extractor.levels", "levels must be in [1, 12]");
+}
+
+}  // namespace
+}  // namespace bimslam::bench
