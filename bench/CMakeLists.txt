@@ -32,8 +32,9 @@ if(BIMSLAM_BUILD_BENCHMARKS)
   add_executable(bimslam_micro_benchmarks
     micro/bim_load_benchmark.cc
     micro/render_benchmark.cc
-    micro/scene_benchmark.cc)
-  target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::sim bimslam::scenes bimslam::bim
+    micro/scene_benchmark.cc
+    micro/slam_benchmark.cc)
+  target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::slam bimslam::sim bimslam::scenes bimslam::bim
     benchmark::benchmark)
   bimslam_set_warnings(bimslam_micro_benchmarks)
 endif()
