@@ -65,6 +65,7 @@ bimslam_add_test(test_eval
   SOURCES
     bench/test_eval.cc
     bench/test_scenario.cc
+    bench/test_scenario_slam.cc
   LIBS bimslam::bench)
 
 bimslam_add_test(test_peers_e2e
@@ -74,7 +75,23 @@ bimslam_add_test(test_peers_e2e
   LIBS bimslam::bench bimslam::sim
   LABELS e2e)
 
-bimslam_add_test(test_walls
-  SOURCES slam/test_walls.cc
+# The SLAM core. The internal headers under slam/src (residuals, optimiser, matcher) are tested
+# too, hence that include folder and Ceres.
+bimslam_add_test(test_slam
+  SOURCES
+    slam/backend/test_optimizer.cc
+    slam/backend/test_reprojection.cc
+    slam/frontend/test_matcher.cc
+    slam/test_map.cc
+    slam/test_options.cc
+    slam/test_orb_extractor.cc
+    slam/test_system.cc
+    slam/test_walls.cc
   LIBS bimslam::slam bimslam::sim Ceres::ceres GTest::gmock)
-target_include_directories(test_walls PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)
+target_include_directories(test_slam PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)
+
+# The SLAM core on rendered and on real sequences (seconds each).
+bimslam_add_test(test_slam_e2e
+  SOURCES slam/test_system_e2e.cc
+  LIBS bimslam::bench bimslam::sim bimslam::slam
+  LABELS e2e)

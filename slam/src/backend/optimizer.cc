@@ -125,21 +125,39 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
 
 BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, const ScalePyramid& pyramid,
                          const BundleSettings& settings) {
-  std::map<KeyFrameId, PoseBlock> poses;
-  for (const auto& [id, T] : bp.T_c_w) poses[id] = PoseToBlock(T);
-  std::map<PointId, Eigen::Vector3d> points = bp.p_w;
+  // The parameters live in vectors in id order, not in map nodes: Ceres orders the blocks of an
+  // elimination group by address, so blocks allocated wherever the heap puts them would change
+  // the Schur elimination's summation order, and the result's last bits, from run to run.
+  std::vector<PoseBlock> pose_blocks;
+  std::map<KeyFrameId, size_t> pose_index;
+  for (const auto& [id, T] : bp.T_c_w) {
+    pose_index[id] = pose_blocks.size();
+    pose_blocks.push_back(PoseToBlock(T));
+  }
+  std::vector<Eigen::Vector3d> point_values;
+  std::map<PointId, size_t> point_index;
+  for (const auto& [id, p] : bp.p_w) {
+    point_index[id] = point_values.size();
+    point_values.push_back(p);
+  }
+  const auto pose_of = [&](KeyFrameId id) -> PoseBlock& { return pose_blocks[pose_index.at(id)]; };
+  const auto point_of = [&](PointId id) -> Eigen::Vector3d& { return point_values[point_index.at(id)]; };
   const int n = static_cast<int>(bp.observations.size());
   std::vector<bool> inlier(n, true);
   BundleResult out;
 
   // The gauge: without a fixed keyframe the oldest one is held.
   std::set<KeyFrameId> fixed = bp.fixed;
-  if (fixed.empty() && !poses.empty()) fixed.insert(poses.begin()->first);
+  if (fixed.empty() && !bp.T_c_w.empty()) fixed.insert(bp.T_c_w.begin()->first);
 
   ceres::HuberLoss huber_mono(std::sqrt(kChi2Mono)), huber_stereo(std::sqrt(kChi2Stereo));
   ceres::HuberLoss huber_wall(settings.wall_huber), huber_bim(settings.bim_huber);
-  std::map<WallId, PlaneBlock> walls;
-  for (const auto& [id, plane] : bp.walls) walls[id] = ToBlock(plane);
+  std::vector<PlaneBlock> wall_blocks;  // in id order too
+  std::map<WallId, size_t> wall_index;
+  for (const auto& [id, plane] : bp.walls) {
+    wall_index[id] = wall_blocks.size();
+    wall_blocks.push_back(ToBlock(plane));
+  }
   auto solve = [&](bool robust, int iterations) {
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -149,8 +167,8 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
     for (int i = 0; i < n; ++i) {
       if (!inlier[i]) continue;
       const auto& o = bp.observations[i];
-      PoseBlock& pose = poses.at(o.keyframe);
-      Eigen::Vector3d& p = points.at(o.point);
+      PoseBlock& pose = pose_of(o.keyframe);
+      Eigen::Vector3d& p = point_of(o.point);
       const Measurement& m = o.measurement;
       const double inv_sigma = std::sqrt(pyramid.inv_sigma2[m.octave]);
       ceres::CostFunction* cost =
@@ -172,9 +190,9 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
       if (!ordering->IsMember(p.data())) ordering->AddElementToGroup(p.data(), 0);
     }
     for (const auto& wo : bp.wall_observations) {
-      if (!used_poses.count(wo.keyframe) || !walls.count(wo.wall)) continue;
-      PoseBlock& pose = poses.at(wo.keyframe);
-      PlaneBlock& wall = walls.at(wo.wall);
+      if (!used_poses.count(wo.keyframe) || !wall_index.count(wo.wall)) continue;
+      PoseBlock& pose = pose_of(wo.keyframe);
+      PlaneBlock& wall = wall_blocks[wall_index.at(wo.wall)];
       if (!problem.HasParameterBlock(wall.data())) {
         problem.AddParameterBlock(wall.data(), 4, NewPlaneManifold());
         ordering->AddElementToGroup(wall.data(), 1);
@@ -183,9 +201,10 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
                                pose.data(), pose.data() + 4, wall.data());
     }
     for (const auto& [id, target] : bp.bim_targets) {
-      const auto it = walls.find(id);
-      if (it == walls.end() || !problem.HasParameterBlock(it->second.data())) continue;
-      problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim, it->second.data());
+      const auto it = wall_index.find(id);
+      if (it == wall_index.end() || !problem.HasParameterBlock(wall_blocks[it->second].data())) continue;
+      problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim,
+                               wall_blocks[it->second].data());
     }
     if (problem.NumResidualBlocks() == 0) return false;
     ceres::Solver::Options options = SolverOptions(iterations, settings.threads);
@@ -198,7 +217,7 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
   auto classify = [&]() {
     for (int i = 0; i < n; ++i) {
       const auto& o = bp.observations[i];
-      inlier[i] = Chi2(poses.at(o.keyframe), points.at(o.point), o.measurement, k, pyramid) <= Gate(o.measurement);
+      inlier[i] = Chi2(pose_of(o.keyframe), point_of(o.point), o.measurement, k, pyramid) <= Gate(o.measurement);
     }
   };
 
@@ -210,25 +229,36 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
 
   out.outlier.resize(n);
   for (int i = 0; i < n; ++i) out.outlier[i] = !inlier[i];
-  for (const auto& [id, block] : poses) {
-    if (!fixed.count(id)) out.T_c_w[id] = PoseFromBlock(block);
+  for (const auto& [id, index] : pose_index) {
+    if (!fixed.count(id)) out.T_c_w[id] = PoseFromBlock(pose_blocks[index]);
   }
-  out.p_w = std::move(points);
-  for (const auto& [id, block] : walls) out.walls.emplace(id, FromBlock(block));
+  for (const auto& [id, index] : point_index) out.p_w[id] = point_values[index];
+  for (const auto& [id, index] : wall_index) out.walls.emplace(id, FromBlock(wall_blocks[index]));
   return out;
 }
 
 StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings& settings, int iterations) {
-  std::map<KeyFrameId, PoseBlock> poses;
-  for (const auto& [id, T] : sp.T_c_w) poses[id] = PoseToBlock(T);
-  std::map<WallId, PlaneBlock> walls;
-  for (const auto& [id, plane] : sp.walls) walls[id] = ToBlock(plane);
+  // Blocks in id-ordered vectors, as in SolveBundle, so the solver's order does not depend on
+  // heap addresses.
+  std::vector<PoseBlock> pose_blocks;
+  std::map<KeyFrameId, size_t> pose_index;
+  for (const auto& [id, T] : sp.T_c_w) {
+    pose_index[id] = pose_blocks.size();
+    pose_blocks.push_back(PoseToBlock(T));
+  }
+  std::vector<PlaneBlock> wall_blocks;
+  std::map<WallId, size_t> wall_index;
+  for (const auto& [id, plane] : sp.walls) {
+    wall_index[id] = wall_blocks.size();
+    wall_blocks.push_back(ToBlock(plane));
+  }
+  const auto pose_of = [&](KeyFrameId id) -> PoseBlock& { return pose_blocks[pose_index.at(id)]; };
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
   ceres::HuberLoss huber_wall(settings.wall_huber), huber_bim(settings.bim_huber);
   auto add_pose = [&](KeyFrameId id) {
-    PoseBlock& b = poses.at(id);
+    PoseBlock& b = pose_of(id);
     if (problem.HasParameterBlock(b.data())) return;
     problem.AddParameterBlock(b.data(), 4, new ceres::EigenQuaternionManifold);
     problem.AddParameterBlock(b.data() + 4, 3);
@@ -238,24 +268,25 @@ StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings&
     }
   };
   for (const auto& e : sp.edges) {
-    if (!poses.count(e.i) || !poses.count(e.j)) continue;
+    if (!pose_index.count(e.i) || !pose_index.count(e.j)) continue;
     add_pose(e.i);
     add_pose(e.j);
-    problem.AddResidualBlock(RelativePoseResidual::Create(e.T_i_j, e.sigma_t, e.sigma_r), nullptr, poses[e.i].data(),
-                             poses[e.i].data() + 4, poses[e.j].data(), poses[e.j].data() + 4);
+    problem.AddResidualBlock(RelativePoseResidual::Create(e.T_i_j, e.sigma_t, e.sigma_r), nullptr, pose_of(e.i).data(),
+                             pose_of(e.i).data() + 4, pose_of(e.j).data(), pose_of(e.j).data() + 4);
   }
   for (const auto& wo : sp.wall_observations) {
-    if (!poses.count(wo.keyframe) || !walls.count(wo.wall)) continue;
+    if (!pose_index.count(wo.keyframe) || !wall_index.count(wo.wall)) continue;
     add_pose(wo.keyframe);
-    PlaneBlock& wall = walls.at(wo.wall);
+    PlaneBlock& wall = wall_blocks[wall_index.at(wo.wall)];
     if (!problem.HasParameterBlock(wall.data())) problem.AddParameterBlock(wall.data(), 4, NewPlaneManifold());
     problem.AddResidualBlock(PoseWallResidual::Create(wo.observation, settings.wall_sigma_scale), &huber_wall,
-                             poses[wo.keyframe].data(), poses[wo.keyframe].data() + 4, wall.data());
+                             pose_of(wo.keyframe).data(), pose_of(wo.keyframe).data() + 4, wall.data());
   }
   for (const auto& [id, target] : sp.bim_targets) {
-    const auto it = walls.find(id);
-    if (it == walls.end() || !problem.HasParameterBlock(it->second.data())) continue;
-    problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim, it->second.data());
+    const auto it = wall_index.find(id);
+    if (it == wall_index.end() || !problem.HasParameterBlock(wall_blocks[it->second].data())) continue;
+    problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim,
+                             wall_blocks[it->second].data());
   }
   StructureResult out;
   if (problem.NumResidualBlocks() == 0) return out;
@@ -264,10 +295,10 @@ StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings&
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
   out.usable = summary.IsSolutionUsable();
-  for (const auto& [id, b] : poses) {
-    if (id != sp.fixed) out.T_c_w[id] = PoseFromBlock(b);
+  for (const auto& [id, index] : pose_index) {
+    if (id != sp.fixed) out.T_c_w[id] = PoseFromBlock(pose_blocks[index]);
   }
-  for (const auto& [id, b] : walls) out.walls.emplace(id, FromBlock(b));
+  for (const auto& [id, index] : wall_index) out.walls.emplace(id, FromBlock(wall_blocks[index]));
   return out;
 }
 
