@@ -1,12 +1,15 @@
-# Scoring: trajectories (ATE, RPE), later wall matching, map accuracy and runtime.
+# Scoring: trajectories (ATE, RPE), wall matching, map accuracy, later runtime; figures and outputs.
 bimslam_add_library(bimslam_bench bimslam::bench
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/eval.cc
+    src/map_eval.cc
     src/peers.cc
     src/plots.cc
+    src/point_cloud_io.cc
     src/runner.cc
-    src/scenario.cc)
+    src/scenario.cc
+    src/wall_eval.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim
   PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")

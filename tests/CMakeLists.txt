@@ -64,8 +64,9 @@ bimslam_add_test(test_sim
 bimslam_add_test(test_eval
   SOURCES
     bench/test_eval.cc
+    bench/test_map_eval.cc
     bench/test_scenario.cc
-  LIBS bimslam::bench)
+  LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs)
 
 bimslam_add_test(test_peers_e2e
   SOURCES

@@ -1,0 +1,345 @@
+// Map RMSE, wall-matching scores and PLY output on hand-made cases.
+#include <gtest/gtest.h>
+
+#include <open3d/geometry/PointCloud.h>
+#include <open3d/io/PointCloudIO.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+#include <tuple>
+
+#include "bimslam/bench/map_eval.h"
+#include "bimslam/bench/point_cloud_io.h"
+#include "bimslam/bench/wall_eval.h"
+#include "bimslam/bim/perturb.h"
+#include "bimslam/core/input_error.h"
+#include "bimslam/scenes/builder.h"
+#include "support/test_support.h"
+
+namespace bimslam::bench {
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+
+bim::Wall MakeWall(const std::string& id, const Vec3& start, const Vec3& end, double thickness = 0.2,
+                   double height = 3.0) {
+  bim::Wall w;
+  w.id = id;
+  w.start = start;
+  w.end = end;
+  w.height = height;
+  w.thickness = thickness;
+  w.normal = bim::Wall::NormalFor(start, end);
+  return w;
+}
+
+// A 4 m x 3 m wall along x with its faces at y = +-0.1.
+bim::Model OneWallModel() {
+  bim::Model m;
+  m.walls.push_back(MakeWall("w0", {0, 0, 0}, {4, 0, 0}));
+  return m;
+}
+
+// Map points scattered over the middle of face +1, `offset` in front of it.
+std::vector<Vec3> PointsInFrontOfFace(double offset, size_t n, std::uint64_t seed = 7) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> x(0.5, 3.5), z(0.5, 2.5);
+  std::vector<Vec3> points;
+  for (size_t i = 0; i < n; ++i) points.emplace_back(x(rng), 0.1 + offset, z(rng));
+  return points;
+}
+
+// One labelled quad a-b-c-d as two triangles.
+scenes::Mesh Quad(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, SemanticClass semantic, int face) {
+  scenes::Mesh m;
+  m.label.semantic = semantic;
+  m.label.face = static_cast<std::int8_t>(face);
+  m.label.wall_index = semantic == SemanticClass::kWall ? 0 : -1;
+  for (const Vec3* p : {&a, &b, &c, &d}) {
+    m.positions.push_back(p->cast<float>());
+    m.normals.push_back(Eigen::Vector3f::UnitX());
+    m.uvs.push_back(Eigen::Vector2f::Zero());
+  }
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  return m;
+}
+
+TEST(SampleBimWalls, BothFacesOnAGridWithOpeningsLeftOut) {
+  bim::Model model = OneWallModel();
+  SurfaceSampling sampling;
+  sampling.spacing_m = 0.02;
+  std::vector<Vec3> points = SampleBimWalls(model, sampling);
+  ASSERT_EQ(points.size(), 2u * 200u * 150u);
+  size_t front = 0;
+  for (const Vec3& p : points) {
+    EXPECT_NEAR(std::abs(p.y()), 0.1, 1e-12);
+    EXPECT_TRUE(p.x() > 0.0 && p.x() < 4.0 && p.z() > 0.0 && p.z() < 3.0) << p.transpose();
+    front += p.y() > 0.0;
+  }
+  EXPECT_EQ(front, points.size() / 2);
+  // A 1 m x 2 m door from 1 m along: 50 x 100 cells per face are gone.
+  model.walls[0].openings.push_back({"d", bim::OpeningKind::kDoor, 1.0, 1.0, 0.0, 2.0});
+  points = SampleBimWalls(model, sampling);
+  EXPECT_EQ(points.size(), 2u * (200u * 150u - 50u * 100u));
+  for (const Vec3& p : points) EXPECT_FALSE(p.x() > 1.0 && p.x() < 2.0 && p.z() < 2.0) << p.transpose();
+  EXPECT_EQ(SampleBimWalls(model, sampling), points);  // deterministic
+}
+
+TEST(SampleAsBuiltWalls, WallFacesOnlyWithoutGapsOrDoublesAtTriangleSeams) {
+  scenes::Scene scene;
+  // A 2 m x 2 m face in the plane x = 0: its diagonal runs through grid points exactly, and each
+  // of them must be sampled once.
+  scene.meshes.push_back(Quad({0, 0, 0}, {0, 2, 0}, {0, 2, 2}, {0, 0, 2}, SemanticClass::kWall, +1));
+  scene.meshes.push_back(Quad({0.2, 0, 0}, {0.2, 0, 2}, {0.2, 2, 2}, {0.2, 2, 0}, SemanticClass::kWall, -1));
+  scene.meshes.push_back(Quad({0, 0, 0}, {0.2, 0, 0}, {0.2, 0, 2}, {0, 0, 2}, SemanticClass::kWall, 0));  // an end
+  scene.meshes.push_back(Quad({-1, -1, 0}, {3, -1, 0}, {3, 3, 0}, {-1, 3, 0}, SemanticClass::kFloor, 0));
+  SurfaceSampling sampling;
+  sampling.spacing_m = 0.1;
+  const std::vector<Vec3> points = SampleAsBuiltWalls(scene, sampling);
+  EXPECT_EQ(points.size(), 2u * 400u);
+  std::set<std::tuple<long, long, long>> unique;
+  for (const Vec3& p : points) {
+    EXPECT_TRUE(std::abs(p.x()) < 1e-6 || std::abs(p.x() - 0.2) < 1e-6) << p.transpose();
+    unique.insert({std::lround(p.x() * 1000), std::lround(p.y() * 1000), std::lround(p.z() * 1000)});
+  }
+  EXPECT_EQ(unique.size(), points.size());
+  sampling.include_wall_edges = true;
+  EXPECT_EQ(SampleAsBuiltWalls(scene, sampling).size(), 2u * 400u + 2u * 20u);
+}
+
+TEST(SampleAsBuiltWalls, AgreesWithTheBimForAWallBuiltExactlyAsPlanned) {
+  bim::Model plan;
+  plan.walls.push_back(MakeWall("a", {0, 0, 0}, {5, 0, 0}));
+  plan.walls.push_back(MakeWall("b", {5, 0, 0}, {5, 4, 0}));
+  plan.walls[0].openings.push_back({"d", bim::OpeningKind::kDoor, 1.0, 0.9, 0.0, 2.1});
+  scenes::SceneOptions options;
+  options.tolerance_offset_m = 0.0;
+  options.tolerance_angle_rad = 0.0;
+  options.clutter_density = 0.0;
+  const scenes::Scene scene = scenes::BuildScene(plan, {}, options);
+  SurfaceSampling sampling;
+  sampling.spacing_m = 0.05;
+  const std::vector<Vec3> built = SampleAsBuiltWalls(scene, sampling);
+  const ReferenceCloud bim(SampleBimWalls(plan, sampling));
+  ASSERT_GT(built.size(), 1000u);
+  const MapError e = ComputeMapError(built, bim);
+  // Same surfaces, two grids: no point is farther than half a grid diagonal from the other.
+  EXPECT_LE(e.stats.max, 0.05 / std::sqrt(2.0) + 1e-6);
+  EXPECT_EQ(e.inlier_fraction, 1.0);
+}
+
+TEST(MapError, PointsOffAPlaneByAKnownDistance) {
+  SurfaceSampling sampling;
+  sampling.spacing_m = 0.01;
+  const ReferenceCloud reference(SampleBimWalls(OneWallModel(), sampling));
+  // On the face: no farther than half a grid diagonal.
+  const MapError on = ComputeMapError(PointsInFrontOfFace(0.0, 2000), reference);
+  EXPECT_EQ(on.points, 2000u);
+  EXPECT_LE(on.stats.max, 0.01 / std::sqrt(2.0) + 1e-9);
+  // 5 cm in front: 5 cm, plus at most what the sampling adds in quadrature.
+  const MapError off = ComputeMapError(PointsInFrontOfFace(0.05, 2000), reference);
+  const double bound = std::sqrt(0.05 * 0.05 + 0.5 * 0.01 * 0.01);
+  EXPECT_GE(off.stats.min, 0.05 - 1e-9);
+  EXPECT_LE(off.stats.max, bound + 1e-9);
+  EXPECT_GE(off.stats.rmse, 0.05);
+  EXPECT_LE(off.stats.rmse, bound);
+  EXPECT_NEAR(off.stats.median, 0.05, 0.001);
+  EXPECT_EQ(off.inliers, 2000u);
+  EXPECT_EQ(off.inlier_fraction, 1.0);
+}
+
+TEST(MapError, AlignmentBringsAMapInItsOwnFrameOntoTheReference) {
+  SurfaceSampling sampling;
+  sampling.spacing_m = 0.01;
+  const ReferenceCloud reference(SampleBimWalls(OneWallModel(), sampling));
+  Pose::Vector6 xi;
+  xi << 0.4, -1.2, 0.1, 0.05, -0.02, 0.8;
+  const Pose T_map_reference = Pose::Exp(xi);
+  std::vector<Vec3> map;
+  for (const Vec3& p : PointsInFrontOfFace(0.05, 500)) map.push_back(T_map_reference * p);
+  EXPECT_GT(ComputeMapError(map, reference).stats.rmse, 0.2);
+  const MapError aligned = ComputeMapError(map, reference, T_map_reference.Inverse());
+  EXPECT_GE(aligned.stats.min, 0.05 - 1e-9);
+  EXPECT_LE(aligned.stats.max, std::sqrt(0.05 * 0.05 + 0.5 * 0.01 * 0.01) + 1e-9);
+}
+
+TEST(MapError, OnlyPointsWithinTheMaximumDistanceCount) {
+  SurfaceSampling sampling;
+  sampling.spacing_m = 0.01;
+  const ReferenceCloud reference(SampleBimWalls(OneWallModel(), sampling));
+  std::vector<Vec3> map = PointsInFrontOfFace(0.05, 300, 1);
+  for (const Vec3& p : PointsInFrontOfFace(0.5, 100, 2)) map.push_back(p);  // clutter 50 cm out
+  MapErrorOptions options;
+  EXPECT_GT(ComputeMapError(map, reference, Pose(), options).stats.rmse, 0.2);
+  options.max_distance_m = 0.2;
+  ASSERT_TRUE(options.Validate().empty());
+  const MapError e = ComputeMapError(map, reference, Pose(), options);
+  EXPECT_EQ(e.points, 400u);
+  EXPECT_EQ(e.inliers, 300u);
+  EXPECT_DOUBLE_EQ(e.inlier_fraction, 0.75);
+  EXPECT_NEAR(e.stats.rmse, 0.05, 0.001);
+  EXPECT_EQ(e.stats.count, 300u);
+  options.max_distance_m = -1.0;
+  EXPECT_EQ(options.Validate().size(), 1u);
+}
+
+TEST(MapError, EmptyMapOrReferenceGivesNoStatistics) {
+  const ReferenceCloud empty({});
+  EXPECT_EQ(empty.size(), 0u);
+  EXPECT_TRUE(std::isinf(empty.NearestDistance(Vec3::Zero())));
+  const MapError none = ComputeMapError(PointsInFrontOfFace(0.0, 10), empty);
+  EXPECT_FALSE(none.valid());
+  EXPECT_EQ(none.inlier_fraction, 0.0);
+  const ReferenceCloud reference(SampleBimWalls(OneWallModel()));
+  const MapError no_map = ComputeMapError({}, reference);
+  EXPECT_FALSE(no_map.valid());
+  EXPECT_EQ(no_map.points, 0u);
+  SurfaceSampling bad;
+  bad.spacing_m = 0.0;
+  EXPECT_EQ(bad.Validate().size(), 1u);
+}
+
+// Walls 0 and 1 in one line (their +1 faces coplanar), wall 2 parallel 4 m away, wall 3 across.
+bim::Model FourWalls() {
+  bim::Model m;
+  m.walls.push_back(MakeWall("w0", {0, 0, 0}, {5, 0, 0}));
+  m.walls.push_back(MakeWall("w1", {5, 0, 0}, {10, 0, 0}));
+  m.walls.push_back(MakeWall("w2", {0, 4, 0}, {5, 4, 0}));
+  m.walls.push_back(MakeWall("w3", {0, 0, 0}, {0, 4, 0}));
+  return m;
+}
+
+TEST(WallMatching, PrecisionCoplanarPrecisionAndMatchRateOfAHandMadeCase) {
+  const bim::Model plan = FourWalls();
+  const std::vector<WallMatchRecord> records = {
+      {"A", 0, +1, 0, +1},                       // right
+      {"B", 0, +1, 1, +1},                       // the coplanar neighbour
+      {"C", 0, +1, 2, +1},                       // a parallel wall 4 m away
+      {"D", 3, -1, std::nullopt, 0},             // not matched
+      {"E", std::nullopt, 0, 3, +1},             // matched, but no BIM wall is there
+      {"F", 1, +1, 1, -1},                       // the right wall's other face
+  };
+  const WallMatchingResult r = ScoreWallMatching(records, plan);
+  EXPECT_EQ(r.detected, 6u);
+  EXPECT_EQ(r.matched, 5u);
+  EXPECT_EQ(r.correct, 1u);
+  EXPECT_EQ(r.correct_coplanar, 2u);
+  ASSERT_TRUE(r.precision && r.precision_coplanar && r.match_rate);
+  EXPECT_DOUBLE_EQ(*r.precision, 0.2);
+  EXPECT_DOUBLE_EQ(*r.precision_coplanar, 0.4);
+  EXPECT_DOUBLE_EQ(*r.match_rate, 5.0 / 6.0);
+  ASSERT_EQ(r.walls.size(), 6u);
+  const std::vector<std::tuple<bool, bool, bool>> expected = {{true, true, true},    {true, false, true},
+                                                              {true, false, false},  {false, false, false},
+                                                              {true, false, false},  {true, false, false}};
+  for (size_t i = 0; i < records.size(); ++i) {
+    EXPECT_EQ(r.walls[i].record.detected_id, records[i].detected_id);
+    EXPECT_EQ(std::make_tuple(r.walls[i].matched, r.walls[i].correct, r.walls[i].correct_coplanar), expected[i])
+        << records[i].detected_id;
+  }
+}
+
+TEST(WallMatching, UnknownTrueFaceAcceptsEitherFaceOfTheRightWall) {
+  const WallMatchingResult r = ScoreWallMatching({{"A", 2, 0, 2, -1}}, FourWalls());
+  EXPECT_EQ(r.correct, 1u);
+  EXPECT_EQ(r.correct_coplanar, 1u);
+}
+
+TEST(WallMatching, NothingDetectedOrNothingMatchedLeavesTheRatiosUndefined) {
+  const WallMatchingResult none = ScoreWallMatching({}, FourWalls());
+  EXPECT_FALSE(none.precision);
+  EXPECT_FALSE(none.match_rate);
+  const WallMatchingResult unmatched = ScoreWallMatching({{"A", 0, 1, std::nullopt, 0}}, FourWalls());
+  EXPECT_FALSE(unmatched.precision);
+  EXPECT_FALSE(unmatched.precision_coplanar);
+  ASSERT_TRUE(unmatched.match_rate);
+  EXPECT_EQ(*unmatched.match_rate, 0.0);
+}
+
+TEST(WallMatching, CoplanarWithinTheAngleAndDistanceTolerances) {
+  const bim::Model plan = FourWalls();
+  const bim::Wall& w0 = plan.walls[0];
+  const double deg = 3.14159265358979323846 / 180.0;
+  EXPECT_TRUE(FacesCoplanar(w0, +1, plan.walls[1], +1));
+  EXPECT_TRUE(FacesCoplanar(w0, -1, plan.walls[1], -1));
+  EXPECT_FALSE(FacesCoplanar(w0, +1, plan.walls[1], -1));  // opposite orientation
+  EXPECT_FALSE(FacesCoplanar(w0, +1, plan.walls[2], +1));  // parallel, 4 m apart
+  EXPECT_FALSE(FacesCoplanar(w0, +1, plan.walls[3], +1));  // perpendicular
+  // A neighbour moved by construction tolerances still counts, a different wall line does not.
+  EXPECT_TRUE(FacesCoplanar(w0, +1, bim::Moved(plan.walls[1], 0.03, 0.0), +1));
+  EXPECT_FALSE(FacesCoplanar(w0, +1, bim::Moved(plan.walls[1], 0.08, 0.0), +1));
+  EXPECT_TRUE(FacesCoplanar(w0, +1, bim::Moved(plan.walls[1], 0.0, 0.3 * deg), +1));
+  EXPECT_FALSE(FacesCoplanar(w0, +1, bim::Moved(plan.walls[1], 0.0, 2.0 * deg), +1));
+  CoplanarTolerance loose;
+  loose.angle_rad = 3.0 * deg;
+  loose.distance_m = 0.2;
+  EXPECT_TRUE(FacesCoplanar(w0, +1, bim::Moved(plan.walls[1], 0.0, 2.0 * deg), +1, loose));
+  loose.distance_m = -1.0;
+  EXPECT_EQ(loose.Validate().size(), 1u);
+}
+
+TEST(WallLabelVotes, MajorityOfTheWallPixels) {
+  WallLabelVotes votes;
+  votes.Add(2, +1, 70);
+  votes.Add(-1, 0, 30);
+  ASSERT_TRUE(votes.Majority());
+  EXPECT_EQ(*votes.Majority(), std::make_pair(size_t{2}, +1));
+  EXPECT_EQ(votes.total(), 100u);
+  WallLabelVotes clutter;
+  clutter.Add(-1, 0, 60);
+  clutter.Add(2, +1, 40);
+  EXPECT_FALSE(clutter.Majority());  // mostly not a BIM wall
+  WallLabelVotes split;
+  split.Add(1, +1, 40);
+  split.Add(2, +1, 35);
+  split.Add(3, -1, 25);
+  EXPECT_FALSE(split.Majority(0.5));
+  EXPECT_EQ(*split.Majority(0.3), std::make_pair(size_t{1}, +1));
+  EXPECT_FALSE(WallLabelVotes().Majority());
+}
+
+std::vector<Vec3> SomePoints() { return {{0.0, 0.0, 0.0}, {1.5, -2.25, 3.125}, {-0.001, 1e3, 0.3}}; }
+
+TEST(PointCloudPly, BinaryAndAsciiReadBackByOpen3d) {
+  bimslam::testing::TempDir dir;
+  const std::vector<Vec3> points = SomePoints();
+  const std::vector<Rgb8> colours = {{255, 0, 0}, {0, 128, 0}, {1, 2, 3}};
+  for (const PlyEncoding encoding : {PlyEncoding::kBinaryLittleEndian, PlyEncoding::kAscii}) {
+    for (const bool coloured : {false, true}) {
+      const std::string path = dir.File("cloud.ply");
+      WritePointCloudPly(path, points, coloured ? colours : std::vector<Rgb8>{}, encoding);
+      EXPECT_EQ(bimslam::testing::ReadText(path).rfind(encoding == PlyEncoding::kAscii
+                                                           ? "ply\nformat ascii 1.0\n"
+                                                           : "ply\nformat binary_little_endian 1.0\n",
+                                                       0),
+                0u);
+      open3d::geometry::PointCloud cloud;
+      ASSERT_TRUE(open3d::io::ReadPointCloud(path, cloud));
+      ASSERT_EQ(cloud.points_.size(), points.size());
+      for (size_t i = 0; i < points.size(); ++i) {
+        EXPECT_TRUE(cloud.points_[i].isApprox(points[i].cast<float>().cast<double>(), 1e-12) || points[i].isZero())
+            << cloud.points_[i].transpose();
+      }
+      EXPECT_TRUE(cloud.points_[0].isZero());
+      ASSERT_EQ(cloud.HasColors(), coloured);
+      if (coloured) {
+        EXPECT_NEAR(cloud.colors_[1].y() * 255.0, 128.0, 1e-9);
+        EXPECT_NEAR(cloud.colors_[2].z() * 255.0, 3.0, 1e-9);
+      }
+    }
+  }
+}
+
+TEST(PointCloudPly, AFailedWriteNamesThePathAndLeavesNothing) {
+  bimslam::testing::TempDir dir;
+  const std::string path = dir.File("missing/folder/map.ply");
+  EXPECT_THROW(WritePointCloudPly(path, SomePoints()), InputError);
+  EXPECT_FALSE(std::filesystem::exists(path));
+  // An empty cloud is a valid file.
+  WritePointCloudPly(dir.File("empty.ply"), {});
+  EXPECT_NE(bimslam::testing::ReadText(dir.File("empty.ply")).find("element vertex 0\n"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace bimslam::bench
