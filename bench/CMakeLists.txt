@@ -1,9 +1,15 @@
-# Scoring: trajectories (ATE, RPE), wall matching, map accuracy, later runtime; figures and outputs.
+# Scoring: trajectories (ATE, RPE), wall matching, map accuracy and runtime; figures and outputs.
+# overview.png is rendered off-screen with OSMesa (Debian libosmesa6-dev, ci/packages.txt).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+
 bimslam_add_library(bimslam_bench bimslam::bench
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/eval.cc
     src/map_eval.cc
+    src/metrics.cc
+    src/overview.cc
     src/peers.cc
     src/plots.cc
     src/point_cloud_io.cc
@@ -11,7 +17,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/scenario.cc
     src/wall_eval.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim
-  PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE Open3D::Open3D PkgConfig::OSMESA opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 
 # The bimslam command-line tool. Evaluation, the scenario runner and the peers join here as

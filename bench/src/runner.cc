@@ -10,6 +10,8 @@
 #include <sstream>
 
 #include "bimslam/bench/eval.h"
+#include "bimslam/bench/metrics.h"
+#include "bimslam/bench/overview.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/plots.h"
 #include "bimslam/bim/io.h"
@@ -106,24 +108,21 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   r.path_length_m = setup.trajectory.PathLength();
   r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;
   const std::optional<AteResult> ate = Score(run, &r);
-  const size_t frames = r.frames;
   if (!out_dir.empty()) {
     fs::create_directories(out_dir);
-    const auto null_or = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
-    const nlohmann::json metrics = {
-        {"version", BIMSLAM_VERSION}, {"scenario", s.name}, {"mode", mode}, {"seed", seed}, {"frames", frames},
-        {"tracked_fraction", r.tracked_fraction}, {"failed", r.failed()}, {"ate_rmse_m", null_or(r.ate_rmse_m)},
-        // The odometry peers do not place themselves in the BIM frame; the SLAM modes will.
-        {"ate_bim_frame_rmse_m", nullptr}, {"rpe_m_per_m", null_or(r.rpe_m_per_m)}, {"map_rmse_m", nullptr},
-        {"wall_matching", nullptr}, {"path_length_m", r.path_length_m}, {"duration_s", r.duration_s},
-        {"runtime", {{"fps", r.fps}}}};
-    WriteFileAtomically((fs::path(out_dir) / "metrics.json").string(), metrics.dump(2) + "\n");
+    WriteFileAtomically((fs::path(out_dir) / "metrics.json").string(), MetricsJson(r, &setup.plan));
     WriteTumTrajectory((fs::path(out_dir) / "trajectory.tum").string(), run.estimate);
     WriteTumTrajectory((fs::path(out_dir) / "groundtruth.tum").string(), run.truth);
     bim::SaveJson((fs::path(out_dir) / "bim_prior.json").string(), prior);
     WritePlanOverlay(setup.plan, run.truth, run.estimate, ate ? ate->T_reference_estimate : Pose(),
                      (fs::path(out_dir) / "plan_overlay.png").string());
     if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
+    // The odometry peers make no map: the overview shows the scene, the BIM and the trajectories.
+    OverviewContent overview{&setup.scene, &setup.plan, {}, {}, {}, s.name + " " + mode};
+    overview.paths = {TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"),
+                      TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
+                                     "estimate (aligned)")};
+    WriteOverview(overview, (fs::path(out_dir) / "overview.png").string());
   }
   return r;
 }

@@ -1,8 +1,9 @@
-// Map RMSE, wall-matching scores and PLY output on hand-made cases.
+// Map RMSE, wall-matching scores, PLY output and the overview figure on hand-made cases.
 #include <gtest/gtest.h>
 
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/io/PointCloudIO.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
 #include <random>
@@ -10,6 +11,7 @@
 #include <tuple>
 
 #include "bimslam/bench/map_eval.h"
+#include "bimslam/bench/overview.h"
 #include "bimslam/bench/point_cloud_io.h"
 #include "bimslam/bench/wall_eval.h"
 #include "bimslam/bim/perturb.h"
@@ -339,6 +341,73 @@ TEST(PointCloudPly, AFailedWriteNamesThePathAndLeavesNothing) {
   // An empty cloud is a valid file.
   WritePointCloudPly(dir.File("empty.ply"), {});
   EXPECT_NE(bimslam::testing::ReadText(dir.File("empty.ply")).find("element vertex 0\n"), std::string::npos);
+}
+
+// How many pixels are within `tolerance` of the colour in every channel.
+size_t CountNear(const Image<Rgb8>& image, const Rgb8& c, int tolerance) {
+  size_t n = 0;
+  for (int v = 0; v < image.height(); ++v) {
+    for (int u = 0; u < image.width(); ++u) {
+      const Rgb8& p = image(u, v);
+      n += std::abs(p.r - c.r) <= tolerance && std::abs(p.g - c.g) <= tolerance && std::abs(p.b - c.b) <= tolerance;
+    }
+  }
+  return n;
+}
+
+TEST(Overview, ShowsTheTrajectoriesOverTheSceneAndIsWrittenAsPng) {
+  scenes::Scene scene;
+  scene.meshes.push_back(Quad({-1, -1, 0}, {5, -1, 0}, {5, 3, 0}, {-1, 3, 0}, SemanticClass::kFloor, 0));
+  scene.meshes.push_back(Quad({0, 0.1, 0}, {4, 0.1, 0}, {4, 0.1, 3}, {0, 0.1, 3}, SemanticClass::kWall, +1));
+  scene.meshes.push_back(Quad({0, 0, 3}, {4, 0, 3}, {4, 2, 3}, {0, 2, 3}, SemanticClass::kCeiling, 0));
+  const bim::Model bim = OneWallModel();
+  OverviewContent content;
+  content.scene = &scene;
+  content.bim = &bim;
+  content.title = "test";
+  content.map_points = PointsInFrontOfFace(0.0, 200);
+  const Rgb8 green{0, 160, 0}, red{220, 30, 30};
+  OverviewPath truth{{}, green, "ground truth"}, estimate{{}, red, "estimate"};
+  for (int i = 0; i <= 50; ++i) {
+    const double s = i / 50.0;
+    truth.points.emplace_back(4.0 * s, 1.5 + 0.5 * std::sin(6 * s), 1.5);
+    estimate.points.emplace_back(4.0 * s, 1.8 + 0.5 * std::sin(6 * s), 1.5);
+  }
+  content.paths = {truth, estimate};
+  OverviewOptions options;
+  options.width = 320;
+  options.height = 240;
+  ASSERT_TRUE(options.Validate().empty());
+  const Image<Rgb8> image = RenderOverview(content, options);
+  ASSERT_EQ(image.width(), 320);
+  ASSERT_EQ(image.height(), 240);
+  EXPECT_GT(CountNear(image, green, 40), 50u);
+  EXPECT_GT(CountNear(image, red, 40), 50u);
+  EXPECT_GT(CountNear(image, {255, 255, 255}, 0), 1000u);  // background
+  EXPECT_LT(CountNear(image, {255, 255, 255}, 0), 320u * 240u * 9 / 10);  // the scene is in view
+
+  bimslam::testing::TempDir dir;
+  WriteOverview(content, dir.File("overview.png"), options);
+  const cv::Mat png = cv::imread(dir.File("overview.png"), cv::IMREAD_COLOR);
+  ASSERT_FALSE(png.empty());
+  EXPECT_EQ(png.cols, 320);
+  EXPECT_EQ(png.rows, 240);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(png, mean, stddev);
+  EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 10.0);
+}
+
+TEST(Overview, DrawsWithNothingButAPath) {
+  OverviewContent content;
+  content.paths = {{{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}}, {0, 0, 255}, "path"}};
+  OverviewOptions options;
+  options.width = 160;
+  options.height = 120;
+  options.supersample = 1;
+  const Image<Rgb8> image = RenderOverview(content, options);
+  EXPECT_GT(CountNear(image, {0, 0, 255}, 30), 20u);
+  options.supersample = 0;
+  EXPECT_EQ(options.Validate().size(), 1u);
 }
 
 }  // namespace

@@ -25,13 +25,14 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
   for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"opencv-odometry\"", "\"tracked_fraction\"",
                           "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
-                          "\"wall_matching\"", "\"runtime\"", "\"version\""}) {
+                          "\"wall_matching\"", "\"precision_coplanar\": null", "\"match_rate\": null",
+                          "\"opt_calls\": null", "\"align_ms\": null", "\"runtime\"", "\"version\""}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key;
   }
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 121u);
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/groundtruth.tum")).size(), 121u);
   EXPECT_FALSE(bim::LoadJson(dir.File("run/bim_prior.json")).walls.empty());
-  for (const char* figure : {"run/plan_overlay.png", "run/ate_over_time.png"}) {
+  for (const char* figure : {"run/plan_overlay.png", "run/ate_over_time.png", "run/overview.png"}) {
     EXPECT_EQ(bimslam::testing::ReadText(dir.File(figure)).substr(1, 3), "PNG") << figure;
   }
   WriteSummary({r}, dir.File("summary"));
@@ -41,9 +42,18 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
 }
 
 TEST(Summary, BestInBoldAndFailuresAsDashes) {
-  RunResult a{"s1", "m1", 1, 100, 1.0, 0.02, std::nullopt, 1, 1, 30};
-  RunResult b{"s1", "m2", 1, 100, 1.0, 0.01, std::nullopt, 1, 1, 30};
-  RunResult c{"s1", "m3", 1, 100, 0.3, 0.001, std::nullopt, 1, 1, 30};  // tracked 30 %: failed
+  const auto run = [](const char* mode, double tracked, double ate) {
+    RunResult r;
+    r.scenario = "s1";
+    r.mode = mode;
+    r.seed = 1;
+    r.frames = 100;
+    r.tracked_fraction = tracked;
+    r.ate_rmse_m = ate;
+    return r;
+  };
+  const RunResult a = run("m1", 1.0, 0.02), b = run("m2", 1.0, 0.01);
+  const RunResult c = run("m3", 0.3, 0.001);  // tracked 30 %: failed
   const std::string md = SummaryMarkdown({a, b, c});
   EXPECT_NE(md.find("| s1 | 20.0 | **10.0** | - |"), std::string::npos) << md;
 }

@@ -8,8 +8,11 @@
 #include <vector>
 
 #include "bimslam/bench/eval.h"
+#include "bimslam/bench/map_eval.h"
+#include "bimslam/bench/metrics.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/scenario.h"
+#include "bimslam/bench/wall_eval.h"
 #include "bimslam/sim/frame_source.h"
 #include "bimslam/sim/renderer.h"
 
@@ -23,6 +26,13 @@ struct RunResult {
   std::optional<double> ate_rmse_m, rpe_m_per_m;
   double path_length_m = 0.0, duration_s = 0.0;
   double fps = 0.0;
+  // What only the SLAM modes produce (null in metrics.json for the odometry peers): the ATE of
+  // the trajectory as the run placed it in the BIM frame, the map against the as-planned BIM
+  // (the paper's map RMSE) and the as-built walls, wall matching, and the SLAM's timers.
+  std::optional<double> ate_bim_frame_rmse_m;
+  std::optional<MapError> map_error_bim, map_error_as_built;
+  std::optional<WallMatchingResult> wall_matching;
+  RuntimeStats runtime;
   bool failed() const { return tracked_fraction < 0.5; }  // the paper's dashes
 };
 
@@ -43,8 +53,8 @@ PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames = 0, con
 std::optional<AteResult> Score(const PeerRun& run, RunResult* result);
 
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
-// metrics.json, trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png and
-// ate_over_time.png.
+// metrics.json (MetricsJson), trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png,
+// ate_over_time.png and overview.png (and map.ply when the mode makes a map).
 RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run_index,
                       const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
                       const std::string& out_dir, const Progress& progress = {});

@@ -1,0 +1,93 @@
+#include "bimslam/bench/metrics.h"
+
+#include <nlohmann/json.hpp>
+
+#include "bimslam/bench/runner.h"
+
+namespace bimslam::bench {
+namespace {
+
+using nlohmann::json;
+
+template <typename T>
+json NullOr(const std::optional<T>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+
+json MapJson(const std::optional<MapError>& e) {
+  if (!e) return nullptr;
+  const bool valid = e->valid();
+  return {{"points", e->points},
+          {"inliers", e->inliers},
+          {"inlier_fraction", e->inlier_fraction},
+          {"rmse_m", valid ? json(e->stats.rmse) : json(nullptr)},
+          {"mean_m", valid ? json(e->stats.mean) : json(nullptr)},
+          {"median_m", valid ? json(e->stats.median) : json(nullptr)},
+          {"max_m", valid ? json(e->stats.max) : json(nullptr)}};
+}
+
+json WallId(const std::optional<size_t>& index, const bim::Model* plan) {
+  if (!index || !plan || *index >= plan->walls.size()) return nullptr;
+  return plan->walls[*index].id;
+}
+
+json WallMatchingJson(const std::optional<WallMatchingResult>& m, const bim::Model* plan) {
+  if (!m) {
+    return {{"precision", nullptr}, {"precision_coplanar", nullptr}, {"match_rate", nullptr},
+            {"detected", nullptr},  {"matched", nullptr},            {"correct", nullptr},
+            {"correct_coplanar", nullptr}, {"walls", nullptr}};
+  }
+  json walls = json::array();
+  for (const WallMatchOutcome& o : m->walls) {
+    const WallMatchRecord& r = o.record;
+    walls.push_back({{"detected_id", r.detected_id},
+                     {"truth_wall", NullOr(r.truth_wall)},
+                     {"truth_wall_id", WallId(r.truth_wall, plan)},
+                     {"truth_face", r.truth_face},
+                     {"predicted_wall", NullOr(r.predicted_wall)},
+                     {"predicted_wall_id", WallId(r.predicted_wall, plan)},
+                     {"predicted_face", r.predicted_face},
+                     {"matched", o.matched},
+                     {"correct", o.correct},
+                     {"correct_coplanar", o.correct_coplanar}});
+  }
+  return {{"precision", NullOr(m->precision)},
+          {"precision_coplanar", NullOr(m->precision_coplanar)},
+          {"match_rate", NullOr(m->match_rate)},
+          {"detected", m->detected},
+          {"matched", m->matched},
+          {"correct", m->correct},
+          {"correct_coplanar", m->correct_coplanar},
+          {"walls", walls}};
+}
+
+}  // namespace
+
+std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
+  const json map_rmse = r.map_error_bim && r.map_error_bim->valid() ? json(r.map_error_bim->stats.rmse) : json(nullptr);
+  const json metrics = {
+      {"version", BIMSLAM_VERSION},
+      {"scenario", r.scenario},
+      {"mode", r.mode},
+      {"seed", r.seed},
+      {"frames", r.frames},
+      {"tracked_fraction", r.tracked_fraction},
+      {"failed", r.failed()},
+      {"ate_rmse_m", NullOr(r.ate_rmse_m)},
+      {"ate_bim_frame_rmse_m", NullOr(r.ate_bim_frame_rmse_m)},
+      {"rpe_m_per_m", NullOr(r.rpe_m_per_m)},
+      {"map_rmse_m", map_rmse},
+      {"map", {{"bim", MapJson(r.map_error_bim)}, {"as_built", MapJson(r.map_error_as_built)}}},
+      {"wall_matching", WallMatchingJson(r.wall_matching, plan)},
+      {"path_length_m", r.path_length_m},
+      {"duration_s", r.duration_s},
+      {"runtime",
+       {{"fps", r.fps},
+        {"align_ms", NullOr(r.runtime.align_ms)},
+        {"match_ms_mean", NullOr(r.runtime.match_ms_mean)},
+        {"opt_ms_mean", NullOr(r.runtime.opt_ms_mean)},
+        {"opt_calls", NullOr(r.runtime.opt_calls)}}}};
+  return metrics.dump(2) + "\n";
+}
+
+}  // namespace bimslam::bench
