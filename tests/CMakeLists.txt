@@ -66,7 +66,7 @@ bimslam_add_test(test_eval
     bench/test_eval.cc
     bench/test_map_eval.cc
     bench/test_scenario.cc
-  LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs)
+  LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 bimslam_add_test(test_peers_e2e
   SOURCES

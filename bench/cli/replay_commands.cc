@@ -1,12 +1,12 @@
 #include "replay_commands.h"
 
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 
 #include "bimslam/bench/eval.h"
+#include "bimslam/bench/metrics.h"
+#include "bimslam/bench/overview.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/runner.h"
 #include "bimslam/core/atomic_file.h"
@@ -43,29 +43,30 @@ void Run(const ReplayArgs& args) {
   });
   std::fprintf(stderr, "\n");
   bench::RunResult scores;
-  const bool scored = bench::Score(run, &scores).has_value();
-  const size_t frames = run.frames;
-  nlohmann::json metrics = {{"version", BIMSLAM_VERSION},
-                            {"scenario", args.input},
-                            {"mode", args.mode},
-                            {"frames", frames},
-                            {"tracked_fraction", scores.tracked_fraction},
-                            {"runtime", {{"fps", scores.fps}}}};
-  metrics["ate_rmse_m"] = scored ? nlohmann::json(*scores.ate_rmse_m) : nlohmann::json(nullptr);  // null: no ground truth
-  if (scored) {
-    // null: walked less than a metre
-    metrics["rpe_m_per_m"] = scores.rpe_m_per_m ? nlohmann::json(*scores.rpe_m_per_m) : nlohmann::json(nullptr);
+  scores.scenario = args.input;
+  scores.mode = args.mode;
+  const std::optional<bench::AteResult> ate = bench::Score(run, &scores);  // nullopt: no ground truth
+  for (size_t i = 1; i < run.truth.size(); ++i) {
+    scores.path_length_m += (run.truth[i].T_w_c.translation() - run.truth[i - 1].T_w_c.translation()).norm();
   }
+  if (!run.truth.empty()) scores.duration_s = (run.truth.back().t_ns - run.truth.front().t_ns) * 1e-9;
   if (!args.out.empty()) {
-    std::filesystem::create_directories(args.out);
-    WriteTumTrajectory((std::filesystem::path(args.out) / "trajectory.tum").string(), run.estimate);
-    if (!run.truth.empty()) WriteTumTrajectory((std::filesystem::path(args.out) / "groundtruth.tum").string(), run.truth);
-    WriteFileAtomically((std::filesystem::path(args.out) / "metrics.json").string(), metrics.dump(2) + "\n");
+    const std::filesystem::path out(args.out);
+    std::filesystem::create_directories(out);
+    WriteTumTrajectory((out / "trajectory.tum").string(), run.estimate);
+    if (!run.truth.empty()) WriteTumTrajectory((out / "groundtruth.tum").string(), run.truth);
+    WriteFileAtomically((out / "metrics.json").string(), bench::MetricsJson(scores));
+    // A recording has no scene and no BIM: the overview shows the trajectories.
+    bench::OverviewContent overview;
+    overview.title = args.mode + " on " + std::filesystem::path(args.input).filename().string();
+    if (!run.truth.empty()) overview.paths.push_back(bench::TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"));
+    overview.paths.push_back(bench::TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
+                                                   ate ? "estimate (aligned)" : "estimate"));
+    bench::WriteOverview(overview, (out / "overview.png").string());
   }
   std::printf("%s on %s: %zu frames, tracked %.0f %%, ATE %s, %.1f frames/s\n", args.mode.c_str(), args.input.c_str(),
-              frames, 100.0 * metrics["tracked_fraction"].get<double>(),
-              metrics["ate_rmse_m"].is_null() ? "n/a" : (std::to_string(1000.0 * metrics["ate_rmse_m"].get<double>()) + " mm").c_str(),
-              metrics["runtime"]["fps"].get<double>());
+              scores.frames, 100.0 * scores.tracked_fraction,
+              scores.ate_rmse_m ? (std::to_string(1000.0 * *scores.ate_rmse_m) + " mm").c_str() : "n/a", scores.fps);
 }
 
 }  // namespace
@@ -78,7 +79,7 @@ void AddReplayCommand(CLI::App& app) {
   replay->add_option("--camera", args->camera, "Camera preset: tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i");
   replay->add_option("--mode", args->mode, "open3d-odometry or opencv-odometry (the SLAM modes come next)");
   replay->add_option("--frames", args->frames, "At most this many frames");
-  replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum and metrics.json here");
+  replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum, metrics.json and overview.png here");
   replay->callback([args] { Run(*args); });
 }
 

@@ -264,10 +264,12 @@ TEST(CliReplay, WritesTrajectoriesAndMetrics) {
                             dir.File("run"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string metrics = ReadText(dir.File("run/metrics.json"));
-  for (const char* key : {"\"ate_rmse_m\"", "\"tracked_fraction\"", "\"frames\": 10", "\"mode\": \"opencv-odometry\""}) {
+  for (const char* key : {"\"ate_rmse_m\"", "\"tracked_fraction\"", "\"frames\": 10", "\"mode\": \"opencv-odometry\"",
+                          "\"map_rmse_m\": null", "\"wall_matching\"", "\"opt_ms_mean\": null"}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key << "\n" << metrics;
   }
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 10u);
+  EXPECT_EQ(ReadText(dir.File("run/overview.png")).substr(1, 3), "PNG");
   const auto bad = RunCommand(kCli + " replay " + folder + " --mode orb-slam9");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("unknown mode 'orb-slam9'"), std::string::npos) << bad.err;

@@ -1,6 +1,7 @@
 // Map RMSE, wall-matching scores, PLY output and the overview figure on hand-made cases.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/io/PointCloudIO.h>
 #include <opencv2/imgcodecs.hpp>
@@ -11,8 +12,10 @@
 #include <tuple>
 
 #include "bimslam/bench/map_eval.h"
+#include "bimslam/bench/metrics.h"
 #include "bimslam/bench/overview.h"
 #include "bimslam/bench/point_cloud_io.h"
+#include "bimslam/bench/runner.h"
 #include "bimslam/bench/wall_eval.h"
 #include "bimslam/bim/perturb.h"
 #include "bimslam/core/input_error.h"
@@ -129,6 +132,16 @@ TEST(SampleAsBuiltWalls, AgreesWithTheBimForAWallBuiltExactlyAsPlanned) {
   // Same surfaces, two grids: no point is farther than half a grid diagonal from the other.
   EXPECT_LE(e.stats.max, 0.05 / std::sqrt(2.0) + 1e-6);
   EXPECT_EQ(e.inlier_fraction, 1.0);
+  // Both scores at once, for a map 2 cm in front of wall a's face +1 and given in a shifted frame.
+  std::vector<Vec3> map;
+  const Pose T_world_map(Eigen::Quaterniond::Identity(), Vec3(0.0, 0.0, 1.0));
+  for (double x = 0.2; x < 0.9; x += 0.1) map.emplace_back(x, 0.12, 0.5 - 1.0);
+  const MapScores scores = ScoreMap(map, scene, T_world_map, sampling);
+  EXPECT_EQ(scores.bim.points, map.size());
+  EXPECT_GE(scores.bim.stats.min, 0.02 - 1e-6);
+  EXPECT_LE(scores.bim.stats.max, std::sqrt(0.02 * 0.02 + 0.5 * 0.05 * 0.05) + 1e-6);
+  EXPECT_GE(scores.as_built.stats.min, 0.02 - 1e-6);
+  EXPECT_LE(scores.as_built.stats.max, std::sqrt(0.02 * 0.02 + 0.5 * 0.05 * 0.05) + 1e-6);
 }
 
 TEST(MapError, PointsOffAPlaneByAKnownDistance) {
@@ -408,6 +421,59 @@ TEST(Overview, DrawsWithNothingButAPath) {
   EXPECT_GT(CountNear(image, {0, 0, 255}, 30), 20u);
   options.supersample = 0;
   EXPECT_EQ(options.Validate().size(), 1u);
+}
+
+TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
+  RunResult peer;
+  peer.scenario = "s";
+  peer.mode = "opencv-odometry";
+  peer.frames = 10;
+  peer.tracked_fraction = 1.0;
+  peer.ate_rmse_m = 0.1;
+  peer.fps = 30.0;
+  const nlohmann::json p = nlohmann::json::parse(MetricsJson(peer));
+  for (const char* key : {"ate_bim_frame_rmse_m", "map_rmse_m", "rpe_m_per_m"}) EXPECT_TRUE(p.at(key).is_null()) << key;
+  EXPECT_TRUE(p.at("map").at("bim").is_null());
+  for (const char* key : {"precision", "precision_coplanar", "match_rate", "matched", "correct", "walls"}) {
+    EXPECT_TRUE(p.at("wall_matching").at(key).is_null()) << key;
+  }
+  for (const char* key : {"align_ms", "match_ms_mean", "opt_ms_mean", "opt_calls"}) {
+    EXPECT_TRUE(p.at("runtime").at(key).is_null()) << key;
+  }
+  EXPECT_EQ(p.at("runtime").at("fps").get<double>(), 30.0);
+  EXPECT_EQ(p.at("ate_rmse_m").get<double>(), 0.1);
+  EXPECT_FALSE(p.at("failed").get<bool>());
+
+  // What a SLAM mode fills.
+  const bim::Model plan = FourWalls();
+  RunResult slam = peer;
+  slam.mode = "bim";
+  slam.ate_bim_frame_rmse_m = 0.2;
+  SurfaceSampling sampling;
+  sampling.spacing_m = 0.01;
+  slam.map_error_bim = ComputeMapError(PointsInFrontOfFace(0.05, 100), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
+  slam.map_error_as_built = MapError{};  // an empty map: counts, no statistics
+  slam.wall_matching = ScoreWallMatching({{"7", 0, +1, 1, +1}, {"8", 2, -1, std::nullopt, 0}}, plan);
+  slam.runtime.align_ms = 0.2;
+  slam.runtime.match_ms_mean = 0.05;
+  slam.runtime.opt_ms_mean = 40.0;
+  slam.runtime.opt_calls = 12;
+  const nlohmann::json j = nlohmann::json::parse(MetricsJson(slam, &plan));
+  EXPECT_EQ(j.at("ate_bim_frame_rmse_m").get<double>(), 0.2);
+  EXPECT_DOUBLE_EQ(j.at("map_rmse_m").get<double>(), slam.map_error_bim->stats.rmse);
+  EXPECT_EQ(j.at("map").at("bim").at("points").get<size_t>(), 100u);
+  EXPECT_TRUE(j.at("map").at("as_built").at("rmse_m").is_null());
+  const nlohmann::json& w = j.at("wall_matching");
+  EXPECT_EQ(w.at("precision").get<double>(), 0.0);
+  EXPECT_EQ(w.at("precision_coplanar").get<double>(), 1.0);
+  EXPECT_EQ(w.at("match_rate").get<double>(), 0.5);
+  EXPECT_EQ(w.at("matched").get<size_t>(), 1u);
+  ASSERT_EQ(w.at("walls").size(), 2u);
+  EXPECT_EQ(w.at("walls")[0].at("truth_wall_id"), "w0");
+  EXPECT_EQ(w.at("walls")[0].at("predicted_wall_id"), "w1");
+  EXPECT_TRUE(w.at("walls")[1].at("predicted_wall").is_null());
+  EXPECT_EQ(j.at("runtime").at("opt_calls").get<size_t>(), 12u);
+  EXPECT_EQ(j.at("runtime").at("match_ms_mean").get<double>(), 0.05);
 }
 
 }  // namespace
