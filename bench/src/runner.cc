@@ -182,11 +182,16 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
   fs::create_directories(out_dir);
   WriteFileAtomically((fs::path(out_dir) / "summary.md").string(), SummaryMarkdown(results));
   std::ostringstream csv;
-  csv << "scenario,mode,seed,frames,tracked_fraction,ate_rmse_m,rpe_m_per_m,fps\n";
+  csv << "scenario,mode,seed,frames,tracked_fraction,ate_rmse_m,rpe_m_per_m,fps,ate_bim_frame_rmse_m,map_rmse_m,"
+         "wall_precision,wall_precision_coplanar,wall_match_rate\n";
+  const auto cell = [](const std::optional<double>& v) { return v ? std::to_string(*v) : std::string(); };
   for (const RunResult& r : results) {
+    const bool mapped = r.map_error_bim && r.map_error_bim->valid();
+    const auto& m = r.wall_matching;
     csv << r.scenario << ',' << r.mode << ',' << r.seed << ',' << r.frames << ',' << r.tracked_fraction << ','
-        << (r.ate_rmse_m ? std::to_string(*r.ate_rmse_m) : "") << ',' << (r.rpe_m_per_m ? std::to_string(*r.rpe_m_per_m) : "")
-        << ',' << r.fps << '\n';
+        << cell(r.ate_rmse_m) << ',' << cell(r.rpe_m_per_m) << ',' << r.fps << ',' << cell(r.ate_bim_frame_rmse_m) << ','
+        << (mapped ? std::to_string(r.map_error_bim->stats.rmse) : "") << ',' << (m ? cell(m->precision) : "") << ','
+        << (m ? cell(m->precision_coplanar) : "") << ',' << (m ? cell(m->match_rate) : "") << '\n';
   }
   WriteFileAtomically((fs::path(out_dir) / "summary.csv").string(), csv.str());
 }

@@ -474,6 +474,16 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   EXPECT_TRUE(w.at("walls")[1].at("predicted_wall").is_null());
   EXPECT_EQ(j.at("runtime").at("opt_calls").get<size_t>(), 12u);
   EXPECT_EQ(j.at("runtime").at("match_ms_mean").get<double>(), 0.05);
+
+  // summary.csv carries them too; empty cells where a run has none.
+  bimslam::testing::TempDir dir;
+  WriteSummary({peer, slam}, dir.path().string());
+  const std::string csv = bimslam::testing::ReadText(dir.File("summary.csv"));
+  EXPECT_NE(csv.find(",ate_bim_frame_rmse_m,map_rmse_m,wall_precision,wall_precision_coplanar,wall_match_rate\n"),
+            std::string::npos) << csv;
+  EXPECT_NE(csv.find(",0.200000," + std::to_string(slam.map_error_bim->stats.rmse) + ",0.000000,1.000000,0.500000\n"),
+            std::string::npos) << csv;
+  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30,,,,,\n"), std::string::npos) << csv;
 }
 
 }  // namespace
