@@ -1,6 +1,8 @@
 # office1-1 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 10 visible walls,
 # 4 spaces, 100 m2, 90 m walked in 670 s. Environment preset office1, stage finished;
 # the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# Not reproduced yet: preset office1 has 13 walls, 4 spaces and 113 m2 for all its sequences, and
+# the default walk (through every space) has 13 of its walls in view and visits all 4 spaces.
 name: office1-1
 building: {preset: office1}
 stage: finished

@@ -1,6 +1,8 @@
 # office1-3 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 12 visible walls,
 # 4 spaces, 113 m2, 99 m walked in 524 s. Environment preset office1, stage finished;
 # the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# Not reproduced yet: preset office1 has 13 walls, 4 spaces and 113 m2 for all its sequences, and
+# the default walk (through every space) has 13 of its walls in view and visits all 4 spaces.
 name: office1-3
 building: {preset: office1}
 stage: finished

@@ -1,6 +1,8 @@
 # office2-4 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 4 visible walls,
 # 4 spaces, 40 m2, 53 m walked in 260 s. Environment preset office2, stage finished;
 # the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# Not reproduced yet: preset office2 has 12 walls, 4 spaces and 168 m2 for all its sequences, and
+# the default walk (through every space) has 12 of its walls in view and visits all 4 spaces.
 name: office2-4
 building: {preset: office2}
 stage: finished
