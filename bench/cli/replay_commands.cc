@@ -8,7 +8,9 @@
 #include "bimslam/bench/metrics.h"
 #include "bimslam/bench/overview.h"
 #include "bimslam/bench/peers.h"
+#include "bimslam/bench/point_cloud_io.h"
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/slam_mode.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/trajectory_io.h"
@@ -50,19 +52,31 @@ void Run(const ReplayArgs& args) {
     scores.path_length_m += (run.truth[i].T_w_c.translation() - run.truth[i - 1].T_w_c.translation()).norm();
   }
   if (!run.truth.empty()) scores.duration_s = (run.truth.back().t_ns - run.truth.front().t_ns) * 1e-9;
+  // A SLAM mode's map, with the anchor and alignment of its trajectory.
+  const auto* slam = dynamic_cast<const bench::SlamMode*>(peer.get());
+  std::vector<Eigen::Vector3d> map_w;
+  if (slam && slam->result()) {
+    const Pose T_w_map = (ate ? ate->T_reference_estimate : Pose()) * (run.truth.empty() ? Pose() : run.truth.front().T_w_c);
+    for (const Eigen::Vector3d& p : slam->result()->map_points_w) map_w.push_back(T_w_map * p);
+  }
   if (!args.out.empty()) {
     const std::filesystem::path out(args.out);
     std::filesystem::create_directories(out);
     WriteTumTrajectory((out / "trajectory.tum").string(), run.estimate);
     if (!run.truth.empty()) WriteTumTrajectory((out / "groundtruth.tum").string(), run.truth);
     WriteFileAtomically((out / "metrics.json").string(), bench::MetricsJson(scores));
-    // A recording has no scene and no BIM: the overview shows the trajectories.
+    // A recording has no scene and no BIM: the overview shows the trajectories and the map.
     bench::OverviewContent overview;
+    overview.map_points = map_w;
     overview.title = args.mode + " on " + std::filesystem::path(args.input).filename().string();
     if (!run.truth.empty()) overview.paths.push_back(bench::TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"));
     overview.paths.push_back(bench::TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
                                                    ate ? "estimate (aligned)" : "estimate"));
     bench::WriteOverview(overview, (out / "overview.png").string());
+    if (slam) {
+      WriteFileAtomically((out / "frames.csv").string(), slam->ReportsCsv());
+      bench::WritePointCloudPly((out / "map.ply").string(), map_w);
+    }
   }
   std::printf("%s on %s: %zu frames, tracked %.0f %%, ATE %s, %.1f frames/s\n", args.mode.c_str(), args.input.c_str(),
               scores.frames, 100.0 * scores.tracked_fraction,
@@ -79,7 +93,7 @@ void AddReplayCommand(CLI::App& app) {
   replay->add_option("--camera", args->camera, "Camera preset: tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i");
   replay->add_option("--mode", args->mode, "open3d-odometry or opencv-odometry (the SLAM modes come next)");
   replay->add_option("--frames", args->frames, "At most this many frames");
-  replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum, metrics.json and overview.png here");
+  replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum, metrics.json, overview.png (and for SLAM modes frames.csv, map.ply) here");
   replay->callback([args] { Run(*args); });
 }
 

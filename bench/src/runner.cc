@@ -1,4 +1,5 @@
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/slam_mode.h"
 
 #include <nlohmann/json.hpp>
 
@@ -14,6 +15,7 @@
 #include "bimslam/bench/overview.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/plots.h"
+#include "bimslam/bench/point_cloud_io.h"
 #include "bimslam/bim/io.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
@@ -68,6 +70,7 @@ PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const P
     if (progress) progress(run.frames, source.size());
     if (max_frames && run.frames >= max_frames) break;
   }
+  peer.Finish(first_truth.value_or(Pose()), &run.estimate);
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return run;
 }
@@ -99,7 +102,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   options.profile = s.sensor;
   const sim::Renderer renderer(setup.scene, options, device, pool);
   sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
-  auto peer = MakePeer(mode, source.camera());
+  auto peer = MakePeer(mode, source.camera(), s.slam);
   const PeerRun run = RunPeer(source, *peer, 0, progress);
   RunResult r;
   r.scenario = s.name;
@@ -108,6 +111,16 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   r.path_length_m = setup.trajectory.PathLength();
   r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;
   const std::optional<AteResult> ate = Score(run, &r);
+  // A SLAM mode's map in the ground-truth frame: the anchor and alignment of its trajectory.
+  std::vector<Eigen::Vector3d> map_w;
+  const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
+  if (slam_mode && slam_mode->result()) {
+    const Pose T_w_map = (ate ? ate->T_reference_estimate : Pose()) * (run.truth.empty() ? Pose() : run.truth.front().T_w_c);
+    for (const Eigen::Vector3d& p : slam_mode->result()->map_points_w) map_w.push_back(T_w_map * p);
+    const MapScores map_scores = ScoreMap(map_w, setup.scene);
+    r.map_error_bim = map_scores.bim;
+    r.map_error_as_built = map_scores.as_built;
+  }
   if (!out_dir.empty()) {
     fs::create_directories(out_dir);
     WriteFileAtomically((fs::path(out_dir) / "metrics.json").string(), MetricsJson(r, &setup.plan));
@@ -117,12 +130,15 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     WritePlanOverlay(setup.plan, run.truth, run.estimate, ate ? ate->T_reference_estimate : Pose(),
                      (fs::path(out_dir) / "plan_overlay.png").string());
     if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
-    // The odometry peers make no map: the overview shows the scene, the BIM and the trajectories.
-    OverviewContent overview{&setup.scene, &setup.plan, {}, {}, {}, s.name + " " + mode};
+    OverviewContent overview{&setup.scene, &setup.plan, map_w, {}, {}, s.name + " " + mode};
     overview.paths = {TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"),
                       TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
                                      "estimate (aligned)")};
     WriteOverview(overview, (fs::path(out_dir) / "overview.png").string());
+    if (slam_mode) {
+      WriteFileAtomically((fs::path(out_dir) / "frames.csv").string(), slam_mode->ReportsCsv());
+      WritePointCloudPly((fs::path(out_dir) / "map.ply").string(), map_w);
+    }
   }
   return r;
 }

@@ -41,6 +41,27 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,opencv-odometry"), std::string::npos);
 }
 
+// A SLAM mode's map goes into the scores and the outputs: map RMSE against the BIM and the
+// as-built walls, map.ply, and the overview.
+TEST(RunE2e, DefaultScenarioWithTheOrbModeScoresItsMap) {
+  bimslam::testing::TempDir dir;
+  const Scenario s = LoadScenario(bimslam::testing::SourcePath("scenarios/default.yaml"),
+                                  {"trajectory.duration_s=8", "trajectory.path_length_m=0.8"});
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(2);
+  const RunResult r = RunScenario(s, "orb", 0, device, pool, dir.File("run"));
+  ASSERT_TRUE(r.map_error_bim && r.map_error_as_built);
+  ASSERT_GT(r.map_error_bim->points, 100u);
+  // Map points on walls, clutter and slabs alike: tens of centimetres at most from the walls.
+  EXPECT_LT(r.map_error_bim->stats.median, 0.5);
+  EXPECT_LT(r.map_error_as_built->stats.median, 0.5);
+  const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
+  EXPECT_EQ(metrics.find("\"map_rmse_m\": null"), std::string::npos) << metrics;
+  const std::string ply = bimslam::testing::ReadText(dir.File("run/map.ply"));
+  EXPECT_NE(ply.find("element vertex " + std::to_string(r.map_error_bim->points) + "\n"), std::string::npos);
+  EXPECT_EQ(bimslam::testing::ReadText(dir.File("run/overview.png")).substr(1, 3), "PNG");
+}
+
 TEST(Summary, BestInBoldAndFailuresAsDashes) {
   const auto run = [](const char* mode, double tracked, double ate) {
     RunResult r;
