@@ -2,7 +2,7 @@
 # 3 spaces, 70 m2, 41 m walked in 172 s. Environment preset office2, stage finished;
 # the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
 # Not reproduced yet: preset office2 has 12 walls, 4 spaces and 168 m2 for all its sequences, and
-# the default walk (through every space) has 11 of its walls in view and visits all 4 spaces.
+# the default walk (through every space) has 12 of its walls in view and visits all 4 spaces.
 name: office2-3
 building: {preset: office2}
 stage: finished
