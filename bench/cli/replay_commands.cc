@@ -55,9 +55,11 @@ void Run(const ReplayArgs& args) {
   // A SLAM mode's map, with the anchor and alignment of its trajectory.
   const auto* slam = dynamic_cast<const bench::SlamMode*>(peer.get());
   std::vector<Eigen::Vector3d> map_w;
-  if (slam && slam->result()) {
-    const Pose T_w_map = (ate ? ate->T_reference_estimate : Pose()) * (run.truth.empty() ? Pose() : run.truth.front().T_w_c);
-    for (const Eigen::Vector3d& p : slam->result()->map_points_w) map_w.push_back(T_w_map * p);
+  if (slam) {
+    const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
+    for (const Eigen::Vector3d& p : slam->MapPoints(run.truth.empty() ? Pose() : run.truth.front().T_w_c)) {
+      map_w.push_back(T_w_estimate * p);
+    }
   }
   if (!args.out.empty()) {
     const std::filesystem::path out(args.out);

@@ -119,8 +119,10 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   std::vector<Eigen::Vector3d> map_w;
   const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
   if (slam_mode && slam_mode->result()) {
-    const Pose T_w_map = (ate ? ate->T_reference_estimate : Pose()) * (run.truth.empty() ? Pose() : run.truth.front().T_w_c);
-    for (const Eigen::Vector3d& p : slam_mode->result()->map_points_w) map_w.push_back(T_w_map * p);
+    const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
+    for (const Eigen::Vector3d& p : slam_mode->MapPoints(run.truth.empty() ? Pose() : run.truth.front().T_w_c)) {
+      map_w.push_back(T_w_estimate * p);
+    }
     const MapScores map_scores = ScoreMap(map_w, setup.scene);
     r.map_error_bim = map_scores.bim;
     r.map_error_as_built = map_scores.as_built;

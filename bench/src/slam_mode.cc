@@ -46,6 +46,15 @@ void SlamMode::Finish(const Pose& anchor, StampedTrajectory* estimate) {
   }
 }
 
+std::vector<Eigen::Vector3d> SlamMode::MapPoints(const Pose& anchor) const {
+  std::vector<Eigen::Vector3d> points;
+  if (!result_ || !T_c0_slam_) return points;
+  const Pose T = anchor * *T_c0_slam_;
+  points.reserve(result_->map_points_w.size());
+  for (const Eigen::Vector3d& p : result_->map_points_w) points.push_back(T * p);
+  return points;
+}
+
 std::string SlamMode::ReportsCsv() const {
   std::string csv = "t_s,status,keypoints,inliers,planes,plane_inliers,keyframe,extract_ms,track_ms\n";
   char line[160];

@@ -52,9 +52,10 @@ TEST(RunE2e, DefaultScenarioWithTheOrbModeScoresItsMap) {
   const RunResult r = RunScenario(s, "orb", 0, device, pool, dir.File("run"));
   ASSERT_TRUE(r.map_error_bim && r.map_error_as_built);
   ASSERT_GT(r.map_error_bim->points, 100u);
-  // Map points on walls, clutter and slabs alike: tens of centimetres at most from the walls.
-  EXPECT_LT(r.map_error_bim->stats.median, 0.5);
-  EXPECT_LT(r.map_error_as_built->stats.median, 0.5);
+  // Most map points lie on walls (about 2 cm off here); floor and clutter points add a tail. A map
+  // in the wrong frame would be metres off.
+  EXPECT_LT(r.map_error_bim->stats.median, 0.1);
+  EXPECT_LT(r.map_error_as_built->stats.median, 0.1);
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
   EXPECT_EQ(metrics.find("\"map_rmse_m\": null"), std::string::npos) << metrics;
   const std::string ply = bimslam::testing::ReadText(dir.File("run/map.ply"));

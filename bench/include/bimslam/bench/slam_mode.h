@@ -23,6 +23,9 @@ class SlamMode : public Peer {
 
   // After Finish: everything the system returned (in the SLAM's own world frame).
   const std::optional<slam::Result>& result() const { return result_; }
+  // After Finish: the map points in the frame of the estimate Finish gave (anchor * the first
+  // tracked camera's frame); empty when nothing was tracked.
+  std::vector<Eigen::Vector3d> MapPoints(const Pose& anchor) const;
   // One report per frame, as tracked.
   const std::vector<slam::FrameReport>& reports() const { return reports_; }
   // frames.csv: t, status, keypoints, inliers, keyframe, extract and track milliseconds.
