@@ -1,15 +1,24 @@
-# Scoring: trajectories (ATE, RPE), later wall matching, map accuracy and runtime.
+# Scoring: trajectories (ATE, RPE), wall matching, map accuracy and runtime; figures and outputs.
+# overview.png is rendered off-screen with OSMesa (Debian libosmesa6-dev, ci/packages.txt).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+
 bimslam_add_library(bimslam_bench bimslam::bench
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/eval.cc
+    src/map_eval.cc
+    src/metrics.cc
+    src/overview.cc
     src/peers.cc
     src/plots.cc
+    src/point_cloud_io.cc
     src/runner.cc
     src/scenario.cc
-    src/slam_mode.cc)
+    src/slam_mode.cc
+    src/wall_eval.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim bimslam::slam
-  PRIVATE Open3D::Open3D opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE Open3D::Open3D PkgConfig::OSMESA opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
 
 # The bimslam command-line tool. Evaluation, the scenario runner and the peers join here as

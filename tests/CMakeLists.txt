@@ -64,9 +64,10 @@ bimslam_add_test(test_sim
 bimslam_add_test(test_eval
   SOURCES
     bench/test_eval.cc
+    bench/test_map_eval.cc
     bench/test_scenario.cc
     bench/test_scenario_slam.cc
-  LIBS bimslam::bench)
+  LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 bimslam_add_test(test_peers_e2e
   SOURCES

@@ -11,8 +11,11 @@
 #include <sstream>
 
 #include "bimslam/bench/eval.h"
+#include "bimslam/bench/metrics.h"
+#include "bimslam/bench/overview.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/plots.h"
+#include "bimslam/bench/point_cloud_io.h"
 #include "bimslam/bim/io.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
@@ -112,26 +115,35 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   r.path_length_m = setup.trajectory.PathLength();
   r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;
   const std::optional<AteResult> ate = Score(run, &r);
-  const size_t frames = r.frames;
+  // A SLAM mode's map in the ground-truth frame: the anchor and alignment of its trajectory.
+  std::vector<Eigen::Vector3d> map_w;
+  const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
+  if (slam_mode && slam_mode->result()) {
+    const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
+    for (const Eigen::Vector3d& p : slam_mode->MapPoints(run.truth.empty() ? Pose() : run.truth.front().T_w_c)) {
+      map_w.push_back(T_w_estimate * p);
+    }
+    const MapScores map_scores = ScoreMap(map_w, setup.scene);
+    r.map_error_bim = map_scores.bim;
+    r.map_error_as_built = map_scores.as_built;
+  }
   if (!out_dir.empty()) {
     fs::create_directories(out_dir);
-    const auto null_or = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
-    const nlohmann::json metrics = {
-        {"version", BIMSLAM_VERSION}, {"scenario", s.name}, {"mode", mode}, {"seed", seed}, {"frames", frames},
-        {"tracked_fraction", r.tracked_fraction}, {"failed", r.failed()}, {"ate_rmse_m", null_or(r.ate_rmse_m)},
-        // The odometry peers do not place themselves in the BIM frame; the SLAM modes will.
-        {"ate_bim_frame_rmse_m", nullptr}, {"rpe_m_per_m", null_or(r.rpe_m_per_m)}, {"map_rmse_m", nullptr},
-        {"wall_matching", nullptr}, {"path_length_m", r.path_length_m}, {"duration_s", r.duration_s},
-        {"runtime", {{"fps", r.fps}}}};
-    WriteFileAtomically((fs::path(out_dir) / "metrics.json").string(), metrics.dump(2) + "\n");
+    WriteFileAtomically((fs::path(out_dir) / "metrics.json").string(), MetricsJson(r, &setup.plan));
     WriteTumTrajectory((fs::path(out_dir) / "trajectory.tum").string(), run.estimate);
     WriteTumTrajectory((fs::path(out_dir) / "groundtruth.tum").string(), run.truth);
     bim::SaveJson((fs::path(out_dir) / "bim_prior.json").string(), prior);
     WritePlanOverlay(setup.plan, run.truth, run.estimate, ate ? ate->T_reference_estimate : Pose(),
                      (fs::path(out_dir) / "plan_overlay.png").string());
     if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
-    if (const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get())) {
+    OverviewContent overview{&setup.scene, &setup.plan, map_w, {}, {}, s.name + " " + mode};
+    overview.paths = {TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"),
+                      TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
+                                     "estimate (aligned)")};
+    WriteOverview(overview, (fs::path(out_dir) / "overview.png").string());
+    if (slam_mode) {
       WriteFileAtomically((fs::path(out_dir) / "frames.csv").string(), slam_mode->ReportsCsv());
+      WritePointCloudPly((fs::path(out_dir) / "map.ply").string(), map_w);
     }
   }
   return r;
@@ -192,11 +204,16 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
   fs::create_directories(out_dir);
   WriteFileAtomically((fs::path(out_dir) / "summary.md").string(), SummaryMarkdown(results));
   std::ostringstream csv;
-  csv << "scenario,mode,seed,frames,tracked_fraction,ate_rmse_m,rpe_m_per_m,fps\n";
+  csv << "scenario,mode,seed,frames,tracked_fraction,ate_rmse_m,rpe_m_per_m,fps,ate_bim_frame_rmse_m,map_rmse_m,"
+         "wall_precision,wall_precision_coplanar,wall_match_rate\n";
+  const auto cell = [](const std::optional<double>& v) { return v ? std::to_string(*v) : std::string(); };
   for (const RunResult& r : results) {
+    const bool mapped = r.map_error_bim && r.map_error_bim->valid();
+    const auto& m = r.wall_matching;
     csv << r.scenario << ',' << r.mode << ',' << r.seed << ',' << r.frames << ',' << r.tracked_fraction << ','
-        << (r.ate_rmse_m ? std::to_string(*r.ate_rmse_m) : "") << ',' << (r.rpe_m_per_m ? std::to_string(*r.rpe_m_per_m) : "")
-        << ',' << r.fps << '\n';
+        << cell(r.ate_rmse_m) << ',' << cell(r.rpe_m_per_m) << ',' << r.fps << ',' << cell(r.ate_bim_frame_rmse_m) << ','
+        << (mapped ? std::to_string(r.map_error_bim->stats.rmse) : "") << ',' << (m ? cell(m->precision) : "") << ','
+        << (m ? cell(m->precision_coplanar) : "") << ',' << (m ? cell(m->match_rate) : "") << '\n';
   }
   WriteFileAtomically((fs::path(out_dir) / "summary.csv").string(), csv.str());
 }

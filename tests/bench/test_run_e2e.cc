@@ -26,13 +26,14 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
   for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"walls\"", "\"tracked_fraction\"",
                           "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
-                          "\"wall_matching\"", "\"runtime\"", "\"version\""}) {
+                          "\"wall_matching\"", "\"precision_coplanar\": null", "\"match_rate\": null",
+                          "\"opt_calls\": null", "\"align_ms\": null", "\"runtime\"", "\"version\""}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key;
   }
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 121u);
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/groundtruth.tum")).size(), 121u);
   EXPECT_FALSE(bim::LoadJson(dir.File("run/bim_prior.json")).walls.empty());
-  for (const char* figure : {"run/plan_overlay.png", "run/ate_over_time.png"}) {
+  for (const char* figure : {"run/plan_overlay.png", "run/ate_over_time.png", "run/overview.png"}) {
     EXPECT_EQ(bimslam::testing::ReadText(dir.File(figure)).substr(1, 3), "PNG") << figure;
   }
   WriteSummary({r}, dir.File("summary"));
@@ -41,10 +42,41 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,walls"), std::string::npos);
 }
 
+// A SLAM mode's map goes into the scores and the outputs: map RMSE against the BIM and the
+// as-built walls, map.ply, and the overview.
+TEST(RunE2e, DefaultScenarioWithTheOrbModeScoresItsMap) {
+  bimslam::testing::TempDir dir;
+  const Scenario s = LoadScenario(bimslam::testing::SourcePath("scenarios/default.yaml"),
+                                  {"trajectory.duration_s=8", "trajectory.path_length_m=0.8"});
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(2);
+  const RunResult r = RunScenario(s, "orb", 0, device, pool, dir.File("run"));
+  ASSERT_TRUE(r.map_error_bim && r.map_error_as_built);
+  ASSERT_GT(r.map_error_bim->points, 100u);
+  // Most map points lie on walls (about 2 cm off here); floor and clutter points add a tail. A map
+  // in the wrong frame would be metres off.
+  EXPECT_LT(r.map_error_bim->stats.median, 0.1);
+  EXPECT_LT(r.map_error_as_built->stats.median, 0.1);
+  const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
+  EXPECT_EQ(metrics.find("\"map_rmse_m\": null"), std::string::npos) << metrics;
+  const std::string ply = bimslam::testing::ReadText(dir.File("run/map.ply"));
+  EXPECT_NE(ply.find("element vertex " + std::to_string(r.map_error_bim->points) + "\n"), std::string::npos);
+  EXPECT_EQ(bimslam::testing::ReadText(dir.File("run/overview.png")).substr(1, 3), "PNG");
+}
+
 TEST(Summary, BestInBoldAndFailuresAsDashes) {
-  RunResult a{"s1", "m1", 1, 100, 1.0, 0.02, std::nullopt, 1, 1, 30};
-  RunResult b{"s1", "m2", 1, 100, 1.0, 0.01, std::nullopt, 1, 1, 30};
-  RunResult c{"s1", "m3", 1, 100, 0.3, 0.001, std::nullopt, 1, 1, 30};  // tracked 30 %: failed
+  const auto run = [](const char* mode, double tracked, double ate) {
+    RunResult r;
+    r.scenario = "s1";
+    r.mode = mode;
+    r.seed = 1;
+    r.frames = 100;
+    r.tracked_fraction = tracked;
+    r.ate_rmse_m = ate;
+    return r;
+  };
+  const RunResult a = run("m1", 1.0, 0.02), b = run("m2", 1.0, 0.01);
+  const RunResult c = run("m3", 0.3, 0.001);  // tracked 30 %: failed
   const std::string md = SummaryMarkdown({a, b, c});
   EXPECT_NE(md.find("| s1 | 20.0 | **10.0** | - |"), std::string::npos) << md;
 }
