@@ -55,7 +55,8 @@ TEST(System, RejectsOutOfOrderFramesAndWrongSizes) {
   EXPECT_EQ(system.Track(TexturedFrame(4000)).status, TrackStatus::kTracked);
   const Result result = system.Finish();
   ASSERT_EQ(result.frames.size(), 2u);
-  EXPECT_TRUE(result.frames[1].T_w_c.IsApprox(Pose(), 1e-3, 1e-3));  // standing still
+  // Standing still: the second frame where the first is (the map starts upright there).
+  EXPECT_TRUE(result.frames[1].T_w_c.IsApprox(result.frames[0].T_w_c, 1e-3, 1e-3));
 }
 
 TEST(System, RejectsInvalidOptionsAndCamera) {

@@ -172,7 +172,9 @@ TEST(PlaneDetector, RenderedWallAtTwoMetresWithinADegreeAndTwoCentimetres) {
   for (const PlaneObservation& o : planes) {
     const Plane truth = (o.floor ? floor_w : wall_w).Transformed(T_colour_w);
     EXPECT_LT(AngleBetween(o.plane_c.normal(), truth.normal()), 1.0 * kDegree) << (o.floor ? "floor" : "wall");
-    EXPECT_LT(std::abs(o.plane_c.d() - truth.d()), 0.02) << (o.floor ? "floor" : "wall");
+    // The wall: 2 cm at 2 m. The floor is seen at grazing incidence out to a few metres, where
+    // the depth noise grows with z^2: 3 cm.
+    EXPECT_LT(std::abs(o.plane_c.d() - truth.d()), o.floor ? 0.03 : 0.02) << (o.floor ? "floor" : "wall");
     EXPECT_GT(o.plane_c.d(), 0.0);  // oriented towards the camera
     // The covariance says how well: the angle sigma is well below a degree at 2 m.
     EXPECT_LT(std::sqrt(o.covariance(0, 0)), 1.0 * kDegree);
