@@ -1,7 +1,7 @@
 # The default scenario: a short walk through an early-phase construction site (the cs1 preset),
 # 60 s of sensor time from a D435i in its 424x240 mode at 15 Hz (the low-bandwidth setting
-# handheld rigs use), run by the SLAM core's walls mode (`--mode orb,walls,opencv-odometry` to
-# compare it with the points-only mode and a peer).
+# handheld rigs use), run by the SLAM core's bim mode, aligned to the BIM by the two walls of
+# the room the walk starts in (`--mode orb,walls,bim,opencv-odometry` compares the modes and a peer).
 # README's first command runs it.
 name: default
 building: {preset: cs1}
@@ -16,5 +16,6 @@ sensor:
   depth: {width: 424, height: 240, fx: 212, fy: 212, cx: 211.5, cy: 119.5, rate_hz: 15}
   colour: {width: 424, height: 240, fx: 307.5, fy: 307.5, cx: 211.5, cy: 119.5}
 prior: {omit: 0.0, seed: 1}
-slam: {mode: walls}
+init_walls: [W10, W14]
+slam: {mode: bim}
 runs: 1

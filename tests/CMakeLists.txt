@@ -87,6 +87,7 @@ bimslam_add_test(test_slam
     slam/test_options.cc
     slam/test_orb_extractor.cc
     slam/test_system.cc
+    slam/test_bim.cc
     slam/test_walls.cc
   LIBS bimslam::slam bimslam::sim Ceres::ceres GTest::gmock)
 target_include_directories(test_slam PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)

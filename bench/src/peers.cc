@@ -115,20 +115,27 @@ class OpenCvOdometry : public Peer {
 }  // namespace
 
 std::vector<std::string> PeerNames() { return {"open3d-odometry", "opencv-odometry"}; }
-std::vector<std::string> ModeNames() { return {"orb", "walls"}; }
+std::vector<std::string> ModeNames() { return {"orb", "walls", "bim"}; }
 
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options, bool labelled) {
+                               const slam::SystemOptions& slam_options, bool labelled, const bim::Model* prior) {
   if (name == "orb") {
     slam::SystemOptions o = slam_options;
     o.walls.enabled = false;
     return std::make_unique<SlamMode>(name, o, camera);
   }
-  if (name == "walls") {
+  if (name == "walls" || name == "bim") {
     slam::SystemOptions o = slam_options;
     o.walls.enabled = true;
+    o.bim.enabled = name == "bim";
+    if (o.bim.enabled && !prior) throw InputError("--mode", "the bim mode needs a BIM prior (a simulated scenario)");
+    if (o.bim.enabled && o.bim.init_walls.size() != 2) {
+      throw InputError("init_walls", "the bim mode needs two perpendicular BIM walls named for the initial alignment");
+    }
     if (o.walls.segmenter == "auto") o.walls.segmenter = labelled ? "simulated" : "geometric";
-    return std::make_unique<SlamMode>(name, o, camera);
+    auto mode = std::make_unique<SlamMode>(name, o, camera);
+    if (o.bim.enabled) mode->SetBimPrior(*prior);
+    return mode;
   }
   if (name == "open3d-odometry") return std::make_unique<Open3dOdometry>(camera);
   if (name == "opencv-odometry") return std::make_unique<OpenCvOdometry>(camera);

@@ -1,9 +1,12 @@
 #include "bimslam/bench/runner.h"
 #include "bimslam/bench/slam_mode.h"
+#include "bimslam/bench/wall_eval.h"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -93,6 +96,116 @@ std::optional<AteResult> Score(const PeerRun& run, RunResult* r) {
   return ate;
 }
 
+namespace {
+
+// Two perpendicular walls of the prior near where the walk starts, as a user picks them on the
+// plan picture when the scenario names none: the pair closest to the start point.
+std::vector<std::string> WallsNearStart(const bim::Model& prior, const sim::Trajectory& trajectory) {
+  const Eigen::Vector2d start = trajectory.PoseAt(trajectory.start_ns()).translation().head<2>();
+  const auto distance = [&](const bim::Wall& w) {
+    const Eigen::Vector2d a = w.start.head<2>(), b = w.end.head<2>();
+    const double t = std::clamp((start - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
+    return (a + t * (b - a) - start).norm();
+  };
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<std::string> pair;
+  for (size_t i = 0; i < prior.walls.size(); ++i) {
+    for (size_t j = i + 1; j < prior.walls.size(); ++j) {
+      if (std::abs(prior.walls[i].normal.dot(prior.walls[j].normal)) > 0.1) continue;  // not perpendicular
+      const double d = distance(prior.walls[i]) + distance(prior.walls[j]);
+      if (d < best) {
+        best = d;
+        pair = {prior.walls[i].id, prior.walls[j].id};
+      }
+    }
+  }
+  return pair;
+}
+
+// What only the SLAM modes give: the BIM-frame ATE, the wall matching against the labels'
+// ground truth, and the runtime of alignment, matching and optimisation.
+void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::Model& plan, RunResult* r) {
+  const slam::Result& result = *slam_mode.result();
+  r->runtime.opt_calls = static_cast<size_t>(result.timings.structure_calls);
+  if (result.timings.structure_calls > 0) r->runtime.opt_ms_mean = result.timings.structure_ms_mean;
+  if (!result.bim) return;
+  const slam::BimReport& bim = *result.bim;
+  if (bim.align_calls > 0) r->runtime.align_ms = bim.align_ms_mean;
+  if (bim.match_calls > 0) r->runtime.match_ms_mean = bim.match_ms_mean;
+  const StampedTrajectory in_bim = slam_mode.BimFrameTrajectory();
+  if (in_bim.size() >= 3 && run.truth.size() >= 3) {
+    try {
+      r->ate_bim_frame_rmse_m = ComputeAte(run.truth, in_bim, Alignment::kNone).stats.rmse;
+    } catch (const InputError&) {
+    }
+  }
+  std::vector<WallMatchRecord> records;
+  for (const slam::MapWall& w : result.walls) {
+    if (w.floor || w.observations < slam_mode.options().bim.min_observations ||
+        w.Length() < slam_mode.options().bim.min_length_m) {
+      continue;
+    }
+    WallMatchRecord record;
+    record.detected_id = std::to_string(w.id);
+    std::int64_t best_key = -1;
+    int best_votes = 0;
+    for (const auto& [key, votes] : w.votes) {
+      if (votes > best_votes) {
+        best_votes = votes;
+        best_key = key;
+      }
+    }
+    if (best_key >= 0) {
+      record.truth_wall = static_cast<size_t>(best_key / 2);
+      record.truth_face = best_key % 2 ? 1 : -1;
+    }
+    for (const slam::WallMatch& m : bim.matches) {
+      if (m.wall != w.id) continue;
+      record.predicted_wall = plan.WallIndex(m.bim_wall);
+      record.predicted_face = m.side;
+    }
+    records.push_back(record);
+  }
+  r->wall_matching = ScoreWallMatching(records, plan);
+}
+
+// The alignment, every match with its score, and per matched BIM wall the as-built deviation
+// from the plan (offset along the face normal at the seen wall's centre, and angle).
+std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, const std::vector<std::string>& init) {
+  const slam::BimReport& b = *result.bim;
+  nlohmann::json j;
+  j["init_walls"] = init;
+  j["aligned"] = b.aligned;
+  j["alignment"] = {{"accepted", b.alignment.accepted},
+                    {"residual_m", b.alignment.residual},
+                    {"reason", b.alignment.reason},
+                    {"rejected_before", b.rejected_alignments}};
+  if (b.aligned) {
+    const Pose& T = b.alignment.T_map_bim;
+    j["alignment"]["T_map_bim"] = {{"t", {T.translation().x(), T.translation().y(), T.translation().z()}},
+                                   {"q_xyzw", {T.quaternion().x(), T.quaternion().y(), T.quaternion().z(), T.quaternion().w()}}};
+  }
+  j["matches"] = nlohmann::json::array();
+  const Pose T_bim_map = b.alignment.T_map_bim.Inverse();
+  for (const slam::WallMatch& m : b.matches) {
+    nlohmann::json e = {{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side},
+                        {"d_plane", m.d_plane}, {"d_lat", m.d_lat}, {"score", m.score}};
+    const bim::Wall* w = prior.FindWall(m.bim_wall);
+    for (const slam::MapWall& mw : result.walls) {
+      if (mw.id != m.wall || !w) continue;
+      const Plane seen = mw.plane_w.Transformed(T_bim_map);
+      const Plane planned = w->face(m.side);
+      const Eigen::Vector3d centre = T_bim_map * mw.Centre(Eigen::Vector3d::UnitZ());
+      e["deviation"] = {{"offset_m", planned.SignedDistance(centre)},
+                        {"angle_deg", std::acos(std::clamp(seen.normal().dot(planned.normal()), -1.0, 1.0)) * 180.0 / M_PI}};
+    }
+    j["matches"].push_back(e);
+  }
+  return j.dump(2) + "\n";
+}
+
+}  // namespace
+
 RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index, const sim::EmbreeDevice& device,
                       const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress) {
   const Setup setup = Build(s);
@@ -106,7 +219,9 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   options.profile = s.sensor;
   const sim::Renderer renderer(setup.scene, options, device, pool);
   sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
-  auto peer = MakePeer(mode, source.camera(), s.slam, /*labelled=*/true);
+  slam::SystemOptions slam_options = s.slam;
+  slam_options.bim.init_walls = s.init_walls.empty() ? WallsNearStart(prior, setup.trajectory) : s.init_walls;
+  auto peer = MakePeer(mode, source.camera(), slam_options, /*labelled=*/true, &prior);
   const PeerRun run = RunPeer(source, *peer, 0, progress);
   RunResult r;
   r.scenario = s.name;
@@ -123,9 +238,15 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     for (const Eigen::Vector3d& p : slam_mode->MapPoints(run.truth.empty() ? Pose() : run.truth.front().T_w_c)) {
       map_w.push_back(T_w_estimate * p);
     }
-    const MapScores map_scores = ScoreMap(map_w, setup.scene);
+    // Map points farther than 0.5 m from any wall face are clutter, furniture or the floor (the
+    // walls are what the BIM can judge); they are counted out of the RMSE, and the inlier
+    // fraction in metrics.json says how many that was.
+    MapErrorOptions map_options;
+    map_options.max_distance_m = 0.5;
+    const MapScores map_scores = ScoreMap(map_w, setup.scene, Pose(), {}, map_options);
     r.map_error_bim = map_scores.bim;
     r.map_error_as_built = map_scores.as_built;
+    ScoreSlamExtras(*slam_mode, run, setup.plan, &r);
   }
   if (!out_dir.empty()) {
     fs::create_directories(out_dir);
@@ -141,6 +262,10 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
                       TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
                                      "estimate (aligned)")};
     WriteOverview(overview, (fs::path(out_dir) / "overview.png").string());
+    if (slam_mode && slam_mode->result()->bim) {
+      WriteFileAtomically((fs::path(out_dir) / "bim_matches.json").string(),
+                          BimMatchesJson(*slam_mode->result(), prior, slam_options.bim.init_walls));
+    }
     if (slam_mode) {
       WriteFileAtomically((fs::path(out_dir) / "frames.csv").string(), slam_mode->ReportsCsv());
       WritePointCloudPly((fs::path(out_dir) / "map.ply").string(), map_w);

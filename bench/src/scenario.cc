@@ -156,6 +156,20 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_height_m, "min_height_m", 'd', double),
       BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_tilt_deg, "max_tilt_deg", 'd', double),
       BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_depth_m, "max_depth_m", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.tau_perpendicular, "tau_perpendicular", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.tau_init, "tau_init", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.tau_p, "tau_p", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.tau_c, "tau_c", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.alpha, "alpha", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.beta, "beta", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.score_floor, "score_floor", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.huber_width, "huber_width", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.lateral, "lateral", 's', std::string),
+      BIMSLAM_SLAM_KEY("bim", bim.min_observations, "min_observations", 'i', int),
+      BIMSLAM_SLAM_KEY("bim", bim.min_length_m, "min_length_m", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.validation_walls, "validation_walls", 'i', int),
+      BIMSLAM_SLAM_KEY("bim", bim.validation_angle_deg, "validation_angle_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.validation_offset_m, "validation_offset_m", 'd', double),
   };
   return keys;
 }

@@ -8,7 +8,7 @@
 namespace bimslam::bench {
 
 SlamMode::SlamMode(std::string mode, const slam::SystemOptions& options, const CameraModel& camera)
-    : mode_(std::move(mode)) {
+    : mode_(std::move(mode)), options_(options) {
   try {
     system_ = std::make_unique<slam::System>(options, camera);
   } catch (const std::invalid_argument& e) {
@@ -53,6 +53,16 @@ std::vector<Eigen::Vector3d> SlamMode::MapPoints(const Pose& anchor) const {
   points.reserve(result_->map_points_w.size());
   for (const Eigen::Vector3d& p : result_->map_points_w) points.push_back(T * p);
   return points;
+}
+
+StampedTrajectory SlamMode::BimFrameTrajectory() const {
+  StampedTrajectory out;
+  if (!result_ || !result_->bim || !result_->bim->aligned) return out;
+  const Pose T_bim_map = result_->bim->alignment.T_map_bim.Inverse();
+  for (const slam::FramePose& f : result_->frames) {
+    if (slam::IsTracked(f.status)) out.push_back(StampedPose{f.t_ns, T_bim_map * f.T_w_c});
+  }
+  return out;
 }
 
 std::string SlamMode::ReportsCsv() const {

@@ -311,6 +311,7 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
   settings.threads = solver_threads_;
   settings.wall_sigma_scale = walls_.wall_sigma_scale;
   settings.wall_huber = walls_.huber_width;
+  if (bim_) settings.bim_huber = bim_->options().huber_width;
   const BundleResult result = SolveBundle(problem, intrinsics_, pyramid_, settings);
   const double ms = MillisecondsSince(t0);
   if (!result.usable) return ms;
@@ -374,6 +375,7 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
   settings.threads = solver_threads_;
   settings.wall_sigma_scale = walls_.wall_sigma_scale;
   settings.wall_huber = walls_.huber_width;
+  if (bim_) settings.bim_huber = bim_->options().huber_width;
   const StructureResult result = SolveStructure(problem, settings, 10);
   const double ms = MillisecondsSince(t0);
   if (!result.usable) return ms;

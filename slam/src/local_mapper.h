@@ -59,7 +59,6 @@ class LocalMapper {
   int solver_threads_;
   std::vector<PointId> recent_points_;
   std::unique_ptr<BimState> bim_;
-  double bim_huber_ = 1.0;
 };
 
 }  // namespace bimslam::slam

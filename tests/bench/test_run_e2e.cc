@@ -21,10 +21,10 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_EQ(r.tracked_fraction, 1.0);
   ASSERT_TRUE(r.ate_rmse_m);
   // Over 0.8 m the SLAM drifts by centimetres, not decimetres.
-  EXPECT_EQ(s.mode, "walls");
+  EXPECT_EQ(s.mode, "bim");
   EXPECT_LT(*r.ate_rmse_m, 0.1);
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
-  for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"walls\"", "\"tracked_fraction\"",
+  for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"bim\"", "\"tracked_fraction\"",
                           "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
                           "\"wall_matching\"", "\"precision_coplanar\": null", "\"match_rate\": null",
                           "\"opt_calls\": null", "\"align_ms\": null", "\"runtime\"", "\"version\""}) {
@@ -39,7 +39,7 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   WriteSummary({r}, dir.File("summary"));
   const std::string summary = bimslam::testing::ReadText(dir.File("summary/summary.md"));
   EXPECT_NE(summary.find("| default |"), std::string::npos) << summary;
-  EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,walls"), std::string::npos);
+  EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,bim"), std::string::npos);
 }
 
 // A SLAM mode's map goes into the scores and the outputs: map RMSE against the BIM and the

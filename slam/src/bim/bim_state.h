@@ -26,6 +26,7 @@ class BimState {
   // The matched walls' faces in the map frame, with the factor's sqrt information.
   std::map<WallId, std::pair<Plane, double>> Targets() const;
 
+  const BimOptions& options() const { return options_; }
   bool aligned() const { return aligned_; }
   bool validated() const { return validated_; }
   const AlignmentResult& alignment() const { return alignment_; }

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "bimslam/bim/model.h"
 #include "bimslam/core/camera_model.h"
 #include "bimslam/core/pose.h"
 #include "bimslam/core/rgbd_frame.h"
@@ -35,13 +36,15 @@ class Peer {
   }
 };
 
-// The SLAM core's modes that exist ("orb", "walls"), then the odometry peers.
+// The SLAM core's modes ("orb", "walls", "bim"), then the odometry peers.
 std::vector<std::string> ModeNames();
 std::vector<std::string> PeerNames();
 // A SLAM mode or a peer by name; throws InputError naming the known ones for an unknown name.
 // `labelled`: the frames carry ground-truth labels (simulation), so the walls mode segments them
 // with the simulated segmenter; otherwise geometrically.
+// The bim mode needs `prior` (the BIM as handed to the SLAM) and slam_options.bim.init_walls.
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options = {}, bool labelled = false);
+                               const slam::SystemOptions& slam_options = {}, bool labelled = false,
+                               const bim::Model* prior = nullptr);
 
 }  // namespace bimslam::bench

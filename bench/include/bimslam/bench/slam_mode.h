@@ -17,8 +17,13 @@ class SlamMode : public Peer {
  public:
   SlamMode(std::string mode, const slam::SystemOptions& options, const CameraModel& camera);
   std::string name() const override { return mode_; }
+  const slam::SystemOptions& options() const { return options_; }
   std::optional<Pose> Track(const RgbdFrame& frame) override;
   void SetGravity(const Eigen::Vector3d& up_c) override;
+  void SetBimPrior(const bim::Model& prior) { system_->SetBimPrior(prior); }
+  // The tracked frames' poses in the BIM frame (T_bim_map * T_map_c), after Finish, when the
+  // bim mode aligned; empty otherwise.
+  StampedTrajectory BimFrameTrajectory() const;
   void Finish(const Pose& anchor, StampedTrajectory* estimate) override;
 
   // After Finish: everything the system returned (in the SLAM's own world frame).
@@ -33,6 +38,7 @@ class SlamMode : public Peer {
 
  private:
   std::string mode_;
+  slam::SystemOptions options_;
   std::unique_ptr<slam::System> system_;
   std::optional<slam::Result> result_;
   std::vector<slam::FrameReport> reports_;

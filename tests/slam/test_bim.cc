@@ -1,0 +1,216 @@
+// The bim mode's pieces: the initial alignment (recovers a known T_map_bim from two noisy
+// perpendicular walls, decides pairing and faces from geometry, rejects what it must), its
+// validation by later walls, the matching gates and score on hand-computed cases, and the
+// wall-to-BIM factor against numerical derivatives.
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "backend/plane_factor.h"
+#include "bim/bim_state.h"
+#include "bimslam/core/random.h"
+#include "bimslam/slam/bim_prior.h"
+
+namespace bimslam::slam {
+namespace {
+
+bim::Wall MakeWall(const std::string& id, const Eigen::Vector3d& a, const Eigen::Vector3d& b, double thickness = 0.2) {
+  bim::Wall w;
+  w.id = id;
+  w.start = a;
+  w.end = b;
+  w.height = 3.0;
+  w.thickness = thickness;
+  w.normal = bim::Wall::NormalFor(a, b);
+  return w;
+}
+
+// A room 6 x 4 m: A along x at y = 0, B along y at x = 0, C along x at y = 4, D along y at x = 6.
+bim::Model Room() {
+  bim::Model m;
+  m.walls = {MakeWall("A", {0, 0, 0}, {6, 0, 0}), MakeWall("B", {0, 4, 0}, {0, 0, 0}), MakeWall("C", {6, 4, 0}, {0, 4, 0}),
+             MakeWall("D", {6, 0, 0}, {6, 4, 0})};
+  return m;
+}
+
+// The map wall a camera inside the room sees of a BIM face, placed in the map by T_map_bim,
+// over [s0, s1] along the face, with noise on its plane.
+MapWall Seen(WallId id, const BimFace& face, const Pose& T_map_bim, double s0, double s1, Rng& rng,
+             double noise_angle = 0.0, double noise_offset = 0.0) {
+  const BimFace f = Transformed(face, T_map_bim);
+  MapWall w;
+  w.id = id;
+  const Eigen::Vector3d dir = (f.end - f.start).normalized();
+  Eigen::Vector3d n = f.plane.normal();
+  n = Eigen::AngleAxisd(noise_angle * StandardNormal(rng), Eigen::Vector3d::UnitZ()) * n;
+  w.anchor_w = f.start + dir * s0 + Eigen::Vector3d(0, 0, 1.0) + f.plane.normal() * noise_offset * StandardNormal(rng);
+  w.plane_w = Plane::FromPointNormal(w.anchor_w, n);
+  // The extent along up x n from the anchor.
+  const Eigen::Vector3d along = Eigen::Vector3d::UnitZ().cross(n).normalized();
+  const double sign = along.dot(dir) >= 0 ? 1.0 : -1.0;
+  w.along_min = std::min(0.0, sign * (s1 - s0));
+  w.along_max = std::max(0.0, sign * (s1 - s0));
+  w.z_min = T_map_bim.translation().z();  // seen down to the floor
+  w.z_max = w.z_min + 2.0;
+  w.observations = 5;
+  return w;
+}
+
+const BimFace& FaceOf(const std::vector<BimFace>& faces, const std::string& id, int side) {
+  for (const BimFace& f : faces) {
+    if (f.wall_id == id && f.side == side) return f;
+  }
+  throw std::runtime_error("no face");
+}
+
+BimOptions Options() {
+  BimOptions o;
+  o.enabled = true;
+  o.init_walls = {"A", "B"};
+  return o;
+}
+
+TEST(BimAlignment, RecoversAKnownTransformFromTwoNoisyPerpendicularWalls) {
+  const std::vector<BimFace> faces = FacesOf(Room());
+  // The room's inner faces: A's +1 (normal +y), B's +1 (normal +x).
+  const Pose T_map_bim(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(2.0, -1.0, 0.0));
+  for (int trial = 0; trial < 10; ++trial) {
+    Rng rng(trial);
+    // Detected walls in the other order than named, seen over parts of the walls.
+    const std::vector<MapWall> walls = {Seen(7, FaceOf(faces, "B", 1), T_map_bim, 0.5, 3.0, rng, 0.005, 0.01),
+                                        Seen(3, FaceOf(faces, "A", 1), T_map_bim, 1.0, 4.0, rng, 0.005, 0.01)};
+    const AlignmentResult r = AlignToBim(walls, faces, Options(), 0.0);
+    ASSERT_TRUE(r.accepted) << r.reason << " residual " << r.residual;
+    EXPECT_EQ(r.wall_a, 3);  // A is the map wall 3, whatever the order of detection
+    EXPECT_EQ(r.wall_b, 7);
+    EXPECT_EQ(r.side_a, 1);
+    EXPECT_EQ(r.side_b, 1);
+    // Noise of 0.005 rad and 1 cm per wall: the pose within a few times that.
+    EXPECT_TRUE(r.T_map_bim.IsApprox(T_map_bim, 0.05, 0.02)) << r.T_map_bim << " vs " << T_map_bim;
+    EXPECT_LT(r.residual, Options().tau_init);
+  }
+}
+
+TEST(BimAlignment, RejectsANonPerpendicularOrMismatchedPair) {
+  const std::vector<BimFace> faces = FacesOf(Room());
+  Rng rng(1);
+  const Pose T;
+  // Two parallel walls (A and C): no perpendicular pair at all.
+  const std::vector<MapWall> parallel = {Seen(1, FaceOf(faces, "A", 1), T, 1, 3, rng), Seen(2, FaceOf(faces, "C", 1), T, 1, 3, rng)};
+  EXPECT_FALSE(AlignToBim(parallel, faces, Options(), 0.0).accepted);
+  // A 6 m wall seen over 5 m next to a 4 m wall seen over 3.9 m, named the other way round
+  // (init walls B, A swapped against a room where B is the long one): the seen segments reach
+  // beyond the planned ones in every hypothesis.
+  bim::Model squeezed = Room();
+  squeezed.walls[0] = MakeWall("A", {0, 0, 0}, {2, 0, 0});
+  const std::vector<BimFace> small = FacesOf(squeezed);
+  const std::vector<MapWall> long_walls = {Seen(1, FaceOf(faces, "A", 1), T, 0.2, 5.8, rng),
+                                           Seen(2, FaceOf(faces, "B", 1), T, 0.2, 3.8, rng)};
+  const AlignmentResult r = AlignToBim(long_walls, small, Options(), 0.0);
+  EXPECT_FALSE(r.accepted);
+  EXPECT_GT(r.residual, Options().tau_init);
+}
+
+TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
+  // The named walls are A and B, but the map first offers two walls that are not them (a
+  // scaffold face in front of A, 1 m into the room, and B), so the first alignment is wrong; the
+  // next walls then find no BIM face under it, it is rejected, and the true pair aligns.
+  bim::Model model = Room();
+  const std::vector<BimFace> faces = FacesOf(model);
+  const Pose T;
+  Rng rng(2);
+  BimOptions o = Options();
+  o.tau_init = 1.5;  // loose enough to accept the wrong pair, so that validation must act
+  BimState state(o, model);
+  Map map(ScalePyramid(8, 1.2));
+  auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
+  MapWall scaffold = Seen(1, FaceOf(faces, "A", 1), T, 1.0, 4.0, rng);
+  scaffold.plane_w = Plane(scaffold.plane_w.normal(), scaffold.plane_w.d() - 1.0);
+  scaffold.anchor_w += scaffold.plane_w.normal() * 1.0;
+  add(scaffold);
+  add(Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng));
+  state.Update(map);
+  ASSERT_TRUE(state.aligned());
+  EXPECT_FALSE(state.validated());
+  EXPECT_TRUE(state.Targets().empty());  // nothing pulls the map before validation
+  // The walls seen next: C, D and A itself, true walls that the wrong alignment misplaces.
+  add(Seen(3, FaceOf(faces, "C", 1), T, 1.0, 5.0, rng));
+  add(Seen(4, FaceOf(faces, "D", 1), T, 0.5, 3.5, rng));
+  add(Seen(5, FaceOf(faces, "A", 1), T, 1.0, 5.0, rng));
+  state.Update(map);
+  EXPECT_EQ(state.rejected_alignments(), 2);  // the pair, both ways round
+  // The next update tries again and finds the true pair (A = map wall 5, B = 2).
+  state.Update(map);
+  ASSERT_TRUE(state.aligned());
+  EXPECT_TRUE(state.alignment().T_map_bim.IsApprox(T, 0.05, 0.02)) << state.alignment().T_map_bim;
+  EXPECT_TRUE(state.validated());
+  bool a_matched = false;
+  for (const WallMatch& m : state.matches()) a_matched = a_matched || (m.wall == 5 && m.bim_wall == "A" && m.side == 1);
+  EXPECT_TRUE(a_matched);
+}
+
+TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
+  BimOptions o = Options();
+  const bim::Model model = Room();
+  const std::vector<BimFace> faces = FacesOf(model);
+  Rng rng(3);
+  // A map wall 10 cm in front of A's inner face (y = 0.1 + 0.1), seen over x in [1, 3]: centroid
+  // (2, 0.2, 1.0) against the face's (3, 0.1, 1.5).
+  MapWall w = Seen(1, FaceOf(faces, "A", 1), Pose(), 1.0, 3.0, rng);
+  w.plane_w = Plane(Eigen::Vector3d(0, 1, 0), -0.2);
+  w.anchor_w = Eigen::Vector3d(1.0, 0.2, 1.0);
+  w.along_min = -2.0;  // along = up x n = (-1, 0, 0): x from 3 back to 1
+  w.along_max = 0.0;
+  w.z_min = 0.0;
+  w.z_max = 2.0;
+  int index = -1;
+  const std::optional<WallMatch> m = MatchWall(w, faces, {}, o, &index);
+  ASSERT_TRUE(m);
+  EXPECT_EQ(m->bim_wall, "A");
+  EXPECT_EQ(m->side, 1);
+  // d_plane: same normal, distances 0.2 - 0.1 = 0.1 -> |(0, 0, 0.1)| = 0.1.
+  EXPECT_NEAR(m->d_plane, 0.1, 1e-9);
+  // d_lat: centroid difference (2 - 3, 0.2 - 0.1, 1.0 - 1.5) without its part along n (0.1):
+  // sqrt(1 + 0.25) = 1.1180.
+  EXPECT_NEAR(m->d_lat, std::sqrt(1.25), 1e-9);
+  EXPECT_NEAR(m->score, 0.7 * 0.1 / 0.77 + 0.3 * std::sqrt(1.25) / 6.0, 1e-9);
+  // The overlap lateral term: the seen part [1, 3] lies inside A's [0, 6]: zero.
+  EXPECT_NEAR(LateralOverlapGap(w, faces[index]), 0.0, 1e-9);
+  // The other face of A (normal -y) is never a candidate: the difference's azimuth is pi.
+  std::vector<bool> taken(faces.size(), false);
+  taken[index] = true;
+  const std::optional<WallMatch> without = MatchWall(w, faces, taken, o, nullptr);
+  EXPECT_TRUE(!without || without->bim_wall != "A");
+  // Beyond tau_p: a wall 1 m off A.
+  MapWall far = w;
+  far.plane_w = Plane(Eigen::Vector3d(0, 1, 0), -1.1);
+  o.tau_c = 0.5;  // and only A's centroid region laterally
+  EXPECT_FALSE(MatchWall(far, faces, {}, o, nullptr));
+}
+
+TEST(WallToBimResidual, JacobianMatchesNumericalDerivatives) {
+  Rng rng(4);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Plane bim(Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), 0.05 * StandardNormal(rng)), 2.0 * StandardNormal(rng));
+    const Plane wall = bim.Oplus(Eigen::Vector3d(0.05 * StandardNormal(rng), 0.05 * StandardNormal(rng), 0.1 * StandardNormal(rng)));
+    std::unique_ptr<ceres::CostFunction> cost(WallToBimResidual::Create(bim, 1.0 / std::sqrt(1e-2 * 0.2)));
+    std::unique_ptr<ceres::Manifold> manifold(NewPlaneManifold());
+    const std::vector<const ceres::Manifold*> manifolds{manifold.get()};
+    ceres::GradientChecker checker(cost.get(), &manifolds, ceres::NumericDiffOptions());
+    const PlaneBlock block = ToBlock(wall);
+    const double* parameters[1] = {block.data()};
+    ceres::GradientChecker::ProbeResults results;
+    EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
+    // And the residual is the paper's difference, whitened.
+    double r[3];
+    WallToBimResidual(bim, 1.0)(block.data(), r);
+    const Eigen::Vector3d expected = Ominus(wall, bim);
+    EXPECT_NEAR(r[0], expected.x(), 1e-9);
+    EXPECT_NEAR(r[1], expected.y(), 1e-9);
+    EXPECT_NEAR(r[2], expected.z(), 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace bimslam::slam
