@@ -23,11 +23,14 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   // Over 0.8 m the SLAM drifts by centimetres, not decimetres.
   EXPECT_EQ(s.mode, "bim");
   EXPECT_LT(*r.ate_rmse_m, 0.1);
+  // The bim mode tried to align at its keyframes and scored its walls.
+  EXPECT_TRUE(r.runtime.align_ms);
+  EXPECT_TRUE(r.wall_matching);
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
   for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"bim\"", "\"tracked_fraction\"",
                           "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
-                          "\"wall_matching\"", "\"precision_coplanar\": null", "\"match_rate\": null",
-                          "\"opt_calls\": null", "\"align_ms\": null", "\"runtime\"", "\"version\""}) {
+                          "\"wall_matching\"", "\"precision_coplanar\"", "\"match_rate\"", "\"opt_calls\"",
+                          "\"align_ms\"", "\"runtime\"", "\"version\""}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key;
   }
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 121u);
