@@ -86,7 +86,12 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
         {"align_ms", NullOr(r.runtime.align_ms)},
         {"match_ms_mean", NullOr(r.runtime.match_ms_mean)},
         {"opt_ms_mean", NullOr(r.runtime.opt_ms_mean)},
-        {"opt_calls", NullOr(r.runtime.opt_calls)}}}};
+        {"opt_calls", NullOr(r.runtime.opt_calls)},
+        {"extract_ms_mean", NullOr(r.runtime.extract_ms_mean)},
+        {"track_ms_mean", NullOr(r.runtime.track_ms_mean)},
+        {"segment_ms_mean", NullOr(r.runtime.segment_ms_mean)},
+        {"detect_ms_mean", NullOr(r.runtime.detect_ms_mean)},
+        {"local_ba_ms_mean", NullOr(r.runtime.local_ba_ms_mean)}}}};
   return metrics.dump(2) + "\n";
 }
 

@@ -98,21 +98,38 @@ std::optional<AteResult> Score(const PeerRun& run, RunResult* r) {
 
 namespace {
 
-// Two perpendicular walls of the prior near where the walk starts, as a user picks them on the
-// plan picture when the scenario names none: the pair closest to the start point.
+bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
+  const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a), d4 = cross(b - a, q - a);
+  return d1 * d2 < 0.0 && d3 * d4 < 0.0;
+}
+
+// Two perpendicular walls of the room the walk starts in, as a user picks them on the plan
+// picture when the scenario names none: walls in plain sight of the start point (no other wall
+// between), the perpendicular pair with the nearest such walls.
 std::vector<std::string> WallsNearStart(const bim::Model& prior, const sim::Trajectory& trajectory) {
   const Eigen::Vector2d start = trajectory.PoseAt(trajectory.start_ns()).translation().head<2>();
-  const auto distance = [&](const bim::Wall& w) {
+  const auto closest = [&](const bim::Wall& w) {
     const Eigen::Vector2d a = w.start.head<2>(), b = w.end.head<2>();
     const double t = std::clamp((start - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
-    return (a + t * (b - a) - start).norm();
+    return Eigen::Vector2d(a + t * (b - a));
   };
+  std::vector<double> distance(prior.walls.size(), std::numeric_limits<double>::infinity());
+  for (size_t i = 0; i < prior.walls.size(); ++i) {
+    const Eigen::Vector2d c = closest(prior.walls[i]);
+    bool visible = true;
+    for (size_t j = 0; j < prior.walls.size() && visible; ++j) {
+      if (j == i) continue;
+      visible = !SegmentsCross(start, c, prior.walls[j].start.head<2>(), prior.walls[j].end.head<2>());
+    }
+    if (visible) distance[i] = (c - start).norm();
+  }
   double best = std::numeric_limits<double>::infinity();
   std::vector<std::string> pair;
   for (size_t i = 0; i < prior.walls.size(); ++i) {
     for (size_t j = i + 1; j < prior.walls.size(); ++j) {
       if (std::abs(prior.walls[i].normal.dot(prior.walls[j].normal)) > 0.1) continue;  // not perpendicular
-      const double d = distance(prior.walls[i]) + distance(prior.walls[j]);
+      const double d = distance[i] + distance[j];
       if (d < best) {
         best = d;
         pair = {prior.walls[i].id, prior.walls[j].id};
@@ -126,6 +143,13 @@ std::vector<std::string> WallsNearStart(const bim::Model& prior, const sim::Traj
 // ground truth, and the runtime of alignment, matching and optimisation.
 void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::Model& plan, RunResult* r) {
   const slam::Result& result = *slam_mode.result();
+  r->runtime.extract_ms_mean = result.timings.extract_ms_mean;
+  r->runtime.track_ms_mean = result.timings.track_ms_mean;
+  if (slam_mode.options().walls.enabled) {
+    r->runtime.segment_ms_mean = result.timings.segment_ms_mean;
+    r->runtime.detect_ms_mean = result.timings.detect_ms_mean;
+  }
+  if (result.timings.local_ba_calls > 0) r->runtime.local_ba_ms_mean = result.timings.local_ba_ms_mean;
   r->runtime.opt_calls = static_cast<size_t>(result.timings.structure_calls);
   if (result.timings.structure_calls > 0) r->runtime.opt_ms_mean = result.timings.structure_ms_mean;
   if (!result.bim) return;

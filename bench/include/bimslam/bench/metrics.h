@@ -20,6 +20,9 @@ struct RuntimeStats {
   std::optional<double> match_ms_mean;  // continuous wall matching, per call
   std::optional<double> opt_ms_mean;    // BIM-constrained optimisation, per call
   std::optional<size_t> opt_calls;
+  // The SLAM modes' stages, per frame (extraction, the whole frame, wall segmentation and
+  // plane detection) and per keyframe (local BA).
+  std::optional<double> extract_ms_mean, track_ms_mean, segment_ms_mean, detect_ms_mean, local_ba_ms_mean;
 };
 
 // The JSON text (with a final newline). plan, when given, is the as-planned model the wall
