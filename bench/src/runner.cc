@@ -236,6 +236,16 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   const std::uint64_t seed = s.seed + static_cast<std::uint64_t>(run_index);
   // The prior handed to the SLAM: the plan with walls omitted and moved (recorded per wall).
   bim::Model prior = bim::Omit(setup.plan, s.prior_omit, s.prior_seed);
+  // The two walls the user names for the initial alignment are walls of the prior they hold:
+  // omission never takes them (the paper's omission robustness is about the other walls).
+  for (const std::string& id : s.init_walls) {
+    const bim::Wall* w = setup.plan.FindWall(id);
+    if (!w || prior.FindWall(id)) continue;
+    prior.walls.push_back(*w);
+    for (bim::WallPerturbation& p : prior.perturbation) {
+      if (p.id == id) p.omitted = false;
+    }
+  }
   if (s.prior_deviation.max_offset_m > 0.0 || s.prior_deviation.max_angle_rad > 0.0) {
     prior = bim::Deviate(prior, s.prior_deviation.max_offset_m, s.prior_deviation.max_angle_rad, s.prior_seed ^ 0x9e3779b97f4a7c15ull);
   }

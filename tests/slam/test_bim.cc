@@ -134,10 +134,13 @@ TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
   ASSERT_TRUE(state.aligned());
   EXPECT_FALSE(state.validated());
   EXPECT_TRUE(state.Targets().empty());  // nothing pulls the map before validation
-  // The walls seen next: C, D and A itself, true walls that the wrong alignment misplaces.
+  // The walls seen next: C, D, A itself and more of C, true walls that the wrong alignment
+  // misplaces (four checked, as validation_walls asks).
   add(Seen(3, FaceOf(faces, "C", 1), T, 1.0, 5.0, rng));
   add(Seen(4, FaceOf(faces, "D", 1), T, 0.5, 3.5, rng));
   add(Seen(5, FaceOf(faces, "A", 1), T, 1.0, 5.0, rng));
+  add(Seen(6, FaceOf(faces, "C", 1), T, 5.5, 5.9, rng));
+  map.walls()[6].along_min -= 0.5;  // long enough to be stable
   state.Update(map);
   EXPECT_EQ(state.rejected_alignments(), 2);  // the pair, both ways round
   // The next update tries again and finds the true pair (A = map wall 5, B = 2).

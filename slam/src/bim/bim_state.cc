@@ -87,7 +87,9 @@ bool BimState::Update(const Map& map) {
       ++checked_;
       if (!Validate(w)) ++failed_;
       if (checked_ >= options_.validation_walls) {
-        if (2 * failed_ > checked_) {
+        // A prior with omitted walls leaves some true walls without a face; a wrong alignment
+        // leaves nearly all of them without: reject at three quarters.
+        if (4 * failed_ >= 3 * checked_) {
           Reject();
           return false;
         }

@@ -31,8 +31,9 @@ struct BimOptions {
   int min_observations = 3;              // a map wall is stable when seen this often...
   double min_length_m = 0.8;             // ...and this long
   // Beyond the paper: after an alignment, this many new stable walls are checked against the
-  // BIM; if most find no face within validation_angle / validation_offset, it is rejected.
-  int validation_walls = 3;
+  // BIM; if three quarters of them find no face within validation_angle / validation_offset, it
+  // is rejected (an omitted wall has no face either, hence not at the first miss).
+  int validation_walls = 4;
   double validation_angle_deg = 6.0;
   double validation_offset_m = 0.35;
   std::vector<std::string> Validate() const;
