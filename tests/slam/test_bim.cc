@@ -112,6 +112,22 @@ TEST(BimAlignment, RejectsANonPerpendicularOrMismatchedPair) {
   EXPECT_GT(r.residual, Options().tau_init);
 }
 
+TEST(BimFreeSpace, CamerasInsideWallsOrOutsideTheBuildingAreCounted) {
+  bim::Model model = Room();
+  bim::Opening door;
+  door.kind = bim::OpeningKind::kDoor;
+  door.offset = 2.0;
+  door.width = 1.0;
+  door.height = 2.1;
+  model.walls[0].openings.push_back(door);  // a door in A at x in [2, 3]
+  const std::vector<BimFace> faces = FacesOf(model);
+  EXPECT_EQ(CamerasInWalls(faces, {{3.0, 2.0, 1.5}}), 0);   // in the room
+  EXPECT_EQ(CamerasInWalls(faces, {{4.0, 0.0, 1.5}}), 1);   // inside A's slab
+  EXPECT_EQ(CamerasInWalls(faces, {{2.5, 0.0, 1.5}}), 0);   // in A's door
+  EXPECT_EQ(CamerasInWalls(faces, {{3.0, -0.3, 1.5}}), 0);  // just outside A, within the margin
+  EXPECT_EQ(CamerasInWalls(faces, {{10.0, 10.0, 1.5}}), 1); // far outside the building
+}
+
 TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
   // The named walls are A and B, but the map first offers two walls that are not them (a
   // scaffold face in front of A, 1 m into the room, and B), so the first alignment is wrong; the

@@ -64,6 +64,9 @@ std::vector<BimFace> FacesOf(const bim::Model& model) {
       f.start = w.start + shift;
       f.end = w.end + shift;
       f.height = w.height;
+      for (const bim::Opening& o : w.openings) {
+        if (o.sill < 0.5) f.passages.emplace_back(o.offset, o.offset + o.width);
+      }
       faces.push_back(f);
     }
   }
@@ -76,6 +79,39 @@ double FloorElevation(const bim::Model& model) {
   return std::isfinite(z) ? z : 0.0;
 }
 
+int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::Vector3d>& cameras, double margin) {
+  if (faces.empty()) return 0;
+  Eigen::Vector2d lo = faces.front().start.head<2>(), hi = lo;
+  for (const BimFace& f : faces) {
+    lo = lo.cwiseMin(f.start.head<2>()).cwiseMin(f.end.head<2>());
+    hi = hi.cwiseMax(f.start.head<2>()).cwiseMax(f.end.head<2>());
+  }
+  int n = 0;
+  for (const Eigen::Vector3d& c : cameras) {
+    const Eigen::Vector2d p = c.head<2>();
+    if ((p.array() < lo.array() - margin).any() || (p.array() > hi.array() + margin).any()) {
+      ++n;
+      continue;
+    }
+    bool inside = false;
+    for (size_t i = 0; i + 1 < faces.size() && !inside; ++i) {
+      const BimFace& a = faces[i];
+      const BimFace& b = faces[i + 1];
+      if (a.wall_id != b.wall_id || a.side != 1 || b.side != -1) continue;  // the two faces of one wall
+      if (a.plane.SignedDistance(c) >= 0.0 || b.plane.SignedDistance(c) >= 0.0) continue;  // not between them
+      const Eigen::Vector2d d = (a.end - a.start).head<2>();
+      const double length = d.norm();
+      const double s = (p - a.start.head<2>()).dot(d) / std::max(length, 1e-9);
+      if (s < 0.0 || s > length) continue;
+      bool passage = false;
+      for (const auto& [s0, s1] : a.passages) passage = passage || (s >= s0 && s <= s1);
+      inside = !passage;
+    }
+    n += inside ? 1 : 0;
+  }
+  return n;
+}
+
 BimFace Transformed(const BimFace& f, const Pose& T) {
   BimFace out = f;
   out.plane = f.plane.Transformed(T);
@@ -86,7 +122,8 @@ BimFace Transformed(const BimFace& f, const Pose& T) {
 
 AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
                            const BimOptions& o, double bim_floor_z,
-                           const std::vector<std::pair<WallId, WallId>>& rejected) {
+                           const std::vector<std::pair<WallId, WallId>>& rejected,
+                           const std::vector<Eigen::Vector3d>& cameras_map) {
   AlignmentResult best;
   best.reason = "no pair of stable map walls perpendicular within tau_perpendicular yet";
   if (o.init_walls.size() != 2) {
@@ -163,6 +200,12 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
               sum2 += beyond * beyond + offset * offset;
             }
             const double residual = std::sqrt(sum2 / 2.0);
+            if (residual < best_residual && !cameras_map.empty()) {
+              std::vector<Eigen::Vector3d> cameras_bim;
+              const Pose T_bim_map = T.Inverse();
+              for (const Eigen::Vector3d& c : cameras_map) cameras_bim.push_back(T_bim_map * c);
+              if (CamerasInWalls(faces, cameras_bim) > 0) continue;  // an impossible placement
+            }
             if (residual < best_residual) {
               best_residual = residual;
               best.T_map_bim = T;

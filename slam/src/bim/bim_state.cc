@@ -62,10 +62,23 @@ bool BimState::Update(const Map& map) {
   }
   std::vector<MapWall> walls;
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
+  std::vector<Eigen::Vector3d> cameras;
+  for (const auto& [id, kf] : map.keyframes()) cameras.push_back(kf.Centre());
+
+  // An accepted alignment that has since put cameras inside planned walls is wrong.
+  if (aligned_) {
+    std::vector<Eigen::Vector3d> cameras_bim;
+    const Pose T_bim_map = alignment_.T_map_bim.Inverse();
+    for (const Eigen::Vector3d& c : cameras) cameras_bim.push_back(T_bim_map * c);
+    if (CamerasInWalls(faces_, cameras_bim) >= 2) {
+      Reject();
+      return false;
+    }
+  }
 
   if (!aligned_) {
     const auto t0 = std::chrono::steady_clock::now();
-    alignment_ = AlignToBim(walls, faces_, options_, floor_z_, rejected_);
+    alignment_ = AlignToBim(walls, faces_, options_, floor_z_, rejected_, cameras);
     timings_.align_ms += MsSince(t0);
     ++timings_.align_calls;
     if (!alignment_.accepted) return false;

@@ -46,6 +46,8 @@ struct BimFace {
   Plane plane{Eigen::Vector3d::UnitX(), 0.0};
   Eigen::Vector3d start = Eigen::Vector3d::Zero(), end = Eigen::Vector3d::UnitX();  // at the base
   double height = 3.0;
+  // Spans along the face (from start) one can walk through: doors and floor-level openings.
+  std::vector<std::pair<double, double>> passages;
   Eigen::Vector3d Centroid() const { return 0.5 * (start + end) + Eigen::Vector3d(0, 0, 0.5 * height); }
 };
 
@@ -66,10 +68,18 @@ struct AlignmentResult {
 // (both pairings, both faces each: the geometry decides), with yaw and horizontal translation
 // from the two walls' planes and height from the floor (or the walls' bottoms), the map being
 // gravity-aligned. The residual is the RMS of how far the seen wall segments reach beyond the
-// planned ones. Pairs in `rejected` are skipped.
+// planned ones. Pairs in `rejected` are skipped. Hypotheses that put a camera (keyframe centres,
+// map frame) inside a planned wall or outside the building are impossible and dropped: this
+// tells apart placements of a symmetric layout that the walls alone cannot.
 AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
                            const BimOptions& options, double bim_floor_z,
-                           const std::vector<std::pair<WallId, WallId>>& rejected = {});
+                           const std::vector<std::pair<WallId, WallId>>& rejected = {},
+                           const std::vector<Eigen::Vector3d>& cameras_map = {});
+
+// Cameras (BIM frame) inside a planned wall's slab (outside its passages) or more than `margin`
+// outside the building's footprint.
+int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::Vector3d>& cameras_bim,
+                   double margin = 0.5);
 
 struct WallMatch {
   WallId wall = -1;
