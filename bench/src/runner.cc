@@ -165,10 +165,7 @@ void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::M
   }
   std::vector<WallMatchRecord> records;
   for (const slam::MapWall& w : result.walls) {
-    if (w.floor || w.observations < slam_mode.options().bim.min_observations ||
-        w.Length() < slam_mode.options().bim.min_length_m) {
-      continue;
-    }
+    if (!slam::IsStable(w, slam_mode.options().bim)) continue;
     WallMatchRecord record;
     record.detected_id = std::to_string(w.id);
     std::int64_t best_key = -1;

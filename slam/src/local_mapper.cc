@@ -298,11 +298,7 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
         if (problem.walls.count(wall)) problem.wall_observations.push_back({id, wall, observation});
       }
     }
-    if (bim_) {
-      for (const auto& [wall, target] : bim_->Targets()) {
-        if (problem.walls.count(wall)) problem.bim_targets.emplace(wall, target);
-      }
-    }
+    if (bim_) problem.bim_targets = bim_->TargetsFor(problem.walls);
   }
   const auto t0 = std::chrono::steady_clock::now();
   BundleSettings settings;
@@ -363,11 +359,7 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
         problem.wall_observations.push_back({id, wall, observation});
       }
     }
-    if (bim_) {
-      for (const auto& [wall, target] : bim_->Targets()) {
-        if (problem.walls.count(wall)) problem.bim_targets.emplace(wall, target);
-      }
-    }
+    if (bim_) problem.bim_targets = bim_->TargetsFor(problem.walls);
     before = problem.T_c_w;
   }
   const auto t0 = std::chrono::steady_clock::now();

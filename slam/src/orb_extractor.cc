@@ -1,5 +1,7 @@
 #include "bimslam/slam/orb_extractor.h"
 
+#include "problems.h"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -18,12 +20,6 @@ constexpr int kHalfPatch = 15;
 // (within 13 * sqrt(2) pixels) and the orientation patch fit.
 constexpr int kEdge = 19;
 constexpr int kFastCell = 30;  // pixels of a FAST detection cell at every level
-
-std::string Join(const std::vector<std::string>& problems) {
-  std::string s;
-  for (const auto& p : problems) s += (s.empty() ? "" : "; ") + p;
-  return s;
-}
 
 // Orientation by the intensity centroid of the circular patch (Rosin's moments).
 class CentroidAngle {
@@ -159,10 +155,10 @@ struct OrbExtractor::Impl {
 
 OrbExtractor::OrbExtractor(const ExtractorOptions& options, const CameraModel& camera) : impl_(new Impl) {
   if (const auto problems = options.Validate(); !problems.empty()) {
-    throw std::invalid_argument("ORB extractor options: " + Join(problems));
+    throw std::invalid_argument("ORB extractor options: " + JoinProblems(problems));
   }
   if (const auto problems = camera.Validate(); !problems.empty()) {
-    throw std::invalid_argument("ORB extractor camera: " + Join(problems));
+    throw std::invalid_argument("ORB extractor camera: " + JoinProblems(problems));
   }
   Impl& m = *impl_;
   m.options = options;

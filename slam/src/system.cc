@@ -12,6 +12,7 @@
 #include "bimslam/slam/map.h"
 #include "bimslam/slam/orb_extractor.h"
 #include "local_mapper.h"
+#include "problems.h"
 #include "tracker.h"
 #include "bimslam/core/random.h"
 
@@ -21,12 +22,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
-
-std::string Join(const std::vector<std::string>& problems) {
-  std::string s;
-  for (const auto& p : problems) s += (s.empty() ? "" : "; ") + p;
-  return s;
-}
 
 }  // namespace
 
@@ -158,7 +153,7 @@ struct System::Impl {
 
 System::System(const SystemOptions& options, const CameraModel& camera) {
   if (const auto problems = options.Validate(); !problems.empty()) {
-    throw std::invalid_argument("SLAM options: " + Join(problems));
+    throw std::invalid_argument("SLAM options: " + JoinProblems(problems));
   }
   impl_ = std::make_unique<Impl>(options, camera);
   if (options.threaded) impl_->worker = std::thread([this] { impl_->WorkerLoop(); });

@@ -121,11 +121,11 @@ TEST(BimFreeSpace, CamerasInsideWallsOrOutsideTheBuildingAreCounted) {
   door.height = 2.1;
   model.walls[0].openings.push_back(door);  // a door in A at x in [2, 3]
   const std::vector<BimFace> faces = FacesOf(model);
-  EXPECT_EQ(CamerasInWalls(faces, {{3.0, 2.0, 1.5}}), 0);   // in the room
-  EXPECT_EQ(CamerasInWalls(faces, {{4.0, 0.0, 1.5}}), 1);   // inside A's slab
-  EXPECT_EQ(CamerasInWalls(faces, {{2.5, 0.0, 1.5}}), 0);   // in A's door
-  EXPECT_EQ(CamerasInWalls(faces, {{3.0, -0.3, 1.5}}), 0);  // just outside A, within the margin
-  EXPECT_EQ(CamerasInWalls(faces, {{10.0, 10.0, 1.5}}), 1); // far outside the building
+  EXPECT_EQ(CamerasInWalls(faces, {{3.0, 2.0, 1.5}}, Pose()), 0);   // in the room
+  EXPECT_EQ(CamerasInWalls(faces, {{4.0, 0.0, 1.5}}, Pose()), 1);   // inside A's slab
+  EXPECT_EQ(CamerasInWalls(faces, {{2.5, 0.0, 1.5}}, Pose()), 0);   // in A's door
+  EXPECT_EQ(CamerasInWalls(faces, {{3.0, -0.3, 1.5}}, Pose()), 0);  // just outside A, within the margin
+  EXPECT_EQ(CamerasInWalls(faces, {{10.0, 10.0, 1.5}}, Pose()), 1); // far outside the building
 }
 
 TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {

@@ -9,17 +9,6 @@ namespace {
 
 const Eigen::Vector3d kUp = Eigen::Vector3d::UnitZ();  // the map is gravity-aligned
 
-Eigen::Vector3d AlongOf(const Plane& p) {
-  const Eigen::Vector3d a = kUp.cross(p.normal());
-  return a.norm() > 1e-9 ? a.normalized() : Eigen::Vector3d::UnitX();
-}
-
-void SegmentEnds(const MapWall& w, Eigen::Vector3d* e0, Eigen::Vector3d* e1) {
-  const Eigen::Vector3d a = AlongOf(w.plane_w);
-  *e0 = w.anchor_w + a * w.along_min;
-  *e1 = w.anchor_w + a * w.along_max;
-}
-
 // How far a point lies beyond the face's segment, along the face.
 double Beyond(const BimFace& f, const Eigen::Vector3d& p) {
   const Eigen::Vector3d d = (f.end - f.start);
@@ -28,11 +17,11 @@ double Beyond(const BimFace& f, const Eigen::Vector3d& p) {
   return std::max({0.0, -s, s - length});
 }
 
-bool Stable(const MapWall& w, const BimOptions& o) {
+}  // namespace
+
+bool IsStable(const MapWall& w, const BimOptions& o) {
   return !w.floor && w.observations >= o.min_observations && w.Length() >= o.min_length_m;
 }
-
-}  // namespace
 
 std::vector<std::string> BimOptions::Validate() const {
   std::vector<std::string> p;
@@ -79,7 +68,8 @@ double FloorElevation(const bim::Model& model) {
   return std::isfinite(z) ? z : 0.0;
 }
 
-int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::Vector3d>& cameras, double margin) {
+int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::Vector3d>& cameras_map,
+                   const Pose& T_bim_map, double margin) {
   if (faces.empty()) return 0;
   Eigen::Vector2d lo = faces.front().start.head<2>(), hi = lo;
   for (const BimFace& f : faces) {
@@ -87,7 +77,8 @@ int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::V
     hi = hi.cwiseMax(f.start.head<2>()).cwiseMax(f.end.head<2>());
   }
   int n = 0;
-  for (const Eigen::Vector3d& c : cameras) {
+  for (const Eigen::Vector3d& camera_map : cameras_map) {
+    const Eigen::Vector3d c = T_bim_map * camera_map;
     const Eigen::Vector2d p = c.head<2>();
     if ((p.array() < lo.array() - margin).any() || (p.array() > hi.array() + margin).any()) {
       ++n;
@@ -143,7 +134,7 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
   std::vector<const MapWall*> stable;
   const MapWall* floor = nullptr;
   for (const MapWall& w : map_walls) {
-    if (Stable(w, o)) stable.push_back(&w);
+    if (IsStable(w, o)) stable.push_back(&w);
     if (w.floor && (!floor || w.observations > floor->observations)) floor = &w;
   }
   double best_residual = std::numeric_limits<double>::infinity();
@@ -193,18 +184,14 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
             double sum2 = 0.0;
             for (int k = 0; k < 2; ++k) {
               const BimFace face_map = Transformed(*f[k], T);
-              Eigen::Vector3d e0, e1;
-              SegmentEnds(*m[k], &e0, &e1);
+              const auto [e0, e1] = m[k]->SegmentEnds(kUp);
               const double beyond = std::max(Beyond(face_map, e0), Beyond(face_map, e1));
               const double offset = face_map.plane.SignedDistance(m[k]->Centre(kUp));
               sum2 += beyond * beyond + offset * offset;
             }
             const double residual = std::sqrt(sum2 / 2.0);
-            if (residual < best_residual && !cameras_map.empty()) {
-              std::vector<Eigen::Vector3d> cameras_bim;
-              const Pose T_bim_map = T.Inverse();
-              for (const Eigen::Vector3d& c : cameras_map) cameras_bim.push_back(T_bim_map * c);
-              if (CamerasInWalls(faces, cameras_bim) > 0) continue;  // an impossible placement
+            if (residual < best_residual && CamerasInWalls(faces, cameras_map, T.Inverse()) > 0) {
+              continue;  // an impossible placement
             }
             if (residual < best_residual) {
               best_residual = residual;
@@ -234,8 +221,7 @@ double LateralCentroidDistance(const MapWall& wall, const BimFace& face) {
 }
 
 double LateralOverlapGap(const MapWall& wall, const BimFace& face) {
-  Eigen::Vector3d e0, e1;
-  SegmentEnds(wall, &e0, &e1);
+  const auto [e0, e1] = wall.SegmentEnds(kUp);
   return std::max(Beyond(face, e0), Beyond(face, e1));
 }
 

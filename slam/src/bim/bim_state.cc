@@ -67,10 +67,7 @@ bool BimState::Update(const Map& map) {
 
   // An accepted alignment that has since put cameras inside planned walls is wrong.
   if (aligned_) {
-    std::vector<Eigen::Vector3d> cameras_bim;
-    const Pose T_bim_map = alignment_.T_map_bim.Inverse();
-    for (const Eigen::Vector3d& c : cameras) cameras_bim.push_back(T_bim_map * c);
-    if (CamerasInWalls(faces_, cameras_bim) >= 2) {
+    if (CamerasInWalls(faces_, cameras, alignment_.T_map_bim.Inverse()) >= 2) {
       Reject();
       return false;
     }
@@ -92,7 +89,7 @@ bool BimState::Update(const Map& map) {
 
   bool added = false;
   for (const MapWall& w : walls) {
-    if (w.floor || w.observations < options_.min_observations || w.Length() < options_.min_length_m) continue;
+    if (!IsStable(w, options_)) continue;
     bool matched = false;
     for (const WallMatch& m : matches_) matched = matched || m.wall == w.id;
     if (matched) continue;

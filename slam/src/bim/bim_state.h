@@ -25,6 +25,14 @@ class BimState {
   bool Update(const Map& map);
   // The matched walls' faces in the map frame, with the factor's sqrt information.
   std::map<WallId, std::pair<Plane, double>> Targets() const;
+  // The targets of the walls in an optimisation problem.
+  std::map<WallId, std::pair<Plane, double>> TargetsFor(const std::map<WallId, Plane>& walls) const {
+    std::map<WallId, std::pair<Plane, double>> out;
+    for (const auto& [wall, target] : Targets()) {
+      if (walls.count(wall)) out.emplace(wall, target);
+    }
+    return out;
+  }
 
   const BimOptions& options() const { return options_; }
   bool aligned() const { return aligned_; }

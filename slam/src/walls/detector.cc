@@ -26,9 +26,18 @@ Eigen::Matrix3d FitFrame(const Eigen::Vector3d& n) {
 
 }  // namespace
 
+Eigen::Vector3d AlongWall(const Plane& plane, const Eigen::Vector3d& up_w) {
+  const Eigen::Vector3d a = up_w.cross(plane.normal());
+  return a.norm() > 1e-9 ? a.normalized() : Eigen::Vector3d::UnitX();
+}
+
+std::pair<Eigen::Vector3d, Eigen::Vector3d> MapWall::SegmentEnds(const Eigen::Vector3d& up_w) const {
+  const Eigen::Vector3d along = AlongWall(plane_w, up_w);
+  return {anchor_w + along * along_min, anchor_w + along * along_max};
+}
+
 Eigen::Vector3d MapWall::Centre(const Eigen::Vector3d& up_w) const {
-  const Eigen::Vector3d along = up_w.cross(plane_w.normal()).normalized();
-  Eigen::Vector3d c = anchor_w + along * (0.5 * (along_min + along_max));
+  Eigen::Vector3d c = anchor_w + AlongWall(plane_w, up_w) * (0.5 * (along_min + along_max));
   c += up_w * (0.5 * (z_min + z_max) - up_w.dot(c));
   return c;
 }

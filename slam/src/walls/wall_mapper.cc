@@ -40,11 +40,6 @@ Interval Along(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d
   return i;
 }
 
-Eigen::Vector3d AlongOf(const Plane& plane, const Eigen::Vector3d& up_w) {
-  const Eigen::Vector3d a = up_w.cross(plane.normal());
-  return a.norm() > 1e-6 ? a.normalized() : Eigen::Vector3d::UnitX();
-}
-
 bool SameWall(const MapWall& wall, const Plane& plane, const Eigen::Vector3d& centroid, const Interval& along,
               const WallsOptions& o, double* score) {
   const double cos_angle = wall.plane_w.normal().dot(plane.normal());
@@ -60,7 +55,7 @@ bool SameWall(const MapWall& wall, const Plane& plane, const Eigen::Vector3d& ce
 }
 
 void Extend(MapWall* wall, const std::vector<Eigen::Vector3d>& points_w, const Eigen::Vector3d& up_w) {
-  const Interval a = Along(points_w, wall->anchor_w, AlongOf(wall->plane_w, up_w));
+  const Interval a = Along(points_w, wall->anchor_w, AlongWall(wall->plane_w, up_w));
   wall->along_min = std::min(wall->along_min, a.lo);
   wall->along_max = std::max(wall->along_max, a.hi);
   for (const auto& p : points_w) {
@@ -78,7 +73,7 @@ WallId AssociateWall(const Map& map, const PlaneObservation& observation, const 
   double best_score = 1e18;
   for (const auto& [id, wall] : map.walls()) {
     if (wall.floor != observation.floor) continue;
-    const Interval along = Along(w.points_w, wall.anchor_w, AlongOf(wall.plane_w, up_w));
+    const Interval along = Along(w.points_w, wall.anchor_w, AlongWall(wall.plane_w, up_w));
     double score;
     if (SameWall(wall, w.plane_w, w.centroid_w, along, options, &score) && score < best_score) {
       best_score = score;
@@ -122,16 +117,13 @@ int InsertWallObservations(Map& map, KeyFrameId kf_id, const std::vector<PlaneOb
     MapWall& a = it->second;
     for (auto& [other_id, b] : map.walls()) {
       if (other_id == id || b.floor != a.floor) continue;
-      const Eigen::Vector3d along = AlongOf(b.plane_w, up_w);
-      const Eigen::Vector3d a_lo = a.anchor_w + AlongOf(a.plane_w, up_w) * a.along_min;
-      const Eigen::Vector3d a_hi = a.anchor_w + AlongOf(a.plane_w, up_w) * a.along_max;
-      const Interval span = Along({a_lo, a_hi}, b.anchor_w, along);
+      const auto [a_lo, a_hi] = a.SegmentEnds(up_w);
+      const Interval span = Along({a_lo, a_hi}, b.anchor_w, AlongWall(b.plane_w, up_w));
       double score;
       if (!SameWall(b, a.plane_w, a.Centre(up_w), span, options, &score)) continue;
       MapWall& keep = a.observations >= b.observations ? a : b;
       MapWall& gone = &keep == &a ? b : a;
-      const Eigen::Vector3d gone_lo = gone.anchor_w + AlongOf(gone.plane_w, up_w) * gone.along_min;
-      const Eigen::Vector3d gone_hi = gone.anchor_w + AlongOf(gone.plane_w, up_w) * gone.along_max;
+      const auto [gone_lo, gone_hi] = gone.SegmentEnds(up_w);
       Extend(&keep, {gone_lo, gone_hi}, up_w);
       keep.z_min = std::min(keep.z_min, gone.z_min);
       keep.z_max = std::max(keep.z_max, gone.z_max);

@@ -52,6 +52,8 @@ struct BimFace {
 };
 
 std::vector<BimFace> FacesOf(const bim::Model& model);
+// A map wall ready for alignment and matching: not the floor, seen often and long enough.
+bool IsStable(const MapWall& wall, const BimOptions& options);
 // The BIM's floor level: the lowest wall base.
 double FloorElevation(const bim::Model& model);
 
@@ -76,10 +78,10 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
                            const std::vector<std::pair<WallId, WallId>>& rejected = {},
                            const std::vector<Eigen::Vector3d>& cameras_map = {});
 
-// Cameras (BIM frame) inside a planned wall's slab (outside its passages) or more than `margin`
-// outside the building's footprint.
-int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::Vector3d>& cameras_bim,
-                   double margin = 0.5);
+// Cameras (map frame, placed in the BIM by T_bim_map) inside a planned wall's slab (outside its
+// passages) or more than `margin` outside the building's footprint.
+int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::Vector3d>& cameras_map,
+                   const Pose& T_bim_map, double margin = 0.5);
 
 struct WallMatch {
   WallId wall = -1;

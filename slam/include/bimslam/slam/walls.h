@@ -129,7 +129,12 @@ struct MapWall {
   std::map<std::int64_t, int> votes;  // accumulated label votes (evaluation)
   double Length() const { return along_max - along_min; }
   Eigen::Vector3d Centre(const Eigen::Vector3d& up_w) const;
+  // The ends of the seen segment (at the anchor's height).
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> SegmentEnds(const Eigen::Vector3d& up_w) const;
 };
+
+// A wall plane's horizontal direction, up x normal (the x axis for a horizontal plane).
+Eigen::Vector3d AlongWall(const Plane& plane, const Eigen::Vector3d& up_w);
 
 struct WallsOptions {
   bool enabled = false;
