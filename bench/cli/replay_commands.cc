@@ -24,14 +24,19 @@ namespace {
 struct ReplayArgs {
   std::string input, format = "tum", camera, mode = "open3d-odometry", out;
   size_t frames = 0;
+  double depth_factor = 0.0;  // 0: the camera preset's
 };
 
 std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
-  if (a.format == "tum") return std::make_unique<sim::TumSource>(a.input, sim::CameraPreset(a.camera.empty() ? "tum-fr1" : a.camera));
+  if (a.format == "tum") {
+    const std::string camera = a.camera.empty() ? "tum-fr1" : a.camera;
+    return std::make_unique<sim::TumSource>(a.input, sim::CameraPreset(camera),
+                                            a.depth_factor > 0.0 ? a.depth_factor : sim::CameraPresetDepthFactor(camera));
+  }
   if (a.format == "icl") return std::make_unique<sim::IclSource>(a.input);
   if (a.format == "bimslam") {
     return std::make_unique<sim::TumSource>(a.input, sim::CameraPreset(a.camera.empty() ? "d435i" : a.camera),
-                                            sim::kExportDepthFactor);
+                                            a.depth_factor > 0.0 ? a.depth_factor : sim::kExportDepthFactor);
   }
   if (a.format == "bag") return std::make_unique<sim::BagSource>(a.input);
   throw InputError("", "unknown format '" + a.format + "' (tum, icl, bimslam, bag)", 0, "--format");
@@ -93,8 +98,11 @@ void AddReplayCommand(CLI::App& app) {
   replay->add_option("dataset", args->input, "Dataset folder (or .bag file)")->required();
   replay->add_option("--format", args->format, "tum, icl, bimslam (our exports) or bag");
   replay->add_option("--camera", args->camera, "Camera preset: tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i");
-  replay->add_option("--mode", args->mode, "open3d-odometry or opencv-odometry (the SLAM modes come next)");
+  replay->add_option("--mode", args->mode, "orb, walls, open3d-odometry or opencv-odometry (bim needs a BIM; recordings carry none)");
   replay->add_option("--frames", args->frames, "At most this many frames");
+  replay->add_option("--depth-factor", args->depth_factor,
+                     "Depth PNG units per metre (default: the camera preset's; 5000 as TUM stores them, 5208 for tum-fr2)")
+      ->check(CLI::PositiveNumber);
   replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum, metrics.json, overview.png (and for SLAM modes frames.csv, map.ply) here");
   replay->callback([args] { Run(*args); });
 }

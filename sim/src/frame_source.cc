@@ -89,6 +89,11 @@ CameraModel CameraPreset(const std::string& name) {
   throw InputError("--camera", "unknown camera preset '" + name + "' (known: " + known + ")");
 }
 
+double CameraPresetDepthFactor(const std::string& name) {
+  CameraPreset(name);  // rejects unknown names with the list of known ones
+  return name == "tum-fr2" ? 5208.0 : 5000.0;
+}
+
 Image<float> ReadDepthPng(const std::string& path, double depth_factor, const CameraModel& camera) {
   if (!std::filesystem::exists(path)) throw InputError(path, "missing depth image");
   const cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);

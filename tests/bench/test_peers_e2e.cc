@@ -27,13 +27,14 @@ Score Replay(sim::FrameSource& source, const std::string& mode, size_t max_frame
   return {ComputeAte(truth, estimate).stats.rmse, TrackedFraction(estimate.size(), std::min(frames, max_frames))};
 }
 
-// On TUM fr2/desk both peers reach about 7 mm ATE over the first 50 frames (bench/RESULTS.md);
+// On TUM fr2/desk both peers reach 4-6 mm ATE over the first 50 frames at fr2's calibrated depth
+// scale (about 7 mm at TUM's nominal 5000 per metre; bench/RESULTS.md);
 // a Kinect's depth noise at the desk's 1-2 m is 3-6 mm, so 15 mm flags a broken pipeline
 // (a wrong depth factor, intrinsics or pose convention gives centimetres to decimetres).
 TEST(PeersE2e, OpenCvOdometryOnTumFr2Desk) {
   const std::string folder = bimslam::testing::SharedData("rgbd/tum_fr2_desk_50");
   BIMSLAM_REQUIRE_SHARED(folder);
-  sim::TumSource source(folder, sim::CameraPreset("tum-fr2"));
+  sim::TumSource source(folder, sim::CameraPreset("tum-fr2"), sim::CameraPresetDepthFactor("tum-fr2"));
   const Score s = Replay(source, "opencv-odometry", 50);
   EXPECT_EQ(s.tracked, 1.0);
   EXPECT_LT(s.ate, 0.015);
@@ -42,7 +43,7 @@ TEST(PeersE2e, OpenCvOdometryOnTumFr2Desk) {
 TEST(PeersE2e, Open3dOdometryOnTumFr2Desk) {
   const std::string folder = bimslam::testing::SharedData("rgbd/tum_fr2_desk_50");
   BIMSLAM_REQUIRE_SHARED(folder);
-  sim::TumSource source(folder, sim::CameraPreset("tum-fr2"));
+  sim::TumSource source(folder, sim::CameraPreset("tum-fr2"), sim::CameraPresetDepthFactor("tum-fr2"));
   const Score s = Replay(source, "open3d-odometry", 25);
   EXPECT_EQ(s.tracked, 1.0);
   EXPECT_LT(s.ate, 0.015);

@@ -1,6 +1,8 @@
 #include "bimslam/sim/frame_source.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/core.hpp>
 
 #include <algorithm>
 
@@ -129,6 +131,22 @@ TEST(FrameSources, BadInputNamesTheFile) {
   WriteText(dir.File("corrupt.png"), "not a png");
   EXPECT_THROW(ReadColourPng(dir.File("corrupt.png"), CameraPreset("tum-fr1")), InputError);
   EXPECT_THROW(CameraPreset("kinect-v9"), InputError);
+}
+
+TEST(CameraPresets, DepthIsReadAtEachCamerasCalibratedScale) {
+  TempDir dir;
+  cv::Mat raw(480, 640, CV_16UC1, cv::Scalar(5208));
+  raw.at<std::uint16_t>(0, 0) = 0;  // no reading
+  ASSERT_TRUE(cv::imwrite(dir.File("d.png"), raw));
+  // TUM stores 5000 units per metre; freiburg2's published correction reads the same code as 4 % nearer.
+  EXPECT_EQ(CameraPresetDepthFactor("tum-fr1"), 5000.0);
+  EXPECT_EQ(CameraPresetDepthFactor("tum-fr2"), 5208.0);
+  const Image<float> fr1 = ReadDepthPng(dir.File("d.png"), CameraPresetDepthFactor("tum-fr1"), CameraPreset("tum-fr1"));
+  const Image<float> fr2 = ReadDepthPng(dir.File("d.png"), CameraPresetDepthFactor("tum-fr2"), CameraPreset("tum-fr2"));
+  EXPECT_FLOAT_EQ(fr1(5, 5), 5208.0f / 5000.0f);
+  EXPECT_FLOAT_EQ(fr2(5, 5), 1.0f);
+  EXPECT_TRUE(std::isnan(fr2(0, 0)));
+  EXPECT_THROW(CameraPresetDepthFactor("kinect-v9"), InputError);
 }
 
 TEST(SimulatorSource, StreamsFramesWithGroundTruth) {

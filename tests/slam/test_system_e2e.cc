@@ -198,15 +198,15 @@ TEST(SystemE2e, IclOfficeBeatsOpen3dsBound) {
 TEST(SystemE2e, TumDeskTracksEveryFrame) {
   const std::string folder = SharedData("rgbd/tum_fr2_desk_50");
   BIMSLAM_REQUIRE_SHARED(folder);
-  sim::TumSource source(folder, sim::CameraPreset("tum-fr2"));
+  sim::TumSource source(folder, sim::CameraPreset("tum-fr2"), sim::CameraPresetDepthFactor("tum-fr2"));
   const bench::RunResult r = Replay(source);
   EXPECT_EQ(r.tracked_fraction, 1.0);
   ASSERT_TRUE(r.ate_rmse_m);
-  // The peers reach ~7 mm. The Kinect's depth noise on the desk at 1-2 m is 1.5-6 mm per point
-  // (~1.5e-3 z^2) and the motion-capture truth is good to ~1 mm, so a tracker that works is a
-  // few millimetres off; 15 mm (twice the peers) fails a broken one without flaking on the
-  // ~8 mm the orb mode gives now.
-  EXPECT_LT(*r.ate_rmse_m, 0.015);
+  // The bar: below the peers' 7 mm. The Kinect's depth noise on the desk at 1-2 m is
+  // 1.5-6 mm per point (~1.5e-3 z^2) averaged over hundreds of points per frame, and the
+  // motion-capture truth is good to ~1 mm, so a tracker reading fr2's depth at its calibrated
+  // scale is a few millimetres off; one that is not (wrong depth factor, drifting map) is not.
+  EXPECT_LT(*r.ate_rmse_m, 0.007);
   std::printf("tum_fr2_desk_50: ATE %.1f mm\n", 1000 * *r.ate_rmse_m);
 }
 

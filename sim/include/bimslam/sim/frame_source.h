@@ -38,6 +38,11 @@ class FrameSource {
 // tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i. Throws InputError for an unknown name.
 CameraModel CameraPreset(const std::string& name);
 std::vector<std::string> CameraPresetNames();
+// The depth PNG units per metre that a preset's recordings should be read with: 5000 as TUM
+// stores them, except freiburg2, whose Kinect reads about 4 % long; ORB-SLAM2's published fr2
+// settings (Mur-Artal and Tardos, 2017) correct it with 5208 per metre, and so does this.
+// Throws InputError for an unknown name.
+double CameraPresetDepthFactor(const std::string& name);
 
 // A TUM RGB-D folder: rgb.txt and depth.txt (timestamp filename), depth PNGs in units of
 // 1/depth_factor m (5000 for TUM), groundtruth.txt in TUM format. Colour and depth are paired by
