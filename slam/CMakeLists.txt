@@ -4,7 +4,7 @@
 add_subdirectory(core)
 
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d rgbd)
 
 bimslam_add_library(bimslam_slam bimslam::slam
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -12,6 +12,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/backend/optimizer.cc
     src/bim/bim_prior.cc
     src/bim/bim_state.cc
+    src/frontend/depth_odometry.cc
     src/frontend/matcher.cc
     src/local_mapper.cc
     src/map.cc
@@ -26,4 +27,4 @@ bimslam_add_library(bimslam_slam bimslam::slam
 target_include_directories(bimslam_slam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(bimslam_slam
   PUBLIC bimslam::core bimslam::bim
-  PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d Threads::Threads)
+  PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d opencv_rgbd Threads::Threads)

@@ -82,6 +82,7 @@ bimslam_add_test(test_slam
   SOURCES
     slam/backend/test_optimizer.cc
     slam/backend/test_reprojection.cc
+    slam/frontend/test_depth_odometry.cc
     slam/frontend/test_matcher.cc
     slam/test_map.cc
     slam/test_options.cc
@@ -89,7 +90,7 @@ bimslam_add_test(test_slam
     slam/test_system.cc
     slam/test_bim.cc
     slam/test_walls.cc
-  LIBS bimslam::slam bimslam::sim Ceres::ceres GTest::gmock)
+  LIBS bimslam::slam bimslam::sim Ceres::ceres GTest::gmock opencv_core opencv_rgbd)
 target_include_directories(test_slam PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)
 
 # The SLAM core on rendered and on real sequences (seconds each).

@@ -104,35 +104,65 @@ bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eig
   return d1 * d2 < 0.0 && d3 * d4 < 0.0;
 }
 
-// Two perpendicular walls of the room the walk starts in, as a user picks them on the plan
-// picture when the scenario names none: walls in plain sight of the start point (no other wall
-// between), the perpendicular pair with the nearest such walls.
-std::vector<std::string> WallsNearStart(const bim::Model& prior, const sim::Trajectory& trajectory) {
-  const Eigen::Vector2d start = trajectory.PoseAt(trajectory.start_ns()).translation().head<2>();
-  const auto closest = [&](const bim::Wall& w) {
-    const Eigen::Vector2d a = w.start.head<2>(), b = w.end.head<2>();
-    const double t = std::clamp((start - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
-    return Eigen::Vector2d(a + t * (b - a));
-  };
-  std::vector<double> distance(prior.walls.size(), std::numeric_limits<double>::infinity());
-  for (size_t i = 0; i < prior.walls.size(); ++i) {
-    const Eigen::Vector2d c = closest(prior.walls[i]);
-    bool visible = true;
-    for (size_t j = 0; j < prior.walls.size() && visible; ++j) {
-      if (j == i) continue;
-      visible = !SegmentsCross(start, c, prior.walls[j].start.head<2>(), prior.walls[j].end.head<2>());
-    }
-    if (visible) distance[i] = (c - start).norm();
+// Two perpendicular walls the walk will see early and well, as a user picks them on the plan
+// picture when the scenario names none: they know where they start and which way they go first.
+// Each wall face is sampled every 0.25 m along its length at eye height; over the first third of
+// the walk (at most 30 s), every 0.5 s, a sample counts when it is in front of the camera within
+// its horizontal field of view, 0.3 m to the range where the depth starts to drop out (4 m
+// for the D435i; good enough for the wall detector), the face turned towards the camera and no other wall in between. The pair of
+// perpendicular faces whose less-seen face is seen most wins (ties: the order of the plan).
+std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
+                                       const sim::SensorProfile& sensor) {
+  const double half_fov = std::atan2(0.5 * sensor.colour.width, sensor.colour.fx);
+  const double max_range = sensor.depth.dropout_start_m;
+  const std::int64_t span = std::min<std::int64_t>((trajectory.end_ns() - trajectory.start_ns()) / 3, 30'000'000'000);
+  std::vector<Eigen::Vector2d> a(plan.walls.size()), b(plan.walls.size());
+  for (size_t i = 0; i < plan.walls.size(); ++i) {
+    a[i] = plan.walls[i].start.head<2>();
+    b[i] = plan.walls[i].end.head<2>();
   }
-  double best = std::numeric_limits<double>::infinity();
+  // seen[2 i + (face > 0)]: samples of wall i's face seen, summed over the poses.
+  std::vector<double> seen(2 * plan.walls.size(), 0.0);
+  for (std::int64_t t = trajectory.start_ns(); t <= trajectory.start_ns() + span; t += 500'000'000) {
+    const Pose T_w_c = trajectory.PoseAt(t);
+    const Eigen::Vector2d c = T_w_c.translation().head<2>();
+    const Eigen::Vector3d z = T_w_c.rotation() * Eigen::Vector3d::UnitZ();
+    if (z.head<2>().norm() < 1e-6) continue;
+    const Eigen::Vector2d axis = z.head<2>().normalized();
+    for (size_t i = 0; i < plan.walls.size(); ++i) {
+      const bim::Wall& w = plan.walls[i];
+      const Eigen::Vector2d n = w.normal.head<2>().normalized();
+      const double length = (b[i] - a[i]).norm();
+      const int samples = std::max(1, static_cast<int>(length / 0.25));
+      for (int k = 0; k < samples; ++k) {
+        const Eigen::Vector2d mid = a[i] + (b[i] - a[i]) * ((k + 0.5) / samples);
+        const int face = n.dot(c - mid) > 0.0 ? 1 : -1;
+        const Eigen::Vector2d p = mid + face * 0.5 * w.thickness * n;
+        const Eigen::Vector2d ray = p - c;
+        const double range = ray.norm();
+        if (range < 0.3 || range > max_range) continue;
+        if (std::acos(std::clamp(ray.dot(axis) / range, -1.0, 1.0)) > half_fov) continue;
+        bool occluded = false;
+        for (size_t j = 0; j < plan.walls.size() && !occluded; ++j) {
+          occluded = j != i && SegmentsCross(c, p, a[j], b[j]);
+        }
+        if (!occluded) seen[2 * i + (face > 0)] += 1.0;
+      }
+    }
+  }
+  double best = 0.0;
   std::vector<std::string> pair;
-  for (size_t i = 0; i < prior.walls.size(); ++i) {
-    for (size_t j = i + 1; j < prior.walls.size(); ++j) {
-      if (std::abs(prior.walls[i].normal.dot(prior.walls[j].normal)) > 0.1) continue;  // not perpendicular
-      const double d = distance[i] + distance[j];
-      if (d < best) {
-        best = d;
-        pair = {prior.walls[i].id, prior.walls[j].id};
+  for (size_t i = 0; i < plan.walls.size(); ++i) {
+    for (size_t j = i + 1; j < plan.walls.size(); ++j) {
+      if (std::abs(plan.walls[i].normal.dot(plan.walls[j].normal)) > 0.1) continue;  // not perpendicular
+      for (int fi = 0; fi < 2; ++fi) {
+        for (int fj = 0; fj < 2; ++fj) {
+          const double score = std::min(seen[2 * i + fi], seen[2 * j + fj]);
+          if (score > best) {
+            best = score;
+            pair = {plan.walls[i].id, plan.walls[j].id};
+          }
+        }
       }
     }
   }
@@ -235,7 +265,9 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   bim::Model prior = bim::Omit(setup.plan, s.prior_omit, s.prior_seed);
   // The two walls the user names for the initial alignment are walls of the prior they hold:
   // omission never takes them (the paper's omission robustness is about the other walls).
-  for (const std::string& id : s.init_walls) {
+  const std::vector<std::string> init_walls =
+      s.init_walls.empty() ? WallsSeenEarly(setup.plan, setup.trajectory, s.sensor) : s.init_walls;
+  for (const std::string& id : init_walls) {
     const bim::Wall* w = setup.plan.FindWall(id);
     if (!w || prior.FindWall(id)) continue;
     prior.walls.push_back(*w);
@@ -251,7 +283,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   const sim::Renderer renderer(setup.scene, options, device, pool);
   sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
   slam::SystemOptions slam_options = s.slam;
-  slam_options.bim.init_walls = s.init_walls.empty() ? WallsNearStart(prior, setup.trajectory) : s.init_walls;
+  slam_options.bim.init_walls = init_walls;
   auto peer = MakePeer(mode, source.camera(), slam_options, /*labelled=*/true, &prior);
   const PeerRun run = RunPeer(source, *peer, 0, progress);
   RunResult r;

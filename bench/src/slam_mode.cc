@@ -19,7 +19,7 @@ SlamMode::SlamMode(std::string mode, const slam::SystemOptions& options, const C
 std::optional<Pose> SlamMode::Track(const RgbdFrame& frame) {
   const slam::FrameReport report = system_->Track(frame);
   reports_.push_back(report);
-  if (!slam::IsTracked(report.status)) return std::nullopt;
+  if (!slam::HasPose(report.status)) return std::nullopt;
   if (!T_c0_slam_) T_c0_slam_ = report.T_w_c.Inverse();
   return *T_c0_slam_ * report.T_w_c;
 }
@@ -42,7 +42,7 @@ void SlamMode::Finish(const Pose& anchor, StampedTrajectory* estimate) {
   estimate->clear();
   if (!T_c0_slam_) return;  // never tracked
   for (const slam::FramePose& f : result_->frames) {
-    if (slam::IsTracked(f.status)) estimate->push_back(StampedPose{f.t_ns, anchor * *T_c0_slam_ * f.T_w_c});
+    if (slam::HasPose(f.status)) estimate->push_back(StampedPose{f.t_ns, anchor * *T_c0_slam_ * f.T_w_c});
   }
 }
 
@@ -60,7 +60,7 @@ StampedTrajectory SlamMode::BimFrameTrajectory() const {
   if (!result_ || !result_->bim || !result_->bim->aligned) return out;
   const Pose T_bim_map = result_->bim->alignment.T_map_bim.Inverse();
   for (const slam::FramePose& f : result_->frames) {
-    if (slam::IsTracked(f.status)) out.push_back(StampedPose{f.t_ns, T_bim_map * f.T_w_c});
+    if (slam::HasPose(f.status)) out.push_back(StampedPose{f.t_ns, T_bim_map * f.T_w_c});
   }
   return out;
 }

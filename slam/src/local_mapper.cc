@@ -279,6 +279,9 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
     // The map's first keyframe anchors the world frame.
     const KeyFrameId first = map.keyframes().begin()->first;
     if (problem.T_c_w.count(first)) problem.fixed.insert(first);
+    // A keyframe started after dead reckoning shares no points with the map yet: it holds its
+    // own gauge (the odometry placed it; the walls and the structural optimisation correct it).
+    if (problem.fixed.empty()) problem.fixed.insert(kf_id);
     for (PointId p : points) {
       const MapPoint& mp = *map.point(p);
       problem.p_w[p] = mp.p_w;
@@ -351,7 +354,10 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
       }
       if (kf.parent != kNoId && map.keyframe(kf.parent)) {
         const Pose T_i_j = kf.T_c_w * map.keyframe(kf.parent)->T_c_w.Inverse();
-        problem.edges.push_back({id, kf.parent, T_i_j, kRelativeSigmaT, kRelativeSigmaR});
+        // Across a dead-reckoned gap the link is the odometry's: its error grows like a random
+        // walk over the frames (a few millimetres and ~0.1 degree per frame on the D435i).
+        const double gap = std::sqrt(static_cast<double>(std::max(kf.dead_reckoned_frames, 1)));
+        problem.edges.push_back({id, kf.parent, T_i_j, kRelativeSigmaT * gap, kRelativeSigmaR * gap});
       }
       for (const auto& [wall, observation] : kf.walls) {
         if (!map.walls().count(wall)) continue;

@@ -45,6 +45,20 @@ std::vector<std::string> TrackerOptions::Validate() const {
   Require(local_keyframes_max >= 1, "local_keyframes_max", ">= 1", local_keyframes_max, &p);
   Require(relocalisation_candidates >= 1, "relocalisation_candidates", ">= 1", relocalisation_candidates, &p);
   Require(lost_frames_before_new_map >= 0, "lost_frames_before_new_map", ">= 0", lost_frames_before_new_map, &p);
+  for (const std::string& q : dead_reckoning.Validate()) p.push_back("dead_reckoning." + q);
+  return p;
+}
+
+std::vector<std::string> DeadReckoningOptions::Validate() const {
+  std::vector<std::string> p;
+  Require(working_width_px >= 64, "working_width_px", ">= 64", working_width_px, &p);
+  Require(min_depth_m > 0.0, "min_depth_m", "positive", min_depth_m, &p);
+  Require(max_depth_m > min_depth_m, "max_depth_m", "> min_depth_m", max_depth_m, &p);
+  Require(max_step_m > 0.0, "max_step_m", "positive", max_step_m, &p);
+  Require(max_step_rad > 0.0 && max_step_rad < 3.14159265358979323846, "max_step_rad", "in (0, pi)", max_step_rad, &p);
+  Require(max_frames >= 1, "max_frames", ">= 1", max_frames, &p);
+  Require(frames_before_keyframe >= 0, "frames_before_keyframe", ">= 0", frames_before_keyframe, &p);
+  Require(min_keyframe_keypoints >= 10, "min_keyframe_keypoints", ">= 10", min_keyframe_keypoints, &p);
   return p;
 }
 

@@ -13,6 +13,7 @@
 #include "bimslam/slam/orb_extractor.h"
 #include "local_mapper.h"
 #include "problems.h"
+#include "frontend/depth_odometry.h"
 #include "tracker.h"
 #include "bimslam/core/random.h"
 
@@ -33,6 +34,8 @@ const char* ToString(TrackStatus status) {
     case TrackStatus::kRelocalised: return "relocalised";
     case TrackStatus::kLost: return "lost";
     case TrackStatus::kNewMap: return "new_map";
+    case TrackStatus::kDeadReckoned: return "dead_reckoned";
+    case TrackStatus::kReanchored: return "reanchored";
   }
   return "unknown";
 }
@@ -57,6 +60,7 @@ struct System::Impl {
         mapper(o.mapping, o.walls, tracker.intrinsics(), extractor.pyramid(),
                o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {
     if (o.walls.enabled) detector = std::make_unique<PlaneDetector>(c, o.walls.detector);
+    if (o.tracker.dead_reckoning.enabled) odometry = std::make_unique<DepthOdometry>(c, o.tracker.dead_reckoning);
     // Until told otherwise the camera starts upright: world x ahead, z up.
     Eigen::Matrix3d R_w_c;
     R_w_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
@@ -72,6 +76,7 @@ struct System::Impl {
   LocalMapper mapper;
   std::unique_ptr<Segmenter> segmenter;
   std::unique_ptr<PlaneDetector> detector;
+  std::unique_ptr<DepthOdometry> odometry;  // dead reckoning where the features fail
   double segment_ms_sum = 0.0, detect_ms_sum = 0.0, structure_ms_sum = 0.0;
   int structure_calls = 0;
 
@@ -239,6 +244,11 @@ FrameReport System::Track(const RgbdFrame& frame) {
   {
     std::unique_lock<std::mutex> lock(m.map_mutex);
     outcome = m.tracker.Track(std::move(input), m.map, idle);
+    if (outcome.status == TrackStatus::kLost && m.odometry && m.tracker.CanDeadReckon()) {
+      if (const auto motion = m.odometry->Motion(frame, m.tracker.PredictedMotion())) {
+        outcome = m.tracker.DeadReckon(*motion);
+      }
+    }
     if (m.tracker.WantsNewMap()) {
       lock.unlock();
       {
@@ -273,6 +283,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
       m.RunMapping(outcome.new_keyframe);
     }
   }
+  if (m.odometry) m.odometry->Remember(frame);
   const auto t2 = Clock::now();
 
   FrameReport report;

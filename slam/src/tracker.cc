@@ -59,6 +59,7 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   current_.outlier.assign(current_.features.size(), false);
   ++frames_since_keyframe_;
   ++frames_since_relocalisation_;
+  previous_had_pose_ = last_has_pose_;
   TrackOutcome out;
   if (state_ == State::kNoMap) {
     if (Initialise(map, &out)) {
@@ -78,6 +79,26 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
     if (!ok) ok = TrackReferenceKeyFrame(map);
     if (ok) ok = TrackLocalMap(map);
     out.status = ok ? TrackStatus::kTracked : TrackStatus::kLost;
+  } else if (state_ == State::kDeadReckoning) {
+    // The odometry's motion predicts the pose; the map's points near it are searched for.
+    current_.T_c_w = PredictedMotion() * last_.T_c_w;
+    ok = TrackFromPrediction(map);
+    out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
+    if (!ok && dead_reckoned_frames_ >= options_.dead_reckoning.frames_before_keyframe) {
+      // Features enough but not the map's: a part the map does not cover. A keyframe starts
+      // here at the predicted pose, in the same map, linked loosely to the last keyframe.
+      const KeyFrameId previous = last_keyframe_;
+      const int gap = dead_reckoned_frames_;
+      if (StartKeyFrameHere(map, options_.dead_reckoning.min_keyframe_keypoints, &out)) {
+        KeyFrame& kf = *map.keyframe(out.new_keyframe);
+        kf.parent = map.keyframe(previous) ? previous : kNoId;
+        kf.dead_reckoned_frames = gap;
+        out.status = TrackStatus::kReanchored;
+        dead_reckoned_frames_ = 0;
+        last_has_pose_ = true;
+        return out;
+      }
+    }
   } else {
     ok = Relocalise(map);
     if (ok) {
@@ -88,18 +109,22 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   }
 
   if (!ok) {
-    if (state_ == State::kOk) lost_frames_ = 0;
+    if (state_ != State::kLost) lost_frames_ = 0;
     state_ = State::kLost;
     ++lost_frames_;
-    velocity_.reset();
     out.T_c_w = last_.T_c_w;
     out.reference_keyframe = reference_keyframe_;
+    last_has_pose_ = false;  // until DeadReckon gives this frame one
     return out;
   }
 
+  // After dead reckoning the pose difference holds the correction the map just made; the
+  // odometry's last step is the better guess of the motion.
+  if (state_ != State::kDeadReckoning) velocity_ = current_.T_c_w * last_.T_c_w.Inverse();
   state_ = State::kOk;
   lost_frames_ = 0;
-  velocity_ = current_.T_c_w * last_.T_c_w.Inverse();
+  dead_reckoned_frames_ = 0;
+  last_has_pose_ = true;
   if (NeedKeyFrame(map, mapping_idle)) out.new_keyframe = MakeKeyFrame(map);
   for (int i = 0; i < static_cast<int>(current_.points.size()); ++i) {
     if (current_.outlier[i]) current_.points[i] = kNoId;
@@ -137,9 +162,86 @@ TrackOutcome Tracker::StartNewMap(Map& map) {
 }
 
 bool Tracker::Initialise(Map& map, TrackOutcome* out) {
-  const auto with_depth = ByDepth(current_.features);
-  if (static_cast<int>(with_depth.size()) < options_.min_initial_keypoints) return false;
   current_.T_c_w = initial_T_c_w_;
+  if (!StartKeyFrameHere(map, options_.min_initial_keypoints, out)) return false;
+  velocity_.reset();
+  out->status = TrackStatus::kInitialised;
+  last_has_pose_ = true;
+  return true;
+}
+
+bool Tracker::CanDeadReckon() const {
+  return options_.dead_reckoning.enabled && previous_had_pose_ && state_ == State::kLost &&
+         dead_reckoned_frames_ < options_.dead_reckoning.max_frames;
+}
+
+TrackOutcome Tracker::DeadReckon(const Pose& T_current_last) {
+  TrackOutcome out;
+  current_.T_c_w = T_current_last * last_.T_c_w;
+  // The frame becomes the last one, with no map points (the motion model has nothing to
+  // project; the next frame searches the map around the predicted pose instead).
+  std::fill(current_.points.begin(), current_.points.end(), kNoId);
+  temporary_points_.clear();
+  velocity_ = T_current_last;
+  state_ = State::kDeadReckoning;
+  ++dead_reckoned_frames_;
+  lost_frames_ = 0;
+  last_has_pose_ = true;
+  last_ = current_;
+  out.status = TrackStatus::kDeadReckoned;
+  out.T_c_w = current_.T_c_w;
+  out.reference_keyframe = reference_keyframe_;
+  return out;
+}
+
+bool Tracker::TrackFromPrediction(Map& map) {
+  // The keyframes that may see what the camera sees: centres within 4 m of the predicted
+  // centre (the depth's useful range) and looking within 60 degrees of its way, nearest first.
+  const Pose T_w_c = current_.T_c_w.Inverse();
+  const Eigen::Vector3d centre = T_w_c.translation();
+  const Eigen::Vector3d axis = T_w_c.rotation().col(2);
+  std::vector<std::pair<double, KeyFrameId>> near;
+  for (const auto& [id, kf] : map.keyframes()) {
+    const Pose T_w_k = kf.T_c_w.Inverse();
+    const double d = (T_w_k.translation() - centre).norm();
+    if (d < 4.0 && T_w_k.rotation().col(2).dot(axis) > 0.5) near.emplace_back(d, id);
+  }
+  std::sort(near.begin(), near.end());
+  if (near.size() > 10) near.resize(10);
+  std::set<PointId> considered;
+  std::vector<ProjectedPoint> candidates;
+  for (const auto& [d, kf_id] : near) {
+    for (PointId id : map.keyframe(kf_id)->points) {
+      if (id == kNoId || !considered.insert(id).second) continue;
+      const MapPoint& p = *map.point(id);
+      Eigen::Vector2d uv;
+      if (!ProjectToPixel(current_.T_c_w * p.p_w, intrinsics_, &uv)) continue;
+      if (uv.x() < 0.0 || uv.y() < 0.0 || uv.x() >= camera_.width || uv.y() >= camera_.height) continue;
+      const int level = p.PredictLevel((p.p_w - centre).norm(), pyramid_);
+      ProjectedPoint pp;
+      pp.id = id;
+      pp.p_w = p.p_w;
+      pp.descriptor = p.descriptor;
+      pp.min_level = std::max(0, level - 1);
+      pp.max_level = std::min(pyramid_.levels() - 1, level + 1);
+      // The odometry's drift over a few frames is centimetres: a wide window, as after a fast move.
+      pp.radius = 20.0 * pyramid_.scale[level];
+      candidates.push_back(pp);
+    }
+  }
+  std::fill(current_.points.begin(), current_.points.end(), kNoId);
+  ProjectionSearch search;
+  search.check_orientation = true;
+  const int n = SearchByProjection(current_.features, current_.T_c_w, intrinsics_, candidates, search, &current_.points);
+  if (n < 20 && PlaneConstraints(map).size() < 2) return false;
+  const int in_map = OptimiseAndDropOutliers(map);
+  if (in_map < 10 && !(in_map >= 5 && plane_inliers_ >= 2)) return false;
+  return TrackLocalMap(map);
+}
+
+bool Tracker::StartKeyFrameHere(Map& map, int min_keypoints, TrackOutcome* out) {
+  const auto with_depth = ByDepth(current_.features);
+  if (static_cast<int>(with_depth.size()) < min_keypoints) return false;
   const Pose T_w_c = current_.T_c_w.Inverse();
   KeyFrame& kf = map.AddKeyFrame(current_.t_ns, current_.T_c_w, current_.features);
   for (const auto& [z, i] : with_depth) {
@@ -149,11 +251,9 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   state_ = State::kOk;
   reference_keyframe_ = last_keyframe_ = kf.id;
   frames_since_keyframe_ = 0;
-  velocity_.reset();
   inliers_ = static_cast<int>(with_depth.size());
   temporary_points_.clear();
   last_ = current_;
-  out->status = TrackStatus::kInitialised;
   out->T_c_w = current_.T_c_w;
   out->inliers = inliers_;
   out->new_keyframe = kf.id;

@@ -45,6 +45,14 @@ class Tracker {
   // map, clear it, and call StartNewMap, which starts a map at the last known pose.
   bool WantsNewMap() const;
   TrackOutcome StartNewMap(Map& map);
+  // After Track returned kLost: the frame's motion from the last frame with a pose, measured by
+  // RGB-D odometry, carries the pose on (kDeadReckoned) until the features find the map again.
+  // Only valid when the last frame had a pose (see CanDeadReckon).
+  TrackOutcome DeadReckon(const Pose& T_current_last);
+  // The last frame had a pose (tracked or dead-reckoned), and dead reckoning has not run too long.
+  bool CanDeadReckon() const;
+  // The motion expected from the last frame to this one (identity when unknown).
+  Pose PredictedMotion() const { return velocity_.value_or(Pose()); }
 
   const PinholeIntrinsics& intrinsics() const { return intrinsics_; }
   // The last tracked pose (the prediction for the next frame's plane detection).
@@ -54,9 +62,13 @@ class Tracker {
   int plane_inliers() const { return plane_inliers_; }
 
  private:
-  enum class State { kNoMap, kOk, kLost };
+  enum class State { kNoMap, kOk, kDeadReckoning, kLost };
 
   bool Initialise(Map& map, TrackOutcome* out);
+  // A keyframe at the current pose with a point for every keypoint with depth (a map's first,
+  // or a reanchoring one); false when too few keypoints have depth.
+  bool StartKeyFrameHere(Map& map, int min_keypoints, TrackOutcome* out);
+  bool TrackFromPrediction(Map& map);
   bool TrackWithMotionModel(const Map& map);
   bool TrackReferenceKeyFrame(const Map& map);
   bool TrackLocalMap(Map& map);
@@ -86,6 +98,9 @@ class Tracker {
   int frames_since_keyframe_ = 0;
   int frames_since_relocalisation_ = 1 << 20;
   int lost_frames_ = 0;
+  int dead_reckoned_frames_ = 0;  // in a row, up to now
+  bool last_has_pose_ = false;    // the last frame Track saw was tracked or dead-reckoned
+  bool previous_had_pose_ = false;  // the same for the frame before the one being tracked
   int inliers_ = 0;
   int plane_inliers_ = 0;
   std::vector<KeyFrameId> local_keyframes_;

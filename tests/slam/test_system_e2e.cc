@@ -155,6 +155,39 @@ TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
   }
 }
 
+TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {
+  const RenderedWalk& w = Walk();
+  // Twelve frames whose colour is flat grey (no keypoints: a bare wall, a dark corner) while the
+  // depth still sees the room: the pose carries on by RGB-D odometry, and the features find the
+  // same map again afterwards.
+  std::vector<sim::SourceFrame> frames = w.frames;
+  for (size_t i = 30; i < 42; ++i) {
+    Image<Rgb8>& c = frames[i].frame.colour;
+    for (int v = 0; v < c.height(); ++v) {
+      for (int u = 0; u < c.width(); ++u) c(u, v) = Rgb8{120, 120, 120};
+    }
+  }
+  std::vector<FrameReport> reports;
+  const Result r = TrackAll(SystemOptions{}, frames, w.camera, &reports);
+  for (size_t i = 30; i < 42; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kDeadReckoned) << i << " " << ToString(reports[i].status);
+  for (size_t i = 42; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i << " " << ToString(reports[i].status);
+  EXPECT_EQ(r.maps, 1);
+  StampedTrajectory with_pose;
+  for (const FramePose& f : r.frames) {
+    if (HasPose(f.status)) with_pose.push_back({f.t_ns, f.T_w_c});
+  }
+  EXPECT_EQ(with_pose.size(), frames.size());
+  // Twelve odometry steps add a few millimetres each at most (the corner test bounds one step
+  // on exact depth to 2 mm; the sensor's noise averages over ~25k pixels): within the walk's bound.
+  EXPECT_LT(bench::ComputeAte(w.truth, with_pose).stats.rmse, kRenderedAteBound);
+  // Without dead reckoning the same frames are lost.
+  SystemOptions off;
+  off.tracker.dead_reckoning.enabled = false;
+  std::vector<FrameReport> lost;
+  TrackAll(off, frames, w.camera, &lost);
+  EXPECT_EQ(lost[35].status, TrackStatus::kLost) << ToString(lost[35].status);
+}
+
 TEST(SystemE2e, AShortBlackoutIsLostThenRelocalised) {
   const RenderedWalk& w = Walk();
   // Three black frames: shorter than lost_frames_before_new_map, so the map is kept and the

@@ -48,6 +48,9 @@ struct KeyFrame {
   std::vector<PointId> points;             // per feature; kNoId where none
   std::map<KeyFrameId, int> covisibility;  // keyframe -> shared points (>= 15, or the best one)
   KeyFrameId parent = kNoId;               // the keyframe it was most covisible with when made
+  // Frames dead-reckoned on the depth between the parent and this keyframe (0: tracked in the
+  // map); the structural optimisation holds such a link more loosely.
+  int dead_reckoned_frames = 0;
   // Walls and floor seen from here, with the map wall each was associated with.
   std::vector<std::pair<WallId, PlaneObservation>> walls;
   Eigen::Vector3d Centre() const { return T_c_w.Inverse().translation(); }

@@ -20,6 +20,27 @@ struct ExtractorOptions {
   std::vector<std::string> Validate() const;
 };
 
+// Dead reckoning on the depth where the features lose the map (bare walls, a dark corner): the
+// pose carries on by RGB-D odometry between consecutive frames until the features find the map
+// again, or a keyframe is started where the camera then is, in the same map.
+struct DeadReckoningOptions {
+  bool enabled = true;
+  int working_width_px = 212;  // frames are halved until narrower than twice this
+  double min_depth_m = 0.2;    // the D435i's near limit
+  double max_depth_m = 4.0;    // beyond, its z^2 error and dropout make depth poor for ICP
+  // A step between two frames beyond these is a failed solve, not motion: a handheld camera
+  // moves at most ~0.6 m/s and turns ~1.5 rad/s, i.e. 0.04 m and 0.1 rad at 15 Hz.
+  double max_step_m = 0.2;
+  double max_step_rad = 0.5;
+  int max_frames = 300;  // in a row (ICP drift grows with each step); then the camera is lost
+  // Dead-reckoned frames before a keyframe is started where the camera is, and the keypoints
+  // with depth it needs: fewer than a map's first (its pose is known), enough that the next
+  // frames find min_inliers of them after matching losses.
+  int frames_before_keyframe = 5;
+  int min_keyframe_keypoints = 60;
+  std::vector<std::string> Validate() const;
+};
+
 struct TrackerOptions {
   // Virtual stereo baseline b for u_r = u - b f / z. RGB-D cameras have no right image; this
   // sets how strongly depth weighs against the pixel position (ORB-SLAM's bf / fx).
@@ -38,6 +59,7 @@ struct TrackerOptions {
   int relocalisation_candidates = 5;
   // Frames of failed relocalisation before a new map is started where the camera was last.
   int lost_frames_before_new_map = 5;
+  DeadReckoningOptions dead_reckoning;
   std::vector<std::string> Validate() const;
 };
 

@@ -28,12 +28,16 @@ enum class TrackStatus {
   kRelocalised,     // found again in the map after being lost
   kLost,
   kNewMap,          // relocalisation failed for long: a new map started where the camera was last
+  kDeadReckoned,    // too few features for the map: the pose carried on by RGB-D odometry
+  kReanchored,      // after dead reckoning, a keyframe started where the camera is, in the same map
 };
 const char* ToString(TrackStatus status);
 inline bool IsTracked(TrackStatus s) {
   return s == TrackStatus::kInitialised || s == TrackStatus::kTracked || s == TrackStatus::kRelocalised ||
-         s == TrackStatus::kNewMap;
+         s == TrackStatus::kNewMap || s == TrackStatus::kReanchored;
 }
+// Tracked, or dead-reckoned: the frame has an estimated pose.
+inline bool HasPose(TrackStatus s) { return IsTracked(s) || s == TrackStatus::kDeadReckoned; }
 
 struct FrameReport {
   std::int64_t t_ns = 0;

@@ -1,0 +1,44 @@
+// Frame-to-frame RGB-D odometry for the stretches where the features fail. On a construction
+// site the camera often faces a bare wall, a dark corner or a floor slab: tens of ORB keypoints,
+// too few to hold the pose against the map, while the depth still sees two walls and the floor
+// (which fix all six degrees of freedom). There the tracker dead-reckons on the depth (and
+// what texture there is) with OpenCV contrib's RgbdICPOdometry between consecutive frames,
+// until the features find the map again or a keyframe can be started in the same map.
+#pragma once
+
+#include <optional>
+
+#include <opencv2/core.hpp>
+#include <opencv2/rgbd.hpp>
+
+#include "bimslam/core/camera_model.h"
+#include "bimslam/core/pose.h"
+#include "bimslam/core/rgbd_frame.h"
+#include "bimslam/slam/options.h"
+
+namespace bimslam::slam {
+
+class DepthOdometry {
+ public:
+  DepthOdometry(const CameraModel& camera, const DeadReckoningOptions& options);
+
+  // Keeps the frame (grey and depth at the working resolution) as the next call's previous one.
+  void Remember(const RgbdFrame& frame);
+  bool has_previous() const { return !previous_grey_.empty(); }
+
+  // T_current_previous from the remembered frame to this one, starting from guess; nullopt when
+  // the solver fails or the motion is beyond what a handheld camera does between two frames.
+  // Does not remember the frame.
+  std::optional<Pose> Motion(const RgbdFrame& frame, const Pose& guess_T_current_previous) const;
+
+ private:
+  void Convert(const RgbdFrame& frame, cv::Mat* grey, cv::Mat* depth) const;
+
+  DeadReckoningOptions options_;
+  int scale_ = 1;  // the working image is 1/scale_ of the frame in each direction
+  cv::Mat K_;
+  cv::Ptr<cv::rgbd::RgbdICPOdometry> odometry_;
+  cv::Mat previous_grey_, previous_depth_;
+};
+
+}  // namespace bimslam::slam

@@ -1,0 +1,109 @@
+// The dead-reckoning odometry on synthetic RGB-D frames of a room corner (two walls and the
+// floor, which fix all six degrees of freedom), rendered exactly by ray casting.
+#include "frontend/depth_odometry.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace bimslam::slam {
+namespace {
+
+CameraModel Camera() {
+  CameraModel c;
+  c.width = 424;
+  c.height = 240;
+  c.fx = c.fy = 307.5;
+  c.cx = 211.5;
+  c.cy = 119.5;
+  return c;
+}
+
+// World z up; walls x = 3 and y = 2.5, floor z = 0. Colour: a smooth pattern painted on the
+// surfaces (so the photometric term has gradients to use, as plaster and concrete do).
+RgbdFrame Render(const CameraModel& c, const Pose& T_w_c) {
+  RgbdFrame f;
+  f.colour = Image<Rgb8>(c.width, c.height);
+  f.depth = Image<float>(c.width, c.height);
+  const Eigen::Vector3d o = T_w_c.translation();
+  struct Plane {
+    Eigen::Vector3d n;
+    double d;  // n.p = d
+  };
+  const Plane planes[] = {{Eigen::Vector3d::UnitX(), 3.0}, {Eigen::Vector3d::UnitY(), 2.5}, {Eigen::Vector3d::UnitZ(), 0.0}};
+  for (int v = 0; v < c.height; ++v) {
+    for (int u = 0; u < c.width; ++u) {
+      const Eigen::Vector3d ray_c((u - c.cx) / c.fx, (v - c.cy) / c.fy, 1.0);
+      const Eigen::Vector3d ray_w = T_w_c.rotation() * ray_c;
+      double best = std::numeric_limits<double>::infinity();
+      for (const Plane& p : planes) {
+        const double denom = p.n.dot(ray_w);
+        if (std::abs(denom) < 1e-9) continue;
+        const double s = (p.d - p.n.dot(o)) / denom;
+        if (s > 0.0 && s < best) best = s;
+      }
+      const Eigen::Vector3d x = o + best * ray_w;
+      f.depth(u, v) = std::isfinite(best) ? static_cast<float>(best) : std::numeric_limits<float>::quiet_NaN();
+      const double shade = 128.0 + 60.0 * std::sin(7.0 * x.x() + 3.0 * x.z()) * std::cos(5.0 * x.y() + 2.0 * x.z());
+      const auto g = static_cast<std::uint8_t>(std::clamp(shade, 0.0, 255.0));
+      f.colour(u, v) = Rgb8{g, g, g};
+    }
+  }
+  return f;
+}
+
+// Looking into the corner from 1.5 m height, slightly down: both walls and the floor in view.
+Pose Start() {
+  const Eigen::Vector3d forward = Eigen::Vector3d(1.0, 0.8, -0.25).normalized();
+  const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d down = forward.cross(right);
+  Eigen::Matrix3d R;
+  R << right, down, forward;
+  return Pose(R, Eigen::Vector3d(0.5, 0.3, 1.5));
+}
+
+TEST(DepthOdometry, RecoversAHandheldStepInACorner) {
+  const CameraModel c = Camera();
+  const Pose T_w_a = Start();
+  // 3 cm and 2 degrees: a brisk handheld step between two frames at 15 Hz.
+  const Pose step(Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.2, 1.0, 0.1).normalized())),
+                  Eigen::Vector3d(0.02, -0.01, 0.02));
+  const Pose T_w_b = T_w_a * step;
+  DeadReckoningOptions options;
+  DepthOdometry odometry(c, options);
+  EXPECT_FALSE(odometry.Motion(Render(c, T_w_b), Pose()));  // nothing remembered yet
+  odometry.Remember(Render(c, T_w_a));
+  const auto T_b_a = odometry.Motion(Render(c, T_w_b), Pose());
+  ASSERT_TRUE(T_b_a);
+  const Pose truth = T_w_b.Inverse() * T_w_a;
+  const Pose error = *T_b_a * truth.Inverse();
+  // Exact depth of three planes at 212x120: the solver converges to its own stopping tolerance,
+  // far below the millimetres of the sensor's noise; 2 mm and 0.1 degree leave it room.
+  EXPECT_LT(error.translation().norm(), 0.002);
+  EXPECT_LT(Eigen::AngleAxisd(error.quaternion()).angle(), 0.1 * M_PI / 180.0);
+}
+
+TEST(DepthOdometry, RejectsAStepNoHandheldCameraMakes) {
+  const CameraModel c = Camera();
+  DeadReckoningOptions options;
+  options.max_step_m = 0.01;  // the 3 cm step below is then "too far"
+  DepthOdometry odometry(c, options);
+  odometry.Remember(Render(c, Start()));
+  const Pose step(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.03, 0.0, 0.0));
+  EXPECT_FALSE(odometry.Motion(Render(c, Start() * step), Pose()));
+}
+
+TEST(DepthOdometry, FailsWithoutDepth) {
+  const CameraModel c = Camera();
+  DepthOdometry odometry(c, DeadReckoningOptions{});
+  RgbdFrame blank = Render(c, Start());
+  for (int v = 0; v < c.height; ++v) {
+    for (int u = 0; u < c.width; ++u) blank.depth(u, v) = std::numeric_limits<float>::quiet_NaN();
+  }
+  odometry.Remember(blank);
+  EXPECT_FALSE(odometry.Motion(blank, Pose()));
+}
+
+}  // namespace
+}  // namespace bimslam::slam
