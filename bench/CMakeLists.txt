@@ -6,6 +6,7 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 bimslam_add_library(bimslam_bench bimslam::bench
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
+    src/deviations.cc
     src/eval.cc
     src/map_eval.cc
     src/metrics.cc

@@ -63,6 +63,7 @@ bimslam_add_test(test_sim
 
 bimslam_add_test(test_eval
   SOURCES
+    bench/test_deviations.cc
     bench/test_eval.cc
     bench/test_map_eval.cc
     bench/test_scenario.cc

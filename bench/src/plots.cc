@@ -14,13 +14,15 @@
 namespace bimslam::bench {
 
 void WritePlanOverlay(const bim::Model& plan, const StampedTrajectory& truth, const StampedTrajectory& estimate,
-                      const Pose& T_truth_estimate, const std::string& path) {
+                      const Pose& T_truth_estimate, const std::string& path,
+                      const std::vector<bim::PlanMark>& marks) {
   bim::PlanOptions options;
   options.title = "plan, ground truth and estimate";
   bim::PlanPath gt{{}, {0, 160, 0}, "ground truth"}, est{{}, {220, 30, 30}, "estimate (aligned)"};
   for (const StampedPose& p : truth) gt.points.push_back(p.T_w_c.translation().head<2>());
   for (const StampedPose& p : estimate) est.points.push_back((T_truth_estimate * p.T_w_c).translation().head<2>());
   options.paths = {gt, est};
+  options.marks = marks;
   bim::WritePlan(plan, path, options);
 }
 

@@ -13,6 +13,7 @@
 #include <map>
 #include <sstream>
 
+#include "bimslam/bench/deviations.h"
 #include "bimslam/bench/eval.h"
 #include "bimslam/bench/metrics.h"
 #include "bimslam/bench/overview.h"
@@ -98,58 +99,23 @@ std::optional<AteResult> Score(const PeerRun& run, RunResult* r) {
 
 namespace {
 
-bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-  const auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
-  const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a), d4 = cross(b - a, q - a);
-  return d1 * d2 < 0.0 && d3 * d4 < 0.0;
-}
-
 // Two perpendicular walls the walk will see early and well, as a user picks them on the plan
 // picture when the scenario names none: they know where they start and which way they go first.
-// Each wall face is sampled every 0.25 m along its length at eye height; over the first third of
-// the walk (at most 30 s), every 0.5 s, a sample counts when it is in front of the camera within
-// its horizontal field of view, 0.3 m to the range where the depth starts to drop out (4 m
-// for the D435i; good enough for the wall detector), the face turned towards the camera and no other wall in between. The pair of
-// perpendicular faces whose less-seen face is seen most wins (ties: the order of the plan).
+// Over the first third of the walk (at most 30 s), every 0.5 s, the seconds each wall face is in
+// view (at least a metre of it in the camera's horizontal field, 0.3 m to the range where the
+// depth starts to drop out, no other wall in between); the pair of perpendicular faces whose
+// less-seen face is in view longest wins (ties: the order of the plan).
 std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
                                        const sim::SensorProfile& sensor) {
-  const double half_fov = std::atan2(0.5 * sensor.colour.width, sensor.colour.fx);
-  const double max_range = sensor.depth.dropout_start_m;
+  ViewModel view;
+  view.half_fov_rad = std::atan2(0.5 * sensor.colour.width, sensor.colour.fx);
+  view.max_range_m = sensor.depth.dropout_start_m;
   const std::int64_t span = std::min<std::int64_t>((trajectory.end_ns() - trajectory.start_ns()) / 3, 30'000'000'000);
-  std::vector<Eigen::Vector2d> a(plan.walls.size()), b(plan.walls.size());
-  for (size_t i = 0; i < plan.walls.size(); ++i) {
-    a[i] = plan.walls[i].start.head<2>();
-    b[i] = plan.walls[i].end.head<2>();
-  }
-  // seen[2 i + (face > 0)]: samples of wall i's face seen, summed over the poses.
-  std::vector<double> seen(2 * plan.walls.size(), 0.0);
+  StampedTrajectory poses;
   for (std::int64_t t = trajectory.start_ns(); t <= trajectory.start_ns() + span; t += 500'000'000) {
-    const Pose T_w_c = trajectory.PoseAt(t);
-    const Eigen::Vector2d c = T_w_c.translation().head<2>();
-    const Eigen::Vector3d z = T_w_c.rotation() * Eigen::Vector3d::UnitZ();
-    if (z.head<2>().norm() < 1e-6) continue;
-    const Eigen::Vector2d axis = z.head<2>().normalized();
-    for (size_t i = 0; i < plan.walls.size(); ++i) {
-      const bim::Wall& w = plan.walls[i];
-      const Eigen::Vector2d n = w.normal.head<2>().normalized();
-      const double length = (b[i] - a[i]).norm();
-      const int samples = std::max(1, static_cast<int>(length / 0.25));
-      for (int k = 0; k < samples; ++k) {
-        const Eigen::Vector2d mid = a[i] + (b[i] - a[i]) * ((k + 0.5) / samples);
-        const int face = n.dot(c - mid) > 0.0 ? 1 : -1;
-        const Eigen::Vector2d p = mid + face * 0.5 * w.thickness * n;
-        const Eigen::Vector2d ray = p - c;
-        const double range = ray.norm();
-        if (range < 0.3 || range > max_range) continue;
-        if (std::acos(std::clamp(ray.dot(axis) / range, -1.0, 1.0)) > half_fov) continue;
-        bool occluded = false;
-        for (size_t j = 0; j < plan.walls.size() && !occluded; ++j) {
-          occluded = j != i && SegmentsCross(c, p, a[j], b[j]);
-        }
-        if (!occluded) seen[2 * i + (face > 0)] += 1.0;
-      }
-    }
+    poses.push_back({t, trajectory.PoseAt(t)});
   }
+  const std::vector<double> seen = FaceViewSeconds(plan, poses, view);
   double best = 0.0;
   std::vector<std::string> pair;
   for (size_t i = 0; i < plan.walls.size(); ++i) {
@@ -317,8 +283,19 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     WriteTumTrajectory((fs::path(out_dir) / "trajectory.tum").string(), run.estimate);
     WriteTumTrajectory((fs::path(out_dir) / "groundtruth.tum").string(), run.truth);
     bim::SaveJson((fs::path(out_dir) / "bim_prior.json").string(), prior);
+    // The bim mode's as-built vs as-planned report, judged along its own trajectory in the BIM frame.
+    std::vector<bim::PlanMark> marks;
+    if (slam_mode && slam_mode->result()->bim && slam_mode->result()->bim->aligned) {
+      ViewModel view;
+      view.half_fov_rad = std::atan2(0.5 * source.camera().width, source.camera().fx);
+      view.max_range_m = s.sensor.depth.dropout_start_m;
+      const std::vector<WallDeviation> deviations =
+          Deviations(*slam_mode->result(), prior, slam_mode->BimFrameTrajectory(), view);
+      WriteFileAtomically((fs::path(out_dir) / "deviations.json").string(), DeviationsJson(deviations));
+      marks = DeviationMarks(deviations, prior, *slam_mode->result());
+    }
     WritePlanOverlay(setup.plan, run.truth, run.estimate, ate ? ate->T_reference_estimate : Pose(),
-                     (fs::path(out_dir) / "plan_overlay.png").string());
+                     (fs::path(out_dir) / "plan_overlay.png").string(), marks);
     if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
     OverviewContent overview{&setup.scene, &setup.plan, map_w, {}, {}, s.name + " " + mode};
     overview.paths = {TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"),

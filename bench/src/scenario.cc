@@ -124,6 +124,8 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_depth_m, "max_depth_m", 'd', double),
       BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_step_m, "max_step_m", 'd', double),
       BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_step_rad, "max_step_rad", 'd', double),
+      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.min_stability, "min_stability", 'd', double),
+      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.noise_at_1m, "noise_at_1m", 'd', double),
       BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_frames, "max_frames", 'i', int),
       BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.frames_before_keyframe, "frames_before_keyframe", 'i', int),
       BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.min_keyframe_keypoints, "min_keyframe_keypoints", 'i', int),

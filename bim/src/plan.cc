@@ -163,6 +163,25 @@ cv::Mat DrawPng(const Model& model, const PlanOptions& options) {
                 cv::LINE_AA);
     legend_x += 60 + 9 * static_cast<int>(path.label.size());
   }
+  std::vector<std::string> legends;
+  for (const PlanMark& mark : options.marks) {
+    const cv::Scalar colour(mark.rgb[2], mark.rgb[1], mark.rgb[0]);
+    const auto pixel = [&](const Eigen::Vector2d& p) {
+      const Eigen::Vector2d px = frame.ToPixel(Eigen::Vector3d(p.x(), p.y(), 0.0));
+      return cv::Point(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
+    };
+    const cv::Point a = pixel(mark.a), b = pixel(mark.b);
+    cv::line(image, a, b, colour, 4, cv::LINE_AA);
+    if (!mark.text.empty()) {
+      cv::putText(image, mark.text, (a + b) / 2 + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv::LINE_AA);
+    }
+    if (mark.legend.empty() || std::find(legends.begin(), legends.end(), mark.legend) != legends.end()) continue;
+    legends.push_back(mark.legend);
+    cv::line(image, cv::Point(legend_x, 25), cv::Point(legend_x + 30, 25), colour, 4, cv::LINE_AA);
+    cv::putText(image, mark.legend, cv::Point(legend_x + 36, 30), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
+    legend_x += 60 + 9 * static_cast<int>(mark.legend.size());
+  }
   cv::putText(image, TitleOf(model, options), cv::Point(frame.margin(), 30),
               cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   // Scale bar, bottom left.

@@ -668,6 +668,7 @@ struct TrajectoryBuilder {
           if (!(d >= 1.0 && d <= 5.0) || !scene.walls[wall].target) continue;
           const double incidence = -dir.dot(n);
           if (incidence < 0.5) continue;
+          if (!StructureInView(scene, b.p, b.yaw + alpha)) continue;
           candidates.push_back({incidence + 0.5 * (alpha * side > 0.0) + 0.3 * UniformUnit(rng), alpha,
                                 b.p + d * dir, wall});
         }
@@ -698,6 +699,29 @@ struct TrajectoryBuilder {
         centre += 1.0;
       }
     }
+  }
+
+  // People look at things (a corner, a door, the next room), not at the middle of a blank wall
+  // filling the view: a look-around's view, the middle +-0.4 rad of a handheld camera's field,
+  // must take in two walls at an angle (a corner) or a range step of a metre (a door, an
+  // opening, a wall's end). A view of one plane alone leaves any visual or depth tracker three
+  // degrees of freedom it cannot see, which no operator who wants a map does for seconds.
+  static bool StructureInView(const SceneGeometry& scene, const Eigen::Vector2d& p, double yaw) {
+    std::vector<Eigen::Vector2d> normals;
+    double near = std::numeric_limits<double>::infinity(), far = 0.0;
+    for (int k = -4; k <= 4; ++k) {
+      int wall = -1;
+      Eigen::Vector2d n = Eigen::Vector2d::Zero();
+      const double d = scene.Cast(p, Heading(yaw + 0.1 * k), &wall, &n);
+      if (!std::isfinite(d) || wall < 0) return true;  // the view reaches beyond the scene's walls
+      near = std::min(near, d);
+      far = std::max(far, d);
+      for (const Eigen::Vector2d& m : normals) {
+        if (std::abs(m.dot(n)) < std::cos(30.0 * M_PI / 180.0)) return true;
+      }
+      normals.push_back(n);
+    }
+    return far - near > 1.0 + 0.2 * near;  // beyond what a plane seen obliquely spans
   }
 
   // A look-around at a wall point is kept when the turn stays moderate and continuous, and the

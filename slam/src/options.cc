@@ -56,6 +56,8 @@ std::vector<std::string> DeadReckoningOptions::Validate() const {
   Require(max_depth_m > min_depth_m, "max_depth_m", "> min_depth_m", max_depth_m, &p);
   Require(max_step_m > 0.0, "max_step_m", "positive", max_step_m, &p);
   Require(max_step_rad > 0.0 && max_step_rad < 3.14159265358979323846, "max_step_rad", "in (0, pi)", max_step_rad, &p);
+  Require(min_stability >= 0.0 && min_stability <= 1.0, "min_stability", "in [0, 1]", min_stability, &p);
+  Require(noise_at_1m > 0.0, "noise_at_1m", "positive", noise_at_1m, &p);
   Require(max_frames >= 1, "max_frames", ">= 1", max_frames, &p);
   Require(frames_before_keyframe >= 0, "frames_before_keyframe", ">= 0", frames_before_keyframe, &p);
   Require(min_keyframe_keypoints >= 10, "min_keyframe_keypoints", ">= 10", min_keyframe_keypoints, &p);

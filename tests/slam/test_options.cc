@@ -49,6 +49,8 @@ TEST(SlamOptions, ValidateReportsEveryBadField) {
       {"tracker.dead_reckoning.max_depth_m", [](SystemOptions& o) { o.tracker.dead_reckoning.max_depth_m = -1.0; }},
       {"tracker.dead_reckoning.max_step_m", [](SystemOptions& o) { o.tracker.dead_reckoning.max_step_m = 0.0; }},
       {"tracker.dead_reckoning.max_step_rad", [](SystemOptions& o) { o.tracker.dead_reckoning.max_step_rad = 4.0; }},
+      {"tracker.dead_reckoning.min_stability", [](SystemOptions& o) { o.tracker.dead_reckoning.min_stability = 2.0; }},
+      {"tracker.dead_reckoning.noise_at_1m", [](SystemOptions& o) { o.tracker.dead_reckoning.noise_at_1m = 0.0; }},
       {"tracker.dead_reckoning.max_frames", [](SystemOptions& o) { o.tracker.dead_reckoning.max_frames = 0; }},
       {"tracker.dead_reckoning.frames_before_keyframe", [](SystemOptions& o) { o.tracker.dead_reckoning.frames_before_keyframe = -1; }},
       {"tracker.dead_reckoning.min_keyframe_keypoints", [](SystemOptions& o) { o.tracker.dead_reckoning.min_keyframe_keypoints = 5; }},

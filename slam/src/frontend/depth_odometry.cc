@@ -2,11 +2,65 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd.hpp>
 
 namespace bimslam::slam {
+namespace {
+
+// Whether the depth's surfaces fix a point-to-plane alignment in every direction (the geometric
+// stability of ICP, Gelfand et al., 2003): translation is held only along the normals the view
+// contains, so they must span all three directions (two non-parallel normals then also fix the
+// rotation). Planes are fitted to 16x16-pixel cells; the answer is the smallest eigenvalue of the
+// area-weighted normal scatter, sum(w n n^T) / sum(w): 0 for one wall or a bare corridor (no
+// normal along it), ~0.1-0.3 for a corner with the floor in view; noisy normals (a few degrees'
+// scatter) lift a degenerate view by only their variance, ~0.003.
+double GeometricStability(const cv::Mat& depth, const cv::Mat& K, double noise_at_1m) {
+  constexpr int kCell = 16;
+  const double fx = K.at<float>(0, 0), fy = K.at<float>(1, 1), cx = K.at<float>(0, 2), cy = K.at<float>(1, 2);
+  Eigen::Matrix3d scatter_n = Eigen::Matrix3d::Zero();
+  double weight_sum = 0.0;
+  for (int v0 = 0; v0 + kCell <= depth.rows; v0 += kCell) {
+    for (int u0 = 0; u0 + kCell <= depth.cols; u0 += kCell) {
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+      int count = 0;
+      for (int v = v0; v < v0 + kCell; ++v) {
+        const float* row = depth.ptr<float>(v);
+        for (int u = u0; u < u0 + kCell; ++u) {
+          const double z = row[u];
+          if (!(z > 0.0) || !std::isfinite(z)) continue;
+          const Eigen::Vector3d p((u - cx) * z / fx, (v - cy) * z / fy, z);
+          mean += p;
+          scatter += p * p.transpose();
+          ++count;
+        }
+      }
+      if (count < kCell * kCell / 2) continue;
+      mean /= count;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / count - mean * mean.transpose());
+      // A plane: the spread across the fit within twice the depth noise at that range, and its
+      // normal known to 0.15 rad (sigma_n ~ sqrt(spread across / (N spread along))).
+      const double z = mean.z(), band = 2.0 * noise_at_1m * z * z;
+      const double across = std::max(eig.eigenvalues()(0), 0.0), along = eig.eigenvalues()(1);
+      if (across > band * band || !(along > 0.0) || across / (count * along) > 0.15 * 0.15) continue;
+      const Eigen::Vector3d n = eig.eigenvectors().col(0);
+      // The cell's weight: its area seen, ~ count z^2 (pixels grow with range).
+      const double w = count * z * z;
+      scatter_n += w * n * n.transpose();
+      weight_sum += w;
+    }
+  }
+  if (!(weight_sum > 0.0)) return 0.0;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter_n / weight_sum);
+  return std::max(0.0, eig.eigenvalues()(0));
+}
+
+}  // namespace
 
 DepthOdometry::DepthOdometry(const CameraModel& camera, const DeadReckoningOptions& options) : options_(options) {
   // Work at a quarter of 848x480 (or half of 424x240): ICP's cost grows with the pixels while the
@@ -18,6 +72,9 @@ DepthOdometry::DepthOdometry(const CameraModel& camera, const DeadReckoningOptio
         (camera.cy + 0.5) * s - 0.5, 0, 0, 1);
   odometry_ = cv::rgbd::RgbdICPOdometry::create(K_, static_cast<float>(options_.min_depth_m),
                                                 static_cast<float>(options_.max_depth_m));
+  // All the working image's points, not OpenCV's default 7 %: at 212x120 they are few enough to
+  // afford, and on bare walls the depth noise (centimetres at 3 m) averages out only over many.
+  odometry_->setMaxPointsPart(1.0);
 }
 
 void DepthOdometry::Convert(const RgbdFrame& frame, cv::Mat* grey, cv::Mat* depth) const {
@@ -47,6 +104,7 @@ std::optional<Pose> DepthOdometry::Motion(const RgbdFrame& frame, const Pose& gu
   if (previous_grey_.empty()) return std::nullopt;
   cv::Mat grey, depth;
   Convert(frame, &grey, &depth);
+  if (GeometricStability(depth, K_, options_.noise_at_1m) < options_.min_stability) return std::nullopt;
   // Source = this frame, destination = the previous one: Rt maps this frame's points into the
   // previous frame (dst_p = Rt * src_p), i.e. T_previous_current. From the guess first, then, if
   // that fails (a guess spoilt by a turn the camera stopped), from rest.

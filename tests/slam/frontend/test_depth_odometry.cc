@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
+#include <vector>
 
 namespace bimslam::slam {
 namespace {
@@ -22,22 +24,23 @@ CameraModel Camera() {
 
 // World z up; walls x = 3 and y = 2.5, floor z = 0. Colour: a smooth pattern painted on the
 // surfaces (so the photometric term has gradients to use, as plaster and concrete do).
-RgbdFrame Render(const CameraModel& c, const Pose& T_w_c) {
+struct Plane3 {
+  Eigen::Vector3d n;
+  double d;  // n.p = d
+};
+const std::vector<Plane3> kCorner = {{Eigen::Vector3d::UnitX(), 3.0}, {Eigen::Vector3d::UnitY(), 2.5}, {Eigen::Vector3d::UnitZ(), 0.0}};
+
+RgbdFrame Render(const CameraModel& c, const Pose& T_w_c, const std::vector<Plane3>& planes = kCorner) {
   RgbdFrame f;
   f.colour = Image<Rgb8>(c.width, c.height);
   f.depth = Image<float>(c.width, c.height);
   const Eigen::Vector3d o = T_w_c.translation();
-  struct Plane {
-    Eigen::Vector3d n;
-    double d;  // n.p = d
-  };
-  const Plane planes[] = {{Eigen::Vector3d::UnitX(), 3.0}, {Eigen::Vector3d::UnitY(), 2.5}, {Eigen::Vector3d::UnitZ(), 0.0}};
   for (int v = 0; v < c.height; ++v) {
     for (int u = 0; u < c.width; ++u) {
       const Eigen::Vector3d ray_c((u - c.cx) / c.fx, (v - c.cy) / c.fy, 1.0);
       const Eigen::Vector3d ray_w = T_w_c.rotation() * ray_c;
       double best = std::numeric_limits<double>::infinity();
-      for (const Plane& p : planes) {
+      for (const Plane3& p : planes) {
         const double denom = p.n.dot(ray_w);
         if (std::abs(denom) < 1e-9) continue;
         const double s = (p.d - p.n.dot(o)) / denom;
@@ -92,6 +95,53 @@ TEST(DepthOdometry, RejectsAStepNoHandheldCameraMakes) {
   odometry.Remember(Render(c, Start()));
   const Pose step(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.03, 0.0, 0.0));
   EXPECT_FALSE(odometry.Motion(Render(c, Start() * step), Pose()));
+}
+
+TEST(DepthOdometry, RefusesAViewOfOneWall) {
+  // Facing the wall x = 3 alone: sliding along it or turning about its normal changes nothing
+  // in the depth, so no step can be measured, however well ICP converges.
+  const CameraModel c = Camera();
+  Eigen::Matrix3d R;
+  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // looking along +x, upright
+  const Pose T_w_a(R, Eigen::Vector3d(1.0, 0.0, 1.5));
+  const std::vector<Plane3> wall = {{Eigen::Vector3d::UnitX(), 3.0}};
+  DepthOdometry odometry(c, DeadReckoningOptions{});
+  odometry.Remember(Render(c, T_w_a, wall));
+  const Pose step(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.02, 0.0, 0.0));
+  EXPECT_FALSE(odometry.Motion(Render(c, T_w_a * step, wall), Pose()));
+  // The same step in the corner is measured (the stability test is what refused it above).
+  odometry.Remember(Render(c, Start()));
+  EXPECT_TRUE(odometry.Motion(Render(c, Start() * step), Pose()));
+}
+
+// The D435i's depth noise at 424x240, sigma_z = 0.0075 z^2, added with a fixed seed.
+RgbdFrame Noisy(RgbdFrame f, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  for (int v = 0; v < f.depth.height(); ++v) {
+    for (int u = 0; u < f.depth.width(); ++u) {
+      const double z = f.depth(u, v);
+      if (std::isfinite(z)) f.depth(u, v) = static_cast<float>(z + 0.0075 * z * z * unit(rng));
+    }
+  }
+  return f;
+}
+
+TEST(DepthOdometry, TheStabilityTestHoldsUnderTheSensorsNoise) {
+  const CameraModel c = Camera();
+  const Pose step(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.02, 0.0, 0.01));
+  DepthOdometry odometry(c, DeadReckoningOptions{});
+  odometry.Remember(Noisy(Render(c, Start()), 1));
+  const auto corner = odometry.Motion(Noisy(Render(c, Start() * step), 2), Pose());
+  ASSERT_TRUE(corner);
+  // ~25k points of 2-7 cm noise each: the step is still found to a few millimetres.
+  EXPECT_LT((*corner * Start().Inverse() * (Start() * step)).translation().norm(), 0.01);
+  Eigen::Matrix3d R;
+  R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  const Pose T_w_a(R, Eigen::Vector3d(1.0, 0.0, 1.5));
+  const std::vector<Plane3> wall = {{Eigen::Vector3d::UnitX(), 3.0}};
+  odometry.Remember(Noisy(Render(c, T_w_a, wall), 3));
+  EXPECT_FALSE(odometry.Motion(Noisy(Render(c, T_w_a * step, wall), 4), Pose()));
 }
 
 TEST(DepthOdometry, FailsWithoutDepth) {

@@ -6,11 +6,13 @@
 
 #include "bimslam/bench/eval.h"
 #include "bimslam/bim/model.h"
+#include "bimslam/bim/plan.h"
 
 namespace bimslam::bench {
 
 void WritePlanOverlay(const bim::Model& plan, const StampedTrajectory& truth, const StampedTrajectory& estimate,
-                      const Pose& T_truth_estimate, const std::string& path);
+                      const Pose& T_truth_estimate, const std::string& path,
+                      const std::vector<bim::PlanMark>& marks = {});
 void WriteAteOverTime(const AteResult& ate, const std::string& title, const std::string& path);
 
 }  // namespace bimslam::bench

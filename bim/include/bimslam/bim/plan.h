@@ -20,12 +20,21 @@ struct PlanPath {
   std::string label;
 };
 
+// A segment marked on the plan (a wall as seen, a wall not found), with a short text at its
+// middle; marks with the same legend share one legend entry.
+struct PlanMark {
+  Eigen::Vector2d a = Eigen::Vector2d::Zero(), b = Eigen::Vector2d::Zero();
+  std::array<std::uint8_t, 3> rgb{0, 0, 0};
+  std::string text, legend;
+};
+
 struct PlanOptions {
   int max_size_px = 1600;     // longer side of the drawing area, excluding margins
   int margin_px = 60;
   bool show_ids = true;
   std::string title;          // drawn at the top; empty: the model's source file name
   std::vector<PlanPath> paths;  // drawn over the walls, with a legend
+  std::vector<PlanMark> marks;  // drawn over the walls and paths (PNG)
   std::vector<std::string> Validate() const;
 };
 

@@ -32,6 +32,15 @@ struct DeadReckoningOptions {
   // moves at most ~0.6 m/s and turns ~1.5 rad/s, i.e. 0.04 m and 0.1 rad at 15 Hz.
   double max_step_m = 0.2;
   double max_step_rad = 0.5;
+  // The depth must hold the alignment in every direction: the seen surfaces' normals must span
+  // all three, the weakest carrying at least this share of the planar area (smallest eigenvalue
+  // of the area-weighted normal scatter; see frontend/depth_odometry.cc). A corner of two walls
+  // with the floor in view gives 0.1-0.3; one wall or a bare corridor 0 plus the noise's few
+  // thousandths: refused.
+  double min_stability = 0.03;
+  // Depth noise sigma_z = noise_at_1m z^2, for the planarity of the cells: the D435i at 424x240
+  // (0.08 px disparity noise, f = 212 px, b = 50 mm); at 848x480 it is half, a looser test.
+  double noise_at_1m = 0.0075;
   int max_frames = 300;  // in a row (ICP drift grows with each step); then the camera is lost
   // Dead-reckoned frames before a keyframe is started where the camera is, and the keypoints
   // with depth it needs: fewer than a map's first (its pose is known), enough that the next

@@ -1,0 +1,55 @@
+// The as-built versus as-planned comparison a site needs from the bim mode: for every BIM wall
+// it matched, how far the wall as built stands from the plan (offset along the planned face's
+// normal at the seen wall's centre, and the angle between them); for every BIM wall the camera
+// had in view for a while and never saw, "not built?". Written as deviations.json and drawn on
+// the plan.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bimslam/bim/model.h"
+#include "bimslam/bim/plan.h"
+#include "bimslam/core/trajectory_io.h"
+#include "bimslam/slam/system.h"
+
+namespace bimslam::bench {
+
+// What counts as "in view" of a BIM wall face from a camera pose, in the plan (2D, at eye
+// height): sample points every 0.25 m along the face within the horizontal field of view, in
+// range, the face turned towards the camera and no other wall of the model in between.
+struct ViewModel {
+  double half_fov_rad = 0.6;     // half the horizontal field of view
+  double min_range_m = 0.3;
+  double max_range_m = 4.0;      // where the depth is still good enough to detect a wall
+  double min_length_m = 1.0;     // of the face in view for the pose to count
+  std::vector<std::string> Validate() const;
+};
+
+// Seconds each face was in view along the poses (T_bim_c, BIM frame), index 2 i + (face > 0)
+// for wall i of the model. A pose counts for the time to the next pose, at most 0.5 s (gaps
+// between tracked stretches count nothing).
+std::vector<double> FaceViewSeconds(const bim::Model& model, const StampedTrajectory& T_bim_c, const ViewModel& view);
+
+struct WallDeviation {
+  std::string bim_wall;
+  enum class Status { kMatched, kNotBuilt, kNotInView } status = Status::kNotInView;
+  int face = 0;                       // the matched face, or the face most in view
+  std::optional<slam::WallId> map_wall;
+  std::optional<double> offset_m, angle_deg;  // matched walls: the as-built deviation
+  double in_view_s = 0.0;             // of that face
+};
+const char* ToString(WallDeviation::Status status);
+
+// One entry per wall of the prior, in its order. T_bim_c: the run's trajectory in the BIM frame;
+// faces in view at least min_view_s without a match to either face of their wall are "not built?".
+std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
+                                      const StampedTrajectory& T_bim_c, const ViewModel& view,
+                                      double min_view_s = 2.0);
+std::string DeviationsJson(const std::vector<WallDeviation>& deviations);
+// Matched walls' seen segments (blue, with the offset in cm) and "not built?" walls (red).
+std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& deviations, const bim::Model& prior,
+                                          const slam::Result& result);
+
+}  // namespace bimslam::bench

@@ -1,0 +1,156 @@
+#include "bimslam/bench/deviations.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+namespace bimslam::bench {
+namespace {
+
+bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
+  const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a), d4 = cross(b - a, q - a);
+  return d1 * d2 < 0.0 && d3 * d4 < 0.0;
+}
+
+const slam::MapWall* FindMapWall(const slam::Result& result, slam::WallId id) {
+  for (const slam::MapWall& w : result.walls) {
+    if (w.id == id) return &w;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+std::vector<std::string> ViewModel::Validate() const {
+  std::vector<std::string> p;
+  if (!(half_fov_rad > 0.0 && half_fov_rad < 1.6)) p.push_back("half_fov_rad must be in (0, 1.6)");
+  if (!(min_range_m >= 0.0 && max_range_m > min_range_m)) p.push_back("ranges must satisfy 0 <= min_range_m < max_range_m");
+  if (!(min_length_m > 0.0)) p.push_back("min_length_m must be positive");
+  return p;
+}
+
+std::vector<double> FaceViewSeconds(const bim::Model& model, const StampedTrajectory& T_bim_c, const ViewModel& view) {
+  constexpr double kStep = 0.25;  // m between sample points along a face
+  const size_t n = model.walls.size();
+  std::vector<Eigen::Vector2d> a(n), b(n);
+  for (size_t i = 0; i < n; ++i) {
+    a[i] = model.walls[i].start.head<2>();
+    b[i] = model.walls[i].end.head<2>();
+  }
+  std::vector<double> seconds(2 * n, 0.0);
+  std::vector<int> samples(2 * n);
+  for (size_t k = 0; k < T_bim_c.size(); ++k) {
+    const double dt = k + 1 < T_bim_c.size() ? std::min(0.5, (T_bim_c[k + 1].t_ns - T_bim_c[k].t_ns) * 1e-9) : 0.0;
+    if (!(dt > 0.0)) continue;
+    const Pose& T = T_bim_c[k].T_w_c;
+    const Eigen::Vector2d c = T.translation().head<2>();
+    const Eigen::Vector3d z = T.rotation().col(2);
+    if (z.head<2>().norm() < 1e-6) continue;  // looking straight down or up
+    const Eigen::Vector2d axis = z.head<2>().normalized();
+    std::fill(samples.begin(), samples.end(), 0);
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector2d normal = model.walls[i].normal.head<2>().normalized();
+      const int count = std::max(1, static_cast<int>((b[i] - a[i]).norm() / kStep));
+      for (int s = 0; s < count; ++s) {
+        const Eigen::Vector2d mid = a[i] + (b[i] - a[i]) * ((s + 0.5) / count);
+        const int face = normal.dot(c - mid) > 0.0 ? 1 : -1;
+        const Eigen::Vector2d p = mid + face * 0.5 * model.walls[i].thickness * normal;
+        const Eigen::Vector2d ray = p - c;
+        const double range = ray.norm();
+        if (range < view.min_range_m || range > view.max_range_m) continue;
+        if (std::acos(std::clamp(ray.dot(axis) / range, -1.0, 1.0)) > view.half_fov_rad) continue;
+        bool occluded = false;
+        for (size_t j = 0; j < n && !occluded; ++j) occluded = j != i && SegmentsCross(c, p, a[j], b[j]);
+        if (!occluded) ++samples[2 * i + (face > 0)];
+      }
+    }
+    const int needed = std::max(1, static_cast<int>(std::ceil(view.min_length_m / kStep)));
+    for (size_t f = 0; f < 2 * n; ++f) {
+      if (samples[f] >= needed) seconds[f] += dt;
+    }
+  }
+  return seconds;
+}
+
+const char* ToString(WallDeviation::Status status) {
+  switch (status) {
+    case WallDeviation::Status::kMatched: return "matched";
+    case WallDeviation::Status::kNotBuilt: return "not built?";
+    case WallDeviation::Status::kNotInView: return "not in view";
+  }
+  return "?";
+}
+
+std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
+                                      const StampedTrajectory& T_bim_c, const ViewModel& view, double min_view_s) {
+  const std::vector<double> seconds = FaceViewSeconds(prior, T_bim_c, view);
+  std::vector<WallDeviation> out;
+  const Pose T_bim_map = result.bim ? result.bim->alignment.T_map_bim.Inverse() : Pose();
+  for (size_t i = 0; i < prior.walls.size(); ++i) {
+    const bim::Wall& wall = prior.walls[i];
+    WallDeviation d;
+    d.bim_wall = wall.id;
+    d.face = seconds[2 * i + 1] >= seconds[2 * i] ? 1 : -1;
+    d.in_view_s = seconds[2 * i + (d.face > 0)];
+    const slam::WallMatch* match = nullptr;
+    if (result.bim && result.bim->aligned) {
+      for (const slam::WallMatch& m : result.bim->matches) {
+        if (m.bim_wall == wall.id) match = &m;
+      }
+    }
+    const slam::MapWall* seen = match ? FindMapWall(result, match->wall) : nullptr;
+    if (seen) {
+      d.status = WallDeviation::Status::kMatched;
+      d.face = match->side;
+      d.in_view_s = seconds[2 * i + (d.face > 0)];
+      d.map_wall = seen->id;
+      const Plane planned = wall.face(d.face);
+      const Plane as_built = seen->plane_w.Transformed(T_bim_map);
+      d.offset_m = planned.SignedDistance(T_bim_map * seen->Centre(Eigen::Vector3d::UnitZ()));
+      d.angle_deg = std::acos(std::clamp(as_built.normal().dot(planned.normal()), -1.0, 1.0)) * 180.0 / M_PI;
+    } else if (d.in_view_s >= min_view_s) {
+      d.status = WallDeviation::Status::kNotBuilt;
+    }
+    out.push_back(d);
+  }
+  return out;
+}
+
+std::string DeviationsJson(const std::vector<WallDeviation>& deviations) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const WallDeviation& d : deviations) {
+    nlohmann::json e = {{"bim_wall", d.bim_wall}, {"status", ToString(d.status)}, {"face", d.face},
+                        {"in_view_s", d.in_view_s}};
+    if (d.map_wall) e["map_wall"] = *d.map_wall;
+    if (d.offset_m) e["offset_m"] = *d.offset_m;
+    if (d.angle_deg) e["angle_deg"] = *d.angle_deg;
+    j.push_back(e);
+  }
+  return nlohmann::json{{"walls", j}}.dump(2) + "\n";
+}
+
+std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& deviations, const bim::Model& prior,
+                                          const slam::Result& result) {
+  std::vector<bim::PlanMark> marks;
+  const Pose T_bim_map = result.bim ? result.bim->alignment.T_map_bim.Inverse() : Pose();
+  for (const WallDeviation& d : deviations) {
+    const bim::Wall* wall = prior.FindWall(d.bim_wall);
+    if (!wall) continue;
+    if (d.status == WallDeviation::Status::kMatched && d.map_wall) {
+      const slam::MapWall* seen = FindMapWall(result, *d.map_wall);
+      if (!seen) continue;
+      const auto [e0, e1] = seen->SegmentEnds(Eigen::Vector3d::UnitZ());
+      char text[32];
+      std::snprintf(text, sizeof(text), "%+.0f cm", 100.0 * d.offset_m.value_or(0.0));
+      marks.push_back({(T_bim_map * e0).head<2>(), (T_bim_map * e1).head<2>(), {30, 90, 220}, text, "seen as built"});
+    } else if (d.status == WallDeviation::Status::kNotBuilt) {
+      const Eigen::Vector2d shift = 0.5 * wall->thickness * d.face * wall->normal.head<2>();
+      marks.push_back({wall->start.head<2>() + shift, wall->end.head<2>() + shift, {220, 30, 30}, "not built?", "not built?"});
+    }
+  }
+  return marks;
+}
+
+}  // namespace bimslam::bench

@@ -1,0 +1,113 @@
+// The as-built vs as-planned report on a hand-made plan: a matched wall's offset and angle, a
+// wall in plain view never seen ("not built?"), walls behind the camera or behind other walls.
+#include "bimslam/bench/deviations.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace bimslam::bench {
+namespace {
+
+bim::Wall Straight(const std::string& id, double x0, double y0, double x1, double y1) {
+  bim::Wall w;
+  w.id = id;
+  w.start = {x0, y0, 0.0};
+  w.end = {x1, y1, 0.0};
+  w.thickness = 0.1;
+  const Eigen::Vector3d d = (w.end - w.start).normalized();
+  w.normal = Eigen::Vector3d(-d.y(), d.x(), 0.0);  // left of start -> end
+  return w;
+}
+
+bim::Model Plan() {
+  bim::Model m;
+  m.walls = {Straight("W1", 0, 0, 1.8, 0), Straight("W4", 2.2, 0, 4, 0), Straight("W2", 0, 5, 4, 5),
+             Straight("W3", 1, -3, 3, -3)};
+  return m;
+}
+
+// Standing at (2, 2) at eye height, looking along -y at W1 and W4 for 3 s (10 Hz).
+StampedTrajectory LookingSouth() {
+  Eigen::Matrix3d R;
+  R.col(2) = Eigen::Vector3d(0, -1, 0);  // forward
+  R.col(0) = Eigen::Vector3d(-1, 0, 0);  // right
+  R.col(1) = Eigen::Vector3d(0, 0, -1);  // down
+  StampedTrajectory t;
+  for (int k = 0; k <= 30; ++k) t.push_back({k * 100'000'000LL, Pose(R, Eigen::Vector3d(2, 2, 1.5))});
+  return t;
+}
+
+ViewModel View() {
+  ViewModel v;
+  v.half_fov_rad = 0.7;
+  return v;
+}
+
+TEST(Deviations, FacesInViewAccumulateTheirSeconds) {
+  const std::vector<double> s = FaceViewSeconds(Plan(), LookingSouth(), View());
+  ASSERT_EQ(s.size(), 8u);
+  // W1's and W4's +y faces: 30 intervals of 0.1 s; their back faces, W2 (behind) and W3 (behind
+  // W1 and W4, only the 0.4 m gap between them in sight): nothing.
+  EXPECT_NEAR(s[1], 3.0, 1e-9);
+  EXPECT_NEAR(s[3], 3.0, 1e-9);
+  EXPECT_EQ(s[0], 0.0);
+  EXPECT_EQ(s[2], 0.0);
+  EXPECT_EQ(s[4] + s[5], 0.0);
+  EXPECT_EQ(s[6] + s[7], 0.0);
+}
+
+TEST(Deviations, MatchedWallsGiveTheirOffsetAndUnseenWallsInViewAreFlagged) {
+  slam::Result result;
+  // W1 as built: 5 cm proud of its planned +y face (y = 0.05) and turned by 2 degrees.
+  const double angle = 2.0 * M_PI / 180.0;
+  const Eigen::Vector3d n(-std::sin(angle), std::cos(angle), 0.0);
+  slam::MapWall seen;
+  seen.id = 7;
+  seen.anchor_w = {0.9, 0.10, 1.0};
+  seen.plane_w = Plane(n, -n.dot(seen.anchor_w));
+  seen.along_min = -0.8;
+  seen.along_max = 0.8;
+  seen.z_min = 0.2;
+  seen.z_max = 2.2;
+  result.walls = {seen};
+  slam::BimReport bim;
+  bim.aligned = true;
+  bim.alignment.accepted = true;
+  bim.matches.push_back({7, "W1", 1, 0.05, 0.0, 0.1});
+  result.bim = bim;
+  const std::vector<WallDeviation> d = Deviations(result, Plan(), LookingSouth(), View());
+  ASSERT_EQ(d.size(), 4u);
+  EXPECT_EQ(d[0].status, WallDeviation::Status::kMatched);
+  EXPECT_EQ(d[0].face, 1);
+  ASSERT_TRUE(d[0].offset_m && d[0].angle_deg);
+  // The seen wall's centre is its anchor (the segment is symmetric about it): 0.10 - 0.05.
+  EXPECT_NEAR(*d[0].offset_m, 0.05, 1e-9);
+  EXPECT_NEAR(*d[0].angle_deg, 2.0, 1e-9);
+  EXPECT_EQ(d[1].status, WallDeviation::Status::kNotBuilt);  // W4: 3 s in plain view, never seen
+  EXPECT_NEAR(d[1].in_view_s, 3.0, 1e-9);
+  EXPECT_EQ(d[2].status, WallDeviation::Status::kNotInView);  // W2, behind the camera
+  EXPECT_EQ(d[3].status, WallDeviation::Status::kNotInView);  // W3, behind W1 and W4
+  // Below the 2 s a detector needs to make a stable wall, W4 is not accused.
+  StampedTrajectory brief = LookingSouth();
+  brief.resize(15);
+  EXPECT_EQ(Deviations(result, Plan(), brief, View())[1].status, WallDeviation::Status::kNotInView);
+  // The report and the plan marks say the same.
+  const std::string json = DeviationsJson(d);
+  EXPECT_NE(json.find("\"not built?\""), std::string::npos);
+  EXPECT_NE(json.find("\"offset_m\": 0.05"), std::string::npos) << json;
+  const std::vector<bim::PlanMark> marks = DeviationMarks(d, Plan(), result);
+  ASSERT_EQ(marks.size(), 2u);
+  EXPECT_EQ(marks[0].text, "+5 cm");
+  EXPECT_EQ(marks[1].text, "not built?");
+}
+
+TEST(Deviations, WithoutAnAlignmentNothingIsMatched) {
+  slam::Result result;
+  result.bim = slam::BimReport{};
+  const std::vector<WallDeviation> d = Deviations(result, Plan(), LookingSouth(), View());
+  EXPECT_EQ(d[0].status, WallDeviation::Status::kNotBuilt);
+}
+
+}  // namespace
+}  // namespace bimslam::bench
