@@ -11,10 +11,7 @@ trajectory:
   path_length_m: 9
   duration_s: 60
   walk: {peak_turn_rate: 1.2}
-sensor:
-  base: d435i-848
-  depth: {width: 424, height: 240, fx: 212, fy: 212, cx: 211.5, cy: 119.5, rate_hz: 15}
-  colour: {width: 424, height: 240, fx: 307.5, fy: 307.5, cx: 211.5, cy: 119.5}
+sensor: {base: d435i-424}
 prior: {omit: 0.0, seed: 1}
 init_walls: [W10, W14]
 slam: {mode: bim}

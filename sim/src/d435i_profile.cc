@@ -55,6 +55,25 @@ SensorProfile D435i640() {
   return p;
 }
 
+SensorProfile D435i424() {
+  // The D435i's low-bandwidth mode handheld rigs record in: depth 424x240 (the same imagers
+  // binned, so twice the disparity noise in metres), colour 424x240, both at 15 Hz.
+  SensorProfile p;
+  p.name = "d435i-424";
+  p.depth.width = 424;
+  p.depth.height = 240;
+  p.depth.fx = p.depth.fy = 212.0;
+  p.depth.cx = 211.5;
+  p.depth.cy = 119.5;
+  p.depth.rate_hz = 15.0;
+  p.colour.width = 424;
+  p.colour.height = 240;
+  p.colour.fx = p.colour.fy = 307.5;
+  p.colour.cx = 211.5;
+  p.colour.cy = 119.5;
+  return p;
+}
+
 SensorProfile KinectV1() {
   // Structured light with a 75 mm projector-camera baseline; depth error ~1.5 mm at 1 m,
   // growing with z^2 (Khoshelham and Elberink, Sensors 2012), i.e. ~0.07 px of disparity.
@@ -108,11 +127,12 @@ std::vector<std::string> SensorProfile::Validate() const {
   return problems;
 }
 
-std::vector<std::string> ProfileNames() { return {"d435i-848", "d435i-640", "kinect-v1"}; }
+std::vector<std::string> ProfileNames() { return {"d435i-848", "d435i-640", "d435i-424", "kinect-v1"}; }
 
 SensorProfile NamedProfile(const std::string& name) {
   if (name == "d435i-848" || name == "d435i") return SensorProfile{};
   if (name == "d435i-640") return D435i640();
+  if (name == "d435i-424") return D435i424();
   if (name == "kinect-v1") return KinectV1();
   std::string known;
   for (const std::string& n : ProfileNames()) known += (known.empty() ? "" : ", ") + n;

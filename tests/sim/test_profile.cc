@@ -80,6 +80,14 @@ TEST(SensorProfile, NamedProfilesMatchTheDatasheet) {
   EXPECT_NEAR(d848.colour.fx, 615.0, 1.0);
   EXPECT_NEAR(d848.colour.t_depth_colour.norm(), 0.015, 1e-12);
   EXPECT_EQ(kinect.depth.baseline_m, 0.075);
+  // The binned 424x240 mode: half the focal length in pixels, same optics and baseline.
+  const SensorProfile d424 = NamedProfile("d435i-424");
+  EXPECT_EQ(d424.depth.width, 424);
+  EXPECT_EQ(d424.depth.height, 240);
+  EXPECT_DOUBLE_EQ(d424.depth.fx, 0.5 * d848.depth.fx);
+  EXPECT_DOUBLE_EQ(d424.colour.fx, 0.5 * d848.colour.fx);
+  EXPECT_EQ(d424.depth.baseline_m, d848.depth.baseline_m);
+  EXPECT_EQ(d424.depth.rate_hz, 15.0);
   for (const std::string& name : ProfileNames()) EXPECT_TRUE(NamedProfile(name).Validate().empty()) << name;
   EXPECT_THROW(NamedProfile("zed2"), InputError);
 }

@@ -66,7 +66,7 @@ struct SensorProfile {
   std::vector<std::string> Validate() const;
 };
 
-// Named profiles: "d435i-848" (default), "d435i-640", "kinect-v1".
+// Named profiles: "d435i-848" (default), "d435i-640", "d435i-424" (424x240 at 15 Hz), "kinect-v1".
 std::vector<std::string> ProfileNames();
 // Throws InputError naming the known names for an unknown one.
 SensorProfile NamedProfile(const std::string& name);
