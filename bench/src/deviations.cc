@@ -77,6 +77,7 @@ std::vector<double> FaceViewSeconds(const bim::Model& model, const StampedTrajec
 const char* ToString(WallDeviation::Status status) {
   switch (status) {
     case WallDeviation::Status::kMatched: return "matched";
+    case WallDeviation::Status::kSeen: return "seen, not matched";
     case WallDeviation::Status::kNotBuilt: return "not built?";
     case WallDeviation::Status::kNotInView: return "not in view";
   }
@@ -112,6 +113,28 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
       d.angle_deg = std::acos(std::clamp(as_built.normal().dot(planned.normal()), -1.0, 1.0)) * 180.0 / M_PI;
     } else if (d.in_view_s >= min_view_s) {
       d.status = WallDeviation::Status::kNotBuilt;
+      if (result.bim && result.bim->aligned) {
+        for (const slam::MapWall& w : result.walls) {
+          if (w.floor) continue;
+          const Plane plane = w.plane_w.Transformed(T_bim_map);
+          const auto [e0, e1] = w.SegmentEnds(Eigen::Vector3d::UnitZ());
+          const Eigen::Vector3d a = T_bim_map * e0, b = T_bim_map * e1, centre = 0.5 * (a + b);
+          for (int side : {1, -1}) {
+            const Plane face = wall.face(side);
+            if (plane.normal().dot(face.normal()) < std::cos(6.0 * M_PI / 180.0)) continue;
+            if (std::abs(face.SignedDistance(centre)) > 0.35) continue;
+            const Eigen::Vector3d dir = wall.direction();
+            const double s0 = (a - wall.start).dot(dir), s1 = (b - wall.start).dot(dir);
+            const double overlap = std::min(std::max(s0, s1), wall.length()) - std::max(std::min(s0, s1), 0.0);
+            if (overlap < 0.3) continue;
+            d.status = WallDeviation::Status::kSeen;
+            d.face = side;
+            d.map_wall = w.id;
+            d.offset_m = face.SignedDistance(centre);
+            d.angle_deg = std::acos(std::clamp(plane.normal().dot(face.normal()), -1.0, 1.0)) * 180.0 / M_PI;
+          }
+        }
+      }
     }
     out.push_back(d);
   }
@@ -138,13 +161,16 @@ std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& devi
   for (const WallDeviation& d : deviations) {
     const bim::Wall* wall = prior.FindWall(d.bim_wall);
     if (!wall) continue;
-    if (d.status == WallDeviation::Status::kMatched && d.map_wall) {
+    if ((d.status == WallDeviation::Status::kMatched || d.status == WallDeviation::Status::kSeen) && d.map_wall) {
       const slam::MapWall* seen = FindMapWall(result, *d.map_wall);
       if (!seen) continue;
       const auto [e0, e1] = seen->SegmentEnds(Eigen::Vector3d::UnitZ());
       char text[32];
       std::snprintf(text, sizeof(text), "%+.0f cm", 100.0 * d.offset_m.value_or(0.0));
-      marks.push_back({(T_bim_map * e0).head<2>(), (T_bim_map * e1).head<2>(), {30, 90, 220}, text, "seen as built"});
+      const bool matched = d.status == WallDeviation::Status::kMatched;
+      marks.push_back({(T_bim_map * e0).head<2>(), (T_bim_map * e1).head<2>(),
+                       matched ? std::array<std::uint8_t, 3>{30, 90, 220} : std::array<std::uint8_t, 3>{140, 140, 200}, text,
+                       matched ? "matched (as built)" : "seen, not matched"});
     } else if (d.status == WallDeviation::Status::kNotBuilt) {
       const Eigen::Vector2d shift = 0.5 * wall->thickness * d.face * wall->normal.head<2>();
       marks.push_back({wall->start.head<2>() + shift, wall->end.head<2>() + shift, {220, 30, 30}, "not built?", "not built?"});

@@ -102,6 +102,27 @@ TEST(Deviations, MatchedWallsGiveTheirOffsetAndUnseenWallsInViewAreFlagged) {
   EXPECT_EQ(marks[1].text, "not built?");
 }
 
+TEST(Deviations, AnUnmatchedMapWallOnAFaceMeansBuilt) {
+  // W4 seen (2 cm off its +y face at y = 0.05) but matched to nothing, e.g. given to its
+  // coplanar neighbour W1: built, as far as the map tells; not "not built?".
+  slam::Result result;
+  slam::MapWall seen;
+  seen.id = 3;
+  seen.anchor_w = {3.0, 0.07, 1.0};
+  seen.plane_w = Plane(Eigen::Vector3d::UnitY(), -0.07);
+  seen.along_min = -0.5;
+  seen.along_max = 0.5;
+  result.walls = {seen};
+  slam::BimReport bim;
+  bim.aligned = true;
+  result.bim = bim;
+  const std::vector<WallDeviation> d = Deviations(result, Plan(), LookingSouth(), View());
+  EXPECT_EQ(d[1].status, WallDeviation::Status::kSeen);
+  ASSERT_TRUE(d[1].offset_m);
+  EXPECT_NEAR(*d[1].offset_m, 0.02, 1e-9);
+  EXPECT_EQ(d[0].status, WallDeviation::Status::kNotBuilt);  // W1 now has nothing on it
+}
+
 TEST(Deviations, WithoutAnAlignmentNothingIsMatched) {
   slam::Result result;
   result.bim = slam::BimReport{};

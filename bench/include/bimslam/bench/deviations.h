@@ -34,7 +34,9 @@ std::vector<double> FaceViewSeconds(const bim::Model& model, const StampedTrajec
 
 struct WallDeviation {
   std::string bim_wall;
-  enum class Status { kMatched, kNotBuilt, kNotInView } status = Status::kNotInView;
+  // kSeen: not matched, but a map wall lies on one of its faces (the matcher gave that wall to a
+  // coplanar neighbour, or its gates kept it out): built, as far as the map can tell.
+  enum class Status { kMatched, kSeen, kNotBuilt, kNotInView } status = Status::kNotInView;
   int face = 0;                       // the matched face, or the face most in view
   std::optional<slam::WallId> map_wall;
   std::optional<double> offset_m, angle_deg;  // matched walls: the as-built deviation
@@ -43,7 +45,9 @@ struct WallDeviation {
 const char* ToString(WallDeviation::Status status);
 
 // One entry per wall of the prior, in its order. T_bim_c: the run's trajectory in the BIM frame;
-// faces in view at least min_view_s without a match to either face of their wall are "not built?".
+// faces in view at least min_view_s with neither a match nor a map wall on either face of their
+// wall (normal within 6 degrees, centre-line offset within 0.35 m, a 0.3 m overlap along the wall:
+// the bim mode's validation gates) are "not built?".
 std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
                                       const StampedTrajectory& T_bim_c, const ViewModel& view,
                                       double min_view_s = 2.0);
