@@ -196,7 +196,8 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
   j["alignment"] = {{"accepted", b.alignment.accepted},
                     {"residual_m", b.alignment.residual},
                     {"reason", b.alignment.reason},
-                    {"rejected_before", b.rejected_alignments}};
+                    {"rejected_before", b.rejected_alignments},
+                    {"rejections", b.rejections}};
   if (b.aligned) {
     const Pose& T = b.alignment.T_map_bim;
     j["alignment"]["T_map_bim"] = {{"t", {T.translation().x(), T.translation().y(), T.translation().z()}},

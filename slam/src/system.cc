@@ -331,6 +331,7 @@ Result System::Finish() {
     b.aligned = bim->aligned() && bim->validated();
     b.alignment = bim->alignment();
     b.rejected_alignments = bim->rejected_alignments() / 2;
+    b.rejections = bim->rejections();
     b.matches = bim->matches();
     const BimTimings& t = bim->timings();
     b.align_calls = t.align_calls;

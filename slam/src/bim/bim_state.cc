@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 namespace bimslam::slam {
 namespace {
@@ -28,13 +29,16 @@ void BimState::Reset() {
   checked_ = failed_ = 0;
 }
 
-void BimState::Reject() {
+void BimState::Reject(const std::string& why) {
   rejected_.emplace_back(alignment_.wall_a, alignment_.wall_b);
   rejected_.emplace_back(alignment_.wall_b, alignment_.wall_a);
-  const std::vector<std::pair<WallId, WallId>> keep = rejected_;
-  Reset();
-  rejected_ = keep;
-  alignment_.reason = "rejected: the next walls found no BIM face under it";
+  char text[160];
+  std::snprintf(text, sizeof(text), "map walls %lld/%lld (faces %+d/%+d), residual %.3f m: ",
+                static_cast<long long>(alignment_.wall_a), static_cast<long long>(alignment_.wall_b), alignment_.side_a,
+                alignment_.side_b, alignment_.residual);
+  rejections_.push_back(text + why);
+  Reset();  // keeps the rejected pairs: they are not offered again
+  alignment_.reason = "rejected: " + why;
 }
 
 // A wall supports the alignment when some BIM face lies close to it (tight gates).
@@ -68,7 +72,7 @@ bool BimState::Update(const Map& map) {
   // An accepted alignment that has since put cameras inside planned walls is wrong.
   if (aligned_) {
     if (CamerasInWalls(faces_, cameras, alignment_.T_map_bim.Inverse()) >= 2) {
-      Reject();
+      Reject("it has since put keyframes inside planned walls or outside the building");
       return false;
     }
   }
@@ -100,7 +104,7 @@ bool BimState::Update(const Map& map) {
         // A prior with omitted walls leaves some true walls without a face; a wrong alignment
         // leaves nearly all of them without: reject at three quarters.
         if (4 * failed_ >= 3 * checked_) {
-          Reject();
+          Reject(std::to_string(failed_) + " of the next " + std::to_string(checked_) + " walls found no BIM face under it");
           return false;
         }
         validated_ = true;

@@ -41,11 +41,13 @@ class BimState {
   const std::vector<WallMatch>& matches() const { return matches_; }
   const BimTimings& timings() const { return timings_; }
   int rejected_alignments() const { return static_cast<int>(rejected_.size()); }
+  // Each rejected alignment in words: its map walls, residual and why.
+  const std::vector<std::string>& rejections() const { return rejections_; }
   void Reset();  // a new map: everything starts again
 
  private:
   bool Validate(const MapWall& wall);
-  void Reject();
+  void Reject(const std::string& why);
 
   BimOptions options_;
   std::vector<BimFace> faces_;      // BIM frame
@@ -54,6 +56,7 @@ class BimState {
   bool aligned_ = false;
   AlignmentResult alignment_;
   std::vector<std::pair<WallId, WallId>> rejected_;
+  std::vector<std::string> rejections_;
   std::vector<WallMatch> matches_;
   std::vector<int> match_face_;  // face index per match
   std::vector<bool> taken_;

@@ -72,6 +72,7 @@ struct BimReport {
   bool aligned = false;  // accepted and confirmed by the next walls
   AlignmentResult alignment;
   int rejected_alignments = 0;
+  std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
   double align_ms_mean = 0.0, match_ms_mean = 0.0;
   int align_calls = 0, match_calls = 0;
