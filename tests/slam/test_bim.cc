@@ -159,6 +159,8 @@ TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
   map.walls()[6].along_min -= 0.5;  // long enough to be stable
   state.Update(map);
   EXPECT_EQ(state.rejected_alignments(), 2);  // the pair, both ways round
+  ASSERT_EQ(state.rejections().size(), 1u);    // reported once, with why
+  EXPECT_NE(state.rejections()[0].find("walls found no BIM face"), std::string::npos) << state.rejections()[0];
   // The next update tries again and finds the true pair (A = map wall 5, B = 2).
   state.Update(map);
   ASSERT_TRUE(state.aligned());
