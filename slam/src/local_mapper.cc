@@ -301,6 +301,21 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
         if (problem.walls.count(wall)) problem.wall_observations.push_back({id, wall, observation});
       }
     }
+    // Optionally, the window's points that lie on a wall (near its plane, inside its seen
+    // extent) are held on it.
+    if (walls_.point_on_wall) {
+      for (const auto& [wall_id, plane] : problem.walls) {
+        const MapWall& w = map.walls().at(wall_id);
+        if (w.floor) continue;
+        const Eigen::Vector3d along = AlongWall(w.plane_w, Eigen::Vector3d::UnitZ());
+        for (const auto& [point_id, p] : problem.p_w) {
+          if (std::abs(w.plane_w.SignedDistance(p)) > walls_.point_on_wall_band_m) continue;
+          const double s = along.dot(p - w.anchor_w);
+          if (s < w.along_min || s > w.along_max || p.z() < w.z_min || p.z() > w.z_max) continue;
+          problem.points_on_walls.push_back({point_id, wall_id, walls_.point_on_wall_sigma_m});
+        }
+      }
+    }
     if (bim_) problem.bim_targets = bim_->TargetsFor(problem.walls);
   }
   const auto t0 = std::chrono::steady_clock::now();

@@ -142,6 +142,8 @@ std::vector<std::string> WallsOptions::Validate() const {
   Require(wall_sigma_scale > 0.0, "wall_sigma_scale", "positive", wall_sigma_scale, &p);
   Require(huber_width > 0.0, "huber_width", "positive", huber_width, &p);
   Require(structural_every_keyframes >= 1, "structural_every_keyframes", ">= 1", structural_every_keyframes, &p);
+  Require(point_on_wall_band_m > 0.0, "point_on_wall_band_m", "positive", point_on_wall_band_m, &p);
+  Require(point_on_wall_sigma_m > 0.0, "point_on_wall_sigma_m", "positive", point_on_wall_sigma_m, &p);
   return p;
 }
 

@@ -112,6 +112,25 @@ TEST(PoseWallResidual, JacobiansMatchNumericalDerivatives) {
   }
 }
 
+TEST(PointOnWallResidual, IsTheWhitenedDistanceWithNumericalJacobians) {
+  Rng rng(8);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Plane wall(Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), 0.1 * StandardNormal(rng)), 2.0 * StandardNormal(rng));
+    const Eigen::Vector3d p(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
+    std::unique_ptr<ceres::CostFunction> cost(PointOnWallResidual::Create(0.02));
+    std::unique_ptr<ceres::Manifold> plane_manifold(NewPlaneManifold());
+    const std::vector<const ceres::Manifold*> manifolds{plane_manifold.get(), nullptr};
+    ceres::GradientChecker checker(cost.get(), &manifolds, ceres::NumericDiffOptions());
+    const PlaneBlock block = ToBlock(wall);
+    const double* parameters[2] = {block.data(), p.data()};
+    ceres::GradientChecker::ProbeResults results;
+    EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
+    double r = 0.0;
+    PointOnWallResidual(0.02)(block.data(), p.data(), &r);
+    EXPECT_NEAR(r, wall.SignedDistance(p) / 0.02, 1e-9);
+  }
+}
+
 // ---- detection on rendered frames -------------------------------------------------------------
 
 void AddQuad(scenes::Scene& scene, const std::array<Eigen::Vector3f, 4>& corners, SemanticClass semantic,

@@ -206,6 +206,17 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
       problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim,
                                wall_blocks[it->second].data());
     }
+    for (const auto& pw : bp.points_on_walls) {
+      const auto w = wall_index.find(pw.wall);
+      const auto pt = point_index.find(pw.point);
+      if (w == wall_index.end() || pt == point_index.end()) continue;
+      double* wall = wall_blocks[w->second].data();
+      double* p = point_values[pt->second].data();
+      // Only points and walls the observations above brought in (a point seen only by outliers
+      // has nothing else holding it).
+      if (!problem.HasParameterBlock(wall) || !problem.HasParameterBlock(p)) continue;
+      problem.AddResidualBlock(PointOnWallResidual::Create(pw.sigma), &huber_wall, wall, p);
+    }
     if (problem.NumResidualBlocks() == 0) return false;
     ceres::Solver::Options options = SolverOptions(iterations, settings.threads);
     options.linear_solver_type = used_poses.size() <= 40 ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;

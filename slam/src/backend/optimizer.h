@@ -66,6 +66,13 @@ struct BundleProblem {
   std::vector<WallObservation> wall_observations;
   // Matched walls' BIM faces in the map frame (fixed) with the factor's sqrt information.
   std::map<WallId, std::pair<Plane, double>> bim_targets;
+  // Points held on walls (point-on-wall factors), each with its sigma in metres.
+  struct PointOnWall {
+    PointId point;
+    WallId wall;
+    double sigma;
+  };
+  std::vector<PointOnWall> points_on_walls;
 };
 
 struct BundleResult {

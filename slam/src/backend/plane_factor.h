@@ -141,6 +141,24 @@ struct PoseFixedWallResidual {
   PlaneBlock wall_;
 };
 
+// A map point in a wall's region held on the wall's plane: (n . p + d) / sigma.
+struct PointOnWallResidual {
+  explicit PointOnWallResidual(double sigma) : inv_sigma_(1.0 / sigma) {}
+
+  template <typename T>
+  bool operator()(const T* wall_w, const T* p_w, T* residual) const {
+    residual[0] = (wall_w[0] * p_w[0] + wall_w[1] * p_w[1] + wall_w[2] * p_w[2] + wall_w[3]) * T(inv_sigma_);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(double sigma) {
+    return new ceres::AutoDiffCostFunction<PointOnWallResidual, 1, 4, 3>(new PointOnWallResidual(sigma));
+  }
+
+ private:
+  double inv_sigma_;
+};
+
 // A matched map wall pulled onto its BIM face (fixed, in the map frame): w_S (-) w_BIM,
 // whitened by the information (beta * max(s, s_min))^-1 I of the match's score s.
 struct WallToBimResidual {

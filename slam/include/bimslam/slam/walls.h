@@ -153,6 +153,12 @@ struct WallsOptions {
   double huber_width = 2.0;               // on the whitened pose-wall residual
   int structural_every_keyframes = 5;     // the structural optimisation's period
   bool track_with_planes = true;          // frame pose optimisation uses walls and floor too
+  // Optional point-on-wall factors in the local BA: map points within point_on_wall_band_m of a
+  // wall's plane and inside its seen extent are held on it with sigma point_on_wall_sigma_m
+  // (the flatness of a built wall, a centimetre or two, plus the points' own error).
+  bool point_on_wall = false;
+  double point_on_wall_band_m = 0.05;
+  double point_on_wall_sigma_m = 0.02;
   std::uint64_t seed = 11;                // segmentation errors and RANSAC
   std::vector<std::string> Validate() const;
 };
