@@ -11,6 +11,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/metrics.cc
     src/overview.cc
     src/peers.cc
+    src/plane_eval.cc
     src/plots.cc
     src/point_cloud_io.cc
     src/runner.cc

@@ -65,6 +65,7 @@ bimslam_add_test(test_eval
   SOURCES
     bench/test_eval.cc
     bench/test_map_eval.cc
+    bench/test_plane_eval.cc
     bench/test_scenario.cc
     bench/test_scenario_slam.cc
   LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)

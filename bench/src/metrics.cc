@@ -61,10 +61,63 @@ json WallMatchingJson(const std::optional<WallMatchingResult>& m, const bim::Mod
           {"walls", walls}};
 }
 
+json StatsJson(const ErrorStats& s) {
+  if (s.count == 0) return {{"mean", nullptr}, {"median", nullptr}, {"max", nullptr}};
+  return {{"mean", s.mean}, {"median", s.median}, {"max", s.max}};
+}
+
+json FaceJson(const std::optional<WallFace>& face, const bim::Model* plan) {
+  if (!face) return {{"wall", nullptr}, {"wall_id", nullptr}, {"face", nullptr}};
+  return {{"wall", face->first}, {"wall_id", WallId(face->first, plan)}, {"face", face->second}};
+}
+
+json WallDetectionJson(const std::optional<WallDetectionResult>& d, const std::optional<DetectionTolerance>& t) {
+  if (!d || !t) return nullptr;
+  return {{"precision", NullOr(d->precision)},
+          {"recall", NullOr(d->recall)},
+          {"frames", d->frames},
+          {"detections", d->detections},
+          {"true_positives", d->true_positives},
+          {"false_positives", {{"not_a_wall", d->not_a_wall}, {"wrong_plane", d->wrong_plane}}},
+          {"faces_in_view", d->faces_in_view},
+          {"faces_found", d->faces_found},
+          {"tolerance",
+           {{"noise_per_m", t->noise_per_m},
+            {"band_sigmas", t->band_sigmas},
+            {"min_offset_m", t->min_offset_m},
+            {"lever_arm_m", t->lever_arm_m},
+            {"max_angle_deg", t->max_angle_deg},
+            {"min_label_share", t->min_label_share},
+            {"min_face_pixels", t->min_face_pixels},
+            {"max_depth_m", t->max_depth_m}}}};
+}
+
+json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Model* plan) {
+  if (!m) return nullptr;
+  json walls = json::array();
+  for (const MapWallPlaneError& e : m->scored) {
+    json w = {{"map_wall", e.map_wall}, {"label_share", e.label_share}, {"observations", e.observations},
+              {"length_m", e.length_m}, {"stable", e.stable}, {"angle_deg", e.angle_deg}, {"offset_m", e.offset_m}};
+    w.update(FaceJson(e.face, plan));
+    walls.push_back(w);
+  }
+  return {{"walls", m->walls},
+          {"unlabelled", m->unlabelled},
+          {"scored", m->scored.size()},
+          {"stable", m->stable_angle_deg.count},
+          {"angle_deg", StatsJson(m->angle_deg)},
+          {"offset_m", StatsJson(m->offset_m)},
+          {"stable_angle_deg", StatsJson(m->stable_angle_deg)},
+          {"stable_offset_m", StatsJson(m->stable_offset_m)},
+          {"per_wall", walls}};
+}
+
 }  // namespace
 
 std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
   const json map_rmse = r.map_error_bim && r.map_error_bim->valid() ? json(r.map_error_bim->stats.rmse) : json(nullptr);
+  const json dense_rmse =
+      r.dense_error_bim && r.dense_error_bim->valid() ? json(r.dense_error_bim->stats.rmse) : json(nullptr);
   const json metrics = {
       {"version", BIMSLAM_VERSION},
       {"scenario", r.scenario},
@@ -77,7 +130,15 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
       {"ate_bim_frame_rmse_m", NullOr(r.ate_bim_frame_rmse_m)},
       {"rpe_m_per_m", NullOr(r.rpe_m_per_m)},
       {"map_rmse_m", map_rmse},
-      {"map", {{"bim", MapJson(r.map_error_bim)}, {"as_built", MapJson(r.map_error_as_built)}}},
+      {"dense_map_rmse_m", dense_rmse},
+      {"map",
+       {{"bim", MapJson(r.map_error_bim)},
+        {"as_built", MapJson(r.map_error_as_built)},
+        {"dense_bim", MapJson(r.dense_error_bim)},
+        {"dense_as_built", MapJson(r.dense_error_as_built)},
+        {"dense_keyframes", NullOr(r.dense_keyframes)}}},
+      {"wall_detection", WallDetectionJson(r.wall_detection, r.detection_tolerance)},
+      {"map_wall_planes", MapWallPlanesJson(r.map_wall_planes, plan)},
       {"wall_matching", WallMatchingJson(r.wall_matching, plan)},
       {"path_length_m", r.path_length_m},
       {"duration_s", r.duration_s},

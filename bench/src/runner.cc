@@ -48,21 +48,16 @@ Setup Build(const Scenario& s) {
   return {std::move(building.plan), std::move(scene), std::move(trajectory)};
 }
 
-std::string Millimetres(const std::optional<double>& m) {
-  if (!m) return "n/a";
-  char b[32];
-  std::snprintf(b, sizeof(b), "%.1f", 1000.0 * *m);
-  return b;
-}
-
 }  // namespace
 
-PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const Progress& progress) {
+PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const Progress& progress,
+                const FrameObserver& observe) {
   PeerRun run;
   std::optional<Pose> first_truth;
   const auto start = std::chrono::steady_clock::now();
   while (auto f = source.Next()) {
     ++run.frames;
+    if (observe) observe(*f);
     if (f->T_w_c) {
       if (!first_truth) {
         first_truth = f->T_w_c;
@@ -225,6 +220,27 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
   return j.dump(2) + "\n";
 }
 
+// One line per wall detection: when, the majority face it shows, how far its plane is from that
+// face, the tolerances at its depth, and the outcome.
+std::string DetectionsCsv(const WallDetectionResult& d, const bim::Model& plan) {
+  std::string csv =
+      "t_s,wall_id,face,label_share,depth_m,angle_deg,offset_m,angle_tolerance_deg,offset_tolerance_m,outcome\n";
+  char line[256];
+  for (const DetectionOutcome& o : d.outcomes) {
+    const std::string id = o.face && o.face->first < plan.walls.size() ? plan.walls[o.face->first].id : "";
+    const auto number = [](const std::optional<double>& v, const char* format) {
+      char b[32] = "";
+      if (v) std::snprintf(b, sizeof b, format, *v);
+      return std::string(b);
+    };
+    std::snprintf(line, sizeof line, "%.6f,%s,%d,%.3f,%.3f,%s,%s,%.3f,%.4f,%s\n", o.t_ns * 1e-9, id.c_str(),
+                  o.face ? o.face->second : 0, o.label_share, o.depth_m, number(o.angle_deg, "%.3f").c_str(),
+                  number(o.offset_m, "%.4f").c_str(), o.angle_tolerance_deg, o.offset_tolerance_m, ToString(o.kind));
+    csv += line;
+  }
+  return csv;
+}
+
 }  // namespace
 
 RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index, const sim::EmbreeDevice& device,
@@ -253,7 +269,19 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   slam::SystemOptions slam_options = s.slam;
   slam_options.bim.init_walls = s.init_walls.empty() ? WallsNearStart(prior, setup.trajectory) : s.init_walls;
   auto peer = MakePeer(mode, source.camera(), slam_options, /*labelled=*/true, &prior);
-  const PeerRun run = RunPeer(source, *peer, 0, progress);
+  const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
+  // A mode that detects walls is scored per frame against what the labels say is in view.
+  const bool detects_walls = slam_mode && slam_mode->options().walls.enabled;
+  const DetectionTolerance tolerance = DetectionTolerance::For(s.sensor.depth, slam_mode ? slam_mode->options().walls : slam_options.walls);
+  const std::vector<AsBuiltFace> faces = slam_mode ? AsBuiltWallFaces(setup.scene) : std::vector<AsBuiltFace>{};
+  std::vector<FrameWallTruth> wall_truth;
+  FrameObserver observe;
+  if (detects_walls) {
+    observe = [&](const sim::SourceFrame& f) {
+      if (f.T_w_c) wall_truth.push_back(CountWallFacePixels(f.frame, *f.T_w_c, tolerance.max_depth_m));
+    };
+  }
+  const PeerRun run = RunPeer(source, *peer, 0, progress, observe);
   RunResult r;
   r.scenario = s.name;
   r.mode = mode;
@@ -263,20 +291,38 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   const std::optional<AteResult> ate = Score(run, &r);
   // A SLAM mode's map in the ground-truth frame: the anchor and alignment of its trajectory.
   std::vector<Eigen::Vector3d> map_w;
-  const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
   if (slam_mode && slam_mode->result()) {
+    const Pose anchor = run.truth.empty() ? Pose() : run.truth.front().T_w_c;
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
-    for (const Eigen::Vector3d& p : slam_mode->MapPoints(run.truth.empty() ? Pose() : run.truth.front().T_w_c)) {
-      map_w.push_back(T_w_estimate * p);
-    }
-    // Map points farther than 0.5 m from any wall face are clutter, furniture or the floor (the
+    for (const Eigen::Vector3d& p : slam_mode->MapPoints(anchor)) map_w.push_back(T_w_estimate * p);
+    std::vector<Eigen::Vector3d> dense_w = slam_mode->DenseCloud(anchor);
+    for (Eigen::Vector3d& p : dense_w) p = T_w_estimate * p;
+    // Points farther than 0.5 m from any wall face are clutter, furniture or the floor (the
     // walls are what the BIM can judge); they are counted out of the RMSE, and the inlier
-    // fraction in metrics.json says how many that was.
+    // fraction in metrics.json says how many that was. The dense cloud is scored the same way.
     MapErrorOptions map_options;
     map_options.max_distance_m = 0.5;
-    const MapScores map_scores = ScoreMap(map_w, setup.scene, Pose(), {}, map_options);
-    r.map_error_bim = map_scores.bim;
-    r.map_error_as_built = map_scores.as_built;
+    const ReferenceCloud bim_cloud(SampleBimWalls(setup.scene.plan)), as_built_cloud(SampleAsBuiltWalls(setup.scene));
+    r.map_error_bim = ComputeMapError(map_w, bim_cloud, Pose(), map_options);
+    r.map_error_as_built = ComputeMapError(map_w, as_built_cloud, Pose(), map_options);
+    r.dense_error_bim = ComputeMapError(dense_w, bim_cloud, Pose(), map_options);
+    r.dense_error_as_built = ComputeMapError(dense_w, as_built_cloud, Pose(), map_options);
+    r.dense_keyframes = slam_mode->DenseKeyframes();
+    if (detects_walls) {
+      std::map<std::int64_t, const slam::FrameReport*> report_at;
+      for (const slam::FrameReport& report : slam_mode->reports()) report_at[report.t_ns] = &report;
+      WallDetectionScorer scorer(faces, tolerance);
+      for (const FrameWallTruth& truth : wall_truth) {
+        const auto it = report_at.find(truth.t_ns);
+        scorer.AddFrame(truth, it != report_at.end() ? it->second->detected_planes : std::vector<slam::DetectedPlane>{});
+      }
+      r.wall_detection = scorer.result();
+      r.detection_tolerance = tolerance;
+      if (const std::optional<Pose> T_estimate_slam = slam_mode->EstimateFromSlamWorld(anchor)) {
+        r.map_wall_planes = ScoreMapWallPlanes(slam_mode->result()->walls, T_w_estimate * *T_estimate_slam, faces,
+                                               slam_mode->options().bim, tolerance.min_label_share);
+      }
+    }
     ScoreSlamExtras(*slam_mode, run, setup.plan, &r);
   }
   if (!out_dir.empty()) {
@@ -301,75 +347,315 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
       WriteFileAtomically((fs::path(out_dir) / "frames.csv").string(), slam_mode->ReportsCsv());
       WritePointCloudPly((fs::path(out_dir) / "map.ply").string(), map_w);
     }
+    if (r.wall_detection) {
+      WriteFileAtomically((fs::path(out_dir) / "detections.csv").string(), DetectionsCsv(*r.wall_detection, setup.plan));
+    }
   }
   return r;
 }
 
-std::string SummaryMarkdown(const std::vector<RunResult>& results) {
+namespace {
+
+// Runs grouped by scenario and mode, both in the order they first appear.
+struct Cells {
   std::vector<std::string> scenarios, modes;
-  std::map<std::pair<std::string, std::string>, std::vector<const RunResult*>> cells;
-  for (const RunResult& r : results) {
-    if (std::find(scenarios.begin(), scenarios.end(), r.scenario) == scenarios.end()) scenarios.push_back(r.scenario);
-    if (std::find(modes.begin(), modes.end(), r.mode) == modes.end()) modes.push_back(r.mode);
-    cells[{r.scenario, r.mode}].push_back(&r);
-  }
-  // Mean ATE over the runs that did not fail; a cell fails when most of its runs did.
-  const auto mean_ate = [&](const std::string& sc, const std::string& mo) -> std::optional<double> {
-    const auto it = cells.find({sc, mo});
-    if (it == cells.end()) return std::nullopt;
-    double sum = 0.0;
-    size_t ok = 0;
-    for (const RunResult* r : it->second) {
-      if (!r->failed() && r->ate_rmse_m) {
-        sum += *r->ate_rmse_m;
-        ++ok;
-      }
+  std::map<std::pair<std::string, std::string>, std::vector<const RunResult*>> runs;
+
+  explicit Cells(const std::vector<RunResult>& results) {
+    for (const RunResult& r : results) {
+      if (std::find(scenarios.begin(), scenarios.end(), r.scenario) == scenarios.end()) scenarios.push_back(r.scenario);
+      if (std::find(modes.begin(), modes.end(), r.mode) == modes.end()) modes.push_back(r.mode);
+      runs[{r.scenario, r.mode}].push_back(&r);
     }
-    if (ok == 0 || 2 * ok < it->second.size()) return std::nullopt;
-    return sum / ok;
-  };
+  }
+  const std::vector<const RunResult*>* Find(const std::string& scenario, const std::string& mode) const {
+    const auto it = runs.find({scenario, mode});
+    return it == runs.end() ? nullptr : &it->second;
+  }
+};
+
+using Value = std::function<std::optional<double>(const RunResult&)>;
+
+// The mean of a value over a cell's runs that have it. Accuracy values leave failed runs out,
+// and a cell most of whose runs failed has none (the paper's dashes); counts, rates and times
+// are means over every run.
+enum class Over { kTracked, kAll };
+std::optional<double> Mean(const std::vector<const RunResult*>* runs, const Value& value, Over over) {
+  if (!runs || runs->empty()) return std::nullopt;
+  double sum = 0.0;
+  size_t with_value = 0, counted = 0;
+  for (const RunResult* r : *runs) {
+    if (over == Over::kTracked && r->failed()) continue;
+    ++counted;
+    if (const std::optional<double> v = value(*r)) {
+      sum += *v;
+      ++with_value;
+    }
+  }
+  if (with_value == 0 || (over == Over::kTracked && 2 * counted < runs->size())) return std::nullopt;
+  return sum / with_value;
+}
+
+constexpr const char* kMissing = "–";
+
+std::string Format(const std::optional<double>& v, double scale, const char* format) {
+  if (!v) return kMissing;
+  char b[48];
+  std::snprintf(b, sizeof b, format, scale * *v);
+  return b;
+}
+
+// "a / b / c", or one dash when none of the parts has a value.
+std::string Joined(const std::vector<std::string>& parts) {
+  if (std::all_of(parts.begin(), parts.end(), [](const std::string& p) { return p == kMissing; })) return kMissing;
+  std::string out;
+  for (size_t i = 0; i < parts.size(); ++i) out += (i ? " / " : "") + parts[i];
+  return out;
+}
+
+std::optional<double> Rmse(const std::optional<MapError>& e) {
+  return e && e->valid() ? std::optional<double>(e->stats.rmse) : std::nullopt;
+}
+template <typename T>
+std::optional<double> AsDouble(const std::optional<T>& v) {
+  return v ? std::optional<double>(static_cast<double>(*v)) : std::nullopt;
+}
+
+// Every per-run value the tables and summary.csv show, by name.
+std::optional<double> Detection(const RunResult& r, std::optional<double> WallDetectionResult::*field) {
+  return r.wall_detection ? (*r.wall_detection).*field : std::nullopt;
+}
+std::optional<double> DetectionCount(const RunResult& r, size_t WallDetectionResult::*field) {
+  return r.wall_detection ? std::optional<double>(static_cast<double>((*r.wall_detection).*field)) : std::nullopt;
+}
+std::optional<double> PlaneStat(const RunResult& r, ErrorStats MapWallPlaneErrors::*stats, double ErrorStats::*field) {
+  if (!r.map_wall_planes || ((*r.map_wall_planes).*stats).count == 0) return std::nullopt;
+  return ((*r.map_wall_planes).*stats).*field;
+}
+std::optional<double> Matching(const RunResult& r, std::optional<double> WallMatchingResult::*field) {
+  return r.wall_matching ? (*r.wall_matching).*field : std::nullopt;
+}
+std::optional<double> MapWalls(const RunResult& r) {
+  return r.map_wall_planes ? std::optional<double>(static_cast<double>(r.map_wall_planes->walls)) : std::nullopt;
+}
+std::optional<double> MapWallsStable(const RunResult& r) {
+  if (!r.map_wall_planes) return std::nullopt;
+  return static_cast<double>(std::count_if(r.map_wall_planes->scored.begin(), r.map_wall_planes->scored.end(),
+                                           [](const MapWallPlaneError& e) { return e.stable; }));
+}
+std::optional<double> MapWallsScored(const RunResult& r) {
+  return r.map_wall_planes ? std::optional<double>(static_cast<double>(r.map_wall_planes->scored.size())) : std::nullopt;
+}
+
+std::string OverviewTable(const Cells& cells) {
+  const Value ate = [](const RunResult& r) { return r.ate_rmse_m; };
   std::ostringstream md;
-  md << "ATE RMSE in mm (mean over runs; - = tracked on less than half the frames)\n\n| scenario |";
-  for (const std::string& m : modes) md << ' ' << m << " |";
+  md << "ATE RMSE in mm (mean over runs; " << kMissing << " = tracked on less than half the frames)\n\n| scenario |";
+  for (const std::string& m : cells.modes) md << ' ' << m << " |";
   md << "\n|---|";
-  for (size_t i = 0; i < modes.size(); ++i) md << "---|";
+  for (size_t i = 0; i < cells.modes.size(); ++i) md << "---|";
   md << '\n';
-  for (const std::string& sc : scenarios) {
+  for (const std::string& sc : cells.scenarios) {
     std::optional<double> best;
-    for (const std::string& m : modes) {
-      const auto v = mean_ate(sc, m);
+    for (const std::string& m : cells.modes) {
+      const auto v = Mean(cells.Find(sc, m), ate, Over::kTracked);
       if (v && (!best || *v < *best)) best = v;
     }
     md << "| " << sc << " |";
-    for (const std::string& m : modes) {
-      const auto v = mean_ate(sc, m);
-      if (!v) {
-        md << " - |";
-      } else if (best && *v == *best && modes.size() > 1) {
-        md << " **" << Millimetres(v) << "** |";
-      } else {
-        md << ' ' << Millimetres(v) << " |";
-      }
+    for (const std::string& m : cells.modes) {
+      const auto v = Mean(cells.Find(sc, m), ate, Over::kTracked);
+      const std::string text = Format(v, 1000.0, "%.1f");
+      const bool bold = v && best && *v == *best && cells.modes.size() > 1;
+      md << ' ' << (bold ? "**" + text + "**" : text) << " |";
     }
     md << '\n';
   }
   return md.str();
 }
 
+// One table: a header row, then one row per mode of the scenario.
+struct Column {
+  std::string title;
+  std::function<std::string(const std::vector<const RunResult*>*)> cell;
+};
+void Table(std::ostringstream& md, const Cells& cells, const std::string& scenario, const std::vector<Column>& columns) {
+  md << "| mode |";
+  for (const Column& c : columns) md << ' ' << c.title << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < columns.size(); ++i) md << "---|";
+  md << '\n';
+  for (const std::string& m : cells.modes) {
+    const auto* runs = cells.Find(scenario, m);
+    if (!runs) continue;
+    md << "| " << m << " |";
+    for (const Column& c : columns) md << ' ' << c.cell(runs) << " |";
+    md << '\n';
+  }
+}
+
+// A column of one value: its mean, scaled and formatted.
+Column One(std::string title, Value value, Over over, double scale, const char* format) {
+  return {std::move(title), [=](const std::vector<const RunResult*>* runs) { return Format(Mean(runs, value, over), scale, format); }};
+}
+// A column of several values joined by " / ".
+Column Several(std::string title, std::vector<Value> values, Over over, double scale, const char* format) {
+  return {std::move(title), [=](const std::vector<const RunResult*>* runs) {
+            std::vector<std::string> parts;
+            for (const Value& v : values) parts.push_back(Format(Mean(runs, v, over), scale, format));
+            return Joined(parts);
+          }};
+}
+
+// Mean, median and max of one of the map-wall plane statistics.
+Column PlaneColumn(std::string title, ErrorStats MapWallPlaneErrors::*stats, double scale, const char* format) {
+  return Several(std::move(title),
+                 {[=](const RunResult& r) { return PlaneStat(r, stats, &ErrorStats::mean); },
+                  [=](const RunResult& r) { return PlaneStat(r, stats, &ErrorStats::median); },
+                  [=](const RunResult& r) { return PlaneStat(r, stats, &ErrorStats::max); }},
+                 Over::kTracked, scale, format);
+}
+
+void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::string& sc) {
+  using R = const RunResult&;
+  md << "\n### " << sc << "\n\nTrajectory and map (mm; map RMSE over points within 0.5 m of a wall face: the map's "
+     << "points, and the dense cloud of keyframe depth at the final poses)\n\n";
+  Table(md, cells, sc,
+        {One("ATE", [](R r) { return r.ate_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
+         One("ATE, BIM frame", [](R r) { return r.ate_bim_frame_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
+         One("RPE m/m", [](R r) { return r.rpe_m_per_m; }, Over::kTracked, 1.0, "%.3f"),
+         One("tracked", [](R r) { return std::optional<double>(r.tracked_fraction); }, Over::kAll, 100.0, "%.1f %%"),
+         One("map vs BIM, points", [](R r) { return Rmse(r.map_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
+         One("map vs BIM, dense", [](R r) { return Rmse(r.dense_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
+         One("map vs as-built, points", [](R r) { return Rmse(r.map_error_as_built); }, Over::kTracked, 1000.0, "%.0f"),
+         One("map vs as-built, dense", [](R r) { return Rmse(r.dense_error_as_built); }, Over::kTracked, 1000.0, "%.0f")});
+  md << "\nWalls (detection per frame against the labels; map walls against the as-built faces they show; "
+        "matching against the BIM)\n\n";
+  Table(md, cells, sc,
+        {One("detection precision", [](R r) { return Detection(r, &WallDetectionResult::precision); }, Over::kAll, 100.0,
+             "%.1f %%"),
+         One("detection recall", [](R r) { return Detection(r, &WallDetectionResult::recall); }, Over::kAll, 100.0,
+             "%.1f %%"),
+         Several("detections: all / not a wall / wrong plane",
+                 {[](R r) { return DetectionCount(r, &WallDetectionResult::detections); },
+                  [](R r) { return DetectionCount(r, &WallDetectionResult::not_a_wall); },
+                  [](R r) { return DetectionCount(r, &WallDetectionResult::wrong_plane); }},
+                 Over::kAll, 1.0, "%.0f"),
+         Several("map walls: stable / scored / all",
+                 {[](R r) { return MapWallsStable(r); }, [](R r) { return MapWallsScored(r); },
+                  [](R r) { return MapWalls(r); }},
+                 Over::kAll, 1.0, "%.0f"),
+         PlaneColumn("stable walls: angle deg, mean / median / max", &MapWallPlaneErrors::stable_angle_deg, 1.0, "%.2f"),
+         PlaneColumn("stable walls: offset mm, mean / median / max", &MapWallPlaneErrors::stable_offset_m, 1000.0, "%.0f"),
+         PlaneColumn("all walls: angle deg, mean / median / max", &MapWallPlaneErrors::angle_deg, 1.0, "%.2f"),
+         PlaneColumn("all walls: offset mm, mean / median / max", &MapWallPlaneErrors::offset_m, 1000.0, "%.0f"),
+         Several("matching precision / coplanar / MR",
+                 {[](R r) { return Matching(r, &WallMatchingResult::precision); },
+                  [](R r) { return Matching(r, &WallMatchingResult::precision_coplanar); },
+                  [](R r) { return Matching(r, &WallMatchingResult::match_rate); }},
+                 Over::kAll, 100.0, "%.1f %%")});
+  md << "\nRuntime (ms; per frame: extraction, whole frame, segmentation, detection; per keyframe: local BA; per "
+        "call: structural optimisation, matching; alignment per attempt)\n\n";
+  Table(md, cells, sc,
+        {One("frames/s", [](R r) { return std::optional<double>(r.fps); }, Over::kAll, 1.0, "%.1f"),
+         One("extract", [](R r) { return r.runtime.extract_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One("frame", [](R r) { return r.runtime.track_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One("segment", [](R r) { return r.runtime.segment_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One("detect", [](R r) { return r.runtime.detect_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One("local BA", [](R r) { return r.runtime.local_ba_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         Several("structure opt / calls",
+                 {[](R r) { return r.runtime.opt_ms_mean; }, [](R r) { return AsDouble(r.runtime.opt_calls); }}, Over::kAll,
+                 1.0, "%.1f"),
+         One("match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
+         One("align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
+}
+
+}  // namespace
+
+std::string SummaryMarkdown(const std::vector<RunResult>& results) {
+  const Cells cells(results);
+  std::ostringstream md;
+  md << OverviewTable(cells);
+  for (const std::string& sc : cells.scenarios) ScenarioTables(md, cells, sc);
+  return md.str();
+}
+
 void WriteSummary(const std::vector<RunResult>& results, const std::string& out_dir) {
   fs::create_directories(out_dir);
   WriteFileAtomically((fs::path(out_dir) / "summary.md").string(), SummaryMarkdown(results));
+  using R = const RunResult&;
+  // How a column's values are written: as a stream writes them (two of the first columns, as
+  // before), as std::to_string writes them, or as whole numbers.
+  enum class Text { kStream, kFixed, kCount };
+  struct CsvColumn {
+    const char* name;
+    Value value;
+    Text text = Text::kFixed;
+  };
+  // The columns after the first four, in order (scenarios/README.md lists them); new ones go last.
+  const std::vector<CsvColumn> columns = {
+      {"tracked_fraction", [](R r) { return std::optional<double>(r.tracked_fraction); }, Text::kStream},
+      {"ate_rmse_m", [](R r) { return r.ate_rmse_m; }},
+      {"rpe_m_per_m", [](R r) { return r.rpe_m_per_m; }},
+      {"fps", [](R r) { return std::optional<double>(r.fps); }, Text::kStream},
+      {"ate_bim_frame_rmse_m", [](R r) { return r.ate_bim_frame_rmse_m; }},
+      {"map_rmse_m", [](R r) { return Rmse(r.map_error_bim); }},
+      {"wall_precision", [](R r) { return Matching(r, &WallMatchingResult::precision); }},
+      {"wall_precision_coplanar", [](R r) { return Matching(r, &WallMatchingResult::precision_coplanar); }},
+      {"wall_match_rate", [](R r) { return Matching(r, &WallMatchingResult::match_rate); }},
+      {"map_rmse_as_built_m", [](R r) { return Rmse(r.map_error_as_built); }},
+      {"dense_map_rmse_m", [](R r) { return Rmse(r.dense_error_bim); }},
+      {"dense_map_rmse_as_built_m", [](R r) { return Rmse(r.dense_error_as_built); }},
+      {"dense_keyframes", [](R r) { return AsDouble(r.dense_keyframes); }, Text::kCount},
+      {"detection_precision", [](R r) { return Detection(r, &WallDetectionResult::precision); }},
+      {"detection_recall", [](R r) { return Detection(r, &WallDetectionResult::recall); }},
+      {"detections", [](R r) { return DetectionCount(r, &WallDetectionResult::detections); }, Text::kCount},
+      {"detection_true_positives", [](R r) { return DetectionCount(r, &WallDetectionResult::true_positives); }, Text::kCount},
+      {"detection_not_a_wall", [](R r) { return DetectionCount(r, &WallDetectionResult::not_a_wall); }, Text::kCount},
+      {"detection_wrong_plane", [](R r) { return DetectionCount(r, &WallDetectionResult::wrong_plane); }, Text::kCount},
+      {"faces_in_view", [](R r) { return DetectionCount(r, &WallDetectionResult::faces_in_view); }, Text::kCount},
+      {"faces_found", [](R r) { return DetectionCount(r, &WallDetectionResult::faces_found); }, Text::kCount},
+      {"map_walls", [](R r) { return MapWalls(r); }, Text::kCount},
+      {"map_walls_scored", [](R r) { return MapWallsScored(r); }, Text::kCount},
+      {"map_wall_angle_deg_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::angle_deg, &ErrorStats::mean); }},
+      {"map_wall_angle_deg_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::angle_deg, &ErrorStats::median); }},
+      {"map_wall_angle_deg_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::angle_deg, &ErrorStats::max); }},
+      {"map_wall_offset_m_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::offset_m, &ErrorStats::mean); }},
+      {"map_wall_offset_m_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::offset_m, &ErrorStats::median); }},
+      {"map_wall_offset_m_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::offset_m, &ErrorStats::max); }},
+      {"map_walls_stable", [](R r) { return MapWallsStable(r); }, Text::kCount},
+      {"map_wall_stable_angle_deg_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_angle_deg, &ErrorStats::mean); }},
+      {"map_wall_stable_angle_deg_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_angle_deg, &ErrorStats::median); }},
+      {"map_wall_stable_angle_deg_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_angle_deg, &ErrorStats::max); }},
+      {"map_wall_stable_offset_m_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_offset_m, &ErrorStats::mean); }},
+      {"map_wall_stable_offset_m_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_offset_m, &ErrorStats::median); }},
+      {"map_wall_stable_offset_m_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_offset_m, &ErrorStats::max); }},
+      {"extract_ms_mean", [](R r) { return r.runtime.extract_ms_mean; }},
+      {"track_ms_mean", [](R r) { return r.runtime.track_ms_mean; }},
+      {"segment_ms_mean", [](R r) { return r.runtime.segment_ms_mean; }},
+      {"detect_ms_mean", [](R r) { return r.runtime.detect_ms_mean; }},
+      {"local_ba_ms_mean", [](R r) { return r.runtime.local_ba_ms_mean; }},
+      {"opt_ms_mean", [](R r) { return r.runtime.opt_ms_mean; }},
+      {"opt_calls", [](R r) { return AsDouble(r.runtime.opt_calls); }, Text::kCount},
+      {"match_ms_mean", [](R r) { return r.runtime.match_ms_mean; }},
+      {"align_ms", [](R r) { return r.runtime.align_ms; }},
+  };
   std::ostringstream csv;
-  csv << "scenario,mode,seed,frames,tracked_fraction,ate_rmse_m,rpe_m_per_m,fps,ate_bim_frame_rmse_m,map_rmse_m,"
-         "wall_precision,wall_precision_coplanar,wall_match_rate\n";
-  const auto cell = [](const std::optional<double>& v) { return v ? std::to_string(*v) : std::string(); };
+  csv << "scenario,mode,seed,frames";
+  for (const CsvColumn& c : columns) csv << ',' << c.name;
+  csv << '\n';
+  // Empty where a run has no value.
+  const auto cell = [](const std::optional<double>& v, Text text) -> std::string {
+    if (!v) return "";
+    if (text == Text::kCount) return std::to_string(std::llround(*v));
+    if (text == Text::kFixed) return std::to_string(*v);
+    std::ostringstream s;
+    s << *v;
+    return s.str();
+  };
   for (const RunResult& r : results) {
-    const bool mapped = r.map_error_bim && r.map_error_bim->valid();
-    const auto& m = r.wall_matching;
-    csv << r.scenario << ',' << r.mode << ',' << r.seed << ',' << r.frames << ',' << r.tracked_fraction << ','
-        << cell(r.ate_rmse_m) << ',' << cell(r.rpe_m_per_m) << ',' << r.fps << ',' << cell(r.ate_bim_frame_rmse_m) << ','
-        << (mapped ? std::to_string(r.map_error_bim->stats.rmse) : "") << ',' << (m ? cell(m->precision) : "") << ','
-        << (m ? cell(m->precision_coplanar) : "") << ',' << (m ? cell(m->match_rate) : "") << '\n';
+    csv << r.scenario << ',' << r.mode << ',' << r.seed << ',' << r.frames;
+    for (const CsvColumn& c : columns) csv << ',' << cell(c.value(r), c.text);
+    csv << '\n';
   }
   WriteFileAtomically((fs::path(out_dir) / "summary.csv").string(), csv.str());
 }

@@ -23,6 +23,25 @@ using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
 
+// The report's copy of a detection: plane, centroid and the majority of its label votes (ties go
+// to the lower key, the map's order, so that the report is deterministic).
+DetectedPlane ReportedPlane(const PlaneObservation& o) {
+  DetectedPlane p;
+  p.plane_c = o.plane_c;
+  p.centroid_c = o.centroid_c;
+  p.floor = o.floor;
+  int total = 0, best = 0;
+  for (const auto& [key, count] : o.votes) {
+    total += count;
+    if (count > best) {
+      best = count;
+      p.label = key;
+    }
+  }
+  if (total > 0) p.label_share = static_cast<double>(best) / total;
+  return p;
+}
+
 }  // namespace
 
 const char* ToString(TrackStatus status) {
@@ -233,6 +252,9 @@ FrameReport System::Track(const RgbdFrame& frame) {
     detect_ms = Ms(s1, Clock::now());
   }
   const int planes = static_cast<int>(input.planes.size());
+  std::vector<DetectedPlane> detected_planes;
+  detected_planes.reserve(input.planes.size());
+  for (const PlaneObservation& o : input.planes) detected_planes.push_back(ReportedPlane(o));
 
   const bool idle = m.MappingIdle();
   TrackOutcome outcome;
@@ -284,6 +306,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
   report.keyframe = outcome.new_keyframe != kNoId;
   report.planes = planes;
   report.plane_inliers = IsTracked(outcome.status) ? m.tracker.plane_inliers() : 0;
+  report.detected_planes = std::move(detected_planes);
   m.segment_ms_sum += segment_ms;
   m.detect_ms_sum += detect_ms;
   report.extract_ms = Ms(t0, t1);

@@ -432,8 +432,13 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   peer.ate_rmse_m = 0.1;
   peer.fps = 30.0;
   const nlohmann::json p = nlohmann::json::parse(MetricsJson(peer));
-  for (const char* key : {"ate_bim_frame_rmse_m", "map_rmse_m", "rpe_m_per_m"}) EXPECT_TRUE(p.at(key).is_null()) << key;
-  EXPECT_TRUE(p.at("map").at("bim").is_null());
+  for (const char* key : {"ate_bim_frame_rmse_m", "map_rmse_m", "dense_map_rmse_m", "rpe_m_per_m", "wall_detection",
+                          "map_wall_planes"}) {
+    EXPECT_TRUE(p.at(key).is_null()) << key;
+  }
+  for (const char* key : {"bim", "as_built", "dense_bim", "dense_as_built", "dense_keyframes"}) {
+    EXPECT_TRUE(p.at("map").at(key).is_null()) << key;
+  }
   for (const char* key : {"precision", "precision_coplanar", "match_rate", "matched", "correct", "walls"}) {
     EXPECT_TRUE(p.at("wall_matching").at(key).is_null()) << key;
   }
@@ -458,7 +463,50 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   slam.runtime.match_ms_mean = 0.05;
   slam.runtime.opt_ms_mean = 40.0;
   slam.runtime.opt_calls = 12;
+  slam.dense_error_bim = ComputeMapError(PointsInFrontOfFace(0.02, 50), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
+  slam.dense_keyframes = 3;
+  WallDetectionResult detection;
+  detection.frames = 2;
+  detection.detections = 4;
+  detection.true_positives = 3;
+  detection.wrong_plane = 1;
+  detection.faces_in_view = 5;
+  detection.faces_found = 2;
+  detection.precision = 0.75;
+  detection.recall = 0.4;
+  slam.wall_detection = detection;
+  slam.detection_tolerance = DetectionTolerance{};
+  MapWallPlaneErrors planes;
+  planes.walls = 3;
+  planes.unlabelled = 1;
+  planes.scored = {{7, {1, -1}, 0.8, 5, 1.2, true, 1.0, 0.02}, {8, {0, +1}, 1.0, 1, 0.5, false, 3.0, 0.04}};
+  planes.angle_deg = Statistics({1.0, 3.0});
+  planes.offset_m = Statistics({0.02, 0.04});
+  planes.stable_angle_deg = Statistics({1.0});
+  planes.stable_offset_m = Statistics({0.02});
+  slam.map_wall_planes = planes;
   const nlohmann::json j = nlohmann::json::parse(MetricsJson(slam, &plan));
+  EXPECT_DOUBLE_EQ(j.at("dense_map_rmse_m").get<double>(), slam.dense_error_bim->stats.rmse);
+  EXPECT_EQ(j.at("map").at("dense_bim").at("points").get<size_t>(), 50u);
+  EXPECT_TRUE(j.at("map").at("dense_as_built").is_null());
+  EXPECT_EQ(j.at("map").at("dense_keyframes").get<size_t>(), 3u);
+  const nlohmann::json& d = j.at("wall_detection");
+  EXPECT_EQ(d.at("precision").get<double>(), 0.75);
+  EXPECT_EQ(d.at("recall").get<double>(), 0.4);
+  EXPECT_EQ(d.at("false_positives").at("wrong_plane").get<size_t>(), 1u);
+  EXPECT_EQ(d.at("false_positives").at("not_a_wall").get<size_t>(), 0u);
+  EXPECT_EQ(d.at("faces_in_view").get<size_t>(), 5u);
+  EXPECT_EQ(d.at("tolerance").at("min_face_pixels").get<size_t>(), 600u);
+  const nlohmann::json& mp = j.at("map_wall_planes");
+  EXPECT_EQ(mp.at("scored").get<size_t>(), 2u);
+  EXPECT_EQ(mp.at("unlabelled").get<size_t>(), 1u);
+  EXPECT_EQ(mp.at("angle_deg").at("mean").get<double>(), 2.0);
+  EXPECT_EQ(mp.at("offset_m").at("max").get<double>(), 0.04);
+  EXPECT_EQ(mp.at("stable").get<size_t>(), 1u);
+  EXPECT_EQ(mp.at("stable_angle_deg").at("max").get<double>(), 1.0);
+  EXPECT_FALSE(mp.at("per_wall")[1].at("stable").get<bool>());
+  EXPECT_EQ(mp.at("per_wall")[0].at("wall_id"), "w1");
+  EXPECT_EQ(mp.at("per_wall")[0].at("face").get<int>(), -1);
   EXPECT_EQ(j.at("ate_bim_frame_rmse_m").get<double>(), 0.2);
   EXPECT_DOUBLE_EQ(j.at("map_rmse_m").get<double>(), slam.map_error_bim->stats.rmse);
   EXPECT_EQ(j.at("map").at("bim").at("points").get<size_t>(), 100u);
@@ -479,11 +527,35 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   bimslam::testing::TempDir dir;
   WriteSummary({peer, slam}, dir.path().string());
   const std::string csv = bimslam::testing::ReadText(dir.File("summary.csv"));
-  EXPECT_NE(csv.find(",ate_bim_frame_rmse_m,map_rmse_m,wall_precision,wall_precision_coplanar,wall_match_rate\n"),
-            std::string::npos) << csv;
-  EXPECT_NE(csv.find(",0.200000," + std::to_string(slam.map_error_bim->stats.rmse) + ",0.000000,1.000000,0.500000\n"),
-            std::string::npos) << csv;
-  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30,,,,,\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("scenario,mode,seed,frames,tracked_fraction,ate_rmse_m,rpe_m_per_m,fps,ate_bim_frame_rmse_m,"
+                     "map_rmse_m,wall_precision,wall_precision_coplanar,wall_match_rate,map_rmse_as_built_m,"
+                     "dense_map_rmse_m,dense_map_rmse_as_built_m,dense_keyframes,detection_precision,detection_recall,"
+                     "detections,detection_true_positives,detection_not_a_wall,detection_wrong_plane,faces_in_view,"
+                     "faces_found,map_walls,map_walls_scored,map_wall_angle_deg_mean,map_wall_angle_deg_median,"
+                     "map_wall_angle_deg_max,map_wall_offset_m_mean,map_wall_offset_m_median,map_wall_offset_m_max,"
+                     "map_walls_stable,map_wall_stable_angle_deg_mean,map_wall_stable_angle_deg_median,"
+                     "map_wall_stable_angle_deg_max,map_wall_stable_offset_m_mean,map_wall_stable_offset_m_median,"
+                     "map_wall_stable_offset_m_max,extract_ms_mean,track_ms_mean,segment_ms_mean,detect_ms_mean,local_ba_ms_mean,opt_ms_mean,"
+                     "opt_calls,match_ms_mean,align_ms\n"),
+            std::string::npos)
+      << csv;
+  EXPECT_NE(csv.find(",0.200000," + std::to_string(slam.map_error_bim->stats.rmse) + ",0.000000,1.000000,0.500000,," +
+                     std::to_string(slam.dense_error_bim->stats.rmse) + ",,3,0.750000,0.400000,4,3,0,1,5,2,3,2,2.000000,"
+                     "2.000000,3.000000,0.030000,0.030000,0.040000,1,1.000000,1.000000,1.000000,0.020000,0.020000,"
+                     "0.020000,,,,,,40.000000,12,0.050000,0.200000\n"),
+            std::string::npos)
+      << csv;
+  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30" + std::string(41, ',') + "\n"), std::string::npos) << csv;
+
+  // summary.md: the tables per scenario, with every value the SLAM run has and dashes elsewhere.
+  const std::string md = SummaryMarkdown({peer, slam});
+  EXPECT_NE(md.find("### s\n"), std::string::npos) << md;
+  EXPECT_NE(md.find("| opencv-odometry | 100.0 | – | – | 100.0 % | – | – | – | – |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bim | 75.0 % | 40.0 % | 4 / 0 / 1 | 1 / 2 / 3 | 1.00 / 1.00 / 1.00 | 20 / 20 / 20 | "
+                    "2.00 / 2.00 / 3.00 | 30 / 30 / 40 | 0.0 % / 100.0 % / 50.0 % |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| opencv-odometry | – | – | – | – | – | – | – | – | – |"), std::string::npos) << md;
 }
 
 }  // namespace

@@ -81,7 +81,11 @@ TEST(Summary, BestInBoldAndFailuresAsDashes) {
   const RunResult a = run("m1", 1.0, 0.02), b = run("m2", 1.0, 0.01);
   const RunResult c = run("m3", 0.3, 0.001);  // tracked 30 %: failed
   const std::string md = SummaryMarkdown({a, b, c});
-  EXPECT_NE(md.find("| s1 | 20.0 | **10.0** | - |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| s1 | 20.0 | **10.0** | – |"), std::string::npos) << md;
+  // Per scenario, one row per mode; the failed run's accuracy is a dash, its tracked share is not.
+  EXPECT_NE(md.find("### s1\n"), std::string::npos) << md;
+  EXPECT_NE(md.find("| m3 | – | – | – | 30.0 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| m1 | 20.0 | – | – | 100.0 % |"), std::string::npos) << md;
 }
 
 }  // namespace

@@ -176,9 +176,13 @@ std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, cons
     const int stride = std::max<int>(1, static_cast<int>(inliers.size()) / kMaxExtentPoints);
     for (size_t k = 0; k < inliers.size(); k += stride) o.points_c.push_back(p[inliers[k]]);
     if (frame.labels) {
+      // Every labelled inlier votes, so that a plane mostly on clutter has no wall majority: a
+      // pixel of a wall face for its wall and face, any other pixel (not a wall, or a wall's end,
+      // top, reveal or bare studs: no face) for key -2, i.e. wall index -1.
       for (int i : inliers) {
-        const int wall = frame.labels->wall_index.data()[px[i]];
-        if (wall >= 0) ++o.votes[static_cast<std::int64_t>(wall) * 2 + (frame.labels->wall_face.data()[px[i]] > 0 ? 1 : 0)];
+        const int face = frame.labels->wall_face.data()[px[i]];
+        const std::int64_t wall = face != 0 ? frame.labels->wall_index.data()[px[i]] : -1;
+        ++o.votes[wall >= 0 ? wall * 2 + (face > 0 ? 1 : 0) : -2];
       }
     }
     out.push_back(std::move(o));

@@ -11,6 +11,7 @@
 #include "bimslam/bench/map_eval.h"
 #include "bimslam/bench/metrics.h"
 #include "bimslam/bench/peers.h"
+#include "bimslam/bench/plane_eval.h"
 #include "bimslam/bench/scenario.h"
 #include "bimslam/bench/wall_eval.h"
 #include "bimslam/sim/frame_source.h"
@@ -31,6 +32,15 @@ struct RunResult {
   // (the paper's map RMSE) and the as-built walls, wall matching, and the SLAM's timers.
   std::optional<double> ate_bim_frame_rmse_m;
   std::optional<MapError> map_error_bim, map_error_as_built;
+  // The dense cloud of keyframe depth at the final poses (DenseCloudOptions), scored the same
+  // way as the map points, and how many keyframes it came from.
+  std::optional<MapError> dense_error_bim, dense_error_as_built;
+  std::optional<size_t> dense_keyframes;
+  // The walls and bim modes on labelled frames: per-frame wall detection against the labels
+  // and the map walls' planes against the as-built faces (plane_eval.h).
+  std::optional<WallDetectionResult> wall_detection;
+  std::optional<DetectionTolerance> detection_tolerance;
+  std::optional<MapWallPlaneErrors> map_wall_planes;
   std::optional<WallMatchingResult> wall_matching;
   RuntimeStats runtime;
   bool failed() const { return tracked_fraction < 0.5; }  // the paper's dashes
@@ -38,6 +48,9 @@ struct RunResult {
 
 // progress(frames done, frames in all) is called after every frame.
 using Progress = std::function<void(size_t, size_t)>;
+// observe(frame) is called with every frame before the peer tracks it: what scoring needs of
+// the frames themselves (their labels) is taken there, since frames are streamed, not kept.
+using FrameObserver = std::function<void(const sim::SourceFrame&)>;
 
 // A source's frames through a peer: the estimate (anchored at the first ground-truth pose, when
 // the source has one, so that the trajectories overlay) and the ground truth where there is one.
@@ -46,7 +59,8 @@ struct PeerRun {
   size_t frames = 0;
   double seconds = 0.0;  // wall time
 };
-PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames = 0, const Progress& progress = {});
+PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames = 0, const Progress& progress = {},
+                const FrameObserver& observe = {});
 
 // Frames, frames/s, tracked fraction, ATE and RPE of a peer run into `result`; returns the ATE
 // (for the figures) when at least three poses have ground truth.
@@ -54,13 +68,17 @@ std::optional<AteResult> Score(const PeerRun& run, RunResult* result);
 
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
 // metrics.json (MetricsJson), trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png,
-// ate_over_time.png and overview.png (and map.ply when the mode makes a map).
+// ate_over_time.png and overview.png (and map.ply, dense.ply and frames.csv when the mode makes
+// a map, detections.csv when it detects walls).
 RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run_index,
                       const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
                       const std::string& out_dir, const Progress& progress = {});
 
-// summary.md and summary.csv: one row per scenario, one column per mode, means over runs, the
-// best ATE per row in bold, failed runs (tracked < 50 %) as a dash.
+// summary.md: the ATE overview (one row per scenario, one column per mode, means over runs, the
+// best per row in bold, failed runs (tracked < 50 %) as a dash), then per scenario three tables
+// with one row per mode: trajectory and map accuracy, walls (detection, map-wall planes,
+// matching) and runtime; a value a mode does not have is a dash. summary.csv: one row per run.
+// The columns of both are documented in scenarios/README.md.
 void WriteSummary(const std::vector<RunResult>& results, const std::string& out_dir);
 std::string SummaryMarkdown(const std::vector<RunResult>& results);
 

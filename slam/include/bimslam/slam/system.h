@@ -35,6 +35,20 @@ inline bool IsTracked(TrackStatus s) {
          s == TrackStatus::kNewMap;
 }
 
+// A wall or floor plane as one frame detected it, for scoring against ground truth (walls mode):
+// the plane and its inliers' centroid in the camera frame, and the ground-truth surface most of
+// its inlier pixels show. The label is copied out of PlaneObservation::votes for evaluation only;
+// nothing in the SLAM reads it.
+struct DetectedPlane {
+  Plane plane_c{Eigen::Vector3d::UnitX(), 0.0};
+  Eigen::Vector3d centroid_c = Eigen::Vector3d::Zero();
+  bool floor = false;
+  // The most common key of the observation's votes (nullopt when the frame had no labels) and
+  // its share of all the votes.
+  std::optional<std::int64_t> label;
+  double label_share = 0.0;
+};
+
 struct FrameReport {
   std::int64_t t_ns = 0;
   TrackStatus status = TrackStatus::kNotInitialised;
@@ -45,6 +59,7 @@ struct FrameReport {
   int plane_inliers = 0;  // of them, matched to map walls and kept by the pose optimisation
   bool keyframe = false;
   double extract_ms = 0.0, track_ms = 0.0;
+  std::vector<DetectedPlane> detected_planes;  // the `planes` above, as detected (walls mode)
 };
 
 struct FramePose {
