@@ -2,6 +2,8 @@
 // scoring and the outputs a user reads.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "bimslam/bench/runner.h"
 #include "bimslam/bim/io.h"
 #include "bimslam/core/trajectory_io.h"
@@ -26,11 +28,36 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   // The bim mode tried to align at its keyframes and scored its walls.
   EXPECT_TRUE(r.runtime.align_ms);
   EXPECT_TRUE(r.wall_matching);
+  // Its detections against the labels: on the bare walls of cs1 most are right and most faces in
+  // view are found (the full 60 s walk: 87 % / 83 %); a detection scored in the wrong frame, or
+  // with the faces' sides swapped, would be right almost never.
+  ASSERT_TRUE(r.wall_detection);
+  EXPECT_EQ(r.wall_detection->frames, 121u);
+  EXPECT_GT(r.wall_detection->detections, 100u);
+  ASSERT_TRUE(r.wall_detection->precision && r.wall_detection->recall);
+  EXPECT_GT(*r.wall_detection->precision, 0.7);
+  EXPECT_GT(*r.wall_detection->recall, 0.6);
+  // The stable map walls lie on their faces, once the map is carried into the ground truth with
+  // the trajectory's alignment. On this straight 0.8 m walk that alignment cannot see a roll
+  // about the walking direction (the positions lie on a line): it rolls the map by 15 degrees,
+  // which tilts the walls along the path by as much (the full 60 s walk turns, and 7 of the
+  // walls mode's 8 stable walls are within 2 degrees there). A wall on its other face, or in
+  // another frame, would be 90-180 degrees off.
+  ASSERT_TRUE(r.map_wall_planes);
+  ASSERT_GT(r.map_wall_planes->stable_angle_deg.count, 0u);
+  EXPECT_LT(r.map_wall_planes->stable_angle_deg.max, 20.0);
+  EXPECT_LT(r.map_wall_planes->stable_offset_m.median, 0.1);
+  // The dense cloud of its keyframes' depth scores like the map points: centimetres.
+  ASSERT_TRUE(r.dense_error_bim && r.dense_error_bim->valid());
+  EXPECT_GT(*r.dense_keyframes, 0u);
+  EXPECT_LT(r.dense_error_bim->stats.median, 0.1);
+  EXPECT_LT(r.dense_error_as_built->stats.median, 0.1);
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
   for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"bim\"", "\"tracked_fraction\"",
                           "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
                           "\"wall_matching\"", "\"precision_coplanar\"", "\"match_rate\"", "\"opt_calls\"",
-                          "\"align_ms\"", "\"runtime\"", "\"version\""}) {
+                          "\"align_ms\"", "\"runtime\"", "\"version\"", "\"dense_map_rmse_m\"", "\"wall_detection\"",
+                          "\"recall\"", "\"map_wall_planes\"", "\"stable_angle_deg\""}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key;
   }
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 121u);
@@ -42,6 +69,11 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   WriteSummary({r}, dir.File("summary"));
   const std::string summary = bimslam::testing::ReadText(dir.File("summary/summary.md"));
   EXPECT_NE(summary.find("| default |"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("### default"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("| detection precision | detection recall |"), std::string::npos) << summary;
+  const std::string detections = bimslam::testing::ReadText(dir.File("run/detections.csv"));
+  EXPECT_EQ(detections.rfind("t_s,wall_id,face,label_share,depth_m,angle_deg,offset_m,", 0), 0u);
+  EXPECT_EQ(static_cast<size_t>(std::count(detections.begin(), detections.end(), '\n')), r.wall_detection->detections + 1);
   EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,bim"), std::string::npos);
 }
 
@@ -60,6 +92,11 @@ TEST(RunE2e, DefaultScenarioWithTheOrbModeScoresItsMap) {
   // in the wrong frame would be metres off.
   EXPECT_LT(r.map_error_bim->stats.median, 0.1);
   EXPECT_LT(r.map_error_as_built->stats.median, 0.1);
+  // Its dense cloud too; it detects no walls, so there is nothing to score there.
+  ASSERT_TRUE(r.dense_error_as_built && r.dense_error_as_built->valid());
+  EXPECT_LT(r.dense_error_as_built->stats.median, 0.1);
+  EXPECT_FALSE(r.wall_detection);
+  EXPECT_FALSE(r.map_wall_planes);
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
   EXPECT_EQ(metrics.find("\"map_rmse_m\": null"), std::string::npos) << metrics;
   const std::string ply = bimslam::testing::ReadText(dir.File("run/map.ply"));
