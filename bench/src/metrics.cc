@@ -78,7 +78,8 @@ json WallDetectionJson(const std::optional<WallDetectionResult>& d, const std::o
           {"frames", d->frames},
           {"detections", d->detections},
           {"true_positives", d->true_positives},
-          {"false_positives", {{"not_a_wall", d->not_a_wall}, {"wrong_plane", d->wrong_plane}}},
+          {"false_positives",
+           {{"not_a_wall", d->not_a_wall}, {"wrong_plane", d->wrong_plane}, {"not_a_wall_by_label", d->not_a_wall_by_label}}},
           {"faces_in_view", d->faces_in_view},
           {"faces_found", d->faces_found},
           {"tolerance",
@@ -103,6 +104,7 @@ json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Mo
   }
   return {{"walls", m->walls},
           {"unlabelled", m->unlabelled},
+          {"unlabelled_by_label", m->unlabelled_by_label},
           {"scored", m->scored.size()},
           {"stable", m->stable_angle_deg.count},
           {"angle_deg", StatsJson(m->angle_deg)},

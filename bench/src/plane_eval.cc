@@ -13,10 +13,19 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) / kDegree;
 }
 
-// The majority face of a vote map, when it has at least min_share of the votes.
-std::optional<std::pair<WallFace, double>> MajorityFace(const std::map<std::int64_t, int>& votes, double min_share) {
+// Why a plane whose most common vote key is `key` (with `share` of the votes) has no face.
+std::string NotAWallLabel(const std::optional<std::int64_t>& key, double share, double min_share) {
+  if (!key) return "unlabelled";
+  if (*key >= 0) return share < min_share ? "mixed" : "unknown";
+  return NonFaceLabelOfVoteKey(*key);
+}
+
+// The majority face of a vote map, when it has at least min_share of the votes; otherwise, in
+// *why, what the plane is instead.
+std::optional<std::pair<WallFace, double>> MajorityFace(const std::map<std::int64_t, int>& votes, double min_share,
+                                                        std::string* why) {
   int total = 0, best = 0;
-  std::int64_t best_key = -2;
+  std::optional<std::int64_t> best_key;
   for (const auto& [key, count] : votes) {
     total += count;
     if (count > best) {  // ties go to the lower key (map order)
@@ -24,10 +33,12 @@ std::optional<std::pair<WallFace, double>> MajorityFace(const std::map<std::int6
       best_key = key;
     }
   }
-  if (total == 0) return std::nullopt;
-  const double share = static_cast<double>(best) / total;
-  const std::optional<WallFace> face = WallFaceOfVoteKey(best_key);
-  if (!face || share < min_share) return std::nullopt;
+  const double share = total ? static_cast<double>(best) / total : 0.0;
+  const std::optional<WallFace> face = best_key ? WallFaceOfVoteKey(*best_key) : std::nullopt;
+  if (!face || share < min_share) {
+    *why = NotAWallLabel(best_key, share, min_share);
+    return std::nullopt;
+  }
   return std::make_pair(*face, share);
 }
 
@@ -72,6 +83,13 @@ std::vector<AsBuiltFace> AsBuiltWallFaces(const scenes::Scene& scene) {
 std::optional<WallFace> WallFaceOfVoteKey(std::int64_t key) {
   if (key < 0) return std::nullopt;
   return WallFace{static_cast<size_t>(key / 2), key % 2 ? +1 : -1};
+}
+
+std::string NonFaceLabelOfVoteKey(std::int64_t key) {
+  const std::int64_t semantic = -2 - key;
+  if (key >= 0 || semantic < 0 || semantic >= kSemanticClassCount) return "unknown";
+  const auto c = static_cast<SemanticClass>(semantic);
+  return c == SemanticClass::kWall ? "wall_edge" : ToString(c);
 }
 
 std::vector<std::string> DetectionTolerance::Validate() const {
@@ -155,7 +173,10 @@ void WallDetectionScorer::AddFrame(const FrameWallTruth& truth, const std::vecto
     o.angle_tolerance_deg = tolerance_.AngleDegAt(o.depth_m);
     const std::optional<WallFace> face = d.label ? WallFaceOfVoteKey(*d.label) : std::nullopt;
     const auto it = face ? faces_.find(*face) : faces_.end();
-    if (it != faces_.end() && d.label_share >= tolerance_.min_label_share) {
+    if (it == faces_.end() || d.label_share < tolerance_.min_label_share) {
+      o.not_a_wall_label = NotAWallLabel(d.label, d.label_share, tolerance_.min_label_share);
+      ++result_.not_a_wall_by_label[o.not_a_wall_label];
+    } else {
       o.face = face;
       const Plane truth_c = it->second.plane_w.Transformed(T_c_w);
       o.angle_deg = AngleDeg(d.plane_c.normal(), truth_c.normal());
@@ -189,10 +210,12 @@ MapWallPlaneErrors ScoreMapWallPlanes(const std::vector<slam::MapWall>& walls, c
   for (const slam::MapWall& w : walls) {
     if (w.floor) continue;
     ++out.walls;
-    const auto majority = MajorityFace(w.votes, min_label_share);
+    std::string why = "unknown";
+    const auto majority = MajorityFace(w.votes, min_label_share, &why);
     const auto it = majority ? by_face.find(majority->first) : by_face.end();
     if (it == by_face.end()) {
       ++out.unlabelled;
+      ++out.unlabelled_by_label[why];
       continue;
     }
     const AsBuiltFace& face = *it->second;

@@ -220,14 +220,16 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
   return j.dump(2) + "\n";
 }
 
-// One line per wall detection: when, the majority face it shows, how far its plane is from that
-// face, the tolerances at its depth, and the outcome.
+// One line per wall detection: when, the majority face it shows (the wall's id and face; for a
+// plane that is no wall, what it is on instead and face 0), how far its plane is from that face,
+// the tolerances at its depth, and the outcome.
 std::string DetectionsCsv(const WallDetectionResult& d, const bim::Model& plan) {
   std::string csv =
-      "t_s,wall_id,face,label_share,depth_m,angle_deg,offset_m,angle_tolerance_deg,offset_tolerance_m,outcome\n";
+      "t_s,label,face,label_share,depth_m,angle_deg,offset_m,angle_tolerance_deg,offset_tolerance_m,outcome\n";
   char line[256];
   for (const DetectionOutcome& o : d.outcomes) {
-    const std::string id = o.face && o.face->first < plan.walls.size() ? plan.walls[o.face->first].id : "";
+    // The wall's id, or for a plane that is no wall what it is on instead.
+    const std::string id = o.face && o.face->first < plan.walls.size() ? plan.walls[o.face->first].id : o.not_a_wall_label;
     const auto number = [](const std::optional<double>& v, const char* format) {
       char b[32] = "";
       if (v) std::snprintf(b, sizeof b, format, *v);

@@ -87,6 +87,13 @@ TEST(WallFaceOfVoteKey, DecodesTheDetectorsKeys) {
   EXPECT_EQ(WallFaceOfVoteKey(4), WallFace(2, -1));
   EXPECT_EQ(WallFaceOfVoteKey(1), WallFace(0, +1));
   EXPECT_FALSE(WallFaceOfVoteKey(-2));  // a pixel of no wall face
+  // Those vote -2 - their semantic class.
+  EXPECT_EQ(NonFaceLabelOfVoteKey(-2 - static_cast<int>(SemanticClass::kFurniture)), "furniture");
+  EXPECT_EQ(NonFaceLabelOfVoteKey(-2 - static_cast<int>(SemanticClass::kStud)), "stud");
+  EXPECT_EQ(NonFaceLabelOfVoteKey(-2 - static_cast<int>(SemanticClass::kWall)), "wall_edge");
+  EXPECT_EQ(NonFaceLabelOfVoteKey(-2), "unknown");
+  EXPECT_EQ(NonFaceLabelOfVoteKey(-2 - kSemanticClassCount), "unknown");
+  EXPECT_EQ(NonFaceLabelOfVoteKey(3), "unknown");
 }
 
 TEST(DetectionTolerance, FromTheSensorNoiseAndTheDetector) {
@@ -153,7 +160,8 @@ TEST(WallDetectionScorer, RightAndWrongDetectionsOfAHandMadeFrame) {
     const Vec3 n = Eigen::AngleAxisd(deg * kDeg, Vec3::UnitY()) * truth_c.normal();
     return Plane::FromPointNormal(on_wall_c, n);
   };
-  const std::int64_t front = 1, back = 0, clutter = -2;  // vote keys: wall 0 face +1, wall 0 face -1, no face
+  // Vote keys: wall 0 face +1, wall 0 face -1, furniture.
+  const std::int64_t front = 1, back = 0, furniture = -2 - static_cast<int>(SemanticClass::kFurniture);
   std::vector<slam::DetectedPlane> detections = {
       Detection(truth_c, on_wall_c, front, 0.9),                            // right
       Detection(shifted(0.9 * offset_tol).first, shifted(0.9 * offset_tol).second, front, 0.6),  // right, inside the band
@@ -162,7 +170,7 @@ TEST(WallDetectionScorer, RightAndWrongDetectionsOfAHandMadeFrame) {
       Detection(turned(1.1 * angle_tol), on_wall_c, front, 0.9),            // turned too far
       Detection(truth_c, on_wall_c, back, 0.9),                             // labelled as the other face
       Detection(truth_c, on_wall_c, front, 0.45),                           // no majority
-      Detection(truth_c, on_wall_c, clutter, 1.0),                          // mostly clutter
+      Detection(truth_c, on_wall_c, furniture, 1.0),                        // a cabinet
   };
   slam::DetectedPlane floor = Detection(truth_c, on_wall_c, front, 1.0);
   floor.floor = true;
@@ -191,6 +199,8 @@ TEST(WallDetectionScorer, RightAndWrongDetectionsOfAHandMadeFrame) {
   EXPECT_NEAR(*r.outcomes[5].angle_deg, 180.0, 1e-4);  // the back face looks the other way
   EXPECT_EQ(r.outcomes[6].kind, DetectionOutcomeKind::kNotAWall);
   EXPECT_FALSE(r.outcomes[7].face);
+  const std::map<std::string, size_t> why = {{"furniture", 1}, {"mixed", 1}};
+  EXPECT_EQ(r.not_a_wall_by_label, why);
 
   // A frame where the back face is in view too and nothing is detected: recall 1 of 3.
   truth.face_pixels[{0, -1}] = 5000;
@@ -261,13 +271,15 @@ TEST(ScoreMapWallPlanes, AngleAndOffsetOfAMapWallAgainstItsFace) {
   const std::vector<slam::MapWall> walls = {
       in_map(3, centre_w, normal_w, {{1, 70}, {-2, 30}}),         // face +1, 70 %
       once,
-      in_map(5, Vec3(1.5, 0.6, 0.5), Vec3::UnitY(), {{-2, 60}, {1, 40}}),  // the cabinet
+      in_map(5, Vec3(1.5, 0.6, 0.5), Vec3::UnitY(), {{-10, 60}, {1, 40}}),  // the cabinet (furniture)
       in_map(6, Vec3(1.5, 0.1, 0.5), Vec3::UnitY(), {{1, 45}, {0, 30}, {-2, 25}}),  // no majority
       floor,
   };
   const MapWallPlaneErrors e = ScoreMapWallPlanes(walls, T_world_map, faces);
   EXPECT_EQ(e.walls, 4u);
   EXPECT_EQ(e.unlabelled, 2u);
+  const std::map<std::string, size_t> why = {{"furniture", 1}, {"mixed", 1}};
+  EXPECT_EQ(e.unlabelled_by_label, why);
   ASSERT_EQ(e.scored.size(), 2u);
   const MapWallPlaneError& tilted = e.scored[0];
   EXPECT_EQ(tilted.map_wall, 3);

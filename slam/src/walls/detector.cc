@@ -178,11 +178,13 @@ std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, cons
     if (frame.labels) {
       // Every labelled inlier votes, so that a plane mostly on clutter has no wall majority: a
       // pixel of a wall face for its wall and face, any other pixel (not a wall, or a wall's end,
-      // top, reveal or bare studs: no face) for key -2, i.e. wall index -1.
+      // top, reveal or bare studs: no face) for -2 - its semantic class, so that the scoring can
+      // say what a plane that is no wall was on.
+      const PixelLabels& l = *frame.labels;
       for (int i : inliers) {
-        const int face = frame.labels->wall_face.data()[px[i]];
-        const std::int64_t wall = face != 0 ? frame.labels->wall_index.data()[px[i]] : -1;
-        ++o.votes[wall >= 0 ? wall * 2 + (face > 0 ? 1 : 0) : -2];
+        const int face = l.wall_face.data()[px[i]];
+        const std::int64_t wall = face != 0 ? l.wall_index.data()[px[i]] : -1;
+        ++o.votes[wall >= 0 ? wall * 2 + (face > 0 ? 1 : 0) : -2 - static_cast<std::int64_t>(l.semantic.data()[px[i]])];
       }
     }
     out.push_back(std::move(o));

@@ -65,6 +65,10 @@ std::vector<AsBuiltFace> AsBuiltWallFaces(const scenes::Scene& scene);
 // The wall face of a label-vote key (slam::PlaneObservation::votes: wall index * 2 + (face > 0));
 // nullopt for the keys of pixels that show no wall face (negative).
 std::optional<WallFace> WallFaceOfVoteKey(std::int64_t key);
+// What a negative key's pixels are: the detector votes -2 - semantic class for them. "wall_edge"
+// for a wall's ends, tops and reveals (class wall, no face), else the class name (furniture,
+// clutter, stud, ...); "unknown" for keys that are no such thing.
+std::string NonFaceLabelOfVoteKey(std::int64_t key);
 
 // When a detected plane agrees with a true face. The detector's own notion of "on the plane" is
 // a band of band_sigmas depth sigmas at the point's depth; with the sensor's depth noise
@@ -112,6 +116,9 @@ const char* ToString(DetectionOutcomeKind kind);
 struct DetectionOutcome {
   std::int64_t t_ns = 0;
   std::optional<WallFace> face;  // the majority face, when there is one
+  // Why a detection is not a wall: "mixed" (its most common label is a wall face, with less than
+  // min_label_share), a NonFaceLabelOfVoteKey name (most of it is on that), "unlabelled".
+  std::string not_a_wall_label;
   double label_share = 0.0;
   double depth_m = 0.0;          // the detection centroid's z
   std::optional<double> angle_deg, offset_m;  // against the majority face, when there is one
@@ -122,6 +129,7 @@ struct DetectionOutcome {
 struct WallDetectionResult {
   size_t frames = 0, detections = 0, true_positives = 0;
   size_t not_a_wall = 0, wrong_plane = 0;  // the false positives by cause
+  std::map<std::string, size_t> not_a_wall_by_label;  // DetectionOutcome::not_a_wall_label
   size_t faces_in_view = 0, faces_found = 0;
   std::optional<double> precision;  // nullopt without detections
   std::optional<double> recall;     // nullopt without faces in view
@@ -154,6 +162,7 @@ struct MapWallPlaneError {
 struct MapWallPlaneErrors {
   size_t walls = 0;       // map walls (floors left out)
   size_t unlabelled = 0;  // of them, without a majority as-built face
+  std::map<std::string, size_t> unlabelled_by_label;  // as DetectionOutcome::not_a_wall_label
   std::vector<MapWallPlaneError> scored;  // the others, in map order
   ErrorStats angle_deg, offset_m;         // over `scored` (count 0 when none)
   // Over the stable ones only: a wall made of one wrong detection is a map wall too (it was not
