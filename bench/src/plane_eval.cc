@@ -229,7 +229,8 @@ MapWallPlaneErrors ScoreMapWallPlanes(const std::vector<slam::MapWall>& walls, c
     e.length_m = w.Length();
     e.stable = slam::IsStable(w, stability);
     e.angle_deg = AngleDeg(plane.normal(), face.plane_w.normal());
-    e.offset_m = 0.5 * (std::abs(face.plane_w.SignedDistance(centre)) + std::abs(plane.SignedDistance(face.centroid_w)));
+    e.offset_m =
+        0.5 * (std::abs(face.plane_w.SignedDistance(centre)) + std::abs(plane.SignedDistance(face.centroid_w)));
     angles.push_back(e.angle_deg);
     offsets.push_back(e.offset_m);
     if (e.stable) {

@@ -229,7 +229,8 @@ std::string DetectionsCsv(const WallDetectionResult& d, const bim::Model& plan) 
   char line[256];
   for (const DetectionOutcome& o : d.outcomes) {
     // The wall's id, or for a plane that is no wall what it is on instead.
-    const std::string id = o.face && o.face->first < plan.walls.size() ? plan.walls[o.face->first].id : o.not_a_wall_label;
+    const std::string id =
+        o.face && o.face->first < plan.walls.size() ? plan.walls[o.face->first].id : o.not_a_wall_label;
     const auto number = [](const std::optional<double>& v, const char* format) {
       char b[32] = "";
       if (v) std::snprintf(b, sizeof b, format, *v);
@@ -274,7 +275,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
   // A mode that detects walls is scored per frame against what the labels say is in view.
   const bool detects_walls = slam_mode && slam_mode->options().walls.enabled;
-  const DetectionTolerance tolerance = DetectionTolerance::For(s.sensor.depth, slam_mode ? slam_mode->options().walls : slam_options.walls);
+  const DetectionTolerance tolerance =
+      DetectionTolerance::For(s.sensor.depth, slam_mode ? slam_mode->options().walls : slam_options.walls);
   const std::vector<AsBuiltFace> faces = slam_mode ? AsBuiltWallFaces(setup.scene) : std::vector<AsBuiltFace>{};
   std::vector<FrameWallTruth> wall_truth;
   FrameObserver observe;
@@ -316,7 +318,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
       WallDetectionScorer scorer(faces, tolerance);
       for (const FrameWallTruth& truth : wall_truth) {
         const auto it = report_at.find(truth.t_ns);
-        scorer.AddFrame(truth, it != report_at.end() ? it->second->detected_planes : std::vector<slam::DetectedPlane>{});
+        const bool reported = it != report_at.end();
+        scorer.AddFrame(truth, reported ? it->second->detected_planes : std::vector<slam::DetectedPlane>{});
       }
       r.wall_detection = scorer.result();
       r.detection_tolerance = tolerance;
@@ -350,7 +353,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
       WritePointCloudPly((fs::path(out_dir) / "map.ply").string(), map_w);
     }
     if (r.wall_detection) {
-      WriteFileAtomically((fs::path(out_dir) / "detections.csv").string(), DetectionsCsv(*r.wall_detection, setup.plan));
+      WriteFileAtomically((fs::path(out_dir) / "detections.csv").string(),
+                          DetectionsCsv(*r.wall_detection, setup.plan));
     }
   }
   return r;
@@ -438,7 +442,8 @@ std::optional<double> Matching(const RunResult& r, std::optional<double> WallMat
   return r.wall_matching ? (*r.wall_matching).*field : std::nullopt;
 }
 std::optional<double> MapWalls(const RunResult& r) {
-  return r.map_wall_planes ? std::optional<double>(static_cast<double>(r.map_wall_planes->walls)) : std::nullopt;
+  if (!r.map_wall_planes) return std::nullopt;
+  return static_cast<double>(r.map_wall_planes->walls);
 }
 std::optional<double> MapWallsStable(const RunResult& r) {
   if (!r.map_wall_planes) return std::nullopt;
@@ -446,7 +451,8 @@ std::optional<double> MapWallsStable(const RunResult& r) {
                                            [](const MapWallPlaneError& e) { return e.stable; }));
 }
 std::optional<double> MapWallsScored(const RunResult& r) {
-  return r.map_wall_planes ? std::optional<double>(static_cast<double>(r.map_wall_planes->scored.size())) : std::nullopt;
+  if (!r.map_wall_planes) return std::nullopt;
+  return static_cast<double>(r.map_wall_planes->scored.size());
 }
 
 std::string OverviewTable(const Cells& cells) {
@@ -480,7 +486,8 @@ struct Column {
   std::string title;
   std::function<std::string(const std::vector<const RunResult*>*)> cell;
 };
-void Table(std::ostringstream& md, const Cells& cells, const std::string& scenario, const std::vector<Column>& columns) {
+void Table(std::ostringstream& md, const Cells& cells, const std::string& scenario,
+           const std::vector<Column>& columns) {
   md << "| mode |";
   for (const Column& c : columns) md << ' ' << c.title << " |";
   md << "\n|---|";
@@ -497,7 +504,9 @@ void Table(std::ostringstream& md, const Cells& cells, const std::string& scenar
 
 // A column of one value: its mean, scaled and formatted.
 Column One(std::string title, Value value, Over over, double scale, const char* format) {
-  return {std::move(title), [=](const std::vector<const RunResult*>* runs) { return Format(Mean(runs, value, over), scale, format); }};
+  return {std::move(title), [=](const std::vector<const RunResult*>* runs) {
+            return Format(Mean(runs, value, over), scale, format);
+          }};
 }
 // A column of several values joined by " / ".
 Column Several(std::string title, std::vector<Value> values, Over over, double scale, const char* format) {
@@ -508,12 +517,15 @@ Column Several(std::string title, std::vector<Value> values, Over over, double s
           }};
 }
 
+Value PlaneValue(ErrorStats MapWallPlaneErrors::*stats, double ErrorStats::*field) {
+  return [=](const RunResult& r) { return PlaneStat(r, stats, field); };
+}
+
 // Mean, median and max of one of the map-wall plane statistics.
 Column PlaneColumn(std::string title, ErrorStats MapWallPlaneErrors::*stats, double scale, const char* format) {
   return Several(std::move(title),
-                 {[=](const RunResult& r) { return PlaneStat(r, stats, &ErrorStats::mean); },
-                  [=](const RunResult& r) { return PlaneStat(r, stats, &ErrorStats::median); },
-                  [=](const RunResult& r) { return PlaneStat(r, stats, &ErrorStats::max); }},
+                 {PlaneValue(stats, &ErrorStats::mean), PlaneValue(stats, &ErrorStats::median),
+                  PlaneValue(stats, &ErrorStats::max)},
                  Over::kTracked, scale, format);
 }
 
@@ -529,12 +541,13 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
          One("map vs BIM, points", [](R r) { return Rmse(r.map_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
          One("map vs BIM, dense", [](R r) { return Rmse(r.dense_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
          One("map vs as-built, points", [](R r) { return Rmse(r.map_error_as_built); }, Over::kTracked, 1000.0, "%.0f"),
-         One("map vs as-built, dense", [](R r) { return Rmse(r.dense_error_as_built); }, Over::kTracked, 1000.0, "%.0f")});
+         One("map vs as-built, dense", [](R r) { return Rmse(r.dense_error_as_built); }, Over::kTracked, 1000.0,
+             "%.0f")});
   md << "\nWalls (detection per frame against the labels; map walls against the as-built faces they show; "
         "matching against the BIM)\n\n";
   Table(md, cells, sc,
-        {One("detection precision", [](R r) { return Detection(r, &WallDetectionResult::precision); }, Over::kAll, 100.0,
-             "%.1f %%"),
+        {One("detection precision", [](R r) { return Detection(r, &WallDetectionResult::precision); }, Over::kAll,
+             100.0, "%.1f %%"),
          One("detection recall", [](R r) { return Detection(r, &WallDetectionResult::recall); }, Over::kAll, 100.0,
              "%.1f %%"),
          Several("detections: all / not a wall / wrong plane",
@@ -546,8 +559,10 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
                  {[](R r) { return MapWallsStable(r); }, [](R r) { return MapWallsScored(r); },
                   [](R r) { return MapWalls(r); }},
                  Over::kAll, 1.0, "%.0f"),
-         PlaneColumn("stable walls: angle deg, mean / median / max", &MapWallPlaneErrors::stable_angle_deg, 1.0, "%.2f"),
-         PlaneColumn("stable walls: offset mm, mean / median / max", &MapWallPlaneErrors::stable_offset_m, 1000.0, "%.0f"),
+         PlaneColumn("stable walls: angle deg, mean / median / max", &MapWallPlaneErrors::stable_angle_deg, 1.0,
+                     "%.2f"),
+         PlaneColumn("stable walls: offset mm, mean / median / max", &MapWallPlaneErrors::stable_offset_m, 1000.0,
+                     "%.0f"),
          PlaneColumn("all walls: angle deg, mean / median / max", &MapWallPlaneErrors::angle_deg, 1.0, "%.2f"),
          PlaneColumn("all walls: offset mm, mean / median / max", &MapWallPlaneErrors::offset_m, 1000.0, "%.0f"),
          Several("matching precision / coplanar / MR",
@@ -565,8 +580,8 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
          One("detect", [](R r) { return r.runtime.detect_ms_mean; }, Over::kAll, 1.0, "%.1f"),
          One("local BA", [](R r) { return r.runtime.local_ba_ms_mean; }, Over::kAll, 1.0, "%.1f"),
          Several("structure opt / calls",
-                 {[](R r) { return r.runtime.opt_ms_mean; }, [](R r) { return AsDouble(r.runtime.opt_calls); }}, Over::kAll,
-                 1.0, "%.1f"),
+                 {[](R r) { return r.runtime.opt_ms_mean; }, [](R r) { return AsDouble(r.runtime.opt_calls); }},
+                 Over::kAll, 1.0, "%.1f"),
          One("match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
          One("align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
 }
@@ -611,26 +626,27 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
       {"detection_precision", [](R r) { return Detection(r, &WallDetectionResult::precision); }},
       {"detection_recall", [](R r) { return Detection(r, &WallDetectionResult::recall); }},
       {"detections", [](R r) { return DetectionCount(r, &WallDetectionResult::detections); }, Text::kCount},
-      {"detection_true_positives", [](R r) { return DetectionCount(r, &WallDetectionResult::true_positives); }, Text::kCount},
+      {"detection_true_positives", [](R r) { return DetectionCount(r, &WallDetectionResult::true_positives); },
+       Text::kCount},
       {"detection_not_a_wall", [](R r) { return DetectionCount(r, &WallDetectionResult::not_a_wall); }, Text::kCount},
       {"detection_wrong_plane", [](R r) { return DetectionCount(r, &WallDetectionResult::wrong_plane); }, Text::kCount},
       {"faces_in_view", [](R r) { return DetectionCount(r, &WallDetectionResult::faces_in_view); }, Text::kCount},
       {"faces_found", [](R r) { return DetectionCount(r, &WallDetectionResult::faces_found); }, Text::kCount},
       {"map_walls", [](R r) { return MapWalls(r); }, Text::kCount},
       {"map_walls_scored", [](R r) { return MapWallsScored(r); }, Text::kCount},
-      {"map_wall_angle_deg_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::angle_deg, &ErrorStats::mean); }},
-      {"map_wall_angle_deg_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::angle_deg, &ErrorStats::median); }},
-      {"map_wall_angle_deg_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::angle_deg, &ErrorStats::max); }},
-      {"map_wall_offset_m_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::offset_m, &ErrorStats::mean); }},
-      {"map_wall_offset_m_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::offset_m, &ErrorStats::median); }},
-      {"map_wall_offset_m_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::offset_m, &ErrorStats::max); }},
+      {"map_wall_angle_deg_mean", PlaneValue(&MapWallPlaneErrors::angle_deg, &ErrorStats::mean)},
+      {"map_wall_angle_deg_median", PlaneValue(&MapWallPlaneErrors::angle_deg, &ErrorStats::median)},
+      {"map_wall_angle_deg_max", PlaneValue(&MapWallPlaneErrors::angle_deg, &ErrorStats::max)},
+      {"map_wall_offset_m_mean", PlaneValue(&MapWallPlaneErrors::offset_m, &ErrorStats::mean)},
+      {"map_wall_offset_m_median", PlaneValue(&MapWallPlaneErrors::offset_m, &ErrorStats::median)},
+      {"map_wall_offset_m_max", PlaneValue(&MapWallPlaneErrors::offset_m, &ErrorStats::max)},
       {"map_walls_stable", [](R r) { return MapWallsStable(r); }, Text::kCount},
-      {"map_wall_stable_angle_deg_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_angle_deg, &ErrorStats::mean); }},
-      {"map_wall_stable_angle_deg_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_angle_deg, &ErrorStats::median); }},
-      {"map_wall_stable_angle_deg_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_angle_deg, &ErrorStats::max); }},
-      {"map_wall_stable_offset_m_mean", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_offset_m, &ErrorStats::mean); }},
-      {"map_wall_stable_offset_m_median", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_offset_m, &ErrorStats::median); }},
-      {"map_wall_stable_offset_m_max", [](R r) { return PlaneStat(r, &MapWallPlaneErrors::stable_offset_m, &ErrorStats::max); }},
+      {"map_wall_stable_angle_deg_mean", PlaneValue(&MapWallPlaneErrors::stable_angle_deg, &ErrorStats::mean)},
+      {"map_wall_stable_angle_deg_median", PlaneValue(&MapWallPlaneErrors::stable_angle_deg, &ErrorStats::median)},
+      {"map_wall_stable_angle_deg_max", PlaneValue(&MapWallPlaneErrors::stable_angle_deg, &ErrorStats::max)},
+      {"map_wall_stable_offset_m_mean", PlaneValue(&MapWallPlaneErrors::stable_offset_m, &ErrorStats::mean)},
+      {"map_wall_stable_offset_m_median", PlaneValue(&MapWallPlaneErrors::stable_offset_m, &ErrorStats::median)},
+      {"map_wall_stable_offset_m_max", PlaneValue(&MapWallPlaneErrors::stable_offset_m, &ErrorStats::max)},
       {"extract_ms_mean", [](R r) { return r.runtime.extract_ms_mean; }},
       {"track_ms_mean", [](R r) { return r.runtime.track_ms_mean; }},
       {"segment_ms_mean", [](R r) { return r.runtime.segment_ms_mean; }},

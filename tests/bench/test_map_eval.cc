@@ -463,7 +463,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   slam.runtime.match_ms_mean = 0.05;
   slam.runtime.opt_ms_mean = 40.0;
   slam.runtime.opt_calls = 12;
-  slam.dense_error_bim = ComputeMapError(PointsInFrontOfFace(0.02, 50), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
+  slam.dense_error_bim =
+      ComputeMapError(PointsInFrontOfFace(0.02, 50), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
   slam.dense_keyframes = 3;
   WallDetectionResult detection;
   detection.frames = 2;
@@ -535,7 +536,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
                      "map_wall_angle_deg_max,map_wall_offset_m_mean,map_wall_offset_m_median,map_wall_offset_m_max,"
                      "map_walls_stable,map_wall_stable_angle_deg_mean,map_wall_stable_angle_deg_median,"
                      "map_wall_stable_angle_deg_max,map_wall_stable_offset_m_mean,map_wall_stable_offset_m_median,"
-                     "map_wall_stable_offset_m_max,extract_ms_mean,track_ms_mean,segment_ms_mean,detect_ms_mean,local_ba_ms_mean,opt_ms_mean,"
+                     "map_wall_stable_offset_m_max,extract_ms_mean,track_ms_mean,segment_ms_mean,detect_ms_mean,"
+                     "local_ba_ms_mean,opt_ms_mean,"
                      "opt_calls,match_ms_mean,align_ms\n"),
             std::string::npos)
       << csv;

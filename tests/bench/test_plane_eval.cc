@@ -46,7 +46,8 @@ scenes::Mesh Quad(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, Se
 scenes::Mesh FaceQuad(const bim::Wall& w, int side, double a0, double a1, bool flip) {
   const Vec3 o = w.start + side * 0.5 * w.thickness * w.normal, d = w.direction(), up = Vec3::UnitZ();
   const Vec3 p0 = o + a0 * d, p1 = o + a1 * d, p2 = o + a1 * d + w.height * up, p3 = o + a0 * d + w.height * up;
-  return flip ? Quad(p0, p3, p2, p1, SemanticClass::kWall, 0, side) : Quad(p0, p1, p2, p3, SemanticClass::kWall, 0, side);
+  if (flip) return Quad(p0, p3, p2, p1, SemanticClass::kWall, 0, side);
+  return Quad(p0, p1, p2, p3, SemanticClass::kWall, 0, side);
 }
 
 // One 4 m wall: face +1 in two pieces (1 m and 3 m, wound differently), face -1, an end (face 0)
@@ -151,26 +152,26 @@ TEST(WallDetectionScorer, RightAndWrongDetectionsOfAHandMadeFrame) {
   ASSERT_LT(z, 1.3);
   const double offset_tol = tolerance.OffsetAt(z), angle_tol = tolerance.AngleDegAt(z);
   ASSERT_LT(angle_tol, tolerance.max_angle_deg);  // not capped at this depth: the lever-arm rule applies
-  // The detection moved along its normal, or turned about its centroid (about the camera's y).
-  const auto shifted = [&](double by) {
-    const Vec3 c = on_wall_c + by * truth_c.normal();
-    return std::make_pair(Plane::FromPointNormal(c, truth_c.normal()), c);
-  };
-  const auto turned = [&](double deg) {
-    const Vec3 n = Eigen::AngleAxisd(deg * kDeg, Vec3::UnitY()) * truth_c.normal();
-    return Plane::FromPointNormal(on_wall_c, n);
-  };
   // Vote keys: wall 0 face +1, wall 0 face -1, furniture.
   const std::int64_t front = 1, back = 0, furniture = -2 - static_cast<int>(SemanticClass::kFurniture);
+  // A detection of face +1 moved along its normal, or turned about its centroid (about the camera's y).
+  const auto shifted = [&](double by, double share) {
+    const Vec3 c = on_wall_c + by * truth_c.normal();
+    return Detection(Plane::FromPointNormal(c, truth_c.normal()), c, front, share);
+  };
+  const auto turned = [&](double deg, double share) {
+    const Vec3 n = Eigen::AngleAxisd(deg * kDeg, Vec3::UnitY()) * truth_c.normal();
+    return Detection(Plane::FromPointNormal(on_wall_c, n), on_wall_c, front, share);
+  };
   std::vector<slam::DetectedPlane> detections = {
-      Detection(truth_c, on_wall_c, front, 0.9),                            // right
-      Detection(shifted(0.9 * offset_tol).first, shifted(0.9 * offset_tol).second, front, 0.6),  // right, inside the band
-      Detection(turned(0.9 * angle_tol), on_wall_c, front, 0.8),            // right, inside the angle
-      Detection(shifted(1.1 * offset_tol).first, shifted(1.1 * offset_tol).second, front, 0.9),  // off the face
-      Detection(turned(1.1 * angle_tol), on_wall_c, front, 0.9),            // turned too far
-      Detection(truth_c, on_wall_c, back, 0.9),                             // labelled as the other face
-      Detection(truth_c, on_wall_c, front, 0.45),                           // no majority
-      Detection(truth_c, on_wall_c, furniture, 1.0),                        // a cabinet
+      Detection(truth_c, on_wall_c, front, 0.9),       // right
+      shifted(0.9 * offset_tol, 0.6),                  // right, inside the band
+      turned(0.9 * angle_tol, 0.8),                    // right, inside the angle
+      shifted(1.1 * offset_tol, 0.9),                  // off the face
+      turned(1.1 * angle_tol, 0.9),                    // turned too far
+      Detection(truth_c, on_wall_c, back, 0.9),        // labelled as the other face
+      Detection(truth_c, on_wall_c, front, 0.45),      // no majority
+      Detection(truth_c, on_wall_c, furniture, 1.0),   // a cabinet
   };
   slam::DetectedPlane floor = Detection(truth_c, on_wall_c, front, 1.0);
   floor.floor = true;
@@ -237,7 +238,8 @@ TEST(CountWallFacePixels, LabelledFacePixelsWithValidDepthInRange) {
   EXPECT_TRUE(CountWallFacePixels(frame, Pose(), 6.0).face_pixels.empty());
 }
 
-slam::MapWall MapWallThrough(std::int64_t id, const Vec3& point, const Vec3& normal, std::map<std::int64_t, int> votes) {
+slam::MapWall MapWallThrough(std::int64_t id, const Vec3& point, const Vec3& normal,
+                             std::map<std::int64_t, int> votes) {
   slam::MapWall w;
   w.id = id;
   w.plane_w = Plane::FromPointNormal(point, normal);
@@ -383,7 +385,8 @@ TEST(KeyframeDepthCloud, BoundedByThinningEveryCloudDeterministically) {
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_EQ(pa[i], pb[i]);
   // Every keyframe keeps some of its points: the cloud spans the whole run.
   for (std::int64_t t = 1; t <= 6; ++t) {
-    const auto at_depth = std::count_if(pa.begin(), pa.end(), [&](const Vec3& p) { return std::abs(p.z() - (1.0 + 0.1 * t)) < 1e-5; });
+    const auto at_depth =
+        std::count_if(pa.begin(), pa.end(), [&](const Vec3& p) { return std::abs(p.z() - (1.0 + 0.1 * t)) < 1e-5; });
     EXPECT_EQ(at_depth, 9) << "keyframe " << t;
   }
   DenseCloudOptions bad;

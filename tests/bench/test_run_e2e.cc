@@ -73,7 +73,8 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_NE(summary.find("| detection precision | detection recall |"), std::string::npos) << summary;
   const std::string detections = bimslam::testing::ReadText(dir.File("run/detections.csv"));
   EXPECT_EQ(detections.rfind("t_s,label,face,label_share,depth_m,angle_deg,offset_m,", 0), 0u);
-  EXPECT_EQ(static_cast<size_t>(std::count(detections.begin(), detections.end(), '\n')), r.wall_detection->detections + 1);
+  EXPECT_EQ(static_cast<size_t>(std::count(detections.begin(), detections.end(), '\n')),
+            r.wall_detection->detections + 1);
   EXPECT_NE(bimslam::testing::ReadText(dir.File("summary/summary.csv")).find("default,bim"), std::string::npos);
 }
 
