@@ -2,6 +2,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <utility>
+#include <vector>
+
 #include "bimslam/bench/runner.h"
 
 namespace bimslam::bench {
@@ -95,13 +99,39 @@ json WallDetectionJson(const std::optional<WallDetectionResult>& d, const std::o
             {"max_depth_m", t->max_depth_m}}}};
 }
 
+// A wall's votes as shares by label: "<BIM id>/+1" (or "/-1") for a wall face, else what the
+// pixels were (furniture, wall_edge, ...), largest first.
+json VoteShares(const std::map<std::int64_t, int>& votes, const bim::Model* plan) {
+  double total = 0.0;
+  for (const auto& [key, n] : votes) total += n;
+  std::vector<std::pair<int, std::string>> shares;
+  for (const auto& [key, n] : votes) {
+    std::string label = NonFaceLabelOfVoteKey(key);
+    if (const std::optional<WallFace> f = WallFaceOfVoteKey(key)) {
+      const json id = WallId(f->first, plan);
+      label = (id.is_null() ? std::to_string(f->first) : id.get<std::string>()) + (f->second > 0 ? "/+1" : "/-1");
+    }
+    shares.emplace_back(-n, label);
+  }
+  std::sort(shares.begin(), shares.end());
+  json out = json::array();
+  for (const auto& [minus_n, label] : shares) out.push_back({{"label", label}, {"share", -minus_n / total}});
+  return out;
+}
+
 json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Model* plan) {
   if (!m) return nullptr;
+  json unlabelled = json::array();
+  for (const UnlabelledMapWall& u : m->unlabelled_walls) {
+    unlabelled.push_back({{"map_wall", u.map_wall}, {"label", u.label}, {"observations", u.observations},
+                          {"length_m", u.length_m}, {"stable", u.stable}, {"votes", VoteShares(u.votes, plan)}});
+  }
   json walls = json::array();
   for (const MapWallPlaneError& e : m->scored) {
     json w = {{"map_wall", e.map_wall}, {"label_share", e.label_share}, {"observations", e.observations},
               {"length_m", e.length_m}, {"stable", e.stable}, {"angle_deg", e.angle_deg}, {"offset_m", e.offset_m}};
     w.update(FaceJson(e.face, plan));
+    w["votes"] = VoteShares(e.votes, plan);
     walls.push_back(w);
   }
   return {{"walls", m->walls},
@@ -113,7 +143,8 @@ json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Mo
           {"offset_m", StatsJson(m->offset_m)},
           {"stable_angle_deg", StatsJson(m->stable_angle_deg)},
           {"stable_offset_m", StatsJson(m->stable_offset_m)},
-          {"per_wall", walls}};
+          {"per_wall", walls},
+          {"unlabelled_walls", unlabelled}};
 }
 
 }  // namespace

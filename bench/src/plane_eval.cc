@@ -216,6 +216,7 @@ MapWallPlaneErrors ScoreMapWallPlanes(const std::vector<slam::MapWall>& walls, c
     if (it == by_face.end()) {
       ++out.unlabelled;
       ++out.unlabelled_by_label[why];
+      out.unlabelled_walls.push_back({w.id, why, w.observations, w.Length(), slam::IsStable(w, stability), w.votes});
       continue;
     }
     const AsBuiltFace& face = *it->second;
@@ -224,6 +225,7 @@ MapWallPlaneErrors ScoreMapWallPlanes(const std::vector<slam::MapWall>& walls, c
     MapWallPlaneError e;
     e.map_wall = w.id;
     e.face = face.face;
+    e.votes = w.votes;
     e.label_share = majority->second;
     e.observations = w.observations;
     e.length_m = w.Length();

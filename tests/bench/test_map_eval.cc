@@ -480,7 +480,9 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   MapWallPlaneErrors planes;
   planes.walls = 3;
   planes.unlabelled = 1;
-  planes.scored = {{7, {1, -1}, 0.8, 5, 1.2, true, 1.0, 0.02}, {8, {0, +1}, 1.0, 1, 0.5, false, 3.0, 0.04}};
+  planes.scored = {{7, {1, -1}, {{2, 80}, {-10, 20}}, 0.8, 5, 1.2, true, 1.0, 0.02},
+                   {8, {0, +1}, {{1, 3}}, 1.0, 1, 0.5, false, 3.0, 0.04}};
+  planes.unlabelled_walls = {{9, "furniture", 4, 1.1, true, {{-10, 9}, {1, 3}}}};
   planes.angle_deg = Statistics({1.0, 3.0});
   planes.offset_m = Statistics({0.02, 0.04});
   planes.stable_angle_deg = Statistics({1.0});
@@ -506,6 +508,14 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   EXPECT_EQ(mp.at("stable").get<size_t>(), 1u);
   EXPECT_EQ(mp.at("stable_angle_deg").at("max").get<double>(), 1.0);
   EXPECT_FALSE(mp.at("per_wall")[1].at("stable").get<bool>());
+  // Votes as shares by label, largest first: 80 % wall w1 face -1, 20 % furniture (key -2 - 8).
+  const nlohmann::json& votes = mp.at("per_wall")[0].at("votes");
+  ASSERT_EQ(votes.size(), 2u);
+  EXPECT_EQ(votes[0].at("label"), "w1/-1");
+  EXPECT_DOUBLE_EQ(votes[0].at("share").get<double>(), 0.8);
+  EXPECT_EQ(votes[1].at("label"), "furniture");
+  EXPECT_EQ(mp.at("unlabelled_walls")[0].at("label"), "furniture");
+  EXPECT_EQ(mp.at("unlabelled_walls")[0].at("votes")[1].at("label"), "w0/+1");
   EXPECT_EQ(mp.at("per_wall")[0].at("wall_id"), "w1");
   EXPECT_EQ(mp.at("per_wall")[0].at("face").get<int>(), -1);
   EXPECT_EQ(j.at("ate_bim_frame_rmse_m").get<double>(), 0.2);

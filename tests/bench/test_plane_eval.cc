@@ -282,11 +282,16 @@ TEST(ScoreMapWallPlanes, AngleAndOffsetOfAMapWallAgainstItsFace) {
   EXPECT_EQ(e.unlabelled, 2u);
   const std::map<std::string, size_t> why = {{"furniture", 1}, {"mixed", 1}};
   EXPECT_EQ(e.unlabelled_by_label, why);
+  ASSERT_EQ(e.unlabelled_walls.size(), 2u);
+  EXPECT_EQ(e.unlabelled_walls[0].map_wall, 5);
+  EXPECT_EQ(e.unlabelled_walls[0].label, "furniture");
+  EXPECT_EQ(e.unlabelled_walls[1].label, "mixed");
   ASSERT_EQ(e.scored.size(), 2u);
   const MapWallPlaneError& tilted = e.scored[0];
   EXPECT_EQ(tilted.map_wall, 3);
   EXPECT_EQ(tilted.face, WallFace(0, +1));
   EXPECT_DOUBLE_EQ(tilted.label_share, 0.7);
+  EXPECT_EQ(tilted.votes, (std::map<std::int64_t, int>{{1, 70}, {-2, 30}}));
   EXPECT_NEAR(tilted.angle_deg, 2.0, 1e-6);
   // The map wall's centre is 5 cm from the face; the face's centroid (2, 0.1, 1.5) is
   // |n . ((2, 0.1, 1.5) - centre)| = |sin(theta) - 0.05 cos(theta)| from the map wall.

@@ -152,6 +152,9 @@ class WallDetectionScorer {
 struct MapWallPlaneError {
   std::int64_t map_wall = -1;
   WallFace face{0, +1};
+  // The wall's accumulated votes (slam::MapWall::votes): what its observations were on, e.g. a
+  // share of furniture in a wall's votes is furniture fronts that were associated with it.
+  std::map<std::int64_t, int> votes;
   double label_share = 0.0;
   int observations = 0;
   double length_m = 0.0;
@@ -159,10 +162,21 @@ struct MapWallPlaneError {
   double angle_deg = 0.0, offset_m = 0.0;
 };
 
+// A map wall without a majority face: what it is on instead (as DetectionOutcome::not_a_wall_label).
+struct UnlabelledMapWall {
+  std::int64_t map_wall = -1;
+  std::string label;
+  int observations = 0;
+  double length_m = 0.0;
+  bool stable = false;
+  std::map<std::int64_t, int> votes;
+};
+
 struct MapWallPlaneErrors {
   size_t walls = 0;       // map walls (floors left out)
   size_t unlabelled = 0;  // of them, without a majority as-built face
   std::map<std::string, size_t> unlabelled_by_label;  // as DetectionOutcome::not_a_wall_label
+  std::vector<UnlabelledMapWall> unlabelled_walls;
   std::vector<MapWallPlaneError> scored;  // the others, in map order
   ErrorStats angle_deg, offset_m;         // over `scored` (count 0 when none)
   // Over the stable ones only: a wall made of one wrong detection is a map wall too (it was not
