@@ -147,6 +147,15 @@ json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Mo
           {"unlabelled_walls", unlabelled}};
 }
 
+json MapsJson(const RunResult& r) {
+  if (!r.ate_within_maps_rmse_m) return nullptr;
+  json maps = json::array();
+  for (const MapAte& m : r.ate_per_map) {
+    maps.push_back({{"start_s", m.start_s}, {"end_s", m.end_s}, {"poses", m.poses}, {"ate_rmse_m", m.rmse_m}});
+  }
+  return maps;
+}
+
 }  // namespace
 
 std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
@@ -164,6 +173,8 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
       {"ate_rmse_m", NullOr(r.ate_rmse_m)},
       {"ate_bim_frame_rmse_m", NullOr(r.ate_bim_frame_rmse_m)},
       {"rpe_m_per_m", NullOr(r.rpe_m_per_m)},
+      {"ate_within_maps_rmse_m", NullOr(r.ate_within_maps_rmse_m)},
+      {"maps", MapsJson(r)},
       {"map_rmse_m", map_rmse},
       {"dense_map_rmse_m", dense_rmse},
       {"map",

@@ -91,6 +91,42 @@ std::optional<AteResult> Score(const PeerRun& run, RunResult* r) {
   return ate;
 }
 
+std::vector<MapAte> AtePerMap(const std::vector<slam::FrameReport>& reports, const StampedTrajectory& truth,
+                              const StampedTrajectory& estimate) {
+  std::map<std::int64_t, Pose> estimate_at;
+  for (const StampedPose& p : estimate) estimate_at.emplace(p.t_ns, p.T_w_c);
+  std::vector<StampedTrajectory> maps;
+  for (const slam::FrameReport& report : reports) {
+    if (report.status == slam::TrackStatus::kInitialised || report.status == slam::TrackStatus::kNewMap) {
+      maps.emplace_back();
+    }
+    if (maps.empty() || !slam::IsTracked(report.status)) continue;
+    const auto it = estimate_at.find(report.t_ns);
+    if (it != estimate_at.end()) maps.back().push_back({report.t_ns, it->second});
+  }
+  std::vector<MapAte> out;
+  for (const StampedTrajectory& m : maps) {
+    if (m.size() < 3) continue;
+    try {
+      const AteResult ate = ComputeAte(truth, m);
+      out.push_back({m.front().t_ns * 1e-9, m.back().t_ns * 1e-9, ate.stats.count, ate.stats.rmse});
+    } catch (const InputError&) {
+    }  // fewer than 3 of its poses have ground truth
+  }
+  return out;
+}
+
+std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps) {
+  double sum = 0.0;
+  size_t poses = 0;
+  for (const MapAte& m : maps) {
+    sum += m.rmse_m * m.rmse_m * static_cast<double>(m.poses);
+    poses += m.poses;
+  }
+  if (poses == 0) return std::nullopt;
+  return std::sqrt(sum / static_cast<double>(poses));
+}
+
 namespace {
 
 bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
@@ -312,6 +348,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     r.dense_error_bim = ComputeMapError(dense_w, bim_cloud, Pose(), map_options);
     r.dense_error_as_built = ComputeMapError(dense_w, as_built_cloud, Pose(), map_options);
     r.dense_keyframes = slam_mode->DenseKeyframes();
+    r.ate_per_map = AtePerMap(slam_mode->reports(), run.truth, run.estimate);
+    r.ate_within_maps_rmse_m = WithinMapsRmse(r.ate_per_map);
     if (detects_walls) {
       std::map<std::int64_t, const slam::FrameReport*> report_at;
       for (const slam::FrameReport& report : slam_mode->reports()) report_at[report.t_ns] = &report;
@@ -441,6 +479,10 @@ std::optional<double> PlaneStat(const RunResult& r, ErrorStats MapWallPlaneError
 std::optional<double> Matching(const RunResult& r, std::optional<double> WallMatchingResult::*field) {
   return r.wall_matching ? (*r.wall_matching).*field : std::nullopt;
 }
+std::optional<double> MapCount(const RunResult& r) {
+  if (r.ate_per_map.empty()) return std::nullopt;
+  return static_cast<double>(r.ate_per_map.size());
+}
 std::optional<double> MapWalls(const RunResult& r) {
   if (!r.map_wall_planes) return std::nullopt;
   return static_cast<double>(r.map_wall_planes->walls);
@@ -531,11 +573,14 @@ Column PlaneColumn(std::string title, ErrorStats MapWallPlaneErrors::*stats, dou
 
 void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::string& sc) {
   using R = const RunResult&;
-  md << "\n### " << sc << "\n\nTrajectory and map (mm; map RMSE over points within 0.5 m of a wall face: the map's "
-     << "points, and the dense cloud of keyframe depth at the final poses)\n\n";
+  md << "\n### " << sc << "\n\nTrajectory and map (mm; ATE within maps: each map after a loss aligned by itself, "
+     << "RMS over the poses; map RMSE over points within 0.5 m of a wall face: the map's points, and the dense cloud "
+     << "of keyframe depth at the final poses)\n\n";
   Table(md, cells, sc,
         {One("ATE", [](R r) { return r.ate_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
          One("ATE, BIM frame", [](R r) { return r.ate_bim_frame_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
+         One("ATE within maps", [](R r) { return r.ate_within_maps_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
+         One("maps", [](R r) { return MapCount(r); }, Over::kAll, 1.0, "%.0f"),
          One("RPE m/m", [](R r) { return r.rpe_m_per_m; }, Over::kTracked, 1.0, "%.3f"),
          One("tracked", [](R r) { return std::optional<double>(r.tracked_fraction); }, Over::kAll, 100.0, "%.1f %%"),
          One("map vs BIM, points", [](R r) { return Rmse(r.map_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
@@ -656,6 +701,8 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
       {"opt_calls", [](R r) { return AsDouble(r.runtime.opt_calls); }, Text::kCount},
       {"match_ms_mean", [](R r) { return r.runtime.match_ms_mean; }},
       {"align_ms", [](R r) { return r.runtime.align_ms; }},
+      {"maps", [](R r) { return MapCount(r); }, Text::kCount},
+      {"ate_within_maps_rmse_m", [](R r) { return r.ate_within_maps_rmse_m; }},
   };
   std::ostringstream csv;
   csv << "scenario,mode,seed,frames";

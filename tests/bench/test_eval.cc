@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
+#include "bimslam/bench/runner.h"
 #include "bimslam/core/input_error.h"
 #include "support/test_support.h"
 
@@ -139,6 +140,41 @@ TEST(Ate, SharedFreiburg1XyzAgreesWithHornsMethod) {
   // RGBD-SLAM on fr1/xyz: about a centimetre and a half (the TUM benchmark's order of magnitude).
   EXPECT_GT(ate.stats.rmse, 0.005);
   EXPECT_LT(ate.stats.rmse, 0.03);
+}
+
+// A run in two maps (a loss between them): each map is the truth moved rigidly, by a different
+// transform. Each map by itself is exact; the whole run, aligned once, is not.
+TEST(AtePerMap, EachMapAlignedByItself) {
+  const StampedTrajectory truth = Figure8();
+  const Pose T1(Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0.5, 0, 0));
+  const Pose T2(Eigen::Quaterniond(Eigen::AngleAxisd(-0.3, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0, 1, 0));
+  std::vector<slam::FrameReport> reports(truth.size());
+  StampedTrajectory estimate;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    slam::FrameReport& r = reports[i];
+    r.t_ns = truth[i].t_ns;
+    r.status = i == 0 ? slam::TrackStatus::kInitialised
+               : i < 200 ? slam::TrackStatus::kTracked
+               : i < 230 ? slam::TrackStatus::kLost
+               : i == 230 ? slam::TrackStatus::kNewMap
+                          : slam::TrackStatus::kTracked;
+    if (i == 100) r.status = slam::TrackStatus::kLost;  // lost and found again within the first map
+    if (slam::IsTracked(r.status)) estimate.push_back({r.t_ns, (i < 200 ? T1 : T2) * truth[i].T_w_c});
+  }
+  const std::vector<MapAte> maps = AtePerMap(reports, truth, estimate);
+  ASSERT_EQ(maps.size(), 2u);
+  EXPECT_EQ(maps[0].poses, 199u);
+  EXPECT_EQ(maps[1].poses, 370u);
+  EXPECT_DOUBLE_EQ(maps[0].start_s, 0.0);
+  EXPECT_NEAR(maps[1].start_s, 230 / 30.0, 1e-9);
+  EXPECT_NEAR(maps[0].end_s, 199 / 30.0, 1e-9);
+  for (const MapAte& m : maps) EXPECT_LT(m.rmse_m, 1e-9);
+  EXPECT_GT(ComputeAte(truth, estimate).stats.rmse, 0.1);
+  ASSERT_TRUE(WithinMapsRmse(maps));
+  EXPECT_LT(*WithinMapsRmse(maps), 1e-9);
+  // Pose-weighted: 10 poses at 1 cm and 30 at 2 cm.
+  EXPECT_NEAR(*WithinMapsRmse({{0, 1, 10, 0.01}, {1, 2, 30, 0.02}}), std::sqrt((10 * 1e-4 + 30 * 4e-4) / 40), 1e-12);
+  EXPECT_FALSE(WithinMapsRmse({}));
 }
 
 }  // namespace

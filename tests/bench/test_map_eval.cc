@@ -433,7 +433,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   peer.fps = 30.0;
   const nlohmann::json p = nlohmann::json::parse(MetricsJson(peer));
   for (const char* key : {"ate_bim_frame_rmse_m", "map_rmse_m", "dense_map_rmse_m", "rpe_m_per_m", "wall_detection",
-                          "map_wall_planes"}) {
+                          "map_wall_planes", "maps", "ate_within_maps_rmse_m"}) {
     EXPECT_TRUE(p.at(key).is_null()) << key;
   }
   for (const char* key : {"bim", "as_built", "dense_bim", "dense_as_built", "dense_keyframes"}) {
@@ -488,8 +488,14 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   planes.stable_angle_deg = Statistics({1.0});
   planes.stable_offset_m = Statistics({0.02});
   slam.map_wall_planes = planes;
+  slam.ate_per_map = {{0.0, 1.0, 10, 0.01}, {2.0, 3.0, 30, 0.02}};
+  slam.ate_within_maps_rmse_m = WithinMapsRmse(slam.ate_per_map);
   const nlohmann::json j = nlohmann::json::parse(MetricsJson(slam, &plan));
   EXPECT_DOUBLE_EQ(j.at("dense_map_rmse_m").get<double>(), slam.dense_error_bim->stats.rmse);
+  ASSERT_EQ(j.at("maps").size(), 2u);
+  EXPECT_EQ(j.at("maps")[1].at("poses").get<size_t>(), 30u);
+  EXPECT_EQ(j.at("maps")[1].at("start_s").get<double>(), 2.0);
+  EXPECT_NEAR(j.at("ate_within_maps_rmse_m").get<double>(), 0.018028, 1e-6);
   EXPECT_EQ(j.at("map").at("dense_bim").at("points").get<size_t>(), 50u);
   EXPECT_TRUE(j.at("map").at("dense_as_built").is_null());
   EXPECT_EQ(j.at("map").at("dense_keyframes").get<size_t>(), 3u);
@@ -548,21 +554,22 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
                      "map_wall_stable_angle_deg_max,map_wall_stable_offset_m_mean,map_wall_stable_offset_m_median,"
                      "map_wall_stable_offset_m_max,extract_ms_mean,track_ms_mean,segment_ms_mean,detect_ms_mean,"
                      "local_ba_ms_mean,opt_ms_mean,"
-                     "opt_calls,match_ms_mean,align_ms\n"),
+                     "opt_calls,match_ms_mean,align_ms,maps,ate_within_maps_rmse_m\n"),
             std::string::npos)
       << csv;
   EXPECT_NE(csv.find(",0.200000," + std::to_string(slam.map_error_bim->stats.rmse) + ",0.000000,1.000000,0.500000,," +
                      std::to_string(slam.dense_error_bim->stats.rmse) + ",,3,0.750000,0.400000,4,3,0,1,5,2,3,2,2.000000,"
                      "2.000000,3.000000,0.030000,0.030000,0.040000,1,1.000000,1.000000,1.000000,0.020000,0.020000,"
-                     "0.020000,,,,,,40.000000,12,0.050000,0.200000\n"),
+                     "0.020000,,,,,,40.000000,12,0.050000,0.200000,2,0.018028\n"),
             std::string::npos)
       << csv;
-  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30" + std::string(41, ',') + "\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30" + std::string(43, ',') + "\n"), std::string::npos) << csv;
 
   // summary.md: the tables per scenario, with every value the SLAM run has and dashes elsewhere.
   const std::string md = SummaryMarkdown({peer, slam});
   EXPECT_NE(md.find("### s\n"), std::string::npos) << md;
-  EXPECT_NE(md.find("| opencv-odometry | 100.0 | – | – | 100.0 % | – | – | – | – |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| opencv-odometry | 100.0 | – | – | – | – | 100.0 % | – | – | – | – |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bim | 100.0 | 200.0 | 18.0 | 2 | – | 100.0 % |"), std::string::npos) << md;
   EXPECT_NE(md.find("| bim | 75.0 % | 40.0 % | 4 / 0 / 1 | 1 / 2 / 3 | 1.00 / 1.00 / 1.00 | 20 / 20 / 20 | "
                     "2.00 / 2.00 / 3.00 | 30 / 30 / 40 | 0.0 % / 100.0 % / 50.0 % |"),
             std::string::npos)

@@ -19,6 +19,13 @@
 
 namespace bimslam::bench {
 
+// The ATE of one of a SLAM run's maps on its own (SE(3)-aligned by itself).
+struct MapAte {
+  double start_s = 0.0, end_s = 0.0;  // its first and last tracked frame
+  size_t poses = 0;
+  double rmse_m = 0.0;
+};
+
 struct RunResult {
   std::string scenario, mode;
   std::uint64_t seed = 0;
@@ -31,6 +38,11 @@ struct RunResult {
   // the trajectory as the run placed it in the BIM frame, the map against the as-planned BIM
   // (the paper's map RMSE) and the as-built walls, wall matching, and the SLAM's timers.
   std::optional<double> ate_bim_frame_rmse_m;
+  // A SLAM run starts a new map where the camera was last known when it stays lost: the ATE of
+  // each map by itself, and their pose-weighted RMS, say how well it tracked within its maps,
+  // apart from how the maps came to lie against each other (which the whole-run ATE adds).
+  std::vector<MapAte> ate_per_map;
+  std::optional<double> ate_within_maps_rmse_m;
   std::optional<MapError> map_error_bim, map_error_as_built;
   // The dense cloud of keyframe depth at the final poses (DenseCloudOptions), scored the same
   // way as the map points, and how many keyframes it came from.
@@ -65,6 +77,14 @@ PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames = 0, con
 // Frames, frames/s, tracked fraction, ATE and RPE of a peer run into `result`; returns the ATE
 // (for the figures) when at least three poses have ground truth.
 std::optional<AteResult> Score(const PeerRun& run, RunResult* result);
+
+// The ATE of each map of a SLAM run: its maps begin at the frames reported kInitialised or
+// kNewMap, and hold the tracked frames up to the next; maps with fewer than 3 poses that match
+// the truth are left out.
+std::vector<MapAte> AtePerMap(const std::vector<slam::FrameReport>& reports, const StampedTrajectory& truth,
+                              const StampedTrajectory& estimate);
+// Their pose-weighted RMS; nullopt without maps.
+std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps);
 
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
 // metrics.json (MetricsJson), trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png,
