@@ -624,9 +624,8 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
          One("segment", [](R r) { return r.runtime.segment_ms_mean; }, Over::kAll, 1.0, "%.1f"),
          One("detect", [](R r) { return r.runtime.detect_ms_mean; }, Over::kAll, 1.0, "%.1f"),
          One("local BA", [](R r) { return r.runtime.local_ba_ms_mean; }, Over::kAll, 1.0, "%.1f"),
-         Several("structure opt / calls",
-                 {[](R r) { return r.runtime.opt_ms_mean; }, [](R r) { return AsDouble(r.runtime.opt_calls); }},
-                 Over::kAll, 1.0, "%.1f"),
+         One("structure opt", [](R r) { return r.runtime.opt_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One("calls", [](R r) { return AsDouble(r.runtime.opt_calls); }, Over::kAll, 1.0, "%.0f"),
          One("match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
          One("align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
 }

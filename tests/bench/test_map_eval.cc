@@ -575,6 +575,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
             std::string::npos)
       << md;
   EXPECT_NE(md.find("| opencv-odometry | – | – | – | – | – | – | – | – | – |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bim | 30.0 | – | – | – | – | – | 40.0 | 12 | 0.0500 | 0.200 |"), std::string::npos) << md;
 }
 
 }  // namespace
