@@ -69,8 +69,10 @@ bool BimState::Update(const Map& map) {
   std::vector<Eigen::Vector3d> cameras;
   for (const auto& [id, kf] : map.keyframes()) cameras.push_back(kf.Centre());
 
-  // An accepted alignment that has since put cameras inside planned walls is wrong.
-  if (aligned_) {
+  // An accepted alignment that has since put cameras inside planned walls is wrong. Only until
+  // the next walls confirm it: afterwards a keyframe inside a wall is drift (a door frame passed
+  // 10 cm too close), which the BIM's factors are there to correct, not a misplaced alignment.
+  if (aligned_ && !validated_) {
     if (CamerasInWalls(faces_, cameras, alignment_.T_map_bim.Inverse()) >= 2) {
       Reject("it has since put keyframes inside planned walls or outside the building");
       return false;
