@@ -1,6 +1,6 @@
 # cs1 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 16 visible walls,
 # 5 spaces, 48 m2, 51 m walked in 377 s. Environment preset cs1, stage cs-early;
-# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
 name: cs1
 building: {preset: cs1}
 stage: cs-early
@@ -13,5 +13,5 @@ sensor:
   base: d435i-848
   depth: {rate_hz: 30}
 prior: {omit: 0.0, seed: 1}
-slam: {mode: opencv-odometry}
+slam: {mode: bim}              # the paper's parameters are the bim options' defaults
 runs: 1

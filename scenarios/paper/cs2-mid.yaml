@@ -1,6 +1,6 @@
 # cs2-mid of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 17 visible walls,
 # 5 spaces, 68 m2, 46 m walked in 215 s. Environment preset cs2-mid, stage cs-mid;
-# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
 name: cs2-mid
 building: {preset: cs2-mid}
 stage: cs-mid
@@ -13,5 +13,5 @@ sensor:
   base: d435i-848
   depth: {rate_hz: 30}
 prior: {omit: 0.0, seed: 1}
-slam: {mode: opencv-odometry}
+slam: {mode: bim}              # the paper's parameters are the bim options' defaults
 runs: 1

@@ -1,6 +1,6 @@
 # cs3-furn of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 13 visible walls,
 # 4 spaces, 95 m2, 30 m walked in 180 s. Environment preset cs3-furn, stage cs-furn;
-# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
 name: cs3-furn
 building: {preset: cs3-furn}
 stage: cs-furn
@@ -13,5 +13,5 @@ sensor:
   base: d435i-848
   depth: {rate_hz: 30}
 prior: {omit: 0.0, seed: 1}
-slam: {mode: opencv-odometry}
+slam: {mode: bim}              # the paper's parameters are the bim options' defaults
 runs: 1

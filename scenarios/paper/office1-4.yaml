@@ -1,6 +1,6 @@
 # office1-4 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 6 visible walls,
 # 2 spaces, 54 m2, 37 m walked in 169 s. Environment preset office1, stage finished;
-# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
 # Not reproduced yet: preset office1 has 13 walls, 4 spaces and 113 m2 for all its sequences, and
 # the default walk (through every space) has 13 of its walls in view and visits all 4 spaces.
 name: office1-4
@@ -15,5 +15,5 @@ sensor:
   base: d435i-848
   depth: {rate_hz: 30}
 prior: {omit: 0.0, seed: 1}
-slam: {mode: opencv-odometry}
+slam: {mode: bim}              # the paper's parameters are the bim options' defaults
 runs: 1

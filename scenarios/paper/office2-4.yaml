@@ -1,6 +1,6 @@
 # office2-4 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 4 visible walls,
 # 4 spaces, 40 m2, 53 m walked in 260 s. Environment preset office2, stage finished;
-# the method's parameters are the paper's (Table "Key Parameters") once the bim mode exists.
+# run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
 # Not reproduced yet: preset office2 has 12 walls, 4 spaces and 168 m2 for all its sequences, and
 # the default walk (through every space) has 12 of its walls in view and visits all 4 spaces.
 name: office2-4
@@ -15,5 +15,5 @@ sensor:
   base: d435i-848
   depth: {rate_hz: 30}
 prior: {omit: 0.0, seed: 1}
-slam: {mode: opencv-odometry}
+slam: {mode: bim}              # the paper's parameters are the bim options' defaults
 runs: 1

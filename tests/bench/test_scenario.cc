@@ -88,6 +88,9 @@ TEST(Scenario, BundledScenariosParse) {
   const Scenario cs1 = LoadScenario(bimslam::testing::SourcePath("scenarios/paper/cs1.yaml"));
   EXPECT_EQ(cs1.path_length_m, 51);  // the paper's table
   EXPECT_EQ(cs1.duration_s, 377);
+  EXPECT_EQ(cs1.mode, "bim");  // the paper's method, with its parameters
+  EXPECT_DOUBLE_EQ(cs1.slam.bim.tau_p, 0.77);
+  EXPECT_DOUBLE_EQ(cs1.slam.bim.alpha, 0.70);
 }
 
 }  // namespace
