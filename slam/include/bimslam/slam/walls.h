@@ -94,8 +94,10 @@ struct PlaneObservation {
   std::vector<Eigen::Vector3d> points_c;
   int inliers = 0;
   bool floor = false;
-  // Ground-truth label votes of the inlier pixels: key wall_index * 2 + (face > 0), count
-  // (from the frame's labels when it has them; for evaluation only, never for estimation).
+  // Ground-truth label votes of the inlier pixels (from the frame's labels when it has them;
+  // for evaluation only, never for estimation): key wall_index * 2 + (face > 0) for a pixel on
+  // a wall face, -2 - its semantic class for one on no face (furniture, a wall's top or reveal,
+  // studs), and the count.
   std::map<std::int64_t, int> votes;
 };
 
