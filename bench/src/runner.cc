@@ -195,17 +195,19 @@ void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::M
     if (!slam::IsStable(w, slam_mode.options().bim)) continue;
     WallMatchRecord record;
     record.detected_id = std::to_string(w.id);
-    std::int64_t best_key = -1;
-    int best_votes = 0;
-    for (const auto& [key, votes] : w.votes) {
-      if (votes > best_votes) {
-        best_votes = votes;
-        best_key = key;
+    // The ground truth: the face most of its pixels were on (at least half of them; pixels on no
+    // face, keys < 0, vote against), as the detection and map-wall scores take it.
+    WallLabelVotes votes;
+    for (const auto& [key, count] : w.votes) {
+      if (key >= 0) {
+        votes.Add(static_cast<std::int32_t>(key / 2), key % 2 ? 1 : -1, static_cast<size_t>(count));
+      } else {
+        votes.Add(-1, 0, static_cast<size_t>(count));
       }
     }
-    if (best_key >= 0) {
-      record.truth_wall = static_cast<size_t>(best_key / 2);
-      record.truth_face = best_key % 2 ? 1 : -1;
+    if (const auto truth = votes.Majority(0.5)) {
+      record.truth_wall = truth->first;
+      record.truth_face = truth->second;
     }
     for (const slam::WallMatch& m : bim.matches) {
       if (m.wall != w.id) continue;
