@@ -45,6 +45,9 @@ std::vector<std::string> TrackerOptions::Validate() const {
   Require(local_keyframes_max >= 1, "local_keyframes_max", ">= 1", local_keyframes_max, &p);
   Require(relocalisation_candidates >= 1, "relocalisation_candidates", ">= 1", relocalisation_candidates, &p);
   Require(lost_frames_before_new_map >= 0, "lost_frames_before_new_map", ">= 0", lost_frames_before_new_map, &p);
+  Require(relocalisation_max_speed_m_s > 0.0, "relocalisation_max_speed_m_s", "positive", relocalisation_max_speed_m_s, &p);
+  Require(relocalisation_max_turn_rad_s > 0.0, "relocalisation_max_turn_rad_s", "positive", relocalisation_max_turn_rad_s, &p);
+  Require(relocalisation_local_s >= 0.0, "relocalisation_local_s", ">= 0", relocalisation_local_s, &p);
   for (const std::string& q : dead_reckoning.Validate()) p.push_back("dead_reckoning." + q);
   return p;
 }

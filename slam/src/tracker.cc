@@ -105,6 +105,7 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
       frames_since_relocalisation_ = 0;
       ok = TrackLocalMap(map);
     }
+    if (ok && !PlausibleAfterLoss()) ok = false;
     out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
   }
 
@@ -168,6 +169,16 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   out->status = TrackStatus::kInitialised;
   last_has_pose_ = true;
   return true;
+}
+
+bool Tracker::PlausibleAfterLoss() const {
+  // last_ is the last frame with a pose (a map always has one: its first keyframe's).
+  const double dt = (current_.t_ns - last_.t_ns) * 1e-9;
+  if (!(dt >= 0.0) || dt > options_.relocalisation_local_s) return true;  // a long loss: anywhere
+  const Pose step = current_.T_c_w * last_.T_c_w.Inverse();
+  const double moved = (current_.T_c_w.Inverse().translation() - last_.T_c_w.Inverse().translation()).norm();
+  const double turned = Eigen::AngleAxisd(step.quaternion()).angle();
+  return moved <= options_.relocalisation_max_speed_m_s * dt + 0.3 && turned <= options_.relocalisation_max_turn_rad_s * dt + 0.3;
 }
 
 bool Tracker::CanDeadReckon() const {

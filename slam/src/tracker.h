@@ -69,6 +69,8 @@ class Tracker {
   // or a reanchoring one); false when too few keypoints have depth.
   bool StartKeyFrameHere(Map& map, int min_keypoints, TrackOutcome* out);
   bool TrackFromPrediction(Map& map);
+  // The relocalised pose is within a handheld move of the last pose (or the loss is long).
+  bool PlausibleAfterLoss() const;
   bool TrackWithMotionModel(const Map& map);
   bool TrackReferenceKeyFrame(const Map& map);
   bool TrackLocalMap(Map& map);

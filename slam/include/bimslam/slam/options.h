@@ -68,6 +68,13 @@ struct TrackerOptions {
   int relocalisation_candidates = 5;
   // Frames of failed relocalisation before a new map is started where the camera was last.
   int lost_frames_before_new_map = 5;
+  // A camera lost for less than relocalisation_local_s cannot be found farther from its last
+  // pose than a handheld camera moves meanwhile: (speed x time + 0.3 m, turn rate x time +
+  // 0.3 rad). A relocalisation beyond that is perceptual aliasing (the next room of a
+  // repetitive site looks the same) and is refused. Longer losses may relocalise anywhere.
+  double relocalisation_max_speed_m_s = 1.5;
+  double relocalisation_max_turn_rad_s = 3.0;
+  double relocalisation_local_s = 5.0;
   DeadReckoningOptions dead_reckoning;
   std::vector<std::string> Validate() const;
 };
