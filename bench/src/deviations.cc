@@ -84,6 +84,12 @@ const char* ToString(WallDeviation::Status status) {
   return "?";
 }
 
+AsBuilt AsBuiltDeviation(const slam::MapWall& seen, const Plane& planned_face, const Pose& T_bim_map) {
+  const Plane as_built = seen.plane_w.Transformed(T_bim_map);
+  return {planned_face.SignedDistance(T_bim_map * seen.Centre(Eigen::Vector3d::UnitZ())),
+          std::acos(std::clamp(as_built.normal().dot(planned_face.normal()), -1.0, 1.0)) * 180.0 / M_PI};
+}
+
 std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
                                       const StampedTrajectory& T_bim_c, const ViewModel& view, double min_view_s) {
   const std::vector<double> seconds = FaceViewSeconds(prior, T_bim_c, view);
@@ -107,31 +113,28 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
       d.face = match->side;
       d.in_view_s = seconds[2 * i + (d.face > 0)];
       d.map_wall = seen->id;
-      const Plane planned = wall.face(d.face);
-      const Plane as_built = seen->plane_w.Transformed(T_bim_map);
-      d.offset_m = planned.SignedDistance(T_bim_map * seen->Centre(Eigen::Vector3d::UnitZ()));
-      d.angle_deg = std::acos(std::clamp(as_built.normal().dot(planned.normal()), -1.0, 1.0)) * 180.0 / M_PI;
+      const AsBuilt deviation = AsBuiltDeviation(*seen, wall.face(d.face), T_bim_map);
+      d.offset_m = deviation.offset_m;
+      d.angle_deg = deviation.angle_deg;
     } else if (d.in_view_s >= min_view_s) {
       d.status = WallDeviation::Status::kNotBuilt;
       if (result.bim && result.bim->aligned) {
         for (const slam::MapWall& w : result.walls) {
           if (w.floor) continue;
-          const Plane plane = w.plane_w.Transformed(T_bim_map);
           const auto [e0, e1] = w.SegmentEnds(Eigen::Vector3d::UnitZ());
-          const Eigen::Vector3d a = T_bim_map * e0, b = T_bim_map * e1, centre = 0.5 * (a + b);
+          const Eigen::Vector3d a = T_bim_map * e0, b = T_bim_map * e1;
+          const Eigen::Vector3d dir = wall.direction();
+          const double s0 = (a - wall.start).dot(dir), s1 = (b - wall.start).dot(dir);
+          const double overlap = std::min(std::max(s0, s1), wall.length()) - std::max(std::min(s0, s1), 0.0);
+          if (overlap < 0.3) continue;
           for (int side : {1, -1}) {
-            const Plane face = wall.face(side);
-            if (plane.normal().dot(face.normal()) < std::cos(6.0 * M_PI / 180.0)) continue;
-            if (std::abs(face.SignedDistance(centre)) > 0.35) continue;
-            const Eigen::Vector3d dir = wall.direction();
-            const double s0 = (a - wall.start).dot(dir), s1 = (b - wall.start).dot(dir);
-            const double overlap = std::min(std::max(s0, s1), wall.length()) - std::max(std::min(s0, s1), 0.0);
-            if (overlap < 0.3) continue;
+            const AsBuilt deviation = AsBuiltDeviation(w, wall.face(side), T_bim_map);
+            if (deviation.angle_deg > 6.0 || std::abs(deviation.offset_m) > 0.35) continue;
             d.status = WallDeviation::Status::kSeen;
             d.face = side;
             d.map_wall = w.id;
-            d.offset_m = face.SignedDistance(centre);
-            d.angle_deg = std::acos(std::clamp(plane.normal().dot(face.normal()), -1.0, 1.0)) * 180.0 / M_PI;
+            d.offset_m = deviation.offset_m;
+            d.angle_deg = deviation.angle_deg;
           }
         }
       }

@@ -136,11 +136,18 @@ namespace {
 // view (at least a metre of it in the camera's horizontal field, 0.3 m to the range where the
 // depth starts to drop out, no other wall in between); the pair of perpendicular faces whose
 // less-seen face is in view longest wins (ties: the order of the plan).
-std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
-                                       const sim::SensorProfile& sensor) {
+// What the simulated camera has in view: the colour camera's horizontal field (the frames are
+// registered to it), out to where the depth starts to drop out.
+ViewModel ViewOf(const sim::SensorProfile& sensor) {
   ViewModel view;
   view.half_fov_rad = std::atan2(0.5 * sensor.colour.width, sensor.colour.fx);
   view.max_range_m = sensor.depth.dropout_start_m;
+  return view;
+}
+
+std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
+                                       const sim::SensorProfile& sensor) {
+  const ViewModel view = ViewOf(sensor);
   const std::int64_t span = std::min<std::int64_t>((trajectory.end_ns() - trajectory.start_ns()) / 3, 30'000'000'000);
   StampedTrajectory poses;
   for (std::int64_t t = trajectory.start_ns(); t <= trajectory.start_ns() + span; t += 500'000'000) {
@@ -244,11 +251,8 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
     const bim::Wall* w = prior.FindWall(m.bim_wall);
     for (const slam::MapWall& mw : result.walls) {
       if (mw.id != m.wall || !w) continue;
-      const Plane seen = mw.plane_w.Transformed(T_bim_map);
-      const Plane planned = w->face(m.side);
-      const Eigen::Vector3d centre = T_bim_map * mw.Centre(Eigen::Vector3d::UnitZ());
-      e["deviation"] = {{"offset_m", planned.SignedDistance(centre)},
-                        {"angle_deg", std::acos(std::clamp(seen.normal().dot(planned.normal()), -1.0, 1.0)) * 180.0 / M_PI}};
+      const AsBuilt deviation = AsBuiltDeviation(mw, w->face(m.side), T_bim_map);
+      e["deviation"] = {{"offset_m", deviation.offset_m}, {"angle_deg", deviation.angle_deg}};
     }
     j["matches"].push_back(e);
   }
@@ -378,11 +382,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     // The bim mode's as-built vs as-planned report, judged along its own trajectory in the BIM frame.
     std::vector<bim::PlanMark> marks;
     if (slam_mode && slam_mode->result()->bim && slam_mode->result()->bim->aligned) {
-      ViewModel view;
-      view.half_fov_rad = std::atan2(0.5 * source.camera().width, source.camera().fx);
-      view.max_range_m = s.sensor.depth.dropout_start_m;
       const std::vector<WallDeviation> deviations =
-          Deviations(*slam_mode->result(), prior, slam_mode->BimFrameTrajectory(), view);
+          Deviations(*slam_mode->result(), prior, slam_mode->BimFrameTrajectory(), ViewOf(s.sensor));
       WriteFileAtomically((fs::path(out_dir) / "deviations.json").string(), DeviationsJson(deviations));
       marks = DeviationMarks(deviations, prior, *slam_mode->result());
     }

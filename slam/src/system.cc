@@ -261,13 +261,14 @@ FrameReport System::Track(const RgbdFrame& frame) {
   detected_planes.reserve(input.planes.size());
   for (const PlaneObservation& o : input.planes) detected_planes.push_back(ReportedPlane(o));
 
+  if (m.odometry) m.odometry->Push(frame);  // converted once, whether or not it is needed
   const bool idle = m.MappingIdle();
   TrackOutcome outcome;
   {
     std::unique_lock<std::mutex> lock(m.map_mutex);
     outcome = m.tracker.Track(std::move(input), m.map, idle);
     if (outcome.status == TrackStatus::kLost && m.odometry && m.tracker.CanDeadReckon()) {
-      if (const auto motion = m.odometry->Motion(frame, m.tracker.PredictedMotion())) {
+      if (const auto motion = m.odometry->Motion(m.tracker.PredictedMotion())) {
         outcome = m.tracker.DeadReckon(*motion);
       }
     }
@@ -305,7 +306,6 @@ FrameReport System::Track(const RgbdFrame& frame) {
       m.RunMapping(outcome.new_keyframe);
     }
   }
-  if (m.odometry) m.odometry->Remember(frame);
   const auto t2 = Clock::now();
 
   FrameReport report;

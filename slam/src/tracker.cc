@@ -59,7 +59,7 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   current_.outlier.assign(current_.features.size(), false);
   ++frames_since_keyframe_;
   ++frames_since_relocalisation_;
-  previous_had_pose_ = last_has_pose_;
+  previous_had_pose_ = state_ == State::kOk || state_ == State::kDeadReckoning;
   TrackOutcome out;
   if (state_ == State::kNoMap) {
     if (Initialise(map, &out)) {
@@ -95,7 +95,6 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
         kf.dead_reckoned_frames = gap;
         out.status = TrackStatus::kReanchored;
         dead_reckoned_frames_ = 0;
-        last_has_pose_ = true;
         return out;
       }
     }
@@ -115,7 +114,6 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
     ++lost_frames_;
     out.T_c_w = last_.T_c_w;
     out.reference_keyframe = reference_keyframe_;
-    last_has_pose_ = false;  // until DeadReckon gives this frame one
     return out;
   }
 
@@ -125,7 +123,6 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   state_ = State::kOk;
   lost_frames_ = 0;
   dead_reckoned_frames_ = 0;
-  last_has_pose_ = true;
   if (NeedKeyFrame(map, mapping_idle)) out.new_keyframe = MakeKeyFrame(map);
   for (int i = 0; i < static_cast<int>(current_.points.size()); ++i) {
     if (current_.outlier[i]) current_.points[i] = kNoId;
@@ -167,7 +164,6 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   if (!StartKeyFrameHere(map, options_.min_initial_keypoints, out)) return false;
   velocity_.reset();
   out->status = TrackStatus::kInitialised;
-  last_has_pose_ = true;
   return true;
 }
 
@@ -197,7 +193,6 @@ TrackOutcome Tracker::DeadReckon(const Pose& T_current_last) {
   state_ = State::kDeadReckoning;
   ++dead_reckoned_frames_;
   lost_frames_ = 0;
-  last_has_pose_ = true;
   last_ = current_;
   out.status = TrackStatus::kDeadReckoned;
   out.T_c_w = current_.T_c_w;

@@ -101,8 +101,9 @@ class Tracker {
   int frames_since_relocalisation_ = 1 << 20;
   int lost_frames_ = 0;
   int dead_reckoned_frames_ = 0;  // in a row, up to now
-  bool last_has_pose_ = false;    // the last frame Track saw was tracked or dead-reckoned
-  bool previous_had_pose_ = false;  // the same for the frame before the one being tracked
+  // The frame before the one being tracked had a pose (tracked or dead-reckoned): the
+  // odometry's previous frame is then last_.
+  bool previous_had_pose_ = false;
   int inliers_ = 0;
   int plane_inliers_ = 0;
   std::vector<KeyFrameId> local_keyframes_;

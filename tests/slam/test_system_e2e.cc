@@ -63,6 +63,16 @@ Result TrackAll(const SystemOptions& options, const std::vector<sim::SourceFrame
   return system.Finish();
 }
 
+// The walk with frames [from, to) black: no colour, no depth (a hand over the lens).
+std::vector<sim::SourceFrame> WithBlackout(const RenderedWalk& w, size_t from, size_t to) {
+  std::vector<sim::SourceFrame> frames = w.frames;
+  for (size_t i = from; i < to; ++i) {
+    frames[i].frame.colour = Image<Rgb8>(w.camera.width, w.camera.height);
+    frames[i].frame.depth = Image<float>(w.camera.width, w.camera.height, std::numeric_limits<float>::quiet_NaN());
+  }
+  return frames;
+}
+
 StampedTrajectory Tracked(const Result& result) {
   StampedTrajectory out;
   for (const FramePose& f : result.frames) {
@@ -131,11 +141,7 @@ TEST(SystemE2e, ThreadedModeTracks) {
 TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
   const RenderedWalk& w = Walk();
   // Frames 25-39 black (a hand over the lens): longer than relocalisation is given.
-  std::vector<sim::SourceFrame> frames = w.frames;
-  for (size_t i = 25; i < 40; ++i) {
-    frames[i].frame.colour = Image<Rgb8>(w.camera.width, w.camera.height);
-    frames[i].frame.depth = Image<float>(w.camera.width, w.camera.height, std::numeric_limits<float>::quiet_NaN());
-  }
+  const std::vector<sim::SourceFrame> frames = WithBlackout(w, 25, 40);
   for (bool threaded : {false, true}) {
     SystemOptions options;
     options.threaded = threaded;
@@ -192,11 +198,7 @@ TEST(SystemE2e, AShortBlackoutIsLostThenRelocalised) {
   const RenderedWalk& w = Walk();
   // Three black frames: shorter than lost_frames_before_new_map, so the map is kept and the
   // camera is found in it again.
-  std::vector<sim::SourceFrame> frames = w.frames;
-  for (size_t i = 30; i < 33; ++i) {
-    frames[i].frame.colour = Image<Rgb8>(w.camera.width, w.camera.height);
-    frames[i].frame.depth = Image<float>(w.camera.width, w.camera.height, std::numeric_limits<float>::quiet_NaN());
-  }
+  const std::vector<sim::SourceFrame> frames = WithBlackout(w, 30, 33);
   std::vector<FrameReport> reports;
   const Result r = TrackAll(SystemOptions{}, frames, w.camera, &reports);
   for (size_t i = 30; i < 33; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kLost) << ToString(reports[i].status);

@@ -98,13 +98,15 @@ void DepthOdometry::Convert(const RgbdFrame& frame, cv::Mat* grey, cv::Mat* dept
   }
 }
 
-void DepthOdometry::Remember(const RgbdFrame& frame) { Convert(frame, &previous_grey_, &previous_depth_); }
+void DepthOdometry::Push(const RgbdFrame& frame) {
+  std::swap(previous_grey_, grey_);
+  std::swap(previous_depth_, depth_);
+  Convert(frame, &grey_, &depth_);
+}
 
-std::optional<Pose> DepthOdometry::Motion(const RgbdFrame& frame, const Pose& guess_T_current_previous) const {
-  if (previous_grey_.empty()) return std::nullopt;
-  cv::Mat grey, depth;
-  Convert(frame, &grey, &depth);
-  if (GeometricStability(depth, K_, options_.noise_at_1m) < options_.min_stability) return std::nullopt;
+std::optional<Pose> DepthOdometry::Motion(const Pose& guess_T_current_previous) const {
+  if (previous_grey_.empty() || grey_.empty()) return std::nullopt;
+  if (GeometricStability(depth_, K_, options_.noise_at_1m) < options_.min_stability) return std::nullopt;
   // Source = this frame, destination = the previous one: Rt maps this frame's points into the
   // previous frame (dst_p = Rt * src_p), i.e. T_previous_current. From the guess first, then, if
   // that fails (a guess spoilt by a turn the camera stopped), from rest.
@@ -116,7 +118,7 @@ std::optional<Pose> DepthOdometry::Motion(const RgbdFrame& frame, const Pose& gu
     for (int r = 0; r < 4; ++r) {
       for (int k = 0; k < 4; ++k) init.at<double>(r, k) = guess(r, k);
     }
-    solved = odometry_->compute(grey, depth, cv::Mat(), previous_grey_, previous_depth_, cv::Mat(), Rt, init) && !Rt.empty();
+    solved = odometry_->compute(grey_, depth_, cv::Mat(), previous_grey_, previous_depth_, cv::Mat(), Rt, init) && !Rt.empty();
     if (solved) break;
   }
   if (!solved) return std::nullopt;

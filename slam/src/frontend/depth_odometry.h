@@ -22,14 +22,14 @@ class DepthOdometry {
  public:
   DepthOdometry(const CameraModel& camera, const DeadReckoningOptions& options);
 
-  // Keeps the frame (grey and depth at the working resolution) as the next call's previous one.
-  void Remember(const RgbdFrame& frame);
-  bool has_previous() const { return !previous_grey_.empty(); }
+  // The next frame (grey and depth at the working resolution, converted once); the one before
+  // becomes the previous frame.
+  void Push(const RgbdFrame& frame);
 
-  // T_current_previous from the remembered frame to this one, starting from guess; nullopt when
-  // the solver fails or the motion is beyond what a handheld camera does between two frames.
-  // Does not remember the frame.
-  std::optional<Pose> Motion(const RgbdFrame& frame, const Pose& guess_T_current_previous) const;
+  // T_current_previous from the previous frame to the one pushed last, starting from guess;
+  // nullopt without two frames, when the depth does not fix every direction, when the solver
+  // fails, or when the motion is beyond what a handheld camera does between two frames.
+  std::optional<Pose> Motion(const Pose& guess_T_current_previous) const;
 
  private:
   void Convert(const RgbdFrame& frame, cv::Mat* grey, cv::Mat* depth) const;
@@ -38,7 +38,7 @@ class DepthOdometry {
   int scale_ = 1;  // the working image is 1/scale_ of the frame in each direction
   cv::Mat K_;
   cv::Ptr<cv::rgbd::RgbdICPOdometry> odometry_;
-  cv::Mat previous_grey_, previous_depth_;
+  cv::Mat previous_grey_, previous_depth_, grey_, depth_;
 };
 
 }  // namespace bimslam::slam

@@ -75,9 +75,10 @@ TEST(DepthOdometry, RecoversAHandheldStepInACorner) {
   const Pose T_w_b = T_w_a * step;
   DeadReckoningOptions options;
   DepthOdometry odometry(c, options);
-  EXPECT_FALSE(odometry.Motion(Render(c, T_w_b), Pose()));  // nothing remembered yet
-  odometry.Remember(Render(c, T_w_a));
-  const auto T_b_a = odometry.Motion(Render(c, T_w_b), Pose());
+  odometry.Push(Render(c, T_w_a));
+  EXPECT_FALSE(odometry.Motion(Pose()));  // one frame only
+  odometry.Push(Render(c, T_w_b));
+  const auto T_b_a = odometry.Motion(Pose());
   ASSERT_TRUE(T_b_a);
   const Pose truth = T_w_b.Inverse() * T_w_a;
   const Pose error = *T_b_a * truth.Inverse();
@@ -92,9 +93,10 @@ TEST(DepthOdometry, RejectsAStepNoHandheldCameraMakes) {
   DeadReckoningOptions options;
   options.max_step_m = 0.01;  // the 3 cm step below is then "too far"
   DepthOdometry odometry(c, options);
-  odometry.Remember(Render(c, Start()));
+  odometry.Push(Render(c, Start()));
   const Pose step(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.03, 0.0, 0.0));
-  EXPECT_FALSE(odometry.Motion(Render(c, Start() * step), Pose()));
+  odometry.Push(Render(c, Start() * step));
+  EXPECT_FALSE(odometry.Motion(Pose()));
 }
 
 TEST(DepthOdometry, RefusesAViewOfOneWall) {
@@ -106,12 +108,14 @@ TEST(DepthOdometry, RefusesAViewOfOneWall) {
   const Pose T_w_a(R, Eigen::Vector3d(1.0, 0.0, 1.5));
   const std::vector<Plane3> wall = {{Eigen::Vector3d::UnitX(), 3.0}};
   DepthOdometry odometry(c, DeadReckoningOptions{});
-  odometry.Remember(Render(c, T_w_a, wall));
+  odometry.Push(Render(c, T_w_a, wall));
   const Pose step(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.02, 0.0, 0.0));
-  EXPECT_FALSE(odometry.Motion(Render(c, T_w_a * step, wall), Pose()));
+  odometry.Push(Render(c, T_w_a * step, wall));
+  EXPECT_FALSE(odometry.Motion(Pose()));
   // The same step in the corner is measured (the stability test is what refused it above).
-  odometry.Remember(Render(c, Start()));
-  EXPECT_TRUE(odometry.Motion(Render(c, Start() * step), Pose()));
+  odometry.Push(Render(c, Start()));
+  odometry.Push(Render(c, Start() * step));
+  EXPECT_TRUE(odometry.Motion(Pose()));
 }
 
 // The D435i's depth noise at 424x240, sigma_z = 0.0075 z^2, added with a fixed seed.
@@ -131,8 +135,9 @@ TEST(DepthOdometry, TheStabilityTestHoldsUnderTheSensorsNoise) {
   const CameraModel c = Camera();
   const Pose step(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.02, 0.0, 0.01));
   DepthOdometry odometry(c, DeadReckoningOptions{});
-  odometry.Remember(Noisy(Render(c, Start()), 1));
-  const auto corner = odometry.Motion(Noisy(Render(c, Start() * step), 2), Pose());
+  odometry.Push(Noisy(Render(c, Start()), 1));
+  odometry.Push(Noisy(Render(c, Start() * step), 2));
+  const auto corner = odometry.Motion(Pose());
   ASSERT_TRUE(corner);
   // ~25k points of 2-7 cm noise each: the step is still found to a few millimetres.
   EXPECT_LT((*corner * Start().Inverse() * (Start() * step)).translation().norm(), 0.01);
@@ -140,8 +145,9 @@ TEST(DepthOdometry, TheStabilityTestHoldsUnderTheSensorsNoise) {
   R << 0, 0, 1, -1, 0, 0, 0, -1, 0;
   const Pose T_w_a(R, Eigen::Vector3d(1.0, 0.0, 1.5));
   const std::vector<Plane3> wall = {{Eigen::Vector3d::UnitX(), 3.0}};
-  odometry.Remember(Noisy(Render(c, T_w_a, wall), 3));
-  EXPECT_FALSE(odometry.Motion(Noisy(Render(c, T_w_a * step, wall), 4), Pose()));
+  odometry.Push(Noisy(Render(c, T_w_a, wall), 3));
+  odometry.Push(Noisy(Render(c, T_w_a * step, wall), 4));
+  EXPECT_FALSE(odometry.Motion(Pose()));
 }
 
 TEST(DepthOdometry, FailsWithoutDepth) {
@@ -151,8 +157,9 @@ TEST(DepthOdometry, FailsWithoutDepth) {
   for (int v = 0; v < c.height; ++v) {
     for (int u = 0; u < c.width; ++u) blank.depth(u, v) = std::numeric_limits<float>::quiet_NaN();
   }
-  odometry.Remember(blank);
-  EXPECT_FALSE(odometry.Motion(blank, Pose()));
+  odometry.Push(blank);
+  odometry.Push(blank);
+  EXPECT_FALSE(odometry.Motion(Pose()));
 }
 
 }  // namespace

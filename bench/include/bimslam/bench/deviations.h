@@ -44,10 +44,17 @@ struct WallDeviation {
 };
 const char* ToString(WallDeviation::Status status);
 
+// How a seen (map) wall stands against a planned face, both carried into the BIM frame: the
+// offset along the face's normal at the seen wall's centre, and the angle between the normals.
+struct AsBuilt {
+  double offset_m = 0.0, angle_deg = 0.0;
+};
+AsBuilt AsBuiltDeviation(const slam::MapWall& seen, const Plane& planned_face, const Pose& T_bim_map);
+
 // One entry per wall of the prior, in its order. T_bim_c: the run's trajectory in the BIM frame;
 // faces in view at least min_view_s with neither a match nor a map wall on either face of their
-// wall (normal within 6 degrees, centre-line offset within 0.35 m, a 0.3 m overlap along the wall:
-// the bim mode's validation gates) are "not built?".
+// wall (normal within 6 degrees and centre within 0.35 m of the face's plane, the bim mode's
+// validation gates, and an overlap of at least 0.3 m along the wall) are "not built?".
 std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
                                       const StampedTrajectory& T_bim_c, const ViewModel& view,
                                       double min_view_s = 2.0);
