@@ -91,7 +91,8 @@ AsBuilt AsBuiltDeviation(const slam::MapWall& seen, const Plane& planned_face, c
 }
 
 std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
-                                      const StampedTrajectory& T_bim_c, const ViewModel& view, double min_view_s) {
+                                      const StampedTrajectory& T_bim_c, const ViewModel& view, double min_view_s,
+                                      const slam::BimOptions& gates) {
   const std::vector<double> seconds = FaceViewSeconds(prior, T_bim_c, view);
   std::vector<WallDeviation> out;
   const Pose T_bim_map = result.bim ? result.bim->alignment.T_map_bim.Inverse() : Pose();
@@ -129,7 +130,9 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
           if (overlap < 0.3) continue;
           for (int side : {1, -1}) {
             const AsBuilt deviation = AsBuiltDeviation(w, wall.face(side), T_bim_map);
-            if (deviation.angle_deg > 6.0 || std::abs(deviation.offset_m) > 0.35) continue;
+            if (deviation.angle_deg > gates.validation_angle_deg || std::abs(deviation.offset_m) > gates.validation_offset_m) {
+              continue;
+            }
             d.status = WallDeviation::Status::kSeen;
             d.face = side;
             d.map_wall = w.id;

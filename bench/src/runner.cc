@@ -383,7 +383,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     std::vector<bim::PlanMark> marks;
     if (slam_mode && slam_mode->result()->bim && slam_mode->result()->bim->aligned) {
       const std::vector<WallDeviation> deviations =
-          Deviations(*slam_mode->result(), prior, slam_mode->BimFrameTrajectory(), ViewOf(s.sensor));
+          Deviations(*slam_mode->result(), prior, slam_mode->BimFrameTrajectory(), ViewOf(s.sensor), 2.0,
+                     slam_mode->options().bim);
       WriteFileAtomically((fs::path(out_dir) / "deviations.json").string(), DeviationsJson(deviations));
       marks = DeviationMarks(deviations, prior, *slam_mode->result());
     }

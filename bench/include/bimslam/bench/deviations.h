@@ -12,6 +12,7 @@
 #include "bimslam/bim/model.h"
 #include "bimslam/bim/plan.h"
 #include "bimslam/core/trajectory_io.h"
+#include "bimslam/slam/bim_prior.h"
 #include "bimslam/slam/system.h"
 
 namespace bimslam::bench {
@@ -53,11 +54,12 @@ AsBuilt AsBuiltDeviation(const slam::MapWall& seen, const Plane& planned_face, c
 
 // One entry per wall of the prior, in its order. T_bim_c: the run's trajectory in the BIM frame;
 // faces in view at least min_view_s with neither a match nor a map wall on either face of their
-// wall (normal within 6 degrees and centre within 0.35 m of the face's plane, the bim mode's
-// validation gates, and an overlap of at least 0.3 m along the wall) are "not built?".
+// wall (normal within validation_angle_deg and centre within validation_offset_m of the face's
+// plane, the bim mode's validation gates from `gates`, and an overlap of at least 0.3 m along the
+// wall) are "not built?".
 std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
                                       const StampedTrajectory& T_bim_c, const ViewModel& view,
-                                      double min_view_s = 2.0);
+                                      double min_view_s = 2.0, const slam::BimOptions& gates = {});
 std::string DeviationsJson(const std::vector<WallDeviation>& deviations);
 // Matched walls' seen segments (blue, with the offset in cm) and "not built?" walls (red).
 std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& deviations, const bim::Model& prior,
