@@ -17,6 +17,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/point_cloud_io.cc
     src/runner.cc
     src/scenario.cc
+    src/sequence.cc
     src/slam_mode.cc
     src/wall_eval.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim bimslam::slam

@@ -69,6 +69,7 @@ bimslam_add_test(test_eval
     bench/test_plane_eval.cc
     bench/test_scenario.cc
     bench/test_scenario_slam.cc
+    bench/test_sequence.cc
   LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 bimslam_add_test(test_peers_e2e

@@ -22,6 +22,7 @@ struct RunArgs {
   std::vector<std::string> overrides;
   std::string out = "out/run";
   int threads = 2;
+  bool sequences = false;
 };
 
 // A progress bar on a terminal; a plain line every 10 % otherwise (CI logs).
@@ -64,6 +65,10 @@ void Run(const RunArgs& args) {
   // Read every scenario first: a typo in the last file fails before hours of rendering.
   std::vector<bench::Scenario> scenarios;
   for (const std::string& path : args.scenarios) scenarios.push_back(bench::LoadScenario(path, args.overrides));
+  if (args.sequences) {
+    std::printf("%s", bench::SequencesMarkdown(scenarios).c_str());
+    return;
+  }
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(args.threads);
   std::vector<bench::RunResult> results;
@@ -97,6 +102,9 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--set", args->overrides, "Override a field: key.path=value (repeatable)");
   run->add_option("--out", args->out, "Output folder (default out/run)");
   run->add_option("--threads", args->threads, "Rendering threads");
+  run->add_flag("--sequences", args->sequences,
+                "Only print what each scenario's walk covers (walls in view, spaces, area, length, "
+                "duration), without rendering or running anything");
   run->callback([args] { Run(*args); });
 }
 

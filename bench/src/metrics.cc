@@ -30,6 +30,15 @@ json MapJson(const std::optional<MapError>& e) {
           {"max_m", valid ? json(e->stats.max) : json(nullptr)}};
 }
 
+json SequenceJson(const std::optional<SequenceStats>& q) {
+  if (!q) return nullptr;
+  return {{"walls_in_view", q->walls_in_view.size()},
+          {"walls", q->walls_in_view},
+          {"spaces", q->spaces.size()},
+          {"space_names", q->spaces},
+          {"area_m2", q->area_m2}};
+}
+
 json WallId(const std::optional<size_t>& index, const bim::Model* plan) {
   if (!index || !plan || *index >= plan->walls.size()) return nullptr;
   return plan->walls[*index].id;
@@ -188,6 +197,7 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
       {"wall_matching", WallMatchingJson(r.wall_matching, plan)},
       {"path_length_m", r.path_length_m},
       {"duration_s", r.duration_s},
+      {"sequence", SequenceJson(r.sequence)},
       {"runtime",
        {{"fps", r.fps},
         {"align_ms", NullOr(r.runtime.align_ms)},

@@ -19,6 +19,7 @@
 #include "bimslam/bench/overview.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/plots.h"
+#include "bimslam/bench/sequence.h"
 #include "bimslam/bench/point_cloud_io.h"
 #include "bimslam/bim/io.h"
 #include "bimslam/core/atomic_file.h"
@@ -41,15 +42,47 @@ Setup Build(const Scenario& s) {
   for (const std::string& id : s.init_walls) {
     if (!building.plan.FindWall(id)) throw InputError(s.source, "no wall '" + id + "' in the plan", 0, "init_walls");
   }
+  for (const std::string& name : s.spaces) {
+    const bool known = std::any_of(building.spaces.begin(), building.spaces.end(),
+                                   [&](const scenes::Space& space) { return space.name == name; });
+    if (!known) {
+      std::string names;
+      for (const scenes::Space& space : building.spaces) names += (names.empty() ? "" : ", ") + space.name;
+      throw InputError(s.source, "no space '" + name + "' in the building (spaces: " +
+                                     (names.empty() ? "none" : names) + ")", 0, "trajectory.spaces");
+    }
+  }
   scenes::SceneOptions options = s.as_built;
   options.seed = s.seed;
   options.stage = s.stage.value_or(building.stage);
   scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, options);
-  sim::Trajectory trajectory = sim::WalkScene(scene, s.waypoints, s.walk, s.path_length_m, s.duration_s);
+  sim::Trajectory trajectory = sim::WalkScene(scene, s.waypoints, s.walk, s.path_length_m, s.duration_s, s.spaces);
   return {std::move(building.plan), std::move(scene), std::move(trajectory)};
 }
 
 }  // namespace
+
+SequenceStats DescribeScenario(const Scenario& scenario) {
+  const Setup setup = Build(scenario);
+  return DescribeSequence(setup.plan, setup.scene.spaces, setup.trajectory, ViewOf(scenario.sensor));
+}
+
+std::string SequencesMarkdown(const std::vector<Scenario>& scenarios) {
+  std::ostringstream md;
+  md << "| scenario | #W | #S | area (m2) | L (m) | D (s) | walls in view | spaces |\n"
+        "|---|---|---|---|---|---|---|---|\n";
+  for (const Scenario& s : scenarios) {
+    const SequenceStats q = DescribeScenario(s);
+    std::string walls, spaces;
+    for (const std::string& w : q.walls_in_view) walls += (walls.empty() ? "" : " ") + w;
+    for (const std::string& n : q.spaces) spaces += (spaces.empty() ? "" : ", ") + n;
+    char row[96];
+    std::snprintf(row, sizeof(row), " | %zu | %zu | %.0f | %.0f | %.0f | ", q.walls_in_view.size(), q.spaces.size(),
+                  q.area_m2, q.path_length_m, q.duration_s);
+    md << "| " << s.name << row << walls << " | " << spaces << " |\n";
+  }
+  return md.str();
+}
 
 PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const Progress& progress,
                 const FrameObserver& observe) {
@@ -136,15 +169,6 @@ namespace {
 // view (at least a metre of it in the camera's horizontal field, 0.3 m to the range where the
 // depth starts to drop out, no other wall in between); the pair of perpendicular faces whose
 // less-seen face is in view longest wins (ties: the order of the plan).
-// What the simulated camera has in view: the colour camera's horizontal field (the frames are
-// registered to it), out to where the depth starts to drop out.
-ViewModel ViewOf(const sim::SensorProfile& sensor) {
-  ViewModel view;
-  view.half_fov_rad = std::atan2(0.5 * sensor.colour.width, sensor.colour.fx);
-  view.max_range_m = sensor.depth.dropout_start_m;
-  return view;
-}
-
 std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
                                        const sim::SensorProfile& sensor) {
   const ViewModel view = ViewOf(sensor);
@@ -333,6 +357,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   r.seed = seed;
   r.path_length_m = setup.trajectory.PathLength();
   r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;
+  r.sequence = DescribeSequence(setup.plan, setup.scene.spaces, setup.trajectory, ViewOf(s.sensor));
   const std::optional<AteResult> ate = Score(run, &r);
   // A SLAM mode's map in the ground-truth frame: the anchor and alignment of its trajectory.
   std::vector<Eigen::Vector3d> map_w;
@@ -646,10 +671,36 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
 
 }  // namespace
 
+// The paper's table of sequences, for the simulated scenarios: what each walk covers.
+std::string SequenceTable(const Cells& cells) {
+  std::ostringstream md;
+  bool any = false;
+  for (const std::string& sc : cells.scenarios) {
+    const RunResult* first = nullptr;
+    for (const std::string& m : cells.modes) {
+      const auto* runs = cells.Find(sc, m);
+      if (!first && runs && !runs->empty() && runs->front()->sequence) first = runs->front();
+    }
+    if (!first) continue;
+    if (!any) {
+      md << "\nSequences (walls in view for at least 2 s, spaces walked through, their floor area)\n\n"
+            "| scenario | #W | #S | area (m2) | L (m) | D (s) |\n|---|---|---|---|---|---|\n";
+      any = true;
+    }
+    const SequenceStats& q = *first->sequence;
+    char row[160];
+    std::snprintf(row, sizeof(row), "| %s | %zu | %zu | %.0f | %.0f | %.0f |\n", sc.c_str(), q.walls_in_view.size(),
+                  q.spaces.size(), q.area_m2, q.path_length_m, q.duration_s);
+    md << row;
+  }
+  return md.str();
+}
+
 std::string SummaryMarkdown(const std::vector<RunResult>& results) {
   const Cells cells(results);
   std::ostringstream md;
   md << OverviewTable(cells);
+  md << SequenceTable(cells);
   for (const std::string& sc : cells.scenarios) ScenarioTables(md, cells, sc);
   return md.str();
 }

@@ -344,7 +344,7 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
     if (!problems.empty()) r.Fail(a, "as_built", problems.front());
   }
   if (const YAML::Node t = root["trajectory"]) {
-    r.Keys(t, "trajectory", {"waypoints", "path_length_m", "duration_s", "walk", "timing"});
+    r.Keys(t, "trajectory", {"waypoints", "spaces", "path_length_m", "duration_s", "walk", "timing"});
     if (t["path_length_m"]) s.path_length_m = r.Get<double>(t["path_length_m"], "trajectory.path_length_m", "a number");
     if (t["duration_s"]) s.duration_s = r.Get<double>(t["duration_s"], "trajectory.duration_s", "a number");
     if (s.path_length_m < 0.0 || s.duration_s < 0.0) r.Fail(t, "trajectory", "lengths and durations must be >= 0");
@@ -356,6 +356,11 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
         s.waypoints.emplace_back(r.Get<double>(p[0], "trajectory.waypoints", "a number"),
                                  r.Get<double>(p[1], "trajectory.waypoints", "a number"));
       }
+    }
+    if (const YAML::Node sp = t["spaces"]) {
+      if (!sp.IsSequence() || sp.size() == 0) r.Fail(sp, "trajectory.spaces", "must be a list of space names");
+      for (const auto& name : sp) s.spaces.push_back(r.Get<std::string>(name, "trajectory.spaces", "a space name"));
+      if (!s.waypoints.empty()) r.Fail(sp, "trajectory.spaces", "give waypoints or spaces, not both");
     }
     if (const YAML::Node w = t["walk"]) {
       r.Keys(w, "trajectory.walk", {"peak_speed", "peak_turn_rate", "eye_height", "gaze_pitch", "bob_amplitude",

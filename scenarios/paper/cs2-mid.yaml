@@ -1,6 +1,8 @@
 # cs2-mid of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 17 visible walls,
 # 5 spaces, 68 m2, 46 m walked in 215 s. Environment preset cs2-mid, stage cs-mid;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
+# Simulated (`bimslam run --sequences`): 16 walls in view, 5 spaces, 60 m2.
+# Walls in view: a face in the camera's field, within 4 m, for at least 2 s.
 name: cs2-mid
 building: {preset: cs2-mid}
 stage: cs-mid

@@ -1,13 +1,15 @@
 # office1-2 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 12 visible walls,
 # 3 spaces, 109 m2, 48 m walked in 265 s. Environment preset office1, stage finished;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
-# Not reproduced yet: preset office1 has 13 walls, 4 spaces and 113 m2 for all its sequences, and
-# the default walk (through every space) has 13 of its walls in view and visits all 4 spaces.
+# Simulated (`bimslam run --sequences`): 12 walls in view, 3 spaces, 76 m2.
+# One office1 layout stands for all four of its sequences; the walk through 3 of its spaces
+# comes closest to the table.
 name: office1-2
 building: {preset: office1}
 stage: finished
 seed: 1
 trajectory:
+  spaces: [corridor, room 1, room 3]   # the spaces this sequence walks through
   path_length_m: 48
   walk: {peak_turn_rate: 1.5}   # people turn a handheld camera briskly
   duration_s: 265

@@ -1,8 +1,9 @@
 # office1-3 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 12 visible walls,
 # 4 spaces, 113 m2, 99 m walked in 524 s. Environment preset office1, stage finished;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
-# Not reproduced yet: preset office1 has 13 walls, 4 spaces and 113 m2 for all its sequences, and
-# the default walk (through every space) has 13 of its walls in view and visits all 4 spaces.
+# Simulated (`bimslam run --sequences`): 13 walls in view, 4 spaces, 105 m2.
+# One office1 layout stands for all four of its sequences; the walk through all of its spaces
+# comes closest to the table (walls in view: a face in the camera's field, within 4 m, for 2 s).
 name: office1-3
 building: {preset: office1}
 stage: finished

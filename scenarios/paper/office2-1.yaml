@@ -1,13 +1,15 @@
 # office2-1 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 10 visible walls,
 # 3 spaces, 168 m2, 68 m walked in 268 s. Environment preset office2, stage finished;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
-# Not reproduced yet: preset office2 has 12 walls, 4 spaces and 168 m2 for all its sequences, and
-# the default walk (through every space) has 12 of its walls in view and visits all 4 spaces.
+# Simulated (`bimslam run --sequences`): 9 walls in view, 3 spaces, 119 m2.
+# One office2 layout stands for all four of its sequences; the walk through 3 of its spaces
+# comes closest to the table (walls in view: a face in the camera's field, within 4 m, for 2 s).
 name: office2-1
 building: {preset: office2}
 stage: finished
 seed: 1
 trajectory:
+  spaces: [corridor, room 1, room 3]   # the spaces this sequence walks through
   path_length_m: 68
   walk: {peak_turn_rate: 1.5}   # people turn a handheld camera briskly
   duration_s: 268

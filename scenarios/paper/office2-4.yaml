@@ -1,8 +1,9 @@
 # office2-4 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 4 visible walls,
 # 4 spaces, 40 m2, 53 m walked in 260 s. Environment preset office2, stage finished;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
-# Not reproduced yet: preset office2 has 12 walls, 4 spaces and 168 m2 for all its sequences, and
-# the default walk (through every space) has 12 of its walls in view and visits all 4 spaces.
+# Simulated (`bimslam run --sequences`): 8 walls in view, 4 spaces, 156 m2.
+# One office2 layout stands for all four of its sequences; the walk through all of its spaces
+# comes closest to the table (walls in view: a face in the camera's field, within 4 m, for 2 s).
 name: office2-4
 building: {preset: office2}
 stage: finished

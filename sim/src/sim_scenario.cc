@@ -112,6 +112,9 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
                                  As<double>(point[1], source, key, "a number"));
       }
       if (s.waypoints.size() < 2) throw InputError(source, "needs at least two waypoints", LineOf(value), key);
+    } else if (key == "spaces") {
+      if (!value.IsSequence() || value.size() == 0) throw InputError(source, "must be a list of space names", LineOf(value), key);
+      for (const auto& name : value) s.spaces.push_back(As<std::string>(name, source, key, "a space name"));
     } else if (key == "motion_blur_samples") {
       s.motion_blur_samples = As<int>(value, source, key, "an integer");
       if (s.motion_blur_samples < 1 || s.motion_blur_samples > 16) {
@@ -131,7 +134,7 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
       if (!problems.empty()) throw InputError(source, problems.front(), LineOf(value), key);
     } else {
       throw InputError(source, "unknown key (preset, bim, storey, stage, seed, sensor, walk, duration_s, "
-                               "path_length_m, waypoints, timing, motion_blur_samples)",
+                               "path_length_m, waypoints, spaces, timing, motion_blur_samples)",
                        LineOf(entry.first), key);
     }
   }
@@ -181,13 +184,14 @@ Building LoadBuilding(const std::string& preset_name, const std::string& bim_pat
 }
 
 Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints,
-                     const WalkOptions& walk, double path_length_m, double duration_s) {
+                     const WalkOptions& walk, double path_length_m, double duration_s,
+                     const std::vector<std::string>& spaces) {
   std::vector<Eigen::Vector3d> points;
   const double floor_z = scene.plan.walls.front().base_elevation();
   if (!waypoints.empty()) {
     for (const Eigen::Vector2d& w : waypoints) points.emplace_back(w.x(), w.y(), floor_z);
   } else if (!scene.spaces.empty()) {
-    points = WalkThroughSpaces(scene);
+    points = WalkThroughSpaces(scene, spaces);
   } else {
     const Eigen::AlignedBox3d box = scene.plan.BoundingBox();
     points = {Eigen::Vector3d(box.min().x() + 1, box.min().y() + 1, floor_z),
@@ -203,7 +207,8 @@ SimSetup BuildSimSetup(const SimScenario& scenario) {
   options.seed = scenario.seed;
   options.stage = scenario.stage.value_or(building.stage);
   scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, options);
-  Trajectory walk = WalkScene(scene, scenario.waypoints, scenario.walk, scenario.path_length_m, scenario.duration_s);
+  Trajectory walk = WalkScene(scene, scenario.waypoints, scenario.walk, scenario.path_length_m, scenario.duration_s,
+                              scenario.spaces);
   return SimSetup{std::move(scene), std::move(walk)};
 }
 

@@ -963,8 +963,18 @@ std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfil
   return samples;
 }
 
-std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene) {
+std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene, const std::vector<std::string>& only) {
   if (scene.spaces.empty()) throw InputError(scene.plan.source, "the scene has no spaces to walk through");
+  std::vector<bool> allowed(scene.spaces.size(), only.empty());
+  for (const std::string& name : only) {
+    std::string known;
+    bool found = false;
+    for (size_t i = 0; i < scene.spaces.size(); ++i) {
+      known += (i ? ", " : "") + scene.spaces[i].name;
+      if (scene.spaces[i].name == name) allowed[i] = found = true;
+    }
+    if (!found) throw InputError(scene.plan.source, "no space '" + name + "' (spaces: " + known + ")", 0, "spaces");
+  }
   constexpr double kInside = 0.35;  // m kept from the walls of a space
   const auto clamp_into = [&](const scenes::Space& s, Eigen::Vector2d p) {
     for (int k = 0; k < 2; ++k) {
@@ -1002,7 +1012,7 @@ std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene) {
     if (!space.corridor) path.push_back(0.5 * (space.min + space.max));
     for (const Door& d : doors) {
       const int next = d.a == s ? d.b : d.b == s ? d.a : -1;
-      if (next < 0 || visited.count(next)) continue;
+      if (next < 0 || !allowed[next] || visited.count(next)) continue;
       const Eigen::Vector2d here = clamp_into(space, d.centre), there = clamp_into(scene.spaces[next], d.centre);
       path.insert(path.end(), {here, d.centre, there});
       visit(next);
@@ -1010,16 +1020,26 @@ std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene) {
     }
   };
   // Start in the corridor when there is one (where the entrance is), else in the first space.
-  int start = 0;
+  int start = -1;
   for (size_t i = 0; i < scene.spaces.size(); ++i) {
-    if (scene.spaces[i].corridor) start = static_cast<int>(i);
+    if (allowed[i] && (start < 0 || scene.spaces[i].corridor)) start = static_cast<int>(i);
   }
   if (scene.spaces[start].corridor && !doors.empty()) {
     path.push_back(clamp_into(scene.spaces[start], scene.spaces[start].min));
   }
   visit(start);
-  if (visited.size() != scene.spaces.size()) {
-    throw InputError(scene.plan.source, "not every space is reachable through doors");
+  const size_t wanted = static_cast<size_t>(std::count(allowed.begin(), allowed.end(), true));
+  if (visited.size() != wanted) {
+    throw InputError(scene.plan.source, only.empty() ? "not every space is reachable through doors"
+                                                     : "the named spaces are not connected by doors among themselves",
+                     0, only.empty() ? "" : "spaces");
+  }
+  if (visited.size() == 1) {
+    // One space alone: a round along its walls, a metre inside them (less in a narrow space).
+    const scenes::Space& space = scene.spaces[start];
+    const Eigen::Vector2d inset = ((space.max - space.min) / 4).cwiseMin(Eigen::Vector2d(1.0, 1.0));
+    const Eigen::Vector2d lo = space.min + inset, hi = space.max - inset;
+    path = {lo, {hi.x(), lo.y()}, hi, {lo.x(), hi.y()}, lo};
   }
   std::vector<Eigen::Vector3d> points;
   for (const Eigen::Vector2d& p : path) points.emplace_back(p.x(), p.y(), floor_z);

@@ -71,6 +71,15 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_NE(summary.find("| default |"), std::string::npos) << summary;
   EXPECT_NE(summary.find("### default"), std::string::npos) << summary;
   EXPECT_NE(summary.find("| detection precision | detection recall |"), std::string::npos) << summary;
+  // The sequence row: what the 8 s walk covers, as DescribeScenario finds it without rendering.
+  ASSERT_TRUE(r.sequence);
+  const SequenceStats q = DescribeScenario(s);
+  EXPECT_EQ(r.sequence->walls_in_view, q.walls_in_view);
+  EXPECT_FALSE(q.spaces.empty());
+  char row[96];
+  std::snprintf(row, sizeof(row), "| default | %zu | %zu | %.0f |", q.walls_in_view.size(), q.spaces.size(), q.area_m2);
+  EXPECT_NE(summary.find(row), std::string::npos) << summary;
+  EXPECT_NE(metrics.find("\"walls_in_view\": " + std::to_string(q.walls_in_view.size())), std::string::npos);
   const std::string detections = bimslam::testing::ReadText(dir.File("run/detections.csv"));
   EXPECT_EQ(detections.rfind("t_s,label,face,label_share,depth_m,angle_deg,offset_m,", 0), 0u);
   EXPECT_EQ(static_cast<size_t>(std::count(detections.begin(), detections.end(), '\n')),

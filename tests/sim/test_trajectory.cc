@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/builder.h"
 #include "bimslam/scenes/floor_plan.h"
 #include "bimslam/sim/sim_scenario.h"
+#include "support/test_support.h"
 
 namespace bimslam::sim {
 namespace {
@@ -161,6 +164,38 @@ TEST(WalkThroughSpaces, VisitsEverySpaceThroughDoorCentresClearOfWalls) {
     }
     EXPECT_GE(door_points, 2 * (plan.spaces.size() - 1)) << preset.name;  // there and back
   }
+}
+
+// Only the named spaces are walked through, and a single space is walked round inside its walls.
+TEST(WalkThroughSpaces, NamedSpacesOnly) {
+  const scenes::FloorPlan plan = scenes::GenerateFloorPlan(scenes::FindPreset("office1").plan);
+  const scenes::Scene scene = scenes::BuildScene(plan.model, plan.spaces, {});
+  const auto spaces_walked = [&](const std::vector<std::string>& only) {
+    const Trajectory t = Trajectory::Walk(WalkThroughSpaces(scene, only), WalkOptions{});
+    std::set<std::string> walked;
+    for (std::int64_t at = t.start_ns(); at <= t.end_ns(); at += 50000000) {
+      const Eigen::Vector2d p = t.PoseAt(at).translation().head<2>();
+      for (const scenes::Space& s : plan.spaces) {
+        if (s.Contains(p)) walked.insert(s.name);
+      }
+    }
+    return walked;
+  };
+  EXPECT_EQ(spaces_walked({"corridor", "room 3"}), (std::set<std::string>{"corridor", "room 3"}));
+  EXPECT_EQ(spaces_walked({"room 2"}), (std::set<std::string>{"room 2"}));
+  // The round of a single space keeps a metre inside (a quarter of its size where narrower).
+  const std::vector<Eigen::Vector3d> round = WalkThroughSpaces(scene, {"room 2"});
+  const scenes::Space& room = plan.spaces[1];
+  ASSERT_EQ(room.name, "room 2");
+  for (const Eigen::Vector3d& p : round) {
+    const Eigen::Vector2d margin = (p.head<2>() - room.min).cwiseMin(room.max - p.head<2>());
+    EXPECT_NEAR(margin.minCoeff(), std::min(1.0, (room.max - room.min).minCoeff() / 4), 1e-9);
+  }
+  // Unknown names and rooms with no door between them (their doors open onto the corridor).
+  bimslam::testing::ExpectInputError([&] { WalkThroughSpaces(scene, {"room 9"}); }, scene.plan.source, 0, "spaces",
+                                     "no space 'room 9'", "room 9");
+  bimslam::testing::ExpectInputError([&] { WalkThroughSpaces(scene, {"room 1", "room 2"}); }, scene.plan.source, 0,
+                                     "spaces", "not connected", "room 1 and room 2");
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/plane_eval.h"
 #include "bimslam/bench/scenario.h"
+#include "bimslam/bench/sequence.h"
 #include "bimslam/bench/wall_eval.h"
 #include "bimslam/sim/frame_source.h"
 #include "bimslam/sim/renderer.h"
@@ -33,6 +34,8 @@ struct RunResult {
   double tracked_fraction = 0.0;
   std::optional<double> ate_rmse_m, rpe_m_per_m;
   double path_length_m = 0.0, duration_s = 0.0;
+  // Simulated runs: what the walk covers, in the paper's sequence-table columns.
+  std::optional<SequenceStats> sequence;
   double fps = 0.0;
   // What only the SLAM modes produce (null in metrics.json for the odometry peers): the ATE of
   // the trajectory as the run placed it in the BIM frame, the map against the as-planned BIM
@@ -86,6 +89,11 @@ std::vector<MapAte> AtePerMap(const std::vector<slam::FrameReport>& reports, con
 // Their pose-weighted RMS; nullopt without maps.
 std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps);
 
+// What a scenario's walk covers (its building, stage and walk built, nothing rendered).
+SequenceStats DescribeScenario(const Scenario& scenario);
+// The sequences table of summary.md for these scenarios, with the walls and spaces named.
+std::string SequencesMarkdown(const std::vector<Scenario>& scenarios);
+
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
 // metrics.json (MetricsJson), trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png,
 // ate_over_time.png and overview.png (and map.ply, dense.ply and frames.csv when the mode makes
@@ -95,7 +103,8 @@ RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run
                       const std::string& out_dir, const Progress& progress = {});
 
 // summary.md: the ATE overview (one row per scenario, one column per mode, means over runs, the
-// best per row in bold, failed runs (tracked < 50 %) as a dash), then per scenario three tables
+// best per row in bold, failed runs (tracked < 50 %) as a dash), the sequences (the paper's
+// table of them: visible walls, spaces, area, length, duration; simulated scenarios), then per scenario three tables
 // with one row per mode: trajectory and map accuracy, walls (detection, map-wall planes,
 // matching) and runtime; a value a mode does not have is a dash. summary.csv: one row per run.
 // The columns of both are documented in scenarios/README.md.

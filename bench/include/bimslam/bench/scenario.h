@@ -25,6 +25,7 @@ struct Scenario {
   scenes::SceneOptions as_built;  // stage and seed are filled from the scenario
   // trajectory
   std::vector<Eigen::Vector2d> waypoints;
+  std::vector<std::string> spaces;  // without waypoints: walk through only these spaces (names)
   double path_length_m = 0.0;
   double duration_s = 0.0;
   sim::WalkOptions walk;

@@ -9,6 +9,7 @@
 //                                                   # corner_cut_m and seed, see trajectory.h)
 //   duration_s: 20         # optional: stop the walk after this long
 //   waypoints: [[1, 1], [4, 1], [4, 3]]   # optional floor points (m); default: every space
+//   spaces: [corridor, room 2]            # optional, without waypoints: only these spaces
 //   path_length_m: 90      # optional: walk exactly this far, in duration_s (e.g. 90 m in 670 s)
 //   timing: {jitter_sigma_s: 0.0005, drop_probability: 0.01}   # optional, see StreamTiming
 //   motion_blur_samples: 3 # optional, 1 = none
@@ -41,6 +42,7 @@ struct SimScenario {
   double duration_s = 0.0;  // 0: the whole walk
   double path_length_m = 0.0;  // > 0: the walk is exactly this long and lasts duration_s
   std::vector<Eigen::Vector2d> waypoints;
+  std::vector<std::string> spaces;  // without waypoints: walk through only these (names)
   StreamTiming timing;
   int motion_blur_samples = 1;
 };
@@ -62,12 +64,13 @@ struct Building {
 Building LoadBuilding(const std::string& preset, const std::string& bim_path, const std::string& storey,
                       std::uint64_t seed, const std::string& source);
 
-// The walk of a scene: waypoints (floor x, y) if given, else through every space and door, else
-// (a BIM without spaces) across the footprint's diagonal; exactly path_length_m long in
+// The walk of a scene: waypoints (floor x, y) if given, else through every space (or only the
+// named `spaces`) and their doors, else (a BIM without spaces) across the footprint's diagonal; exactly path_length_m long in
 // duration_s when a length is given, else cut at duration_s (0: whole). The walk keeps its
 // corners clear of the scene's walls and looks around at them.
 Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints,
-                     const WalkOptions& walk, double path_length_m, double duration_s);
+                     const WalkOptions& walk, double path_length_m, double duration_s,
+                     const std::vector<std::string>& spaces = {});
 
 // The scene and walk of a scenario (the walk truncated to duration_s).
 struct SimSetup {

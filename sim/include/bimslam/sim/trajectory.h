@@ -132,8 +132,11 @@ class Trajectory {
 
 // Floor points of a walk through every space of a scene, through the middle of every door it
 // uses: from space to space across the door graph (depth first), to each room's centre, keeping
-// 0.35 m inside the spaces. Throws InputError for a scene without spaces or doors.
-std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene);
+// 0.35 m inside the spaces. `only` (space names) restricts the walk to those spaces, which must
+// be connected by doors among themselves; it starts in the corridor when that is one of them.
+// A single space is walked round, a metre inside its walls (a quarter of its size if narrower).
+// Throws InputError for a scene without spaces or doors, or an unknown or unreachable space.
+std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene, const std::vector<std::string>& only = {});
 
 // Inertial measurements along a trajectory, in the depth camera frame: specific force
 // R_w_c^T (a - g) and angular rate, with white noise and bias random walks of the profile,
