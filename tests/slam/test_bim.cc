@@ -131,8 +131,10 @@ TEST(BimFreeSpace, CamerasInsideWallsOrOutsideTheBuildingAreCounted) {
 TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
   // The named walls are A and B, but the map first offers two walls that are not them (a
   // scaffold face in front of A, 1 m into the room, and B), so the first alignment is wrong; the
-  // next walls then find no BIM face under it, it is rejected, and the true pair aligns.
+  // next walls then find no BIM face under it, it is rejected, and the true pair aligns. The
+  // room has a low partition F across its east half (y = 2, x from 4 to 6).
   bim::Model model = Room();
+  model.walls.push_back(MakeWall("F", {4, 2, 0}, {6, 2, 0}));
   const std::vector<BimFace> faces = FacesOf(model);
   const Pose T;
   Rng rng(2);
@@ -150,13 +152,15 @@ TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
   ASSERT_TRUE(state.aligned());
   EXPECT_FALSE(state.validated());
   EXPECT_TRUE(state.Targets().empty());  // nothing pulls the map before validation
-  // The walls seen next: C, D, A itself and more of C, true walls that the wrong alignment
-  // misplaces (four checked, as validation_walls asks).
+  // The walls seen next: C, D, A itself, more of C and F, true walls that the wrong alignment
+  // misplaces but D, which slides along itself (four planes checked, as validation_walls asks:
+  // the second piece of C is on a plane already counted).
   add(Seen(3, FaceOf(faces, "C", 1), T, 1.0, 5.0, rng));
   add(Seen(4, FaceOf(faces, "D", 1), T, 0.5, 3.5, rng));
   add(Seen(5, FaceOf(faces, "A", 1), T, 1.0, 5.0, rng));
   add(Seen(6, FaceOf(faces, "C", 1), T, 5.5, 5.9, rng));
   map.walls()[6].along_min -= 0.5;  // long enough to be stable
+  add(Seen(7, FaceOf(faces, "F", 1), T, 0.2, 1.8, rng));
   state.Update(map);
   EXPECT_EQ(state.rejected_alignments(), 2);  // the pair, both ways round
   ASSERT_EQ(state.rejections().size(), 1u);    // reported once, with why
@@ -169,6 +173,47 @@ TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
   bool a_matched = false;
   for (const WallMatch& m : state.matches()) a_matched = a_matched || (m.wall == 5 && m.bim_wall == "A" && m.side == 1);
   EXPECT_TRUE(a_matched);
+}
+
+TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
+  // The building has a partition E at x = 3 that the prior omits. The true alignment (A, B) is
+  // followed by three pieces of E, not merged yet, two planes fitted across reveals (turned 40
+  // and 75 degrees from every planned face), then C and D: E is one wall without a face, not
+  // three, and the turned planes say nothing about the alignment, so it is confirmed (one plane
+  // of three failing), not rejected.
+  bim::Model built = Room();
+  built.walls.push_back(MakeWall("E", {3, 0, 0}, {3, 4, 0}));
+  const std::vector<BimFace> built_faces = FacesOf(built);
+  const bim::Model prior = Room();
+  const Pose T;
+  Rng rng(3);
+  BimOptions o = Options();
+  o.validation_walls = 3;
+  BimState state(o, prior);
+  Map map(ScalePyramid(8, 1.2));
+  auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
+  add(Seen(1, FaceOf(built_faces, "A", 1), T, 0.5, 2.5, rng));
+  add(Seen(2, FaceOf(built_faces, "B", 1), T, 0.5, 3.5, rng));
+  state.Update(map);
+  ASSERT_TRUE(state.aligned());
+  add(Seen(3, FaceOf(built_faces, "E", 1), T, 0.2, 1.2, rng));
+  add(Seen(4, FaceOf(built_faces, "E", 1), T, 1.5, 2.5, rng));
+  add(Seen(5, FaceOf(built_faces, "E", 1), T, 2.8, 3.8, rng));
+  for (const auto& [id, yaw] : {std::pair<WallId, double>{8, 0.7}, {9, 1.3}}) {
+    MapWall turned = Seen(id, FaceOf(built_faces, "C", 1), T, 1.0, 2.5, rng);
+    turned.plane_w = Plane::FromPointNormal(turned.anchor_w,
+                                            Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * turned.plane_w.normal());
+    add(turned);
+  }
+  state.Update(map);
+  EXPECT_FALSE(state.validated());  // one plane checked so far
+  EXPECT_EQ(state.rejected_alignments(), 0);
+  add(Seen(6, FaceOf(built_faces, "C", 1), T, 3.5, 5.5, rng));
+  add(Seen(7, FaceOf(built_faces, "D", 1), T, 0.5, 3.5, rng));
+  state.Update(map);
+  EXPECT_EQ(state.rejected_alignments(), 0);
+  EXPECT_TRUE(state.validated());
+  EXPECT_TRUE(state.alignment().T_map_bim.IsApprox(T, 0.05, 0.02));
 }
 
 TEST(BimMatching, GatesAndScoreOnHandComputedCases) {

@@ -27,6 +27,7 @@ void BimState::Reset() {
   taken_.clear();
   faces_map_.clear();
   checked_ = failed_ = 0;
+  checked_planes_.clear();
 }
 
 void BimState::Reject(const std::string& why) {
@@ -51,6 +52,24 @@ bool BimState::Validate(const MapWall& wall) {
     return true;
   }
   return false;
+}
+
+bool BimState::AlongPlannedDirection(const MapWall& wall) const {
+  for (const BimFace& f : faces_map_) {
+    if (wall.plane_w.normal().dot(f.plane.normal()) >= std::cos(options_.validation_angle_deg * kDegree)) return true;
+  }
+  return false;
+}
+
+bool BimState::OnNewPlane(const MapWall& wall) const {
+  const Eigen::Vector3d centre = wall.Centre(Eigen::Vector3d::UnitZ());
+  for (const Plane& p : checked_planes_) {
+    const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(p.normal()), -1.0, 1.0));
+    if (angle <= options_.validation_angle_deg * kDegree && std::abs(p.SignedDistance(centre)) <= options_.validation_offset_m) {
+      return false;
+    }
+  }
+  return true;
 }
 
 bool BimState::Update(const Map& map) {
@@ -90,6 +109,10 @@ bool BimState::Update(const Map& map) {
     for (const BimFace& f : faces_) faces_map_.push_back(Transformed(f, alignment_.T_map_bim));
     taken_.assign(faces_map_.size(), false);
     checked_ = failed_ = 0;
+    checked_planes_.clear();
+    for (const MapWall& w : walls) {
+      if (w.id == alignment_.wall_a || w.id == alignment_.wall_b) checked_planes_.push_back(w.plane_w);
+    }
     validated_ = options_.validation_walls == 0;
   }
 
@@ -99,7 +122,10 @@ bool BimState::Update(const Map& map) {
     bool matched = false;
     for (const WallMatch& m : matches_) matched = matched || m.wall == w.id;
     if (matched) continue;
-    if (!validated_ && w.id != alignment_.wall_a && w.id != alignment_.wall_b) {
+    // A wall turned away from every planned face direction says nothing about where the
+    // alignment put the map (a plane fitted across a reveal, clutter): it is not evidence.
+    if (!validated_ && AlongPlannedDirection(w) && OnNewPlane(w)) {
+      checked_planes_.push_back(w.plane_w);
       ++checked_;
       if (!Validate(w)) ++failed_;
       if (checked_ >= options_.validation_walls) {

@@ -47,6 +47,10 @@ class BimState {
 
  private:
   bool Validate(const MapWall& wall);
+  // Whether a wall lies on none of the planes the validation has counted (within its gates).
+  bool OnNewPlane(const MapWall& wall) const;
+  // Whether a wall's normal is within the validation angle of some planned face's (map frame).
+  bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
 
   BimOptions options_;
@@ -61,6 +65,9 @@ class BimState {
   std::vector<int> match_face_;  // face index per match
   std::vector<bool> taken_;
   int checked_ = 0, failed_ = 0;
+  // The planes the validation has counted (the aligned pair's first): map walls on one plane
+  // (pieces of one long wall not merged yet) are one piece of evidence, not several.
+  std::vector<Plane> checked_planes_;
   bool validated_ = false;
   BimTimings timings_;
 };

@@ -32,7 +32,9 @@ struct BimOptions {
   double min_length_m = 0.8;             // ...and this long
   // Beyond the paper: after an alignment, this many new stable walls are checked against the
   // BIM; if three quarters of them find no face within validation_angle / validation_offset, it
-  // is rejected (an omitted wall has no face either, hence not at the first miss).
+  // is rejected (an omitted wall has no face either, hence not at the first miss). Walls on one
+  // plane within those gates (pieces of one wall, or of the aligned pair) count once; walls
+  // turned away from every planned face (beyond validation_angle) are not counted.
   int validation_walls = 4;
   double validation_angle_deg = 6.0;
   double validation_offset_m = 0.35;
