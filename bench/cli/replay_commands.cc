@@ -25,6 +25,7 @@ struct ReplayArgs {
   std::string input, format = "tum", camera, mode = "open3d-odometry", out;
   size_t frames = 0;
   double depth_factor = 0.0;  // 0: the camera preset's
+  bool gravity_from_truth = false;
 };
 
 std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
@@ -45,9 +46,9 @@ std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
 void Run(const ReplayArgs& args) {
   auto source = OpenSource(args);
   auto peer = bench::MakePeer(args.mode, source->camera());
-  const bench::PeerRun run = bench::RunPeer(*source, *peer, args.frames, [](size_t done, size_t total) {
-    std::fprintf(stderr, "\rframe %zu/%zu", done, total);
-  });
+  const bench::PeerRun run = bench::RunPeer(
+      *source, *peer, args.frames, [](size_t done, size_t total) { std::fprintf(stderr, "\rframe %zu/%zu", done, total); },
+      {}, args.gravity_from_truth);
   std::fprintf(stderr, "\n");
   bench::RunResult scores;
   scores.scenario = args.input;
@@ -60,6 +61,7 @@ void Run(const ReplayArgs& args) {
   // A SLAM mode's map, with the anchor and alignment of its trajectory.
   const auto* slam = dynamic_cast<const bench::SlamMode*>(peer.get());
   std::vector<Eigen::Vector3d> map_w;
+  if (slam && slam->result()) scores.gravity = slam->result()->gravity;
   if (slam) {
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
     for (const Eigen::Vector3d& p : slam->MapPoints(run.truth.empty() ? Pose() : run.truth.front().T_w_c)) {
@@ -103,6 +105,9 @@ void AddReplayCommand(CLI::App& app) {
   replay->add_option("--depth-factor", args->depth_factor,
                      "Depth PNG units per metre (default: the camera preset's; 5000 as TUM stores them, 5208 for tum-fr2)")
       ->check(CLI::PositiveNumber);
+  replay->add_flag("--gravity-from-truth", args->gravity_from_truth,
+                   "Take up from the first ground-truth attitude (an IMU's stand-in) instead of the level "
+                   "surfaces in the depth (the walls and bim modes)");
   replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum, metrics.json, overview.png (and for SLAM modes frames.csv, map.ply) here");
   replay->callback([args] { Run(*args); });
 }

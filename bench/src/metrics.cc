@@ -198,6 +198,7 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
       {"path_length_m", r.path_length_m},
       {"duration_s", r.duration_s},
       {"sequence", SequenceJson(r.sequence)},
+      {"gravity", NullOr(r.gravity)},
       {"runtime",
        {{"fps", r.fps},
         {"align_ms", NullOr(r.runtime.align_ms)},

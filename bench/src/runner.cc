@@ -85,7 +85,7 @@ std::string SequencesMarkdown(const std::vector<Scenario>& scenarios) {
 }
 
 PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const Progress& progress,
-                const FrameObserver& observe) {
+                const FrameObserver& observe, bool gravity_from_truth) {
   PeerRun run;
   std::optional<Pose> first_truth;
   const auto start = std::chrono::steady_clock::now();
@@ -96,7 +96,7 @@ PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const P
       if (!first_truth) {
         first_truth = f->T_w_c;
         // The simulator's exact attitude stands in for the gravity an IMU measures at rest.
-        peer.SetGravity(f->T_w_c->quaternion().conjugate() * Eigen::Vector3d::UnitZ());
+        if (gravity_from_truth) peer.SetGravity(f->T_w_c->quaternion().conjugate() * Eigen::Vector3d::UnitZ());
       }
       run.truth.push_back({f->frame.t_ns, *f->T_w_c});
     }
@@ -362,6 +362,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   // A SLAM mode's map in the ground-truth frame: the anchor and alignment of its trajectory.
   std::vector<Eigen::Vector3d> map_w;
   if (slam_mode && slam_mode->result()) {
+    r.gravity = slam_mode->result()->gravity;
     const Pose anchor = run.truth.empty() ? Pose() : run.truth.front().T_w_c;
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
     for (const Eigen::Vector3d& p : slam_mode->MapPoints(anchor)) map_w.push_back(T_w_estimate * p);

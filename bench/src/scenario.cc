@@ -187,6 +187,12 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("bim", bim.validation_walls, "validation_walls", 'i', int),
       BIMSLAM_SLAM_KEY("bim", bim.validation_angle_deg, "validation_angle_deg", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.validation_offset_m, "validation_offset_m", 'd', double),
+      BIMSLAM_SLAM_KEY("gravity", gravity.from_level_surfaces, "from_level_surfaces", 'b', bool),
+      BIMSLAM_SLAM_KEY("gravity", gravity.max_tilt_deg, "max_tilt_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("gravity", gravity.min_drop_m, "min_drop_m", 'd', double),
+      BIMSLAM_SLAM_KEY("gravity", gravity.max_spread_deg, "max_spread_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("gravity", gravity.min_cells, "min_cells", 'i', int),
+      BIMSLAM_SLAM_KEY("gravity", gravity.noise_at_1m, "noise_at_1m", 'd', double),
   };
   return keys;
 }

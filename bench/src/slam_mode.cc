@@ -86,18 +86,7 @@ std::optional<Pose> SlamMode::Track(const RgbdFrame& frame) {
   return *T_c0_slam_ * report.T_w_c;
 }
 
-void SlamMode::SetGravity(const Eigen::Vector3d& up_c) {
-  // World z up; world x the camera's forward direction made horizontal.
-  const Eigen::Vector3d up = up_c.normalized();
-  Eigen::Vector3d forward = Eigen::Vector3d::UnitZ() - up.z() * up;
-  if (forward.norm() < 1e-6) forward = Eigen::Vector3d::UnitX() - up.x() * up;  // looking straight up or down
-  forward.normalize();
-  Eigen::Matrix3d R_w_c;
-  R_w_c.row(0) = forward.transpose();
-  R_w_c.row(1) = up.cross(forward).transpose();
-  R_w_c.row(2) = up.transpose();
-  system_->SetInitialPose(Pose(R_w_c, Eigen::Vector3d::Zero()));
-}
+void SlamMode::SetGravity(const Eigen::Vector3d& up_c) { system_->SetInitialPose(slam::UprightPose(up_c)); }
 
 void SlamMode::Finish(const Pose& anchor, StampedTrajectory* estimate) {
   result_ = system_->Finish();

@@ -86,7 +86,18 @@ std::vector<std::string> SystemOptions::Validate() const {
   Append("mapping.", mapping.Validate(), &p);
   Append("walls.", walls.Validate(), &p);
   Append("bim.", bim.Validate(), &p);
+  Append("gravity.", gravity.Validate(), &p);
   if (bim.enabled && !walls.enabled) p.push_back("bim.enabled needs walls.enabled");
+  return p;
+}
+
+std::vector<std::string> GravityOptions::Validate() const {
+  std::vector<std::string> p;
+  Require(max_tilt_deg > 0.0 && max_tilt_deg < 90.0, "max_tilt_deg", "in (0, 90)", max_tilt_deg, &p);
+  Require(min_drop_m >= 0.0, "min_drop_m", ">= 0", min_drop_m, &p);
+  Require(max_spread_deg > 0.0 && max_spread_deg < 45.0, "max_spread_deg", "in (0, 45)", max_spread_deg, &p);
+  Require(min_cells >= 1, "min_cells", ">= 1", min_cells, &p);
+  Require(noise_at_1m > 0.0, "noise_at_1m", "positive", noise_at_1m, &p);
   return p;
 }
 

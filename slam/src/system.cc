@@ -80,10 +80,9 @@ struct System::Impl {
                o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {
     if (o.walls.enabled) detector = std::make_unique<PlaneDetector>(c, o.walls.detector);
     if (o.tracker.dead_reckoning.enabled) odometry = std::make_unique<DepthOdometry>(c, o.tracker.dead_reckoning);
-    // Until told otherwise the camera starts upright: world x ahead, z up.
-    Eigen::Matrix3d R_w_c;
-    R_w_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-    tracker.SetInitialPose(Pose(R_w_c, Eigen::Vector3d::Zero()));
+    // Until told otherwise (or the level surfaces say) the camera starts upright: world x
+    // ahead, z up.
+    tracker.SetInitialPose(UprightPose(Eigen::Vector3d(0.0, -1.0, 0.0)));
   }
 
   SystemOptions options;
@@ -104,6 +103,7 @@ struct System::Impl {
   std::vector<Eigen::Vector3d> archived_points;
   std::vector<MapWall> archived_walls;
   int maps = 0;
+  std::string gravity = "upright";  // where the map's up came from (Result::gravity)
   std::optional<std::int64_t> last_t_ns;
   std::optional<Clock::time_point> first_track;
   double extract_ms_sum = 0.0, track_ms_sum = 0.0, ba_ms_sum = 0.0, mapping_ms_sum = 0.0;
@@ -198,6 +198,20 @@ System::~System() {
 void System::SetInitialPose(const Pose& T_w_c0) {
   std::lock_guard<std::mutex> lock(impl_->map_mutex);
   impl_->tracker.SetInitialPose(T_w_c0);
+  impl_->gravity = "given";
+}
+
+Pose UprightPose(const Eigen::Vector3d& up_c) {
+  // World z up; world x the camera's forward direction made horizontal.
+  const Eigen::Vector3d up = up_c.normalized();
+  Eigen::Vector3d forward = Eigen::Vector3d::UnitZ() - up.z() * up;
+  if (forward.norm() < 1e-6) forward = Eigen::Vector3d::UnitX() - up.x() * up;  // looking straight up or down
+  forward.normalize();
+  Eigen::Matrix3d R_w_c;
+  R_w_c.row(0) = forward.transpose();
+  R_w_c.row(1) = up.cross(forward).transpose();
+  R_w_c.row(2) = up.transpose();
+  return Pose(R_w_c, Eigen::Vector3d::Zero());
 }
 
 void System::SetBimPrior(const bim::Model& prior) {
@@ -225,6 +239,15 @@ FrameReport System::Track(const RgbdFrame& frame) {
   const auto t0 = Clock::now();
   if (!m.first_track) m.first_track = t0;
 
+  // Before the first map starts, with no attitude given: up from the level surfaces in view,
+  // for the modes whose walls must be vertical.
+  if (m.gravity == "upright" && m.options.walls.enabled && m.options.gravity.from_level_surfaces && m.maps == 0 &&
+      m.map.keyframes().empty()) {
+    if (const auto up_c = UpFromLevelSurfaces(frame, m.camera, m.options.gravity)) {
+      m.tracker.SetInitialPose(UprightPose(*up_c));
+      m.gravity = "level surfaces";
+    }
+  }
   Frame input;
   input.t_ns = frame.t_ns;
   input.features = m.extractor.Extract(frame, m.tracker.intrinsics().baseline_fx, m.options.tracker.max_depth_m);
@@ -349,6 +372,7 @@ Result System::Finish() {
   for (const auto& [id, wall] : m.map.walls()) result.walls.push_back(wall);
   for (const auto& [id, p] : m.map.points()) result.map_points_w.push_back(p.p_w);
   result.maps = m.maps;
+  result.gravity = m.gravity;
   if (const BimState* bim = m.mapper.bim()) {
     BimReport b;
     b.aligned = bim->aligned() && bim->validated();

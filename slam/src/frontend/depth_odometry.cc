@@ -12,18 +12,18 @@
 namespace bimslam::slam {
 namespace {
 
-// Whether the depth's surfaces fix a point-to-plane alignment in every direction (the geometric
-// stability of ICP, Gelfand et al., 2003): translation is held only along the normals the view
-// contains, so they must span all three directions (two non-parallel normals then also fix the
-// rotation). Planes are fitted to 16x16-pixel cells; the answer is the smallest eigenvalue of the
-// area-weighted normal scatter, sum(w n n^T) / sum(w): 0 for one wall or a bare corridor (no
-// normal along it), ~0.1-0.3 for a corner with the floor in view; noisy normals (a few degrees'
-// scatter) lift a degenerate view by only their variance, ~0.003.
-double GeometricStability(const cv::Mat& depth, const cv::Mat& K, double noise_at_1m) {
+// Planes fitted to 16x16-pixel cells of a depth image (metres): a cell is a plane when the
+// spread across the fit is within twice the depth noise at that range and its normal is known
+// to 0.15 rad (sigma_n ~ sqrt(spread across / (N spread along))). Its weight is the area seen,
+// ~ count z^2 (pixels grow with range).
+struct CellPlane {
+  Eigen::Vector3d normal, centroid;
+  double weight;
+};
+
+std::vector<CellPlane> CellPlanes(const cv::Mat& depth, double fx, double fy, double cx, double cy, double noise_at_1m) {
   constexpr int kCell = 16;
-  const double fx = K.at<float>(0, 0), fy = K.at<float>(1, 1), cx = K.at<float>(0, 2), cy = K.at<float>(1, 2);
-  Eigen::Matrix3d scatter_n = Eigen::Matrix3d::Zero();
-  double weight_sum = 0.0;
+  std::vector<CellPlane> cells;
   for (int v0 = 0; v0 + kCell <= depth.rows; v0 += kCell) {
     for (int u0 = 0; u0 + kCell <= depth.cols; u0 += kCell) {
       Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -43,17 +43,29 @@ double GeometricStability(const cv::Mat& depth, const cv::Mat& K, double noise_a
       if (count < kCell * kCell / 2) continue;
       mean /= count;
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / count - mean * mean.transpose());
-      // A plane: the spread across the fit within twice the depth noise at that range, and its
-      // normal known to 0.15 rad (sigma_n ~ sqrt(spread across / (N spread along))).
       const double z = mean.z(), band = 2.0 * noise_at_1m * z * z;
       const double across = std::max(eig.eigenvalues()(0), 0.0), along = eig.eigenvalues()(1);
       if (across > band * band || !(along > 0.0) || across / (count * along) > 0.15 * 0.15) continue;
-      const Eigen::Vector3d n = eig.eigenvectors().col(0);
-      // The cell's weight: its area seen, ~ count z^2 (pixels grow with range).
-      const double w = count * z * z;
-      scatter_n += w * n * n.transpose();
-      weight_sum += w;
+      cells.push_back({eig.eigenvectors().col(0), mean, count * z * z});
     }
+  }
+  return cells;
+}
+
+// Whether the depth's surfaces fix a point-to-plane alignment in every direction (the geometric
+// stability of ICP, Gelfand et al., 2003): translation is held only along the normals the view
+// contains, so they must span all three directions (two non-parallel normals then also fix the
+// rotation). The answer is the smallest eigenvalue of the cells' area-weighted normal scatter,
+// sum(w n n^T) / sum(w): 0 for one wall or a bare corridor (no normal along it), ~0.1-0.3 for a
+// corner with the floor in view; noisy normals (a few degrees' scatter) lift a degenerate view
+// by only their variance, ~0.003.
+double GeometricStability(const cv::Mat& depth, const cv::Mat& K, double noise_at_1m) {
+  Eigen::Matrix3d scatter_n = Eigen::Matrix3d::Zero();
+  double weight_sum = 0.0;
+  for (const CellPlane& c : CellPlanes(depth, K.at<float>(0, 0), K.at<float>(1, 1), K.at<float>(0, 2),
+                                       K.at<float>(1, 2), noise_at_1m)) {
+    scatter_n += c.weight * c.normal * c.normal.transpose();
+    weight_sum += c.weight;
   }
   if (!(weight_sum > 0.0)) return 0.0;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter_n / weight_sum);
@@ -135,6 +147,70 @@ std::optional<Pose> DepthOdometry::Motion(const Pose& guess_T_current_previous) 
     return std::nullopt;
   }
   return T_previous_current.Inverse();
+}
+
+
+std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const CameraModel& camera,
+                                                   const GravityOptions& options) {
+  constexpr double kDegree = M_PI / 180.0;
+  constexpr int kCell = 16;
+  if (frame.depth.empty()) return std::nullopt;
+  const Eigen::Vector3d upright(0.0, -1.0, 0.0);  // the camera's up when held level (y down)
+  // Each cell's plane n.p = h from its inverse depth: a point p = z (x, y, 1) on it has
+  // 1/z = (n / h).(x, y, 1), linear in the normalised image coordinates, and the sensor's depth
+  // noise sigma_z = k z^2 is a noise of k on 1/z, the same everywhere: ordinary least squares is
+  // then unbiased, where a total least squares on the 3D points would tilt the normal away from
+  // the rays (the noise runs along them).
+  std::vector<CellPlane> below;
+  for (int v0 = 0; v0 + kCell <= frame.depth.height(); v0 += kCell) {
+    for (int u0 = 0; u0 + kCell <= frame.depth.width(); u0 += kCell) {
+      Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d Atw = Eigen::Vector3d::Zero(), centroid = Eigen::Vector3d::Zero();
+      double wtw = 0.0;
+      int count = 0;
+      for (int v = v0; v < v0 + kCell; ++v) {
+        for (int u = u0; u < u0 + kCell; ++u) {
+          const double z = frame.depth(u, v);
+          if (!(z > 0.0) || !std::isfinite(z)) continue;
+          const Eigen::Vector3d r((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
+          AtA += r * r.transpose();
+          Atw += r / z;
+          wtw += 1.0 / (z * z);
+          centroid += z * r;
+          ++count;
+        }
+      }
+      if (count < kCell * kCell / 2) continue;
+      const Eigen::Vector3d g = AtA.ldlt().solve(Atw);
+      const double rss = std::max(0.0, wtw - 2.0 * g.dot(Atw) + g.dot(AtA * g));
+      if (!g.allFinite() || !(g.norm() > 0.0) || rss / count > 4.0 * options.noise_at_1m * options.noise_at_1m) continue;
+      const Eigen::Vector3d n = -g.normalized();  // towards the camera
+      const double drop = 1.0 / g.norm();         // the camera's distance from the plane
+      const double z = centroid.z() / count;
+      if (n.dot(upright) >= std::cos(options.max_tilt_deg * kDegree) && drop >= options.min_drop_m) {
+        below.push_back({n, centroid / count, count * z * z});
+      }
+    }
+  }
+  // The weighted mean normal, then again over the cells within max_spread_deg of it (three
+  // rounds): a ramp or a sloped stack leaves the mean of the level surfaces.
+  Eigen::Vector3d up = upright;
+  double kept = 0.0;
+  for (int round = 0; round < 4; ++round) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    kept = 0.0;
+    for (const CellPlane& c : below) {
+      if (round > 0 && c.normal.dot(up) < std::cos(options.max_spread_deg * kDegree)) continue;
+      sum += c.weight * c.normal;
+      kept += c.weight;
+    }
+    if (!(kept > 0.0)) return std::nullopt;
+    up = sum.normalized();
+  }
+  double cells = 0.0;
+  for (const CellPlane& c : below) cells += c.normal.dot(up) >= std::cos(options.max_spread_deg * kDegree);
+  if (cells < options.min_cells) return std::nullopt;
+  return up;
 }
 
 }  // namespace bimslam::slam

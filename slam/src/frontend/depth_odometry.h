@@ -41,4 +41,12 @@ class DepthOdometry {
   cv::Mat previous_grey_, previous_depth_, grey_, depth_;
 };
 
+// The up direction in the camera frame from the level surfaces in a frame's depth (the floor, a
+// table top): the area-weighted mean normal of the planar 16x16-pixel cells (fitted in inverse
+// depth, where the sensor noise is even) that face the
+// camera from below (within max_tilt_deg of the camera's -y, at least min_drop_m below it),
+// refined over the cells within max_spread_deg of it; nullopt with fewer than min_cells such cells.
+std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const CameraModel& camera,
+                                                   const GravityOptions& options);
+
 }  // namespace bimslam::slam

@@ -162,5 +162,33 @@ TEST(DepthOdometry, FailsWithoutDepth) {
   EXPECT_FALSE(odometry.Motion(Pose()));
 }
 
+// Up from the level surfaces: the floor of the corner, seen by a camera pitched down and rolled
+// as a hand holds it, with the D435i's depth noise (sigma_z = 0.0075 z^2 at 424x240). Each
+// 16x16 cell's normal is good to about a degree; the mean of the floor's ~100 cells to a tenth.
+TEST(UpFromLevelSurfaces, FindsTheFloorsNormalAndNothingWithoutALevelSurface) {
+  const CameraModel c = Camera();
+  const Pose rolled(Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
+  const Pose T_w_c = Start() * rolled;
+  RgbdFrame frame = Render(c, T_w_c);
+  std::mt19937 rng(5);
+  for (int v = 0; v < c.height; ++v) {
+    for (int u = 0; u < c.width; ++u) {
+      const float z = frame.depth(u, v);
+      frame.depth(u, v) = z + static_cast<float>(0.0075 * z * z * std::normal_distribution<double>()(rng));
+    }
+  }
+  const GravityOptions options;
+  const std::optional<Eigen::Vector3d> up = UpFromLevelSurfaces(frame, c, options);
+  ASSERT_TRUE(up);
+  const Eigen::Vector3d truth = T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
+  EXPECT_LT(std::acos(std::min(1.0, up->dot(truth))), 0.5 * M_PI / 180.0) << up->transpose() << " vs " << truth.transpose();
+  // Two walls and no floor: nothing level in view.
+  const std::vector<Plane3> walls(kCorner.begin(), kCorner.begin() + 2);
+  EXPECT_FALSE(UpFromLevelSurfaces(Render(c, T_w_c, walls), c, options));
+  // The floor seen by a camera rolled 60 degrees is not taken for level: a hand does not hold it so.
+  const Pose on_side(Eigen::Quaterniond(Eigen::AngleAxisd(60.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
+  EXPECT_FALSE(UpFromLevelSurfaces(Render(c, Start() * on_side, {kCorner[2]}), c, options));
+}
+
 }  // namespace
 }  // namespace bimslam::slam

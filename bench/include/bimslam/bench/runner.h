@@ -51,6 +51,8 @@ struct RunResult {
   // way as the map points, and how many keyframes it came from.
   std::optional<MapError> dense_error_bim, dense_error_as_built;
   std::optional<size_t> dense_keyframes;
+  // SLAM modes: where the map's up came from (slam::Result::gravity).
+  std::optional<std::string> gravity;
   // The walls and bim modes on labelled frames: per-frame wall detection against the labels
   // and the map walls' planes against the as-built faces (plane_eval.h).
   std::optional<WallDetectionResult> wall_detection;
@@ -74,8 +76,10 @@ struct PeerRun {
   size_t frames = 0;
   double seconds = 0.0;  // wall time
 };
+// gravity_from_truth: the first ground-truth attitude is the peer's up (the simulator's exact
+// attitude standing in for the IMU); otherwise a SLAM mode finds up itself (SystemOptions::gravity).
 PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames = 0, const Progress& progress = {},
-                const FrameObserver& observe = {});
+                const FrameObserver& observe = {}, bool gravity_from_truth = true);
 
 // Frames, frames/s, tracked fraction, ATE and RPE of a peer run into `result`; returns the ATE
 // (for the figures) when at least three poses have ground truth.

@@ -90,6 +90,20 @@ struct MappingOptions {
   std::vector<std::string> Validate() const;
 };
 
+// Where the map's up comes from when the caller gives no attitude (no IMU): the level surfaces
+// in the depth (the floor, a table top) of the frames before the map starts, for the modes that
+// need it (walls are vertical, the floor level). Without such surfaces in view the camera is
+// taken as held upright.
+struct GravityOptions {
+  bool from_level_surfaces = true;
+  double max_tilt_deg = 35.0;    // of the camera from upright: a handheld camera is held roughly level
+  double min_drop_m = 0.3;       // a surface counts only this far below the camera
+  double max_spread_deg = 5.0;   // cells this close to the mean normal count as level
+  int min_cells = 12;            // 16x16-pixel planar cells on level surfaces needed
+  double noise_at_1m = 0.0075;   // depth noise sigma_z = noise_at_1m z^2, for the cells' planarity
+  std::vector<std::string> Validate() const;
+};
+
 struct SystemOptions {
   // inline: tracking and mapping in the caller's thread, bit-identical for the same input;
   // threaded: mapping in its own thread, as a robot runs it.
@@ -99,6 +113,7 @@ struct SystemOptions {
   MappingOptions mapping;
   WallsOptions walls;  // enabled: the walls mode
   BimOptions bim;      // enabled (with walls): the bim mode
+  GravityOptions gravity;
   std::vector<std::string> Validate() const;
 };
 

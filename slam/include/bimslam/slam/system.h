@@ -101,8 +101,16 @@ struct Result {
   std::vector<MapWall> walls;  // walls mode: the map's walls and floor
   std::optional<BimReport> bim;  // bim mode
   int maps = 0;  // 1 + new maps started after losses
+  // Where the map's up came from: "given" (SetInitialPose: an IMU, or the simulator's attitude),
+  // "level surfaces" (the floor or a table in the depth before the map started) or "upright"
+  // (neither: the camera taken as held level).
+  std::string gravity;
   Timings timings;
 };
+
+// The camera pose at the origin whose attitude has `up_c` (camera frame) as the world's z, and
+// the camera's forward direction, made horizontal, as the world's x.
+Pose UprightPose(const Eigen::Vector3d& up_c);
 
 class System {
  public:
@@ -115,6 +123,8 @@ class System {
   // Tracks one frame. Frames must come in increasing time (std::invalid_argument otherwise) and
   // at the camera's size; the first map starts at the identity pose, or at `T_w_c0`.
   FrameReport Track(const RgbdFrame& frame);
+  // The first camera pose (before the first Track); its attitude is the map's up. Without it
+  // the walls and bim modes take up from the level surfaces in view (SystemOptions::gravity).
   void SetInitialPose(const Pose& T_w_c0);
   // The bim mode's prior (the as-planned walls, possibly perturbed); before the first Track.
   void SetBimPrior(const bim::Model& prior);
