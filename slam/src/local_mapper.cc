@@ -55,8 +55,9 @@ double ReprojectionChi2(const Eigen::Vector3d& p_w, const KeyFrame& kf, int feat
   return e2 * pyramid.inv_sigma2[k.octave];
 }
 
-// The point map's hold on relative keyframe poses in the structural optimisation: locally it
-// is far tighter than the walls; over many keyframes its drift is what the walls correct.
+// The tracking's prior on a relative keyframe pose in the structural optimisation, under the
+// information of the points the two keyframes share: it alone holds a pair whose points are
+// too few or degenerate, and it grows across a dead-reckoned gap.
 constexpr double kRelativeSigmaT = 0.01;                              // m
 constexpr double kRelativeSigmaR = 0.5 * 3.14159265358979323846 / 180.0;  // rad
 
@@ -353,6 +354,66 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
   return ms;
 }
 
+std::vector<StructureProblem::Edge> LocalMapper::RelativePoseEdges(const Map& map) const {
+  // Each keyframe to its best covisible ones, to its parent and to the keyframe before it, each
+  // pair once; the prior's sigmas, grown across a dead-reckoned gap, per pair. The link to the
+  // keyframe before (the tracking went from one to the other) keeps the graph connected: best
+  // covisible neighbours alone can split it into groups, and culled keyframes' children can
+  // adopt each other, leaving a group with no factor to the rest, free to slide along its walls.
+  std::map<std::pair<KeyFrameId, KeyFrameId>, double> pairs;  // -> the prior's sigma scale
+  KeyFrameId previous = kNoId;
+  for (const auto& [id, kf] : map.keyframes()) {
+    for (KeyFrameId other : map.BestCovisible(id, 3)) pairs.emplace(std::minmax(id, other), 1.0);
+    // Across a dead-reckoned gap the link is the odometry's: its error grows like a random walk
+    // over the frames (a few millimetres and ~0.1 degree per frame on the D435i).
+    const double gap = std::sqrt(static_cast<double>(std::max(kf.dead_reckoned_frames, 1)));
+    if (kf.parent != kNoId && map.keyframe(kf.parent)) pairs[std::minmax(id, kf.parent)] = gap;
+    if (previous != kNoId) pairs.emplace(std::minmax(previous, id), gap);
+    previous = id;
+  }
+  // The points each pair shares (point, feature in i, feature in j), and in how many pairs each
+  // of a keyframe's measurements takes part.
+  struct Shared {
+    PointId point;
+    int feature_i, feature_j;
+  };
+  std::map<std::pair<KeyFrameId, KeyFrameId>, std::vector<Shared>> shared;
+  std::map<std::pair<PointId, KeyFrameId>, int> uses;
+  for (const auto& [pair, scale] : pairs) {
+    const KeyFrame& kf_i = *map.keyframe(pair.first);
+    std::vector<Shared>& list = shared[pair];
+    for (int f = 0; f < static_cast<int>(kf_i.points.size()); ++f) {
+      const PointId id = kf_i.points[f];
+      const MapPoint* p = id == kNoId ? nullptr : map.point(id);
+      if (!p) continue;
+      const auto in_j = p->observations.find(pair.second);
+      if (in_j == p->observations.end()) continue;
+      list.push_back({id, f, in_j->second});
+      ++uses[{id, pair.first}];
+      ++uses[{id, pair.second}];
+    }
+  }
+  std::vector<StructureProblem::Edge> edges;
+  for (const auto& [pair, scale] : pairs) {
+    const KeyFrame& kf_i = *map.keyframe(pair.first);
+    const KeyFrame& kf_j = *map.keyframe(pair.second);
+    std::vector<SharedPoint> points;
+    for (const Shared& s : shared.at(pair)) {
+      points.push_back({map.point(s.point)->p_w, Measurement::Of(kf_i.features.keypoints[s.feature_i]),
+                        Measurement::Of(kf_j.features.keypoints[s.feature_j]), 1.0 / uses.at({s.point, pair.first}),
+                        1.0 / uses.at({s.point, pair.second})});
+    }
+    Eigen::Matrix<double, 6, 6> information =
+        RelativePoseInformation(kf_i.T_c_w, kf_j.T_c_w, points, intrinsics_, pyramid_);
+    const double sigma_t = kRelativeSigmaT * scale, sigma_r = kRelativeSigmaR * scale;
+    information.diagonal() += Eigen::Matrix<double, 6, 1>(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
+                                                          1 / (sigma_t * sigma_t), 1 / (sigma_r * sigma_r),
+                                                          1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r));
+    edges.push_back({pair.first, pair.second, kf_i.T_c_w * kf_j.T_c_w.Inverse(), information});
+  }
+  return edges;
+}
+
 double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
   StructureProblem problem;
   std::map<KeyFrameId, Pose> before;
@@ -361,19 +422,8 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
     if (map.walls().empty() || map.keyframes().size() < 3) return 0.0;
     for (const auto& [id, kf] : map.keyframes()) problem.T_c_w[id] = kf.T_c_w;
     problem.fixed = map.keyframes().begin()->first;
+    problem.edges = RelativePoseEdges(map);
     for (const auto& [id, kf] : map.keyframes()) {
-      for (KeyFrameId other : map.BestCovisible(id, 3)) {
-        if (other < id) continue;  // each pair once
-        const Pose T_i_j = kf.T_c_w * map.keyframe(other)->T_c_w.Inverse();
-        problem.edges.push_back({id, other, T_i_j, kRelativeSigmaT, kRelativeSigmaR});
-      }
-      if (kf.parent != kNoId && map.keyframe(kf.parent)) {
-        const Pose T_i_j = kf.T_c_w * map.keyframe(kf.parent)->T_c_w.Inverse();
-        // Across a dead-reckoned gap the link is the odometry's: its error grows like a random
-        // walk over the frames (a few millimetres and ~0.1 degree per frame on the D435i).
-        const double gap = std::sqrt(static_cast<double>(std::max(kf.dead_reckoned_frames, 1)));
-        problem.edges.push_back({id, kf.parent, T_i_j, kRelativeSigmaT * gap, kRelativeSigmaR * gap});
-      }
       for (const auto& [wall, observation] : kf.walls) {
         if (!map.walls().count(wall)) continue;
         problem.walls.emplace(wall, map.walls().at(wall).plane_w);

@@ -7,6 +7,7 @@
 #include <mutex>
 #include <vector>
 
+#include "backend/optimizer.h"
 #include "backend/reprojection.h"
 #include "bimslam/slam/map.h"
 #include "bim/bim_state.h"
@@ -49,6 +50,9 @@ class LocalMapper {
   void CullKeyFrames(KeyFrameId kf, Map& map, MappingStats* stats);
   double LocalBundleAdjustment(KeyFrameId kf, Map& map, std::mutex& mutex);
   double StructuralOptimisation(Map& map, std::mutex& mutex);
+  // The structural optimisation's relative-pose factors: each keyframe to its best covisible
+  // ones and its parent, with the information of the points each pair shares.
+  std::vector<StructureProblem::Edge> RelativePoseEdges(const Map& map) const;
 
   MappingOptions options_;
   WallsOptions walls_;

@@ -1,5 +1,7 @@
 #include "backend/optimizer.h"
 
+#include <Eigen/Cholesky>
+
 #include <array>
 #include <memory>
 
@@ -248,6 +250,71 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
   return out;
 }
 
+namespace {
+
+// d(u, v[, u_r]) / d p_c for a point at p_c in the camera, whitened by the keypoint's level.
+Eigen::Matrix3d WhitenedProjectionJacobian(const Eigen::Vector3d& p_c, const Measurement& m, const PinholeIntrinsics& k,
+                                           const ScalePyramid& pyramid, int* rows) {
+  const double inv_z = 1.0 / p_c.z(), inv_z2 = inv_z * inv_z;
+  Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
+  J.row(0) << k.fx * inv_z, 0.0, -k.fx * p_c.x() * inv_z2;
+  J.row(1) << 0.0, k.fy * inv_z, -k.fy * p_c.y() * inv_z2;
+  *rows = 2;
+  if (IsStereo(m)) {
+    J.row(2) = J.row(0);
+    J(2, 2) += k.baseline_fx * inv_z2;
+    *rows = 3;
+  }
+  return J * std::sqrt(pyramid.inv_sigma2[m.octave]);
+}
+
+// J^T J of one measurement, in the camera's coordinates, scaled by its weight.
+Eigen::Matrix3d MeasurementInformation(const Eigen::Vector3d& p_c, const Measurement& m, const PinholeIntrinsics& k,
+                                       const ScalePyramid& pyramid, double weight) {
+  int rows = 0;
+  const Eigen::Matrix3d J = WhitenedProjectionJacobian(p_c, m, k, pyramid, &rows);
+  return weight * J.topRows(rows).transpose() * J.topRows(rows);
+}
+
+Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d S;
+  S << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return S;
+}
+
+}  // namespace
+
+Eigen::Matrix<double, 6, 6> RelativePoseInformation(const Pose& T_i_w, const Pose& T_j_w,
+                                                    const std::vector<SharedPoint>& points, const PinholeIntrinsics& k,
+                                                    const ScalePyramid& pyramid) {
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  // Pose j perturbed as T_j_w <- Exp(delta) T_j_w, delta = (translation, rotation) in frame j,
+  // so that a point there moves by delta_t + delta_r x p_j. Everything in frame j's axes.
+  const Eigen::Matrix3d R_j_i = T_j_w.rotation() * T_i_w.rotation().transpose();
+  Matrix6d H = Matrix6d::Zero();
+  for (const SharedPoint& s : points) {
+    const Eigen::Vector3d p_i = T_i_w * s.p_w, p_j = T_j_w * s.p_w;
+    if (p_i.z() <= 0.0 || p_j.z() <= 0.0) continue;
+    const Eigen::Matrix3d A_j = MeasurementInformation(p_j, s.in_j, k, pyramid, s.weight_j);
+    const Eigen::Matrix3d A_i = R_j_i * MeasurementInformation(p_i, s.in_i, k, pyramid, s.weight_i) * R_j_i.transpose();
+    // On (delta, point in frame j): [[G^T A_j G, G^T A_j], [A_j G, A_j + A_i]], G = [I, -[p_j]x];
+    // the point marginalised: G^T (A_j - A_j (A_j + A_i)^-1 A_j) G.
+    const Eigen::LDLT<Eigen::Matrix3d> point(A_j + A_i);
+    const bool fixed = point.info() == Eigen::Success && point.isPositive() &&
+                       point.vectorD().minCoeff() > 1e-9 * point.vectorD().maxCoeff();
+    if (!fixed) continue;
+    const Eigen::Matrix3d A = A_j - A_j * point.solve(A_j);
+    Eigen::Matrix<double, 3, 6> G;
+    G << Eigen::Matrix3d::Identity(), -Skew(p_j);
+    H += G.transpose() * A * G;
+  }
+  // The residual's error is e = -M delta with M = diag(R_i_j, I) (to first order), so its
+  // information is M H M^T.
+  Matrix6d M = Matrix6d::Identity();
+  M.topLeftCorner<3, 3>() = R_j_i.transpose();
+  return M * H * M.transpose();
+}
+
 StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings& settings, int iterations) {
   // Blocks in id-ordered vectors, as in SolveBundle, so the solver's order does not depend on
   // heap addresses.
@@ -282,7 +349,8 @@ StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings&
     if (!pose_index.count(e.i) || !pose_index.count(e.j)) continue;
     add_pose(e.i);
     add_pose(e.j);
-    problem.AddResidualBlock(RelativePoseResidual::Create(e.T_i_j, e.sigma_t, e.sigma_r), nullptr, pose_of(e.i).data(),
+    const Eigen::Matrix<double, 6, 6> sqrt_information = Eigen::LLT<Eigen::Matrix<double, 6, 6>>(e.information).matrixU();
+    problem.AddResidualBlock(RelativePoseResidual::Create(e.T_i_j, sqrt_information), nullptr, pose_of(e.i).data(),
                              pose_of(e.i).data() + 4, pose_of(e.j).data(), pose_of(e.j).data() + 4);
   }
   for (const auto& wo : sp.wall_observations) {

@@ -92,16 +92,36 @@ struct BundleSettings {
   double bim_huber = 1.0;
 };
 
+// A map point two keyframes share, for the information it gives on their relative pose: its
+// position and its measurement in each. Each measurement's information is scaled by its weight
+// (1 / the number of relative-pose factors it takes part in, so that a measurement is counted
+// once however many factors share it).
+struct SharedPoint {
+  Eigen::Vector3d p_w;
+  Measurement in_i, in_j;
+  double weight_i = 1.0, weight_j = 1.0;
+};
+
+// The information the shared points give on T_i_j = T_i_w T_j_w^-1, in the coordinates of
+// RelativePoseResidual's error (translation in frame i, rotation vector): for each point, the
+// Gauss-Newton information of its reprojection errors in both keyframes on (pose j, point) with
+// pose i held, the point marginalised out. A point whose two views do not fix it (two
+// measurements without depth and without parallax) gives nothing.
+Eigen::Matrix<double, 6, 6> RelativePoseInformation(const Pose& T_i_w, const Pose& T_j_w,
+                                                    const std::vector<SharedPoint>& points,
+                                                    const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid);
+
 // The structural optimisation: keyframe poses and walls, with every wall observation and a
-// relative-pose factor from each keyframe to its covisible neighbours (their current relative
-// poses, standing in for the point map), the oldest keyframe fixed.
+// relative-pose factor between covisible keyframes (their current relative poses, with the
+// information their shared points give, standing in for the point map), the oldest keyframe
+// fixed.
 struct StructureProblem {
   std::map<KeyFrameId, Pose> T_c_w;
   KeyFrameId fixed = kNoId;
   struct Edge {
     KeyFrameId i, j;
     Pose T_i_j;
-    double sigma_t, sigma_r;
+    Eigen::Matrix<double, 6, 6> information;  // in RelativePoseResidual's error coordinates
   };
   std::vector<Edge> edges;
   std::map<WallId, Plane> walls;

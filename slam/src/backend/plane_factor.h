@@ -184,11 +184,13 @@ struct WallToBimResidual {
 };
 
 // Relative pose of two keyframes held near its value at the optimisation's start (the point
-// map's constraint on the structure optimisation): translation and rotation errors of
-// T_i_j = T_i_w T_j_w^-1, whitened by the given sigmas.
+// map's constraint on the structure optimisation): the error of T_i_j = T_i_w T_j_w^-1 as
+// (translation in frame i, rotation vector), whitened by a 6x6 square-root information U
+// (U^T U = the information in those coordinates).
 struct RelativePoseResidual {
-  RelativePoseResidual(const Pose& T_i_j, double sigma_t, double sigma_r)
-      : q_ij_(T_i_j.quaternion()), t_ij_(T_i_j.translation()), inv_sigma_t_(1.0 / sigma_t), inv_sigma_r_(1.0 / sigma_r) {}
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  RelativePoseResidual(const Pose& T_i_j, const Matrix6d& sqrt_information)
+      : q_ij_(T_i_j.quaternion()), t_ij_(T_i_j.translation()), sqrt_information_(sqrt_information) {}
 
   template <typename T>
   bool operator()(const T* q_i, const T* t_i, const T* q_j, const T* t_j, T* residual) const {
@@ -197,24 +199,24 @@ struct RelativePoseResidual {
     const Eigen::Quaternion<T> q_est = qi * qj.conjugate();
     const Eigen::Matrix<T, 3, 1> t_est = ti - q_est * tj;
     const Eigen::Quaternion<T> dq = q_ij_.cast<T>().conjugate() * q_est;
-    const Eigen::Matrix<T, 3, 1> dt = t_est - t_ij_.cast<T>();
-    for (int k = 0; k < 3; ++k) residual[k] = dt[k] * T(inv_sigma_t_);
+    Eigen::Matrix<T, 6, 1> e;
+    e.template head<3>() = t_est - t_ij_.cast<T>();
     const T sign = dq.w() < T(0) ? T(-1) : T(1);
-    residual[3] = T(2) * sign * dq.x() * T(inv_sigma_r_);
-    residual[4] = T(2) * sign * dq.y() * T(inv_sigma_r_);
-    residual[5] = T(2) * sign * dq.z() * T(inv_sigma_r_);
+    e.template tail<3>() = T(2) * sign * dq.vec();
+    Eigen::Map<Eigen::Matrix<T, 6, 1>> r(residual);
+    r = sqrt_information_.cast<T>() * e;
     return true;
   }
 
-  static ceres::CostFunction* Create(const Pose& T_i_j, double sigma_t, double sigma_r) {
+  static ceres::CostFunction* Create(const Pose& T_i_j, const Matrix6d& sqrt_information) {
     return new ceres::AutoDiffCostFunction<RelativePoseResidual, 6, 4, 3, 4, 3>(
-        new RelativePoseResidual(T_i_j, sigma_t, sigma_r));
+        new RelativePoseResidual(T_i_j, sqrt_information));
   }
 
  private:
   Eigen::Quaterniond q_ij_;
   Eigen::Vector3d t_ij_;
-  double inv_sigma_t_, inv_sigma_r_;
+  Matrix6d sqrt_information_;
 };
 
 }  // namespace bimslam::slam

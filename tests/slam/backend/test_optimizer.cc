@@ -1,9 +1,15 @@
 // Pose-only optimisation and local bundle adjustment on synthetic correspondences: exact
-// without noise, within the estimate's own covariance with noise, outliers flagged by chi-square.
+// without noise, within the estimate's own covariance with noise, outliers flagged by chi-square;
+// the shared points' information on a relative keyframe pose against the two-view estimate's
+// scatter.
 #include "backend/optimizer.h"
+
+#include "backend/plane_factor.h"
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <array>
 #include <map>
 #include <memory>
 #include <random>
@@ -268,6 +274,100 @@ TEST(SolveBundle, FlagsInjectedOutliers) {
   }
   EXPECT_EQ(false_alarms, 0);  // noise-free: every clean observation fits exactly
   for (const auto& [k, T] : result.T_c_w) EXPECT_TRUE(T.IsApprox(s.truth.at(k), 1e-4, 1e-5)) << k;
+}
+
+// Two keyframes 0.3 m apart, turned a little, sharing points 1-5 m away (a quarter without
+// depth); the first at the origin.
+struct TwoViewScene {
+  Pose T_i_w, T_j_w;
+  std::vector<Eigen::Vector3d> points;
+};
+
+TwoViewScene MakeTwoViewScene(int n, std::mt19937_64& rng) {
+  TwoViewScene s;
+  s.T_j_w = Pose::Exp((Pose::Vector6() << -0.3, 0.02, 0.05, 0.01, 0.08, -0.02).finished());
+  while (static_cast<int>(s.points.size()) < n) {
+    const Eigen::Vector3d p_w = PointInView(s.T_i_w, rng);
+    if ((s.T_j_w * p_w).z() > 0.5) s.points.push_back(p_w);
+  }
+  return s;
+}
+
+// The RelativePoseResidual error (unwhitened) of an estimate of T_j_w against the truth, T_i_w
+// the same in both.
+Eigen::Matrix<double, 6, 1> RelativeError(const Pose& T_i_w, const Pose& T_j_true, const Pose& T_j_estimate) {
+  const RelativePoseResidual residual(T_i_w * T_j_true.Inverse(), Eigen::Matrix<double, 6, 6>::Identity());
+  const auto block = [](const Pose& T) {
+    const Eigen::Quaterniond& q = T.quaternion();
+    return std::array<double, 7>{q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(), T.translation().z()};
+  };
+  const std::array<double, 7> i = block(T_i_w), j = block(T_j_estimate);
+  Eigen::Matrix<double, 6, 1> e;
+  residual(i.data(), i.data() + 4, j.data(), j.data() + 4, e.data());
+  return e;
+}
+
+TEST(RelativePoseInformation, IsTheInverseCovarianceOfTheTwoViewEstimate) {
+  // Two-view bundle adjustments (first keyframe held, 1 px noise on every measurement): the
+  // error of the estimated relative pose, whitened by the information, is chi-square with 6
+  // degrees of freedom, so its mean over the trials is 6 (standard error sqrt(12 / trials)).
+  std::mt19937_64 rng(31);
+  const ScalePyramid pyramid(8, 1.2);
+  const TwoViewScene s = MakeTwoViewScene(60, rng);
+  std::vector<SharedPoint> shared;
+  for (size_t p = 0; p < s.points.size(); ++p) {
+    const bool stereo = p % 4 != 0;
+    shared.push_back({s.points[p], Measure(s.T_i_w, s.points[p], stereo, 0.0, rng),
+                      Measure(s.T_j_w, s.points[p], stereo, 0.0, rng)});
+  }
+  const Eigen::Matrix<double, 6, 6> information = RelativePoseInformation(s.T_i_w, s.T_j_w, shared, kIntrinsics, pyramid);
+  constexpr int kTrials = 120;
+  double sum = 0.0;
+  int within = 0;
+  std::normal_distribution<double> noise(0.0, 0.03);
+  for (int trial = 0; trial < kTrials; ++trial) {
+    BundleProblem problem;
+    problem.T_c_w = {{0, s.T_i_w}, {1, Perturbed(s.T_j_w, 0.02, 0.01, rng)}};
+    problem.fixed = {0};
+    for (size_t p = 0; p < s.points.size(); ++p) {
+      const bool stereo = p % 4 != 0;
+      problem.p_w[p] = s.points[p] + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      problem.observations.push_back({0, static_cast<PointId>(p), Measure(s.T_i_w, s.points[p], stereo, 1.0, rng)});
+      problem.observations.push_back({1, static_cast<PointId>(p), Measure(s.T_j_w, s.points[p], stereo, 1.0, rng)});
+    }
+    const BundleResult result = SolveBundle(problem, kIntrinsics, pyramid, BundleSettings{});
+    ASSERT_TRUE(result.usable);
+    const Eigen::Matrix<double, 6, 1> e = RelativeError(s.T_i_w, s.T_j_w, result.T_c_w.at(1));
+    const double chi2 = e.transpose() * information * e;
+    sum += chi2;
+    within += chi2 < 16.81;  // the 99 % quantile
+  }
+  // The bundle's chi-square gate drops a few clean measurements, which widens the scatter a
+  // little; an information off by a factor of two would be 3 or 12.
+  EXPECT_NEAR(sum / kTrials, 6.0, 4.0 * std::sqrt(12.0 / kTrials));
+  EXPECT_GE(within, 0.95 * kTrials);
+}
+
+TEST(RelativePoseInformation, SplitsAMeasurementByItsWeightAndIgnoresUnfixedPoints) {
+  std::mt19937_64 rng(32);
+  const ScalePyramid pyramid(8, 1.2);
+  const TwoViewScene s = MakeTwoViewScene(30, rng);
+  std::vector<SharedPoint> full, halved;
+  for (const Eigen::Vector3d& p : s.points) {
+    full.push_back({p, Measure(s.T_i_w, p, true, 0.0, rng), Measure(s.T_j_w, p, true, 0.0, rng)});
+    halved.push_back(full.back());
+    halved.back().weight_i = halved.back().weight_j = 0.5;
+  }
+  const Eigen::Matrix<double, 6, 6> H = RelativePoseInformation(s.T_i_w, s.T_j_w, full, kIntrinsics, pyramid);
+  EXPECT_TRUE(H.isApprox(H.transpose(), 1e-9));
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eigen(H);
+  EXPECT_GT(eigen.eigenvalues().minCoeff(), 0.0);
+  EXPECT_TRUE((0.5 * H).isApprox(RelativePoseInformation(s.T_i_w, s.T_j_w, halved, kIntrinsics, pyramid), 1e-9));
+  // Two views from the same centre without depth do not fix a point: nothing is learnt.
+  const Pose turned = Pose::Exp((Pose::Vector6() << 0.0, 0.0, 0.0, 0.0, 0.05, 0.0).finished());
+  const SharedPoint unfixed{s.points[0], Measure(s.T_i_w, s.points[0], false, 0.0, rng),
+                            Measure(turned, s.points[0], false, 0.0, rng)};
+  EXPECT_TRUE(RelativePoseInformation(s.T_i_w, turned, {unfixed}, kIntrinsics, pyramid).isZero(1e-9));
 }
 
 }  // namespace
