@@ -55,12 +55,6 @@ double ReprojectionChi2(const Eigen::Vector3d& p_w, const KeyFrame& kf, int feat
   return e2 * pyramid.inv_sigma2[k.octave];
 }
 
-// The tracking's prior on a relative keyframe pose in the structural optimisation, under the
-// information of the points the two keyframes share: it alone holds a pair whose points are
-// too few or degenerate, and it grows across a dead-reckoned gap.
-constexpr double kRelativeSigmaT = 0.01;                              // m
-constexpr double kRelativeSigmaR = 0.5 * 3.14159265358979323846 / 180.0;  // rad
-
 }  // namespace
 
 LocalMapper::LocalMapper(const MappingOptions& options, const WallsOptions& walls, const PinholeIntrinsics& intrinsics,
@@ -354,7 +348,8 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
   return ms;
 }
 
-std::vector<StructureProblem::Edge> LocalMapper::RelativePoseEdges(const Map& map) const {
+std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const PinholeIntrinsics& intrinsics,
+                                                   const ScalePyramid& pyramid) {
   // Each keyframe to its best covisible ones, to its parent and to the keyframe before it, each
   // pair once; the prior's sigmas, grown across a dead-reckoned gap, per pair. The link to the
   // keyframe before (the tracking went from one to the other) keeps the graph connected: best
@@ -404,8 +399,8 @@ std::vector<StructureProblem::Edge> LocalMapper::RelativePoseEdges(const Map& ma
                         1.0 / uses.at({s.point, pair.second})});
     }
     Eigen::Matrix<double, 6, 6> information =
-        RelativePoseInformation(kf_i.T_c_w, kf_j.T_c_w, points, intrinsics_, pyramid_);
-    const double sigma_t = kRelativeSigmaT * scale, sigma_r = kRelativeSigmaR * scale;
+        RelativePoseInformation(kf_i.T_c_w, kf_j.T_c_w, points, intrinsics, pyramid);
+    const double sigma_t = kStructurePriorSigmaT * scale, sigma_r = kStructurePriorSigmaR * scale;
     information.diagonal() += Eigen::Matrix<double, 6, 1>(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
                                                           1 / (sigma_t * sigma_t), 1 / (sigma_r * sigma_r),
                                                           1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r));
@@ -422,7 +417,7 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
     if (map.walls().empty() || map.keyframes().size() < 3) return 0.0;
     for (const auto& [id, kf] : map.keyframes()) problem.T_c_w[id] = kf.T_c_w;
     problem.fixed = map.keyframes().begin()->first;
-    problem.edges = RelativePoseEdges(map);
+    problem.edges = StructureEdges(map, intrinsics_, pyramid_);
     for (const auto& [id, kf] : map.keyframes()) {
       for (const auto& [wall, observation] : kf.walls) {
         if (!map.walls().count(wall)) continue;

@@ -15,6 +15,18 @@
 
 namespace bimslam::slam {
 
+// The tracking's prior on a relative keyframe pose in the structural optimisation, under the
+// information of the points the two keyframes share: it alone holds a pair whose points are
+// too few or degenerate, and it grows across a dead-reckoned gap.
+inline constexpr double kStructurePriorSigmaT = 0.01;                                  // m
+inline constexpr double kStructurePriorSigmaR = 0.5 * 3.14159265358979323846 / 180.0;  // rad
+
+// The structural optimisation's relative-pose factors: each keyframe to its best covisible
+// ones, its parent and the keyframe before it, each pair once, at their current relative pose,
+// with the information of the points the pair shares plus the prior.
+std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const PinholeIntrinsics& intrinsics,
+                                                   const ScalePyramid& pyramid);
+
 struct MappingStats {
   double local_ba_ms = 0.0;  // of the last call
   double structure_ms = 0.0;  // of the structural optimisation, when it ran (walls mode)
@@ -50,9 +62,6 @@ class LocalMapper {
   void CullKeyFrames(KeyFrameId kf, Map& map, MappingStats* stats);
   double LocalBundleAdjustment(KeyFrameId kf, Map& map, std::mutex& mutex);
   double StructuralOptimisation(Map& map, std::mutex& mutex);
-  // The structural optimisation's relative-pose factors: each keyframe to its best covisible
-  // ones and its parent, with the information of the points each pair shares.
-  std::vector<StructureProblem::Edge> RelativePoseEdges(const Map& map) const;
 
   MappingOptions options_;
   WallsOptions walls_;
