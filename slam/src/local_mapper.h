@@ -7,12 +7,25 @@
 #include <mutex>
 #include <vector>
 
+#include "backend/optimizer.h"
 #include "backend/reprojection.h"
 #include "bimslam/slam/map.h"
 #include "bim/bim_state.h"
 #include "bimslam/slam/options.h"
 
 namespace bimslam::slam {
+
+// The tracking's prior on a relative keyframe pose in the structural optimisation, under the
+// information of the points the two keyframes share: it alone holds a pair whose points are
+// too few or degenerate, and it grows across a dead-reckoned gap.
+inline constexpr double kStructurePriorSigmaT = 0.01;                                  // m
+inline constexpr double kStructurePriorSigmaR = 0.5 * 3.14159265358979323846 / 180.0;  // rad
+
+// The structural optimisation's relative-pose factors: each keyframe to its best covisible
+// ones, its parent and the keyframe before it, each pair once, at their current relative pose,
+// with the information of the points the pair shares plus the prior.
+std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const PinholeIntrinsics& intrinsics,
+                                                   const ScalePyramid& pyramid);
 
 struct MappingStats {
   double local_ba_ms = 0.0;  // of the last call
