@@ -168,11 +168,22 @@ namespace {
 // Over the first third of the walk (at most 30 s), every 0.5 s, the seconds each wall face is in
 // view (at least a metre of it in the camera's horizontal field, 0.3 m to the range where the
 // depth starts to drop out, no other wall in between); the pair of perpendicular faces whose
-// less-seen face is in view longest wins (ties: the order of the plan).
+// less-seen face is in view longest wins (ties: the order of the plan). A walk that sees no
+// perpendicular pair that early (a corridor walked first) is looked at whole; empty if even then
+// there is none.
+std::vector<std::string> WallsSeenWithin(const bim::Model& plan, const sim::Trajectory& trajectory,
+                                         const ViewModel& view, std::int64_t span);
+
 std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
                                        const sim::SensorProfile& sensor) {
   const ViewModel view = ViewOf(sensor);
-  const std::int64_t span = std::min<std::int64_t>((trajectory.end_ns() - trajectory.start_ns()) / 3, 30'000'000'000);
+  const std::int64_t whole = trajectory.end_ns() - trajectory.start_ns();
+  std::vector<std::string> pair = WallsSeenWithin(plan, trajectory, view, std::min<std::int64_t>(whole / 3, 30'000'000'000));
+  return pair.empty() ? WallsSeenWithin(plan, trajectory, view, whole) : pair;
+}
+
+std::vector<std::string> WallsSeenWithin(const bim::Model& plan, const sim::Trajectory& trajectory,
+                                         const ViewModel& view, std::int64_t span) {
   StampedTrajectory poses;
   for (std::int64_t t = trajectory.start_ns(); t <= trajectory.start_ns() + span; t += 500'000'000) {
     poses.push_back({t, trajectory.PoseAt(t)});
@@ -319,6 +330,10 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   // omission never takes them (the paper's omission robustness is about the other walls).
   const std::vector<std::string> init_walls =
       s.init_walls.empty() ? WallsSeenEarly(setup.plan, setup.trajectory, s.sensor) : s.init_walls;
+  if (init_walls.empty() && mode == "bim") {
+    throw InputError(s.source, "no two perpendicular walls are in view anywhere along the walk; name two in init_walls",
+                     0, "init_walls");
+  }
   for (const std::string& id : init_walls) {
     const bim::Wall* w = setup.plan.FindWall(id);
     if (!w || prior.FindWall(id)) continue;
