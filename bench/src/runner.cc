@@ -60,6 +60,27 @@ Setup Build(const Scenario& s) {
   return {std::move(building.plan), std::move(scene), std::move(trajectory)};
 }
 
+// The sequence table: #W, #S, area, L and D per row, and with `named` the walls and spaces.
+std::string SequenceRows(const std::vector<std::pair<std::string, SequenceStats>>& rows, bool named) {
+  std::ostringstream md;
+  md << "| scenario | #W | #S | area (m2) | L (m) | D (s) |" << (named ? " walls in view | spaces |" : "")
+     << "\n|---|---|---|---|---|---|" << (named ? "---|---|" : "") << "\n";
+  for (const auto& [name, q] : rows) {
+    char row[96];
+    std::snprintf(row, sizeof(row), " | %zu | %zu | %.0f | %.0f | %.0f |", q.walls_in_view.size(), q.spaces.size(),
+                  q.area_m2, q.path_length_m, q.duration_s);
+    md << "| " << name << row;
+    if (named) {
+      std::string walls, spaces;
+      for (const std::string& w : q.walls_in_view) walls += (walls.empty() ? "" : " ") + w;
+      for (const std::string& n : q.spaces) spaces += (spaces.empty() ? "" : ", ") + n;
+      md << ' ' << walls << " | " << spaces << " |";
+    }
+    md << '\n';
+  }
+  return md.str();
+}
+
 }  // namespace
 
 SequenceStats DescribeScenario(const Scenario& scenario) {
@@ -68,20 +89,9 @@ SequenceStats DescribeScenario(const Scenario& scenario) {
 }
 
 std::string SequencesMarkdown(const std::vector<Scenario>& scenarios) {
-  std::ostringstream md;
-  md << "| scenario | #W | #S | area (m2) | L (m) | D (s) | walls in view | spaces |\n"
-        "|---|---|---|---|---|---|---|---|\n";
-  for (const Scenario& s : scenarios) {
-    const SequenceStats q = DescribeScenario(s);
-    std::string walls, spaces;
-    for (const std::string& w : q.walls_in_view) walls += (walls.empty() ? "" : " ") + w;
-    for (const std::string& n : q.spaces) spaces += (spaces.empty() ? "" : ", ") + n;
-    char row[96];
-    std::snprintf(row, sizeof(row), " | %zu | %zu | %.0f | %.0f | %.0f | ", q.walls_in_view.size(), q.spaces.size(),
-                  q.area_m2, q.path_length_m, q.duration_s);
-    md << "| " << s.name << row << walls << " | " << spaces << " |\n";
-  }
-  return md.str();
+  std::vector<std::pair<std::string, SequenceStats>> rows;
+  for (const Scenario& s : scenarios) rows.emplace_back(s.name, DescribeScenario(s));
+  return SequenceRows(rows, /*named=*/true);
 }
 
 PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const Progress& progress,
@@ -163,25 +173,10 @@ std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps) {
 
 namespace {
 
-// Two perpendicular walls the walk will see early and well, as a user picks them on the plan
-// picture when the scenario names none: they know where they start and which way they go first.
-// Over the first third of the walk (at most 30 s), every 0.5 s, the seconds each wall face is in
-// view (at least a metre of it in the camera's horizontal field, 0.3 m to the range where the
-// depth starts to drop out, no other wall in between); the pair of perpendicular faces whose
-// less-seen face is in view longest wins (ties: the order of the plan). A walk that sees no
-// perpendicular pair that early (a corridor walked first) is looked at whole; empty if even then
-// there is none.
-std::vector<std::string> WallsSeenWithin(const bim::Model& plan, const sim::Trajectory& trajectory,
-                                         const ViewModel& view, std::int64_t span);
-
-std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
-                                       const sim::SensorProfile& sensor) {
-  const ViewModel view = ViewOf(sensor);
-  const std::int64_t whole = trajectory.end_ns() - trajectory.start_ns();
-  std::vector<std::string> pair = WallsSeenWithin(plan, trajectory, view, std::min<std::int64_t>(whole / 3, 30'000'000'000));
-  return pair.empty() ? WallsSeenWithin(plan, trajectory, view, whole) : pair;
-}
-
+// Over the walk's first `span` ns, every 0.5 s, the seconds each wall face is in view (at least
+// a metre of it in the camera's horizontal field, 0.3 m to the range where the depth starts to
+// drop out, no other wall in between); the pair of perpendicular faces whose less-seen face is
+// in view longest wins (ties: the order of the plan). Empty when no such pair is in view.
 std::vector<std::string> WallsSeenWithin(const bim::Model& plan, const sim::Trajectory& trajectory,
                                          const ViewModel& view, std::int64_t span) {
   StampedTrajectory poses;
@@ -206,6 +201,18 @@ std::vector<std::string> WallsSeenWithin(const bim::Model& plan, const sim::Traj
     }
   }
   return pair;
+}
+
+// Two perpendicular walls the walk will see early and well, as a user picks them on the plan
+// picture when the scenario names none: they know where they start and which way they go first.
+// Over the first third of the walk (at most 30 s); a walk that sees no perpendicular pair that
+// early (a corridor walked first) is looked at whole; empty if even then there is none.
+std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
+                                       const sim::SensorProfile& sensor) {
+  const ViewModel view = ViewOf(sensor);
+  const std::int64_t whole = trajectory.end_ns() - trajectory.start_ns();
+  std::vector<std::string> pair = WallsSeenWithin(plan, trajectory, view, std::min<std::int64_t>(whole / 3, 30'000'000'000));
+  return pair.empty() ? WallsSeenWithin(plan, trajectory, view, whole) : pair;
 }
 
 // What only the SLAM modes give: the BIM-frame ATE, the wall matching against the labels'
@@ -689,27 +696,19 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
 
 // The paper's table of sequences, for the simulated scenarios: what each walk covers.
 std::string SequenceTable(const Cells& cells) {
-  std::ostringstream md;
-  bool any = false;
+  std::vector<std::pair<std::string, SequenceStats>> rows;
   for (const std::string& sc : cells.scenarios) {
-    const RunResult* first = nullptr;
     for (const std::string& m : cells.modes) {
       const auto* runs = cells.Find(sc, m);
-      if (!first && runs && !runs->empty() && runs->front()->sequence) first = runs->front();
+      if (runs && !runs->empty() && runs->front()->sequence) {
+        rows.emplace_back(sc, *runs->front()->sequence);
+        break;
+      }
     }
-    if (!first) continue;
-    if (!any) {
-      md << "\nSequences (walls in view for at least 2 s, spaces walked through, their floor area)\n\n"
-            "| scenario | #W | #S | area (m2) | L (m) | D (s) |\n|---|---|---|---|---|---|\n";
-      any = true;
-    }
-    const SequenceStats& q = *first->sequence;
-    char row[160];
-    std::snprintf(row, sizeof(row), "| %s | %zu | %zu | %.0f | %.0f | %.0f |\n", sc.c_str(), q.walls_in_view.size(),
-                  q.spaces.size(), q.area_m2, q.path_length_m, q.duration_s);
-    md << row;
   }
-  return md.str();
+  if (rows.empty()) return "";
+  return "\nSequences (walls in view for at least 2 s, spaces walked through, their floor area)\n\n" +
+         SequenceRows(rows, /*named=*/false);
 }
 
 std::string SummaryMarkdown(const std::vector<RunResult>& results) {

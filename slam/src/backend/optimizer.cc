@@ -276,12 +276,6 @@ Eigen::Matrix3d MeasurementInformation(const Eigen::Vector3d& p_c, const Measure
   return weight * J.topRows(rows).transpose() * J.topRows(rows);
 }
 
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d S;
-  S << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return S;
-}
-
 }  // namespace
 
 Eigen::Matrix<double, 6, 6> RelativePoseInformation(const Pose& T_i_w, const Pose& T_j_w,
@@ -305,7 +299,7 @@ Eigen::Matrix<double, 6, 6> RelativePoseInformation(const Pose& T_i_w, const Pos
     if (!fixed) continue;
     const Eigen::Matrix3d A = A_j - A_j * point.solve(A_j);
     Eigen::Matrix<double, 3, 6> G;
-    G << Eigen::Matrix3d::Identity(), -Skew(p_j);
+    G << Eigen::Matrix3d::Identity(), -Hat(p_j);
     H += G.transpose() * A * G;
   }
   // The residual's error is e = -M delta with M = diag(R_i_j, I) (to first order), so its
