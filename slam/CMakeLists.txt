@@ -13,6 +13,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/bim/bim_prior.cc
     src/bim/bim_state.cc
     src/frontend/depth_odometry.cc
+    src/frontend/gyro.cc
     src/frontend/matcher.cc
     src/local_mapper.cc
     src/map.cc

@@ -86,6 +86,7 @@ bimslam_add_test(test_slam
     slam/backend/test_optimizer.cc
     slam/backend/test_reprojection.cc
     slam/frontend/test_depth_odometry.cc
+    slam/frontend/test_gyro.cc
     slam/frontend/test_matcher.cc
     slam/test_local_mapper.cc
     slam/test_map.cc

@@ -279,6 +279,7 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
                     {"residual_m", b.alignment.residual},
                     {"reason", b.alignment.reason},
                     {"rejected_before", b.rejected_alignments},
+                    {"carried_over", b.carried_over},
                     {"rejections", b.rejections}};
   if (b.aligned) {
     const Pose& T = b.alignment.T_map_bim;

@@ -221,6 +221,8 @@ SimulatorSource::SimulatorSource(const Renderer& renderer, const Trajectory& tra
   const double rate = renderer.options().profile.depth.rate_hz;
   const auto frames = static_cast<size_t>(std::floor((trajectory.end_ns() - trajectory.start_ns()) * 1e-9 * rate)) + 1;
   count_ = max_frames > 0 ? std::min(max_frames, frames) : frames;
+  Rng imu_rng(seed ^ 0x2545f4914f6cdd1dull);
+  imu_ = SimulateImu(trajectory, renderer.options().profile.imu, imu_rng, timing.jitter_sigma_s);
 }
 
 std::optional<SourceFrame> SimulatorSource::Next() {
@@ -242,6 +244,8 @@ std::optional<SourceFrame> SimulatorSource::Next() {
     f.frame.t_ns = std::max({capture + static_cast<std::int64_t>(std::llround(jitter * 1e9)), last_reported_ns_ + 1,
                              trajectory_.start_ns()});
     last_reported_ns_ = f.frame.t_ns;
+    // The samples since the last delivered frame (a dropped frame's go to the next one).
+    for (; imu_next_ < imu_.size() && imu_[imu_next_].t_ns <= f.frame.t_ns; ++imu_next_) f.frame.imu.push_back(imu_[imu_next_]);
     f.T_w_c = last_.T_w_colour;
     return f;
   }

@@ -355,15 +355,23 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
   // keyframe before (the tracking went from one to the other) keeps the graph connected: best
   // covisible neighbours alone can split it into groups, and culled keyframes' children can
   // adopt each other, leaving a group with no factor to the rest, free to slide along its walls.
-  std::map<std::pair<KeyFrameId, KeyFrameId>, double> pairs;  // -> the prior's sigma scale
+  struct Sigmas {
+    double t, r;
+  };
+  std::map<std::pair<KeyFrameId, KeyFrameId>, Sigmas> pairs;  // -> the prior's sigmas
+  const Sigmas tracked{kStructurePriorSigmaT, kStructurePriorSigmaR};
   KeyFrameId previous = kNoId;
   for (const auto& [id, kf] : map.keyframes()) {
-    for (KeyFrameId other : map.BestCovisible(id, 3)) pairs.emplace(std::minmax(id, other), 1.0);
+    for (KeyFrameId other : map.BestCovisible(id, 3)) pairs.emplace(std::minmax(id, other), tracked);
     // Across a dead-reckoned gap the link is the odometry's: its error grows like a random walk
-    // over the frames (a few millimetres and ~0.1 degree per frame on the D435i).
+    // over the frames (a few millimetres and ~0.1 degree per frame on the D435i). Across a
+    // gyro-propagated one the rotation is the gyro's (good to the prior's 0.5 degree over
+    // seconds) and the translation is known to a change of walking speed over the gap.
     const double gap = std::sqrt(static_cast<double>(std::max(kf.dead_reckoned_frames, 1)));
-    if (kf.parent != kNoId && map.keyframe(kf.parent)) pairs[std::minmax(id, kf.parent)] = gap;
-    if (previous != kNoId) pairs.emplace(std::minmax(previous, id), gap);
+    Sigmas link{kStructurePriorSigmaT * gap, kStructurePriorSigmaR * gap};
+    if (kf.propagated_sigma_m > 0.0) link = {std::max(kf.propagated_sigma_m, kStructurePriorSigmaT), kStructurePriorSigmaR};
+    if (kf.parent != kNoId && map.keyframe(kf.parent)) pairs[std::minmax(id, kf.parent)] = link;
+    if (previous != kNoId) pairs.emplace(std::minmax(previous, id), link);
     previous = id;
   }
   // The points each pair shares (point, feature in i, feature in j), and in how many pairs each
@@ -374,7 +382,7 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
   };
   std::map<std::pair<KeyFrameId, KeyFrameId>, std::vector<Shared>> shared;
   std::map<std::pair<PointId, KeyFrameId>, int> uses;
-  for (const auto& [pair, scale] : pairs) {
+  for (const auto& [pair, sigmas] : pairs) {
     const KeyFrame& kf_i = *map.keyframe(pair.first);
     std::vector<Shared>& list = shared[pair];
     for (int f = 0; f < static_cast<int>(kf_i.points.size()); ++f) {
@@ -389,7 +397,7 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
     }
   }
   std::vector<StructureProblem::Edge> edges;
-  for (const auto& [pair, scale] : pairs) {
+  for (const auto& [pair, sigmas] : pairs) {
     const KeyFrame& kf_i = *map.keyframe(pair.first);
     const KeyFrame& kf_j = *map.keyframe(pair.second);
     std::vector<SharedPoint> points;
@@ -400,7 +408,7 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
     }
     Eigen::Matrix<double, 6, 6> information =
         RelativePoseInformation(kf_i.T_c_w, kf_j.T_c_w, points, intrinsics, pyramid);
-    const double sigma_t = kStructurePriorSigmaT * scale, sigma_r = kStructurePriorSigmaR * scale;
+    const double sigma_t = sigmas.t, sigma_r = sigmas.r;
     information.diagonal() += Eigen::Matrix<double, 6, 1>(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
                                                           1 / (sigma_t * sigma_t), 1 / (sigma_r * sigma_r),
                                                           1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r));

@@ -44,11 +44,11 @@ class LocalMapper {
   // Every step for keyframe `kf`; takes `mutex` for each touch of the map and releases it while
   // the bundle adjustment solves. A keyframe that is gone (new map) is skipped.
   MappingStats Process(KeyFrameId kf, Map& map, std::mutex& mutex);
-  // Forgets the points it was watching and the BIM state (call with the map's mutex held,
-  // when the map is cleared).
+  // Forgets the points it was watching and tells the BIM state of the new map (call with the
+  // map's mutex held, when the map is cleared).
   void Reset() {
     recent_points_.clear();
-    if (bim_) bim_->Reset();
+    if (bim_) bim_->NewMap();
   }
   // The BIM mode: the prior to align to and match against (before the first keyframe).
   void SetBimPrior(const BimOptions& options, const bim::Model& prior) { bim_ = std::make_unique<BimState>(options, prior); }

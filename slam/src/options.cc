@@ -49,6 +49,15 @@ std::vector<std::string> TrackerOptions::Validate() const {
   Require(relocalisation_max_turn_rad_s > 0.0, "relocalisation_max_turn_rad_s", "positive", relocalisation_max_turn_rad_s, &p);
   Require(relocalisation_local_s >= 0.0, "relocalisation_local_s", ">= 0", relocalisation_local_s, &p);
   for (const std::string& q : dead_reckoning.Validate()) p.push_back("dead_reckoning." + q);
+  for (const std::string& q : imu.Validate()) p.push_back("imu." + q);
+  return p;
+}
+
+std::vector<std::string> ImuOptions::Validate() const {
+  std::vector<std::string> p;
+  Require(max_lost_s >= 0.0, "max_lost_s", ">= 0", max_lost_s, &p);
+  Require(max_extrapolated_s >= 0.0, "max_extrapolated_s", ">= 0", max_extrapolated_s, &p);
+  Require(bias_time_constant_s > 0.0, "bias_time_constant_s", "positive", bias_time_constant_s, &p);
   return p;
 }
 

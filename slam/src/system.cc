@@ -250,6 +250,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
   }
   Frame input;
   input.t_ns = frame.t_ns;
+  input.imu = frame.imu;
   input.features = m.extractor.Extract(frame, m.tracker.intrinsics().baseline_fx, m.options.tracker.max_depth_m);
   const auto t1 = Clock::now();
   const int keypoints = static_cast<int>(input.features.size());
@@ -378,8 +379,9 @@ Result System::Finish() {
     b.aligned = bim->aligned() && bim->validated();
     b.alignment = bim->alignment();
     b.rejected_alignments = bim->rejected_alignments() / 2;
+    b.carried_over = bim->carried_over();
     b.rejections = bim->rejections();
-    b.matches = bim->matches();
+    b.matches = bim->AllMatches();
     const BimTimings& t = bim->timings();
     b.align_calls = t.align_calls;
     b.match_calls = t.match_calls;

@@ -33,6 +33,19 @@ std::vector<std::pair<double, int>> ByDepth(const Features& f) {
 // least the 100 nearest.
 constexpr int kMinDepthPoints = 100;
 
+// The camera centre's velocity is averaged over this long, for the translation carried on
+// through a loss: long enough to average the tracked poses' millimetre noise (~0.05 m/s frame
+// to frame at 15 Hz), short enough not to lag a walker's acceleration (~0.3 m/s^2: 0.06 m/s).
+constexpr double kVelocitySmoothingS = 0.2;
+// How far the velocity of a handheld camera may change during a loss (a walker at a site's
+// slow pace, 0.5 m/s, stopping or starting), and the depth its error is seen at (the site's
+// typical 2.5 m): the search window after a loss widens by fx * kSpeedChange * t / kTypicalDepth.
+constexpr double kSpeedChangeMPerS = 0.5;
+constexpr double kTypicalDepthM = 2.5;
+// A relocalisation against the gyro-propagated attitude: the gyro's bias (~0.5 deg/s
+// uncalibrated) over the few seconds of a loss, plus the relocalised pose's own error.
+constexpr double kGyroTurnToleranceRad = 0.1;
+
 }  // namespace
 
 Tracker::Tracker(const TrackerOptions& options, const WallsOptions& walls, const CameraModel& camera,
@@ -42,7 +55,8 @@ Tracker::Tracker(const TrackerOptions& options, const WallsOptions& walls, const
       camera_(camera),
       pyramid_(pyramid),
       intrinsics_{camera.fx, camera.fy, camera.cx, camera.cy, options.virtual_baseline_m * camera.fx},
-      close_depth_m_(options.close_depth_baselines * options.virtual_baseline_m) {}
+      close_depth_m_(options.close_depth_baselines * options.virtual_baseline_m),
+      gyro_(options.imu.bias_time_constant_s) {}
 
 const Eigen::Vector3d* Tracker::PointPosition(const Map& map, PointId id) const {
   if (IsTemporary(id)) {
@@ -60,8 +74,19 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   ++frames_since_keyframe_;
   ++frames_since_relocalisation_;
   previous_had_pose_ = state_ == State::kOk || state_ == State::kDeadReckoning;
+  gyro_step_.reset();
+  if (options_.imu.enabled && !current_.imu.empty()) gyro_step_ = gyro_.Step(current_.imu, current_.t_ns);
+  // The gyro's rotation since the last frame with a pose: this step, or the chain of them
+  // through a loss (broken by a frame without samples).
+  if (previous_had_pose_ || !gyro_step_) {
+    R_last_cur_ = gyro_step_;
+  } else if (R_last_cur_) {
+    R_last_cur_ = *R_last_cur_ * *gyro_step_;
+  }
   TrackOutcome out;
   if (state_ == State::kNoMap) {
+    // After a loss the new map starts where the gyro carried the camera meanwhile.
+    if (new_map_pending_) initial_T_c_w_ = PropagatedPose().value_or(initial_T_c_w_);
     if (Initialise(map, &out)) {
       if (new_map_pending_) out.status = TrackStatus::kNewMap;
       new_map_pending_ = false;
@@ -81,6 +106,7 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
     out.status = ok ? TrackStatus::kTracked : TrackStatus::kLost;
   } else if (state_ == State::kDeadReckoning) {
     // The odometry's motion predicts the pose; the map's points near it are searched for.
+    // The odometry's drift over a few frames is centimetres: a wide window, as after a fast move.
     current_.T_c_w = PredictedMotion() * last_.T_c_w;
     ok = TrackFromPrediction(map);
     out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
@@ -99,20 +125,52 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
       }
     }
   } else {
-    ok = Relocalise(map);
-    if (ok) {
-      frames_since_relocalisation_ = 0;
-      ok = TrackLocalMap(map);
+    // With a gyro the map is first searched around where it carried the camera, in a window
+    // as wide as the translation's uncertainty since the last pose.
+    const std::optional<Pose> propagated = PropagatedPose();
+    if (propagated && SecondsSinceLastPose() <= options_.imu.max_lost_s) {
+      current_.T_c_w = *propagated;
+      const int since = frames_since_relocalisation_;
+      frames_since_relocalisation_ = 0;  // the local map then asks as many inliers as a relocalisation
+      ok = TrackFromPrediction(map, 20.0 + intrinsics_.fx * kSpeedChangeMPerS * SecondsSinceLastPose() / kTypicalDepthM) &&
+           PlausibleAfterLoss();
+      if (!ok) frames_since_relocalisation_ = since;
     }
-    if (ok && !PlausibleAfterLoss()) ok = false;
+    if (!ok) {
+      ok = Relocalise(map);
+      if (ok) {
+        frames_since_relocalisation_ = 0;
+        ok = TrackLocalMap(map);
+      }
+      if (ok && !PlausibleAfterLoss()) ok = false;
+    }
     out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
+    if (!ok && propagated && SecondsSinceLastPose() <= options_.imu.max_lost_s &&
+        lost_frames_ >= options_.dead_reckoning.frames_before_keyframe) {
+      // Features enough but not the map's (a part it does not cover): a keyframe starts at the
+      // gyro-propagated pose, in the same map, linked to the last keyframe as loosely as the
+      // gap's translation is known. The map keeps its walls and its BIM alignment.
+      current_.T_c_w = *propagated;
+      const KeyFrameId previous = last_keyframe_;
+      const double gap = SecondsSinceLastPose();
+      const double extrapolated = std::min(gap, options_.imu.max_extrapolated_s);
+      if (StartKeyFrameHere(map, options_.dead_reckoning.min_keyframe_keypoints, &out)) {
+        KeyFrame& kf = *map.keyframe(out.new_keyframe);
+        kf.parent = map.keyframe(previous) ? previous : kNoId;
+        kf.propagated_sigma_m =
+            kSpeedChangeMPerS * extrapolated + options_.relocalisation_max_speed_m_s * (gap - extrapolated);
+        out.status = TrackStatus::kReanchored;
+        lost_frames_ = 0;
+        return out;
+      }
+    }
   }
 
   if (!ok) {
     if (state_ != State::kLost) lost_frames_ = 0;
     state_ = State::kLost;
     ++lost_frames_;
-    out.T_c_w = last_.T_c_w;
+    out.T_c_w = PropagatedPose().value_or(last_.T_c_w);
     out.reference_keyframe = reference_keyframe_;
     return out;
   }
@@ -120,6 +178,11 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   // After dead reckoning the pose difference holds the correction the map just made; the
   // odometry's last step is the better guess of the motion.
   if (state_ != State::kDeadReckoning) velocity_ = current_.T_c_w * last_.T_c_w.Inverse();
+  if (state_ == State::kOk && previous_had_pose_ && gyro_step_) {
+    // Tracked to tracked: the features' rotation refines the gyro's bias.
+    gyro_.Observe(last_.T_c_w.rotation() * current_.T_c_w.rotation().transpose(), *gyro_step_, SecondsSinceLastPose());
+  }
+  NoteMotion();
   state_ = State::kOk;
   lost_frames_ = 0;
   dead_reckoned_frames_ = 0;
@@ -136,13 +199,15 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
 }
 
 bool Tracker::WantsNewMap() const {
-  return state_ == State::kLost && lost_frames_ > options_.lost_frames_before_new_map;
+  if (state_ != State::kLost || lost_frames_ <= options_.lost_frames_before_new_map) return false;
+  // With a gyro the search around the propagated pose goes on for max_lost_s.
+  return !(PropagatedPose() && SecondsSinceLastPose() <= options_.imu.max_lost_s);
 }
 
 TrackOutcome Tracker::StartNewMap(Map& map) {
-  // The new map starts where the camera was last known; the old map is gone (the caller kept
-  // what it needed of it).
-  initial_T_c_w_ = last_.T_c_w;
+  // The new map starts where the camera was last known, or where the gyro carried it since;
+  // the old map is gone (the caller kept what it needed of it).
+  initial_T_c_w_ = PropagatedPose().value_or(last_.T_c_w);
   state_ = State::kNoMap;
   velocity_.reset();
   temporary_points_.clear();
@@ -167,10 +232,46 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   return true;
 }
 
+Pose Tracker::PredictedMotion() const {
+  const Pose velocity = velocity_.value_or(Pose());
+  if (!R_last_cur_ || !previous_had_pose_) return velocity;
+  // The camera's displacement in the last frame's axes, kept; the rotation, the gyro's.
+  const Eigen::Vector3d d_last = -(velocity.rotation().transpose() * velocity.translation());
+  const Eigen::Matrix3d R_cur_last = R_last_cur_->transpose();
+  return Pose(R_cur_last, -(R_cur_last * d_last));
+}
+
+std::optional<Pose> Tracker::PropagatedPose() const {
+  if (!R_last_cur_) return std::nullopt;
+  const Pose T_w_last = last_.T_c_w.Inverse();
+  const double dt = std::clamp(SecondsSinceLastPose(), 0.0, options_.imu.max_extrapolated_s);
+  return Pose(T_w_last.rotation() * *R_last_cur_, T_w_last.translation() + velocity_w_ * dt).Inverse();
+}
+
+void Tracker::NoteMotion() {
+  const double dt = SecondsSinceLastPose();
+  if (!previous_had_pose_ || !(dt > 0.0)) {
+    velocity_w_.setZero();
+    return;
+  }
+  const Eigen::Vector3d v = (current_.T_c_w.Inverse().translation() - last_.T_c_w.Inverse().translation()) / dt;
+  velocity_w_ += std::min(1.0, dt / kVelocitySmoothingS) * (v - velocity_w_);
+}
+
 bool Tracker::PlausibleAfterLoss() const {
   // last_ is the last frame with a pose (a map always has one: its first keyframe's).
   const double dt = (current_.t_ns - last_.t_ns) * 1e-9;
   if (!(dt >= 0.0) || dt > options_.relocalisation_local_s) return true;  // a long loss: anywhere
+  if (const std::optional<Pose> propagated = PropagatedPose()) {
+    // With the gyro the pose is known far better than a handheld camera's reach: the turn to
+    // the gyro's error, the centre to a change of walking speed while extrapolated and to the
+    // full speed after that. A repetitive site's next room, metres away, is refused.
+    const Pose step = current_.T_c_w * propagated->Inverse();
+    const double extrapolated = std::min(dt, options_.imu.max_extrapolated_s);
+    const double reach = kSpeedChangeMPerS * extrapolated + options_.relocalisation_max_speed_m_s * (dt - extrapolated) + 0.3;
+    const double moved = (current_.T_c_w.Inverse().translation() - propagated->Inverse().translation()).norm();
+    return moved <= reach && Eigen::AngleAxisd(step.quaternion()).angle() <= kGyroTurnToleranceRad;
+  }
   const Pose step = current_.T_c_w * last_.T_c_w.Inverse();
   const double moved = (current_.T_c_w.Inverse().translation() - last_.T_c_w.Inverse().translation()).norm();
   const double turned = Eigen::AngleAxisd(step.quaternion()).angle();
@@ -185,6 +286,7 @@ bool Tracker::CanDeadReckon() const {
 TrackOutcome Tracker::DeadReckon(const Pose& T_current_last) {
   TrackOutcome out;
   current_.T_c_w = T_current_last * last_.T_c_w;
+  NoteMotion();
   // The frame becomes the last one, with no map points (the motion model has nothing to
   // project; the next frame searches the map around the predicted pose instead).
   std::fill(current_.points.begin(), current_.points.end(), kNoId);
@@ -200,7 +302,7 @@ TrackOutcome Tracker::DeadReckon(const Pose& T_current_last) {
   return out;
 }
 
-bool Tracker::TrackFromPrediction(Map& map) {
+bool Tracker::TrackFromPrediction(Map& map, double radius_px) {
   // The keyframes that may see what the camera sees: centres within 4 m of the predicted
   // centre (the depth's useful range) and looking within 60 degrees of its way, nearest first.
   const Pose T_w_c = current_.T_c_w.Inverse();
@@ -230,8 +332,7 @@ bool Tracker::TrackFromPrediction(Map& map) {
       pp.descriptor = p.descriptor;
       pp.min_level = std::max(0, level - 1);
       pp.max_level = std::min(pyramid_.levels() - 1, level + 1);
-      // The odometry's drift over a few frames is centimetres: a wide window, as after a fast move.
-      pp.radius = 20.0 * pyramid_.scale[level];
+      pp.radius = radius_px * pyramid_.scale[level];
       candidates.push_back(pp);
     }
   }

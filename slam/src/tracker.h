@@ -8,6 +8,7 @@
 
 #include "backend/optimizer.h"
 #include "backend/reprojection.h"
+#include "frontend/gyro.h"
 #include "bimslam/core/camera_model.h"
 #include "bimslam/slam/map.h"
 #include "bimslam/slam/options.h"
@@ -22,6 +23,7 @@ struct Frame {
   std::vector<PointId> points;  // per keypoint; map points, or kTemporary ids (see below)
   std::vector<bool> outlier;
   std::vector<PlaneObservation> planes;  // detected walls and floor (walls mode)
+  std::vector<ImuSample> imu;            // since the previous frame (RgbdFrame::imu)
 };
 
 struct TrackOutcome {
@@ -51,8 +53,12 @@ class Tracker {
   TrackOutcome DeadReckon(const Pose& T_current_last);
   // The last frame had a pose (tracked or dead-reckoned), and dead reckoning has not run too long.
   bool CanDeadReckon() const;
-  // The motion expected from the last frame to this one (identity when unknown).
-  Pose PredictedMotion() const { return velocity_.value_or(Pose()); }
+  // The motion expected from the last frame to this one: the last velocity, its rotation
+  // replaced by the gyro's where the frames carry IMU samples (identity when unknown).
+  Pose PredictedMotion() const;
+  // The current frame's pose carried on from the last frame with a pose by the gyro's rotation
+  // and the last velocity (ImuOptions); nullopt without a gyro.
+  std::optional<Pose> PropagatedPose() const;
 
   const PinholeIntrinsics& intrinsics() const { return intrinsics_; }
   // The last tracked pose (the prediction for the next frame's plane detection).
@@ -68,7 +74,13 @@ class Tracker {
   // A keyframe at the current pose with a point for every keypoint with depth (a map's first,
   // or a reanchoring one); false when too few keypoints have depth.
   bool StartKeyFrameHere(Map& map, int min_keypoints, TrackOutcome* out);
-  bool TrackFromPrediction(Map& map);
+  // radius_px: the search window at the finest level, for the prediction's uncertainty.
+  bool TrackFromPrediction(Map& map, double radius_px = 20.0);
+  // Seconds from the last frame with a pose to the current one.
+  double SecondsSinceLastPose() const { return (current_.t_ns - last_.t_ns) * 1e-9; }
+  // The camera centre's velocity from the last frame with a pose to this one (tracked or
+  // dead-reckoned), smoothed; reset when frames were missed.
+  void NoteMotion();
   // The relocalised pose is within a handheld move of the last pose (or the loss is long).
   bool PlausibleAfterLoss() const;
   bool TrackWithMotionModel(const Map& map);
@@ -107,6 +119,10 @@ class Tracker {
   int inliers_ = 0;
   int plane_inliers_ = 0;
   std::vector<KeyFrameId> local_keyframes_;
+  GyroIntegrator gyro_;
+  std::optional<Eigen::Matrix3d> gyro_step_;  // R_prev_cur of the current frame
+  std::optional<Eigen::Matrix3d> R_last_cur_;  // the gyro's rotation from last_ to the current frame
+  Eigen::Vector3d velocity_w_ = Eigen::Vector3d::Zero();  // the camera centre's, m/s
   // Points from the last frame's depth that are not in the map, for the motion model only
   // (ORB-SLAM's visual-odometry points); ids kTemporaryBase - index.
   std::vector<Eigen::Vector3d> temporary_points_;

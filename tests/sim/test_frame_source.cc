@@ -223,8 +223,27 @@ TEST(SimulatorSource, TimestampJitterAndFrameDrops) {
   timing.drop_probability = 0.3;
   SimulatorSource dropping(renderer, sim.walk, 2, 200, timing);
   int arrived = 0;
-  while (dropping.Next()) ++arrived;
+  // Each frame carries the IMU samples since the frame before it, a dropped frame's included:
+  // the 200 Hz stream arrives whole, in order, none after its frame.
+  std::int64_t last_sample = std::numeric_limits<std::int64_t>::min(), previous_frame = last_sample;
+  size_t samples = 0;
+  while (auto f = dropping.Next()) {
+    ++arrived;
+    for (const ImuSample& s : f->frame.imu) {
+      EXPECT_GT(s.t_ns, last_sample);
+      EXPECT_GT(s.t_ns, previous_frame);
+      EXPECT_LE(s.t_ns, f->frame.t_ns);
+      last_sample = s.t_ns;
+    }
+    samples += f->frame.imu.size();
+    previous_frame = f->frame.t_ns;
+  }
   EXPECT_NEAR(arrived, 140, 4 * std::sqrt(200 * 0.3 * 0.7));  // binomial, 4 sd
+  // 200 frames at 30 Hz span 6.63 s: 1327-1328 samples at 200 Hz up to the last frame, less
+  // the ~6.7 per frame dropped at the very end, whose samples never arrive (8 such frames in a
+  // row at p = 0.3: 7e-5).
+  EXPECT_LE(samples, 1328u);
+  EXPECT_GE(samples, 1328u - 8 * 7);
   timing.drop_probability = 1.5;
   EXPECT_THROW(SimulatorSource(renderer, sim.walk, 2, 10, timing), InputError);
 }

@@ -216,6 +216,72 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
   EXPECT_TRUE(state.alignment().T_map_bim.IsApprox(T, 0.05, 0.02));
 }
 
+TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
+  // Map 1 aligns to (A, B) and is confirmed by C and D. Tracking is then lost for long and a new
+  // map starts in the same frame. (a) It sees C and D about where they were: the carried
+  // alignment is confirmed again and matches, with no named pair in view. (b) The new map came
+  // out turned by 10 degrees (a camera held still through a turn, no gyro): the carried
+  // alignment misplaces every wall, is rejected, and the state waits for a pair again. The
+  // first map's matches are kept for the report either way.
+  const bim::Model model = Room();
+  const std::vector<BimFace> faces = FacesOf(model);
+  const Pose T;
+  for (const double turn_deg : {0.0, 10.0}) {
+    SCOPED_TRACE(turn_deg);
+    Rng rng(4);
+    BimOptions o = Options();
+    o.validation_walls = 2;
+    BimState state(o, model);
+    Map map(ScalePyramid(8, 1.2));
+    auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
+    add(Seen(1, FaceOf(faces, "A", 1), T, 0.5, 2.5, rng));
+    add(Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng));
+    state.Update(map);
+    add(Seen(3, FaceOf(faces, "C", 1), T, 1.0, 5.0, rng));
+    add(Seen(4, FaceOf(faces, "D", 1), T, 0.5, 3.5, rng));
+    state.Update(map);
+    ASSERT_TRUE(state.aligned() && state.validated());
+    const size_t first_map_matches = state.matches().size();
+    ASSERT_EQ(first_map_matches, 4u);
+
+    map.Clear();
+    state.NewMap();
+    EXPECT_EQ(state.carried_over(), 1);
+    EXPECT_TRUE(state.aligned());
+    EXPECT_FALSE(state.validated());
+    EXPECT_TRUE(state.Targets().empty());  // nothing pulls the new map before it is confirmed
+    const Pose T_new(Eigen::AngleAxisd(turn_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                     Eigen::Vector3d::Zero());
+    add(Seen(11, FaceOf(faces, "C", 1), T_new, 1.0, 5.0, rng));
+    add(Seen(12, FaceOf(faces, "D", 1), T_new, 0.5, 3.5, rng));
+    state.Update(map);
+    if (turn_deg == 0.0) {
+      EXPECT_TRUE(state.validated());
+      EXPECT_EQ(state.rejected_alignments(), 0);
+      EXPECT_EQ(state.Targets().size(), 2u);
+      EXPECT_EQ(state.AllMatches().size(), first_map_matches + 2);
+    } else {
+      EXPECT_FALSE(state.aligned());
+      EXPECT_EQ(state.rejected_alignments(), 2);
+      EXPECT_NE(state.rejections().back().find("walls found no BIM face"), std::string::npos) << state.rejections().back();
+      EXPECT_EQ(state.AllMatches().size(), first_map_matches);
+    }
+  }
+  // With carry_over off a new map always waits for a named pair.
+  BimOptions off = Options();
+  off.carry_over = false;
+  BimState state(off, model);
+  Map map(ScalePyramid(8, 1.2));
+  Rng rng(5);
+  map.walls()[1] = Seen(1, FaceOf(faces, "A", 1), T, 0.5, 2.5, rng);
+  map.walls()[2] = Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng);
+  state.Update(map);
+  ASSERT_TRUE(state.aligned());
+  state.NewMap();
+  EXPECT_FALSE(state.aligned());
+  EXPECT_EQ(state.carried_over(), 0);
+}
+
 TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
   BimOptions o = Options();
   const bim::Model model = Room();

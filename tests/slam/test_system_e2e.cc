@@ -26,30 +26,37 @@ struct RenderedWalk {
   StampedTrajectory truth;
 };
 
+// The walk rendered in the scene built with `scene_seed` (the scenario's own by default): the
+// same trajectory, and for another seed another as-built state of the same plan (other clutter,
+// other surface textures), i.e. views the scenario's map has never seen.
+RenderedWalk RenderWalk(std::optional<std::uint64_t> scene_seed = std::nullopt, size_t max_frames = 0) {
+  const bench::Scenario s = bench::LoadScenario(bimslam::testing::SourcePath("scenarios/default.yaml"),
+                                                {"trajectory.duration_s=4", "trajectory.path_length_m=0.5"});
+  const sim::Building building = sim::LoadBuilding(s.preset, s.bim, s.storey, s.seed, s.source);
+  scenes::SceneOptions options = s.as_built;
+  options.seed = s.seed;
+  options.stage = s.stage.value_or(building.stage);
+  const scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, options);
+  const sim::Trajectory trajectory = sim::WalkScene(scene, s.waypoints, s.walk, s.path_length_m, s.duration_s);
+  options.seed = scene_seed.value_or(s.seed);
+  const scenes::Scene rendered = scene_seed ? scenes::BuildScene(building.plan, building.spaces, options) : scene;
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(2);
+  sim::RenderOptions render;
+  render.profile = s.sensor;
+  const sim::Renderer renderer(rendered, render, device, pool);
+  sim::SimulatorSource source(renderer, trajectory, s.seed, max_frames);
+  RenderedWalk w;
+  w.camera = source.camera();
+  while (auto f = source.Next()) {
+    w.truth.push_back({f->frame.t_ns, *f->T_w_c});
+    w.frames.push_back(std::move(*f));
+  }
+  return w;
+}
+
 const RenderedWalk& Walk() {
-  static const RenderedWalk walk = [] {
-    const bench::Scenario s = bench::LoadScenario(bimslam::testing::SourcePath("scenarios/default.yaml"),
-                                                  {"trajectory.duration_s=4", "trajectory.path_length_m=0.5"});
-    const sim::Building building = sim::LoadBuilding(s.preset, s.bim, s.storey, s.seed, s.source);
-    scenes::SceneOptions options = s.as_built;
-    options.seed = s.seed;
-    options.stage = s.stage.value_or(building.stage);
-    const scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, options);
-    const sim::Trajectory trajectory = sim::WalkScene(scene, s.waypoints, s.walk, s.path_length_m, s.duration_s);
-    const sim::EmbreeDevice device;
-    const sim::WorkerPool pool(2);
-    sim::RenderOptions render;
-    render.profile = s.sensor;
-    const sim::Renderer renderer(scene, render, device, pool);
-    sim::SimulatorSource source(renderer, trajectory, s.seed);
-    RenderedWalk w;
-    w.camera = source.camera();
-    while (auto f = source.Next()) {
-      w.truth.push_back({f->frame.t_ns, *f->T_w_c});
-      w.frames.push_back(std::move(*f));
-    }
-    return w;
-  }();
+  static const RenderedWalk walk = RenderWalk();
   return walk;
 }
 
@@ -145,6 +152,7 @@ TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
   for (bool threaded : {false, true}) {
     SystemOptions options;
     options.threaded = threaded;
+    options.tracker.imu.enabled = false;  // the camera alone (see the next test for the gyro)
     std::vector<FrameReport> reports;
     const Result r = TrackAll(options, frames, w.camera, &reports);
     for (size_t i = 0; i < 25; ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i;
@@ -159,6 +167,70 @@ TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
     EXPECT_EQ(r.frames.size(), frames.size());
     EXPECT_GE(r.maps, 1);
   }
+}
+
+TEST(SystemE2e, TheGyroCarriesABlackoutInTheSameMap) {
+  const RenderedWalk& w = Walk();
+  ASSERT_FALSE(w.frames[30].frame.imu.empty()) << "the simulated D435i delivers its IMU samples";
+  // The same 1 s blackout, the IMU still measuring: the pose is carried on by the gyro's
+  // rotation and the last velocity, the map is searched around it, and the camera is found
+  // again in the same map instead of starting a new one.
+  const std::vector<sim::SourceFrame> frames = WithBlackout(w, 25, 40);
+  std::vector<FrameReport> reports;
+  const Result r = TrackAll(SystemOptions{}, frames, w.camera, &reports);
+  for (size_t i = 25; i < 40; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kLost) << i << " " << ToString(reports[i].status);
+  EXPECT_EQ(reports[40].status, TrackStatus::kRelocalised) << ToString(reports[40].status);
+  for (size_t i = 41; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i;
+  EXPECT_EQ(r.maps, 1);
+  // Back in the same map, the walk is as accurate as without the gap.
+  EXPECT_LT(bench::ComputeAte(w.truth, Tracked(r)).stats.rmse, kRenderedAteBound);
+  // The last lost frame, against the truth relative to the last tracked one: the gyro's rotation
+  // is good to its noise (0.014 deg/s/sqrt(Hz): ~0.01 deg in 1 s) plus the tracked start's
+  // ~0.1 deg; the velocity extrapolated is nearer than the pose held (this walk speeds up
+  // during the gap, so not by much, but it must not be farther).
+  const Pose truth_step = w.truth[24].T_w_c.Inverse() * w.truth[39].T_w_c;
+  const Pose step = reports[24].T_w_c.Inverse() * reports[39].T_w_c;
+  std::printf("blackout: truth turned %.2f deg and moved %.1f mm; propagated %.2f deg, %.1f mm\n",
+              Eigen::AngleAxisd(truth_step.quaternion()).angle() * 180 / M_PI, 1000 * truth_step.translation().norm(),
+              Eigen::AngleAxisd(step.quaternion()).angle() * 180 / M_PI, 1000 * step.translation().norm());
+  EXPECT_LT(Eigen::AngleAxisd((truth_step.Inverse() * step).quaternion()).angle(), 0.3 * M_PI / 180);
+  EXPECT_LT((truth_step.translation() - step.translation()).norm(), truth_step.translation().norm());
+}
+
+TEST(SystemE2e, WhereTheMapIsNotFoundTheGyroReanchorsInTheSameMap) {
+  const RenderedWalk& w = Walk();
+  // Frames 25-39 show the same walk through another as-built state of the building (other
+  // clutter and textures: a part the map does not cover), with the dead reckoning off. The
+  // features find nothing of the map, so after dead_reckoning.frames_before_keyframe lost
+  // frames a keyframe starts at the gyro-propagated pose in the same map (no new map), and the
+  // camera tracks on from there.
+  const RenderedWalk other = RenderWalk(w.frames.size() + 1000, 40);
+  std::vector<sim::SourceFrame> frames = w.frames;
+  for (size_t i = 25; i < 40; ++i) {
+    frames[i].frame.colour = other.frames[i].frame.colour;
+    frames[i].frame.depth = other.frames[i].frame.depth;
+    frames[i].frame.labels = other.frames[i].frame.labels;
+  }
+  SystemOptions options;
+  options.tracker.dead_reckoning.enabled = false;
+  std::vector<FrameReport> reports;
+  const Result r = TrackAll(options, frames, w.camera, &reports);
+  int reanchored = 0;
+  for (size_t i = 25; i < 40; ++i) reanchored += reports[i].status == TrackStatus::kReanchored ? 1 : 0;
+  EXPECT_GE(reanchored, 1);
+  EXPECT_EQ(r.maps, 1);
+  for (size_t i = 41; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i << " " << ToString(reports[i].status);
+  // The link across the gap is the gyro's rotation and the extrapolated velocity: over the
+  // first lost frames (1/3 s at up to ~0.3 m/s^2 of acceleration) it adds ~2 cm to the frames
+  // after it, and the RMS over the walk stays within the walk's bound.
+  const double ate = bench::ComputeAte(w.truth, Tracked(r)).stats.rmse;
+  EXPECT_LT(ate, kRenderedAteBound);
+  std::string statuses;
+  for (size_t i = 24; i < 42; ++i) statuses += std::string(" ") + ToString(reports[i].status);
+  std::printf("reanchored walk: ATE %.1f mm; frames 24-41:%s\n", 1000 * ate, statuses.c_str());
+  // Without the gyro the same frames start a new map.
+  options.tracker.imu.enabled = false;
+  EXPECT_GE(TrackAll(options, frames, w.camera).maps, 2);
 }
 
 TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {

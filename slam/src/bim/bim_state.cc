@@ -21,6 +21,7 @@ BimState::BimState(const BimOptions& options, const bim::Model& prior)
 void BimState::Reset() {
   aligned_ = false;
   validated_ = false;
+  carried_ = false;
   alignment_ = {};
   matches_.clear();
   match_face_.clear();
@@ -28,6 +29,24 @@ void BimState::Reset() {
   faces_map_.clear();
   checked_ = failed_ = 0;
   checked_planes_.clear();
+}
+
+void BimState::NewMap() {
+  if (aligned_ && validated_) archived_matches_.insert(archived_matches_.end(), matches_.begin(), matches_.end());
+  if (!(options_.carry_over && aligned_ && validated_)) {
+    Reset();
+    return;
+  }
+  // The faces stay where the alignment put them; nothing in the new map is matched or checked
+  // yet, and no pair of it is the aligned one.
+  matches_.clear();
+  match_face_.clear();
+  taken_.assign(faces_map_.size(), false);
+  checked_ = failed_ = 0;
+  checked_planes_.clear();
+  validated_ = options_.validation_walls == 0;
+  carried_ = true;
+  ++carried_over_;
 }
 
 void BimState::Reject(const std::string& why) {
@@ -123,8 +142,9 @@ bool BimState::Update(const Map& map) {
     for (const WallMatch& m : matches_) matched = matched || m.wall == w.id;
     if (matched) continue;
     // A wall turned away from every planned face direction says nothing about where the
-    // alignment put the map (a plane fitted across a reveal, clutter): it is not evidence.
-    if (!validated_ && AlongPlannedDirection(w) && OnNewPlane(w)) {
+    // alignment put the map (a plane fitted across a reveal, clutter): it is not evidence,
+    // unless the alignment came from another map (which this one may be turned against).
+    if (!validated_ && (carried_ || AlongPlannedDirection(w)) && OnNewPlane(w)) {
       checked_planes_.push_back(w.plane_w);
       ++checked_;
       if (!Validate(w)) ++failed_;

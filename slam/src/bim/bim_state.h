@@ -39,11 +39,21 @@ class BimState {
   bool validated() const { return validated_; }
   const AlignmentResult& alignment() const { return alignment_; }
   const std::vector<WallMatch>& matches() const { return matches_; }
+  // The matches of the earlier maps' confirmed alignments, then the current map's.
+  std::vector<WallMatch> AllMatches() const {
+    std::vector<WallMatch> all = archived_matches_;
+    all.insert(all.end(), matches_.begin(), matches_.end());
+    return all;
+  }
   const BimTimings& timings() const { return timings_; }
   int rejected_alignments() const { return static_cast<int>(rejected_.size()); }
   // Each rejected alignment in words: its map walls, residual and why.
   const std::vector<std::string>& rejections() const { return rejections_; }
-  void Reset();  // a new map: everything starts again
+  void Reset();  // everything starts again (the rejected pairs are kept)
+  // A new map, in the old one's frame: a confirmed alignment is kept as a tentative one (see
+  // BimOptions::carry_over); the matches start again.
+  void NewMap();
+  int carried_over() const { return carried_over_; }
 
  private:
   bool Validate(const MapWall& wall);
@@ -62,6 +72,7 @@ class BimState {
   std::vector<std::pair<WallId, WallId>> rejected_;
   std::vector<std::string> rejections_;
   std::vector<WallMatch> matches_;
+  std::vector<WallMatch> archived_matches_;  // of earlier maps, under confirmed alignments
   std::vector<int> match_face_;  // face index per match
   std::vector<bool> taken_;
   int checked_ = 0, failed_ = 0;
@@ -69,6 +80,10 @@ class BimState {
   // (pieces of one long wall not merged yet) are one piece of evidence, not several.
   std::vector<Plane> checked_planes_;
   bool validated_ = false;
+  int carried_over_ = 0;
+  // The tentative alignment is one carried over to this map: a map turned against it turns
+  // every wall away from the planned directions, so all stable walls are evidence.
+  bool carried_ = false;
   BimTimings timings_;
 };
 

@@ -100,7 +100,8 @@ struct StreamTiming {
   std::vector<std::string> Validate() const;
 };
 
-// The simulator as a source: renders frames along a trajectory at the depth imager's rate.
+// The simulator as a source: renders frames along a trajectory at the depth imager's rate, each
+// with the IMU samples (the profile's, in the camera's axes) measured since the frame before.
 class SimulatorSource : public FrameSource {
  public:
   SimulatorSource(const Renderer& renderer, const Trajectory& trajectory, std::uint64_t seed,
@@ -121,6 +122,8 @@ class SimulatorSource : public FrameSource {
   std::int64_t last_reported_ns_ = std::numeric_limits<std::int64_t>::min();
   size_t next_ = 0;
   RenderedFrame last_;
+  std::vector<ImuSample> imu_;  // the whole walk's, measured once
+  size_t imu_next_ = 0;
 };
 
 // Reads a depth PNG (16-bit) into metres (0 = invalid -> NaN) and an 8-bit colour image;

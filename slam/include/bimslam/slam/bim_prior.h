@@ -38,6 +38,11 @@ struct BimOptions {
   int validation_walls = 4;
   double validation_angle_deg = 6.0;
   double validation_offset_m = 0.35;
+  // When tracking is lost for long and a new map starts where the camera was carried to (by the
+  // gyro), the new map is in the old one's frame: a confirmed alignment is carried over to it,
+  // tentatively, to be confirmed again by the new map's next walls as above before it pulls the
+  // map. Off: every new map waits for a named pair again.
+  bool carry_over = true;
   std::vector<std::string> Validate() const;
 };
 

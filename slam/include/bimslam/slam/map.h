@@ -51,6 +51,9 @@ struct KeyFrame {
   // Frames dead-reckoned on the depth between the parent and this keyframe (0: tracked in the
   // map); the structural optimisation holds such a link more loosely.
   int dead_reckoned_frames = 0;
+  // Started after a loss at the pose the gyro carried the camera to (0: not): the translation's
+  // uncertainty across the gap, in metres, for the structural optimisation's link to the parent.
+  double propagated_sigma_m = 0.0;
   // Walls and floor seen from here, with the map wall each was associated with.
   std::vector<std::pair<WallId, PlaneObservation>> walls;
   Eigen::Vector3d Centre() const { return T_c_w.Inverse().translation(); }

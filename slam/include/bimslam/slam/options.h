@@ -50,6 +50,23 @@ struct DeadReckoningOptions {
   std::vector<std::string> Validate() const;
 };
 
+// The gyroscope, when the frames carry inertial samples (RgbdFrame::imu; the D435i has one):
+// where the features and the depth both fail, the pose is carried on by the gyro's rotation and
+// the last velocity, and the map is searched around it, before a new map is started.
+struct ImuOptions {
+  bool enabled = true;
+  // How long a lost camera is searched for around its gyro-propagated pose in the same map
+  // before a new map starts there. ORB-SLAM3 keeps a visual-inertial map this way for 5 s; with
+  // the gyro alone (the translation extrapolated) the prediction is good for less.
+  double max_lost_s = 3.0;
+  // The camera centre moves on at the last tracked velocity for this long, then is held (a
+  // walker keeps a pace for seconds; a constant velocity does not last much longer).
+  double max_extrapolated_s = 3.0;
+  // The online gyro bias estimate averages the difference to the tracked rotation over this long.
+  double bias_time_constant_s = 10.0;
+  std::vector<std::string> Validate() const;
+};
+
 struct TrackerOptions {
   // Virtual stereo baseline b for u_r = u - b f / z. RGB-D cameras have no right image; this
   // sets how strongly depth weighs against the pixel position (ORB-SLAM's bf / fx).
@@ -76,6 +93,7 @@ struct TrackerOptions {
   double relocalisation_max_turn_rad_s = 3.0;
   double relocalisation_local_s = 5.0;
   DeadReckoningOptions dead_reckoning;
+  ImuOptions imu;
   std::vector<std::string> Validate() const;
 };
 

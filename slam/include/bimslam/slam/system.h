@@ -87,6 +87,7 @@ struct BimReport {
   bool aligned = false;  // accepted and confirmed by the next walls
   AlignmentResult alignment;
   int rejected_alignments = 0;
+  int carried_over = 0;  // alignments carried over to a new map (BimOptions::carry_over)
   std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
   double align_ms_mean = 0.0, match_ms_mean = 0.0;

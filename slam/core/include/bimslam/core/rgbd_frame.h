@@ -4,8 +4,10 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "bimslam/core/image.h"
+#include "bimslam/core/imu_sample.h"
 
 namespace bimslam {
 
@@ -47,6 +49,9 @@ struct RgbdFrame {
   // Metres along the optical axis, registered to the colour camera; NaN where invalid.
   Image<float> depth;
   std::optional<PixelLabels> labels;
+  // Inertial samples since the previous frame (after its t_ns, up to this one's), in the colour
+  // camera's axes; empty for a camera without an IMU.
+  std::vector<ImuSample> imu;
 };
 
 }  // namespace bimslam
