@@ -57,6 +57,8 @@ json WallMatchingJson(const std::optional<WallMatchingResult>& m, const bim::Mod
                      {"truth_wall", NullOr(r.truth_wall)},
                      {"truth_wall_id", WallId(r.truth_wall, plan)},
                      {"truth_face", r.truth_face},
+                     {"plane_wall_id", WallId(r.plane_wall ? r.plane_wall : r.truth_wall, plan)},
+                     {"plane_face", r.plane_wall ? r.plane_face : r.truth_face},
                      {"predicted_wall", NullOr(r.predicted_wall)},
                      {"predicted_wall_id", WallId(r.predicted_wall, plan)},
                      {"predicted_face", r.predicted_face},

@@ -258,6 +258,10 @@ void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::M
       record.truth_wall = truth->first;
       record.truth_face = truth->second;
     }
+    if (const auto plane = votes.CoplanarMajority(plan, 0.5)) {
+      record.plane_wall = plane->first;
+      record.plane_face = plane->second;
+    }
     for (const slam::WallMatch& m : bim.matches) {
       if (m.wall != w.id) continue;
       record.predicted_wall = plan.WallIndex(m.bim_wall);

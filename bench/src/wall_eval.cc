@@ -35,9 +35,16 @@ WallMatchingResult ScoreWallMatching(const std::vector<WallMatchRecord>& records
     if (o.matched && r.truth_wall) {
       const bool faces_known = r.truth_face != 0 && r.predicted_face != 0;
       o.correct = *r.predicted_wall == *r.truth_wall && (!faces_known || r.predicted_face == r.truth_face);
-      o.correct_coplanar = o.correct || (faces_known && FacesCoplanar(plan.walls[*r.truth_wall], r.truth_face,
-                                                                      plan.walls[*r.predicted_wall], r.predicted_face,
-                                                                      tolerance));
+    }
+    const std::optional<size_t> plane_wall = r.plane_wall ? r.plane_wall : r.truth_wall;
+    const int plane_face = r.plane_wall ? r.plane_face : r.truth_face;
+    if (o.matched && plane_wall) {
+      assert(*plane_wall < plan.walls.size());
+      const bool faces_known = plane_face != 0 && r.predicted_face != 0;
+      const bool same = *r.predicted_wall == *plane_wall && (!faces_known || r.predicted_face == plane_face);
+      o.correct_coplanar = o.correct || same ||
+                           (faces_known && FacesCoplanar(plan.walls[*plane_wall], plane_face, plan.walls[*r.predicted_wall],
+                                                         r.predicted_face, tolerance));
     }
     result.matched += o.matched;
     result.correct += o.correct;
@@ -70,6 +77,27 @@ std::optional<std::pair<size_t, int>> WallLabelVotes::Majority(double min_fracti
   if (!best || best->first < 0 || static_cast<double>(best_count) < min_fraction * static_cast<double>(total_)) {
     return std::nullopt;
   }
+  return std::make_pair(static_cast<size_t>(best->first), best->second);
+}
+
+std::optional<std::pair<size_t, int>> WallLabelVotes::CoplanarMajority(const bim::Model& plan, double min_fraction,
+                                                                       const CoplanarTolerance& tolerance) const {
+  const std::pair<std::int32_t, int>* best = nullptr;
+  size_t best_count = 0;
+  for (const auto& [key, count] : votes_) {
+    if (key.first < 0 || key.second == 0 || count <= best_count) continue;  // ties: the lower index
+    size_t plane = 0;
+    for (const auto& [other, other_count] : votes_) {
+      if (other.first < 0 || other.second == 0) continue;
+      if (other == key || FacesCoplanar(plan.walls[key.first], key.second, plan.walls[other.first], other.second, tolerance)) {
+        plane += other_count;
+      }
+    }
+    if (static_cast<double>(plane) < min_fraction * static_cast<double>(total_)) continue;
+    best = &key;
+    best_count = count;
+  }
+  if (!best) return std::nullopt;
   return std::make_pair(static_cast<size_t>(best->first), best->second);
 }
 

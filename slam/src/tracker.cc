@@ -113,13 +113,9 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
     if (!ok && dead_reckoned_frames_ >= options_.dead_reckoning.frames_before_keyframe) {
       // Features enough but not the map's: a part the map does not cover. A keyframe starts
       // here at the predicted pose, in the same map, linked loosely to the last keyframe.
-      const KeyFrameId previous = last_keyframe_;
       const int gap = dead_reckoned_frames_;
-      if (StartKeyFrameHere(map, options_.dead_reckoning.min_keyframe_keypoints, &out)) {
-        KeyFrame& kf = *map.keyframe(out.new_keyframe);
-        kf.parent = map.keyframe(previous) ? previous : kNoId;
-        kf.dead_reckoned_frames = gap;
-        out.status = TrackStatus::kReanchored;
+      if (KeyFrame* kf = Reanchor(map, &out)) {
+        kf->dead_reckoned_frames = gap;
         dead_reckoned_frames_ = 0;
         return out;
       }
@@ -132,7 +128,7 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
       current_.T_c_w = *propagated;
       const int since = frames_since_relocalisation_;
       frames_since_relocalisation_ = 0;  // the local map then asks as many inliers as a relocalisation
-      ok = TrackFromPrediction(map, 20.0 + intrinsics_.fx * kSpeedChangeMPerS * SecondsSinceLastPose() / kTypicalDepthM) &&
+      ok = TrackFromPrediction(map, 20.0 + intrinsics_.fx * PropagationUncertaintyM() / kTypicalDepthM) &&
            PlausibleAfterLoss();
       if (!ok) frames_since_relocalisation_ = since;
     }
@@ -151,15 +147,9 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
       // gyro-propagated pose, in the same map, linked to the last keyframe as loosely as the
       // gap's translation is known. The map keeps its walls and its BIM alignment.
       current_.T_c_w = *propagated;
-      const KeyFrameId previous = last_keyframe_;
-      const double gap = SecondsSinceLastPose();
-      const double extrapolated = std::min(gap, options_.imu.max_extrapolated_s);
-      if (StartKeyFrameHere(map, options_.dead_reckoning.min_keyframe_keypoints, &out)) {
-        KeyFrame& kf = *map.keyframe(out.new_keyframe);
-        kf.parent = map.keyframe(previous) ? previous : kNoId;
-        kf.propagated_sigma_m =
-            kSpeedChangeMPerS * extrapolated + options_.relocalisation_max_speed_m_s * (gap - extrapolated);
-        out.status = TrackStatus::kReanchored;
+      const double sigma = PropagationUncertaintyM();
+      if (KeyFrame* kf = Reanchor(map, &out)) {
+        kf->propagated_sigma_m = sigma;
         lost_frames_ = 0;
         return out;
       }
@@ -232,6 +222,21 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   return true;
 }
 
+KeyFrame* Tracker::Reanchor(Map& map, TrackOutcome* out) {
+  const KeyFrameId previous = last_keyframe_;
+  if (!StartKeyFrameHere(map, options_.dead_reckoning.min_keyframe_keypoints, out)) return nullptr;
+  KeyFrame* kf = map.keyframe(out->new_keyframe);
+  kf->parent = map.keyframe(previous) ? previous : kNoId;
+  out->status = TrackStatus::kReanchored;
+  return kf;
+}
+
+double Tracker::PropagationUncertaintyM() const {
+  const double gap = std::max(0.0, SecondsSinceLastPose());
+  const double extrapolated = std::min(gap, options_.imu.max_extrapolated_s);
+  return kSpeedChangeMPerS * extrapolated + options_.relocalisation_max_speed_m_s * (gap - extrapolated);
+}
+
 Pose Tracker::PredictedMotion() const {
   const Pose velocity = velocity_.value_or(Pose());
   if (!R_last_cur_ || !previous_had_pose_) return velocity;
@@ -267,8 +272,7 @@ bool Tracker::PlausibleAfterLoss() const {
     // the gyro's error, the centre to a change of walking speed while extrapolated and to the
     // full speed after that. A repetitive site's next room, metres away, is refused.
     const Pose step = current_.T_c_w * propagated->Inverse();
-    const double extrapolated = std::min(dt, options_.imu.max_extrapolated_s);
-    const double reach = kSpeedChangeMPerS * extrapolated + options_.relocalisation_max_speed_m_s * (dt - extrapolated) + 0.3;
+    const double reach = PropagationUncertaintyM() + 0.3;
     const double moved = (current_.T_c_w.Inverse().translation() - propagated->Inverse().translation()).norm();
     return moved <= reach && Eigen::AngleAxisd(step.quaternion()).angle() <= kGyroTurnToleranceRad;
   }

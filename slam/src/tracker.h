@@ -74,6 +74,13 @@ class Tracker {
   // A keyframe at the current pose with a point for every keypoint with depth (a map's first,
   // or a reanchoring one); false when too few keypoints have depth.
   bool StartKeyFrameHere(Map& map, int min_keypoints, TrackOutcome* out);
+  // After a loss or dead reckoning, where the features find nothing of the map: a keyframe at
+  // the current pose in the same map, linked to the last keyframe (kReanchored); nullptr when
+  // too few keypoints have depth.
+  KeyFrame* Reanchor(Map& map, TrackOutcome* out);
+  // How far the camera may be from its gyro-propagated centre (PropagatedPose): a change of
+  // walking speed while the velocity is extrapolated, the full handheld speed after that.
+  double PropagationUncertaintyM() const;
   // radius_px: the search window at the finest level, for the prediction's uncertainty.
   bool TrackFromPrediction(Map& map, double radius_px = 20.0);
   // Seconds from the last frame with a pose to the current one.

@@ -225,15 +225,27 @@ bim::Model FourWalls() {
   return m;
 }
 
+// A record with its strict truth only (the plane truth unset: the strict one stands for it).
+WallMatchRecord Record(const std::string& id, std::optional<size_t> truth, int truth_face, std::optional<size_t> predicted,
+                       int predicted_face) {
+  WallMatchRecord r;
+  r.detected_id = id;
+  r.truth_wall = truth;
+  r.truth_face = truth_face;
+  r.predicted_wall = predicted;
+  r.predicted_face = predicted_face;
+  return r;
+}
+
 TEST(WallMatching, PrecisionCoplanarPrecisionAndMatchRateOfAHandMadeCase) {
   const bim::Model plan = FourWalls();
   const std::vector<WallMatchRecord> records = {
-      {"A", 0, +1, 0, +1},                       // right
-      {"B", 0, +1, 1, +1},                       // the coplanar neighbour
-      {"C", 0, +1, 2, +1},                       // a parallel wall 4 m away
-      {"D", 3, -1, std::nullopt, 0},             // not matched
-      {"E", std::nullopt, 0, 3, +1},             // matched, but no BIM wall is there
-      {"F", 1, +1, 1, -1},                       // the right wall's other face
+      Record("A", 0, +1, 0, +1),                       // right
+      Record("B", 0, +1, 1, +1),                       // the coplanar neighbour
+      Record("C", 0, +1, 2, +1),                       // a parallel wall 4 m away
+      Record("D", 3, -1, std::nullopt, 0),             // not matched
+      Record("E", std::nullopt, 0, 3, +1),             // matched, but no BIM wall is there
+      Record("F", 1, +1, 1, -1),                       // the right wall's other face
   };
   const WallMatchingResult r = ScoreWallMatching(records, plan);
   EXPECT_EQ(r.detected, 6u);
@@ -256,7 +268,7 @@ TEST(WallMatching, PrecisionCoplanarPrecisionAndMatchRateOfAHandMadeCase) {
 }
 
 TEST(WallMatching, UnknownTrueFaceAcceptsEitherFaceOfTheRightWall) {
-  const WallMatchingResult r = ScoreWallMatching({{"A", 2, 0, 2, -1}}, FourWalls());
+  const WallMatchingResult r = ScoreWallMatching({Record("A", 2, 0, 2, -1)}, FourWalls());
   EXPECT_EQ(r.correct, 1u);
   EXPECT_EQ(r.correct_coplanar, 1u);
 }
@@ -265,7 +277,7 @@ TEST(WallMatching, NothingDetectedOrNothingMatchedLeavesTheRatiosUndefined) {
   const WallMatchingResult none = ScoreWallMatching({}, FourWalls());
   EXPECT_FALSE(none.precision);
   EXPECT_FALSE(none.match_rate);
-  const WallMatchingResult unmatched = ScoreWallMatching({{"A", 0, 1, std::nullopt, 0}}, FourWalls());
+  const WallMatchingResult unmatched = ScoreWallMatching({Record("A", 0, 1, std::nullopt, 0)}, FourWalls());
   EXPECT_FALSE(unmatched.precision);
   EXPECT_FALSE(unmatched.precision_coplanar);
   ASSERT_TRUE(unmatched.match_rate);
@@ -312,6 +324,35 @@ TEST(WallLabelVotes, MajorityOfTheWallPixels) {
   EXPECT_FALSE(split.Majority(0.5));
   EXPECT_EQ(*split.Majority(0.3), std::make_pair(size_t{1}, +1));
   EXPECT_FALSE(WallLabelVotes().Majority());
+}
+
+TEST(WallLabelVotes, APlaneSplitBetweenCollinearWallsHoldsItsPixelsTogether) {
+  // A map wall merged across a door: 45 % of its pixels on w0, 40 % on the collinear w1, 15 % on
+  // the door. No one face holds half, so it has no strict truth; its plane is w0's and w1's.
+  const bim::Model plan = FourWalls();
+  WallLabelVotes merged;
+  merged.Add(0, +1, 45);
+  merged.Add(1, +1, 40);
+  merged.Add(-1, 0, 15);
+  EXPECT_FALSE(merged.Majority(0.5));
+  ASSERT_TRUE(merged.CoplanarMajority(plan, 0.5));
+  EXPECT_EQ(*merged.CoplanarMajority(plan, 0.5), std::make_pair(size_t{0}, +1));
+  // Split between walls that are not coplanar (w0 and the parallel w2), there is no plane.
+  WallLabelVotes apart;
+  apart.Add(0, +1, 45);
+  apart.Add(2, +1, 40);
+  apart.Add(-1, 0, 15);
+  EXPECT_FALSE(apart.CoplanarMajority(plan, 0.5));
+  // Matched to w1: wrong by the strict measure, right by the plane.
+  WallMatchRecord record = Record("M", std::nullopt, 0, 1, +1);
+  record.plane_wall = 0;
+  record.plane_face = +1;
+  const WallMatchingResult r = ScoreWallMatching({record}, plan);
+  EXPECT_EQ(r.correct, 0u);
+  EXPECT_EQ(r.correct_coplanar, 1u);
+  // Matched to the parallel w2: wrong by both.
+  record.predicted_wall = 2;
+  EXPECT_EQ(ScoreWallMatching({record}, plan).correct_coplanar, 0u);
 }
 
 std::vector<Vec3> SomePoints() { return {{0.0, 0.0, 0.0}, {1.5, -2.25, 3.125}, {-0.001, 1e3, 0.3}}; }
@@ -458,7 +499,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   sampling.spacing_m = 0.01;
   slam.map_error_bim = ComputeMapError(PointsInFrontOfFace(0.05, 100), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
   slam.map_error_as_built = MapError{};  // an empty map: counts, no statistics
-  slam.wall_matching = ScoreWallMatching({{"7", 0, +1, 1, +1}, {"8", 2, -1, std::nullopt, 0}}, plan);
+  slam.wall_matching = ScoreWallMatching({Record("7", 0, +1, 1, +1), Record("8", 2, -1, std::nullopt, 0)}, plan);
   slam.runtime.align_ms = 0.2;
   slam.runtime.match_ms_mean = 0.05;
   slam.runtime.opt_ms_mean = 40.0;

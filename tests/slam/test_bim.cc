@@ -282,6 +282,37 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
   EXPECT_EQ(state.carried_over(), 0);
 }
 
+TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
+  // After the alignment on (A, B): two pieces of A seen apart (either side of a door, not
+  // merged) both match A's face; a board stack leaning 0.5 m in front of A (parallel, within
+  // tau_p of A's face) is a distinct wall, and A's face is taken for it.
+  const bim::Model model = Room();
+  const std::vector<BimFace> faces = FacesOf(model);
+  const Pose T;
+  Rng rng(6);
+  BimOptions o = Options();
+  o.validation_walls = 0;
+  BimState state(o, model);
+  Map map(ScalePyramid(8, 1.2));
+  auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
+  add(Seen(1, FaceOf(faces, "A", 1), T, 0.5, 2.5, rng));
+  add(Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng));
+  state.Update(map);
+  ASSERT_TRUE(state.aligned() && state.validated());
+  add(Seen(3, FaceOf(faces, "A", 1), T, 3.5, 5.5, rng));
+  MapWall stack = Seen(4, FaceOf(faces, "A", 1), T, 2.8, 3.8, rng);
+  stack.plane_w = Plane(stack.plane_w.normal(), stack.plane_w.d() - 0.5);
+  stack.anchor_w += stack.plane_w.normal() * 0.5;
+  ASSERT_LT(Ominus(stack.plane_w, FaceOf(faces, "A", 1).plane).norm(), o.tau_p);  // the gate alone would take it
+  add(stack);
+  state.Update(map);
+  std::map<WallId, std::string> matched;
+  for (const WallMatch& m : state.matches()) matched[m.wall] = m.bim_wall;
+  EXPECT_EQ(matched[1], "A");
+  EXPECT_EQ(matched[3], "A");
+  EXPECT_EQ(matched.count(4), 0u);
+}
+
 TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
   BimOptions o = Options();
   const bim::Model model = Room();

@@ -25,7 +25,6 @@ void BimState::Reset() {
   alignment_ = {};
   matches_.clear();
   match_face_.clear();
-  taken_.clear();
   faces_map_.clear();
   checked_ = failed_ = 0;
   checked_planes_.clear();
@@ -41,7 +40,6 @@ void BimState::NewMap() {
   // yet, and no pair of it is the aligned one.
   matches_.clear();
   match_face_.clear();
-  taken_.assign(faces_map_.size(), false);
   checked_ = failed_ = 0;
   checked_planes_.clear();
   validated_ = options_.validation_walls == 0;
@@ -80,15 +78,28 @@ bool BimState::AlongPlannedDirection(const MapWall& wall) const {
   return false;
 }
 
+bool BimState::OnPlane(const MapWall& wall, const Plane& plane) const {
+  const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(plane.normal()), -1.0, 1.0));
+  return angle <= options_.validation_angle_deg * kDegree &&
+         std::abs(plane.SignedDistance(wall.Centre(Eigen::Vector3d::UnitZ()))) <= options_.validation_offset_m;
+}
+
 bool BimState::OnNewPlane(const MapWall& wall) const {
-  const Eigen::Vector3d centre = wall.Centre(Eigen::Vector3d::UnitZ());
   for (const Plane& p : checked_planes_) {
-    const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(p.normal()), -1.0, 1.0));
-    if (angle <= options_.validation_angle_deg * kDegree && std::abs(p.SignedDistance(centre)) <= options_.validation_offset_m) {
-      return false;
-    }
+    if (OnPlane(wall, p)) return false;
   }
   return true;
+}
+
+std::vector<bool> BimState::TakenFor(const MapWall& wall, const std::map<WallId, const MapWall*>& walls) const {
+  std::vector<bool> taken(faces_map_.size(), false);
+  for (size_t i = 0; i < matches_.size(); ++i) {
+    const auto holder = walls.find(matches_[i].wall);
+    // A piece of the same wall seen apart (across a door, or not merged yet) shares its face;
+    // a distinct wall does not.
+    if (holder == walls.end() || !OnPlane(wall, holder->second->plane_w)) taken[match_face_[i]] = true;
+  }
+  return taken;
 }
 
 bool BimState::Update(const Map& map) {
@@ -98,12 +109,13 @@ bool BimState::Update(const Map& map) {
       ++i;
       continue;
     }
-    taken_[match_face_[i]] = false;
     matches_.erase(matches_.begin() + i);
     match_face_.erase(match_face_.begin() + i);
   }
   std::vector<MapWall> walls;
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
+  std::map<WallId, const MapWall*> by_id;
+  for (const auto& [id, w] : map.walls()) by_id.emplace(id, &w);
   std::vector<Eigen::Vector3d> cameras;
   for (const auto& [id, kf] : map.keyframes()) cameras.push_back(kf.Centre());
 
@@ -126,7 +138,6 @@ bool BimState::Update(const Map& map) {
     aligned_ = true;
     faces_map_.clear();
     for (const BimFace& f : faces_) faces_map_.push_back(Transformed(f, alignment_.T_map_bim));
-    taken_.assign(faces_map_.size(), false);
     checked_ = failed_ = 0;
     checked_planes_.clear();
     for (const MapWall& w : walls) {
@@ -160,13 +171,12 @@ bool BimState::Update(const Map& map) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     int face = -1;
-    const std::optional<WallMatch> m = MatchWall(w, faces_map_, taken_, options_, &face);
+    const std::optional<WallMatch> m = MatchWall(w, faces_map_, TakenFor(w, by_id), options_, &face);
     timings_.match_ms += MsSince(t0);
     ++timings_.match_calls;
     if (!m) continue;
     matches_.push_back(*m);
     match_face_.push_back(face);
-    taken_[face] = true;
     added = true;
   }
   return added;

@@ -57,8 +57,13 @@ class BimState {
 
  private:
   bool Validate(const MapWall& wall);
-  // Whether a wall lies on none of the planes the validation has counted (within its gates).
+  // Whether a wall lies on a plane, within the validation's gates: pieces of one physical wall.
+  bool OnPlane(const MapWall& wall, const Plane& plane) const;
+  // Whether a wall lies on none of the planes the validation has counted.
   bool OnNewPlane(const MapWall& wall) const;
+  // The faces a wall may still be matched to: those no map wall holds, and those held only by
+  // pieces of the same physical wall (one face is not matched to two distinct map walls).
+  std::vector<bool> TakenFor(const MapWall& wall, const std::map<WallId, const MapWall*>& walls) const;
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
@@ -74,7 +79,6 @@ class BimState {
   std::vector<WallMatch> matches_;
   std::vector<WallMatch> archived_matches_;  // of earlier maps, under confirmed alignments
   std::vector<int> match_face_;  // face index per match
-  std::vector<bool> taken_;
   int checked_ = 0, failed_ = 0;
   // The planes the validation has counted (the aligned pair's first): map walls on one plane
   // (pieces of one long wall not merged yet) are one piece of evidence, not several.

@@ -7,7 +7,10 @@
 //   precision_coplanar = the same, counting a predicted BIM face that lies in the true face's
 //                        plane as correct: the paper finds most mismatches "between coplanar walls
 //                        from adjacent rooms", which give the back-end identical constraints
-//                        because it uses only the plane (n, d) of each wall;
+//                        because it uses only the plane (n, d) of each wall. Here the true plane
+//                        is that of the coplanar faces holding most of the detection's pixels
+//                        together, so that a map wall merged across a door into two collinear
+//                        planned walls (its pixels split between them, neither with half) has one;
 //   match_rate         = matched / detected: the paper's MR, the share of detected walls that
 //                        were matched at all (it falls when deviated BIM walls are rejected).
 //
@@ -34,6 +37,10 @@ struct WallMatchRecord {
   int truth_face = 0;                      // +1 / -1; 0 when unknown (any face is right)
   std::optional<size_t> predicted_wall;    // nullopt: not matched
   int predicted_face = 0;                  // +1 / -1 for the BIM face it was matched to
+  // The face of the true plane (WallLabelVotes::CoplanarMajority), for precision_coplanar;
+  // nullopt: not on a BIM wall's plane. Unset, the truth above stands for it.
+  std::optional<size_t> plane_wall;
+  int plane_face = 0;
 };
 
 struct WallMatchOutcome {
@@ -76,6 +83,11 @@ class WallLabelVotes {
   // The (wall index, face) with the most votes when it has at least min_fraction of them, and
   // the wall is a BIM wall; nullopt otherwise.
   std::optional<std::pair<size_t, int>> Majority(double min_fraction = 0.5) const;
+  // The face with the most votes among those whose coplanar faces (FacesCoplanar) hold, with
+  // it, at least min_fraction of the votes: the plane a detection lies on when its pixels split
+  // between collinear walls; nullopt when no such plane holds enough. Wall indices index plan.
+  std::optional<std::pair<size_t, int>> CoplanarMajority(const bim::Model& plan, double min_fraction = 0.5,
+                                                         const CoplanarTolerance& tolerance = {}) const;
 
  private:
   std::map<std::pair<std::int32_t, int>, size_t> votes_;
