@@ -292,7 +292,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
     std::unique_lock<std::mutex> lock(m.map_mutex);
     outcome = m.tracker.Track(std::move(input), m.map, idle);
     if (outcome.status == TrackStatus::kLost && m.odometry && m.tracker.CanDeadReckon()) {
-      if (const auto motion = m.odometry->Motion(m.tracker.PredictedMotion())) {
+      if (const auto motion = m.odometry->Motion(m.tracker.PredictedMotion()); motion && m.tracker.AgreesWithPropagation(*motion)) {
         outcome = m.tracker.DeadReckon(*motion);
       }
     }

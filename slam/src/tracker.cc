@@ -42,6 +42,11 @@ constexpr double kVelocitySmoothingS = 0.2;
 // typical 2.5 m): the search window after a loss widens by fx * kSpeedChange * t / kTypicalDepth.
 constexpr double kSpeedChangeMPerS = 0.5;
 constexpr double kTypicalDepthM = 2.5;
+// A dead-reckoning step against the gyro and the velocity: the gyro's rotation over one frame
+// is good to ~0.01 degree and a good ICP solve's to ~0.1; its translation to ~1 cm on the D435i's
+// depth, and the velocity changes by kSpeedChange at most over a frame's time.
+constexpr double kDeadReckonTurnToleranceRad = 2.0 * 3.14159265358979323846 / 180.0;
+constexpr double kDeadReckonStepToleranceM = 0.02;
 // A relocalisation against the gyro-propagated attitude: the gyro's bias (~0.5 deg/s
 // uncalibrated) over the few seconds of a loss, plus the relocalised pose's own error.
 constexpr double kGyroTurnToleranceRad = 0.1;
@@ -285,6 +290,16 @@ bool Tracker::PlausibleAfterLoss() const {
 bool Tracker::CanDeadReckon() const {
   return options_.dead_reckoning.enabled && previous_had_pose_ && state_ == State::kLost &&
          dead_reckoned_frames_ < options_.dead_reckoning.max_frames;
+}
+
+bool Tracker::AgreesWithPropagation(const Pose& T_current_last) const {
+  const std::optional<Pose> propagated = PropagatedPose();
+  if (!propagated || !previous_had_pose_) return true;
+  const Pose candidate = T_current_last * last_.T_c_w;
+  const double turned = Eigen::AngleAxisd((candidate * propagated->Inverse()).quaternion()).angle();
+  const double moved = (candidate.Inverse().translation() - propagated->Inverse().translation()).norm();
+  return turned <= kDeadReckonTurnToleranceRad &&
+         moved <= kSpeedChangeMPerS * SecondsSinceLastPose() + kDeadReckonStepToleranceM;
 }
 
 TrackOutcome Tracker::DeadReckon(const Pose& T_current_last) {

@@ -51,6 +51,9 @@ class Tracker {
   // RGB-D odometry, carries the pose on (kDeadReckoned) until the features find the map again.
   // Only valid when the last frame had a pose (see CanDeadReckon).
   TrackOutcome DeadReckon(const Pose& T_current_last);
+  // Whether a dead-reckoning step agrees with the gyro and the last velocity (always, without
+  // a gyro): an ICP solve that slid along a corridor or turned where the gyro did not is refused.
+  bool AgreesWithPropagation(const Pose& T_current_last) const;
   // The last frame had a pose (tracked or dead-reckoned), and dead reckoning has not run too long.
   bool CanDeadReckon() const;
   // The motion expected from the last frame to this one: the last velocity, its rotation

@@ -266,6 +266,34 @@ TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {
   EXPECT_EQ(lost[35].status, TrackStatus::kLost) << ToString(lost[35].status);
 }
 
+TEST(SystemE2e, ADeadReckoningStepTheGyroAndVelocityDenyIsRefused) {
+  const RenderedWalk& w = Walk();
+  // The featureless stretch above, one frame of it with its depth read 4 % long (a range jump,
+  // as a depth glitch gives): the ICP follows it with a ~0.1 m step forward, within what it
+  // takes for a handheld move between frames (max_step_m) but far beyond what the velocity can
+  // change in 1/15 s. With the gyro and the velocity the step is refused and the frame is lost;
+  // without them it is dead-reckoned.
+  std::vector<sim::SourceFrame> frames = w.frames;
+  for (size_t i = 30; i < 42; ++i) {
+    Image<Rgb8>& c = frames[i].frame.colour;
+    for (int v = 0; v < c.height(); ++v) {
+      for (int u = 0; u < c.width(); ++u) c(u, v) = Rgb8{120, 120, 120};
+    }
+  }
+  Image<float>& depth = frames[34].frame.depth;
+  for (int v = 0; v < depth.height(); ++v) {
+    for (int u = 0; u < depth.width(); ++u) depth(u, v) *= 1.04f;
+  }
+  std::vector<FrameReport> with_gyro, without;
+  TrackAll(SystemOptions{}, frames, w.camera, &with_gyro);
+  SystemOptions off;
+  off.tracker.imu.enabled = false;
+  TrackAll(off, frames, w.camera, &without);
+  EXPECT_EQ(with_gyro[33].status, TrackStatus::kDeadReckoned) << ToString(with_gyro[33].status);
+  EXPECT_EQ(with_gyro[34].status, TrackStatus::kLost) << ToString(with_gyro[34].status);
+  EXPECT_EQ(without[34].status, TrackStatus::kDeadReckoned) << ToString(without[34].status);
+}
+
 TEST(SystemE2e, AShortBlackoutIsLostThenRelocalised) {
   const RenderedWalk& w = Walk();
   // Three black frames: shorter than lost_frames_before_new_map, so the map is kept and the
