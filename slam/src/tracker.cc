@@ -80,7 +80,9 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   ++frames_since_relocalisation_;
   previous_had_pose_ = state_ == State::kOk || state_ == State::kDeadReckoning;
   gyro_step_.reset();
-  if (options_.imu.enabled && !current_.imu.empty()) gyro_step_ = gyro_.Step(current_.imu, current_.t_ns);
+  // Every frame steps the integrator (a frame without samples too: its interval must not be
+  // folded into the next one's); a camera without an IMU never gets a rotation from it.
+  if (options_.imu.enabled) gyro_step_ = gyro_.Step(current_.imu, current_.t_ns);
   // The gyro's rotation since the last frame with a pose: this step, or the chain of them
   // through a loss (broken by a frame without samples).
   if (previous_had_pose_ || !gyro_step_) {

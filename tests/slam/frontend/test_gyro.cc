@@ -77,6 +77,21 @@ TEST(GyroIntegrator, AGapWithoutSamplesGivesNoRotation) {
   EXPECT_TRUE(gyro.Step(Samples(kFrameStepNs - kImuStepNs, 2 * kFrameStepNs, still), 2 * kFrameStepNs));
 }
 
+TEST(GyroIntegrator, AFrameWithoutSamplesKeepsItsOwnInterval) {
+  // Frame 2 brings no samples: its whole 67 ms interval would rest on the last sample of frame
+  // 1's, beyond the 50 ms allowed, so it has no rotation. Frame 3 brings its own samples, and its
+  // rotation is its own interval's, not frames 2 and 3 together.
+  const Eigen::Vector3d w(0.0, 0.8, 0.0);
+  const auto rate = [&](std::int64_t) { return w; };
+  GyroIntegrator gyro(10.0);
+  gyro.Step(Samples(-kImuStepNs, 0, rate), 0);
+  ASSERT_TRUE(gyro.Step(Samples(0, kFrameStepNs, rate), kFrameStepNs));
+  EXPECT_FALSE(gyro.Step({}, 2 * kFrameStepNs));
+  const auto R = gyro.Step(Samples(2 * kFrameStepNs - kImuStepNs, 3 * kFrameStepNs, rate), 3 * kFrameStepNs);
+  ASSERT_TRUE(R);
+  EXPECT_LT(Angle(R->transpose() * Exp(w * kFrameStepNs * 1e-9)), 1e-9);
+}
+
 TEST(GyroIntegrator, TheBiasIsLearntFromTheTrackedRotation) {
   // A bias of ~0.5 deg/s per axis (an uncalibrated MEMS gyro), the tracking's rotation noisy by
   // sigma = 1 mrad per frame. The estimate averages over tau = 10 s, i.e. g = dt / tau of each
