@@ -1,5 +1,6 @@
 // The SLAM core end to end (label e2e, seconds each): a short rendered walk (determinism, ATE,
-// threaded mode, a blackout), and the shared real recordings through the orb mode.
+// threaded mode, blackouts with and without the gyro, dead reckoning, re-anchoring), and the
+// shared real recordings through the orb mode.
 #include "bimslam/slam/system.h"
 
 #include <gtest/gtest.h>
