@@ -81,6 +81,19 @@ std::vector<sim::SourceFrame> WithBlackout(const RenderedWalk& w, size_t from, s
   return frames;
 }
 
+// The walk with the colour of frames [from, to) flat grey (no keypoints: a bare wall, a dark
+// corner), the depth as rendered.
+std::vector<sim::SourceFrame> WithFlatColour(const RenderedWalk& w, size_t from, size_t to) {
+  std::vector<sim::SourceFrame> frames = w.frames;
+  for (size_t i = from; i < to; ++i) {
+    Image<Rgb8>& c = frames[i].frame.colour;
+    for (int v = 0; v < c.height(); ++v) {
+      for (int u = 0; u < c.width(); ++u) c(u, v) = Rgb8{120, 120, 120};
+    }
+  }
+  return frames;
+}
+
 StampedTrajectory Tracked(const Result& result) {
   StampedTrajectory out;
   for (const FramePose& f : result.frames) {
@@ -239,13 +252,7 @@ TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {
   // Twelve frames whose colour is flat grey (no keypoints: a bare wall, a dark corner) while the
   // depth still sees the room: the pose carries on by RGB-D odometry, and the features find the
   // same map again afterwards.
-  std::vector<sim::SourceFrame> frames = w.frames;
-  for (size_t i = 30; i < 42; ++i) {
-    Image<Rgb8>& c = frames[i].frame.colour;
-    for (int v = 0; v < c.height(); ++v) {
-      for (int u = 0; u < c.width(); ++u) c(u, v) = Rgb8{120, 120, 120};
-    }
-  }
+  std::vector<sim::SourceFrame> frames = WithFlatColour(w, 30, 42);
   std::vector<FrameReport> reports;
   const Result r = TrackAll(SystemOptions{}, frames, w.camera, &reports);
   for (size_t i = 30; i < 42; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kDeadReckoned) << i << " " << ToString(reports[i].status);
@@ -274,13 +281,7 @@ TEST(SystemE2e, ADeadReckoningStepTheGyroAndVelocityDenyIsRefused) {
   // takes for a handheld move between frames (max_step_m) but far beyond what the velocity can
   // change in 1/15 s. With the gyro and the velocity the step is refused and the frame is lost;
   // without them it is dead-reckoned.
-  std::vector<sim::SourceFrame> frames = w.frames;
-  for (size_t i = 30; i < 42; ++i) {
-    Image<Rgb8>& c = frames[i].frame.colour;
-    for (int v = 0; v < c.height(); ++v) {
-      for (int u = 0; u < c.width(); ++u) c(u, v) = Rgb8{120, 120, 120};
-    }
-  }
+  std::vector<sim::SourceFrame> frames = WithFlatColour(w, 30, 42);
   Image<float>& depth = frames[34].frame.depth;
   for (int v = 0; v < depth.height(); ++v) {
     for (int u = 0; u < depth.width(); ++u) depth(u, v) *= 1.04f;
