@@ -32,17 +32,17 @@ WallMatchingResult ScoreWallMatching(const std::vector<WallMatchRecord>& records
     assert(!r.predicted_wall || *r.predicted_wall < plan.walls.size());
     WallMatchOutcome o{r};
     o.matched = r.predicted_wall.has_value();
-    if (o.matched && r.truth_wall) {
-      const bool faces_known = r.truth_face != 0 && r.predicted_face != 0;
-      o.correct = *r.predicted_wall == *r.truth_wall && (!faces_known || r.predicted_face == r.truth_face);
-    }
+    // The prediction is that wall, and that face when both faces are known.
+    const auto predicts = [&r](size_t wall, int face) {
+      return *r.predicted_wall == wall && (face == 0 || r.predicted_face == 0 || r.predicted_face == face);
+    };
+    if (o.matched && r.truth_wall) o.correct = predicts(*r.truth_wall, r.truth_face);
     const std::optional<size_t> plane_wall = r.plane_wall ? r.plane_wall : r.truth_wall;
     const int plane_face = r.plane_wall ? r.plane_face : r.truth_face;
     if (o.matched && plane_wall) {
       assert(*plane_wall < plan.walls.size());
       const bool faces_known = plane_face != 0 && r.predicted_face != 0;
-      const bool same = *r.predicted_wall == *plane_wall && (!faces_known || r.predicted_face == plane_face);
-      o.correct_coplanar = o.correct || same ||
+      o.correct_coplanar = o.correct || predicts(*plane_wall, plane_face) ||
                            (faces_known && FacesCoplanar(plan.walls[*plane_wall], plane_face, plan.walls[*r.predicted_wall],
                                                          r.predicted_face, tolerance));
     }

@@ -51,6 +51,15 @@ constexpr double kDeadReckonStepToleranceM = 0.02;
 // uncalibrated) over the few seconds of a loss, plus the relocalised pose's own error.
 constexpr double kGyroTurnToleranceRad = 0.1;
 
+// How far apart two camera poses are: the centres' distance and the turn between them.
+struct Separation {
+  double moved, turned;
+};
+Separation Between(const Pose& a_c_w, const Pose& b_c_w) {
+  return {(a_c_w.Inverse().translation() - b_c_w.Inverse().translation()).norm(),
+          Eigen::AngleAxisd((a_c_w * b_c_w.Inverse()).quaternion()).angle()};
+}
+
 }  // namespace
 
 Tracker::Tracker(const TrackerOptions& options, const WallsOptions& walls, const CameraModel& camera,
@@ -131,7 +140,8 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
     // With a gyro the map is first searched around where it carried the camera, in a window
     // as wide as the translation's uncertainty since the last pose.
     const std::optional<Pose> propagated = PropagatedPose();
-    if (propagated && SecondsSinceLastPose() <= options_.imu.max_lost_s) {
+    const bool searching = GyroSearching();
+    if (searching) {
       current_.T_c_w = *propagated;
       const int since = frames_since_relocalisation_;
       frames_since_relocalisation_ = 0;  // the local map then asks as many inliers as a relocalisation
@@ -148,8 +158,7 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
       if (ok && !PlausibleAfterLoss()) ok = false;
     }
     out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
-    if (!ok && propagated && SecondsSinceLastPose() <= options_.imu.max_lost_s &&
-        lost_frames_ >= options_.dead_reckoning.frames_before_keyframe) {
+    if (!ok && searching && lost_frames_ >= options_.dead_reckoning.frames_before_keyframe) {
       // Features enough but not the map's (a part it does not cover): a keyframe starts at the
       // gyro-propagated pose, in the same map, linked to the last keyframe as loosely as the
       // gap's translation is known. The map keeps its walls and its BIM alignment.
@@ -198,7 +207,7 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
 bool Tracker::WantsNewMap() const {
   if (state_ != State::kLost || lost_frames_ <= options_.lost_frames_before_new_map) return false;
   // With a gyro the search around the propagated pose goes on for max_lost_s.
-  return !(PropagatedPose() && SecondsSinceLastPose() <= options_.imu.max_lost_s);
+  return !GyroSearching();
 }
 
 TrackOutcome Tracker::StartNewMap(Map& map) {
@@ -272,21 +281,18 @@ void Tracker::NoteMotion() {
 
 bool Tracker::PlausibleAfterLoss() const {
   // last_ is the last frame with a pose (a map always has one: its first keyframe's).
-  const double dt = (current_.t_ns - last_.t_ns) * 1e-9;
+  const double dt = SecondsSinceLastPose();
   if (!(dt >= 0.0) || dt > options_.relocalisation_local_s) return true;  // a long loss: anywhere
   if (const std::optional<Pose> propagated = PropagatedPose()) {
     // With the gyro the pose is known far better than a handheld camera's reach: the turn to
     // the gyro's error, the centre to a change of walking speed while extrapolated and to the
     // full speed after that. A repetitive site's next room, metres away, is refused.
-    const Pose step = current_.T_c_w * propagated->Inverse();
-    const double reach = PropagationUncertaintyM() + 0.3;
-    const double moved = (current_.T_c_w.Inverse().translation() - propagated->Inverse().translation()).norm();
-    return moved <= reach && Eigen::AngleAxisd(step.quaternion()).angle() <= kGyroTurnToleranceRad;
+    const Separation s = Between(current_.T_c_w, *propagated);
+    return s.moved <= PropagationUncertaintyM() + 0.3 && s.turned <= kGyroTurnToleranceRad;
   }
-  const Pose step = current_.T_c_w * last_.T_c_w.Inverse();
-  const double moved = (current_.T_c_w.Inverse().translation() - last_.T_c_w.Inverse().translation()).norm();
-  const double turned = Eigen::AngleAxisd(step.quaternion()).angle();
-  return moved <= options_.relocalisation_max_speed_m_s * dt + 0.3 && turned <= options_.relocalisation_max_turn_rad_s * dt + 0.3;
+  const Separation s = Between(current_.T_c_w, last_.T_c_w);
+  return s.moved <= options_.relocalisation_max_speed_m_s * dt + 0.3 &&
+         s.turned <= options_.relocalisation_max_turn_rad_s * dt + 0.3;
 }
 
 bool Tracker::CanDeadReckon() const {
@@ -297,11 +303,9 @@ bool Tracker::CanDeadReckon() const {
 bool Tracker::AgreesWithPropagation(const Pose& T_current_last) const {
   const std::optional<Pose> propagated = PropagatedPose();
   if (!propagated || !previous_had_pose_) return true;
-  const Pose candidate = T_current_last * last_.T_c_w;
-  const double turned = Eigen::AngleAxisd((candidate * propagated->Inverse()).quaternion()).angle();
-  const double moved = (candidate.Inverse().translation() - propagated->Inverse().translation()).norm();
-  return turned <= kDeadReckonTurnToleranceRad &&
-         moved <= kSpeedChangeMPerS * SecondsSinceLastPose() + kDeadReckonStepToleranceM;
+  const Separation s = Between(T_current_last * last_.T_c_w, *propagated);
+  return s.turned <= kDeadReckonTurnToleranceRad &&
+         s.moved <= kSpeedChangeMPerS * SecondsSinceLastPose() + kDeadReckonStepToleranceM;
 }
 
 TrackOutcome Tracker::DeadReckon(const Pose& T_current_last) {

@@ -88,6 +88,9 @@ class Tracker {
   bool TrackFromPrediction(Map& map, double radius_px = 20.0);
   // Seconds from the last frame with a pose to the current one.
   double SecondsSinceLastPose() const { return (current_.t_ns - last_.t_ns) * 1e-9; }
+  // The gyro carries the pose (PropagatedPose) and the loss is short enough to search the map
+  // around it (ImuOptions::max_lost_s).
+  bool GyroSearching() const { return PropagatedPose() && SecondsSinceLastPose() <= options_.imu.max_lost_s; }
   // The camera centre's velocity from the last frame with a pose to this one (tracked or
   // dead-reckoned), smoothed; reset when frames were missed.
   void NoteMotion();

@@ -64,6 +64,12 @@ const BimFace& FaceOf(const std::vector<BimFace>& faces, const std::string& id, 
   throw std::runtime_error("no face");
 }
 
+// The named pair as the map first sees it: A (map wall 1) over 0.5-2.5 m, B (2) over 0.5-3.5 m.
+void SeeNamedPair(Map& map, const std::vector<BimFace>& faces, const Pose& T, Rng& rng) {
+  map.walls()[1] = Seen(1, FaceOf(faces, "A", 1), T, 0.5, 2.5, rng);
+  map.walls()[2] = Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng);
+}
+
 BimOptions Options() {
   BimOptions o;
   o.enabled = true;
@@ -192,8 +198,7 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
   BimState state(o, prior);
   Map map(ScalePyramid(8, 1.2));
   auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
-  add(Seen(1, FaceOf(built_faces, "A", 1), T, 0.5, 2.5, rng));
-  add(Seen(2, FaceOf(built_faces, "B", 1), T, 0.5, 3.5, rng));
+  SeeNamedPair(map, built_faces, T, rng);
   state.Update(map);
   ASSERT_TRUE(state.aligned());
   add(Seen(3, FaceOf(built_faces, "E", 1), T, 0.2, 1.2, rng));
@@ -234,8 +239,7 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
     BimState state(o, model);
     Map map(ScalePyramid(8, 1.2));
     auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
-    add(Seen(1, FaceOf(faces, "A", 1), T, 0.5, 2.5, rng));
-    add(Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng));
+    SeeNamedPair(map, faces, T, rng);
     state.Update(map);
     add(Seen(3, FaceOf(faces, "C", 1), T, 1.0, 5.0, rng));
     add(Seen(4, FaceOf(faces, "D", 1), T, 0.5, 3.5, rng));
@@ -273,8 +277,7 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
   BimState state(off, model);
   Map map(ScalePyramid(8, 1.2));
   Rng rng(5);
-  map.walls()[1] = Seen(1, FaceOf(faces, "A", 1), T, 0.5, 2.5, rng);
-  map.walls()[2] = Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng);
+  SeeNamedPair(map, faces, T, rng);
   state.Update(map);
   ASSERT_TRUE(state.aligned());
   state.NewMap();
@@ -295,8 +298,7 @@ TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
   BimState state(o, model);
   Map map(ScalePyramid(8, 1.2));
   auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
-  add(Seen(1, FaceOf(faces, "A", 1), T, 0.5, 2.5, rng));
-  add(Seen(2, FaceOf(faces, "B", 1), T, 0.5, 3.5, rng));
+  SeeNamedPair(map, faces, T, rng);
   state.Update(map);
   ASSERT_TRUE(state.aligned() && state.validated());
   add(Seen(3, FaceOf(faces, "A", 1), T, 3.5, 5.5, rng));

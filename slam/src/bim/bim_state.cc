@@ -62,9 +62,7 @@ void BimState::Reject(const std::string& why) {
 // A wall supports the alignment when some BIM face lies close to it (tight gates).
 bool BimState::Validate(const MapWall& wall) {
   for (const BimFace& f : faces_map_) {
-    const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(f.plane.normal()), -1.0, 1.0));
-    if (angle > options_.validation_angle_deg * kDegree) continue;
-    if (std::abs(f.plane.SignedDistance(wall.Centre(Eigen::Vector3d::UnitZ()))) > options_.validation_offset_m) continue;
+    if (!OnPlane(wall, f.plane)) continue;
     if (LateralOverlapGap(wall, f) > options_.validation_offset_m + 0.5) continue;
     return true;
   }
@@ -91,13 +89,13 @@ bool BimState::OnNewPlane(const MapWall& wall) const {
   return true;
 }
 
-std::vector<bool> BimState::TakenFor(const MapWall& wall, const std::map<WallId, const MapWall*>& walls) const {
+std::vector<bool> BimState::TakenFor(const MapWall& wall, const std::map<WallId, MapWall>& walls) const {
   std::vector<bool> taken(faces_map_.size(), false);
   for (size_t i = 0; i < matches_.size(); ++i) {
     const auto holder = walls.find(matches_[i].wall);
     // A piece of the same wall seen apart (across a door, or not merged yet) shares its face;
     // a distinct wall does not.
-    if (holder == walls.end() || !OnPlane(wall, holder->second->plane_w)) taken[match_face_[i]] = true;
+    if (holder == walls.end() || !OnPlane(wall, holder->second.plane_w)) taken[match_face_[i]] = true;
   }
   return taken;
 }
@@ -114,8 +112,6 @@ bool BimState::Update(const Map& map) {
   }
   std::vector<MapWall> walls;
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
-  std::map<WallId, const MapWall*> by_id;
-  for (const auto& [id, w] : map.walls()) by_id.emplace(id, &w);
   std::vector<Eigen::Vector3d> cameras;
   for (const auto& [id, kf] : map.keyframes()) cameras.push_back(kf.Centre());
 
@@ -171,7 +167,7 @@ bool BimState::Update(const Map& map) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     int face = -1;
-    const std::optional<WallMatch> m = MatchWall(w, faces_map_, TakenFor(w, by_id), options_, &face);
+    const std::optional<WallMatch> m = MatchWall(w, faces_map_, TakenFor(w, map.walls()), options_, &face);
     timings_.match_ms += MsSince(t0);
     ++timings_.match_calls;
     if (!m) continue;

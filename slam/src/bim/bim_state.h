@@ -63,7 +63,7 @@ class BimState {
   bool OnNewPlane(const MapWall& wall) const;
   // The faces a wall may still be matched to: those no map wall holds, and those held only by
   // pieces of the same physical wall (one face is not matched to two distinct map walls).
-  std::vector<bool> TakenFor(const MapWall& wall, const std::map<WallId, const MapWall*>& walls) const;
+  std::vector<bool> TakenFor(const MapWall& wall, const std::map<WallId, MapWall>& walls) const;
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
