@@ -129,7 +129,9 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
                          const BundleSettings& settings) {
   // The parameters live in vectors in id order, not in map nodes: Ceres orders the blocks of an
   // elimination group by address, so blocks allocated wherever the heap puts them would change
-  // the Schur elimination's summation order, and the result's last bits, from run to run.
+  // the Schur elimination's summation order, and the result's last bits, from run to run. For
+  // the same reason poses and walls, which live in two vectors, are two groups: in one group
+  // their order would be whichever vector the heap happened to put lower.
   std::vector<PoseBlock> pose_blocks;
   std::map<KeyFrameId, size_t> pose_index;
   for (const auto& [id, T] : bp.T_c_w) {
@@ -197,7 +199,7 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
       PlaneBlock& wall = wall_blocks[wall_index.at(wo.wall)];
       if (!problem.HasParameterBlock(wall.data())) {
         problem.AddParameterBlock(wall.data(), 4, NewPlaneManifold());
-        ordering->AddElementToGroup(wall.data(), 1);
+        ordering->AddElementToGroup(wall.data(), 2);
       }
       problem.AddResidualBlock(PoseWallResidual::Create(wo.observation, settings.wall_sigma_scale), &huber_wall,
                                pose.data(), pose.data() + 4, wall.data());

@@ -12,6 +12,7 @@
 #include <array>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 
 namespace bimslam::slam {
@@ -274,6 +275,56 @@ TEST(SolveBundle, FlagsInjectedOutliers) {
   }
   EXPECT_EQ(false_alarms, 0);  // noise-free: every clean observation fits exactly
   for (const auto& [k, T] : result.T_c_w) EXPECT_TRUE(T.IsApprox(s.truth.at(k), 1e-4, 1e-5)) << k;
+}
+
+// Deterministic mode's promise reaches into the solver: the same problem gives the same bits
+// wherever the heap happens to place the solver's blocks. Ceres orders the blocks of an
+// elimination group by address, so keyframes and walls sharing a group would come out in
+// whichever order their storage happened to take, changing the Schur complement's summation
+// order and the last bits of the solution. The heap is left in a different state before each
+// solve (live blocks of the sizes the solver asks for, every other one freed).
+TEST(SolveBundle, GivesTheSameBitsWhereverTheHeapPutsItsBlocks) {
+  std::mt19937_64 rng(24);
+  BundleScene s = MakeBundleScene(rng);
+  s.problem.fixed = {0};
+  for (auto& o : s.problem.observations) o.measurement.uv += Eigen::Vector2d(0.7, -0.4) * ((o.point * 7 + o.keyframe) % 5 - 2);
+  // Three walls seen by every keyframe (a little off), the first matched to a BIM face.
+  const std::array<Plane, 3> walls = {Plane(Eigen::Vector3d::UnitZ(), -4.0), Plane(Eigen::Vector3d::UnitX(), -2.0),
+                                      Plane(-Eigen::Vector3d::UnitX(), -2.5)};
+  for (WallId w = 0; w < 3; ++w) {
+    s.problem.walls.emplace(w, walls[w].Oplus(Eigen::Vector3d(0.01, -0.02, 0.03)));
+    for (const auto& [k, T] : s.truth) {
+      PlaneObservation o;
+      o.plane_c = walls[w].Transformed(T).Oplus(Eigen::Vector3d(0.002 * k, -0.001 * w, 0.004));
+      o.covariance = Eigen::Vector3d(1e-4, 1e-4, 4e-4).asDiagonal();
+      s.problem.wall_observations.push_back({k, w, o});
+    }
+  }
+  s.problem.bim_targets.emplace(0, std::make_pair(walls[0].Oplus(Eigen::Vector3d(0.0, 0.0, 0.02)), 10.0));
+  const ScalePyramid pyramid(8, 1.2);
+  BundleSettings settings;
+  settings.threads = 1;
+  std::optional<BundleResult> first;
+  std::vector<std::unique_ptr<char[]>> live;
+  for (int trial = 0; trial < 12; ++trial) {
+    for (int i = 0; i < 4 + 3 * trial; ++i) live.emplace_back(new char[static_cast<size_t>(32 + 56 * (i % 9) + 32 * trial)]);
+    for (size_t i = trial % 2; i < live.size(); i += 2) live[i].reset();
+    const BundleResult r = SolveBundle(s.problem, kIntrinsics, pyramid, settings);
+    ASSERT_TRUE(r.usable);
+    if (!first) {
+      first = r;
+      continue;
+    }
+    for (const auto& [k, T] : first->T_c_w) {
+      EXPECT_EQ(T.quaternion().coeffs(), r.T_c_w.at(k).quaternion().coeffs()) << "trial " << trial << ", keyframe " << k;
+      EXPECT_EQ(T.translation(), r.T_c_w.at(k).translation()) << "trial " << trial << ", keyframe " << k;
+    }
+    for (const auto& [w, plane] : first->walls) {
+      EXPECT_EQ(plane.normal(), r.walls.at(w).normal()) << "trial " << trial << ", wall " << w;
+      EXPECT_EQ(plane.d(), r.walls.at(w).d()) << "trial " << trial << ", wall " << w;
+    }
+    for (const auto& [p, p_w] : first->p_w) EXPECT_EQ(p_w, r.p_w.at(p)) << "trial " << trial << ", point " << p;
+  }
 }
 
 // Two keyframes 0.3 m apart, turned a little, sharing points 1-5 m away (a quarter without
