@@ -303,6 +303,11 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
     }
     j["matches"].push_back(e);
   }
+  j["revoked"] = nlohmann::json::array();
+  for (const auto& [m, angle_deg] : b.revoked) {
+    j["revoked"].push_back({{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side}, {"d_plane", m.d_plane},
+                            {"d_lat", m.d_lat}, {"score", m.score}, {"angle_deg", angle_deg}});
+  }
   return j.dump(2) + "\n";
 }
 

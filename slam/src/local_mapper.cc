@@ -345,6 +345,8 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
     const auto it = map.walls().find(id);
     if (it != map.walls().end()) it->second.plane_w = plane;
   }
+  // Matches the optimisation could not reconcile with the rest of the map are revoked.
+  if (bim_) bim_->CheckMatches(map);
   return ms;
 }
 
@@ -463,6 +465,8 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
     const auto it = map.walls().find(id);
     if (it != map.walls().end()) it->second.plane_w = plane;
   }
+  // Matches the optimisation could not reconcile with the rest of the map are revoked.
+  if (bim_) bim_->CheckMatches(map);
   return ms;
 }
 

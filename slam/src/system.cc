@@ -382,6 +382,7 @@ Result System::Finish() {
     b.carried_over = bim->carried_over();
     b.rejections = bim->rejections();
     b.matches = bim->AllMatches();
+    b.revoked = bim->revoked();
     const BimTimings& t = bim->timings();
     b.align_calls = t.align_calls;
     b.match_calls = t.match_calls;

@@ -146,6 +146,8 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, extractor: {levels: many}}", 2, "slam.extractor.levels", "an integer");
   expect_error("{mode: orb, threaded: maybe}", 2, "slam.threaded", "true or false");
   expect_error("{mode: orb, extractor: {levels: 0}}", 2, "slam.extractor.levels", "levels must be in [1, 12]");
+  expect_error("{mode: orb, bim: {taken_best: later}}", 2, "slam.bim.taken_best", "taken_best must be wait or next");
+  expect_error("{mode: orb, bim: {revoke_after: -1}}", 2, "slam.bim.revoke_after", "must be non-negative");
 }
 
 }  // namespace

@@ -315,6 +315,74 @@ TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
   EXPECT_EQ(matched.count(4), 0u);
 }
 
+// A match whose wall the optimisation leaves turned off its face (beyond revoke_angle_deg) at
+// two optimisations in a row is revoked; one within the angle is kept, however far it is off
+// along the normal (that is drift or an as-built deviation, which the factor is there for).
+TEST(BimState, RevokesAMatchWhoseWallStaysTurnedOffItsFace) {
+  const bim::Model model = Room();
+  const std::vector<BimFace> faces = FacesOf(model);
+  const Pose T;
+  Rng rng(7);
+  BimOptions o = Options();
+  o.validation_walls = 0;
+  BimState state(o, model);
+  Map map(ScalePyramid(8, 1.2));
+  SeeNamedPair(map, faces, T, rng);
+  state.Update(map);
+  ASSERT_TRUE(state.aligned() && state.validated());
+  map.walls()[3] = Seen(3, FaceOf(faces, "C", 1), T, 1.0, 4.0, rng);
+  state.Update(map);
+  const auto match_of = [&](WallId id) -> std::optional<WallMatch> {
+    for (const WallMatch& m : state.matches()) {
+      if (m.wall == id) return m;
+    }
+    return std::nullopt;
+  };
+  ASSERT_TRUE(match_of(3));
+  ASSERT_EQ(match_of(3)->bim_wall, "C");
+  const MapWall on_face = map.walls()[3];
+  const double gate = o.revoke_angle_deg * M_PI / 180.0;
+  // The wall turned by `angle` about the vertical through its anchor, and shifted by `offset`.
+  const auto turned = [&](double angle, double offset = 0.0) {
+    const Eigen::Vector3d n = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()) * on_face.plane_w.normal();
+    map.walls()[3].plane_w = Plane::FromPointNormal(on_face.anchor_w + offset * n, n);
+  };
+  // Within the angle, even 0.6 m off along the normal: kept however often it is checked.
+  turned(0.9 * gate, 0.6);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(state.CheckMatches(map), 0);
+  EXPECT_TRUE(match_of(3));
+  // Beyond it once, then back within: the count starts again.
+  turned(1.1 * gate);
+  EXPECT_EQ(state.CheckMatches(map), 0);
+  turned(0.0);
+  EXPECT_EQ(state.CheckMatches(map), 0);
+  turned(-1.1 * gate);
+  EXPECT_EQ(state.CheckMatches(map), 0);
+  ASSERT_TRUE(match_of(3));
+  // Beyond it at two optimisations in a row: revoked, with its angle, and never offered C again.
+  EXPECT_EQ(state.CheckMatches(map), 1);
+  EXPECT_FALSE(match_of(3));
+  ASSERT_EQ(state.revoked().size(), 1u);
+  EXPECT_EQ(state.revoked()[0].first.wall, 3);
+  EXPECT_EQ(state.revoked()[0].first.bim_wall, "C");
+  EXPECT_NEAR(state.revoked()[0].second, 1.1 * o.revoke_angle_deg, 1e-9);
+  EXPECT_TRUE(match_of(1) && match_of(2));  // the others stand
+  turned(0.0);
+  state.Update(map);
+  EXPECT_FALSE(match_of(3));
+  // With revoke_after 0 nothing is revoked.
+  BimOptions keep = o;
+  keep.revoke_after = 0;
+  BimState kept(keep, model);
+  map.walls().erase(3);
+  kept.Update(map);
+  map.walls()[3] = on_face;
+  kept.Update(map);
+  turned(3.0 * gate);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(kept.CheckMatches(map), 0);
+  EXPECT_EQ(kept.matches().size(), 3u);
+}
+
 TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
   BimOptions o = Options();
   const bim::Model model = Room();
@@ -345,8 +413,19 @@ TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
   // The other face of A (normal -y) is never a candidate: the difference's azimuth is pi.
   std::vector<bool> taken(faces.size(), false);
   taken[index] = true;
-  const std::optional<WallMatch> without = MatchWall(w, faces, taken, o, nullptr);
+  // With A's face held by a distinct map wall, this wall (scoring best on A) waits unmatched;
+  // asked to take the next face instead, it never takes A.
+  EXPECT_FALSE(MatchWall(w, faces, taken, o, nullptr));
+  BimOptions next = o;
+  next.taken_best = "next";
+  const std::optional<WallMatch> without = MatchWall(w, faces, taken, next, nullptr);
   EXPECT_TRUE(!without || without->bim_wall != "A");
+  // A taken face it does not score best on does not hold it back.
+  std::vector<bool> others(faces.size(), true);
+  others[index] = false;
+  const std::optional<WallMatch> free = MatchWall(w, faces, others, o, nullptr);
+  ASSERT_TRUE(free);
+  EXPECT_EQ(free->bim_wall, "A");
   // Beyond tau_p: a wall 1 m off A.
   MapWall far = w;
   far.plane_w = Plane(Eigen::Vector3d(0, 1, 0), -1.1);

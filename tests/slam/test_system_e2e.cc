@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include "bimslam/bench/eval.h"
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/runner.h"
@@ -110,24 +112,42 @@ StampedTrajectory Tracked(const Result& result) {
 // scale, a lost frame re-anchored) is decimetres off.
 constexpr double kRenderedAteBound = 0.04;
 
+// Twice in one process, so the second run's heap is laid out unlike the first's: nothing may
+// depend on where blocks land (the walls mode's solver once did, in the last bits).
 TEST(SystemE2e, DeterministicModeIsBitIdentical) {
   const RenderedWalk& w = Walk();
   ASSERT_GE(w.frames.size(), 60u);
-  const Result a = TrackAll(SystemOptions{}, w.frames, w.camera), b = TrackAll(SystemOptions{}, w.frames, w.camera);
-  ASSERT_EQ(a.frames.size(), b.frames.size());
-  for (size_t i = 0; i < a.frames.size(); ++i) {
-    EXPECT_EQ(a.frames[i].status, b.frames[i].status) << i;
-    EXPECT_EQ(a.frames[i].T_w_c.quaternion().coeffs(), b.frames[i].T_w_c.quaternion().coeffs()) << i;
-    EXPECT_EQ(a.frames[i].T_w_c.translation(), b.frames[i].T_w_c.translation()) << i;
+  for (const bool walls : {false, true}) {
+    SCOPED_TRACE(walls ? "walls mode" : "orb mode");
+    SystemOptions options;
+    options.walls.enabled = walls;
+    const Result a = TrackAll(options, w.frames, w.camera);
+    std::vector<std::unique_ptr<double[]>> shuffle;  // blocks left live between the runs
+    for (int i = 0; i < 64; ++i) shuffle.emplace_back(new double[7 + 4 * (i % 5)]);
+    const Result b = TrackAll(options, w.frames, w.camera);
+    ASSERT_EQ(a.frames.size(), b.frames.size());
+    for (size_t i = 0; i < a.frames.size(); ++i) {
+      EXPECT_EQ(a.frames[i].status, b.frames[i].status) << i;
+      EXPECT_EQ(a.frames[i].T_w_c.quaternion().coeffs(), b.frames[i].T_w_c.quaternion().coeffs()) << i;
+      EXPECT_EQ(a.frames[i].T_w_c.translation(), b.frames[i].T_w_c.translation()) << i;
+    }
+    ASSERT_EQ(a.keyframes.size(), b.keyframes.size());
+    for (size_t i = 0; i < a.keyframes.size(); ++i) {
+      EXPECT_EQ(a.keyframes[i].t_ns, b.keyframes[i].t_ns);
+      EXPECT_EQ(a.keyframes[i].T_w_c.translation(), b.keyframes[i].T_w_c.translation());
+    }
+    ASSERT_EQ(a.map_points_w.size(), b.map_points_w.size());
+    for (size_t i = 0; i < a.map_points_w.size(); ++i) EXPECT_EQ(a.map_points_w[i], b.map_points_w[i]) << i;
+    EXPECT_EQ(a.maps, b.maps);
+    ASSERT_EQ(a.walls.size(), b.walls.size());
+    for (size_t i = 0; i < a.walls.size(); ++i) {
+      EXPECT_EQ(a.walls[i].plane_w.normal(), b.walls[i].plane_w.normal()) << i;
+      EXPECT_EQ(a.walls[i].plane_w.d(), b.walls[i].plane_w.d()) << i;
+    }
+    if (walls) {
+      EXPECT_FALSE(a.walls.empty());  // the walls mode had walls to get wrong
+    }
   }
-  ASSERT_EQ(a.keyframes.size(), b.keyframes.size());
-  for (size_t i = 0; i < a.keyframes.size(); ++i) {
-    EXPECT_EQ(a.keyframes[i].t_ns, b.keyframes[i].t_ns);
-    EXPECT_EQ(a.keyframes[i].T_w_c.translation(), b.keyframes[i].T_w_c.translation());
-  }
-  ASSERT_EQ(a.map_points_w.size(), b.map_points_w.size());
-  for (size_t i = 0; i < a.map_points_w.size(); ++i) EXPECT_EQ(a.map_points_w[i], b.map_points_w[i]) << i;
-  EXPECT_EQ(a.maps, b.maps);
 }
 
 TEST(SystemE2e, TracksARenderedWalk) {

@@ -35,6 +35,9 @@ std::vector<std::string> BimOptions::Validate() const {
   if (!(score_floor > 0.0)) p.push_back("score_floor must be positive");
   if (!(huber_width > 0.0)) p.push_back("huber_width must be positive");
   if (lateral != "centroid" && lateral != "overlap") p.push_back("lateral must be centroid or overlap");
+  if (taken_best != "wait" && taken_best != "next") p.push_back("taken_best must be wait or next");
+  if (!(revoke_angle_deg > 0.0 && revoke_angle_deg < 90.0)) p.push_back("revoke_angle_deg must be in (0, 90)");
+  if (revoke_after < 0) p.push_back("revoke_after must be non-negative");
   if (min_observations < 1) p.push_back("min_observations must be >= 1");
   if (!(min_length_m >= 0.0)) p.push_back("min_length_m must be >= 0");
   if (validation_walls < 0) p.push_back("validation_walls must be >= 0");
@@ -227,20 +230,34 @@ double LateralOverlapGap(const MapWall& wall, const BimFace& face) {
 
 std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFace>& faces_map,
                                    const std::vector<bool>& taken, const BimOptions& o, int* face_index) {
-  std::optional<WallMatch> best;
-  for (int i = 0; i < static_cast<int>(faces_map.size()); ++i) {
-    if (!taken.empty() && taken[i]) continue;
-    const BimFace& f = faces_map[i];
-    const double d_plane = Ominus(wall.plane_w, f.plane).norm();
-    if (d_plane > o.tau_p) continue;
-    const double d_lat = o.lateral == "overlap" ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
-    if (d_lat > o.tau_c) continue;
-    const double score = o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c;
-    if (!best || score < best->score) {
-      best = WallMatch{wall.id, f.wall_id, f.side, d_plane, d_lat, score};
-      if (face_index) *face_index = i;
+  const auto is_taken = [&](int i) { return !taken.empty() && taken[i]; };
+  // The lowest score over the faces that pass the gates, the taken ones included or not.
+  const auto best_of = [&](bool include_taken, int* index) {
+    std::optional<WallMatch> best;
+    for (int i = 0; i < static_cast<int>(faces_map.size()); ++i) {
+      if (!include_taken && is_taken(i)) continue;
+      const BimFace& f = faces_map[i];
+      const double d_plane = Ominus(wall.plane_w, f.plane).norm();
+      if (d_plane > o.tau_p) continue;
+      const double d_lat = o.lateral == "overlap" ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
+      if (d_lat > o.tau_c) continue;
+      const double score = o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c;
+      if (!best || score < best->score) {
+        best = WallMatch{wall.id, f.wall_id, f.side, d_plane, d_lat, score};
+        *index = i;
+      }
     }
+    return best;
+  };
+  int index = -1;
+  if (o.taken_best == "wait") {
+    const std::optional<WallMatch> best = best_of(true, &index);
+    if (!best || is_taken(index)) return std::nullopt;
+    if (face_index) *face_index = index;
+    return best;
   }
+  const std::optional<WallMatch> best = best_of(false, &index);
+  if (best && face_index) *face_index = index;
   return best;
 }
 

@@ -25,6 +25,8 @@ void BimState::Reset() {
   alignment_ = {};
   matches_.clear();
   match_face_.clear();
+  match_misfits_.clear();
+  revoked_faces_.clear();
   faces_map_.clear();
   checked_ = failed_ = 0;
   checked_planes_.clear();
@@ -40,6 +42,8 @@ void BimState::NewMap() {
   // yet, and no pair of it is the aligned one.
   matches_.clear();
   match_face_.clear();
+  match_misfits_.clear();
+  revoked_faces_.clear();
   checked_ = failed_ = 0;
   checked_planes_.clear();
   validated_ = options_.validation_walls == 0;
@@ -97,6 +101,9 @@ std::vector<bool> BimState::TakenFor(const MapWall& wall, const std::map<WallId,
     // a distinct wall does not.
     if (holder == walls.end() || !OnPlane(wall, holder->second.plane_w)) taken[match_face_[i]] = true;
   }
+  for (const auto& [id, face] : revoked_faces_) {
+    if (id == wall.id) taken[face] = true;
+  }
   return taken;
 }
 
@@ -109,6 +116,7 @@ bool BimState::Update(const Map& map) {
     }
     matches_.erase(matches_.begin() + i);
     match_face_.erase(match_face_.begin() + i);
+    match_misfits_.erase(match_misfits_.begin() + i);
   }
   std::vector<MapWall> walls;
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
@@ -173,19 +181,49 @@ bool BimState::Update(const Map& map) {
     if (!m) continue;
     matches_.push_back(*m);
     match_face_.push_back(face);
+    match_misfits_.push_back(0);
     added = true;
   }
   return added;
+}
+
+double BimState::SqrtInformation(const WallMatch& m) const {
+  return 1.0 / std::sqrt(options_.beta * std::max(m.score, options_.score_floor));
 }
 
 std::map<WallId, std::pair<Plane, double>> BimState::Targets() const {
   std::map<WallId, std::pair<Plane, double>> out;
   if (!aligned_ || !validated_) return out;  // nothing pulls the map before the alignment is confirmed
   for (size_t i = 0; i < matches_.size(); ++i) {
-    const double s = std::max(matches_[i].score, options_.score_floor);
-    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, 1.0 / std::sqrt(options_.beta * s)));
+    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(matches_[i])));
   }
   return out;
+}
+
+int BimState::CheckMatches(const Map& map) {
+  if (!aligned_ || !validated_ || options_.revoke_after == 0) return 0;
+  int revoked = 0;
+  for (size_t i = 0; i < matches_.size();) {
+    const auto wall = map.walls().find(matches_[i].wall);
+    if (wall == map.walls().end()) {
+      ++i;
+      continue;
+    }
+    const double cos_angle = wall->second.plane_w.normal().dot(faces_map_[match_face_[i]].plane.normal());
+    const double angle_deg = std::acos(std::clamp(cos_angle, -1.0, 1.0)) / kDegree;
+    match_misfits_[i] = angle_deg > options_.revoke_angle_deg ? match_misfits_[i] + 1 : 0;
+    if (match_misfits_[i] < options_.revoke_after) {
+      ++i;
+      continue;
+    }
+    revoked_.emplace_back(matches_[i], angle_deg);
+    revoked_faces_.emplace_back(matches_[i].wall, match_face_[i]);
+    matches_.erase(matches_.begin() + i);
+    match_face_.erase(match_face_.begin() + i);
+    match_misfits_.erase(match_misfits_.begin() + i);
+    ++revoked;
+  }
+  return revoked;
 }
 
 }  // namespace bimslam::slam

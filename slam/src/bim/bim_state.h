@@ -25,6 +25,13 @@ class BimState {
   bool Update(const Map& map);
   // The matched walls' faces in the map frame, with the factor's sqrt information.
   std::map<WallId, std::pair<Plane, double>> Targets() const;
+  // After an optimisation with the BIM's factors (the map's walls as it left them): a match
+  // whose wall is still more than options().revoke_angle_deg off its face at revoke_after
+  // optimisations in a row is revoked, its face freed, and the wall never offered that face
+  // again. Returns how many were revoked.
+  int CheckMatches(const Map& map);
+  // The matches revoked so far, with the wall's angle to its face (degrees) that revoked them.
+  const std::vector<std::pair<WallMatch, double>>& revoked() const { return revoked_; }
   // The targets of the walls in an optimisation problem.
   std::map<WallId, std::pair<Plane, double>> TargetsFor(const std::map<WallId, Plane>& walls) const {
     std::map<WallId, std::pair<Plane, double>> out;
@@ -67,6 +74,8 @@ class BimState {
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
+  // The wall-to-BIM factor's sqrt information, 1 / sqrt(beta * s) with s floored.
+  double SqrtInformation(const WallMatch& m) const;
 
   BimOptions options_;
   std::vector<BimFace> faces_;      // BIM frame
@@ -79,6 +88,9 @@ class BimState {
   std::vector<WallMatch> matches_;
   std::vector<WallMatch> archived_matches_;  // of earlier maps, under confirmed alignments
   std::vector<int> match_face_;  // face index per match
+  std::vector<int> match_misfits_;  // optimisations in a row that left the match an outlier
+  std::vector<std::pair<WallId, int>> revoked_faces_;  // (wall, face index): never offered again
+  std::vector<std::pair<WallMatch, double>> revoked_;
   int checked_ = 0, failed_ = 0;
   // The planes the validation has counted (the aligned pair's first): map walls on one plane
   // (pieces of one long wall not merged yet) are one piece of evidence, not several.

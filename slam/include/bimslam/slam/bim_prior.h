@@ -28,6 +28,11 @@ struct BimOptions {
   double score_floor = 0.05;             // s is floored here in the covariance beta * s
   double huber_width = 1.0;              // on the whitened wall-to-BIM residual
   std::string lateral = "centroid";      // centroid (the paper) or overlap
+  // When the face a map wall scores best on is already held by a distinct map wall: "wait" leaves
+  // the wall unmatched (to be tried again at later keyframes), as such a wall is most often the
+  // holder's own surface seen again after drift and not merged yet, which the next face's factor
+  // would pull onto a wall it is not; "next" takes the best free face instead.
+  std::string taken_best = "wait";
   int min_observations = 3;              // a map wall is stable when seen this often...
   double min_length_m = 0.8;             // ...and this long
   // Beyond the paper: after an alignment, this many new stable walls are checked against the
@@ -43,6 +48,16 @@ struct BimOptions {
   // tentatively, to be confirmed again by the new map's next walls as above before it pulls the
   // map. Off: every new map waits for a named pair again.
   bool carry_over = true;
+  // Beyond the paper: a match is fixed, but not against the evidence. After each structural
+  // optimisation, a match whose wall its factor could not turn onto the face (still more than
+  // revoke_angle_deg off it) at revoke_after optimisations in a row is revoked: the map wall is
+  // not that face (a plane fitted across a corner or clutter, or a neighbour's face taken while
+  // drift was large). The default is twice the paper's moderate as-built deviation (5 deg): a
+  // right match is off by its wall's deviation and the map's remaining error, a few degrees.
+  // The factor's own covariance (beta * s) is a weight, not a measured one, so it is not the
+  // test: right matches routinely sit several of its sigmas off. revoke_after 0 keeps every match.
+  double revoke_angle_deg = 10.0;
+  int revoke_after = 2;
   std::vector<std::string> Validate() const;
 };
 

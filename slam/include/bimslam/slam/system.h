@@ -90,6 +90,9 @@ struct BimReport {
   int carried_over = 0;  // alignments carried over to a new map (BimOptions::carry_over)
   std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
+  // Matches revoked after optimisations left their walls off their faces
+  // (BimOptions::revoke_angle_deg), each with that angle in degrees; not among `matches`.
+  std::vector<std::pair<WallMatch, double>> revoked;
   double align_ms_mean = 0.0, match_ms_mean = 0.0;
   int align_calls = 0, match_calls = 0;
 };
