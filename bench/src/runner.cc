@@ -303,6 +303,7 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
     }
     j["matches"].push_back(e);
   }
+  j["floor_map_walls"] = b.floor_walls;
   j["revoked"] = nlohmann::json::array();
   for (const auto& [m, angle_deg] : b.revoked) {
     j["revoked"].push_back({{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side}, {"d_plane", m.d_plane},

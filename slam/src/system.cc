@@ -383,6 +383,7 @@ Result System::Finish() {
     b.rejections = bim->rejections();
     b.matches = bim->AllMatches();
     b.revoked = bim->revoked();
+    b.floor_walls = bim->floor_walls();
     const BimTimings& t = bim->timings();
     b.align_calls = t.align_calls;
     b.match_calls = t.match_calls;

@@ -383,6 +383,56 @@ TEST(BimState, RevokesAMatchWhoseWallStaysTurnedOffItsFace) {
   EXPECT_EQ(kept.matches().size(), 3u);
 }
 
+// Once the alignment is confirmed, the map's floor on the planned floor level is held by it
+// (the BIM's floor in the map frame, at the floored score's covariance); a level surface 0.7 m
+// up (a table) is not, nor any floor before the confirmation or with the option off.
+TEST(BimState, TheBimsFloorHoldsTheMapsFloorOnly) {
+  const bim::Model model = Room();  // walls based at z = 0: the floor level
+  const std::vector<BimFace> faces = FacesOf(model);
+  const Pose T(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(1.0, -2.0, -1.4));
+  Rng rng(8);
+  BimOptions o = Options();
+  o.validation_walls = 1;
+  const auto level = [&](WallId id, double z_bim) {
+    MapWall f;
+    f.id = id;
+    f.floor = true;
+    f.observations = 5;
+    f.anchor_w = T * Eigen::Vector3d(2.0, 1.5, z_bim);
+    f.plane_w = Plane::FromPointNormal(f.anchor_w, Eigen::Vector3d::UnitZ());
+    return f;
+  };
+  Map map(ScalePyramid(8, 1.2));
+  map.walls()[10] = level(10, 0.03);
+  map.walls()[11] = level(11, 0.7);
+  BimState state(o, model);
+  SeeNamedPair(map, faces, T, rng);
+  state.Update(map);
+  ASSERT_TRUE(state.aligned());
+  ASSERT_FALSE(state.validated());
+  EXPECT_TRUE(state.floor_walls().empty());  // nothing pulls before the confirmation
+  EXPECT_TRUE(state.Targets().empty());
+  map.walls()[3] = Seen(3, FaceOf(faces, "C", 1), T, 1.0, 4.0, rng);
+  state.Update(map);
+  ASSERT_TRUE(state.validated());
+  EXPECT_EQ(state.floor_walls(), std::vector<WallId>{10});
+  const auto targets = state.Targets();
+  ASSERT_TRUE(targets.count(10));
+  EXPECT_FALSE(targets.count(11));
+  const Plane planned = Plane(Eigen::Vector3d::UnitZ(), 0.0).Transformed(state.alignment().T_map_bim);
+  EXPECT_LT(Ominus(targets.at(10).first, planned).norm(), 1e-9);
+  EXPECT_NEAR(targets.at(10).second, 1.0 / std::sqrt(o.beta * o.score_floor), 1e-9);
+  // The alignment took its height from this floor against the planned level: they coincide.
+  EXPECT_NEAR(targets.at(10).first.SignedDistance(map.walls()[10].anchor_w), 0.0, 1e-9);
+  BimOptions off = o;
+  off.floor = false;
+  BimState without(off, model);
+  without.Update(map);
+  without.Update(map);
+  ASSERT_TRUE(without.validated());
+  EXPECT_TRUE(without.floor_walls().empty());
+}
+
 TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
   BimOptions o = Options();
   const bim::Model model = Room();

@@ -27,6 +27,7 @@ void BimState::Reset() {
   match_face_.clear();
   match_misfits_.clear();
   revoked_faces_.clear();
+  floor_walls_.clear();
   faces_map_.clear();
   checked_ = failed_ = 0;
   checked_planes_.clear();
@@ -44,6 +45,7 @@ void BimState::NewMap() {
   match_face_.clear();
   match_misfits_.clear();
   revoked_faces_.clear();
+  floor_walls_.clear();
   checked_ = failed_ = 0;
   checked_planes_.clear();
   validated_ = options_.validation_walls == 0;
@@ -142,6 +144,7 @@ bool BimState::Update(const Map& map) {
     aligned_ = true;
     faces_map_.clear();
     for (const BimFace& f : faces_) faces_map_.push_back(Transformed(f, alignment_.T_map_bim));
+    floor_map_ = Plane(Eigen::Vector3d::UnitZ(), -floor_z_).Transformed(alignment_.T_map_bim);
     checked_ = failed_ = 0;
     checked_planes_.clear();
     for (const MapWall& w : walls) {
@@ -184,7 +187,23 @@ bool BimState::Update(const Map& map) {
     match_misfits_.push_back(0);
     added = true;
   }
+  FindFloors(map);
   return added;
+}
+
+void BimState::FindFloors(const Map& map) {
+  floor_walls_.clear();
+  if (!options_.floor || !aligned_ || !validated_) return;
+  for (const auto& [id, w] : map.walls()) {
+    if (!w.floor || w.observations < options_.min_observations) continue;
+    const double angle = std::acos(std::clamp(w.plane_w.normal().dot(floor_map_.normal()), -1.0, 1.0));
+    // The height of the map's floor over the planned one, at a point of the floor's plane.
+    const Eigen::Vector3d on_plane = w.anchor_w - w.plane_w.normal() * w.plane_w.SignedDistance(w.anchor_w);
+    if (angle <= options_.validation_angle_deg * kDegree &&
+        std::abs(floor_map_.SignedDistance(on_plane)) <= options_.validation_offset_m) {
+      floor_walls_.push_back(id);
+    }
+  }
 }
 
 double BimState::SqrtInformation(const WallMatch& m) const {
@@ -197,6 +216,8 @@ std::map<WallId, std::pair<Plane, double>> BimState::Targets() const {
   for (size_t i = 0; i < matches_.size(); ++i) {
     out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(matches_[i])));
   }
+  // The floor at the best score's covariance: the planned level is no guess.
+  for (WallId id : floor_walls_) out.emplace(id, std::make_pair(floor_map_, 1.0 / std::sqrt(options_.beta * options_.score_floor)));
   return out;
 }
 

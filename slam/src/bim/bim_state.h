@@ -61,6 +61,8 @@ class BimState {
   // BimOptions::carry_over); the matches start again.
   void NewMap();
   int carried_over() const { return carried_over_; }
+  // The map's floor walls the BIM's floor level holds (BimOptions::floor).
+  const std::vector<WallId>& floor_walls() const { return floor_walls_; }
 
  private:
   bool Validate(const MapWall& wall);
@@ -74,6 +76,8 @@ class BimState {
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
+  // The map's floor walls on the planned floor level (within the validation's gates).
+  void FindFloors(const Map& map);
   // The wall-to-BIM factor's sqrt information, 1 / sqrt(beta * s) with s floored.
   double SqrtInformation(const WallMatch& m) const;
 
@@ -91,6 +95,8 @@ class BimState {
   std::vector<int> match_misfits_;  // optimisations in a row that left the match an outlier
   std::vector<std::pair<WallId, int>> revoked_faces_;  // (wall, face index): never offered again
   std::vector<std::pair<WallMatch, double>> revoked_;
+  Plane floor_map_{Eigen::Vector3d::UnitZ(), 0.0};  // the BIM's floor level, map frame, once aligned
+  std::vector<WallId> floor_walls_;
   int checked_ = 0, failed_ = 0;
   // The planes the validation has counted (the aligned pair's first): map walls on one plane
   // (pieces of one long wall not merged yet) are one piece of evidence, not several.

@@ -58,6 +58,11 @@ struct BimOptions {
   // test: right matches routinely sit several of its sigmas off. revoke_after 0 keeps every match.
   double revoke_angle_deg = 10.0;
   int revoke_after = 2;
+  // Beyond the paper: the BIM's floor level holds the map's floor as the faces hold its walls
+  // (a fixed plane, the same factor at the floored score's covariance), bounding the vertical
+  // drift that vertical walls cannot see. Only a floor within the validation gates of the
+  // planned level (not a slab step, a table or a stair landing), once the alignment is confirmed.
+  bool floor = true;
   std::vector<std::string> Validate() const;
 };
 

@@ -93,6 +93,8 @@ struct BimReport {
   // Matches revoked after optimisations left their walls off their faces
   // (BimOptions::revoke_angle_deg), each with that angle in degrees; not among `matches`.
   std::vector<std::pair<WallMatch, double>> revoked;
+  // The final map's floor walls held by the BIM's floor level (BimOptions::floor).
+  std::vector<WallId> floor_walls;
   double align_ms_mean = 0.0, match_ms_mean = 0.0;
   int align_calls = 0, match_calls = 0;
 };
