@@ -5,6 +5,8 @@
 #include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <cmath>
 
 #include "backend/plane_factor.h"
@@ -285,21 +287,37 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
   EXPECT_EQ(state.carried_over(), 0);
 }
 
+// The room's BIM state aligned at the identity on the named pair (map walls 1 and 2) and
+// confirmed at once (no validation walls).
+struct AlignedRoom {
+  explicit AlignedRoom(std::uint64_t seed) : rng(seed), options(Confirmed()), state(options, model) {
+    SeeNamedPair(map, faces, T, rng);
+    state.Update(map);
+  }
+  static BimOptions Confirmed() {
+    BimOptions o = Options();
+    o.validation_walls = 0;
+    return o;
+  }
+  const bim::Model model = Room();
+  const std::vector<BimFace> faces = FacesOf(model);
+  const Pose T;
+  Rng rng;
+  const BimOptions options;
+  BimState state;
+  Map map{ScalePyramid(8, 1.2)};
+};
+
 TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
   // After the alignment on (A, B): two pieces of A seen apart (either side of a door, not
   // merged) both match A's face; a board stack leaning 0.5 m in front of A (parallel, within
   // tau_p of A's face) is a distinct wall, and A's face is taken for it.
-  const bim::Model model = Room();
-  const std::vector<BimFace> faces = FacesOf(model);
-  const Pose T;
-  Rng rng(6);
-  BimOptions o = Options();
-  o.validation_walls = 0;
-  BimState state(o, model);
-  Map map(ScalePyramid(8, 1.2));
+  AlignedRoom room(6);
+  const auto& [faces, T, o] = std::tie(room.faces, room.T, room.options);
+  BimState& state = room.state;
+  Map& map = room.map;
+  Rng& rng = room.rng;
   auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
-  SeeNamedPair(map, faces, T, rng);
-  state.Update(map);
   ASSERT_TRUE(state.aligned() && state.validated());
   add(Seen(3, FaceOf(faces, "A", 1), T, 3.5, 5.5, rng));
   MapWall stack = Seen(4, FaceOf(faces, "A", 1), T, 2.8, 3.8, rng);
@@ -319,16 +337,11 @@ TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
 // two optimisations in a row is revoked; one within the angle is kept, however far it is off
 // along the normal (that is drift or an as-built deviation, which the factor is there for).
 TEST(BimState, RevokesAMatchWhoseWallStaysTurnedOffItsFace) {
-  const bim::Model model = Room();
-  const std::vector<BimFace> faces = FacesOf(model);
-  const Pose T;
-  Rng rng(7);
-  BimOptions o = Options();
-  o.validation_walls = 0;
-  BimState state(o, model);
-  Map map(ScalePyramid(8, 1.2));
-  SeeNamedPair(map, faces, T, rng);
-  state.Update(map);
+  AlignedRoom room(7);
+  const auto& [model, faces, T, o] = std::tie(room.model, room.faces, room.T, room.options);
+  BimState& state = room.state;
+  Map& map = room.map;
+  Rng& rng = room.rng;
   ASSERT_TRUE(state.aligned() && state.validated());
   map.walls()[3] = Seen(3, FaceOf(faces, "C", 1), T, 1.0, 4.0, rng);
   state.Update(map);
