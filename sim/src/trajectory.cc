@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <set>
@@ -829,8 +830,12 @@ Trajectory Trajectory::WalkFor(const std::vector<Eigen::Vector3d>& floor_points,
   const auto moving = [&](double cruise) { return TrajectoryBuilder::MovingTime(g, cruise, options); };
   const double available = duration_s - turn_time;
   if (available <= 0.0 || moving(kHandheldSpeed) > available) {
-    throw InputError("walk", "walking " + std::to_string(path_length_m) + " m in " + std::to_string(duration_s) +
-                                 " s needs more than a handheld walk's 0.6 m/s");
+    char text[200];
+    std::snprintf(text, sizeof(text),
+                  "walking %g m in %g s needs more than a handheld walk's 0.6 m/s: its turns alone take %.1f s "
+                  "at peak_turn_rate %g rad/s",
+                  path_length_m, duration_s, turn_time, options.peak_turn_rate);
+    throw InputError("walk", text);
   }
   // The cruise speed that leaves about kPauseFraction of the time for pauses.
   const double target = (1.0 - kPauseFraction) * duration_s - turn_time;

@@ -245,8 +245,10 @@ TEST(Trajectory, ReproducesAPapersPathLengthAndDuration) {
   EXPECT_LT(moving_time, 0.9 * 670.0);  // there are pauses
   EXPECT_GT(moving_time, 0.5 * 670.0);
   ExpectHandheldSpeeds(t, "office1-1");
-  // Faster than a person walks with a camera: refused.
-  EXPECT_THROW(Trajectory::WalkFor(points, WalkOptions{}, 90.0, 100.0), InputError);
+  // Faster than a person walks with a camera: refused, saying how much of the time turning takes.
+  bimslam::testing::ExpectInputError([&] { Trajectory::WalkFor(points, WalkOptions{}, 90.0, 100.0); }, "walk", 0, "",
+                                     "walking 90 m in 100 s needs more than a handheld walk's 0.6 m/s: its turns alone take",
+                                     "90 m in 100 s");
   // A brisk one needs the top speed, a short one is exact too.
   const Trajectory brisk = Trajectory::WalkFor(points, WalkOptions{}, 40.0, 110.0);
   EXPECT_NEAR(brisk.PathLength(), 40.0, 1e-9);
