@@ -9,6 +9,11 @@ namespace {
 
 constexpr double kDegree = M_PI / 180.0;
 
+// The angle between two unit normals, in radians.
+double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+}
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -83,8 +88,7 @@ bool BimState::AlongPlannedDirection(const MapWall& wall) const {
 }
 
 bool BimState::OnPlane(const MapWall& wall, const Plane& plane) const {
-  const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(plane.normal()), -1.0, 1.0));
-  return angle <= options_.validation_angle_deg * kDegree &&
+  return AngleBetween(wall.plane_w.normal(), plane.normal()) <= options_.validation_angle_deg * kDegree &&
          std::abs(plane.SignedDistance(wall.Centre(Eigen::Vector3d::UnitZ()))) <= options_.validation_offset_m;
 }
 
@@ -196,7 +200,7 @@ void BimState::FindFloors(const Map& map) {
   if (!options_.floor || !aligned_ || !validated_) return;
   for (const auto& [id, w] : map.walls()) {
     if (!w.floor || w.observations < options_.min_observations) continue;
-    const double angle = std::acos(std::clamp(w.plane_w.normal().dot(floor_map_.normal()), -1.0, 1.0));
+    const double angle = AngleBetween(w.plane_w.normal(), floor_map_.normal());
     // The height of the map's floor over the planned one, at a point of the floor's plane.
     const Eigen::Vector3d on_plane = w.anchor_w - w.plane_w.normal() * w.plane_w.SignedDistance(w.anchor_w);
     if (angle <= options_.validation_angle_deg * kDegree &&
@@ -206,18 +210,18 @@ void BimState::FindFloors(const Map& map) {
   }
 }
 
-double BimState::SqrtInformation(const WallMatch& m) const {
-  return 1.0 / std::sqrt(options_.beta * std::max(m.score, options_.score_floor));
+double BimState::SqrtInformation(double score) const {
+  return 1.0 / std::sqrt(options_.beta * std::max(score, options_.score_floor));
 }
 
 std::map<WallId, std::pair<Plane, double>> BimState::Targets() const {
   std::map<WallId, std::pair<Plane, double>> out;
   if (!aligned_ || !validated_) return out;  // nothing pulls the map before the alignment is confirmed
   for (size_t i = 0; i < matches_.size(); ++i) {
-    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(matches_[i])));
+    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(matches_[i].score)));
   }
   // The floor at the best score's covariance: the planned level is no guess.
-  for (WallId id : floor_walls_) out.emplace(id, std::make_pair(floor_map_, 1.0 / std::sqrt(options_.beta * options_.score_floor)));
+  for (WallId id : floor_walls_) out.emplace(id, std::make_pair(floor_map_, SqrtInformation(options_.score_floor)));
   return out;
 }
 
@@ -230,8 +234,7 @@ int BimState::CheckMatches(const Map& map) {
       ++i;
       continue;
     }
-    const double cos_angle = wall->second.plane_w.normal().dot(faces_map_[match_face_[i]].plane.normal());
-    const double angle_deg = std::acos(std::clamp(cos_angle, -1.0, 1.0)) / kDegree;
+    const double angle_deg = AngleBetween(wall->second.plane_w.normal(), faces_map_[match_face_[i]].plane.normal()) / kDegree;
     match_misfits_[i] = angle_deg > options_.revoke_angle_deg ? match_misfits_[i] + 1 : 0;
     if (match_misfits_[i] < options_.revoke_after) {
       ++i;

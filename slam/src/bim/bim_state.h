@@ -78,8 +78,8 @@ class BimState {
   void Reject(const std::string& why);
   // The map's floor walls on the planned floor level (within the validation's gates).
   void FindFloors(const Map& map);
-  // The wall-to-BIM factor's sqrt information, 1 / sqrt(beta * s) with s floored.
-  double SqrtInformation(const WallMatch& m) const;
+  // The wall-to-BIM factor's sqrt information for a score s: 1 / sqrt(beta * s), s floored.
+  double SqrtInformation(double score) const;
 
   BimOptions options_;
   std::vector<BimFace> faces_;      // BIM frame
