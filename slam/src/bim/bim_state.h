@@ -25,7 +25,8 @@ class BimState {
   bool Update(const Map& map);
   // The matched walls' faces in the map frame, with the factor's sqrt information.
   std::map<WallId, std::pair<Plane, double>> Targets() const;
-  // After an optimisation with the BIM's factors (the map's walls as it left them): a match
+  // After an optimisation with the BIM's factors (the local bundle adjustment or the structural
+  // optimisation; the map's walls as it left them): a match
   // whose wall is still more than options().revoke_angle_deg off its face at revoke_after
   // optimisations in a row is revoked, its face freed, and the wall never offered that face
   // again. Returns how many were revoked.

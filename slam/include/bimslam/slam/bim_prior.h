@@ -48,8 +48,9 @@ struct BimOptions {
   // tentatively, to be confirmed again by the new map's next walls as above before it pulls the
   // map. Off: every new map waits for a named pair again.
   bool carry_over = true;
-  // Beyond the paper: a match is fixed, but not against the evidence. After each structural
-  // optimisation, a match whose wall its factor could not turn onto the face (still more than
+  // Beyond the paper: a match is fixed, but not against the evidence. After each optimisation
+  // with the BIM's factors (the local bundle adjustment and the structural optimisation alike),
+  // a match whose wall its factor could not turn onto the face (still more than
   // revoke_angle_deg off it) at revoke_after optimisations in a row is revoked: the map wall is
   // not that face (a plane fitted across a corner or clutter, or a neighbour's face taken while
   // drift was large). The default is twice the paper's moderate as-built deviation (5 deg): a
