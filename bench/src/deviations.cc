@@ -14,14 +14,18 @@ bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eig
   return d1 * d2 < 0.0 && d3 * d4 < 0.0;
 }
 
-const slam::MapWall* FindMapWall(const slam::Result& result, slam::WallId id) {
-  for (const slam::MapWall& w : result.walls) {
-    if (w.id == id) return &w;
-  }
-  return nullptr;
-}
-
 }  // namespace
+
+std::optional<PlacedWall> WallInBimFrame(const slam::Result& result, slam::WallId id) {
+  if (!result.bim) return std::nullopt;
+  for (size_t i = 0; i < result.walls.size(); ++i) {
+    if (result.walls[i].id != id) continue;
+    const std::optional<Pose> T = slam::BimFrameOfMap(*result.bim, slam::MapOfWall(result, i), /*own_only=*/true);
+    if (!T) return std::nullopt;
+    return PlacedWall{&result.walls[i], *T};
+  }
+  return std::nullopt;
+}
 
 std::vector<std::string> ViewModel::Validate() const {
   std::vector<std::string> p;
@@ -95,33 +99,41 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
                                       const slam::BimOptions& gates) {
   const std::vector<double> seconds = FaceViewSeconds(prior, T_bim_c, view);
   std::vector<WallDeviation> out;
-  const Pose T_bim_map = result.bim ? result.bim->alignment.T_map_bim.Inverse() : Pose();
   for (size_t i = 0; i < prior.walls.size(); ++i) {
     const bim::Wall& wall = prior.walls[i];
     WallDeviation d;
     d.bim_wall = wall.id;
     d.face = seconds[2 * i + 1] >= seconds[2 * i] ? 1 : -1;
     d.in_view_s = seconds[2 * i + (d.face > 0)];
+    // The last match of the wall made under a confirmed alignment (each map's own).
     const slam::WallMatch* match = nullptr;
-    if (result.bim && result.bim->aligned) {
+    std::optional<PlacedWall> seen;
+    if (result.bim) {
       for (const slam::WallMatch& m : result.bim->matches) {
-        if (m.bim_wall == wall.id) match = &m;
+        if (m.bim_wall != wall.id) continue;
+        if (std::optional<PlacedWall> placed = WallInBimFrame(result, m.wall)) {
+          match = &m;
+          seen = placed;
+        }
       }
     }
-    const slam::MapWall* seen = match ? FindMapWall(result, match->wall) : nullptr;
     if (seen) {
       d.status = WallDeviation::Status::kMatched;
       d.face = match->side;
       d.in_view_s = seconds[2 * i + (d.face > 0)];
-      d.map_wall = seen->id;
-      const AsBuilt deviation = AsBuiltDeviation(*seen, wall.face(d.face), T_bim_map);
+      d.map_wall = seen->wall->id;
+      const AsBuilt deviation = AsBuiltDeviation(*seen->wall, wall.face(d.face), seen->T_bim_map);
       d.offset_m = deviation.offset_m;
       d.angle_deg = deviation.angle_deg;
     } else if (d.in_view_s >= min_view_s) {
       d.status = WallDeviation::Status::kNotBuilt;
-      if (result.bim && result.bim->aligned) {
-        for (const slam::MapWall& w : result.walls) {
+      if (result.bim) {
+        for (size_t k = 0; k < result.walls.size(); ++k) {
+          const slam::MapWall& w = result.walls[k];
           if (w.floor) continue;
+          const std::optional<Pose> T = slam::BimFrameOfMap(*result.bim, slam::MapOfWall(result, k), /*own_only=*/true);
+          if (!T) continue;
+          const Pose& T_bim_map = *T;
           const auto [e0, e1] = w.SegmentEnds(Eigen::Vector3d::UnitZ());
           const Eigen::Vector3d a = T_bim_map * e0, b = T_bim_map * e1;
           const Eigen::Vector3d dir = wall.direction();
@@ -163,14 +175,14 @@ std::string DeviationsJson(const std::vector<WallDeviation>& deviations) {
 std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& deviations, const bim::Model& prior,
                                           const slam::Result& result) {
   std::vector<bim::PlanMark> marks;
-  const Pose T_bim_map = result.bim ? result.bim->alignment.T_map_bim.Inverse() : Pose();
   for (const WallDeviation& d : deviations) {
     const bim::Wall* wall = prior.FindWall(d.bim_wall);
     if (!wall) continue;
     if ((d.status == WallDeviation::Status::kMatched || d.status == WallDeviation::Status::kSeen) && d.map_wall) {
-      const slam::MapWall* seen = FindMapWall(result, *d.map_wall);
+      const std::optional<PlacedWall> seen = WallInBimFrame(result, *d.map_wall);
       if (!seen) continue;
-      const auto [e0, e1] = seen->SegmentEnds(Eigen::Vector3d::UnitZ());
+      const Pose& T_bim_map = seen->T_bim_map;
+      const auto [e0, e1] = seen->wall->SegmentEnds(Eigen::Vector3d::UnitZ());
       char text[32];
       std::snprintf(text, sizeof(text), "%+.0f cm", 100.0 * d.offset_m.value_or(0.0));
       const bool matched = d.status == WallDeviation::Status::kMatched;

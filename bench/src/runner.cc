@@ -232,7 +232,7 @@ void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::M
   const slam::BimReport& bim = *result.bim;
   if (bim.align_calls > 0) r->runtime.align_ms = bim.align_ms_mean;
   if (bim.match_calls > 0) r->runtime.match_ms_mean = bim.match_ms_mean;
-  const StampedTrajectory in_bim = slam_mode.BimFrameTrajectory();
+  const StampedTrajectory in_bim = slam_mode.BimFrameTrajectory(/*own_only=*/false);
   if (in_bim.size() >= 3 && run.truth.size() >= 3) {
     try {
       r->ate_bim_frame_rmse_m = ComputeAte(run.truth, in_bim, Alignment::kNone).stats.rmse;
@@ -285,20 +285,22 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
                     {"rejected_before", b.rejected_alignments},
                     {"carried_over", b.carried_over},
                     {"rejections", b.rejections}};
-  if (b.aligned) {
-    const Pose& T = b.alignment.T_map_bim;
-    j["alignment"]["T_map_bim"] = {{"t", {T.translation().x(), T.translation().y(), T.translation().z()}},
-                                   {"q_xyzw", {T.quaternion().x(), T.quaternion().y(), T.quaternion().z(), T.quaternion().w()}}};
-  }
+  const auto pose_json = [](const Pose& T) {
+    return nlohmann::json{{"t", {T.translation().x(), T.translation().y(), T.translation().z()}},
+                          {"q_xyzw", {T.quaternion().x(), T.quaternion().y(), T.quaternion().z(), T.quaternion().w()}}};
+  };
+  if (b.aligned) j["alignment"]["T_map_bim"] = pose_json(b.alignment.T_map_bim);
+  // Each map's confirmed alignment, null for a map without one.
+  j["map_alignments"] = nlohmann::json::array();
+  for (const std::optional<Pose>& T : b.map_alignments) j["map_alignments"].push_back(T ? pose_json(*T) : nlohmann::json());
   j["matches"] = nlohmann::json::array();
-  const Pose T_bim_map = b.alignment.T_map_bim.Inverse();
   for (const slam::WallMatch& m : b.matches) {
     nlohmann::json e = {{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side},
                         {"d_plane", m.d_plane}, {"d_lat", m.d_lat}, {"score", m.score}};
     const bim::Wall* w = prior.FindWall(m.bim_wall);
-    for (const slam::MapWall& mw : result.walls) {
-      if (mw.id != m.wall || !w) continue;
-      const AsBuilt deviation = AsBuiltDeviation(mw, w->face(m.side), T_bim_map);
+    const std::optional<PlacedWall> seen = WallInBimFrame(result, m.wall);
+    if (w && seen) {
+      const AsBuilt deviation = AsBuiltDeviation(*seen->wall, w->face(m.side), seen->T_bim_map);
       e["deviation"] = {{"offset_m", deviation.offset_m}, {"angle_deg", deviation.angle_deg}};
     }
     j["matches"].push_back(e);
@@ -440,12 +442,16 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     bim::SaveJson((fs::path(out_dir) / "bim_prior.json").string(), prior);
     // The bim mode's as-built vs as-planned report, judged along its own trajectory in the BIM frame.
     std::vector<bim::PlanMark> marks;
-    if (slam_mode && slam_mode->result()->bim && slam_mode->result()->bim->aligned) {
+    // Only the maps whose own alignment was confirmed are judged; the whole trajectory is written
+    // in the BIM frame, maps without one placed by the nearest that has one.
+    const StampedTrajectory confirmed = slam_mode ? slam_mode->BimFrameTrajectory(/*own_only=*/true) : StampedTrajectory{};
+    if (!confirmed.empty()) {
       const std::vector<WallDeviation> deviations =
-          Deviations(*slam_mode->result(), prior, slam_mode->BimFrameTrajectory(), ViewOf(s.sensor), 2.0,
-                     slam_mode->options().bim);
+          Deviations(*slam_mode->result(), prior, confirmed, ViewOf(s.sensor), 2.0, slam_mode->options().bim);
       WriteFileAtomically((fs::path(out_dir) / "deviations.json").string(), DeviationsJson(deviations));
       marks = DeviationMarks(deviations, prior, *slam_mode->result());
+      WriteTumTrajectory((fs::path(out_dir) / "trajectory_bim.tum").string(),
+                         slam_mode->BimFrameTrajectory(/*own_only=*/false));
     }
     WritePlanOverlay(setup.plan, run.truth, run.estimate, ate ? ate->T_reference_estimate : Pose(),
                      (fs::path(out_dir) / "plan_overlay.png").string(), marks);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <stdexcept>
 
 #include "bimslam/core/input_error.h"
@@ -119,12 +120,15 @@ std::vector<Eigen::Vector3d> SlamMode::DenseCloud(const Pose& anchor) const {
 
 size_t SlamMode::DenseKeyframes() const { return result_ ? dense_.PlacedKeyframes(result_->keyframes) : 0; }
 
-StampedTrajectory SlamMode::BimFrameTrajectory() const {
+StampedTrajectory SlamMode::BimFrameTrajectory(bool own_only) const {
   StampedTrajectory out;
-  if (!result_ || !result_->bim || !result_->bim->aligned) return out;
-  const Pose T_bim_map = result_->bim->alignment.T_map_bim.Inverse();
+  if (!result_ || !result_->bim) return out;
+  std::map<int, std::optional<Pose>> T_bim_map;  // per map index
   for (const slam::FramePose& f : result_->frames) {
-    if (slam::HasPose(f.status)) out.push_back(StampedPose{f.t_ns, T_bim_map * f.T_w_c});
+    if (!slam::HasPose(f.status)) continue;
+    auto it = T_bim_map.find(f.map);
+    if (it == T_bim_map.end()) it = T_bim_map.emplace(f.map, slam::BimFrameOfMap(*result_->bim, f.map, own_only)).first;
+    if (it->second) out.push_back(StampedPose{f.t_ns, *it->second * f.T_w_c});
   }
   return out;
 }

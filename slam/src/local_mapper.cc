@@ -414,7 +414,10 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
     information.diagonal() += Eigen::Matrix<double, 6, 1>(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
                                                           1 / (sigma_t * sigma_t), 1 / (sigma_r * sigma_r),
                                                           1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r));
-    edges.push_back({pair.first, pair.second, kf_i.T_c_w * kf_j.T_c_w.Inverse(), information});
+    // Across a gap, the motion measured then (pair.first < pair.second: the earlier keyframe first).
+    const bool measured = kf_j.gap_link && kf_j.gap_link->first == pair.first;
+    const Pose T_i_j = measured ? kf_j.gap_link->second.Inverse() : kf_i.T_c_w * kf_j.T_c_w.Inverse();
+    edges.push_back({pair.first, pair.second, T_i_j, information});
   }
   return edges;
 }

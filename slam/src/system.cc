@@ -68,6 +68,7 @@ struct System::Impl {
     KeyFrameId reference;
     Pose T_c_ref;
     std::optional<Pose> T_w_c;
+    int map;
   };
 
   Impl(const SystemOptions& o, const CameraModel& c)
@@ -102,6 +103,7 @@ struct System::Impl {
   std::vector<FramePose> archived_keyframes;
   std::vector<Eigen::Vector3d> archived_points;
   std::vector<MapWall> archived_walls;
+  std::vector<int> archived_wall_maps;
   int maps = 0;
   std::string gravity = "upright";  // where the map's up came from (Result::gravity)
   std::optional<std::int64_t> last_t_ns;
@@ -160,6 +162,20 @@ struct System::Impl {
     queue_changed.wait(lock, [&] { return queue.empty() && !busy; });
   }
 
+  // The index of the current map (FramePose::map).
+  int MapIndex() const { return maps - 1; }
+
+  // Appends the current map's keyframes, points and walls (with its index).
+  void KeepMap(std::vector<FramePose>* keyframes, std::vector<Eigen::Vector3d>* points, std::vector<MapWall>* walls,
+               std::vector<int>* wall_maps) const {
+    for (const auto& [id, kf] : map.keyframes()) keyframes->push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked, MapIndex()});
+    for (const auto& [id, p] : map.points()) points->push_back(p.p_w);
+    for (const auto& [id, w] : map.walls()) {
+      walls->push_back(w);
+      wall_maps->push_back(MapIndex());
+    }
+  }
+
   // Fixes every frame's pose and keeps the map's keyframes and points before it is cleared.
   void ArchiveMap() {
     for (FrameRecord& r : records) {
@@ -167,9 +183,7 @@ struct System::Impl {
       const std::optional<Pose> T_ref_w = map.KeyFramePose(r.reference);
       r.T_w_c = T_ref_w ? (r.T_c_ref * *T_ref_w).Inverse() : Pose();
     }
-    for (const auto& [id, kf] : map.keyframes()) archived_keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked});
-    for (const auto& [id, p] : map.points()) archived_points.push_back(p.p_w);
-    for (const auto& [id, w] : map.walls()) archived_walls.push_back(w);
+    KeepMap(&archived_keyframes, &archived_points, &archived_walls, &archived_wall_maps);
     map.Clear();
     mapper.Reset();
   }
@@ -199,6 +213,18 @@ void System::SetInitialPose(const Pose& T_w_c0) {
   std::lock_guard<std::mutex> lock(impl_->map_mutex);
   impl_->tracker.SetInitialPose(T_w_c0);
   impl_->gravity = "given";
+}
+
+std::optional<Pose> BimFrameOfMap(const BimReport& bim, int map, bool own_only) {
+  const int n = static_cast<int>(bim.map_alignments.size());
+  if (map < 0 || map >= n) return std::nullopt;
+  const int reach = own_only ? 0 : n;
+  for (int step = 0; step <= reach; ++step) {
+    for (const int k : {map - step, map + step}) {
+      if (k >= 0 && k < n && bim.map_alignments[k]) return bim.map_alignments[k]->Inverse();
+    }
+  }
+  return std::nullopt;
 }
 
 Pose UprightPose(const Eigen::Vector3d& up_c) {
@@ -308,7 +334,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
       outcome = m.tracker.StartNewMap(m.map);
     }
     if (outcome.status == TrackStatus::kInitialised || outcome.status == TrackStatus::kNewMap) ++m.maps;
-    Impl::FrameRecord record{frame.t_ns, outcome.status, kNoId, Pose(), std::nullopt};
+    Impl::FrameRecord record{frame.t_ns, outcome.status, kNoId, Pose(), std::nullopt, m.MapIndex()};
     const KeyFrame* ref = IsTracked(outcome.status) ? m.map.keyframe(outcome.reference_keyframe) : nullptr;
     if (ref) {
       record.reference = ref->id;
@@ -364,14 +390,13 @@ Result System::Finish() {
       const std::optional<Pose> T_ref_w = m.map.KeyFramePose(r.reference);
       T_w_c = T_ref_w ? (r.T_c_ref * *T_ref_w).Inverse() : Pose();
     }
-    result.frames.push_back({r.t_ns, T_w_c, r.status});
+    result.frames.push_back({r.t_ns, T_w_c, r.status, r.map});
   }
   result.keyframes = m.archived_keyframes;
-  for (const auto& [id, kf] : m.map.keyframes()) result.keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked});
   result.map_points_w = m.archived_points;
   result.walls = m.archived_walls;
-  for (const auto& [id, wall] : m.map.walls()) result.walls.push_back(wall);
-  for (const auto& [id, p] : m.map.points()) result.map_points_w.push_back(p.p_w);
+  result.wall_maps = m.archived_wall_maps;
+  m.KeepMap(&result.keyframes, &result.map_points_w, &result.walls, &result.wall_maps);
   result.maps = m.maps;
   result.gravity = m.gravity;
   if (const BimState* bim = m.mapper.bim()) {
@@ -384,6 +409,8 @@ Result System::Finish() {
     b.matches = bim->AllMatches();
     b.revoked = bim->revoked();
     b.floor_walls = bim->floor_walls();
+    b.map_alignments = bim->MapAlignments();
+    b.map_alignments.resize(std::max(m.maps, 0));  // maps the BIM state never saw end have no alignment
     const BimTimings& t = bim->timings();
     b.align_calls = t.align_calls;
     b.match_calls = t.match_calls;

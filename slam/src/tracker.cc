@@ -123,12 +123,16 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   } else if (state_ == State::kDeadReckoning) {
     // The odometry's motion predicts the pose; the map's points near it are searched for.
     // The odometry's drift over a few frames is centimetres: a wide window, as after a fast move.
-    current_.T_c_w = PredictedMotion() * last_.T_c_w;
+    const Pose predicted = PredictedMotion() * last_.T_c_w;
+    current_.T_c_w = predicted;
     ok = TrackFromPrediction(map);
     out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
     if (!ok && dead_reckoned_frames_ >= options_.dead_reckoning.frames_before_keyframe) {
       // Features enough but not the map's: a part the map does not cover. A keyframe starts
-      // here at the predicted pose, in the same map, linked loosely to the last keyframe.
+      // here at the predicted pose, in the same map, linked loosely to the last keyframe. Not
+      // where the failed search left the pose: its optimisation on a handful of matches, or on
+      // walls alone (which leave the height free), can have pulled it metres away.
+      current_.T_c_w = predicted;
       const int gap = dead_reckoned_frames_;
       if (KeyFrame* kf = Reanchor(map, &out)) {
         kf->dead_reckoned_frames = gap;
@@ -242,7 +246,9 @@ KeyFrame* Tracker::Reanchor(Map& map, TrackOutcome* out) {
   const KeyFrameId previous = last_keyframe_;
   if (!StartKeyFrameHere(map, options_.dead_reckoning.min_keyframe_keypoints, out)) return nullptr;
   KeyFrame* kf = map.keyframe(out->new_keyframe);
-  kf->parent = map.keyframe(previous) ? previous : kNoId;
+  const KeyFrame* before = map.keyframe(previous);
+  kf->parent = before ? previous : kNoId;
+  if (before) kf->gap_link = std::make_pair(previous, kf->T_c_w * before->T_c_w.Inverse());
   out->status = TrackStatus::kReanchored;
   return kf;
 }

@@ -75,6 +75,7 @@ TEST(Deviations, MatchedWallsGiveTheirOffsetAndUnseenWallsInViewAreFlagged) {
   bim.aligned = true;
   bim.alignment.accepted = true;
   bim.matches.push_back({7, "W1", 1, 0.05, 0.0, 0.1});
+  bim.map_alignments = {Pose()};
   result.bim = bim;
   const std::vector<WallDeviation> d = Deviations(result, Plan(), LookingSouth(), View());
   ASSERT_EQ(d.size(), 4u);
@@ -115,12 +116,58 @@ TEST(Deviations, AnUnmatchedMapWallOnAFaceMeansBuilt) {
   result.walls = {seen};
   slam::BimReport bim;
   bim.aligned = true;
+  bim.map_alignments = {Pose()};
   result.bim = bim;
   const std::vector<WallDeviation> d = Deviations(result, Plan(), LookingSouth(), View());
   EXPECT_EQ(d[1].status, WallDeviation::Status::kSeen);
   ASSERT_TRUE(d[1].offset_m);
   EXPECT_NEAR(*d[1].offset_m, 0.02, 1e-9);
   EXPECT_EQ(d[0].status, WallDeviation::Status::kNotBuilt);  // W1 now has nothing on it
+}
+
+// A run in three maps, each started after a loss in a frame of its own: every map wall is placed
+// in the BIM frame by its own map's alignment, and a match of a map whose alignment was never
+// confirmed says nothing.
+TEST(Deviations, EachMapsWallsArePlacedByThatMapsAlignment) {
+  slam::Result result;
+  // Map 1's frame is the BIM's shifted by 10 m along x and turned by 90 degrees about z:
+  // p_map = T_map_bim * p_bim. W1 as built: 5 cm proud of its +y face (at y = 0.05), not turned.
+  const Pose T_map_bim(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                       Eigen::Vector3d(10.0, 0.0, 0.0));
+  slam::MapWall seen;
+  seen.id = 8;
+  const Eigen::Vector3d anchor_bim(0.9, 0.10, 1.0);
+  seen.anchor_w = T_map_bim * anchor_bim;
+  const Eigen::Vector3d n = T_map_bim.rotation() * Eigen::Vector3d::UnitY();
+  seen.plane_w = Plane(n, -n.dot(seen.anchor_w));
+  seen.along_min = -0.8;
+  seen.along_max = 0.8;
+  seen.z_min = 0.2;
+  seen.z_max = 2.2;
+  // Map 2 (never confirmed) has a wall on W4's face in the BIM frame's own coordinates, matched.
+  slam::MapWall other;
+  other.id = 9;
+  other.anchor_w = {3.1, 0.0, 1.0};
+  other.plane_w = Plane(Eigen::Vector3d::UnitY(), 0.0);
+  other.along_min = -0.8;
+  other.along_max = 0.8;
+  result.walls = {seen, other};
+  result.wall_maps = {1, 2};
+  slam::BimReport bim;
+  bim.aligned = false;  // the last map's alignment was not confirmed
+  bim.matches = {{8, "W1", 1, 0.05, 0.0, 0.1}, {9, "W4", 1, 0.0, 0.0, 0.1}};
+  bim.map_alignments = {Pose(), T_map_bim, std::nullopt};
+  result.bim = bim;
+  const std::vector<WallDeviation> d = Deviations(result, Plan(), LookingSouth(), View());
+  ASSERT_EQ(d[0].status, WallDeviation::Status::kMatched);
+  ASSERT_TRUE(d[0].offset_m && d[0].angle_deg);
+  EXPECT_NEAR(*d[0].offset_m, 0.05, 1e-9);
+  EXPECT_NEAR(*d[0].angle_deg, 0.0, 1e-6);
+  EXPECT_EQ(d[1].status, WallDeviation::Status::kNotBuilt);  // map 2's wall is in no known BIM frame
+  const std::optional<PlacedWall> placed = WallInBimFrame(result, 8);
+  ASSERT_TRUE(placed);
+  EXPECT_TRUE((placed->T_bim_map * seen.anchor_w).isApprox(anchor_bim, 1e-12));
+  EXPECT_FALSE(WallInBimFrame(result, 9));
 }
 
 TEST(Deviations, WithoutAnAlignmentNothingIsMatched) {

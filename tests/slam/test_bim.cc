@@ -13,6 +13,7 @@
 #include "bim/bim_state.h"
 #include "bimslam/core/random.h"
 #include "bimslam/slam/bim_prior.h"
+#include "bimslam/slam/system.h"
 
 namespace bimslam::slam {
 namespace {
@@ -249,6 +250,7 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
     ASSERT_TRUE(state.aligned() && state.validated());
     const size_t first_map_matches = state.matches().size();
     ASSERT_EQ(first_map_matches, 4u);
+    const Pose first_alignment = state.alignment().T_map_bim;
 
     map.Clear();
     state.NewMap();
@@ -261,11 +263,18 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
     add(Seen(11, FaceOf(faces, "C", 1), T_new, 1.0, 5.0, rng));
     add(Seen(12, FaceOf(faces, "D", 1), T_new, 0.5, 3.5, rng));
     state.Update(map);
+    // Each map's confirmed alignment, for placing its frames and walls in the BIM frame.
+    const std::vector<std::optional<Pose>> per_map = state.MapAlignments();
+    ASSERT_EQ(per_map.size(), 2u);
+    ASSERT_TRUE(per_map[0]);
+    EXPECT_EQ(per_map[0]->Matrix(), first_alignment.Matrix());
+    EXPECT_EQ(per_map[1].has_value(), turn_deg == 0.0);
     if (turn_deg == 0.0) {
       EXPECT_TRUE(state.validated());
       EXPECT_EQ(state.rejected_alignments(), 0);
       EXPECT_EQ(state.Targets().size(), 2u);
       EXPECT_EQ(state.AllMatches().size(), first_map_matches + 2);
+      EXPECT_EQ(per_map[1]->Matrix(), first_alignment.Matrix());  // the carried one, confirmed again
     } else {
       EXPECT_FALSE(state.aligned());
       EXPECT_EQ(state.rejected_alignments(), 2);
@@ -285,6 +294,33 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
   state.NewMap();
   EXPECT_FALSE(state.aligned());
   EXPECT_EQ(state.carried_over(), 0);
+}
+
+// Each map is placed in the BIM frame by its own confirmed alignment; one without is in the frame
+// its neighbours share (each map starts at the last pose of the one before), and takes the
+// nearest confirmed map's, the earlier on a tie.
+TEST(BimFrameOfMap, OwnAlignmentOrTheNearestConfirmedOne) {
+  const auto shift = [](double x) { return Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, 0.0, 0.0)); };
+  BimReport bim;
+  bim.map_alignments = {std::nullopt, shift(1.0), std::nullopt, std::nullopt, shift(4.0), std::nullopt};
+  const auto x_of = [&](int map, bool own_only) -> std::optional<double> {
+    const std::optional<Pose> T_bim_map = BimFrameOfMap(bim, map, own_only);
+    if (!T_bim_map) return std::nullopt;
+    return -T_bim_map->translation().x();  // the inverse of a shift by x
+  };
+  EXPECT_EQ(x_of(1, true), 1.0);
+  EXPECT_EQ(x_of(4, true), 4.0);
+  EXPECT_FALSE(x_of(0, true));
+  EXPECT_EQ(x_of(0, false), 1.0);  // before the first confirmed map
+  EXPECT_EQ(x_of(2, false), 1.0);  // nearer map 1
+  EXPECT_EQ(x_of(3, false), 4.0);  // nearer map 4
+  EXPECT_EQ(x_of(5, false), 4.0);
+  EXPECT_FALSE(x_of(-1, false));  // before any map
+  EXPECT_FALSE(x_of(6, false));
+  bim.map_alignments = {std::nullopt, std::nullopt, shift(2.0), std::nullopt, shift(6.0)};
+  EXPECT_EQ(x_of(3, false), 2.0);  // a tie: the earlier
+  bim.map_alignments = {std::nullopt, std::nullopt};
+  EXPECT_FALSE(x_of(0, false));  // nothing confirmed
 }
 
 // The room's BIM state aligned at the identity on the named pair (map walls 1 and 2) and

@@ -1,5 +1,6 @@
 // The structural optimisation's relative-pose factors: the keyframe graph stays connected when
-// the covisibility splits it, and a pair's information is the prior's plus its shared points'.
+// the covisibility splits it, a link across a gap holds the motion measured then, and a pair's
+// information is the prior's plus its shared points'.
 #include "local_mapper.h"
 
 #include <gtest/gtest.h>
@@ -92,6 +93,30 @@ TEST(StructureEdges, KeepTheKeyframeGraphConnectedWhenTheCovisibilitySplitsIt) {
   ASSERT_NE(across, edges.end());
   EXPECT_TRUE(across->information.isApprox(PriorInformation(), 1e-12));
   EXPECT_TRUE(across->T_i_j.IsApprox(CameraAt(0.2) * CameraAt(0.3).Inverse(), 1e-12, 1e-12));
+}
+
+TEST(StructureEdges, AcrossAGapTheLinkHoldsTheMotionMeasuredThen) {
+  // The second group started across a gap from keyframe 2: the odometry measured keyframe 3
+  // 0.1 m on along x. Optimisations have since let the group sink 0.3 m. The link holds it to
+  // the measurement, not to where it sank; a link naming a keyframe gone since falls back to
+  // the current relative pose (as any link without one).
+  const ScalePyramid pyramid(8, 1.2);
+  Map map = TwoGroups(pyramid);
+  const Pose measured = CameraAt(0.3) * CameraAt(0.2).Inverse();  // T_3_2 when keyframe 3 was made
+  for (KeyFrameId id : {3, 4, 5}) {
+    KeyFrame& kf = *map.keyframe(id);
+    kf.T_c_w = kf.T_c_w * Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, 0.3));  // 0.3 m lower
+  }
+  map.keyframe(3)->gap_link = std::make_pair(KeyFrameId{2}, measured);
+  const auto across = [&] {
+    const std::vector<StructureProblem::Edge> edges = StructureEdges(map, kIntrinsics, pyramid);
+    return *std::find_if(edges.begin(), edges.end(), [](const auto& e) { return e.i == 2 && e.j == 3; });
+  };
+  EXPECT_TRUE(across().T_i_j.IsApprox(measured.Inverse(), 1e-12, 1e-12));
+  map.keyframe(3)->gap_link = std::make_pair(KeyFrameId{99}, measured);
+  const Pose current = map.keyframe(2)->T_c_w * map.keyframe(3)->T_c_w.Inverse();
+  ASSERT_GT((current.translation() - measured.Inverse().translation()).norm(), 0.29);
+  EXPECT_TRUE(across().T_i_j.IsApprox(current, 1e-12, 1e-12));
 }
 
 TEST(StructureEdges, APairHoldsByThePriorAndItsPointsEachMeasurementCountedOnce) {

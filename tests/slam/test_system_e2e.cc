@@ -200,6 +200,13 @@ TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
     for (size_t i = 41; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i;
     EXPECT_EQ(r.frames.size(), frames.size());
     EXPECT_GE(r.maps, 1);
+    // Each frame and keyframe says which map it was tracked in: the first before the blackout,
+    // the last after it (the first again if relocalised).
+    for (size_t i = 0; i < 25; ++i) EXPECT_EQ(r.frames[i].map, 0) << i;
+    for (size_t i = 40; i < r.frames.size(); ++i) EXPECT_EQ(r.frames[i].map, r.maps - 1) << i;
+    EXPECT_EQ(r.keyframes.front().map, 0);
+    EXPECT_EQ(r.keyframes.back().map, r.maps - 1);
+    EXPECT_EQ(r.wall_maps.size(), r.walls.size());
   }
 }
 
@@ -265,6 +272,40 @@ TEST(SystemE2e, WhereTheMapIsNotFoundTheGyroReanchorsInTheSameMap) {
   // Without the gyro the same frames start a new map.
   options.tracker.imu.enabled = false;
   EXPECT_GE(TrackAll(options, frames, w.camera).maps, 2);
+}
+
+TEST(SystemE2e, AfterDeadReckoningAKeyframeStartsAtThePredictedPose) {
+  const RenderedWalk& w = Walk();
+  // Frames 25-39 show the same walk through another as-built state (other clutter and
+  // textures), without the gyro: the features find too little of the map, the depth carries the
+  // pose, and after dead_reckoning.frames_before_keyframe such frames a keyframe starts in the
+  // same map. It starts where the odometry predicts, one walking step from the frame before;
+  // not where the failed search of the map left the pose (a pose fitted to a few wrong matches).
+  const RenderedWalk other = RenderWalk(w.frames.size() + 1000, 40);
+  std::vector<sim::SourceFrame> frames = w.frames;
+  for (size_t i = 25; i < 40; ++i) {
+    frames[i].frame.colour = other.frames[i].frame.colour;
+    frames[i].frame.labels = other.frames[i].frame.labels;
+  }
+  SystemOptions options;
+  options.tracker.imu.enabled = false;
+  std::vector<FrameReport> reports;
+  TrackAll(options, frames, w.camera, &reports);
+  int reanchored = 0;
+  for (size_t i = 26; i < 40; ++i) {
+    if (reports[i].status != TrackStatus::kReanchored || reports[i - 1].status != TrackStatus::kDeadReckoned) continue;
+    ++reanchored;
+    // One frame's step at the walk's speed, as the odometry measured the last one: the truth's
+    // step from the frame before plus the odometry's error, a few millimetres per step (see the
+    // next test), well within 1 cm.
+    const Pose truth_step = w.truth[i - 1].T_w_c.Inverse() * w.truth[i].T_w_c;
+    const Pose step = reports[i - 1].T_w_c.Inverse() * reports[i].T_w_c;
+    const double off = (step.translation() - truth_step.translation()).norm();
+    std::printf("reanchored at frame %zu: its step off the truth's by %.1f mm\n", i, 1000 * off);
+    EXPECT_LT(off, 0.01) << i;
+    EXPECT_LT(Eigen::AngleAxisd((truth_step.Inverse() * step).quaternion()).angle(), 1.0 * M_PI / 180) << i;
+  }
+  EXPECT_GE(reanchored, 1);
 }
 
 TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {

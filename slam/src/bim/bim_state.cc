@@ -39,6 +39,7 @@ void BimState::Reset() {
 }
 
 void BimState::NewMap() {
+  ended_maps_.push_back(Confirmed());
   if (aligned_ && validated_) archived_matches_.insert(archived_matches_.end(), matches_.begin(), matches_.end());
   if (!(options_.carry_over && aligned_ && validated_)) {
     Reset();

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -62,6 +63,13 @@ class BimState {
   // BimOptions::carry_over); the matches start again.
   void NewMap();
   int carried_over() const { return carried_over_; }
+  // Per map so far (the current one last), its alignment if confirmed when it ended (the
+  // current map: now), nullopt if not.
+  std::vector<std::optional<Pose>> MapAlignments() const {
+    std::vector<std::optional<Pose>> all = ended_maps_;
+    all.push_back(Confirmed());
+    return all;
+  }
   // The map's floor walls the BIM's floor level holds (BimOptions::floor).
   const std::vector<WallId>& floor_walls() const { return floor_walls_; }
 
@@ -82,6 +90,11 @@ class BimState {
   // The wall-to-BIM factor's sqrt information for a score s: 1 / sqrt(beta * s), s floored.
   double SqrtInformation(double score) const;
 
+  std::optional<Pose> Confirmed() const {
+    if (!(aligned_ && validated_)) return std::nullopt;
+    return alignment_.T_map_bim;
+  }
+
   BimOptions options_;
   std::vector<BimFace> faces_;      // BIM frame
   std::vector<BimFace> faces_map_;  // map frame, once aligned
@@ -92,6 +105,7 @@ class BimState {
   std::vector<std::string> rejections_;
   std::vector<WallMatch> matches_;
   std::vector<WallMatch> archived_matches_;  // of earlier maps, under confirmed alignments
+  std::vector<std::optional<Pose>> ended_maps_;  // the earlier maps' confirmed alignments
   std::vector<int> match_face_;  // face index per match
   std::vector<int> match_misfits_;  // optimisations in a row that left the match an outlier
   std::vector<std::pair<WallId, int>> revoked_faces_;  // (wall, face index): never offered again

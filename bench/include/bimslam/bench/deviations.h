@@ -52,7 +52,16 @@ struct AsBuilt {
 };
 AsBuilt AsBuiltDeviation(const slam::MapWall& seen, const Plane& planned_face, const Pose& T_bim_map);
 
-// One entry per wall of the prior, in its order. T_bim_c: the run's trajectory in the BIM frame;
+// A map wall of the result with its own map's T_bim_map (slam::BimFrameOfMap, own alignment
+// only); nullopt for a wall not in the result or whose map's alignment was never confirmed.
+struct PlacedWall {
+  const slam::MapWall* wall = nullptr;
+  Pose T_bim_map;
+};
+std::optional<PlacedWall> WallInBimFrame(const slam::Result& result, slam::WallId id);
+
+// One entry per wall of the prior, in its order. T_bim_c: the run's trajectory in the BIM frame
+// (its maps with confirmed alignments); each map wall is placed by its own map's alignment;
 // faces in view at least min_view_s with neither a match nor a map wall on either face of their
 // wall (normal within validation_angle_deg and centre within validation_offset_m of the face's
 // plane, the bim mode's validation gates from `gates`, and an overlap of at least 0.3 m along the

@@ -65,9 +65,10 @@ class SlamMode : public Peer {
   std::optional<Pose> Track(const RgbdFrame& frame) override;
   void SetGravity(const Eigen::Vector3d& up_c) override;
   void SetBimPrior(const bim::Model& prior) { system_->SetBimPrior(prior); }
-  // The tracked frames' poses in the BIM frame (T_bim_map * T_map_c), after Finish, when the
-  // bim mode aligned; empty otherwise.
-  StampedTrajectory BimFrameTrajectory() const;
+  // The tracked frames' poses in the BIM frame after Finish: T_bim_map * T_map_c, each by its
+  // own map's T_bim_map (slam::BimFrameOfMap; `own_only`: only maps whose own alignment was
+  // confirmed). Frames of maps without one are left out: empty when nothing was confirmed.
+  StampedTrajectory BimFrameTrajectory(bool own_only) const;
   void Finish(const Pose& anchor, StampedTrajectory* estimate) override;
 
   // After Finish: everything the system returned (in the SLAM's own world frame).

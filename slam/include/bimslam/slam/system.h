@@ -70,6 +70,7 @@ struct FramePose {
   std::int64_t t_ns = 0;
   Pose T_w_c;
   TrackStatus status = TrackStatus::kNotInitialised;
+  int map = -1;  // the map it was tracked in: 0 the first, -1 before any
 };
 
 struct Timings {
@@ -95,6 +96,10 @@ struct BimReport {
   std::vector<std::pair<WallMatch, double>> revoked;
   // The final map's floor walls held by the BIM's floor level (BimOptions::floor).
   std::vector<WallId> floor_walls;
+  // Per map (FramePose::map), its alignment T_map_bim if confirmed when the map ended (the last
+  // map: at Finish), nullopt if not. Matches are made only under confirmed alignments, so each
+  // match's wall is placed in the BIM frame by its own map's.
+  std::vector<std::optional<Pose>> map_alignments;
   double align_ms_mean = 0.0, match_ms_mean = 0.0;
   int align_calls = 0, match_calls = 0;
 };
@@ -105,6 +110,7 @@ struct Result {
   std::vector<FramePose> keyframes;
   std::vector<Eigen::Vector3d> map_points_w;
   std::vector<MapWall> walls;  // walls mode: the map's walls and floor
+  std::vector<int> wall_maps;  // the map each of `walls` was in (as FramePose::map)
   std::optional<BimReport> bim;  // bim mode
   int maps = 0;  // 1 + new maps started after losses
   // Where the map's up came from: "given" (SetInitialPose: an IMU, or the simulator's attitude),
@@ -113,6 +119,16 @@ struct Result {
   std::string gravity;
   Timings timings;
 };
+
+// T_bim_map for the frame of map `map` (FramePose::map): its own confirmed alignment's inverse.
+// A map never confirmed is in the frame its predecessor ended in (a new map starts at the old
+// one's last pose, in its frame), so all maps share one frame up to the drift between them;
+// such a map takes the nearest confirmed map's alignment (the earlier on a tie), unless
+// `own_only`. nullopt when that leaves none.
+std::optional<Pose> BimFrameOfMap(const BimReport& bim, int map, bool own_only);
+
+// The map of result.walls[i] (0 when the result does not say).
+inline int MapOfWall(const Result& result, size_t i) { return i < result.wall_maps.size() ? result.wall_maps[i] : 0; }
 
 // The camera pose at the origin whose attitude has `up_c` (camera frame) as the world's z, and
 // the camera's forward direction, made horizontal, as the world's x.
