@@ -96,6 +96,20 @@ std::vector<sim::SourceFrame> WithFlatColour(const RenderedWalk& w, size_t from,
   return frames;
 }
 
+// The walk with frames [from, to) (before frame 40) seen through another as-built state of the
+// building: other clutter and textures, a part the map does not cover. Its colour and labels,
+// and with depth_too its depth (else the depth is the walk's own, as the odometry needs it).
+std::vector<sim::SourceFrame> WithAnotherAsBuiltState(const RenderedWalk& w, size_t from, size_t to, bool depth_too) {
+  static const RenderedWalk other = RenderWalk(w.frames.size() + 1000, 40);
+  std::vector<sim::SourceFrame> frames = w.frames;
+  for (size_t i = from; i < to; ++i) {
+    frames[i].frame.colour = other.frames[i].frame.colour;
+    frames[i].frame.labels = other.frames[i].frame.labels;
+    if (depth_too) frames[i].frame.depth = other.frames[i].frame.depth;
+  }
+  return frames;
+}
+
 StampedTrajectory Tracked(const Result& result) {
   StampedTrajectory out;
   for (const FramePose& f : result.frames) {
@@ -245,13 +259,7 @@ TEST(SystemE2e, WhereTheMapIsNotFoundTheGyroReanchorsInTheSameMap) {
   // features find nothing of the map, so after dead_reckoning.frames_before_keyframe lost
   // frames a keyframe starts at the gyro-propagated pose in the same map (no new map), and the
   // camera tracks on from there.
-  const RenderedWalk other = RenderWalk(w.frames.size() + 1000, 40);
-  std::vector<sim::SourceFrame> frames = w.frames;
-  for (size_t i = 25; i < 40; ++i) {
-    frames[i].frame.colour = other.frames[i].frame.colour;
-    frames[i].frame.depth = other.frames[i].frame.depth;
-    frames[i].frame.labels = other.frames[i].frame.labels;
-  }
+  const std::vector<sim::SourceFrame> frames = WithAnotherAsBuiltState(w, 25, 40, /*depth_too=*/true);
   SystemOptions options;
   options.tracker.dead_reckoning.enabled = false;
   std::vector<FrameReport> reports;
@@ -281,12 +289,7 @@ TEST(SystemE2e, AfterDeadReckoningAKeyframeStartsAtThePredictedPose) {
   // pose, and after dead_reckoning.frames_before_keyframe such frames a keyframe starts in the
   // same map. It starts where the odometry predicts, one walking step from the frame before;
   // not where the failed search of the map left the pose (a pose fitted to a few wrong matches).
-  const RenderedWalk other = RenderWalk(w.frames.size() + 1000, 40);
-  std::vector<sim::SourceFrame> frames = w.frames;
-  for (size_t i = 25; i < 40; ++i) {
-    frames[i].frame.colour = other.frames[i].frame.colour;
-    frames[i].frame.labels = other.frames[i].frame.labels;
-  }
+  const std::vector<sim::SourceFrame> frames = WithAnotherAsBuiltState(w, 25, 40, /*depth_too=*/false);
   SystemOptions options;
   options.tracker.imu.enabled = false;
   std::vector<FrameReport> reports;
