@@ -350,6 +350,11 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
   return ms;
 }
 
+Pose LinkMeasurement(const KeyFrame& kf_i, const KeyFrame& kf_j) {
+  if (kf_j.gap_link && kf_j.gap_link->first == kf_i.id) return kf_j.gap_link->second.Inverse();
+  return kf_i.T_c_w * kf_j.T_c_w.Inverse();
+}
+
 std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const PinholeIntrinsics& intrinsics,
                                                    const ScalePyramid& pyramid) {
   // Each keyframe to its best covisible ones, to its parent and to the keyframe before it, each
@@ -369,9 +374,14 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
     // over the frames (a few millimetres and ~0.1 degree per frame on the D435i). Across a
     // gyro-propagated one the rotation is the gyro's (good to the prior's 0.5 degree over
     // seconds) and the translation is known to a change of walking speed over the gap.
+    // A loss after dead-reckoned frames adds both (in quadrature).
     const double gap = std::sqrt(static_cast<double>(std::max(kf.dead_reckoned_frames, 1)));
     Sigmas link{kStructurePriorSigmaT * gap, kStructurePriorSigmaR * gap};
-    if (kf.propagated_sigma_m > 0.0) link = {std::max(kf.propagated_sigma_m, kStructurePriorSigmaT), kStructurePriorSigmaR};
+    if (kf.propagated_sigma_m > 0.0) {
+      const double dr = std::sqrt(static_cast<double>(kf.dead_reckoned_frames));
+      link = {std::max(std::hypot(kf.propagated_sigma_m, kStructurePriorSigmaT * dr), kStructurePriorSigmaT),
+              std::hypot(kStructurePriorSigmaR, kStructurePriorSigmaR * dr)};
+    }
     if (kf.parent != kNoId && map.keyframe(kf.parent)) pairs[std::minmax(id, kf.parent)] = link;
     if (previous != kNoId) pairs.emplace(std::minmax(previous, id), link);
     previous = id;
@@ -414,10 +424,7 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
     information.diagonal() += Eigen::Matrix<double, 6, 1>(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
                                                           1 / (sigma_t * sigma_t), 1 / (sigma_r * sigma_r),
                                                           1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r));
-    // Across a gap, the motion measured then (pair.first < pair.second: the earlier keyframe first).
-    const bool measured = kf_j.gap_link && kf_j.gap_link->first == pair.first;
-    const Pose T_i_j = measured ? kf_j.gap_link->second.Inverse() : kf_i.T_c_w * kf_j.T_c_w.Inverse();
-    edges.push_back({pair.first, pair.second, T_i_j, information});
+    edges.push_back({pair.first, pair.second, LinkMeasurement(kf_i, kf_j), information});
   }
   return edges;
 }

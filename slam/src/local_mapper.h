@@ -27,6 +27,10 @@ inline constexpr double kStructurePriorSigmaR = 0.5 * 3.14159265358979323846 / 1
 std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const PinholeIntrinsics& intrinsics,
                                                    const ScalePyramid& pyramid);
 
+// The relative pose T_i_j a link holds (kf_i the earlier keyframe): the current one, but for a
+// keyframe started across a gap from kf_i (KeyFrame::gap_link), what was measured then.
+Pose LinkMeasurement(const KeyFrame& kf_i, const KeyFrame& kf_j);
+
 struct MappingStats {
   double local_ba_ms = 0.0;  // of the last call
   double structure_ms = 0.0;  // of the structural optimisation, when it ran (walls mode)

@@ -170,6 +170,8 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
       const double sigma = PropagationUncertaintyM();
       if (KeyFrame* kf = Reanchor(map, &out)) {
         kf->propagated_sigma_m = sigma;
+        kf->dead_reckoned_frames = dead_reckoned_frames_;  // before the loss, since the last pose in the map
+        dead_reckoned_frames_ = 0;
         lost_frames_ = 0;
         return out;
       }

@@ -119,6 +119,25 @@ TEST(StructureEdges, AcrossAGapTheLinkHoldsTheMotionMeasuredThen) {
   EXPECT_TRUE(across().T_i_j.IsApprox(current, 1e-12, 1e-12));
 }
 
+// Across a gap, dead-reckoned or bridged by the gyro, the link holds the motion measured then;
+// without a gap link from this very keyframe, the current relative pose.
+TEST(LinkMeasurement, TheMotionMeasuredAcrossTheGapOrTheCurrentRelativePose) {
+  const auto camera = [](double x, double z) { return Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, 0.0, z)).Inverse(); };
+  KeyFrame before, after;
+  before.id = 7;
+  after.id = 9;
+  before.T_c_w = camera(1.0, 1.5);
+  const Pose then = camera(1.5, 1.5);  // 0.5 m on, measured
+  after.gap_link = std::make_pair(KeyFrameId{7}, then * before.T_c_w.Inverse());
+  after.T_c_w = camera(1.6, 1.2);  // since then: 0.1 m further and 0.3 m lower
+  for (const double propagated_sigma_m : {0.0, 0.25}) {
+    after.propagated_sigma_m = propagated_sigma_m;
+    EXPECT_TRUE(LinkMeasurement(before, after).IsApprox(before.T_c_w * then.Inverse(), 1e-12, 1e-12));
+  }
+  before.id = 8;  // the link is from another keyframe
+  EXPECT_TRUE(LinkMeasurement(before, after).IsApprox(before.T_c_w * after.T_c_w.Inverse(), 1e-12, 1e-12));
+}
+
 TEST(StructureEdges, APairHoldsByThePriorAndItsPointsEachMeasurementCountedOnce) {
   const ScalePyramid pyramid(8, 1.2);
   const Map map = TwoGroups(pyramid);

@@ -52,12 +52,14 @@ struct KeyFrame {
   // map); the structural optimisation holds such a link more loosely.
   int dead_reckoned_frames = 0;
   // Started after a loss at the pose the gyro carried the camera to (0: not): the translation's
-  // uncertainty across the gap, in metres, for the structural optimisation's link to the parent.
+  // uncertainty across the gap, in metres, for the structural optimisation's link to the parent
+  // (with dead_reckoned_frames the frames dead-reckoned before the loss).
   double propagated_sigma_m = 0.0;
   // Started across such a gap: the keyframe before it (its id) and the motion measured across
   // the gap, T_this_that, as it was when this keyframe was made. The structural optimisation
-  // holds the link there, not at whatever relative pose the optimisations before it left: a
-  // pull too weak to bend the link in one optimisation would otherwise add up over many.
+  // holds the link to what was measured (LinkMeasurement), not to whatever relative pose the
+  // optimisations before it left: a pull too weak to bend the link in one optimisation would
+  // otherwise add up over many (metres of height in an office, 0.2 m a call).
   std::optional<std::pair<KeyFrameId, Pose>> gap_link;
   // Walls and floor seen from here, with the map wall each was associated with.
   std::vector<std::pair<WallId, PlaneObservation>> walls;
