@@ -105,7 +105,7 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
     d.bim_wall = wall.id;
     d.face = seconds[2 * i + 1] >= seconds[2 * i] ? 1 : -1;
     d.in_view_s = seconds[2 * i + (d.face > 0)];
-    // The last match of the wall made under a confirmed alignment (each map's own).
+    // The wall's last match in a map whose own alignment was confirmed.
     const slam::WallMatch* match = nullptr;
     std::optional<PlacedWall> seen;
     if (result.bim) {

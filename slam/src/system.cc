@@ -410,7 +410,8 @@ Result System::Finish() {
     b.revoked = bim->revoked();
     b.floor_walls = bim->floor_walls();
     b.map_alignments = bim->MapAlignments();
-    b.map_alignments.resize(std::max(m.maps, 0));  // maps the BIM state never saw end have no alignment
+    // One entry per map started: a map archived for a new one that never started leaves an extra.
+    b.map_alignments.resize(std::max(m.maps, 0));
     const BimTimings& t = bim->timings();
     b.align_calls = t.align_calls;
     b.match_calls = t.match_calls;

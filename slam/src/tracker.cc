@@ -123,16 +123,13 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   } else if (state_ == State::kDeadReckoning) {
     // The odometry's motion predicts the pose; the map's points near it are searched for.
     // The odometry's drift over a few frames is centimetres: a wide window, as after a fast move.
-    const Pose predicted = PredictedMotion() * last_.T_c_w;
-    current_.T_c_w = predicted;
+    current_.T_c_w = PredictedMotion() * last_.T_c_w;
     ok = TrackFromPrediction(map);
     out.status = ok ? TrackStatus::kRelocalised : TrackStatus::kLost;
     if (!ok && dead_reckoned_frames_ >= options_.dead_reckoning.frames_before_keyframe) {
       // Features enough but not the map's: a part the map does not cover. A keyframe starts
-      // here at the predicted pose, in the same map, linked loosely to the last keyframe. Not
-      // where the failed search left the pose: its optimisation on a handful of matches, or on
-      // walls alone (which leave the height free), can have pulled it metres away.
-      current_.T_c_w = predicted;
+      // here at the predicted pose (where the failed search left it), in the same map, linked
+      // loosely to the last keyframe.
       const int gap = dead_reckoned_frames_;
       if (KeyFrame* kf = Reanchor(map, &out)) {
         kf->dead_reckoned_frames = gap;
@@ -374,9 +371,12 @@ bool Tracker::TrackFromPrediction(Map& map, double radius_px) {
   search.check_orientation = true;
   const int n = SearchByProjection(current_.features, current_.T_c_w, intrinsics_, candidates, search, &current_.points);
   if (n < 20 && PlaneConstraints(map).size() < 2) return false;
-  const int in_map = OptimiseAndDropOutliers(map);
-  if (in_map < 10 && !(in_map >= 5 && plane_inliers_ >= 2)) return false;
-  return TrackLocalMap(map);
+  const Pose predicted = current_.T_c_w;
+  if (const int in_map = OptimiseAndDropOutliers(map); in_map >= 10 || (in_map >= 5 && plane_inliers_ >= 2)) {
+    if (TrackLocalMap(map)) return true;
+  }
+  current_.T_c_w = predicted;
+  return false;
 }
 
 bool Tracker::StartKeyFrameHere(Map& map, int min_keypoints, TrackOutcome* out) {

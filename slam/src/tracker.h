@@ -84,7 +84,10 @@ class Tracker {
   // How far the camera may be from its gyro-propagated centre (PropagatedPose): a change of
   // walking speed while the velocity is extrapolated, the full handheld speed after that.
   double PropagationUncertaintyM() const;
-  // radius_px: the search window at the finest level, for the prediction's uncertainty.
+  // radius_px: the search window at the finest level, for the prediction's uncertainty. On
+  // failure the pose is left at the prediction, not where an optimisation on a handful of
+  // matches, or on walls alone (which leave the height free), may have pulled it: a caller
+  // may start a keyframe there.
   bool TrackFromPrediction(Map& map, double radius_px = 20.0);
   // Seconds from the last frame with a pose to the current one.
   double SecondsSinceLastPose() const { return (current_.t_ns - last_.t_ns) * 1e-9; }

@@ -97,8 +97,8 @@ struct BimReport {
   // The final map's floor walls held by the BIM's floor level (BimOptions::floor).
   std::vector<WallId> floor_walls;
   // Per map (FramePose::map), its alignment T_map_bim if confirmed when the map ended (the last
-  // map: at Finish), nullopt if not. Matches are made only under confirmed alignments, so each
-  // match's wall is placed in the BIM frame by its own map's.
+  // map: at Finish), nullopt if not. A match's wall is placed in the BIM frame by its own map's;
+  // a match of a map never confirmed (made while the alignment was being validated) by none.
   std::vector<std::optional<Pose>> map_alignments;
   double align_ms_mean = 0.0, match_ms_mean = 0.0;
   int align_calls = 0, match_calls = 0;
