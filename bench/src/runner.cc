@@ -284,6 +284,8 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
                     {"reason", b.alignment.reason},
                     {"rejected_before", b.rejected_alignments},
                     {"carried_over", b.carried_over},
+                    {"aligned_near_prior", b.aligned_near_prior},
+                    {"bim_walls", {b.alignment.bim_a, b.alignment.bim_b}},
                     {"rejections", b.rejections}};
   const auto pose_json = [](const Pose& T) {
     return nlohmann::json{{"t", {T.translation().x(), T.translation().y(), T.translation().z()}},
@@ -293,6 +295,9 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
   // Each map's confirmed alignment, null for a map without one.
   j["map_alignments"] = nlohmann::json::array();
   for (const std::optional<Pose>& T : b.map_alignments) j["map_alignments"].push_back(T ? pose_json(*T) : nlohmann::json());
+  // Per map, how far its start may be from where the one before put it (null: unbounded).
+  j["map_reach_m"] = nlohmann::json::array();
+  for (double reach : result.map_reach_m) j["map_reach_m"].push_back(std::isfinite(reach) ? nlohmann::json(reach) : nlohmann::json());
   j["matches"] = nlohmann::json::array();
   for (const slam::WallMatch& m : b.matches) {
     nlohmann::json e = {{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side},

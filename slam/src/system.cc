@@ -105,6 +105,7 @@ struct System::Impl {
   std::vector<MapWall> archived_walls;
   std::vector<int> archived_wall_maps;
   int maps = 0;
+  std::vector<double> map_reach_m;  // per map, its first keyframe's start_reach_m
   std::string gravity = "upright";  // where the map's up came from (Result::gravity)
   std::optional<std::int64_t> last_t_ns;
   std::optional<Clock::time_point> first_track;
@@ -333,7 +334,11 @@ FrameReport System::Track(const RgbdFrame& frame) {
       m.ArchiveMap();
       outcome = m.tracker.StartNewMap(m.map);
     }
-    if (outcome.status == TrackStatus::kInitialised || outcome.status == TrackStatus::kNewMap) ++m.maps;
+    if (outcome.status == TrackStatus::kInitialised || outcome.status == TrackStatus::kNewMap) {
+      ++m.maps;
+      const KeyFrame* first = m.map.keyframe(outcome.new_keyframe);
+      m.map_reach_m.push_back(first ? first->start_reach_m : 0.0);
+    }
     Impl::FrameRecord record{frame.t_ns, outcome.status, kNoId, Pose(), std::nullopt, m.MapIndex()};
     const KeyFrame* ref = IsTracked(outcome.status) ? m.map.keyframe(outcome.reference_keyframe) : nullptr;
     if (ref) {
@@ -398,6 +403,7 @@ Result System::Finish() {
   result.wall_maps = m.archived_wall_maps;
   m.KeepMap(&result.keyframes, &result.map_points_w, &result.walls, &result.wall_maps);
   result.maps = m.maps;
+  result.map_reach_m = m.map_reach_m;
   result.gravity = m.gravity;
   if (const BimState* bim = m.mapper.bim()) {
     BimReport b;
@@ -405,6 +411,7 @@ Result System::Finish() {
     b.alignment = bim->alignment();
     b.rejected_alignments = bim->rejected_alignments() / 2;
     b.carried_over = bim->carried_over();
+    b.aligned_near_prior = bim->aligned_near_prior();
     b.rejections = bim->rejections();
     b.matches = bim->AllMatches();
     b.revoked = bim->revoked();

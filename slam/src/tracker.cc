@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "backend/optimizer.h"
@@ -50,6 +51,8 @@ constexpr double kDeadReckonStepToleranceM = 0.02;
 // A relocalisation against the gyro-propagated attitude: the gyro's bias (~0.5 deg/s
 // uncalibrated) over the few seconds of a loss, plus the relocalised pose's own error.
 constexpr double kGyroTurnToleranceRad = 0.1;
+// Added to the propagation's translation bound: the relocalised pose's own error.
+constexpr double kPlausibleMarginM = 0.3;
 
 // How far apart two camera poses are: the centres' distance and the turn between them.
 struct Separation {
@@ -103,8 +106,12 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   if (state_ == State::kNoMap) {
     // After a loss the new map starts where the gyro carried the camera meanwhile.
     if (new_map_pending_) initial_T_c_w_ = PropagatedPose().value_or(initial_T_c_w_);
+    const double reach = Reach();  // before the new keyframe makes this frame the last with a pose
     if (Initialise(map, &out)) {
-      if (new_map_pending_) out.status = TrackStatus::kNewMap;
+      if (new_map_pending_) {
+        out.status = TrackStatus::kNewMap;
+        if (KeyFrame* kf = map.keyframe(out.new_keyframe)) kf->start_reach_m = reach;
+      }
       new_map_pending_ = false;
     } else {
       // Before the first map nothing was tracked yet; after a loss the camera is still lost.
@@ -223,8 +230,10 @@ TrackOutcome Tracker::StartNewMap(Map& map) {
   reference_keyframe_ = last_keyframe_ = kNoId;
   TrackOutcome out;
   out.map_reset = true;
+  const double reach = Reach();
   if (Initialise(map, &out)) {
     out.status = TrackStatus::kNewMap;
+    if (KeyFrame* kf = map.keyframe(out.new_keyframe)) kf->start_reach_m = reach;
   } else {
     new_map_pending_ = true;
     out.status = TrackStatus::kLost;
@@ -239,6 +248,11 @@ bool Tracker::Initialise(Map& map, TrackOutcome* out) {
   velocity_.reset();
   out->status = TrackStatus::kInitialised;
   return true;
+}
+
+double Tracker::Reach() const {
+  // As far as a relocalisation after the loss is let move from the propagated pose.
+  return PropagatedPose() ? PropagationUncertaintyM() + kPlausibleMarginM : std::numeric_limits<double>::infinity();
 }
 
 KeyFrame* Tracker::Reanchor(Map& map, TrackOutcome* out) {
@@ -293,7 +307,7 @@ bool Tracker::PlausibleAfterLoss() const {
     // the gyro's error, the centre to a change of walking speed while extrapolated and to the
     // full speed after that. A repetitive site's next room, metres away, is refused.
     const Separation s = Between(current_.T_c_w, *propagated);
-    return s.moved <= PropagationUncertaintyM() + 0.3 && s.turned <= kGyroTurnToleranceRad;
+    return s.moved <= PropagationUncertaintyM() + kPlausibleMarginM && s.turned <= kGyroTurnToleranceRad;
   }
   const Separation s = Between(current_.T_c_w, last_.T_c_w);
   return s.moved <= options_.relocalisation_max_speed_m_s * dt + 0.3 &&

@@ -81,6 +81,9 @@ class Tracker {
   // the current pose in the same map, linked to the last keyframe (kReanchored); nullptr when
   // too few keypoints have depth.
   KeyFrame* Reanchor(Map& map, TrackOutcome* out);
+  // How far the camera may be from the pose propagated over the gap since the last pose
+  // (KeyFrame::start_reach_m of a new map's first keyframe); infinite without the gyro.
+  double Reach() const;
   // How far the camera may be from its gyro-propagated centre (PropagatedPose): a change of
   // walking speed while the velocity is extrapolated, the full handheld speed after that.
   double PropagationUncertaintyM() const;

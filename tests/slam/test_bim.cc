@@ -5,6 +5,7 @@
 #include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <tuple>
 
 #include <cmath>
@@ -294,6 +295,187 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
   state.NewMap();
   EXPECT_FALSE(state.aligned());
   EXPECT_EQ(state.carried_over(), 0);
+}
+
+// Three offices 4.5 x 4 m in a row, alike: S along x at y = 0 and N at y = 4 run past all
+// three; cross walls X0..X3 stand at x = 0, 4.5, 9, 13.5 (face +1 towards +x).
+bim::Model Offices() {
+  bim::Model m;
+  m.walls = {MakeWall("S", {0, 0, 0}, {13.5, 0, 0}), MakeWall("N", {13.5, 4, 0}, {0, 4, 0})};
+  for (int k = 0; k < 4; ++k) m.walls.push_back(MakeWall("X" + std::to_string(k), {4.5 * k, 4, 0}, {4.5 * k, 0, 0}));
+  return m;
+}
+
+BimOptions OfficeOptions() {
+  BimOptions o = Options();
+  o.init_walls = {"S", "X0"};  // office 0's corner
+  return o;
+}
+
+// What a camera in office 1 (x 4.6-8.9) sees, placed in the map by T: S, X1's face into the
+// office, N, and X2's face into the office. Ids from `first`.
+std::vector<MapWall> SeenInOffice1(const std::vector<BimFace>& faces, const Pose& T, WallId first, Rng& rng) {
+  return {Seen(first, FaceOf(faces, "S", 1), T, 5.0, 8.0, rng, 0.003, 0.01),
+          Seen(first + 1, FaceOf(faces, "X1", 1), T, 0.5, 3.5, rng, 0.003, 0.01),
+          Seen(first + 2, FaceOf(faces, "N", 1), T, 5.5, 8.0, rng, 0.003, 0.01),
+          Seen(first + 3, FaceOf(faces, "X2", -1), T, 0.5, 3.5, rng, 0.003, 0.01)};
+}
+
+double Yaw(const Pose& T) {
+  const Eigen::Matrix3d R = T.rotation();
+  return std::atan2(R(1, 0), R(0, 0));
+}
+
+// The translation, in the BIM frame, between where two alignments put a map point.
+double Apart(const Pose& T_a, const Pose& T_b, const Eigen::Vector3d& p_map) {
+  return ((T_a.Inverse() * p_map) - (T_b.Inverse() * p_map)).head<2>().norm();
+}
+
+TEST(BimAlignNearPrior, TheNamedPairsLookAlikeInTheNextOfficeFitsAsWellThePriorTellsThemApart) {
+  const std::vector<BimFace> faces = FacesOf(Offices());
+  const Pose T(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(1.0, 2.0, 0.0));
+  const Eigen::Vector3d camera = T * Eigen::Vector3d(6.5, 2.0, 1.5);  // in office 1
+  // The prior: the truth with 0.8 m and 0.3 m of propagation error and a 2 degree turn.
+  const Pose error(Eigen::Quaterniond(Eigen::AngleAxisd(0.035, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0.8, -0.3, 0.0));
+  const Pose T_prior = T * error;
+  for (int trial = 0; trial < 5; ++trial) {
+    Rng rng(100 + trial);
+    const std::vector<MapWall> walls = SeenInOffice1(faces, T, 1, rng);
+    // The paper's alignment pairs one of office 1's corners with the named one of office 0
+    // (turned round or not): it fits, and puts the map metres off.
+    const AlignmentResult named = AlignToBim(walls, faces, OfficeOptions(), 0.0, {}, {camera});
+    ASSERT_TRUE(named.accepted) << named.reason;
+    EXPECT_GT(Apart(named.T_map_bim, T, camera), 3.5);
+
+    // Near the prior only office 1's faces are within reach (the prior is 0.85 m off; the
+    // radius 1.5 m, the bound a 3 s gap gives): the truth, within the walls' noise.
+    const AlignmentResult near = AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T_prior, 1.5}, {}, {camera});
+    ASSERT_TRUE(near.accepted) << near.reason;
+    // 1 cm and 0.003 rad of noise per wall, over a lever of a few metres: centimetres at the
+    // camera, the yaw within a few times the noise.
+    EXPECT_LT(Apart(near.T_map_bim, T, camera), 0.05);
+    EXPECT_NEAR(Yaw(near.T_map_bim), 0.3, 0.01);
+
+    // A reach wide enough for the next offices' faces too (6 m): the placement the prior makes
+    // more likely still wins (S and N support every office's placement alike).
+    const AlignmentResult wide = AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T_prior, 6.0}, {}, {camera});
+    ASSERT_TRUE(wide.accepted) << wide.reason;
+    EXPECT_LT(Apart(wide.T_map_bim, T, camera), 0.05);
+
+    // A reach short of the prior's error leaves no planned corner within it.
+    const AlignmentResult short_reach = AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T_prior, 0.4}, {}, {camera});
+    EXPECT_FALSE(short_reach.accepted);
+  }
+}
+
+TEST(BimAlignNearPrior, FacesTurnedAwayFromTheWallAreNoCandidates) {
+  // Office 1's X1 face seen from office 1 faces +x; X1's other face (into office 0), 0.2 m
+  // away, is turned 180 degrees from it and must not be fitted, however near.
+  const std::vector<BimFace> faces = FacesOf(Offices());
+  const Pose T;
+  Rng rng(3);
+  const std::vector<MapWall> walls = SeenInOffice1(faces, T, 1, rng);
+  const AlignmentResult r = AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T, 1.0}, {}, {Eigen::Vector3d(6.5, 2, 1.5)});
+  ASSERT_TRUE(r.accepted) << r.reason;
+  EXPECT_LT(Apart(r.T_map_bim, T, Eigen::Vector3d(6.5, 2, 1.5)), 0.05);  // the other face is 0.2 m off
+  // Each wall of the pair on the face it was seen on.
+  for (const auto& [wall, side] : {std::make_pair(r.bim_a, r.side_a), std::make_pair(r.bim_b, r.side_b)}) {
+    EXPECT_EQ(side, wall == "X2" ? -1 : 1) << wall;
+  }
+}
+
+BimOptions TwoWalls(BimOptions o) {
+  o.validation_walls = 2;
+  return o;
+}
+
+// A first map confirmed in office 0; a loss; the new map starts in office 1 with a metre of
+// propagation error, so the carried alignment is rejected by the new map's walls. What aligns
+// the new map then is the question.
+struct TwoOfficeWalk {
+  explicit TwoOfficeWalk(const BimOptions& o) : options(TwoWalls(o)), state(options, model) {
+    Rng rng(8);
+    map.walls()[1] = Seen(1, FaceOf(faces, "S", 1), T, 0.5, 3.5, rng);
+    map.walls()[2] = Seen(2, FaceOf(faces, "X0", 1), T, 0.5, 3.5, rng);
+    map.walls()[3] = Seen(3, FaceOf(faces, "N", 1), T, 10.0, 13.0, rng);
+    map.walls()[4] = Seen(4, FaceOf(faces, "X1", -1), T, 0.5, 3.5, rng);
+    map.AddKeyFrame(0, Pose(Eigen::Matrix3d::Identity(), -Eigen::Vector3d(2.0, 2.0, 1.5)), Features{});
+    state.Update(map);
+    EXPECT_TRUE(state.aligned() && state.validated());
+    first = state.alignment().T_map_bim;
+    map.Clear();
+    state.NewMap();
+  }
+  // The new map's first keyframe with `reach`, its frame `error` off the old one's in the BIM,
+  // and what it sees of office 1, one wall at a time.
+  void WalkOffice1(double reach, const Pose& error) {
+    truth = T * error.Inverse();  // the new map's true T_map_bim
+    camera = truth * Eigen::Vector3d(6.5, 2.0, 1.5);
+    KeyFrame& kf = map.AddKeyFrame(1, Pose(Eigen::Matrix3d::Identity(), -camera), Features{});
+    kf.start_reach_m = reach;
+    Rng rng(9);
+    for (const MapWall& w : SeenInOffice1(faces, truth, 11, rng)) {
+      map.walls()[w.id] = w;
+      state.Update(map);
+    }
+    // The office seen again as the camera turns round: more chances to align.
+    for (int k = 0; k < 3 && !(state.aligned() && state.validated()); ++k) state.Update(map);
+  }
+  bim::Model model = Offices();
+  std::vector<BimFace> faces = FacesOf(model);
+  Pose T;  // the first map's T_map_bim
+  BimOptions options;
+  BimState state;
+  Map map{ScalePyramid(8, 1.2)};
+  Pose first, truth;  // the first map's confirmed alignment; the new map's true one
+  Eigen::Vector3d camera;
+};
+
+TEST(BimState, ANewMapIsAlignedNearTheOneItsPredecessorCarriedNotOneOfficeOff) {
+  // 0.8 m along the offices, 0.6 m across: every wall of office 1 is off its face under the
+  // carried alignment.
+  const Pose error(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.8, 0.6, 0.0));
+  TwoOfficeWalk walk(OfficeOptions());
+  walk.WalkOffice1(1.5, error);
+  ASSERT_EQ(walk.state.rejected_alignments(), 2);  // the carried alignment, 1 m off (both orders of its pair)
+  ASSERT_TRUE(walk.state.prior());
+  EXPECT_DOUBLE_EQ(walk.state.prior()->radius_m, 1.5);  // the gap's reach; nothing walked unconfirmed
+  ASSERT_TRUE(walk.state.aligned() && walk.state.validated()) << walk.state.alignment().reason;
+  EXPECT_EQ(walk.state.aligned_near_prior(), 1);
+  EXPECT_LT(Apart(walk.state.alignment().T_map_bim, walk.truth, walk.camera), 0.05);
+
+  // Without a gyro the gap says nothing of the new map's frame: the named pair aligns it, and
+  // its look-alike in office 1 puts the map one office off (the failure mode the prior mends).
+  TwoOfficeWalk blind(OfficeOptions());
+  blind.WalkOffice1(std::numeric_limits<double>::infinity(), error);
+  EXPECT_FALSE(blind.state.prior());
+  ASSERT_TRUE(blind.state.aligned() && blind.state.validated()) << blind.state.alignment().reason;
+  EXPECT_EQ(blind.state.aligned_near_prior(), 0);
+  EXPECT_NEAR(Apart(blind.state.alignment().T_map_bim, blind.truth, blind.camera), 4.5, 0.1);
+
+  // align_near_prior off: the same.
+  BimOptions off = OfficeOptions();
+  off.align_near_prior = false;
+  TwoOfficeWalk paper(off);
+  paper.WalkOffice1(1.5, error);
+  ASSERT_TRUE(paper.state.aligned() && paper.state.validated()) << paper.state.alignment().reason;
+  EXPECT_NEAR(Apart(paper.state.alignment().T_map_bim, paper.truth, paper.camera), 4.5, 0.1);
+}
+
+TEST(BimState, APriorReachesFurtherByTheDriftOverEachUnconfirmedMap) {
+  TwoOfficeWalk walk(OfficeOptions());
+  // A map that never sees a wall, walked 10 m between two keyframes after a 1 s gap.
+  KeyFrame& a = walk.map.AddKeyFrame(1, Pose(), Features{});
+  a.start_reach_m = 0.5;
+  walk.map.AddKeyFrame(2, Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-10.0, 0.0, 0.0)), Features{});
+  walk.state.Update(walk.map);
+  ASSERT_TRUE(walk.state.prior());
+  EXPECT_DOUBLE_EQ(walk.state.prior()->radius_m, 0.5);
+  walk.map.Clear();
+  walk.state.NewMap();  // not confirmed: the prior stays the first map's, reaching further
+  EXPECT_EQ(walk.state.prior()->T_map_bim.Matrix(), walk.first.Matrix());
+  walk.WalkOffice1(1.5, Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.8, 0.6, 0.0)));
+  EXPECT_NEAR(walk.state.prior()->radius_m, 0.5 + walk.options.prior_drift * 10.0 + 1.5, 1e-9);
 }
 
 // Each map is placed in the BIM frame by its own confirmed alignment; one without is in the frame

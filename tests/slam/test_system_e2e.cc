@@ -252,6 +252,37 @@ TEST(SystemE2e, TheGyroCarriesABlackoutInTheSameMap) {
   EXPECT_LT((truth_step.translation() - step.translation()).norm(), truth_step.translation().norm());
 }
 
+TEST(SystemE2e, ANewMapAfterAGyroCarriedLossKnowsHowFarItsStartMayBeOff) {
+  const RenderedWalk& w = Walk();
+  // The 1 s blackout, the gyro searching the map for only half of it: a new map starts where the
+  // gyro carried the camera, at the first frame with features again (40).
+  const std::vector<sim::SourceFrame> frames = WithBlackout(w, 25, 40);
+  SystemOptions options;
+  options.tracker.imu.max_lost_s = 0.5;
+  std::vector<FrameReport> reports;
+  const Result r = TrackAll(options, frames, w.camera, &reports);
+  ASSERT_EQ(reports[40].status, TrackStatus::kNewMap) << ToString(reports[40].status);
+  ASSERT_EQ(r.maps, 2);
+  ASSERT_EQ(r.map_reach_m.size(), 2u);
+  EXPECT_EQ(r.map_reach_m[0], 0.0);
+  // Where the new map started against where the camera truly went since the last tracked frame:
+  // the propagation's error is within the reach. The reach is the propagation's bound over the
+  // 1 s gap (a walker's change of speed, 0.5 m/s, over it) plus the relocalisation's 0.3 m:
+  // counted from the last pose, not from the new keyframe that just became one.
+  const Pose truth_step = w.truth[24].T_w_c.Inverse() * w.truth[40].T_w_c;
+  const Pose step = reports[24].T_w_c.Inverse() * reports[40].T_w_c;
+  const double error = (truth_step.translation() - step.translation()).norm();
+  std::printf("new map after 1 s: start %.1f mm off, reach %.2f m\n", 1000 * error, r.map_reach_m[1]);
+  EXPECT_LT(error, r.map_reach_m[1]);
+  EXPECT_GT(r.map_reach_m[1], 0.3 + 0.5 * 0.9);
+  EXPECT_TRUE(std::isfinite(r.map_reach_m[1]));
+  // Without the gyro the new map's frame is turned by whatever the camera turned: no bound.
+  options.tracker.imu.enabled = false;
+  const Result blind = TrackAll(options, frames, w.camera);
+  ASSERT_EQ(blind.maps, 2);
+  EXPECT_FALSE(std::isfinite(blind.map_reach_m[1]));
+}
+
 TEST(SystemE2e, WhereTheMapIsNotFoundTheGyroReanchorsInTheSameMap) {
   const RenderedWalk& w = Walk();
   // Frames 25-39 show the same walk through another as-built state of the building (other

@@ -41,6 +41,7 @@ std::vector<std::string> BimOptions::Validate() const {
   if (min_observations < 1) p.push_back("min_observations must be >= 1");
   if (!(min_length_m >= 0.0)) p.push_back("min_length_m must be >= 0");
   if (validation_walls < 0) p.push_back("validation_walls must be >= 0");
+  if (!(prior_drift >= 0.0 && prior_drift < 1.0)) p.push_back("prior_drift must be in [0, 1)");
   return p;
 }
 
@@ -114,6 +115,91 @@ BimFace Transformed(const BimFace& f, const Pose& T) {
   return out;
 }
 
+namespace {
+
+// The map's floor wall seen most often, or nullptr.
+const MapWall* FloorOf(const std::vector<MapWall>& map_walls) {
+  const MapWall* floor = nullptr;
+  for (const MapWall& w : map_walls) {
+    if (w.floor && (!floor || w.observations > floor->observations)) floor = &w;
+  }
+  return floor;
+}
+
+struct PairFit {
+  Pose T_map_bim;
+  double residual = 0.0;
+};
+
+// T_map_bim putting faces f[0], f[1] on map walls m[0], m[1]: yaw by least squares over both
+// normal pairs (horizontal parts), horizontal translation from the two planes, height from the
+// floor (or the walls' lowest seen points) on the BIM's floor level. nullopt when a face turns
+// more than tau_perpendicular from its wall under that yaw, or the planes do not cross.
+std::optional<PairFit> FitPair(const MapWall* const m[2], const BimFace* const f[2], const MapWall* floor,
+                               double bim_floor_z, double tau_perpendicular) {
+  double sin_sum = 0.0, cos_sum = 0.0;
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector2d b = f[k]->plane.normal().head<2>(), n = m[k]->plane_w.normal().head<2>();
+    sin_sum += b.x() * n.y() - b.y() * n.x();
+    cos_sum += b.dot(n);
+  }
+  const double yaw = std::atan2(sin_sum, cos_sum);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, kUp).toRotationMatrix();
+  for (int k = 0; k < 2; ++k) {
+    const double a = std::acos(std::clamp((R * f[k]->plane.normal()).dot(m[k]->plane_w.normal()), -1.0, 1.0));
+    if (!(a < tau_perpendicular)) return std::nullopt;
+  }
+  // Horizontal translation: each face's points onto its map wall's plane.
+  Eigen::Matrix2d A;
+  Eigen::Vector2d rhs;
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector3d& n = m[k]->plane_w.normal();
+    A.row(k) = n.head<2>().transpose();
+    rhs(k) = -m[k]->plane_w.d() - n.dot(R * f[k]->start);
+  }
+  if (std::abs(A.determinant()) < 1e-3) return std::nullopt;
+  const Eigen::Vector2d t_xy = A.colPivHouseholderQr().solve(rhs);
+  const double map_floor = floor ? -floor->plane_w.d() / floor->plane_w.normal().z() : std::min(m[0]->z_min, m[1]->z_min);
+  PairFit fit;
+  fit.T_map_bim = Pose(R, Eigen::Vector3d(t_xy.x(), t_xy.y(), map_floor - bim_floor_z));
+  // Residual: how far the seen segments reach beyond the planned ones, and how far the seen
+  // walls' centres sit off the planned faces.
+  double sum2 = 0.0;
+  for (int k = 0; k < 2; ++k) {
+    const BimFace face_map = Transformed(*f[k], fit.T_map_bim);
+    const auto [e0, e1] = m[k]->SegmentEnds(kUp);
+    const double beyond = std::max(Beyond(face_map, e0), Beyond(face_map, e1));
+    const double offset = face_map.plane.SignedDistance(m[k]->Centre(kUp));
+    sum2 += beyond * beyond + offset * offset;
+  }
+  fit.residual = std::sqrt(sum2 / 2.0);
+  return fit;
+}
+
+bool Rejected(const std::vector<std::pair<WallId, WallId>>& rejected, WallId a, WallId b) {
+  return std::find(rejected.begin(), rejected.end(), std::make_pair(a, b)) != rejected.end();
+}
+
+bool Perpendicular(const MapWall& a, const MapWall& b, double tau) {
+  const double angle = std::acos(std::clamp(a.plane_w.normal().dot(b.plane_w.normal()), -1.0, 1.0));
+  return std::abs(angle - M_PI / 2) < tau;
+}
+
+std::vector<const MapWall*> StableOf(const std::vector<MapWall>& map_walls, const BimOptions& o) {
+  std::vector<const MapWall*> stable;
+  for (const MapWall& w : map_walls) {
+    if (IsStable(w, o)) stable.push_back(&w);
+  }
+  return stable;
+}
+
+void Accept(AlignmentResult* r, double tau_init) {
+  r->accepted = r->residual <= tau_init;
+  r->reason = r->accepted ? "" : "residual above tau_init";
+}
+
+}  // namespace
+
 AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
                            const BimOptions& o, double bim_floor_z,
                            const std::vector<std::pair<WallId, WallId>>& rejected,
@@ -134,86 +220,121 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
     best.reason = "an initial-alignment wall is not in the BIM prior";
     return best;
   }
-  std::vector<const MapWall*> stable;
-  const MapWall* floor = nullptr;
-  for (const MapWall& w : map_walls) {
-    if (IsStable(w, o)) stable.push_back(&w);
-    if (w.floor && (!floor || w.observations > floor->observations)) floor = &w;
-  }
+  const std::vector<const MapWall*> stable = StableOf(map_walls, o);
+  const MapWall* floor = FloorOf(map_walls);
   double best_residual = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < stable.size(); ++i) {
     for (size_t j = i + 1; j < stable.size(); ++j) {
       const MapWall& wi = *stable[i];
       const MapWall& wj = *stable[j];
-      if (std::find(rejected.begin(), rejected.end(), std::make_pair(wi.id, wj.id)) != rejected.end()) continue;
-      const double angle = std::acos(std::clamp(wi.plane_w.normal().dot(wj.plane_w.normal()), -1.0, 1.0));
-      if (std::abs(angle - M_PI / 2) >= o.tau_perpendicular) continue;
+      if (Rejected(rejected, wi.id, wj.id) || !Perpendicular(wi, wj, o.tau_perpendicular)) continue;
       for (int pairing = 0; pairing < 2; ++pairing) {
-        const MapWall* m[2] = {pairing == 0 ? &wi : &wj, pairing == 0 ? &wj : &wi};
+        const MapWall* const m[2] = {pairing == 0 ? &wi : &wj, pairing == 0 ? &wj : &wi};
         for (const BimFace* fa : named[0]) {
           for (const BimFace* fb : named[1]) {
-            const BimFace* f[2] = {fa, fb};
-            // Yaw: least squares over both normal pairs (horizontal parts).
-            double sin_sum = 0.0, cos_sum = 0.0;
-            for (int k = 0; k < 2; ++k) {
-              const Eigen::Vector2d b = f[k]->plane.normal().head<2>(), n = m[k]->plane_w.normal().head<2>();
-              sin_sum += b.x() * n.y() - b.y() * n.x();
-              cos_sum += b.dot(n);
-            }
-            const double yaw = std::atan2(sin_sum, cos_sum);
-            const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, kUp).toRotationMatrix();
-            bool consistent = true;
-            for (int k = 0; k < 2; ++k) {
-              const double a = std::acos(std::clamp((R * f[k]->plane.normal()).dot(m[k]->plane_w.normal()), -1.0, 1.0));
-              consistent = consistent && a < o.tau_perpendicular;
-            }
-            if (!consistent) continue;
-            // Horizontal translation: each face's points onto its map wall's plane.
-            Eigen::Matrix2d A;
-            Eigen::Vector2d rhs;
-            for (int k = 0; k < 2; ++k) {
-              const Eigen::Vector3d& n = m[k]->plane_w.normal();
-              A.row(k) = n.head<2>().transpose();
-              rhs(k) = -m[k]->plane_w.d() - n.dot(R * f[k]->start);
-            }
-            if (std::abs(A.determinant()) < 1e-3) continue;
-            const Eigen::Vector2d t_xy = A.colPivHouseholderQr().solve(rhs);
-            // Height: the detected floor on the BIM's floor level, else the walls' lowest seen points.
-            const double map_floor = floor ? -floor->plane_w.d() / floor->plane_w.normal().z()
-                                           : std::min(m[0]->z_min, m[1]->z_min);
-            const Pose T(R, Eigen::Vector3d(t_xy.x(), t_xy.y(), map_floor - bim_floor_z));
-            // Residual: how far the seen segments reach beyond the planned ones, and how far
-            // the seen walls' centres sit off the planned faces.
-            double sum2 = 0.0;
-            for (int k = 0; k < 2; ++k) {
-              const BimFace face_map = Transformed(*f[k], T);
-              const auto [e0, e1] = m[k]->SegmentEnds(kUp);
-              const double beyond = std::max(Beyond(face_map, e0), Beyond(face_map, e1));
-              const double offset = face_map.plane.SignedDistance(m[k]->Centre(kUp));
-              sum2 += beyond * beyond + offset * offset;
-            }
-            const double residual = std::sqrt(sum2 / 2.0);
-            if (residual < best_residual && CamerasInWalls(faces, cameras_map, T.Inverse()) > 0) {
-              continue;  // an impossible placement
-            }
-            if (residual < best_residual) {
-              best_residual = residual;
-              best.T_map_bim = T;
-              best.residual = residual;
-              best.wall_a = m[0]->id;
-              best.wall_b = m[1]->id;
-              best.side_a = fa->side;
-              best.side_b = fb->side;
-            }
+            const BimFace* const f[2] = {fa, fb};
+            const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
+            if (!fit || !(fit->residual < best_residual)) continue;
+            if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
+            best_residual = fit->residual;
+            best.T_map_bim = fit->T_map_bim;
+            best.residual = fit->residual;
+            best.wall_a = m[0]->id;
+            best.wall_b = m[1]->id;
+            best.side_a = fa->side;
+            best.side_b = fb->side;
+            best.bim_a = fa->wall_id;
+            best.bim_b = fb->wall_id;
           }
         }
       }
     }
   }
-  if (std::isfinite(best_residual)) {
-    best.accepted = best_residual <= o.tau_init;
-    best.reason = best.accepted ? "" : "residual above tau_init";
+  if (std::isfinite(best_residual)) Accept(&best, o.tau_init);
+  return best;
+}
+
+bool SupportsAlignment(const MapWall& wall, const BimFace& face_map, const BimOptions& o) {
+  const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(face_map.plane.normal()), -1.0, 1.0));
+  return angle <= o.validation_angle_deg * M_PI / 180.0 &&
+         std::abs(face_map.plane.SignedDistance(wall.Centre(kUp))) <= o.validation_offset_m &&
+         LateralOverlapGap(wall, face_map) <= o.validation_offset_m + 0.5;
+}
+
+AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                               const BimOptions& o, double bim_floor_z, const AlignmentPrior& prior,
+                               const std::vector<std::pair<WallId, WallId>>& rejected,
+                               const std::vector<Eigen::Vector3d>& cameras_map) {
+  AlignmentResult best;
+  best.reason = "no pair of stable map walls perpendicular within tau_perpendicular near the prior yet";
+  const double radius = std::max(prior.radius_m, o.validation_offset_m);
+  std::vector<BimFace> faces_prior;
+  faces_prior.reserve(faces.size());
+  for (const BimFace& f : faces) faces_prior.push_back(Transformed(f, prior.T_map_bim));
+  const std::vector<const MapWall*> stable = StableOf(map_walls, o);
+  const MapWall* floor = FloorOf(map_walls);
+  // Each stable wall's candidate faces: turned from it by no more than the gyro's error allows
+  // (tau_perpendicular, as the pair's fit), and within the prior's reach of it.
+  std::vector<std::vector<int>> candidates(stable.size());
+  for (size_t i = 0; i < stable.size(); ++i) {
+    const MapWall& w = *stable[i];
+    for (int k = 0; k < static_cast<int>(faces.size()); ++k) {
+      const BimFace& f = faces_prior[k];
+      const double angle = std::acos(std::clamp(w.plane_w.normal().dot(f.plane.normal()), -1.0, 1.0));
+      if (angle >= o.tau_perpendicular) continue;
+      if (std::abs(f.plane.SignedDistance(w.Centre(kUp))) > radius + o.validation_offset_m) continue;
+      if (LateralOverlapGap(w, f) > radius + o.validation_offset_m) continue;
+      candidates[i].push_back(k);
+    }
   }
+  // Where the prior puts the map's first camera (its origin when none is given), in the BIM.
+  const Eigen::Vector3d anchor_map = cameras_map.empty() ? Eigen::Vector3d::Zero() : cameras_map.front();
+  const Eigen::Vector3d anchor_prior = prior.T_map_bim.Inverse() * anchor_map;
+  int best_support = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < stable.size(); ++i) {
+    for (size_t j = i + 1; j < stable.size(); ++j) {
+      const MapWall& wi = *stable[i];
+      const MapWall& wj = *stable[j];
+      if (Rejected(rejected, wi.id, wj.id) || !Perpendicular(wi, wj, o.tau_perpendicular)) continue;
+      for (int fa : candidates[i]) {
+        for (int fb : candidates[j]) {
+          if (faces[fa].wall_id == faces[fb].wall_id) continue;
+          const MapWall* const m[2] = {&wi, &wj};
+          const BimFace* const f[2] = {&faces[fa], &faces[fb]};
+          const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
+          if (!fit || fit->residual > o.tau_init) continue;
+          const double moved = ((fit->T_map_bim.Inverse() * anchor_map) - anchor_prior).head<2>().norm();
+          if (moved > radius) continue;
+          const double cost = std::pow(fit->residual / o.tau_init, 2) + std::pow(moved / radius, 2);
+          // The other stable walls the placement puts on planned faces.
+          int support = 0;
+          for (size_t k = 0; k < stable.size(); ++k) {
+            if (k == i || k == j) continue;
+            for (int c : candidates[k]) {
+              if (SupportsAlignment(*stable[k], Transformed(faces[c], fit->T_map_bim), o)) {
+                ++support;
+                break;
+              }
+            }
+          }
+          if (support < best_support || (support == best_support && !(cost < best_cost))) continue;
+          if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
+          best_support = support;
+          best_cost = cost;
+          best.T_map_bim = fit->T_map_bim;
+          best.residual = fit->residual;
+          best.wall_a = wi.id;
+          best.wall_b = wj.id;
+          best.side_a = faces[fa].side;
+          best.side_b = faces[fb].side;
+          best.bim_a = faces[fa].wall_id;
+          best.bim_b = faces[fb].wall_id;
+        }
+      }
+    }
+  }
+  if (best_support >= 0) Accept(&best, o.tau_init);
   return best;
 }
 

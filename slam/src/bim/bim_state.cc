@@ -40,6 +40,15 @@ void BimState::Reset() {
 
 void BimState::NewMap() {
   ended_maps_.push_back(Confirmed());
+  // The new map starts where the old one ended, in its frame: a confirmed alignment carries over
+  // as a prior; an older one reaches further by the drift over this map's path.
+  if (const std::optional<Pose> confirmed = Confirmed()) {
+    prior_ = AlignmentPrior{*confirmed, 0.0};
+  } else if (prior_) {
+    prior_->radius_m += options_.prior_drift * map_path_m_;
+  }
+  gap_pending_ = true;
+  map_path_m_ = 0.0;
   if (aligned_ && validated_) archived_matches_.insert(archived_matches_.end(), matches_.begin(), matches_.end());
   if (!(options_.carry_over && aligned_ && validated_)) {
     Reset();
@@ -62,10 +71,11 @@ void BimState::NewMap() {
 void BimState::Reject(const std::string& why) {
   rejected_.emplace_back(alignment_.wall_a, alignment_.wall_b);
   rejected_.emplace_back(alignment_.wall_b, alignment_.wall_a);
-  char text[160];
-  std::snprintf(text, sizeof(text), "map walls %lld/%lld (faces %+d/%+d), residual %.3f m: ",
-                static_cast<long long>(alignment_.wall_a), static_cast<long long>(alignment_.wall_b), alignment_.side_a,
-                alignment_.side_b, alignment_.residual);
+  char text[256];
+  std::snprintf(text, sizeof(text), "map walls %lld/%lld on %s%+d/%s%+d, residual %.3f m: ",
+                static_cast<long long>(alignment_.wall_a), static_cast<long long>(alignment_.wall_b),
+                alignment_.bim_a.c_str(), alignment_.side_a, alignment_.bim_b.c_str(), alignment_.side_b,
+                alignment_.residual);
   rejections_.push_back(text + why);
   Reset();  // keeps the rejected pairs: they are not offered again
   alignment_.reason = "rejected: " + why;
@@ -74,9 +84,7 @@ void BimState::Reject(const std::string& why) {
 // A wall supports the alignment when some BIM face lies close to it (tight gates).
 bool BimState::Validate(const MapWall& wall) {
   for (const BimFace& f : faces_map_) {
-    if (!OnPlane(wall, f.plane)) continue;
-    if (LateralOverlapGap(wall, f) > options_.validation_offset_m + 0.5) continue;
-    return true;
+    if (SupportsAlignment(wall, f, options_)) return true;
   }
   return false;
 }
@@ -129,6 +137,17 @@ bool BimState::Update(const Map& map) {
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
   std::vector<Eigen::Vector3d> cameras;
   for (const auto& [id, kf] : map.keyframes()) cameras.push_back(kf.Centre());
+  map_path_m_ = 0.0;
+  for (size_t i = 1; i < cameras.size(); ++i) map_path_m_ += (cameras[i] - cameras[i - 1]).norm();
+  if (gap_pending_ && !map.keyframes().empty()) {
+    gap_pending_ = false;
+    const double reach = map.keyframes().begin()->second.start_reach_m;
+    if (prior_ && std::isfinite(reach)) {
+      prior_->radius_m += reach;
+    } else {
+      prior_.reset();  // a gap without a gyro: the new map is turned by whatever the camera turned
+    }
+  }
 
   // An accepted alignment that has since put cameras inside planned walls is wrong. Only until
   // the next walls confirm it: afterwards a keyframe inside a wall is drift (a door frame passed
@@ -142,10 +161,13 @@ bool BimState::Update(const Map& map) {
 
   if (!aligned_) {
     const auto t0 = std::chrono::steady_clock::now();
-    alignment_ = AlignToBim(walls, faces_, options_, floor_z_, rejected_, cameras);
+    const bool near_prior = options_.align_near_prior && prior_;
+    alignment_ = near_prior ? AlignNearPrior(walls, faces_, options_, floor_z_, *prior_, rejected_, cameras)
+                            : AlignToBim(walls, faces_, options_, floor_z_, rejected_, cameras);
     timings_.align_ms += MsSince(t0);
     ++timings_.align_calls;
     if (!alignment_.accepted) return false;
+    if (near_prior) ++aligned_near_prior_;
     aligned_ = true;
     faces_map_.clear();
     for (const BimFace& f : faces_) faces_map_.push_back(Transformed(f, alignment_.T_map_bim));

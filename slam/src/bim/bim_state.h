@@ -63,6 +63,10 @@ class BimState {
   // BimOptions::carry_over); the matches start again.
   void NewMap();
   int carried_over() const { return carried_over_; }
+  // Alignments found near the prior the earlier maps carried (BimOptions::align_near_prior).
+  int aligned_near_prior() const { return aligned_near_prior_; }
+  // What the earlier maps' last confirmed alignment says of this map's, when it says anything.
+  const std::optional<AlignmentPrior>& prior() const { return prior_; }
   // Per map so far (the current one last), its alignment if confirmed when it ended (the
   // current map: now), nullopt if not.
   std::vector<std::optional<Pose>> MapAlignments() const {
@@ -118,6 +122,12 @@ class BimState {
   std::vector<Plane> checked_planes_;
   bool validated_ = false;
   int carried_over_ = 0;
+  // The last confirmed alignment, carried to this map across the gaps and the maps between,
+  // with its reach; reset by a gap without a gyro.
+  std::optional<AlignmentPrior> prior_;
+  bool gap_pending_ = false;  // this map's gap is not in the prior's reach yet
+  double map_path_m_ = 0.0;   // walked in this map so far (between its keyframes)
+  int aligned_near_prior_ = 0;
   // The tentative alignment is one carried over to this map: a map turned against it turns
   // every wall away from the planned directions, so all stable walls are evidence.
   bool carried_ = false;

@@ -48,6 +48,16 @@ struct BimOptions {
   // tentatively, to be confirmed again by the new map's next walls as above before it pulls the
   // map. Off: every new map waits for a named pair again.
   bool carry_over = true;
+  // Beyond the paper: a new map whose predecessors had a confirmed alignment is aligned near
+  // the one they carry across the gaps (AlignNearPrior), from any perpendicular pair of planned
+  // faces within reach of it, not from the named pair: in a repetitive layout the named pair's
+  // look-alike in the next module fits as well, and only where the camera came from tells them
+  // apart. The reach is the tracker's propagation bound over each gap (KeyFrame::
+  // propagated_sigma_m of a map's first keyframe) plus prior_drift of the path walked in maps
+  // never confirmed (visual odometry's drift, a few per cent of the distance). Off: such a map
+  // waits for the named pair.
+  bool align_near_prior = true;
+  double prior_drift = 0.05;
   // Beyond the paper: a match is fixed, but not against the evidence. After each optimisation
   // with the BIM's factors (the local bundle adjustment and the structural optimisation alike),
   // a match whose wall its factor could not turn onto the face (still more than
@@ -89,8 +99,9 @@ struct AlignmentResult {
   bool accepted = false;
   double residual = 0.0;  // m
   Pose T_map_bim;
-  WallId wall_a = -1, wall_b = -1;  // the map walls paired with the named walls
+  WallId wall_a = -1, wall_b = -1;  // the map walls paired with the named walls (or the faces near the prior)
   int side_a = 1, side_b = 1;       // and the faces they are
+  std::string bim_a, bim_b;         // of those BIM walls
   std::string reason;               // why not accepted, in words
 };
 
@@ -105,6 +116,32 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
                            const BimOptions& options, double bim_floor_z,
                            const std::vector<std::pair<WallId, WallId>>& rejected = {},
                            const std::vector<Eigen::Vector3d>& cameras_map = {});
+
+// Where an earlier map's confirmed alignment, carried across the gaps, puts this map, and how
+// far (m) the map's first camera may be from where it puts it.
+struct AlignmentPrior {
+  Pose T_map_bim;
+  double radius_m = 0.0;
+};
+
+// Beyond the paper: the alignment of a map that starts after a loss. Every pair of stable map
+// walls perpendicular within tau_perpendicular is fitted (as AlignToBim) to every pair of planned
+// faces within reach of them under the prior: turned less than tau_perpendicular from them and
+// within radius_m (at least validation_offset_m) plus validation_offset_m. A fit that moves the
+// map's first camera (cameras_map.front(), else the map origin) more than the radius from where
+// the prior puts it, with a residual above tau_init, or with cameras in walls is dropped. Of
+// the rest, the one that puts the most other stable walls on planned faces (SupportsAlignment)
+// wins, then the lowest (residual / tau_init)^2 + (moved / radius)^2.
+AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                               const BimOptions& options, double bim_floor_z, const AlignmentPrior& prior,
+                               const std::vector<std::pair<WallId, WallId>>& rejected = {},
+                               const std::vector<Eigen::Vector3d>& cameras_map = {});
+
+// Whether a map wall lies on a planned face (map frame) within the validation's gates: turned
+// less than validation_angle_deg from it, its centre within validation_offset_m of its plane,
+// and reaching no more than validation_offset_m + 0.5 m beyond its ends (a wall seen through a
+// door continues past the planned segment's end by the reveal).
+bool SupportsAlignment(const MapWall& wall, const BimFace& face_map, const BimOptions& options);
 
 // Cameras (map frame, placed in the BIM by T_bim_map) inside a planned wall's slab (outside its
 // passages) or more than `margin` outside the building's footprint.

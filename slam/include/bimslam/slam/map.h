@@ -61,6 +61,11 @@ struct KeyFrame {
   // optimisations before it left: a pull too weak to bend the link in one optimisation would
   // otherwise add up over many (metres of height in an office, 0.2 m a call).
   std::optional<std::pair<KeyFrameId, Pose>> gap_link;
+  // The first keyframe of a map started after a loss: how far (m) the camera may be from where
+  // the new map put it in the old map's frame, the tracker's propagation bound over the gap;
+  // infinite without a gyro (the new map is then turned against the old one by whatever the
+  // camera turned). 0 on the first map's.
+  double start_reach_m = 0.0;
   // Walls and floor seen from here, with the map wall each was associated with.
   std::vector<std::pair<WallId, PlaneObservation>> walls;
   Eigen::Vector3d Centre() const { return T_c_w.Inverse().translation(); }

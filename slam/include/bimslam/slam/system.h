@@ -89,6 +89,7 @@ struct BimReport {
   AlignmentResult alignment;
   int rejected_alignments = 0;
   int carried_over = 0;  // alignments carried over to a new map (BimOptions::carry_over)
+  int aligned_near_prior = 0;  // alignments found near the earlier maps' (BimOptions::align_near_prior)
   std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
   // Matches revoked after optimisations left their walls off their faces
@@ -113,6 +114,10 @@ struct Result {
   std::vector<int> wall_maps;  // the map each of `walls` was in (as FramePose::map)
   std::optional<BimReport> bim;  // bim mode
   int maps = 0;  // 1 + new maps started after losses
+  // Per map (FramePose::map): how far its first camera may be from where it started the map in
+  // the one before's frame (KeyFrame::start_reach_m): 0 for the first map, infinite after a
+  // loss the gyro did not carry.
+  std::vector<double> map_reach_m;
   // Where the map's up came from: "given" (SetInitialPose: an IMU, or the simulator's attitude),
   // "level surfaces" (the floor or a table in the depth before the map started) or "upright"
   // (neither: the camera taken as held level).
