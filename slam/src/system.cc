@@ -412,6 +412,7 @@ Result System::Finish() {
     b.rejected_alignments = bim->rejected_alignments() / 2;
     b.carried_over = bim->carried_over();
     b.aligned_near_prior = bim->aligned_near_prior();
+    b.refined = bim->refined();
     b.rejections = bim->rejections();
     b.matches = bim->AllMatches();
     b.revoked = bim->revoked();

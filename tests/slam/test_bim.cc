@@ -384,6 +384,70 @@ TEST(BimAlignNearPrior, FacesTurnedAwayFromTheWallAreNoCandidates) {
   }
 }
 
+TEST(BimRefineAlignment, AllTheWallsOnPlannedFacesRefineAnAlignmentFromTwo) {
+  const std::vector<BimFace> faces = FacesOf(Offices());
+  const Pose T(Eigen::Quaterniond(Eigen::AngleAxisd(-0.4, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(3.0, -1.0, 0.0));
+  const Eigen::Vector3d camera = T * Eigen::Vector3d(6.5, 2.0, 1.5);
+  // An alignment 0.15 m, 0.1 m and 1.5 degrees off, as a pair of short walls can leave it:
+  // within the validation's gates (0.35 m, 6 degrees) for every wall.
+  const Pose off = T * Pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.026, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0.15, 0.1, 0.0));
+  ASSERT_NEAR(Apart(off, T, camera), 0.2, 0.1);
+  for (int trial = 0; trial < 5; ++trial) {
+    Rng rng(200 + trial);
+    const std::vector<MapWall> walls = SeenInOffice1(faces, T, 1, rng);
+    const std::optional<Pose> refined = RefineAlignment(walls, faces, off, Options());
+    ASSERT_TRUE(refined);
+    // Four walls with 1 cm and 0.003 rad of noise each: the placement to about a centimetre,
+    // the yaw to a few milliradians.
+    EXPECT_LT(Apart(*refined, T, camera), 0.03);
+    EXPECT_NEAR(Yaw(*refined), -0.4, 0.006);
+  }
+  // Walls on parallel faces alone (S and N) leave the position along them free: no refinement.
+  Rng rng(7);
+  std::vector<MapWall> parallel = SeenInOffice1(faces, T, 1, rng);
+  parallel = {parallel[0], parallel[2]};
+  EXPECT_FALSE(RefineAlignment(parallel, faces, off, Options()));
+}
+
+TEST(BimState, WithRefineOnAConfirmedAlignmentIsRefinedByItsWalls) {
+  const std::vector<BimFace> faces = FacesOf(Offices());
+  const Pose T;
+  const Eigen::Vector3d camera(2.0, 2.0, 1.5);  // in office 0
+  double apart[2];
+  int refined[2];
+  for (bool refine : {false, true}) {
+    BimOptions o = OfficeOptions();
+    o.validation_walls = 2;
+    o.refine = refine;
+    BimState state(o, Offices());
+    Map map(ScalePyramid(8, 1.2));
+    Rng rng(21);
+    // The named pair seen 4 cm and 3 cm off its faces, the next two walls on theirs.
+    map.walls()[1] = Seen(1, FaceOf(faces, "S", 1), T, 1.0, 2.0, rng);
+    map.walls()[2] = Seen(2, FaceOf(faces, "X0", 1), T, 1.5, 2.5, rng);
+    for (const auto& [id, off] : {std::make_pair(1, 0.04), std::make_pair(2, 0.03)}) {
+      MapWall& w = map.walls()[id];
+      w.anchor_w += off * w.plane_w.normal();
+      w.plane_w = Plane::FromPointNormal(w.anchor_w, w.plane_w.normal());
+    }
+    map.walls()[3] = Seen(3, FaceOf(faces, "N", 1), T, 9.5, 13.0, rng);
+    map.walls()[4] = Seen(4, FaceOf(faces, "X1", -1), T, 0.3, 3.7, rng);
+    state.Update(map);
+    ASSERT_TRUE(state.aligned() && state.validated());
+    // An office is the same turned half round about its centre (2.25, 2): without cameras in the
+    // map the walls cannot tell the two placements apart, and the one they fit is the reference.
+    const Pose turned(Eigen::Matrix3d(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(4.5, 4.0, 0.0));
+    apart[refine] = std::min(Apart(state.alignment().T_map_bim, T, camera), Apart(state.alignment().T_map_bim, turned, camera));
+    refined[refine] = state.refined();
+  }
+  EXPECT_EQ(refined[0], 0);
+  EXPECT_EQ(refined[1], 1);
+  // The pair's alignment is its walls' 5 cm off; with one exact wall beside each of them, the
+  // least squares halves the offset along each axis.
+  EXPECT_NEAR(apart[0], 0.05, 0.005);
+  EXPECT_NEAR(apart[1], 0.025, 0.005);
+}
+
 BimOptions TwoWalls(BimOptions o) {
   o.validation_walls = 2;
   return o;

@@ -159,7 +159,8 @@ std::optional<PairFit> FitPair(const MapWall* const m[2], const BimFace* const f
   }
   if (std::abs(A.determinant()) < 1e-3) return std::nullopt;
   const Eigen::Vector2d t_xy = A.colPivHouseholderQr().solve(rhs);
-  const double map_floor = floor ? -floor->plane_w.d() / floor->plane_w.normal().z() : std::min(m[0]->z_min, m[1]->z_min);
+  const double map_floor =
+      floor ? -floor->plane_w.d() / floor->plane_w.normal().z() : std::min(m[0]->z_min, m[1]->z_min);
   PairFit fit;
   fit.T_map_bim = Pose(R, Eigen::Vector3d(t_xy.x(), t_xy.y(), map_floor - bim_floor_z));
   // Residual: how far the seen segments reach beyond the planned ones, and how far the seen
@@ -193,6 +194,18 @@ std::vector<const MapWall*> StableOf(const std::vector<MapWall>& map_walls, cons
   return stable;
 }
 
+// Calls fn(i, j) for every pair of stable walls perpendicular within tau and not rejected.
+template <typename Fn>
+void ForEachPerpendicularPair(const std::vector<const MapWall*>& stable,
+                              const std::vector<std::pair<WallId, WallId>>& rejected, double tau, Fn&& fn) {
+  for (size_t i = 0; i < stable.size(); ++i) {
+    for (size_t j = i + 1; j < stable.size(); ++j) {
+      if (Rejected(rejected, stable[i]->id, stable[j]->id) || !Perpendicular(*stable[i], *stable[j], tau)) continue;
+      fn(i, j);
+    }
+  }
+}
+
 void Accept(AlignmentResult* r, double tau_init) {
   r->accepted = r->residual <= tau_init;
   r->reason = r->accepted ? "" : "residual above tau_init";
@@ -223,33 +236,30 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
   const std::vector<const MapWall*> stable = StableOf(map_walls, o);
   const MapWall* floor = FloorOf(map_walls);
   double best_residual = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < stable.size(); ++i) {
-    for (size_t j = i + 1; j < stable.size(); ++j) {
-      const MapWall& wi = *stable[i];
-      const MapWall& wj = *stable[j];
-      if (Rejected(rejected, wi.id, wj.id) || !Perpendicular(wi, wj, o.tau_perpendicular)) continue;
-      for (int pairing = 0; pairing < 2; ++pairing) {
-        const MapWall* const m[2] = {pairing == 0 ? &wi : &wj, pairing == 0 ? &wj : &wi};
-        for (const BimFace* fa : named[0]) {
-          for (const BimFace* fb : named[1]) {
-            const BimFace* const f[2] = {fa, fb};
-            const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
-            if (!fit || !(fit->residual < best_residual)) continue;
-            if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
-            best_residual = fit->residual;
-            best.T_map_bim = fit->T_map_bim;
-            best.residual = fit->residual;
-            best.wall_a = m[0]->id;
-            best.wall_b = m[1]->id;
-            best.side_a = fa->side;
-            best.side_b = fb->side;
-            best.bim_a = fa->wall_id;
-            best.bim_b = fb->wall_id;
-          }
+  ForEachPerpendicularPair(stable, rejected, o.tau_perpendicular, [&](size_t i, size_t j) {
+    const MapWall& wi = *stable[i];
+    const MapWall& wj = *stable[j];
+    for (int pairing = 0; pairing < 2; ++pairing) {
+      const MapWall* const m[2] = {pairing == 0 ? &wi : &wj, pairing == 0 ? &wj : &wi};
+      for (const BimFace* fa : named[0]) {
+        for (const BimFace* fb : named[1]) {
+          const BimFace* const f[2] = {fa, fb};
+          const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
+          if (!fit || !(fit->residual < best_residual)) continue;
+          if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
+          best_residual = fit->residual;
+          best.T_map_bim = fit->T_map_bim;
+          best.residual = fit->residual;
+          best.wall_a = m[0]->id;
+          best.wall_b = m[1]->id;
+          best.side_a = fa->side;
+          best.side_b = fb->side;
+          best.bim_a = fa->wall_id;
+          best.bim_b = fb->wall_id;
         }
       }
     }
-  }
+  });
   if (std::isfinite(best_residual)) Accept(&best, o.tau_init);
   return best;
 }
@@ -259,6 +269,59 @@ bool SupportsAlignment(const MapWall& wall, const BimFace& face_map, const BimOp
   return angle <= o.validation_angle_deg * M_PI / 180.0 &&
          std::abs(face_map.plane.SignedDistance(wall.Centre(kUp))) <= o.validation_offset_m &&
          LateralOverlapGap(wall, face_map) <= o.validation_offset_m + 0.5;
+}
+
+std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                                    const Pose& T_map_bim, const BimOptions& o) {
+  const std::vector<const MapWall*> stable = StableOf(map_walls, o);
+  Pose T = T_map_bim;
+  const auto J = [](const Eigen::Vector2d& v) { return Eigen::Vector2d(-v.y(), v.x()); };  // v turned by +90 deg
+  for (int iteration = 0; iteration < 3; ++iteration) {
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    Eigen::Matrix2d normals = Eigen::Matrix2d::Zero();
+    for (const MapWall* w : stable) {
+      const BimFace* face = nullptr;
+      double nearest = std::numeric_limits<double>::infinity();
+      BimFace face_map;
+      for (const BimFace& f : faces) {
+        const BimFace fm = Transformed(f, T);
+        if (!SupportsAlignment(*w, fm, o)) continue;
+        const double offset = std::abs(fm.plane.SignedDistance(w->Centre(kUp)));
+        if (offset < nearest) {
+          nearest = offset;
+          face = &f;
+          face_map = fm;
+        }
+      }
+      if (!face) continue;
+      // Residuals at the correction (theta, t) applied in the map frame, linearised at zero:
+      // distance  r_d = n.(c - p) + theta (J n).c - n.t;  turn  r_a = lever (phi0 - theta).
+      const Eigen::Vector2d n = face_map.plane.normal().head<2>().normalized();
+      const Eigen::Vector3d c3 = w->Centre(kUp);
+      const Eigen::Vector2d c = c3.head<2>();
+      const double r_d = face_map.plane.SignedDistance(c3);
+      const Eigen::Vector3d a_d(J(n).dot(c), -n.x(), -n.y());
+      const Eigen::Vector2d m = w->plane_w.normal().head<2>().normalized();
+      const double phi0 = std::atan2(n.x() * m.y() - n.y() * m.x(), n.dot(m));
+      const double lever = std::max(w->Length(), o.min_length_m) / std::sqrt(12.0);
+      const double r_a = lever * phi0;
+      const Eigen::Vector3d a_a(-lever, 0.0, 0.0);
+      H += a_d * a_d.transpose() + a_a * a_a.transpose();
+      g += a_d * r_d + a_a * r_a;
+      normals += n * n.transpose();
+    }
+    // Two face directions at least, well apart: the translation is fixed in both axes.
+    if (normals.determinant() < 0.05 * std::pow(normals.trace() / 2.0, 2)) return std::nullopt;
+    const Eigen::Vector3d step = -H.ldlt().solve(g);
+    const Pose correction(Eigen::AngleAxisd(step(0), kUp).toRotationMatrix(), Eigen::Vector3d(step(1), step(2), 0.0));
+    T = correction * T;
+  }
+  // How far the correction moves the walls' placement in the BIM (at their mean centre).
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const MapWall* w : stable) centre += w->Centre(kUp) / static_cast<double>(stable.size());
+  if (((T.Inverse() * centre) - (T_map_bim.Inverse() * centre)).head<2>().norm() > o.validation_offset_m) return std::nullopt;
+  return T;
 }
 
 AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
@@ -291,49 +354,45 @@ AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std:
   const Eigen::Vector3d anchor_map = cameras_map.empty() ? Eigen::Vector3d::Zero() : cameras_map.front();
   const Eigen::Vector3d anchor_prior = prior.T_map_bim.Inverse() * anchor_map;
   int best_support = -1;
-  double best_cost = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < stable.size(); ++i) {
-    for (size_t j = i + 1; j < stable.size(); ++j) {
-      const MapWall& wi = *stable[i];
-      const MapWall& wj = *stable[j];
-      if (Rejected(rejected, wi.id, wj.id) || !Perpendicular(wi, wj, o.tau_perpendicular)) continue;
-      for (int fa : candidates[i]) {
-        for (int fb : candidates[j]) {
-          if (faces[fa].wall_id == faces[fb].wall_id) continue;
-          const MapWall* const m[2] = {&wi, &wj};
-          const BimFace* const f[2] = {&faces[fa], &faces[fb]};
-          const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
-          if (!fit || fit->residual > o.tau_init) continue;
-          const double moved = ((fit->T_map_bim.Inverse() * anchor_map) - anchor_prior).head<2>().norm();
-          if (moved > radius) continue;
-          const double cost = std::pow(fit->residual / o.tau_init, 2) + std::pow(moved / radius, 2);
-          // The other stable walls the placement puts on planned faces.
-          int support = 0;
-          for (size_t k = 0; k < stable.size(); ++k) {
-            if (k == i || k == j) continue;
-            for (int c : candidates[k]) {
-              if (SupportsAlignment(*stable[k], Transformed(faces[c], fit->T_map_bim), o)) {
-                ++support;
-                break;
-              }
+  double best_moved = std::numeric_limits<double>::infinity();
+  ForEachPerpendicularPair(stable, rejected, o.tau_perpendicular, [&](size_t i, size_t j) {
+    const MapWall& wi = *stable[i];
+    const MapWall& wj = *stable[j];
+    for (int fa : candidates[i]) {
+      for (int fb : candidates[j]) {
+        if (faces[fa].wall_id == faces[fb].wall_id) continue;
+        const MapWall* const m[2] = {&wi, &wj};
+        const BimFace* const f[2] = {&faces[fa], &faces[fb]};
+        const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
+        if (!fit || fit->residual > o.tau_init) continue;
+        const double moved = ((fit->T_map_bim.Inverse() * anchor_map) - anchor_prior).head<2>().norm();
+        if (moved > radius) continue;
+        // The other stable walls the placement puts on planned faces.
+        int support = 0;
+        for (size_t k = 0; k < stable.size(); ++k) {
+          if (k == i || k == j) continue;
+          for (int c : candidates[k]) {
+            if (SupportsAlignment(*stable[k], Transformed(faces[c], fit->T_map_bim), o)) {
+              ++support;
+              break;
             }
           }
-          if (support < best_support || (support == best_support && !(cost < best_cost))) continue;
-          if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
-          best_support = support;
-          best_cost = cost;
-          best.T_map_bim = fit->T_map_bim;
-          best.residual = fit->residual;
-          best.wall_a = wi.id;
-          best.wall_b = wj.id;
-          best.side_a = faces[fa].side;
-          best.side_b = faces[fb].side;
-          best.bim_a = faces[fa].wall_id;
-          best.bim_b = faces[fb].wall_id;
         }
+        if (support < best_support || (support == best_support && !(moved < best_moved))) continue;
+        if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
+        best_support = support;
+        best_moved = moved;
+        best.T_map_bim = fit->T_map_bim;
+        best.residual = fit->residual;
+        best.wall_a = wi.id;
+        best.wall_b = wj.id;
+        best.side_a = faces[fa].side;
+        best.side_b = faces[fb].side;
+        best.bim_a = faces[fa].wall_id;
+        best.bim_b = faces[fb].wall_id;
       }
     }
-  }
+  });
   if (best_support >= 0) Accept(&best, o.tau_init);
   return best;
 }

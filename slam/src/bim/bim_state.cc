@@ -201,6 +201,7 @@ bool BimState::Update(const Map& map) {
           return false;
         }
         validated_ = true;
+        Refine(walls);
       }
     }
     const auto t0 = std::chrono::steady_clock::now();
@@ -216,6 +217,16 @@ bool BimState::Update(const Map& map) {
   }
   FindFloors(map);
   return added;
+}
+
+void BimState::Refine(const std::vector<MapWall>& walls) {
+  if (!options_.refine) return;
+  const std::optional<Pose> refined = RefineAlignment(walls, faces_, alignment_.T_map_bim, options_);
+  if (!refined) return;
+  alignment_.T_map_bim = *refined;
+  for (size_t i = 0; i < faces_.size(); ++i) faces_map_[i] = Transformed(faces_[i], *refined);
+  floor_map_ = Plane(Eigen::Vector3d::UnitZ(), -floor_z_).Transformed(*refined);
+  ++refined_;
 }
 
 void BimState::FindFloors(const Map& map) {

@@ -65,6 +65,8 @@ class BimState {
   int carried_over() const { return carried_over_; }
   // Alignments found near the prior the earlier maps carried (BimOptions::align_near_prior).
   int aligned_near_prior() const { return aligned_near_prior_; }
+  // Confirmed alignments refined by their walls (BimOptions::refine).
+  int refined() const { return refined_; }
   // What the earlier maps' last confirmed alignment says of this map's, when it says anything.
   const std::optional<AlignmentPrior>& prior() const { return prior_; }
   // Per map so far (the current one last), its alignment if confirmed when it ended (the
@@ -89,6 +91,8 @@ class BimState {
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
+  // Once confirmed: the alignment refined by all the walls on planned faces (RefineAlignment).
+  void Refine(const std::vector<MapWall>& walls);
   // The map's floor walls on the planned floor level (within the validation's gates).
   void FindFloors(const Map& map);
   // The wall-to-BIM factor's sqrt information for a score s: 1 / sqrt(beta * s), s floored.
@@ -128,6 +132,7 @@ class BimState {
   bool gap_pending_ = false;  // this map's gap is not in the prior's reach yet
   double map_path_m_ = 0.0;   // walked in this map so far (between its keyframes)
   int aligned_near_prior_ = 0;
+  int refined_ = 0;
   // The tentative alignment is one carried over to this map: a map turned against it turns
   // every wall away from the planned directions, so all stable walls are evidence.
   bool carried_ = false;

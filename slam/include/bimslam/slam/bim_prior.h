@@ -58,6 +58,11 @@ struct BimOptions {
   // waits for the named pair.
   bool align_near_prior = true;
   double prior_drift = 0.05;
+  // Beyond the paper: a confirmed alignment is refined by every wall then on a planned face
+  // (RefineAlignment), not left as good as the pair it came from. Off by default: at full
+  // length it placed cs1 in the plan's frame 21 % better but left the ATE 4 % worse, and moved
+  // office1-1's later maps by changing what they inherit (bench/RESULTS.md).
+  bool refine = false;
   // Beyond the paper: a match is fixed, but not against the evidence. After each optimisation
   // with the BIM's factors (the local bundle adjustment and the structural optimisation alike),
   // a match whose wall its factor could not turn onto the face (still more than
@@ -131,11 +136,26 @@ struct AlignmentPrior {
 // map's first camera (cameras_map.front(), else the map origin) more than the radius from where
 // the prior puts it, with a residual above tau_init, or with cameras in walls is dropped. Of
 // the rest, the one that puts the most other stable walls on planned faces (SupportsAlignment)
-// wins, then the lowest (residual / tau_init)^2 + (moved / radius)^2.
+// wins, then the one that moves the camera least. The radius is the propagation's worst case;
+// its error is most often far smaller, so the nearest placement is the likeliest of those the
+// walls fit alike (a residual within tau_init tells them apart no better than the walls' noise).
 AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
                                const BimOptions& options, double bim_floor_z, const AlignmentPrior& prior,
                                const std::vector<std::pair<WallId, WallId>>& rejected = {},
                                const std::vector<Eigen::Vector3d>& cameras_map = {});
+
+// Beyond the paper: an alignment from two walls is as good as those two walls (a few
+// centimetres, a degree); once more walls confirm it they all refine it. Each stable wall is
+// paired with the planned face it lies on under the alignment (SupportsAlignment; the nearest
+// plane when several), and yaw and horizontal translation are corrected by Gauss-Newton on the
+// walls' centres' distances to their faces' planes and the walls' turns from them (a turn
+// weighted by the wall's length / sqrt(12), the lever that relates a fitted plane's angle
+// error to its offset error). Height, roll and pitch stay (gravity and the floor gave them).
+// The pairing is made again after each step. nullopt when the pairs do not fix the horizontal
+// translation (all faces parallel) or the correction would move the walls' placement (at
+// their mean centre) by more than validation_offset_m (not a refinement: another alignment).
+std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                                    const Pose& T_map_bim, const BimOptions& options);
 
 // Whether a map wall lies on a planned face (map frame) within the validation's gates: turned
 // less than validation_angle_deg from it, its centre within validation_offset_m of its plane,
