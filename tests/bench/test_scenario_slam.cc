@@ -39,6 +39,28 @@ slam::SystemOptions Distinct() {
   o.mapping.triangulation_neighbours = 12;
   o.mapping.keyframe_redundancy = 0.85;
   o.mapping.cull_keyframes = false;
+  o.bim.tau_perpendicular = 0.16;
+  o.bim.tau_init = 0.31;
+  o.bim.tau_p = 0.76;
+  o.bim.tau_c = 5.9;
+  o.bim.alpha = 0.69;
+  o.bim.beta = 0.011;
+  o.bim.score_floor = 0.051;
+  o.bim.huber_width = 1.1;
+  o.bim.lateral = "overlap";
+  o.bim.taken_best = "next";
+  o.bim.min_observations = 13;
+  o.bim.min_length_m = 0.79;
+  o.bim.validation_walls = 14;
+  o.bim.validation_angle_deg = 6.1;
+  o.bim.validation_offset_m = 0.36;
+  o.bim.carry_over = false;
+  o.bim.align_near_prior = false;
+  o.bim.prior_drift = 0.049;
+  o.bim.refine = true;
+  o.bim.revoke_angle_deg = 10.1;
+  o.bim.revoke_after = 15;
+  o.bim.floor = false;
   return o;
 }
 
@@ -67,6 +89,28 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.mapping.triangulation_neighbours, b.mapping.triangulation_neighbours);
   EXPECT_EQ(a.mapping.keyframe_redundancy, b.mapping.keyframe_redundancy);
   EXPECT_EQ(a.mapping.cull_keyframes, b.mapping.cull_keyframes);
+  EXPECT_EQ(a.bim.tau_perpendicular, b.bim.tau_perpendicular);
+  EXPECT_EQ(a.bim.tau_init, b.bim.tau_init);
+  EXPECT_EQ(a.bim.tau_p, b.bim.tau_p);
+  EXPECT_EQ(a.bim.tau_c, b.bim.tau_c);
+  EXPECT_EQ(a.bim.alpha, b.bim.alpha);
+  EXPECT_EQ(a.bim.beta, b.bim.beta);
+  EXPECT_EQ(a.bim.score_floor, b.bim.score_floor);
+  EXPECT_EQ(a.bim.huber_width, b.bim.huber_width);
+  EXPECT_EQ(a.bim.lateral, b.bim.lateral);
+  EXPECT_EQ(a.bim.taken_best, b.bim.taken_best);
+  EXPECT_EQ(a.bim.min_observations, b.bim.min_observations);
+  EXPECT_EQ(a.bim.min_length_m, b.bim.min_length_m);
+  EXPECT_EQ(a.bim.validation_walls, b.bim.validation_walls);
+  EXPECT_EQ(a.bim.validation_angle_deg, b.bim.validation_angle_deg);
+  EXPECT_EQ(a.bim.validation_offset_m, b.bim.validation_offset_m);
+  EXPECT_EQ(a.bim.carry_over, b.bim.carry_over);
+  EXPECT_EQ(a.bim.align_near_prior, b.bim.align_near_prior);
+  EXPECT_EQ(a.bim.prior_drift, b.bim.prior_drift);
+  EXPECT_EQ(a.bim.refine, b.bim.refine);
+  EXPECT_EQ(a.bim.revoke_angle_deg, b.bim.revoke_angle_deg);
+  EXPECT_EQ(a.bim.revoke_after, b.bim.revoke_after);
+  EXPECT_EQ(a.bim.floor, b.bim.floor);
 }
 
 // A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
@@ -118,6 +162,29 @@ slam:
     triangulation_neighbours: 12
     keyframe_redundancy: 0.85
     cull_keyframes: false
+  bim:
+    tau_perpendicular: 0.16
+    tau_init: 0.31
+    tau_p: 0.76
+    tau_c: 5.9
+    alpha: 0.69
+    beta: 0.011
+    score_floor: 0.051
+    huber_width: 1.1
+    lateral: overlap
+    taken_best: next
+    min_observations: 13
+    min_length_m: 0.79
+    validation_walls: 14
+    validation_angle_deg: 6.1
+    validation_offset_m: 0.36
+    carry_over: false
+    align_near_prior: false
+    prior_drift: 0.049
+    refine: true
+    revoke_angle_deg: 10.1
+    revoke_after: 15
+    floor: false
 )",
                                    "s.yaml");
   ExpectSameOptions(s.slam, Distinct());

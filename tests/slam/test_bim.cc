@@ -347,8 +347,8 @@ TEST(BimAlignNearPrior, TheNamedPairsLookAlikeInTheNextOfficeFitsAsWellThePriorT
     ASSERT_TRUE(named.accepted) << named.reason;
     EXPECT_GT(Apart(named.T_map_bim, T, camera), 3.5);
 
-    // Near the prior only office 1's faces are within reach (the prior is 0.85 m off; the
-    // radius 1.5 m, the bound a 3 s gap gives): the truth, within the walls' noise.
+    // Near the prior only office 1's faces are within reach (the prior puts the camera 0.73 m
+    // off; a reach of 1.5 m, as a gap of about 2.4 s gives): the truth, within the walls' noise.
     const AlignmentResult near = AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T_prior, 1.5}, {}, {camera});
     ASSERT_TRUE(near.accepted) << near.reason;
     // 1 cm and 0.003 rad of noise per wall, over a lever of a few metres: centimetres at the
@@ -368,7 +368,7 @@ TEST(BimAlignNearPrior, TheNamedPairsLookAlikeInTheNextOfficeFitsAsWellThePriorT
   }
 }
 
-TEST(BimAlignNearPrior, FacesTurnedAwayFromTheWallAreNoCandidates) {
+TEST(BimAlignNearPrior, TheFitIsOnTheFacesTheWallsWereSeenOnNotTheirOtherSides) {
   // Office 1's X1 face seen from office 1 faces +x; X1's other face (into office 0), 0.2 m
   // away, is turned 180 degrees from it and must not be fitted, however near.
   const std::vector<BimFace> faces = FacesOf(Offices());
@@ -407,6 +407,10 @@ TEST(BimRefineAlignment, AllTheWallsOnPlannedFacesRefineAnAlignmentFromTwo) {
   std::vector<MapWall> parallel = SeenInOffice1(faces, T, 1, rng);
   parallel = {parallel[0], parallel[2]};
   EXPECT_FALSE(RefineAlignment(parallel, faces, off, Options()));
+  // Nor do no walls, or walls on no planned face (the office's walls placed 2 m off).
+  EXPECT_FALSE(RefineAlignment({}, faces, off, Options()));
+  const Pose far = T * Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(2.0, 2.0, 0.0));
+  EXPECT_FALSE(RefineAlignment(SeenInOffice1(faces, far, 1, rng), faces, off, Options()));
 }
 
 TEST(BimState, WithRefineOnAConfirmedAlignmentIsRefinedByItsWalls) {

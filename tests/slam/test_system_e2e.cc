@@ -274,8 +274,8 @@ TEST(SystemE2e, ANewMapAfterAGyroCarriedLossKnowsHowFarItsStartMayBeOff) {
   const double error = (truth_step.translation() - step.translation()).norm();
   std::printf("new map after 1 s: start %.1f mm off, reach %.2f m\n", 1000 * error, r.map_reach_m[1]);
   EXPECT_LT(error, r.map_reach_m[1]);
-  EXPECT_GT(r.map_reach_m[1], 0.3 + 0.5 * 0.9);
-  EXPECT_TRUE(std::isfinite(r.map_reach_m[1]));
+  const double gap_s = (frames[40].frame.t_ns - frames[24].frame.t_ns) * 1e-9;
+  EXPECT_NEAR(r.map_reach_m[1], 0.3 + 0.5 * gap_s, 1e-9);
   // Without the gyro the new map's frame is turned by whatever the camera turned: no bound.
   options.tracker.imu.enabled = false;
   const Result blind = TrackAll(options, frames, w.camera);

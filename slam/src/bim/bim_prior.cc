@@ -280,6 +280,7 @@ std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const
     Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     Eigen::Matrix2d normals = Eigen::Matrix2d::Zero();
+    int pairs = 0;
     for (const MapWall* w : stable) {
       const BimFace* face = nullptr;
       double nearest = std::numeric_limits<double>::infinity();
@@ -310,9 +311,10 @@ std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const
       H += a_d * a_d.transpose() + a_a * a_a.transpose();
       g += a_d * r_d + a_a * r_a;
       normals += n * n.transpose();
+      ++pairs;
     }
     // Two face directions at least, well apart: the translation is fixed in both axes.
-    if (normals.determinant() < 0.05 * std::pow(normals.trace() / 2.0, 2)) return std::nullopt;
+    if (pairs < 2 || normals.determinant() < 0.05 * std::pow(normals.trace() / 2.0, 2)) return std::nullopt;
     const Eigen::Vector3d step = -H.ldlt().solve(g);
     const Pose correction(Eigen::AngleAxisd(step(0), kUp).toRotationMatrix(), Eigen::Vector3d(step(1), step(2), 0.0));
     T = correction * T;

@@ -41,9 +41,12 @@ void BimState::Reset() {
 void BimState::NewMap() {
   ended_maps_.push_back(Confirmed());
   // The new map starts where the old one ended, in its frame: a confirmed alignment carries over
-  // as a prior; an older one reaches further by the drift over this map's path.
+  // as a prior; an older one reaches further by the drift over this map's path. A map that
+  // ended before its first keyframe reached the mapper left its gap uncounted: no prior then.
   if (const std::optional<Pose> confirmed = Confirmed()) {
     prior_ = AlignmentPrior{*confirmed, 0.0};
+  } else if (gap_pending_) {
+    prior_.reset();
   } else if (prior_) {
     prior_->radius_m += options_.prior_drift * map_path_m_;
   }
@@ -178,6 +181,7 @@ bool BimState::Update(const Map& map) {
       if (w.id == alignment_.wall_a || w.id == alignment_.wall_b) checked_planes_.push_back(w.plane_w);
     }
     validated_ = options_.validation_walls == 0;
+    if (validated_) Refine(walls);
   }
 
   bool added = false;

@@ -53,7 +53,7 @@ struct BimOptions {
   // faces within reach of it, not from the named pair: in a repetitive layout the named pair's
   // look-alike in the next module fits as well, and only where the camera came from tells them
   // apart. The reach is the tracker's propagation bound over each gap (KeyFrame::
-  // propagated_sigma_m of a map's first keyframe) plus prior_drift of the path walked in maps
+  // start_reach_m of a map's first keyframe) plus prior_drift of the path walked in maps
   // never confirmed (visual odometry's drift, a few per cent of the distance). Off: such a map
   // waits for the named pair.
   bool align_near_prior = true;
@@ -152,7 +152,7 @@ AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std:
 // weighted by the wall's length / sqrt(12), the lever that relates a fitted plane's angle
 // error to its offset error). Height, roll and pitch stay (gravity and the floor gave them).
 // The pairing is made again after each step. nullopt when the pairs do not fix the horizontal
-// translation (all faces parallel) or the correction would move the walls' placement (at
+// translation (fewer than two walls on faces, or all faces parallel) or the correction would move the walls' placement (at
 // their mean centre) by more than validation_offset_m (not a refinement: another alignment).
 std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
                                     const Pose& T_map_bim, const BimOptions& options);
