@@ -9,9 +9,7 @@ namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
-double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) / kDegree;
-}
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return AngleBetween(a, b) / kDegree; }
 
 // Why a plane whose most common vote key is `key` (with `share` of the votes) has no face.
 std::string NotAWallLabel(const std::optional<std::int64_t>& key, double share, double min_share) {

@@ -1,6 +1,7 @@
 #include "bimslam/core/plane.h"
 
 #include <cassert>
+#include <algorithm>
 #include <cmath>
 #include <ostream>
 
@@ -17,6 +18,10 @@ Eigen::Matrix3d BasisOf(double azimuth, double elevation) {
 }
 
 }  // namespace
+
+double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+}
 
 Eigen::Vector3d UnitFromAngles(double azimuth, double elevation) {
   const double c = std::cos(elevation);

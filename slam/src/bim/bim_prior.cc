@@ -146,8 +146,7 @@ std::optional<PairFit> FitPair(const MapWall* const m[2], const BimFace* const f
   const double yaw = std::atan2(sin_sum, cos_sum);
   const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, kUp).toRotationMatrix();
   for (int k = 0; k < 2; ++k) {
-    const double a = std::acos(std::clamp((R * f[k]->plane.normal()).dot(m[k]->plane_w.normal()), -1.0, 1.0));
-    if (!(a < tau_perpendicular)) return std::nullopt;
+    if (!(AngleBetween(R * f[k]->plane.normal(), m[k]->plane_w.normal()) < tau_perpendicular)) return std::nullopt;
   }
   // Horizontal translation: each face's points onto its map wall's plane.
   Eigen::Matrix2d A;
@@ -182,8 +181,7 @@ bool Rejected(const std::vector<std::pair<WallId, WallId>>& rejected, WallId a, 
 }
 
 bool Perpendicular(const MapWall& a, const MapWall& b, double tau) {
-  const double angle = std::acos(std::clamp(a.plane_w.normal().dot(b.plane_w.normal()), -1.0, 1.0));
-  return std::abs(angle - M_PI / 2) < tau;
+  return std::abs(AngleBetween(a.plane_w.normal(), b.plane_w.normal()) - M_PI / 2) < tau;
 }
 
 std::vector<const MapWall*> StableOf(const std::vector<MapWall>& map_walls, const BimOptions& o) {
@@ -204,6 +202,18 @@ void ForEachPerpendicularPair(const std::vector<const MapWall*>& stable,
       fn(i, j);
     }
   }
+}
+
+// The fit of map walls m[0], m[1] to faces f[0], f[1] as the result so far.
+void Record(const PairFit& fit, const MapWall* const m[2], const BimFace* const f[2], AlignmentResult* r) {
+  r->T_map_bim = fit.T_map_bim;
+  r->residual = fit.residual;
+  r->wall_a = m[0]->id;
+  r->wall_b = m[1]->id;
+  r->side_a = f[0]->side;
+  r->side_b = f[1]->side;
+  r->bim_a = f[0]->wall_id;
+  r->bim_b = f[1]->wall_id;
 }
 
 void Accept(AlignmentResult* r, double tau_init) {
@@ -248,14 +258,7 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
           if (!fit || !(fit->residual < best_residual)) continue;
           if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
           best_residual = fit->residual;
-          best.T_map_bim = fit->T_map_bim;
-          best.residual = fit->residual;
-          best.wall_a = m[0]->id;
-          best.wall_b = m[1]->id;
-          best.side_a = fa->side;
-          best.side_b = fb->side;
-          best.bim_a = fa->wall_id;
-          best.bim_b = fb->wall_id;
+          Record(*fit, m, f, &best);
         }
       }
     }
@@ -264,11 +267,13 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
   return best;
 }
 
+bool LiesOnPlane(const MapWall& wall, const Plane& plane, const BimOptions& o) {
+  return AngleBetween(wall.plane_w.normal(), plane.normal()) <= o.validation_angle_deg * (M_PI / 180.0) &&
+         std::abs(plane.SignedDistance(wall.Centre(kUp))) <= o.validation_offset_m;
+}
+
 bool SupportsAlignment(const MapWall& wall, const BimFace& face_map, const BimOptions& o) {
-  const double angle = std::acos(std::clamp(wall.plane_w.normal().dot(face_map.plane.normal()), -1.0, 1.0));
-  return angle <= o.validation_angle_deg * M_PI / 180.0 &&
-         std::abs(face_map.plane.SignedDistance(wall.Centre(kUp))) <= o.validation_offset_m &&
-         LateralOverlapGap(wall, face_map) <= o.validation_offset_m + 0.5;
+  return LiesOnPlane(wall, face_map.plane, o) && LateralOverlapGap(wall, face_map) <= o.validation_offset_m + 0.5;
 }
 
 std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
@@ -281,21 +286,22 @@ std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     Eigen::Matrix2d normals = Eigen::Matrix2d::Zero();
     int pairs = 0;
+    std::vector<BimFace> faces_T;
+    faces_T.reserve(faces.size());
+    for (const BimFace& f : faces) faces_T.push_back(Transformed(f, T));
     for (const MapWall* w : stable) {
       const BimFace* face = nullptr;
       double nearest = std::numeric_limits<double>::infinity();
-      BimFace face_map;
-      for (const BimFace& f : faces) {
-        const BimFace fm = Transformed(f, T);
+      for (const BimFace& fm : faces_T) {
         if (!SupportsAlignment(*w, fm, o)) continue;
         const double offset = std::abs(fm.plane.SignedDistance(w->Centre(kUp)));
         if (offset < nearest) {
           nearest = offset;
-          face = &f;
-          face_map = fm;
+          face = &fm;
         }
       }
       if (!face) continue;
+      const BimFace& face_map = *face;
       // Residuals at the correction (theta, t) applied in the map frame, linearised at zero:
       // distance  r_d = n.(c - p) + theta (J n).c - n.t;  turn  r_a = lever (phi0 - theta).
       const Eigen::Vector2d n = face_map.plane.normal().head<2>().normalized();
@@ -345,8 +351,7 @@ AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std:
     const MapWall& w = *stable[i];
     for (int k = 0; k < static_cast<int>(faces.size()); ++k) {
       const BimFace& f = faces_prior[k];
-      const double angle = std::acos(std::clamp(w.plane_w.normal().dot(f.plane.normal()), -1.0, 1.0));
-      if (angle >= o.tau_perpendicular) continue;
+      if (AngleBetween(w.plane_w.normal(), f.plane.normal()) >= o.tau_perpendicular) continue;
       if (std::abs(f.plane.SignedDistance(w.Centre(kUp))) > radius + o.validation_offset_m) continue;
       if (LateralOverlapGap(w, f) > radius + o.validation_offset_m) continue;
       candidates[i].push_back(k);
@@ -384,14 +389,7 @@ AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std:
         if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
         best_support = support;
         best_moved = moved;
-        best.T_map_bim = fit->T_map_bim;
-        best.residual = fit->residual;
-        best.wall_a = wi.id;
-        best.wall_b = wj.id;
-        best.side_a = faces[fa].side;
-        best.side_b = faces[fb].side;
-        best.bim_a = faces[fa].wall_id;
-        best.bim_b = faces[fb].wall_id;
+        Record(*fit, m, f, &best);
       }
     }
   });

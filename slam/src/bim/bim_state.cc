@@ -9,11 +9,6 @@ namespace {
 
 constexpr double kDegree = M_PI / 180.0;
 
-// The angle between two unit normals, in radians.
-double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::clamp(a.dot(b), -1.0, 1.0));
-}
-
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -99,10 +94,7 @@ bool BimState::AlongPlannedDirection(const MapWall& wall) const {
   return false;
 }
 
-bool BimState::OnPlane(const MapWall& wall, const Plane& plane) const {
-  return AngleBetween(wall.plane_w.normal(), plane.normal()) <= options_.validation_angle_deg * kDegree &&
-         std::abs(plane.SignedDistance(wall.Centre(Eigen::Vector3d::UnitZ()))) <= options_.validation_offset_m;
-}
+bool BimState::OnPlane(const MapWall& wall, const Plane& plane) const { return LiesOnPlane(wall, plane, options_); }
 
 bool BimState::OnNewPlane(const MapWall& wall) const {
   for (const Plane& p : checked_planes_) {

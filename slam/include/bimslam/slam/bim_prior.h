@@ -162,6 +162,8 @@ std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const
 // and reaching no more than validation_offset_m + 0.5 m beyond its ends (a wall seen through a
 // door continues past the planned segment's end by the reveal).
 bool SupportsAlignment(const MapWall& wall, const BimFace& face_map, const BimOptions& options);
+// The first two of those: the wall on the plane (pieces of one physical wall lie on one).
+bool LiesOnPlane(const MapWall& wall, const Plane& plane, const BimOptions& options);
 
 // Cameras (map frame, placed in the BIM by T_bim_map) inside a planned wall's slab (outside its
 // passages) or more than `margin` outside the building's footprint.

@@ -54,6 +54,9 @@ class Plane {
 // two orientations of one surface are far apart (azimuth pi), so opposite wall faces never match.
 Eigen::Vector3d Ominus(const Plane& a, const Plane& b);
 
+// The angle (rad) between two unit vectors, such as two planes' normals: 0 alike, pi opposite.
+double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
 // Unit vector of the given azimuth and elevation.
 Eigen::Vector3d UnitFromAngles(double azimuth, double elevation);
 
