@@ -413,6 +413,7 @@ Result System::Finish() {
     b.carried_over = bim->carried_over();
     b.aligned_near_prior = bim->aligned_near_prior();
     b.refined = bim->refined();
+    b.relabelled = bim->relabelled();
     b.rejections = bim->rejections();
     b.matches = bim->AllMatches();
     b.revoked = bim->revoked();

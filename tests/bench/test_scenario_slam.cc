@@ -58,6 +58,8 @@ slam::SystemOptions Distinct() {
   o.bim.align_near_prior = false;
   o.bim.prior_drift = 0.049;
   o.bim.refine = true;
+  o.bim.relabel_coplanar = false;
+  o.bim.relabel_margin_m = 0.11;
   o.bim.revoke_angle_deg = 10.1;
   o.bim.revoke_after = 15;
   o.bim.floor = false;
@@ -108,6 +110,8 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.bim.align_near_prior, b.bim.align_near_prior);
   EXPECT_EQ(a.bim.prior_drift, b.bim.prior_drift);
   EXPECT_EQ(a.bim.refine, b.bim.refine);
+  EXPECT_EQ(a.bim.relabel_coplanar, b.bim.relabel_coplanar);
+  EXPECT_EQ(a.bim.relabel_margin_m, b.bim.relabel_margin_m);
   EXPECT_EQ(a.bim.revoke_angle_deg, b.bim.revoke_angle_deg);
   EXPECT_EQ(a.bim.revoke_after, b.bim.revoke_after);
   EXPECT_EQ(a.bim.floor, b.bim.floor);
@@ -182,6 +186,8 @@ slam:
     align_near_prior: false
     prior_drift: 0.049
     refine: true
+    relabel_coplanar: false
+    relabel_margin_m: 0.11
     revoke_angle_deg: 10.1
     revoke_after: 15
     floor: false

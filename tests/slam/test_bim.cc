@@ -576,7 +576,8 @@ TEST(BimFrameOfMap, OwnAlignmentOrTheNearestConfirmedOne) {
 // The room's BIM state aligned at the identity on the named pair (map walls 1 and 2) and
 // confirmed at once (no validation walls).
 struct AlignedRoom {
-  explicit AlignedRoom(std::uint64_t seed) : rng(seed), options(Confirmed()), state(options, model) {
+  explicit AlignedRoom(std::uint64_t seed, bim::Model plan = Room(), BimOptions o = Confirmed())
+      : model(std::move(plan)), rng(seed), options(std::move(o)), state(options, model) {
     SeeNamedPair(map, faces, T, rng);
     state.Update(map);
   }
@@ -585,7 +586,7 @@ struct AlignedRoom {
     o.validation_walls = 0;
     return o;
   }
-  const bim::Model model = Room();
+  const bim::Model model;
   const std::vector<BimFace> faces = FacesOf(model);
   const Pose T;
   Rng rng;
@@ -617,6 +618,99 @@ TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
   EXPECT_EQ(matched[1], "A");
   EXPECT_EQ(matched[3], "A");
   EXPECT_EQ(matched.count(4), 0u);
+}
+
+// The room with its wall C split where the plan starts another wall: C1 over x 6-3, C2 over
+// x 3-0, one surface.
+bim::Model SplitRoom() {
+  bim::Model m = Room();
+  m.walls[2] = MakeWall("C1", {6, 4, 0}, {3, 4, 0});
+  m.walls.push_back(MakeWall("C2", {3, 4, 0}, {0, 4, 0}));
+  return m;
+}
+
+TEST(BimFaces, FacesInLineAreOnePlaneTheirOtherSidesAndCrossWallsAreNot) {
+  const std::vector<BimFace> faces = FacesOf(SplitRoom());
+  EXPECT_TRUE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "C2", 1)));
+  EXPECT_TRUE(OnOnePlane(FaceOf(faces, "C1", -1), FaceOf(faces, "C2", -1)));
+  EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "C1", -1)));  // 0.2 m apart, facing away
+  EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "A", 1)));    // parallel, 4 m apart
+  EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "B", 1)));    // turned 90 deg
+  // A wall seen over x 3.8-0.4 (s 2.2-5.6 along C1's face): 0.8 m on C1, 2.6 m on C2.
+  Rng rng(1);
+  const MapWall w = Seen(1, FaceOf(faces, "C1", 1), Pose(), 2.2, 5.6, rng);
+  EXPECT_NEAR(CoveredLength(w, FaceOf(faces, "C1", 1)), 0.8, 1e-9);
+  EXPECT_NEAR(CoveredLength(w, FaceOf(faces, "C2", 1)), 2.6, 1e-9);
+  EXPECT_NEAR(CoveredLength(w, FaceOf(faces, "A", 1)), 3.4, 1e-9);  // along A's stretch (any plane)
+  EXPECT_EQ(CoveredLength(Seen(2, FaceOf(faces, "C1", 1), Pose(), 3.2, 4.0, rng), FaceOf(faces, "C1", 1)), 0.0);
+}
+
+// A wall first seen across the split, mostly on C1, is matched to C1 (nearest centroid). Seen
+// further, it lies mostly on C2: its match moves there (the same plane, the score recomputed),
+// unless C2 is held by a distinct wall, the gain is within the margin, or the option is off.
+TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
+  const std::vector<BimFace> faces = FacesOf(SplitRoom());
+  const BimFace& c1 = FaceOf(faces, "C1", 1);
+  const BimFace& c2 = FaceOf(faces, "C2", 1);
+  const auto match_of = [](const BimState& state, WallId id) -> std::optional<WallMatch> {
+    for (const WallMatch& m : state.matches()) {
+      if (m.wall == id) return m;
+    }
+    return std::nullopt;
+  };
+  // First over x 3.8-2.6: 0.8 m on C1, 0.4 m on C2.
+  const auto first_seen = [&](AlignedRoom& room) {
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.4, room.rng);
+    room.state.Update(room.map);
+    ASSERT_TRUE(match_of(room.state, 3));
+    ASSERT_EQ(match_of(room.state, 3)->bim_wall, "C1");
+  };
+  {
+    AlignedRoom room(11, SplitRoom());
+    first_seen(room);
+    // Over x 3.8-2.75: C2 covers 0.05 m more than C1 did, within the 0.1 m margin.
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.25, room.rng);
+    room.state.Update(room.map);
+    EXPECT_EQ(match_of(room.state, 3)->bim_wall, "C1");
+    // Over x 3.8-0.4: 2.6 m on C2.
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 5.6, room.rng);
+    room.state.Update(room.map);
+    const std::optional<WallMatch> m = match_of(room.state, 3);
+    ASSERT_TRUE(m);
+    EXPECT_EQ(m->bim_wall, "C2");
+    EXPECT_EQ(m->side, 1);
+    EXPECT_NEAR(m->d_lat, LateralCentroidDistance(room.map.walls()[3], c2), 1e-12);
+    EXPECT_NEAR(m->score, ScoreMatch(room.map.walls()[3], c2, room.options).score, 1e-12);
+    EXPECT_EQ(room.state.relabelled(), 1);
+    const Plane target = room.state.Targets().at(3).first;
+    EXPECT_NEAR(Ominus(target, c1.plane).norm(), 0.0, 1e-9);  // the factor pulls onto the same plane
+    room.state.Update(room.map);
+    EXPECT_EQ(room.state.relabelled(), 1);  // and it stays
+  }
+  {
+    // A board stack 0.5 m in front of C2, a distinct wall, holds C2 first.
+    AlignedRoom room(12, SplitRoom());
+    first_seen(room);
+    MapWall stack = Seen(4, c2, room.T, 1.0, 2.5, room.rng);
+    stack.plane_w = Plane(stack.plane_w.normal(), stack.plane_w.d() - 0.5);
+    stack.anchor_w += stack.plane_w.normal() * 0.5;
+    room.map.walls()[4] = stack;
+    room.state.Update(room.map);
+    ASSERT_EQ(match_of(room.state, 4)->bim_wall, "C2");
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 5.6, room.rng);
+    room.state.Update(room.map);
+    EXPECT_EQ(match_of(room.state, 3)->bim_wall, "C1");
+    EXPECT_EQ(room.state.relabelled(), 0);
+  }
+  {
+    BimOptions off = AlignedRoom::Confirmed();
+    off.relabel_coplanar = false;
+    AlignedRoom room(13, SplitRoom(), off);
+    first_seen(room);
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 5.6, room.rng);
+    room.state.Update(room.map);
+    EXPECT_EQ(match_of(room.state, 3)->bim_wall, "C1");
+  }
 }
 
 // A match whose wall the optimisation leaves turned off its face (beyond revoke_angle_deg) at

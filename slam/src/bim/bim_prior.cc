@@ -10,11 +10,16 @@ namespace {
 const Eigen::Vector3d kUp = Eigen::Vector3d::UnitZ();  // the map is gravity-aligned
 
 // How far a point lies beyond the face's segment, along the face.
+double FaceLength(const BimFace& f) { return (f.end - f.start).head<2>().norm(); }
+
+// Where p lies along the face's line, from its start (m).
+double Along(const BimFace& f, const Eigen::Vector3d& p) {
+  return (p - f.start).head<2>().dot((f.end - f.start).head<2>()) / std::max(FaceLength(f), 1e-9);
+}
+
 double Beyond(const BimFace& f, const Eigen::Vector3d& p) {
-  const Eigen::Vector3d d = (f.end - f.start);
-  const double length = d.head<2>().norm();
-  const double s = (p - f.start).head<2>().dot(d.head<2>()) / std::max(length, 1e-9);
-  return std::max({0.0, -s, s - length});
+  const double s = Along(f, p);
+  return std::max({0.0, -s, s - FaceLength(f)});
 }
 
 }  // namespace
@@ -42,6 +47,7 @@ std::vector<std::string> BimOptions::Validate() const {
   if (!(min_length_m >= 0.0)) p.push_back("min_length_m must be >= 0");
   if (validation_walls < 0) p.push_back("validation_walls must be >= 0");
   if (!(prior_drift >= 0.0 && prior_drift < 1.0)) p.push_back("prior_drift must be in [0, 1)");
+  if (!(relabel_margin_m >= 0.0)) p.push_back("relabel_margin_m must be >= 0");
   return p;
 }
 
@@ -408,6 +414,24 @@ double LateralOverlapGap(const MapWall& wall, const BimFace& face) {
   return std::max(Beyond(face, e0), Beyond(face, e1));
 }
 
+double CoveredLength(const MapWall& wall, const BimFace& face) {
+  const auto [e0, e1] = wall.SegmentEnds(kUp);
+  const double a = Along(face, e0), b = Along(face, e1);
+  return std::max(0.0, std::min(std::max(a, b), FaceLength(face)) - std::max(std::min(a, b), 0.0));
+}
+
+bool OnOnePlane(const BimFace& a, const BimFace& b) {
+  constexpr double kOffsetM = 0.01, kAngleRad = 0.5 * M_PI / 180.0;
+  return AngleBetween(a.plane.normal(), b.plane.normal()) <= kAngleRad &&
+         std::abs(a.plane.SignedDistance(b.start)) <= kOffsetM && std::abs(a.plane.SignedDistance(b.end)) <= kOffsetM;
+}
+
+WallMatch ScoreMatch(const MapWall& wall, const BimFace& f, const BimOptions& o) {
+  const double d_plane = Ominus(wall.plane_w, f.plane).norm();
+  const double d_lat = o.lateral == "overlap" ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
+  return WallMatch{wall.id, f.wall_id, f.side, d_plane, d_lat, o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c};
+}
+
 std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFace>& faces_map,
                                    const std::vector<bool>& taken, const BimOptions& o, int* face_index) {
   const auto is_taken = [&](int i) { return !taken.empty() && taken[i]; };
@@ -417,13 +441,11 @@ std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFac
     for (int i = 0; i < static_cast<int>(faces_map.size()); ++i) {
       if (!include_taken && is_taken(i)) continue;
       const BimFace& f = faces_map[i];
-      const double d_plane = Ominus(wall.plane_w, f.plane).norm();
-      if (d_plane > o.tau_p) continue;
-      const double d_lat = o.lateral == "overlap" ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
-      if (d_lat > o.tau_c) continue;
-      const double score = o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c;
-      if (!best || score < best->score) {
-        best = WallMatch{wall.id, f.wall_id, f.side, d_plane, d_lat, score};
+      if (Ominus(wall.plane_w, f.plane).norm() > o.tau_p) continue;
+      const WallMatch m = ScoreMatch(wall, f, o);
+      if (m.d_lat > o.tau_c) continue;
+      if (!best || m.score < best->score) {
+        best = m;
         *index = i;
       }
     }

@@ -128,6 +128,7 @@ bool BimState::Update(const Map& map) {
     match_face_.erase(match_face_.begin() + i);
     match_misfits_.erase(match_misfits_.begin() + i);
   }
+  Relabel(map);
   std::vector<MapWall> walls;
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
   std::vector<Eigen::Vector3d> cameras;
@@ -213,6 +214,29 @@ bool BimState::Update(const Map& map) {
   }
   FindFloors(map);
   return added;
+}
+
+void BimState::Relabel(const Map& map) {
+  if (!options_.relabel_coplanar) return;
+  for (size_t i = 0; i < matches_.size(); ++i) {
+    const MapWall& wall = map.walls().at(matches_[i].wall);
+    const BimFace& held = faces_map_[match_face_[i]];
+    const std::vector<bool> taken = TakenFor(wall, map.walls());
+    int best = match_face_[i];
+    double covered = CoveredLength(wall, held) + options_.relabel_margin_m;
+    for (int k = 0; k < static_cast<int>(faces_map_.size()); ++k) {
+      if (k == match_face_[i] || taken[k] || !OnOnePlane(held, faces_map_[k])) continue;
+      const double c = CoveredLength(wall, faces_map_[k]);
+      if (c > covered) {
+        covered = c;
+        best = k;
+      }
+    }
+    if (best == match_face_[i]) continue;
+    matches_[i] = ScoreMatch(wall, faces_map_[best], options_);
+    match_face_[i] = best;
+    ++relabelled_;
+  }
 }
 
 void BimState::Refine(const std::vector<MapWall>& walls) {

@@ -67,6 +67,9 @@ class BimState {
   int aligned_near_prior() const { return aligned_near_prior_; }
   // Confirmed alignments refined by their walls (BimOptions::refine).
   int refined() const { return refined_; }
+  // Matches moved to a face on the same plane that their walls cover more
+  // (BimOptions::relabel_coplanar).
+  int relabelled() const { return relabelled_; }
   // What the earlier maps' last confirmed alignment says of this map's, when it says anything.
   const std::optional<AlignmentPrior>& prior() const { return prior_; }
   // Per map so far (the current one last), its alignment if confirmed when it ended (the
@@ -93,6 +96,8 @@ class BimState {
   void Reject(const std::string& why);
   // Once confirmed: the alignment refined by all the walls on planned faces (RefineAlignment).
   void Refine(const std::vector<MapWall>& walls);
+  // Each match moved to the face on its plane its wall covers most, when that is another.
+  void Relabel(const Map& map);
   // The map's floor walls on the planned floor level (within the validation's gates).
   void FindFloors(const Map& map);
   // The wall-to-BIM factor's sqrt information for a score s: 1 / sqrt(beta * s), s floored.
@@ -133,6 +138,7 @@ class BimState {
   double map_path_m_ = 0.0;   // walked in this map so far (between its keyframes)
   int aligned_near_prior_ = 0;
   int refined_ = 0;
+  int relabelled_ = 0;
   // The tentative alignment is one carried over to this map: a map turned against it turns
   // every wall away from the planned directions, so all stable walls are evidence.
   bool carried_ = false;

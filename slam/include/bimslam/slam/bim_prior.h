@@ -63,6 +63,13 @@ struct BimOptions {
   // length it placed cs1 in the plan's frame 21 % better but left the ATE 4 % worse, and moved
   // office1-1's later maps by changing what they inherit (bench/RESULTS.md).
   bool refine = false;
+  // Beyond the paper: a match's plane is fixed, but the plan often splits one surface into walls
+  // in line (a corridor wall at each partition), and a wall first seen over a stretch of one may
+  // turn out to lie mostly on its neighbour. The match then moves to the face on the same plane
+  // the wall covers most (by more than relabel_margin_m): the factor pulls onto the same plane,
+  // and the deviation report names the BIM wall that was built there.
+  bool relabel_coplanar = true;
+  double relabel_margin_m = 0.1;
   // Beyond the paper: a match is fixed, but not against the evidence. After each optimisation
   // with the BIM's factors (the local bundle adjustment and the structural optimisation alike),
   // a match whose wall its factor could not turn onto the face (still more than
@@ -177,6 +184,8 @@ struct WallMatch {
   double d_plane = 0.0, d_lat = 0.0, score = 0.0;
 };
 
+// The score of a map wall on a face (map frame), gates not applied.
+WallMatch ScoreMatch(const MapWall& wall, const BimFace& face_map, const BimOptions& options);
 // The best BIM face for a map wall (faces already in the map frame), or nullopt when none is
 // within the gates; faces in `taken` (indices) are not offered.
 std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFace>& faces_map,
@@ -186,6 +195,11 @@ std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFac
 // or the gap along the wall between the seen and the planned segments (0 when inside).
 double LateralCentroidDistance(const MapWall& wall, const BimFace& face);
 double LateralOverlapGap(const MapWall& wall, const BimFace& face);
+// The length of the map wall's segment that lies along the face's stretch (m, >= 0).
+double CoveredLength(const MapWall& wall, const BimFace& face);
+// Two faces on one plane, facing one way (within a centimetre and half a degree): the same
+// constraint on a map wall.
+bool OnOnePlane(const BimFace& a, const BimFace& b);
 
 BimFace Transformed(const BimFace& face, const Pose& T_map_bim);
 

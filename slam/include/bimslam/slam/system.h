@@ -91,6 +91,7 @@ struct BimReport {
   int carried_over = 0;  // alignments carried over to a new map (BimOptions::carry_over)
   int aligned_near_prior = 0;  // alignments found near the earlier maps' (BimOptions::align_near_prior)
   int refined = 0;  // confirmed alignments refined by their walls (BimOptions::refine)
+  int relabelled = 0;  // matches moved to a face on their plane (BimOptions::relabel_coplanar)
   std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
   // Matches revoked after optimisations left their walls off their faces
