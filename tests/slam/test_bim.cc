@@ -203,8 +203,10 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
   Map map(ScalePyramid(8, 1.2));
   auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
   SeeNamedPair(map, built_faces, T, rng);
-  state.Update(map);
+  // Update is true only when the BIM's factors change: the pair's matches pull nothing yet.
+  EXPECT_FALSE(state.Update(map));
   ASSERT_TRUE(state.aligned());
+  ASSERT_EQ(state.matches().size(), 2u);
   add(Seen(3, FaceOf(built_faces, "E", 1), T, 0.2, 1.2, rng));
   add(Seen(4, FaceOf(built_faces, "E", 1), T, 1.5, 2.5, rng));
   add(Seen(5, FaceOf(built_faces, "E", 1), T, 2.8, 3.8, rng));
@@ -214,15 +216,18 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
                                             Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * turned.plane_w.normal());
     add(turned);
   }
-  state.Update(map);
+  EXPECT_FALSE(state.Update(map));
   EXPECT_FALSE(state.validated());  // one plane checked so far
   EXPECT_EQ(state.rejected_alignments(), 0);
   add(Seen(6, FaceOf(built_faces, "C", 1), T, 3.5, 5.5, rng));
   add(Seen(7, FaceOf(built_faces, "D", 1), T, 0.5, 3.5, rng));
-  state.Update(map);
+  EXPECT_TRUE(state.Update(map));  // confirmed: every match pulls from now on
   EXPECT_EQ(state.rejected_alignments(), 0);
   EXPECT_TRUE(state.validated());
   EXPECT_TRUE(state.alignment().T_map_bim.IsApprox(T, 0.05, 0.02));
+  EXPECT_FALSE(state.Update(map));  // nothing new
+  add(Seen(10, FaceOf(built_faces, "A", 1), T, 3.0, 5.0, rng));
+  EXPECT_TRUE(state.Update(map));  // a new match
 }
 
 TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {

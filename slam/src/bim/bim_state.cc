@@ -118,6 +118,7 @@ std::vector<bool> BimState::TakenFor(const MapWall& wall, const std::map<WallId,
 }
 
 bool BimState::Update(const Map& map) {
+  const bool was_confirmed = aligned_ && validated_;
   // Matches of walls that merged into others are dropped, freeing their faces.
   for (size_t i = 0; i < matches_.size();) {
     if (map.walls().count(matches_[i].wall)) {
@@ -213,7 +214,9 @@ bool BimState::Update(const Map& map) {
     added = true;
   }
   FindFloors(map);
-  return added;
+  // Matches under a tentative alignment pull nothing (Targets) until it is confirmed; then all
+  // of them do at once.
+  return aligned_ && validated_ && (added || !was_confirmed);
 }
 
 void BimState::Relabel(const Map& map) {

@@ -22,7 +22,8 @@ class BimState {
  public:
   BimState(const BimOptions& options, const bim::Model& prior);
 
-  // After a keyframe's walls are in the map. True when new matches appeared.
+  // After a keyframe's walls are in the map. True when the BIM's factors changed: new matches
+  // under a confirmed alignment, or the alignment confirmed (its matches pull from now on).
   bool Update(const Map& map);
   // The matched walls' faces in the map frame, with the factor's sqrt information.
   std::map<WallId, std::pair<Plane, double>> Targets() const;
