@@ -85,7 +85,8 @@ MappingStats LocalMapper::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex)
   }
   stats.local_ba_ms = LocalBundleAdjustment(kf_id, map, mutex);
   ++keyframes_processed_;
-  // The structural optimisation runs periodically, and at once when the BIM gave new matches.
+  // The structural optimisation runs periodically, and at once when the BIM newly holds walls
+  // (new matches under a confirmed alignment, or its confirmation).
   if (walls_.enabled && (stats.new_bim_matches || keyframes_processed_ % walls_.structural_every_keyframes == 0)) {
     stats.structure_ms = StructuralOptimisation(map, mutex);
     stats.structure_ran = true;

@@ -221,7 +221,9 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
   EXPECT_EQ(state.rejected_alignments(), 0);
   add(Seen(6, FaceOf(built_faces, "C", 1), T, 3.5, 5.5, rng));
   add(Seen(7, FaceOf(built_faces, "D", 1), T, 0.5, 3.5, rng));
-  EXPECT_TRUE(state.Update(map));  // confirmed: every match pulls from now on
+  EXPECT_TRUE(state.Targets().empty());
+  EXPECT_TRUE(state.Update(map));  // confirmed: every match pulls from now on, the pair's too
+  EXPECT_TRUE(state.Targets().count(1) && state.Targets().count(2));
   EXPECT_EQ(state.rejected_alignments(), 0);
   EXPECT_TRUE(state.validated());
   EXPECT_TRUE(state.alignment().T_map_bim.IsApprox(T, 0.05, 0.02));
@@ -639,8 +641,19 @@ TEST(BimFaces, FacesInLineAreOnePlaneTheirOtherSidesAndCrossWallsAreNot) {
   EXPECT_TRUE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "C2", 1)));
   EXPECT_TRUE(OnOnePlane(FaceOf(faces, "C1", -1), FaceOf(faces, "C2", -1)));
   EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "C1", -1)));  // 0.2 m apart, facing away
-  EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "A", 1)));    // parallel, 4 m apart
+  EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "A", 1)));    // facing it, 4 m apart
+  EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "A", -1)));   // facing the same way, 4.2 m apart
   EXPECT_FALSE(OnOnePlane(FaceOf(faces, "C1", 1), FaceOf(faces, "B", 1)));    // turned 90 deg
+  // Within a centimetre of the plane, and not beyond it.
+  BimFace shifted = FaceOf(faces, "C2", 1);
+  const Eigen::Vector3d normal = shifted.plane.normal();
+  for (const auto& [offset, same] : {std::pair<double, bool>{0.005, true}, {0.02, false}}) {
+    BimFace f = shifted;
+    f.start += offset * normal;
+    f.end += offset * normal;
+    f.plane = Plane::FromPointNormal(f.start, normal);
+    EXPECT_EQ(OnOnePlane(FaceOf(faces, "C1", 1), f), same) << offset;
+  }
   // A wall seen over x 3.8-0.4 (s 2.2-5.6 along C1's face): 0.8 m on C1, 2.6 m on C2.
   Rng rng(1);
   const MapWall w = Seen(1, FaceOf(faces, "C1", 1), Pose(), 2.2, 5.6, rng);
@@ -651,8 +664,10 @@ TEST(BimFaces, FacesInLineAreOnePlaneTheirOtherSidesAndCrossWallsAreNot) {
 }
 
 // A wall first seen across the split, mostly on C1, is matched to C1 (nearest centroid). Seen
-// further, it lies mostly on C2: its match moves there (the same plane, the score recomputed),
-// unless C2 is held by a distinct wall, the gain is within the margin, or the option is off.
+// further, it lies mostly on C2: its match moves there (the same plane, the score recomputed)
+// once C2 covers more than the margin more of it, and not with the option off. One planned
+// surface holds one map wall: a distinct wall in front of it is matched to neither face, before
+// the move or after, and a match revoked on one face is not offered the other.
 TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
   const std::vector<BimFace> faces = FacesOf(SplitRoom());
   const BimFace& c1 = FaceOf(faces, "C1", 1);
@@ -663,23 +678,26 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     }
     return std::nullopt;
   };
+  const auto face_of = [&](const BimState& state, WallId id) {
+    const std::optional<WallMatch> m = match_of(state, id);
+    return m ? m->bim_wall : std::string("none");
+  };
+  // Seen over s0-s1 along C1's face from its start at x = 6 (C2 begins at s = 3).
+  const auto see = [&](AlignedRoom& room, double s1) {
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, s1, room.rng);
+    room.state.Update(room.map);
+  };
   // First over x 3.8-2.6: 0.8 m on C1, 0.4 m on C2.
   const auto first_seen = [&](AlignedRoom& room) {
-    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.4, room.rng);
-    room.state.Update(room.map);
-    ASSERT_TRUE(match_of(room.state, 3));
-    ASSERT_EQ(match_of(room.state, 3)->bim_wall, "C1");
+    see(room, 3.4);
+    ASSERT_EQ(face_of(room.state, 3), "C1");
   };
   {
     AlignedRoom room(11, SplitRoom());
-    first_seen(room);
-    // Over x 3.8-2.75: C2 covers 0.05 m more than C1 did, within the 0.1 m margin.
-    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.25, room.rng);
-    room.state.Update(room.map);
-    EXPECT_EQ(match_of(room.state, 3)->bim_wall, "C1");
-    // Over x 3.8-0.4: 2.6 m on C2.
-    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 5.6, room.rng);
-    room.state.Update(room.map);
+    ASSERT_NO_FATAL_FAILURE(first_seen(room));
+    see(room, 3.85);  // x 3.8-2.15: 0.85 m on C2, within the 0.1 m margin of C1's 0.8 m
+    EXPECT_EQ(face_of(room.state, 3), "C1");
+    see(room, 3.95);  // x 3.8-2.05: 0.95 m on C2, beyond it
     const std::optional<WallMatch> m = match_of(room.state, 3);
     ASSERT_TRUE(m);
     EXPECT_EQ(m->bim_wall, "C2");
@@ -693,28 +711,42 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     EXPECT_EQ(room.state.relabelled(), 1);  // and it stays
   }
   {
-    // A board stack 0.5 m in front of C2, a distinct wall, holds C2 first.
+    // A board stack 0.5 m in front of C2 (within tau_p of it), a distinct wall.
     AlignedRoom room(12, SplitRoom());
-    first_seen(room);
+    ASSERT_NO_FATAL_FAILURE(first_seen(room));
     MapWall stack = Seen(4, c2, room.T, 1.0, 2.5, room.rng);
     stack.plane_w = Plane(stack.plane_w.normal(), stack.plane_w.d() - 0.5);
     stack.anchor_w += stack.plane_w.normal() * 0.5;
+    ASSERT_LT(Ominus(stack.plane_w, c2.plane).norm(), room.options.tau_p);
     room.map.walls()[4] = stack;
     room.state.Update(room.map);
-    ASSERT_EQ(match_of(room.state, 4)->bim_wall, "C2");
-    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 5.6, room.rng);
-    room.state.Update(room.map);
-    EXPECT_EQ(match_of(room.state, 3)->bim_wall, "C1");
-    EXPECT_EQ(room.state.relabelled(), 0);
+    EXPECT_EQ(face_of(room.state, 4), "none");  // C2 is on the surface wall 3 holds
+    see(room, 5.6);  // x 3.8-0.4: 2.6 m on C2
+    EXPECT_EQ(face_of(room.state, 3), "C2");
+    EXPECT_EQ(face_of(room.state, 4), "none");  // nor the face wall 3 left
   }
   {
     BimOptions off = AlignedRoom::Confirmed();
     off.relabel_coplanar = false;
     AlignedRoom room(13, SplitRoom(), off);
-    first_seen(room);
-    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 5.6, room.rng);
-    room.state.Update(room.map);
-    EXPECT_EQ(match_of(room.state, 3)->bim_wall, "C1");
+    ASSERT_NO_FATAL_FAILURE(first_seen(room));
+    see(room, 5.6);
+    EXPECT_EQ(face_of(room.state, 3), "C1");
+  }
+  {
+    AlignedRoom room(14, SplitRoom());
+    ASSERT_NO_FATAL_FAILURE(first_seen(room));
+    // Turned off C1 beyond revoke_angle_deg at two optimisations in a row: revoked.
+    const MapWall seen = room.map.walls()[3];
+    const Eigen::Vector3d n = Eigen::AngleAxisd(1.1 * room.options.revoke_angle_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()) *
+                              seen.plane_w.normal();
+    room.map.walls()[3].plane_w = Plane::FromPointNormal(seen.anchor_w, n);
+    EXPECT_EQ(room.state.CheckMatches(room.map), 0);
+    EXPECT_EQ(room.state.CheckMatches(room.map), 1);
+    // Back on the plane and seen mostly on C2: neither face is offered again.
+    room.map.walls()[3] = seen;
+    see(room, 5.6);
+    EXPECT_EQ(face_of(room.state, 3), "none");
   }
 }
 

@@ -9,7 +9,6 @@ namespace {
 
 const Eigen::Vector3d kUp = Eigen::Vector3d::UnitZ();  // the map is gravity-aligned
 
-// How far a point lies beyond the face's segment, along the face.
 double FaceLength(const BimFace& f) { return (f.end - f.start).head<2>().norm(); }
 
 // Where p lies along the face's line, from its start (m).
@@ -17,6 +16,7 @@ double Along(const BimFace& f, const Eigen::Vector3d& p) {
   return (p - f.start).head<2>().dot((f.end - f.start).head<2>()) / std::max(FaceLength(f), 1e-9);
 }
 
+// How far a point lies beyond the face's segment, along the face.
 double Beyond(const BimFace& f, const Eigen::Vector3d& p) {
   const double s = Along(f, p);
   return std::max({0.0, -s, s - FaceLength(f)});

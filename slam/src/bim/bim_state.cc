@@ -16,7 +16,15 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 BimState::BimState(const BimOptions& options, const bim::Model& prior)
-    : options_(options), faces_(FacesOf(prior)), floor_z_(FloorElevation(prior)) {}
+    : options_(options), faces_(FacesOf(prior)), floor_z_(FloorElevation(prior)) {
+  coplanar_.resize(faces_.size());
+  for (int i = 0; i < static_cast<int>(faces_.size()); ++i) {
+    coplanar_[i].push_back(i);
+    for (int k = 0; k < static_cast<int>(faces_.size()); ++k) {
+      if (k != i && OnOnePlane(faces_[i], faces_[k])) coplanar_[i].push_back(k);
+    }
+  }
+}
 
 void BimState::Reset() {
   aligned_ = false;
@@ -109,7 +117,9 @@ std::vector<bool> BimState::TakenFor(const MapWall& wall, const std::map<WallId,
     const auto holder = walls.find(matches_[i].wall);
     // A piece of the same wall seen apart (across a door, or not merged yet) shares its face;
     // a distinct wall does not.
-    if (holder == walls.end() || !OnPlane(wall, holder->second.plane_w)) taken[match_face_[i]] = true;
+    if (holder == walls.end() || !OnPlane(wall, holder->second.plane_w)) {
+      for (int k : coplanar_[match_face_[i]]) taken[k] = true;
+    }
   }
   for (const auto& [id, face] : revoked_faces_) {
     if (id == wall.id) taken[face] = true;
@@ -227,10 +237,10 @@ void BimState::Relabel(const Map& map) {
     const std::vector<bool> taken = TakenFor(wall, map.walls());
     int best = match_face_[i];
     double covered = CoveredLength(wall, held) + options_.relabel_margin_m;
-    for (int k = 0; k < static_cast<int>(faces_map_.size()); ++k) {
-      if (k == match_face_[i] || taken[k] || !OnOnePlane(held, faces_map_[k])) continue;
+    for (int k : coplanar_[match_face_[i]]) {
+      if (k == match_face_[i] || taken[k]) continue;
       const double c = CoveredLength(wall, faces_map_[k]);
-      if (c > covered) {
+      if (c > covered && ScoreMatch(wall, faces_map_[k], options_).d_lat <= options_.tau_c) {  // within the gates
         covered = c;
         best = k;
       }
@@ -298,7 +308,8 @@ int BimState::CheckMatches(const Map& map) {
       continue;
     }
     revoked_.emplace_back(matches_[i], angle_deg);
-    revoked_faces_.emplace_back(matches_[i].wall, match_face_[i]);
+    // Not offered again, nor the faces in line with it (the same plane, the same misfit).
+    for (int k : coplanar_[match_face_[i]]) revoked_faces_.emplace_back(matches_[i].wall, k);
     matches_.erase(matches_.begin() + i);
     match_face_.erase(match_face_.begin() + i);
     match_misfits_.erase(match_misfits_.begin() + i);

@@ -1,5 +1,6 @@
 // The BIM side of the mapper: waits for the initial alignment, validates it by the next walls,
-// matches every stable map wall to a BIM face once, and hands the matches to the back-end.
+// matches every stable map wall to a BIM face (moving a match along a surface the plan splits,
+// revoking one the optimisation cannot fit), and hands the matches to the back-end.
 // Used under the map's mutex.
 #pragma once
 
@@ -22,8 +23,9 @@ class BimState {
  public:
   BimState(const BimOptions& options, const bim::Model& prior);
 
-  // After a keyframe's walls are in the map. True when the BIM's factors changed: new matches
-  // under a confirmed alignment, or the alignment confirmed (its matches pull from now on).
+  // After a keyframe's walls are in the map. True when walls are newly held by the BIM: new
+  // matches under a confirmed alignment, or its confirmation (its matches pull from then on).
+  // A match moved along its plane or a floor newly held is not reported.
   bool Update(const Map& map);
   // The matched walls' faces in the map frame, with the factor's sqrt information.
   std::map<WallId, std::pair<Plane, double>> Targets() const;
@@ -90,7 +92,8 @@ class BimState {
   // Whether a wall lies on none of the planes the validation has counted.
   bool OnNewPlane(const MapWall& wall) const;
   // The faces a wall may still be matched to: those no map wall holds, and those held only by
-  // pieces of the same physical wall (one face is not matched to two distinct map walls).
+  // pieces of the same physical wall. One planned surface is not matched to two distinct map
+  // walls: a face on one plane with a face a distinct wall holds (walls in line) is taken too.
   std::vector<bool> TakenFor(const MapWall& wall, const std::map<WallId, MapWall>& walls) const;
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
@@ -121,6 +124,7 @@ class BimState {
   std::vector<WallMatch> archived_matches_;  // of earlier maps, under confirmed alignments
   std::vector<std::optional<Pose>> ended_maps_;  // the earlier maps' confirmed alignments
   std::vector<int> match_face_;  // face index per match
+  std::vector<std::vector<int>> coplanar_;  // per face, the faces OnOnePlane with it (itself first)
   std::vector<int> match_misfits_;  // optimisations in a row that left the match an outlier
   std::vector<std::pair<WallId, int>> revoked_faces_;  // (wall, face index): never offered again
   std::vector<std::pair<WallMatch, double>> revoked_;
