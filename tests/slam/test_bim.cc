@@ -203,10 +203,12 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
   Map map(ScalePyramid(8, 1.2));
   auto add = [&](const MapWall& w) { map.walls()[w.id] = w; };
   SeeNamedPair(map, built_faces, T, rng);
-  // Update is true only when the BIM's factors change: the pair's matches pull nothing yet.
+  // Update is true only when the BIM newly holds walls: the pair's matches pull nothing yet,
+  // and they are not reported as the system's matches.
   EXPECT_FALSE(state.Update(map));
   ASSERT_TRUE(state.aligned());
   ASSERT_EQ(state.matches().size(), 2u);
+  EXPECT_TRUE(state.AllMatches().empty());
   add(Seen(3, FaceOf(built_faces, "E", 1), T, 0.2, 1.2, rng));
   add(Seen(4, FaceOf(built_faces, "E", 1), T, 1.5, 2.5, rng));
   add(Seen(5, FaceOf(built_faces, "E", 1), T, 2.8, 3.8, rng));
@@ -224,6 +226,7 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
   EXPECT_TRUE(state.Targets().empty());
   EXPECT_TRUE(state.Update(map));  // confirmed: every match pulls from now on, the pair's too
   EXPECT_TRUE(state.Targets().count(1) && state.Targets().count(2));
+  EXPECT_EQ(state.AllMatches().size(), state.matches().size());
   EXPECT_EQ(state.rejected_alignments(), 0);
   EXPECT_TRUE(state.validated());
   EXPECT_TRUE(state.alignment().T_map_bim.IsApprox(T, 0.05, 0.02));

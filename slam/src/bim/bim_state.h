@@ -51,10 +51,11 @@ class BimState {
   bool validated() const { return validated_; }
   const AlignmentResult& alignment() const { return alignment_; }
   const std::vector<WallMatch>& matches() const { return matches_; }
-  // The matches of the earlier maps' confirmed alignments, then the current map's.
+  // The matches of the earlier maps' confirmed alignments, then the current map's if its
+  // alignment is confirmed (those under a tentative one never pulled the map, and may be wrong).
   std::vector<WallMatch> AllMatches() const {
     std::vector<WallMatch> all = archived_matches_;
-    all.insert(all.end(), matches_.begin(), matches_.end());
+    if (aligned_ && validated_) all.insert(all.end(), matches_.begin(), matches_.end());
     return all;
   }
   const BimTimings& timings() const { return timings_; }
