@@ -60,6 +60,7 @@ slam::SystemOptions Distinct() {
   o.bim.refine = true;
   o.bim.relabel_coplanar = false;
   o.bim.relabel_margin_m = 0.11;
+  o.bim.share_unseen_holder = false;
   o.bim.revoke_angle_deg = 10.1;
   o.bim.revoke_after = 15;
   o.bim.floor = false;
@@ -112,6 +113,7 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.bim.refine, b.bim.refine);
   EXPECT_EQ(a.bim.relabel_coplanar, b.bim.relabel_coplanar);
   EXPECT_EQ(a.bim.relabel_margin_m, b.bim.relabel_margin_m);
+  EXPECT_EQ(a.bim.share_unseen_holder, b.bim.share_unseen_holder);
   EXPECT_EQ(a.bim.revoke_angle_deg, b.bim.revoke_angle_deg);
   EXPECT_EQ(a.bim.revoke_after, b.bim.revoke_after);
   EXPECT_EQ(a.bim.floor, b.bim.floor);
@@ -188,6 +190,7 @@ slam:
     refine: true
     relabel_coplanar: false
     relabel_margin_m: 0.11
+    share_unseen_holder: false
     revoke_angle_deg: 10.1
     revoke_after: 15
     floor: false

@@ -605,6 +605,12 @@ struct AlignedRoom {
   Map map{ScalePyramid(8, 1.2)};
 };
 
+// A keyframe that saw the given map walls (side by side).
+void SeenFromOneKeyFrame(Map& map, std::int64_t t_ns, const std::vector<WallId>& ids) {
+  KeyFrame& kf = map.AddKeyFrame(t_ns, Pose(), Features{});
+  for (WallId id : ids) kf.walls.emplace_back(id, PlaneObservation{});
+}
+
 TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
   // After the alignment on (A, B): two pieces of A seen apart (either side of a door, not
   // merged) both match A's face; a board stack leaning 0.5 m in front of A (parallel, within
@@ -622,6 +628,7 @@ TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
   stack.anchor_w += stack.plane_w.normal() * 0.5;
   ASSERT_LT(Ominus(stack.plane_w, FaceOf(faces, "A", 1).plane).norm(), o.tau_p);  // the gate alone would take it
   add(stack);
+  SeenFromOneKeyFrame(map, 1, {1, 3, 4});  // the stack in front of A, seen with it
   state.Update(map);
   std::map<WallId, std::string> matched;
   for (const WallMatch& m : state.matches()) matched[m.wall] = m.bim_wall;
@@ -722,6 +729,7 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     stack.anchor_w += stack.plane_w.normal() * 0.5;
     ASSERT_LT(Ominus(stack.plane_w, c2.plane).norm(), room.options.tau_p);
     room.map.walls()[4] = stack;
+    SeenFromOneKeyFrame(room.map, 1, {3, 4});  // side by side
     room.state.Update(room.map);
     EXPECT_EQ(face_of(room.state, 4), "none");  // C2 is on the surface wall 3 holds
     see(room, 5.6);  // x 3.8-0.4: 2.6 m on C2
@@ -750,6 +758,34 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     room.map.walls()[3] = seen;
     see(room, 5.6);
     EXPECT_EQ(face_of(room.state, 3), "none");
+  }
+}
+
+// After a jump of the pose (a reanchor across a loss), wall C is seen again 0.5 m off the map
+// wall that holds its face, and never from a keyframe that saw that one: it is the same surface,
+// and shares the face, so its factor pulls the jump back. Seen beside the holder, it is a
+// distinct surface and waits; with the option off it waits too.
+TEST(BimState, AWallNeverSeenBesideItsFacesHolderSharesTheFace) {
+  for (const auto& [beside, share, matched] :
+       {std::tuple<bool, bool, bool>{false, true, true}, {true, true, false}, {false, false, false}}) {
+    BimOptions o = AlignedRoom::Confirmed();
+    o.share_unseen_holder = share;
+    AlignedRoom room(21, Room(), o);
+    const BimFace& c = FaceOf(room.faces, "C", 1);
+    room.map.walls()[3] = Seen(3, c, room.T, 1.0, 4.0, room.rng);
+    SeenFromOneKeyFrame(room.map, 1, {1, 3});
+    room.state.Update(room.map);
+    ASSERT_EQ(room.state.matches().size(), 3u);  // A, B and C
+    MapWall again = Seen(5, c, room.T, 1.5, 4.5, room.rng);
+    again.plane_w = Plane(again.plane_w.normal(), again.plane_w.d() - 0.5);
+    again.anchor_w += again.plane_w.normal() * 0.5;
+    ASSERT_GT(std::abs(room.map.walls()[3].plane_w.SignedDistance(again.anchor_w)), room.options.validation_offset_m);
+    room.map.walls()[5] = again;
+    SeenFromOneKeyFrame(room.map, 2, beside ? std::vector<WallId>{3, 5} : std::vector<WallId>{2, 5});
+    room.state.Update(room.map);
+    bool on_c = false;
+    for (const WallMatch& m : room.state.matches()) on_c = on_c || (m.wall == 5 && m.bim_wall == "C");
+    EXPECT_EQ(on_c, matched) << "beside " << beside << " share " << share;
   }
 }
 

@@ -1,8 +1,10 @@
 #include "bim/bim_state.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <set>
 
 namespace bimslam::slam {
 namespace {
@@ -111,13 +113,26 @@ bool BimState::OnNewPlane(const MapWall& wall) const {
   return true;
 }
 
-std::vector<bool> BimState::TakenFor(const MapWall& wall, const std::map<WallId, MapWall>& walls) const {
+std::vector<bool> BimState::TakenFor(const MapWall& wall, const Map& map) const {
   std::vector<bool> taken(faces_map_.size(), false);
+  // The walls seen from a keyframe that saw this one: surfaces that exist side by side.
+  std::set<WallId> seen_with;
+  if (options_.share_unseen_holder) {
+    for (const auto& [id, kf] : map.keyframes()) {
+      const auto sees = [&kf](WallId w) {
+        return std::any_of(kf.walls.begin(), kf.walls.end(), [w](const auto& o) { return o.first == w; });
+      };
+      if (!sees(wall.id)) continue;
+      for (const auto& [other, observation] : kf.walls) seen_with.insert(other);
+    }
+  }
   for (size_t i = 0; i < matches_.size(); ++i) {
-    const auto holder = walls.find(matches_[i].wall);
-    // A piece of the same wall seen apart (across a door, or not merged yet) shares its face;
-    // a distinct wall does not.
-    if (holder == walls.end() || !OnPlane(wall, holder->second.plane_w)) {
+    const auto holder = map.walls().find(matches_[i].wall);
+    // A piece of the same wall seen apart (across a door, or not merged yet) shares its face,
+    // and so does a wall never seen beside the holder: the holder's surface seen again after
+    // drift. A distinct wall does not.
+    if (holder != map.walls().end() && options_.share_unseen_holder && !seen_with.count(holder->first)) continue;
+    if (holder == map.walls().end() || !OnPlane(wall, holder->second.plane_w)) {
       for (int k : coplanar_[match_face_[i]]) taken[k] = true;
     }
   }
@@ -214,7 +229,7 @@ bool BimState::Update(const Map& map) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     int face = -1;
-    const std::optional<WallMatch> m = MatchWall(w, faces_map_, TakenFor(w, map.walls()), options_, &face);
+    const std::optional<WallMatch> m = MatchWall(w, faces_map_, TakenFor(w, map), options_, &face);
     timings_.match_ms += MsSince(t0);
     ++timings_.match_calls;
     if (!m) continue;
@@ -234,7 +249,7 @@ void BimState::Relabel(const Map& map) {
   for (size_t i = 0; i < matches_.size(); ++i) {
     const MapWall& wall = map.walls().at(matches_[i].wall);
     const BimFace& held = faces_map_[match_face_[i]];
-    const std::vector<bool> taken = TakenFor(wall, map.walls());
+    const std::vector<bool> taken = TakenFor(wall, map);
     int best = match_face_[i];
     double covered = CoveredLength(wall, held) + options_.relabel_margin_m;
     for (int k : coplanar_[match_face_[i]]) {

@@ -93,9 +93,10 @@ class BimState {
   // Whether a wall lies on none of the planes the validation has counted.
   bool OnNewPlane(const MapWall& wall) const;
   // The faces a wall may still be matched to: those no map wall holds, and those held only by
-  // pieces of the same physical wall. One planned surface is not matched to two distinct map
+  // pieces of the same physical wall (on its plane, or never seen beside it: see
+  // BimOptions::share_unseen_holder). One planned surface is not matched to two distinct map
   // walls: a face on one plane with a face a distinct wall holds (walls in line) is taken too.
-  std::vector<bool> TakenFor(const MapWall& wall, const std::map<WallId, MapWall>& walls) const;
+  std::vector<bool> TakenFor(const MapWall& wall, const Map& map) const;
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);

@@ -70,6 +70,12 @@ struct BimOptions {
   // and the deviation report names the BIM wall that was built there.
   bool relabel_coplanar = true;
   double relabel_margin_m = 0.1;
+  // Beyond the paper: a wall whose face a distinct map wall holds may still share it when the
+  // two were never seen from one keyframe. Surfaces that exist side by side (a board stack in
+  // front of a wall) are seen together; a wall seen again after the pose jumped (a reanchor by
+  // the gyro across a loss) is seen apart from its first map wall, and its factor pulls the jump
+  // back. Off: such a wall waits, as taken_best says.
+  bool share_unseen_holder = true;
   // Beyond the paper: a match is fixed, but not against the evidence. After each optimisation
   // with the BIM's factors (the local bundle adjustment and the structural optimisation alike),
   // a match whose wall its factor could not turn onto the face (still more than
