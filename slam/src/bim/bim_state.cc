@@ -1,10 +1,8 @@
 #include "bim/bim_state.h"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <set>
 
 namespace bimslam::slam {
 namespace {
@@ -113,25 +111,27 @@ bool BimState::OnNewPlane(const MapWall& wall) const {
   return true;
 }
 
-std::vector<bool> BimState::TakenFor(const MapWall& wall, const Map& map) const {
-  std::vector<bool> taken(faces_map_.size(), false);
-  // The walls seen from a keyframe that saw this one: surfaces that exist side by side.
-  std::set<WallId> seen_with;
-  if (options_.share_unseen_holder) {
-    for (const auto& [id, kf] : map.keyframes()) {
-      const auto sees = [&kf](WallId w) {
-        return std::any_of(kf.walls.begin(), kf.walls.end(), [w](const auto& o) { return o.first == w; });
-      };
-      if (!sees(wall.id)) continue;
-      for (const auto& [other, observation] : kf.walls) seen_with.insert(other);
+BimState::SeenTogether BimState::SeenTogetherIn(const Map& map) const {
+  SeenTogether together;
+  if (!options_.share_unseen_holder) return together;
+  for (const auto& [id, kf] : map.keyframes()) {
+    for (const auto& [a, observation_a] : kf.walls) {
+      for (const auto& [b, observation_b] : kf.walls) together[a].insert(b);
     }
   }
+  return together;
+}
+
+std::vector<bool> BimState::TakenFor(const MapWall& wall, const Map& map, const SeenTogether& together) const {
+  std::vector<bool> taken(faces_map_.size(), false);
+  const auto seen_with = together.find(wall.id);
+  const auto seen_beside = [&](WallId holder) { return seen_with != together.end() && seen_with->second.count(holder); };
   for (size_t i = 0; i < matches_.size(); ++i) {
     const auto holder = map.walls().find(matches_[i].wall);
     // A piece of the same wall seen apart (across a door, or not merged yet) shares its face,
     // and so does a wall never seen beside the holder: the holder's surface seen again after
     // drift. A distinct wall does not.
-    if (holder != map.walls().end() && options_.share_unseen_holder && !seen_with.count(holder->first)) continue;
+    if (holder != map.walls().end() && options_.share_unseen_holder && !seen_beside(holder->first)) continue;
     if (holder == map.walls().end() || !OnPlane(wall, holder->second.plane_w)) {
       for (int k : coplanar_[match_face_[i]]) taken[k] = true;
     }
@@ -154,7 +154,8 @@ bool BimState::Update(const Map& map) {
     match_face_.erase(match_face_.begin() + i);
     match_misfits_.erase(match_misfits_.begin() + i);
   }
-  Relabel(map);
+  const SeenTogether together = SeenTogetherIn(map);
+  Relabel(map, together);
   std::vector<MapWall> walls;
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
   std::vector<Eigen::Vector3d> cameras;
@@ -229,7 +230,7 @@ bool BimState::Update(const Map& map) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     int face = -1;
-    const std::optional<WallMatch> m = MatchWall(w, faces_map_, TakenFor(w, map), options_, &face);
+    const std::optional<WallMatch> m = MatchWall(w, faces_map_, TakenFor(w, map, together), options_, &face);
     timings_.match_ms += MsSince(t0);
     ++timings_.match_calls;
     if (!m) continue;
@@ -244,24 +245,26 @@ bool BimState::Update(const Map& map) {
   return aligned_ && validated_ && (added || !was_confirmed);
 }
 
-void BimState::Relabel(const Map& map) {
+void BimState::Relabel(const Map& map, const SeenTogether& together) {
   if (!options_.relabel_coplanar) return;
   for (size_t i = 0; i < matches_.size(); ++i) {
     const MapWall& wall = map.walls().at(matches_[i].wall);
-    const BimFace& held = faces_map_[match_face_[i]];
-    const std::vector<bool> taken = TakenFor(wall, map);
+    const std::vector<bool> taken = TakenFor(wall, map, together);
     int best = match_face_[i];
-    double covered = CoveredLength(wall, held) + options_.relabel_margin_m;
+    std::optional<WallMatch> moved;
+    double covered = CoveredLength(wall, faces_map_[best]) + options_.relabel_margin_m;
     for (int k : coplanar_[match_face_[i]]) {
       if (k == match_face_[i] || taken[k]) continue;
       const double c = CoveredLength(wall, faces_map_[k]);
-      if (c > covered && ScoreMatch(wall, faces_map_[k], options_).d_lat <= options_.tau_c) {  // within the gates
-        covered = c;
-        best = k;
-      }
+      if (!(c > covered)) continue;
+      const WallMatch m = ScoreMatch(wall, faces_map_[k], options_);
+      if (m.d_lat > options_.tau_c) continue;  // within the gates
+      covered = c;
+      best = k;
+      moved = m;
     }
-    if (best == match_face_[i]) continue;
-    matches_[i] = ScoreMatch(wall, faces_map_[best], options_);
+    if (!moved) continue;
+    matches_[i] = *moved;
     match_face_[i] = best;
     ++relabelled_;
   }

@@ -6,6 +6,7 @@
 
 #include <map>
 #include <optional>
+#include <set>
 #include <utility>
 #include <vector>
 
@@ -96,14 +97,18 @@ class BimState {
   // pieces of the same physical wall (on its plane, or never seen beside it: see
   // BimOptions::share_unseen_holder). One planned surface is not matched to two distinct map
   // walls: a face on one plane with a face a distinct wall holds (walls in line) is taken too.
-  std::vector<bool> TakenFor(const MapWall& wall, const Map& map) const;
+  // Per map wall, the walls seen from a keyframe that saw it (itself among them): surfaces
+  // that exist side by side. Empty unless BimOptions::share_unseen_holder.
+  using SeenTogether = std::map<WallId, std::set<WallId>>;
+  SeenTogether SeenTogetherIn(const Map& map) const;
+  std::vector<bool> TakenFor(const MapWall& wall, const Map& map, const SeenTogether& together) const;
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
   // Once confirmed: the alignment refined by all the walls on planned faces (RefineAlignment).
   void Refine(const std::vector<MapWall>& walls);
   // Each match moved to the face on its plane its wall covers most, when that is another.
-  void Relabel(const Map& map);
+  void Relabel(const Map& map, const SeenTogether& together);
   // The map's floor walls on the planned floor level (within the validation's gates).
   void FindFloors(const Map& map);
   // The wall-to-BIM factor's sqrt information for a score s: 1 / sqrt(beta * s), s floored.
