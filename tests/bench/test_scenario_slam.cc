@@ -224,6 +224,8 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, extractor: {levels: 0}}", 2, "slam.extractor.levels", "levels must be in [1, 12]");
   expect_error("{mode: orb, bim: {taken_best: later}}", 2, "slam.bim.taken_best", "taken_best must be wait or next");
   expect_error("{mode: orb, bim: {revoke_after: -1}}", 2, "slam.bim.revoke_after", "must be non-negative");
+  expect_error("{mode: orb, bim: {relabel_margin_m: -0.1}}", 2, "slam.bim.relabel_margin_m", "relabel_margin_m must be >= 0");
+  expect_error("{mode: orb, bim: {share_unseen_holder: often}}", 2, "slam.bim.share_unseen_holder", "true or false");
 }
 
 }  // namespace
