@@ -287,6 +287,7 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
                     {"aligned_near_prior", b.aligned_near_prior},
                     {"refined", b.refined},
                     {"relabelled", b.relabelled},
+                    {"maps_placed", b.maps_placed},
                     {"bim_walls", {b.alignment.bim_a, b.alignment.bim_b}},
                     {"rejections", b.rejections}};
   const auto pose_json = [](const Pose& T) {

@@ -202,6 +202,7 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("bim", bim.revoke_angle_deg, "revoke_angle_deg", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.revoke_after, "revoke_after", 'i', int),
       BIMSLAM_SLAM_KEY("bim", bim.floor, "floor", 'b', bool),
+      BIMSLAM_SLAM_KEY("bim", bim.merge_maps, "merge_maps", 'b', bool),
       BIMSLAM_SLAM_KEY("gravity", gravity.from_level_surfaces, "from_level_surfaces", 'b', bool),
       BIMSLAM_SLAM_KEY("gravity", gravity.max_tilt_deg, "max_tilt_deg", 'd', double),
       BIMSLAM_SLAM_KEY("gravity", gravity.min_drop_m, "min_drop_m", 'd', double),

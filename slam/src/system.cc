@@ -1,5 +1,6 @@
 #include "bimslam/slam/system.h"
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -102,6 +103,7 @@ struct System::Impl {
   std::vector<FrameRecord> records;
   std::vector<FramePose> archived_keyframes;
   std::vector<Eigen::Vector3d> archived_points;
+  std::vector<int> archived_point_maps;
   std::vector<MapWall> archived_walls;
   std::vector<int> archived_wall_maps;
   int maps = 0;
@@ -167,10 +169,13 @@ struct System::Impl {
   int MapIndex() const { return maps - 1; }
 
   // Appends the current map's keyframes, points and walls (with its index).
-  void KeepMap(std::vector<FramePose>* keyframes, std::vector<Eigen::Vector3d>* points, std::vector<MapWall>* walls,
-               std::vector<int>* wall_maps) const {
+  void KeepMap(std::vector<FramePose>* keyframes, std::vector<Eigen::Vector3d>* points, std::vector<int>* point_maps,
+               std::vector<MapWall>* walls, std::vector<int>* wall_maps) const {
     for (const auto& [id, kf] : map.keyframes()) keyframes->push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked, MapIndex()});
-    for (const auto& [id, p] : map.points()) points->push_back(p.p_w);
+    for (const auto& [id, p] : map.points()) {
+      points->push_back(p.p_w);
+      point_maps->push_back(MapIndex());
+    }
     for (const auto& [id, w] : map.walls()) {
       walls->push_back(w);
       wall_maps->push_back(MapIndex());
@@ -184,7 +189,7 @@ struct System::Impl {
       const std::optional<Pose> T_ref_w = map.KeyFramePose(r.reference);
       r.T_w_c = T_ref_w ? (r.T_c_ref * *T_ref_w).Inverse() : Pose();
     }
-    KeepMap(&archived_keyframes, &archived_points, &archived_walls, &archived_wall_maps);
+    KeepMap(&archived_keyframes, &archived_points, &archived_point_maps, &archived_walls, &archived_wall_maps);
     map.Clear();
     mapper.Reset();
   }
@@ -226,6 +231,69 @@ std::optional<Pose> BimFrameOfMap(const BimReport& bim, int map, bool own_only) 
     }
   }
   return std::nullopt;
+}
+
+namespace {
+
+// A map wall moved rigidly by T_a_b (from frame b to a) about the world's up, as the BIM's
+// alignments are (yaw and translation): the plane and anchor move, the extent along the wall
+// keeps its length and the heights shift with the anchor.
+MapWall MovedWall(const MapWall& wall, const Pose& T_a_b) {
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const auto [e0_b, e1_b] = wall.SegmentEnds(up);
+  MapWall moved = wall;
+  moved.plane_w = wall.plane_w.Transformed(T_a_b);
+  moved.anchor_w = T_a_b * wall.anchor_w;
+  const Eigen::Vector3d along = AlongWall(moved.plane_w, up);
+  const double a0 = along.dot(T_a_b * e0_b - moved.anchor_w), a1 = along.dot(T_a_b * e1_b - moved.anchor_w);
+  moved.along_min = std::min(a0, a1);
+  moved.along_max = std::max(a0, a1);
+  const double dz = up.dot(moved.anchor_w - wall.anchor_w);
+  moved.z_min += dz;
+  moved.z_max += dz;
+  return moved;
+}
+
+}  // namespace
+
+int PlaceMapsByBim(Result* result) {
+  if (!result->bim) return 0;
+  BimReport& bim = *result->bim;
+  const std::optional<Pose> T_bim_0 = BimFrameOfMap(bim, 0, /*own_only=*/false);
+  if (!T_bim_0) return 0;
+  const int n = static_cast<int>(bim.map_alignments.size());
+  std::vector<std::optional<Pose>> T_0_k(n);  // nullopt: the map does not move
+  int moved = 0;
+  for (int k = 0; k < n; ++k) {
+    const Pose T = T_bim_0->Inverse() * *BimFrameOfMap(bim, k, /*own_only=*/false);
+    const bool identity = T.translation().norm() < 1e-9 && T.quaternion().angularDistance(Eigen::Quaterniond::Identity()) < 1e-9;
+    if (identity) continue;
+    T_0_k[k] = T;
+    ++moved;
+  }
+  if (moved == 0) return 0;
+  const auto move_of = [&](int map) -> const std::optional<Pose>* {
+    static const std::optional<Pose> kNone;
+    return map >= 0 && map < n ? &T_0_k[map] : &kNone;
+  };
+  for (std::vector<FramePose>* poses : {&result->frames, &result->keyframes}) {
+    for (FramePose& f : *poses) {
+      if (const std::optional<Pose>& T = *move_of(f.map)) f.T_w_c = *T * f.T_w_c;
+    }
+  }
+  for (size_t i = 0; i < result->map_points_w.size() && i < result->point_maps.size(); ++i) {
+    if (const std::optional<Pose>& T = *move_of(result->point_maps[i])) result->map_points_w[i] = *T * result->map_points_w[i];
+  }
+  for (size_t i = 0; i < result->walls.size(); ++i) {
+    if (const std::optional<Pose>& T = *move_of(MapOfWall(*result, i))) result->walls[i] = MovedWall(result->walls[i], *T);
+  }
+  for (int k = 0; k < n; ++k) {
+    if (bim.map_alignments[k] && T_0_k[k]) bim.map_alignments[k] = *T_0_k[k] * *bim.map_alignments[k];
+  }
+  // The last alignment found is the final map's (accepted or not).
+  if (const std::optional<Pose>& T = *move_of(n - 1)) bim.alignment.T_map_bim = *T * bim.alignment.T_map_bim;
+  bim.maps_placed = moved;
+  return moved;
 }
 
 Pose UprightPose(const Eigen::Vector3d& up_c) {
@@ -399,9 +467,10 @@ Result System::Finish() {
   }
   result.keyframes = m.archived_keyframes;
   result.map_points_w = m.archived_points;
+  result.point_maps = m.archived_point_maps;
   result.walls = m.archived_walls;
   result.wall_maps = m.archived_wall_maps;
-  m.KeepMap(&result.keyframes, &result.map_points_w, &result.walls, &result.wall_maps);
+  m.KeepMap(&result.keyframes, &result.map_points_w, &result.point_maps, &result.walls, &result.wall_maps);
   result.maps = m.maps;
   result.map_reach_m = m.map_reach_m;
   result.gravity = m.gravity;
@@ -427,6 +496,7 @@ Result System::Finish() {
     if (t.align_calls) b.align_ms_mean = t.align_ms / t.align_calls;
     if (t.match_calls) b.match_ms_mean = t.match_ms / t.match_calls;
     result.bim = b;
+    if (m.options.bim.merge_maps) PlaceMapsByBim(&result);
   }
   const double frames = std::max<size_t>(1, m.records.size());
   result.timings.extract_ms_mean = m.extract_ms_sum / frames;

@@ -64,6 +64,7 @@ slam::SystemOptions Distinct() {
   o.bim.revoke_angle_deg = 10.1;
   o.bim.revoke_after = 15;
   o.bim.floor = false;
+  o.bim.merge_maps = false;
   return o;
 }
 
@@ -117,6 +118,7 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.bim.revoke_angle_deg, b.bim.revoke_angle_deg);
   EXPECT_EQ(a.bim.revoke_after, b.bim.revoke_after);
   EXPECT_EQ(a.bim.floor, b.bim.floor);
+  EXPECT_EQ(a.bim.merge_maps, b.bim.merge_maps);
 }
 
 // A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
@@ -194,6 +196,7 @@ slam:
     revoke_angle_deg: 10.1
     revoke_after: 15
     floor: false
+    merge_maps: false
 )",
                                    "s.yaml");
   ExpectSameOptions(s.slam, Distinct());
@@ -226,6 +229,7 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, bim: {revoke_after: -1}}", 2, "slam.bim.revoke_after", "must be non-negative");
   expect_error("{mode: orb, bim: {relabel_margin_m: -0.1}}", 2, "slam.bim.relabel_margin_m", "relabel_margin_m must be >= 0");
   expect_error("{mode: orb, bim: {share_unseen_holder: often}}", 2, "slam.bim.share_unseen_holder", "true or false");
+  expect_error("{mode: orb, bim: {merge_maps: 1.5}}", 2, "slam.bim.merge_maps", "true or false");
 }
 
 }  // namespace

@@ -583,6 +583,104 @@ TEST(BimFrameOfMap, OwnAlignmentOrTheNearestConfirmedOne) {
   EXPECT_FALSE(x_of(0, false));  // nothing confirmed
 }
 
+// Three maps of one walk through the plan's frame: map 0 and map 2 confirmed (their frames
+// apart by the drift across the gaps), map 1 not (in map 0's frame, the nearer on a tie).
+// Merged, map 2's keyframe, point and wall land where map 0's alignment puts the same things
+// of the plan, and every confirmed alignment becomes map 0's; maps 0 and 1 do not move.
+TEST(PlaceMapsByBim, EveryMapIsPutInTheFirstMapsFrameThroughItsAlignment) {
+  const auto pose = [](double yaw, const Eigen::Vector3d& t) {
+    return Pose(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix(), t);
+  };
+  const Pose T_0_bim = pose(0.3, {1.0, -2.0, 0.1}), T_2_bim = pose(-0.2, {-3.0, 0.5, -0.4});
+  const Pose T_bim_c = pose(1.0, {4.0, 1.0, 1.2});  // a camera, in the plan
+  const Eigen::Vector3d p_bim(5.0, 2.0, 1.5);
+  MapWall wall_bim;
+  wall_bim.id = 7;
+  wall_bim.plane_w = Plane(Eigen::Vector3d::UnitX(), -2.0);  // x = 2, facing +x
+  wall_bim.anchor_w = {2.0, 1.0, 0.5};
+  wall_bim.along_min = -0.5;
+  wall_bim.along_max = 1.5;
+  wall_bim.z_min = 0.1;
+  wall_bim.z_max = 2.9;
+  // The wall as map k sees it: moved by a turn about up, so its extent keeps, its heights shift.
+  const auto wall_in = [&](const Pose& T_k_bim) {
+    MapWall w = wall_bim;
+    w.plane_w = wall_bim.plane_w.Transformed(T_k_bim);
+    w.anchor_w = T_k_bim * wall_bim.anchor_w;
+    w.z_min += T_k_bim.translation().z();
+    w.z_max += T_k_bim.translation().z();
+    return w;
+  };
+  Result result;
+  BimReport bim;
+  bim.map_alignments = {T_0_bim, std::nullopt, T_2_bim};
+  bim.alignment.T_map_bim = T_2_bim;  // the last map's
+  result.bim = bim;
+  const Pose before_any = pose(0.1, {0.1, 0.2, 0.3});
+  result.frames = {{1, before_any, TrackStatus::kNotInitialised, -1}};
+  for (int k : {0, 1, 2}) {
+    const Pose T_k_bim = k == 2 ? T_2_bim : T_0_bim;
+    result.frames.push_back({10 + k, T_k_bim * T_bim_c, TrackStatus::kTracked, k});
+    result.keyframes.push_back({10 + k, T_k_bim * T_bim_c, TrackStatus::kTracked, k});
+    result.map_points_w.push_back(T_k_bim * p_bim);
+    result.point_maps.push_back(k);
+    result.walls.push_back(wall_in(T_k_bim));
+    result.wall_maps.push_back(k);
+  }
+  const Result before = result;
+  ASSERT_EQ(PlaceMapsByBim(&result), 1);
+  EXPECT_EQ(result.bim->maps_placed, 1);
+  const Pose expected_c = T_0_bim * T_bim_c;
+  const Eigen::Vector3d expected_p = T_0_bim * p_bim;
+  const MapWall expected_wall = wall_in(T_0_bim);
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  EXPECT_EQ(result.frames[0].T_w_c.Matrix(), before_any.Matrix());  // no map: not moved
+  for (int k : {0, 1, 2}) {
+    SCOPED_TRACE(k);
+    if (k < 2) {  // not moved at all
+      EXPECT_EQ(result.frames[k + 1].T_w_c.Matrix(), before.frames[k + 1].T_w_c.Matrix());
+      EXPECT_EQ(result.map_points_w[k], before.map_points_w[k]);
+      EXPECT_EQ(result.walls[k].anchor_w, before.walls[k].anchor_w);
+    }
+    EXPECT_LT((result.frames[k + 1].T_w_c.Matrix() - expected_c.Matrix()).norm(), 1e-12);
+    EXPECT_LT((result.keyframes[k].T_w_c.Matrix() - expected_c.Matrix()).norm(), 1e-12);
+    EXPECT_LT((result.map_points_w[k] - expected_p).norm(), 1e-12);
+    const MapWall& w = result.walls[k];
+    EXPECT_LT((w.plane_w.normal() - expected_wall.plane_w.normal()).norm(), 1e-12);
+    EXPECT_NEAR(w.plane_w.distance(), expected_wall.plane_w.distance(), 1e-12);
+    const auto [a0, a1] = w.SegmentEnds(up);
+    const auto [e0, e1] = expected_wall.SegmentEnds(up);
+    EXPECT_LT((a0 - e0).norm(), 1e-12);
+    EXPECT_LT((a1 - e1).norm(), 1e-12);
+    EXPECT_NEAR(w.z_min, expected_wall.z_min, 1e-12);
+    EXPECT_NEAR(w.z_max, expected_wall.z_max, 1e-12);
+    EXPECT_EQ(w.id, 7);
+  }
+  ASSERT_TRUE(result.bim->map_alignments[0] && result.bim->map_alignments[2]);
+  EXPECT_FALSE(result.bim->map_alignments[1]);
+  EXPECT_EQ(result.bim->map_alignments[0]->Matrix(), T_0_bim.Matrix());
+  EXPECT_LT((result.bim->map_alignments[2]->Matrix() - T_0_bim.Matrix()).norm(), 1e-12);
+  EXPECT_LT((result.bim->alignment.T_map_bim.Matrix() - T_0_bim.Matrix()).norm(), 1e-12);
+  // In the plan's frame nothing changed: each map's own alignment still places it there.
+  for (int k : {0, 2}) {
+    const Pose in_bim = *BimFrameOfMap(*result.bim, k, true) * result.frames[k + 1].T_w_c;
+    EXPECT_LT((in_bim.Matrix() - T_bim_c.Matrix()).norm(), 1e-12);
+  }
+
+  // Without a confirmed map, and when every map shares the first one's placement, none moves.
+  Result unconfirmed = before;
+  unconfirmed.bim->map_alignments = {std::nullopt, std::nullopt, std::nullopt};
+  EXPECT_EQ(PlaceMapsByBim(&unconfirmed), 0);
+  EXPECT_EQ(unconfirmed.frames[3].T_w_c.Matrix(), before.frames[3].T_w_c.Matrix());
+  Result one = before;
+  one.bim->map_alignments = {std::nullopt, T_2_bim, std::nullopt};
+  EXPECT_EQ(PlaceMapsByBim(&one), 0);
+  EXPECT_EQ(one.frames[3].T_w_c.Matrix(), before.frames[3].T_w_c.Matrix());
+  Result no_bim = before;
+  no_bim.bim.reset();
+  EXPECT_EQ(PlaceMapsByBim(&no_bim), 0);
+}
+
 // The room's BIM state aligned at the identity on the named pair (map walls 1 and 2) and
 // confirmed at once (no validation walls).
 struct AlignedRoom {

@@ -92,6 +92,13 @@ struct BimOptions {
   // drift that vertical walls cannot see. Only a floor within the validation gates of the
   // planned level (not a slab step, a table or a stair landing), once the alignment is confirmed.
   bool floor = true;
+  // Beyond the paper: the maps a long loss separated are related in the SLAM's frame only by
+  // where the gyro carried the camera across each gap; those whose alignment was confirmed are
+  // related by the BIM as well, which is the better relation. At Finish every map is placed in
+  // the first map's frame through its alignment (a map never confirmed through the nearest
+  // confirmed map's, as BimFrameOfMap): one trajectory and one map in one frame, as a place
+  // recognition's map merge would give. Off: each map stays where its start put it.
+  bool merge_maps = true;
   std::vector<std::string> Validate() const;
 };
 

@@ -92,6 +92,7 @@ struct BimReport {
   int aligned_near_prior = 0;  // alignments found near the earlier maps' (BimOptions::align_near_prior)
   int refined = 0;  // confirmed alignments refined by their walls (BimOptions::refine)
   int relabelled = 0;  // matches moved to a face on their plane (BimOptions::relabel_coplanar)
+  int maps_placed = 0;  // maps moved into the first map's frame by the BIM (BimOptions::merge_maps)
   std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
   // Matches revoked after optimisations left their walls off their faces
@@ -108,10 +109,13 @@ struct BimReport {
 };
 
 struct Result {
-  // Every frame, in the final map's estimate (refined by the bundle adjustments since).
+  // Every frame, in its map's final estimate (refined by the bundle adjustments since), in that
+  // map's frame: each map starts in the frame the one before ended in, or (the bim mode,
+  // BimOptions::merge_maps) all are in the first map's frame as the BIM places them.
   std::vector<FramePose> frames;
   std::vector<FramePose> keyframes;
   std::vector<Eigen::Vector3d> map_points_w;
+  std::vector<int> point_maps;  // the map each of `map_points_w` was in (as FramePose::map)
   std::vector<MapWall> walls;  // walls mode: the map's walls and floor
   std::vector<int> wall_maps;  // the map each of `walls` was in (as FramePose::map)
   std::optional<BimReport> bim;  // bim mode
@@ -133,6 +137,13 @@ struct Result {
 // such a map takes the nearest confirmed map's alignment (the earlier on a tie), unless
 // `own_only`. nullopt when that leaves none.
 std::optional<Pose> BimFrameOfMap(const BimReport& bim, int map, bool own_only);
+
+// Places every map of a bim-mode result in the first map's frame by the BIM (BimOptions::
+// merge_maps): map k moves by T_0_k = BimFrameOfMap(0)^-1 * BimFrameOfMap(k) (both with
+// own_only false), its frames, keyframes, points, walls and alignment alike, so that every
+// confirmed alignment becomes the one T_map_bim. Maps that share the first map's placement do
+// not move. Returns how many moved; 0 (and nothing changed) without a confirmed map.
+int PlaceMapsByBim(Result* result);
 
 // The map of result.walls[i] (0 when the result does not say).
 inline int MapOfWall(const Result& result, size_t i) { return i < result.wall_maps.size() ? result.wall_maps[i] : 0; }
