@@ -125,12 +125,14 @@ void Map::EraseKeyFrame(KeyFrameId kf_id) {
     const auto it = walls_.find(wall);
     if (it != walls_.end()) --it->second.observations;
   }
-  // Children adopt the best covisible keyframe still there as their parent.
+  // Children adopt the best covisible keyframe still there and older than they are as their
+  // parent, or else the erased one's parent: a parent is always older than its child, so the
+  // parents never form a cycle and an erased keyframe's chain (KeyFramePose) always ends.
   for (auto& [id, other] : keyframes_) {
     if (other.parent != kf_id) continue;
     other.parent = kNoId;
     for (KeyFrameId candidate : BestCovisible(id, 5)) {
-      if (candidate != kf_id) {
+      if (candidate != kf_id && candidate < id) {
         other.parent = candidate;
         break;
       }

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <random>
 
 namespace bimslam::slam {
@@ -234,6 +235,32 @@ TEST(Map, AnErasedKeyFramesPoseFollowsItsParents) {
     }
   }
   ExpectConsistent(map);
+}
+
+// Four keyframes that all share every point (equal covisibility, ties to the lowest id) erased
+// oldest first: each child must take an older parent, never the newer keyframe it shares the
+// most with, or the parents turn into a cycle and an erased keyframe's pose never resolves.
+TEST(Map, ErasingKeyFramesNeverMakesAParentNewerThanItsChild) {
+  std::mt19937_64 rng(36);
+  Map map = SharedView(4, 30, rng);
+  std::map<KeyFrameId, Pose> at_erase;
+  for (KeyFrameId erased = 0; erased < 4; ++erased) {
+    at_erase[erased] = map.keyframe(erased)->T_c_w;
+    map.EraseKeyFrame(erased);
+    for (const auto& [id, kf] : map.keyframes()) {
+      ASSERT_TRUE(kf.parent == kNoId || kf.parent < id) << "keyframe " << id << " has parent " << kf.parent;
+      if (kf.parent != kNoId) {
+        EXPECT_NE(map.keyframe(kf.parent), nullptr) << id;
+      }
+    }
+    ExpectConsistent(map);
+  }
+  // Nothing moved: each erased keyframe's pose is where it was when erased.
+  for (const auto& [id, T] : at_erase) {
+    const std::optional<Pose> T_id = map.KeyFramePose(id);
+    ASSERT_TRUE(T_id) << id;
+    EXPECT_TRUE(T_id->IsApprox(T, 1e-12, 1e-12)) << id;
+  }
 }
 
 }  // namespace
