@@ -192,6 +192,7 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("bim", bim.validation_walls, "validation_walls", 'i', int),
       BIMSLAM_SLAM_KEY("bim", bim.validation_angle_deg, "validation_angle_deg", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.validation_offset_m, "validation_offset_m", 'd', double),
+      BIMSLAM_SLAM_KEY("bim", bim.unambiguous_later_maps, "unambiguous_later_maps", 'b', bool),
       BIMSLAM_SLAM_KEY("bim", bim.carry_over, "carry_over", 'b', bool),
       BIMSLAM_SLAM_KEY("bim", bim.align_near_prior, "align_near_prior", 'b', bool),
       BIMSLAM_SLAM_KEY("bim", bim.prior_drift, "prior_drift", 'd', double),

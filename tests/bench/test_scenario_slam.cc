@@ -65,6 +65,7 @@ slam::SystemOptions Distinct() {
   o.bim.revoke_after = 15;
   o.bim.floor = false;
   o.bim.merge_maps = false;
+  o.bim.unambiguous_later_maps = false;
   return o;
 }
 
@@ -119,6 +120,7 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.bim.revoke_after, b.bim.revoke_after);
   EXPECT_EQ(a.bim.floor, b.bim.floor);
   EXPECT_EQ(a.bim.merge_maps, b.bim.merge_maps);
+  EXPECT_EQ(a.bim.unambiguous_later_maps, b.bim.unambiguous_later_maps);
 }
 
 // A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
@@ -197,6 +199,7 @@ slam:
     revoke_after: 15
     floor: false
     merge_maps: false
+    unambiguous_later_maps: false
 )",
                                    "s.yaml");
   ExpectSameOptions(s.slam, Distinct());
@@ -230,6 +233,7 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, bim: {relabel_margin_m: -0.1}}", 2, "slam.bim.relabel_margin_m", "relabel_margin_m must be >= 0");
   expect_error("{mode: orb, bim: {share_unseen_holder: often}}", 2, "slam.bim.share_unseen_holder", "true or false");
   expect_error("{mode: orb, bim: {merge_maps: 1.5}}", 2, "slam.bim.merge_maps", "true or false");
+  expect_error("{mode: orb, bim: {unambiguous_later_maps: 2}}", 2, "slam.bim.unambiguous_later_maps", "true or false");
 }
 
 }  // namespace

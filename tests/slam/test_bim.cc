@@ -235,6 +235,96 @@ TEST(BimState, ValidationCountsEachPlaneOnceAndOnlyPlannedDirections) {
   EXPECT_TRUE(state.Update(map));  // a new match
 }
 
+// The room is the same turned half round about its centre but for a partition F across its
+// east half (y = 2, x from 4 to 6). Seen: C, D and F where they are (the map frame is the plan's),
+// and B. Placing map walls C and D on the named A and B is the building turned half round: it
+// puts C, D and B on faces, but not F.
+struct TurnedRoom {
+  bim::Model model = [] {
+    bim::Model m = Room();
+    m.walls.push_back(MakeWall("F", {4, 2, 0}, {6, 2, 0}));
+    return m;
+  }();
+  const std::vector<BimFace> faces = FacesOf(model);
+  const Pose turned{Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(6.0, 4.0, 0.0)};
+  Rng rng{7};
+  MapWall c = Seen(1, FaceOf(faces, "C", 1), Pose(), 1.0, 5.0, rng);
+  MapWall d = Seen(2, FaceOf(faces, "D", 1), Pose(), 0.5, 3.5, rng);
+  MapWall f = Seen(3, FaceOf(faces, "F", 1), Pose(), 0.2, 1.8, rng);
+  MapWall b = Seen(4, FaceOf(faces, "B", 1), Pose(), 0.5, 3.5, rng);
+};
+
+TEST(BimLookAlikes, ALookAlikePlacementOfTheAlignedPairIsScoredByTheWallsItSupports) {
+  TurnedRoom room;
+  const std::vector<MapWall> walls = {room.c, room.d, room.f, room.b};
+  BimOptions o = Options();
+  EXPECT_EQ(PlacementSupport(walls, room.faces, Pose(), o), 4);
+  EXPECT_EQ(PlacementSupport(walls, room.faces, room.turned, o), 3);  // F finds no face
+  AlignmentResult truth;
+  truth.wall_a = 1;  // C on C, D on D
+  truth.wall_b = 2;
+  truth.T_map_bim = Pose();
+  EXPECT_EQ(LookAlikeSupport(walls, room.faces, truth, o, 0.0, {}), 3);  // the half turn
+  AlignmentResult wrong = truth;
+  wrong.T_map_bim = room.turned;
+  EXPECT_EQ(LookAlikeSupport(walls, room.faces, wrong, o, 0.0, {}), 4);  // the truth
+  // A look-alike must be possible: a camera at x = 5, y = 1 is in the room under the half turn
+  // too (at x = 1, y = 3); one at x = 6, y = 2 is in B's slab under it, which rules it out.
+  EXPECT_EQ(LookAlikeSupport(walls, room.faces, truth, o, 0.0, {Eigen::Vector3d(5.0, 1.0, 1.0)}), 3);
+  EXPECT_EQ(LookAlikeSupport(walls, room.faces, truth, o, 0.0, {Eigen::Vector3d(6.0, 2.0, 1.0)}), -1);
+}
+
+TEST(BimState, ALaterMapOnTheNamedPairMustBeatItsLookAlikes) {
+  // A later map (the first ended unaligned: no prior) sees C and D first and aligns them on the
+  // named A and B: the half turn. Then B, on a face under it as under the truth (3 walls each).
+  const auto later_map = [](bool unambiguous, bool first_map) {
+    TurnedRoom room;
+    BimOptions o = Options();
+    o.validation_walls = 1;
+    o.unambiguous_later_maps = unambiguous;
+    auto state = std::make_unique<BimState>(o, room.model);
+    if (!first_map) state->NewMap();
+    Map map(ScalePyramid(8, 1.2));
+    map.walls()[1] = room.c;
+    map.walls()[2] = room.d;
+    state->Update(map);
+    EXPECT_TRUE(state->aligned());
+    EXPECT_TRUE(state->alignment().T_map_bim.IsApprox(room.turned, 0.05, 0.02)) << state->alignment().T_map_bim;
+    map.walls()[4] = room.b;
+    state->Update(map);
+    return std::make_pair(std::move(state), std::move(map));
+  };
+  {
+    auto [state, map] = later_map(true, false);
+    EXPECT_TRUE(state->aligned());
+    EXPECT_FALSE(state->validated());  // tied with the truth: not confirmed
+    EXPECT_TRUE(state->Targets().empty());
+    // F: no face under the half turn, one under the truth (4 against 3). One of two walls
+    // failing does not reject it by the count.
+    TurnedRoom room;
+    map.walls()[3] = room.f;
+    state->Update(map);
+    EXPECT_FALSE(state->validated());
+    EXPECT_EQ(state->rejected_alignments(), 0);
+    // A: on a face under both. Three walls counted, three times validation_walls, and the truth
+    // still ahead (5 against 4): rejected, with why.
+    Rng rng(8);
+    map.walls()[6] = Seen(6, FaceOf(room.faces, "A", 1), Pose(), 1.0, 5.0, rng);
+    state->Update(map);
+    EXPECT_EQ(state->rejected_alignments(), 2);
+    ASSERT_EQ(state->rejections().size(), 1u);
+    EXPECT_NE(state->rejections()[0].find("a look-alike placement of its walls supports 5 walls, it 4"),
+              std::string::npos)
+        << state->rejections()[0];
+  }
+  {  // Off, or on the first map (the user's word): confirmed by the count alone.
+    auto [off, map_off] = later_map(false, false);
+    EXPECT_TRUE(off->validated());
+    auto [first, map_first] = later_map(true, true);
+    EXPECT_TRUE(first->validated());
+  }
+}
+
 TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
   // Map 1 aligns to (A, B) and is confirmed by C and D. Tracking is then lost for long and a new
   // map starts in the same frame. (a) It sees C and D about where they were: the carried
@@ -524,15 +614,23 @@ TEST(BimState, ANewMapIsAlignedNearTheOneItsPredecessorCarriedNotOneOfficeOff) {
 
   // Without a gyro the gap says nothing of the new map's frame: the named pair aligns it, and
   // its look-alike in office 1 puts the map one office off (the failure mode the prior mends).
+  // The true placement in office 1 fits the walls as well, so it is not confirmed
+  // (unambiguous_later_maps): better no BIM than the wrong office.
   TwoOfficeWalk blind(OfficeOptions());
   blind.WalkOffice1(std::numeric_limits<double>::infinity(), error);
   EXPECT_FALSE(blind.state.prior());
-  ASSERT_TRUE(blind.state.aligned() && blind.state.validated()) << blind.state.alignment().reason;
-  EXPECT_EQ(blind.state.aligned_near_prior(), 0);
-  EXPECT_NEAR(Apart(blind.state.alignment().T_map_bim, blind.truth, blind.camera), 4.5, 0.1);
+  EXPECT_FALSE(blind.state.aligned() && blind.state.validated());
+  EXPECT_TRUE(blind.state.Targets().empty());
+  BimOptions questioned_not = OfficeOptions();
+  questioned_not.unambiguous_later_maps = false;
+  TwoOfficeWalk trusting(questioned_not);
+  trusting.WalkOffice1(std::numeric_limits<double>::infinity(), error);
+  ASSERT_TRUE(trusting.state.aligned() && trusting.state.validated()) << trusting.state.alignment().reason;
+  EXPECT_EQ(trusting.state.aligned_near_prior(), 0);
+  EXPECT_NEAR(Apart(trusting.state.alignment().T_map_bim, trusting.truth, trusting.camera), 4.5, 0.1);
 
-  // align_near_prior off: the same.
-  BimOptions off = OfficeOptions();
+  // align_near_prior off (and the look-alikes not questioned): the same.
+  BimOptions off = questioned_not;
   off.align_near_prior = false;
   TwoOfficeWalk paper(off);
   paper.WalkOffice1(1.5, error);

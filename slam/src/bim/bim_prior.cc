@@ -273,6 +273,55 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
   return best;
 }
 
+int PlacementSupport(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces, const Pose& T_map_bim,
+                     const BimOptions& o) {
+  std::vector<BimFace> faces_map;
+  faces_map.reserve(faces.size());
+  for (const BimFace& f : faces) faces_map.push_back(Transformed(f, T_map_bim));
+  int support = 0;
+  for (const MapWall* w : StableOf(map_walls, o)) {
+    for (const BimFace& f : faces_map) {
+      if (SupportsAlignment(*w, f, o)) {
+        ++support;
+        break;
+      }
+    }
+  }
+  return support;
+}
+
+int LookAlikeSupport(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                     const AlignmentResult& alignment, const BimOptions& o, double bim_floor_z,
+                     const std::vector<Eigen::Vector3d>& cameras_map) {
+  const MapWall* m[2] = {nullptr, nullptr};
+  for (const MapWall& w : map_walls) {
+    if (w.id == alignment.wall_a) m[0] = &w;
+    if (w.id == alignment.wall_b) m[1] = &w;
+  }
+  if (!m[0] || !m[1]) return -1;
+  const MapWall* floor = FloorOf(map_walls);
+  const Pose T_bim_map = alignment.T_map_bim.Inverse();
+  // Where the alignment puts the map's cameras (its origin when none is given).
+  const std::vector<Eigen::Vector3d> probes = cameras_map.empty() ? std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero()} : cameras_map;
+  int best = -1;
+  for (const BimFace& fa : faces) {
+    for (const BimFace& fb : faces) {
+      if (fa.wall_id == fb.wall_id) continue;
+      const BimFace* const f[2] = {&fa, &fb};
+      const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
+      if (!fit || fit->residual > o.tau_init) continue;
+      // The same placement (within the validation's gates) is not a look-alike of itself.
+      const Pose T_bim_map_other = fit->T_map_bim.Inverse();
+      double moved = 0.0;
+      for (const Eigen::Vector3d& c : probes) moved = std::max(moved, (T_bim_map_other * c - T_bim_map * c).head<2>().norm());
+      if (moved <= o.validation_offset_m) continue;
+      if (CamerasInWalls(faces, cameras_map, T_bim_map_other) > 0) continue;  // an impossible placement
+      best = std::max(best, PlacementSupport(map_walls, faces, fit->T_map_bim, o));
+    }
+  }
+  return best;
+}
+
 bool LiesOnPlane(const MapWall& wall, const Plane& plane, const BimOptions& o) {
   return AngleBetween(wall.plane_w.normal(), plane.normal()) <= o.validation_angle_deg * (M_PI / 180.0) &&
          std::abs(plane.SignedDistance(wall.Centre(kUp))) <= o.validation_offset_m;

@@ -30,6 +30,7 @@ void BimState::Reset() {
   aligned_ = false;
   validated_ = false;
   carried_ = false;
+  named_later_ = false;
   alignment_ = {};
   matches_.clear();
   match_face_.clear();
@@ -71,6 +72,7 @@ void BimState::NewMap() {
   checked_planes_.clear();
   validated_ = options_.validation_walls == 0;
   carried_ = true;
+  named_later_ = false;
   ++carried_over_;
 }
 
@@ -191,6 +193,7 @@ bool BimState::Update(const Map& map) {
     ++timings_.align_calls;
     if (!alignment_.accepted) return false;
     if (near_prior) ++aligned_near_prior_;
+    named_later_ = !near_prior && !ended_maps_.empty();
     aligned_ = true;
     faces_map_.clear();
     for (const BimFace& f : faces_) faces_map_.push_back(Transformed(f, alignment_.T_map_bim));
@@ -224,8 +227,21 @@ bool BimState::Update(const Map& map) {
           Reject(std::to_string(failed_) + " of the next " + std::to_string(checked_) + " walls found no BIM face under it");
           return false;
         }
-        validated_ = true;
-        Refine(walls);
+        bool ambiguous = false;
+        if (named_later_ && options_.unambiguous_later_maps) {
+          const int own = PlacementSupport(walls, faces_, alignment_.T_map_bim, options_);
+          const int other = LookAlikeSupport(walls, faces_, alignment_, options_, floor_z_, cameras);
+          ambiguous = other >= own;
+          if (ambiguous && checked_ >= 3 * options_.validation_walls) {
+            Reject("a look-alike placement of its walls supports " + std::to_string(other) + " walls, it " +
+                   std::to_string(own));
+            return false;
+          }
+        }
+        if (!ambiguous) {
+          validated_ = true;
+          Refine(walls);
+        }
       }
     }
     const auto t0 = std::chrono::steady_clock::now();

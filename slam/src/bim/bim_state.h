@@ -154,6 +154,9 @@ class BimState {
   // The tentative alignment is one carried over to this map: a map turned against it turns
   // every wall away from the planned directions, so all stable walls are evidence.
   bool carried_ = false;
+  // The tentative alignment is a later map's, on the named pair without a prior
+  // (BimOptions::unambiguous_later_maps).
+  bool named_later_ = false;
   BimTimings timings_;
 };
 

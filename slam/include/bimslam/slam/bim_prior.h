@@ -41,6 +41,12 @@ struct BimOptions {
   // plane within those gates (pieces of one wall, or of the aligned pair) count once; walls
   // turned away from every planned face (beyond validation_angle) are not counted.
   int validation_walls = 4;
+  // Beyond that: an alignment of a later map on the named pair without a prior (the named walls
+  // need not be in view there) is confirmed only once its walls support it better than every
+  // look-alike placement of the same two map walls (LookAlikeSupport); until then the next
+  // walls go on being counted, and it is rejected if still tied at three times
+  // validation_walls. The first map's named pair is the user's word and is not questioned.
+  bool unambiguous_later_maps = true;
   double validation_angle_deg = 6.0;
   double validation_offset_m = 0.35;
   // When tracking is lost for long and a new map starts where the camera was carried to (by the
@@ -184,6 +190,18 @@ std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const
 bool SupportsAlignment(const MapWall& wall, const BimFace& face_map, const BimOptions& options);
 // The first two of those: the wall on the plane (pieces of one physical wall lie on one).
 bool LiesOnPlane(const MapWall& wall, const Plane& plane, const BimOptions& options);
+
+// How many stable map walls a placement puts on planned faces (SupportsAlignment).
+int PlacementSupport(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces, const Pose& T_map_bim,
+                     const BimOptions& options);
+// Beyond the paper: the placements of an alignment's two map walls on any other pair of planned
+// faces (look-alikes of the named pair in a repetitive or symmetric layout: the next office, the
+// building turned half round) that fit within tau_init, are possible (CamerasInWalls) and move
+// the map's cameras by more than validation_offset_m: the most walls one of them supports
+// (PlacementSupport), or -1 when there is none.
+int LookAlikeSupport(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
+                     const AlignmentResult& alignment, const BimOptions& options, double bim_floor_z,
+                     const std::vector<Eigen::Vector3d>& cameras_map);
 
 // Cameras (map frame, placed in the BIM by T_bim_map) inside a planned wall's slab (outside its
 // passages) or more than `margin` outside the building's footprint.
