@@ -266,8 +266,7 @@ int PlaceMapsByBim(Result* result) {
   int moved = 0;
   for (int k = 0; k < n; ++k) {
     const Pose T = T_bim_0->Inverse() * *BimFrameOfMap(bim, k, /*own_only=*/false);
-    const bool identity = T.translation().norm() < 1e-9 && T.quaternion().angularDistance(Eigen::Quaterniond::Identity()) < 1e-9;
-    if (identity) continue;
+    if (T.IsApprox(Pose())) continue;  // shares the first map's placement
     T_0_k[k] = T;
     ++moved;
   }

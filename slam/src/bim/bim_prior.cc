@@ -273,13 +273,16 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
   return best;
 }
 
-int PlacementSupport(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces, const Pose& T_map_bim,
-                     const BimOptions& o) {
+namespace {
+
+// PlacementSupport over walls already known stable.
+int SupportOf(const std::vector<const MapWall*>& stable, const std::vector<BimFace>& faces, const Pose& T_map_bim,
+              const BimOptions& o) {
   std::vector<BimFace> faces_map;
   faces_map.reserve(faces.size());
   for (const BimFace& f : faces) faces_map.push_back(Transformed(f, T_map_bim));
   int support = 0;
-  for (const MapWall* w : StableOf(map_walls, o)) {
+  for (const MapWall* w : stable) {
     for (const BimFace& f : faces_map) {
       if (SupportsAlignment(*w, f, o)) {
         ++support;
@@ -288,6 +291,13 @@ int PlacementSupport(const std::vector<MapWall>& map_walls, const std::vector<Bi
     }
   }
   return support;
+}
+
+}  // namespace
+
+int PlacementSupport(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces, const Pose& T_map_bim,
+                     const BimOptions& o) {
+  return SupportOf(StableOf(map_walls, o), faces, T_map_bim, o);
 }
 
 int LookAlikeSupport(const std::vector<MapWall>& map_walls, const std::vector<BimFace>& faces,
@@ -300,6 +310,7 @@ int LookAlikeSupport(const std::vector<MapWall>& map_walls, const std::vector<Bi
   }
   if (!m[0] || !m[1]) return -1;
   const MapWall* floor = FloorOf(map_walls);
+  const std::vector<const MapWall*> stable = StableOf(map_walls, o);
   const Pose T_bim_map = alignment.T_map_bim.Inverse();
   // Where the alignment puts the map's cameras (its origin when none is given).
   const std::vector<Eigen::Vector3d> probes = cameras_map.empty() ? std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero()} : cameras_map;
@@ -316,7 +327,7 @@ int LookAlikeSupport(const std::vector<MapWall>& map_walls, const std::vector<Bi
       for (const Eigen::Vector3d& c : probes) moved = std::max(moved, (T_bim_map_other * c - T_bim_map * c).head<2>().norm());
       if (moved <= o.validation_offset_m) continue;
       if (CamerasInWalls(faces, cameras_map, T_bim_map_other) > 0) continue;  // an impossible placement
-      best = std::max(best, PlacementSupport(map_walls, faces, fit->T_map_bim, o));
+      best = std::max(best, SupportOf(stable, faces, fit->T_map_bim, o));
     }
   }
   return best;
