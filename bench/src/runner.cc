@@ -310,6 +310,10 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
     if (w && seen) {
       const AsBuilt deviation = AsBuiltDeviation(*seen->wall, w->face(m.side), seen->T_bim_map);
       e["deviation"] = {{"offset_m", deviation.offset_m}, {"angle_deg", deviation.angle_deg}};
+      // The part of the wall the map saw, its two ends in the BIM frame (x, y).
+      const auto [e0, e1] = seen->wall->SegmentEnds(Eigen::Vector3d::UnitZ());
+      const Eigen::Vector3d b0 = seen->T_bim_map * e0, b1 = seen->T_bim_map * e1;
+      e["seen_ends_bim"] = {{b0.x(), b0.y()}, {b1.x(), b1.y()}};
     }
     j["matches"].push_back(e);
   }

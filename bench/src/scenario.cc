@@ -198,6 +198,8 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("bim", bim.prior_drift, "prior_drift", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.refine, "refine", 'b', bool),
       BIMSLAM_SLAM_KEY("bim", bim.relabel_coplanar, "relabel_coplanar", 'b', bool),
+      BIMSLAM_SLAM_KEY("bim", bim.relabel_basis, "relabel_basis", 's', std::string),
+      BIMSLAM_SLAM_KEY("bim", bim.relabel_margin_share, "relabel_margin_share", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.relabel_margin_m, "relabel_margin_m", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.share_unseen_holder, "share_unseen_holder", 'b', bool),
       BIMSLAM_SLAM_KEY("bim", bim.revoke_angle_deg, "revoke_angle_deg", 'd', double),

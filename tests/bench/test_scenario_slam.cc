@@ -59,6 +59,8 @@ slam::SystemOptions Distinct() {
   o.bim.prior_drift = 0.049;
   o.bim.refine = true;
   o.bim.relabel_coplanar = false;
+  o.bim.relabel_basis = "length";
+  o.bim.relabel_margin_share = 0.12;
   o.bim.relabel_margin_m = 0.11;
   o.bim.share_unseen_holder = false;
   o.bim.revoke_angle_deg = 10.1;
@@ -114,6 +116,8 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.bim.prior_drift, b.bim.prior_drift);
   EXPECT_EQ(a.bim.refine, b.bim.refine);
   EXPECT_EQ(a.bim.relabel_coplanar, b.bim.relabel_coplanar);
+  EXPECT_EQ(a.bim.relabel_basis, b.bim.relabel_basis);
+  EXPECT_EQ(a.bim.relabel_margin_share, b.bim.relabel_margin_share);
   EXPECT_EQ(a.bim.relabel_margin_m, b.bim.relabel_margin_m);
   EXPECT_EQ(a.bim.share_unseen_holder, b.bim.share_unseen_holder);
   EXPECT_EQ(a.bim.revoke_angle_deg, b.bim.revoke_angle_deg);
@@ -193,6 +197,8 @@ slam:
     prior_drift: 0.049
     refine: true
     relabel_coplanar: false
+    relabel_basis: length
+    relabel_margin_share: 0.12
     relabel_margin_m: 0.11
     share_unseen_holder: false
     revoke_angle_deg: 10.1
@@ -231,6 +237,9 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, bim: {taken_best: later}}", 2, "slam.bim.taken_best", "taken_best must be wait or next");
   expect_error("{mode: orb, bim: {revoke_after: -1}}", 2, "slam.bim.revoke_after", "must be non-negative");
   expect_error("{mode: orb, bim: {relabel_margin_m: -0.1}}", 2, "slam.bim.relabel_margin_m", "relabel_margin_m must be >= 0");
+  expect_error("{mode: orb, bim: {relabel_basis: pixels}}", 2, "slam.bim.relabel_basis", "relabel_basis must be support or length");
+  expect_error("{mode: orb, bim: {relabel_margin_share: 1.0}}", 2, "slam.bim.relabel_margin_share",
+               "relabel_margin_share must be in [0, 1)");
   expect_error("{mode: orb, bim: {share_unseen_holder: often}}", 2, "slam.bim.share_unseen_holder", "true or false");
   expect_error("{mode: orb, bim: {merge_maps: 1.5}}", 2, "slam.bim.merge_maps", "true or false");
   expect_error("{mode: orb, bim: {unambiguous_later_maps: 2}}", 2, "slam.bim.unambiguous_later_maps", "true or false");

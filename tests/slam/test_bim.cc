@@ -869,13 +869,16 @@ TEST(BimFaces, FacesInLineAreOnePlaneTheirOtherSidesAndCrossWallsAreNot) {
   EXPECT_EQ(CoveredLength(Seen(2, FaceOf(faces, "C1", 1), Pose(), 3.2, 4.0, rng), FaceOf(faces, "C1", 1)), 0.0);
 }
 
-// A wall first seen across the split, mostly on C1, is matched to C1 (nearest centroid). Seen
-// further, it lies mostly on C2: its match moves there (the same plane, the score recomputed)
-// once C2 covers more than the margin more of it, and not with the option off. One planned
+// By covered length (relabel_basis length): a wall first seen across the split, mostly on C1,
+// is matched to C1 (nearest centroid). Seen further, it lies mostly on C2: its match moves there
+// (the same plane, the score recomputed) once C2 covers more than the margin more of it, and not
+// with the option off. One planned
 // surface holds one map wall: a distinct wall in front of it is matched to neither face, before
 // the move or after, and a match revoked on one face is not offered the other.
 TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
   const std::vector<BimFace> faces = FacesOf(SplitRoom());
+  BimOptions by_length = AlignedRoom::Confirmed();
+  by_length.relabel_basis = "length";
   const BimFace& c1 = FaceOf(faces, "C1", 1);
   const BimFace& c2 = FaceOf(faces, "C2", 1);
   const auto match_of = [](const BimState& state, WallId id) -> std::optional<WallMatch> {
@@ -899,7 +902,7 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     ASSERT_EQ(face_of(room.state, 3), "C1");
   };
   {
-    AlignedRoom room(11, SplitRoom());
+    AlignedRoom room(11, SplitRoom(), by_length);
     ASSERT_NO_FATAL_FAILURE(first_seen(room));
     see(room, 3.85);  // x 3.8-2.15: 0.85 m on C2, within the 0.1 m margin of C1's 0.8 m
     EXPECT_EQ(face_of(room.state, 3), "C1");
@@ -918,7 +921,7 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
   }
   {
     // A board stack 0.5 m in front of C2 (within tau_p of it), a distinct wall.
-    AlignedRoom room(12, SplitRoom());
+    AlignedRoom room(12, SplitRoom(), by_length);
     ASSERT_NO_FATAL_FAILURE(first_seen(room));
     MapWall stack = Seen(4, c2, room.T, 1.0, 2.5, room.rng);
     stack.plane_w = Plane(stack.plane_w.normal(), stack.plane_w.d() - 0.5);
@@ -933,7 +936,7 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     EXPECT_EQ(face_of(room.state, 4), "none");  // nor the face wall 3 left
   }
   {
-    BimOptions off = AlignedRoom::Confirmed();
+    BimOptions off = by_length;
     off.relabel_coplanar = false;
     AlignedRoom room(13, SplitRoom(), off);
     ASSERT_NO_FATAL_FAILURE(first_seen(room));
@@ -941,7 +944,7 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     EXPECT_EQ(face_of(room.state, 3), "C1");
   }
   {
-    AlignedRoom room(14, SplitRoom());
+    AlignedRoom room(14, SplitRoom(), by_length);
     ASSERT_NO_FATAL_FAILURE(first_seen(room));
     // Turned off C1 beyond revoke_angle_deg at two optimisations in a row: revoked.
     const MapWall seen = room.map.walls()[3];
@@ -954,6 +957,94 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     room.map.walls()[3] = seen;
     see(room, 5.6);
     EXPECT_EQ(face_of(room.state, 3), "none");
+  }
+}
+
+// By support (the default): the face a wall was seen on most is the one its observed points lie
+// on, at their keyframes' poses now, whatever its seen segment covers.
+TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallWasSeenOnMost) {
+  const std::vector<BimFace> faces = FacesOf(SplitRoom());
+  const BimFace& c1 = FaceOf(faces, "C1", 1);  // s 0-3 along C1's face from x = 6; C2 beyond
+  const auto face_of = [](const BimState& state, WallId id) {
+    for (const WallMatch& m : state.matches()) {
+      if (m.wall == id) return m.bim_wall;
+    }
+    return std::string("none");
+  };
+  // A keyframe at T_c_w whose observation of wall `id` has n points over s0-s1 along C1's face
+  // (in the map, which is the plan here), standing for `inliers` pixels.
+  const auto observe = [&](AlignedRoom& room, std::int64_t t_ns, WallId id, double s0, double s1, int n, int inliers,
+                           const Pose& T_c_w = Pose()) {
+    const BimFace f = Transformed(c1, room.T);
+    const Eigen::Vector3d dir = (f.end - f.start).normalized();
+    PlaneObservation o;
+    o.inliers = inliers;
+    for (int k = 0; k < n; ++k) {
+      const Eigen::Vector3d p_w = f.start + dir * (s0 + (s1 - s0) * (k + 0.5) / n) + Eigen::Vector3d(0, 0, 1.0);
+      o.points_c.push_back(T_c_w * p_w);
+    }
+    room.map.AddKeyFrame(t_ns, T_c_w, Features{}).walls.emplace_back(id, o);
+  };
+  SeenPoints seen;
+  seen.Add(c1.start + (c1.end - c1.start).normalized() * 1.0, 2.0);  // on C1
+  seen.Add(c1.start + (c1.end - c1.start).normalized() * 4.0, 3.0);  // beyond it, on C2
+  EXPECT_EQ(seen.total, 5.0);
+  EXPECT_EQ(SupportOn(seen, c1), 2.0);
+  EXPECT_EQ(SupportOn(seen, FaceOf(faces, "C2", 1)), 3.0);
+  {
+    // Seen over s 2.2-5.6 (0.8 m on C1, 2.6 m on C2) but looked at mostly over C1's part: three
+    // views of s 2.2-3.0 and one of the whole. Support: C1 3 + 0.8/3.4 of 4 views' weight, C2
+    // the rest, 0.8/3.4; it stays on C1, where by length it would move.
+    AlignedRoom room(21, SplitRoom());
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.4, room.rng);
+    room.state.Update(room.map);
+    ASSERT_EQ(face_of(room.state, 3), "C1");
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 5.6, room.rng);
+    for (int k = 0; k < 3; ++k) observe(room, 10 + k, 3, 2.2, 3.0, 30, 300);
+    observe(room, 13, 3, 2.2, 5.6, 34, 300);
+    room.state.Update(room.map);
+    EXPECT_EQ(face_of(room.state, 3), "C1");
+    EXPECT_EQ(room.state.relabelled(), 0);
+    // Looked at over C2's part three times more: C2 holds more than the margin more, it moves.
+    for (int k = 0; k < 6; ++k) observe(room, 20 + k, 3, 3.2, 5.6, 30, 300);
+    room.state.Update(room.map);
+    EXPECT_EQ(face_of(room.state, 3), "C2");
+    EXPECT_EQ(room.state.relabelled(), 1);
+  }
+  {
+    // Seen over s 2.2-3.4 (0.8 m on C1, 0.4 m on C2; by length C1) with its points on C2's part:
+    // it moves to C2. Within the margin it would not: equal weight on both stays.
+    AlignedRoom room(22, SplitRoom());
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.4, room.rng);
+    room.state.Update(room.map);
+    ASSERT_EQ(face_of(room.state, 3), "C1");
+    observe(room, 10, 3, 2.6, 3.0, 30, 300);  // on C1
+    observe(room, 11, 3, 3.0, 3.4, 30, 300);  // on C2: an even split
+    room.state.Update(room.map);
+    EXPECT_EQ(face_of(room.state, 3), "C1");
+    observe(room, 12, 3, 3.0, 3.4, 30, 300);
+    room.state.Update(room.map);
+    EXPECT_EQ(face_of(room.state, 3), "C2");
+  }
+  {
+    // The points move with their keyframes: the same views, their keyframes found 1 m further
+    // along the wall (x - 1) after an optimisation, put the wall on C2.
+    AlignedRoom room(23, SplitRoom());
+    room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.4, room.rng);
+    room.state.Update(room.map);
+    ASSERT_EQ(face_of(room.state, 3), "C1");
+    for (int k = 0; k < 3; ++k) observe(room, 10 + k, 3, 2.2, 2.9, 30, 300);
+    room.state.Update(room.map);
+    ASSERT_EQ(face_of(room.state, 3), "C1");
+    const Pose T_w_c_moved(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-1.0, 0.0, 0.0));
+    std::vector<KeyFrameId> ids;
+    for (const auto& [id, kf] : room.map.keyframes()) {
+      if (!kf.walls.empty() && kf.walls.front().first == 3) ids.push_back(id);
+    }
+    ASSERT_EQ(ids.size(), 3u);
+    for (KeyFrameId id : ids) room.map.keyframe(id)->T_c_w = room.map.keyframe(id)->T_c_w * T_w_c_moved.Inverse();
+    room.state.Update(room.map);
+    EXPECT_EQ(face_of(room.state, 3), "C2");
   }
 }
 

@@ -48,6 +48,8 @@ std::vector<std::string> BimOptions::Validate() const {
   if (validation_walls < 0) p.push_back("validation_walls must be >= 0");
   if (!(prior_drift >= 0.0 && prior_drift < 1.0)) p.push_back("prior_drift must be in [0, 1)");
   if (!(relabel_margin_m >= 0.0)) p.push_back("relabel_margin_m must be >= 0");
+  if (relabel_basis != "support" && relabel_basis != "length") p.push_back("relabel_basis must be support or length");
+  if (!(relabel_margin_share >= 0.0 && relabel_margin_share < 1.0)) p.push_back("relabel_margin_share must be in [0, 1)");
   return p;
 }
 
@@ -478,6 +480,22 @@ double CoveredLength(const MapWall& wall, const BimFace& face) {
   const auto [e0, e1] = wall.SegmentEnds(kUp);
   const double a = Along(face, e0), b = Along(face, e1);
   return std::max(0.0, std::min(std::max(a, b), FaceLength(face)) - std::max(std::min(a, b), 0.0));
+}
+
+void SeenPoints::Add(const Eigen::Vector3d& p, double weight) {
+  points.push_back(p);
+  weights.push_back(weight);
+  total += weight;
+}
+
+double SupportOn(const SeenPoints& seen, const BimFace& face) {
+  const double length = FaceLength(face);
+  double support = 0.0;
+  for (size_t i = 0; i < seen.points.size(); ++i) {
+    const double s = Along(face, seen.points[i]);
+    if (s >= 0.0 && s <= length) support += seen.weights[i];
+  }
+  return support;
 }
 
 bool OnOnePlane(const BimFace& a, const BimFace& b) {

@@ -1,5 +1,6 @@
 #include "bim/bim_state.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -261,17 +262,50 @@ bool BimState::Update(const Map& map) {
   return aligned_ && validated_ && (added || !was_confirmed);
 }
 
+std::map<WallId, SeenPoints> BimState::SeenPointsOf(const Map& map, const std::set<WallId>& walls) {
+  // At most this many points of an observation (of up to kMaxExtentPoints): where along the
+  // wall it lies, not its detail.
+  constexpr size_t kPointsPerObservation = 30;
+  std::map<WallId, SeenPoints> seen;
+  for (const auto& [kf_id, kf] : map.keyframes()) {
+    const Pose T_w_c = kf.T_c_w.Inverse();
+    for (const auto& [id, o] : kf.walls) {
+      if (!walls.count(id) || o.points_c.empty()) continue;
+      const size_t stride = std::max<size_t>(1, o.points_c.size() / kPointsPerObservation);
+      const size_t used = (o.points_c.size() + stride - 1) / stride;
+      const double weight = static_cast<double>(std::max<size_t>(o.inliers, o.points_c.size())) / used;
+      SeenPoints& s = seen[id];
+      for (size_t k = 0; k < o.points_c.size(); k += stride) s.Add(T_w_c * o.points_c[k], weight);
+    }
+  }
+  return seen;
+}
+
 void BimState::Relabel(const Map& map, const SeenTogether& together) {
   if (!options_.relabel_coplanar) return;
+  const bool by_support = options_.relabel_basis == "support";
+  std::map<WallId, SeenPoints> seen;
+  if (by_support) {
+    std::set<WallId> on_shared_planes;  // only walls whose face has a neighbour on its plane
+    for (size_t i = 0; i < matches_.size(); ++i) {
+      if (coplanar_[match_face_[i]].size() > 1) on_shared_planes.insert(matches_[i].wall);
+    }
+    seen = SeenPointsOf(map, on_shared_planes);
+  }
+  static const SeenPoints kUnseen;
   for (size_t i = 0; i < matches_.size(); ++i) {
+    if (coplanar_[match_face_[i]].size() < 2) continue;
     const MapWall& wall = map.walls().at(matches_[i].wall);
+    const auto it = seen.find(wall.id);
+    const SeenPoints& points = it == seen.end() ? kUnseen : it->second;
+    const auto measure = [&](int k) { return by_support ? SupportOn(points, faces_map_[k]) : CoveredLength(wall, faces_map_[k]); };
     const std::vector<bool> taken = TakenFor(wall, map, together);
     int best = match_face_[i];
     std::optional<WallMatch> moved;
-    double covered = CoveredLength(wall, faces_map_[best]) + options_.relabel_margin_m;
+    double covered = measure(best) + (by_support ? options_.relabel_margin_share * points.total : options_.relabel_margin_m);
     for (int k : coplanar_[match_face_[i]]) {
       if (k == match_face_[i] || taken[k]) continue;
-      const double c = CoveredLength(wall, faces_map_[k]);
+      const double c = measure(k);
       if (!(c > covered)) continue;
       const WallMatch m = ScoreMatch(wall, faces_map_[k], options_);
       if (m.d_lat > options_.tau_c) continue;  // within the gates

@@ -107,7 +107,10 @@ class BimState {
   void Reject(const std::string& why);
   // Once confirmed: the alignment refined by all the walls on planned faces (RefineAlignment).
   void Refine(const std::vector<MapWall>& walls);
-  // Each match moved to the face on its plane its wall covers most, when that is another.
+  // The inlier points of these walls' observations in the map's keyframes, at their poses now.
+  static std::map<WallId, SeenPoints> SeenPointsOf(const Map& map, const std::set<WallId>& walls);
+  // Each match moved to the face on its plane its wall was seen on most (relabel_basis), when
+  // that is another.
   void Relabel(const Map& map, const SeenTogether& together);
   // The map's floor walls on the planned floor level (within the validation's gates).
   void FindFloors(const Map& map);

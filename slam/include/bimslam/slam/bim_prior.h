@@ -72,9 +72,17 @@ struct BimOptions {
   // Beyond the paper: a match's plane is fixed, but the plan often splits one surface into walls
   // in line (a corridor wall at each partition), and a wall first seen over a stretch of one may
   // turn out to lie mostly on its neighbour. The match then moves to the face on the same plane
-  // the wall covers most (by more than relabel_margin_m): the factor pulls onto the same plane,
-  // and the deviation report names the BIM wall that was built there.
+  // the wall was seen on most: the factor pulls onto the same plane, and the deviation report
+  // names the BIM wall that was built there. relabel_basis says what "most" is:
+  //   support: the wall's observed inlier points, at their keyframes' current poses, that lie
+  //     within the face's stretch, each weighted by the inliers it stands for (SupportOn), by
+  //     more than relabel_margin_share of them all. A wall seen along a whole line of faces is
+  //     given the one it was looked at most, and the points move with the optimised poses.
+  //   length: the seen segment's covered length (CoveredLength), by more than relabel_margin_m.
+  //     A wall covering two faces whole goes to the longer one.
   bool relabel_coplanar = true;
+  std::string relabel_basis = "support";
+  double relabel_margin_share = 0.1;
   double relabel_margin_m = 0.1;
   // Beyond the paper: a wall whose face a distinct map wall holds may still share it when the
   // two were never seen from one keyframe. Surfaces that exist side by side (a board stack in
@@ -228,6 +236,17 @@ double LateralCentroidDistance(const MapWall& wall, const BimFace& face);
 double LateralOverlapGap(const MapWall& wall, const BimFace& face);
 // The length of the map wall's segment that lies along the face's stretch (m, >= 0).
 double CoveredLength(const MapWall& wall, const BimFace& face);
+// Where along its plane a map wall was seen: points in the map frame, each with the weight
+// (inlier pixels) it stands for.
+struct SeenPoints {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> weights;
+  double total = 0.0;
+  void Add(const Eigen::Vector3d& p, double weight);
+};
+// The weight of the points that lie within the face's stretch along it (their height and
+// distance from the face do not count).
+double SupportOn(const SeenPoints& seen, const BimFace& face);
 // Two faces on one plane, facing one way (within a centimetre and half a degree): the same
 // constraint on a map wall.
 bool OnOnePlane(const BimFace& a, const BimFace& b);
