@@ -197,4 +197,58 @@ std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& devi
   return marks;
 }
 
+// The alignment, every match with its score, and per matched BIM wall the as-built deviation
+// from the plan (offset along the face normal at the seen wall's centre, and angle).
+std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, const std::vector<std::string>& init) {
+  const slam::BimReport& b = *result.bim;
+  nlohmann::json j;
+  j["init_walls"] = init;
+  j["aligned"] = b.aligned;
+  j["alignment"] = {{"accepted", b.alignment.accepted},
+                    {"residual_m", b.alignment.residual},
+                    {"reason", b.alignment.reason},
+                    {"rejected_before", b.rejected_alignments},
+                    {"carried_over", b.carried_over},
+                    {"aligned_near_prior", b.aligned_near_prior},
+                    {"refined", b.refined},
+                    {"relabelled", b.relabelled},
+                    {"maps_placed", b.maps_placed},
+                    {"bim_walls", {b.alignment.bim_a, b.alignment.bim_b}},
+                    {"rejections", b.rejections}};
+  const auto pose_json = [](const Pose& T) {
+    return nlohmann::json{{"t", {T.translation().x(), T.translation().y(), T.translation().z()}},
+                          {"q_xyzw", {T.quaternion().x(), T.quaternion().y(), T.quaternion().z(), T.quaternion().w()}}};
+  };
+  if (b.aligned) j["alignment"]["T_map_bim"] = pose_json(b.alignment.T_map_bim);
+  // Each map's confirmed alignment, null for a map without one.
+  j["map_alignments"] = nlohmann::json::array();
+  for (const std::optional<Pose>& T : b.map_alignments) j["map_alignments"].push_back(T ? pose_json(*T) : nlohmann::json());
+  // Per map, how far its start may be from where the one before put it (null: unbounded).
+  j["map_reach_m"] = nlohmann::json::array();
+  for (double reach : result.map_reach_m) j["map_reach_m"].push_back(std::isfinite(reach) ? nlohmann::json(reach) : nlohmann::json());
+  j["matches"] = nlohmann::json::array();
+  for (const slam::WallMatch& m : b.matches) {
+    nlohmann::json e = {{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side},
+                        {"d_plane", m.d_plane}, {"d_lat", m.d_lat}, {"score", m.score}};
+    const bim::Wall* w = prior.FindWall(m.bim_wall);
+    const std::optional<PlacedWall> seen = WallInBimFrame(result, m.wall);
+    if (w && seen) {
+      const AsBuilt deviation = AsBuiltDeviation(*seen->wall, w->face(m.side), seen->T_bim_map);
+      e["deviation"] = {{"offset_m", deviation.offset_m}, {"angle_deg", deviation.angle_deg}};
+      // The part of the wall the map saw, its two ends in the BIM frame (x, y).
+      const auto [e0, e1] = seen->wall->SegmentEnds(Eigen::Vector3d::UnitZ());
+      const Eigen::Vector3d b0 = seen->T_bim_map * e0, b1 = seen->T_bim_map * e1;
+      e["seen_ends_bim"] = {{b0.x(), b0.y()}, {b1.x(), b1.y()}};
+    }
+    j["matches"].push_back(e);
+  }
+  j["floor_map_walls"] = b.floor_walls;
+  j["revoked"] = nlohmann::json::array();
+  for (const auto& [m, angle_deg] : b.revoked) {
+    j["revoked"].push_back({{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side}, {"d_plane", m.d_plane},
+                            {"d_lat", m.d_lat}, {"score", m.score}, {"angle_deg", angle_deg}});
+  }
+  return j.dump(2) + "\n";
+}
+
 }  // namespace bimslam::bench

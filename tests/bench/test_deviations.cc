@@ -6,6 +6,8 @@
 
 #include <cmath>
 
+#include <nlohmann/json.hpp>
+
 namespace bimslam::bench {
 namespace {
 
@@ -101,6 +103,19 @@ TEST(Deviations, MatchedWallsGiveTheirOffsetAndUnseenWallsInViewAreFlagged) {
   ASSERT_EQ(marks.size(), 2u);
   EXPECT_EQ(marks[0].text, "+5 cm");
   EXPECT_EQ(marks[1].text, "not built?");
+  // bim_matches.json says the same of the match, and where the seen part of W1 lies: 1.6 m of
+  // it about the anchor, turned 2 degrees with it, in the BIM frame (here the map's).
+  const nlohmann::json matches = nlohmann::json::parse(BimMatchesJson(result, Plan(), {"W1", "W4"}));
+  ASSERT_EQ(matches["matches"].size(), 1u);
+  const nlohmann::json& m = matches["matches"][0];
+  EXPECT_EQ(m["bim_wall"], "W1");
+  EXPECT_NEAR(m["deviation"]["offset_m"].get<double>(), 0.05, 1e-9);
+  const Eigen::Vector2d e0(m["seen_ends_bim"][0][0].get<double>(), m["seen_ends_bim"][0][1].get<double>());
+  const Eigen::Vector2d e1(m["seen_ends_bim"][1][0].get<double>(), m["seen_ends_bim"][1][1].get<double>());
+  EXPECT_NEAR((e1 - e0).norm(), 1.6, 1e-9);
+  EXPECT_NEAR((0.5 * (e0 + e1) - Eigen::Vector2d(0.9, 0.10)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(std::abs((e1 - e0).normalized().dot(n.head<2>())), 0.0, 1e-9);  // along the seen plane
+  EXPECT_EQ(matches["init_walls"], nlohmann::json({"W1", "W4"}));
 }
 
 TEST(Deviations, AnUnmatchedMapWallOnAFaceMeansBuilt) {

@@ -70,6 +70,10 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
                                       const StampedTrajectory& T_bim_c, const ViewModel& view,
                                       double min_view_s = 2.0, const slam::BimOptions& gates = {});
 std::string DeviationsJson(const std::vector<WallDeviation>& deviations);
+// bim_matches.json: the alignment (with the rejected ones), each map's confirmed alignment,
+// every match with its score, its wall's as-built deviation and the ends of the part of the
+// wall the map saw (BIM frame), the revoked matches and the floor walls. init: the named walls.
+std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, const std::vector<std::string>& init);
 // Matched walls' seen segments (blue, with the offset in cm) and "not built?" walls (red).
 std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& deviations, const bim::Model& prior,
                                           const slam::Result& result);
