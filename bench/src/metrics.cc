@@ -205,6 +205,7 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
        {{"fps", r.fps},
         {"align_ms", NullOr(r.runtime.align_ms)},
         {"match_ms_mean", NullOr(r.runtime.match_ms_mean)},
+        {"relabel_ms_mean", NullOr(r.runtime.relabel_ms_mean)},
         {"opt_ms_mean", NullOr(r.runtime.opt_ms_mean)},
         {"opt_calls", NullOr(r.runtime.opt_calls)},
         {"extract_ms_mean", NullOr(r.runtime.extract_ms_mean)},

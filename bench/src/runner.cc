@@ -232,6 +232,7 @@ void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::M
   const slam::BimReport& bim = *result.bim;
   if (bim.align_calls > 0) r->runtime.align_ms = bim.align_ms_mean;
   if (bim.match_calls > 0) r->runtime.match_ms_mean = bim.match_ms_mean;
+  if (bim.relabel_calls > 0) r->runtime.relabel_ms_mean = bim.relabel_ms_mean;
   const StampedTrajectory in_bim = slam_mode.BimFrameTrajectory(/*own_only=*/false);
   if (in_bim.size() >= 3 && run.truth.size() >= 3) {
     try {
@@ -653,7 +654,7 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
                   [](R r) { return Matching(r, &WallMatchingResult::match_rate); }},
                  Over::kAll, 100.0, "%.1f %%")});
   md << "\nRuntime (ms; per frame: extraction, whole frame, segmentation, detection; per keyframe: local BA; per "
-        "call: structural optimisation, matching; alignment per attempt)\n\n";
+        "call: structural optimisation, matching; per BIM update: relabelling; alignment per attempt)\n\n";
   Table(md, cells, sc,
         {One("frames/s", [](R r) { return std::optional<double>(r.fps); }, Over::kAll, 1.0, "%.1f"),
          One("extract", [](R r) { return r.runtime.extract_ms_mean; }, Over::kAll, 1.0, "%.1f"),
@@ -664,6 +665,7 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
          One("structure opt", [](R r) { return r.runtime.opt_ms_mean; }, Over::kAll, 1.0, "%.1f"),
          One("calls", [](R r) { return AsDouble(r.runtime.opt_calls); }, Over::kAll, 1.0, "%.0f"),
          One("match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
+         One("relabel", [](R r) { return r.runtime.relabel_ms_mean; }, Over::kAll, 1.0, "%.3f"),
          One("align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
 }
 
@@ -754,6 +756,7 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
       {"opt_ms_mean", [](R r) { return r.runtime.opt_ms_mean; }},
       {"opt_calls", [](R r) { return AsDouble(r.runtime.opt_calls); }, Text::kCount},
       {"match_ms_mean", [](R r) { return r.runtime.match_ms_mean; }},
+      {"relabel_ms_mean", [](R r) { return r.runtime.relabel_ms_mean; }},
       {"align_ms", [](R r) { return r.runtime.align_ms; }},
       {"maps", [](R r) { return MapCount(r); }, Text::kCount},
       {"ate_within_maps_rmse_m", [](R r) { return r.ate_within_maps_rmse_m; }},

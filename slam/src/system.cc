@@ -494,6 +494,8 @@ Result System::Finish() {
     b.match_calls = t.match_calls;
     if (t.align_calls) b.align_ms_mean = t.align_ms / t.align_calls;
     if (t.match_calls) b.match_ms_mean = t.match_ms / t.match_calls;
+    b.relabel_calls = t.relabel_calls;
+    if (t.relabel_calls) b.relabel_ms_mean = t.relabel_ms / t.relabel_calls;
     result.bim = b;
     if (m.options.bim.merge_maps) PlaceMapsByBim(&result);
   }

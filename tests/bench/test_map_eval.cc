@@ -483,7 +483,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   for (const char* key : {"precision", "precision_coplanar", "match_rate", "matched", "correct", "walls"}) {
     EXPECT_TRUE(p.at("wall_matching").at(key).is_null()) << key;
   }
-  for (const char* key : {"align_ms", "match_ms_mean", "opt_ms_mean", "opt_calls"}) {
+  for (const char* key : {"align_ms", "match_ms_mean", "relabel_ms_mean", "opt_ms_mean", "opt_calls"}) {
     EXPECT_TRUE(p.at("runtime").at(key).is_null()) << key;
   }
   EXPECT_EQ(p.at("runtime").at("fps").get<double>(), 30.0);
@@ -502,6 +502,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   slam.wall_matching = ScoreWallMatching({Record("7", 0, +1, 1, +1), Record("8", 2, -1, std::nullopt, 0)}, plan);
   slam.runtime.align_ms = 0.2;
   slam.runtime.match_ms_mean = 0.05;
+  slam.runtime.relabel_ms_mean = 0.003;
   slam.runtime.opt_ms_mean = 40.0;
   slam.runtime.opt_calls = 12;
   slam.dense_error_bim =
@@ -580,6 +581,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   EXPECT_TRUE(w.at("walls")[1].at("predicted_wall").is_null());
   EXPECT_EQ(j.at("runtime").at("opt_calls").get<size_t>(), 12u);
   EXPECT_EQ(j.at("runtime").at("match_ms_mean").get<double>(), 0.05);
+  EXPECT_EQ(j.at("runtime").at("relabel_ms_mean").get<double>(), 0.003);
 
   // summary.csv carries them too; empty cells where a run has none.
   bimslam::testing::TempDir dir;
@@ -595,16 +597,16 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
                      "map_wall_stable_angle_deg_max,map_wall_stable_offset_m_mean,map_wall_stable_offset_m_median,"
                      "map_wall_stable_offset_m_max,extract_ms_mean,track_ms_mean,segment_ms_mean,detect_ms_mean,"
                      "local_ba_ms_mean,opt_ms_mean,"
-                     "opt_calls,match_ms_mean,align_ms,maps,ate_within_maps_rmse_m\n"),
+                     "opt_calls,match_ms_mean,relabel_ms_mean,align_ms,maps,ate_within_maps_rmse_m\n"),
             std::string::npos)
       << csv;
   EXPECT_NE(csv.find(",0.200000," + std::to_string(slam.map_error_bim->stats.rmse) + ",0.000000,1.000000,0.500000,," +
                      std::to_string(slam.dense_error_bim->stats.rmse) + ",,3,0.750000,0.400000,4,3,0,1,5,2,3,2,2.000000,"
                      "2.000000,3.000000,0.030000,0.030000,0.040000,1,1.000000,1.000000,1.000000,0.020000,0.020000,"
-                     "0.020000,,,,,,40.000000,12,0.050000,0.200000,2,0.018028\n"),
+                     "0.020000,,,,,,40.000000,12,0.050000,0.003000,0.200000,2,0.018028\n"),
             std::string::npos)
       << csv;
-  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30" + std::string(43, ',') + "\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30" + std::string(44, ',') + "\n"), std::string::npos) << csv;
 
   // summary.md: the tables per scenario, with every value the SLAM run has and dashes elsewhere.
   const std::string md = SummaryMarkdown({peer, slam});
@@ -616,7 +618,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
             std::string::npos)
       << md;
   EXPECT_NE(md.find("| opencv-odometry | – | – | – | – | – | – | – | – | – |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| bim | 30.0 | – | – | – | – | – | 40.0 | 12 | 0.0500 | 0.200 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bim | 30.0 | – | – | – | – | – | 40.0 | 12 | 0.0500 | 0.003 | 0.200 |"), std::string::npos) << md;
 }
 
 }  // namespace

@@ -158,7 +158,10 @@ bool BimState::Update(const Map& map) {
     match_misfits_.erase(match_misfits_.begin() + i);
   }
   const SeenTogether together = SeenTogetherIn(map);
+  const auto t_relabel = std::chrono::steady_clock::now();
   Relabel(map, together);
+  timings_.relabel_ms += MsSince(t_relabel);
+  ++timings_.relabel_calls;
   std::vector<MapWall> walls;
   for (const auto& [id, w] : map.walls()) walls.push_back(w);
   std::vector<Eigen::Vector3d> cameras;

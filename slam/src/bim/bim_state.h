@@ -16,8 +16,8 @@
 namespace bimslam::slam {
 
 struct BimTimings {
-  double align_ms = 0.0, match_ms = 0.0;
-  int align_calls = 0, match_calls = 0;
+  double align_ms = 0.0, match_ms = 0.0, relabel_ms = 0.0;
+  int align_calls = 0, match_calls = 0, relabel_calls = 0;
 };
 
 class BimState {

@@ -18,6 +18,7 @@ struct RunResult;
 struct RuntimeStats {
   std::optional<double> align_ms;       // the initial BIM alignment, once
   std::optional<double> match_ms_mean;  // continuous wall matching, per call
+  std::optional<double> relabel_ms_mean;  // matches moved along their planes, per BIM update
   std::optional<double> opt_ms_mean;    // BIM-constrained optimisation, per call
   std::optional<size_t> opt_calls;
   // The SLAM modes' stages, per frame (extraction, the whole frame, wall segmentation and

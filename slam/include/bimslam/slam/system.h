@@ -106,6 +106,10 @@ struct BimReport {
   std::vector<std::optional<Pose>> map_alignments;
   double align_ms_mean = 0.0, match_ms_mean = 0.0;
   int align_calls = 0, match_calls = 0;
+  // Moving matches to the face on their plane their walls were seen on most, per BIM update
+  // (one per keyframe the mapper processes).
+  double relabel_ms_mean = 0.0;
+  int relabel_calls = 0;
 };
 
 struct Result {
