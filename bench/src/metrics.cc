@@ -48,7 +48,8 @@ json WallMatchingJson(const std::optional<WallMatchingResult>& m, const bim::Mod
   if (!m) {
     return {{"precision", nullptr}, {"precision_coplanar", nullptr}, {"match_rate", nullptr},
             {"detected", nullptr},  {"matched", nullptr},            {"correct", nullptr},
-            {"correct_coplanar", nullptr}, {"walls", nullptr}};
+            {"correct_coplanar", nullptr}, {"matched_spread", nullptr}, {"matched_not_a_wall", nullptr},
+            {"walls", nullptr}};
   }
   json walls = json::array();
   for (const WallMatchOutcome& o : m->walls) {
@@ -73,6 +74,8 @@ json WallMatchingJson(const std::optional<WallMatchingResult>& m, const bim::Mod
           {"matched", m->matched},
           {"correct", m->correct},
           {"correct_coplanar", m->correct_coplanar},
+          {"matched_spread", m->matched_spread},
+          {"matched_not_a_wall", m->matched_not_a_wall},
           {"walls", walls}};
 }
 

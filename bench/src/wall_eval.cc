@@ -46,6 +46,7 @@ WallMatchingResult ScoreWallMatching(const std::vector<WallMatchRecord>& records
                            (faces_known && FacesCoplanar(plan.walls[*plane_wall], plane_face, plan.walls[*r.predicted_wall],
                                                          r.predicted_face, tolerance));
     }
+    if (o.matched && !r.truth_wall) ++(plane_wall ? result.matched_spread : result.matched_not_a_wall);
     result.matched += o.matched;
     result.correct += o.correct;
     result.correct_coplanar += o.correct_coplanar;

@@ -252,6 +252,8 @@ TEST(WallMatching, PrecisionCoplanarPrecisionAndMatchRateOfAHandMadeCase) {
   EXPECT_EQ(r.matched, 5u);
   EXPECT_EQ(r.correct, 1u);
   EXPECT_EQ(r.correct_coplanar, 2u);
+  EXPECT_EQ(r.matched_not_a_wall, 1u);  // E
+  EXPECT_EQ(r.matched_spread, 0u);
   ASSERT_TRUE(r.precision && r.precision_coplanar && r.match_rate);
   EXPECT_DOUBLE_EQ(*r.precision, 0.2);
   EXPECT_DOUBLE_EQ(*r.precision_coplanar, 0.4);
@@ -350,6 +352,8 @@ TEST(WallLabelVotes, APlaneSplitBetweenCollinearWallsHoldsItsPixelsTogether) {
   const WallMatchingResult r = ScoreWallMatching({record}, plan);
   EXPECT_EQ(r.correct, 0u);
   EXPECT_EQ(r.correct_coplanar, 1u);
+  EXPECT_EQ(r.matched_spread, 1u);  // counted apart: no strict truth, on a plane
+  EXPECT_EQ(r.matched_not_a_wall, 0u);
   // Matched to the parallel w2: wrong by both.
   record.predicted_wall = 2;
   EXPECT_EQ(ScoreWallMatching({record}, plan).correct_coplanar, 0u);
@@ -480,7 +484,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   for (const char* key : {"bim", "as_built", "dense_bim", "dense_as_built", "dense_keyframes"}) {
     EXPECT_TRUE(p.at("map").at(key).is_null()) << key;
   }
-  for (const char* key : {"precision", "precision_coplanar", "match_rate", "matched", "correct", "walls"}) {
+  for (const char* key : {"precision", "precision_coplanar", "match_rate", "matched", "correct", "matched_spread",
+                          "matched_not_a_wall", "walls"}) {
     EXPECT_TRUE(p.at("wall_matching").at(key).is_null()) << key;
   }
   for (const char* key : {"align_ms", "match_ms_mean", "relabel_ms_mean", "opt_ms_mean", "opt_calls"}) {
@@ -575,6 +580,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   EXPECT_EQ(w.at("precision_coplanar").get<double>(), 1.0);
   EXPECT_EQ(w.at("match_rate").get<double>(), 0.5);
   EXPECT_EQ(w.at("matched").get<size_t>(), 1u);
+  EXPECT_EQ(w.at("matched_spread").get<size_t>(), 0u);
+  EXPECT_EQ(w.at("matched_not_a_wall").get<size_t>(), 0u);
   ASSERT_EQ(w.at("walls").size(), 2u);
   EXPECT_EQ(w.at("walls")[0].at("truth_wall_id"), "w0");
   EXPECT_EQ(w.at("walls")[0].at("predicted_wall_id"), "w1");

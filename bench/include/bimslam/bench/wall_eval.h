@@ -62,6 +62,11 @@ struct CoplanarTolerance {
 
 struct WallMatchingResult {
   size_t detected = 0, matched = 0, correct = 0, correct_coplanar = 0;
+  // Of the matched detections without a strict truth (none of its faces holds half the pixels),
+  // which strict precision counts wrong whatever they were matched to: those on a BIM plane
+  // (pixels spread over faces of one plane, e.g. a map wall along a line of planned walls) and
+  // those on no BIM wall (furniture, a board stack).
+  size_t matched_spread = 0, matched_not_a_wall = 0;
   std::optional<double> precision, precision_coplanar;  // nullopt when nothing was matched
   std::optional<double> match_rate;                      // nullopt when nothing was detected
   std::vector<WallMatchOutcome> walls;                   // one per record, in order
