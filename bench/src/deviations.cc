@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -12,6 +13,12 @@ bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eig
   const auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
   const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a), d4 = cross(b - a, q - a);
   return d1 * d2 < 0.0 && d3 * d4 < 0.0;
+}
+
+// The ends of the part of a placed wall the map saw, in the BIM frame (x, y).
+std::pair<Eigen::Vector2d, Eigen::Vector2d> SeenEndsInBim(const PlacedWall& seen) {
+  const auto [e0, e1] = seen.wall->SegmentEnds(Eigen::Vector3d::UnitZ());
+  return {(seen.T_bim_map * e0).head<2>(), (seen.T_bim_map * e1).head<2>()};
 }
 
 }  // namespace
@@ -181,12 +188,11 @@ std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& devi
     if ((d.status == WallDeviation::Status::kMatched || d.status == WallDeviation::Status::kSeen) && d.map_wall) {
       const std::optional<PlacedWall> seen = WallInBimFrame(result, *d.map_wall);
       if (!seen) continue;
-      const Pose& T_bim_map = seen->T_bim_map;
-      const auto [e0, e1] = seen->wall->SegmentEnds(Eigen::Vector3d::UnitZ());
+      const auto [e0, e1] = SeenEndsInBim(*seen);
       char text[32];
       std::snprintf(text, sizeof(text), "%+.0f cm", 100.0 * d.offset_m.value_or(0.0));
       const bool matched = d.status == WallDeviation::Status::kMatched;
-      marks.push_back({(T_bim_map * e0).head<2>(), (T_bim_map * e1).head<2>(),
+      marks.push_back({e0, e1,
                        matched ? std::array<std::uint8_t, 3>{30, 90, 220} : std::array<std::uint8_t, 3>{140, 140, 200}, text,
                        matched ? "matched (as built)" : "seen, not matched"});
     } else if (d.status == WallDeviation::Status::kNotBuilt) {
@@ -235,10 +241,8 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
     if (w && seen) {
       const AsBuilt deviation = AsBuiltDeviation(*seen->wall, w->face(m.side), seen->T_bim_map);
       e["deviation"] = {{"offset_m", deviation.offset_m}, {"angle_deg", deviation.angle_deg}};
-      // The part of the wall the map saw, its two ends in the BIM frame (x, y).
-      const auto [e0, e1] = seen->wall->SegmentEnds(Eigen::Vector3d::UnitZ());
-      const Eigen::Vector3d b0 = seen->T_bim_map * e0, b1 = seen->T_bim_map * e1;
-      e["seen_ends_bim"] = {{b0.x(), b0.y()}, {b1.x(), b1.y()}};
+      const auto [e0, e1] = SeenEndsInBim(*seen);
+      e["seen_ends_bim"] = {{e0.x(), e0.y()}, {e1.x(), e1.y()}};
     }
     j["matches"].push_back(e);
   }
