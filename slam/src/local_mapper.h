@@ -55,7 +55,9 @@ class LocalMapper {
     if (bim_) bim_->NewMap();
   }
   // The BIM mode: the prior to align to and match against (before the first keyframe).
-  void SetBimPrior(const BimOptions& options, const bim::Model& prior) { bim_ = std::make_unique<BimState>(options, prior); }
+  void SetBimPrior(const BimOptions& options, const bim::Model& prior) {
+    bim_ = std::make_unique<BimState>(options, prior, walls_.associate_distance_m);
+  }
   const BimState* bim() const { return bim_.get(); }
 
  private:

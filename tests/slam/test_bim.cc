@@ -833,6 +833,35 @@ TEST(BimState, PiecesOfOneWallShareItsFaceADistinctWallDoesNot) {
   EXPECT_EQ(matched.count(4), 0u);
 }
 
+// A cabinet's front 0.25 m before wall A (inside the validation's 0.35 m, beyond the map's own
+// association distance) over a stretch where A's holder was seen beside it is another surface:
+// A's face is taken for it. Seen never beside the holder, it may be A seen again after drift;
+// beyond the holder's end, a piece of A across a door; 0.1 m off, the map would keep it as A.
+TEST(BimState, ASurfaceBeforeAWallItOverlapsIsAnotherSurface) {
+  const double same_surface_m = WallsOptions{}.associate_distance_m;
+  struct Case {
+    double offset_m, s0, s1;
+    bool beside, matched;
+  };
+  for (const Case& c : {Case{0.25, 1.0, 2.0, true, false}, Case{0.25, 1.0, 2.0, false, true},
+                        Case{0.25, 3.5, 5.5, true, true}, Case{0.10, 1.0, 2.0, true, true}}) {
+    AlignedRoom room(8);
+    ASSERT_TRUE(room.state.aligned() && room.state.validated());
+    ASSERT_EQ(room.state.matches().size(), 2u);  // A (wall 1, over s 0.5-2.5) and B
+    MapWall front = Seen(3, FaceOf(room.faces, "A", 1), room.T, c.s0, c.s1, room.rng);
+    front.plane_w = Plane(front.plane_w.normal(), front.plane_w.d() - c.offset_m);
+    front.anchor_w += front.plane_w.normal() * c.offset_m;
+    ASSERT_LT(c.offset_m, room.options.validation_offset_m);  // the validation's gates alone would share the face
+    ASSERT_EQ(c.offset_m > same_surface_m, c.offset_m == 0.25);
+    room.map.walls()[3] = front;
+    SeenFromOneKeyFrame(room.map, 1, c.beside ? std::vector<WallId>{1, 3} : std::vector<WallId>{2, 3});
+    room.state.Update(room.map);
+    bool on_a = false;
+    for (const WallMatch& m : room.state.matches()) on_a = on_a || (m.wall == 3 && m.bim_wall == "A");
+    EXPECT_EQ(on_a, c.matched) << "offset " << c.offset_m << " over " << c.s0 << "-" << c.s1 << " beside " << c.beside;
+  }
+}
+
 // The room with its wall C split where the plan starts another wall: C1 over x 6-3, C2 over
 // x 3-0, one surface.
 bim::Model SplitRoom() {
@@ -1006,10 +1035,14 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallWasSeenOnMost) {
     EXPECT_EQ(face_of(room.state, 3), "C1");
     EXPECT_EQ(room.state.relabelled(), 0);
     // Looked at over C2's part three times more: C2 holds more than the margin more, it moves.
+    // Its factor is as it was: the faces of one plane constrain the wall alike.
+    const std::pair<Plane, double> target = room.state.Targets().at(3);
     for (int k = 0; k < 6; ++k) observe(room, 20 + k, 3, 3.2, 5.6, 30, 300);
     room.state.Update(room.map);
     EXPECT_EQ(face_of(room.state, 3), "C2");
     EXPECT_EQ(room.state.relabelled(), 1);
+    EXPECT_LT(Ominus(room.state.Targets().at(3).first, target.first).norm(), 1e-12);
+    EXPECT_EQ(room.state.Targets().at(3).second, target.second);
   }
   {
     // Seen over s 2.2-3.4 (0.8 m on C1, 0.4 m on C2; by length C1) with its points on C2's part:
@@ -1025,6 +1058,24 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallWasSeenOnMost) {
     observe(room, 12, 3, 3.0, 3.4, 30, 300);
     room.state.Update(room.map);
     EXPECT_EQ(face_of(room.state, 3), "C2");
+  }
+  {
+    // A new match has no face to keep: seen over s 2.2-3.4 (its centroid nearer C1's) by one
+    // view on C1's part (300 pixels) and one on C2's (330), it goes to C2 at once. The same
+    // views coming after it was matched to C1 leave it there: 30 more is within the margin.
+    for (const bool views_first : {true, false}) {
+      AlignedRoom room(24, SplitRoom());
+      room.map.walls()[3] = Seen(3, c1, room.T, 2.2, 3.4, room.rng);
+      if (!views_first) {
+        room.state.Update(room.map);
+        ASSERT_EQ(face_of(room.state, 3), "C1");
+      }
+      observe(room, 10, 3, 2.6, 3.0, 30, 300);
+      observe(room, 11, 3, 3.0, 3.4, 30, 330);
+      ASSERT_LT(330.0, 300.0 + room.options.relabel_margin_share * 630.0);
+      room.state.Update(room.map);
+      EXPECT_EQ(face_of(room.state, 3), views_first ? "C2" : "C1") << views_first;
+    }
   }
   {
     // The points move with their keyframes: the same views, their keyframes found 1 m further

@@ -476,6 +476,13 @@ double LateralOverlapGap(const MapWall& wall, const BimFace& face) {
   return std::max(Beyond(face, e0), Beyond(face, e1));
 }
 
+double AlongOverlap(const MapWall& a, const MapWall& b) {
+  const Eigen::Vector3d along = AlongWall(a.plane_w, kUp);
+  const auto [e0, e1] = b.SegmentEnds(kUp);
+  const double s0 = along.dot(e0 - a.anchor_w), s1 = along.dot(e1 - a.anchor_w);
+  return std::min(std::max(s0, s1), a.along_max) - std::max(std::min(s0, s1), a.along_min);
+}
+
 double CoveredLength(const MapWall& wall, const BimFace& face) {
   const auto [e0, e1] = wall.SegmentEnds(kUp);
   const double a = Along(face, e0), b = Along(face, e1);

@@ -16,8 +16,8 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-BimState::BimState(const BimOptions& options, const bim::Model& prior)
-    : options_(options), faces_(FacesOf(prior)), floor_z_(FloorElevation(prior)) {
+BimState::BimState(const BimOptions& options, const bim::Model& prior, double same_surface_m)
+    : options_(options), same_surface_m_(same_surface_m), faces_(FacesOf(prior)), floor_z_(FloorElevation(prior)) {
   coplanar_.resize(faces_.size());
   for (int i = 0; i < static_cast<int>(faces_.size()); ++i) {
     coplanar_[i].push_back(i);
@@ -36,6 +36,7 @@ void BimState::Reset() {
   matches_.clear();
   match_face_.clear();
   match_misfits_.clear();
+  match_weight_score_.clear();
   revoked_faces_.clear();
   floor_walls_.clear();
   faces_map_.clear();
@@ -67,6 +68,7 @@ void BimState::NewMap() {
   matches_.clear();
   match_face_.clear();
   match_misfits_.clear();
+  match_weight_score_.clear();
   revoked_faces_.clear();
   floor_walls_.clear();
   checked_ = failed_ = 0;
@@ -107,6 +109,15 @@ bool BimState::AlongPlannedDirection(const MapWall& wall) const {
 
 bool BimState::OnPlane(const MapWall& wall, const Plane& plane) const { return LiesOnPlane(wall, plane, options_); }
 
+bool BimState::SameSurface(const MapWall& wall, const MapWall& holder, bool seen_beside) const {
+  if (!OnPlane(wall, holder.plane_w)) return false;
+  if (!seen_beside || AlongOverlap(holder, wall) <= 0.0) return true;
+  // The centre on the wall's own plane (its anchor stays where it was first seen as the plane moves).
+  const Eigen::Vector3d centre = wall.Centre(Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d on_plane = centre - wall.plane_w.normal() * wall.plane_w.SignedDistance(centre);
+  return std::abs(holder.plane_w.SignedDistance(on_plane)) <= same_surface_m_;
+}
+
 bool BimState::OnNewPlane(const MapWall& wall) const {
   for (const Plane& p : checked_planes_) {
     if (OnPlane(wall, p)) return false;
@@ -116,7 +127,6 @@ bool BimState::OnNewPlane(const MapWall& wall) const {
 
 BimState::SeenTogether BimState::SeenTogetherIn(const Map& map) const {
   SeenTogether together;
-  if (!options_.share_unseen_holder) return together;
   for (const auto& [id, kf] : map.keyframes()) {
     for (const auto& [a, observation_a] : kf.walls) {
       for (const auto& [b, observation_b] : kf.walls) together[a].insert(b);
@@ -130,12 +140,13 @@ std::vector<bool> BimState::TakenFor(const MapWall& wall, const Map& map, const 
   const auto seen_with = together.find(wall.id);
   const auto seen_beside = [&](WallId holder) { return seen_with != together.end() && seen_with->second.count(holder); };
   for (size_t i = 0; i < matches_.size(); ++i) {
+    if (matches_[i].wall == wall.id) continue;  // its own match (moving along its plane)
     const auto holder = map.walls().find(matches_[i].wall);
     // A piece of the same wall seen apart (across a door, or not merged yet) shares its face,
     // and so does a wall never seen beside the holder: the holder's surface seen again after
     // drift. A distinct wall does not.
     if (holder != map.walls().end() && options_.share_unseen_holder && !seen_beside(holder->first)) continue;
-    if (holder == map.walls().end() || !OnPlane(wall, holder->second.plane_w)) {
+    if (holder == map.walls().end() || !SameSurface(wall, holder->second, seen_beside(holder->first))) {
       for (int k : coplanar_[match_face_[i]]) taken[k] = true;
     }
   }
@@ -156,10 +167,11 @@ bool BimState::Update(const Map& map) {
     matches_.erase(matches_.begin() + i);
     match_face_.erase(match_face_.begin() + i);
     match_misfits_.erase(match_misfits_.begin() + i);
+    match_weight_score_.erase(match_weight_score_.begin() + i);
   }
   const SeenTogether together = SeenTogetherIn(map);
   const auto t_relabel = std::chrono::steady_clock::now();
-  Relabel(map, together);
+  Relabel(map, together, 0, false);
   timings_.relabel_ms += MsSince(t_relabel);
   ++timings_.relabel_calls;
   std::vector<MapWall> walls;
@@ -212,6 +224,7 @@ bool BimState::Update(const Map& map) {
   }
 
   bool added = false;
+  const size_t first_new = matches_.size();
   for (const MapWall& w : walls) {
     if (!IsStable(w, options_)) continue;
     bool matched = false;
@@ -257,7 +270,15 @@ bool BimState::Update(const Map& map) {
     matches_.push_back(*m);
     match_face_.push_back(face);
     match_misfits_.push_back(0);
+    match_weight_score_.push_back(m->score);
     added = true;
+  }
+  // A new match on a plane the plan splits goes at once to the face its wall was seen on most
+  // (its centroid may lie nearer another, or none: a long wall over several faces).
+  if (added) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Relabel(map, together, first_new, true);
+    timings_.relabel_ms += MsSince(t0);
   }
   FindFloors(map);
   // Matches under a tentative alignment pull nothing (Targets) until it is confirmed; then all
@@ -284,19 +305,20 @@ std::map<WallId, SeenPoints> BimState::SeenPointsOf(const Map& map, const std::s
   return seen;
 }
 
-void BimState::Relabel(const Map& map, const SeenTogether& together) {
+void BimState::Relabel(const Map& map, const SeenTogether& together, size_t first, bool fresh) {
   if (!options_.relabel_coplanar) return;
   const bool by_support = options_.relabel_basis == "support";
   std::map<WallId, SeenPoints> seen;
   if (by_support) {
     std::set<WallId> on_shared_planes;  // only walls whose face has a neighbour on its plane
-    for (size_t i = 0; i < matches_.size(); ++i) {
+    for (size_t i = first; i < matches_.size(); ++i) {
       if (coplanar_[match_face_[i]].size() > 1) on_shared_planes.insert(matches_[i].wall);
     }
+    if (on_shared_planes.empty()) return;
     seen = SeenPointsOf(map, on_shared_planes);
   }
   static const SeenPoints kUnseen;
-  for (size_t i = 0; i < matches_.size(); ++i) {
+  for (size_t i = first; i < matches_.size(); ++i) {
     if (coplanar_[match_face_[i]].size() < 2) continue;
     const MapWall& wall = map.walls().at(matches_[i].wall);
     const auto it = seen.find(wall.id);
@@ -305,7 +327,9 @@ void BimState::Relabel(const Map& map, const SeenTogether& together) {
     const std::vector<bool> taken = TakenFor(wall, map, together);
     int best = match_face_[i];
     std::optional<WallMatch> moved;
-    double covered = measure(best) + (by_support ? options_.relabel_margin_share * points.total : options_.relabel_margin_m);
+    // A match held so far moves by a margin only; a new one has no face to keep.
+    const double margin = fresh ? 0.0 : by_support ? options_.relabel_margin_share * points.total : options_.relabel_margin_m;
+    double covered = measure(best) + margin;
     for (int k : coplanar_[match_face_[i]]) {
       if (k == match_face_[i] || taken[k]) continue;
       const double c = measure(k);
@@ -356,7 +380,7 @@ std::map<WallId, std::pair<Plane, double>> BimState::Targets() const {
   std::map<WallId, std::pair<Plane, double>> out;
   if (!aligned_ || !validated_) return out;  // nothing pulls the map before the alignment is confirmed
   for (size_t i = 0; i < matches_.size(); ++i) {
-    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(matches_[i].score)));
+    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(match_weight_score_[i])));
   }
   // The floor at the best score's covariance: the planned level is no guess.
   for (WallId id : floor_walls_) out.emplace(id, std::make_pair(floor_map_, SqrtInformation(options_.score_floor)));
@@ -384,6 +408,7 @@ int BimState::CheckMatches(const Map& map) {
     matches_.erase(matches_.begin() + i);
     match_face_.erase(match_face_.begin() + i);
     match_misfits_.erase(match_misfits_.begin() + i);
+    match_weight_score_.erase(match_weight_score_.begin() + i);
     ++revoked;
   }
   return revoked;

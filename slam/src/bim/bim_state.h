@@ -22,7 +22,10 @@ struct BimTimings {
 
 class BimState {
  public:
-  BimState(const BimOptions& options, const bim::Model& prior);
+  // same_surface_m: how far apart the map itself keeps two overlapping walls it regards as one
+  // surface (WallsOptions::associate_distance_m).
+  BimState(const BimOptions& options, const bim::Model& prior,
+           double same_surface_m = WallsOptions{}.associate_distance_m);
 
   // After a keyframe's walls are in the map. True when walls are newly held by the BIM: new
   // matches under a confirmed alignment, or its confirmation (its matches pull from then on).
@@ -91,14 +94,19 @@ class BimState {
   bool Validate(const MapWall& wall);
   // Whether a wall lies on a plane, within the validation's gates: pieces of one physical wall.
   bool OnPlane(const MapWall& wall, const Plane& plane) const;
+  // Whether a wall is its face's holder's surface: on its plane; and when the two were seen side
+  // by side and overlap along it, no further from it than the map's own association distance.
+  // A surface the map kept apart in front of another it overlaps (a cabinet's front before a
+  // wall) is another surface, however close to the plane the validation's gates allow.
+  bool SameSurface(const MapWall& wall, const MapWall& holder, bool seen_beside) const;
   // Whether a wall lies on none of the planes the validation has counted.
   bool OnNewPlane(const MapWall& wall) const;
   // The faces a wall may still be matched to: those no map wall holds, and those held only by
-  // pieces of the same physical wall (on its plane, or never seen beside it: see
+  // pieces of the same physical wall (SameSurface, or never seen beside it: see
   // BimOptions::share_unseen_holder). One planned surface is not matched to two distinct map
   // walls: a face on one plane with a face a distinct wall holds (walls in line) is taken too.
   // Per map wall, the walls seen from a keyframe that saw it (itself among them): surfaces
-  // that exist side by side. Empty unless BimOptions::share_unseen_holder.
+  // that exist side by side.
   using SeenTogether = std::map<WallId, std::set<WallId>>;
   SeenTogether SeenTogetherIn(const Map& map) const;
   std::vector<bool> TakenFor(const MapWall& wall, const Map& map, const SeenTogether& together) const;
@@ -109,9 +117,10 @@ class BimState {
   void Refine(const std::vector<MapWall>& walls);
   // The inlier points of these walls' observations in the map's keyframes, at their poses now.
   static std::map<WallId, SeenPoints> SeenPointsOf(const Map& map, const std::set<WallId>& walls);
-  // Each match moved to the face on its plane its wall was seen on most (relabel_basis), when
-  // that is another.
-  void Relabel(const Map& map, const SeenTogether& together);
+  // Each match from the first'th on moved to the face on its plane its wall was seen on most
+  // (relabel_basis), when that is another: by the relabel margin for matches held so far, by
+  // any amount for fresh ones (just made by the score, which knows no support).
+  void Relabel(const Map& map, const SeenTogether& together, size_t first, bool fresh);
   // The map's floor walls on the planned floor level (within the validation's gates).
   void FindFloors(const Map& map);
   // The wall-to-BIM factor's sqrt information for a score s: 1 / sqrt(beta * s), s floored.
@@ -123,6 +132,7 @@ class BimState {
   }
 
   BimOptions options_;
+  double same_surface_m_;
   std::vector<BimFace> faces_;      // BIM frame
   std::vector<BimFace> faces_map_;  // map frame, once aligned
   double floor_z_ = 0.0;
@@ -136,6 +146,10 @@ class BimState {
   std::vector<int> match_face_;  // face index per match
   std::vector<std::vector<int>> coplanar_;  // per face, the faces OnOnePlane with it (itself first)
   std::vector<int> match_misfits_;  // optimisations in a row that left the match an outlier
+  // Per match, the score it was made with (the best over the faces then, its plane's among
+  // them): its factor's weight. Moving it along its plane (Relabel) leaves the constraint as it
+  // was: faces on one plane constrain a wall alike.
+  std::vector<double> match_weight_score_;
   std::vector<std::pair<WallId, int>> revoked_faces_;  // (wall, face index): never offered again
   std::vector<std::pair<WallMatch, double>> revoked_;
   Plane floor_map_{Eigen::Vector3d::UnitZ(), 0.0};  // the BIM's floor level, map frame, once aligned

@@ -234,6 +234,9 @@ std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFac
 // or the gap along the wall between the seen and the planned segments (0 when inside).
 double LateralCentroidDistance(const MapWall& wall, const BimFace& face);
 double LateralOverlapGap(const MapWall& wall, const BimFace& face);
+// How far two map walls' seen segments overlap along the first one's direction (negative: the
+// gap between them).
+double AlongOverlap(const MapWall& a, const MapWall& b);
 // The length of the map wall's segment that lies along the face's stretch (m, >= 0).
 double CoveredLength(const MapWall& wall, const BimFace& face);
 // Where along its plane a map wall was seen: points in the map frame, each with the weight
