@@ -218,6 +218,7 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
                     {"aligned_near_prior", b.aligned_near_prior},
                     {"refined", b.refined},
                     {"relabelled", b.relabelled},
+                    {"yielded", b.yielded},
                     {"maps_placed", b.maps_placed},
                     {"bim_walls", {b.alignment.bim_a, b.alignment.bim_b}},
                     {"rejections", b.rejections}};

@@ -482,6 +482,7 @@ Result System::Finish() {
     b.aligned_near_prior = bim->aligned_near_prior();
     b.refined = bim->refined();
     b.relabelled = bim->relabelled();
+    b.yielded = bim->yielded();
     b.rejections = bim->rejections();
     b.matches = bim->AllMatches();
     b.revoked = bim->revoked();

@@ -862,6 +862,47 @@ TEST(BimState, ASurfaceBeforeAWallItOverlapsIsAnotherSurface) {
   }
 }
 
+// Matched first, a cabinet's front 0.25 m before wall A gives A's face up to the wall behind it
+// once that is seen beside it; a wall 0.25 m before a holder takes nothing from it.
+TEST(BimState, AFrontMatchedFirstYieldsTheFaceToTheWallBehindIt) {
+  AlignedRoom room(9);
+  const BimFace& a = FaceOf(room.faces, "A", 1);
+  ASSERT_EQ(room.state.matches().size(), 2u);  // A (wall 1, over s 0.5-2.5) and B
+  const auto holder_of = [&](const std::string& bim) {
+    WallId out = -1;
+    for (const WallMatch& m : room.state.matches()) {
+      if (m.bim_wall == bim) out = m.wall;
+    }
+    return out;
+  };
+  // Wall 1 merged away (a later map's start): the front, 0.25 m before A over s 3.2-4.2, takes A.
+  room.map.walls().erase(1);
+  room.state.Update(room.map);
+  ASSERT_EQ(holder_of("A"), -1);
+  const auto shifted = [&](WallId id, double s0, double s1, double offset) {
+    MapWall w = Seen(id, a, room.T, s0, s1, room.rng);
+    w.plane_w = Plane(w.plane_w.normal(), w.plane_w.d() - offset);
+    w.anchor_w += w.plane_w.normal() * offset;
+    return w;
+  };
+  room.map.walls()[3] = shifted(3, 3.2, 4.2, 0.25);
+  room.state.Update(room.map);
+  ASSERT_EQ(holder_of("A"), 3);
+  // The wall behind it, on A's face over s 2.8-5.0, seen beside it: A goes to it.
+  room.map.walls()[4] = Seen(4, a, room.T, 2.8, 5.0, room.rng);
+  SeenFromOneKeyFrame(room.map, 1, {3, 4});
+  room.state.Update(room.map);
+  EXPECT_EQ(holder_of("A"), 4);
+  EXPECT_EQ(room.state.yielded(), 1);
+  // Another front before the wall, seen beside it, takes nothing; nor does the first come back.
+  room.map.walls()[5] = shifted(5, 3.0, 4.0, 0.25);
+  SeenFromOneKeyFrame(room.map, 2, {4, 5});
+  room.state.Update(room.map);
+  EXPECT_EQ(holder_of("A"), 4);
+  EXPECT_EQ(room.state.yielded(), 1);
+  for (const WallMatch& m : room.state.matches()) EXPECT_TRUE(m.wall != 3 && m.wall != 5) << m.wall;
+}
+
 // The room with its wall C split where the plan starts another wall: C1 over x 6-3, C2 over
 // x 3-0, one surface.
 bim::Model SplitRoom() {

@@ -109,13 +109,17 @@ bool BimState::AlongPlannedDirection(const MapWall& wall) const {
 
 bool BimState::OnPlane(const MapWall& wall, const Plane& plane) const { return LiesOnPlane(wall, plane, options_); }
 
-bool BimState::SameSurface(const MapWall& wall, const MapWall& holder, bool seen_beside) const {
-  if (!OnPlane(wall, holder.plane_w)) return false;
-  if (!seen_beside || AlongOverlap(holder, wall) <= 0.0) return true;
+BimState::Standing BimState::StandingTo(const MapWall& wall, const MapWall& holder, bool seen_beside,
+                                         const Plane& face) const {
+  if (!OnPlane(wall, holder.plane_w)) return Standing::kApart;
+  if (!seen_beside || AlongOverlap(holder, wall) <= 0.0) return Standing::kSameSurface;
   // The centre on the wall's own plane (its anchor stays where it was first seen as the plane moves).
   const Eigen::Vector3d centre = wall.Centre(Eigen::Vector3d::UnitZ());
   const Eigen::Vector3d on_plane = centre - wall.plane_w.normal() * wall.plane_w.SignedDistance(centre);
-  return std::abs(holder.plane_w.SignedDistance(on_plane)) <= same_surface_m_;
+  // Along the face's normal, out of the face.
+  const double offset = holder.plane_w.SignedDistance(on_plane) * (holder.plane_w.normal().dot(face.normal()) >= 0.0 ? 1.0 : -1.0);
+  if (std::abs(offset) <= same_surface_m_) return Standing::kSameSurface;
+  return offset < 0.0 ? Standing::kBehind : Standing::kBefore;
 }
 
 bool BimState::OnNewPlane(const MapWall& wall) const {
@@ -146,7 +150,13 @@ std::vector<bool> BimState::TakenFor(const MapWall& wall, const Map& map, const 
     // and so does a wall never seen beside the holder: the holder's surface seen again after
     // drift. A distinct wall does not.
     if (holder != map.walls().end() && options_.share_unseen_holder && !seen_beside(holder->first)) continue;
-    if (holder == map.walls().end() || !SameSurface(wall, holder->second, seen_beside(holder->first))) {
+    if (holder == map.walls().end()) {
+      for (int k : coplanar_[match_face_[i]]) taken[k] = true;
+      continue;
+    }
+    const Standing standing =
+        StandingTo(wall, holder->second, seen_beside(holder->first), faces_map_[match_face_[i]].plane);
+    if (standing == Standing::kBefore || standing == Standing::kApart) {
       for (int k : coplanar_[match_face_[i]]) taken[k] = true;
     }
   }
@@ -224,7 +234,7 @@ bool BimState::Update(const Map& map) {
   }
 
   bool added = false;
-  const size_t first_new = matches_.size();
+  size_t first_new = matches_.size();
   for (const MapWall& w : walls) {
     if (!IsStable(w, options_)) continue;
     bool matched = false;
@@ -267,6 +277,7 @@ bool BimState::Update(const Map& map) {
     timings_.match_ms += MsSince(t0);
     ++timings_.match_calls;
     if (!m) continue;
+    YieldTo(w, face, map, together, &first_new);
     matches_.push_back(*m);
     match_face_.push_back(face);
     match_misfits_.push_back(0);
@@ -344,6 +355,26 @@ void BimState::Relabel(const Map& map, const SeenTogether& together, size_t firs
     matches_[i] = *moved;
     match_face_[i] = best;
     ++relabelled_;
+  }
+}
+
+void BimState::YieldTo(const MapWall& wall, int face, const Map& map, const SeenTogether& together, size_t* first_new) {
+  const auto seen_with = together.find(wall.id);
+  for (size_t i = 0; i < matches_.size();) {
+    const auto holder = map.walls().find(matches_[i].wall);
+    const auto& line = coplanar_[face];
+    const bool in_line = std::find(line.begin(), line.end(), match_face_[i]) != line.end();
+    const bool beside = seen_with != together.end() && holder != map.walls().end() && seen_with->second.count(holder->first);
+    if (!in_line || !beside || StandingTo(wall, holder->second, true, faces_map_[face].plane) != Standing::kBehind) {
+      ++i;
+      continue;
+    }
+    matches_.erase(matches_.begin() + i);
+    match_face_.erase(match_face_.begin() + i);
+    match_misfits_.erase(match_misfits_.begin() + i);
+    match_weight_score_.erase(match_weight_score_.begin() + i);
+    if (i < *first_new) --*first_new;
+    ++yielded_;
   }
 }
 

@@ -78,6 +78,9 @@ class BimState {
   // Matches moved to a face on the same plane that their walls cover more
   // (BimOptions::relabel_coplanar).
   int relabelled() const { return relabelled_; }
+  // Matches given up by walls standing before the wall that took their face (a cabinet's front
+  // matched before the wall behind it was).
+  int yielded() const { return yielded_; }
   // What the earlier maps' last confirmed alignment says of this map's, when it says anything.
   const std::optional<AlignmentPrior>& prior() const { return prior_; }
   // Per map so far (the current one last), its alignment if confirmed when it ended (the
@@ -94,22 +97,29 @@ class BimState {
   bool Validate(const MapWall& wall);
   // Whether a wall lies on a plane, within the validation's gates: pieces of one physical wall.
   bool OnPlane(const MapWall& wall, const Plane& plane) const;
-  // Whether a wall is its face's holder's surface: on its plane; and when the two were seen side
-  // by side and overlap along it, no further from it than the map's own association distance.
-  // A surface the map kept apart in front of another it overlaps (a cabinet's front before a
-  // wall) is another surface, however close to the plane the validation's gates allow.
-  bool SameSurface(const MapWall& wall, const MapWall& holder, bool seen_beside) const;
+  // How a wall stands to the holder of a face (map frame): the holder's surface if on its plane
+  // and, when the two were seen side by side and overlap along it, no further from it than the
+  // map's own association distance. Beyond that, a surface the map kept apart before or behind
+  // the other along the face's normal (a cabinet's front stands before a wall, never behind
+  // it), however close to the plane the validation's gates allow. Off the plane: apart.
+  enum class Standing { kSameSurface, kBehind, kBefore, kApart };
+  Standing StandingTo(const MapWall& wall, const MapWall& holder, bool seen_beside, const Plane& face) const;
   // Whether a wall lies on none of the planes the validation has counted.
   bool OnNewPlane(const MapWall& wall) const;
   // The faces a wall may still be matched to: those no map wall holds, and those held only by
-  // pieces of the same physical wall (SameSurface, or never seen beside it: see
+  // pieces of the same physical wall (StandingTo, or never seen beside it: see
   // BimOptions::share_unseen_holder). One planned surface is not matched to two distinct map
-  // walls: a face on one plane with a face a distinct wall holds (walls in line) is taken too.
+  // walls: a face on one plane with a face a distinct wall holds (walls in line) is taken too,
+  // unless the holder stands before the wall (and yields the face once the wall takes it).
   // Per map wall, the walls seen from a keyframe that saw it (itself among them): surfaces
   // that exist side by side.
   using SeenTogether = std::map<WallId, std::set<WallId>>;
   SeenTogether SeenTogetherIn(const Map& map) const;
   std::vector<bool> TakenFor(const MapWall& wall, const Map& map, const SeenTogether& together) const;
+  // Before a wall takes a face: the matches of the walls standing before it on that face's plane,
+  // seen beside it, are dropped (their walls find the face taken from then on); *first_new, the
+  // index of this update's first new match, follows the erasures.
+  void YieldTo(const MapWall& wall, int face, const Map& map, const SeenTogether& together, size_t* first_new);
   // Whether a wall's normal is within the validation angle of some planned face's (map frame).
   bool AlongPlannedDirection(const MapWall& wall) const;
   void Reject(const std::string& why);
@@ -168,6 +178,7 @@ class BimState {
   int aligned_near_prior_ = 0;
   int refined_ = 0;
   int relabelled_ = 0;
+  int yielded_ = 0;
   // The tentative alignment is one carried over to this map: a map turned against it turns
   // every wall away from the planned directions, so all stable walls are evidence.
   bool carried_ = false;

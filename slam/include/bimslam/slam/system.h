@@ -92,6 +92,7 @@ struct BimReport {
   int aligned_near_prior = 0;  // alignments found near the earlier maps' (BimOptions::align_near_prior)
   int refined = 0;  // confirmed alignments refined by their walls (BimOptions::refine)
   int relabelled = 0;  // matches moved to a face on their plane (BimOptions::relabel_coplanar)
+  int yielded = 0;  // matches given up by walls standing before the wall that took their face
   int maps_placed = 0;  // maps moved into the first map's frame by the BIM (BimOptions::merge_maps)
   std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
