@@ -27,16 +27,27 @@ BimState::BimState(const BimOptions& options, const bim::Model& prior, double sa
   }
 }
 
+void BimState::ClearMatches() {
+  matches_.clear();
+  match_face_.clear();
+  match_misfits_.clear();
+  match_weight_score_.clear();
+}
+
+void BimState::DropMatch(size_t i) {
+  matches_.erase(matches_.begin() + i);
+  match_face_.erase(match_face_.begin() + i);
+  match_misfits_.erase(match_misfits_.begin() + i);
+  match_weight_score_.erase(match_weight_score_.begin() + i);
+}
+
 void BimState::Reset() {
   aligned_ = false;
   validated_ = false;
   carried_ = false;
   named_later_ = false;
   alignment_ = {};
-  matches_.clear();
-  match_face_.clear();
-  match_misfits_.clear();
-  match_weight_score_.clear();
+  ClearMatches();
   revoked_faces_.clear();
   floor_walls_.clear();
   faces_map_.clear();
@@ -65,10 +76,7 @@ void BimState::NewMap() {
   }
   // The faces stay where the alignment put them; nothing in the new map is matched or checked
   // yet, and no pair of it is the aligned one.
-  matches_.clear();
-  match_face_.clear();
-  match_misfits_.clear();
-  match_weight_score_.clear();
+  ClearMatches();
   revoked_faces_.clear();
   floor_walls_.clear();
   checked_ = failed_ = 0;
@@ -139,10 +147,14 @@ BimState::SeenTogether BimState::SeenTogetherIn(const Map& map) const {
   return together;
 }
 
+bool BimState::SeenBeside(const SeenTogether& together, WallId a, WallId b) {
+  const auto seen_with = together.find(a);
+  return seen_with != together.end() && seen_with->second.count(b) > 0;
+}
+
 std::vector<bool> BimState::TakenFor(const MapWall& wall, const Map& map, const SeenTogether& together) const {
   std::vector<bool> taken(faces_map_.size(), false);
-  const auto seen_with = together.find(wall.id);
-  const auto seen_beside = [&](WallId holder) { return seen_with != together.end() && seen_with->second.count(holder); };
+  const auto seen_beside = [&](WallId holder) { return SeenBeside(together, wall.id, holder); };
   for (size_t i = 0; i < matches_.size(); ++i) {
     if (matches_[i].wall == wall.id) continue;  // its own match (moving along its plane)
     const auto holder = map.walls().find(matches_[i].wall);
@@ -174,10 +186,7 @@ bool BimState::Update(const Map& map) {
       ++i;
       continue;
     }
-    matches_.erase(matches_.begin() + i);
-    match_face_.erase(match_face_.begin() + i);
-    match_misfits_.erase(match_misfits_.begin() + i);
-    match_weight_score_.erase(match_weight_score_.begin() + i);
+    DropMatch(i);
   }
   const SeenTogether together = SeenTogetherIn(map);
   const auto t_relabel = std::chrono::steady_clock::now();
@@ -359,20 +368,16 @@ void BimState::Relabel(const Map& map, const SeenTogether& together, size_t firs
 }
 
 void BimState::YieldTo(const MapWall& wall, int face, const Map& map, const SeenTogether& together, size_t* first_new) {
-  const auto seen_with = together.find(wall.id);
+  const std::vector<int>& line = coplanar_[face];
   for (size_t i = 0; i < matches_.size();) {
     const auto holder = map.walls().find(matches_[i].wall);
-    const auto& line = coplanar_[face];
     const bool in_line = std::find(line.begin(), line.end(), match_face_[i]) != line.end();
-    const bool beside = seen_with != together.end() && holder != map.walls().end() && seen_with->second.count(holder->first);
+    const bool beside = holder != map.walls().end() && SeenBeside(together, wall.id, holder->first);
     if (!in_line || !beside || StandingTo(wall, holder->second, true, faces_map_[face].plane) != Standing::kBehind) {
       ++i;
       continue;
     }
-    matches_.erase(matches_.begin() + i);
-    match_face_.erase(match_face_.begin() + i);
-    match_misfits_.erase(match_misfits_.begin() + i);
-    match_weight_score_.erase(match_weight_score_.begin() + i);
+    DropMatch(i);
     if (i < *first_new) --*first_new;
     ++yielded_;
   }
@@ -436,10 +441,7 @@ int BimState::CheckMatches(const Map& map) {
     revoked_.emplace_back(matches_[i], angle_deg);
     // Not offered again, nor the faces in line with it (the same plane, the same misfit).
     for (int k : coplanar_[match_face_[i]]) revoked_faces_.emplace_back(matches_[i].wall, k);
-    matches_.erase(matches_.begin() + i);
-    match_face_.erase(match_face_.begin() + i);
-    match_misfits_.erase(match_misfits_.begin() + i);
-    match_weight_score_.erase(match_weight_score_.begin() + i);
+    DropMatch(i);
     ++revoked;
   }
   return revoked;

@@ -94,6 +94,10 @@ class BimState {
   const std::vector<WallId>& floor_walls() const { return floor_walls_; }
 
  private:
+  // The per-match vectors (matches_, match_face_, match_misfits_, match_weight_score_) kept in
+  // step: all cleared, or the i'th dropped.
+  void ClearMatches();
+  void DropMatch(size_t i);
   bool Validate(const MapWall& wall);
   // Whether a wall lies on a plane, within the validation's gates: pieces of one physical wall.
   bool OnPlane(const MapWall& wall, const Plane& plane) const;
@@ -115,6 +119,8 @@ class BimState {
   // that exist side by side.
   using SeenTogether = std::map<WallId, std::set<WallId>>;
   SeenTogether SeenTogetherIn(const Map& map) const;
+  // Whether wall b was seen from a keyframe that saw wall a.
+  static bool SeenBeside(const SeenTogether& together, WallId a, WallId b);
   std::vector<bool> TakenFor(const MapWall& wall, const Map& map, const SeenTogether& together) const;
   // Before a wall takes a face: the matches of the walls standing before it on that face's plane,
   // seen beside it, are dropped (their walls find the face taken from then on); *first_new, the
