@@ -74,6 +74,7 @@ bimslam_add_test(test_eval
 
 bimslam_add_test(test_peers_e2e
   SOURCES
+    bench/test_leak_e2e.cc
     bench/test_peers_e2e.cc
     bench/test_run_e2e.cc
   LIBS bimslam::bench bimslam::sim

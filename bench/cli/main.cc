@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   bimslam::cli::AddEvalCommand(app);
   bimslam::cli::AddReplayCommand(app);
   bimslam::cli::AddRunCommand(app);
+  bimslam::cli::AddDetectCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -10,6 +10,7 @@
 
 #include "bimslam/bench/runner.h"
 #include "bimslam/bench/scenario.h"
+#include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 
 namespace bimslam::cli {
@@ -91,7 +92,59 @@ void Run(const RunArgs& args) {
   std::printf("\n%s\nwrote %s/summary.md and summary.csv\n", bench::SummaryMarkdown(results).c_str(), args.out.c_str());
 }
 
+struct DetectArgs {
+  std::vector<std::string> scenarios;
+  std::vector<std::string> overrides;
+  size_t every = 10;
+  std::string out;
+  bool sheets = false;
+  int threads = 2;
+};
+
+void Detect(const DetectArgs& args) {
+  std::vector<bench::Scenario> scenarios;
+  for (const std::string& path : args.scenarios) scenarios.push_back(bench::LoadScenario(path, args.overrides));
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(args.threads);
+  std::printf("| scenario | segmenter | frames | detections | precision | recall | faces in view | not a wall | wrong plane | segment ms | detect ms |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const bench::Scenario& s : scenarios) {
+    ProgressReport progress(s.name + " detection");
+    const bench::DetectionEvaluation e = bench::EvaluateWallDetection(
+        s, args.every, device, pool, std::ref(progress),
+        args.sheets && !args.out.empty() ? (std::filesystem::path(args.out) / s.name / "sheets").string() : "");
+    const bench::WallDetectionResult& r = e.result;
+    std::printf("| %s | %s | %zu | %zu | %.1f %% | %.1f %% | %zu | %zu | %zu | %.2f | %.2f |\n", s.name.c_str(),
+                s.slam.walls.segmenter.c_str(), r.frames, r.detections, 100.0 * r.precision.value_or(0.0),
+                100.0 * r.recall.value_or(0.0), r.faces_in_view, r.not_a_wall, r.wrong_plane, e.segment_ms_mean,
+                e.detect_ms_mean);
+    std::fflush(stdout);
+    if (!args.out.empty()) {
+      const std::filesystem::path dir = std::filesystem::path(args.out) / s.name;
+      std::filesystem::create_directories(dir);
+      WriteFileAtomically((dir / "faces.csv").string(), e.faces_csv);
+      WriteFileAtomically((dir / "detections.csv").string(), e.detections_csv);
+    }
+  }
+}
+
 }  // namespace
+
+void AddDetectCommand(CLI::App& app) {
+  auto args = std::make_shared<DetectArgs>();
+  CLI::App* detect = app.add_subcommand(
+      "detect", "Score the wall detector alone (segmenter and plane fitting, the scenario's slam.walls options) "
+                "on every N-th frame of simulated scenarios, with the true up: the segmenter in isolation");
+  detect->add_option("scenarios", args->scenarios, "Scenario YAML files (schema: scenarios/README.md)")->required();
+  detect->add_option("--every", args->every, "Score every N-th frame (default 10)")->check(CLI::PositiveNumber);
+  detect->add_option("--set", args->overrides, "Override a field: key.path=value (repeatable)");
+  detect->add_option("--out", args->out, "Folder for per-scenario faces.csv (each face in view: pixels, depth, "
+                                         "incidence, found) and detections.csv");
+  detect->add_flag("--sheets", args->sheets, "With --out: a PNG per scored frame (regions on the colour image, "
+                                            "beside the labels' wall faces)");
+  detect->add_option("--threads", args->threads, "Rendering threads");
+  detect->callback([args] { Detect(*args); });
+}
 
 void AddRunCommand(CLI::App& app) {
   auto args = std::make_shared<RunArgs>();

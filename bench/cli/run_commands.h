@@ -6,5 +6,7 @@
 namespace bimslam::cli {
 
 void AddRunCommand(CLI::App& app);
+// `bimslam detect`: the wall detector alone on simulated frames, scored against the labels.
+void AddDetectCommand(CLI::App& app);
 
 }  // namespace bimslam::cli

@@ -3,6 +3,8 @@
 #include "bimslam/bench/wall_eval.h"
 
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -27,6 +29,47 @@
 #include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::bench {
+std::vector<std::string> WallsAroundStart(const bim::Model& plan, const Eigen::Vector3d& start_w, double max_dot) {
+  // Rays every degree from the start over the plan; each wall's share is the angle over which it
+  // is the first wall hit.
+  constexpr int kRays = 360;
+  const Eigen::Vector2d o = start_w.head<2>();
+  std::vector<double> degrees(plan.walls.size(), 0.0);
+  for (int k = 0; k < kRays; ++k) {
+    const double a = 2.0 * M_PI * k / kRays;
+    const Eigen::Vector2d d(std::cos(a), std::sin(a));
+    double nearest = std::numeric_limits<double>::infinity();
+    int hit = -1;
+    for (size_t i = 0; i < plan.walls.size(); ++i) {
+      const Eigen::Vector2d p = plan.walls[i].start.head<2>(), e = plan.walls[i].end.head<2>() - p;
+      // o + t d = p + s e, t > 0, s in [0, 1].
+      const double denominator = d.x() * (-e.y()) - d.y() * (-e.x());
+      if (std::abs(denominator) < 1e-12) continue;
+      const Eigen::Vector2d q = p - o;
+      const double t = (q.x() * (-e.y()) - q.y() * (-e.x())) / denominator;
+      const double along = (d.x() * q.y() - d.y() * q.x()) / denominator;
+      if (t > 0.0 && along >= 0.0 && along <= 1.0 && t < nearest) {
+        nearest = t;
+        hit = static_cast<int>(i);
+      }
+    }
+    if (hit >= 0) degrees[hit] += 360.0 / kRays;
+  }
+  double best = 0.0;
+  std::vector<std::string> pair;
+  for (size_t i = 0; i < plan.walls.size(); ++i) {
+    for (size_t j = i + 1; j < plan.walls.size(); ++j) {
+      if (std::abs(plan.walls[i].normal.dot(plan.walls[j].normal)) > max_dot) continue;
+      const double score = std::min(degrees[i], degrees[j]);
+      if (score > best) {
+        best = score;
+        pair = {plan.walls[i].id, plan.walls[j].id};
+      }
+    }
+  }
+  return pair;
+}
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -173,48 +216,6 @@ std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps) {
 
 namespace {
 
-// Over the walk's first `span` ns, every 0.5 s, the seconds each wall face is in view (at least
-// a metre of it in the camera's horizontal field, 0.3 m to the range where the depth starts to
-// drop out, no other wall in between); the pair of perpendicular faces whose less-seen face is
-// in view longest wins (ties: the order of the plan). Empty when no such pair is in view.
-std::vector<std::string> WallsSeenWithin(const bim::Model& plan, const sim::Trajectory& trajectory,
-                                         const ViewModel& view, std::int64_t span) {
-  StampedTrajectory poses;
-  for (std::int64_t t = trajectory.start_ns(); t <= trajectory.start_ns() + span; t += 500'000'000) {
-    poses.push_back({t, trajectory.PoseAt(t)});
-  }
-  const std::vector<double> seen = FaceViewSeconds(plan, poses, view);
-  double best = 0.0;
-  std::vector<std::string> pair;
-  for (size_t i = 0; i < plan.walls.size(); ++i) {
-    for (size_t j = i + 1; j < plan.walls.size(); ++j) {
-      if (std::abs(plan.walls[i].normal.dot(plan.walls[j].normal)) > 0.1) continue;  // not perpendicular
-      for (int fi = 0; fi < 2; ++fi) {
-        for (int fj = 0; fj < 2; ++fj) {
-          const double score = std::min(seen[2 * i + fi], seen[2 * j + fj]);
-          if (score > best) {
-            best = score;
-            pair = {plan.walls[i].id, plan.walls[j].id};
-          }
-        }
-      }
-    }
-  }
-  return pair;
-}
-
-// Two perpendicular walls the walk will see early and well, as a user picks them on the plan
-// picture when the scenario names none: they know where they start and which way they go first.
-// Over the first third of the walk (at most 30 s); a walk that sees no perpendicular pair that
-// early (a corridor walked first) is looked at whole; empty if even then there is none.
-std::vector<std::string> WallsSeenEarly(const bim::Model& plan, const sim::Trajectory& trajectory,
-                                       const sim::SensorProfile& sensor) {
-  const ViewModel view = ViewOf(sensor);
-  const std::int64_t whole = trajectory.end_ns() - trajectory.start_ns();
-  std::vector<std::string> pair = WallsSeenWithin(plan, trajectory, view, std::min<std::int64_t>(whole / 3, 30'000'000'000));
-  return pair.empty() ? WallsSeenWithin(plan, trajectory, view, whole) : pair;
-}
-
 // What only the SLAM modes give: the BIM-frame ATE, the wall matching against the labels'
 // ground truth, and the runtime of alignment, matching and optimisation.
 void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::Model& plan, RunResult* r) {
@@ -308,7 +309,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   // The two walls the user names for the initial alignment are walls of the prior they hold:
   // omission never takes them (the paper's omission robustness is about the other walls).
   const std::vector<std::string> init_walls =
-      s.init_walls.empty() ? WallsSeenEarly(setup.plan, setup.trajectory, s.sensor) : s.init_walls;
+      s.init_walls.empty() ? WallsAroundStart(setup.plan, setup.trajectory.PoseAt(setup.trajectory.start_ns()).translation())
+                           : s.init_walls;
   if (init_walls.empty() && mode == "bim") {
     throw InputError(s.source, "no two perpendicular walls are in view anywhere along the walk; name two in init_walls",
                      0, "init_walls");
@@ -434,6 +436,146 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     }
   }
   return r;
+}
+
+namespace {
+
+// Left: the colour image, each segmented region tinted by its index (walls), floor grey;
+// right: the labels' wall faces, each its own colour (white: a wall's end, top or reveal).
+void WriteDetectionSheet(const RgbdFrame& frame, const slam::Segmentation& segmentation, const std::string& dir,
+                         std::int64_t t_ns) {
+  const int w = frame.colour.width(), h = frame.colour.height();
+  cv::Mat sheet(h, 2 * w, CV_8UC3, cv::Scalar(0, 0, 0));
+  const auto tint = [](std::uint64_t key) {
+    const std::uint64_t x = key * 0x9e3779b97f4a7c15ull;
+    return cv::Vec3b(static_cast<uchar>(64 + (x >> 8) % 192), static_cast<uchar>(64 + (x >> 24) % 192),
+                     static_cast<uchar>(64 + (x >> 40) % 192));
+  };
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const Rgb8 c = frame.colour(u, v);
+      cv::Vec3b px(c.b, c.g, c.r);
+      const int r = segmentation.region(u, v);
+      if (r >= 0) {
+        const cv::Vec3b t = segmentation.kinds[r] == slam::RegionKind::kFloor ? cv::Vec3b(128, 128, 128) : tint(r + 1);
+        for (int i = 0; i < 3; ++i) px[i] = static_cast<uchar>((px[i] + 3 * t[i]) / 4);
+      }
+      sheet.at<cv::Vec3b>(v, u) = px;
+      if (frame.labels && frame.labels->wall_face(u, v) != 0) {
+        sheet.at<cv::Vec3b>(v, w + u) =
+            tint(static_cast<std::uint64_t>(frame.labels->wall_index(u, v)) * 2 + (frame.labels->wall_face(u, v) > 0));
+      } else if (frame.labels && frame.labels->semantic(u, v) == SemanticClass::kWall) {
+        sheet.at<cv::Vec3b>(v, w + u) = cv::Vec3b(255, 255, 255);  // a wall's end, top or reveal
+      }
+    }
+  }
+  char name[64];
+  std::snprintf(name, sizeof name, "/%09.3f.png", t_ns * 1e-9);
+  std::filesystem::create_directories(dir);
+  cv::imwrite(dir + name, sheet);
+}
+
+}  // namespace
+
+DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const sim::EmbreeDevice& device,
+                                          const sim::WorkerPool& pool, const Progress& progress,
+                                          const std::string& sheet_dir) {
+  using Clock = std::chrono::steady_clock;
+  const Setup setup = Build(s);
+  sim::RenderOptions render_options;
+  render_options.profile = s.sensor;
+  const sim::Renderer renderer(setup.scene, render_options, device, pool);
+  const CameraModel camera = renderer.colour_camera();
+  const slam::WallsOptions& walls = s.slam.walls;
+  const std::unique_ptr<slam::Segmenter> segmenter = slam::MakeSegmenter(walls);
+  const slam::PlaneDetector detector(camera, walls.detector);
+  DetectionEvaluation out;
+  out.tolerance = DetectionTolerance::For(s.sensor.depth, walls);
+  WallDetectionScorer scorer(AsBuiltWallFaces(setup.scene), out.tolerance);
+  std::map<WallFace, Plane> face_planes;
+  for (const AsBuiltFace& f : AsBuiltWallFaces(setup.scene)) face_planes.emplace(f.face, f.plane_w);
+  out.faces_csv = "t_s,wall,face,pixels,depth_m,incidence_deg,found\n";
+  const double rate = s.sensor.depth.rate_hz;
+  const auto frames = static_cast<size_t>((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9 * rate) + 1;
+  const size_t step = std::max<size_t>(every, 1);
+  const std::uint64_t seed = s.seed;
+  double segment_ms = 0.0, detect_ms = 0.0;
+  size_t evaluated = 0;
+  sim::RenderedFrame rendered;
+  for (size_t k = 0; k < frames; k += step) {
+    const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
+    // The same frame and noise as the run's source renders at this index.
+    renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t,
+                    seed ^ (0x9e3779b97f4a7c15ull * (k + 1)), rendered);
+    RgbdFrame frame = rendered.ToRgbdFrame();
+    frame.t_ns = t;
+    const Pose& T_w_c = rendered.T_w_colour;
+    const Eigen::Vector3d up_c = T_w_c.quaternion().conjugate() * Eigen::Vector3d::UnitZ();
+    const auto s0 = Clock::now();
+    const slam::Segmentation segmentation = segmenter->Segment(frame, camera, up_c);
+    const auto s1 = Clock::now();
+    Rng rng(walls.seed ^ (0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(frame.t_ns)));
+    const std::vector<slam::PlaneObservation> planes = detector.Detect(frame, segmentation, up_c, rng);
+    const auto s2 = Clock::now();
+    segment_ms += std::chrono::duration<double, std::milli>(s1 - s0).count();
+    detect_ms += std::chrono::duration<double, std::milli>(s2 - s1).count();
+    ++evaluated;
+    std::vector<slam::DetectedPlane> detections;
+    for (const slam::PlaneObservation& o : planes) detections.push_back(slam::ReportedPlane(o));
+    const FrameWallTruth truth = CountWallFacePixels(frame, T_w_c, out.tolerance.max_depth_m);
+    const size_t found_before = scorer.result().outcomes.size();
+    scorer.AddFrame(truth, detections);
+    // Which faces this frame's true positives found, for the per-face lines.
+    std::vector<WallFace> found;
+    for (size_t i = found_before; i < scorer.result().outcomes.size(); ++i) {
+      const DetectionOutcome& o = scorer.result().outcomes[i];
+      if (o.kind == DetectionOutcomeKind::kTruePositive && o.face) found.push_back(*o.face);
+    }
+    // Per face in view: its pixels' mean depth and the angle between its normal and the ray to
+    // their centroid.
+    std::map<WallFace, std::pair<Eigen::Vector3d, double>> sums;
+    const PixelLabels& labels = *frame.labels;
+    for (int v = 0; v < frame.depth.height(); ++v) {
+      for (int u = 0; u < frame.depth.width(); ++u) {
+        const float z = frame.depth(u, v);
+        if (labels.semantic(u, v) != SemanticClass::kWall || labels.wall_index(u, v) < 0 || labels.wall_face(u, v) == 0 ||
+            !(std::isfinite(z) && z > 0.f && z <= out.tolerance.max_depth_m)) {
+          continue;
+        }
+        const WallFace face{static_cast<size_t>(labels.wall_index(u, v)), labels.wall_face(u, v) > 0 ? +1 : -1};
+        auto& [p, n] = sums.try_emplace(face, Eigen::Vector3d::Zero(), 0.0).first->second;
+        p += camera.Unproject(Eigen::Vector2d(u, v), z);
+        n += 1.0;
+      }
+    }
+    const Pose T_c_w = T_w_c.Inverse();
+    for (const auto& [face, pixels] : truth.face_pixels) {
+      if (pixels < out.tolerance.min_face_pixels) continue;
+      const auto& [p_sum, n] = sums[face];
+      const Eigen::Vector3d centroid = p_sum / std::max(n, 1.0);
+      const auto plane = face_planes.find(face);
+      double incidence = 0.0;
+      if (plane != face_planes.end()) {
+        const Eigen::Vector3d normal_c = plane->second.Transformed(T_c_w).normal();
+        incidence = std::acos(std::min(1.0, std::abs(normal_c.dot(centroid.normalized())))) * 180.0 / M_PI;
+      }
+      char line[160];
+      std::snprintf(line, sizeof line, "%.6f,%s,%d,%zu,%.3f,%.1f,%d\n", t * 1e-9,
+                    face.first < setup.plan.walls.size() ? setup.plan.walls[face.first].id.c_str() : "?", face.second,
+                    pixels, centroid.z(), incidence,
+                    std::find(found.begin(), found.end(), face) != found.end() ? 1 : 0);
+      out.faces_csv += line;
+    }
+    if (!sheet_dir.empty()) WriteDetectionSheet(frame, segmentation, sheet_dir, t);
+    if (progress) progress(k / step + 1, (frames + step - 1) / step);
+  }
+  out.result = scorer.result();
+  out.detections_csv = DetectionsCsv(out.result, setup.plan);
+  if (evaluated) {
+    out.segment_ms_mean = segment_ms / evaluated;
+    out.detect_ms_mean = detect_ms / evaluated;
+  }
+  return out;
 }
 
 namespace {

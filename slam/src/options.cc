@@ -124,10 +124,16 @@ std::vector<std::string> SimulatedSegmenterOptions::Validate() const {
 std::vector<std::string> GeometricSegmenterOptions::Validate() const {
   std::vector<std::string> p;
   Require(cell_pixels >= 4 && cell_pixels <= 64, "cell_pixels", "in [4, 64]", cell_pixels, &p);
-  Require(cell_max_rms_m > 0.0, "cell_max_rms_m", "positive", cell_max_rms_m, &p);
-  Require(merge_angle_deg > 0.0 && merge_angle_deg < 45.0, "merge_angle_deg", "in (0, 45)", merge_angle_deg, &p);
-  Require(merge_distance_m > 0.0, "merge_distance_m", "positive", merge_distance_m, &p);
-  Require(min_region_cells >= 1, "min_region_cells", ">= 1", min_region_cells, &p);
+  Require(noise_at_1m > 0.0, "noise_at_1m", "positive", noise_at_1m, &p);
+  Require(max_depth_m > 0.0, "max_depth_m", "positive", max_depth_m, &p);
+  Require(min_valid_fraction > 0.0 && min_valid_fraction <= 1.0, "min_valid_fraction", "in (0, 1]", min_valid_fraction, &p);
+  Require(planar_sigmas > 0.0, "planar_sigmas", "positive", planar_sigmas, &p);
+  Require(merge_sigmas > 0.0, "merge_sigmas", "positive", merge_sigmas, &p);
+  Require(pixel_sigmas > 0.0, "pixel_sigmas", "positive", pixel_sigmas, &p);
+  Require(min_region_pixels >= 1, "min_region_pixels", ">= 1", min_region_pixels, &p);
+  Require(max_behind_share > 0.0 && max_behind_share <= 1.0, "max_behind_share", "in (0, 1]", max_behind_share, &p);
+  Require(edge_gap_pixels >= 1 && edge_gap_pixels <= 16, "edge_gap_pixels", "in [1, 16]", edge_gap_pixels, &p);
+  Require(behind_min_m >= 0.0, "behind_min_m", ">= 0", behind_min_m, &p);
   Require(vertical_tolerance_deg > 0.0 && vertical_tolerance_deg < 45.0, "vertical_tolerance_deg", "in (0, 45)",
           vertical_tolerance_deg, &p);
   Require(floor_tolerance_deg > 0.0 && floor_tolerance_deg < 45.0, "floor_tolerance_deg", "in (0, 45)",

@@ -25,6 +25,8 @@ using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
 
+}  // namespace
+
 // The report's copy of a detection: plane, centroid and the majority of its label votes (ties go
 // to the lower key, the map's order, so that the report is deterministic).
 DetectedPlane ReportedPlane(const PlaneObservation& o) {
@@ -43,8 +45,6 @@ DetectedPlane ReportedPlane(const PlaneObservation& o) {
   if (total > 0) p.label_share = static_cast<double>(best) / total;
   return p;
 }
-
-}  // namespace
 
 const char* ToString(TrackStatus status) {
   switch (status) {

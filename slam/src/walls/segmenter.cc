@@ -1,10 +1,12 @@
 #include <opencv2/imgproc.hpp>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <map>
 #include <stdexcept>
 
@@ -115,6 +117,14 @@ class SimulatedSegmenter : public Segmenter {
   std::uint64_t seed_;
 };
 
+// Planes from depth alone. A stereo camera's depth noise is a disparity noise: sigma_z = k z^2
+// is a noise of k on the inverse depth w = 1/z, the same at every depth. And a plane n.p = h
+// seen through pixel ray r = (x, y, 1) has w = (n / h).r, linear in the ray. So a plane is
+// fitted by ordinary least squares of w on r, whose residuals are k-sized wherever the pixels lie
+// on the plane, however far and however slanted it is: one test, in units of k, says whether
+// pixels lie on a plane. Cells of the image are fitted first; regions grow over the cells whose
+// pixels fit the region's plane (its fit refined as it grows), then over the single pixels at
+// their borders; large regions are kept, vertical ones as walls, those facing up as floor.
 class GeometricSegmenter : public Segmenter {
  public:
   explicit GeometricSegmenter(const GeometricSegmenterOptions& o) : options_(o) {}
@@ -124,54 +134,58 @@ class GeometricSegmenter : public Segmenter {
     const int w = frame.depth.width(), h = frame.depth.height();
     const int cs = options_.cell_pixels;
     const int cols = w / cs, rows = h / cs;
-    struct Cell {
-      bool planar = false;
-      Eigen::Vector3d centroid, normal;
-      double z = 0;
+    const double k = options_.noise_at_1m;
+    const double max_z = options_.max_depth_m;
+    const auto ray = [&](int u, int v) { return Eigen::Vector3d((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0); };
+    const auto inverse_depth = [&](int u, int v) {
+      const float z = frame.depth(u, v);
+      return std::isfinite(z) && z > 0.f && z <= max_z ? 1.0 / z : 0.0;
     };
-    std::vector<Cell> cells(static_cast<size_t>(cols) * rows);
-    std::vector<Eigen::Vector3d> pts;
+
+    std::vector<Moments> cells(static_cast<size_t>(cols) * rows);
+    std::vector<double> cell_rms(cells.size(), std::numeric_limits<double>::infinity());
+    const int min_valid = static_cast<int>(std::ceil(options_.min_valid_fraction * cs * cs));
     for (int r = 0; r < rows; ++r) {
       for (int c = 0; c < cols; ++c) {
-        pts.clear();
-        for (int v = r * cs; v < (r + 1) * cs; v += 2) {
-          for (int u = c * cs; u < (c + 1) * cs; u += 2) {
-            const float z = frame.depth(u, v);
-            if (std::isfinite(z) && z > 0.f) pts.push_back(camera.Unproject(Eigen::Vector2d(u, v), z));
+        Moments& m = cells[r * cols + c];
+        for (int v = r * cs; v < (r + 1) * cs; ++v) {
+          for (int u = c * cs; u < (c + 1) * cs; ++u) {
+            const double iz = inverse_depth(u, v);
+            if (iz > 0.0) m.Add(ray(u, v), iz);
           }
         }
-        const int expected = ((cs + 1) / 2) * ((cs + 1) / 2);
-        if (static_cast<int>(pts.size()) < 0.6 * expected) continue;
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (const auto& p : pts) mean += p;
-        mean /= pts.size();
-        Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-        for (const auto& p : pts) scatter += (p - mean) * (p - mean).transpose();
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter / pts.size());
-        const double rms = std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
-        const double z = mean.z();
-        if (rms > options_.cell_max_rms_m * std::max(1.0, z * z)) continue;
-        Cell& cell = cells[r * cols + c];
-        cell.planar = true;
-        cell.centroid = mean;
-        cell.normal = eig.eigenvectors().col(0);
-        if (cell.normal.dot(mean) > 0) cell.normal = -cell.normal;  // towards the camera
-        cell.z = z;
+        if (m.n < min_valid) continue;
+        if (const auto theta = m.Solve()) cell_rms[r * cols + c] = std::sqrt(m.MeanSquare(*theta) * m.n / (m.n - 3)) / k;
       }
     }
-    // Region growing over the cell grid, from the first planar cell in row-major order.
+    const auto planar = [&](int i) { return cell_rms[i] <= options_.planar_sigmas; };  // rms in sigmas
+
+    // Seeds in order of their fit, the flattest first (ties: row-major), so that a region starts
+    // inside a surface, not on its edge.
+    std::vector<int> seeds;
+    for (int i = 0; i < static_cast<int>(cells.size()); ++i) {
+      if (planar(i)) seeds.push_back(i);
+    }
+    std::stable_sort(seeds.begin(), seeds.end(), [&](int a, int b) { return cell_rms[a] < cell_rms[b]; });
+
     const Eigen::Vector3d up = up_given ? up_given->normalized() : Eigen::Vector3d(0, -1, 0);
-    const double cos_merge = std::cos(options_.merge_angle_deg * kDegree);
-    std::vector<int> region_of(cells.size(), -1);
-    Segmentation out;
-    out.region = Image<std::int32_t>(w, h, -1);
-    int next = 0;
-    for (int seed = 0; seed < static_cast<int>(cells.size()); ++seed) {
-      if (!cells[seed].planar || region_of[seed] >= 0) continue;
-      std::vector<int> members{seed};
+    const double merge_ms = options_.merge_sigmas * options_.merge_sigmas * k * k;
+    std::vector<int> region_of(cells.size(), -1);  // -1 free, >= 0 a grown region (kept or not)
+    struct Region {
+      Moments moments;
+      Eigen::Vector3d theta;
+      std::vector<int> cells;
+    };
+    std::vector<Region> regions;
+    for (int seed : seeds) {
+      if (region_of[seed] != -1) continue;
+      const int id = static_cast<int>(regions.size());
+      Region region;
+      region.moments = cells[seed];
+      region.theta = *region.moments.Solve();
+      region.cells = {seed};
+      region_of[seed] = id;
       std::deque<int> queue{seed};
-      region_of[seed] = -2 - seed;  // visiting
-      Eigen::Vector3d n = cells[seed].normal, centroid_sum = cells[seed].centroid;
       while (!queue.empty()) {
         const int i = queue.front();
         queue.pop_front();
@@ -179,39 +193,164 @@ class GeometricSegmenter : public Segmenter {
         const int neighbours[4] = {r > 0 ? i - cols : -1, r + 1 < rows ? i + cols : -1, c > 0 ? i - 1 : -1,
                                    c + 1 < cols ? i + 1 : -1};
         for (int j : neighbours) {
-          if (j < 0 || !cells[j].planar || region_of[j] != -1) continue;
-          const Eigen::Vector3d centroid = centroid_sum / members.size();
-          const double offset = std::abs(n.dot(cells[j].centroid - centroid));
-          if (cells[j].normal.dot(n) < cos_merge ||
-              offset > options_.merge_distance_m * std::max(1.0, cells[j].z * cells[j].z)) {
-            continue;
-          }
-          region_of[j] = -2 - seed;
-          members.push_back(j);
+          if (j < 0 || region_of[j] != -1 || !planar(j)) continue;
+          if (cells[j].MeanSquare(region.theta) > merge_ms) continue;
+          region_of[j] = id;
+          region.cells.push_back(j);
+          region.moments += cells[j];
+          if (const auto theta = region.moments.Solve()) region.theta = *theta;
           queue.push_back(j);
-          centroid_sum += cells[j].centroid;
-          n = (n * (members.size() - 1) + cells[j].normal).normalized();
         }
       }
-      const bool large = static_cast<int>(members.size()) >= options_.min_region_cells;
-      const double along_up = n.dot(up);
-      const bool wall = std::abs(along_up) < std::sin(options_.vertical_tolerance_deg * kDegree);
-      const bool floor = along_up > std::cos(options_.floor_tolerance_deg * kDegree);
-      const int label = large && (wall || floor) ? next++ : -1;
-      if (label >= 0) out.kinds.push_back(wall ? RegionKind::kWall : RegionKind::kFloor);
-      for (int i : members) {
-        region_of[i] = label >= 0 ? label : -3;
-        if (label < 0) continue;
+      regions.push_back(std::move(region));
+    }
+
+    Segmentation out;
+    out.region = Image<std::int32_t>(w, h, -1);
+    // Regions large enough to be kept by their cells alone or with their border pixels; the
+    // border pixels are claimed first (a pixel goes to the region of a neighbouring cell whose
+    // plane it fits best, within pixel_sigmas).
+    std::vector<std::int32_t> pixel_region(static_cast<size_t>(w) * h, -1);
+    std::vector<double> band(regions.size());
+    for (size_t id = 0; id < regions.size(); ++id) band[id] = options_.pixel_sigmas * k;
+    std::vector<int> pixels_of(regions.size(), 0);
+    for (size_t id = 0; id < regions.size(); ++id) {
+      for (int i : regions[id].cells) {
         const int r = i / cols, c = i % cols;
         for (int v = r * cs; v < (r + 1) * cs; ++v) {
-          for (int u = c * cs; u < (c + 1) * cs; ++u) out.region(u, v) = label;
+          for (int u = c * cs; u < (c + 1) * cs; ++u) {
+            const double iz = inverse_depth(u, v);
+            if (iz > 0.0 && std::abs(iz - regions[id].theta.dot(ray(u, v))) <= band[id]) {
+              pixel_region[v * w + u] = static_cast<std::int32_t>(id);
+              ++pixels_of[id];
+            }
+          }
         }
       }
+    }
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const int i = r * cols + c;
+        if (region_of[i] != -1) continue;
+        std::vector<int> near;
+        for (int dr = -1; dr <= 1; ++dr) {
+          for (int dc = -1; dc <= 1; ++dc) {
+            const int rr = r + dr, cc = c + dc;
+            if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+            const int id = region_of[rr * cols + cc];
+            if (id >= 0 && std::find(near.begin(), near.end(), id) == near.end()) near.push_back(id);
+          }
+        }
+        if (near.empty()) continue;
+        for (int v = r * cs; v < (r + 1) * cs; ++v) {
+          for (int u = c * cs; u < (c + 1) * cs; ++u) {
+            const double iz = inverse_depth(u, v);
+            if (iz <= 0.0) continue;
+            const Eigen::Vector3d ray_uv = ray(u, v);
+            double best = std::numeric_limits<double>::infinity();
+            int best_id = -1;
+            for (int id : near) {
+              const double e = std::abs(iz - regions[id].theta.dot(ray_uv));
+              if (e <= band[id] && e / band[id] < best) {
+                best = e / band[id];
+                best_id = id;
+              }
+            }
+            if (best_id >= 0) {
+              pixel_region[v * w + u] = best_id;
+              ++pixels_of[best_id];
+            }
+          }
+        }
+      }
+    }
+    // How high each region reaches (up . p, relative to the camera) and whether the image's top
+    // edge cuts it: a wall rises to the ceiling, above the furniture and the stacks before it.
+    std::vector<double> top(regions.size(), -std::numeric_limits<double>::infinity());
+    std::vector<char> cut_at_top(regions.size(), 0);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const std::int32_t id = pixel_region[v * w + u];
+        if (id < 0) continue;
+        const double height = up.dot(ray(u, v)) * frame.depth(u, v);
+        top[id] = std::max(top[id], height);
+        if (v < cs) cut_at_top[id] = 1;
+      }
+    }
+    // What the image shows just above each region's top edges: a wall meets the ceiling, or rises
+    // out of the view; above an object standing before a wall (a cabinet, a desk, a stack of
+    // boards) the wall behind it shows, farther away.
+    std::vector<int> farther_above(regions.size(), 0), joined_above(regions.size(), 0);
+    const int gap = std::max(1, options_.edge_gap_pixels);
+    for (int v = gap; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const std::int32_t id = pixel_region[v * w + u];
+        if (id < 0 || pixel_region[(v - 1) * w + u] == id) continue;
+        const float z = frame.depth(u, v), z_above = frame.depth(u, v - gap);
+        if (!(std::isfinite(z_above) && z_above > 0.f)) continue;  // glass, sky, out of range: no say
+        const double step = std::max(options_.behind_min_m, 3.0 * k * z * z);
+        (z_above > z + step ? farther_above : joined_above)[id] += 1;
+      }
+    }
+    std::vector<std::int32_t> label(regions.size(), -1);
+    const double sin_vertical = std::sin(options_.vertical_tolerance_deg * kDegree);
+    const double cos_floor = std::cos(options_.floor_tolerance_deg * kDegree);
+    for (size_t id = 0; id < regions.size(); ++id) {
+      if (pixels_of[id] < options_.min_region_pixels) continue;
+      // theta = n_away / h: the normal pointing away from the camera; the floor's points down.
+      const Eigen::Vector3d n = -regions[id].theta.normalized();
+      const double along_up = n.dot(up);
+      const bool wall = std::abs(along_up) < sin_vertical;
+      const bool floor = along_up > cos_floor;
+      if (!wall && !floor) continue;
+      if (wall && !cut_at_top[id] && top[id] < options_.min_top_above_camera_m) continue;
+      if (wall && options_.max_behind_share < 1.0 &&
+          farther_above[id] > options_.max_behind_share * (farther_above[id] + joined_above[id])) {
+        continue;
+      }
+      label[id] = static_cast<std::int32_t>(out.kinds.size());
+      out.kinds.push_back(wall ? RegionKind::kWall : RegionKind::kFloor);
+    }
+    for (size_t i = 0; i < pixel_region.size(); ++i) {
+      if (pixel_region[i] >= 0) out.region.data()[i] = label[pixel_region[i]];
     }
     return out;
   }
 
  private:
+  // The normal equations of w = theta.r over a set of pixels.
+  struct Moments {
+    Eigen::Matrix3d rr = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rw = Eigen::Vector3d::Zero();
+    double ww = 0.0;
+    int n = 0;
+    void Add(const Eigen::Vector3d& r, double w) {
+      rr.noalias() += r * r.transpose();
+      rw += r * w;
+      ww += w * w;
+      ++n;
+    }
+    Moments& operator+=(const Moments& o) {
+      rr += o.rr;
+      rw += o.rw;
+      ww += o.ww;
+      n += o.n;
+      return *this;
+    }
+    std::optional<Eigen::Vector3d> Solve() const {
+      if (n < 3) return std::nullopt;
+      const Eigen::LDLT<Eigen::Matrix3d> ldlt(rr);
+      if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) return std::nullopt;
+      const Eigen::Vector3d theta = ldlt.solve(rw);
+      if (!theta.allFinite() || !(theta.z() > 0.0)) return std::nullopt;
+      return theta;
+    }
+    // The mean squared residual of these pixels against the plane theta.
+    double MeanSquare(const Eigen::Vector3d& theta) const {
+      return std::max(0.0, ww - 2.0 * theta.dot(rw) + theta.dot(rr * theta)) / std::max(n, 1);
+    }
+  };
+
   GeometricSegmenterOptions options_;
 };
 
@@ -223,6 +362,11 @@ std::unique_ptr<Segmenter> MakeSimulatedSegmenter(const SimulatedSegmenterOption
 
 std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOptions& options) {
   return std::make_unique<GeometricSegmenter>(options);
+}
+
+std::unique_ptr<Segmenter> MakeSegmenter(const WallsOptions& options) {
+  if (options.segmenter == "simulated") return MakeSimulatedSegmenter(options.simulated, options.seed);
+  return MakeGeometricSegmenter(options.geometric);
 }
 
 }  // namespace bimslam::slam

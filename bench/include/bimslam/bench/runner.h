@@ -93,6 +93,12 @@ std::vector<MapAte> AtePerMap(const std::vector<slam::FrameReport>& reports, con
 // Their pose-weighted RMS; nullopt without maps.
 std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps);
 
+// The two perpendicular walls (normals within acos(max_dot) of a right angle) of the space a walk
+// starts in, as a person on site names them from the plan and where they stand: of the walls
+// seen first along rays from the start in every direction, the pair whose smaller one fills the
+// widest angle (ties: the plan's order). Empty when no perpendicular pair surrounds the start.
+std::vector<std::string> WallsAroundStart(const bim::Model& plan, const Eigen::Vector3d& start_w, double max_dot = 0.1);
+
 // What a scenario's walk covers (its building, stage and walk built, nothing rendered).
 SequenceStats DescribeScenario(const Scenario& scenario);
 // The sequences table of summary.md for these scenarios, with the walls and spaces named.
@@ -114,5 +120,27 @@ RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run
 // The columns of both are documented in scenarios/README.md.
 void WriteSummary(const std::vector<RunResult>& results, const std::string& out_dir);
 std::string SummaryMarkdown(const std::vector<RunResult>& results);
+
+}  // namespace bimslam::bench
+
+namespace bimslam::bench {
+
+// The wall detector alone (segmenter and plane detector, the scenario's slam.walls options) on
+// every `every`-th frame of a simulated scenario, scored against the labels as the walls mode's
+// detections are (plane_eval.h). Up is the frame's true up here: this measures the segmenter in
+// isolation, for tuning and diagnosis; the runs of the SLAM modes score it with their own up.
+struct DetectionEvaluation {
+  WallDetectionResult result;
+  DetectionTolerance tolerance;
+  // One line per face in view: t_s,wall,face,pixels,depth_m,incidence_deg,found.
+  std::string faces_csv;
+  std::string detections_csv;  // as detections.csv of a run
+  double segment_ms_mean = 0.0, detect_ms_mean = 0.0;
+};
+// sheet_dir: when not empty, a PNG per evaluated frame there (colour with the detected walls'
+// inliers tinted, beside the labels' wall faces), for looking at what was missed and why.
+DetectionEvaluation EvaluateWallDetection(const Scenario& scenario, size_t every, const sim::EmbreeDevice& device,
+                                          const sim::WorkerPool& pool, const Progress& progress = {},
+                                          const std::string& sheet_dir = "");
 
 }  // namespace bimslam::bench

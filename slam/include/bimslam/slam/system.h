@@ -53,6 +53,10 @@ struct DetectedPlane {
   double label_share = 0.0;
 };
 
+// The report's copy of a detection: its plane, centroid and majority label (ties go to the lower
+// key, so that the report is deterministic).
+DetectedPlane ReportedPlane(const PlaneObservation& observation);
+
 struct FrameReport {
   std::int64_t t_ns = 0;
   TrackStatus status = TrackStatus::kNotInitialised;

@@ -39,17 +39,35 @@ struct SimulatedSegmenterOptions {
   std::vector<std::string> Validate() const;
 };
 
-// Large planar regions from depth alone, for recordings without labels: planes fitted on a
-// grid of cells, grown over neighbouring cells that agree, kept when large; vertical ones are
-// walls, those facing up are floor (given the up direction in the camera frame).
+// Large planar regions from depth alone, for any recording (no labels): planes fitted in inverse
+// depth (a stereo camera's noise is k on 1/z at every depth) on a grid of cells, grown over the
+// cells and then the border pixels that fit the region's plane within the noise; large regions
+// are kept, vertical ones as walls, those facing up as floor (given up in the camera frame).
 struct GeometricSegmenterOptions {
   int cell_pixels = 8;
-  double cell_max_rms_m = 0.01;          // a cell is planar when its fit is this good (at 1 m; grows with z^2)
-  double merge_angle_deg = 8.0;          // neighbouring cells' normals within this
-  double merge_distance_m = 0.03;        // and the neighbour's centre this close to the region's plane (at 1 m)
-  int min_region_cells = 40;
+  // sigma of 1/z (1/m), the depth noise sigma_z = noise_at_1m z^2: subpixel sigma / (f b), the
+  // D435 at 424x240 (0.08 px / (212 px x 0.05 m)); the 848x480 mode halves it.
+  double noise_at_1m = 0.0075;
+  double max_depth_m = 6.0;              // pixels beyond are not used
+  double min_valid_fraction = 0.6;       // of a cell's pixels with depth, for it to be fitted
+  double planar_sigmas = 2.0;            // a cell is planar when its fit's RMS residual is this many sigma
+  double merge_sigmas = 2.0;             // a planar cell joins a region when its pixels' RMS residual to the region's plane is this
+  double pixel_sigmas = 3.0;             // a border pixel joins a neighbouring region within this
+  int min_region_pixels = 600;           // the smallest region kept (the detector's min_points x sample_stride^2)
   double vertical_tolerance_deg = 12.0;  // wall normals this close to horizontal
   double floor_tolerance_deg = 12.0;     // floor normals this close to up
+  // A wall rises to the ceiling, above the desks, cabinets and stacks that stand before walls: a
+  // vertical region whose top the image shows (the image's top edge does not cut it) is a wall
+  // only when it reaches this high relative to the camera (up positive; -inf: no test). A
+  // handheld camera is at 1.2-1.7 m, desks 0.75 m, low cabinets and panel stacks 1.0-1.3 m.
+  double min_top_above_camera_m = -0.3;
+  // Nor is a vertical region a wall when, along most of its top edges (more than this share of
+  // the edge pixels that have depth above them), a surface farther away shows just above it
+  // (edge_gap_pixels up, farther by 3 sigma_z and at least behind_min_m): the wall behind an
+  // object that stands before it (1: no test).
+  double max_behind_share = 0.5;
+  int edge_gap_pixels = 2;
+  double behind_min_m = 0.1;
   std::vector<std::string> Validate() const;
 };
 
@@ -164,5 +182,9 @@ struct WallsOptions {
   std::uint64_t seed = 11;                // segmentation errors and RANSAC
   std::vector<std::string> Validate() const;
 };
+
+// The segmenter WallsOptions::segmenter names ("auto" is taken as geometric here: without a frame
+// to look at, the label-free one).
+std::unique_ptr<Segmenter> MakeSegmenter(const WallsOptions& options);
 
 }  // namespace bimslam::slam
