@@ -43,6 +43,7 @@ std::vector<Field> FieldsOf(SensorProfile& p) {
       {"imu", "accel_noise_density", &i.accel_noise_density},
       {"imu", "gyro_bias_random_walk", &i.gyro_bias_random_walk},
       {"imu", "accel_bias_random_walk", &i.accel_bias_random_walk},
+      {"imu", "accel_bias_sigma", &i.accel_bias_sigma}, {"imu", "gyro_bias_sigma", &i.gyro_bias_sigma},
   };
 }
 
@@ -123,6 +124,12 @@ std::vector<std::string> SensorProfile::Validate() const {
   positive(imu.rate_hz, "imu.rate_hz");
   if (!(imu.gyro_noise_density >= 0.0) || !(imu.accel_noise_density >= 0.0)) {
     problems.push_back("imu noise densities must be >= 0");
+  }
+  if (!(imu.gyro_bias_random_walk >= 0.0) || !(imu.accel_bias_random_walk >= 0.0)) {
+    problems.push_back("imu bias random walks must be >= 0");
+  }
+  if (!(imu.accel_bias_sigma >= 0.0) || !(imu.gyro_bias_sigma >= 0.0)) {
+    problems.push_back("imu bias sigmas must be >= 0");
   }
   return problems;
 }

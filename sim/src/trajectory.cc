@@ -937,6 +937,13 @@ std::vector<std::pair<std::int64_t, std::int64_t>> Trajectory::Stops() const {
   return out;
 }
 
+ImuBias DrawTurnOnBias(const ImuProfile& imu, Rng& rng) {
+  ImuBias bias;
+  for (int k = 0; k < 3; ++k) bias.accel[k] = imu.accel_bias_sigma * StandardNormal(rng);
+  for (int k = 0; k < 3; ++k) bias.gyro[k] = imu.gyro_bias_sigma * StandardNormal(rng);
+  return bias;
+}
+
 std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfile& imu, Rng& rng,
                                    double timestamp_jitter_s) {
   const double dt = 1.0 / imu.rate_hz;
@@ -945,7 +952,8 @@ std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfil
   const double accel_sigma = imu.accel_noise_density * std::sqrt(imu.rate_hz);
   const double gyro_walk = imu.gyro_bias_random_walk * std::sqrt(dt);
   const double accel_walk = imu.accel_bias_random_walk * std::sqrt(dt);
-  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
+  const ImuBias turn_on = DrawTurnOnBias(imu, rng);
+  Eigen::Vector3d gyro_bias = turn_on.gyro, accel_bias = turn_on.accel;
   const auto normal3 = [&rng] {
     const double x = StandardNormal(rng), y = StandardNormal(rng), z = StandardNormal(rng);
     return Eigen::Vector3d(x, y, z);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 #include <sstream>
 
@@ -33,6 +34,7 @@ SensorProfile Distinct() {
   ImuProfile& i = p.imu;
   i.rate_hz = next(); i.gyro_noise_density = next(); i.accel_noise_density = next();
   i.gyro_bias_random_walk = next(); i.accel_bias_random_walk = next();
+  i.accel_bias_sigma = next(); i.gyro_bias_sigma = next();
   return p;
 }
 
@@ -43,6 +45,8 @@ void ExpectEqual(const SensorProfile& a, SensorProfile b) {
   EXPECT_EQ(a.depth.disparity_search_px, b.depth.disparity_search_px);
   EXPECT_EQ(a.colour.t_depth_colour, b.colour.t_depth_colour);
   EXPECT_EQ(a.imu.accel_bias_random_walk, b.imu.accel_bias_random_walk);
+  EXPECT_EQ(a.imu.accel_bias_sigma, b.imu.accel_bias_sigma);
+  EXPECT_EQ(a.imu.gyro_bias_sigma, b.imu.gyro_bias_sigma);
 }
 
 TEST(SensorProfile, YamlRoundTripKeepsEveryField) {
@@ -66,7 +70,7 @@ TEST(SensorProfile, YamlRoundTripKeepsEveryField) {
   }
   EXPECT_EQ(keys.size(), fields);
   EXPECT_EQ(values.size(), fields);
-  EXPECT_EQ(fields, 32u);
+  EXPECT_EQ(fields, 34u);
 }
 
 TEST(SensorProfile, NamedProfilesMatchTheDatasheet) {
@@ -80,6 +84,9 @@ TEST(SensorProfile, NamedProfilesMatchTheDatasheet) {
   EXPECT_NEAR(d848.colour.fx, 615.0, 1.0);
   EXPECT_NEAR(d848.colour.t_depth_colour.norm(), 0.015, 1e-12);
   EXPECT_EQ(kinect.depth.baseline_m, 0.075);
+  // The BMI055's typical turn-on offsets: 70 mg and 1 deg/s.
+  EXPECT_NEAR(d848.imu.accel_bias_sigma, 0.070 * 9.80665, 1e-12);
+  EXPECT_NEAR(d848.imu.gyro_bias_sigma, M_PI / 180.0, 1e-12);
   // The binned 424x240 mode: half the focal length in pixels, same optics and baseline.
   const SensorProfile d424 = NamedProfile("d435i-424");
   EXPECT_EQ(d424.depth.width, 424);
@@ -112,6 +119,7 @@ TEST(SensorProfile, BadYamlNamesFileLineAndKey) {
   ExpectYamlError("colour:\n  t_depth_colour: [1, 2]\n", 2, "colour.t_depth_colour", "[x, y, z]");
   ExpectYamlError("depth: [1, 2\n", 2, "", "invalid YAML");  // found at the end of input
   ExpectYamlError("depth:\n  fx: -3\n", 0, "", "depth.fx must be positive");
+  ExpectYamlError("imu:\n  accel_bias_sigma: -0.1\n", 0, "", "imu bias sigmas must be >= 0");
 }
 
 }  // namespace

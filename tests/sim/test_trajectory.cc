@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
+#include <vector>
 
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/builder.h"
@@ -75,11 +77,18 @@ TEST(Trajectory, RoundsCornersSmoothlyAtWalkingSpeeds) {
   EXPECT_NEAR(reach, 3.0, 1e-9);
 }
 
-TEST(Imu, AtRestReadsMinusGravityInTheCameraFrame) {
-  const Trajectory t = Sample();
+// A perfect IMU: no noise, no bias.
+ImuProfile Quiet() {
   ImuProfile quiet;
   quiet.gyro_noise_density = quiet.accel_noise_density = 0.0;
   quiet.gyro_bias_random_walk = quiet.accel_bias_random_walk = 0.0;
+  quiet.accel_bias_sigma = quiet.gyro_bias_sigma = 0.0;
+  return quiet;
+}
+
+TEST(Imu, AtRestReadsMinusGravityInTheCameraFrame) {
+  const Trajectory t = Sample();
+  const ImuProfile quiet = Quiet();
   Rng rng(1);
   const std::vector<ImuSample> samples = SimulateImu(t, quiet, rng);
   ASSERT_GT(samples.size(), 100u);
@@ -96,9 +105,7 @@ TEST(Imu, AtRestReadsMinusGravityInTheCameraFrame) {
 
 TEST(Imu, NoiseHasTheConfiguredDensity) {
   const Trajectory t = Sample();
-  ImuProfile quiet;
-  quiet.gyro_noise_density = quiet.accel_noise_density = 0.0;
-  quiet.gyro_bias_random_walk = quiet.accel_bias_random_walk = 0.0;
+  const ImuProfile quiet = Quiet();
   ImuProfile noisy = quiet;
   noisy.gyro_noise_density = 2.44e-4;
   noisy.accel_noise_density = 1.47e-3;
@@ -113,6 +120,63 @@ TEST(Imu, NoiseHasTheConfiguredDensity) {
   // Discrete white noise: sigma = density * sqrt(rate); n ~ 1e4 gives ~1 % sampling error.
   EXPECT_NEAR(std::sqrt(g2 / n), 2.44e-4 * std::sqrt(200.0), 0.05 * 2.44e-4 * std::sqrt(200.0));
   EXPECT_NEAR(std::sqrt(a2 / n), 1.47e-3 * std::sqrt(200.0), 0.05 * 1.47e-3 * std::sqrt(200.0));
+}
+
+// The turn-on bias over many runs: each of n draws per sensor is N(0, sigma), so the sample
+// mean has a standard error of sigma / sqrt(n) and the sample standard deviation one of
+// sigma / sqrt(2 (n - 1)); both are held to four standard errors (a false failure once in
+// ~16000 runs of the test).
+TEST(Imu, TurnOnBiasIsDrawnPerRunWithTheProfilesSigma) {
+  const ImuProfile profile;  // the BMI055's 70 mg and 1 deg/s
+  constexpr int kRuns = 2000;
+  std::vector<double> accel, gyro;
+  for (int seed = 1; seed <= kRuns; ++seed) {
+    Rng rng(static_cast<std::uint64_t>(seed));
+    const ImuBias b = DrawTurnOnBias(profile, rng);
+    for (int k = 0; k < 3; ++k) {
+      accel.push_back(b.accel[k]);
+      gyro.push_back(b.gyro[k]);
+    }
+  }
+  const auto expect_normal = [](const std::vector<double>& x, double sigma, const char* what) {
+    const double n = static_cast<double>(x.size());
+    double sum = 0.0, sum2 = 0.0;
+    for (const double v : x) sum += v;
+    const double mean = sum / n;
+    for (const double v : x) sum2 += (v - mean) * (v - mean);
+    const double sd = std::sqrt(sum2 / (n - 1.0));
+    EXPECT_NEAR(mean, 0.0, 4.0 * sigma / std::sqrt(n)) << what;
+    EXPECT_NEAR(sd, sigma, 4.0 * sigma / std::sqrt(2.0 * (n - 1.0))) << what;
+  };
+  expect_normal(accel, profile.accel_bias_sigma, "accelerometer");
+  expect_normal(gyro, profile.gyro_bias_sigma, "gyroscope");
+
+  // Same seed, same bias; another seed, another.
+  Rng a(7), b(7), c(8);
+  const ImuBias first = DrawTurnOnBias(profile, a), again = DrawTurnOnBias(profile, b),
+                other = DrawTurnOnBias(profile, c);
+  EXPECT_EQ(first.accel, again.accel);
+  EXPECT_EQ(first.gyro, again.gyro);
+  EXPECT_NE(first.accel, other.accel);
+  EXPECT_NE(first.gyro, other.gyro);
+}
+
+// SimulateImu draws the turn-on bias first from its rng and adds it to every sample (here with
+// no noise and no random walk, so the offset from a perfect IMU is the bias itself).
+TEST(Imu, SamplesCarryTheRunsTurnOnBias) {
+  const Trajectory t = Sample();
+  ImuProfile biased = Quiet();
+  biased.accel_bias_sigma = 0.5;
+  biased.gyro_bias_sigma = 0.01;
+  Rng clean_rng(3), biased_rng(11), draw_rng(11);
+  const auto clean = SimulateImu(t, Quiet(), clean_rng), measured = SimulateImu(t, biased, biased_rng);
+  const ImuBias expected = DrawTurnOnBias(biased, draw_rng);
+  ASSERT_EQ(clean.size(), measured.size());
+  for (const size_t i : {size_t{0}, clean.size() / 2, clean.size() - 1}) {
+    EXPECT_LT((measured[i].accel - clean[i].accel - expected.accel).norm(), 1e-12) << i;
+    EXPECT_LT((measured[i].gyro - clean[i].gyro - expected.gyro).norm(), 1e-12) << i;
+  }
+  EXPECT_GT(expected.accel.norm(), 0.0);
 }
 
 // Distance in plan from p to the solid parts of a wall (its footprint minus door openings).

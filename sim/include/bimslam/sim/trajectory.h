@@ -138,9 +138,19 @@ class Trajectory {
 // Throws InputError for a scene without spaces or doors, or an unknown or unreachable space.
 std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene, const std::vector<std::string>& only = {});
 
+// An IMU's bias at power-on, in its own axes.
+struct ImuBias {
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();  // m/s^2
+  Eigen::Vector3d gyro = Eigen::Vector3d::Zero();   // rad/s
+};
+// One run's turn-on bias: each axis N(0, accel_bias_sigma) and N(0, gyro_bias_sigma), the
+// accelerometer's three first.
+ImuBias DrawTurnOnBias(const ImuProfile& imu, Rng& rng);
+
 // Inertial measurements along a trajectory, in the depth camera frame: specific force
-// R_w_c^T (a - g) and angular rate, with white noise and bias random walks of the profile,
-// sampled on the nominal clock and reported with Gaussian timestamp jitter (kept increasing).
+// R_w_c^T (a - g) and angular rate, with white noise and biases that start at a turn-on bias
+// drawn first from `rng` (DrawTurnOnBias) and then random-walk, sampled on the nominal clock
+// and reported with Gaussian timestamp jitter (kept increasing).
 std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfile& imu, Rng& rng,
                                    double timestamp_jitter_s = 0.0);
 
