@@ -12,6 +12,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/backend/optimizer.cc
     src/bim/bim_prior.cc
     src/bim/bim_state.cc
+    src/frontend/accelerometer_up.cc
     src/frontend/depth_odometry.cc
     src/frontend/gyro.cc
     src/frontend/matcher.cc

@@ -85,6 +85,7 @@ bimslam_add_test(test_slam
   SOURCES
     slam/backend/test_optimizer.cc
     slam/backend/test_reprojection.cc
+    slam/frontend/test_accelerometer_up.cc
     slam/frontend/test_depth_odometry.cc
     slam/frontend/test_gyro.cc
     slam/frontend/test_matcher.cc

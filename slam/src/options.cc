@@ -102,6 +102,11 @@ std::vector<std::string> SystemOptions::Validate() const {
 
 std::vector<std::string> GravityOptions::Validate() const {
   std::vector<std::string> p;
+  // Frames wait for the window: longer than a few seconds is no longer a start.
+  Require(accelerometer_window_s > 0.0 && accelerometer_window_s <= 10.0, "accelerometer_window_s", "in (0, 10]",
+          accelerometer_window_s, &p);
+  Require(max_accelerometer_error_deg > 0.0 && max_accelerometer_error_deg < 90.0, "max_accelerometer_error_deg",
+          "in (0, 90)", max_accelerometer_error_deg, &p);
   Require(max_tilt_deg > 0.0 && max_tilt_deg < 90.0, "max_tilt_deg", "in (0, 90)", max_tilt_deg, &p);
   Require(min_drop_m >= 0.0, "min_drop_m", ">= 0", min_drop_m, &p);
   Require(max_spread_deg > 0.0 && max_spread_deg < 45.0, "max_spread_deg", "in (0, 45)", max_spread_deg, &p);

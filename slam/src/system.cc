@@ -14,6 +14,7 @@
 #include "bimslam/slam/orb_extractor.h"
 #include "local_mapper.h"
 #include "problems.h"
+#include "frontend/accelerometer_up.h"
 #include "frontend/depth_odometry.h"
 #include "tracker.h"
 #include "bimslam/core/random.h"
@@ -82,6 +83,7 @@ struct System::Impl {
                o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {
     if (o.walls.enabled) detector = std::make_unique<PlaneDetector>(c, o.walls.detector);
     if (o.tracker.dead_reckoning.enabled) odometry = std::make_unique<DepthOdometry>(c, o.tracker.dead_reckoning);
+    if (o.gravity.from_accelerometer) accelerometer = std::make_unique<AccelerometerUp>(o.gravity.accelerometer_window_s);
     // Until told otherwise (or the level surfaces say) the camera starts upright: world x
     // ahead, z up.
     tracker.SetInitialPose(UprightPose(Eigen::Vector3d(0.0, -1.0, 0.0)));
@@ -97,6 +99,8 @@ struct System::Impl {
   std::unique_ptr<Segmenter> segmenter;
   std::unique_ptr<PlaneDetector> detector;
   std::unique_ptr<DepthOdometry> odometry;  // dead reckoning where the features fail
+  std::unique_ptr<AccelerometerUp> accelerometer;  // up before the first map (GravityOptions)
+  std::optional<std::int64_t> first_wait_ns;  // the first frame that waited for the accelerometer
   double segment_ms_sum = 0.0, detect_ms_sum = 0.0, structure_ms_sum = 0.0;
   int structure_calls = 0;
 
@@ -163,6 +167,47 @@ struct System::Impl {
     if (!options.threaded) return;
     std::unique_lock<std::mutex> lock(queue_mutex);
     queue_changed.wait(lock, [&] { return queue.empty() && !busy; });
+  }
+
+  // Before the first map starts, with no attitude given: the map's up from the accelerometer
+  // where the frames bring IMU samples (refined by the level surfaces in view near it), else
+  // from the level surfaces alone, for the modes whose walls must be vertical. Returns true
+  // while the frame must wait for the accelerometer's window.
+  bool FindUp(const RgbdFrame& frame) {
+    const GravityOptions& g = options.gravity;
+    const bool level = options.walls.enabled && g.from_level_surfaces;
+    if (accelerometer) {
+      accelerometer->Add(frame.imu);
+      if (!accelerometer->empty()) {
+        if (WaitForAccelerometer(frame.t_ns)) return true;
+        if (const auto up_c = accelerometer->UpAt(frame.t_ns)) {
+          std::optional<Eigen::Vector3d> refined;
+          if (level) refined = UpFromLevelSurfaces(frame, camera, g, *up_c, g.max_accelerometer_error_deg);
+          tracker.SetInitialPose(UprightPose(refined.value_or(*up_c)));
+          gravity = refined ? "accelerometer + level surfaces" : "accelerometer";
+          return false;
+        }
+      }
+    }
+    if (gravity == "upright" && level) {
+      const Eigen::Vector3d upright(0.0, -1.0, 0.0);  // the camera's up when held level (y down)
+      if (const auto up_c = UpFromLevelSurfaces(frame, camera, g, upright, g.max_tilt_deg)) {
+        tracker.SetInitialPose(UprightPose(*up_c));
+        gravity = "level surfaces";
+      }
+    }
+    return false;
+  }
+
+  // Frames wait until the accelerometer's samples span its window, but never for long: not once
+  // the IMU has been silent for a while (a frame of a 200 Hz IMU brings several samples; the
+  // ones it had are used), and not for more than twice the window.
+  bool WaitForAccelerometer(std::int64_t t_ns) {
+    if (accelerometer->Covered()) return false;
+    constexpr std::int64_t kMaxImuSilenceNs = 100'000'000;
+    if (t_ns - *accelerometer->last_sample_ns() > kMaxImuSilenceNs) return false;
+    if (!first_wait_ns) first_wait_ns = t_ns;
+    return static_cast<double>(t_ns - *first_wait_ns) < 2e9 * options.gravity.accelerometer_window_s;
   }
 
   // The index of the current map (FramePose::map).
@@ -333,15 +378,9 @@ FrameReport System::Track(const RgbdFrame& frame) {
   const auto t0 = Clock::now();
   if (!m.first_track) m.first_track = t0;
 
-  // Before the first map starts, with no attitude given: up from the level surfaces in view,
-  // for the modes whose walls must be vertical.
-  if (m.gravity == "upright" && m.options.walls.enabled && m.options.gravity.from_level_surfaces && m.maps == 0 &&
-      m.map.keyframes().empty()) {
-    if (const auto up_c = UpFromLevelSurfaces(frame, m.camera, m.options.gravity)) {
-      m.tracker.SetInitialPose(UprightPose(*up_c));
-      m.gravity = "level surfaces";
-    }
-  }
+  // Before the first map starts, with no attitude given: where the map's up comes from; the
+  // frame may have to wait for the accelerometer's window.
+  const bool waiting = m.gravity != "given" && m.maps == 0 && m.map.keyframes().empty() && m.FindUp(frame);
   Frame input;
   input.t_ns = frame.t_ns;
   input.imu = frame.imu;
@@ -384,7 +423,11 @@ FrameReport System::Track(const RgbdFrame& frame) {
   TrackOutcome outcome;
   {
     std::unique_lock<std::mutex> lock(m.map_mutex);
-    outcome = m.tracker.Track(std::move(input), m.map, idle);
+    if (waiting) {
+      outcome.T_c_w = m.tracker.ExpectedPose();  // not initialised, as a frame too poor to start a map
+    } else {
+      outcome = m.tracker.Track(std::move(input), m.map, idle);
+    }
     if (outcome.status == TrackStatus::kLost && m.odometry && m.tracker.CanDeadReckon()) {
       if (const auto motion = m.odometry->Motion(m.tracker.PredictedMotion()); motion && m.tracker.AgreesWithPropagation(*motion)) {
         outcome = m.tracker.DeadReckon(*motion);

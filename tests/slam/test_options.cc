@@ -66,6 +66,9 @@ TEST(SlamOptions, ValidateReportsEveryBadField) {
       {"mapping.local_ba_refine_iterations", [](SystemOptions& o) { o.mapping.local_ba_refine_iterations = -1; }},
       {"mapping.triangulation_neighbours", [](SystemOptions& o) { o.mapping.triangulation_neighbours = -1; }},
       {"mapping.keyframe_redundancy", [](SystemOptions& o) { o.mapping.keyframe_redundancy = 0.0; }},
+      {"gravity.accelerometer_window_s", [](SystemOptions& o) { o.gravity.accelerometer_window_s = 0.0; }},
+      {"gravity.max_accelerometer_error_deg", [](SystemOptions& o) { o.gravity.max_accelerometer_error_deg = 90.0; }},
+      {"gravity.max_tilt_deg", [](SystemOptions& o) { o.gravity.max_tilt_deg = 0.0; }},
   };
   SystemOptions all_bad;
   for (const Case& c : cases) {

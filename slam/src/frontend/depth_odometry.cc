@@ -151,11 +151,12 @@ std::optional<Pose> DepthOdometry::Motion(const Pose& guess_T_current_previous) 
 
 
 std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const CameraModel& camera,
-                                                   const GravityOptions& options) {
+                                                   const GravityOptions& options, const Eigen::Vector3d& prior_up_c,
+                                                   double max_angle_deg) {
   constexpr double kDegree = M_PI / 180.0;
   constexpr int kCell = 16;
-  if (frame.depth.empty()) return std::nullopt;
-  const Eigen::Vector3d upright(0.0, -1.0, 0.0);  // the camera's up when held level (y down)
+  if (frame.depth.empty() || !(prior_up_c.norm() > 0.0)) return std::nullopt;
+  const Eigen::Vector3d prior = prior_up_c.normalized();
   // Each cell's plane n.p = h from its inverse depth: a point p = z (x, y, 1) on it has
   // 1/z = (n / h).(x, y, 1), linear in the normalised image coordinates, and the sensor's depth
   // noise sigma_z = k z^2 is a noise of k on 1/z, the same everywhere: ordinary least squares is
@@ -187,14 +188,14 @@ std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const
       const Eigen::Vector3d n = -g.normalized();  // towards the camera
       const double drop = 1.0 / g.norm();         // the camera's distance from the plane
       const double z = centroid.z() / count;
-      if (n.dot(upright) >= std::cos(options.max_tilt_deg * kDegree) && drop >= options.min_drop_m) {
+      if (n.dot(prior) >= std::cos(max_angle_deg * kDegree) && drop >= options.min_drop_m) {
         below.push_back({n, centroid / count, count * z * z});
       }
     }
   }
   // The weighted mean normal, then again over the cells within max_spread_deg of it (three
   // rounds): a ramp or a sloped stack leaves the mean of the level surfaces.
-  Eigen::Vector3d up = upright;
+  Eigen::Vector3d up = prior;
   double kept = 0.0;
   for (int round = 0; round < 4; ++round) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();

@@ -43,10 +43,13 @@ class DepthOdometry {
 
 // The up direction in the camera frame from the level surfaces in a frame's depth (the floor, a
 // table top): the area-weighted mean normal of the planar 16x16-pixel cells (fitted in inverse
-// depth, where the sensor noise is even) that face the
-// camera from below (within max_tilt_deg of the camera's -y, at least min_drop_m below it),
-// refined over the cells within max_spread_deg of it; nullopt with fewer than min_cells such cells.
+// depth, where the sensor noise is even) that face the camera from below (within max_angle_deg
+// of `prior_up_c`, at least min_drop_m below it), refined over the cells within max_spread_deg
+// of it; nullopt with fewer than min_cells such cells. The prior is the accelerometer's up
+// (GravityOptions::max_accelerometer_error_deg) or, without one, the camera's -y, the camera
+// held upright (GravityOptions::max_tilt_deg).
 std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const CameraModel& camera,
-                                                   const GravityOptions& options);
+                                                   const GravityOptions& options, const Eigen::Vector3d& prior_up_c,
+                                                   double max_angle_deg);
 
 }  // namespace bimslam::slam

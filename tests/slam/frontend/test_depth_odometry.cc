@@ -178,16 +178,39 @@ TEST(UpFromLevelSurfaces, FindsTheFloorsNormalAndNothingWithoutALevelSurface) {
     }
   }
   const GravityOptions options;
-  const std::optional<Eigen::Vector3d> up = UpFromLevelSurfaces(frame, c, options);
+  const Eigen::Vector3d upright(0, -1, 0);
+  const auto find = [&](const RgbdFrame& f) { return UpFromLevelSurfaces(f, c, options, upright, options.max_tilt_deg); };
+  const std::optional<Eigen::Vector3d> up = find(frame);
   ASSERT_TRUE(up);
   const Eigen::Vector3d truth = T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
   EXPECT_LT(std::acos(std::min(1.0, up->dot(truth))), 0.5 * M_PI / 180.0) << up->transpose() << " vs " << truth.transpose();
   // Two walls and no floor: nothing level in view.
   const std::vector<Plane3> walls(kCorner.begin(), kCorner.begin() + 2);
-  EXPECT_FALSE(UpFromLevelSurfaces(Render(c, T_w_c, walls), c, options));
+  EXPECT_FALSE(find(Render(c, T_w_c, walls)));
   // The floor seen by a camera rolled 60 degrees is not taken for level: a hand does not hold it so.
   const Pose on_side(Eigen::Quaterniond(Eigen::AngleAxisd(60.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
-  EXPECT_FALSE(UpFromLevelSurfaces(Render(c, Start() * on_side, {kCorner[2]}), c, options));
+  EXPECT_FALSE(find(Render(c, Start() * on_side, {kCorner[2]})));
+}
+
+// With the accelerometer's up as the prior the floor is searched around it, not around upright:
+// the camera rolled 60 deg finds the floor from an accelerometer 5 deg off (the BMI055's
+// typical zero-g offset tilts it by ~4 deg), to the floor's precision, not the prior's.
+TEST(UpFromLevelSurfaces, SearchesAroundThePriorUp) {
+  const CameraModel c = Camera();
+  const Pose on_side(Eigen::Quaterniond(Eigen::AngleAxisd(60.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
+  const Pose T_w_c = Start() * on_side;
+  const RgbdFrame floor = Render(c, T_w_c, {kCorner[2]});
+  const Eigen::Vector3d truth = T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d axis = truth.unitOrthogonal();
+  const Eigen::Vector3d accelerometer = Eigen::AngleAxisd(5.0 * M_PI / 180.0, axis) * truth;
+  const GravityOptions options;
+  const std::optional<Eigen::Vector3d> up =
+      UpFromLevelSurfaces(floor, c, options, accelerometer, options.max_accelerometer_error_deg);
+  ASSERT_TRUE(up);
+  EXPECT_LT(std::acos(std::min(1.0, up->dot(truth))), 0.1 * M_PI / 180.0);
+  // A prior far off the floor's normal finds nothing level near it.
+  const Eigen::Vector3d wrong = Eigen::AngleAxisd(30.0 * M_PI / 180.0, axis) * truth;
+  EXPECT_FALSE(UpFromLevelSurfaces(floor, c, options, wrong, options.max_accelerometer_error_deg));
 }
 
 }  // namespace

@@ -108,13 +108,25 @@ struct MappingOptions {
   std::vector<std::string> Validate() const;
 };
 
-// Where the map's up comes from when the caller gives no attitude (no IMU): the level surfaces
-// in the depth (the floor, a table top) of the frames before the map starts, for the modes that
-// need it (walls are vertical, the floor level). Without such surfaces in view the camera is
-// taken as held upright.
+// Where the map's up comes from when the caller gives no attitude (SetInitialPose). Frames that
+// bring IMU samples: the accelerometer's mean specific force over a window before the first map
+// (the frames wait for it, kNotInitialised), refined by the level surfaces in view near it.
+// Frames without: the level surfaces in the depth (the floor, a table top) of the frames before
+// the map starts. The level surfaces only for the modes that need them (walls are vertical,
+// the floor level); without either the camera is taken as held upright.
 struct GravityOptions {
+  bool from_accelerometer = true;
+  // Of the latest accelerometer signal averaged: the white noise's share falls as 1/sqrt(window)
+  // (0.01 deg at 1 s for the BMI055), while a camera that moves adds its mean acceleration and
+  // the gyro's bias turns the older samples (~0.5 deg at 1 deg/s); a second of a still start.
+  double accelerometer_window_s = 1.0;
+  // Level surfaces refine the accelerometer's up within this angle of it: the BMI055's typical
+  // zero-g offset (70 mg per axis, one sigma) tilts up by 4 deg per horizontal axis, ~12 deg
+  // at three sigma of the two together.
+  double max_accelerometer_error_deg = 15.0;
   bool from_level_surfaces = true;
-  double max_tilt_deg = 35.0;    // of the camera from upright: a handheld camera is held roughly level
+  // Of the camera from upright, without an accelerometer: a handheld camera is held roughly level.
+  double max_tilt_deg = 35.0;
   double min_drop_m = 0.3;       // a surface counts only this far below the camera
   double max_spread_deg = 5.0;   // cells this close to the mean normal count as level
   int min_cells = 12;            // 16x16-pixel planar cells on level surfaces needed

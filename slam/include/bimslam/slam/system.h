@@ -129,9 +129,11 @@ struct Result {
   // the one before's frame (KeyFrame::start_reach_m): 0 for the first map, infinite after a
   // loss the gyro did not carry.
   std::vector<double> map_reach_m;
-  // Where the map's up came from: "given" (SetInitialPose: an IMU, or the simulator's attitude),
-  // "level surfaces" (the floor or a table in the depth before the map started) or "upright"
-  // (neither: the camera taken as held level).
+  // Where the map's up came from (SystemOptions::gravity): "given" (SetInitialPose),
+  // "accelerometer" (the mean specific force of the frames' IMU samples before the map started),
+  // "accelerometer + level surfaces" (refined by the floor or a table in view near it), "level
+  // surfaces" (without IMU samples: the floor or a table in the depth before the map started)
+  // or "upright" (none of them: the camera taken as held level).
   std::string gravity;
   Timings timings;
 };
@@ -166,10 +168,12 @@ class System {
   System& operator=(const System&) = delete;
 
   // Tracks one frame. Frames must come in increasing time (std::invalid_argument otherwise) and
-  // at the camera's size; the first map starts at the identity pose, or at `T_w_c0`.
+  // at the camera's size; the first map starts at the origin, upright or with the up found
+  // (SystemOptions::gravity), or at `T_w_c0`. Frames that bring IMU samples before the first
+  // map wait (kNotInitialised) until the accelerometer's window is covered.
   FrameReport Track(const RgbdFrame& frame);
   // The first camera pose (before the first Track); its attitude is the map's up. Without it
-  // the walls and bim modes take up from the level surfaces in view (SystemOptions::gravity).
+  // up comes from the accelerometer and the level surfaces in view (SystemOptions::gravity).
   void SetInitialPose(const Pose& T_w_c0);
   // The bim mode's prior (the as-planned walls, possibly perturbed); before the first Track.
   void SetBimPrior(const bim::Model& prior);
