@@ -64,7 +64,7 @@ void Run(const ReplayArgs& args) {
   if (slam && slam->result()) scores.gravity = slam->result()->gravity;
   if (slam) {
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
-    for (const Eigen::Vector3d& p : slam->MapPoints(run.truth.empty() ? Pose() : run.truth.front().T_w_c)) {
+    for (const Eigen::Vector3d& p : slam->MapPoints(run.anchor.value_or(Pose()))) {
       map_w.push_back(T_w_estimate * p);
     }
   }
@@ -106,8 +106,8 @@ void AddReplayCommand(CLI::App& app) {
                      "Depth PNG units per metre (default: the camera preset's; 5000 as TUM stores them, 5208 for tum-fr2)")
       ->check(CLI::PositiveNumber);
   replay->add_flag("--gravity-from-truth", args->gravity_from_truth,
-                   "Take up from the first ground-truth attitude (an IMU's stand-in) instead of the level "
-                   "surfaces in the depth (the walls and bim modes)");
+                   "Oracle: take up from the first ground-truth attitude (z-up ground truth, as TUM's) "
+                   "instead of finding it (the frames' accelerometer, the level surfaces in the depth)");
   replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum, metrics.json, overview.png (and for SLAM modes frames.csv, map.ply) here");
   replay->callback([args] { Run(*args); });
 }

@@ -97,7 +97,7 @@ std::string SequencesMarkdown(const std::vector<Scenario>& scenarios) {
 PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const Progress& progress,
                 const FrameObserver& observe, bool gravity_from_truth) {
   PeerRun run;
-  std::optional<Pose> first_truth;
+  std::optional<Pose> first_truth, truth_at_first_estimate;
   const auto start = std::chrono::steady_clock::now();
   while (auto f = source.Next()) {
     ++run.frames;
@@ -105,18 +105,23 @@ PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames, const P
     if (f->T_w_c) {
       if (!first_truth) {
         first_truth = f->T_w_c;
-        // The simulator's exact attitude stands in for the gravity an IMU measures at rest.
+        // The oracle, asked for by name only: the exact attitude as the up an IMU would give.
         if (gravity_from_truth) peer.SetGravity(f->T_w_c->quaternion().conjugate() * Eigen::Vector3d::UnitZ());
       }
       run.truth.push_back({f->frame.t_ns, *f->T_w_c});
     }
     if (const auto pose = peer.Track(f->frame)) {
-      run.estimate.push_back({f->frame.t_ns, first_truth ? *first_truth * *pose : *pose});
+      if (run.estimate.empty()) truth_at_first_estimate = f->T_w_c;
+      run.estimate.push_back({f->frame.t_ns, *pose});
     }
     if (progress) progress(run.frames, source.size());
     if (max_frames && run.frames >= max_frames) break;
   }
-  peer.Finish(first_truth.value_or(Pose()), &run.estimate);
+  // A peer's poses are in the frame of its first pose, which may come frames after the first
+  // (a SLAM mode waits for its accelerometer, or for a usable image).
+  run.anchor = truth_at_first_estimate ? truth_at_first_estimate : first_truth;
+  for (StampedPose& p : run.estimate) p.T_w_c = run.anchor.value_or(Pose()) * p.T_w_c;
+  peer.Finish(run.anchor.value_or(Pose()), &run.estimate);
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return run;
 }
@@ -344,7 +349,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
       if (f.T_w_c) wall_truth.push_back(CountWallFacePixels(f.frame, *f.T_w_c, tolerance.max_depth_m));
     };
   }
-  const PeerRun run = RunPeer(source, *peer, 0, progress, observe);
+  // The SLAM finds its own up from the frames' IMU and depth: no ground-truth attitude.
+  const PeerRun run = RunPeer(source, *peer, 0, progress, observe, /*gravity_from_truth=*/false);
   RunResult r;
   r.scenario = s.name;
   r.mode = mode;
@@ -357,7 +363,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   std::vector<Eigen::Vector3d> map_w;
   if (slam_mode && slam_mode->result()) {
     r.gravity = slam_mode->result()->gravity;
-    const Pose anchor = run.truth.empty() ? Pose() : run.truth.front().T_w_c;
+    const Pose anchor = run.anchor.value_or(Pose());
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
     for (const Eigen::Vector3d& p : slam_mode->MapPoints(anchor)) map_w.push_back(T_w_estimate * p);
     std::vector<Eigen::Vector3d> dense_w = slam_mode->DenseCloud(anchor);

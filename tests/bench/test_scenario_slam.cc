@@ -68,6 +68,15 @@ slam::SystemOptions Distinct() {
   o.bim.floor = false;
   o.bim.merge_maps = false;
   o.bim.unambiguous_later_maps = false;
+  o.gravity.from_accelerometer = false;
+  o.gravity.accelerometer_window_s = 1.5;
+  o.gravity.max_accelerometer_error_deg = 12.5;
+  o.gravity.from_level_surfaces = false;
+  o.gravity.max_tilt_deg = 30.5;
+  o.gravity.min_drop_m = 0.35;
+  o.gravity.max_spread_deg = 4.5;
+  o.gravity.min_cells = 17;
+  o.gravity.noise_at_1m = 0.0081;
   return o;
 }
 
@@ -125,6 +134,15 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.bim.floor, b.bim.floor);
   EXPECT_EQ(a.bim.merge_maps, b.bim.merge_maps);
   EXPECT_EQ(a.bim.unambiguous_later_maps, b.bim.unambiguous_later_maps);
+  EXPECT_EQ(a.gravity.from_accelerometer, b.gravity.from_accelerometer);
+  EXPECT_EQ(a.gravity.accelerometer_window_s, b.gravity.accelerometer_window_s);
+  EXPECT_EQ(a.gravity.max_accelerometer_error_deg, b.gravity.max_accelerometer_error_deg);
+  EXPECT_EQ(a.gravity.from_level_surfaces, b.gravity.from_level_surfaces);
+  EXPECT_EQ(a.gravity.max_tilt_deg, b.gravity.max_tilt_deg);
+  EXPECT_EQ(a.gravity.min_drop_m, b.gravity.min_drop_m);
+  EXPECT_EQ(a.gravity.max_spread_deg, b.gravity.max_spread_deg);
+  EXPECT_EQ(a.gravity.min_cells, b.gravity.min_cells);
+  EXPECT_EQ(a.gravity.noise_at_1m, b.gravity.noise_at_1m);
 }
 
 // A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
@@ -206,6 +224,16 @@ slam:
     floor: false
     merge_maps: false
     unambiguous_later_maps: false
+  gravity:
+    from_accelerometer: false
+    accelerometer_window_s: 1.5
+    max_accelerometer_error_deg: 12.5
+    from_level_surfaces: false
+    max_tilt_deg: 30.5
+    min_drop_m: 0.35
+    max_spread_deg: 4.5
+    min_cells: 17
+    noise_at_1m: 0.0081
 )",
                                    "s.yaml");
   ExpectSameOptions(s.slam, Distinct());

@@ -69,17 +69,21 @@ using Progress = std::function<void(size_t, size_t)>;
 // the frames themselves (their labels) is taken there, since frames are streamed, not kept.
 using FrameObserver = std::function<void(const sim::SourceFrame&)>;
 
-// A source's frames through a peer: the estimate (anchored at the first ground-truth pose, when
-// the source has one, so that the trajectories overlay) and the ground truth where there is one.
+// A source's frames through a peer: the estimate (anchored at the ground-truth pose of the
+// frame of its first pose, when the source has one, so that the trajectories overlay) and the
+// ground truth where there is one.
 struct PeerRun {
   StampedTrajectory estimate, truth;
+  // The anchor: the truth at the first estimated frame (the first truth when that frame has none).
+  std::optional<Pose> anchor;
   size_t frames = 0;
   double seconds = 0.0;  // wall time
 };
-// gravity_from_truth: the first ground-truth attitude is the peer's up (the simulator's exact
-// attitude standing in for the IMU); otherwise a SLAM mode finds up itself (SystemOptions::gravity).
+// gravity_from_truth: an oracle for replays only (`replay --gravity-from-truth`, z-up ground
+// truth such as TUM's): the first ground-truth attitude is the peer's up. Otherwise, as on a
+// real device, a SLAM mode finds up itself (SystemOptions::gravity: accelerometer, level surfaces).
 PeerRun RunPeer(sim::FrameSource& source, Peer& peer, size_t max_frames = 0, const Progress& progress = {},
-                const FrameObserver& observe = {}, bool gravity_from_truth = true);
+                const FrameObserver& observe = {}, bool gravity_from_truth = false);
 
 // Frames, frames/s, tracked fraction, ATE and RPE of a peer run into `result`; returns the ATE
 // (for the figures) when at least three poses have ground truth.
