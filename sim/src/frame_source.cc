@@ -222,6 +222,8 @@ SimulatorSource::SimulatorSource(const Renderer& renderer, const Trajectory& tra
   const auto frames = static_cast<size_t>(std::floor((trajectory.end_ns() - trajectory.start_ns()) * 1e-9 * rate)) + 1;
   count_ = max_frames > 0 ? std::min(max_frames, frames) : frames;
   Rng imu_rng(seed ^ 0x2545f4914f6cdd1dull);
+  Rng bias_rng = imu_rng;  // SimulateImu draws the turn-on bias first: the same draws
+  imu_bias_ = DrawTurnOnBias(renderer.options().profile.imu, bias_rng);
   imu_ = SimulateImu(trajectory, renderer.options().profile.imu, imu_rng, timing.jitter_sigma_s);
 }
 

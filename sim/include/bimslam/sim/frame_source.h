@@ -107,6 +107,8 @@ class SimulatorSource : public FrameSource {
   SimulatorSource(const Renderer& renderer, const Trajectory& trajectory, std::uint64_t seed,
                   size_t max_frames = 0 /* 0: the whole trajectory */, const StreamTiming& timing = {});
   CameraModel camera() const override { return renderer_.colour_camera(); }
+  // The turn-on bias this run's IMU drew (ground truth, for scoring and tests; never the SLAM's).
+  const ImuBias& imu_turn_on_bias() const { return imu_bias_; }
   std::optional<SourceFrame> Next() override;
   size_t size() const override { return count_; }
   // The full rendering of the last frame (raw depth, exact depth, both label images).
@@ -123,6 +125,7 @@ class SimulatorSource : public FrameSource {
   size_t next_ = 0;
   RenderedFrame last_;
   std::vector<ImuSample> imu_;  // the whole walk's, measured once
+  ImuBias imu_bias_;
   size_t imu_next_ = 0;
 };
 
