@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 
 #include "bimslam/bench/eval.h"
@@ -27,6 +28,7 @@ struct RenderedWalk {
   CameraModel camera;
   std::vector<sim::SourceFrame> frames;
   StampedTrajectory truth;
+  sim::ImuBias imu_bias;  // the turn-on bias its IMU drew
 };
 
 // The walk rendered in the scene built with `scene_seed` (the scenario's own by default): the
@@ -51,6 +53,7 @@ RenderedWalk RenderWalk(std::optional<std::uint64_t> scene_seed = std::nullopt, 
   sim::SimulatorSource source(renderer, trajectory, s.seed, max_frames);
   RenderedWalk w;
   w.camera = source.camera();
+  w.imu_bias = source.imu_turn_on_bias();
   while (auto f = source.Next()) {
     w.truth.push_back({f->frame.t_ns, *f->T_w_c});
     w.frames.push_back(std::move(*f));
@@ -118,6 +121,18 @@ StampedTrajectory Tracked(const Result& result) {
   return out;
 }
 
+// The tests of tracking after the start count frames from the first: their map starts there,
+// upright, as without an IMU (the accelerometer's wait and up are tested on their own below).
+SystemOptions FromTheFirstFrame() {
+  SystemOptions options;
+  options.gravity.from_accelerometer = false;
+  return options;
+}
+
+double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
 // The bound on a rendered walk's ATE. The D435i at 424x240 (f = 212 px, b = 50 mm, disparity
 // noise 0.08 px) measures a point at 2.5 m with RMS(z) = z^2 0.08 / (f b) ~ 4.7 cm. A pose
 // from >= 100 such points is good to ~5 mm; chained over the ~6 keyframes of this walk as a
@@ -167,7 +182,7 @@ TEST(SystemE2e, DeterministicModeIsBitIdentical) {
 TEST(SystemE2e, TracksARenderedWalk) {
   const RenderedWalk& w = Walk();
   std::vector<FrameReport> reports;
-  const Result r = TrackAll(SystemOptions{}, w.frames, w.camera, &reports);
+  const Result r = TrackAll(FromTheFirstFrame(), w.frames, w.camera, &reports);
   ASSERT_EQ(r.frames.size(), w.frames.size());
   EXPECT_EQ(reports.front().status, TrackStatus::kInitialised);
   for (size_t i = 1; i < reports.size(); ++i) EXPECT_EQ(reports[i].status, TrackStatus::kTracked) << "frame " << i;
@@ -182,9 +197,46 @@ TEST(SystemE2e, TracksARenderedWalk) {
   std::printf("rendered walk: %zu frames, %zu keyframes, ATE %.1f mm\n", w.frames.size(), r.keyframes.size(), 1000 * ate);
 }
 
+// The simulated D435i's accelerometer (BMI055 noise and a turn-on bias of 70 mg per axis, one
+// sigma) gives the map's up: the first second waits, then the map starts with the mean
+// specific force as up, within 3 sigma of the bias's tilt, 3.03 x 70 mg / g ~ 12 deg at 99 %
+// for the two horizontal axes together, and within what this run's bias tilts it by (|b| / g)
+// plus the gyro's bias turning the older samples (|b_gyro| x 1 s). In the walls mode the floor
+// in view refines it to the depth's precision: at 424x240 the normal of the floor's cells
+// (sigma_z = 0.0075 z^2 at 1.5-4 m) is good to about half a degree; 1 deg.
+TEST(SystemE2e, TheMapsUpComesFromTheAccelerometerAndTheFloor) {
+  const RenderedWalk& w = Walk();
+  for (const bool walls : {false, true}) {
+    SCOPED_TRACE(walls ? "walls mode" : "orb mode");
+    SystemOptions options;
+    options.walls.enabled = walls;
+    std::vector<FrameReport> reports;
+    const Result r = TrackAll(options, w.frames, w.camera, &reports);
+    EXPECT_EQ(r.gravity, walls ? "accelerometer + level surfaces" : "accelerometer");
+    size_t first = 0;
+    while (first < reports.size() && reports[first].status == TrackStatus::kNotInitialised) ++first;
+    ASSERT_LT(first, reports.size());
+    // At 15 Hz the frames of the first second (their samples reach 1 s only at frame 15).
+    EXPECT_EQ(first, 15u);
+    EXPECT_EQ(reports[first].status, TrackStatus::kInitialised);
+    const Eigen::Vector3d up = reports[first].T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d truth = w.truth[first].T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
+    const double error = AngleBetween(up, truth);
+    std::printf("%s: up %.2f deg off (turn-on bias %.0f mg, %.2f deg/s)\n", walls ? "walls" : "orb", error * 180 / M_PI,
+                1000 * w.imu_bias.accel.norm() / 9.80665, w.imu_bias.gyro.norm() * 180 / M_PI);
+    if (walls) {
+      EXPECT_LT(error, 1.0 * M_PI / 180.0);
+    } else {
+      EXPECT_LT(error, 3.03 * 0.070);
+      EXPECT_LT(error, w.imu_bias.accel.norm() / 9.80665 + w.imu_bias.gyro.norm() * 1.0);
+    }
+    EXPECT_LT(bench::ComputeAte(w.truth, Tracked(r)).stats.rmse, kRenderedAteBound);
+  }
+}
+
 TEST(SystemE2e, ThreadedModeTracks) {
   const RenderedWalk& w = Walk();
-  SystemOptions options;
+  SystemOptions options = FromTheFirstFrame();
   options.threaded = true;
   const Result r = TrackAll(options, w.frames, w.camera);
   const StampedTrajectory estimate = Tracked(r);
@@ -198,7 +250,7 @@ TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
   // Frames 25-39 black (a hand over the lens): longer than relocalisation is given.
   const std::vector<sim::SourceFrame> frames = WithBlackout(w, 25, 40);
   for (bool threaded : {false, true}) {
-    SystemOptions options;
+    SystemOptions options = FromTheFirstFrame();
     options.threaded = threaded;
     options.tracker.imu.enabled = false;  // the camera alone (see the next test for the gyro)
     std::vector<FrameReport> reports;
@@ -232,7 +284,7 @@ TEST(SystemE2e, TheGyroCarriesABlackoutInTheSameMap) {
   // again in the same map instead of starting a new one.
   const std::vector<sim::SourceFrame> frames = WithBlackout(w, 25, 40);
   std::vector<FrameReport> reports;
-  const Result r = TrackAll(SystemOptions{}, frames, w.camera, &reports);
+  const Result r = TrackAll(FromTheFirstFrame(), frames, w.camera, &reports);
   for (size_t i = 25; i < 40; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kLost) << i << " " << ToString(reports[i].status);
   EXPECT_EQ(reports[40].status, TrackStatus::kRelocalised) << ToString(reports[40].status);
   for (size_t i = 41; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i;
@@ -241,14 +293,17 @@ TEST(SystemE2e, TheGyroCarriesABlackoutInTheSameMap) {
   EXPECT_LT(bench::ComputeAte(w.truth, Tracked(r)).stats.rmse, kRenderedAteBound);
   // The last lost frame, against the truth relative to the last tracked one: the gyro's rotation
   // is good to its noise (0.014 deg/s/sqrt(Hz): ~0.01 deg in 1 s) plus the tracked start's
-  // ~0.1 deg; the velocity extrapolated is nearer than the pose held (this walk speeds up
+  // ~0.1 deg, plus what its turn-on bias (BMI055: ~1 deg/s) turns in the gap's 1 s, less what
+  // the online estimate has learnt of it in the 1.6 s tracked before; the velocity extrapolated is nearer than the pose held (this walk speeds up
   // during the gap, so not by much, but it must not be farther).
   const Pose truth_step = w.truth[24].T_w_c.Inverse() * w.truth[39].T_w_c;
   const Pose step = reports[24].T_w_c.Inverse() * reports[39].T_w_c;
   std::printf("blackout: truth turned %.2f deg and moved %.1f mm; propagated %.2f deg, %.1f mm\n",
               Eigen::AngleAxisd(truth_step.quaternion()).angle() * 180 / M_PI, 1000 * truth_step.translation().norm(),
               Eigen::AngleAxisd(step.quaternion()).angle() * 180 / M_PI, 1000 * step.translation().norm());
-  EXPECT_LT(Eigen::AngleAxisd((truth_step.Inverse() * step).quaternion()).angle(), 0.3 * M_PI / 180);
+  const double gap_s = (w.truth[39].t_ns - w.truth[24].t_ns) * 1e-9;
+  EXPECT_LT(Eigen::AngleAxisd((truth_step.Inverse() * step).quaternion()).angle(),
+            0.3 * M_PI / 180 + w.imu_bias.gyro.norm() * gap_s);
   EXPECT_LT((truth_step.translation() - step.translation()).norm(), truth_step.translation().norm());
 }
 
@@ -257,7 +312,7 @@ TEST(SystemE2e, ANewMapAfterAGyroCarriedLossKnowsHowFarItsStartMayBeOff) {
   // The 1 s blackout, the gyro searching the map for only half of it: a new map starts where the
   // gyro carried the camera, at the first frame with features again (40).
   const std::vector<sim::SourceFrame> frames = WithBlackout(w, 25, 40);
-  SystemOptions options;
+  SystemOptions options = FromTheFirstFrame();
   options.tracker.imu.max_lost_s = 0.5;
   std::vector<FrameReport> reports;
   const Result r = TrackAll(options, frames, w.camera, &reports);
@@ -291,7 +346,7 @@ TEST(SystemE2e, WhereTheMapIsNotFoundTheGyroReanchorsInTheSameMap) {
   // frames a keyframe starts at the gyro-propagated pose in the same map (no new map), and the
   // camera tracks on from there.
   const std::vector<sim::SourceFrame> frames = WithAnotherAsBuiltState(w, 25, 40, /*depth_too=*/true);
-  SystemOptions options;
+  SystemOptions options = FromTheFirstFrame();
   options.tracker.dead_reckoning.enabled = false;
   std::vector<FrameReport> reports;
   const Result r = TrackAll(options, frames, w.camera, &reports);
@@ -321,7 +376,7 @@ TEST(SystemE2e, AfterDeadReckoningAKeyframeStartsAtThePredictedPose) {
   // same map. It starts where the odometry predicts, one walking step from the frame before;
   // not where the failed search of the map left the pose (a pose fitted to a few wrong matches).
   const std::vector<sim::SourceFrame> frames = WithAnotherAsBuiltState(w, 25, 40, /*depth_too=*/false);
-  SystemOptions options;
+  SystemOptions options = FromTheFirstFrame();
   options.tracker.imu.enabled = false;
   std::vector<FrameReport> reports;
   TrackAll(options, frames, w.camera, &reports);
@@ -349,7 +404,7 @@ TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {
   // same map again afterwards.
   std::vector<sim::SourceFrame> frames = WithFlatColour(w, 30, 42);
   std::vector<FrameReport> reports;
-  const Result r = TrackAll(SystemOptions{}, frames, w.camera, &reports);
+  const Result r = TrackAll(FromTheFirstFrame(), frames, w.camera, &reports);
   for (size_t i = 30; i < 42; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kDeadReckoned) << i << " " << ToString(reports[i].status);
   for (size_t i = 42; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i << " " << ToString(reports[i].status);
   EXPECT_EQ(r.maps, 1);
@@ -362,7 +417,7 @@ TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {
   // on exact depth to 2 mm; the sensor's noise averages over ~25k pixels): within the walk's bound.
   EXPECT_LT(bench::ComputeAte(w.truth, with_pose).stats.rmse, kRenderedAteBound);
   // Without dead reckoning the same frames are lost.
-  SystemOptions off;
+  SystemOptions off = FromTheFirstFrame();
   off.tracker.dead_reckoning.enabled = false;
   std::vector<FrameReport> lost;
   TrackAll(off, frames, w.camera, &lost);
@@ -382,8 +437,8 @@ TEST(SystemE2e, ADeadReckoningStepTheGyroAndVelocityDenyIsRefused) {
     for (int u = 0; u < depth.width(); ++u) depth(u, v) *= 1.04f;
   }
   std::vector<FrameReport> with_gyro, without;
-  TrackAll(SystemOptions{}, frames, w.camera, &with_gyro);
-  SystemOptions off;
+  TrackAll(FromTheFirstFrame(), frames, w.camera, &with_gyro);
+  SystemOptions off = FromTheFirstFrame();
   off.tracker.imu.enabled = false;
   TrackAll(off, frames, w.camera, &without);
   EXPECT_EQ(with_gyro[33].status, TrackStatus::kDeadReckoned) << ToString(with_gyro[33].status);
@@ -397,7 +452,7 @@ TEST(SystemE2e, AShortBlackoutIsLostThenRelocalised) {
   // camera is found in it again.
   const std::vector<sim::SourceFrame> frames = WithBlackout(w, 30, 33);
   std::vector<FrameReport> reports;
-  const Result r = TrackAll(SystemOptions{}, frames, w.camera, &reports);
+  const Result r = TrackAll(FromTheFirstFrame(), frames, w.camera, &reports);
   for (size_t i = 30; i < 33; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kLost) << ToString(reports[i].status);
   EXPECT_EQ(reports[33].status, TrackStatus::kRelocalised) << ToString(reports[33].status);
   for (size_t i = 34; i < reports.size(); ++i) EXPECT_EQ(reports[i].status, TrackStatus::kTracked) << i;
