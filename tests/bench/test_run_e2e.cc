@@ -20,7 +20,10 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   const sim::WorkerPool pool(2);
   const RunResult r = RunScenario(s, s.mode, 0, device, pool, dir.File("run"));
   EXPECT_EQ(r.frames, 121u);  // 8 s at 15 Hz, both ends
-  EXPECT_EQ(r.tracked_fraction, 1.0);
+  // Up from the simulated accelerometer, refined by the floor: the first second (15 frames)
+  // waits for the accelerometer's window, every frame after it is tracked.
+  EXPECT_EQ(r.gravity, "accelerometer + level surfaces");
+  EXPECT_NEAR(r.tracked_fraction, (121.0 - 15.0) / 121.0, 1e-12);
   ASSERT_TRUE(r.ate_rmse_m);
   // Over 0.8 m the SLAM drifts by centimetres, not decimetres.
   EXPECT_EQ(s.mode, "bim");
@@ -60,7 +63,7 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
                           "\"recall\"", "\"map_wall_planes\"", "\"stable_angle_deg\""}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key;
   }
-  EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 121u);
+  EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 106u);  // from the second on
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/groundtruth.tum")).size(), 121u);
   EXPECT_FALSE(bim::LoadJson(dir.File("run/bim_prior.json")).walls.empty());
   for (const char* figure : {"run/plan_overlay.png", "run/ate_over_time.png", "run/overview.png"}) {
