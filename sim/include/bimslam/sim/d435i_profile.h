@@ -59,7 +59,7 @@ struct ImuProfile {
   // doc/d435i.md), so the default is the bare BMI055 as its data sheet (BST-BMI055-DS000)
   // specifies it: zero-g offset +-70 mg and zero-rate offset +-1 deg/s, typical values, which
   // Bosch gives as one sigma over parts. Units measured by Intel's rs-imu-calibration show
-  // less (3-40 mg, ~0.1 deg/s; see sim/README.md), and the tool removes most of it: a
+  // less (3-38 mg, up to 0.16 deg/s; see sim/README.md), and the tool removes most of it: a
   // calibrated device is a profile with smaller sigmas.
   double accel_bias_sigma = 0.070 * 9.80665;      // m/s^2 (70 mg)
   double gyro_bias_sigma = 0.017453292519943295;  // rad/s (1 deg/s)
