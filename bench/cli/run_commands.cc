@@ -68,6 +68,13 @@ void Run(const RunArgs& args) {
   for (const std::string& path : args.scenarios) scenarios.push_back(bench::LoadScenario(path, args.overrides));
   if (args.sequences) {
     std::printf("%s", bench::SequencesMarkdown(scenarios).c_str());
+    std::printf("\n| scenario | init walls |\n|---|---|\n");
+    for (const bench::Scenario& s : scenarios) {
+      std::string walls;
+      for (const std::string& id : bench::InitWallsOf(s)) walls += (walls.empty() ? "" : ", ") + id;
+      std::printf("| %s | %s%s |\n", s.name.c_str(), walls.empty() ? "none" : walls.c_str(),
+                  s.init_walls.empty() ? " (around the start, from the plan)" : "");
+    }
     return;
   }
   const sim::EmbreeDevice device;

@@ -131,6 +131,12 @@ SequenceStats DescribeScenario(const Scenario& scenario) {
   return DescribeSequence(setup.plan, setup.scene.spaces, setup.trajectory, ViewOf(scenario.sensor));
 }
 
+std::vector<std::string> InitWallsOf(const Scenario& scenario) {
+  if (!scenario.init_walls.empty()) return scenario.init_walls;
+  const Setup setup = Build(scenario);
+  return WallsAroundStart(setup.plan, setup.trajectory.PoseAt(setup.trajectory.start_ns()).translation());
+}
+
 std::string SequencesMarkdown(const std::vector<Scenario>& scenarios) {
   std::vector<std::pair<std::string, SequenceStats>> rows;
   for (const Scenario& s : scenarios) rows.emplace_back(s.name, DescribeScenario(s));
@@ -465,6 +471,8 @@ void WriteDetectionSheet(const RgbdFrame& frame, const slam::Segmentation& segme
       if (r >= 0) {
         const cv::Vec3b t = segmentation.kinds[r] == slam::RegionKind::kFloor ? cv::Vec3b(128, 128, 128) : tint(r + 1);
         for (int i = 0; i < 3; ++i) px[i] = static_cast<uchar>((px[i] + 3 * t[i]) / 4);
+      } else {
+        for (int i = 0; i < 3; ++i) px[i] = static_cast<uchar>(px[i] / 4);  // in no region: dark
       }
       sheet.at<cv::Vec3b>(v, u) = px;
       if (frame.labels && frame.labels->wall_face(u, v) != 0) {

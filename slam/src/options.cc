@@ -159,6 +159,7 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
   Require(min_height_m >= 0.0, "min_height_m", ">= 0", min_height_m, &p);
   Require(max_tilt_deg > 0.0 && max_tilt_deg < 45.0, "max_tilt_deg", "in (0, 45)", max_tilt_deg, &p);
   Require(max_depth_m > 0.0, "max_depth_m", "positive", max_depth_m, &p);
+  Require(max_normal_sigma_deg > 0.0, "max_normal_sigma_deg", "positive", max_normal_sigma_deg, &p);
   return p;
 }
 

@@ -1,3 +1,4 @@
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -112,15 +113,22 @@ std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, cons
       mean += weight[i] * p[i];
     }
     mean /= weight_sum;
-    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-    for (int i : inliers) scatter += weight[i] * (p[i] - mean) * (p[i] - mean).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
-    Eigen::Vector3d normal = eig.eigenvectors().col(0);
-    double d = -normal.dot(mean);
-    if (d < 0.0) {  // oriented towards the camera: the origin on the normal's side
-      normal = -normal;
-      d = -d;
+    // The plane itself by least squares in inverse depth: a point z r (r the pixel's ray, z = 1)
+    // on the plane theta . p = 1 has 1/z = theta . r, linear in theta, and the stereo noise is
+    // one sigma on 1/z everywhere, so ordinary least squares is unbiased. A total least squares on
+    // the 3D points would tilt a far plane towards the rays, along which the noise runs.
+    Eigen::Matrix3d rr = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rw = Eigen::Vector3d::Zero();
+    for (int i : inliers) {
+      const Eigen::Vector3d ray = rays_[px[i]].cast<double>();
+      rr.noalias() += ray * ray.transpose();
+      rw += ray / p[i].z();
     }
+    const Eigen::Vector3d theta = rr.ldlt().solve(rw);
+    if (!theta.allFinite() || !(theta.norm() > 1e-9)) continue;
+    // Oriented towards the camera: n . p + d = 0 with d = 1 / |theta| > 0.
+    Eigen::Vector3d normal = -theta.normalized();
+    double d = 1.0 / theta.norm();
     const bool floor = seg.kinds[r] == RegionKind::kFloor;
     if (up_c) {
       const double along_up = normal.dot(up_c->normalized());
@@ -172,6 +180,9 @@ std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, cons
     // (-) flips the distance component: true (-) true.Oplus(delta) = (d_az, d_el, -d_dist).
     const Eigen::Matrix3d S = Eigen::Vector3d(1.0, 1.0, -1.0).asDiagonal();
     o.covariance = S * covariance * S;
+    // A plane whose normal the fit leaves uncertain (far, small, noisy) cannot be associated with
+    // a map wall by angle: not a detection.
+    if (!floor && std::sqrt(std::max(covariance(0, 0), covariance(1, 1))) > options_.max_normal_sigma_deg * kDegree) continue;
 
     const int stride = std::max<int>(1, static_cast<int>(inliers.size()) / kMaxExtentPoints);
     for (size_t k = 0; k < inliers.size(); k += stride) o.points_c.push_back(p[inliers[k]]);

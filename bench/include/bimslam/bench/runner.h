@@ -103,6 +103,9 @@ std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps);
 // widest angle (ties: the plan's order). Empty when no perpendicular pair surrounds the start.
 std::vector<std::string> WallsAroundStart(const bim::Model& plan, const Eigen::Vector3d& start_w, double max_dot = 0.1);
 
+// The scenario's init_walls, or when it names none, the two around the walk's start.
+std::vector<std::string> InitWallsOf(const Scenario& scenario);
+
 // What a scenario's walk covers (its building, stage and walk built, nothing rendered).
 SequenceStats DescribeScenario(const Scenario& scenario);
 // The sequences table of summary.md for these scenarios, with the walls and spaces named.

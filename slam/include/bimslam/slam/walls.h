@@ -97,6 +97,9 @@ struct WallDetectorOptions {
   double min_height_m = 0.4;
   double max_tilt_deg = 8.0;           // walls: normal this close to horizontal
   double max_depth_m = 6.0;
+  // Walls whose fitted normal has a larger standard deviation (azimuth or elevation, from the
+  // fit's covariance) are dropped: three of them span the map's association angle.
+  double max_normal_sigma_deg = 2.5;
   std::vector<std::string> Validate() const;
 };
 
