@@ -65,6 +65,7 @@ bimslam_add_test(test_eval
   SOURCES
     bench/test_deviations.cc
     bench/test_eval.cc
+    bench/test_init_walls.cc
     bench/test_map_eval.cc
     bench/test_plane_eval.cc
     bench/test_scenario.cc

@@ -20,6 +20,7 @@ struct RunArgs {
   std::vector<std::string> scenarios;
   std::string modes;
   int runs = 0;
+  int from_run = 0;
   std::vector<std::string> overrides;
   std::string out = "out/run";
   int threads = 2;
@@ -84,7 +85,7 @@ void Run(const RunArgs& args) {
     const std::vector<std::string> modes = args.modes.empty() ? std::vector<std::string>{s.mode} : SplitModes(args.modes);
     const int runs = args.runs > 0 ? args.runs : s.runs;
     for (const std::string& mode : modes) {
-      for (int k = 0; k < runs; ++k) {
+      for (int k = args.from_run; k < runs; ++k) {
         const std::string dir = (std::filesystem::path(args.out) / s.name / mode / ("run" + std::to_string(k))).string();
         ProgressReport progress(s.name + " " + mode + " run " + std::to_string(k));
         results.push_back(bench::RunScenario(s, mode, k, device, pool, dir, std::ref(progress)));
@@ -159,6 +160,10 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("scenarios", args->scenarios, "Scenario YAML files (schema: scenarios/README.md)")->required();
   run->add_option("--mode", args->modes, "Comma-separated modes/peers (default: each scenario's slam.mode)");
   run->add_option("--runs", args->runs, "Runs (seeds) per scenario and mode (default: the scenario's)");
+  run->add_option("--from-run", args->from_run,
+                  "Start at this run index (run k has seed scenario seed + k): seeds 2 and 3 alone are "
+                  "--runs 3 --from-run 1")
+      ->check(CLI::NonNegativeNumber);
   run->add_option("--set", args->overrides, "Override a field: key.path=value (repeatable)");
   run->add_option("--out", args->out, "Output folder (default out/run)");
   run->add_option("--threads", args->threads, "Rendering threads");

@@ -132,7 +132,8 @@ std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camer
     if (o.bim.enabled && o.bim.init_walls.size() != 2) {
       throw InputError("init_walls", "the bim mode needs two perpendicular BIM walls named for the initial alignment");
     }
-    if (o.walls.segmenter == "auto") o.walls.segmenter = labelled ? "simulated" : "geometric";
+    // The same segmenter as on real recordings, whether or not the frames carry labels.
+    if (o.walls.segmenter == "auto") o.walls.segmenter = "geometric";
     auto mode = std::make_unique<SlamMode>(name, o, camera);
     if (o.bim.enabled) mode->SetBimPrior(*prior);
     return mode;

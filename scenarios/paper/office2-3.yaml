@@ -17,6 +17,6 @@ sensor:
   base: d435i-848
   depth: {rate_hz: 30}
 prior: {omit: 0.0, seed: 1}
-init_walls: [W05, W06]          # the two walls of the room the walk starts in, named on the plan (bimslam bim plan)
+init_walls: [W05, W12]          # named as a person at the start would: the first two perpendicular walls in view
 slam: {mode: bim}              # the paper's parameters are the bim options' defaults
 runs: 1

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <map>
 
 #include "backend/plane_factor.h"
 #include "bimslam/core/random.h"
@@ -263,6 +265,124 @@ TEST(WallMapper, AssociatesGrowsKeepsFacesApartAndMerges) {
   EXPECT_EQ(AssociateWall(map, WallSegment(Plane(Eigen::Vector3d(-1, 0, 0), 3.3), {3.3, 0, 0}, {3.3, 2, 0}), Pose(),
                           options, up),
             kNoId);
+}
+
+// ---- the geometric segmenter on synthetic depth ------------------------------------------------
+
+// A room seen from a camera held level 1.4 m above the floor (camera frame: x right, y down, z
+// ahead): a wall 4 m ahead, a wall 1.5 m to the left, the floor and the ceiling, and optionally
+// a desk front 3 m ahead, 0.75 m high. Depth carries the stereo noise, k on 1/z; each pixel's
+// surface is returned in `truth` (0 none, 1 front wall, 2 left wall, 3 floor, 4 ceiling, 5 desk).
+RgbdFrame Room(const CameraModel& camera, double k, bool desk, Image<int>* truth, std::uint64_t seed) {
+  RgbdFrame f;
+  f.depth = Image<float>(camera.width, camera.height, std::numeric_limits<float>::quiet_NaN());
+  *truth = Image<int>(camera.width, camera.height, 0);
+  Rng rng(seed);
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector3d r((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
+      double best = std::numeric_limits<double>::infinity();
+      int surface = 0;
+      const auto hit = [&](double z, int id) {
+        if (z > 0.1 && z < best) {
+          best = z;
+          surface = id;
+        }
+      };
+      hit(4.0, 1);
+      if (r.x() < 0) hit(-1.5 / r.x(), 2);
+      if (r.y() > 0) hit(1.4 / r.y(), 3);
+      if (r.y() < 0) hit(-1.3 / r.y(), 4);
+      if (desk) {
+        const Eigen::Vector3d p = r * 3.0;
+        if (p.x() > -0.6 && p.x() < 0.6 && p.y() > 0.65 && p.y() < 1.4) hit(3.0, 5);
+      }
+      (*truth)(u, v) = surface;
+      f.depth(u, v) = static_cast<float>(1.0 / (1.0 / best + k * StandardNormal(rng)));
+    }
+  }
+  return f;
+}
+
+// The share of each true surface's pixels held by the one region that holds most of them, and
+// that region's kind (nullopt: in no kept region).
+std::map<int, std::pair<double, std::optional<RegionKind>>> Coverage(const Segmentation& s, const Image<int>& truth) {
+  std::map<int, std::map<int, int>> counts;
+  std::map<int, int> totals;
+  for (int v = 0; v < truth.height(); ++v) {
+    for (int u = 0; u < truth.width(); ++u) {
+      ++totals[truth(u, v)];
+      ++counts[truth(u, v)][s.region(u, v)];
+    }
+  }
+  std::map<int, std::pair<double, std::optional<RegionKind>>> out;
+  for (const auto& [surface, by_region] : counts) {
+    int best_region = -1, best = 0;
+    for (const auto& [region, n] : by_region) {
+      if (region >= 0 && n > best) {
+        best = n;
+        best_region = region;
+      }
+    }
+    out[surface] = {static_cast<double>(best) / totals[surface],
+                    best_region >= 0 ? std::optional<RegionKind>(s.kinds[best_region]) : std::nullopt};
+  }
+  return out;
+}
+
+TEST(GeometricSegmenter, FindsTheWallsAndTheFloorOfARoomInNoisyDepth) {
+  const CameraModel camera = CameraModel::Pinhole(424, 240, 307.5, 307.5, 211.5, 119.5);
+  const GeometricSegmenterOptions options;
+  Image<int> truth;
+  // The D435's noise at 424x240 (k = 0.0075 / m): 12 cm at 4 m.
+  const RgbdFrame frame = Room(camera, options.noise_at_1m, /*desk=*/false, &truth, 1);
+  const Segmentation s = MakeGeometricSegmenter(options)->Segment(frame, camera, Eigen::Vector3d(0, -1, 0));
+  const auto coverage = Coverage(s, truth);
+  // Each surface almost whole in one region (cells on the edges between surfaces fit neither
+  // plane, and border pixels within the noise of both go to either), of the right kind.
+  EXPECT_GT(coverage.at(1).first, 0.9);
+  EXPECT_EQ(coverage.at(1).second, RegionKind::kWall);
+  EXPECT_GT(coverage.at(2).first, 0.9);
+  EXPECT_EQ(coverage.at(2).second, RegionKind::kWall);
+  EXPECT_GT(coverage.at(3).first, 0.9);
+  EXPECT_EQ(coverage.at(3).second, RegionKind::kFloor);
+  // The ceiling faces down: neither wall nor floor.
+  EXPECT_LT(coverage.at(4).first, 0.05);
+  // No region spans two surfaces beyond their shared border.
+  std::map<int, std::map<int, int>> surfaces_of;
+  for (int v = 0; v < truth.height(); ++v) {
+    for (int u = 0; u < truth.width(); ++u) {
+      if (s.region(u, v) >= 0) ++surfaces_of[s.region(u, v)][truth(u, v)];
+    }
+  }
+  for (const auto& [region, by_surface] : surfaces_of) {
+    int total = 0, most = 0;
+    for (const auto& [surface, n] : by_surface) {
+      total += n;
+      most = std::max(most, n);
+    }
+    EXPECT_GT(static_cast<double>(most) / total, 0.97) << "region " << region;
+  }
+}
+
+TEST(GeometricSegmenter, AnObjectBelowEyeLevelBeforeAWallIsNoWall) {
+  const CameraModel camera = CameraModel::Pinhole(424, 240, 307.5, 307.5, 211.5, 119.5);
+  GeometricSegmenterOptions options;
+  Image<int> truth;
+  const RgbdFrame frame = Room(camera, options.noise_at_1m, /*desk=*/true, &truth, 2);
+  const Eigen::Vector3d up(0, -1, 0);
+  const auto with_rules = Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth);
+  EXPECT_EQ(with_rules.at(1).second, RegionKind::kWall);  // the wall behind the desk
+  EXPECT_NE(with_rules.at(5).second, RegionKind::kWall);
+  // Each rule alone keeps the desk out; without both the desk front is a vertical plane like
+  // any wall.
+  options.max_behind_share = 1.0;
+  EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
+  options.max_behind_share = GeometricSegmenterOptions{}.max_behind_share;
+  options.min_top_above_camera_m = -std::numeric_limits<double>::infinity();
+  EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
+  options.max_behind_share = 1.0;
+  EXPECT_EQ(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
 }
 
 // ---- the geometric segmenter on real walls ----------------------------------------------------------

@@ -163,7 +163,7 @@ struct WallsOptions {
   bool enabled = false;
   // simulated (frames must carry labels), geometric, or auto: simulated when the first frame
   // has labels, else geometric.
-  std::string segmenter = "auto";
+  std::string segmenter = "geometric";
   SimulatedSegmenterOptions simulated;
   GeometricSegmenterOptions geometric;
   WallDetectorOptions detector;
