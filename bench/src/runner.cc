@@ -686,7 +686,9 @@ std::optional<double> MapWallsScored(const RunResult& r) {
 std::string OverviewTable(const Cells& cells) {
   const Value ate = [](const RunResult& r) { return r.ate_rmse_m; };
   std::ostringstream md;
-  md << "ATE RMSE in mm (mean over runs; " << kMissing << " = tracked on less than half the frames)\n\n| scenario |";
+  md << "Full ATE RMSE in mm: every frame the run estimated, one SE(3) alignment for the whole trajectory (as "
+        "`evo_ape -a` and the ivS-Graphs paper; mean over runs; "
+     << kMissing << " = tracked on less than half the frames)\n\n| scenario |";
   for (const std::string& m : cells.modes) md << ' ' << m << " |";
   md << "\n|---|";
   for (size_t i = 0; i < cells.modes.size(); ++i) md << "---|";
@@ -759,14 +761,12 @@ Column PlaneColumn(std::string title, ErrorStats MapWallPlaneErrors::*stats, dou
 
 void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::string& sc) {
   using R = const RunResult&;
-  md << "\n### " << sc << "\n\nTrajectory and map (mm; ATE within maps: each map after a loss aligned by itself, "
-     << "RMS over the poses; map RMSE over points within 0.5 m of a wall face: the map's points, and the dense cloud "
+  md << "\n### " << sc << "\n\nTrajectory and map (mm; full ATE: every estimated frame, one SE(3) alignment; "
+     << "map RMSE over points within 0.5 m of a wall face: the map's points, and the dense cloud "
      << "of keyframe depth at the final poses)\n\n";
   Table(md, cells, sc,
-        {One("ATE", [](R r) { return r.ate_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
+        {One("full ATE", [](R r) { return r.ate_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
          One("ATE, BIM frame", [](R r) { return r.ate_bim_frame_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
-         One("ATE within maps", [](R r) { return r.ate_within_maps_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
-         One("maps", [](R r) { return MapCount(r); }, Over::kAll, 1.0, "%.0f"),
          One("RPE m/m", [](R r) { return r.rpe_m_per_m; }, Over::kTracked, 1.0, "%.3f"),
          One("tracked", [](R r) { return std::optional<double>(r.tracked_fraction); }, Over::kAll, 100.0, "%.1f %%"),
          One("map vs BIM, points", [](R r) { return Rmse(r.map_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
@@ -815,6 +815,14 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
          One("match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
          One("relabel", [](R r) { return r.runtime.relabel_ms_mean; }, Over::kAll, 1.0, "%.3f"),
          One("align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
+  // Last and labelled as what it is: it drops the dead-reckoned frames and the error of how the
+  // maps lie against each other, so it flatters a run that lost track (issue #21).
+  md << "\nDiagnostic, not a result (maps: how many the run started after losses; ATE within maps: each map aligned "
+        "by itself, dead-reckoned frames dropped; not comparable to the paper, whose ATE is the full one above)\n\n";
+  Table(md, cells, sc,
+        {One("maps", [](R r) { return MapCount(r); }, Over::kAll, 1.0, "%.0f"),
+         One("ATE within maps (diagnostic: each map aligned by itself; not comparable to the paper)",
+             [](R r) { return r.ate_within_maps_rmse_m; }, Over::kTracked, 1000.0, "%.1f")});
 }
 
 }  // namespace

@@ -618,14 +618,63 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   // summary.md: the tables per scenario, with every value the SLAM run has and dashes elsewhere.
   const std::string md = SummaryMarkdown({peer, slam});
   EXPECT_NE(md.find("### s\n"), std::string::npos) << md;
-  EXPECT_NE(md.find("| opencv-odometry | 100.0 | – | – | – | – | 100.0 % | – | – | – | – |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| bim | 100.0 | 200.0 | 18.0 | 2 | – | 100.0 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| opencv-odometry | 100.0 | – | – | 100.0 % | – | – | – | – |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bim | 100.0 | 200.0 | – | 100.0 % |"), std::string::npos) << md;
+  // The within-maps ATE is only in the last table, labelled a diagnostic, with the map count.
+  const size_t diagnostic = md.find("Diagnostic, not a result");
+  ASSERT_NE(diagnostic, std::string::npos) << md;
+  EXPECT_GT(diagnostic, md.find("Runtime (ms")) << md;
+  EXPECT_NE(md.find("| maps | ATE within maps (diagnostic: each map aligned by itself; not comparable to the paper) |",
+                    diagnostic),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| bim | 2 | 18.0 |", diagnostic), std::string::npos) << md;
+  EXPECT_NE(md.find("| opencv-odometry | – | – |", diagnostic), std::string::npos) << md;
+  EXPECT_EQ(md.substr(0, diagnostic).find("18.0"), std::string::npos) << md;
   EXPECT_NE(md.find("| bim | 75.0 % | 40.0 % | 4 / 0 / 1 | 1 / 2 / 3 | 1.00 / 1.00 / 1.00 | 20 / 20 / 20 | "
                     "2.00 / 2.00 / 3.00 | 30 / 30 / 40 | 0.0 % / 100.0 % / 50.0 % |"),
             std::string::npos)
       << md;
   EXPECT_NE(md.find("| opencv-odometry | – | – | – | – | – | – | – | – | – |"), std::string::npos) << md;
   EXPECT_NE(md.find("| bim | 30.0 | – | – | – | – | – | 40.0 | 12 | 0.0500 | 0.003 | 0.200 |"), std::string::npos) << md;
+}
+
+// Issue #21: the headline is the full ATE (every estimated frame, one alignment); the ATE within
+// maps, which drops the dead-reckoned frames and aligns each map by itself, is never in the first
+// table and shows only in a later one labelled a diagnostic.
+TEST(Summary, FirstTableIsTheFullAteAndWithinMapsOnlyADiagnostic) {
+  RunResult r;
+  r.scenario = "cs3-furn";
+  r.mode = "bim";
+  r.seed = 1;
+  r.frames = 100;
+  r.tracked_fraction = 0.9;
+  r.ate_rmse_m = 6.740;
+  r.ate_per_map = {{0.0, 50.0, 40, 0.060}, {60.0, 180.0, 50, 0.079}};
+  r.ate_within_maps_rmse_m = 0.071;
+  const std::string md = SummaryMarkdown({r});
+  const std::string first_table = md.substr(0, md.find("\n\n", md.find("| scenario |")));
+  EXPECT_EQ(md.rfind("Full ATE RMSE in mm: every frame the run estimated, one SE(3) alignment for the whole "
+                     "trajectory",
+                     0),
+            0u)
+      << md;
+  EXPECT_NE(first_table.find("| cs3-furn | 6740.0 |"), std::string::npos) << first_table;
+  EXPECT_EQ(first_table.find("71.0"), std::string::npos) << first_table;
+  EXPECT_EQ(first_table.find("within"), std::string::npos) << first_table;
+  // The per-scenario trajectory table shows the full ATE, not the within-maps figure.
+  const size_t diagnostic = md.find("Diagnostic, not a result");
+  ASSERT_NE(diagnostic, std::string::npos) << md;
+  EXPECT_NE(md.find("| mode | full ATE | ATE, BIM frame |"), std::string::npos) << md;
+  EXPECT_EQ(md.substr(0, diagnostic).find("71.0"), std::string::npos) << md;
+  EXPECT_EQ(md.substr(0, diagnostic).find("ATE within maps"), std::string::npos) << md;
+  // The diagnostic table is the last one and says what the figure is.
+  EXPECT_EQ(md.find("\n### ", diagnostic), std::string::npos) << md;
+  EXPECT_NE(md.find("ATE within maps (diagnostic: each map aligned by itself; not comparable to the paper)",
+                    diagnostic),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| bim | 2 | 71.0 |", diagnostic), std::string::npos) << md;
 }
 
 }  // namespace

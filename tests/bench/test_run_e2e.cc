@@ -134,8 +134,8 @@ TEST(Summary, BestInBoldAndFailuresAsDashes) {
   EXPECT_NE(md.find("| s1 | 20.0 | **10.0** | – |"), std::string::npos) << md;
   // Per scenario, one row per mode; the failed run's accuracy is a dash, its tracked share is not.
   EXPECT_NE(md.find("### s1\n"), std::string::npos) << md;
-  EXPECT_NE(md.find("| m3 | – | – | – | – | – | 30.0 % |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| m1 | 20.0 | – | – | – | – | 100.0 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| m3 | – | – | – | 30.0 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| m1 | 20.0 | – | – | 100.0 % |"), std::string::npos) << md;
 }
 
 }  // namespace
