@@ -20,6 +20,7 @@ struct RunArgs {
   std::vector<std::string> scenarios;
   std::string modes;
   int runs = 0;
+  int first_run = 0;
   std::vector<std::string> overrides;
   std::string out = "out/run";
   int threads = 2;
@@ -77,12 +78,12 @@ void Run(const RunArgs& args) {
     const std::vector<std::string> modes = args.modes.empty() ? std::vector<std::string>{s.mode} : SplitModes(args.modes);
     const int runs = args.runs > 0 ? args.runs : s.runs;
     for (const std::string& mode : modes) {
-      for (int k = 0; k < runs; ++k) {
+      for (int k = args.first_run; k < args.first_run + runs; ++k) {
         const std::string dir = (std::filesystem::path(args.out) / s.name / mode / ("run" + std::to_string(k))).string();
         ProgressReport progress(s.name + " " + mode + " run " + std::to_string(k));
         results.push_back(bench::RunScenario(s, mode, k, device, pool, dir, std::ref(progress)));
         const bench::RunResult& r = results.back();
-        std::printf("%s %s run %d: %zu frames (%.1f m, %.0f s), tracked %.0f %%, ATE %s mm\n", s.name.c_str(),
+        std::printf("%s %s run %d: %zu frames (%.1f m, %.0f s), tracked %.0f %%, full ATE %s mm\n", s.name.c_str(),
                     mode.c_str(), k, r.frames, r.path_length_m, r.duration_s, 100.0 * r.tracked_fraction,
                     r.ate_rmse_m ? std::to_string(1000.0 * *r.ate_rmse_m).c_str() : "n/a");
       }
@@ -152,6 +153,10 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("scenarios", args->scenarios, "Scenario YAML files (schema: scenarios/README.md)")->required();
   run->add_option("--mode", args->modes, "Comma-separated modes/peers (default: each scenario's slam.mode)");
   run->add_option("--runs", args->runs, "Runs (seeds) per scenario and mode (default: the scenario's)");
+  run->add_option("--first-run", args->first_run,
+                  "Index of the first run (default 0): run k's sensor-noise seed is the scenario's seed + k, "
+                  "the layout and walk stay the scenario's; one run of a series alone, e.g. --first-run 2 --runs 1")
+      ->check(CLI::Range(0, 1000));
   run->add_option("--set", args->overrides, "Override a field: key.path=value (repeatable)");
   run->add_option("--out", args->out, "Output folder (default out/run)");
   run->add_option("--threads", args->threads, "Rendering threads");

@@ -230,6 +230,22 @@ TEST(CliSim, RenderAndExport) {
 namespace bimslam {
 namespace {
 
+// `--first-run K` runs run K of a series alone: its noise seed is the scenario's seed + K, as
+// the K-th of `--runs`; ci/suite's seeds rely on it.
+TEST(CliRun, FirstRunPicksTheNoiseSeedOfThatRun) {
+  TempDir dir;
+  const auto run = RunCommand(kCli + " run " + SourcePath("scenarios/default.yaml") +
+                              " --mode opencv-odometry --first-run 2 --runs 1 --set trajectory.duration_s=1"
+                              " --set trajectory.path_length_m=0 --out " + dir.File("out"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("default opencv-odometry run 2:"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("full ATE"), std::string::npos) << run.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("out/default/opencv-odometry/run0")));
+  const std::string metrics = ReadText(dir.File("out/default/opencv-odometry/run2/metrics.json"));
+  EXPECT_NE(metrics.find("\"seed\": 3,"), std::string::npos) << metrics;  // default.yaml's seed is 1
+  EXPECT_NE(RunCommand(kCli + " run " + SourcePath("scenarios/default.yaml") + " --first-run -1").exit_code, 0);
+}
+
 TEST(CliEval, PrintsAteAndRpe) {
   const std::string gt = SharedData("trajectories/freiburg1_xyz-groundtruth.txt");
   const std::string est = SharedData("trajectories/freiburg1_xyz-rgbdslam.txt");
