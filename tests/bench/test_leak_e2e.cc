@@ -116,8 +116,8 @@ Sequence Make() {
 }
 
 // One run of a mode through the harness; with `withhold`, the frames lose their ground truth.
-std::string Run(const Sequence& s, const std::string& mode, const std::string& segmenter, bool withhold,
-                const sim::EmbreeDevice& device, const sim::WorkerPool& pool) {
+std::string RunMode(const Sequence& s, const std::string& mode, const std::string& segmenter, bool withhold,
+                    const sim::EmbreeDevice& device, const sim::WorkerPool& pool) {
   sim::RenderOptions render;
   render.profile = s.scenario.sensor;
   const sim::Renderer renderer(s.scene, render, device, pool);
@@ -138,8 +138,8 @@ TEST(Leak, WallsAndBimModesEstimateTheSameWithoutAnyGroundTruth) {
   const sim::WorkerPool pool(2);
   for (const std::string mode : {"walls", "bim"}) {
     SCOPED_TRACE(mode);
-    const std::string fed = Run(s, mode, "geometric", /*withhold=*/false, device, pool);
-    const std::string withheld = Run(s, mode, "geometric", /*withhold=*/true, device, pool);
+    const std::string fed = RunMode(s, mode, "geometric", /*withhold=*/false, device, pool);
+    const std::string withheld = RunMode(s, mode, "geometric", /*withhold=*/true, device, pool);
     // The run did something worth comparing: frames tracked and walls mapped.
     EXPECT_NE(fed.find("\nwall "), std::string::npos);
     EXPECT_EQ(fed, withheld);
@@ -150,12 +150,12 @@ TEST(Leak, TheTestSeesASegmenterThatReadsTheLabels) {
   const Sequence s = Make();
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(2);
-  const std::string fed = Run(s, "walls", "simulated", /*withhold=*/false, device, pool);
+  const std::string fed = RunMode(s, "walls", "simulated", /*withhold=*/false, device, pool);
   // Without labels the label-reading segmenter cannot run at all: the leak is caught either as
   // an error or as different estimates.
   std::string withheld;
   try {
-    withheld = Run(s, "walls", "simulated", /*withhold=*/true, device, pool);
+    withheld = RunMode(s, "walls", "simulated", /*withhold=*/true, device, pool);
   } catch (const std::exception&) {
     withheld = "error";
   }
