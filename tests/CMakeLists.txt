@@ -105,3 +105,12 @@ bimslam_add_test(test_slam_e2e
   SOURCES slam/test_system_e2e.cc
   LIBS bimslam::bench bimslam::sim bimslam::slam
   LABELS e2e)
+
+# ci/suite: its report on hand-made cells and its run command's cells (a dry run); Python 3's
+# standard library only.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME ci.suite COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ci/test_suite.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(ci.suite PROPERTIES LABELS unit)
+endif()
