@@ -342,7 +342,9 @@ class GeometricSegmenter : public Segmenter {
       const Eigen::LDLT<Eigen::Matrix3d> ldlt(rr);
       if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) return std::nullopt;
       const Eigen::Vector3d theta = ldlt.solve(rw);
-      if (!theta.allFinite() || !(theta.z() > 0.0)) return std::nullopt;
+      // In front of the camera where its pixels are: theta . r = 1/z > 0 on them (a floor below a
+      // level camera, or a wall along the optical axis, has theta.z = 0).
+      if (!theta.allFinite() || !(theta.dot(rw) > 0.0)) return std::nullopt;
       return theta;
     }
     // The mean squared residual of these pixels against the plane theta.
