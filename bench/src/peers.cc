@@ -118,7 +118,7 @@ std::vector<std::string> PeerNames() { return {"open3d-odometry", "opencv-odomet
 std::vector<std::string> ModeNames() { return {"orb", "walls", "bim"}; }
 
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options, bool labelled, const bim::Model* prior) {
+                               const slam::SystemOptions& slam_options, const bim::Model* prior) {
   if (name == "orb") {
     slam::SystemOptions o = slam_options;
     o.walls.enabled = false;
@@ -132,7 +132,6 @@ std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camer
     if (o.bim.enabled && o.bim.init_walls.size() != 2) {
       throw InputError("init_walls", "the bim mode needs two perpendicular BIM walls named for the initial alignment");
     }
-    if (o.walls.segmenter == "auto") o.walls.segmenter = labelled ? "simulated" : "geometric";
     auto mode = std::make_unique<SlamMode>(name, o, camera);
     if (o.bim.enabled) mode->SetBimPrior(*prior);
     return mode;

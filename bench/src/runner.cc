@@ -330,7 +330,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
   slam::SystemOptions slam_options = s.slam;
   slam_options.bim.init_walls = init_walls;
-  auto peer = MakePeer(mode, source.camera(), slam_options, /*labelled=*/true, &prior);
+  auto peer = MakePeer(mode, source.camera(), slam_options, &prior);
   const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
   // A mode that detects walls is scored per frame against what the labels say is in view.
   const bool detects_walls = slam_mode && slam_mode->options().walls.enabled;

@@ -110,7 +110,7 @@ std::vector<std::string> GravityOptions::Validate() const {
   return p;
 }
 
-std::vector<std::string> SimulatedSegmenterOptions::Validate() const {
+std::vector<std::string> OracleSegmenterOptions::Validate() const {
   std::vector<std::string> p;
   const auto probability = [&](double v, const char* name) { Require(v >= 0.0 && v <= 1.0, name, "in [0, 1]", v, &p); };
   probability(miss_probability, "miss_probability");
@@ -153,9 +153,8 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
 
 std::vector<std::string> WallsOptions::Validate() const {
   std::vector<std::string> p;
-  Require(segmenter == "auto" || segmenter == "simulated" || segmenter == "geometric", "segmenter",
-          "auto, simulated or geometric", segmenter, &p);
-  Append("simulated.", simulated.Validate(), &p);
+  Require(segmenter == "geometric" || segmenter == "oracle", "segmenter", "geometric or oracle", segmenter, &p);
+  Append("oracle.", oracle.Validate(), &p);
   Append("geometric.", geometric.Validate(), &p);
   Append("detector.", detector.Validate(), &p);
   Require(associate_angle_deg > 0.0 && associate_angle_deg < 45.0, "associate_angle_deg", "in (0, 45)",

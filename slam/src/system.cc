@@ -351,13 +351,12 @@ FrameReport System::Track(const RgbdFrame& frame) {
   double segment_ms = 0.0, detect_ms = 0.0;
   if (m.detector && !m.segmenter) {
     const std::string& kind = m.options.walls.segmenter;
-    const bool simulated = kind == "simulated" || (kind == "auto" && frame.labels.has_value());
-    if (simulated && !frame.labels) {
-      throw std::invalid_argument("the simulated wall segmenter needs frames with labels (frame at t=" +
+    if (kind != "geometric" && !frame.labels) {
+      throw std::invalid_argument("the " + kind + " wall segmenter needs frames with labels (frame at t=" +
                                   std::to_string(frame.t_ns) + " ns has none)");
     }
-    m.segmenter = simulated ? MakeSimulatedSegmenter(m.options.walls.simulated, m.options.walls.seed)
-                            : MakeGeometricSegmenter(m.options.walls.geometric);
+    m.segmenter = kind == "oracle" ? MakeOracleSegmenter(m.options.walls.oracle, m.options.walls.seed)
+                                   : MakeGeometricSegmenter(m.options.walls.geometric);
   }
   if (m.segmenter) {
     Pose expected;

@@ -68,6 +68,12 @@ slam::SystemOptions Distinct() {
   o.bim.floor = false;
   o.bim.merge_maps = false;
   o.bim.unambiguous_later_maps = false;
+  o.walls.segmenter = "oracle";
+  o.walls.oracle.miss_probability = 0.061;
+  o.walls.oracle.hole_probability = 0.27;
+  o.walls.oracle.border_pixels = 5;
+  o.walls.oracle.bleed_probability = 0.17;
+  o.walls.oracle.false_positive_probability = 0.33;
   return o;
 }
 
@@ -125,6 +131,12 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.bim.floor, b.bim.floor);
   EXPECT_EQ(a.bim.merge_maps, b.bim.merge_maps);
   EXPECT_EQ(a.bim.unambiguous_later_maps, b.bim.unambiguous_later_maps);
+  EXPECT_EQ(a.walls.segmenter, b.walls.segmenter);
+  EXPECT_EQ(a.walls.oracle.miss_probability, b.walls.oracle.miss_probability);
+  EXPECT_EQ(a.walls.oracle.hole_probability, b.walls.oracle.hole_probability);
+  EXPECT_EQ(a.walls.oracle.border_pixels, b.walls.oracle.border_pixels);
+  EXPECT_EQ(a.walls.oracle.bleed_probability, b.walls.oracle.bleed_probability);
+  EXPECT_EQ(a.walls.oracle.false_positive_probability, b.walls.oracle.false_positive_probability);
 }
 
 // A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
@@ -206,6 +218,10 @@ slam:
     floor: false
     merge_maps: false
     unambiguous_later_maps: false
+  walls:
+    segmenter: oracle
+    oracle: {miss_probability: 0.061, hole_probability: 0.27, border_pixels: 5, bleed_probability: 0.17,
+             false_positive_probability: 0.33}
 )",
                                    "s.yaml");
   ExpectSameOptions(s.slam, Distinct());
@@ -243,6 +259,12 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, bim: {share_unseen_holder: often}}", 2, "slam.bim.share_unseen_holder", "true or false");
   expect_error("{mode: orb, bim: {merge_maps: 1.5}}", 2, "slam.bim.merge_maps", "true or false");
   expect_error("{mode: orb, bim: {unambiguous_later_maps: 2}}", 2, "slam.bim.unambiguous_later_maps", "true or false");
+  // The segmenter's old names and the oracle's old section are gone, not silently mapped.
+  expect_error("{mode: orb, walls: {segmenter: auto}}", 2, "slam.walls.segmenter",
+               "walls.segmenter must be geometric or oracle (is auto)");
+  expect_error("{mode: orb, walls: {segmenter: simulated}}", 2, "slam.walls.segmenter",
+               "walls.segmenter must be geometric or oracle (is simulated)");
+  expect_error("{mode: orb, walls: {simulated: {miss_probability: 0.1}}}", 2, "slam.walls.simulated", "unknown key");
 }
 
 }  // namespace

@@ -66,6 +66,10 @@ TEST(SlamOptions, ValidateReportsEveryBadField) {
       {"mapping.local_ba_refine_iterations", [](SystemOptions& o) { o.mapping.local_ba_refine_iterations = -1; }},
       {"mapping.triangulation_neighbours", [](SystemOptions& o) { o.mapping.triangulation_neighbours = -1; }},
       {"mapping.keyframe_redundancy", [](SystemOptions& o) { o.mapping.keyframe_redundancy = 0.0; }},
+      // The segmenter's old names (auto, simulated) are errors like any unknown one.
+      {"walls.segmenter", [](SystemOptions& o) { o.walls.segmenter = "simulated"; }},
+      {"walls.oracle.miss_probability", [](SystemOptions& o) { o.walls.oracle.miss_probability = 1.5; }},
+      {"walls.oracle.border_pixels", [](SystemOptions& o) { o.walls.oracle.border_pixels = -1; }},
   };
   SystemOptions all_bad;
   for (const Case& c : cases) {

@@ -175,11 +175,11 @@ TEST(PlaneDetector, RenderedWallAtTwoMetresWithinADegreeAndTwoCentimetres) {
   const RgbdFrame frame = f.ToRgbdFrame();
   const CameraModel camera = renderer.colour_camera();
 
-  SimulatedSegmenterOptions perfect;
+  OracleSegmenterOptions perfect;
   perfect.miss_probability = perfect.hole_probability = perfect.bleed_probability = 0.0;
   perfect.false_positive_probability = 0.0;
   perfect.border_pixels = 0;
-  const auto segmenter = MakeSimulatedSegmenter(perfect, 1);
+  const auto segmenter = MakeOracleSegmenter(perfect, 1);
   const Eigen::Vector3d up_c = f.T_w_colour.quaternion().conjugate() * Eigen::Vector3d(0, -1, 0);
   const Segmentation segmentation = segmenter->Segment(frame, camera, up_c);
   ASSERT_EQ(segmentation.kinds.size(), 2u);

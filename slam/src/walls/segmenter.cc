@@ -28,12 +28,12 @@ Rng FrameRng(std::uint64_t seed, std::int64_t t_ns) {
   return Rng(seq);
 }
 
-class SimulatedSegmenter : public Segmenter {
+class OracleSegmenter : public Segmenter {
  public:
-  SimulatedSegmenter(const SimulatedSegmenterOptions& o, std::uint64_t seed) : options_(o), seed_(seed) {}
+  OracleSegmenter(const OracleSegmenterOptions& o, std::uint64_t seed) : options_(o), seed_(seed) {}
 
   Segmentation Segment(const RgbdFrame& frame, const CameraModel&, const std::optional<Eigen::Vector3d>&) override {
-    if (!frame.labels) throw std::invalid_argument("the simulated segmenter needs frames with labels");
+    if (!frame.labels) throw std::invalid_argument("the oracle segmenter needs frames with labels");
     const PixelLabels& labels = *frame.labels;
     const int w = labels.semantic.width(), h = labels.semantic.height();
     Rng rng = FrameRng(seed_, frame.t_ns);
@@ -111,7 +111,7 @@ class SimulatedSegmenter : public Segmenter {
   }
 
  private:
-  SimulatedSegmenterOptions options_;
+  OracleSegmenterOptions options_;
   std::uint64_t seed_;
 };
 
@@ -217,8 +217,8 @@ class GeometricSegmenter : public Segmenter {
 
 }  // namespace
 
-std::unique_ptr<Segmenter> MakeSimulatedSegmenter(const SimulatedSegmenterOptions& options, std::uint64_t seed) {
-  return std::make_unique<SimulatedSegmenter>(options, seed);
+std::unique_ptr<Segmenter> MakeOracleSegmenter(const OracleSegmenterOptions& options, std::uint64_t seed) {
+  return std::make_unique<OracleSegmenter>(options, seed);
 }
 
 std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOptions& options) {

@@ -40,11 +40,10 @@ class Peer {
 std::vector<std::string> ModeNames();
 std::vector<std::string> PeerNames();
 // A SLAM mode or a peer by name; throws InputError naming the known ones for an unknown name.
-// `labelled`: the frames carry ground-truth labels (simulation), so the walls mode segments them
-// with the simulated segmenter; otherwise geometrically.
+// The walls and bim modes segment walls as slam_options.walls.segmenter says, on every source
+// alike (geometric by default: labelled frames do not choose a segmenter that reads them).
 // The bim mode needs `prior` (the BIM as handed to the SLAM) and slam_options.bim.init_walls.
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options = {}, bool labelled = false,
-                               const bim::Model* prior = nullptr);
+                               const slam::SystemOptions& slam_options = {}, const bim::Model* prior = nullptr);
 
 }  // namespace bimslam::bench

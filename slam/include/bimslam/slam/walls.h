@@ -28,9 +28,10 @@ struct Segmentation {
   std::vector<RegionKind> kinds;  // per region
 };
 
-// Stands in for a panoptic network on simulated frames: the ground-truth wall and floor labels,
-// with the errors such a network makes. Rates are per wall region and frame.
-struct SimulatedSegmenterOptions {
+// The oracle: groups the ground-truth labels by wall instance and face ids (no network can
+// know them), with the errors such a network makes on top. An upper bound on segmentation, for
+// comparison only, never a default. Rates are per wall region and frame.
+struct OracleSegmenterOptions {
   double miss_probability = 0.05;       // a whole wall region not found
   double hole_probability = 0.25;       // a blob of the region missed
   int border_pixels = 2;                // borders eroded or dilated by up to this many pixels
@@ -61,7 +62,8 @@ class Segmenter {
                                const std::optional<Eigen::Vector3d>& up_c) = 0;
 };
 
-std::unique_ptr<Segmenter> MakeSimulatedSegmenter(const SimulatedSegmenterOptions& options, std::uint64_t seed);
+// Needs frames with labels.
+std::unique_ptr<Segmenter> MakeOracleSegmenter(const OracleSegmenterOptions& options, std::uint64_t seed);
 std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOptions& options);
 
 // ---- detection -----------------------------------------------------------------------------
@@ -140,10 +142,11 @@ Eigen::Vector3d AlongWall(const Plane& plane, const Eigen::Vector3d& up_w);
 
 struct WallsOptions {
   bool enabled = false;
-  // simulated (frames must carry labels), geometric, or auto: simulated when the first frame
-  // has labels, else geometric.
-  std::string segmenter = "auto";
-  SimulatedSegmenterOptions simulated;
+  // geometric (depth only, any source), or on labelled frames network (a segmentation
+  // network's output from the semantic classes alone) or oracle (instance and face ids: an
+  // upper bound, for comparison only).
+  std::string segmenter = "geometric";
+  OracleSegmenterOptions oracle;
   GeometricSegmenterOptions geometric;
   WallDetectorOptions detector;
   // Association of an observation (in the world) with a map wall: normals within this angle,
