@@ -177,6 +177,8 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_height_m, "min_height_m", 'd', double),
       BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_tilt_deg, "max_tilt_deg", 'd', double),
       BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_depth_m, "max_depth_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_planes_per_region, "max_planes_per_region", 'i', int),
+      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.further_plane_min_share, "further_plane_min_share", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.tau_perpendicular, "tau_perpendicular", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.tau_init, "tau_init", 'd', double),
       BIMSLAM_SLAM_KEY("bim", bim.tau_p, "tau_p", 'd', double),

@@ -148,6 +148,10 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
   Require(min_height_m >= 0.0, "min_height_m", ">= 0", min_height_m, &p);
   Require(max_tilt_deg > 0.0 && max_tilt_deg < 45.0, "max_tilt_deg", "in (0, 45)", max_tilt_deg, &p);
   Require(max_depth_m > 0.0, "max_depth_m", "positive", max_depth_m, &p);
+  Require(max_planes_per_region >= 1 && max_planes_per_region <= 8, "max_planes_per_region", "in [1, 8]",
+          max_planes_per_region, &p);
+  Require(further_plane_min_share > 0.0 && further_plane_min_share < 1.0, "further_plane_min_share", "in (0, 1)",
+          further_plane_min_share, &p);
   return p;
 }
 

@@ -74,6 +74,8 @@ slam::SystemOptions Distinct() {
   o.walls.oracle.border_pixels = 5;
   o.walls.oracle.bleed_probability = 0.17;
   o.walls.oracle.false_positive_probability = 0.33;
+  o.walls.detector.max_planes_per_region = 2;
+  o.walls.detector.further_plane_min_share = 0.13;
   return o;
 }
 
@@ -137,6 +139,8 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.walls.oracle.border_pixels, b.walls.oracle.border_pixels);
   EXPECT_EQ(a.walls.oracle.bleed_probability, b.walls.oracle.bleed_probability);
   EXPECT_EQ(a.walls.oracle.false_positive_probability, b.walls.oracle.false_positive_probability);
+  EXPECT_EQ(a.walls.detector.max_planes_per_region, b.walls.detector.max_planes_per_region);
+  EXPECT_EQ(a.walls.detector.further_plane_min_share, b.walls.detector.further_plane_min_share);
 }
 
 // A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
@@ -222,6 +226,7 @@ slam:
     segmenter: oracle
     oracle: {miss_probability: 0.061, hole_probability: 0.27, border_pixels: 5, bleed_probability: 0.17,
              false_positive_probability: 0.33}
+    detector: {max_planes_per_region: 2, further_plane_min_share: 0.13}
 )",
                                    "s.yaml");
   ExpectSameOptions(s.slam, Distinct());

@@ -70,6 +70,8 @@ TEST(SlamOptions, ValidateReportsEveryBadField) {
       {"walls.segmenter", [](SystemOptions& o) { o.walls.segmenter = "simulated"; }},
       {"walls.oracle.miss_probability", [](SystemOptions& o) { o.walls.oracle.miss_probability = 1.5; }},
       {"walls.oracle.border_pixels", [](SystemOptions& o) { o.walls.oracle.border_pixels = -1; }},
+      {"walls.detector.max_planes_per_region", [](SystemOptions& o) { o.walls.detector.max_planes_per_region = 0; }},
+      {"walls.detector.further_plane_min_share", [](SystemOptions& o) { o.walls.detector.further_plane_min_share = 0.0; }},
   };
   SystemOptions all_bad;
   for (const Case& c : cases) {

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
 #include "backend/plane_factor.h"
 #include "bimslam/core/random.h"
@@ -202,6 +203,78 @@ TEST(PlaneDetector, RenderedWallAtTwoMetresWithinADegreeAndTwoCentimetres) {
       EXPECT_EQ(o.votes.begin()->first, 1);  // wall 0, face +1
     }
   }
+}
+
+// The wall and floor pixels of a frame as two regions, as a segmenter that takes instances from
+// connected pieces of its wall mask gives them: walls meeting at a corner are one region.
+Segmentation WallAndFloorRegions(const RgbdFrame& frame) {
+  const PixelLabels& l = *frame.labels;
+  Segmentation s;
+  s.region = Image<std::int32_t>(l.semantic.width(), l.semantic.height(), -1);
+  s.kinds = {RegionKind::kWall, RegionKind::kFloor};
+  for (int i = 0; i < l.semantic.width() * l.semantic.height(); ++i) {
+    if (l.semantic.data()[i] == SemanticClass::kWall) s.region.data()[i] = 0;
+    if (l.semantic.data()[i] == SemanticClass::kFloor) s.region.data()[i] = 1;
+  }
+  return s;
+}
+
+TEST(PlaneDetector, FurtherPlanesPerRegionFindBothWallsOfACornerInOneRegion) {
+  // World = the depth camera at the identity pose. Two walls meet in a corner 3 m ahead, each
+  // turned 45 degrees from the view, both facing the camera; the floor 0.8 m below.
+  scenes::Scene scene;
+  scene.materials.push_back(scenes::MakeMaterial(scenes::MaterialKind::kPaint, 1));
+  const Eigen::Vector3d corner(0.3, 0.0, 3.0);
+  const Eigen::Vector3d left = Eigen::Vector3d(-1, 0, -1).normalized(), right = Eigen::Vector3d(1, 0, -1).normalized();
+  const auto at = [&](const Eigen::Vector3d& along, double s, double y) -> Eigen::Vector3f {
+    return (corner + s * along + Eigen::Vector3d(0, y, 0)).cast<float>();
+  };
+  AddQuad(scene, {at(left, 0, -2), at(left, 4, -2), at(left, 4, 0.8), at(left, 0, 0.8)}, SemanticClass::kWall, 1, 0);
+  AddQuad(scene, {at(right, 0, -2), at(right, 4, -2), at(right, 4, 0.8), at(right, 0, 0.8)}, SemanticClass::kWall, 2, 1);
+  AddQuad(scene, {Eigen::Vector3f(-5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 6),
+                  Eigen::Vector3f(-5, 0.8f, 6)},
+          SemanticClass::kFloor, 3, -1);
+  const Plane left_w = Plane::FromPointNormal(corner, Eigen::Vector3d(1, 0, -1).normalized());
+  const Plane right_w = Plane::FromPointNormal(corner, Eigen::Vector3d(-1, 0, -1).normalized());
+
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(2);
+  const sim::Renderer renderer(scene, sim::RenderOptions{}, device, pool);
+  const sim::RenderedFrame f = renderer.Render([](std::int64_t) { return Pose::Identity(); }, 0, 7);
+  const RgbdFrame frame = f.ToRgbdFrame();
+  const CameraModel camera = renderer.colour_camera();
+  const Eigen::Vector3d up_c = f.T_w_colour.quaternion().conjugate() * Eigen::Vector3d(0, -1, 0);
+  const Segmentation regions = WallAndFloorRegions(frame);
+  const Pose T_colour_w = f.T_w_colour.Inverse();
+
+  const auto walls_found = [&](int max_planes) {
+    WallDetectorOptions options;
+    options.max_planes_per_region = max_planes;
+    Rng rng(9);
+    std::vector<PlaneObservation> walls;
+    for (PlaneObservation& o : PlaneDetector(camera, options).Detect(frame, regions, up_c, rng)) {
+      if (!o.floor) walls.push_back(std::move(o));
+    }
+    return walls;
+  };
+  // One plane per region: neither wall holds min_inlier_fraction (0.6) of the region alone, or
+  // one does and the other is lost; never both.
+  EXPECT_LT(walls_found(1).size(), 2u);
+  // Up to three: both, each on its own wall (by its pixels' labels) and its plane.
+  const std::vector<PlaneObservation> walls = walls_found(3);
+  ASSERT_EQ(walls.size(), 2u);
+  std::set<std::int64_t> seen;
+  for (const PlaneObservation& o : walls) {
+    const auto majority = std::max_element(o.votes.begin(), o.votes.end(),
+                                           [](const auto& a, const auto& b) { return a.second < b.second; });
+    ASSERT_NE(majority, o.votes.end());
+    EXPECT_GT(majority->second, 0.9 * o.inliers);
+    seen.insert(majority->first);
+    const Plane truth = (majority->first == 1 ? left_w : right_w).Transformed(T_colour_w);
+    EXPECT_LT(AngleBetween(o.plane_c.normal(), truth.normal()), 1.0 * kDegree) << majority->first;
+    EXPECT_LT(std::abs(o.plane_c.d() - truth.d()), 0.03) << majority->first;
+  }
+  EXPECT_EQ(seen, (std::set<std::int64_t>{1, 3}));  // wall 0 face +1, wall 1 face +1
 }
 
 // ---- association and merging --------------------------------------------------------------------

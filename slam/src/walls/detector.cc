@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <numeric>
 
 #include "bimslam/slam/walls.h"
 
@@ -51,143 +53,195 @@ PlaneDetector::PlaneDetector(const CameraModel& camera, const WallDetectorOption
   }
 }
 
+namespace {
+
+// A region's sampled points in the camera frame, with their pixels and RANSAC inlier bands.
+struct RegionPoints {
+  std::vector<int> pixels;
+  std::vector<Eigen::Vector3d> p;
+  std::vector<double> band;
+};
+
+// The plane through three of `candidates` (indices into the points) that most of them lie on,
+// and those inliers in the candidates' order.
+struct RansacFit {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double d = 0.0;
+  std::vector<int> inliers;
+};
+
+RansacFit Ransac(const RegionPoints& r, const std::vector<int>& candidates, int iterations, Rng& rng) {
+  const int n = static_cast<int>(candidates.size());
+  const auto distance = [&](const Eigen::Vector3d& normal, double d, int i) { return std::abs(normal.dot(r.p[i]) + d); };
+  int best_count = 0;
+  RansacFit fit;
+  for (int it = 0; it < iterations; ++it) {
+    const int a = candidates[UniformIndex(rng, n)], b = candidates[UniformIndex(rng, n)],
+              c = candidates[UniformIndex(rng, n)];
+    Eigen::Vector3d normal = (r.p[b] - r.p[a]).cross(r.p[c] - r.p[a]);
+    if (normal.norm() < 1e-9) continue;
+    normal.normalize();
+    const double d = -normal.dot(r.p[a]);
+    int count = 0;
+    for (int i : candidates) count += distance(normal, d, i) <= r.band[i] ? 1 : 0;
+    if (count > best_count) {
+      best_count = count;
+      fit.normal = normal;
+      fit.d = d;
+    }
+  }
+  if (best_count == 0) return fit;
+  for (int i : candidates) {
+    if (distance(fit.normal, fit.d, i) <= r.band[i]) fit.inliers.push_back(i);
+  }
+  return fit;
+}
+
+// Weighted least squares on one RANSAC fit's inliers, its checks (tilt, extent), covariance,
+// extent points and label votes; nothing when a check fails.
+std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, const RgbdFrame& frame,
+                                        const RegionPoints& r, const std::vector<int>& inliers, bool floor,
+                                        const std::optional<Eigen::Vector3d>& up_c) {
+  const std::vector<Eigen::Vector3d>& p = r.p;
+  double weight_sum = 0.0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::vector<double> weight(p.size(), 0.0);
+  for (int i : inliers) {
+    const double sigma = options.noise_at_1m * p[i].z() * p[i].z();
+    weight[i] = 1.0 / std::max(sigma * sigma, 1e-8);
+    weight_sum += weight[i];
+    mean += weight[i] * p[i];
+  }
+  mean /= weight_sum;
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int i : inliers) scatter += weight[i] * (p[i] - mean) * (p[i] - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  Eigen::Vector3d normal = eig.eigenvectors().col(0);
+  double d = -normal.dot(mean);
+  if (d < 0.0) {  // oriented towards the camera: the origin on the normal's side
+    normal = -normal;
+    d = -d;
+  }
+  if (up_c) {
+    const double along_up = normal.dot(up_c->normalized());
+    if (floor && along_up < std::cos(options.max_tilt_deg * kDegree)) return std::nullopt;
+    if (!floor && std::abs(along_up) > std::sin(options.max_tilt_deg * kDegree)) return std::nullopt;
+  }
+  PlaneObservation o;
+  o.plane_c = Plane(normal, d);
+  o.floor = floor;
+  o.centroid_c = mean;
+  o.inliers = static_cast<int>(inliers.size());
+
+  // Extent checks (walls): horizontal length and height of the inliers.
+  if (!floor) {
+    const Eigen::Vector3d up = up_c ? up_c->normalized() : Eigen::Vector3d(0, -1, 0);
+    const Eigen::Vector3d along = up.cross(normal).normalized();
+    double s0 = 1e9, s1 = -1e9, z0 = 1e9, z1 = -1e9;
+    for (int i : inliers) {
+      const double s = along.dot(p[i]), z = up.dot(p[i]);
+      s0 = std::min(s0, s);
+      s1 = std::max(s1, s);
+      z0 = std::min(z0, z);
+      z1 = std::max(z1, z);
+    }
+    if (s1 - s0 < options.min_length_m || z1 - z0 < options.min_height_m) return std::nullopt;
+  }
+
+  // Covariance of the residual (true (-) fit) in the fit frame, from the linearised point
+  // residuals r_i = n . p_i + d under the perturbation Oplus(delta).
+  o.R_fit_c = FitFrame(normal);
+  const Plane in_fit = o.plane_c.Transformed(Pose(o.R_fit_c, Eigen::Vector3d::Zero()));
+  const Eigen::Matrix3d basis = in_fit.Basis();
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  double chi2 = 0.0;
+  for (int i : inliers) {
+    const Eigen::Vector3d q = o.R_fit_c * p[i];
+    const Eigen::Vector3d J(basis.col(1).dot(q), basis.col(2).dot(q), -1.0);
+    information += weight[i] * J * J.transpose();
+    const double residual = in_fit.SignedDistance(q);
+    chi2 += weight[i] * residual * residual;
+  }
+  // Subsampled neighbouring pixels are not independent, and the model ignores bias: scale by
+  // the reduced chi-square when it exceeds one, and keep a floor for unmodelled error.
+  const double dof = std::max<double>(1.0, static_cast<double>(inliers.size()) - 3.0);
+  Eigen::Matrix3d covariance = information.inverse() * std::max(1.0, chi2 / dof) * options.sample_stride *
+                               options.sample_stride;
+  const Eigen::Vector3d floor_sigma(0.3 * kDegree, 0.3 * kDegree, 0.005);
+  covariance += floor_sigma.cwiseAbs2().asDiagonal();
+  // (-) flips the distance component: true (-) true.Oplus(delta) = (d_az, d_el, -d_dist).
+  const Eigen::Matrix3d S = Eigen::Vector3d(1.0, 1.0, -1.0).asDiagonal();
+  o.covariance = S * covariance * S;
+
+  const int stride = std::max<int>(1, static_cast<int>(inliers.size()) / kMaxExtentPoints);
+  for (size_t k = 0; k < inliers.size(); k += stride) o.points_c.push_back(p[inliers[k]]);
+  if (frame.labels) {
+    // Every labelled inlier votes, so that a plane mostly on clutter has no wall majority: a
+    // pixel of a wall face for its wall and face, any other pixel (not a wall, or a wall's end,
+    // top, reveal or bare studs: no face) for -2 - its semantic class, so that the scoring can
+    // say what a plane that is no wall was on.
+    const PixelLabels& l = *frame.labels;
+    for (int i : inliers) {
+      const int px = r.pixels[i];
+      const int face = l.wall_face.data()[px];
+      const std::int64_t wall = face != 0 ? l.wall_index.data()[px] : -1;
+      ++o.votes[wall >= 0 ? wall * 2 + (face > 0 ? 1 : 0) : -2 - static_cast<std::int64_t>(l.semantic.data()[px])];
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
 std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, const Segmentation& seg,
                                                     const std::optional<Eigen::Vector3d>& up_c, Rng& rng) const {
   const int w = frame.depth.width(), h = frame.depth.height();
   const int regions = static_cast<int>(seg.kinds.size());
-  std::vector<std::vector<int>> pixels(regions);
+  std::vector<RegionPoints> points(regions);
   for (int v = 0; v < h; v += options_.sample_stride) {
     for (int u = 0; u < w; u += options_.sample_stride) {
       const int r = seg.region(u, v);
       if (r < 0) continue;
       const float z = frame.depth(u, v);
-      if (std::isfinite(z) && z > 0.f && z <= options_.max_depth_m) pixels[r].push_back(v * w + u);
+      if (std::isfinite(z) && z > 0.f && z <= options_.max_depth_m) points[r].pixels.push_back(v * w + u);
     }
   }
   std::vector<PlaneObservation> out;
   for (int r = 0; r < regions; ++r) {
-    const std::vector<int>& px = pixels[r];
-    const int n = static_cast<int>(px.size());
+    RegionPoints& region = points[r];
+    const int n = static_cast<int>(region.pixels.size());
     if (n < options_.min_points) continue;
-    std::vector<Eigen::Vector3d> p(n);
-    std::vector<double> band(n);
+    region.p.resize(n);
+    region.band.resize(n);
     for (int i = 0; i < n; ++i) {
-      const double z = frame.depth.data()[px[i]];
-      p[i] = rays_[px[i]].cast<double>() * z;
-      band[i] = std::max(options_.min_inlier_band_m, 3.0 * options_.noise_at_1m * z * z);
+      const double z = frame.depth.data()[region.pixels[i]];
+      region.p[i] = rays_[region.pixels[i]].cast<double>() * z;
+      region.band[i] = std::max(options_.min_inlier_band_m, 3.0 * options_.noise_at_1m * z * z);
     }
-    // RANSAC on three points.
-    int best_count = 0;
-    Eigen::Vector3d best_n = Eigen::Vector3d::UnitZ();
-    double best_d = 0.0;
-    for (int it = 0; it < options_.ransac_iterations; ++it) {
-      const int a = static_cast<int>(UniformIndex(rng, n)), b = static_cast<int>(UniformIndex(rng, n)),
-                c = static_cast<int>(UniformIndex(rng, n));
-      Eigen::Vector3d normal = (p[b] - p[a]).cross(p[c] - p[a]);
-      if (normal.norm() < 1e-9) continue;
-      normal.normalize();
-      const double d = -normal.dot(p[a]);
-      int count = 0;
-      for (int i = 0; i < n; ++i) count += std::abs(normal.dot(p[i]) + d) <= band[i] ? 1 : 0;
-      if (count > best_count) {
-        best_count = count;
-        best_n = normal;
-        best_d = d;
-      }
+    // Plane after plane on the points the earlier ones left (a segment over a corner is one
+    // region), each with at least min_points inliers and, after the first, further_plane_min_share
+    // of the region's (the noise tails a fitted wall leaves behind would make more); the region is
+    // planar when the planes found explain min_inlier_fraction of its points.
+    std::vector<int> remaining(n);
+    std::iota(remaining.begin(), remaining.end(), 0);
+    std::vector<std::vector<int>> fits;
+    int explained = 0;
+    while (static_cast<int>(fits.size()) < options_.max_planes_per_region &&
+           static_cast<int>(remaining.size()) >= options_.min_points) {
+      RansacFit fit = Ransac(region, remaining, options_.ransac_iterations, rng);
+      const int count = static_cast<int>(fit.inliers.size());
+      if (count < options_.min_points || (!fits.empty() && count < options_.further_plane_min_share * n)) break;
+      explained += count;
+      std::vector<int> left;
+      std::set_difference(remaining.begin(), remaining.end(), fit.inliers.begin(), fit.inliers.end(),
+                          std::back_inserter(left));
+      remaining = std::move(left);
+      fits.push_back(std::move(fit.inliers));
     }
-    if (best_count < options_.min_inlier_fraction * n || best_count < options_.min_points) continue;
-
-    // Weighted least squares on the inliers (weights 1 / sigma_z^2).
-    std::vector<int> inliers;
-    for (int i = 0; i < n; ++i) {
-      if (std::abs(best_n.dot(p[i]) + best_d) <= band[i]) inliers.push_back(i);
+    if (fits.empty() || explained < options_.min_inlier_fraction * n) continue;
+    for (const std::vector<int>& inliers : fits) {
+      if (auto o = Observe(options_, frame, region, inliers, seg.kinds[r] == RegionKind::kFloor, up_c)) out.push_back(std::move(*o));
     }
-    double weight_sum = 0.0;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    std::vector<double> weight(n, 0.0);
-    for (int i : inliers) {
-      const double sigma = options_.noise_at_1m * p[i].z() * p[i].z();
-      weight[i] = 1.0 / std::max(sigma * sigma, 1e-8);
-      weight_sum += weight[i];
-      mean += weight[i] * p[i];
-    }
-    mean /= weight_sum;
-    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-    for (int i : inliers) scatter += weight[i] * (p[i] - mean) * (p[i] - mean).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
-    Eigen::Vector3d normal = eig.eigenvectors().col(0);
-    double d = -normal.dot(mean);
-    if (d < 0.0) {  // oriented towards the camera: the origin on the normal's side
-      normal = -normal;
-      d = -d;
-    }
-    const bool floor = seg.kinds[r] == RegionKind::kFloor;
-    if (up_c) {
-      const double along_up = normal.dot(up_c->normalized());
-      if (floor && along_up < std::cos(options_.max_tilt_deg * kDegree)) continue;
-      if (!floor && std::abs(along_up) > std::sin(options_.max_tilt_deg * kDegree)) continue;
-    }
-    PlaneObservation o;
-    o.plane_c = Plane(normal, d);
-    o.floor = floor;
-    o.centroid_c = mean;
-    o.inliers = static_cast<int>(inliers.size());
-
-    // Extent checks (walls): horizontal length and height of the inliers.
-    if (!floor) {
-      const Eigen::Vector3d up = up_c ? up_c->normalized() : Eigen::Vector3d(0, -1, 0);
-      const Eigen::Vector3d along = up.cross(normal).normalized();
-      double s0 = 1e9, s1 = -1e9, z0 = 1e9, z1 = -1e9;
-      for (int i : inliers) {
-        const double s = along.dot(p[i]), z = up.dot(p[i]);
-        s0 = std::min(s0, s);
-        s1 = std::max(s1, s);
-        z0 = std::min(z0, z);
-        z1 = std::max(z1, z);
-      }
-      if (s1 - s0 < options_.min_length_m || z1 - z0 < options_.min_height_m) continue;
-    }
-
-    // Covariance of the residual (true (-) fit) in the fit frame, from the linearised point
-    // residuals r_i = n . p_i + d under the perturbation Oplus(delta).
-    o.R_fit_c = FitFrame(normal);
-    const Plane in_fit = o.plane_c.Transformed(Pose(o.R_fit_c, Eigen::Vector3d::Zero()));
-    const Eigen::Matrix3d basis = in_fit.Basis();
-    Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
-    double chi2 = 0.0;
-    for (int i : inliers) {
-      const Eigen::Vector3d q = o.R_fit_c * p[i];
-      const Eigen::Vector3d J(basis.col(1).dot(q), basis.col(2).dot(q), -1.0);
-      information += weight[i] * J * J.transpose();
-      const double residual = in_fit.SignedDistance(q);
-      chi2 += weight[i] * residual * residual;
-    }
-    // Subsampled neighbouring pixels are not independent, and the model ignores bias: scale by
-    // the reduced chi-square when it exceeds one, and keep a floor for unmodelled error.
-    const double dof = std::max<double>(1.0, static_cast<double>(inliers.size()) - 3.0);
-    Eigen::Matrix3d covariance = information.inverse() * std::max(1.0, chi2 / dof) * options_.sample_stride *
-                                 options_.sample_stride;
-    const Eigen::Vector3d floor_sigma(0.3 * kDegree, 0.3 * kDegree, 0.005);
-    covariance += floor_sigma.cwiseAbs2().asDiagonal();
-    // (-) flips the distance component: true (-) true.Oplus(delta) = (d_az, d_el, -d_dist).
-    const Eigen::Matrix3d S = Eigen::Vector3d(1.0, 1.0, -1.0).asDiagonal();
-    o.covariance = S * covariance * S;
-
-    const int stride = std::max<int>(1, static_cast<int>(inliers.size()) / kMaxExtentPoints);
-    for (size_t k = 0; k < inliers.size(); k += stride) o.points_c.push_back(p[inliers[k]]);
-    if (frame.labels) {
-      // Every labelled inlier votes, so that a plane mostly on clutter has no wall majority: a
-      // pixel of a wall face for its wall and face, any other pixel (not a wall, or a wall's end,
-      // top, reveal or bare studs: no face) for -2 - its semantic class, so that the scoring can
-      // say what a plane that is no wall was on.
-      const PixelLabels& l = *frame.labels;
-      for (int i : inliers) {
-        const int face = l.wall_face.data()[px[i]];
-        const std::int64_t wall = face != 0 ? l.wall_index.data()[px[i]] : -1;
-        ++o.votes[wall >= 0 ? wall * 2 + (face > 0 ? 1 : 0) : -2 - static_cast<std::int64_t>(l.semantic.data()[px[i]])];
-      }
-    }
-    out.push_back(std::move(o));
   }
   return out;
 }

@@ -81,6 +81,14 @@ struct WallDetectorOptions {
   double min_height_m = 0.4;
   double max_tilt_deg = 8.0;           // walls: normal this close to horizontal
   double max_depth_m = 6.0;
+  // Planes fitted per region, each by RANSAC on the points the earlier ones left and each held
+  // to the checks above: a segmenter whose regions are connected pieces of a wall mask gives one
+  // region for two walls meeting at a corner. The region must be planar as a whole: its planes
+  // together explain min_inlier_fraction of its points. A further plane must hold this share of
+  // the region's points (fewer are the noise tails of the planes before it: at 640x480 a wall's
+  // points beyond its 3-sigma band make a "plane" of some 0.5 % of the region).
+  int max_planes_per_region = 1;
+  double further_plane_min_share = 0.1;
   std::vector<std::string> Validate() const;
 };
 
@@ -103,8 +111,8 @@ struct PlaneObservation {
   std::map<std::int64_t, int> votes;
 };
 
-// RANSAC per region (seeded), weighted least-squares refit, covariance, checks; walls oriented
-// towards the camera. Holds the camera's ray table.
+// RANSAC per region (seeded; up to max_planes_per_region planes), weighted least-squares
+// refit, covariance, checks; walls oriented towards the camera. Holds the camera's ray table.
 class PlaneDetector {
  public:
   PlaneDetector(const CameraModel& camera, const WallDetectorOptions& options);
