@@ -22,6 +22,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/system.cc
     src/tracker.cc
     src/walls/detector.cc
+    src/walls/network_segmenter.cc
     src/walls/segmenter.cc
     src/walls/wall_mapper.cc)
 # src/ holds the internal headers (tests of the residuals and matchers include them too).

@@ -95,6 +95,7 @@ bimslam_add_test(test_slam
     slam/test_system.cc
     slam/test_bim.cc
     slam/test_walls.cc
+    slam/walls/test_network_segmenter.cc
   LIBS bimslam::slam bimslam::sim Ceres::ceres GTest::gmock opencv_core opencv_rgbd)
 target_include_directories(test_slam PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)
 

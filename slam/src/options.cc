@@ -121,6 +121,17 @@ std::vector<std::string> OracleSegmenterOptions::Validate() const {
   return p;
 }
 
+std::vector<std::string> NetworkSegmenterOptions::Validate() const {
+  std::vector<std::string> p;
+  const auto probability = [&](double v, const char* name) { Require(v >= 0.0 && v <= 1.0, name, "in [0, 1]", v, &p); };
+  Require(border_pixels >= 0 && border_pixels <= 20, "border_pixels", "in [0, 20]", border_pixels, &p);
+  probability(miss_probability, "miss_probability");
+  Require(small_wall_share >= 0.0 && small_wall_share < 1.0, "small_wall_share", "in [0, 1)", small_wall_share, &p);
+  probability(clutter_miss_probability, "clutter_miss_probability");
+  probability(false_positive_probability, "false_positive_probability");
+  return p;
+}
+
 std::vector<std::string> GeometricSegmenterOptions::Validate() const {
   std::vector<std::string> p;
   Require(cell_pixels >= 4 && cell_pixels <= 64, "cell_pixels", "in [4, 64]", cell_pixels, &p);
@@ -157,7 +168,9 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
 
 std::vector<std::string> WallsOptions::Validate() const {
   std::vector<std::string> p;
-  Require(segmenter == "geometric" || segmenter == "oracle", "segmenter", "geometric or oracle", segmenter, &p);
+  Require(segmenter == "geometric" || segmenter == "network" || segmenter == "oracle", "segmenter",
+          "geometric, network or oracle", segmenter, &p);
+  Append("network.", network.Validate(), &p);
   Append("oracle.", oracle.Validate(), &p);
   Append("geometric.", geometric.Validate(), &p);
   Append("detector.", detector.Validate(), &p);

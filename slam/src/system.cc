@@ -355,8 +355,10 @@ FrameReport System::Track(const RgbdFrame& frame) {
       throw std::invalid_argument("the " + kind + " wall segmenter needs frames with labels (frame at t=" +
                                   std::to_string(frame.t_ns) + " ns has none)");
     }
-    m.segmenter = kind == "oracle" ? MakeOracleSegmenter(m.options.walls.oracle, m.options.walls.seed)
-                                   : MakeGeometricSegmenter(m.options.walls.geometric);
+    const WallsOptions& walls = m.options.walls;
+    if (kind == "network") m.segmenter = MakeNetworkSegmenter(walls.network, walls.seed);
+    else if (kind == "oracle") m.segmenter = MakeOracleSegmenter(walls.oracle, walls.seed);
+    else m.segmenter = MakeGeometricSegmenter(walls.geometric);
   }
   if (m.segmenter) {
     Pose expected;

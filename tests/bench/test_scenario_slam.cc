@@ -74,6 +74,11 @@ slam::SystemOptions Distinct() {
   o.walls.oracle.border_pixels = 5;
   o.walls.oracle.bleed_probability = 0.17;
   o.walls.oracle.false_positive_probability = 0.33;
+  o.walls.network.border_pixels = 1;
+  o.walls.network.miss_probability = 0.062;
+  o.walls.network.small_wall_share = 0.014;
+  o.walls.network.clutter_miss_probability = 0.44;
+  o.walls.network.false_positive_probability = 0.21;
   o.walls.detector.max_planes_per_region = 2;
   o.walls.detector.further_plane_min_share = 0.13;
   return o;
@@ -139,6 +144,11 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.walls.oracle.border_pixels, b.walls.oracle.border_pixels);
   EXPECT_EQ(a.walls.oracle.bleed_probability, b.walls.oracle.bleed_probability);
   EXPECT_EQ(a.walls.oracle.false_positive_probability, b.walls.oracle.false_positive_probability);
+  EXPECT_EQ(a.walls.network.border_pixels, b.walls.network.border_pixels);
+  EXPECT_EQ(a.walls.network.miss_probability, b.walls.network.miss_probability);
+  EXPECT_EQ(a.walls.network.small_wall_share, b.walls.network.small_wall_share);
+  EXPECT_EQ(a.walls.network.clutter_miss_probability, b.walls.network.clutter_miss_probability);
+  EXPECT_EQ(a.walls.network.false_positive_probability, b.walls.network.false_positive_probability);
   EXPECT_EQ(a.walls.detector.max_planes_per_region, b.walls.detector.max_planes_per_region);
   EXPECT_EQ(a.walls.detector.further_plane_min_share, b.walls.detector.further_plane_min_share);
 }
@@ -226,6 +236,8 @@ slam:
     segmenter: oracle
     oracle: {miss_probability: 0.061, hole_probability: 0.27, border_pixels: 5, bleed_probability: 0.17,
              false_positive_probability: 0.33}
+    network: {border_pixels: 1, miss_probability: 0.062, small_wall_share: 0.014, clutter_miss_probability: 0.44,
+              false_positive_probability: 0.21}
     detector: {max_planes_per_region: 2, further_plane_min_share: 0.13}
 )",
                                    "s.yaml");
@@ -266,9 +278,9 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, bim: {unambiguous_later_maps: 2}}", 2, "slam.bim.unambiguous_later_maps", "true or false");
   // The segmenter's old names and the oracle's old section are gone, not silently mapped.
   expect_error("{mode: orb, walls: {segmenter: auto}}", 2, "slam.walls.segmenter",
-               "walls.segmenter must be geometric or oracle (is auto)");
+               "walls.segmenter must be geometric, network or oracle (is auto)");
   expect_error("{mode: orb, walls: {segmenter: simulated}}", 2, "slam.walls.segmenter",
-               "walls.segmenter must be geometric or oracle (is simulated)");
+               "walls.segmenter must be geometric, network or oracle (is simulated)");
   expect_error("{mode: orb, walls: {simulated: {miss_probability: 0.1}}}", 2, "slam.walls.simulated", "unknown key");
 }
 

@@ -68,6 +68,11 @@ TEST(SlamOptions, ValidateReportsEveryBadField) {
       {"mapping.keyframe_redundancy", [](SystemOptions& o) { o.mapping.keyframe_redundancy = 0.0; }},
       // The segmenter's old names (auto, simulated) are errors like any unknown one.
       {"walls.segmenter", [](SystemOptions& o) { o.walls.segmenter = "simulated"; }},
+      {"walls.network.border_pixels", [](SystemOptions& o) { o.walls.network.border_pixels = 21; }},
+      {"walls.network.miss_probability", [](SystemOptions& o) { o.walls.network.miss_probability = -0.1; }},
+      {"walls.network.small_wall_share", [](SystemOptions& o) { o.walls.network.small_wall_share = 1.0; }},
+      {"walls.network.clutter_miss_probability", [](SystemOptions& o) { o.walls.network.clutter_miss_probability = 2.0; }},
+      {"walls.network.false_positive_probability", [](SystemOptions& o) { o.walls.network.false_positive_probability = 1.1; }},
       {"walls.oracle.miss_probability", [](SystemOptions& o) { o.walls.oracle.miss_probability = 1.5; }},
       {"walls.oracle.border_pixels", [](SystemOptions& o) { o.walls.oracle.border_pixels = -1; }},
       {"walls.detector.max_planes_per_region", [](SystemOptions& o) { o.walls.detector.max_planes_per_region = 0; }},

@@ -9,24 +9,12 @@
 #include <stdexcept>
 
 #include "bimslam/slam/walls.h"
+#include "walls/segmenter_support.h"
 
 namespace bimslam::slam {
 namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
-
-bool IsPlanarClutter(SemanticClass c) { return c == SemanticClass::kFurniture || c == SemanticClass::kBoardStack; }
-bool IsClutter(SemanticClass c) {
-  return c == SemanticClass::kClutter || c == SemanticClass::kFurniture || c == SemanticClass::kScaffold ||
-         c == SemanticClass::kPipe || c == SemanticClass::kFixture || c == SemanticClass::kBoardStack;
-}
-
-// A frame's own generator, so that the errors do not depend on which frames came before.
-Rng FrameRng(std::uint64_t seed, std::int64_t t_ns) {
-  std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
-                    static_cast<std::uint32_t>(t_ns), static_cast<std::uint32_t>(static_cast<std::uint64_t>(t_ns) >> 32)};
-  return Rng(seq);
-}
 
 class OracleSegmenter : public Segmenter {
  public:

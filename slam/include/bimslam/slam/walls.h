@@ -40,6 +40,45 @@ struct OracleSegmenterOptions {
   std::vector<std::string> Validate() const;
 };
 
+// A segmentation network's wall and floor output, modelled from the frame's semantic class per
+// pixel alone (wall, floor, clutter; never the instance or face ids, which no network sees), as
+// a panoptic network errs:
+// - whole wall segments (connected pieces of the true wall mask) missed, the more so the smaller
+//   and the more cluttered: P(miss) = 1 - (1 - miss_probability) (1 - exp(-a / small_wall_share))
+//   (1 - clutter_miss_probability c), with a the segment's share of the image and c the clutter
+//   share of its bounding box (clutter pixels there over those and the segment's own);
+// - wall-like furniture and board stacks called wall, a connected piece at a time;
+// - the wall mask's boundary eroded or dilated by a shift drawn per frame in
+//   [-border_pixels, border_pixels];
+// - instances as the connected pieces of the resulting mask: walls meeting at a corner and
+//   coplanar neighbours are one instance, a wall behind an occluder is two;
+// - every draw from the frame's own generator (seed, t_ns): errors flicker from frame to frame
+//   but do not depend on which frames came before; region indices are shuffled per frame, so
+//   they carry no identity across frames.
+// The floor class is one floor region where no wall is.
+//
+// Calibration: EMSANet (Seichter et al., "Efficient Multi-Task RGB-D Scene Analysis for Indoor
+// Environments", IJCNN 2022, arXiv:2207.04526), a panoptic RGB-D network for indoor scenes,
+// scores a wall IoU of 0.827 on the ScanNet benchmark's 2D semantic label task (hidden test set,
+// its entry in the benchmark's per-class table; floor 0.922, class mean 0.600). On frames like
+// the benchmark's, furnished rooms (office1 and office2 finished, cs3-furn; the D435i at
+// 424x240), the defaults give a wall-pixel IoU of 0.83 (0.84 / 0.85 / 0.80; 13 % of the wall
+// pixels missed, mostly by whole-segment misses, and 5 % of those called wall not wall), test
+// NetworkSegmenter.DefaultsGiveThePublishedWallIouOnFurnishedRooms. On the default scenario's
+// early construction site, with large clear walls and little furniture, they give 0.92.
+struct NetworkSegmenterOptions {
+  int border_pixels = 2;                     // at the frame's resolution
+  double miss_probability = 0.06;            // a large, unoccluded wall segment missed in a frame
+  double small_wall_share = 0.02;            // image share at which size alone misses a segment with P = 1/e (0: off)
+  double clutter_miss_probability = 0.6;     // added P(miss) of a segment whose bounding box were all clutter
+  double false_positive_probability = 0.25;  // a piece of wall-like furniture or a board stack called wall
+  std::vector<std::string> Validate() const;
+};
+
+// The network model's miss probability of a wall segment covering image_share of the image with
+// clutter_share of its bounding box cluttered (the law above).
+double NetworkMissProbability(const NetworkSegmenterOptions& options, double image_share, double clutter_share);
+
 // Large planar regions from depth alone, for recordings without labels: planes fitted on a
 // grid of cells, grown over neighbouring cells that agree, kept when large; vertical ones are
 // walls, those facing up are floor (given the up direction in the camera frame).
@@ -62,8 +101,9 @@ class Segmenter {
                                const std::optional<Eigen::Vector3d>& up_c) = 0;
 };
 
-// Needs frames with labels.
+// Need frames with labels (the network model reads only their semantic classes).
 std::unique_ptr<Segmenter> MakeOracleSegmenter(const OracleSegmenterOptions& options, std::uint64_t seed);
+std::unique_ptr<Segmenter> MakeNetworkSegmenter(const NetworkSegmenterOptions& options, std::uint64_t seed);
 std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOptions& options);
 
 // ---- detection -----------------------------------------------------------------------------
@@ -154,6 +194,7 @@ struct WallsOptions {
   // network's output from the semantic classes alone) or oracle (instance and face ids: an
   // upper bound, for comparison only).
   std::string segmenter = "geometric";
+  NetworkSegmenterOptions network;
   OracleSegmenterOptions oracle;
   GeometricSegmenterOptions geometric;
   WallDetectorOptions detector;
