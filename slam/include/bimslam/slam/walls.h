@@ -125,10 +125,11 @@ struct WallDetectorOptions {
   // to the checks above: a segmenter whose regions are connected pieces of a wall mask gives one
   // region for two walls meeting at a corner. The region must be planar as a whole: its planes
   // together explain min_inlier_fraction of its points. A further plane must hold this share of
-  // the region's points (fewer are the noise tails of the planes before it: at 640x480 a wall's
-  // points beyond its 3-sigma band make a "plane" of some 0.5 % of the region).
+  // the region's points: what the planes before it leave is mostly no wall (the noise tails
+  // beyond their 3-sigma bands, clutter the mask took in, scaffold poles in a row), and planes
+  // fitted to it are short and turned.
   int max_planes_per_region = 1;
-  double further_plane_min_share = 0.1;
+  double further_plane_min_share = 0.2;
   std::vector<std::string> Validate() const;
 };
 
