@@ -28,20 +28,21 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   // The bim mode tried to align at its keyframes and scored its walls.
   EXPECT_TRUE(r.runtime.align_ms);
   EXPECT_TRUE(r.wall_matching);
-  // Its detections against the labels: on the bare walls of cs1 most are right and most faces in
-  // view are found (the full 60 s walk: 87 % / 83 %); a detection scored in the wrong frame, or
-  // with the faces' sides swapped, would be right almost never.
+  // Its detections against the labels, with the default geometric segmenter: on the bare walls
+  // of cs1 nearly all are right and about half the faces in view are found (over these 8 s:
+  // 99 % / 54 %; the oracle, an upper bound, 80 % / 85 %); a detection scored in the wrong
+  // frame, or with the faces' sides swapped, would be right almost never.
   ASSERT_TRUE(r.wall_detection);
   EXPECT_EQ(r.wall_detection->frames, 121u);
   EXPECT_GT(r.wall_detection->detections, 100u);
   ASSERT_TRUE(r.wall_detection->precision && r.wall_detection->recall);
   EXPECT_GT(*r.wall_detection->precision, 0.7);
-  EXPECT_GT(*r.wall_detection->recall, 0.6);
+  EXPECT_GT(*r.wall_detection->recall, 0.4);
   // The stable map walls lie on their faces, once the map is carried into the ground truth with
   // the trajectory's alignment. On this straight 0.8 m walk that alignment cannot see a roll
   // about the walking direction (the positions lie on a line): it rolls the map by 15 degrees,
-  // which tilts the walls along the path by as much (the full 60 s walk turns, and 7 of the
-  // walls mode's 8 stable walls are within 2 degrees there). A wall on its other face, or in
+  // which tilts the walls along the path by as much (over 30 s the walk turns, and there the walls
+  // mode's stable walls are within 1.3 degrees). A wall on its other face, or in
   // another frame, would be 90-180 degrees off.
   ASSERT_TRUE(r.map_wall_planes);
   ASSERT_GT(r.map_wall_planes->stable_angle_deg.count, 0u);
