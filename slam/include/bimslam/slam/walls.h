@@ -60,7 +60,8 @@ struct OracleSegmenterOptions {
 // Calibration: EMSANet (Seichter et al., "Efficient Multi-Task RGB-D Scene Analysis for Indoor
 // Environments", IJCNN 2022, arXiv:2207.04526), a panoptic RGB-D network for indoor scenes,
 // scores a wall IoU of 0.827 on the ScanNet benchmark's 2D semantic label task (hidden test set,
-// its entry in the benchmark's per-class table; floor 0.922, class mean 0.600). On frames like
+// its entry in the benchmark's per-class table, kaldir.vc.in.tum.de/scannet_benchmark/
+// semantic_label_2d; floor 0.922, class mean 0.600). On frames like
 // the benchmark's, furnished rooms (office1 and office2 finished, cs3-furn; the D435i at
 // 424x240), the defaults give a wall-pixel IoU of 0.83 (0.84 / 0.85 / 0.80; 13 % of the wall
 // pixels missed, mostly by whole-segment misses, and 5 % of those called wall not wall), test
