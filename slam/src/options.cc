@@ -115,7 +115,7 @@ std::vector<std::string> GravityOptions::Validate() const {
   return p;
 }
 
-std::vector<std::string> SimulatedSegmenterOptions::Validate() const {
+std::vector<std::string> OracleSegmenterOptions::Validate() const {
   std::vector<std::string> p;
   const auto probability = [&](double v, const char* name) { Require(v >= 0.0 && v <= 1.0, name, "in [0, 1]", v, &p); };
   probability(miss_probability, "miss_probability");
@@ -123,6 +123,17 @@ std::vector<std::string> SimulatedSegmenterOptions::Validate() const {
   probability(bleed_probability, "bleed_probability");
   probability(false_positive_probability, "false_positive_probability");
   Require(border_pixels >= 0 && border_pixels <= 20, "border_pixels", "in [0, 20]", border_pixels, &p);
+  return p;
+}
+
+std::vector<std::string> NetworkSegmenterOptions::Validate() const {
+  std::vector<std::string> p;
+  const auto probability = [&](double v, const char* name) { Require(v >= 0.0 && v <= 1.0, name, "in [0, 1]", v, &p); };
+  Require(border_pixels >= 0 && border_pixels <= 20, "border_pixels", "in [0, 20]", border_pixels, &p);
+  probability(miss_probability, "miss_probability");
+  Require(small_wall_share >= 0.0 && small_wall_share < 1.0, "small_wall_share", "in [0, 1)", small_wall_share, &p);
+  probability(clutter_miss_probability, "clutter_miss_probability");
+  probability(false_positive_probability, "false_positive_probability");
   return p;
 }
 
@@ -160,14 +171,19 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
   Require(max_tilt_deg > 0.0 && max_tilt_deg < 45.0, "max_tilt_deg", "in (0, 45)", max_tilt_deg, &p);
   Require(max_depth_m > 0.0, "max_depth_m", "positive", max_depth_m, &p);
   Require(max_normal_sigma_deg > 0.0, "max_normal_sigma_deg", "positive", max_normal_sigma_deg, &p);
+  Require(max_planes_per_region >= 1 && max_planes_per_region <= 8, "max_planes_per_region", "in [1, 8]",
+          max_planes_per_region, &p);
+  Require(further_plane_min_share > 0.0 && further_plane_min_share < 1.0, "further_plane_min_share", "in (0, 1)",
+          further_plane_min_share, &p);
   return p;
 }
 
 std::vector<std::string> WallsOptions::Validate() const {
   std::vector<std::string> p;
-  Require(segmenter == "auto" || segmenter == "simulated" || segmenter == "geometric", "segmenter",
-          "auto, simulated or geometric", segmenter, &p);
-  Append("simulated.", simulated.Validate(), &p);
+  Require(segmenter == "geometric" || segmenter == "network" || segmenter == "oracle", "segmenter",
+          "geometric, network or oracle", segmenter, &p);
+  Append("network.", network.Validate(), &p);
+  Append("oracle.", oracle.Validate(), &p);
   Append("geometric.", geometric.Validate(), &p);
   Append("detector.", detector.Validate(), &p);
   Require(associate_angle_deg > 0.0 && associate_angle_deg < 45.0, "associate_angle_deg", "in (0, 45)",

@@ -69,24 +69,46 @@ std::string Estimates(const SlamMode& mode) {
   for (const Eigen::Vector3d& p : r.map_points_w) {
     for (int i = 0; i < 3; ++i) Put(out, p(i));
   }
+  for (const int m : r.point_maps) out << m << ' ';
+  for (const int m : r.wall_maps) out << m << ' ';
+  for (const double reach : r.map_reach_m) Put(out, reach);
   for (const slam::MapWall& w : r.walls) {
     out << "\nwall " << w.id << ' ' << w.floor << ' ' << w.observations << ' ';
     for (int i = 0; i < 3; ++i) Put(out, w.plane_w.normal()(i));
     Put(out, w.plane_w.d());
+    for (int i = 0; i < 3; ++i) Put(out, w.anchor_w(i));
     for (const double v : {w.along_min, w.along_max, w.z_min, w.z_max}) Put(out, v);
   }
   for (const slam::FrameReport& report : mode.reports()) {
-    out << "\nreport " << report.t_ns << ' ' << report.keypoints << ' ' << report.inliers << ' ' << report.planes;
+    out << "\nreport " << report.t_ns << ' ' << static_cast<int>(report.status) << ' ' << report.keypoints << ' '
+        << report.inliers << ' ' << report.planes << ' ' << report.plane_inliers << ' ' << report.keyframe << ' ';
+    Put(out, report.T_w_c);
     for (const slam::DetectedPlane& d : report.detected_planes) {
+      out << d.floor << ' ';
+      for (int i = 0; i < 3; ++i) Put(out, d.plane_c.normal()(i));
       Put(out, d.plane_c.d());
       for (int i = 0; i < 3; ++i) Put(out, d.centroid_c(i));
     }
   }
   if (r.bim) {
-    out << "\nbim " << r.bim->aligned << ' ' << r.bim->rejected_alignments;
-    for (const slam::WallMatch& m : r.bim->matches) {
+    const slam::BimReport& bim = *r.bim;
+    out << "\nbim " << bim.aligned << ' ' << bim.alignment.accepted << ' ' << bim.rejected_alignments << ' '
+        << bim.carried_over << ' ' << bim.aligned_near_prior << ' ' << bim.refined << ' ' << bim.relabelled << ' '
+        << bim.yielded << ' ' << bim.maps_placed << ' ' << bim.align_calls << ' ' << bim.match_calls << ' ';
+    Put(out, bim.alignment.residual);
+    for (const std::string& why : bim.rejections) out << why << ';';
+    for (const auto& T : bim.map_alignments) {
+      if (T) Put(out, *T);
+      else out << "none ";
+    }
+    for (const slam::WallId id : bim.floor_walls) out << id << ' ';
+    for (const auto& [m, angle] : bim.revoked) {
+      out << "\nrevoked " << m.wall << ' ' << m.bim_wall << ' ';
+      Put(out, angle);
+    }
+    for (const slam::WallMatch& m : bim.matches) {
       out << "\nmatch " << m.wall << ' ' << m.bim_wall << ' ' << m.side << ' ';
-      Put(out, m.score);
+      for (const double v : {m.d_plane, m.d_lat, m.score}) Put(out, v);
     }
   }
   return out.str();
@@ -125,9 +147,9 @@ std::string RunMode(const Sequence& s, const std::string& mode, const std::strin
   WithheldTruth withheld(simulated);
   sim::FrameSource& source = withhold ? static_cast<sim::FrameSource&>(withheld) : simulated;
   slam::SystemOptions options = s.scenario.slam;
-  options.walls.segmenter = segmenter;
+  if (!segmenter.empty()) options.walls.segmenter = segmenter;  // empty: the scenario's (the default)
   options.bim.init_walls = s.scenario.init_walls;
-  auto peer = MakePeer(mode, source.camera(), options, /*labelled=*/!withhold, &s.plan);
+  auto peer = MakePeer(mode, source.camera(), options, &s.plan);
   RunPeer(source, *peer);
   return Estimates(dynamic_cast<const SlamMode&>(*peer));
 }
@@ -138,10 +160,12 @@ TEST(Leak, WallsAndBimModesEstimateTheSameWithoutAnyGroundTruth) {
   const sim::WorkerPool pool(2);
   for (const std::string mode : {"walls", "bim"}) {
     SCOPED_TRACE(mode);
-    const std::string fed = RunMode(s, mode, "geometric", /*withhold=*/false, device, pool);
-    const std::string withheld = RunMode(s, mode, "geometric", /*withhold=*/true, device, pool);
-    // The run did something worth comparing: frames tracked and walls mapped.
+    // The scenario's own segmenter: the default, as every run uses it.
+    const std::string fed = RunMode(s, mode, "", /*withhold=*/false, device, pool);
+    const std::string withheld = RunMode(s, mode, "", /*withhold=*/true, device, pool);
+    // The run did something worth comparing: walls mapped, and in the bim mode the alignment tried.
     EXPECT_NE(fed.find("\nwall "), std::string::npos);
+    if (mode == "bim") EXPECT_NE(fed.find("\nbim "), std::string::npos);
     EXPECT_EQ(fed, withheld);
   }
 }
@@ -150,12 +174,12 @@ TEST(Leak, TheTestSeesASegmenterThatReadsTheLabels) {
   const Sequence s = Make();
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(2);
-  const std::string fed = RunMode(s, "walls", "simulated", /*withhold=*/false, device, pool);
+  const std::string fed = RunMode(s, "walls", "oracle", /*withhold=*/false, device, pool);
   // Without labels the label-reading segmenter cannot run at all: the leak is caught either as
   // an error or as different estimates.
   std::string withheld;
   try {
-    withheld = RunMode(s, "walls", "simulated", /*withhold=*/true, device, pool);
+    withheld = RunMode(s, "walls", "oracle", /*withhold=*/true, device, pool);
   } catch (const std::exception&) {
     withheld = "error";
   }

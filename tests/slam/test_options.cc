@@ -69,6 +69,17 @@ TEST(SlamOptions, ValidateReportsEveryBadField) {
       {"gravity.accelerometer_window_s", [](SystemOptions& o) { o.gravity.accelerometer_window_s = 0.0; }},
       {"gravity.max_accelerometer_error_deg", [](SystemOptions& o) { o.gravity.max_accelerometer_error_deg = 90.0; }},
       {"gravity.max_tilt_deg", [](SystemOptions& o) { o.gravity.max_tilt_deg = 0.0; }},
+      // The segmenter's old names (auto, simulated) are errors like any unknown one.
+      {"walls.segmenter", [](SystemOptions& o) { o.walls.segmenter = "simulated"; }},
+      {"walls.network.border_pixels", [](SystemOptions& o) { o.walls.network.border_pixels = 21; }},
+      {"walls.network.miss_probability", [](SystemOptions& o) { o.walls.network.miss_probability = -0.1; }},
+      {"walls.network.small_wall_share", [](SystemOptions& o) { o.walls.network.small_wall_share = 1.0; }},
+      {"walls.network.clutter_miss_probability", [](SystemOptions& o) { o.walls.network.clutter_miss_probability = 2.0; }},
+      {"walls.network.false_positive_probability", [](SystemOptions& o) { o.walls.network.false_positive_probability = 1.1; }},
+      {"walls.oracle.miss_probability", [](SystemOptions& o) { o.walls.oracle.miss_probability = 1.5; }},
+      {"walls.oracle.border_pixels", [](SystemOptions& o) { o.walls.oracle.border_pixels = -1; }},
+      {"walls.detector.max_planes_per_region", [](SystemOptions& o) { o.walls.detector.max_planes_per_region = 0; }},
+      {"walls.detector.further_plane_min_share", [](SystemOptions& o) { o.walls.detector.further_plane_min_share = 0.0; }},
   };
   SystemOptions all_bad;
   for (const Case& c : cases) {

@@ -11,31 +11,19 @@
 #include <stdexcept>
 
 #include "bimslam/slam/walls.h"
+#include "walls/segmenter_support.h"
 
 namespace bimslam::slam {
 namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
-bool IsPlanarClutter(SemanticClass c) { return c == SemanticClass::kFurniture || c == SemanticClass::kBoardStack; }
-bool IsClutter(SemanticClass c) {
-  return c == SemanticClass::kClutter || c == SemanticClass::kFurniture || c == SemanticClass::kScaffold ||
-         c == SemanticClass::kPipe || c == SemanticClass::kFixture || c == SemanticClass::kBoardStack;
-}
-
-// A frame's own generator, so that the errors do not depend on which frames came before.
-Rng FrameRng(std::uint64_t seed, std::int64_t t_ns) {
-  std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
-                    static_cast<std::uint32_t>(t_ns), static_cast<std::uint32_t>(static_cast<std::uint64_t>(t_ns) >> 32)};
-  return Rng(seq);
-}
-
-class SimulatedSegmenter : public Segmenter {
+class OracleSegmenter : public Segmenter {
  public:
-  SimulatedSegmenter(const SimulatedSegmenterOptions& o, std::uint64_t seed) : options_(o), seed_(seed) {}
+  OracleSegmenter(const OracleSegmenterOptions& o, std::uint64_t seed) : options_(o), seed_(seed) {}
 
   Segmentation Segment(const RgbdFrame& frame, const CameraModel&, const std::optional<Eigen::Vector3d>&) override {
-    if (!frame.labels) throw std::invalid_argument("the simulated segmenter needs frames with labels");
+    if (!frame.labels) throw std::invalid_argument("the oracle segmenter needs frames with labels");
     const PixelLabels& labels = *frame.labels;
     const int w = labels.semantic.width(), h = labels.semantic.height();
     Rng rng = FrameRng(seed_, frame.t_ns);
@@ -113,7 +101,7 @@ class SimulatedSegmenter : public Segmenter {
   }
 
  private:
-  SimulatedSegmenterOptions options_;
+  OracleSegmenterOptions options_;
   std::uint64_t seed_;
 };
 
@@ -358,8 +346,8 @@ class GeometricSegmenter : public Segmenter {
 
 }  // namespace
 
-std::unique_ptr<Segmenter> MakeSimulatedSegmenter(const SimulatedSegmenterOptions& options, std::uint64_t seed) {
-  return std::make_unique<SimulatedSegmenter>(options, seed);
+std::unique_ptr<Segmenter> MakeOracleSegmenter(const OracleSegmenterOptions& options, std::uint64_t seed) {
+  return std::make_unique<OracleSegmenter>(options, seed);
 }
 
 std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOptions& options) {
@@ -367,7 +355,8 @@ std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOption
 }
 
 std::unique_ptr<Segmenter> MakeSegmenter(const WallsOptions& options) {
-  if (options.segmenter == "simulated") return MakeSimulatedSegmenter(options.simulated, options.seed);
+  if (options.segmenter == "network") return MakeNetworkSegmenter(options.network, options.seed);
+  if (options.segmenter == "oracle") return MakeOracleSegmenter(options.oracle, options.seed);
   return MakeGeometricSegmenter(options.geometric);
 }
 

@@ -28,9 +28,10 @@ struct Segmentation {
   std::vector<RegionKind> kinds;  // per region
 };
 
-// Stands in for a panoptic network on simulated frames: the ground-truth wall and floor labels,
-// with the errors such a network makes. Rates are per wall region and frame.
-struct SimulatedSegmenterOptions {
+// The oracle: groups the ground-truth labels by wall instance and face ids (no network can
+// know them), with the errors such a network makes on top. An upper bound on segmentation, for
+// comparison only, never a default. Rates are per wall region and frame.
+struct OracleSegmenterOptions {
   double miss_probability = 0.05;       // a whole wall region not found
   double hole_probability = 0.25;       // a blob of the region missed
   int border_pixels = 2;                // borders eroded or dilated by up to this many pixels
@@ -38,6 +39,46 @@ struct SimulatedSegmenterOptions {
   double false_positive_probability = 0.3;  // wall-like planar clutter (cabinets, board stacks) called wall
   std::vector<std::string> Validate() const;
 };
+
+// A segmentation network's wall and floor output, modelled from the frame's semantic class per
+// pixel alone (wall, floor, clutter; never the instance or face ids, which no network sees), as
+// a panoptic network errs:
+// - whole wall segments (connected pieces of the true wall mask) missed, the more so the smaller
+//   and the more cluttered: P(miss) = 1 - (1 - miss_probability) (1 - exp(-a / small_wall_share))
+//   (1 - clutter_miss_probability c), with a the segment's share of the image and c the clutter
+//   share of its bounding box (clutter pixels there over those and the segment's own);
+// - wall-like furniture and board stacks called wall, a connected piece at a time;
+// - the wall mask's boundary eroded or dilated by a shift drawn per frame in
+//   [-border_pixels, border_pixels];
+// - instances as the connected pieces of the resulting mask: walls meeting at a corner and
+//   coplanar neighbours are one instance, a wall behind an occluder is two;
+// - every draw from the frame's own generator (seed, t_ns): errors flicker from frame to frame
+//   but do not depend on which frames came before; region indices are shuffled per frame, so
+//   they carry no identity across frames.
+// The floor class is one floor region where no wall is.
+//
+// Calibration: EMSANet (Seichter et al., "Efficient Multi-Task RGB-D Scene Analysis for Indoor
+// Environments", IJCNN 2022, arXiv:2207.04526), a panoptic RGB-D network for indoor scenes,
+// scores a wall IoU of 0.827 on the ScanNet benchmark's 2D semantic label task (hidden test set,
+// its entry in the benchmark's per-class table, kaldir.vc.in.tum.de/scannet_benchmark/
+// semantic_label_2d; floor 0.922, class mean 0.600). On frames like
+// the benchmark's, furnished rooms (office1 and office2 finished, cs3-furn; the D435i at
+// 424x240), the defaults give a wall-pixel IoU of 0.83 (0.84 / 0.85 / 0.80; 13 % of the wall
+// pixels missed, mostly by whole-segment misses, and 5 % of those called wall not wall), test
+// NetworkSegmenter.DefaultsGiveThePublishedWallIouOnFurnishedRooms. On the default scenario's
+// early construction site, with large clear walls and little furniture, they give 0.92.
+struct NetworkSegmenterOptions {
+  int border_pixels = 2;                     // at the frame's resolution
+  double miss_probability = 0.06;            // a large, unoccluded wall segment missed in a frame
+  double small_wall_share = 0.02;            // image share at which size alone misses a segment with P = 1/e (0: off)
+  double clutter_miss_probability = 0.6;     // added P(miss) of a segment whose bounding box were all clutter
+  double false_positive_probability = 0.25;  // a piece of wall-like furniture or a board stack called wall
+  std::vector<std::string> Validate() const;
+};
+
+// The network model's miss probability of a wall segment covering image_share of the image with
+// clutter_share of its bounding box cluttered (the law above).
+double NetworkMissProbability(const NetworkSegmenterOptions& options, double image_share, double clutter_share);
 
 // Large planar regions from depth alone, for any recording (no labels): planes fitted in inverse
 // depth (a stereo camera's noise is k on 1/z at every depth) on a grid of cells, grown over the
@@ -79,7 +120,9 @@ class Segmenter {
                                const std::optional<Eigen::Vector3d>& up_c) = 0;
 };
 
-std::unique_ptr<Segmenter> MakeSimulatedSegmenter(const SimulatedSegmenterOptions& options, std::uint64_t seed);
+// Need frames with labels (the network model reads only their semantic classes).
+std::unique_ptr<Segmenter> MakeOracleSegmenter(const OracleSegmenterOptions& options, std::uint64_t seed);
+std::unique_ptr<Segmenter> MakeNetworkSegmenter(const NetworkSegmenterOptions& options, std::uint64_t seed);
 std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOptions& options);
 
 // ---- detection -----------------------------------------------------------------------------
@@ -100,6 +143,15 @@ struct WallDetectorOptions {
   // Walls whose fitted normal has a larger standard deviation (azimuth or elevation, from the
   // fit's covariance) are dropped: three of them span the map's association angle.
   double max_normal_sigma_deg = 2.5;
+  // Planes fitted per region, each by RANSAC on the points the earlier ones left and each held
+  // to the checks above: a segmenter whose regions are connected pieces of a wall mask gives one
+  // region for two walls meeting at a corner. The region must be planar as a whole: its planes
+  // together explain min_inlier_fraction of its points. A further plane must hold this share of
+  // the region's points: what the planes before it leave is mostly no wall (the noise tails
+  // beyond their 3-sigma bands, clutter the mask took in, scaffold poles in a row), and planes
+  // fitted to it are short and turned.
+  int max_planes_per_region = 1;
+  double further_plane_min_share = 0.2;
   std::vector<std::string> Validate() const;
 };
 
@@ -122,8 +174,8 @@ struct PlaneObservation {
   std::map<std::int64_t, int> votes;
 };
 
-// RANSAC per region (seeded), weighted least-squares refit, covariance, checks; walls oriented
-// towards the camera. Holds the camera's ray table.
+// RANSAC per region (seeded; up to max_planes_per_region planes), weighted least-squares
+// refit, covariance, checks; walls oriented towards the camera. Holds the camera's ray table.
 class PlaneDetector {
  public:
   PlaneDetector(const CameraModel& camera, const WallDetectorOptions& options);
@@ -161,10 +213,12 @@ Eigen::Vector3d AlongWall(const Plane& plane, const Eigen::Vector3d& up_w);
 
 struct WallsOptions {
   bool enabled = false;
-  // simulated (frames must carry labels), geometric, or auto: simulated when the first frame
-  // has labels, else geometric.
+  // geometric (depth only, any source), or on labelled frames network (a segmentation
+  // network's output from the semantic classes alone) or oracle (instance and face ids: an
+  // upper bound, for comparison only).
   std::string segmenter = "geometric";
-  SimulatedSegmenterOptions simulated;
+  NetworkSegmenterOptions network;
+  OracleSegmenterOptions oracle;
   GeometricSegmenterOptions geometric;
   WallDetectorOptions detector;
   // Association of an observation (in the world) with a map wall: normals within this angle,
@@ -186,8 +240,7 @@ struct WallsOptions {
   std::vector<std::string> Validate() const;
 };
 
-// The segmenter WallsOptions::segmenter names ("auto" is taken as geometric here: without a frame
-// to look at, the label-free one).
+// The segmenter WallsOptions::segmenter names (network and oracle need frames with labels).
 std::unique_ptr<Segmenter> MakeSegmenter(const WallsOptions& options);
 
 }  // namespace bimslam::slam
