@@ -130,7 +130,6 @@ std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, cons
   // Oriented towards the camera: n . p + d = 0 with d = 1 / |theta| > 0.
   const Eigen::Vector3d normal = -theta.normalized();
   const double d = 1.0 / theta.norm();
-  mean -= (normal.dot(mean) + d) * normal;  // the inliers' centre, on the fitted plane
   if (up_c) {
     const double along_up = normal.dot(up_c->normalized());
     if (floor && along_up < std::cos(options.max_tilt_deg * kDegree)) return std::nullopt;
