@@ -165,7 +165,9 @@ TEST(Leak, WallsAndBimModesEstimateTheSameWithoutAnyGroundTruth) {
     const std::string withheld = RunMode(s, mode, "", /*withhold=*/true, device, pool);
     // The run did something worth comparing: walls mapped, and in the bim mode the alignment tried.
     EXPECT_NE(fed.find("\nwall "), std::string::npos);
-    if (mode == "bim") EXPECT_NE(fed.find("\nbim "), std::string::npos);
+    if (mode == "bim") {
+      EXPECT_NE(fed.find("\nbim "), std::string::npos);
+    }
     EXPECT_EQ(fed, withheld);
   }
 }
