@@ -505,9 +505,10 @@ DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const
   const slam::PlaneDetector detector(camera, walls.detector);
   DetectionEvaluation out;
   out.tolerance = DetectionTolerance::For(s.sensor.depth, walls);
-  WallDetectionScorer scorer(AsBuiltWallFaces(setup.scene), out.tolerance);
+  const std::vector<AsBuiltFace> faces = AsBuiltWallFaces(setup.scene);
+  WallDetectionScorer scorer(faces, out.tolerance);
   std::map<WallFace, Plane> face_planes;
-  for (const AsBuiltFace& f : AsBuiltWallFaces(setup.scene)) face_planes.emplace(f.face, f.plane_w);
+  for (const AsBuiltFace& f : faces) face_planes.emplace(f.face, f.plane_w);
   out.faces_csv = "t_s,wall,face,pixels,depth_m,incidence_deg,found\n";
   const double rate = s.sensor.depth.rate_hz;
   const auto frames = static_cast<size_t>((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9 * rate) + 1;

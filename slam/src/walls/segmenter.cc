@@ -199,8 +199,7 @@ class GeometricSegmenter : public Segmenter {
     // border pixels are claimed first (a pixel goes to the region of a neighbouring cell whose
     // plane it fits best, within pixel_sigmas).
     std::vector<std::int32_t> pixel_region(static_cast<size_t>(w) * h, -1);
-    std::vector<double> band(regions.size());
-    for (size_t id = 0; id < regions.size(); ++id) band[id] = options_.pixel_sigmas * k;
+    const double band = options_.pixel_sigmas * k;
     std::vector<int> pixels_of(regions.size(), 0);
     for (size_t id = 0; id < regions.size(); ++id) {
       for (int i : regions[id].cells) {
@@ -208,7 +207,7 @@ class GeometricSegmenter : public Segmenter {
         for (int v = r * cs; v < (r + 1) * cs; ++v) {
           for (int u = c * cs; u < (c + 1) * cs; ++u) {
             const double iz = inverse_depth(u, v);
-            if (iz > 0.0 && std::abs(iz - regions[id].theta.dot(ray(u, v))) <= band[id]) {
+            if (iz > 0.0 && std::abs(iz - regions[id].theta.dot(ray(u, v))) <= band) {
               pixel_region[v * w + u] = static_cast<std::int32_t>(id);
               ++pixels_of[id];
             }
@@ -239,8 +238,8 @@ class GeometricSegmenter : public Segmenter {
             int best_id = -1;
             for (int id : near) {
               const double e = std::abs(iz - regions[id].theta.dot(ray_uv));
-              if (e <= band[id] && e / band[id] < best) {
-                best = e / band[id];
+              if (e <= band && e < best) {
+                best = e;
                 best_id = id;
               }
             }
