@@ -521,7 +521,7 @@ DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const
     const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
     // The same frame and noise as the run's source renders at this index.
     renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t,
-                    seed ^ (0x9e3779b97f4a7c15ull * (k + 1)), rendered);
+                    sim::FrameNoiseSeed(seed, k), rendered);
     RgbdFrame frame = rendered.ToRgbdFrame();
     frame.t_ns = t;
     const Pose& T_w_c = rendered.T_w_colour;

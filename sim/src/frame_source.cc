@@ -238,7 +238,7 @@ std::optional<SourceFrame> SimulatorSource::Next() {
     const std::int64_t capture = trajectory_.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
     // Into last_, whose images are reused from frame to frame.
     renderer_.Render([this](std::int64_t at) { return trajectory_.PoseAt(at); }, capture,
-                     seed_ ^ (0x9e3779b97f4a7c15ull * (k + 1)), last_);
+                     FrameNoiseSeed(seed_, k), last_);
     SourceFrame f;
     f.frame = last_.ToRgbdFrame();
     // Reported time: capture plus jitter, kept increasing (jitter is far below the period) and

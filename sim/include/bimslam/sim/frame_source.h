@@ -100,6 +100,12 @@ struct StreamTiming {
   std::vector<std::string> Validate() const;
 };
 
+// The noise seed of frame k of a simulated stream whose run seed is `seed`: SimulatorSource
+// renders frame k with it, and anything that renders a frame of the same run alone must too.
+inline std::uint64_t FrameNoiseSeed(std::uint64_t seed, size_t k) {
+  return seed ^ (0x9e3779b97f4a7c15ull * (static_cast<std::uint64_t>(k) + 1));
+}
+
 // The simulator as a source: renders frames along a trajectory at the depth imager's rate, each
 // with the IMU samples (the profile's, in the camera's axes) measured since the frame before.
 class SimulatorSource : public FrameSource {
