@@ -54,37 +54,53 @@ std::string CalibrationYaml(const SensorProfile& p) {
                 "baseline_m: %.17g\n"
                 "depth_factor: %.17g   # exported depth PNG units per metre (registered to colour)\n"
                 "depth_raw_factor: 1000  # depth_raw PNG units per metre\n"
+                "fps: %d   # frames per second of the sequence (the depth imager's rate)\n"
                 "T_depth_colour: {translation: [%.17g, %.17g, %.17g], rotation_xyzw: [0, 0, 0, 1]}\n"
                 "imu_frame: depth\n",
                 p.name.c_str(), c.width, c.height, c.fx, c.fy, c.cx, c.cy, d.width, d.height, d.fx, d.fy, d.cx,
-                d.cy, d.baseline_m, kExportDepthFactor, c.t_depth_colour.x(), c.t_depth_colour.y(),
+                d.cy, d.baseline_m, kExportDepthFactor, SequenceFps(p), c.t_depth_colour.x(), c.t_depth_colour.y(),
                 c.t_depth_colour.z());
   return b;
 }
 
-std::string OrbSlam3Yaml(const SensorProfile& p) {
-  char b[2048];
+}  // namespace
+
+int SequenceFps(const SensorProfile& profile) { return static_cast<int>(std::lround(profile.depth.rate_hz)); }
+
+// ORB-SLAM3 V1.0 reads a settings file with File.version "1.0" through its Settings class, which
+// aborts on the first required key it misses: the viewer's keys are required even when it runs
+// without its viewer. Integers must be written as integers and reals may be either.
+std::string OrbSlam3RgbdYaml(const SensorProfile& p, const OrbExtractorSettings& orb) {
+  char b[4096];
   const ColourCameraProfile& c = p.colour;
   std::snprintf(b, sizeof(b),
                 "%%YAML:1.0\n"
-                "# ORB-SLAM3 RGB-D settings for a bimslam simulated sequence\n"
+                "# ORB-SLAM3 RGB-D settings for a bimslam simulated sequence (File.version 1.0)\n"
                 "File.version: \"1.0\"\n"
                 "Camera.type: \"PinHole\"\n"
                 "Camera1.fx: %.6f\nCamera1.fy: %.6f\nCamera1.cx: %.6f\nCamera1.cy: %.6f\n"
                 "Camera1.k1: 0.0\nCamera1.k2: 0.0\nCamera1.p1: 0.0\nCamera1.p2: 0.0\n"
                 "Camera.width: %d\nCamera.height: %d\nCamera.fps: %d\nCamera.RGB: 1\n"
                 "Stereo.ThDepth: 40.0\nStereo.b: %.6f\nRGBD.DepthMapFactor: %.1f\n"
-                "ORBextractor.nFeatures: 1250\nORBextractor.scaleFactor: 1.2\nORBextractor.nLevels: 8\n"
-                "ORBextractor.iniThFAST: 20\nORBextractor.minThFAST: 7\n",
-                c.fx, c.fy, c.cx, c.cy, c.width, c.height, static_cast<int>(std::lround(p.depth.rate_hz)),
-                p.depth.baseline_m, kExportDepthFactor);
+                "ORBextractor.nFeatures: %d\nORBextractor.scaleFactor: %.6f\nORBextractor.nLevels: %d\n"
+                "ORBextractor.iniThFAST: %d\nORBextractor.minThFAST: %d\n"
+                "Viewer.KeyFrameSize: 0.05\nViewer.KeyFrameLineWidth: 1.0\nViewer.GraphLineWidth: 0.9\n"
+                "Viewer.PointSize: 2.0\nViewer.CameraSize: 0.08\nViewer.CameraLineWidth: 3.0\n"
+                "Viewer.ViewpointX: 0.0\nViewer.ViewpointY: -0.7\nViewer.ViewpointZ: -1.8\n"
+                "Viewer.ViewpointF: 500.0\n",
+                c.fx, c.fy, c.cx, c.cy, c.width, c.height, SequenceFps(p), p.depth.baseline_m, kExportDepthFactor,
+                orb.features, orb.scale_factor, orb.levels, orb.ini_fast, orb.min_fast);
   return b;
 }
 
-}  // namespace
-
 ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, const EmbreeDevice& device,
                             const WorkerPool& pool, const std::string& folder, size_t max_frames) {
+  return ExportDataset(setup.scene, setup.trajectory, scenario, device, pool, folder, max_frames);
+}
+
+ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajectory, const SimScenario& scenario,
+                            const EmbreeDevice& device, const WorkerPool& pool, const std::string& folder,
+                            size_t max_frames, const ExportProgress& progress) {
   const auto started = std::chrono::steady_clock::now();
   const fs::path target(folder);
   std::error_code ec;
@@ -100,8 +116,8 @@ ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, 
     RenderOptions options;
     options.profile = scenario.sensor;
     options.motion_blur_samples = scenario.motion_blur_samples;
-    const Renderer renderer(setup.scene, options, device, pool);
-    SimulatorSource source(renderer, setup.trajectory, scenario.seed, max_frames, scenario.timing);
+    const Renderer renderer(scene, options, device, pool);
+    SimulatorSource source(renderer, trajectory, scenario.seed, max_frames, scenario.timing);
     std::ofstream rgb(work / "rgb.txt"), depth(work / "depth.txt"), assoc(work / "associations.txt"),
         truth(work / "groundtruth.txt");
     rgb << "# color images\n# timestamp filename\n";
@@ -134,7 +150,7 @@ ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, 
           if (id && !legend.count(id)) {
             const int wall = f.labels_colour.wall_index(u, v);
             legend[id] = {{"class", ToString(f.labels_colour.semantic(u, v))},
-                          {"bim_wall", wall >= 0 ? setup.scene.plan.walls[wall].id : ""}};
+                          {"bim_wall", wall >= 0 ? scene.plan.walls[wall].id : ""}};
           }
         }
       }
@@ -144,10 +160,11 @@ ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, 
       assoc << t << " rgb/" << t << ".png " << t << " depth/" << t << ".png\n";
       poses.push_back({frame->frame.t_ns, *frame->T_w_c});
       ++summary.frames;
+      if (progress) progress(summary.frames, source.size());
     }
     FormatTumTrajectory(truth, poses);
     Rng imu_rng(scenario.seed ^ 0x1a2b3c4d5e6f7081ull);
-    const auto imu = SimulateImu(setup.trajectory, scenario.sensor.imu, imu_rng, scenario.timing.jitter_sigma_s);
+    const auto imu = SimulateImu(trajectory, scenario.sensor.imu, imu_rng, scenario.timing.jitter_sigma_s);
     std::ofstream imu_out(work / "imu.txt");
     imu_out << "# timestamp gx gy gz ax ay az (rad/s, m/s^2, depth camera frame)\n";
     char line[256];
@@ -163,17 +180,17 @@ ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, 
     for (const auto& [id, entry] : legend) legend_json[std::to_string(id)] = entry;
     std::ofstream(work / "labels.json") << legend_json.dump(2) << "\n";
     std::ofstream(work / "calibration.yaml") << CalibrationYaml(scenario.sensor);
-    std::ofstream(work / "orbslam3_rgbd.yaml") << OrbSlam3Yaml(scenario.sensor);
-    bim::SaveJson((work / "bim.json").string(), setup.scene.plan);
+    std::ofstream(work / "orbslam3_rgbd.yaml") << OrbSlam3RgbdYaml(scenario.sensor);
+    bim::SaveJson((work / "bim.json").string(), scene.plan);
     nlohmann::json built = nlohmann::json::array();
-    for (const scenes::WallBuild& b : setup.scene.walls) {
+    for (const scenes::WallBuild& b : scene.walls) {
       built.push_back({{"bim_id", b.bim_id}, {"state", ToString(b.state)}, {"offset_m", b.offset_m},
                        {"angle_rad", b.angle_rad}, {"built_length_fraction", b.built_length_fraction},
                        {"built_height_fraction", b.built_height_fraction}, {"studs_only", b.studs_only}});
     }
-    std::ofstream(work / "as_built.json") << nlohmann::json{{"stage", ToString(setup.scene.stage)}, {"walls", built}}.dump(2)
+    std::ofstream(work / "as_built.json") << nlohmann::json{{"stage", ToString(scene.stage)}, {"walls", built}}.dump(2)
                                           << "\n";
-    scenes::SaveGlb((work / "scene.glb").string(), setup.scene);
+    scenes::SaveGlb((work / "scene.glb").string(), scene);
     for (std::ofstream* s : {&rgb, &depth, &assoc, &truth, &imu_out}) {
       s->close();
       if (!*s) throw InputError(folder, "writing failed (disk full?)");

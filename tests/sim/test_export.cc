@@ -8,6 +8,7 @@
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/gltf_io.h"
 #include "bimslam/sim/frame_source.h"
+#include "support/orbslam3_settings.h"
 #include "support/test_support.h"
 
 namespace bimslam::sim {
@@ -67,7 +68,50 @@ TEST(Export, ReadsBackAsTheFramesThatWereRendered) {
   EXPECT_EQ(bim::LoadJson(out + "/bim.json").walls.size(), setup.scene.plan.walls.size());
   EXPECT_EQ(scenes::LoadGlb(out + "/scene.glb").meshes.size(), setup.scene.meshes.size());
   EXPECT_NE(ReadText(out + "/orbslam3_rgbd.yaml").find("RGBD.DepthMapFactor: 5000.0"), std::string::npos);
+  EXPECT_EQ(bimslam::testing::OrbSlam3RgbdSettingsProblems(out + "/orbslam3_rgbd.yaml"), std::vector<std::string>{});
+  EXPECT_NE(ReadText(out + "/calibration.yaml").find("\nfps: 30 "), std::string::npos);
   EXPECT_NE(ReadText(out + "/labels.json").find("\"bim_wall\""), std::string::npos);
+}
+
+// ORB-SLAM3 V1.0 aborts on the first required key its Settings class misses (the viewer's too,
+// headless); every sensor profile's settings file is accepted as written.
+TEST(Export, OrbSlam3SettingsCarryEveryKeyOrbSlam3V1Requires) {
+  TempDir dir;
+  for (const char* name : {"d435i-848", "d435i-640", "d435i-424", "kinect-v1"}) {
+    const SensorProfile profile = NamedProfile(name);
+    const std::string path = dir.File(std::string(name) + ".yaml");
+    const std::string text = OrbSlam3RgbdYaml(profile);
+    WriteText(path, text);
+    EXPECT_EQ(bimslam::testing::OrbSlam3RgbdSettingsProblems(path), std::vector<std::string>{}) << name;
+    EXPECT_EQ(text.rfind("%YAML:1.0\n", 0), 0u);
+    const cv::FileStorage fs(path, cv::FileStorage::READ);
+    EXPECT_NEAR(static_cast<double>(fs["Camera1.fx"]), profile.colour.fx, 1e-6) << name;
+    EXPECT_NEAR(static_cast<double>(fs["Camera1.cy"]), profile.colour.cy, 1e-6) << name;
+    EXPECT_EQ(static_cast<int>(fs["Camera.width"]), profile.colour.width) << name;
+    EXPECT_EQ(static_cast<int>(fs["Camera.height"]), profile.colour.height) << name;
+    EXPECT_EQ(static_cast<int>(fs["Camera.fps"]), std::lround(profile.depth.rate_hz)) << name;
+    EXPECT_NEAR(static_cast<double>(fs["Stereo.b"]), profile.depth.baseline_m, 1e-6) << name;
+    EXPECT_EQ(static_cast<double>(fs["RGBD.DepthMapFactor"]), kExportDepthFactor) << name;
+  }
+  // The check finds what ORB-SLAM3 would abort on: any one required key left out (the exporter's
+  // old file lacked the viewer's), or an integer written as a real.
+  const std::string text = OrbSlam3RgbdYaml(NamedProfile("d435i-640"));
+  for (const bimslam::testing::RequiredSetting& s : bimslam::testing::OrbSlam3RgbdRequiredSettings()) {
+    const std::string key = std::string(s.key) + ": ";
+    const size_t at = text.find("\n" + key);
+    ASSERT_NE(at, std::string::npos) << s.key;
+    const std::string without = text.substr(0, at + 1) + text.substr(text.find('\n', at + 1) + 1);
+    WriteText(dir.File("without.yaml"), without);
+    const std::vector<std::string> problems = bimslam::testing::OrbSlam3RgbdSettingsProblems(dir.File("without.yaml"));
+    EXPECT_NE(std::find(problems.begin(), problems.end(), std::string(s.key) + " required parameter does not exist"),
+              problems.end())
+        << s.key;
+  }
+  std::string real_width = text;
+  real_width.replace(real_width.find("Camera.width: 640"), 17, "Camera.width: 640.0");
+  WriteText(dir.File("real.yaml"), real_width);
+  EXPECT_EQ(bimslam::testing::OrbSlam3RgbdSettingsProblems(dir.File("real.yaml")),
+            std::vector<std::string>{"Camera.width parameter must be an integer number"});
 }
 
 TEST(Export, NeverTouchesAFolderInUse) {

@@ -6,8 +6,9 @@
 //   depth_raw/T.png          the depth imager's own view (16-bit, millimetres)
 //   labels/T.png             instance ids of the colour pixels (16-bit), legend in labels.json
 //   imu.txt                  timestamp gx gy gz ax ay az (depth camera frame)
-//   calibration.yaml         intrinsics, depth factor, baseline, extrinsics
-//   orbslam3_rgbd.yaml       the same as an ORB-SLAM3 RGB-D settings file
+//   calibration.yaml         intrinsics, depth factor, baseline, frame rate, extrinsics
+//   orbslam3_rgbd.yaml       the same as an ORB-SLAM3 V1.0 RGB-D settings file, complete as
+//                            its Settings class requires it (File.version "1.0")
 //   bim.json, as_built.json, scene.glb   the as-planned prior, how it was built, the scene
 //
 // T is the timestamp in seconds with 6 decimals. The folder is written beside its final name and
@@ -16,6 +17,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "bimslam/sim/renderer.h"
@@ -29,9 +31,32 @@ struct ExportSummary {
   double seconds = 0.0;  // wall time
 };
 
+// progress(frames written, frames in all) after every frame.
+using ExportProgress = std::function<void(size_t, size_t)>;
+
 // Throws InputError naming the folder when it exists and is not empty or cannot be written.
 ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, const EmbreeDevice& device,
                             const WorkerPool& pool, const std::string& folder, size_t max_frames);
+// The same for a scene and walk built elsewhere (the benchmark's scenarios): the frames are those
+// a SimulatorSource gives with scenario.sensor, seed and timing.
+ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajectory, const SimScenario& scenario,
+                            const EmbreeDevice& device, const WorkerPool& pool, const std::string& folder,
+                            size_t max_frames, const ExportProgress& progress = {});
+
+// The sequence's frame rate as the settings files give it (whole frames per second).
+int SequenceFps(const SensorProfile& profile);
+
+// ORB extractor settings written into orbslam3_rgbd.yaml (ORB-SLAM3's own RealSense example's).
+struct OrbExtractorSettings {
+  int features = 1250;
+  double scale_factor = 1.2;
+  int levels = 8;
+  int ini_fast = 20;
+  int min_fast = 7;
+};
+
+// The text of orbslam3_rgbd.yaml (OpenCV FileStorage YAML, starting with %YAML:1.0).
+std::string OrbSlam3RgbdYaml(const SensorProfile& profile, const OrbExtractorSettings& orb = {});
 
 // Depth factor of the exported depth PNGs (TUM's convention).
 inline constexpr double kExportDepthFactor = 5000.0;
