@@ -8,6 +8,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
   SOURCES
     src/deviations.cc
     src/eval.cc
+    src/external_peer.cc
     src/map_eval.cc
     src/metrics.cc
     src/overview.cc
@@ -15,6 +16,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/plane_eval.cc
     src/plots.cc
     src/point_cloud_io.cc
+    src/process.cc
     src/runner.cc
     src/scenario.cc
     src/sequence.cc
@@ -22,7 +24,9 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/wall_eval.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim bimslam::slam
   PRIVATE Open3D::Open3D PkgConfig::OSMESA opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
-target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")
+# The peers folder `--mode external:NAME` looks in when BIMSLAM_PEERS is not set.
+target_compile_definitions(bimslam_bench PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}"
+  BIMSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The bimslam command-line tool. Evaluation, the scenario runner and the peers join here as
 # bimslam::bench when they exist; bench/ is the one place allowed to see every module.

@@ -5,9 +5,12 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 
+#include "bimslam/bench/external_peer.h"
 #include "bimslam/bench/runner.h"
 #include "bimslam/bench/scenario.h"
 #include "bimslam/core/atomic_file.h"
@@ -78,15 +81,28 @@ void Run(const RunArgs& args) {
     }
     return;
   }
+  const auto modes_of = [&](const bench::Scenario& s) {
+    return args.modes.empty() ? std::vector<std::string>{s.mode} : SplitModes(args.modes);
+  };
+  // An external peer that is not installed fails the command before anything is rendered; a
+  // peer given by its file's path gets its file's name as the mode's folder.
+  std::map<std::string, std::string> folder_of;
+  for (const bench::Scenario& s : scenarios) {
+    for (const std::string& mode : modes_of(s)) {
+      const std::optional<bench::ExternalPeer> external = bench::MakeExternalPeer(mode);
+      folder_of[mode] = external ? external->mode() : mode;
+    }
+  }
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(args.threads);
   std::vector<bench::RunResult> results;
   for (const bench::Scenario& s : scenarios) {
-    const std::vector<std::string> modes = args.modes.empty() ? std::vector<std::string>{s.mode} : SplitModes(args.modes);
+    const std::vector<std::string> modes = modes_of(s);
     const int runs = args.runs > 0 ? args.runs : s.runs;
     for (const std::string& mode : modes) {
       for (int k = args.first_run; k < args.first_run + runs; ++k) {
-        const std::string dir = (std::filesystem::path(args.out) / s.name / mode / ("run" + std::to_string(k))).string();
+        const std::string dir =
+            (std::filesystem::path(args.out) / s.name / folder_of[mode] / ("run" + std::to_string(k))).string();
         ProgressReport progress(s.name + " " + mode + " run " + std::to_string(k));
         results.push_back(bench::RunScenario(s, mode, k, device, pool, dir, std::ref(progress)));
         const bench::RunResult& r = results.back();
@@ -158,7 +174,9 @@ void AddRunCommand(CLI::App& app) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* run = app.add_subcommand("run", "Run scenarios through SLAM modes and peers and tabulate the scores");
   run->add_option("scenarios", args->scenarios, "Scenario YAML files (schema: scenarios/README.md)")->required();
-  run->add_option("--mode", args->modes, "Comma-separated modes/peers (default: each scenario's slam.mode)");
+  run->add_option("--mode", args->modes,
+                  "Comma-separated modes/peers (default: each scenario's slam.mode); external:NAME runs the "
+                  "program of peer file NAME (scenarios/peers/NAME.yaml, or a path) on the exported frames");
   run->add_option("--runs", args->runs, "Runs (seeds) per scenario and mode (default: the scenario's)");
   run->add_option("--first-run", args->first_run,
                   "Index of the first run (default 0): run k's sensor-noise seed is the scenario's seed + k, "

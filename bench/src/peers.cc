@@ -138,10 +138,16 @@ std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camer
   }
   if (name == "open3d-odometry") return std::make_unique<Open3dOdometry>(camera);
   if (name == "opencv-odometry") return std::make_unique<OpenCvOdometry>(camera);
+  if (name.rfind("external:", 0) == 0) {
+    // A batch peer: it needs the whole sequence exported first (external_peer.h), not frames.
+    throw InputError("--mode", "'" + name + "' is an external program: it runs on scenarios (bimslam run), "
+                               "not frame by frame");
+  }
   std::string known;
   for (const std::string& n : ModeNames()) known += (known.empty() ? "" : ", ") + n;
   for (const std::string& n : PeerNames()) known += (known.empty() ? "" : ", ") + n;
-  throw InputError("--mode", "unknown mode '" + name + "' (available: " + known + ")");
+  throw InputError("--mode", "unknown mode '" + name + "' (available: " + known +
+                                 ", and external:NAME for a peer file NAME.yaml in scenarios/peers)");
 }
 
 }  // namespace bimslam::bench

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -17,6 +18,7 @@
 
 #include "bimslam/bench/deviations.h"
 #include "bimslam/bench/eval.h"
+#include "bimslam/bench/external_peer.h"
 #include "bimslam/bench/metrics.h"
 #include "bimslam/bench/overview.h"
 #include "bimslam/bench/peers.h"
@@ -26,6 +28,7 @@
 #include "bimslam/bim/io.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
+#include "bimslam/sim/dataset_writer.h"
 #include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::bench {
@@ -311,8 +314,56 @@ std::string DetectionsCsv(const WallDetectionResult& d, const bim::Model& plan) 
 
 }  // namespace
 
+namespace {
+
+// An external peer's run: the scenario's frames exported into run_dir/dataset (the frames a
+// SimulatorSource gives the built-in modes, with the same seed), the program run on them, and
+// its trajectory against the export's ground truth, anchored as RunPeer anchors a peer's.
+// Without a run folder the run goes into a temporary one, removed after a success (after a
+// failure it is kept: the error names its log). The export is removed after a success too
+// (its frames are many times the size of everything else); after a failure it stays for
+// running the program by hand.
+PeerRun RunExternalPeer(const ExternalPeer& peer, const scenes::Scene& scene, const sim::Trajectory& trajectory,
+                        const Scenario& s, std::uint64_t seed, const sim::EmbreeDevice& device,
+                        const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress) {
+  std::error_code ec;
+  const bool temporary = out_dir.empty();
+  const fs::path run_dir =
+      temporary ? fs::temp_directory_path() / ("bimslam-" + s.name + "-" + std::to_string(::getpid()) + "-" +
+                                               std::to_string(seed))
+                : fs::path(out_dir);
+  fs::create_directories(run_dir, ec);
+  if (ec) throw InputError(run_dir.string(), "cannot be created: " + ec.message());
+  const fs::path dataset = run_dir / "dataset";
+  fs::remove_all(dataset, ec);  // a failed run's export: this run writes its own
+  sim::SimScenario frames_of;
+  frames_of.source = s.source;
+  frames_of.sensor = s.sensor;
+  frames_of.seed = seed;
+  frames_of.timing = s.timing;
+  sim::ExportDataset(scene, trajectory, frames_of, device, pool, dataset.string(), 0, progress);
+  const ExportedFrames frames = ReadExportedFrames(dataset.string());
+  PeerRun run;
+  run.frames = frames.truth.size();
+  run.truth = frames.truth;
+  const StampedTrajectory estimate = peer.Run(dataset.string(), run_dir.string(), run.frames, &run.seconds);
+  // Its poses are in its own world; as a built-in peer's, they are placed at the truth of the
+  // first frame it gives a pose for (scores align them anyway; the figures overlay).
+  const auto first = std::find_if(run.truth.begin(), run.truth.end(),
+                                  [&](const StampedPose& p) { return p.t_ns == estimate.front().t_ns; });
+  run.anchor = first != run.truth.end() ? first->T_w_c : run.truth.front().T_w_c;
+  const Pose T_anchor_world = *run.anchor * estimate.front().T_w_c.Inverse();
+  for (const StampedPose& p : estimate) run.estimate.push_back({p.t_ns, T_anchor_world * p.T_w_c});
+  fs::remove_all(temporary ? run_dir : dataset, ec);
+  return run;
+}
+
+}  // namespace
+
 RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index, const sim::EmbreeDevice& device,
                       const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress) {
+  // An external peer that is not installed fails the run here, before anything is built.
+  const std::optional<ExternalPeer> external = MakeExternalPeer(mode);
   const Setup setup = Build(s);
   const std::uint64_t seed = s.seed + static_cast<std::uint64_t>(run_index);
   // The prior handed to the SLAM: the plan with walls omitted and moved (recorded per wall).
@@ -337,31 +388,39 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   if (s.prior_deviation.max_offset_m > 0.0 || s.prior_deviation.max_angle_rad > 0.0) {
     prior = bim::Deviate(prior, s.prior_deviation.max_offset_m, s.prior_deviation.max_angle_rad, s.prior_seed ^ 0x9e3779b97f4a7c15ull);
   }
-  sim::RenderOptions options;
-  options.profile = s.sensor;
-  const sim::Renderer renderer(setup.scene, options, device, pool);
-  sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
   slam::SystemOptions slam_options = s.slam;
   slam_options.bim.init_walls = init_walls;
-  auto peer = MakePeer(mode, source.camera(), slam_options, &prior);
-  const auto* slam_mode = dynamic_cast<const SlamMode*>(peer.get());
+  std::unique_ptr<Peer> peer;
+  const SlamMode* slam_mode = nullptr;
+  std::vector<FrameWallTruth> wall_truth;
+  PeerRun run;
+  if (external) {
+    run = RunExternalPeer(*external, setup.scene, setup.trajectory, s, seed, device, pool, out_dir, progress);
+  } else {
+    sim::RenderOptions options;
+    options.profile = s.sensor;
+    const sim::Renderer renderer(setup.scene, options, device, pool);
+    sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
+    peer = MakePeer(mode, source.camera(), slam_options, &prior);
+    slam_mode = dynamic_cast<const SlamMode*>(peer.get());
+    FrameObserver observe;
+    if (slam_mode && slam_mode->options().walls.enabled) {
+      const double max_depth_m = DetectionTolerance::For(s.sensor.depth, slam_mode->options().walls).max_depth_m;
+      observe = [&wall_truth, max_depth_m](const sim::SourceFrame& f) {
+        if (f.T_w_c) wall_truth.push_back(CountWallFacePixels(f.frame, *f.T_w_c, max_depth_m));
+      };
+    }
+    // The SLAM finds its own up from the frames' IMU and depth: no ground-truth attitude.
+    run = RunPeer(source, *peer, 0, progress, observe, /*gravity_from_truth=*/false);
+  }
   // A mode that detects walls is scored per frame against what the labels say is in view.
   const bool detects_walls = slam_mode && slam_mode->options().walls.enabled;
   const DetectionTolerance tolerance =
       DetectionTolerance::For(s.sensor.depth, slam_mode ? slam_mode->options().walls : slam_options.walls);
   const std::vector<AsBuiltFace> faces = slam_mode ? AsBuiltWallFaces(setup.scene) : std::vector<AsBuiltFace>{};
-  std::vector<FrameWallTruth> wall_truth;
-  FrameObserver observe;
-  if (detects_walls) {
-    observe = [&](const sim::SourceFrame& f) {
-      if (f.T_w_c) wall_truth.push_back(CountWallFacePixels(f.frame, *f.T_w_c, tolerance.max_depth_m));
-    };
-  }
-  // The SLAM finds its own up from the frames' IMU and depth: no ground-truth attitude.
-  const PeerRun run = RunPeer(source, *peer, 0, progress, observe, /*gravity_from_truth=*/false);
   RunResult r;
   r.scenario = s.name;
-  r.mode = mode;
+  r.mode = external ? external->mode() : mode;
   r.seed = seed;
   r.path_length_m = setup.trajectory.PathLength();
   r.duration_s = (setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9;

@@ -40,6 +40,8 @@ class Peer {
 std::vector<std::string> ModeNames();
 std::vector<std::string> PeerNames();
 // A SLAM mode or a peer by name; throws InputError naming the known ones for an unknown name.
+// External programs ("external:NAME") are batch peers, run by the scenario runner on an export
+// of the whole sequence (external_peer.h), not through this interface.
 // The walls and bim modes segment walls as slam_options.walls.segmenter says, on every source
 // alike (geometric by default: labelled frames do not choose a segmenter that reads them).
 // The bim mode needs `prior` (the BIM as handed to the SLAM) and slam_options.bim.init_walls.
