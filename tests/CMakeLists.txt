@@ -61,10 +61,17 @@ bimslam_add_test(test_sim
     sim/test_trajectory.cc
   LIBS bimslam::sim opencv_core opencv_imgcodecs)
 
+# A stand-in for ORB-SLAM3's rgbd_tum (not installed): the external peer's tests run it.
+add_executable(rgbd_tum_standin bench/rgbd_tum_standin.cc)
+target_link_libraries(rgbd_tum_standin PRIVATE bimslam::core opencv_core opencv_imgcodecs)
+target_include_directories(rgbd_tum_standin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+bimslam_set_warnings(rgbd_tum_standin)
+
 bimslam_add_test(test_eval
   SOURCES
     bench/test_deviations.cc
     bench/test_eval.cc
+    bench/test_external_peer.cc
     bench/test_init_walls.cc
     bench/test_map_eval.cc
     bench/test_plane_eval.cc
@@ -72,14 +79,19 @@ bimslam_add_test(test_eval
     bench/test_scenario_slam.cc
     bench/test_sequence.cc
   LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
+target_compile_definitions(test_eval PRIVATE BIMSLAM_STANDIN="$<TARGET_FILE:rgbd_tum_standin>")
+add_dependencies(test_eval rgbd_tum_standin)
 
 bimslam_add_test(test_peers_e2e
   SOURCES
+    bench/test_external_peer_e2e.cc
     bench/test_leak_e2e.cc
     bench/test_peers_e2e.cc
     bench/test_run_e2e.cc
-  LIBS bimslam::bench bimslam::sim
+  LIBS bimslam::bench bimslam::sim nlohmann_json::nlohmann_json
   LABELS e2e)
+target_compile_definitions(test_peers_e2e PRIVATE BIMSLAM_STANDIN="$<TARGET_FILE:rgbd_tum_standin>")
+add_dependencies(test_peers_e2e rgbd_tum_standin bimslam)
 
 # The SLAM core. The internal headers under slam/src (residuals, optimiser, matcher) are tested
 # too, hence that include folder and Ceres.
