@@ -114,7 +114,9 @@ std::string SequencesMarkdown(const std::vector<Scenario>& scenarios);
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
 // metrics.json (MetricsJson), trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png,
 // ate_over_time.png and overview.png (and map.ply, dense.ply and frames.csv when the mode makes
-// a map, detections.csv when it detects walls).
+// a map, detections.csv when it detects walls). An external peer's mode ("external:NAME",
+// external_peer.h) runs its program on an export of the same frames in out_dir (a temporary
+// folder without one), with peer.log and the program's work/ folder beside the outputs.
 RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run_index,
                       const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
                       const std::string& out_dir, const Progress& progress = {});
