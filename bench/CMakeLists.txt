@@ -19,6 +19,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/scenario.cc
     src/sequence.cc
     src/slam_mode.cc
+    src/walk_stats.cc
     src/wall_eval.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim bimslam::slam
   PRIVATE Open3D::Open3D PkgConfig::OSMESA opencv_core opencv_imgproc opencv_imgcodecs opencv_rgbd yaml-cpp nlohmann_json::nlohmann_json)
@@ -33,7 +34,8 @@ add_executable(bimslam
   cli/replay_commands.cc
   cli/run_commands.cc
   cli/scene_commands.cc
-  cli/sim_commands.cc)
+  cli/sim_commands.cc
+  cli/stats_commands.cc)
 target_link_libraries(bimslam PRIVATE bimslam::bench bimslam::sim bimslam::scenes bimslam::bim bimslam::core
   CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(bimslam PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")

@@ -71,6 +71,7 @@ bimslam_add_test(test_eval
     bench/test_scenario.cc
     bench/test_scenario_slam.cc
     bench/test_sequence.cc
+    bench/test_walk_stats.cc
   LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 bimslam_add_test(test_peers_e2e

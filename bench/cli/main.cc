@@ -10,6 +10,7 @@
 #include "run_commands.h"
 #include "scene_commands.h"
 #include "sim_commands.h"
+#include "stats_commands.h"
 #include "bimslam/core/input_error.h"
 
 int main(int argc, char** argv) {
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   bimslam::cli::AddReplayCommand(app);
   bimslam::cli::AddRunCommand(app);
   bimslam::cli::AddDetectCommand(app);
+  bimslam::cli::AddStatsCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

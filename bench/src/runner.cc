@@ -947,4 +947,35 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
   WriteFileAtomically((fs::path(out_dir) / "summary.csv").string(), csv.str());
 }
 
+WalkStats MeasureScenarioWalk(const Scenario& s, size_t every, const sim::EmbreeDevice& device,
+                              const sim::WorkerPool& pool, const WalkStatsOptions& options, const Progress& progress) {
+  const Setup setup = Build(s);
+  sim::RenderOptions render_options;
+  render_options.profile = s.sensor;
+  const sim::Renderer renderer(setup.scene, render_options, device, pool);
+  const ViewMeter meter(renderer.colour_camera(), options, s.slam.extractor);
+  WalkStatsCollector collector(std::filesystem::path(s.source).stem().string(), options);
+  StampedTrajectory poses;
+  constexpr std::int64_t kMotionCaptureStep = 10'000'000;  // 100 Hz
+  for (std::int64_t t = setup.trajectory.start_ns(); t <= setup.trajectory.end_ns(); t += kMotionCaptureStep) {
+    poses.push_back({t, setup.trajectory.PoseAt(t)});
+  }
+  collector.SetPoses(std::move(poses));
+  const double rate = s.sensor.depth.rate_hz;
+  const auto frames = static_cast<size_t>((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9 * rate) + 1;
+  const size_t step = std::max<size_t>(every, 1);
+  sim::RenderedFrame rendered;
+  for (size_t k = 0; k < frames; k += step) {
+    const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
+    renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, sim::FrameNoiseSeed(s.seed, k),
+                    rendered);
+    RgbdFrame frame = rendered.ToRgbdFrame();
+    frame.t_ns = t;
+    const Eigen::Vector3d up_c = rendered.T_w_colour.quaternion().conjugate() * Eigen::Vector3d::UnitZ();
+    collector.AddView(meter.Measure(frame, up_c));
+    if (progress) progress(k / step + 1, (frames + step - 1) / step);
+  }
+  return collector.Finish();
+}
+
 }  // namespace bimslam::bench

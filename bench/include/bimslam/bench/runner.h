@@ -14,6 +14,7 @@
 #include "bimslam/bench/plane_eval.h"
 #include "bimslam/bench/scenario.h"
 #include "bimslam/bench/sequence.h"
+#include "bimslam/bench/walk_stats.h"
 #include "bimslam/bench/wall_eval.h"
 #include "bimslam/sim/frame_source.h"
 #include "bimslam/sim/renderer.h"
@@ -149,5 +150,16 @@ struct DetectionEvaluation {
 DetectionEvaluation EvaluateWallDetection(const Scenario& scenario, size_t every, const sim::EmbreeDevice& device,
                                           const sim::WorkerPool& pool, const Progress& progress = {},
                                           const std::string& sheet_dir = "");
+
+}  // namespace bimslam::bench
+
+namespace bimslam::bench {
+
+// A simulated scenario's walk and view figures (walk_stats.h), measured as a recording's are:
+// motion from the camera's poses every 10 ms (as motion capture samples them), view and texture
+// on every `every`-th rendered frame, with the frames' noise as the run's source renders them.
+WalkStats MeasureScenarioWalk(const Scenario& scenario, size_t every, const sim::EmbreeDevice& device,
+                              const sim::WorkerPool& pool, const WalkStatsOptions& options = {},
+                              const Progress& progress = {});
 
 }  // namespace bimslam::bench
