@@ -83,6 +83,10 @@ void Stats(const StatsArgs& args) {
     std::filesystem::create_directories(args.out);
     WriteFileAtomically((std::filesystem::path(args.out) / "walk_stats.json").string(), bench::WalkStatsJson(stats));
     WriteFileAtomically((std::filesystem::path(args.out) / "walk_stats.md").string(), bench::WalkStatsMarkdown(stats));
+    for (const bench::WalkStats& s : stats) {
+      if (s.views.empty()) continue;
+      WriteFileAtomically((std::filesystem::path(args.out) / (s.name + ".frames.csv")).string(), bench::WalkFramesCsv(s));
+    }
   }
 }
 
@@ -104,7 +108,7 @@ void AddStatsCommand(CLI::App& app) {
                     "ORB keypoints at most per frame (default: the SLAM's, 1000; a scenario's slam.extractor.features)")
       ->check(CLI::PositiveNumber);
   stats->add_option("--set", args->overrides, "Override a scenario field: key.path=value (repeatable)");
-  stats->add_option("--out", args->out, "Write walk_stats.json and walk_stats.md here");
+  stats->add_option("--out", args->out, "Write walk_stats.json, walk_stats.md and per source NAME.frames.csv (one line per measured frame) here");
   stats->add_option("--threads", args->threads, "Render threads")->check(CLI::PositiveNumber);
   stats->callback([args] { Stats(*args); });
 }

@@ -1031,7 +1031,9 @@ WalkStats MeasureScenarioWalk(const Scenario& s, size_t every, const sim::Embree
     RgbdFrame frame = rendered.ToRgbdFrame();
     frame.t_ns = t;
     const Eigen::Vector3d up_c = rendered.T_w_colour.quaternion().conjugate() * Eigen::Vector3d::UnitZ();
-    collector.AddView(meter.Measure(frame, up_c));
+    ViewStats view = meter.Measure(frame, up_c);
+    view.t_ns = t;
+    collector.AddView(view);
     if (progress) progress(k / step + 1, (frames + step - 1) / step);
   }
   return collector.Finish();

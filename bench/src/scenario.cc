@@ -407,13 +407,15 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
     }
     if (const YAML::Node w = t["walk"]) {
       r.Keys(w, "trajectory.walk", {"peak_speed", "peak_turn_rate", "eye_height", "gaze_pitch", "bob_amplitude",
-                                    "step_frequency", "sway_amplitude", "look_amplitude", "look_period_s"});
+                                    "step_frequency", "sway_amplitude", "look_amplitude", "look_period_s", "gaze_seek",
+                                    "gaze_wander_rate", "inspect_walls_m"});
       sim::WalkOptions& o = s.walk;
       for (const auto& [key, field] : std::initializer_list<std::pair<const char*, double*>>{
                {"peak_speed", &o.peak_speed}, {"peak_turn_rate", &o.peak_turn_rate}, {"eye_height", &o.eye_height},
                {"gaze_pitch", &o.gaze_pitch}, {"bob_amplitude", &o.bob_amplitude}, {"step_frequency", &o.step_frequency},
                {"sway_amplitude", &o.sway_amplitude}, {"look_amplitude", &o.look_amplitude},
-               {"look_period_s", &o.look_period_s}}) {
+               {"look_period_s", &o.look_period_s}, {"gaze_seek", &o.gaze_seek},
+               {"gaze_wander_rate", &o.gaze_wander_rate}, {"inspect_walls_m", &o.inspect_walls_m}}) {
         if (w[key]) *field = r.Get<double>(w[key], std::string("trajectory.walk.") + key, "a number");
       }
       const auto problems = o.Validate();

@@ -177,6 +177,7 @@ WalkStats WalkStatsCollector::Finish() const {
   s.keypoints = Distribution::Of(keypoints);
   s.vertical_keypoint_share = Distribution::Of(vertical);
   if (!views_.empty()) s.filled_frame_share = static_cast<double>(filled) / static_cast<double>(views_.size());
+  s.views = views_;
   return s;
 }
 
@@ -193,7 +194,9 @@ WalkStats MeasureSource(const std::string& name, sim::FrameSource& source, size_
     if (k % step) continue;
     std::optional<Eigen::Vector3d> up_c;
     if (f->T_w_c) up_c = f->T_w_c->quaternion().conjugate() * Eigen::Vector3d::UnitZ();
-    collector.AddView(meter.Measure(f->frame, up_c));
+    ViewStats view = meter.Measure(f->frame, up_c);
+    view.t_ns = f->frame.t_ns;
+    collector.AddView(view);
   }
   collector.SetPoses(poses.empty() ? own : poses);
   return collector.Finish();
@@ -270,6 +273,20 @@ std::string WalkStatsJson(const std::vector<WalkStats>& stats) {
                    {"filled_frame_share", s.filled_frame_share}});
   }
   return out.dump(2) + "\n";
+}
+
+std::string WalkFramesCsv(const WalkStats& stats) {
+  std::ostringstream csv;
+  csv << "t_s,facing_distance_m,largest_plane_share,keypoints,vertical_keypoint_share\n";
+  for (const ViewStats& v : stats.views) {
+    char line[160];
+    std::snprintf(line, sizeof line, "%.3f,%s,%.4f,%zu,%s\n", v.t_ns * 1e-9,
+                  v.facing_distance_m ? std::to_string(*v.facing_distance_m).c_str() : "",
+                  v.largest_plane_share, v.keypoints,
+                  v.vertical_keypoint_share ? std::to_string(*v.vertical_keypoint_share).c_str() : "");
+    csv << line;
+  }
+  return csv.str();
 }
 
 }  // namespace bimslam::bench

@@ -9,7 +9,7 @@ stage: cs-mid
 seed: 1
 trajectory:
   path_length_m: 46
-  walk: {peak_turn_rate: 1.5}   # people turn a handheld camera briskly
+  walk: {peak_turn_rate: 1.0}   # the least that fits the paper's 46 m in 215 s (0.8 elsewhere, as handheld recordings turn)
   duration_s: 215
 sensor:
   base: d435i-848

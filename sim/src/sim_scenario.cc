@@ -93,6 +93,9 @@ SimScenario ParseSimScenario(const std::string& text, const std::string& source)
                         : name == "look_period_s" ? &s.walk.look_period_s
                         : name == "pause_s" ? &s.walk.pause_s
                         : name == "corner_cut_m" ? &s.walk.corner_cut_m
+                        : name == "gaze_seek" ? &s.walk.gaze_seek
+                        : name == "gaze_wander_rate" ? &s.walk.gaze_wander_rate
+                        : name == "inspect_walls_m" ? &s.walk.inspect_walls_m
                                                   : nullptr;
         if (!field) throw InputError(source, "unknown key", LineOf(item.first), path);
         *field = As<double>(item.second, source, path, "a number");

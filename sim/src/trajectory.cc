@@ -21,6 +21,7 @@ constexpr double kSharpTurn = 1.75;        // rad: sharper corners are stops wit
 constexpr double kMinBlendSpeed = 0.12;    // m/s: tighter corners (at peak_turn_rate) are stops
 constexpr double kClearance = 0.32;        // m kept from the walls by the corner blends
 constexpr double kMinCut = 0.08;           // m: smaller blends are stops instead
+constexpr double kGazeStep = 0.25;        // s between the gaze seek's B-spline knots
 constexpr double kRefSpeed = 0.45;         // m/s at which bob and sway have their amplitudes
 constexpr double kHandheldSpeed = 0.6;     // m/s
 constexpr double kMinCruise = 0.15;        // m/s, WalkFor's slowest cruise
@@ -666,10 +667,11 @@ struct TrajectoryBuilder {
           int wall = -1;
           Eigen::Vector2d n = Eigen::Vector2d::Zero();
           const double d = scene.Cast(b.p, dir, &wall, &n);
-          if (!(d >= 1.0 && d <= 5.0) || !scene.walls[wall].target) continue;
+          const bool inspect = o.inspect_walls_m > 0.0;
+          if (!(d >= (inspect ? 0.4 : 1.0) && d <= (inspect ? o.inspect_walls_m : 5.0)) || !scene.walls[wall].target) continue;
           const double incidence = -dir.dot(n);
           if (incidence < 0.5) continue;
-          if (!StructureInView(scene, b.p, b.yaw + alpha)) continue;
+          if (!inspect && !StructureInView(scene, b.p, b.yaw + alpha)) continue;
           candidates.push_back({incidence + 0.5 * (alpha * side > 0.0) + 0.3 * UniformUnit(rng), alpha,
                                 b.p + d * dir, wall});
         }
@@ -699,6 +701,166 @@ struct TrajectoryBuilder {
       } else {
         centre += 1.0;
       }
+    }
+  }
+
+  // The yaw of the walk before the gaze seek: the way, the stops' turns and the look-arounds.
+  static double YawBeforeGaze(const Trajectory& tr, const Base& b, double t) {
+    double yaw = b.yaw;
+    const auto lit = std::upper_bound(tr.looks_.begin(), tr.looks_.end(), t,
+                                      [](double value, const Look& l) { return value < l.t0; });
+    if (lit != tr.looks_.begin()) {
+      double dyaw, dyaw_rate;
+      LookYaw(*std::prev(lit), b, t, &dyaw, &dyaw_rate);
+      yaw += dyaw;
+    }
+    return yaw;
+  }
+
+  // A view one wall fills: the middle of a handheld camera's field (+-0.5 rad) meets one plane
+  // (one wall face, or collinear faces of walls split in the plan), at a median distance at
+  // which the wall still spans the field from floor to ceiling (3.5 m).
+  static bool Blank(const SceneGeometry& scene, const Eigen::Vector2d& p, double yaw) {
+    Eigen::Vector2d first_n = Eigen::Vector2d::Zero();
+    double first_offset = 0.0;
+    std::vector<double> distances;
+    for (int k = -5; k <= 5; ++k) {
+      int wall = -1;
+      Eigen::Vector2d n = Eigen::Vector2d::Zero();
+      const Eigen::Vector2d dir = Heading(yaw + 0.1 * k);
+      const double d = scene.Cast(p, dir, &wall, &n);
+      if (!std::isfinite(d) || wall < 0) return false;
+      const double offset = n.dot(p + d * dir);
+      if (k == -5) {
+        first_n = n;
+        first_offset = offset;
+      } else if (n.dot(first_n) < std::cos(10.0 * M_PI / 180.0) || std::abs(offset - first_offset) > 0.1) {
+        return false;
+      }
+      distances.push_back(d);
+    }
+    std::nth_element(distances.begin(), distances.begin() + 5, distances.end());
+    return distances[5] < 3.5;
+  }
+
+  // The least offset on one side (+1 or -1) within gaze_seek that keeps the view from being
+  // blank; gaze_seek itself when none does.
+  static double SeekOffset(const SceneGeometry& scene, const Eigen::Vector2d& p, double yaw, double side,
+                           double limit) {
+    for (double a = 0.1; a < limit + 1e-9; a += 0.1) {
+      if (!Blank(scene, p, yaw + side * a)) return a;
+    }
+    return limit;
+  }
+
+  // The gaze seek. On a grid of kGazeStep, the views that would be blank form episodes; for
+  // each, the side that needs the lesser turn over the whole episode, and the largest turn the
+  // episode needs on that side, held from half a second before it to half a second after (a
+  // person looks away before the wall comes close and keeps looking away while passing it).
+  // Then smoothed (a Gaussian of 0.4 s) and limited to the peak turn rate, as the control points
+  // of a cubic B-spline.
+  static void ScheduleGaze(Trajectory& tr, const SceneGeometry& scene) {
+    const WalkOptions& o = tr.options_;
+    tr.gaze_.clear();
+    Rng rng(o.seed * 0x9E3779B97F4A7C15ull + 3);
+    // The wander: three sinusoids per axis (0.12-0.2, 0.3-0.5 and 0.7-1.1 Hz) sharing the RMS
+    // rate equally, random phases.
+    for (auto* axis : {&tr.wander_yaw_, &tr.wander_pitch_}) {
+      axis->clear();
+      if (!(o.gaze_wander_rate > 0.0)) continue;
+      const double bands[3][2] = {{0.12, 0.2}, {0.3, 0.5}, {0.7, 1.1}};
+      for (const auto& band : bands) {
+        const double omega = 2.0 * M_PI * UniformReal(rng, band[0], band[1]);
+        // A sinusoid of rate amplitude r has RMS rate r / sqrt(2); three share rate^2 equally.
+        const double rate_amplitude = o.gaze_wander_rate * std::sqrt(2.0 / 3.0);
+        axis->push_back({rate_amplitude / omega, omega, UniformReal(rng, 0.0, 2.0 * M_PI)});
+      }
+    }
+    if (scene.empty() || !(o.gaze_seek > 0.0) || o.inspect_walls_m > 0.0) return;
+    const int n = static_cast<int>(std::ceil(tr.end_s_ / kGazeStep)) + 1;
+    std::vector<Eigen::Vector2d> at(static_cast<size_t>(n));
+    std::vector<double> yaw(static_cast<size_t>(n));
+    std::vector<bool> blank(static_cast<size_t>(n));
+    for (int k = 0; k < n; ++k) {
+      const double t = std::min(k * kGazeStep, tr.end_s_);
+      const Base b = BaseAt(tr, t);
+      at[k] = b.p;
+      yaw[k] = YawBeforeGaze(tr, b, t);
+      blank[k] = Blank(scene, b.p, yaw[k]);
+    }
+    std::vector<double> wanted(static_cast<size_t>(n), 0.0);
+    const int hold = static_cast<int>(std::lround(0.5 / kGazeStep));
+    for (int k = 0; k < n;) {
+      if (!blank[k]) {
+        ++k;
+        continue;
+      }
+      int end = k;
+      while (end < n && blank[end]) ++end;
+      double need[2] = {0.0, 0.0}, sum[2] = {0.0, 0.0};
+      for (int side = 0; side < 2; ++side) {
+        for (int j = k; j < end; ++j) {
+          const double a = SeekOffset(scene, at[j], yaw[j], side ? -1.0 : 1.0, o.gaze_seek);
+          need[side] = std::max(need[side], a);
+          sum[side] += a;
+        }
+      }
+      const int side = sum[1] < sum[0] ? 1 : 0;
+      const double offset = (side ? -1.0 : 1.0) * need[side];
+      for (int j = std::max(0, k - hold); j < std::min(n, end + hold); ++j) {
+        if (std::abs(offset) > std::abs(wanted[j])) wanted[j] = offset;
+      }
+      k = end;
+    }
+    // Gaussian smoothing, sigma 0.4 s.
+    const double sigma = 0.4;
+    const int half = static_cast<int>(std::ceil(3.0 * sigma / kGazeStep));
+    std::vector<double> kernel;
+    double total = 0.0;
+    for (int i = -half; i <= half; ++i) {
+      kernel.push_back(std::exp(-0.5 * std::pow(i * kGazeStep / sigma, 2)));
+      total += kernel.back();
+    }
+    std::vector<double> smooth(wanted.size(), 0.0);
+    for (int k = 0; k < n; ++k) {
+      for (int i = -half; i <= half; ++i) {
+        const int j = std::clamp(k + i, 0, n - 1);
+        smooth[static_cast<size_t>(k)] += kernel[static_cast<size_t>(i + half)] * wanted[static_cast<size_t>(j)] / total;
+      }
+    }
+    // Rate limit (both ways, so that it stays symmetric in time).
+    const double step = o.peak_turn_rate * kGazeStep;
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int k = 1; k < n; ++k) smooth[k] = std::clamp(smooth[k], smooth[k - 1] - step, smooth[k - 1] + step);
+      for (int k = n - 2; k >= 0; --k) smooth[k] = std::clamp(smooth[k], smooth[k + 1] - step, smooth[k + 1] + step);
+    }
+    if (std::all_of(smooth.begin(), smooth.end(), [](double v) { return std::abs(v) < 1e-12; })) return;
+    tr.gaze_ = std::move(smooth);
+  }
+
+  // The gaze seek's offset and its rate at t: the uniform cubic B-spline over the control
+  // points (C2, so the IMU sees a smooth rate), clamped at both ends.
+  static void GazeYaw(const Trajectory& tr, double t, double* yaw, double* yaw_rate) {
+    *yaw = 0.0;
+    *yaw_rate = 0.0;
+    if (tr.gaze_.empty()) return;
+    const int n = static_cast<int>(tr.gaze_.size());
+    const double x = t / kGazeStep;
+    const int i = static_cast<int>(std::floor(x));
+    const double u = x - i;
+    const auto c = [&](int j) { return tr.gaze_[static_cast<size_t>(std::clamp(j, 0, n - 1))]; };
+    const double p0 = c(i - 1), p1 = c(i), p2 = c(i + 1), p3 = c(i + 2);
+    const double u2 = u * u, u3 = u2 * u;
+    *yaw = ((1 - u) * (1 - u) * (1 - u) * p0 + (3 * u3 - 6 * u2 + 4) * p1 + (-3 * u3 + 3 * u2 + 3 * u + 1) * p2 + u3 * p3) / 6.0;
+    *yaw_rate = (-(1 - u) * (1 - u) * p0 + (3 * u2 - 4 * u) * p1 + (-3 * u2 + 2 * u + 1) * p2 + u2 * p3) / (2.0 * kGazeStep);
+  }
+
+  static void WanderAt(const std::vector<Trajectory::Wander>& axis, double t, double* angle, double* rate) {
+    *angle = 0.0;
+    *rate = 0.0;
+    for (const Trajectory::Wander& w : axis) {
+      *angle += w.amplitude * std::sin(w.omega * t + w.phase);
+      *rate += w.amplitude * w.omega * std::cos(w.omega * t + w.phase);
     }
   }
 
@@ -735,7 +897,7 @@ struct TrajectoryBuilder {
       const double t = l.t0 + (LookEnd(l) - l.t0) * i / n;
       const Base b = BaseAt(tr, t);
       const Eigen::Vector2d d = l.target - b.p;
-      if (d.norm() < 0.7) return false;
+      if (d.norm() < (tr.options_.inspect_walls_m > 0.0 ? 0.3 : 0.7)) return false;
       const double delta = WrapAngle(std::atan2(d.y(), d.x()) - b.yaw);
       if (std::abs(delta) > 2.8 || (i > 0 && std::abs(delta - previous) > 0.3)) return false;
       previous = delta;
@@ -763,6 +925,9 @@ std::vector<std::string> WalkOptions::Validate() const {
   if (!(look_amplitude >= 0.0 && look_amplitude <= 2.6)) problems.push_back("look_amplitude must be in [0, 2.6] rad");
   if (!(pause_s >= 0.0 && pause_s <= 600.0)) problems.push_back("pause_s must be in [0, 600] s");
   if (!(corner_cut_m >= 0.0 && corner_cut_m <= 5.0)) problems.push_back("corner_cut_m must be in [0, 5] m");
+  if (!(gaze_seek >= 0.0 && gaze_seek <= 1.6)) problems.push_back("gaze_seek must be in [0, 1.6] rad");
+  if (!(gaze_wander_rate >= 0.0 && gaze_wander_rate <= 1.0)) problems.push_back("gaze_wander_rate must be in [0, 1] rad/s");
+  if (!(inspect_walls_m >= 0.0 && inspect_walls_m <= 5.0)) problems.push_back("inspect_walls_m must be in [0, 5] m");
   if (!(std::abs(bob_amplitude) <= 0.1) || !(std::abs(sway_amplitude) <= 0.3)) {
     problems.push_back("bob_amplitude must be within 0.1 m and sway_amplitude within 0.3 rad");
   }
@@ -797,6 +962,7 @@ Trajectory Trajectory::Walk(const std::vector<Eigen::Vector3d>& floor_points, co
   TrajectoryBuilder::Assemble(t, g, options.peak_speed, std::vector<double>(g.stops.size(), options.pause_s));
   if (max_duration_s > 0.0) t.end_s_ = std::min(t.end_s_, max_duration_s);
   TrajectoryBuilder::ScheduleLooks(t, geometry);
+  TrajectoryBuilder::ScheduleGaze(t, geometry);
   return t;
 }
 
@@ -860,6 +1026,7 @@ Trajectory Trajectory::WalkFor(const std::vector<Eigen::Vector3d>& floor_points,
   TrajectoryBuilder::Assemble(t, g, cruise, std::vector<double>(g.stops.size(), spare / g.stops.size()));
   t.end_s_ = duration_s;
   TrajectoryBuilder::ScheduleLooks(t, geometry);
+  TrajectoryBuilder::ScheduleGaze(t, geometry);
   return t;
 }
 
@@ -881,6 +1048,13 @@ MotionState Trajectory::StateAt(std::int64_t t_ns) const {
     yaw += dyaw;
     yaw_rate += dyaw_rate;
   }
+  {
+    double gaze, gaze_rate, wander, wander_rate;
+    TrajectoryBuilder::GazeYaw(*this, t, &gaze, &gaze_rate);
+    TrajectoryBuilder::WanderAt(wander_yaw_, t, &wander, &wander_rate);
+    yaw += gaze + wander;
+    yaw_rate += gaze_rate + wander_rate;
+  }
   const WalkOptions& o = options_;
   // Head bob and sway grow with the speed (g = v / kRefSpeed), so they vanish at rest.
   const double g = b.speed / kRefSpeed, dg = b.dspeed / kRefSpeed, ddg = b.ddspeed / kRefSpeed;
@@ -892,10 +1066,10 @@ MotionState Trajectory::StateAt(std::int64_t t_ns) const {
   const double ws = 0.5 * w;
   const double roll = o.sway_amplitude * g * std::sin(ws * t);
   const double roll_rate = o.sway_amplitude * (dg * std::sin(ws * t) + g * ws * std::cos(ws * t));
-  // A slowly wandering gaze around the lowered pitch.
-  const double wp = 2.0 * M_PI / (1.7 * o.look_period_s), wander = 0.03 * o.look_amplitude;
-  const double pitch = o.gaze_pitch + wander * std::sin(wp * t);
-  const double pitch_rate = wander * wp * std::cos(wp * t);
+  // The hand's wander around the lowered pitch.
+  double pitch_wander, pitch_rate;
+  TrajectoryBuilder::WanderAt(wander_pitch_, t, &pitch_wander, &pitch_rate);
+  const double pitch = o.gaze_pitch + pitch_wander;
 
   // R_w_b = Rz(yaw) Ry(pitch) Rx(roll); pitch > 0 lowers the gaze (x forward turns to -z).
   const Eigen::Matrix3d Rz = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 
+#include "bimslam/bench/runner.h"
+#include "bimslam/bench/scenario.h"
 #include "bimslam/bench/walk_stats.h"
 #include "bimslam/core/random.h"
 
@@ -129,6 +131,38 @@ TEST(WalkStatsCollector, CountsTheFramesFilledByOnePlane) {
   EXPECT_EQ(s.frames, 4u);
   EXPECT_DOUBLE_EQ(s.filled_frame_share, 0.25);
   EXPECT_NE(WalkStatsMarkdown({s}).find("25.0 %"), std::string::npos);
+}
+
+// A paper walk against the real handheld references (bench/RESULTS.md, walk statistics), every
+// 30th frame at the runs' 424x240 / 15 Hz. Real recordings (TUM fr2/desk, fr1/xyz, ICL-NUIM
+// kt3): angular rate medians 6.0-11.3 deg/s over 0.5 s; no frame with one plane over 80 % of
+// the view. A walk through rooms and back turns more than a desk sequence; the bounds allow for
+// that, and for the 85 frames measured (one frame is 1.2 %).
+WalkStats Office14(const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> overrides = {"sensor.base=d435i-424", "sensor.depth.rate_hz=15"};
+  overrides.insert(overrides.end(), extra.begin(), extra.end());
+  const Scenario s = LoadScenario("scenarios/paper/office1-4.yaml", overrides);
+  const sim::EmbreeDevice device;
+  const sim::WorkerPool pool(2);
+  return MeasureScenarioWalk(s, 30, device, pool);
+}
+
+TEST(WalkStats, APaperWalkTurnsAndFacesWallsAsHandheldRecordingsDo) {
+  const WalkStats walk = Office14();
+  EXPECT_GE(walk.angular_rate_deg_s.median, 5.0);
+  EXPECT_LE(walk.angular_rate_deg_s.median, 13.0);
+  EXPECT_GE(walk.angular_rate_deg_s.p10, 2.0);  // a hand is never quite still
+  EXPECT_LT(walk.filled_frame_share, 0.05);
+  EXPECT_LT(walk.largest_plane_share.median, 0.45);
+  // Without the gaze seek the camera stares at the walls it walks towards; the stress option
+  // that inspects walls close up stares more.
+  const WalkStats no_seek = Office14({"trajectory.walk.gaze_seek=0"});
+  EXPECT_GT(no_seek.filled_frame_share, walk.filled_frame_share + 0.03);
+  const WalkStats inspecting = Office14({"trajectory.walk.inspect_walls_m=1.2"});
+  EXPECT_GT(inspecting.filled_frame_share, walk.filled_frame_share + 0.03);
+  // Without the wander a standing camera is still: the slowest tenth of the windows stops.
+  const WalkStats steady = Office14({"trajectory.walk.gaze_wander_rate=0"});
+  EXPECT_LT(steady.angular_rate_deg_s.p10, 1.0);
 }
 
 }  // namespace

@@ -452,8 +452,13 @@ TEST(WalkThroughSpaces, SceneWalksKeepClearOfWallsAndPassDoorCentres) {
 }
 
 TEST(Trajectory, LooksAroundAtTheWallsOfTheScene) {
+  // The look-arounds alone: without the hand's wander and the gaze seek, which move the gaze
+  // off the target by design.
+  WalkOptions options;
+  options.gaze_wander_rate = 0.0;
+  options.gaze_seek = 0.0;
   for (const PresetScene& p : PresetScenes()) {
-    const Trajectory t = Trajectory::Walk(WalkThroughSpaces(p.scene), WalkOptions{}, 0, 0.0, &p.scene);
+    const Trajectory t = Trajectory::Walk(WalkThroughSpaces(p.scene), options, 0, 0.0, &p.scene);
     const std::vector<LookAround> looks = t.LookArounds();
     const double duration = (t.end_ns() - t.start_ns()) * 1e-9;
     EXPECT_GE(looks.size(), static_cast<size_t>(duration / (3.0 * WalkOptions{}.look_period_s))) << p.name;

@@ -39,6 +39,7 @@ struct WalkStatsOptions {
 
 // One frame's view and texture figures.
 struct ViewStats {
+  std::int64_t t_ns = 0;
   std::optional<double> facing_distance_m;  // none: too little valid depth in the central patch
   double largest_plane_share = 0.0;          // of every pixel of the image
   size_t keypoints = 0;
@@ -58,6 +59,7 @@ struct WalkStats {
   Distribution facing_distance_m, largest_plane_share, keypoints, vertical_keypoint_share;
   size_t frames = 0;                 // frames measured for view and texture
   double filled_frame_share = 0.0;   // frames whose largest plane covers > fill_threshold
+  std::vector<ViewStats> views;      // per measured frame, in time order
 };
 
 // Angular rate (deg/s) and speed (m/s) over consecutive windows of window_s: from each window's
@@ -103,5 +105,7 @@ WalkStats MeasureSource(const std::string& name, sim::FrameSource& source, size_
 // Tables: one column per source, one row per figure.
 std::string WalkStatsMarkdown(const std::vector<WalkStats>& stats);
 std::string WalkStatsJson(const std::vector<WalkStats>& stats);
+// One line per measured frame: t_s,facing_distance_m,largest_plane_share,keypoints,vertical_keypoint_share.
+std::string WalkFramesCsv(const WalkStats& stats);
 
 }  // namespace bimslam::bench

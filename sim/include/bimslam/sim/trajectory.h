@@ -11,7 +11,10 @@
 // `peak_turn_rate`, and pauses at the stops. Yaw follows the direction of travel, with
 // look-around turns now and then: given the scene, towards a wall seen from where the camera is
 // (the optical axis is held on a point of that wall), otherwise by a fixed angle to either
-// side. Head bob and roll sway grow with the speed. Pose, velocity, angular velocity and
+// side. Where one wall would fill the view, the gaze turns away from it, towards the room, a
+// door or a corner, by the least angle that does (the gaze seek), leading the approach by half
+// a second as a person's does. The hand wanders slowly in yaw and pitch. Head bob and roll sway
+// grow with the speed. Pose, velocity, angular velocity and
 // acceleration are exact at any time (no finite differences), which is what the IMU synthesis
 // needs: position is an explicit function of arc length s(t) whose first two derivatives are
 // known in closed form.
@@ -47,7 +50,16 @@ struct WalkOptions {
   double look_period_s = 9.0;      // mean time from one look-around to the next
   double pause_s = 1.5;            // s standing at each stop of Walk (WalkFor fills its spare time)
   double corner_cut_m = 1.0;       // m: how far before a corner its blend may start
-  std::uint64_t seed = 1;          // speed variations and look-around choices
+  // Where a person points a camera (with a scene): away from a wall that would fill the view,
+  // by the least turn (at most this, rad) that brings the room, a door or a corner into it;
+  // the turn starts before the wall comes into view, as a person's gaze leads. 0: the camera
+  // follows the way and the look-arounds only.
+  double gaze_seek = 0.9;
+  double gaze_wander_rate = 0.08;  // rad/s RMS: the hand's slow wander in yaw and in pitch, each
+  // Stress options, off by default: look-arounds that inspect a wall close up (hold the view
+  // on a wall point at most this far, m, with nothing else in view, and no gaze seek). 0: off.
+  double inspect_walls_m = 0.0;
+  std::uint64_t seed = 1;          // speed variations, look-around choices and the wander
   std::vector<std::string> Validate() const;
 };
 
@@ -116,12 +128,19 @@ class Trajectory {
     Eigen::Vector2d target;
     double offset;
   };
+  struct Wander {  // one sinusoid of the hand's wander
+    double amplitude, omega, phase;
+  };
 
  private:
   std::vector<Piece> pieces_;
   std::vector<Knot> knots_;
   std::vector<Stop> stops_;
   std::vector<Look> looks_;
+  // The gaze seek's yaw offset: control points of a uniform cubic B-spline, knots every
+  // kGazeStep s from the walk's start.
+  std::vector<double> gaze_;
+  std::vector<Wander> wander_yaw_, wander_pitch_;
   double z_ = 0.0;
   double end_s_ = 0.0;
   WalkOptions options_;
