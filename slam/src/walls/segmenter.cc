@@ -267,12 +267,17 @@ class GeometricSegmenter : public Segmenter {
     // What the image shows just above each region's top edges: a wall meets the ceiling, or rises
     // out of the view; above an object standing before a wall (a cabinet, a desk, a stack of
     // boards) the wall behind it shows, farther away.
+    // A region's top edge in a column is its topmost pixel there: the edges of the holes that
+    // depth dropout leaves inside a region are not its top, and would outvote it.
     std::vector<int> farther_above(regions.size(), 0), joined_above(regions.size(), 0);
+    std::vector<int> column_seen(regions.size(), -1);
     const int gap = std::max(1, options_.edge_gap_pixels);
-    for (int v = gap; v < h; ++v) {
-      for (int u = 0; u < w; ++u) {
+    for (int u = 0; u < w; ++u) {
+      for (int v = 0; v < h; ++v) {
         const std::int32_t id = pixel_region[v * w + u];
-        if (id < 0 || pixel_region[(v - 1) * w + u] == id) continue;
+        if (id < 0 || column_seen[id] == u) continue;
+        column_seen[id] = u;
+        if (v < gap) continue;  // cut by the image's top edge
         const float z = frame.depth(u, v), z_above = frame.depth(u, v - gap);
         if (!(std::isfinite(z_above) && z_above > 0.f)) continue;  // glass, sky, out of range: no say
         const double step = std::max(options_.behind_min_m, 3.0 * k * z * z);
