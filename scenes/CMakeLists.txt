@@ -2,6 +2,7 @@ bimslam_add_library(bimslam_scenes bimslam::scenes
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/builder.cc
+    src/details.cc
     src/floor_plan.cc
     src/gltf_io.cc
     src/materials.cc

@@ -45,10 +45,11 @@ add_dependencies(test_cli bimslam)
 bimslam_add_test(test_scenes
   SOURCES
     scenes/test_builder.cc
+    scenes/test_details.cc
     scenes/test_floor_plan.cc
     scenes/test_gltf.cc
     scenes/test_materials.cc
-  LIBS bimslam::scenes)
+  LIBS bimslam::scenes bimslam::sim)
 
 bimslam_add_test(test_sim
   SOURCES

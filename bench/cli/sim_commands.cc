@@ -45,7 +45,7 @@ cv::Mat LabelMap(const PixelLabels& labels) {
   static const cv::Vec3b kColours[kSemanticClassCount] = {
       {0, 0, 0},     {60, 140, 230}, {90, 90, 90},   {200, 200, 200}, {40, 180, 40},
       {230, 200, 60}, {150, 60, 150}, {40, 40, 200},  {20, 120, 160},  {0, 200, 255},
-      {200, 80, 20},  {255, 0, 255},  {120, 200, 120}, {160, 160, 60}};
+      {200, 80, 20},  {255, 0, 255},  {120, 200, 120}, {160, 160, 60}, {0, 90, 255}};
   cv::Mat out(labels.semantic.height(), labels.semantic.width(), CV_8UC3);
   for (int v = 0; v < out.rows; ++v) {
     for (int u = 0; u < out.cols; ++u) {

@@ -12,15 +12,24 @@
 #include "bimslam/core/random.h"
 #include "bimslam/scenes/materials.h"
 #include "mesh_builder.h"
+#include "placement.h"
 
 namespace bimslam::scenes {
 namespace {
 
+using internal::AddBoxAt;
+using internal::Anchor;
+using internal::At;
+using internal::ClutterContext;
+using internal::ClutterPlacer;
+using internal::Count;
+using internal::ItemLabel;
 using internal::MeshBuilder;
+using internal::SceneAssembler;
 using V3 = Eigen::Vector3d;
 
 // Independent random streams, so that e.g. more clutter leaves the deviations unchanged.
-enum Stream : std::uint64_t { kBuildStream = 1, kClutterStream = 2, kMaterialStream = 3 };
+enum Stream : std::uint64_t { kBuildStream = 1, kClutterStream = 2, kMaterialStream = 3, kDetailStream = 4 };
 std::uint64_t StreamSeed(std::uint64_t seed, Stream stream) {
   std::uint64_t z = seed + 0x9e3779b97f4a7c15ull * (stream + 1);  // splitmix64
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
@@ -30,28 +39,6 @@ std::uint64_t StreamSeed(std::uint64_t seed, Stream stream) {
 
 struct Rect {
   double a0, a1, z0, z1;  // along the wall, and up from its base
-};
-
-class SceneAssembler {
- public:
-  SceneAssembler(Scene* scene) : scene_(scene) {}
-
-  // A mesh with a label and material; returns a builder for its triangles.
-  MeshBuilder NewMesh(const std::string& name, MaterialKind material, const SurfaceLabel& label) {
-    Mesh mesh;
-    mesh.name = name;
-    mesh.material = static_cast<std::uint32_t>(material);
-    mesh.label = label;
-    scene_->meshes.push_back(std::move(mesh));
-    const Material& m = scene_->materials[static_cast<size_t>(material)];
-    return MeshBuilder(&scene_->meshes, scene_->meshes.size() - 1, m.texel_size_m * m.texture.width());
-  }
-
-  std::uint32_t NextInstance() { return next_instance_++; }
-
- private:
-  Scene* scene_;
-  std::uint32_t next_instance_ = 1;
 };
 
 // One slab of wall material between across-offsets v0 < v1 (from the centre line, along the
@@ -179,127 +166,8 @@ bool IsExterior(const bim::Wall& w, const std::vector<Space>& spaces, const Eige
 }
 
 // --- clutter -------------------------------------------------------------------------------
+// --- clutter -------------------------------------------------------------------------------
 
-// A place in front of a wall face for an item: the item's frame has x along the wall, y out of
-// the face into the room, z up, origin on the face at the item's left end, floor level.
-struct Anchor {
-  V3 origin, x, y;
-  double length, depth;  // what the item may occupy
-  bool corridor;
-};
-
-class ClutterPlacer {
- public:
-  ClutterPlacer(const Scene& scene, const std::vector<bim::Wall>& built,
-                const std::vector<bool>& standing, Rng& rng)
-      : scene_(scene), built_(built), standing_(standing), rng_(rng) {
-    for (size_t i = 0; i < built.size(); ++i) {
-      if (!standing[i]) continue;
-      for (int side : {-1, 1}) {
-        if (FaceIsIndoor(built[i], side)) faces_.push_back({i, side});
-      }
-    }
-  }
-
-  // A random free stretch of `length` in front of an indoor face, clear of openings and wall
-  // ends; nullopt when none was found in a few tries.
-  // Items at different heights (on the floor, on the wall, under the slab) may overlap in plan:
-  // each layer keeps its own record of used stretches.
-  enum Layer { kFloorLayer = 0, kWallLayer = 1, kCeilingLayer = 2 };
-  std::optional<Anchor> Find(double length, double depth, Layer layer = kFloorLayer) {
-    for (int attempt = 0; attempt < 30 && !faces_.empty(); ++attempt) {
-      const auto [index, side] = faces_[UniformIndex(rng_, faces_.size())];
-      const bim::Wall& w = built_[index];
-      const double L = w.length();
-      const double end_clearance = 0.45;  // a perpendicular wall may join here
-      if (L < length + 2 * end_clearance) continue;
-      const double a0 = UniformReal(rng_, end_clearance, L - end_clearance - length);
-      const double a1 = a0 + length;
-      bool clear = true;
-      for (const bim::Opening& o : w.openings) {
-        const double keep = o.kind == bim::OpeningKind::kDoor || o.sill < 0.05 ? 0.6 : 0.1;
-        clear = clear && (a1 < o.offset - keep || a0 > o.offset + o.width + keep);
-      }
-      auto& used = used_[{index, side, layer}];
-      for (const auto& [u0, u1] : used) clear = clear && (a1 < u0 - 0.1 || a0 > u1 + 0.1);
-      if (!clear) continue;
-      const bool corridor = InCorridor(w, side, 0.5 * (a0 + a1));
-      if (corridor && depth > 0.3) continue;  // keep corridors walkable
-      used.emplace_back(a0, a1);
-      // On face -1 the item's x runs the other way, so that y = x-axis x z points out.
-      const V3 out = side * w.normal;
-      const V3 along = side > 0 ? w.direction() : V3(-w.direction());
-      const double start = side > 0 ? a0 : a1;
-      const V3 origin = w.start + start * w.direction() + 0.5 * w.thickness * out;
-      return Anchor{origin, along, out, length, depth, corridor};
-    }
-    return std::nullopt;
-  }
-
-  // Stretches of every indoor face free of openings (skirting runs along these).
-  std::vector<std::pair<const bim::Wall*, int>> IndoorFaces() const {
-    std::vector<std::pair<const bim::Wall*, int>> result;
-    for (const auto& [index, side] : faces_) result.emplace_back(&built_[index], side);
-    return result;
-  }
-
- private:
-  bool InSpaces(const Eigen::Vector2d& p, bool* corridor) const {
-    for (const Space& s : scene_.spaces) {
-      if (s.Contains(p)) {
-        if (corridor) *corridor = s.corridor;
-        return true;
-      }
-    }
-    return false;
-  }
-  bool FaceIsIndoor(const bim::Wall& w, int side) const {
-    if (scene_.spaces.empty()) return true;
-    return InSpaces((w.face_centroid(side) + 0.3 * side * w.normal).head<2>(), nullptr);
-  }
-  bool InCorridor(const bim::Wall& w, int side, double along) const {
-    bool corridor = false;
-    const V3 p = w.start + along * w.direction() + (0.5 * w.thickness + 0.3) * side * w.normal;
-    InSpaces(p.head<2>(), &corridor);
-    return corridor;
-  }
-
-  const Scene& scene_;
-  const std::vector<bim::Wall>& built_;
-  const std::vector<bool>& standing_;
-  Rng& rng_;
-  std::vector<std::pair<size_t, int>> faces_;
-  std::map<std::tuple<size_t, int, int>, std::vector<std::pair<double, double>>> used_;
-};
-
-// Point in an anchor's frame.
-V3 At(const Anchor& a, double x, double y, double z) {
-  return a.origin + x * a.x + y * a.y + z * V3::UnitZ();
-}
-
-void AddBoxAt(MeshBuilder& b, const Anchor& a, double x0, double y0, double z0, double sx,
-              double sy, double sz) {
-  b.Parallelepiped(At(a, x0, y0, z0), sx * a.x, sy * a.y, sz * V3::UnitZ());
-}
-
-struct ClutterContext {
-  SceneAssembler& out;
-  ClutterPlacer& placer;
-  Rng& rng;
-  double ceiling;
-  double density;
-  double wall_length;  // total indoor face length, for item counts
-};
-
-SurfaceLabel ItemLabel(ClutterContext& c, SemanticClass semantic) {
-  return {semantic, c.out.NextInstance(), -1, 0};
-}
-
-int Count(ClutterContext& c, double per_10m) {
-  const double expected = c.density * per_10m * c.wall_length / 10.0;
-  const int whole = static_cast<int>(std::floor(expected));
-  return whole + (UniformUnit(c.rng) < expected - whole ? 1 : 0);
-}
 
 void AddDesk(ClutterContext& c) {
   const auto a = c.placer.Find(1.6, 0.8);
@@ -324,36 +192,6 @@ void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticC
   if (!a) return;
   MeshBuilder shelf = c.out.NewMesh("cabinet", material, ItemLabel(c, semantic));
   AddBoxAt(shelf, *a, 0.0, 0.0, 0.0, width, 0.42, height);
-}
-
-void AddOnWall(ClutterContext& c, const char* name, double w, double h, double z, double t,
-               MaterialKind material) {
-  const auto a = c.placer.Find(w, 0.02, ClutterPlacer::kWallLayer);
-  if (!a) return;
-  MeshBuilder item = c.out.NewMesh(name, material, ItemLabel(c, SemanticClass::kFixture));
-  AddBoxAt(item, *a, 0.0, 0.0, z, w, t, h);
-}
-
-void AddSkirting(ClutterContext& c) {
-  MeshBuilder skirting = c.out.NewMesh("skirting", MaterialKind::kWood, ItemLabel(c, SemanticClass::kFixture));
-  for (const auto& [w, side] : c.placer.IndoorFaces()) {
-    std::vector<std::pair<double, double>> runs = {{0.0, w->length()}};
-    for (const bim::Opening& o : w->openings) {
-      if (o.sill > 0.05) continue;
-      std::vector<std::pair<double, double>> next;
-      for (const auto& [r0, r1] : runs) {
-        if (o.offset > r0) next.emplace_back(r0, std::min(r1, o.offset));
-        if (o.offset + o.width < r1) next.emplace_back(std::max(r0, o.offset + o.width), r1);
-      }
-      runs = next;
-    }
-    const V3 out = side * w->normal;
-    for (const auto& [r0, r1] : runs) {
-      if (r1 - r0 < 0.05) continue;
-      const V3 origin = w->start + r0 * w->direction() + 0.5 * w->thickness * out;
-      skirting.Parallelepiped(origin, (r1 - r0) * w->direction(), 0.015 * out, 0.08 * V3::UnitZ());
-    }
-  }
 }
 
 void AddServices(ClutterContext& c) {
@@ -455,13 +293,8 @@ void AddPanel(ClutterContext& c) {
 void AddClutter(ClutterContext& c, Stage stage) {
   switch (stage) {
     case Stage::kFinished:
-      AddSkirting(c);
       for (int i = Count(c, 1.2); i > 0; --i) AddDesk(c);
       for (int i = Count(c, 0.8); i > 0; --i) AddShelf(c, UniformReal(c.rng, 0.8, 2.0), MaterialKind::kWood, SemanticClass::kFurniture);
-      for (int i = Count(c, 1.5); i > 0; --i) AddOnWall(c, "poster", 0.6, 0.85, UniformReal(c.rng, 1.1, 1.5), 0.005, MaterialKind::kPrint);
-      for (int i = Count(c, 0.8); i > 0; --i) AddOnWall(c, "sign", 0.3, 0.15, 1.9, 0.01, MaterialKind::kPrint);
-      for (int i = Count(c, 2.0); i > 0; --i) AddOnWall(c, "socket", 0.08, 0.08, 0.3, 0.02, MaterialKind::kPlastic);
-      for (int i = Count(c, 1.0); i > 0; --i) AddOnWall(c, "switch", 0.08, 0.08, 1.05, 0.02, MaterialKind::kPlastic);
       break;
     case Stage::kCsEarly:
       AddServices(c);
@@ -477,11 +310,9 @@ void AddClutter(ClutterContext& c, Stage stage) {
       for (int i = Count(c, 1.0); i > 0; --i) AddPalletOrDebris(c, false);
       break;
     case Stage::kCsFurn:
-      AddSkirting(c);
       for (int i = Count(c, 0.8); i > 0; --i) AddDesk(c);
       for (int i = Count(c, 0.8); i > 0; --i) AddShelf(c, UniformReal(c.rng, 1.6, 2.1), MaterialKind::kPaint, SemanticClass::kFurniture);
       for (int i = Count(c, 0.6); i > 0; --i) AddPanel(c);
-      for (int i = Count(c, 1.0); i > 0; --i) AddOnWall(c, "socket", 0.08, 0.08, 0.3, 0.02, MaterialKind::kPlastic);
       for (int i = Count(c, 0.4); i > 0; --i) AddBucket(c);
       break;
   }
@@ -614,6 +445,7 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
   SceneAssembler out(&scene);
   std::vector<bim::Wall> built(n);
   std::vector<bool> standing(n, false);
+  std::vector<MaterialKind> wall_material(n, MaterialKind::kPaint);
   double floor_z = box.isEmpty() ? 0.0 : box.min().z();
   std::vector<double> tops;
   for (size_t i = 0; i < n; ++i) {
@@ -639,8 +471,8 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     if (b.studs_only) {
       AddStuds(out, planned.id, built[i], length, height, holes, {SemanticClass::kStud, instance, static_cast<std::int32_t>(i), 0});
     } else {
-      AddSlab(out, planned.id, built[i], length, height, -t / 2, t / 2, holes,
-              WallMaterial(options.stage, exterior[i], build_rng), face_a, face_b, edge);
+      wall_material[i] = WallMaterial(options.stage, exterior[i], build_rng);
+      AddSlab(out, planned.id, built[i], length, height, -t / 2, t / 2, holes, wall_material[i], face_a, face_b, edge);
     }
     // Glass in the windows of finished buildings.
     if (options.stage == Stage::kFinished || options.stage == Stage::kCsFurn) {
@@ -676,6 +508,13 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     ClutterPlacer placer(scene, built, standing, clutter_rng);
     double indoor_length = 0.0;
     for (const auto& [w, side] : placer.IndoorFaces()) indoor_length += w->length();
+    // Surface details first, from their own stream: radiators and door frames claim their
+    // stretches before the furniture is placed.
+    Rng detail_rng(StreamSeed(options.seed, kDetailStream));
+    placer.UseRng(detail_rng);
+    ClutterContext details{out, placer, detail_rng, ceiling - floor_z, options.clutter_density, indoor_length};
+    internal::AddSurfaceDetails(details, {built, scene.walls, wall_material, options.stage});
+    placer.UseRng(clutter_rng);
     ClutterContext context{out, placer, clutter_rng, ceiling - floor_z, options.clutter_density, indoor_length};
     AddClutter(context, options.stage);
   }

@@ -73,7 +73,7 @@ Spec SpecOf(MaterialKind kind) {
     case MaterialKind::kBareConcrete: return {"bare-concrete", 256, 0.006, 0.55, 0.03, {150, 148, 142}};
     case MaterialKind::kGypsumBoard: return {"gypsum-board", 256, 0.005, 0.80, 0.02, {214, 212, 205}};
     case MaterialKind::kMasonry: return {"masonry-blocks", 256, 0.004, 0.50, 0.02, {168, 160, 150}};
-    case MaterialKind::kPaint: return {"paint", 128, 0.01, 0.85, 0.06, {232, 230, 222}};
+    case MaterialKind::kPaint: return {"paint", 128, 0.01, 0.85, 0.06, {226, 223, 214}};
     case MaterialKind::kFormworkPlywood: return {"formwork-plywood", 256, 0.005, 0.60, 0.08, {190, 150, 90}};
     case MaterialKind::kScreed: return {"screed", 256, 0.006, 0.50, 0.04, {125, 122, 118}};
     case MaterialKind::kTiles: return {"tiles", 256, 0.0025, 0.65, 0.30, {200, 198, 190}};
@@ -82,8 +82,48 @@ Spec SpecOf(MaterialKind kind) {
     case MaterialKind::kPlastic: return {"plastic", 64, 0.01, 0.70, 0.15, {220, 120, 40}};
     case MaterialKind::kPrint: return {"print", 256, 0.002, 0.70, 0.10, {240, 240, 240}};
     case MaterialKind::kGlass: return {"glass", 16, 0.05, 0.05, 0.95, {160, 190, 200}};
+    case MaterialKind::kFitting: return {"fitting-plastic", 64, 0.002, 0.80, 0.20, {248, 248, 245}};
+    case MaterialKind::kDocument: return {"printed-paper", 256, 0.001, 0.80, 0.05, {244, 243, 238}};
+    case MaterialKind::kRadiator: return {"radiator-enamel", 128, 0.002, 0.80, 0.25, {238, 237, 232}};
+    case MaterialKind::kSignalRed: return {"signal-red", 64, 0.004, 0.60, 0.30, {196, 32, 28}};
+    case MaterialKind::kChalk: return {"chalk-line", 64, 0.002, 0.70, 0.02, {70, 112, 196}};
+    case MaterialKind::kSprayPaint: return {"spray-paint", 64, 0.003, 0.60, 0.05, {250, 96, 24}};
+    case MaterialKind::kTape: return {"tape", 64, 0.002, 0.70, 0.25, {232, 198, 44}};
+    case MaterialKind::kScuff: return {"scuff-marks", 128, 0.002, 0.80, 0.05, {226, 223, 214}};
+    case MaterialKind::kCork: return {"cork", 128, 0.002, 0.50, 0.02, {172, 124, 76}};
+    case MaterialKind::kRubber: return {"black-rubber", 32, 0.005, 0.20, 0.10, {46, 46, 48}};
   }
   return {"unknown", 16, 0.05, 0.5, 0.05, {128, 128, 128}};
+}
+
+// Printed text: lines of words in a column with margins, one glyph row 3 texels high on a
+// 6-texel line pitch; `ink[row][u]` says whether a word covers texel column u.
+struct TextRows {
+  std::vector<std::vector<bool>> ink;
+};
+
+TextRows LayOutText(int n, Rng& rng) {
+  TextRows rows;
+  const int lines = n / 6;
+  rows.ink.assign(lines, std::vector<bool>(n, false));
+  const int margin = n / 10;
+  for (int line = 0; line < lines; ++line) {
+    if (line % 9 == 8 || UniformUnit(rng) < 0.08) continue;  // paragraph breaks
+    const int end = n - margin - static_cast<int>(UniformUnit(rng) * (line % 9 == 7 ? n / 2 : n / 8));
+    for (int u = margin; u < end;) {
+      const int word = 2 + static_cast<int>(UniformUnit(rng) * 9);
+      for (int k = u; k < std::min(end, u + word); ++k) rows.ink[line][k] = true;
+      u += word + 2 + static_cast<int>(UniformUnit(rng) * 2);
+    }
+  }
+  return rows;
+}
+
+double DocumentShade(int u, int v, const TextRows& rows, double f) {
+  const int line = v / 6, within = v % 6;
+  const bool glyph = line < static_cast<int>(rows.ink.size()) && within >= 1 && within <= 3 &&
+                     rows.ink[line][u] && ((u * 7 + v * 3) % 5 != 0);
+  return glyph ? 0.2 + 0.1 * f : 0.98 + 0.03 * (f - 0.5);
 }
 
 void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
@@ -102,6 +142,7 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
   }
   std::vector<Eigen::Vector2d> screws(24);
   for (auto& s : screws) s = {UniformUnit(rng), UniformUnit(rng)};
+  const TextRows text_rows = LayOutText(n, rng);
 
   for (int v = 0; v < n; ++v) {
     for (int u = 0; u < n; ++u) {
@@ -118,11 +159,22 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
         }
         case MaterialKind::kGypsumBoard: {
           shade = 0.97 + 0.04 * (f - 0.5);
-          // One board is 1.28 m wide here (the texture's width): a taped joint at its edge.
+          // One board is 1.28 m wide here (the texture's width): a taped joint at its edge under
+          // a feathered band of compound, and the screws along the studs (the joint and the
+          // middle) spotted with compound.
           if (u < 3 || u >= n - 3) shade *= 0.9;
-          for (const auto& s : screws) {
-            const double dx = std::abs(x - s.x()) * n, dy = std::abs(y - s.y()) * n;
-            if (dx < 1.2 && dy < 1.2) shade *= 0.7;
+          {
+            const double from_joint = std::min(u, n - u) * spec.texel_m;
+            if (from_joint < 0.08) shade *= 1.0 + 0.05 * (1.0 - from_joint / 0.08) * (0.6 + 0.8 * c);
+          }
+          for (int stud : {0, n / 2}) {
+            for (int row = 0; row < 5; ++row) {
+              const double su = stud + 4.0 * (screws[row].x() - 0.5), sv = (row + 0.5) * n / 5.0 + 6.0 * (screws[row].y() - 0.5);
+              const double du = std::min(std::abs(u - su), n - std::abs(u - su)), dv = std::abs(v - sv);
+              const double r = std::hypot(du, dv);
+              if (r < 1.2) shade *= 0.7;
+              else if (r < 5.0) shade *= 1.05;
+            }
           }
           break;
         }
@@ -137,7 +189,9 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
           break;
         }
         case MaterialKind::kPaint:
-          shade = 0.99 + 0.02 * (f - 0.5);
+          // Uneven coverage and soiling over tens of centimetres, a faint roller stipple below:
+          // gradients a corner detector does not fire on.
+          shade = 0.97 + 0.05 * (c - 0.5) + 0.02 * (f - 0.5);
           break;
         case MaterialKind::kFormworkPlywood: {
           const double grain = std::sin((y * 40.0 + 6.0 * c) * 2.0 * M_PI);
@@ -173,6 +227,40 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
         case MaterialKind::kGlass:
           shade = 1.0;
           break;
+        case MaterialKind::kFitting:
+        case MaterialKind::kSignalRed:
+        case MaterialKind::kTape:
+          shade = 0.97 + 0.06 * (f - 0.5);
+          break;
+        case MaterialKind::kRubber:
+          shade = 0.9 + 0.2 * (f - 0.5);
+          break;
+        case MaterialKind::kDocument:
+          shade = DocumentShade(u, v, text_rows, f);
+          break;
+        case MaterialKind::kRadiator: {
+          // Vertical channels at a 51 mm pitch, rounded: a shaded groove between them.
+          const double phase = std::fmod(u, n / 5.0) / (n / 5.0);
+          shade = (0.9 + 0.1 * std::sin(phase * M_PI)) * (phase < 0.06 ? 0.72 : 1.0) + 0.02 * (f - 0.5);
+          break;
+        }
+        case MaterialKind::kChalk:
+        case MaterialKind::kSprayPaint:
+          // Patchy coverage: the line is denser in places, the ground shows through.
+          shade = 0.75 + 0.5 * f;
+          break;
+        case MaterialKind::kScuff: {
+          // Streaks along u on the paint's colour: rubbed-off rubber and dirt.
+          const double streak = Fractal(fine, x, 0.25 * y + 0.75 * Fractal(coarse, x, y));
+          if (streak > 0.58) colour = {90, 86, 80};
+          shade = streak > 0.58 ? 0.8 + 0.8 * (streak - 0.58) : 0.99 + 0.02 * (f - 0.5);
+          break;
+        }
+        case MaterialKind::kCork: {
+          const double grain = fine.back().At(x, y);
+          shade = 0.7 + 0.5 * grain + 0.1 * (c - 0.5);
+          break;
+        }
       }
       m->texture(u, v) = Shade(colour, shade);
     }

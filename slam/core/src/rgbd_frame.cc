@@ -18,6 +18,7 @@ const char* ToString(SemanticClass c) {
     case SemanticClass::kFixture: return "fixture";
     case SemanticClass::kBoardStack: return "board_stack";
     case SemanticClass::kStud: return "stud";
+    case SemanticClass::kMark: return "mark";
   }
   return "unknown";
 }

@@ -26,8 +26,19 @@ enum class MaterialKind {
   kPlastic,    // buckets, sockets, signs
   kPrint,      // posters and signs: busy printed patterns
   kGlass,      // windows: specular, transparent to depth
+  // Surface details (details.h):
+  kFitting,    // white plastic of sockets, switches, boxes
+  kDocument,   // printed paper: notices, room signs, labels
+  kRadiator,   // white enamel panel with vertical channels
+  kSignalRed,  // extinguishers and safety signs
+  kChalk,      // snapped chalk lines
+  kSprayPaint, // sprayed site markings
+  kTape,       // adhesive tape
+  kScuff,      // rub and scuff marks on paint
+  kCork,       // notice boards
+  kRubber,     // black cable sheaths, plugs, open tie holes
 };
-inline constexpr int kMaterialKindCount = 12;
+inline constexpr int kMaterialKindCount = 22;
 
 const char* ToString(MaterialKind kind);
 

@@ -24,11 +24,12 @@ enum class SemanticClass : std::uint8_t {
   kFurniture = 8,     // desks, chairs, shelves, cabinets
   kScaffold = 9,
   kPipe = 10,         // pipes, ducts and cable trays of the building services
-  kFixture = 11,      // on-wall items: skirting, posters, signs, sockets, switches
+  kFixture = 11,      // on-wall items: skirting, posters, signs, sockets, switches, radiators
   kBoardStack = 12,   // drywall and board stacks, panels leaning on walls
   kStud = 13,         // metal studs of unfinished partitions
+  kMark = 14,         // flat marks on a surface: chalk lines, tape, spray paint, scuffs, tie holes
 };
-inline constexpr int kSemanticClassCount = 14;
+inline constexpr int kSemanticClassCount = 15;
 
 const char* ToString(SemanticClass c);
 // False for an unknown name.
