@@ -10,6 +10,7 @@
 #include "bimslam/bim/io.h"
 #include "bimslam/bim/plan.h"
 #include "bimslam/scenes/builder.h"
+#include "bimslam/scenes/details.h"
 #include "bimslam/scenes/floor_plan.h"
 #include "bimslam/scenes/gltf_io.h"
 #include "bimslam/sim/sim_scenario.h"
@@ -91,11 +92,15 @@ nlohmann::json Summary(const scenes::Scene& scene) {
     materials.push_back({{"name", m.name}, {"texel_size_m", m.texel_size_m},
                          {"ir_reflectance", m.ir_reflectance}, {"specularity", m.specularity}});
   }
+  nlohmann::json details = nlohmann::json::array();
+  for (const scenes::DetailCount& d : scenes::CountDetails(scene)) {
+    details.push_back({{"kind", d.kind}, {"class", ToString(d.semantic)}, {"count", d.count}});
+  }
   return {{"triangles", scene.TriangleCount()}, {"walls_planned", scene.walls.size()},
           {"walls_built", built}, {"walls_missing", missing}, {"walls_partial", partial},
           {"deviations", deviations}, {"spaces", scene.spaces.size()},
           {"area_m2", scene.FloorArea()}, {"stage", scenes::ToString(scene.stage)},
-          {"lights", scene.lights.size()}, {"materials", materials}};
+          {"lights", scene.lights.size()}, {"materials", materials}, {"details", details}};
 }
 
 void RunInfo(const SceneArgs& args) {
@@ -111,6 +116,10 @@ void RunInfo(const SceneArgs& args) {
               s["walls_planned"].get<size_t>(), s["walls_built"].get<size_t>(),
               s["walls_partial"].get<size_t>(), s["walls_missing"].get<size_t>(),
               scene.spaces.size(), scene.FloorArea(), scene.lights.size());
+  std::printf("\n%-24s %-11s %9s\n", "detail", "class", "count");
+  for (const scenes::DetailCount& d : scenes::CountDetails(scene)) {
+    std::printf("%-24s %-11s %9zu\n", d.kind.c_str(), ToString(d.semantic), d.count);
+  }
   std::printf("\n%-24s %-11s %9s %9s\n", "wall", "state", "offset m", "angle deg");
   for (const scenes::WallBuild& b : scene.walls) {
     std::printf("%-24s %-11s %9.4f %9.3f%s\n", b.bim_id.c_str(), scenes::ToString(b.state),

@@ -149,12 +149,15 @@ TEST(CliScene, BuildIsDeterministicAndInfoSummarises) {
   ASSERT_EQ(info.exit_code, 0) << info.err;
   for (const char* key : {"\"triangles\"", "\"walls_planned\": 16", "\"walls_built\": 16",
                           "\"walls_missing\": 0", "\"walls_partial\"", "\"deviations\"",
-                          "\"spaces\": 5", "\"area_m2\"", "\"materials\""}) {
+                          "\"spaces\": 5", "\"area_m2\"", "\"materials\"", "\"details\"",
+                          "\"kind\": \"chalk-line\"", "\"class\": \"mark\"", "\"kind\": \"tie-holes\""}) {
     EXPECT_NE(info.out.find(key), std::string::npos) << key << "\n" << info.out;
   }
   const auto table = RunCommand(kCli + " scene info " + dir.File("a.glb"));
   EXPECT_EQ(table.exit_code, 0);
   EXPECT_NE(table.out.find("W16"), std::string::npos);
+  EXPECT_NE(table.out.find("spray-mark"), std::string::npos) << table.out;
+  EXPECT_EQ(table.out.find("socket"), std::string::npos) << "a shell site has no sockets yet\n" << table.out;
 }
 
 TEST(CliScene, BuildsFromABimAndFromAreaAndStage) {
