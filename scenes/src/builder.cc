@@ -496,7 +496,7 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
                                     {SemanticClass::kFloor, out.NextInstance(), -1, 0});
     floor.OrientedQuad(V3(lo.x(), lo.y(), floor_z), V3(hi.x(), lo.y(), floor_z), V3(hi.x(), hi.y(), floor_z),
                        V3(lo.x(), hi.y(), floor_z), V3::UnitZ(), V3::UnitX());
-    MeshBuilder ceil = out.NewMesh("ceiling", finished ? MaterialKind::kPaint : MaterialKind::kBareConcrete,
+    MeshBuilder ceil = out.NewMesh("ceiling", finished ? MaterialKind::kCeilingTile : MaterialKind::kBareConcrete,
                                    {SemanticClass::kCeiling, out.NextInstance(), -1, 0});
     ceil.OrientedQuad(V3(lo.x(), lo.y(), ceiling), V3(hi.x(), lo.y(), ceiling), V3(hi.x(), hi.y(), ceiling),
                       V3(lo.x(), hi.y(), ceiling), -V3::UnitZ(), V3::UnitX());

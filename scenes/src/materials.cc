@@ -92,6 +92,7 @@ Spec SpecOf(MaterialKind kind) {
     case MaterialKind::kScuff: return {"scuff-marks", 128, 0.002, 0.80, 0.05, {226, 223, 214}};
     case MaterialKind::kCork: return {"cork", 128, 0.002, 0.50, 0.02, {172, 124, 76}};
     case MaterialKind::kRubber: return {"black-rubber", 32, 0.005, 0.20, 0.10, {46, 46, 48}};
+    case MaterialKind::kCeilingTile: return {"ceiling-tiles", 256, 0.0025, 0.80, 0.02, {228, 228, 224}};
   }
   return {"unknown", 16, 0.05, 0.5, 0.05, {128, 128, 128}};
 }
@@ -204,7 +205,9 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
           break;
         case MaterialKind::kTiles: {
           const bool grout = (u % 64) < 2 || (v % 64) < 2;  // 0.16 m tiles
-          shade = grout ? 0.55 : 0.95 + 0.1 * (c - 0.5);
+          // Vinyl-like flecks on the tiles.
+          const double fleck = fine.back().At(x * 2.0 - std::floor(x * 2.0), y * 2.0 - std::floor(y * 2.0));
+          shade = grout ? 0.55 : (fleck > 0.85 ? 0.8 : 0.95) + 0.1 * (c - 0.5);
           break;
         }
         case MaterialKind::kMetal:
@@ -254,6 +257,20 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
           const double streak = Fractal(fine, x, 0.25 * y + 0.75 * Fractal(coarse, x, y));
           if (streak > 0.58) colour = {90, 86, 80};
           shade = streak > 0.58 ? 0.8 + 0.8 * (streak - 0.58) : 0.99 + 0.02 * (f - 0.5);
+          break;
+        }
+        case MaterialKind::kCeilingTile: {
+          // One 0.6 m tile per repeat: a 24 mm T-bar along two edges, the tile's recessed edge in
+          // its shadow, and fissures over the tile.
+          const int bar = 10;
+          if (u < bar || v < bar) {
+            shade = 1.04;
+          } else if (u < bar + 2 || v < bar + 2) {
+            shade = 0.8;
+          } else {
+            const double fissure = fine.back().At(x * 3.0 - std::floor(x * 3.0), y * 3.0 - std::floor(y * 3.0));
+            shade = (fissure > 0.82 ? 0.72 : 0.94) + 0.04 * (f - 0.5);
+          }
           break;
         }
         case MaterialKind::kCork: {

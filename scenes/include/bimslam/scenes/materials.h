@@ -37,8 +37,9 @@ enum class MaterialKind {
   kScuff,      // rub and scuff marks on paint
   kCork,       // notice boards
   kRubber,     // black cable sheaths, plugs, open tie holes
+  kCeilingTile,  // suspended ceilings of finished offices: fissured mineral tiles in a T-bar grid
 };
-inline constexpr int kMaterialKindCount = 22;
+inline constexpr int kMaterialKindCount = 23;
 
 const char* ToString(MaterialKind kind);
 
