@@ -12,7 +12,7 @@
 #include "bimslam/core/camera_model.h"
 #include "bimslam/slam/map.h"
 #include "bimslam/slam/options.h"
-#include "bimslam/slam/system.h"
+#include "bimslam/slam/track_status.h"
 
 namespace bimslam::slam {
 
