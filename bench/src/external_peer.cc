@@ -17,6 +17,7 @@
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/sim/dataset_writer.h"
+#include "yaml_reader.h"
 
 namespace bimslam::bench {
 namespace {
@@ -25,36 +26,11 @@ namespace fs = std::filesystem;
 
 constexpr char kPrefix[] = "external:";
 
-int LineOf(const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
+bool IsIdentifierChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
 
-class Reader {
+class Reader : public YamlReader {
  public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key, const std::string& what) const {
-    throw InputError(source_, what, LineOf(node), key);
-  }
-
-  void Keys(const YAML::Node& map, const std::string& path, std::initializer_list<const char*> allowed) const {
-    if (!map.IsMap()) Fail(map, path, "must be a mapping");
-    const std::set<std::string> keys(allowed.begin(), allowed.end());
-    std::string known;
-    for (const char* k : allowed) known += (known.empty() ? "" : ", ") + std::string(k);
-    for (const auto& item : map) {
-      const std::string key = item.first.as<std::string>();
-      if (!keys.count(key)) Fail(item.first, path.empty() ? key : path + "." + key, "unknown key (" + known + ")");
-    }
-  }
-
-  template <typename T>
-  T Get(const YAML::Node& node, const std::string& key, const char* what) const {
-    if (!node.IsScalar()) Fail(node, key, std::string("must be ") + what);
-    try {
-      return node.as<T>();
-    } catch (const YAML::Exception&) {
-      Fail(node, key, std::string("must be ") + what);
-    }
-  }
+  using YamlReader::YamlReader;
 
   std::string Text(const YAML::Node& node, const std::string& key) const {
     const std::string s = Get<std::string>(node, key, "a string");
@@ -69,9 +45,7 @@ class Reader {
     std::vector<std::pair<std::string, std::string>> out;
     for (const auto& item : node) {
       const std::string name = item.first.as<std::string>();
-      const bool identifier = !name.empty() && std::all_of(name.begin(), name.end(), [](unsigned char c) {
-        return std::isalnum(c) || c == '_';
-      });
+      const bool identifier = !name.empty() && std::all_of(name.begin(), name.end(), IsIdentifierChar);
       if (names_are_placeholders && !identifier) {
         Fail(item.first, key + "." + name, "must be a name of letters, digits and '_' (it is a {placeholder})");
       }
@@ -79,12 +53,7 @@ class Reader {
     }
     return out;
   }
-
- private:
-  std::string source_;
 };
-
-bool IsIdentifierChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
 
 // The placeholders of the command and environment, besides the peer file's `files`.
 const std::vector<std::string>& CommandPlaceholders() {
@@ -159,10 +128,10 @@ PeerFile ParsePeerFile(const std::string& text, const std::string& source) {
   if (root["files"]) p.files = r.Pairs(root["files"], "files", /*names_are_placeholders=*/true);
   for (const auto& [name, path] : p.files) {
     if (std::find(CommandPlaceholders().begin(), CommandPlaceholders().end(), name) != CommandPlaceholders().end()) {
-      throw InputError(source, "'" + name + "' is a placeholder of its own; name the file otherwise", LineOf(root["files"]),
+      throw InputError(source, "'" + name + "' is a placeholder of its own; name the file otherwise", YamlLineOf(root["files"]),
                        "files." + name);
     }
-    if (path.empty()) throw InputError(source, "must not be empty", LineOf(root["files"]), "files." + name);
+    if (path.empty()) throw InputError(source, "must not be empty", YamlLineOf(root["files"]), "files." + name);
   }
   if (const YAML::Node s = root["settings"]) {
     r.Keys(s, "settings", {"export", "template", "fields"});

@@ -12,39 +12,16 @@
 
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
+#include "yaml_reader.h"
 
 namespace bimslam::bench {
 namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
-int LineOf(const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
-
-class Reader {
+class Reader : public YamlReader {
  public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key, const std::string& what) const {
-    throw InputError(source_, what, LineOf(node), key);
-  }
-
-  void Keys(const YAML::Node& map, const std::string& path, std::initializer_list<const char*> allowed) const {
-    if (!map.IsMap()) Fail(map, path, "must be a mapping");
-    const std::set<std::string> keys(allowed.begin(), allowed.end());
-    for (const auto& item : map) {
-      const std::string key = item.first.as<std::string>();
-      if (!keys.count(key)) Fail(item.first, path.empty() ? key : path + "." + key, "unknown key");
-    }
-  }
-
-  template <typename T>
-  T Get(const YAML::Node& node, const std::string& key, const char* what) const {
-    try {
-      return node.as<T>();
-    } catch (const YAML::Exception&) {
-      Fail(node, key, std::string("must be ") + what);
-    }
-  }
+  using YamlReader::YamlReader;
 
   std::vector<std::string> Ids(const YAML::Node& node, const std::string& key) const {
     if (!node.IsSequence()) Fail(node, key, "must be a list of wall ids");
@@ -52,11 +29,6 @@ class Reader {
     for (const auto& n : node) ids.push_back(Get<std::string>(n, key, "a wall id"));
     return ids;
   }
-
-  const std::string& source() const { return source_; }
-
- private:
-  std::string source_;
 };
 
 // Applies "a.b.c=value" to the document: the value is read as YAML (so numbers, lists and
