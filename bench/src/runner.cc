@@ -548,6 +548,25 @@ void WriteDetectionSheet(const RgbdFrame& frame, const slam::Segmentation& segme
   cv::imwrite(dir + name, sheet);
 }
 
+// Every `every`-th frame of a scenario's walk, rendered with the noise the run's source gives
+// that frame index: f(frame, T_w_colour), then progress(done, total).
+void ForEveryNthFrame(const Scenario& s, const Setup& setup, const sim::Renderer& renderer, size_t every,
+                      const Progress& progress, const std::function<void(RgbdFrame&, const Pose&)>& f) {
+  const double rate = s.sensor.depth.rate_hz;
+  const auto frames = static_cast<size_t>((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9 * rate) + 1;
+  const size_t step = std::max<size_t>(every, 1);
+  sim::RenderedFrame rendered;
+  for (size_t k = 0; k < frames; k += step) {
+    const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
+    renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, sim::FrameNoiseSeed(s.seed, k),
+                    rendered);
+    RgbdFrame frame = rendered.ToRgbdFrame();
+    frame.t_ns = t;
+    f(frame, rendered.T_w_colour);
+    if (progress) progress(k / step + 1, (frames + step - 1) / step);
+  }
+}
+
 }  // namespace
 
 DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const sim::EmbreeDevice& device,
@@ -569,21 +588,10 @@ DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const
   std::map<WallFace, Plane> face_planes;
   for (const AsBuiltFace& f : faces) face_planes.emplace(f.face, f.plane_w);
   out.faces_csv = "t_s,wall,face,pixels,depth_m,incidence_deg,found\n";
-  const double rate = s.sensor.depth.rate_hz;
-  const auto frames = static_cast<size_t>((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9 * rate) + 1;
-  const size_t step = std::max<size_t>(every, 1);
-  const std::uint64_t seed = s.seed;
   double segment_ms = 0.0, detect_ms = 0.0;
   size_t evaluated = 0;
-  sim::RenderedFrame rendered;
-  for (size_t k = 0; k < frames; k += step) {
-    const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
-    // The same frame and noise as the run's source renders at this index.
-    renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t,
-                    sim::FrameNoiseSeed(seed, k), rendered);
-    RgbdFrame frame = rendered.ToRgbdFrame();
-    frame.t_ns = t;
-    const Pose& T_w_c = rendered.T_w_colour;
+  ForEveryNthFrame(s, setup, renderer, every, progress, [&](RgbdFrame& frame, const Pose& T_w_c) {
+    const std::int64_t t = frame.t_ns;
     const Eigen::Vector3d up_c = T_w_c.quaternion().conjugate() * Eigen::Vector3d::UnitZ();
     const auto s0 = Clock::now();
     const slam::Segmentation segmentation = segmenter->Segment(frame, camera, up_c);
@@ -641,8 +649,7 @@ DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const
       out.faces_csv += line;
     }
     if (!sheet_dir.empty()) WriteDetectionSheet(frame, segmentation, sheet_dir, t);
-    if (progress) progress(k / step + 1, (frames + step - 1) / step);
-  }
+  });
   out.result = scorer.result();
   out.detections_csv = DetectionsCsv(out.result, setup.plan);
   if (evaluated) {
@@ -1020,22 +1027,11 @@ WalkStats MeasureScenarioWalk(const Scenario& s, size_t every, const sim::Embree
     poses.push_back({t, setup.trajectory.PoseAt(t)});
   }
   collector.SetPoses(std::move(poses));
-  const double rate = s.sensor.depth.rate_hz;
-  const auto frames = static_cast<size_t>((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9 * rate) + 1;
-  const size_t step = std::max<size_t>(every, 1);
-  sim::RenderedFrame rendered;
-  for (size_t k = 0; k < frames; k += step) {
-    const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
-    renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, sim::FrameNoiseSeed(s.seed, k),
-                    rendered);
-    RgbdFrame frame = rendered.ToRgbdFrame();
-    frame.t_ns = t;
-    const Eigen::Vector3d up_c = rendered.T_w_colour.quaternion().conjugate() * Eigen::Vector3d::UnitZ();
-    ViewStats view = meter.Measure(frame, up_c);
-    view.t_ns = t;
+  ForEveryNthFrame(s, setup, renderer, every, progress, [&](RgbdFrame& frame, const Pose& T_w_c) {
+    ViewStats view = meter.Measure(frame, T_w_c.quaternion().conjugate() * Eigen::Vector3d::UnitZ());
+    view.t_ns = frame.t_ns;
     collector.AddView(view);
-    if (progress) progress(k / step + 1, (frames + step - 1) / step);
-  }
+  });
   return collector.Finish();
 }
 
