@@ -704,17 +704,20 @@ struct TrajectoryBuilder {
     }
   }
 
-  // The yaw of the walk before the gaze seek: the way, the stops' turns and the look-arounds.
-  static double YawBeforeGaze(const Trajectory& tr, const Base& b, double t) {
-    double yaw = b.yaw;
+  // The yaw the look-around under way at t adds, and its rate (zero between look-arounds).
+  static void ActiveLookYaw(const Trajectory& tr, const Base& b, double t, double* yaw, double* yaw_rate) {
+    *yaw = 0.0;
+    *yaw_rate = 0.0;
     const auto lit = std::upper_bound(tr.looks_.begin(), tr.looks_.end(), t,
                                       [](double value, const Look& l) { return value < l.t0; });
-    if (lit != tr.looks_.begin()) {
-      double dyaw, dyaw_rate;
-      LookYaw(*std::prev(lit), b, t, &dyaw, &dyaw_rate);
-      yaw += dyaw;
-    }
-    return yaw;
+    if (lit != tr.looks_.begin()) LookYaw(*std::prev(lit), b, t, yaw, yaw_rate);
+  }
+
+  // The yaw of the walk before the gaze seek: the way, the stops' turns and the look-arounds.
+  static double YawBeforeGaze(const Trajectory& tr, const Base& b, double t) {
+    double dyaw, dyaw_rate;
+    ActiveLookYaw(tr, b, t, &dyaw, &dyaw_rate);
+    return b.yaw + dyaw;
   }
 
   // A view one wall fills: the middle of a handheld camera's field (+-0.5 rad) meets one plane
@@ -1041,10 +1044,9 @@ MotionState Trajectory::StateAt(std::int64_t t_ns) const {
   const TrajectoryBuilder::Base b = TrajectoryBuilder::BaseAt(*this, t);
   Eigen::Vector3d p(b.p.x(), b.p.y(), z_), v(b.vel.x(), b.vel.y(), 0.0), a(b.acc.x(), b.acc.y(), 0.0);
   double yaw = b.yaw, yaw_rate = b.yaw_rate;
-  const auto lit = std::upper_bound(looks_.begin(), looks_.end(), t, [](double value, const Look& l) { return value < l.t0; });
-  if (lit != looks_.begin()) {
+  {
     double dyaw, dyaw_rate;
-    TrajectoryBuilder::LookYaw(*std::prev(lit), b, t, &dyaw, &dyaw_rate);
+    TrajectoryBuilder::ActiveLookYaw(*this, b, t, &dyaw, &dyaw_rate);
     yaw += dyaw;
     yaw_rate += dyaw_rate;
   }
