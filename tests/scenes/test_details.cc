@@ -77,7 +77,9 @@ TEST(SurfaceDetails, AreLabelledWithTheirClassNeverAsWall) {
       EXPECT_EQ(m.label.wall_index, -1) << m.name;
       EXPECT_EQ(m.label.face, 0) << m.name;
       const auto it = expected.find(m.name.substr(std::string(kDetailMeshPrefix).size()));
-      if (it != expected.end()) EXPECT_EQ(m.label.semantic, it->second) << m.name;
+      if (it != expected.end()) {
+        EXPECT_EQ(m.label.semantic, it->second) << m.name;
+      }
     }
     EXPECT_GT(details, 20u) << preset;
   }
