@@ -149,6 +149,7 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.max_behind_share, "max_behind_share", 'd', double),
       BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.edge_gap_pixels, "edge_gap_pixels", 'i', int),
       BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.behind_min_m, "behind_min_m", 'd', double),
+      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.max_before_wall_m, "max_before_wall_m", 'd', double),
       BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.vertical_tolerance_deg, "vertical_tolerance_deg", 'd', double),
       BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.floor_tolerance_deg, "floor_tolerance_deg", 'd', double),
       BIMSLAM_SLAM_KEY("walls.detector", walls.detector.sample_stride, "sample_stride", 'i', int),

@@ -150,6 +150,7 @@ std::vector<std::string> GeometricSegmenterOptions::Validate() const {
   Require(max_behind_share > 0.0 && max_behind_share <= 1.0, "max_behind_share", "in (0, 1]", max_behind_share, &p);
   Require(edge_gap_pixels >= 1 && edge_gap_pixels <= 16, "edge_gap_pixels", "in [1, 16]", edge_gap_pixels, &p);
   Require(behind_min_m >= 0.0, "behind_min_m", ">= 0", behind_min_m, &p);
+  Require(max_before_wall_m >= 0.0, "max_before_wall_m", ">= 0", max_before_wall_m, &p);
   Require(vertical_tolerance_deg > 0.0 && vertical_tolerance_deg < 45.0, "vertical_tolerance_deg", "in (0, 45)",
           vertical_tolerance_deg, &p);
   Require(floor_tolerance_deg > 0.0 && floor_tolerance_deg < 45.0, "floor_tolerance_deg", "in (0, 45)",

@@ -451,8 +451,9 @@ TEST(GeometricSegmenter, AnObjectBelowEyeLevelBeforeAWallIsNoWall) {
   const auto with_rules = Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth);
   EXPECT_EQ(with_rules.at(1).second, RegionKind::kWall);  // the wall behind the desk
   EXPECT_NE(with_rules.at(5).second, RegionKind::kWall);
-  // Each rule alone keeps the desk out; without both the desk front is a vertical plane like
-  // any wall.
+  // Each rule alone keeps the desk out (the wall showing around it, too: without it here);
+  // without them the desk front is a vertical plane like any wall.
+  options.max_before_wall_m = 0.0;
   options.max_behind_share = 1.0;
   EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
   options.max_behind_share = GeometricSegmenterOptions{}.max_behind_share;
@@ -460,6 +461,67 @@ TEST(GeometricSegmenter, AnObjectBelowEyeLevelBeforeAWallIsNoWall) {
   EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
   options.max_behind_share = 1.0;
   EXPECT_EQ(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
+}
+
+// A cabinet 0.42 m deep against a wall 2.5 m away, 1 m wide, seen straight on by a camera 1.4 m
+// above the floor; its top at top_y (camera frame, y down). Surfaces: 1 the wall, 2 the floor,
+// 3 the ceiling, 4 the side walls, 5 the cabinet's front, 6 its top, 7 its sides.
+RgbdFrame CabinetBeforeWall(const CameraModel& camera, double k, double top_y, Image<int>* truth, std::uint64_t seed) {
+  RgbdFrame f;
+  f.depth = Image<float>(camera.width, camera.height, std::numeric_limits<float>::quiet_NaN());
+  *truth = Image<int>(camera.width, camera.height, 0);
+  constexpr double kWall = 2.5, kFront = 2.08, kHalfWidth = 0.5, kFloor = 1.4;
+  Rng rng(seed);
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector3d r((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
+      double best = std::numeric_limits<double>::infinity();
+      int surface = 0;
+      const auto hit = [&](double z, int id) {
+        if (z > 0.1 && z < best) {
+          best = z;
+          surface = id;
+        }
+      };
+      const auto in_cabinet = [&](const Eigen::Vector3d& p, double slack) {
+        return std::abs(p.x()) <= kHalfWidth + slack && p.y() >= top_y - slack && p.y() <= kFloor &&
+               p.z() >= kFront - slack && p.z() <= kWall;
+      };
+      hit(kWall, 1);
+      if (r.y() > 0) hit(kFloor / r.y(), 2);
+      if (r.y() < 0) hit(-1.3 / r.y(), 3);
+      if (r.x() != 0) hit(1.5 / std::abs(r.x()), 4);
+      if (in_cabinet(r * kFront, 1e-9)) hit(kFront, 5);
+      if (r.y() > 0 && in_cabinet(r * (top_y / r.y()), 1e-9)) hit(top_y / r.y(), 6);
+      if (r.x() != 0 && in_cabinet(r * (kHalfWidth / std::abs(r.x())), 1e-9)) hit(kHalfWidth / std::abs(r.x()), 7);
+      (*truth)(u, v) = surface;
+      f.depth(u, v) = static_cast<float>(1.0 / (1.0 / best + k * StandardNormal(rng)));
+    }
+  }
+  return f;
+}
+
+TEST(GeometricSegmenter, AnObjectWithTheWallShowingAroundItIsNoWall) {
+  const CameraModel camera = CameraModel::Pinhole(424, 240, 307.5, 307.5, 211.5, 119.5);
+  const Eigen::Vector3d up(0, -1, 0);
+  // Two cabinets the earlier cues let through: one 0.2 m below the eye (above the height cue's
+  // -0.3 m), whose top surface, not the wall, shows just above its front's edge; and one whose
+  // top the view cuts, which leaves those cues nothing to look at.
+  for (const double top_y : {0.2, -1.0}) {
+    SCOPED_TRACE(top_y);
+    GeometricSegmenterOptions options;
+    Image<int> truth;
+    const RgbdFrame frame = CabinetBeforeWall(camera, options.noise_at_1m, top_y, &truth, 3);
+    const auto with_cue = Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth);
+    EXPECT_EQ(with_cue.at(1).second, RegionKind::kWall);  // the wall around it stays a wall
+    EXPECT_NE(with_cue.at(5).second, RegionKind::kWall);
+    // Without the cue the front is one vertical region like any wall.
+    options.max_before_wall_m = 0.0;
+    const auto without = Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth);
+    EXPECT_GT(without.at(5).first, 0.5);
+    EXPECT_EQ(without.at(5).second, RegionKind::kWall);
+    EXPECT_EQ(without.at(1).second, RegionKind::kWall);
+  }
 }
 
 // ---- the geometric segmenter on real walls ----------------------------------------------------------

@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -159,11 +160,6 @@ class GeometricSegmenter : public Segmenter {
     const Eigen::Vector3d up = up_given ? up_given->normalized() : Eigen::Vector3d(0, -1, 0);
     const double merge_ms = options_.merge_sigmas * options_.merge_sigmas * k * k;
     std::vector<int> region_of(cells.size(), -1);  // -1 free, >= 0 a grown region (kept or not)
-    struct Region {
-      Moments moments;
-      Eigen::Vector3d theta;
-      std::vector<int> cells;
-    };
     std::vector<Region> regions;
     for (int seed : seeds) {
       if (region_of[seed] != -1) continue;
@@ -284,8 +280,9 @@ class GeometricSegmenter : public Segmenter {
         (z_above > z + step ? farther_above : joined_above)[id] += 1;
       }
     }
-    std::vector<std::int32_t> label(regions.size(), -1);
     const double sin_vertical = std::sin(options_.vertical_tolerance_deg * kDegree);
+    const std::vector<char> before_wall = BeforeAWall(frame, regions, pixel_region, ray, up, sin_vertical);
+    std::vector<std::int32_t> label(regions.size(), -1);
     const double cos_floor = std::cos(options_.floor_tolerance_deg * kDegree);
     for (size_t id = 0; id < regions.size(); ++id) {
       if (pixels_of[id] < options_.min_region_pixels) continue;
@@ -300,6 +297,7 @@ class GeometricSegmenter : public Segmenter {
           farther_above[id] > options_.max_behind_share * (farther_above[id] + joined_above[id])) {
         continue;
       }
+      if (wall && before_wall[id]) continue;
       label[id] = static_cast<std::int32_t>(out.kinds.size());
       out.kinds.push_back(wall ? RegionKind::kWall : RegionKind::kFloor);
     }
@@ -310,6 +308,85 @@ class GeometricSegmenter : public Segmenter {
   }
 
  private:
+  struct Moments;
+  struct Region;
+
+  // Per region, whether a wall shows behind it above it, or both left and right of it: along
+  // most of the columns (rows) of that side that reach another region within two cells beyond
+  // its edge, the first such region is a vertical plane parallel to it, between the behind step
+  // and max_before_wall_m farther away at that pixel (both planes evaluated there, not the
+  // pixel's noisy depth).
+  template <typename Ray>
+  std::vector<char> BeforeAWall(const RgbdFrame& frame, const std::vector<Region>& regions,
+                                const std::vector<std::int32_t>& pixel_region, const Ray& ray,
+                                const Eigen::Vector3d& up, double sin_vertical) const {
+    std::vector<char> before(regions.size(), 0);
+    if (options_.max_before_wall_m <= 0.0) return before;
+    const int w = frame.depth.width(), h = frame.depth.height();
+    const double k = options_.noise_at_1m;
+    const double cos_parallel = std::cos(options_.vertical_tolerance_deg * kDegree);
+    const int gap = std::max(1, options_.edge_gap_pixels), reach = 2 * options_.cell_pixels;
+    std::vector<Eigen::Vector3d> normal(regions.size());
+    for (size_t id = 0; id < regions.size(); ++id) normal[id] = -regions[id].theta.normalized();
+    const auto wall_behind = [&](std::int32_t id, std::int32_t other, int u, int v) {
+      if (std::abs(normal[other].dot(up)) >= sin_vertical || normal[id].dot(normal[other]) < cos_parallel) return false;
+      const Eigen::Vector3d r = ray(u, v);
+      const double w_id = regions[id].theta.dot(r), w_other = regions[other].theta.dot(r);
+      if (!(w_id > 0.0 && w_other > 0.0)) return false;
+      const double z = 1.0 / w_id, behind = 1.0 / w_other - z;
+      return behind >= std::max(options_.behind_min_m, 3.0 * k * z * z) && behind <= options_.max_before_wall_m;
+    };
+    enum { kLeft, kRight, kTop };
+    std::vector<std::array<int, 3>> reached(regions.size(), {0, 0, 0}), shows(regions.size(), {0, 0, 0});
+    // From an edge pixel (u, v) of region id outward along (du, dv): the first other region.
+    const auto look = [&](std::int32_t id, int u, int v, int du, int dv, int side) {
+      for (int step = gap; step <= reach; ++step) {
+        const int uu = u + step * du, vv = v + step * dv;
+        if (uu < 0 || uu >= w || vv < 0) return;  // the image's edge cuts the region here
+        const std::int32_t other = pixel_region[vv * w + uu];
+        if (other < 0 || other == id) continue;
+        ++reached[id][side];
+        shows[id][side] += wall_behind(id, other, uu, vv);
+        return;
+      }
+    };
+    std::vector<int> seen(regions.size(), -1);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {  // leftmost pixel of each region in this row
+        const std::int32_t id = pixel_region[v * w + u];
+        if (id < 0 || seen[id] == v) continue;
+        seen[id] = v;
+        look(id, u, v, -1, 0, kLeft);
+      }
+    }
+    std::fill(seen.begin(), seen.end(), -1);
+    for (int v = 0; v < h; ++v) {
+      for (int u = w - 1; u >= 0; --u) {  // rightmost
+        const std::int32_t id = pixel_region[v * w + u];
+        if (id < 0 || seen[id] == v) continue;
+        seen[id] = v;
+        look(id, u, v, +1, 0, kRight);
+      }
+    }
+    std::fill(seen.begin(), seen.end(), -1);
+    for (int u = 0; u < w; ++u) {
+      for (int v = 0; v < h; ++v) {  // topmost
+        const std::int32_t id = pixel_region[v * w + u];
+        if (id < 0 || seen[id] == u) continue;
+        seen[id] = u;
+        look(id, u, v, 0, -1, kTop);
+      }
+    }
+    for (size_t id = 0; id < regions.size(); ++id) {
+      // "Most" of a side that at least one cell's height (width) of its lines reach.
+      const auto shows_wall = [&](int side) {
+        return reached[id][side] >= options_.cell_pixels && 2 * shows[id][side] > reached[id][side];
+      };
+      before[id] = shows_wall(kTop) || (shows_wall(kLeft) && shows_wall(kRight));
+    }
+    return before;
+  }
+
   // The normal equations of w = theta.r over a set of pixels.
   struct Moments {
     Eigen::Matrix3d rr = Eigen::Matrix3d::Zero();
@@ -343,6 +420,12 @@ class GeometricSegmenter : public Segmenter {
     double MeanSquare(const Eigen::Vector3d& theta) const {
       return std::max(0.0, ww - 2.0 * theta.dot(rw) + theta.dot(rr * theta)) / std::max(n, 1);
     }
+  };
+
+  struct Region {
+    Moments moments;
+    Eigen::Vector3d theta;
+    std::vector<int> cells;
   };
 
   GeometricSegmenterOptions options_;

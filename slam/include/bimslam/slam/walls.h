@@ -109,6 +109,15 @@ struct GeometricSegmenterOptions {
   double max_behind_share = 0.5;
   int edge_gap_pixels = 2;
   double behind_min_m = 0.1;
+  // Nor when a wall shows around it: above it, or both left and right of it. On a side, along
+  // most of the rows (columns) that reach another region within two cells beyond the edge, the
+  // first such region is a vertical plane parallel to it (within vertical_tolerance_deg), behind
+  // it by at least the step above and at most max_before_wall_m. That is an object standing
+  // before a wall: a cabinet whose top the view cuts, or one below the eye whose top surface
+  // hides the wall just above its edge from the test above. A wall's neighbours are the ceiling
+  // and the walls it meets, which come towards the camera, or the far side of an opening, metres
+  // away (0: no test).
+  double max_before_wall_m = 1.0;
   std::vector<std::string> Validate() const;
 };
 
