@@ -427,13 +427,13 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   r.sequence = DescribeSequence(setup.plan, setup.scene.spaces, setup.trajectory, ViewOf(s.sensor));
   const std::optional<AteResult> ate = Score(run, &r);
   // A SLAM mode's map in the ground-truth frame: the anchor and alignment of its trajectory.
-  std::vector<Eigen::Vector3d> map_w;
+  std::vector<Eigen::Vector3d> map_w, dense_w;
   if (slam_mode && slam_mode->result()) {
     r.gravity = slam_mode->result()->gravity;
     const Pose anchor = run.anchor.value_or(Pose());
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
     for (const Eigen::Vector3d& p : slam_mode->MapPoints(anchor)) map_w.push_back(T_w_estimate * p);
-    std::vector<Eigen::Vector3d> dense_w = slam_mode->DenseCloud(anchor);
+    dense_w = slam_mode->DenseCloud(anchor);
     for (Eigen::Vector3d& p : dense_w) p = T_w_estimate * p;
     // Points farther than 0.5 m from any wall face are clutter, furniture or the floor (the
     // walls are what the BIM can judge); they are counted out of the RMSE, and the inlier
@@ -500,6 +500,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     if (slam_mode) {
       WriteFileAtomically((fs::path(out_dir) / "frames.csv").string(), slam_mode->ReportsCsv());
       WritePointCloudPly((fs::path(out_dir) / "map.ply").string(), map_w);
+      WritePointCloudPly((fs::path(out_dir) / "dense.ply").string(), dense_w);
     }
     if (r.wall_detection) {
       WriteFileAtomically((fs::path(out_dir) / "detections.csv").string(),

@@ -92,7 +92,7 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
 }
 
 // A SLAM mode's map goes into the scores and the outputs: map RMSE against the BIM and the
-// as-built walls, map.ply, and the overview.
+// as-built walls, map.ply and dense.ply, and the overview.
 TEST(RunE2e, DefaultScenarioWithTheOrbModeScoresItsMap) {
   bimslam::testing::TempDir dir;
   const Scenario s = LoadScenario(bimslam::testing::SourcePath("scenarios/default.yaml"),
@@ -115,6 +115,8 @@ TEST(RunE2e, DefaultScenarioWithTheOrbModeScoresItsMap) {
   EXPECT_EQ(metrics.find("\"map_rmse_m\": null"), std::string::npos) << metrics;
   const std::string ply = bimslam::testing::ReadText(dir.File("run/map.ply"));
   EXPECT_NE(ply.find("element vertex " + std::to_string(r.map_error_bim->points) + "\n"), std::string::npos);
+  const std::string dense = bimslam::testing::ReadText(dir.File("run/dense.ply"));
+  EXPECT_NE(dense.find("element vertex " + std::to_string(r.dense_error_as_built->points) + "\n"), std::string::npos);
   EXPECT_EQ(bimslam::testing::ReadText(dir.File("run/overview.png")).substr(1, 3), "PNG");
 }
 
