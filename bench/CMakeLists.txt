@@ -17,10 +17,13 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/plots.cc
     src/point_cloud_io.cc
     src/process.cc
+    src/report.cc
+    src/report_heatmap.cc
     src/runner.cc
     src/scenario.cc
     src/sequence.cc
     src/slam_mode.cc
+    src/sweep.cc
     src/walk_stats.cc
     src/wall_eval.cc)
 target_link_libraries(bimslam_bench PUBLIC bimslam::core bimslam::bim bimslam::scenes bimslam::sim bimslam::slam
@@ -39,7 +42,8 @@ add_executable(bimslam
   cli/run_commands.cc
   cli/scene_commands.cc
   cli/sim_commands.cc
-  cli/stats_commands.cc)
+  cli/stats_commands.cc
+  cli/sweep_commands.cc)
 target_link_libraries(bimslam PRIVATE bimslam::bench bimslam::sim bimslam::scenes bimslam::bim bimslam::core
   CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(bimslam PRIVATE BIMSLAM_VERSION="${PROJECT_VERSION}")

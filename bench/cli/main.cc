@@ -11,6 +11,7 @@
 #include "scene_commands.h"
 #include "sim_commands.h"
 #include "stats_commands.h"
+#include "sweep_commands.h"
 #include "bimslam/core/input_error.h"
 
 int main(int argc, char** argv) {
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
   bimslam::cli::AddRunCommand(app);
   bimslam::cli::AddDetectCommand(app);
   bimslam::cli::AddStatsCommand(app);
+  bimslam::cli::AddSweepCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
