@@ -76,9 +76,11 @@ bimslam_add_test(test_eval
     bench/test_init_walls.cc
     bench/test_map_eval.cc
     bench/test_plane_eval.cc
+    bench/test_report.cc
     bench/test_scenario.cc
     bench/test_scenario_slam.cc
     bench/test_sequence.cc
+    bench/test_sweep.cc
     bench/test_walk_stats.cc
   LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 target_compile_definitions(test_eval PRIVATE BIMSLAM_STANDIN="$<TARGET_FILE:rgbd_tum_standin>")

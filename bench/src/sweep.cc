@@ -216,8 +216,8 @@ SweepMatrix ExpandSweep(const SweepSpec& spec) {
     if (!fs::is_regular_file(ref.path)) {
       throw InputError(spec.source, "no scenario file " + ref.path, ref.line, "scenarios");
     }
-    std::string name;
     for (const auto& point : points) {
+      std::string name;
       std::vector<const SweepValue*> values;
       for (const SweepValue& v : spec.set) values.push_back(&v);
       values.insert(values.end(), point.begin(), point.end());
@@ -235,6 +235,12 @@ SweepMatrix ExpandSweep(const SweepSpec& spec) {
                                           fs::path(ref.path).filename().string() + ")",
                          culprit->line, culprit->key);
       }
+      if (name_of_file.count(name) && name_of_file[name] != ref.path) {
+        throw InputError(spec.source, "scenarios " + name_of_file[name] + " and " + ref.path + " share the name '" +
+                                          name + "': cells and tables are named by it",
+                         ref.line, "scenarios");
+      }
+      name_of_file[name] = ref.path;
       for (const std::string& mode : spec.modes) {
         for (const int seed : spec.seeds) {
           SweepCell cell;
@@ -254,12 +260,6 @@ SweepMatrix ExpandSweep(const SweepSpec& spec) {
         }
       }
     }
-    if (name_of_file.count(name) && name_of_file[name] != ref.path) {
-      throw InputError(spec.source, "scenarios " + name_of_file[name] + " and " + ref.path + " share the name '" +
-                                        name + "': cells and tables are named by it",
-                       ref.line, "scenarios");
-    }
-    name_of_file[name] = ref.path;
   }
   return matrix;
 }
