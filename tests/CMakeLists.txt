@@ -1,9 +1,9 @@
 include(GoogleTest)
 
-# bimslam_add_test(NAME SOURCES ... LIBS ... [LABELS ...]): one GoogleTest binary; each test case
+# bimslam_add_test(NAME SOURCES ... LIBS ... [LABELS ...] [PROPERTIES ...]): one GoogleTest binary; each test case
 # becomes a ctest test, run from the repository root so that ../shared/data resolves.
 function(bimslam_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS;PROPERTIES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -16,7 +16,7 @@ function(bimslam_add_test name)
     set(labels ${ARG_LABELS})
   endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+    PROPERTIES LABELS "${labels}" ${ARG_PROPERTIES} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 bimslam_add_test(test_core
@@ -92,6 +92,7 @@ bimslam_add_test(test_peers_e2e
     bench/test_leak_e2e.cc
     bench/test_peers_e2e.cc
     bench/test_run_e2e.cc
+    bench/test_sweep_e2e.cc
   LIBS bimslam::bench bimslam::sim nlohmann_json::nlohmann_json
   LABELS e2e)
 target_compile_definitions(test_peers_e2e PRIVATE BIMSLAM_STANDIN="$<TARGET_FILE:rgbd_tum_standin>")
@@ -132,3 +133,19 @@ if(Python3_Interpreter_FOUND)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(ci.suite PROPERTIES LABELS unit)
 endif()
+
+# The Slurm executor on a real one-node cluster: the fixture `slurm` starts munged, slurmctld and
+# slurmd as root (ci/slurm-fixture; it fails, and with it these tests, when it cannot), the tests
+# share it one at a time, and the fixture stops it at the end. `ctest -L slurm` runs them alone.
+set(BIMSLAM_SLURM_DIR ${CMAKE_BINARY_DIR}/slurm-cluster)
+add_test(NAME slurm.cluster.start COMMAND ${PROJECT_SOURCE_DIR}/ci/slurm-fixture start ${BIMSLAM_SLURM_DIR})
+add_test(NAME slurm.cluster.stop COMMAND ${PROJECT_SOURCE_DIR}/ci/slurm-fixture stop ${BIMSLAM_SLURM_DIR})
+set_tests_properties(slurm.cluster.start PROPERTIES FIXTURES_SETUP slurm LABELS slurm)
+set_tests_properties(slurm.cluster.stop PROPERTIES FIXTURES_CLEANUP slurm LABELS slurm)
+bimslam_add_test(test_sweep_slurm
+  SOURCES bench/test_sweep_slurm.cc
+  LIBS bimslam::core
+  LABELS slurm
+  PROPERTIES FIXTURES_REQUIRED slurm RESOURCE_LOCK slurm ENVIRONMENT SLURM_CONF=${BIMSLAM_SLURM_DIR}/slurm.conf
+    TIMEOUT 240)
+add_dependencies(test_sweep_slurm bimslam)
