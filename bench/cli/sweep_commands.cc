@@ -1,9 +1,11 @@
 #include "sweep_commands.h"
 
 #include <sched.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -85,8 +87,20 @@ struct SweepArgs {
   double poll_s = 5.0;
 };
 
+// Set by SIGINT and SIGTERM during a local sweep: the running cells are stopped with it (each
+// cell is a process group of its own, which a terminal's Ctrl-C does not reach), so that a
+// re-run never finds a cell still at work.
+std::atomic<bool> interrupted{false};
+
+extern "C" void OnInterrupt(int) { interrupted.store(true); }
+
 int RunLocal(const SweepArgs& args, const bench::SweepMatrix& matrix, const bench::SweepLayout& layout,
              const std::vector<size_t>& todo) {
+  struct sigaction action {};
+  action.sa_handler = OnInterrupt;
+  sigemptyset(&action.sa_mask);
+  ::sigaction(SIGINT, &action, nullptr);
+  ::sigaction(SIGTERM, &action, nullptr);
   const int cores = Cores();
   const int threads = args.threads > 0 ? args.threads : std::max(1, cores / args.jobs);
   if (args.jobs * threads > cores) {
@@ -108,7 +122,13 @@ int RunLocal(const SweepArgs& args, const bench::SweepMatrix& matrix, const benc
         ++done;
         failed += r.ok ? 0 : 1;
         progress.Update(done, failed);
-      });
+      },
+      &interrupted);
+  if (interrupted.load()) {
+    std::printf("sweep: interrupted: the running cells were stopped (their partial folders are not results); "
+                "run the same command again to go on\n");
+    return 130;
+  }
   size_t bad = 0;
   for (const bench::LocalCellReport& r : reports) {
     if (r.ok) continue;

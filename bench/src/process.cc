@@ -149,6 +149,20 @@ ProcessOutcome RunProcess(const ProcessOptions& options) {
       timed_out = true;
       break;
     }
+    if (options.stop && options.stop->load()) {
+      ::kill(-pid, SIGTERM);
+      const auto asked = Clock::now();
+      while (::waitpid(pid, &status, WNOHANG) == 0) {
+        if (Clock::now() - asked > std::chrono::seconds(5)) {
+          ::kill(-pid, SIGKILL);
+          while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+          }
+          break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      break;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(elapsed < 1.0 ? 2 : 20));
   }
   outcome.seconds = std::chrono::duration<double>(Clock::now() - started).count();

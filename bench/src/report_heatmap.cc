@@ -32,7 +32,9 @@ std::string Number(double v) {
 
 std::string HeatMapPng(const HeatMap& map) {
   const int rows = static_cast<int>(map.rows.size()), columns = static_cast<int>(map.columns.size());
-  const int width = std::max(kLeft + columns * kCellWidth + kRight, 520);
+  int baseline = 0;
+  const int title_width = cv::getTextSize(map.title, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &baseline).width;
+  const int width = std::max({kLeft + columns * kCellWidth + kRight, title_width + 24, 520});
   const int height = kTop + rows * kCellHeight + kBottom;
   cv::Mat image(height, width, CV_8UC3, kWhite);
   double low = 0.0, high = 0.0;

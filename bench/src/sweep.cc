@@ -1,5 +1,6 @@
 #include "bimslam/bench/sweep.h"
 
+#include <signal.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
@@ -81,6 +82,23 @@ const SweepValue* ValueOfError(const InputError& e, const std::vector<const Swee
     if (related && (!best || v->key.size() > best->key.size())) best = v;
   }
   return best;
+}
+
+// The process a partial folder's running.json names, when it is alive on this host.
+std::optional<int> RunningPid(const fs::path& running, const std::string& host) {
+  if (!fs::is_regular_file(running)) return std::nullopt;
+  try {
+    const json j = json::parse(ReadFileBytes(running.string()));
+    const int pid = j.at("pid").get<int>();
+    if (j.at("host").get<std::string>() != host || pid <= 1 || pid == ::getpid()) return std::nullopt;
+    if (::kill(pid, 0) != 0) return std::nullopt;
+    // A live process of that number: the cell's only if it is a bimslam sweep-cell (numbers are reused).
+    const std::string command = ReadFileBytes("/proc/" + std::to_string(pid) + "/cmdline");
+    if (command.find("sweep-cell") == std::string::npos) return std::nullopt;
+    return pid;
+  } catch (const std::exception&) {
+    return std::nullopt;  // half-written or unreadable: a killed attempt's
+  }
 }
 
 }  // namespace
@@ -355,12 +373,16 @@ CellOutcome RunSweepCell(const SweepMatrix& matrix, size_t index, const SweepLay
   const SweepCell& cell = matrix.cells[index];
   if (layout.Done(cell)) return CellOutcome::kSkipped;
   const fs::path partial = layout.PartialDir(cell);
+  char host[256] = "?";
+  ::gethostname(host, sizeof host - 1);
+  if (const std::optional<int> pid = RunningPid(partial / "running.json", host)) {
+    throw InputError(partial.string(), "cell " + cell.id + " is being run by process " + std::to_string(*pid) +
+                                           " on " + host + "; stop it first, or wait", 0, "--index");
+  }
   std::error_code ec;
   fs::remove_all(partial, ec);  // what a killed attempt left
   fs::create_directories(partial, ec);
   if (ec) throw InputError(partial.string(), "cannot create the cell's folder: " + ec.message());
-  char host[256] = "?";
-  ::gethostname(host, sizeof host - 1);
   WriteFileAtomically((partial / "running.json").string(),
                       json({{"pid", ::getpid()}, {"host", host}}).dump() + "\n");
   const auto started = std::chrono::steady_clock::now();
@@ -413,7 +435,8 @@ CellOutcome RunSweepCell(const SweepMatrix& matrix, size_t index, const SweepLay
 std::vector<LocalCellReport> RunLocalSweep(const SweepMatrix& matrix, const SweepLayout& layout,
                                            const std::vector<size_t>& cells, int jobs,
                                            const std::function<std::vector<std::string>(const SweepCell&)>& argv_of,
-                                           const std::function<void(const LocalCellReport&)>& done) {
+                                           const std::function<void(const LocalCellReport&)>& done,
+                                           const std::atomic<bool>* stop) {
   std::error_code ec;
   fs::create_directories(layout.LogDir(), ec);
   std::atomic<size_t> next{0};
@@ -421,8 +444,10 @@ std::vector<LocalCellReport> RunLocalSweep(const SweepMatrix& matrix, const Swee
   std::vector<LocalCellReport> reports;
   const auto work = [&] {
     for (size_t k = next++; k < cells.size(); k = next++) {
+      if (stop && stop->load()) return;
       const SweepCell& cell = matrix.cells.at(cells[k]);
       ProcessOptions options;
+      options.stop = stop;
       options.argv = argv_of(cell);
       options.log_path = (fs::path(layout.LogDir()) / (cell.id + ".log")).string();
       const ProcessOutcome outcome = RunProcess(options);

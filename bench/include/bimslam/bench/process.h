@@ -4,6 +4,7 @@
 // children are stopped with it.
 #pragma once
 
+#include <atomic>
 #include <optional>
 #include <string>
 #include <utility>
@@ -20,6 +21,9 @@ struct ProcessOptions {
   // Standard output and error, both, truncated first; standard input is /dev/null.
   std::string log_path;
   double timeout_s = 0.0;  // 0: none
+  // When set and it turns true, the process group is stopped (SIGTERM, SIGKILL 5 s later) and
+  // the outcome is kSignalled: how a caller interrupted by the user takes its children along.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct ProcessOutcome {

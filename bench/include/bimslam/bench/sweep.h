@@ -5,6 +5,7 @@
 // Spec schema and folder layout: scenarios/README.md, "Sweeps".
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -99,15 +100,16 @@ struct SweepLayout {
 // The cells not yet finished, by index.
 std::vector<size_t> UnfinishedCells(const SweepMatrix& matrix, const SweepLayout& layout);
 
-// Writes matrix.json into the sweep folder (creating it). A folder that already holds a matrix
-// of other cells is kept as it is, the new cells added: finished cells are found by id.
+// Writes matrix.json into the sweep folder (creating it), replacing an earlier one: finished
+// cells are found by id, so a changed spec reuses the cells it shares with the earlier one.
 void WriteMatrix(const SweepMatrix& matrix, const SweepLayout& layout);
 
 enum class CellOutcome { kRan, kSkipped };
 // Runs one cell as `bimslam run` does (RunScenario) into cells/.partial/<id>/, adds cell.json,
 // then renames the folder to cells/<id>/; a finished cell is skipped. A failure (InputError or
 // any exception) is recorded in failed/<id>.json and thrown again; a killed cell leaves only
-// its partial folder, which the next attempt removes.
+// its partial folder, which the next attempt removes. A cell still running here (its partial
+// folder names a live process on this host) is an InputError: two attempts never share a folder.
 using CellProgress = std::function<void(size_t, size_t)>;
 CellOutcome RunSweepCell(const SweepMatrix& matrix, size_t index, const SweepLayout& layout, int threads,
                          const CellProgress& progress = {});
@@ -123,10 +125,12 @@ struct LocalCellReport {
   std::string log;
   std::string problem;  // when not ok: the exit status or signal
 };
+// With `stop` set and turning true, the running cells are stopped and no more are started.
 std::vector<LocalCellReport> RunLocalSweep(const SweepMatrix& matrix, const SweepLayout& layout,
                                            const std::vector<size_t>& cells, int jobs,
                                            const std::function<std::vector<std::string>(const SweepCell&)>& argv_of,
-                                           const std::function<void(const LocalCellReport&)>& done = {});
+                                           const std::function<void(const LocalCellReport&)>& done = {},
+                                           const std::atomic<bool>* stop = nullptr);
 
 // The Slurm executor's parts.
 struct SlurmOptions {
