@@ -448,6 +448,14 @@ std::string ModeTables(const Cells& cells, const std::string& metric, const std:
   std::string csv = CsvLine(csv_header), md;
   json tables = json::array();
   for (const ReportConfig& config : cells.configs) {
+    std::vector<std::string> modes;
+    for (const std::string& m : cells.modes) {
+      for (const std::string& s : cells.scenarios) {
+        if (cells.Find(s, m, config) && std::find(modes.begin(), modes.end(), m) == modes.end()) modes.push_back(m);
+      }
+    }
+    const bool config_diff = diff && std::find(modes.begin(), modes.end(), "walls") != modes.end() &&
+                             std::find(modes.begin(), modes.end(), "bim") != modes.end();
     std::vector<std::vector<std::string>> rows;
     json jrows = json::array();
     std::vector<std::optional<double>> diffs;
@@ -462,18 +470,21 @@ std::string ModeTables(const Cells& cells, const std::string& metric, const std:
       for (const std::string& m : cells.modes) {
         const ReportCell* c = cells.Find(s, m, config);
         const SeedSummary summary = c ? c->metrics.at(metric) : SeedSummary{};
-        row.push_back(c ? MeanStd(summary, 1000.0) : kMissing);
         line.insert(line.end(), {Csv(summary.mean), Csv(summary.std), std::to_string(summary.n)});
+        if (std::find(modes.begin(), modes.end(), m) == modes.end()) continue;  // the CSV keeps every column
+        row.push_back(c ? MeanStd(summary, 1000.0) : kMissing);
         jmodes[m] = {{"mean", Json(summary.mean)}, {"std", Json(summary.std)}, {"n", summary.n}};
         means[m].push_back(summary.mean);
       }
       json jrow = {{"scenario", s}, {"modes", jmodes}};
       if (diff) {
         const std::optional<double> d = Diff(cells.Mean(s, "walls", config, metric), cells.Mean(s, "bim", config, metric));
-        diffs.push_back(d);
-        row.push_back(Signed(d));
         line.push_back(Csv(d));
-        jrow["diff_bim_vs_walls_percent"] = Json(d);
+        if (config_diff) {
+          diffs.push_back(d);
+          row.push_back(Signed(d));
+          jrow["diff_bim_vs_walls_percent"] = Json(d);
+        }
       }
       rows.push_back(row);
       csv += CsvLine(line);
@@ -483,20 +494,20 @@ std::string ModeTables(const Cells& cells, const std::string& metric, const std:
     json jmean = json::object();
     if (rows.size() > 1) {
       std::vector<std::string> row = {"**mean** (" + std::to_string(rows.size()) + " scenarios)"};
-      for (const std::string& m : cells.modes) {
+      for (const std::string& m : modes) {
         const std::optional<double> mean = MeanOf(means[m]);
         row.push_back(mean ? Format("%.1f", 1000.0 * *mean) : kMissing);
         jmean[m] = Json(mean);
       }
-      if (diff) {
+      if (config_diff) {
         row.push_back(Signed(MeanOf(diffs)));
         jmean["diff_bim_vs_walls_percent"] = Json(MeanOf(diffs));
       }
       rows.push_back(row);
     }
     std::vector<std::string> header = {"scenario"};
-    for (const std::string& m : cells.modes) header.push_back(m);
-    if (diff) header.push_back("Diff (bim vs walls)");
+    for (const std::string& m : modes) header.push_back(m);
+    if (config_diff) header.push_back("Diff (bim vs walls)");
     json jconfig = json::object();
     for (const auto& [k, v] : config) jconfig[k] = v;
     tables.push_back({{"config", jconfig}, {"rows", jrows}, {"mean", jmean}});
@@ -590,9 +601,27 @@ std::string RobustnessFiles(const Cells& cells, std::map<std::string, std::strin
                              "ate_std_m", "match_rate", "rel_err_percent"});
   json tables = json::array();
   std::string md;
+  const auto setting_less = [](const ReportConfig& a, const ReportConfig& b) {
+    // The paper's order: missing walls first, then deviations, each by its level.
+    const auto key = [](const ReportConfig& c) {
+      std::vector<std::pair<int, std::string>> k;
+      for (const auto& [name, value] : c) {
+        if (kPriorKeys.count(name)) k.emplace_back(name == "prior.omit" ? 0 : 1, value);
+      }
+      std::sort(k.begin(), k.end());
+      return k;
+    };
+    const auto ka = key(a), kb = key(b);
+    for (size_t i = 0; i < std::min(ka.size(), kb.size()); ++i) {
+      if (ka[i].first != kb[i].first) return ka[i].first < kb[i].first;
+      if (ka[i].second != kb[i].second) return ValueLess(ka[i].second, kb[i].second);
+    }
+    return ka.size() < kb.size();
+  };
   for (const std::string& rest : order) {
-    const auto& [nominal, settings] = groups[rest];
+    auto& [nominal, settings] = groups[rest];
     if (!nominal || settings.empty()) continue;
+    std::stable_sort(settings.begin(), settings.end(), setting_less);
     std::vector<std::string> header = {"scenario", "nominal ATE (mm)", "nominal MR (%)"};
     const auto setting_name = [](const ReportConfig& c) {
       std::string out;
@@ -605,13 +634,16 @@ std::string RobustnessFiles(const Cells& cells, std::map<std::string, std::strin
       header.insert(header.end(), {setting_name(s) + " ATE (mm)", setting_name(s) + " MR (%)", setting_name(s) + " Rel. Err."});
     }
     std::vector<std::vector<std::string>> rows;
-    std::map<size_t, std::vector<std::optional<double>>> changes;
+    std::map<size_t, std::vector<std::optional<double>>> changes, ates, rates;
+    std::vector<std::optional<double>> base_ates, base_rates;
     json jrows = json::array();
     for (const std::string& scenario : cells.scenarios) {
       const ReportCell* base = cells.Find(scenario, "bim", *nominal);
       if (!base) continue;
       const SeedSummary& base_ate = base->metrics.at("ate_rmse_m");
       const std::optional<double> base_mr = base->metrics.at("match_rate").mean;
+      base_ates.push_back(base_ate.mean);
+      base_rates.push_back(base_mr);
       std::vector<std::string> row = {scenario, MeanStd(base_ate, 1000.0), base_mr ? Format("%.1f", 100.0 * *base_mr) : kMissing};
       json jsettings = json::array();
       for (size_t i = 0; i < settings.size(); ++i) {
@@ -620,6 +652,8 @@ std::string RobustnessFiles(const Cells& cells, std::map<std::string, std::strin
         const std::optional<double> mr = c ? c->metrics.at("match_rate").mean : std::nullopt;
         const std::optional<double> change = Increase(base_ate.mean, ate.mean);
         changes[i].push_back(change);
+        ates[i].push_back(ate.mean);
+        rates[i].push_back(mr);
         row.insert(row.end(), {c ? MeanStd(ate, 1000.0) : kMissing, mr ? Format("%.1f", 100.0 * *mr) : kMissing, Signed(change)});
         csv += CsvLine({rest, setting_name(settings[i]), scenario, Csv(base_ate.mean), Csv(base_mr), Csv(ate.mean),
                         Csv(ate.std), Csv(mr), Csv(change)});
@@ -632,8 +666,13 @@ std::string RobustnessFiles(const Cells& cells, std::map<std::string, std::strin
     }
     if (rows.empty()) continue;
     if (rows.size() > 1) {
-      std::vector<std::string> row = {"**mean** (" + std::to_string(rows.size()) + " scenarios)", "", ""};
-      for (size_t i = 0; i < settings.size(); ++i) row.insert(row.end(), {"", "", Signed(MeanOf(changes[i]))});
+      const auto mm = [](const std::optional<double>& v) { return v ? Format("%.1f", 1000.0 * *v) : std::string(kMissing); };
+      const auto pct = [](const std::optional<double>& v) { return v ? Format("%.1f", 100.0 * *v) : std::string(kMissing); };
+      std::vector<std::string> row = {"**mean** (" + std::to_string(rows.size()) + " scenarios)", mm(MeanOf(base_ates)),
+                                      pct(MeanOf(base_rates))};
+      for (size_t i = 0; i < settings.size(); ++i) {
+        row.insert(row.end(), {mm(MeanOf(ates[i])), pct(MeanOf(rates[i])), Signed(MeanOf(changes[i]))});
+      }
       rows.push_back(row);
     }
     tables.push_back({{"others", rest}, {"rows", jrows}});
