@@ -22,7 +22,7 @@ TEST(Cli, VersionAndHelp) {
   const auto version = RunCommand(kCli + " --version");
   EXPECT_EQ(version.exit_code, 0);
   EXPECT_NE(version.out.find("bimslam 0."), std::string::npos) << version.out;
-  for (const char* command : {"", " bim", " bim info", " bim convert", " bim plan", " bim perturb"}) {
+  for (const char* command : {"", " bim", " bim info", " bim convert", " bim plan", " bim perturb", " sweep", " sweep-cell", " report"}) {
     const auto help = RunCommand(kCli + command + " --help");
     EXPECT_EQ(help.exit_code, 0) << command;
     EXPECT_NE(help.out.find("Usage"), std::string::npos) << command;
