@@ -576,109 +576,131 @@ bool IsNominalPrior(const std::string& key, const std::string& value) {
   return compact == "[0,0]" || compact == "[0.0,0.0]";
 }
 
+// A perturbed prior's name in the tables: "omit 0.2", "deviate severe".
+std::string PriorSettingName(const ReportConfig& config) {
+  std::string out;
+  for (const auto& [k, v] : config) {
+    if (kPriorKeys.count(k)) out += (out.empty() ? "" : ", ") + k.substr(std::string("prior.").size()) + " " + v;
+  }
+  return out;
+}
+
+// The paper's order: missing walls first, then deviations, each by its level.
+bool PriorSettingLess(const ReportConfig& a, const ReportConfig& b) {
+  const auto key = [](const ReportConfig& c) {
+    std::vector<std::pair<int, std::string>> k;
+    for (const auto& [name, value] : c) {
+      if (kPriorKeys.count(name)) k.emplace_back(name == "prior.omit" ? 0 : 1, value);
+    }
+    std::sort(k.begin(), k.end());
+    return k;
+  };
+  const auto ka = key(a), kb = key(b);
+  for (size_t i = 0; i < std::min(ka.size(), kb.size()); ++i) {
+    if (ka[i].first != kb[i].first) return ka[i].first < kb[i].first;
+    if (ka[i].second != kb[i].second) return ValueLess(ka[i].second, kb[i].second);
+  }
+  return ka.size() < kb.size();
+}
+
+// The configurations that share the keys other than the prior's: the nominal prior's and the
+// perturbed ones, in the paper's order.
+struct PriorGroup {
+  std::string others;  // ConfigText of the other keys
+  std::optional<ReportConfig> nominal;
+  std::vector<ReportConfig> perturbed;
+};
+
+std::vector<PriorGroup> PriorGroups(const Cells& cells) {
+  std::vector<PriorGroup> groups;
+  for (const ReportConfig& config : cells.configs) {
+    bool perturbed = false;
+    for (const auto& [k, v] : config) perturbed = perturbed || (kPriorKeys.count(k) && !IsNominalPrior(k, v));
+    const std::string others = ConfigText(Without(config, kPriorKeys));
+    auto it = std::find_if(groups.begin(), groups.end(), [&](const PriorGroup& g) { return g.others == others; });
+    if (it == groups.end()) it = groups.insert(groups.end(), PriorGroup{others, std::nullopt, {}});
+    if (perturbed) {
+      it->perturbed.push_back(config);
+    } else {
+      it->nominal = config;
+    }
+  }
+  for (PriorGroup& g : groups) std::stable_sort(g.perturbed.begin(), g.perturbed.end(), PriorSettingLess);
+  return groups;
+}
+
+std::string Millimetres(const std::optional<double>& v) { return v ? Format("%.1f", 1000.0 * *v) : kMissing; }
+std::string Percent(const std::optional<double>& v) { return v ? Format("%.1f", 100.0 * *v) : kMissing; }
+
+// One group's table: a row per scenario with the nominal ATE and match rate, then per setting its
+// ATE, match rate and Rel. Err.; the CSV lines and JSON rows alongside.
+std::string RobustnessTable(const Cells& cells, const PriorGroup& group, std::string* csv, json* tables) {
+  std::vector<std::string> header = {"scenario", "nominal ATE (mm)", "nominal MR (%)"};
+  for (const ReportConfig& setting : group.perturbed) {
+    const std::string name = PriorSettingName(setting);
+    header.insert(header.end(), {name + " ATE (mm)", name + " MR (%)", name + " Rel. Err."});
+  }
+  std::vector<std::vector<std::string>> rows;
+  std::vector<std::vector<std::optional<double>>> changes(group.perturbed.size()), ates(group.perturbed.size()),
+      rates(group.perturbed.size());
+  std::vector<std::optional<double>> base_ates, base_rates;
+  json jrows = json::array();
+  for (const std::string& scenario : cells.scenarios) {
+    const ReportCell* base = cells.Find(scenario, "bim", *group.nominal);
+    if (!base) continue;
+    const SeedSummary& base_ate = base->metrics.at("ate_rmse_m");
+    const std::optional<double> base_mr = base->metrics.at("match_rate").mean;
+    base_ates.push_back(base_ate.mean);
+    base_rates.push_back(base_mr);
+    std::vector<std::string> row = {scenario, MeanStd(base_ate, 1000.0), Percent(base_mr)};
+    json jsettings = json::array();
+    for (size_t i = 0; i < group.perturbed.size(); ++i) {
+      const ReportCell* c = cells.Find(scenario, "bim", group.perturbed[i]);
+      const SeedSummary ate = c ? c->metrics.at("ate_rmse_m") : SeedSummary{};
+      const std::optional<double> mr = c ? c->metrics.at("match_rate").mean : std::nullopt;
+      const std::optional<double> change = Increase(base_ate.mean, ate.mean);
+      changes[i].push_back(change);
+      ates[i].push_back(ate.mean);
+      rates[i].push_back(mr);
+      row.insert(row.end(), {c ? MeanStd(ate, 1000.0) : kMissing, Percent(mr), Signed(change)});
+      const std::string name = PriorSettingName(group.perturbed[i]);
+      *csv += CsvLine({group.others, name, scenario, Csv(base_ate.mean), Csv(base_mr), Csv(ate.mean), Csv(ate.std),
+                       Csv(mr), Csv(change)});
+      jsettings.push_back({{"setting", name}, {"ate_mean_m", Json(ate.mean)}, {"ate_std_m", Json(ate.std)},
+                           {"match_rate", Json(mr)}, {"rel_err_percent", Json(change)}});
+    }
+    rows.push_back(row);
+    jrows.push_back({{"scenario", scenario}, {"nominal_ate_m", Json(base_ate.mean)},
+                     {"nominal_match_rate", Json(base_mr)}, {"settings", jsettings}});
+  }
+  if (rows.empty()) return "";
+  if (rows.size() > 1) {
+    std::vector<std::string> row = {"**mean** (" + std::to_string(rows.size()) + " scenarios)",
+                                    Millimetres(MeanOf(base_ates)), Percent(MeanOf(base_rates))};
+    for (size_t i = 0; i < group.perturbed.size(); ++i) {
+      row.insert(row.end(), {Millimetres(MeanOf(ates[i])), Percent(MeanOf(rates[i])), Signed(MeanOf(changes[i]))});
+    }
+    rows.push_back(row);
+  }
+  tables->push_back({{"others", group.others}, {"rows", jrows}});
+  return "\nbim under perturbed priors against the nominal prior" +
+         (group.others == ConfigText({}) ? "" : " (" + group.others + ")") +
+         "; Rel. Err. = (perturbed − nominal) / nominal of the mean ATE, positive where the perturbation costs "
+         "accuracy; MR = match rate:\n\n" +
+         MarkdownTable(header, rows);
+}
+
 // Per configuration of the other keys, bim under each perturbed prior against the nominal one.
 std::string RobustnessFiles(const Cells& cells, std::map<std::string, std::string>* files) {
   bool swept = false;
   for (const std::string& k : cells.keys) swept = swept || kPriorKeys.count(k);
   if (!swept || std::find(cells.modes.begin(), cells.modes.end(), "bim") == cells.modes.end()) return "";
-  // rest configuration -> (nominal configuration, perturbed configurations)
-  std::map<std::string, std::pair<std::optional<ReportConfig>, std::vector<ReportConfig>>> groups;
-  std::vector<std::string> order;
-  for (const ReportConfig& config : cells.configs) {
-    ReportConfig perturbed;
-    for (const auto& [k, v] : config) {
-      if (kPriorKeys.count(k) && !IsNominalPrior(k, v)) perturbed.emplace_back(k, v);
-    }
-    const std::string rest = ConfigText(Without(config, kPriorKeys));
-    if (!groups.count(rest)) order.push_back(rest);
-    if (perturbed.empty()) {
-      groups[rest].first = config;
-    } else {
-      groups[rest].second.push_back(config);
-    }
-  }
   std::string csv = CsvLine({"others", "setting", "scenario", "nominal_ate_m", "nominal_match_rate", "ate_mean_m",
                              "ate_std_m", "match_rate", "rel_err_percent"});
   json tables = json::array();
   std::string md;
-  const auto setting_less = [](const ReportConfig& a, const ReportConfig& b) {
-    // The paper's order: missing walls first, then deviations, each by its level.
-    const auto key = [](const ReportConfig& c) {
-      std::vector<std::pair<int, std::string>> k;
-      for (const auto& [name, value] : c) {
-        if (kPriorKeys.count(name)) k.emplace_back(name == "prior.omit" ? 0 : 1, value);
-      }
-      std::sort(k.begin(), k.end());
-      return k;
-    };
-    const auto ka = key(a), kb = key(b);
-    for (size_t i = 0; i < std::min(ka.size(), kb.size()); ++i) {
-      if (ka[i].first != kb[i].first) return ka[i].first < kb[i].first;
-      if (ka[i].second != kb[i].second) return ValueLess(ka[i].second, kb[i].second);
-    }
-    return ka.size() < kb.size();
-  };
-  for (const std::string& rest : order) {
-    auto& [nominal, settings] = groups[rest];
-    if (!nominal || settings.empty()) continue;
-    std::stable_sort(settings.begin(), settings.end(), setting_less);
-    std::vector<std::string> header = {"scenario", "nominal ATE (mm)", "nominal MR (%)"};
-    const auto setting_name = [](const ReportConfig& c) {
-      std::string out;
-      for (const auto& [k, v] : c) {
-        if (kPriorKeys.count(k)) out += (out.empty() ? "" : ", ") + k.substr(6) + " " + v;
-      }
-      return out;
-    };
-    for (const ReportConfig& s : settings) {
-      header.insert(header.end(), {setting_name(s) + " ATE (mm)", setting_name(s) + " MR (%)", setting_name(s) + " Rel. Err."});
-    }
-    std::vector<std::vector<std::string>> rows;
-    std::map<size_t, std::vector<std::optional<double>>> changes, ates, rates;
-    std::vector<std::optional<double>> base_ates, base_rates;
-    json jrows = json::array();
-    for (const std::string& scenario : cells.scenarios) {
-      const ReportCell* base = cells.Find(scenario, "bim", *nominal);
-      if (!base) continue;
-      const SeedSummary& base_ate = base->metrics.at("ate_rmse_m");
-      const std::optional<double> base_mr = base->metrics.at("match_rate").mean;
-      base_ates.push_back(base_ate.mean);
-      base_rates.push_back(base_mr);
-      std::vector<std::string> row = {scenario, MeanStd(base_ate, 1000.0), base_mr ? Format("%.1f", 100.0 * *base_mr) : kMissing};
-      json jsettings = json::array();
-      for (size_t i = 0; i < settings.size(); ++i) {
-        const ReportCell* c = cells.Find(scenario, "bim", settings[i]);
-        const SeedSummary ate = c ? c->metrics.at("ate_rmse_m") : SeedSummary{};
-        const std::optional<double> mr = c ? c->metrics.at("match_rate").mean : std::nullopt;
-        const std::optional<double> change = Increase(base_ate.mean, ate.mean);
-        changes[i].push_back(change);
-        ates[i].push_back(ate.mean);
-        rates[i].push_back(mr);
-        row.insert(row.end(), {c ? MeanStd(ate, 1000.0) : kMissing, mr ? Format("%.1f", 100.0 * *mr) : kMissing, Signed(change)});
-        csv += CsvLine({rest, setting_name(settings[i]), scenario, Csv(base_ate.mean), Csv(base_mr), Csv(ate.mean),
-                        Csv(ate.std), Csv(mr), Csv(change)});
-        jsettings.push_back({{"setting", setting_name(settings[i])}, {"ate_mean_m", Json(ate.mean)},
-                             {"ate_std_m", Json(ate.std)}, {"match_rate", Json(mr)}, {"rel_err_percent", Json(change)}});
-      }
-      rows.push_back(row);
-      jrows.push_back({{"scenario", scenario}, {"nominal_ate_m", Json(base_ate.mean)}, {"nominal_match_rate", Json(base_mr)},
-                       {"settings", jsettings}});
-    }
-    if (rows.empty()) continue;
-    if (rows.size() > 1) {
-      const auto mm = [](const std::optional<double>& v) { return v ? Format("%.1f", 1000.0 * *v) : std::string(kMissing); };
-      const auto pct = [](const std::optional<double>& v) { return v ? Format("%.1f", 100.0 * *v) : std::string(kMissing); };
-      std::vector<std::string> row = {"**mean** (" + std::to_string(rows.size()) + " scenarios)", mm(MeanOf(base_ates)),
-                                      pct(MeanOf(base_rates))};
-      for (size_t i = 0; i < settings.size(); ++i) {
-        row.insert(row.end(), {mm(MeanOf(ates[i])), pct(MeanOf(rates[i])), Signed(MeanOf(changes[i]))});
-      }
-      rows.push_back(row);
-    }
-    tables.push_back({{"others", rest}, {"rows", jrows}});
-    md += "\nbim under perturbed priors against the nominal prior" + (rest == ConfigText({}) ? "" : " (" + rest + ")") +
-          "; Rel. Err. = (perturbed − nominal) / nominal of the mean ATE, positive where the perturbation costs "
-          "accuracy; MR = match rate:\n\n" + MarkdownTable(header, rows);
+  for (const PriorGroup& group : PriorGroups(cells)) {
+    if (group.nominal && !group.perturbed.empty()) md += RobustnessTable(cells, group, &csv, &tables);
   }
   if (md.empty()) return "";
   (*files)["robustness.csv"] = csv;
@@ -686,9 +708,107 @@ std::string RobustnessFiles(const Cells& cells, std::map<std::string, std::strin
   return md;
 }
 
-// For each mode and each pair of swept keys with two values or more each: the mean over the
-// scenarios of the ATE change against the scenario's mean over the grid, and of the strict
-// matching precision. Other swept keys are averaged over.
+// One mode over two swept keys: a grid point's value of a metric for a scenario is the mean over
+// the configurations at that point (other swept keys averaged over).
+struct GridSlice {
+  const Cells& cells;
+  std::string mode, row_key, column_key;
+  std::vector<std::string> rows, columns;
+
+  std::optional<double> At(const std::string& scenario, const std::string& metric, size_t r, size_t c) const {
+    std::vector<std::optional<double>> found;
+    for (const ReportConfig& config : cells.configs) {
+      if (ValueOf(config, row_key) != rows[r] || ValueOf(config, column_key) != columns[c]) continue;
+      if (cells.Find(scenario, mode, config)) found.push_back(cells.Mean(scenario, mode, config, metric));
+    }
+    return MeanOf(found);
+  }
+};
+
+struct GridPoint {
+  std::optional<double> ate_change_percent, ate_mean_m, precision;
+  size_t scenarios = 0;
+};
+
+// Per point, over the scenarios with any ATE on the slice: the mean of each scenario's ATE change
+// against its own mean over the grid, the mean ATE, and the mean strict precision.
+std::vector<std::vector<GridPoint>> GridPoints(const GridSlice& slice) {
+  const std::vector<std::string>& scenarios = slice.cells.scenarios;
+  std::vector<std::vector<std::vector<std::optional<double>>>> ate(scenarios.size());  // [scenario][row][column]
+  std::vector<std::optional<double>> grid_mean(scenarios.size());
+  for (size_t s = 0; s < scenarios.size(); ++s) {
+    std::vector<std::optional<double>> all;
+    ate[s].assign(slice.rows.size(), std::vector<std::optional<double>>(slice.columns.size()));
+    for (size_t r = 0; r < slice.rows.size(); ++r) {
+      for (size_t c = 0; c < slice.columns.size(); ++c) {
+        ate[s][r][c] = slice.At(scenarios[s], "ate_rmse_m", r, c);
+        if (ate[s][r][c]) all.push_back(ate[s][r][c]);
+      }
+    }
+    grid_mean[s] = MeanOf(all);
+  }
+  std::vector<std::vector<GridPoint>> points(slice.rows.size(), std::vector<GridPoint>(slice.columns.size()));
+  for (size_t r = 0; r < slice.rows.size(); ++r) {
+    for (size_t c = 0; c < slice.columns.size(); ++c) {
+      std::vector<std::optional<double>> changes, means, precisions;
+      for (size_t s = 0; s < scenarios.size(); ++s) {
+        if (!grid_mean[s]) continue;  // a scenario without any ATE on this slice
+        changes.push_back(Increase(grid_mean[s], ate[s][r][c]));
+        means.push_back(ate[s][r][c]);
+        precisions.push_back(slice.At(scenarios[s], "matching_precision", r, c));
+      }
+      points[r][c] = {MeanOf(changes), MeanOf(means), MeanOf(precisions), changes.size()};
+    }
+  }
+  return points;
+}
+
+// The slice's CSV, JSON and PNGs into `files`; its part of report.md (empty without values).
+std::string HeatMapOutputs(const GridSlice& slice, const std::vector<std::vector<GridPoint>>& points,
+                           std::map<std::string, std::string>* files) {
+  HeatMap change{"ATE change (%) of " + slice.mode + " against each scenario's grid mean", slice.row_key,
+                 slice.column_key, "%", slice.rows, slice.columns, {}, true};
+  HeatMap precision{"Matching precision, strict (%), " + slice.mode, slice.row_key, slice.column_key, "%",
+                    slice.rows, slice.columns, {}, false};
+  std::string csv = CsvLine({slice.row_key, slice.column_key, "ate_change_percent", "ate_mean_m", "precision_mean",
+                             "scenarios"});
+  json jpoints = json::array();
+  bool any_ate = false, any_precision = false;
+  for (size_t r = 0; r < points.size(); ++r) {
+    change.values.emplace_back();
+    precision.values.emplace_back();
+    for (size_t c = 0; c < points[r].size(); ++c) {
+      const GridPoint& p = points[r][c];
+      change.values.back().push_back(p.ate_change_percent);
+      precision.values.back().push_back(p.precision ? std::optional<double>(100.0 * *p.precision) : std::nullopt);
+      any_ate = any_ate || p.ate_change_percent;
+      any_precision = any_precision || p.precision;
+      csv += CsvLine({slice.rows[r], slice.columns[c], Csv(p.ate_change_percent), Csv(p.ate_mean_m), Csv(p.precision),
+                      std::to_string(p.scenarios)});
+      jpoints.push_back({{slice.row_key, slice.rows[r]}, {slice.column_key, slice.columns[c]},
+                         {"ate_change_percent", Json(p.ate_change_percent)}, {"ate_mean_m", Json(p.ate_mean_m)},
+                         {"precision_mean", Json(p.precision)}});
+    }
+  }
+  if (!any_ate && !any_precision) return "";
+  const std::string stem =
+      "heatmap-" + FileSafe(slice.mode) + "-" + FileSafe(slice.row_key) + "-x-" + FileSafe(slice.column_key);
+  (*files)[stem + ".csv"] = csv;
+  (*files)[stem + ".json"] = jpoints.dump(2) + "\n";
+  std::string md = "\n" + slice.mode + ", `" + slice.row_key + "` × `" + slice.column_key + "` ([CSV](" + stem +
+                   ".csv), [JSON](" + stem + ".json)):\n\n";
+  if (any_ate) {
+    (*files)[stem + "-ate-change.png"] = HeatMapPng(change);
+    md += "![ATE change](" + stem + "-ate-change.png)\n";
+  }
+  if (any_precision) {
+    (*files)[stem + "-precision.png"] = HeatMapPng(precision);
+    md += "![strict precision](" + stem + "-precision.png)\n";
+  }
+  return md;
+}
+
+// For each mode and each pair of swept keys with two values or more each.
 std::string HeatMapFiles(const Cells& cells, std::map<std::string, std::string>* files) {
   std::map<std::string, std::vector<std::string>> values;
   for (const ReportConfig& config : cells.configs) {
@@ -701,71 +821,11 @@ std::string HeatMapFiles(const Cells& cells, std::map<std::string, std::string>*
   std::string md;
   for (size_t a = 0; a < cells.keys.size(); ++a) {
     for (size_t b = a + 1; b < cells.keys.size(); ++b) {
-      const std::string& row_key = cells.keys[a];
-      const std::string& column_key = cells.keys[b];
-      const auto& rows = values[row_key];
-      const auto& columns = values[column_key];
-      if (rows.size() < 2 || columns.size() < 2) continue;
+      const std::string &row_key = cells.keys[a], &column_key = cells.keys[b];
+      if (values[row_key].size() < 2 || values[column_key].size() < 2) continue;
       for (const std::string& mode : cells.modes) {
-        // [scenario][row][column]: the mean over the cells at that grid point.
-        const auto point = [&](const std::string& scenario, const std::string& metric, size_t r, size_t c) {
-          std::vector<std::optional<double>> found;
-          for (const ReportConfig& config : cells.configs) {
-            if (ValueOf(config, row_key) != rows[r] || ValueOf(config, column_key) != columns[c]) continue;
-            if (cells.Find(scenario, mode, config)) found.push_back(cells.Mean(scenario, mode, config, metric));
-          }
-          return MeanOf(found);
-        };
-        HeatMap change{"ATE change (%) of " + mode + " against each scenario's grid mean", row_key, column_key, "%",
-                       rows, columns, {}, true};
-        HeatMap precision{"Matching precision, strict (%), " + mode, row_key, column_key, "%", rows, columns, {}, false};
-        bool any_ate = false, any_precision = false;
-        std::vector<std::vector<std::vector<std::optional<double>>>> ate(cells.scenarios.size());
-        for (size_t s = 0; s < cells.scenarios.size(); ++s) {
-          ate[s].assign(rows.size(), std::vector<std::optional<double>>(columns.size()));
-          for (size_t r = 0; r < rows.size(); ++r) {
-            for (size_t c = 0; c < columns.size(); ++c) ate[s][r][c] = point(cells.scenarios[s], "ate_rmse_m", r, c);
-          }
-        }
-        std::string csv = CsvLine({row_key, column_key, "ate_change_percent", "ate_mean_m", "precision_mean", "scenarios"});
-        json jpoints = json::array();
-        for (size_t r = 0; r < rows.size(); ++r) {
-          change.values.emplace_back();
-          precision.values.emplace_back();
-          for (size_t c = 0; c < columns.size(); ++c) {
-            std::vector<std::optional<double>> changes, means, precisions;
-            for (size_t s = 0; s < cells.scenarios.size(); ++s) {
-              std::vector<std::optional<double>> grid;
-              for (const auto& row : ate[s]) grid.insert(grid.end(), row.begin(), row.end());
-              if (std::none_of(grid.begin(), grid.end(), [](const auto& v) { return v.has_value(); })) continue;
-              changes.push_back(Increase(MeanOf(grid), ate[s][r][c]));
-              means.push_back(ate[s][r][c]);
-              precisions.push_back(point(cells.scenarios[s], "matching_precision", r, c));
-            }
-            const std::optional<double> ch = MeanOf(changes), p = MeanOf(precisions);
-            change.values.back().push_back(ch);
-            precision.values.back().push_back(p ? std::optional<double>(100.0 * *p) : std::nullopt);
-            any_ate = any_ate || ch;
-            any_precision = any_precision || p;
-            csv += CsvLine({rows[r], columns[c], Csv(ch), Csv(MeanOf(means)), Csv(p), std::to_string(changes.size())});
-            jpoints.push_back({{row_key, rows[r]}, {column_key, columns[c]}, {"ate_change_percent", Json(ch)},
-                               {"ate_mean_m", Json(MeanOf(means))}, {"precision_mean", Json(p)}});
-          }
-        }
-        if (!any_ate && !any_precision) continue;
-        const std::string stem = "heatmap-" + FileSafe(mode) + "-" + FileSafe(row_key) + "-x-" + FileSafe(column_key);
-        (*files)[stem + ".csv"] = csv;
-        (*files)[stem + ".json"] = jpoints.dump(2) + "\n";
-        md += "\n" + mode + ", `" + row_key + "` × `" + column_key + "` ([CSV](" + stem + ".csv), [JSON](" + stem +
-              ".json)):\n\n";
-        if (any_ate) {
-          (*files)[stem + "-ate-change.png"] = HeatMapPng(change);
-          md += "![ATE change](" + stem + "-ate-change.png)\n";
-        }
-        if (any_precision) {
-          (*files)[stem + "-precision.png"] = HeatMapPng(precision);
-          md += "![strict precision](" + stem + "-precision.png)\n";
-        }
+        const GridSlice slice{cells, mode, row_key, column_key, values[row_key], values[column_key]};
+        md += HeatMapOutputs(slice, GridPoints(slice), files);
       }
     }
   }
