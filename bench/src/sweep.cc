@@ -72,6 +72,69 @@ std::string Sanitised(const std::string& text) {
   return out;
 }
 
+std::vector<SweepSpec::ScenarioRef> ReadScenarios(const YamlReader& r, const YAML::Node& node, const fs::path& folder) {
+  const std::vector<std::string> paths = StringList(r, node, "scenarios", "scenario files");
+  std::vector<SweepSpec::ScenarioRef> out;
+  for (size_t i = 0; i < paths.size(); ++i) {
+    fs::path p(paths[i]);
+    if (p.is_relative()) p = folder / p;
+    out.push_back({fs::absolute(p).lexically_normal().string(), YamlLineOf(node[i])});
+  }
+  return out;
+}
+
+std::vector<int> ReadSeeds(const YamlReader& r, const YAML::Node& node) {
+  if (!node.IsSequence()) r.Fail(node, "seeds", "must be a list of seeds >= 1");
+  if (node.size() == 0) r.Fail(node, "seeds", "must not be empty");
+  std::vector<int> seeds;
+  for (const auto& s : node) {
+    const int seed = r.Get<int>(s, "seeds", "an integer >= 1");
+    if (seed < 1) r.Fail(s, "seeds", "must be >= 1 (seed S is run index S-1)");
+    if (std::find(seeds.begin(), seeds.end(), seed) != seeds.end()) {
+      r.Fail(s, "seeds", "names seed " + std::to_string(seed) + " twice");
+    }
+    seeds.push_back(seed);
+  }
+  return seeds;
+}
+
+std::vector<SweepValue> ReadSet(const YamlReader& r, const YAML::Node& node) {
+  if (!node.IsMap()) r.Fail(node, "set", "must be a mapping of scenario keys to values");
+  std::vector<SweepValue> set;
+  for (const auto& item : node) {
+    const std::string key = r.Get<std::string>(item.first, "set", "a scenario key");
+    CheckKey(r, item.first, "set", key);
+    if (!item.second.IsDefined() || item.second.IsNull()) r.Fail(item.first, "set." + key, "needs a value");
+    set.push_back({key, YamlText(item.second), YamlLineOf(item.first)});
+  }
+  return set;
+}
+
+std::vector<SweepAxis> ReadGrid(const YamlReader& r, const YAML::Node& node, const std::vector<SweepValue>& set) {
+  if (!node.IsMap()) r.Fail(node, "grid", "must be a mapping of scenario keys to lists of values");
+  if (node.size() == 0) r.Fail(node, "grid", "is empty: give each swept key a list of values, or leave grid out");
+  std::vector<SweepAxis> grid;
+  for (const auto& item : node) {
+    const std::string key = r.Get<std::string>(item.first, "grid", "a scenario key");
+    CheckKey(r, item.first, "grid", key);
+    if (!item.second.IsSequence()) r.Fail(item.second, "grid." + key, "must be a list of values");
+    if (item.second.size() == 0) r.Fail(item.second, "grid." + key, "is empty: give at least one value");
+    SweepAxis axis{key, YamlLineOf(item.first), {}};
+    std::set<std::string> seen;
+    for (const auto& v : item.second) {
+      if (!v.IsDefined() || v.IsNull()) r.Fail(v, "grid." + key, "a value is empty");
+      const std::string value = YamlText(v);
+      if (!seen.insert(value).second) r.Fail(v, "grid." + key, "names the value " + value + " twice");
+      axis.values.push_back({key, value, YamlLineOf(v)});
+    }
+    for (const SweepValue& fixed : set) {
+      if (fixed.key == key) r.Fail(item.first, "grid." + key, "is also in set: a key is either fixed or swept");
+    }
+    grid.push_back(axis);
+  }
+  return grid;
+}
+
 // Which of the spec's values a scenario error is about: the one whose key is the error's key,
 // lies below it or above it (the longest such key); nullptr when none is.
 const SweepValue* ValueOfError(const InputError& e, const std::vector<const SweepValue*>& values) {
@@ -82,6 +145,59 @@ const SweepValue* ValueOfError(const InputError& e, const std::vector<const Swee
     if (related && (!best || v->key.size() > best->key.size())) best = v;
   }
   return best;
+}
+
+// A mode `bimslam run` would take; an external peer must be installed.
+void CheckMode(const SweepSpec& spec, const std::string& mode) {
+  const std::vector<std::string> modes = ModeNames(), peers = PeerNames();
+  if (std::find(modes.begin(), modes.end(), mode) != modes.end() ||
+      std::find(peers.begin(), peers.end(), mode) != peers.end()) {
+    return;
+  }
+  if (mode.rfind("external:", 0) != 0) {
+    std::string names;
+    for (const auto& list : {modes, peers}) {
+      for (const std::string& n : list) names += (names.empty() ? "" : ", ") + n;
+    }
+    throw InputError(spec.source, "unknown mode '" + mode + "' (" + names + ", external:NAME)", spec.modes_line,
+                     "modes");
+  }
+  try {
+    MakeExternalPeer(mode);
+  } catch (const InputError& e) {
+    throw InputError(spec.source, "mode " + mode + ": " + e.what(), spec.modes_line, "modes");
+  }
+}
+
+// The grid's points (one value of each axis), the last axis fastest; one empty point without a grid.
+std::vector<std::vector<const SweepValue*>> GridPointsOf(const SweepSpec& spec) {
+  std::vector<std::vector<const SweepValue*>> points(1);
+  for (const SweepAxis& axis : spec.grid) {
+    std::vector<std::vector<const SweepValue*>> next;
+    for (const auto& point : points) {
+      for (const SweepValue& v : axis.values) {
+        next.push_back(point);
+        next.back().push_back(&v);
+      }
+    }
+    points = std::move(next);
+  }
+  return points;
+}
+
+// The scenario's name, read with the overrides: a scenario error about one of the spec's values
+// names that value's line in the spec; any other names the scenario's line.
+std::string ScenarioNameWith(const SweepSpec& spec, const SweepSpec::ScenarioRef& ref,
+                             const std::vector<const SweepValue*>& values, const std::vector<std::string>& overrides) {
+  try {
+    return LoadScenario(ref.path, overrides).name;
+  } catch (const InputError& e) {
+    const SweepValue* culprit = ValueOfError(e, values);
+    if (!culprit) throw InputError(spec.source, "scenario " + ref.path + ": " + e.what(), ref.line, "scenarios");
+    throw InputError(spec.source, culprit->key + ": " + culprit->value + ": " + e.problem() + " (in scenario " +
+                                      fs::path(ref.path).filename().string() + ")",
+                     culprit->line, culprit->key);
+  }
 }
 
 // The process a partial folder's running.json names, when it is alive on this host.
@@ -115,64 +231,16 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source) {
   r.Keys(root, "", {"scenarios", "modes", "seeds", "set", "grid"});
   SweepSpec spec;
   spec.source = source;
-  const fs::path folder = fs::path(source).parent_path();
   if (!root["scenarios"]) throw InputError(source, "missing: the scenario files to sweep", 0, "scenarios");
-  const YAML::Node scenarios = root["scenarios"];
-  const std::vector<std::string> paths = StringList(r, scenarios, "scenarios", "scenario files");
-  for (size_t i = 0; i < paths.size(); ++i) {
-    fs::path p(paths[i]);
-    if (p.is_relative()) p = folder / p;
-    spec.scenarios.push_back({fs::absolute(p).lexically_normal().string(), YamlLineOf(scenarios[i])});
-  }
+  spec.scenarios = ReadScenarios(r, root["scenarios"], fs::path(source).parent_path());
   if (!root["modes"]) throw InputError(source, "missing: the modes to run (orb, walls, bim, ...)", 0, "modes");
   spec.modes = StringList(r, root["modes"], "modes", "mode names");
   spec.modes_line = YamlLineOf(root["modes"]);
   const std::set<std::string> unique_modes(spec.modes.begin(), spec.modes.end());
   if (unique_modes.size() != spec.modes.size()) r.Fail(root["modes"], "modes", "names a mode twice");
-  if (const YAML::Node seeds = root["seeds"]) {
-    if (!seeds.IsSequence()) r.Fail(seeds, "seeds", "must be a list of seeds >= 1");
-    if (seeds.size() == 0) r.Fail(seeds, "seeds", "must not be empty");
-    spec.seeds.clear();
-    for (const auto& s : seeds) {
-      const int seed = r.Get<int>(s, "seeds", "an integer >= 1");
-      if (seed < 1) r.Fail(s, "seeds", "must be >= 1 (seed S is run index S-1)");
-      if (std::find(spec.seeds.begin(), spec.seeds.end(), seed) != spec.seeds.end()) {
-        r.Fail(s, "seeds", "names seed " + std::to_string(seed) + " twice");
-      }
-      spec.seeds.push_back(seed);
-    }
-  }
-  if (const YAML::Node set = root["set"]) {
-    if (!set.IsMap()) r.Fail(set, "set", "must be a mapping of scenario keys to values");
-    for (const auto& item : set) {
-      const std::string key = r.Get<std::string>(item.first, "set", "a scenario key");
-      CheckKey(r, item.first, "set", key);
-      if (!item.second.IsDefined() || item.second.IsNull()) r.Fail(item.first, "set." + key, "needs a value");
-      spec.set.push_back({key, YamlText(item.second), YamlLineOf(item.first)});
-    }
-  }
-  if (const YAML::Node grid = root["grid"]) {
-    if (!grid.IsMap()) r.Fail(grid, "grid", "must be a mapping of scenario keys to lists of values");
-    if (grid.size() == 0) r.Fail(grid, "grid", "is empty: give each swept key a list of values, or leave grid out");
-    for (const auto& item : grid) {
-      const std::string key = r.Get<std::string>(item.first, "grid", "a scenario key");
-      CheckKey(r, item.first, "grid", key);
-      if (!item.second.IsSequence()) r.Fail(item.second, "grid." + key, "must be a list of values");
-      if (item.second.size() == 0) r.Fail(item.second, "grid." + key, "is empty: give at least one value");
-      SweepAxis axis{key, YamlLineOf(item.first), {}};
-      std::set<std::string> seen;
-      for (const auto& v : item.second) {
-        if (!v.IsDefined() || v.IsNull()) r.Fail(v, "grid." + key, "a value is empty");
-        const std::string value = YamlText(v);
-        if (!seen.insert(value).second) r.Fail(v, "grid." + key, "names the value " + value + " twice");
-        axis.values.push_back({key, value, YamlLineOf(v)});
-      }
-      for (const SweepValue& s : spec.set) {
-        if (s.key == key) r.Fail(item.first, "grid." + key, "is also in set: a key is either fixed or swept");
-      }
-      spec.grid.push_back(axis);
-    }
-  }
+  if (root["seeds"]) spec.seeds = ReadSeeds(r, root["seeds"]);
+  if (root["set"]) spec.set = ReadSet(r, root["set"]);
+  if (root["grid"]) spec.grid = ReadGrid(r, root["grid"], spec.set);
   return spec;
 }
 
@@ -193,72 +261,31 @@ std::string SweepCellId(const std::string& scenario_name, const std::string& mod
 }
 
 SweepMatrix ExpandSweep(const SweepSpec& spec) {
-  for (const std::string& mode : spec.modes) {
-    const std::vector<std::string> modes = ModeNames(), peers = PeerNames();
-    const bool known = std::find(modes.begin(), modes.end(), mode) != modes.end() ||
-                       std::find(peers.begin(), peers.end(), mode) != peers.end();
-    if (known) continue;
-    if (mode.rfind("external:", 0) != 0) {
-      std::string names;
-      for (const auto& list : {modes, peers}) {
-        for (const std::string& n : list) names += (names.empty() ? "" : ", ") + n;
-      }
-      throw InputError(spec.source, "unknown mode '" + mode + "' (" + names + ", external:NAME)", spec.modes_line,
-                       "modes");
-    }
-    try {
-      MakeExternalPeer(mode);
-    } catch (const InputError& e) {
-      throw InputError(spec.source, "mode " + mode + ": " + e.what(), spec.modes_line, "modes");
-    }
-  }
-  // The grid points, the last axis fastest.
-  std::vector<std::vector<const SweepValue*>> points(1);
-  for (const SweepAxis& axis : spec.grid) {
-    std::vector<std::vector<const SweepValue*>> next;
-    for (const auto& point : points) {
-      for (const SweepValue& v : axis.values) {
-        next.push_back(point);
-        next.back().push_back(&v);
-      }
-    }
-    points = std::move(next);
-  }
+  for (const std::string& mode : spec.modes) CheckMode(spec, mode);
+  const std::vector<std::vector<const SweepValue*>> points = GridPointsOf(spec);
   SweepMatrix matrix;
   matrix.spec = fs::absolute(spec.source).lexically_normal().string();
   for (const SweepAxis& axis : spec.grid) matrix.keys.push_back(axis.key);
   for (const SweepValue& v : spec.set) matrix.set.push_back(v.Assignment());
-  std::map<std::string, std::string> name_of_file;
+  std::map<std::string, std::string> file_of_name;
   std::set<std::string> ids;
   for (const SweepSpec::ScenarioRef& ref : spec.scenarios) {
     if (!fs::is_regular_file(ref.path)) {
       throw InputError(spec.source, "no scenario file " + ref.path, ref.line, "scenarios");
     }
     for (const auto& point : points) {
-      std::string name;
       std::vector<const SweepValue*> values;
       for (const SweepValue& v : spec.set) values.push_back(&v);
       values.insert(values.end(), point.begin(), point.end());
       std::vector<std::string> overrides;
       for (const SweepValue* v : values) overrides.push_back(v->Assignment());
-      try {
-        name = LoadScenario(ref.path, overrides).name;
-      } catch (const InputError& e) {
-        const SweepValue* culprit = ValueOfError(e, values);
-        if (!culprit) {
-          throw InputError(spec.source, "scenario " + ref.path + ": " + e.what(), ref.line, "scenarios");
-        }
-        // Grid values sit on their own line; report the value's line, the key's otherwise.
-        throw InputError(spec.source, culprit->key + ": " + culprit->value + ": " + e.problem() + " (in scenario " +
-                                          fs::path(ref.path).filename().string() + ")",
-                         culprit->line, culprit->key);
-      }
-      if (name_of_file.count(name) && name_of_file[name] != ref.path) {
-        throw InputError(spec.source, "scenarios " + name_of_file[name] + " and " + ref.path + " share the name '" +
+      const std::string name = ScenarioNameWith(spec, ref, values, overrides);
+      if (file_of_name.count(name) && file_of_name[name] != ref.path) {
+        throw InputError(spec.source, "scenarios " + file_of_name[name] + " and " + ref.path + " share the name '" +
                                           name + "': cells and tables are named by it",
                          ref.line, "scenarios");
       }
-      name_of_file[name] = ref.path;
+      file_of_name[name] = ref.path;
       for (const std::string& mode : spec.modes) {
         for (const int seed : spec.seeds) {
           SweepCell cell;
