@@ -257,9 +257,6 @@ int RunSlurm(const SweepArgs& args, const bench::SweepMatrix& matrix, const benc
 }
 
 void Sweep(const SweepArgs& args) {
-  if (args.executor != "local" && args.executor != "slurm") {
-    throw InputError("--executor", "must be local or slurm, got '" + args.executor + "'", 0, "--executor");
-  }
   // The spec is read and every cell's scenario checked before anything is written or submitted.
   const bench::SweepSpec spec = bench::LoadSweepSpec(args.spec);
   const bench::SweepMatrix matrix = bench::ExpandSweep(spec);
@@ -344,7 +341,8 @@ void AddSweepCommands(CLI::App& app) {
                     "Rendering threads per cell (default: cores / jobs locally, 1 per Slurm task; "
                     "on Slurm also --cpus-per-task)")
       ->check(CLI::NonNegativeNumber);
-  sweep->add_option("--executor", sweep_args->executor, "local (default) or slurm");
+  sweep->add_option("--executor", sweep_args->executor, "local (default) or slurm")
+      ->check(CLI::IsMember({"local", "slurm"}));
   sweep->add_option("--slurm-opt", sweep_args->slurm_options,
                     "An extra sbatch option for the job array, as --slurm-opt=--partition=debug (repeatable)");
   sweep->add_flag("--dry-run", sweep_args->dry_run,
