@@ -4,7 +4,7 @@
 add_subdirectory(core)
 
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d rgbd)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d flann rgbd)
 
 bimslam_add_library(bimslam_slam bimslam::slam
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -17,6 +17,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/frontend/gyro.cc
     src/frontend/matcher.cc
     src/local_mapper.cc
+    src/loop/keyframe_database.cc
     src/map.cc
     src/options.cc
     src/orb_extractor.cc
@@ -30,4 +31,4 @@ bimslam_add_library(bimslam_slam bimslam::slam
 target_include_directories(bimslam_slam PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(bimslam_slam
   PUBLIC bimslam::core bimslam::bim
-  PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d opencv_rgbd Threads::Threads)
+  PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d opencv_flann opencv_rgbd Threads::Threads)

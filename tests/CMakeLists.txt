@@ -105,6 +105,7 @@ bimslam_add_test(test_slam
     slam/frontend/test_depth_odometry.cc
     slam/frontend/test_gyro.cc
     slam/frontend/test_matcher.cc
+    slam/loop/test_keyframe_database.cc
     slam/test_local_mapper.cc
     slam/test_map.cc
     slam/test_options.cc
