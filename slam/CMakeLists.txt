@@ -17,6 +17,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/frontend/gyro.cc
     src/frontend/matcher.cc
     src/local_mapper.cc
+    src/loop/geometric_check.cc
     src/loop/keyframe_database.cc
     src/map.cc
     src/options.cc
