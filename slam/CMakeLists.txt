@@ -10,6 +10,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/backend/optimizer.cc
+    src/backend/pose_graph.cc
     src/bim/bim_prior.cc
     src/bim/bim_state.cc
     src/frontend/accelerometer_up.cc

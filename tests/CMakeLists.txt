@@ -100,11 +100,13 @@ add_dependencies(test_peers_e2e rgbd_tum_standin bimslam)
 bimslam_add_test(test_slam
   SOURCES
     slam/backend/test_optimizer.cc
+    slam/backend/test_pose_graph.cc
     slam/backend/test_reprojection.cc
     slam/frontend/test_accelerometer_up.cc
     slam/frontend/test_depth_odometry.cc
     slam/frontend/test_gyro.cc
     slam/frontend/test_matcher.cc
+    slam/loop/test_geometric_check.cc
     slam/loop/test_keyframe_database.cc
     slam/test_local_mapper.cc
     slam/test_map.cc
