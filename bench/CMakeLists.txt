@@ -54,5 +54,7 @@ if(BIMSLAM_BUILD_BENCHMARKS)
     micro/slam_benchmark.cc)
   target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::slam bimslam::sim bimslam::scenes bimslam::bim
     benchmark::benchmark)
+  # The place-recognition benchmark times the SLAM core's internal keyframe database.
+  target_include_directories(bimslam_micro_benchmarks PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)
   bimslam_set_warnings(bimslam_micro_benchmarks)
 endif()

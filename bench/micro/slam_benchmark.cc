@@ -1,15 +1,20 @@
 // Tracking frames/s of the SLAM core's orb mode at 640x480, inline (deterministic) and threaded,
 // on the shared real recordings held in memory (no image decoding timed); and the time per
-// local bundle adjustment. Run from the repository root: build/bench/bimslam_micro_benchmarks
+// local bundle adjustment; and the place-recognition query with 2,000 keyframes stored. Run
+// from the repository root: build/bench/bimslam_micro_benchmarks
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <random>
 #include <string>
 
 #include "bimslam/sim/frame_source.h"
+#include "bimslam/slam/orb_extractor.h"
 #include "bimslam/slam/system.h"
+#include "loop/keyframe_database.h"
 
 namespace {
 
@@ -84,5 +89,94 @@ BENCHMARK(BM_OrbTrackSequence)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(3);
+
+// The ORB descriptors of the shared real recordings' frames (150: TUM fr2/desk, ICL kt3), as
+// the tracker extracts them (default options).
+const std::vector<std::vector<slam::Descriptor>>* RealDescriptors() {
+  static std::unique_ptr<std::vector<std::vector<slam::Descriptor>>> cache;
+  if (cache) return cache.get();
+  auto frames = std::make_unique<std::vector<std::vector<slam::Descriptor>>>();
+  for (int which : {0, 1}) {
+    const Sequence* sequence = Load(which);
+    if (!sequence) return nullptr;
+    const slam::SystemOptions options;
+    const slam::OrbExtractor extractor(options.extractor, sequence->camera);
+    const double baseline_fx = options.tracker.virtual_baseline_m * sequence->camera.fx;
+    for (const RgbdFrame& frame : sequence->frames) {
+      frames->push_back(extractor.Extract(frame, baseline_fx, options.tracker.max_depth_m).descriptors);
+    }
+  }
+  cache = std::move(frames);
+  return cache.get();
+}
+
+// The same features seen again: `bits` random bits of each descriptor flipped.
+std::vector<slam::Descriptor> Reobserved(std::vector<slam::Descriptor> d, int bits, std::mt19937_64& rng) {
+  for (slam::Descriptor& x : d) {
+    for (int k = 0; k < bits; ++k) {
+      const std::uint64_t bit = rng() % 256;
+      x[bit / 64] ^= std::uint64_t{1} << (bit % 64);
+    }
+  }
+  return d;
+}
+
+// One iteration is one query (the default options: 200 query descriptors, 500 stored per
+// keyframe) against 2,000 keyframes: the 150 real frames' descriptors, each frame stored ~13
+// times with 8 bits flipped per descriptor (a walk that comes back to every place a dozen
+// times, and whose consecutive frames overlap: the hard case for the index, whose buckets fill
+// with the repeats). The queries cycle through the frames, re-observed with 8 more bits flipped;
+// the revisited frame's copies should rank first ("top_is_revisit": the share of queries whose
+// best candidate is one of them; "top_votes_share": its votes over the query descriptors).
+// The time to add a keyframe is add_ms on average over the 2,000, worst_add_ms at most (the
+// rebuild of the tables when the descriptors pass a power of two).
+void BM_PlaceQuery(benchmark::State& state) {
+  const int keyframes = static_cast<int>(state.range(0));
+  const auto* frames = RealDescriptors();
+  if (!frames) {
+    state.SkipWithError("shared data missing");
+    return;
+  }
+  const int n_frames = static_cast<int>(frames->size());
+  std::mt19937_64 rng(1);
+  slam::KeyFrameDatabase db;
+  double add_ms = 0.0, worst_add_ms = 0.0;
+  for (int k = 0; k < keyframes; ++k) {
+    const std::vector<slam::Descriptor> descriptors = Reobserved((*frames)[k % n_frames], 8, rng);
+    const auto start = std::chrono::steady_clock::now();
+    db.Add(k, 0, descriptors);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    add_ms += ms / keyframes;
+    worst_add_ms = std::max(worst_add_ms, ms);
+  }
+  std::vector<std::vector<slam::Descriptor>> queries;
+  for (int f = 0; f < n_frames; ++f) queries.push_back(Reobserved((*frames)[f], 8, rng));
+  slam::PlaceQuery query;
+  double votes_share = 0.0;
+  std::int64_t done = 0, revisits = 0, candidates = 0, examined = 0, skipped = 0, within = 0;
+  for (auto _ : state) {
+    const int f = static_cast<int>(done % n_frames);
+    slam::KeyFrameDatabase::QueryStats stats;
+    const std::vector<slam::PlaceCandidate> c = db.Query(queries[f], query, &stats);
+    examined += stats.rows_examined;
+    within += stats.rows_within;
+    skipped += stats.buckets_skipped;
+    benchmark::DoNotOptimize(c.data());
+    revisits += !c.empty() && c.front().keyframe % n_frames == f;
+    if (!c.empty()) votes_share += static_cast<double>(c.front().votes) / stats.descriptors;
+    candidates += static_cast<std::int64_t>(c.size());
+    ++done;
+  }
+  state.counters["add_ms"] = add_ms;
+  state.counters["worst_add_ms"] = worst_add_ms;
+  state.counters["key_bits"] = db.key_bits();
+  state.counters["top_is_revisit"] = static_cast<double>(revisits) / std::max<std::int64_t>(done, 1);
+  state.counters["candidates"] = static_cast<double>(candidates) / std::max<std::int64_t>(done, 1);
+  state.counters["rows_examined"] = static_cast<double>(examined) / std::max<std::int64_t>(done, 1);
+  state.counters["top_votes_share"] = votes_share / std::max<std::int64_t>(done, 1);
+  state.counters["rows_within"] = static_cast<double>(within) / std::max<std::int64_t>(done, 1);
+  state.counters["buckets_skipped"] = static_cast<double>(skipped) / std::max<std::int64_t>(done, 1);
+}
+BENCHMARK(BM_PlaceQuery)->Arg(2000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
