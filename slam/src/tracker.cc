@@ -90,6 +90,9 @@ TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
   current_.outlier.assign(current_.features.size(), false);
   ++frames_since_keyframe_;
   ++frames_since_relocalisation_;
+  // A keyframe each time one is made (with the points the mapper gave it since), not all of
+  // them at the first loss.
+  SyncPlaces(map);
   previous_had_pose_ = state_ == State::kOk || state_ == State::kDeadReckoning;
   gyro_step_.reset();
   // Every frame steps the integrator (a frame without samples too: its interval must not be
@@ -647,28 +650,41 @@ void Tracker::MakeTemporaryPoints(const Map& map) {
   }
 }
 
+void Tracker::SyncPlaces(const Map& map) {
+  for (auto it = placed_.begin(); it != placed_.end();) {
+    if (map.keyframe(*it)) {
+      ++it;
+      continue;
+    }
+    places_.Remove(*it);
+    it = placed_.erase(it);
+  }
+  std::vector<Descriptor> descriptors;
+  for (const auto& [id, kf] : map.keyframes()) {
+    if (placed_.count(id)) continue;
+    descriptors.clear();
+    for (size_t j = 0; j < kf.points.size(); ++j) {
+      if (kf.points[j] != kNoId) descriptors.push_back(kf.features.descriptors[j]);
+    }
+    places_.Add(id, 0, descriptors);
+    placed_.insert(id);
+  }
+}
+
 bool Tracker::Relocalise(const Map& map) {
-  // Rank keyframes by how many of a sample of this frame's descriptors they hold.
+  // Keyframes ranked by the place database (the frame's descriptors matched within
+  // kDescriptorLow through LSH, votes weighted by rarity), then verified by PnP.
   const Features& f = current_.features;
   if (f.size() < 20) return false;
-  const int stride = std::max<int>(1, static_cast<int>(f.size()) / 150);
-  std::vector<std::pair<int, KeyFrameId>> scores;
-  for (const auto& [id, kf] : map.keyframes()) {
-    int score = 0;
-    for (int i = 0; i < static_cast<int>(f.size()); i += stride) {
-      int best = 256;
-      for (int j = 0; j < static_cast<int>(kf.points.size()); ++j) {
-        if (kf.points[j] != kNoId) best = std::min(best, HammingDistance(f.descriptors[i], kf.features.descriptors[j]));
-      }
-      if (best <= kDescriptorLow) ++score;
-    }
-    if (score >= 10) scores.emplace_back(-score, id);
-  }
-  std::sort(scores.begin(), scores.end());
-  if (static_cast<int>(scores.size()) > options_.relocalisation_candidates) scores.resize(options_.relocalisation_candidates);
+  SyncPlaces(map);
+  PlaceQuery query;
+  query.max_candidates = options_.relocalisation_candidates;
+  query.min_votes = 5;
+  const std::vector<PlaceCandidate> candidates = places_.Query(f.descriptors, query);
 
   const cv::Mat K = (cv::Mat_<double>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0, intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
-  for (const auto& [negative_score, kf_id] : scores) {
+  for (const PlaceCandidate& candidate : candidates) {
+    const KeyFrameId kf_id = candidate.keyframe;
     const KeyFrame& kf = *map.keyframe(kf_id);
     int n = 0;
     std::vector<PointId> matches = MatchByDescriptor(kf.features, kf.points, f, 0.75, &n);

@@ -4,11 +4,13 @@
 #pragma once
 
 #include <optional>
+#include <set>
 #include <vector>
 
 #include "backend/optimizer.h"
 #include "backend/reprojection.h"
 #include "frontend/gyro.h"
+#include "loop/keyframe_database.h"
 #include "bimslam/core/camera_model.h"
 #include "bimslam/slam/map.h"
 #include "bimslam/slam/options.h"
@@ -106,6 +108,9 @@ class Tracker {
   bool TrackReferenceKeyFrame(const Map& map);
   bool TrackLocalMap(Map& map);
   bool Relocalise(const Map& map);
+  // The place database follows the map: keyframes the map no longer holds (culled, or the map
+  // archived) leave it; new ones enter with the descriptors of their features that have points.
+  void SyncPlaces(const Map& map);
   int OptimiseAndDropOutliers(const Map& map);
   bool NeedKeyFrame(const Map& map, bool mapping_idle) const;
   std::vector<PlaneConstraint> PlaneConstraints(const Map& map) const;
@@ -145,6 +150,9 @@ class Tracker {
   // Points from the last frame's depth that are not in the map, for the motion model only
   // (ORB-SLAM's visual-odometry points); ids kTemporaryBase - index.
   std::vector<Eigen::Vector3d> temporary_points_;
+  // The current map's keyframes for Relocalise, and which ones it holds.
+  KeyFrameDatabase places_;
+  std::set<KeyFrameId> placed_;
 };
 
 inline constexpr PointId kTemporaryBase = -2;
