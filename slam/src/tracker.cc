@@ -679,6 +679,8 @@ bool Tracker::Relocalise(const Map& map) {
   SyncPlaces(map);
   PlaceQuery query;
   query.max_candidates = options_.relocalisation_candidates;
+  // A handful of the frame's descriptors found in a keyframe, as LSH finds only a share of
+  // the matches a full comparison would (the benchmark's top candidate holds ~45 % of them).
   query.min_votes = 5;
   const std::vector<PlaceCandidate> candidates = places_.Query(f.descriptors, query);
 
