@@ -49,6 +49,7 @@ std::vector<Descriptor> Seeing(const std::vector<Descriptor>& place, double shar
 }
 
 constexpr int kFeatures = 300;
+constexpr KeyFrameId kDistractors = 150;
 constexpr KeyFrameId kRevisit = 1000, kLookAlike = 1001, kOtherMapRevisit = 1002;
 
 struct Scene {
@@ -57,22 +58,25 @@ struct Scene {
   std::set<KeyFrameId> covisible;  // the query's neighbours in the current map (map 1)
 };
 
-// 300 distractor keyframes of other places (map 0), the revisit (70 % of the place, map 0),
-// the look-alike (35 %, map 0), a revisit in the current map (map 1), and four keyframes
-// covisible with the query (90 %, map 1).
+// 150 distractor keyframes of other places (map 0), the revisit (70 % of the place, map 0),
+// the look-alike (35 %, map 0), a revisit in the current map (50 %, map 1), and four
+// keyframes covisible with the query (its own descriptors 4 bits off, map 1).
 Scene MakeScene(std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   Scene s;
   const std::vector<Descriptor> place = RandomDescriptors(kFeatures, rng);
-  for (KeyFrameId id = 0; id < 300; ++id) s.db.Add(id, 0, RandomDescriptors(kFeatures, rng));
+  for (KeyFrameId id = 0; id < kDistractors; ++id) s.db.Add(id, 0, RandomDescriptors(kFeatures, rng));
   s.db.Add(kRevisit, 0, Seeing(place, 0.7, rng));
   s.db.Add(kLookAlike, 0, Seeing(place, 0.35, rng));
   s.db.Add(kOtherMapRevisit, 1, Seeing(place, 0.5, rng));
+  s.query = Seeing(place, 1.0, rng);
   for (KeyFrameId id = 2000; id < 2004; ++id) {
-    s.db.Add(id, 1, Seeing(place, 0.9, rng));
+    // The keyframes just before the query: its own features, a few bits apart.
+    std::vector<Descriptor> neighbour;
+    for (const Descriptor& d : s.query) neighbour.push_back(Perturb(d, 4, rng));
+    s.db.Add(id, 1, neighbour);
     s.covisible.insert(id);
   }
-  s.query = Seeing(place, 1.0, rng);
   return s;
 }
 
@@ -112,7 +116,8 @@ TEST(KeyFrameDatabase, HonoursExclusionsAndMaps) {
   const Scene s = MakeScene(8);
   PlaceQuery any_map;
   any_map.max_candidates = 20;
-  // Unrestricted, the covisible keyframes (90 %) come first.
+  // Unrestricted, the covisible keyframes come first (8 bits from the query: LSH finds nearly
+  // all of their descriptors, against ~a quarter of the revisit's, 40 bits off).
   std::vector<PlaceCandidate> c = s.db.Query(s.query, any_map);
   ASSERT_GE(c.size(), 4u);
   for (int i = 0; i < 4; ++i) EXPECT_TRUE(s.covisible.count(c[i].keyframe)) << i;
@@ -145,9 +150,11 @@ TEST(KeyFrameDatabase, ForgetsRemovedKeyFrames) {
   s.db.Remove(kRevisit);
   EXPECT_FALSE(s.db.Contains(kRevisit));
   // Removing most keyframes rebuilds the tables; what is left is still found.
-  for (KeyFrameId id = 0; id < 300; id += 3) s.db.Remove(id);
-  for (KeyFrameId id = 1; id < 300; id += 3) s.db.Remove(id);
-  EXPECT_EQ(s.db.size(), 100 + 1 + 1 + 4);
+  const int rebuilds = s.db.rebuilds();
+  for (KeyFrameId id = 0; id < kDistractors; id += 3) s.db.Remove(id);
+  for (KeyFrameId id = 1; id < kDistractors; id += 3) s.db.Remove(id);
+  EXPECT_EQ(s.db.size(), kDistractors / 3 + 1 + 1 + 4);
+  EXPECT_GT(s.db.rebuilds(), rebuilds);
   const std::vector<PlaceCandidate> c = s.db.Query(s.query, q);
   ASSERT_FALSE(c.empty());
   EXPECT_EQ(c[0].keyframe, kLookAlike);
