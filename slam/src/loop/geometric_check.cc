@@ -1,6 +1,7 @@
 #include "loop/geometric_check.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -24,6 +25,36 @@ Pose Umeyama(const std::vector<PointPair>& pairs, const std::vector<int>& use) {
 
 double TriangleArea(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2) {
   return 0.5 * (p1 - p0).cross(p2 - p0).norm();
+}
+
+// Gauss-Newton on sum_i e_i^T (C_b + R C_a R^T)^-1 e_i, e_i = p_b - (R p_a + t), over the
+// inliers, the covariance held at each step's rotation; the update is t += v, R = exp(w) R.
+Pose RefineWeighted(const std::vector<PointPair>& pairs, const std::vector<bool>& inlier,
+                    const std::vector<Eigen::Matrix3d>& cov_a, const std::vector<Eigen::Matrix3d>& cov_b,
+                    const Pose& T_b_a, int steps) {
+  Eigen::Matrix3d R = T_b_a.rotation();
+  Eigen::Vector3d t = T_b_a.translation();
+  for (int step = 0; step < steps; ++step) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      if (!inlier[i]) continue;
+      const Eigen::Vector3d q = R * pairs[i].p_a;
+      const Eigen::Vector3d e = pairs[i].p_b - (q + t);
+      const Eigen::Matrix3d W = (cov_b[i] + R * cov_a[i] * R.transpose()).inverse();
+      Eigen::Matrix<double, 3, 6> J;  // d(R p_a + t) / d(v, w)
+      J << Eigen::Matrix3d::Identity(), -Hat(q);
+      H += J.transpose() * W * J;
+      g += J.transpose() * W * e;
+    }
+    const Eigen::Matrix<double, 6, 1> delta = H.ldlt().solve(g);
+    if (!delta.allFinite()) break;
+    t += delta.head<3>();
+    const Eigen::Vector3d w = delta.tail<3>();
+    if (w.norm() > 0.0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * R;
+    if (delta.norm() < 1e-10) break;
+  }
+  return Pose(R, t);
 }
 
 struct Classified {
@@ -154,6 +185,17 @@ GeometricCheckResult CheckLoopGeometry(const std::vector<PointPair>& pairs, doub
     const bool same = next == inlier;
     inlier = next;
     if (same) break;
+  }
+  // umeyama weighs every pair alike, while a far point's depth is many times noisier than a
+  // near one's: a few Gauss-Newton steps on the inliers' Mahalanobis distances give the
+  // maximum-likelihood motion, then the inliers are classified by it.
+  const Pose refined = RefineWeighted(pairs, inlier, cov_a, cov_b, best_T, options.refinements);
+  std::vector<bool> refined_inlier(n);
+  const Classified c = classify(refined, &refined_inlier);
+  if (c.inliers >= best.inliers) {
+    best = c;
+    best_T = refined;
+    inlier = refined_inlier;
   }
   out.T_b_a = best_T;
   out.inliers = best.inliers;

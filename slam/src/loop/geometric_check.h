@@ -2,7 +2,8 @@
 // descriptor, each with its metric depth, so each pair is two 3-D points in the two cameras.
 // A true revisit puts them in one rigid motion T_b_a; a look-alike place (the same appearance
 // with other geometry behind it) does not. RANSAC on minimal samples of three pairs, solved
-// and refitted on the inliers by Eigen's umeyama (least-squares rigid motion).
+// and refitted on the inliers by Eigen's umeyama (least-squares rigid motion), then polished
+// by Gauss-Newton on the inliers' Mahalanobis distances (the maximum-likelihood motion).
 //
 // A pair is an inlier when its residual e = p_b - T_b_a p_a lies inside the chi-square bound
 // of its covariance, propagated from the sensor model: the pixel noise (sigma_px) lateral to
@@ -31,7 +32,7 @@ struct GeometricCheckOptions {
   double confidence = 0.999;  // stops RANSAC early once this sure of the best sample
   // A sample whose triangle is smaller than this (m^2) in either camera fixes no rotation.
   double min_sample_area_m2 = 1e-3;
-  int refinements = 3;  // umeyama refits on the inliers
+  int refinements = 3;  // umeyama refits on the inliers, then weighted Gauss-Newton steps
   std::uint64_t seed = 1;
   std::vector<std::string> Validate() const;
 };

@@ -85,9 +85,9 @@ TEST(GeometricCheck, AcceptsATrueRevisitAndRecoversItsMotion) {
   int false_inliers = 0;
   for (size_t i = 0; i < p.pairs.size(); ++i) false_inliers += r.inlier[i] && !p.true_inlier[i];
   EXPECT_LE(false_inliers, 2);
-  // Least squares over n pairs of residual sigma s: the translation within s / sqrt(n), the
-  // rotation within s / (sqrt(n) spread) (the unweighted fit is less efficient than the
-  // optimal one, hence the factor 5 on top of the statistical bound of ~3).
+  // Least squares over n pairs of residual sigma s (RMS over the pairs): the translation within
+  // s / sqrt(n), the rotation within s / (sqrt(n) spread), per axis and one sigma; 5 of them
+  // bounds the 3-D error beyond 3 sigma (held over 40 seeds).
   const double n = p.inliers;
   const double tol_t = 5.0 * p.pair_sigma_rms / std::sqrt(n);
   const double tol_r = 5.0 * p.pair_sigma_rms / (std::sqrt(n) * p.spread_rms);
