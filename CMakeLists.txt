@@ -21,6 +21,22 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 include(cmake/BimslamTargets.cmake)
 
+# Descriptor distances (HammingDistance, features.h) are popcounts, in every match the tracker,
+# the mapper and the place database make. Without the instruction, gcc calls libgcc's bit-trick
+# popcount (about 8x slower here). Enabled only where the compiler accepts it and the build
+# machine runs it; it changes no result (integer arithmetic only).
+option(BIMSLAM_POPCNT "Use the CPU's popcount instruction when the build machine has it" ON)
+if(BIMSLAM_POPCNT AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$")
+  include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS -mpopcnt)
+  check_cxx_source_runs("int main(int argc, char**) { return __builtin_popcountll(static_cast<unsigned long long>(argc) * 3u) == 2 ? 0 : 1; }"
+                        BIMSLAM_HAVE_POPCNT)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(BIMSLAM_HAVE_POPCNT)
+    add_compile_options(-mpopcnt)
+  endif()
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs rgbd)
