@@ -342,11 +342,11 @@ TEST(WallMapper, AssociatesGrowsKeepsFacesApartAndMerges) {
 
 // ---- the geometric segmenter on synthetic depth ------------------------------------------------
 
-// A room seen from a camera held level 1.4 m above the floor (camera frame: x right, y down, z
-// ahead): a wall 4 m ahead, a wall 1.5 m to the left, the floor and the ceiling, and optionally
-// a desk front 3 m ahead, 0.75 m high. Depth carries the stereo noise, k on 1/z; each pixel's
-// surface is returned in `truth` (0 none, 1 front wall, 2 left wall, 3 floor, 4 ceiling, 5 desk).
-RgbdFrame Room(const CameraModel& camera, double k, bool desk, Image<int>* truth, std::uint64_t seed) {
+// Depth of a synthetic scene with the stereo noise, k on 1/z: `surfaces(r, hit)` calls
+// hit(z, id) for each surface the pixel ray r = (x, y, 1) meets at depth z; the nearest (beyond
+// 0.1 m) is the pixel's, and its id goes into `truth` (0: none).
+template <typename Surfaces>
+RgbdFrame NoisyDepth(const CameraModel& camera, double k, std::uint64_t seed, Image<int>* truth, const Surfaces& surfaces) {
   RgbdFrame f;
   f.depth = Image<float>(camera.width, camera.height, std::numeric_limits<float>::quiet_NaN());
   *truth = Image<int>(camera.width, camera.height, 0);
@@ -356,25 +356,34 @@ RgbdFrame Room(const CameraModel& camera, double k, bool desk, Image<int>* truth
       const Eigen::Vector3d r((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
       double best = std::numeric_limits<double>::infinity();
       int surface = 0;
-      const auto hit = [&](double z, int id) {
+      surfaces(r, [&](double z, int id) {
         if (z > 0.1 && z < best) {
           best = z;
           surface = id;
         }
-      };
-      hit(4.0, 1);
-      if (r.x() < 0) hit(-1.5 / r.x(), 2);
-      if (r.y() > 0) hit(1.4 / r.y(), 3);
-      if (r.y() < 0) hit(-1.3 / r.y(), 4);
-      if (desk) {
-        const Eigen::Vector3d p = r * 3.0;
-        if (p.x() > -0.6 && p.x() < 0.6 && p.y() > 0.65 && p.y() < 1.4) hit(3.0, 5);
-      }
+      });
       (*truth)(u, v) = surface;
       f.depth(u, v) = static_cast<float>(1.0 / (1.0 / best + k * StandardNormal(rng)));
     }
   }
   return f;
+}
+
+// A room seen from a camera held level 1.4 m above the floor (camera frame: x right, y down, z
+// ahead): a wall 4 m ahead, a wall 1.5 m to the left, the floor and the ceiling, and optionally
+// a desk front 3 m ahead, 0.75 m high. Depth carries the stereo noise, k on 1/z; each pixel's
+// surface is returned in `truth` (0 none, 1 front wall, 2 left wall, 3 floor, 4 ceiling, 5 desk).
+RgbdFrame Room(const CameraModel& camera, double k, bool desk, Image<int>* truth, std::uint64_t seed) {
+  return NoisyDepth(camera, k, seed, truth, [desk](const Eigen::Vector3d& r, const auto& hit) {
+    hit(4.0, 1);
+    if (r.x() < 0) hit(-1.5 / r.x(), 2);
+    if (r.y() > 0) hit(1.4 / r.y(), 3);
+    if (r.y() < 0) hit(-1.3 / r.y(), 4);
+    if (desk) {
+      const Eigen::Vector3d p = r * 3.0;
+      if (p.x() > -0.6 && p.x() < 0.6 && p.y() > 0.65 && p.y() < 1.4) hit(3.0, 5);
+    }
+  });
 }
 
 // The share of each true surface's pixels held by the one region that holds most of them, and
@@ -467,38 +476,21 @@ TEST(GeometricSegmenter, AnObjectBelowEyeLevelBeforeAWallIsNoWall) {
 // above the floor; its top at top_y (camera frame, y down). Surfaces: 1 the wall, 2 the floor,
 // 3 the ceiling, 4 the side walls, 5 the cabinet's front, 6 its top, 7 its sides.
 RgbdFrame CabinetBeforeWall(const CameraModel& camera, double k, double top_y, Image<int>* truth, std::uint64_t seed) {
-  RgbdFrame f;
-  f.depth = Image<float>(camera.width, camera.height, std::numeric_limits<float>::quiet_NaN());
-  *truth = Image<int>(camera.width, camera.height, 0);
   constexpr double kWall = 2.5, kFront = 2.08, kHalfWidth = 0.5, kFloor = 1.4;
-  Rng rng(seed);
-  for (int v = 0; v < camera.height; ++v) {
-    for (int u = 0; u < camera.width; ++u) {
-      const Eigen::Vector3d r((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
-      double best = std::numeric_limits<double>::infinity();
-      int surface = 0;
-      const auto hit = [&](double z, int id) {
-        if (z > 0.1 && z < best) {
-          best = z;
-          surface = id;
-        }
-      };
-      const auto in_cabinet = [&](const Eigen::Vector3d& p, double slack) {
-        return std::abs(p.x()) <= kHalfWidth + slack && p.y() >= top_y - slack && p.y() <= kFloor &&
-               p.z() >= kFront - slack && p.z() <= kWall;
-      };
-      hit(kWall, 1);
-      if (r.y() > 0) hit(kFloor / r.y(), 2);
-      if (r.y() < 0) hit(-1.3 / r.y(), 3);
-      if (r.x() != 0) hit(1.5 / std::abs(r.x()), 4);
-      if (in_cabinet(r * kFront, 1e-9)) hit(kFront, 5);
-      if (r.y() > 0 && in_cabinet(r * (top_y / r.y()), 1e-9)) hit(top_y / r.y(), 6);
-      if (r.x() != 0 && in_cabinet(r * (kHalfWidth / std::abs(r.x())), 1e-9)) hit(kHalfWidth / std::abs(r.x()), 7);
-      (*truth)(u, v) = surface;
-      f.depth(u, v) = static_cast<float>(1.0 / (1.0 / best + k * StandardNormal(rng)));
-    }
-  }
-  return f;
+  const auto in_cabinet = [top_y](const Eigen::Vector3d& p) {
+    constexpr double kSlack = 1e-9;
+    return std::abs(p.x()) <= kHalfWidth + kSlack && p.y() >= top_y - kSlack && p.y() <= kFloor &&
+           p.z() >= kFront - kSlack && p.z() <= kWall;
+  };
+  return NoisyDepth(camera, k, seed, truth, [&](const Eigen::Vector3d& r, const auto& hit) {
+    hit(kWall, 1);
+    if (r.y() > 0) hit(kFloor / r.y(), 2);
+    if (r.y() < 0) hit(-1.3 / r.y(), 3);
+    if (r.x() != 0) hit(1.5 / std::abs(r.x()), 4);
+    if (in_cabinet(r * kFront)) hit(kFront, 5);
+    if (r.y() > 0 && in_cabinet(r * (top_y / r.y()))) hit(top_y / r.y(), 6);
+    if (r.x() != 0 && in_cabinet(r * (kHalfWidth / std::abs(r.x())))) hit(kHalfWidth / std::abs(r.x()), 7);
+  });
 }
 
 TEST(GeometricSegmenter, AnObjectWithTheWallShowingAroundItIsNoWall) {
