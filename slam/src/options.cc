@@ -1,17 +1,11 @@
 #include "bimslam/slam/options.h"
 
+#include "require.h"
+
 #include <sstream>
 
 namespace bimslam::slam {
 namespace {
-
-template <typename T>
-void Require(bool ok, const char* field, const char* rule, T value, std::vector<std::string>* problems) {
-  if (ok) return;
-  std::ostringstream s;
-  s << field << " must be " << rule << " (is " << value << ")";
-  problems->push_back(s.str());
-}
 
 void Append(const std::string& prefix, const std::vector<std::string>& from, std::vector<std::string>* to) {
   for (const auto& p : from) to->push_back(prefix + p);

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "require.h"
+
 namespace bimslam::slam {
 namespace {
 
@@ -66,20 +68,14 @@ struct Classified {
 
 std::vector<std::string> GeometricCheckOptions::Validate() const {
   std::vector<std::string> p;
-  auto require = [&p](bool ok, const char* what, double value) {
-    if (ok) return;
-    std::ostringstream s;
-    s << what << " (is " << value << ")";
-    p.push_back(s.str());
-  };
-  require(depth_noise_at_1m > 0.0, "depth_noise_at_1m must be > 0", depth_noise_at_1m);
-  require(depth_unit_m >= 0.0, "depth_unit_m must be >= 0", depth_unit_m);
-  require(chi2_threshold > 0.0, "chi2_threshold must be > 0", chi2_threshold);
-  require(min_inliers >= 3, "min_inliers must be >= 3", min_inliers);
-  require(max_iterations >= 1, "max_iterations must be >= 1", max_iterations);
-  require(confidence > 0.0 && confidence < 1.0, "confidence must be in (0, 1)", confidence);
-  require(min_sample_area_m2 >= 0.0, "min_sample_area_m2 must be >= 0", min_sample_area_m2);
-  require(refinements >= 0, "refinements must be >= 0", refinements);
+  Require(depth_noise_at_1m > 0.0, "depth_noise_at_1m", "> 0", depth_noise_at_1m, &p);
+  Require(depth_unit_m >= 0.0, "depth_unit_m", ">= 0", depth_unit_m, &p);
+  Require(chi2_threshold > 0.0, "chi2_threshold", "> 0", chi2_threshold, &p);
+  Require(min_inliers >= 3, "min_inliers", ">= 3", min_inliers, &p);
+  Require(max_iterations >= 1, "max_iterations", ">= 1", max_iterations, &p);
+  Require(confidence > 0.0 && confidence < 1.0, "confidence", "in (0, 1)", confidence, &p);
+  Require(min_sample_area_m2 >= 0.0, "min_sample_area_m2", ">= 0", min_sample_area_m2, &p);
+  Require(refinements >= 0, "refinements", ">= 0", refinements, &p);
   return p;
 }
 

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "require.h"
+
 namespace bimslam::slam {
 namespace {
 
@@ -81,24 +83,16 @@ int EvenlySpread(int k, int n, int used) { return static_cast<int>(static_cast<s
 
 std::vector<std::string> KeyFrameDatabaseOptions::Validate() const {
   std::vector<std::string> p;
-  auto require = [&p](bool ok, const char* what, double value) {
-    if (ok) return;
-    std::ostringstream s;
-    s << what << " (is " << value << ")";
-    p.push_back(s.str());
-  };
-  require(max_descriptors_per_keyframe >= 1, "max_descriptors_per_keyframe must be >= 1", max_descriptors_per_keyframe);
-  require(max_query_descriptors >= 1, "max_query_descriptors must be >= 1", max_query_descriptors);
-  require(max_hamming >= 0 && max_hamming <= 256, "max_hamming must be in [0, 256]", max_hamming);
-  require(lsh_tables >= 1 && lsh_tables <= 64, "lsh_tables must be in [1, 64]", lsh_tables);
-  require(lsh_multi_probe_level >= 0 && lsh_multi_probe_level <= 2, "lsh_multi_probe_level must be in [0, 2]",
-          lsh_multi_probe_level);
-  require(extra_key_bits >= -4 && extra_key_bits <= 8, "extra_key_bits must be in [-4, 8]", extra_key_bits);
+  Require(max_descriptors_per_keyframe >= 1, "max_descriptors_per_keyframe", ">= 1", max_descriptors_per_keyframe, &p);
+  Require(max_query_descriptors >= 1, "max_query_descriptors", ">= 1", max_query_descriptors, &p);
+  Require(max_hamming >= 0 && max_hamming <= 256, "max_hamming", "in [0, 256]", max_hamming, &p);
+  Require(lsh_tables >= 1 && lsh_tables <= 64, "lsh_tables", "in [1, 64]", lsh_tables, &p);
+  Require(lsh_multi_probe_level >= 0 && lsh_multi_probe_level <= 2, "lsh_multi_probe_level", "in [0, 2]", lsh_multi_probe_level, &p);
+  Require(extra_key_bits >= -4 && extra_key_bits <= 8, "extra_key_bits", "in [-4, 8]", extra_key_bits, &p);
   // FLANN may keep an array or a bitset of 2^bits keys per table.
-  require(min_key_bits >= 1 && min_key_bits <= 28, "min_key_bits must be in [1, 28]", min_key_bits);
-  require(max_key_bits >= min_key_bits && max_key_bits <= 28, "max_key_bits must be in [min_key_bits, 28]",
-          max_key_bits);
-  require(max_bucket_rows >= 1, "max_bucket_rows must be >= 1", max_bucket_rows);
+  Require(min_key_bits >= 1 && min_key_bits <= 28, "min_key_bits", "in [1, 28]", min_key_bits, &p);
+  Require(max_key_bits >= min_key_bits && max_key_bits <= 28, "max_key_bits", "in [min_key_bits, 28]", max_key_bits, &p);
+  Require(max_bucket_rows >= 1, "max_bucket_rows", ">= 1", max_bucket_rows, &p);
   return p;
 }
 

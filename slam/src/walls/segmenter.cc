@@ -276,7 +276,7 @@ class GeometricSegmenter : public Segmenter {
         if (v < gap) continue;  // cut by the image's top edge
         const float z = frame.depth(u, v), z_above = frame.depth(u, v - gap);
         if (!(std::isfinite(z_above) && z_above > 0.f)) continue;  // glass, sky, out of range: no say
-        const double step = std::max(options_.behind_min_m, 3.0 * k * z * z);
+        const double step = BehindStep(z);
         (z_above > z + step ? farther_above : joined_above)[id] += 1;
       }
     }
@@ -311,6 +311,10 @@ class GeometricSegmenter : public Segmenter {
   struct Moments;
   struct Region;
 
+  // How much farther than depth z a surface must be to stand behind it: 3 sigma_z, at least
+  // behind_min_m.
+  double BehindStep(double z) const { return std::max(options_.behind_min_m, 3.0 * options_.noise_at_1m * z * z); }
+
   // Per region, whether a wall shows behind it above it, or both left and right of it: along
   // most of the columns (rows) of that side that reach another region within two cells beyond
   // its edge, the first such region is a vertical plane parallel to it, between the behind step
@@ -323,7 +327,6 @@ class GeometricSegmenter : public Segmenter {
     std::vector<char> before(regions.size(), 0);
     if (options_.max_before_wall_m <= 0.0) return before;
     const int w = frame.depth.width(), h = frame.depth.height();
-    const double k = options_.noise_at_1m;
     const double cos_parallel = std::cos(options_.vertical_tolerance_deg * kDegree);
     const int gap = std::max(1, options_.edge_gap_pixels), reach = 2 * options_.cell_pixels;
     std::vector<Eigen::Vector3d> normal(regions.size());
@@ -334,7 +337,7 @@ class GeometricSegmenter : public Segmenter {
       const double w_id = regions[id].theta.dot(r), w_other = regions[other].theta.dot(r);
       if (!(w_id > 0.0 && w_other > 0.0)) return false;
       const double z = 1.0 / w_id, behind = 1.0 / w_other - z;
-      return behind >= std::max(options_.behind_min_m, 3.0 * k * z * z) && behind <= options_.max_before_wall_m;
+      return behind >= BehindStep(z) && behind <= options_.max_before_wall_m;
     };
     enum { kLeft, kRight, kTop };
     std::vector<std::array<int, 3>> reached(regions.size(), {0, 0, 0}), shows(regions.size(), {0, 0, 0});
