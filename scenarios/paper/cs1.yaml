@@ -1,7 +1,7 @@
 # cs1 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 16 visible walls,
 # 5 spaces, 48 m2, 51 m walked in 377 s. Environment preset cs1, stage cs-early;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
-# Simulated (`bimslam run --sequences`): 16 walls in view, 5 spaces, 41 m2.
+# Simulated (`bimslam run --sequences`): 15 walls in view, 5 spaces, 41 m2.
 # Walls in view: a face in the camera's field, within 4 m, for at least 2 s.
 name: cs1
 building: {preset: cs1}
@@ -9,7 +9,7 @@ stage: cs-early
 seed: 1
 trajectory:
   path_length_m: 51
-  walk: {peak_turn_rate: 0.8}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
+  walk: {peak_turn_rate: 0.5}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
   duration_s: 377
 sensor:
   base: d435i-848

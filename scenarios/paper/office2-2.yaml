@@ -1,7 +1,7 @@
 # office2-2 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 10 visible walls,
 # 3 spaces, 168 m2, 73 m walked in 370 s. Environment preset office2, stage finished;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
-# Simulated (`bimslam run --sequences`): 9 walls in view, 3 spaces, 119 m2.
+# Simulated (`bimslam run --sequences`): 11 walls in view, 3 spaces, 119 m2.
 # One office2 layout stands for all four of its sequences; the walk through 3 of its spaces
 # comes closest to the table (walls in view: a face in the camera's field, within 4 m, for 2 s).
 name: office2-2
@@ -11,7 +11,7 @@ seed: 1
 trajectory:
   spaces: [corridor, room 1, room 3]   # the spaces this sequence walks through
   path_length_m: 73
-  walk: {peak_turn_rate: 0.8}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
+  walk: {peak_turn_rate: 0.5}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
   duration_s: 370
 sensor:
   base: d435i-848

@@ -30,6 +30,8 @@ constexpr double kMaxRun = 10.0;           // m walked without a pause, where a 
 constexpr int kBlendNodes = 32;
 constexpr double kMinRamp = 1.0;          // s: shortest speed ramp
 constexpr double kEndRoom = 0.1;          // m: a cut this close after a blend makes its corner a stop
+constexpr double kMinRound = 1.6;         // m: the smallest side of a room's round (WalkThroughSpaces)
+constexpr double kMaxRound = 3.0;         // m: the largest
 
 // Quintic ease 0 -> 1 on [0, 1] with zero first and second derivatives at both ends.
 struct Ease {
@@ -1192,19 +1194,67 @@ std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene, const
       if (sides[0] >= 0 && sides[1] >= 0 && sides[0] != sides[1]) doors.push_back({c.head<2>(), sides[0], sides[1]});
     }
   }
+  // The rectangle a round of a space follows: a metre inside its walls, a quarter of its size
+  // where narrower. A room's round (`cap`) is at most kMaxRound a side, about its centre: a
+  // person looks round a large room from its middle rather than walking along its walls.
+  const auto round_of = [](const scenes::Space& space, bool cap) {
+    const Eigen::Vector2d size = space.max - space.min;
+    Eigen::Vector2d inset = (size / 4).cwiseMin(Eigen::Vector2d(1.0, 1.0));
+    if (cap) inset = inset.cwiseMax((size.array() - kMaxRound).matrix() / 2);
+    return std::make_pair(Eigen::Vector2d(space.min + inset), Eigen::Vector2d(space.max - inset));
+  };
+  // A room entered at `entry` (just inside a door) is walked round, as a person looks round a
+  // room: in from the door to the round's side nearest it, along that side to a corner, round
+  // the other three corners (counter-clockwise) and back along the door's side, then out. Every
+  // turn is a corner of about 90 degrees, which the walk rounds while moving; turning back at
+  // the room's centre made a turn on the spot of 180 degrees in every room. A room too small
+  // for its corners to be rounded while walking (a round under kMinRound across) gets its
+  // centre instead: there four corners would be four turns on the spot.
+  const auto room_round = [&](const scenes::Space& space, const Eigen::Vector2d& entry) {
+    const auto [lo, hi] = round_of(space, true);
+    if ((hi - lo).minCoeff() < kMinRound) return std::vector<Eigen::Vector2d>{0.5 * (space.min + space.max)};
+    const Eigen::Vector2d corner[4] = {lo, {hi.x(), lo.y()}, hi, {lo.x(), hi.y()}};  // counter-clockwise
+    // The door's side of the space, and the corner that side's edge of the round runs towards
+    // counter-clockwise: sides x-min, y-min, x-max, y-max lead to corners 0, 1, 2, 3.
+    const double gap[4] = {entry.x() - space.min.x(), entry.y() - space.min.y(), space.max.x() - entry.x(),
+                           space.max.y() - entry.y()};
+    const int side = static_cast<int>(std::min_element(gap, gap + 4) - gap);
+    Eigen::Vector2d in = entry.cwiseMax(lo).cwiseMin(hi);
+    if (side % 2 == 0) {
+      in.x() = side == 0 ? lo.x() : hi.x();
+    } else {
+      in.y() = side == 1 ? lo.y() : hi.y();
+    }
+    std::vector<Eigen::Vector2d> round = {in};
+    for (int k = 0; k < 4; ++k) round.push_back(corner[(side + k) % 4]);
+    round.push_back(in);
+    // A door facing a corner of the round: the way in meets it there.
+    std::vector<Eigen::Vector2d> kept;
+    for (const Eigen::Vector2d& p : round) {
+      if (kept.empty() || (p - kept.back()).norm() > 0.2) kept.push_back(p);
+    }
+    return kept;
+  };
   std::vector<Eigen::Vector2d> path;
   std::set<int> visited;
   const double floor_z = scene.plan.walls.front().base_elevation();
-  std::function<void(int)> visit = [&](int s) {
+  std::function<void(int, const Eigen::Vector2d*)> visit = [&](int s, const Eigen::Vector2d* entry) {
     visited.insert(s);
     const scenes::Space& space = scene.spaces[s];
-    if (!space.corridor) path.push_back(0.5 * (space.min + space.max));
+    if (!space.corridor) {
+      if (entry != nullptr) {
+        const std::vector<Eigen::Vector2d> round = room_round(space, *entry);
+        path.insert(path.end(), round.begin(), round.end());
+      } else {
+        path.push_back(0.5 * (space.min + space.max));
+      }
+    }
     for (const Door& d : doors) {
       const int next = d.a == s ? d.b : d.b == s ? d.a : -1;
       if (next < 0 || !allowed[next] || visited.count(next)) continue;
       const Eigen::Vector2d here = clamp_into(space, d.centre), there = clamp_into(scene.spaces[next], d.centre);
       path.insert(path.end(), {here, d.centre, there});
-      visit(next);
+      visit(next, &there);
       path.insert(path.end(), {there, d.centre, here});
     }
   };
@@ -1216,7 +1266,10 @@ std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene, const
   if (scene.spaces[start].corridor && !doors.empty()) {
     path.push_back(clamp_into(scene.spaces[start], scene.spaces[start].min));
   }
-  visit(start);
+  visit(start, nullptr);
+  // Back to where the walk began, so that the tour is a circuit: repeated, it turns back once,
+  // at its start, instead of at both of its ends.
+  if (path.size() > 1 && (path.back() - path.front()).norm() > 0.2) path.push_back(path.front());
   const size_t wanted = static_cast<size_t>(std::count(allowed.begin(), allowed.end(), true));
   if (visited.size() != wanted) {
     throw InputError(scene.plan.source, only.empty() ? "not every space is reachable through doors"
@@ -1225,9 +1278,7 @@ std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene, const
   }
   if (visited.size() == 1) {
     // One space alone: a round along its walls, a metre inside them (less in a narrow space).
-    const scenes::Space& space = scene.spaces[start];
-    const Eigen::Vector2d inset = ((space.max - space.min) / 4).cwiseMin(Eigen::Vector2d(1.0, 1.0));
-    const Eigen::Vector2d lo = space.min + inset, hi = space.max - inset;
+    const auto [lo, hi] = round_of(scene.spaces[start], false);
     path = {lo, {hi.x(), lo.y()}, hi, {lo.x(), hi.y()}, lo};
   }
   std::vector<Eigen::Vector3d> points;

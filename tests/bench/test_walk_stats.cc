@@ -152,6 +152,10 @@ TEST(WalkStats, APaperWalkTurnsAndFacesWallsAsHandheldRecordingsDo) {
   EXPECT_GE(walk.angular_rate_deg_s.median, 5.0);
   EXPECT_LE(walk.angular_rate_deg_s.median, 13.0);
   EXPECT_GE(walk.angular_rate_deg_s.p10, 2.0);  // a hand is never quite still
+  // Turns as slow as a person filming turns: the real references' p90 is 15.5-18.6 deg/s
+  // (bench/RESULTS.md); the rooms' rounds and 0.5 rad/s turns bring the walk to about 27, and
+  // turning back on the spot at 0.8 rad/s gave 43.
+  EXPECT_LT(walk.angular_rate_deg_s.p90, 32.0);
   EXPECT_LT(walk.filled_frame_share, 0.05);
   EXPECT_LT(walk.largest_plane_share.median, 0.45);
   // Without the gaze seek the camera stares at the walls it walks towards; the stress option
@@ -160,6 +164,9 @@ TEST(WalkStats, APaperWalkTurnsAndFacesWallsAsHandheldRecordingsDo) {
   EXPECT_GT(no_seek.filled_frame_share, walk.filled_frame_share + 0.03);
   const WalkStats inspecting = Office14({"trajectory.walk.inspect_walls_m=1.2"});
   EXPECT_GT(inspecting.filled_frame_share, walk.filled_frame_share + 0.03);
+  // The stress option of fast turns turns faster.
+  const WalkStats fast = Office14({"trajectory.walk.peak_turn_rate=1.2"});
+  EXPECT_GT(fast.angular_rate_deg_s.p90, walk.angular_rate_deg_s.p90 + 10.0);
   // Without the wander a standing camera is still: the slowest tenth of the windows stops.
   const WalkStats steady = Office14({"trajectory.walk.gaze_wander_rate=0"});
   EXPECT_LT(steady.angular_rate_deg_s.p10, 1.0);

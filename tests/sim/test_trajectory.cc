@@ -561,3 +561,46 @@ TEST(SimScenario, ReadsTheWalksNewKeys) {
 
 }  // namespace
 }  // namespace bimslam::sim
+
+namespace bimslam::sim {
+namespace {
+
+// A room is looked round, not turned back in: every turn in a room large enough for a round is
+// a corner the walk rounds or a turn on the spot of at most ~100 degrees (the sharpest corner a
+// blend takes), never the 180 degrees of turning back at the room's centre; the tour is a
+// circuit, so that repeating it turns back only where it began.
+TEST(WalkThroughSpaces, LooksRoundARoomWithoutTurningBackInIt) {
+  const Building b = LoadBuilding("office2", "", "", 1, "test");
+  const scenes::Scene scene = scenes::BuildScene(b.plan, b.spaces, {});
+  const std::vector<Eigen::Vector3d> points = WalkThroughSpaces(scene);
+  EXPECT_LT((points.front() - points.back()).norm(), 1e-9);
+  WalkOptions options;
+  options.look_amplitude = 0.0;  // the turns of the path alone
+  options.gaze_wander_rate = 0.0;
+  const Trajectory t = Trajectory::Walk(points, options);
+  const auto yaw = [&](std::int64_t at) {
+    const Eigen::Vector3d forward = t.PoseAt(at).rotation().col(2);
+    return std::atan2(forward.y(), forward.x());
+  };
+  // Turning back is always a stop (corners sharper than ~100 degrees are not rounded).
+  for (const auto& [from, to] : t.Stops()) {
+    const Eigen::Vector2d p = t.PoseAt(from).translation().head<2>();
+    for (const scenes::Space& s : scene.spaces) {
+      if (s.corridor || !s.Contains(p)) continue;
+      const double turned = std::abs(std::remainder(yaw(to) - yaw(from), 2.0 * M_PI));
+      EXPECT_LT(turned, 1.8) << s.name << " at " << p.transpose();
+    }
+  }
+  // Every room of office2 is entered and walked round; there are rooms to check.
+  std::set<std::string> entered;
+  for (const Eigen::Vector3d& q : points) {
+    for (const scenes::Space& s : scene.spaces) {
+      if (!s.corridor && s.Contains(q.head<2>())) entered.insert(s.name);
+    }
+  }
+  EXPECT_EQ(entered.size(), scene.spaces.size() - 1);
+  EXPECT_GE(points.size(), 6 * entered.size());  // a round has its way in, four corners and way out
+}
+
+}  // namespace
+}  // namespace bimslam::sim

@@ -150,8 +150,10 @@ class Trajectory {
 };
 
 // Floor points of a walk through every space of a scene, through the middle of every door it
-// uses: from space to space across the door graph (depth first), to each room's centre, keeping
-// 0.35 m inside the spaces. `only` (space names) restricts the walk to those spaces, which must
+// uses: from space to space across the door graph (depth first), keeping 0.35 m inside the
+// spaces, and back to where it began (a circuit). Each room entered is walked round, a metre
+// inside its walls and at most 3 m a side about its centre, with corners of about 90 degrees
+// only; a room too small for that (a round under 1.6 m a side) is walked to its centre. `only` (space names) restricts the walk to those spaces, which must
 // be connected by doors among themselves; it starts in the corridor when that is one of them.
 // A single space is walked round, a metre inside its walls (a quarter of its size if narrower).
 // Throws InputError for a scene without spaces or doors, or an unknown or unreachable space.
