@@ -10,6 +10,7 @@
 #include "bimslam/bim/perturb.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/random.h"
+#include "bimslam/scenes/details.h"
 #include "bimslam/scenes/materials.h"
 #include "mesh_builder.h"
 #include "placement.h"
@@ -169,10 +170,43 @@ bool IsExterior(const bim::Wall& w, const std::vector<Space>& spaces, const Eige
 // --- clutter -------------------------------------------------------------------------------
 
 
-void AddDesk(ClutterContext& c) {
+// What an office in use keeps on its furniture: books and binders on open shelves, papers,
+// a keyboard, books and a mug on desks. Real office frames get most of their keypoints from
+// such things: 3 % of TUM fr2/desk's keypoints and 27 % of ICL-NUIM kt3's lie on vertical
+// planes (bench/RESULTS.md), and bare boxes left the simulated offices about half the real
+// keypoints per frame. The contents draw from their own rng, seeded by the item's place, so
+// that the rest of the scene is drawn as without them; they carry their item's label (one
+// piece of furniture with what is on it) and are counted as details by `scene info`.
+Rng ContentsRng(const Anchor& a) {
+  std::uint64_t h = 0xCBF29CE484222325ull;
+  for (double v : {a.origin.x(), a.origin.y(), a.origin.z(), a.x.x(), a.x.y()}) {
+    h = (h ^ static_cast<std::uint64_t>(std::llround(v * 1000.0))) * 0x100000001B3ull;
+  }
+  return Rng(h);
+}
+
+// Books standing on a board at height z from x0 to x1 along the wall, at most max_h tall and
+// `depth` deep: spines of 1.5-7 cm, fronts staggered by their depths, now and then a gap.
+void AddBookRow(MeshBuilder& books, const Anchor& a, double x0, double x1, double z, double max_h, double depth,
+                Rng& rng) {
+  for (double x = x0 + UniformReal(rng, 0.0, 0.08); x < x1 - 0.015;) {
+    if (UniformUnit(rng) < 0.1) {
+      x += UniformReal(rng, 0.05, 0.25);
+      continue;
+    }
+    const double w = UniformReal(rng, 0.015, 0.07);
+    if (x + w > x1) break;
+    const double h = std::min(max_h, UniformReal(rng, 0.17, 0.32));
+    AddBoxAt(books, a, x, 0.015, z, w, std::min(depth, UniformReal(rng, 0.14, 0.27)), h);
+    x += w + UniformReal(rng, 0.0, 0.004);
+  }
+}
+
+void AddDesk(ClutterContext& c, bool in_use) {
   const auto a = c.placer.Find(1.6, 0.8);
   if (!a) return;
-  MeshBuilder desk = c.out.NewMesh("desk", MaterialKind::kWood, ItemLabel(c, SemanticClass::kFurniture));
+  const SurfaceLabel label = ItemLabel(c, SemanticClass::kFurniture);
+  MeshBuilder desk = c.out.NewMesh("desk", MaterialKind::kWood, label);
   AddBoxAt(desk, *a, 0.0, 0.0, 0.72, 1.6, 0.8, 0.03);
   for (double x : {0.02, 1.53}) {
     for (double y : {0.02, 0.73}) AddBoxAt(desk, *a, x, y, 0.0, 0.05, 0.05, 0.72);
@@ -184,14 +218,64 @@ void AddDesk(ClutterContext& c) {
   // A monitor on the desk.
   MeshBuilder screen = c.out.NewMesh("monitor", MaterialKind::kPlastic, ItemLabel(c, SemanticClass::kFurniture));
   AddBoxAt(screen, *a, x, 0.12, 0.75, 0.55, 0.04, 0.35);
+  if (!in_use) return;
+  Rng rng = ContentsRng(*a);
+  constexpr double kTop = 0.75;
+  MeshBuilder keyboard = c.out.NewMesh(std::string(kDetailMeshPrefix) + "keyboard", MaterialKind::kRubber, label);
+  AddBoxAt(keyboard, *a, x + 0.05, UniformReal(rng, 0.3, 0.42), kTop, 0.45, 0.15, 0.025);
+  // Papers spread beside the keyboard, and a stack of books or files at the far end.
+  const double free0 = x + 0.6, free1 = 1.55;
+  if (free1 - free0 > 0.3) {
+    MeshBuilder papers = c.out.NewMesh(std::string(kDetailMeshPrefix) + "papers", MaterialKind::kDocument, label);
+    for (int k = static_cast<int>(UniformReal(rng, 1.0, 4.0)); k > 0; --k) {
+      const double px = UniformReal(rng, free0, free1 - 0.21);
+      AddBoxAt(papers, *a, px, UniformReal(rng, 0.3, 0.48), kTop + 0.001 * k, 0.21, 0.297, 0.002);
+    }
+  }
+  MeshBuilder books = c.out.NewMesh(std::string(kDetailMeshPrefix) + "books", MaterialKind::kPrint, label);
+  const double bx = x > 0.55 ? UniformReal(rng, 0.05, 0.2) : UniformReal(rng, 1.2, 1.35);
+  double z = kTop;
+  for (int k = static_cast<int>(UniformReal(rng, 1.0, 5.0)); k > 0; --k) {
+    const double t = UniformReal(rng, 0.02, 0.06);
+    AddBoxAt(books, *a, bx + UniformReal(rng, 0.0, 0.03), 0.05 + UniformReal(rng, 0.0, 0.03), z, 0.22, 0.3, t);
+    z += t;
+  }
+  MeshBuilder mug = c.out.NewMesh(std::string(kDetailMeshPrefix) + "mug", MaterialKind::kPlastic, label);
+  const V3 base = At(*a, x + UniformReal(rng, 0.55, 0.7), UniformReal(rng, 0.15, 0.3), kTop);
+  mug.Cylinder(base, base + 0.1 * V3::UnitZ(), 0.04, 10);
 }
 
-void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticClass semantic) {
+// A shelf against a wall: a closed cabinet (new furniture, empty), or an open shelf of an office
+// in use, its boards every 33-38 cm filled with books.
+void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticClass semantic, bool filled = false) {
   const double width = UniformReal(c.rng, 0.8, 1.2);
   const auto a = c.placer.Find(width, 0.45);
   if (!a) return;
-  MeshBuilder shelf = c.out.NewMesh("cabinet", material, ItemLabel(c, semantic));
-  AddBoxAt(shelf, *a, 0.0, 0.0, 0.0, width, 0.42, height);
+  const SurfaceLabel label = ItemLabel(c, semantic);
+  if (!filled) {
+    MeshBuilder shelf = c.out.NewMesh("cabinet", material, label);
+    AddBoxAt(shelf, *a, 0.0, 0.0, 0.0, width, 0.42, height);
+    return;
+  }
+  Rng rng = ContentsRng(*a);
+  constexpr double kBoard = 0.02, kDepth = 0.3;
+  MeshBuilder shelf = c.out.NewMesh("bookshelf", material, label);
+  for (double x : {0.0, width - kBoard}) AddBoxAt(shelf, *a, x, 0.0, 0.0, kBoard, kDepth, height);  // sides
+  AddBoxAt(shelf, *a, kBoard, 0.0, 0.0, width - 2 * kBoard, 0.01, height);                           // back
+  MeshBuilder books = c.out.NewMesh(std::string(kDetailMeshPrefix) + "books", MaterialKind::kPrint, label);
+  double z = 0.0;
+  for (;;) {
+    AddBoxAt(shelf, *a, kBoard, 0.0, z, width - 2 * kBoard, kDepth, kBoard);  // a board
+    z += kBoard;
+    const double gap = UniformReal(rng, 0.33, 0.38);
+    if (z + gap > height - kBoard) {
+      AddBoxAt(shelf, *a, kBoard, 0.0, height - kBoard, width - 2 * kBoard, kDepth, kBoard);  // top
+      if (height - kBoard - z > 0.2) AddBookRow(books, *a, kBoard, width - kBoard, z, height - kBoard - z - 0.01, kDepth - 0.02, rng);
+      break;
+    }
+    if (UniformUnit(rng) < 0.85) AddBookRow(books, *a, kBoard, width - kBoard, z, gap - 0.02, kDepth - 0.02, rng);
+    z += gap;
+  }
 }
 
 void AddServices(ClutterContext& c) {
@@ -293,8 +377,8 @@ void AddPanel(ClutterContext& c) {
 void AddClutter(ClutterContext& c, Stage stage) {
   switch (stage) {
     case Stage::kFinished:
-      for (int i = Count(c, 1.2); i > 0; --i) AddDesk(c);
-      for (int i = Count(c, 0.8); i > 0; --i) AddShelf(c, UniformReal(c.rng, 0.8, 2.0), MaterialKind::kWood, SemanticClass::kFurniture);
+      for (int i = Count(c, 1.6); i > 0; --i) AddDesk(c, true);
+      for (int i = Count(c, 1.4); i > 0; --i) AddShelf(c, UniformReal(c.rng, 0.8, 2.0), MaterialKind::kWood, SemanticClass::kFurniture, true);
       break;
     case Stage::kCsEarly:
       AddServices(c);
@@ -310,7 +394,7 @@ void AddClutter(ClutterContext& c, Stage stage) {
       for (int i = Count(c, 1.0); i > 0; --i) AddPalletOrDebris(c, false);
       break;
     case Stage::kCsFurn:
-      for (int i = Count(c, 0.8); i > 0; --i) AddDesk(c);
+      for (int i = Count(c, 0.8); i > 0; --i) AddDesk(c, false);
       for (int i = Count(c, 0.8); i > 0; --i) AddShelf(c, UniformReal(c.rng, 1.6, 2.1), MaterialKind::kPaint, SemanticClass::kFurniture);
       for (int i = Count(c, 0.6); i > 0; --i) AddPanel(c);
       for (int i = Count(c, 0.4); i > 0; --i) AddBucket(c);

@@ -35,7 +35,8 @@ bool IsDetail(const Mesh& m) { return m.name.rfind(kDetailMeshPrefix, 0) == 0; }
 
 TEST(SurfaceDetails, EachStageHasItsOwn) {
   const auto finished = CountsByKind(BuildPreset("office1", Stage::kFinished));
-  for (const char* kind : {"architrave", "switch", "socket", "skirting", "radiator", "scuff", "notice-board"}) {
+  for (const char* kind : {"architrave", "switch", "socket", "skirting", "radiator", "scuff", "notice-board", "books",
+                           "keyboard", "papers", "mug"}) {
     ASSERT_TRUE(finished.count(kind)) << kind;
     EXPECT_GT(finished.at(kind).count, 0u) << kind;
   }
@@ -58,6 +59,8 @@ TEST(SurfaceDetails, EachStageHasItsOwn) {
   const auto furnished = CountsByKind(BuildPreset("cs3-furn", Stage::kCsFurn));
   for (const char* kind : {"architrave", "socket", "skirting", "tape"}) ASSERT_TRUE(furnished.count(kind)) << kind;
   EXPECT_FALSE(furnished.count("chalk-line"));
+  // Furniture just delivered stands empty: what an office in use keeps on it is not there yet.
+  for (const char* kind : {"books", "keyboard", "papers", "mug"}) EXPECT_FALSE(furnished.count(kind)) << kind;
 }
 
 TEST(SurfaceDetails, AreLabelledWithTheirClassNeverAsWall) {
@@ -65,7 +68,8 @@ TEST(SurfaceDetails, AreLabelledWithTheirClassNeverAsWall) {
       {"socket", SemanticClass::kFixture},   {"radiator", SemanticClass::kFixture}, {"architrave", SemanticClass::kDoor},
       {"door-frame", SemanticClass::kDoor},  {"scuff", SemanticClass::kMark},       {"chalk-line", SemanticClass::kMark},
       {"tie-holes", SemanticClass::kMark},   {"tape", SemanticClass::kMark},        {"cable", SemanticClass::kPipe},
-      {"material-stack", SemanticClass::kClutter}};
+      {"material-stack", SemanticClass::kClutter}, {"books", SemanticClass::kFurniture},
+      {"keyboard", SemanticClass::kFurniture}, {"mug", SemanticClass::kFurniture}};
   for (const auto& [preset, stage] : std::vector<std::pair<std::string, Stage>>{
            {"office1", Stage::kFinished}, {"cs1", Stage::kCsEarly}, {"cs2-mid", Stage::kCsMid}, {"cs3-furn", Stage::kCsFurn}}) {
     const Scene scene = BuildPreset(preset, stage);

@@ -63,7 +63,7 @@ struct OracleSegmenterOptions {
 // its entry in the benchmark's per-class table, kaldir.vc.in.tum.de/scannet_benchmark/
 // semantic_label_2d; floor 0.922, class mean 0.600). On frames like
 // the benchmark's, furnished rooms (office1 and office2 finished, cs3-furn; the D435i at
-// 424x240), the defaults give a wall-pixel IoU of 0.83 (0.84 / 0.85 / 0.80; 13 % of the wall
+// 424x240), the defaults give a wall-pixel IoU of 0.82 (0.84 / 0.82 / 0.81; 14 % of the wall
 // pixels missed, mostly by whole-segment misses, and 5 % of those called wall not wall), test
 // NetworkSegmenter.DefaultsGiveThePublishedWallIouOnFurnishedRooms. On the default scenario's
 // early construction site, with large clear walls and little furniture, they give 0.92.
@@ -71,8 +71,8 @@ struct NetworkSegmenterOptions {
   int border_pixels = 2;                     // at the frame's resolution
   double miss_probability = 0.06;            // a large, unoccluded wall segment missed in a frame
   double small_wall_share = 0.02;            // image share at which size alone misses a segment with P = 1/e (0: off)
-  double clutter_miss_probability = 0.6;     // added P(miss) of a segment whose bounding box were all clutter
-  double false_positive_probability = 0.25;  // a piece of wall-like furniture or a board stack called wall
+  double clutter_miss_probability = 0.5;     // added P(miss) of a segment whose bounding box were all clutter
+  double false_positive_probability = 0.18;  // a piece of wall-like furniture or a board stack called wall
   std::vector<std::string> Validate() const;
 };
 
