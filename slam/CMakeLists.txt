@@ -20,6 +20,7 @@ bimslam_add_library(bimslam_slam bimslam::slam
     src/local_mapper.cc
     src/loop/geometric_check.cc
     src/loop/keyframe_database.cc
+    src/loop/loop_closer.cc
     src/map.cc
     src/options.cc
     src/orb_extractor.cc

@@ -111,6 +111,7 @@ bimslam_add_test(test_slam
     slam/frontend/test_matcher.cc
     slam/loop/test_geometric_check.cc
     slam/loop/test_keyframe_database.cc
+    slam/loop/test_loop_closer.cc
     slam/test_local_mapper.cc
     slam/test_map.cc
     slam/test_options.cc

@@ -161,6 +161,33 @@ json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Mo
           {"unlabelled_walls", unlabelled}};
 }
 
+json LoopsJson(const std::optional<LoopScore>& l) {
+  if (!l) return nullptr;
+  json loops = json::array();
+  for (const ScoredLoop& s : l->loops) {
+    loops.push_back({{"t_s", s.t_s},
+                     {"loop_t_s", s.loop_t_s},
+                     {"inliers", s.inliers},
+                     {"correction_m", s.correction_m},
+                     {"correction_deg", s.correction_deg},
+                     {"error_m", NullOr(s.error_m)},
+                     {"error_deg", NullOr(s.error_deg)},
+                     {"correct", s.correct}});
+  }
+  return {{"detected", l->detected},
+          {"verified", l->verified},
+          {"accepted", l->accepted},
+          {"correct", l->correct},
+          {"false", l->false_loops},
+          {"precision", NullOr(l->Precision())},
+          {"points_fused", l->points_fused},
+          {"queries", l->queries},
+          {"query_ms_mean", l->query_ms_mean},
+          {"pose_graph_ms_mean", l->pose_graph_ms_mean},
+          {"correction_ms_mean", l->correction_ms_mean},
+          {"per_loop", loops}};
+}
+
 json MapsJson(const RunResult& r) {
   if (!r.ate_within_maps_rmse_m) return nullptr;
   json maps = json::array();
@@ -189,6 +216,7 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
       {"rpe_m_per_m", NullOr(r.rpe_m_per_m)},
       {"ate_within_maps_rmse_m", NullOr(r.ate_within_maps_rmse_m)},
       {"maps", MapsJson(r)},
+      {"loops", LoopsJson(r.loops)},
       {"map_rmse_m", map_rmse},
       {"dense_map_rmse_m", dense_rmse},
       {"map",

@@ -217,6 +217,40 @@ std::vector<MapAte> AtePerMap(const std::vector<slam::FrameReport>& reports, con
   return out;
 }
 
+LoopScore ScoreLoops(const slam::LoopReport& report, const StampedTrajectory& truth, double max_error_m,
+                     double max_error_deg) {
+  LoopScore score;
+  score.detected = report.detected;
+  score.verified = report.verified;
+  score.accepted = report.accepted;
+  score.points_fused = report.points_fused;
+  score.queries = report.queries;
+  score.query_ms_mean = report.query_ms_mean;
+  score.pose_graph_ms_mean = report.pose_graph_ms_mean;
+  score.correction_ms_mean = report.correction_ms_mean;
+  std::map<std::int64_t, const Pose*> truth_at;
+  for (const StampedPose& p : truth) truth_at[p.t_ns] = &p.T_w_c;
+  for (const slam::LoopRecord& loop : report.loops) {
+    ScoredLoop s;
+    s.t_s = loop.t_ns * 1e-9;
+    s.loop_t_s = loop.loop_t_ns * 1e-9;
+    s.inliers = loop.inliers;
+    s.correction_m = loop.correction_m;
+    s.correction_deg = loop.correction_deg;
+    const auto current = truth_at.find(loop.t_ns), older = truth_at.find(loop.loop_t_ns);
+    if (current != truth_at.end() && older != truth_at.end()) {
+      const Pose T_true = older->second->Inverse() * *current->second;
+      const Pose error = T_true.Inverse() * loop.T_loop_current;
+      s.error_m = error.translation().norm();
+      s.error_deg = Eigen::AngleAxisd(error.quaternion()).angle() * 180.0 / 3.14159265358979323846;
+      s.correct = *s.error_m <= max_error_m && *s.error_deg <= max_error_deg;
+      ++(s.correct ? score.correct : score.false_loops);
+    }
+    score.loops.push_back(s);
+  }
+  return score;
+}
+
 std::optional<double> WithinMapsRmse(const std::vector<MapAte>& maps) {
   double sum = 0.0;
   size_t poses = 0;
@@ -430,6 +464,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   std::vector<Eigen::Vector3d> map_w, dense_w;
   if (slam_mode && slam_mode->result()) {
     r.gravity = slam_mode->result()->gravity;
+    if (slam_mode->options().loop.enabled) r.loops = ScoreLoops(slam_mode->result()->loops, run.truth);
     const Pose anchor = run.anchor.value_or(Pose());
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
     for (const Eigen::Vector3d& p : slam_mode->MapPoints(anchor)) map_w.push_back(T_w_estimate * p);
@@ -745,6 +780,12 @@ std::optional<double> MapCount(const RunResult& r) {
   if (r.ate_per_map.empty()) return std::nullopt;
   return static_cast<double>(r.ate_per_map.size());
 }
+std::optional<double> Loops(const RunResult& r, int LoopScore::*field) {
+  return r.loops ? std::optional<double>(static_cast<double>((*r.loops).*field)) : std::nullopt;
+}
+std::optional<double> LoopMs(const RunResult& r, double LoopScore::*field) {
+  return r.loops ? std::optional<double>((*r.loops).*field) : std::nullopt;
+}
 std::optional<double> MapWalls(const RunResult& r) {
   if (!r.map_wall_planes) return std::nullopt;
   return static_cast<double>(r.map_wall_planes->walls);
@@ -891,6 +932,16 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
          One("match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
          One("relabel", [](R r) { return r.runtime.relabel_ms_mean; }, Over::kAll, 1.0, "%.3f"),
          One("align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
+  md << "\nLoop closure (loops detected / verified / accepted, accepted ones false against the ground truth: "
+        "relative pose off by more than 0.3 m or 5 deg; ms per keyframe for the query, per accepted loop for the "
+        "pose graph)\n\n";
+  Table(md, cells, sc,
+        {One("detected", [](R r) { return Loops(r, &LoopScore::detected); }, Over::kAll, 1.0, "%.0f"),
+         One("verified", [](R r) { return Loops(r, &LoopScore::verified); }, Over::kAll, 1.0, "%.0f"),
+         One("accepted", [](R r) { return Loops(r, &LoopScore::accepted); }, Over::kAll, 1.0, "%.0f"),
+         One("false", [](R r) { return Loops(r, &LoopScore::false_loops); }, Over::kAll, 1.0, "%.0f"),
+         One("query", [](R r) { return LoopMs(r, &LoopScore::query_ms_mean); }, Over::kAll, 1.0, "%.2f"),
+         One("pose graph", [](R r) { return LoopMs(r, &LoopScore::pose_graph_ms_mean); }, Over::kAll, 1.0, "%.1f")});
   // Last and labelled as what it is: it drops the dead-reckoned frames and the error of how the
   // maps lie against each other, so it flatters a run that lost track (issue #21).
   md << "\nDiagnostic, not a result (maps: how many the run started after losses; ATE within maps: each map aligned "
@@ -992,6 +1043,12 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
       {"align_ms", [](R r) { return r.runtime.align_ms; }},
       {"maps", [](R r) { return MapCount(r); }, Text::kCount},
       {"ate_within_maps_rmse_m", [](R r) { return r.ate_within_maps_rmse_m; }},
+      {"loops_detected", [](R r) { return Loops(r, &LoopScore::detected); }, Text::kCount},
+      {"loops_verified", [](R r) { return Loops(r, &LoopScore::verified); }, Text::kCount},
+      {"loops_accepted", [](R r) { return Loops(r, &LoopScore::accepted); }, Text::kCount},
+      {"loops_false", [](R r) { return Loops(r, &LoopScore::false_loops); }, Text::kCount},
+      {"loop_query_ms_mean", [](R r) { return LoopMs(r, &LoopScore::query_ms_mean); }},
+      {"loop_pose_graph_ms_mean", [](R r) { return LoopMs(r, &LoopScore::pose_graph_ms_mean); }},
   };
   std::ostringstream csv;
   csv << "scenario,mode,seed,frames";

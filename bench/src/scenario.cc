@@ -203,6 +203,22 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("gravity", gravity.max_spread_deg, "max_spread_deg", 'd', double),
       BIMSLAM_SLAM_KEY("gravity", gravity.min_cells, "min_cells", 'i', int),
       BIMSLAM_SLAM_KEY("gravity", gravity.noise_at_1m, "noise_at_1m", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.enabled, "enabled", 'b', bool),
+      BIMSLAM_SLAM_KEY("loop", loop.max_candidates, "max_candidates", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.min_votes, "min_votes", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.min_age_s, "min_age_s", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.consistency, "consistency", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.min_matches, "min_matches", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.min_inliers, "min_inliers", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.chi2_threshold, "chi2_threshold", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.depth_noise_at_1m, "depth_noise_at_1m", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.max_drift_ratio, "max_drift_ratio", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.drift_slack_m, "drift_slack_m", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.max_drift_deg_per_m, "max_drift_deg_per_m", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.drift_slack_deg, "drift_slack_deg", 'd', double),
+      BIMSLAM_SLAM_KEY("loop", loop.min_covisibility_edge, "min_covisibility_edge", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.pose_graph_iterations, "pose_graph_iterations", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.seed, "seed", 'u', std::uint64_t),
   };
   return keys;
 }

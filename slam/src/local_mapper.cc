@@ -166,6 +166,11 @@ void LocalMapper::Triangulate(KeyFrameId kf_id, Map& map, MappingStats* stats) {
 }
 
 int LocalMapper::FuseInto(KeyFrameId target_id, const std::vector<PointId>& points, Map& map) const {
+  return FusePointsInto(target_id, points, map, intrinsics_, pyramid_);
+}
+
+int FusePointsInto(KeyFrameId target_id, const std::vector<PointId>& points, Map& map,
+                   const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid) {
   int fused = 0;
   for (PointId id : points) {
     const KeyFrame* target = map.keyframe(target_id);
@@ -173,21 +178,21 @@ int LocalMapper::FuseInto(KeyFrameId target_id, const std::vector<PointId>& poin
     if (!target || !p || p->observations.count(target_id)) continue;
     const Eigen::Vector3d p_c = target->T_c_w * p->p_w;
     Eigen::Vector2d uv;
-    if (!ProjectToPixel(p_c, intrinsics_, &uv)) continue;
+    if (!ProjectToPixel(p_c, intrinsics, &uv)) continue;
     const Eigen::Vector3d ray = p->p_w - target->Centre();
     const double distance = ray.norm();
     if (distance < p->min_distance || distance > p->max_distance) continue;
     if (ray.dot(p->view_direction_w) < 0.5 * distance) continue;
-    const int level = p->PredictLevel(distance, pyramid_);
-    const double radius = 3.0 * pyramid_.scale[level];
-    const double ur = uv.x() - intrinsics_.baseline_fx / p_c.z();
+    const int level = p->PredictLevel(distance, pyramid);
+    const double radius = 3.0 * pyramid.scale[level];
+    const double ur = uv.x() - intrinsics.baseline_fx / p_c.z();
     int best = 256, best_index = -1;
     for (int i : target->features.grid.InArea(target->features.keypoints, uv.x(), uv.y(), radius,
                                               std::max(0, level - 1), level)) {
       const Keypoint& k = target->features.keypoints[i];
       double e2 = (k.uv_undistorted - uv).squaredNorm();
       if (k.has_depth()) e2 += (k.u_right - ur) * (k.u_right - ur);
-      if (e2 * pyramid_.inv_sigma2[k.octave] > (k.has_depth() ? kChi2Stereo : kChi2Mono)) continue;
+      if (e2 * pyramid.inv_sigma2[k.octave] > (k.has_depth() ? kChi2Stereo : kChi2Mono)) continue;
       const int d = HammingDistance(p->descriptor, target->features.descriptors[i]);
       if (d < best) {
         best = d;

@@ -31,6 +31,12 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
 // keyframe started across a gap from kf_i (KeyFrame::gap_link), what was measured then.
 Pose LinkMeasurement(const KeyFrame& kf_i, const KeyFrame& kf_j);
 
+// Fuses points into keyframe `target`: each point projected there, matched by descriptor near
+// its projection at its predicted scale, becomes an observation of the keypoint, or replaces
+// (or is replaced by) the point the keypoint already has. Returns the points fused.
+int FusePointsInto(KeyFrameId target, const std::vector<PointId>& points, Map& map,
+                   const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid);
+
 struct MappingStats {
   double local_ba_ms = 0.0;  // of the last call
   double structure_ms = 0.0;  // of the structural optimisation, when it ran (walls mode)
@@ -59,6 +65,9 @@ class LocalMapper {
     bim_ = std::make_unique<BimState>(options, prior, walls_.associate_distance_m);
   }
   const BimState* bim() const { return bim_.get(); }
+  // The structural optimisation (walls mode) over the whole map, with the BIM's anchors; run
+  // straight after a loop correction so that BIM-matched walls hold the map. Returns its ms.
+  double RunStructuralOptimisation(Map& map, std::mutex& mutex) { return StructuralOptimisation(map, mutex); }
 
  private:
   void CullRecentPoints(KeyFrameId kf, Map& map, MappingStats* stats);

@@ -90,7 +90,27 @@ std::vector<std::string> SystemOptions::Validate() const {
   Append("walls.", walls.Validate(), &p);
   Append("bim.", bim.Validate(), &p);
   Append("gravity.", gravity.Validate(), &p);
+  Append("loop.", loop.Validate(), &p);
   if (bim.enabled && !walls.enabled) p.push_back("bim.enabled needs walls.enabled");
+  return p;
+}
+
+std::vector<std::string> LoopOptions::Validate() const {
+  std::vector<std::string> p;
+  Require(max_candidates >= 1, "max_candidates", ">= 1", max_candidates, &p);
+  Require(min_votes >= 1, "min_votes", ">= 1", min_votes, &p);
+  Require(min_age_s >= 0.0, "min_age_s", ">= 0", min_age_s, &p);
+  Require(consistency >= 1, "consistency", ">= 1", consistency, &p);
+  Require(min_inliers >= 3, "min_inliers", ">= 3", min_inliers, &p);
+  Require(min_matches >= min_inliers, "min_matches", ">= min_inliers", min_matches, &p);
+  Require(chi2_threshold > 0.0, "chi2_threshold", "positive", chi2_threshold, &p);
+  Require(depth_noise_at_1m > 0.0, "depth_noise_at_1m", "positive", depth_noise_at_1m, &p);
+  Require(max_drift_ratio >= 0.0, "max_drift_ratio", ">= 0", max_drift_ratio, &p);
+  Require(drift_slack_m >= 0.0, "drift_slack_m", ">= 0", drift_slack_m, &p);
+  Require(max_drift_deg_per_m >= 0.0, "max_drift_deg_per_m", ">= 0", max_drift_deg_per_m, &p);
+  Require(drift_slack_deg >= 0.0, "drift_slack_deg", ">= 0", drift_slack_deg, &p);
+  Require(min_covisibility_edge >= 1, "min_covisibility_edge", ">= 1", min_covisibility_edge, &p);
+  Require(pose_graph_iterations >= 1, "pose_graph_iterations", ">= 1", pose_graph_iterations, &p);
   return p;
 }
 

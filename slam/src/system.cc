@@ -13,6 +13,7 @@
 #include "bimslam/slam/map.h"
 #include "bimslam/slam/orb_extractor.h"
 #include "local_mapper.h"
+#include "loop/loop_closer.h"
 #include "problems.h"
 #include "frontend/accelerometer_up.h"
 #include "frontend/depth_odometry.h"
@@ -82,6 +83,9 @@ struct System::Impl {
         mapper(o.mapping, o.walls, tracker.intrinsics(), extractor.pyramid(),
                o.tracker.close_depth_baselines * o.tracker.virtual_baseline_m, o.threaded ? 2 : 1) {
     if (o.walls.enabled) detector = std::make_unique<PlaneDetector>(c, o.walls.detector);
+    if (o.loop.enabled) {
+      loop = std::make_unique<LoopCloser>(o.loop, tracker.intrinsics(), extractor.pyramid(), o.threaded ? 2 : 1);
+    }
     if (o.tracker.dead_reckoning.enabled) odometry = std::make_unique<DepthOdometry>(c, o.tracker.dead_reckoning);
     if (o.gravity.from_accelerometer) accelerometer = std::make_unique<AccelerometerUp>(o.gravity.accelerometer_window_s);
     // Until told otherwise (or the level surfaces say) the camera starts upright: world x
@@ -96,6 +100,9 @@ struct System::Impl {
   std::mutex map_mutex;  // guards map, tracker-to-mapper hand-over and the mapper's state
   Tracker tracker;
   LocalMapper mapper;
+  // Loop closure after local mapping, in the mapping thread in threaded mode for now (it takes
+  // the map's mutex only to read and to write, not while its checks and solve run).
+  std::unique_ptr<LoopCloser> loop;
   std::unique_ptr<Segmenter> segmenter;
   std::unique_ptr<PlaneDetector> detector;
   std::unique_ptr<DepthOdometry> odometry;  // dead reckoning where the features fail
@@ -127,12 +134,22 @@ struct System::Impl {
 
   void RunMapping(KeyFrameId kf) {
     const MappingStats stats = mapper.Process(kf, map, map_mutex);
+    // A loop moves the map; with walls the structural optimisation follows at once, so that
+    // walls matched to the BIM (its anchors) pull the corrected map back onto the BIM.
+    const bool closed = loop && loop->Process(kf, map, map_mutex, [this](const LoopCorrection& c) {
+      tracker.ApplyCorrection(c.Of(tracker.reference_keyframe()));
+    });
+    const double structure_ms = closed && options.walls.enabled ? mapper.RunStructuralOptimisation(map, map_mutex) : 0.0;
     std::lock_guard<std::mutex> lock(queue_mutex);
     ba_ms_sum += stats.local_ba_ms;
     mapping_ms_sum += stats.total_ms;
     ++mapping_calls;
     if (stats.structure_ran) {
       structure_ms_sum += stats.structure_ms;
+      ++structure_calls;
+    }
+    if (closed && options.walls.enabled) {
+      structure_ms_sum += structure_ms;
       ++structure_calls;
     }
   }
@@ -237,6 +254,7 @@ struct System::Impl {
     KeepMap(&archived_keyframes, &archived_points, &archived_point_maps, &archived_walls, &archived_wall_maps);
     map.Clear();
     mapper.Reset();
+    if (loop) loop->Reset();
   }
 };
 
@@ -278,28 +296,6 @@ std::optional<Pose> BimFrameOfMap(const BimReport& bim, int map, bool own_only) 
   return std::nullopt;
 }
 
-namespace {
-
-// A map wall moved rigidly by T_a_b (from frame b to a) about the world's up, as the BIM's
-// alignments are (yaw and translation): the plane and anchor move, the extent along the wall
-// keeps its length and the heights shift with the anchor.
-MapWall MovedWall(const MapWall& wall, const Pose& T_a_b) {
-  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-  const auto [e0_b, e1_b] = wall.SegmentEnds(up);
-  MapWall moved = wall;
-  moved.plane_w = wall.plane_w.Transformed(T_a_b);
-  moved.anchor_w = T_a_b * wall.anchor_w;
-  const Eigen::Vector3d along = AlongWall(moved.plane_w, up);
-  const double a0 = along.dot(T_a_b * e0_b - moved.anchor_w), a1 = along.dot(T_a_b * e1_b - moved.anchor_w);
-  moved.along_min = std::min(a0, a1);
-  moved.along_max = std::max(a0, a1);
-  const double dz = up.dot(moved.anchor_w - wall.anchor_w);
-  moved.z_min += dz;
-  moved.z_max += dz;
-  return moved;
-}
-
-}  // namespace
 
 int PlaceMapsByBim(Result* result) {
   if (!result->bim) return 0;
@@ -514,6 +510,7 @@ Result System::Finish() {
   result.maps = m.maps;
   result.map_reach_m = m.map_reach_m;
   result.gravity = m.gravity;
+  if (m.loop) result.loops = m.loop->Report();
   if (const BimState* bim = m.mapper.bim()) {
     BimReport b;
     b.aligned = bim->aligned() && bim->validated();

@@ -635,6 +635,14 @@ KeyFrameId Tracker::MakeKeyFrame(Map& map) {
   return id;
 }
 
+void Tracker::ApplyCorrection(const Pose& T_new_old) {
+  const Pose T_old_new = T_new_old.Inverse();
+  last_.T_c_w = last_.T_c_w * T_old_new;
+  current_.T_c_w = current_.T_c_w * T_old_new;
+  for (Eigen::Vector3d& p : temporary_points_) p = T_new_old * p;
+  velocity_w_ = T_new_old.rotation() * velocity_w_;
+}
+
 void Tracker::MakeTemporaryPoints(const Map& map) {
   (void)map;
   temporary_points_.clear();

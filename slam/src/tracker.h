@@ -71,6 +71,10 @@ class Tracker {
   // The pose the next frame is expected near: the last one, or the start pose before a map.
   const Pose& ExpectedPose() const { return state_ == State::kNoMap ? initial_T_c_w_ : last_.T_c_w; }
   int plane_inliers() const { return plane_inliers_; }
+  KeyFrameId reference_keyframe() const { return reference_keyframe_; }
+  // The map moved under the tracker (a loop correction): T_new_old, the correction of the
+  // reference keyframe, carries the last pose, the visual-odometry points and the velocity.
+  void ApplyCorrection(const Pose& T_new_old);
 
  private:
   enum class State { kNoMap, kOk, kDeadReckoning, kLost };

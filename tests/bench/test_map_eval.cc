@@ -468,6 +468,40 @@ TEST(Overview, DrawsWithNothingButAPath) {
   EXPECT_EQ(options.Validate().size(), 1u);
 }
 
+TEST(ScoreLoops, ALoopOffTheTruthByMoreThanTheBoundsIsFalse) {
+  // The truth: the camera 2 m along x at t = 1 s from where it was at t = 0, turned 10 degrees.
+  const Pose T_w_0;
+  const Pose T_w_1(Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+                   Eigen::Vector3d(2.0, 0.0, 0.0));
+  const StampedTrajectory truth = {{0, T_w_0}, {1'000'000'000, T_w_1}};
+  slam::LoopReport report;
+  report.detected = 5;
+  report.verified = 3;
+  report.accepted = 3;
+  const Pose T_0_1 = T_w_0.Inverse() * T_w_1;
+  slam::LoopRecord near, far, turned, untimed;
+  near.t_ns = far.t_ns = turned.t_ns = 1'000'000'000;
+  near.T_loop_current = T_0_1 * Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.29, 0.0, 0.0));
+  far.T_loop_current = T_0_1 * Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.31, 0.0));
+  turned.T_loop_current = T_0_1 * Pose(Eigen::AngleAxisd(5.1 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                                       Eigen::Vector3d::Zero());
+  untimed.t_ns = 500'000'000;  // no truth at that time: not judged
+  report.loops = {near, far, turned, untimed};
+  const LoopScore score = ScoreLoops(report, truth);
+  EXPECT_EQ(score.detected, 5);
+  EXPECT_EQ(score.accepted, 3);
+  ASSERT_EQ(score.loops.size(), 4u);
+  EXPECT_TRUE(score.loops[0].correct);
+  EXPECT_NEAR(*score.loops[0].error_m, 0.29, 1e-9);
+  EXPECT_FALSE(score.loops[1].correct);
+  EXPECT_FALSE(score.loops[2].correct);
+  EXPECT_NEAR(*score.loops[2].error_deg, 5.1, 1e-9);
+  EXPECT_FALSE(score.loops[3].error_m.has_value());
+  EXPECT_EQ(score.correct, 1);
+  EXPECT_EQ(score.false_loops, 2);
+  EXPECT_NEAR(*score.Precision(), 1.0 / 3.0, 1e-12);
+}
+
 TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   RunResult peer;
   peer.scenario = "s";
@@ -478,7 +512,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   peer.fps = 30.0;
   const nlohmann::json p = nlohmann::json::parse(MetricsJson(peer));
   for (const char* key : {"ate_bim_frame_rmse_m", "map_rmse_m", "dense_map_rmse_m", "rpe_m_per_m", "wall_detection",
-                          "map_wall_planes", "maps", "ate_within_maps_rmse_m"}) {
+                          "map_wall_planes", "maps", "ate_within_maps_rmse_m", "loops"}) {
     EXPECT_TRUE(p.at(key).is_null()) << key;
   }
   for (const char* key : {"bim", "as_built", "dense_bim", "dense_as_built", "dense_keyframes"}) {
@@ -604,16 +638,17 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
                      "map_wall_stable_angle_deg_max,map_wall_stable_offset_m_mean,map_wall_stable_offset_m_median,"
                      "map_wall_stable_offset_m_max,extract_ms_mean,track_ms_mean,segment_ms_mean,detect_ms_mean,"
                      "local_ba_ms_mean,opt_ms_mean,"
-                     "opt_calls,match_ms_mean,relabel_ms_mean,align_ms,maps,ate_within_maps_rmse_m\n"),
+                     "opt_calls,match_ms_mean,relabel_ms_mean,align_ms,maps,ate_within_maps_rmse_m,loops_detected,"
+                     "loops_verified,loops_accepted,loops_false,loop_query_ms_mean,loop_pose_graph_ms_mean\n"),
             std::string::npos)
       << csv;
   EXPECT_NE(csv.find(",0.200000," + std::to_string(slam.map_error_bim->stats.rmse) + ",0.000000,1.000000,0.500000,," +
                      std::to_string(slam.dense_error_bim->stats.rmse) + ",,3,0.750000,0.400000,4,3,0,1,5,2,3,2,2.000000,"
                      "2.000000,3.000000,0.030000,0.030000,0.040000,1,1.000000,1.000000,1.000000,0.020000,0.020000,"
-                     "0.020000,,,,,,40.000000,12,0.050000,0.003000,0.200000,2,0.018028\n"),
+                     "0.020000,,,,,,40.000000,12,0.050000,0.003000,0.200000,2,0.018028,,,,,,\n"),
             std::string::npos)
       << csv;
-  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30" + std::string(44, ',') + "\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("s,opencv-odometry,0,10,1,0.100000,,30" + std::string(50, ',') + "\n"), std::string::npos) << csv;
 
   // summary.md: the tables per scenario, with every value the SLAM run has and dashes elsewhere.
   const std::string md = SummaryMarkdown({peer, slam});

@@ -77,6 +77,22 @@ slam::SystemOptions Distinct() {
   o.gravity.max_spread_deg = 4.5;
   o.gravity.min_cells = 17;
   o.gravity.noise_at_1m = 0.0081;
+  o.loop.enabled = false;
+  o.loop.max_candidates = 6;
+  o.loop.min_votes = 17;
+  o.loop.min_age_s = 21.5;
+  o.loop.consistency = 4;
+  o.loop.min_matches = 45;
+  o.loop.min_inliers = 41;
+  o.loop.chi2_threshold = 10.5;
+  o.loop.depth_noise_at_1m = 0.0071;
+  o.loop.max_drift_ratio = 0.11;
+  o.loop.drift_slack_m = 0.31;
+  o.loop.max_drift_deg_per_m = 0.45;
+  o.loop.drift_slack_deg = 3.5;
+  o.loop.min_covisibility_edge = 90;
+  o.loop.pose_graph_iterations = 21;
+  o.loop.seed = 7;
   o.walls.segmenter = "oracle";
   o.walls.oracle.miss_probability = 0.061;
   o.walls.oracle.hole_probability = 0.27;
@@ -156,6 +172,22 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.gravity.max_spread_deg, b.gravity.max_spread_deg);
   EXPECT_EQ(a.gravity.min_cells, b.gravity.min_cells);
   EXPECT_EQ(a.gravity.noise_at_1m, b.gravity.noise_at_1m);
+  EXPECT_EQ(a.loop.enabled, b.loop.enabled);
+  EXPECT_EQ(a.loop.max_candidates, b.loop.max_candidates);
+  EXPECT_EQ(a.loop.min_votes, b.loop.min_votes);
+  EXPECT_EQ(a.loop.min_age_s, b.loop.min_age_s);
+  EXPECT_EQ(a.loop.consistency, b.loop.consistency);
+  EXPECT_EQ(a.loop.min_matches, b.loop.min_matches);
+  EXPECT_EQ(a.loop.min_inliers, b.loop.min_inliers);
+  EXPECT_EQ(a.loop.chi2_threshold, b.loop.chi2_threshold);
+  EXPECT_EQ(a.loop.depth_noise_at_1m, b.loop.depth_noise_at_1m);
+  EXPECT_EQ(a.loop.max_drift_ratio, b.loop.max_drift_ratio);
+  EXPECT_EQ(a.loop.drift_slack_m, b.loop.drift_slack_m);
+  EXPECT_EQ(a.loop.max_drift_deg_per_m, b.loop.max_drift_deg_per_m);
+  EXPECT_EQ(a.loop.drift_slack_deg, b.loop.drift_slack_deg);
+  EXPECT_EQ(a.loop.min_covisibility_edge, b.loop.min_covisibility_edge);
+  EXPECT_EQ(a.loop.pose_graph_iterations, b.loop.pose_graph_iterations);
+  EXPECT_EQ(a.loop.seed, b.loop.seed);
   EXPECT_EQ(a.walls.segmenter, b.walls.segmenter);
   EXPECT_EQ(a.walls.oracle.miss_probability, b.walls.oracle.miss_probability);
   EXPECT_EQ(a.walls.oracle.hole_probability, b.walls.oracle.hole_probability);
@@ -260,6 +292,23 @@ slam:
     max_spread_deg: 4.5
     min_cells: 17
     noise_at_1m: 0.0081
+  loop:
+    enabled: false
+    max_candidates: 6
+    min_votes: 17
+    min_age_s: 21.5
+    consistency: 4
+    min_matches: 45
+    min_inliers: 41
+    chi2_threshold: 10.5
+    depth_noise_at_1m: 0.0071
+    max_drift_ratio: 0.11
+    drift_slack_m: 0.31
+    max_drift_deg_per_m: 0.45
+    drift_slack_deg: 3.5
+    min_covisibility_edge: 90
+    pose_graph_iterations: 21
+    seed: 7
   walls:
     segmenter: oracle
     oracle: {miss_probability: 0.061, hole_probability: 0.27, border_pixels: 5, bleed_probability: 0.17,

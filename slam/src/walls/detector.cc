@@ -34,6 +34,22 @@ Eigen::Vector3d AlongWall(const Plane& plane, const Eigen::Vector3d& up_w) {
   return a.norm() > 1e-9 ? a.normalized() : Eigen::Vector3d::UnitX();
 }
 
+MapWall MovedWall(const MapWall& wall, const Pose& T_a_b) {
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const auto [e0_b, e1_b] = wall.SegmentEnds(up);
+  MapWall moved = wall;
+  moved.plane_w = wall.plane_w.Transformed(T_a_b);
+  moved.anchor_w = T_a_b * wall.anchor_w;
+  const Eigen::Vector3d along = AlongWall(moved.plane_w, up);
+  const double a0 = along.dot(T_a_b * e0_b - moved.anchor_w), a1 = along.dot(T_a_b * e1_b - moved.anchor_w);
+  moved.along_min = std::min(a0, a1);
+  moved.along_max = std::max(a0, a1);
+  const double dz = up.dot(moved.anchor_w - wall.anchor_w);
+  moved.z_min += dz;
+  moved.z_max += dz;
+  return moved;
+}
+
 std::pair<Eigen::Vector3d, Eigen::Vector3d> MapWall::SegmentEnds(const Eigen::Vector3d& up_w) const {
   const Eigen::Vector3d along = AlongWall(plane_w, up_w);
   return {anchor_w + along * along_min, anchor_w + along * along_max};

@@ -28,6 +28,34 @@ struct MapAte {
   double rmse_m = 0.0;
 };
 
+// A loop the SLAM accepted, judged against the ground truth: the error of its measured
+// relative pose (T_loop_current) against the true one at the two keyframes' times.
+struct ScoredLoop {
+  double t_s = 0.0, loop_t_s = 0.0;  // the current and the older keyframe's times
+  int inliers = 0;
+  double correction_m = 0.0, correction_deg = 0.0;  // how far it moved the current keyframe
+  std::optional<double> error_m, error_deg;  // nullopt: no truth at one of the times
+  bool correct = false;  // within the bounds (see ScoreLoops)
+};
+
+// The loop closure's counts and timings (slam::LoopReport) and its loops judged.
+struct LoopScore {
+  int detected = 0, verified = 0, accepted = 0, points_fused = 0, queries = 0;
+  double query_ms_mean = 0.0, pose_graph_ms_mean = 0.0, correction_ms_mean = 0.0;
+  int correct = 0, false_loops = 0;  // of the accepted ones judged (no truth: neither)
+  std::vector<ScoredLoop> loops;
+  // Correct over judged; nullopt without any judged.
+  std::optional<double> Precision() const {
+    const int judged = correct + false_loops;
+    return judged > 0 ? std::optional<double>(static_cast<double>(correct) / judged) : std::nullopt;
+  }
+};
+
+// An accepted loop is false when its relative pose is more than max_error_m or max_error_deg
+// from the truth's (issue 23: 0.3 m, 5 degrees).
+LoopScore ScoreLoops(const slam::LoopReport& report, const StampedTrajectory& truth, double max_error_m = 0.3,
+                     double max_error_deg = 5.0);
+
 struct RunResult {
   std::string scenario, mode;
   std::uint64_t seed = 0;
@@ -54,6 +82,8 @@ struct RunResult {
   std::optional<size_t> dense_keyframes;
   // SLAM modes: where the map's up came from (slam::Result::gravity).
   std::optional<std::string> gravity;
+  // SLAM modes with loop closure on: its counts, timings and loops judged.
+  std::optional<LoopScore> loops;
   // The walls and bim modes on labelled frames: per-frame wall detection against the labels
   // and the map walls' planes against the as-built faces (plane_eval.h).
   std::optional<WallDetectionResult> wall_detection;

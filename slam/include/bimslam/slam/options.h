@@ -108,6 +108,35 @@ struct MappingOptions {
   std::vector<std::string> Validate() const;
 };
 
+// Loop closure in the current map (slam/src/loop/loop_closer.h): each new keyframe, after local
+// mapping, is looked up in a place database; a candidate that is not covisible with it, is older
+// than min_age_s and stays consistent over `consistency` keyframes in a row is verified by 3-D to
+// 3-D RANSAC on the keypoints' depth, then the map is corrected by a pose graph.
+struct LoopOptions {
+  bool enabled = true;
+  int max_candidates = 5;    // of the place database per keyframe
+  int min_votes = 15;        // query descriptors matched in a candidate, at least
+  double min_age_s = 20.0;   // candidates at least this much older than the keyframe
+  // Keyframes in a row whose candidates (or their covisible keyframes) agree.
+  int consistency = 3;
+  int min_matches = 40;      // descriptor matches with depth on both sides for the check
+  int min_inliers = 40;      // of the 3-D to 3-D RANSAC
+  double chi2_threshold = 11.34;   // its inlier bound (3 degrees of freedom, 99 %)
+  double depth_noise_at_1m = 0.0075;  // sigma_z = noise z^2 (the D435i at 424x240)
+  // The correction the loop asks of the keyframe must look like drift, not like a jump to a
+  // look-alike place: at most max_drift_ratio of the path walked since the candidate plus
+  // drift_slack_m, and max_drift_deg_per_m of it plus drift_slack_deg in rotation.
+  double max_drift_ratio = 0.1;
+  double drift_slack_m = 0.3;
+  double max_drift_deg_per_m = 0.5;
+  double drift_slack_deg = 3.0;
+  // Covisibility edges of the pose graph: keyframe pairs sharing at least this many points.
+  int min_covisibility_edge = 100;
+  int pose_graph_iterations = 20;
+  std::uint64_t seed = 1;  // of the RANSAC
+  std::vector<std::string> Validate() const;
+};
+
 // Where the map's up comes from when the caller gives no attitude (SetInitialPose). Frames that
 // bring IMU samples: the accelerometer's mean specific force over a window before the first map
 // (the frames wait for it, kNotInitialised), refined by the level surfaces in view near it.
@@ -144,6 +173,7 @@ struct SystemOptions {
   WallsOptions walls;  // enabled: the walls mode
   BimOptions bim;      // enabled (with walls): the bim mode
   GravityOptions gravity;
+  LoopOptions loop;
   std::vector<std::string> Validate() const;
 };
 

@@ -100,6 +100,29 @@ struct BimReport {
   int relabel_calls = 0;
 };
 
+// A loop the loop closer accepted and corrected (LoopOptions): the keyframe that recognised an
+// older place, that place's keyframe, and their relative pose as the 3-D check measured it.
+struct LoopRecord {
+  std::int64_t t_ns = 0;       // the current keyframe's time
+  std::int64_t loop_t_ns = 0;  // the older keyframe's
+  Pose T_loop_current;         // T_loop_w T_current_w^-1, measured
+  int inliers = 0;
+  double correction_m = 0.0, correction_deg = 0.0;  // how far the loop moved the current keyframe
+};
+
+struct LoopReport {
+  // Keyframes with a candidate consistent over LoopOptions::consistency keyframes (detected),
+  // of them with one that passed the geometric check (verified), and of those, loops whose
+  // correction looked like drift and was applied (accepted).
+  int detected = 0, verified = 0, accepted = 0;
+  int queries = 0;                  // keyframes looked up
+  double query_ms_mean = 0.0;       // per keyframe: query, consistency and geometric checks
+  double pose_graph_ms_mean = 0.0;  // per accepted loop: the pose graph's solve
+  double correction_ms_mean = 0.0;  // per accepted loop: graph, solve, moving the map, fusion
+  int points_fused = 0;
+  std::vector<LoopRecord> loops;
+};
+
 struct Result {
   // Every frame, in its map's final estimate (refined by the bundle adjustments since), in that
   // map's frame: each map starts in the frame the one before ended in, or (the bim mode,
@@ -111,6 +134,7 @@ struct Result {
   std::vector<MapWall> walls;  // walls mode: the map's walls and floor
   std::vector<int> wall_maps;  // the map each of `walls` was in (as FramePose::map)
   std::optional<BimReport> bim;  // bim mode
+  LoopReport loops;  // loop closure (LoopOptions::enabled)
   int maps = 0;  // 1 + new maps started after losses
   // Per map (FramePose::map): how far its first camera may be from where it started the map in
   // the one before's frame (KeyFrame::start_reach_m): 0 for the first map, infinite after a

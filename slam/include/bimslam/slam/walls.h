@@ -220,6 +220,11 @@ struct MapWall {
 // A wall plane's horizontal direction, up x normal (the x axis for a horizontal plane).
 Eigen::Vector3d AlongWall(const Plane& plane, const Eigen::Vector3d& up_w);
 
+// A map wall moved rigidly by T_a_b (from frame b to a), as the BIM's alignments and loop
+// corrections move it (about the world's up, up to a small tilt): the plane and anchor move,
+// the extent along the wall keeps its length and the heights shift with the anchor.
+MapWall MovedWall(const MapWall& wall, const Pose& T_a_b);
+
 struct WallsOptions {
   bool enabled = false;
   // geometric (depth only, any source), or on labelled frames network (a segmentation

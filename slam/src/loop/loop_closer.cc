@@ -1,0 +1,349 @@
+#include "loop/loop_closer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "backend/pose_graph.h"
+#include "frontend/matcher.h"
+#include "local_mapper.h"
+#include "loop/geometric_check.h"
+
+namespace bimslam::slam {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MillisecondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// Keyframes on each side of a loop whose points are fused (the best covisible of either end).
+constexpr int kFuseNeighbours = 10;
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+Eigen::Vector3d CameraPoint(const Keypoint& k, const PinholeIntrinsics& in) {
+  return Eigen::Vector3d((k.uv_undistorted.x() - in.cx) / in.fx * k.depth, (k.uv_undistorted.y() - in.cy) / in.fy * k.depth,
+                         k.depth);
+}
+
+double AngleDeg(const Pose& T) { return Eigen::AngleAxisd(T.quaternion()).angle() * kRadToDeg; }
+
+// The information of every pose-graph edge: the tracking's prior on a relative keyframe pose
+// (the structural optimisation's). One weight for all edges spreads a loop's error evenly
+// over the links of the loop.
+Eigen::Matrix<double, 6, 6> EdgeInformation() {
+  Eigen::Matrix<double, 6, 1> d;
+  const double t = 1.0 / (kStructurePriorSigmaT * kStructurePriorSigmaT);
+  const double r = 1.0 / (kStructurePriorSigmaR * kStructurePriorSigmaR);
+  d << t, t, t, r, r, r;
+  return d.asDiagonal();
+}
+
+// The keypoints of `candidate` and `current` matched by descriptor (through the candidate's
+// points), both with depth, as 3-D points in the two cameras (a: candidate, b: current).
+std::vector<PointPair> MatchedPairs(const KeyFrame& candidate, const KeyFrame& current, const Map& map,
+                                    const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid) {
+  int matched = 0;
+  const std::vector<PointId> matches = MatchByDescriptor(candidate.features, candidate.points, current.features, 0.75, &matched);
+  std::vector<PointPair> pairs;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    const MapPoint* p = matches[i] == kNoId ? nullptr : map.point(matches[i]);
+    if (!p) continue;
+    const auto in_candidate = p->observations.find(candidate.id);
+    if (in_candidate == p->observations.end()) continue;
+    const Keypoint& ka = candidate.features.keypoints[in_candidate->second];
+    const Keypoint& kb = current.features.keypoints[i];
+    if (!ka.has_depth() || !kb.has_depth()) continue;
+    pairs.push_back({CameraPoint(ka, intrinsics), CameraPoint(kb, intrinsics), pyramid.scale[ka.octave],
+                     pyramid.scale[kb.octave]});
+  }
+  return pairs;
+}
+
+}  // namespace
+
+LoopCloser::LoopCloser(const LoopOptions& options, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
+                       int solver_threads)
+    : options_(options), intrinsics_(intrinsics), pyramid_(pyramid), solver_threads_(solver_threads) {}
+
+void LoopCloser::Reset() {
+  places_ = KeyFrameDatabase();
+  placed_.clear();
+  groups_.clear();
+}
+
+LoopReport LoopCloser::Report() const {
+  LoopReport r = report_;
+  if (r.queries > 0) r.query_ms_mean = query_ms_sum_ / r.queries;
+  if (r.accepted > 0) {
+    r.pose_graph_ms_mean = pose_graph_ms_sum_ / r.accepted;
+    r.correction_ms_mean = correction_ms_sum_ / r.accepted;
+  }
+  return r;
+}
+
+void LoopCloser::SyncDatabase(const Map& map) {
+  for (auto it = placed_.begin(); it != placed_.end();) {
+    if (map.keyframe(*it)) {
+      ++it;
+      continue;
+    }
+    places_.Remove(*it);
+    it = placed_.erase(it);
+  }
+}
+
+std::vector<KeyFrameId> LoopCloser::ConsistentCandidates(const Map& map, const std::vector<PlaceCandidate>& candidates) {
+  // Each candidate's group continues the longest run of the last keyframe's groups it shares a
+  // keyframe with.
+  std::vector<Group> groups;
+  std::vector<KeyFrameId> consistent;
+  for (const PlaceCandidate& c : candidates) {
+    const KeyFrame* kf = map.keyframe(c.keyframe);
+    if (!kf) continue;
+    Group g;
+    g.keyframes.insert(c.keyframe);
+    for (const auto& [other, weight] : kf->covisibility) g.keyframes.insert(other);
+    int previous = 0;
+    for (const Group& old : groups_) {
+      const bool shares = std::any_of(g.keyframes.begin(), g.keyframes.end(),
+                                      [&](KeyFrameId id) { return old.keyframes.count(id) > 0; });
+      if (shares) previous = std::max(previous, old.consistency);
+    }
+    g.consistency = previous + 1;
+    if (g.consistency >= options_.consistency) consistent.push_back(c.keyframe);
+    groups.push_back(std::move(g));
+  }
+  groups_ = std::move(groups);
+  return consistent;
+}
+
+bool LoopCloser::LooksLikeDrift(const Map& map, KeyFrameId candidate, KeyFrameId current, const Pose& T_cur_w_new,
+                                double* moved_m, double* turned_deg) const {
+  const KeyFrame& kf = *map.keyframe(current);
+  *moved_m = (T_cur_w_new.Inverse().translation() - kf.Centre()).norm();
+  *turned_deg = AngleDeg(T_cur_w_new * kf.T_c_w.Inverse());
+  double path_m = 0.0;
+  const KeyFrame* previous = nullptr;
+  for (auto it = map.keyframes().find(candidate); it != map.keyframes().end() && it->first <= current; ++it) {
+    if (previous) path_m += (it->second.Centre() - previous->Centre()).norm();
+    previous = &it->second;
+  }
+  return *moved_m <= options_.max_drift_ratio * path_m + options_.drift_slack_m &&
+         *turned_deg <= options_.max_drift_deg_per_m * path_m + options_.drift_slack_deg;
+}
+
+bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
+                         const std::function<void(const LoopCorrection&)>& on_corrected) {
+  const auto t0 = Clock::now();
+  struct Verification {
+    KeyFrameId candidate;
+    std::vector<PointPair> pairs;
+  };
+  std::vector<Verification> verifications;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const KeyFrame* kf = map.keyframe(kf_id);
+    if (!kf) return false;
+    SyncDatabase(map);
+    std::vector<Descriptor> descriptors;
+    for (size_t j = 0; j < kf->points.size(); ++j) {
+      if (kf->points[j] != kNoId) descriptors.push_back(kf->features.descriptors[j]);
+    }
+    PlaceQuery query;
+    query.max_candidates = options_.max_candidates;
+    query.min_votes = options_.min_votes;
+    query.excluded.insert(kf_id);
+    for (const auto& [other, weight] : kf->covisibility) query.excluded.insert(other);
+    const auto min_age_ns = static_cast<std::int64_t>(options_.min_age_s * 1e9);
+    for (const auto& [id, other] : map.keyframes()) {
+      if (other.t_ns > kf->t_ns - min_age_ns) query.excluded.insert(id);
+    }
+    const std::vector<PlaceCandidate> candidates = places_.Query(descriptors, query);
+    if (!placed_.count(kf_id)) {
+      places_.Add(kf_id, 0, descriptors);
+      placed_.insert(kf_id);
+    }
+    ++report_.queries;
+    const std::vector<KeyFrameId> consistent = ConsistentCandidates(map, candidates);
+    if (!consistent.empty()) ++report_.detected;
+    for (KeyFrameId c : consistent) {
+      std::vector<PointPair> pairs = MatchedPairs(*map.keyframe(c), *kf, map, intrinsics_, pyramid_);
+      if (static_cast<int>(pairs.size()) >= options_.min_matches) verifications.push_back({c, std::move(pairs)});
+    }
+  }
+  // The geometric check unlocked: candidates in rank order, the first accepted wins.
+  GeometricCheckOptions check;
+  check.depth_noise_at_1m = options_.depth_noise_at_1m;
+  check.chi2_threshold = options_.chi2_threshold;
+  check.min_inliers = options_.min_inliers;
+  check.seed = options_.seed;
+  KeyFrameId candidate = kNoId;
+  GeometricCheckResult verified;
+  for (const Verification& v : verifications) {
+    GeometricCheckResult r = CheckLoopGeometry(v.pairs, intrinsics_.fx, check);
+    if (!r.accepted()) continue;
+    candidate = v.candidate;
+    verified = std::move(r);
+    break;
+  }
+  query_ms_sum_ += MillisecondsSince(t0);
+  if (candidate == kNoId) return false;
+  ++report_.verified;
+  const auto t1 = Clock::now();
+
+  LoopRecord record;
+  const Pose T_cand_cur = verified.T_b_a.Inverse();  // a: the candidate, b: the current keyframe
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const KeyFrame* kf = map.keyframe(kf_id);
+    const KeyFrame* cand = map.keyframe(candidate);
+    if (!kf || !cand) return false;
+    const Pose T_cur_w_new = verified.T_b_a * cand->T_c_w;
+    if (!LooksLikeDrift(map, candidate, kf_id, T_cur_w_new, &record.correction_m, &record.correction_deg)) return false;
+    record.t_ns = kf->t_ns;
+    record.loop_t_ns = cand->t_ns;
+  }
+  record.T_loop_current = T_cand_cur;
+  record.inliers = verified.inliers;
+  double pose_graph_ms = 0.0;
+  if (!Correct(kf_id, candidate, T_cand_cur, map, mutex, on_corrected, &pose_graph_ms)) return false;
+  ++report_.accepted;
+  report_.loops.push_back(record);
+  pose_graph_ms_sum_ += pose_graph_ms;
+  correction_ms_sum_ += MillisecondsSince(t1);
+  // The place is closed: the runs that led to it start over.
+  groups_.clear();
+  return true;
+}
+
+bool LoopCloser::Correct(KeyFrameId kf_id, KeyFrameId candidate, const Pose& T_cand_cur, Map& map, std::mutex& mutex,
+                         const std::function<void(const LoopCorrection&)>& on_corrected, double* pose_graph_ms) {
+  PoseGraphProblem problem;
+  LoopCorrection rigid;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const KeyFrame* kf = map.keyframe(kf_id);
+    const KeyFrame* cand = map.keyframe(candidate);
+    if (!kf || !cand) return false;
+    const Eigen::Matrix<double, 6, 6> information = EdgeInformation();
+    // The edges hold the relative poses as tracking and mapping left them.
+    std::set<std::pair<KeyFrameId, KeyFrameId>> linked;
+    const auto add = [&](const KeyFrame& a, const KeyFrame& b, PoseGraphEdge::Kind kind, const Pose& T_i_j) {
+      if (a.id == b.id || !linked.insert(std::minmax(a.id, b.id)).second) return;
+      problem.edges.push_back({a.id, b.id, T_i_j, information, kind});
+    };
+    const KeyFrame* previous = nullptr;
+    for (const auto& [id, other] : map.keyframes()) {
+      // The spanning tree: the parent and the keyframe before (as StructureEdges links them).
+      if (const KeyFrame* parent = other.parent == kNoId ? nullptr : map.keyframe(other.parent)) {
+        const KeyFrame& first = parent->id < id ? *parent : other;
+        const KeyFrame& second = parent->id < id ? other : *parent;
+        add(first, second, PoseGraphEdge::Kind::kOdometry, LinkMeasurement(first, second));
+      }
+      if (previous) add(*previous, other, PoseGraphEdge::Kind::kOdometry, LinkMeasurement(*previous, other));
+      previous = &other;
+    }
+    for (const auto& [id, other] : map.keyframes()) {
+      for (const auto& [neighbour, weight] : other.covisibility) {
+        const KeyFrame* o = map.keyframe(neighbour);
+        if (neighbour <= id || weight < options_.min_covisibility_edge || !o) continue;
+        add(other, *o, PoseGraphEdge::Kind::kCovisibility, other.T_c_w * o->T_c_w.Inverse());
+      }
+    }
+    // The loop edge as stiff as one step along the walk, which the covisibility edges make
+    // several links in parallel: held by one base link, it would keep the share of the error
+    // of those parallel links instead of about 1 / (loop length).
+    const double links_per_step = static_cast<double>(problem.edges.size()) / std::max<size_t>(1, map.keyframes().size());
+    problem.edges.push_back({candidate, kf_id, T_cand_cur, std::max(1.0, links_per_step) * information,
+                             PoseGraphEdge::Kind::kLoop});
+    problem.fixed = map.keyframes().begin()->first;
+
+    // The current keyframe's neighbourhood (and keyframes made since) moves rigidly onto the
+    // loop as measured, its points with it, so that the loop keyframe's points can be fused
+    // into it where they project; the pose graph then starts from there.
+    rigid.fallback = (T_cand_cur.Inverse() * cand->T_c_w).Inverse() * kf->T_c_w;
+    std::set<KeyFrameId> moved{kf_id};
+    for (KeyFrameId id : map.BestCovisible(kf_id, kFuseNeighbours)) moved.insert(id);
+    for (auto it = map.keyframes().upper_bound(kf_id); it != map.keyframes().end(); ++it) moved.insert(it->first);
+    std::set<KeyFrameId> loop_side{candidate};
+    for (KeyFrameId id : map.BestCovisible(candidate, kFuseNeighbours)) loop_side.insert(id);
+    for (KeyFrameId id : loop_side) moved.erase(id);
+    for (const auto& [id, other] : map.keyframes()) rigid.T_new_old[id] = moved.count(id) ? rigid.fallback : Pose();
+    ApplyCorrection(rigid, nullptr, map);
+    if (on_corrected) on_corrected(rigid);
+    report_.points_fused += FuseAcrossLoop(kf_id, candidate, map);
+    for (const auto& [id, other] : map.keyframes()) problem.T_c_w[id] = other.T_c_w;
+  }
+  PoseGraphSettings settings;
+  settings.iterations = options_.pose_graph_iterations;
+  settings.threads = solver_threads_;
+  const auto t0 = Clock::now();
+  const PoseGraphResult result = OptimisePoseGraph(problem, settings);
+  *pose_graph_ms = MillisecondsSince(t0);
+  if (!result.usable) return false;
+
+  std::lock_guard<std::mutex> lock(mutex);
+  LoopCorrection correction;
+  for (const auto& [id, T_new] : result.T_c_w) correction.T_new_old[id] = T_new.Inverse() * problem.T_c_w.at(id);
+  correction.fallback = correction.Of(kf_id);
+  // Walls were not moved with the neighbourhood: they take both steps at once.
+  LoopCorrection total;
+  for (const auto& [id, T] : correction.T_new_old) total.T_new_old[id] = T * rigid.Of(id);
+  total.fallback = correction.fallback * rigid.fallback;
+  ApplyCorrection(correction, &total, map);
+  if (on_corrected) on_corrected(correction);
+  return true;
+}
+
+void LoopCloser::ApplyCorrection(const LoopCorrection& correction, const LoopCorrection* walls, Map& map) const {
+  for (const auto& [id, kf] : map.keyframes()) map.keyframe(id)->T_c_w = kf.T_c_w * correction.Of(id).Inverse();
+  for (const auto& [id, p] : map.points()) {
+    KeyFrameId reference = p.reference_keyframe;
+    if (!map.keyframe(reference) && !p.observations.empty()) reference = p.observations.begin()->first;
+    map.point(id)->p_w = correction.Of(reference) * p.p_w;
+  }
+  if (!walls) return;
+  // Walls have no reference keyframe: each moves with the first keyframe that saw it.
+  std::map<WallId, KeyFrameId> first_seen;
+  for (const auto& [id, kf] : map.keyframes()) {
+    for (const auto& [wall, observation] : kf.walls) first_seen.emplace(wall, id);
+  }
+  for (auto& [id, wall] : map.walls()) {
+    const auto it = first_seen.find(id);
+    if (it != first_seen.end()) wall = MovedWall(wall, walls->Of(it->second));
+  }
+}
+
+int LoopCloser::FuseAcrossLoop(KeyFrameId kf_id, KeyFrameId candidate, Map& map) const {
+  if (!map.keyframe(kf_id) || !map.keyframe(candidate)) return 0;
+  std::vector<KeyFrameId> loop_side{candidate}, current_side{kf_id};
+  for (KeyFrameId id : map.BestCovisible(candidate, kFuseNeighbours)) loop_side.push_back(id);
+  for (KeyFrameId id : map.BestCovisible(kf_id, kFuseNeighbours)) current_side.push_back(id);
+  std::vector<PointId> loop_points;
+  std::set<PointId> unique;
+  for (KeyFrameId id : loop_side) {
+    for (PointId p : map.keyframe(id)->points) {
+      if (p != kNoId && map.point(p) && unique.insert(p).second) loop_points.push_back(p);
+    }
+  }
+  int fused = 0;
+  for (KeyFrameId target : current_side) fused += FusePointsInto(target, loop_points, map, intrinsics_, pyramid_);
+  for (KeyFrameId id : current_side) {
+    const KeyFrame* kf = map.keyframe(id);
+    if (!kf) continue;
+    for (PointId p : kf->points) {
+      if (p != kNoId && map.point(p)) map.UpdatePointDescription(p);
+    }
+  }
+  for (const std::vector<KeyFrameId>* side : {&current_side, &loop_side}) {
+    for (KeyFrameId id : *side) {
+      if (map.keyframe(id)) map.UpdateCovisibility(id);
+    }
+  }
+  return fused;
+}
+
+}  // namespace bimslam::slam

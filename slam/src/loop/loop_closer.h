@@ -1,0 +1,95 @@
+// Loop closure in the current map, run on each new keyframe after local mapping.
+//
+// Detection: the keyframe's descriptors are looked up in a place database of the map's
+// keyframes, less its covisible ones and those younger than LoopOptions::min_age_s. A candidate
+// counts only when the keyframes before it had candidates in its covisibility group (itself and
+// its covisible keyframes) for LoopOptions::consistency keyframes in a row; it is then verified
+// by 3-D to 3-D RANSAC on the two keyframes' keypoints with depth (geometric_check.h), and the
+// correction it asks must look like drift (bounded by the path walked since the candidate),
+// not like a jump to a look-alike room.
+//
+// Correction: a pose graph over every keyframe of the map (the parent and previous-keyframe
+// links as they were measured, covisibility edges of at least min_covisibility_edge shared
+// points, and the loop) spreads the loop's error along it, the map's first keyframe held
+// fixed; each map point then moves with its reference keyframe's correction and each wall
+// with the correction of the first keyframe that saw it; the loop keyframe's neighbourhood's
+// points are fused into the current keyframe's neighbourhood, and the covisibility updated.
+//
+// Locking: the map is touched only under the caller's mutex; the geometric check and the pose
+// graph solve run unlocked, so tracking goes on meanwhile (keyframes and points made then move
+// with the current keyframe's correction).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <set>
+#include <vector>
+
+#include "backend/reprojection.h"
+#include "bimslam/slam/map.h"
+#include "bimslam/slam/options.h"
+#include "bimslam/slam/system.h"
+#include "loop/keyframe_database.h"
+
+namespace bimslam::slam {
+
+// How a loop moved the map: per keyframe, T_new_old maps a world point as the keyframe saw it
+// before the correction to where it is after (p_new = T_new_old * p_old).
+struct LoopCorrection {
+  std::map<KeyFrameId, Pose> T_new_old;
+  Pose fallback;  // for keyframes not in the graph (made meanwhile): the current keyframe's
+  const Pose& Of(KeyFrameId kf) const {
+    const auto it = T_new_old.find(kf);
+    return it == T_new_old.end() ? fallback : it->second;
+  }
+};
+
+class LoopCloser {
+ public:
+  LoopCloser(const LoopOptions& options, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
+             int solver_threads);
+
+  // Looks for a loop at keyframe `kf` and corrects the map when one is accepted; returns
+  // whether it did. `on_corrected` runs with `mutex` held right after the map moved (the
+  // tracker moves its last pose with it).
+  bool Process(KeyFrameId kf, Map& map, std::mutex& mutex,
+               const std::function<void(const LoopCorrection&)>& on_corrected = {});
+  // A new map: forgets the database and the consistency groups (call with the map's mutex held).
+  void Reset();
+  // The counts and timings so far, and the accepted loops.
+  LoopReport Report() const;
+
+ private:
+  struct Group {
+    std::set<KeyFrameId> keyframes;
+    int consistency = 0;
+  };
+  void SyncDatabase(const Map& map);
+  std::vector<KeyFrameId> ConsistentCandidates(const Map& map, const std::vector<PlaceCandidate>& candidates);
+  // The drift bound (LoopOptions::max_drift_ratio and friends) for the keyframes from the
+  // candidate to the current one.
+  bool LooksLikeDrift(const Map& map, KeyFrameId candidate, KeyFrameId current, const Pose& T_cur_w_new,
+                      double* moved_m, double* turned_deg) const;
+  // Moves the current keyframe's neighbourhood onto the loop, fuses the points across it, then
+  // solves the pose graph and moves the map by it; false when the solve failed.
+  bool Correct(KeyFrameId kf, KeyFrameId candidate, const Pose& T_cand_cur, Map& map, std::mutex& mutex,
+               const std::function<void(const LoopCorrection&)>& on_corrected, double* pose_graph_ms);
+  // Keyframes by their correction, points by their reference keyframe's, and walls (when
+  // given) by that of the first keyframe that saw them.
+  void ApplyCorrection(const LoopCorrection& correction, const LoopCorrection* walls, Map& map) const;
+  int FuseAcrossLoop(KeyFrameId kf, KeyFrameId candidate, Map& map) const;
+
+  LoopOptions options_;
+  PinholeIntrinsics intrinsics_;
+  ScalePyramid pyramid_;
+  int solver_threads_;
+  KeyFrameDatabase places_;
+  std::set<KeyFrameId> placed_;
+  std::vector<Group> groups_;  // of the last keyframe looked up
+  LoopReport report_;
+  double query_ms_sum_ = 0.0, pose_graph_ms_sum_ = 0.0, correction_ms_sum_ = 0.0;
+};
+
+}  // namespace bimslam::slam
