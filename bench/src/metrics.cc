@@ -161,10 +161,9 @@ json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Mo
           {"unlabelled_walls", unlabelled}};
 }
 
-json LoopsJson(const std::optional<LoopScore>& l) {
-  if (!l) return nullptr;
+json ScoredLoopsJson(const std::vector<ScoredLoop>& scored) {
   json loops = json::array();
-  for (const ScoredLoop& s : l->loops) {
+  for (const ScoredLoop& s : scored) {
     loops.push_back({{"t_s", s.t_s},
                      {"loop_t_s", s.loop_t_s},
                      {"inliers", s.inliers},
@@ -174,18 +173,26 @@ json LoopsJson(const std::optional<LoopScore>& l) {
                      {"error_deg", NullOr(s.error_deg)},
                      {"correct", s.correct}});
   }
+  return loops;
+}
+
+json LoopsJson(const std::optional<LoopScore>& l) {
+  if (!l) return nullptr;
   return {{"detected", l->detected},
           {"verified", l->verified},
           {"accepted", l->accepted},
           {"correct", l->correct},
           {"false", l->false_loops},
           {"precision", NullOr(l->Precision())},
+          {"refused_correct", l->refused_correct},
+          {"refused_false", l->refused_false},
           {"points_fused", l->points_fused},
           {"queries", l->queries},
           {"query_ms_mean", l->query_ms_mean},
           {"pose_graph_ms_mean", l->pose_graph_ms_mean},
           {"correction_ms_mean", l->correction_ms_mean},
-          {"per_loop", loops}};
+          {"per_loop", ScoredLoopsJson(l->loops)},
+          {"refused", ScoredLoopsJson(l->refused)}};
 }
 
 json MapsJson(const RunResult& r) {

@@ -230,7 +230,7 @@ LoopScore ScoreLoops(const slam::LoopReport& report, const StampedTrajectory& tr
   score.correction_ms_mean = report.correction_ms_mean;
   std::map<std::int64_t, const Pose*> truth_at;
   for (const StampedPose& p : truth) truth_at[p.t_ns] = &p.T_w_c;
-  for (const slam::LoopRecord& loop : report.loops) {
+  const auto judge = [&](const slam::LoopRecord& loop, int* correct, int* wrong) {
     ScoredLoop s;
     s.t_s = loop.t_ns * 1e-9;
     s.loop_t_s = loop.loop_t_ns * 1e-9;
@@ -244,9 +244,13 @@ LoopScore ScoreLoops(const slam::LoopReport& report, const StampedTrajectory& tr
       s.error_m = error.translation().norm();
       s.error_deg = Eigen::AngleAxisd(error.quaternion()).angle() * 180.0 / 3.14159265358979323846;
       s.correct = *s.error_m <= max_error_m && *s.error_deg <= max_error_deg;
-      ++(s.correct ? score.correct : score.false_loops);
+      ++*(s.correct ? correct : wrong);
     }
-    score.loops.push_back(s);
+    return s;
+  };
+  for (const slam::LoopRecord& loop : report.loops) score.loops.push_back(judge(loop, &score.correct, &score.false_loops));
+  for (const slam::LoopRecord& loop : report.refused) {
+    score.refused.push_back(judge(loop, &score.refused_correct, &score.refused_false));
   }
   return score;
 }

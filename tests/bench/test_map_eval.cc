@@ -487,6 +487,7 @@ TEST(ScoreLoops, ALoopOffTheTruthByMoreThanTheBoundsIsFalse) {
                                        Eigen::Vector3d::Zero());
   untimed.t_ns = 500'000'000;  // no truth at that time: not judged
   report.loops = {near, far, turned, untimed};
+  report.refused = {far};
   const LoopScore score = ScoreLoops(report, truth);
   EXPECT_EQ(score.detected, 5);
   EXPECT_EQ(score.accepted, 3);
@@ -500,6 +501,8 @@ TEST(ScoreLoops, ALoopOffTheTruthByMoreThanTheBoundsIsFalse) {
   EXPECT_EQ(score.correct, 1);
   EXPECT_EQ(score.false_loops, 2);
   EXPECT_NEAR(*score.Precision(), 1.0 / 3.0, 1e-12);
+  EXPECT_EQ(score.refused_false, 1);
+  EXPECT_EQ(score.refused_correct, 0);
 }
 
 TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {

@@ -201,13 +201,16 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
     const KeyFrame* kf = map.keyframe(kf_id);
     const KeyFrame* cand = map.keyframe(candidate);
     if (!kf || !cand) return false;
-    const Pose T_cur_w_new = verified.T_b_a * cand->T_c_w;
-    if (!LooksLikeDrift(map, candidate, kf_id, T_cur_w_new, &record.correction_m, &record.correction_deg)) return false;
     record.t_ns = kf->t_ns;
     record.loop_t_ns = cand->t_ns;
+    record.T_loop_current = T_cand_cur;
+    record.inliers = verified.inliers;
+    const Pose T_cur_w_new = verified.T_b_a * cand->T_c_w;
+    if (!LooksLikeDrift(map, candidate, kf_id, T_cur_w_new, &record.correction_m, &record.correction_deg)) {
+      report_.refused.push_back(record);
+      return false;
+    }
   }
-  record.T_loop_current = T_cand_cur;
-  record.inliers = verified.inliers;
   double pose_graph_ms = 0.0;
   if (!Correct(kf_id, candidate, T_cand_cur, map, mutex, on_corrected, &pose_graph_ms)) return false;
   ++report_.accepted;

@@ -222,6 +222,8 @@ TEST(LoopCloser, RefusesARevisitThatAsksMoreThanDrift) {
   EXPECT_GE(report.verified, 1);
   EXPECT_EQ(report.accepted, 0);
   EXPECT_EQ(corrections, 0);
+  ASSERT_FALSE(report.refused.empty());
+  EXPECT_NEAR(report.refused[0].correction_m, 3.0, 0.5) << "the refused loop asked the look-alike's 3 m";
   // Nothing moved: the keyframes are where the drifting walk put them.
   for (const auto& [id, kf] : walk.map().keyframes()) {
     const Pose expected = (walk.DriftAt(static_cast<int>(id)) * TrueT_w_c(static_cast<int>(id))).Inverse();

@@ -44,6 +44,10 @@ struct LoopScore {
   double query_ms_mean = 0.0, pose_graph_ms_mean = 0.0, correction_ms_mean = 0.0;
   int correct = 0, false_loops = 0;  // of the accepted ones judged (no truth: neither)
   std::vector<ScoredLoop> loops;
+  // The verified loops the drift bound refused, judged alike: a false one refused is a
+  // look-alike kept out, a correct one a loop lost.
+  int refused_correct = 0, refused_false = 0;
+  std::vector<ScoredLoop> refused;
   // Correct over judged; nullopt without any judged.
   std::optional<double> Precision() const {
     const int judged = correct + false_loops;

@@ -121,6 +121,9 @@ struct LoopReport {
   double correction_ms_mean = 0.0;  // per accepted loop: graph, solve, moving the map, fusion
   int points_fused = 0;
   std::vector<LoopRecord> loops;
+  // Verified loops refused by the drift bound (LoopOptions::max_drift_ratio): a look-alike
+  // place's, or drift beyond the bound.
+  std::vector<LoopRecord> refused;
 };
 
 struct Result {
