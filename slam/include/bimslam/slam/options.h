@@ -125,11 +125,13 @@ struct LoopOptions {
   double depth_noise_at_1m = 0.0075;  // sigma_z = noise z^2 (the D435i at 424x240)
   // The correction the loop asks of the keyframe must look like drift, not like a jump to a
   // look-alike place: at most max_drift_ratio of the path walked since the candidate plus
-  // drift_slack_m, and max_drift_deg_per_m of it plus drift_slack_deg in rotation.
+  // drift_slack_m, and max_drift_deg_per_m of it plus drift_slack_deg in rotation. The orb
+  // mode's yaw drifts up to ~1.5 degrees a metre in the offices (office2-1: 15 degrees over
+  // about 10 m, every such loop true), while a look-alike room is metres away.
   double max_drift_ratio = 0.1;
   double drift_slack_m = 0.3;
-  double max_drift_deg_per_m = 0.5;
-  double drift_slack_deg = 3.0;
+  double max_drift_deg_per_m = 2.0;
+  double drift_slack_deg = 5.0;
   // Covisibility edges of the pose graph: keyframe pairs sharing at least this many points.
   int min_covisibility_edge = 100;
   int pose_graph_iterations = 20;
