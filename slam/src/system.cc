@@ -64,7 +64,8 @@ const char* ToString(TrackStatus status) {
 
 struct System::Impl {
   // A frame's pose is kept relative to its reference keyframe, so that later bundle
-  // adjustments move it with the map; frames of earlier maps (and lost ones) are absolute.
+  // adjustments and loop corrections move it with the map; frames of earlier maps (and lost
+  // ones) are absolute.
   struct FrameRecord {
     std::int64_t t_ns;
     TrackStatus status;
@@ -444,7 +445,9 @@ FrameReport System::Track(const RgbdFrame& frame) {
       m.map_reach_m.push_back(first ? first->start_reach_m : 0.0);
     }
     Impl::FrameRecord record{frame.t_ns, outcome.status, kNoId, Pose(), std::nullopt, m.MapIndex()};
-    const KeyFrame* ref = IsTracked(outcome.status) ? m.map.keyframe(outcome.reference_keyframe) : nullptr;
+    // Dead-reckoned frames too: they move with the keyframe they were carried on from when a
+    // bundle adjustment or a loop correction moves it.
+    const KeyFrame* ref = HasPose(outcome.status) ? m.map.keyframe(outcome.reference_keyframe) : nullptr;
     if (ref) {
       record.reference = ref->id;
       record.T_c_ref = outcome.T_c_w * ref->T_c_w.Inverse();
