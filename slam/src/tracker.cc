@@ -659,23 +659,15 @@ void Tracker::MakeTemporaryPoints(const Map& map) {
 }
 
 void Tracker::SyncPlaces(const Map& map) {
-  for (auto it = placed_.begin(); it != placed_.end();) {
-    if (map.keyframe(*it)) {
-      ++it;
-      continue;
-    }
-    places_.Remove(*it);
-    it = placed_.erase(it);
-  }
+  places_.Retain([&](KeyFrameId id) { return map.keyframe(id) != nullptr; });
   std::vector<Descriptor> descriptors;
   for (const auto& [id, kf] : map.keyframes()) {
-    if (placed_.count(id)) continue;
+    if (places_.Contains(id)) continue;
     descriptors.clear();
     for (size_t j = 0; j < kf.points.size(); ++j) {
       if (kf.points[j] != kNoId) descriptors.push_back(kf.features.descriptors[j]);
     }
     places_.Add(id, 0, descriptors);
-    placed_.insert(id);
   }
 }
 

@@ -154,9 +154,8 @@ class Tracker {
   // Points from the last frame's depth that are not in the map, for the motion model only
   // (ORB-SLAM's visual-odometry points); ids kTemporaryBase - index.
   std::vector<Eigen::Vector3d> temporary_points_;
-  // The current map's keyframes for Relocalise, and which ones it holds.
+  // The current map's keyframes for Relocalise.
   KeyFrameDatabase places_;
-  std::set<KeyFrameId> placed_;
 };
 
 inline constexpr PointId kTemporaryBase = -2;

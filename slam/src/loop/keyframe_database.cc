@@ -215,6 +215,15 @@ void KeyFrameDatabase::Remove(KeyFrameId keyframe) {
   if (static_cast<size_t>(m.dead_rows) > m.LiveRows()) m.Rebuild();
 }
 
+void KeyFrameDatabase::Retain(const std::function<bool(KeyFrameId)>& keep) {
+  // Collected first: a removal may rebuild the index and its slot table.
+  std::vector<KeyFrameId> gone;
+  for (const auto& [keyframe, slot] : impl_->slot_of) {
+    if (!keep(keyframe)) gone.push_back(keyframe);
+  }
+  for (KeyFrameId keyframe : gone) Remove(keyframe);
+}
+
 bool KeyFrameDatabase::Contains(KeyFrameId keyframe) const { return impl_->slot_of.count(keyframe) > 0; }
 int KeyFrameDatabase::size() const { return static_cast<int>(impl_->slot_of.size()); }
 int KeyFrameDatabase::rebuilds() const { return impl_->rebuilds; }

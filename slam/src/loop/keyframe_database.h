@@ -23,6 +23,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <set>
@@ -85,6 +86,9 @@ class KeyFrameDatabase {
   void Add(KeyFrameId keyframe, int map, const std::vector<Descriptor>& descriptors);
   // Forgets a keyframe (a culled one); unknown ids are ignored.
   void Remove(KeyFrameId keyframe);
+  // Removes, in ascending id order, every stored keyframe `keep` says no to (a database kept
+  // in step with a map: the keyframes the map has culled).
+  void Retain(const std::function<bool(KeyFrameId)>& keep);
   bool Contains(KeyFrameId keyframe) const;
   int size() const;         // live keyframes
   int rebuilds() const;     // times the tables were built

@@ -70,7 +70,6 @@ LoopCloser::LoopCloser(const LoopOptions& options, const PinholeIntrinsics& intr
 
 void LoopCloser::Reset() {
   places_ = KeyFrameDatabase();
-  placed_.clear();
   groups_.clear();
 }
 
@@ -82,17 +81,6 @@ LoopReport LoopCloser::Report() const {
     r.correction_ms_mean = correction_ms_sum_ / r.accepted;
   }
   return r;
-}
-
-void LoopCloser::SyncDatabase(const Map& map) {
-  for (auto it = placed_.begin(); it != placed_.end();) {
-    if (map.keyframe(*it)) {
-      ++it;
-      continue;
-    }
-    places_.Remove(*it);
-    it = placed_.erase(it);
-  }
 }
 
 std::vector<KeyFrameId> LoopCloser::ConsistentCandidates(const Map& map, const std::vector<PlaceCandidate>& candidates) {
@@ -147,7 +135,7 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
     std::lock_guard<std::mutex> lock(mutex);
     const KeyFrame* kf = map.keyframe(kf_id);
     if (!kf) return false;
-    SyncDatabase(map);
+    places_.Retain([&](KeyFrameId id) { return map.keyframe(id) != nullptr; });
     std::vector<Descriptor> descriptors;
     for (size_t j = 0; j < kf->points.size(); ++j) {
       if (kf->points[j] != kNoId) descriptors.push_back(kf->features.descriptors[j]);
@@ -162,10 +150,7 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
       if (other.t_ns > kf->t_ns - min_age_ns) query.excluded.insert(id);
     }
     const std::vector<PlaceCandidate> candidates = places_.Query(descriptors, query);
-    if (!placed_.count(kf_id)) {
-      places_.Add(kf_id, 0, descriptors);
-      placed_.insert(kf_id);
-    }
+    if (!places_.Contains(kf_id)) places_.Add(kf_id, 0, descriptors);
     ++report_.queries;
     const std::vector<KeyFrameId> consistent = ConsistentCandidates(map, candidates);
     if (!consistent.empty()) ++report_.detected;

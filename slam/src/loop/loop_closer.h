@@ -66,7 +66,6 @@ class LoopCloser {
     std::set<KeyFrameId> keyframes;
     int consistency = 0;
   };
-  void SyncDatabase(const Map& map);
   std::vector<KeyFrameId> ConsistentCandidates(const Map& map, const std::vector<PlaceCandidate>& candidates);
   // The drift bound (LoopOptions::max_drift_ratio and friends) for the keyframes from the
   // candidate to the current one.
@@ -86,7 +85,6 @@ class LoopCloser {
   ScalePyramid pyramid_;
   int solver_threads_;
   KeyFrameDatabase places_;
-  std::set<KeyFrameId> placed_;
   std::vector<Group> groups_;  // of the last keyframe looked up
   LoopReport report_;
   double query_ms_sum_ = 0.0, pose_graph_ms_sum_ = 0.0, correction_ms_sum_ = 0.0;

@@ -162,6 +162,24 @@ TEST(KeyFrameDatabase, ForgetsRemovedKeyFrames) {
   EXPECT_THROW(s.db.Add(kLookAlike, 0, s.query), std::invalid_argument);
 }
 
+// Kept in step with a map: every keyframe the predicate refuses goes, the rest stay, and a
+// removal that rebuilds the tables part-way does not upset the others.
+TEST(KeyFrameDatabase, RetainsWhatThePredicateKeeps) {
+  Scene s = MakeScene(9);
+  const int size = s.db.size(), rebuilds = s.db.rebuilds();
+  s.db.Retain([](KeyFrameId id) { return id >= kDistractors || id % 3 == 2; });
+  EXPECT_EQ(s.db.size(), size - static_cast<int>(kDistractors - kDistractors / 3));
+  EXPECT_GT(s.db.rebuilds(), rebuilds);
+  for (KeyFrameId id = 0; id < kDistractors; ++id) EXPECT_EQ(s.db.Contains(id), id % 3 == 2) << id;
+  EXPECT_TRUE(s.db.Contains(kRevisit));
+  PlaceQuery q;
+  q.excluded = s.covisible;
+  q.map = 0;
+  const std::vector<PlaceCandidate> c = s.db.Query(s.query, q);
+  ASSERT_FALSE(c.empty());
+  EXPECT_EQ(c[0].keyframe, kRevisit);
+}
+
 TEST(KeyFrameDatabase, GrowsItsKeysWithTheDescriptors) {
   KeyFrameDatabase db;
   std::mt19937_64 rng(3);
