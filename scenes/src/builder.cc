@@ -10,7 +10,6 @@
 #include "bimslam/bim/perturb.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/random.h"
-#include "bimslam/scenes/details.h"
 #include "bimslam/scenes/materials.h"
 #include "mesh_builder.h"
 #include "placement.h"
@@ -26,6 +25,7 @@ using internal::ClutterPlacer;
 using internal::Count;
 using internal::ItemLabel;
 using internal::MeshBuilder;
+using internal::MorePart;
 using internal::SceneAssembler;
 using V3 = Eigen::Vector3d;
 
@@ -170,8 +170,8 @@ bool IsExterior(const bim::Wall& w, const std::vector<Space>& spaces, const Eige
 // --- clutter -------------------------------------------------------------------------------
 
 
-// What an office in use keeps on its furniture: books and binders on open shelves, papers,
-// a keyboard, books and a mug on desks. Real office frames get most of their keypoints from
+// What an office in use keeps on its furniture: books on open shelves, papers, a keyboard,
+// books and a mug on desks. Real office frames get most of their keypoints from
 // such things: 3 % of TUM fr2/desk's keypoints and 27 % of ICL-NUIM kt3's lie on vertical
 // planes (bench/RESULTS.md), and bare boxes left the simulated offices about half the real
 // keypoints per frame. The contents draw from their own rng, seeded by the item's place, so
@@ -221,18 +221,18 @@ void AddDesk(ClutterContext& c, bool in_use) {
   if (!in_use) return;
   Rng rng = ContentsRng(*a);
   constexpr double kTop = 0.75;
-  MeshBuilder keyboard = c.out.NewMesh(std::string(kDetailMeshPrefix) + "keyboard", MaterialKind::kRubber, label);
+  MeshBuilder keyboard = MorePart(c, "keyboard", MaterialKind::kRubber, label);
   AddBoxAt(keyboard, *a, x + 0.05, UniformReal(rng, 0.3, 0.42), kTop, 0.45, 0.15, 0.025);
-  // Papers spread beside the keyboard, and a stack of books or files at the far end.
+  // Papers spread beside the keyboard, and a stack of books at whichever end the monitor leaves free.
   const double free0 = x + 0.6, free1 = 1.55;
   if (free1 - free0 > 0.3) {
-    MeshBuilder papers = c.out.NewMesh(std::string(kDetailMeshPrefix) + "papers", MaterialKind::kDocument, label);
+    MeshBuilder papers = MorePart(c, "papers", MaterialKind::kDocument, label);
     for (int k = static_cast<int>(UniformReal(rng, 1.0, 4.0)); k > 0; --k) {
       const double px = UniformReal(rng, free0, free1 - 0.21);
       AddBoxAt(papers, *a, px, UniformReal(rng, 0.3, 0.48), kTop + 0.001 * k, 0.21, 0.297, 0.002);
     }
   }
-  MeshBuilder books = c.out.NewMesh(std::string(kDetailMeshPrefix) + "books", MaterialKind::kPrint, label);
+  MeshBuilder books = MorePart(c, "books", MaterialKind::kPrint, label);
   const double bx = x > 0.55 ? UniformReal(rng, 0.05, 0.2) : UniformReal(rng, 1.2, 1.35);
   double z = kTop;
   for (int k = static_cast<int>(UniformReal(rng, 1.0, 5.0)); k > 0; --k) {
@@ -240,7 +240,7 @@ void AddDesk(ClutterContext& c, bool in_use) {
     AddBoxAt(books, *a, bx + UniformReal(rng, 0.0, 0.03), 0.05 + UniformReal(rng, 0.0, 0.03), z, 0.22, 0.3, t);
     z += t;
   }
-  MeshBuilder mug = c.out.NewMesh(std::string(kDetailMeshPrefix) + "mug", MaterialKind::kPlastic, label);
+  MeshBuilder mug = MorePart(c, "mug", MaterialKind::kPlastic, label);
   const V3 base = At(*a, x + UniformReal(rng, 0.55, 0.7), UniformReal(rng, 0.15, 0.3), kTop);
   mug.Cylinder(base, base + 0.1 * V3::UnitZ(), 0.04, 10);
 }
@@ -262,7 +262,7 @@ void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticC
   MeshBuilder shelf = c.out.NewMesh("bookshelf", material, label);
   for (double x : {0.0, width - kBoard}) AddBoxAt(shelf, *a, x, 0.0, 0.0, kBoard, kDepth, height);  // sides
   AddBoxAt(shelf, *a, kBoard, 0.0, 0.0, width - 2 * kBoard, 0.01, height);                           // back
-  MeshBuilder books = c.out.NewMesh(std::string(kDetailMeshPrefix) + "books", MaterialKind::kPrint, label);
+  MeshBuilder books = MorePart(c, "books", MaterialKind::kPrint, label);
   double z = 0.0;
   for (;;) {
     AddBoxAt(shelf, *a, kBoard, 0.0, z, width - 2 * kBoard, kDepth, kBoard);  // a board

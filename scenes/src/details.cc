@@ -33,10 +33,6 @@ MeshBuilder NewDetail(ClutterContext& c, const std::string& kind, MaterialKind m
   if (label) *label = l;
   return c.out.NewMesh(kDetailMeshPrefix + kind, material, l);
 }
-// A further part of the same item, in another material.
-MeshBuilder MorePart(ClutterContext& c, const std::string& kind, MaterialKind material, const SurfaceLabel& label) {
-  return c.out.NewMesh(kDetailMeshPrefix + kind, material, label);
-}
 
 // A flat rectangle on a wall face, in the face's frame.
 void WallDecal(MeshBuilder& b, const Anchor& f, double x0, double z0, double sx, double sz) {

@@ -12,6 +12,7 @@
 
 #include "bimslam/bim/model.h"
 #include "bimslam/core/random.h"
+#include "bimslam/scenes/details.h"
 #include "bimslam/scenes/materials.h"
 #include "bimslam/scenes/scene.h"
 #include "mesh_builder.h"
@@ -170,6 +171,11 @@ struct ClutterContext {
 
 inline SurfaceLabel ItemLabel(ClutterContext& c, SemanticClass semantic) {
   return {semantic, c.out.NextInstance(), -1, 0};
+}
+
+// A further part of an item, counted as a detail of `kind` (`scene info`), with its label.
+inline MeshBuilder MorePart(ClutterContext& c, const std::string& kind, MaterialKind material, const SurfaceLabel& label) {
+  return c.out.NewMesh(kDetailMeshPrefix + kind, material, label);
 }
 
 inline int Count(ClutterContext& c, double per_10m) {
