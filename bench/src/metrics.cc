@@ -192,7 +192,17 @@ json LoopsJson(const std::optional<LoopScore>& l) {
           {"pose_graph_ms_mean", l->pose_graph_ms_mean},
           {"correction_ms_mean", l->correction_ms_mean},
           {"per_loop", ScoredLoopsJson(l->loops)},
-          {"refused", ScoredLoopsJson(l->refused)}};
+          {"refused", ScoredLoopsJson(l->refused)},
+          {"merge_detected", l->merge_detected},
+          {"merge_verified", l->merge_verified},
+          {"merges", l->merges.size()},
+          {"merges_correct", l->merges_correct},
+          {"merges_false", l->merges_false},
+          {"refused_merges_correct", l->refused_merges_correct},
+          {"refused_merges_false", l->refused_merges_false},
+          {"maps_at_end", l->maps_at_end},
+          {"per_merge", ScoredLoopsJson(l->merges)},
+          {"refused_merges", ScoredLoopsJson(l->refused_merges)}};
 }
 
 json MapsJson(const RunResult& r) {

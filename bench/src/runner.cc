@@ -252,6 +252,14 @@ LoopScore ScoreLoops(const slam::LoopReport& report, const StampedTrajectory& tr
   for (const slam::LoopRecord& loop : report.refused) {
     score.refused.push_back(judge(loop, &score.refused_correct, &score.refused_false));
   }
+  score.merge_detected = report.merge_detected;
+  score.merge_verified = report.merge_verified;
+  for (const slam::LoopRecord& merge : report.merges) {
+    score.merges.push_back(judge(merge, &score.merges_correct, &score.merges_false));
+  }
+  for (const slam::LoopRecord& merge : report.refused_merges) {
+    score.refused_merges.push_back(judge(merge, &score.refused_merges_correct, &score.refused_merges_false));
+  }
   return score;
 }
 
@@ -468,7 +476,10 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   std::vector<Eigen::Vector3d> map_w, dense_w;
   if (slam_mode && slam_mode->result()) {
     r.gravity = slam_mode->result()->gravity;
-    if (slam_mode->options().loop.enabled) r.loops = ScoreLoops(slam_mode->result()->loops, run.truth);
+    if (slam_mode->options().loop.enabled) {
+      r.loops = ScoreLoops(slam_mode->result()->loops, run.truth);
+      r.loops->maps_at_end = slam_mode->result()->maps_at_end;
+    }
     const Pose anchor = run.anchor.value_or(Pose());
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
     for (const Eigen::Vector3d& p : slam_mode->MapPoints(anchor)) map_w.push_back(T_w_estimate * p);

@@ -209,6 +209,8 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("loop", loop.min_age_s, "min_age_s", 'd', double),
       BIMSLAM_SLAM_KEY("loop", loop.consistency, "consistency", 'i', int),
       BIMSLAM_SLAM_KEY("loop", loop.min_matches, "min_matches", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.min_hypothesis_inliers, "min_hypothesis_inliers", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.guided_radius_px, "guided_radius_px", 'd', double),
       BIMSLAM_SLAM_KEY("loop", loop.min_inliers, "min_inliers", 'i', int),
       BIMSLAM_SLAM_KEY("loop", loop.chi2_threshold, "chi2_threshold", 'd', double),
       BIMSLAM_SLAM_KEY("loop", loop.depth_noise_at_1m, "depth_noise_at_1m", 'd', double),
@@ -218,6 +220,7 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("loop", loop.drift_slack_deg, "drift_slack_deg", 'd', double),
       BIMSLAM_SLAM_KEY("loop", loop.min_covisibility_edge, "min_covisibility_edge", 'i', int),
       BIMSLAM_SLAM_KEY("loop", loop.pose_graph_iterations, "pose_graph_iterations", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.merge_maps, "merge_maps", 'b', bool),
       BIMSLAM_SLAM_KEY("loop", loop.seed, "seed", 'u', std::uint64_t),
   };
   return keys;

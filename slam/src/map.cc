@@ -278,6 +278,35 @@ const MapPoint* Map::point(PointId id) const {
   return it == points_.end() ? nullptr : &it->second;
 }
 
+void Map::Absorb(Map&& other, const Pose& T_this_other) {
+  const Pose T_other_this = T_this_other.Inverse();
+  for (auto& [id, kf] : other.keyframes_) {
+    kf.T_c_w = kf.T_c_w * T_other_this;
+    const bool inserted = keyframes_.emplace(id, std::move(kf)).second;
+    assert(inserted);
+    (void)inserted;
+  }
+  for (auto& [id, p] : other.points_) {
+    p.p_w = T_this_other * p.p_w;
+    p.view_direction_w = T_this_other.rotation() * p.view_direction_w;
+    const bool inserted = points_.emplace(id, std::move(p)).second;
+    assert(inserted);
+    (void)inserted;
+  }
+  for (auto& [id, e] : other.erased_) {
+    if (e.parent == kNoId) e.T_kf_parent = e.T_kf_parent * T_other_this;  // there, T_kf_w
+    erased_.emplace(id, e);
+  }
+  for (const auto& [id, w] : other.walls_) walls_.emplace(id, MovedWall(w, T_this_other));
+  next_keyframe_id_ = std::max(next_keyframe_id_, other.next_keyframe_id_);
+  next_point_id_ = std::max(next_point_id_, other.next_point_id_);
+  next_wall_id_ = std::max(next_wall_id_, other.next_wall_id_);
+  other.keyframes_.clear();
+  other.points_.clear();
+  other.erased_.clear();
+  other.walls_.clear();
+}
+
 void Map::Clear() {
   keyframes_.clear();
   points_.clear();

@@ -101,8 +101,10 @@ std::vector<std::string> LoopOptions::Validate() const {
   Require(min_votes >= 1, "min_votes", ">= 1", min_votes, &p);
   Require(min_age_s >= 0.0, "min_age_s", ">= 0", min_age_s, &p);
   Require(consistency >= 1, "consistency", ">= 1", consistency, &p);
-  Require(min_inliers >= 3, "min_inliers", ">= 3", min_inliers, &p);
-  Require(min_matches >= min_inliers, "min_matches", ">= min_inliers", min_matches, &p);
+  Require(min_hypothesis_inliers >= 3, "min_hypothesis_inliers", ">= 3", min_hypothesis_inliers, &p);
+  Require(min_matches >= min_hypothesis_inliers, "min_matches", ">= min_hypothesis_inliers", min_matches, &p);
+  Require(min_inliers >= min_hypothesis_inliers, "min_inliers", ">= min_hypothesis_inliers", min_inliers, &p);
+  Require(guided_radius_px > 0.0, "guided_radius_px", "positive", guided_radius_px, &p);
   Require(chi2_threshold > 0.0, "chi2_threshold", "positive", chi2_threshold, &p);
   Require(depth_noise_at_1m > 0.0, "depth_noise_at_1m", "positive", depth_noise_at_1m, &p);
   Require(max_drift_ratio >= 0.0, "max_drift_ratio", ">= 0", max_drift_ratio, &p);

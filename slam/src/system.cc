@@ -113,11 +113,11 @@ struct System::Impl {
   int structure_calls = 0;
 
   std::vector<FrameRecord> records;
-  std::vector<FramePose> archived_keyframes;
-  std::vector<Eigen::Vector3d> archived_points;
-  std::vector<int> archived_point_maps;
-  std::vector<MapWall> archived_walls;
-  std::vector<int> archived_wall_maps;
+  // The maps a loss ended, whole (their frames' poses follow their keyframes), until merged
+  // into a later one (LoopOptions::merge_maps).
+  Atlas atlas;
+  std::vector<MergeOutcome> merges;  // in the order made; each into the map current then
+  std::vector<int> merged_into;      // per merge, that map's index
   int maps = 0;
   std::vector<double> map_reach_m;  // per map, its first keyframe's start_reach_m
   std::string gravity = "upright";  // where the map's up came from (Result::gravity)
@@ -137,9 +137,15 @@ struct System::Impl {
     const MappingStats stats = mapper.Process(kf, map, map_mutex);
     // A loop moves the map; with walls the structural optimisation follows at once, so that
     // walls matched to the BIM (its anchors) pull the corrected map back onto the BIM.
-    const bool closed = loop && loop->Process(kf, map, map_mutex, [this](const LoopCorrection& c) {
+    bool closed = loop && loop->Process(kf, map, map_mutex, [this](const LoopCorrection& c) {
       tracker.ApplyCorrection(c.Of(tracker.reference_keyframe()));
     });
+    // Else an older map's place: that map is merged into this one (which keeps its frame).
+    if (loop && !closed) {
+      closed = loop->Merge(kf, map, MapIndex(), atlas, map_reach_m, map_mutex,
+                           [this](const MergeOutcome& merge) { OnMerged(merge); })
+                   .has_value();
+    }
     const double structure_ms = closed && options.walls.enabled ? mapper.RunStructuralOptimisation(map, map_mutex) : 0.0;
     std::lock_guard<std::mutex> lock(queue_mutex);
     ba_ms_sum += stats.local_ba_ms;
@@ -231,31 +237,47 @@ struct System::Impl {
   // The index of the current map (FramePose::map).
   int MapIndex() const { return maps - 1; }
 
-  // Appends the current map's keyframes, points and walls (with its index).
-  void KeepMap(std::vector<FramePose>* keyframes, std::vector<Eigen::Vector3d>* points, std::vector<int>* point_maps,
-               std::vector<MapWall>* walls, std::vector<int>* wall_maps) const {
-    for (const auto& [id, kf] : map.keyframes()) keyframes->push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked, MapIndex()});
-    for (const auto& [id, p] : map.points()) {
-      points->push_back(p.p_w);
-      point_maps->push_back(MapIndex());
+  // Appends a map's keyframes, points and walls (with its index).
+  static void KeepMap(const Map& kept, int index, Result* result) {
+    for (const auto& [id, kf] : kept.keyframes()) result->keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked, index});
+    for (const auto& [id, p] : kept.points()) {
+      result->map_points_w.push_back(p.p_w);
+      result->point_maps.push_back(index);
     }
-    for (const auto& [id, w] : map.walls()) {
-      walls->push_back(w);
-      wall_maps->push_back(MapIndex());
+    for (const auto& [id, w] : kept.walls()) {
+      result->walls.push_back(w);
+      result->wall_maps.push_back(index);
     }
   }
 
-  // Fixes every frame's pose and keeps the map's keyframes and points before it is cleared.
-  void ArchiveMap() {
-    for (FrameRecord& r : records) {
-      if (r.T_w_c) continue;
-      const std::optional<Pose> T_ref_w = map.KeyFramePose(r.reference);
-      r.T_w_c = T_ref_w ? (r.T_c_ref * *T_ref_w).Inverse() : Pose();
+  // T_kf_w of a keyframe of the current map or of an older one (erased ones too).
+  std::optional<Pose> KeyFramePose(KeyFrameId id) const {
+    if (std::optional<Pose> T = map.KeyFramePose(id)) return T;
+    for (const auto& [index, older] : atlas) {
+      if (std::optional<Pose> T = older.KeyFramePose(id)) return T;
     }
-    KeepMap(&archived_keyframes, &archived_points, &archived_point_maps, &archived_walls, &archived_wall_maps);
+    return std::nullopt;
+  }
+
+  // Keeps the map whole in the atlas (its frames' poses follow its keyframes) and clears it.
+  void ArchiveMap() {
+    if (loop) loop->Archive(map, MapIndex());
+    if (!map.keyframes().empty()) atlas.insert_or_assign(MapIndex(), map);
     map.Clear();
     mapper.Reset();
     if (loop) loop->Reset();
+  }
+
+  // An older map was merged into the current one: its frames are the current map's now, and
+  // those with an absolute pose (lost ones) move with it (the others follow their keyframes).
+  void OnMerged(const MergeOutcome& merge) {
+    for (FrameRecord& r : records) {
+      if (r.map != merge.merged) continue;
+      r.map = MapIndex();
+      if (r.T_w_c) r.T_w_c = merge.T_current_merged * *r.T_w_c;
+    }
+    merges.push_back(merge);
+    merged_into.push_back(MapIndex());
   }
 };
 
@@ -499,18 +521,15 @@ Result System::Finish() {
     if (r.T_w_c) {
       T_w_c = *r.T_w_c;
     } else {
-      const std::optional<Pose> T_ref_w = m.map.KeyFramePose(r.reference);
+      const std::optional<Pose> T_ref_w = m.KeyFramePose(r.reference);
       T_w_c = T_ref_w ? (r.T_c_ref * *T_ref_w).Inverse() : Pose();
     }
     result.frames.push_back({r.t_ns, T_w_c, r.status, r.map});
   }
-  result.keyframes = m.archived_keyframes;
-  result.map_points_w = m.archived_points;
-  result.point_maps = m.archived_point_maps;
-  result.walls = m.archived_walls;
-  result.wall_maps = m.archived_wall_maps;
-  m.KeepMap(&result.keyframes, &result.map_points_w, &result.point_maps, &result.walls, &result.wall_maps);
+  for (const auto& [index, older] : m.atlas) Impl::KeepMap(older, index, &result);
+  Impl::KeepMap(m.map, m.MapIndex(), &result);
   result.maps = m.maps;
+  result.maps_at_end = m.maps - static_cast<int>(m.merges.size());
   result.map_reach_m = m.map_reach_m;
   result.gravity = m.gravity;
   if (m.loop) result.loops = m.loop->Report();
@@ -531,6 +550,17 @@ Result System::Finish() {
     b.map_alignments = bim->MapAlignments();
     // One entry per map started: a map archived for a new one that never started leaves an extra.
     b.map_alignments.resize(std::max(m.maps, 0));
+    // A merged map has no frames of its own left: its alignment, moved into the map it was
+    // merged into, serves that map when it has none of its own.
+    for (size_t i = 0; i < m.merges.size(); ++i) {
+      const int from = m.merges[i].merged, into = m.merged_into[i];
+      const int n = static_cast<int>(b.map_alignments.size());
+      if (from < 0 || from >= n || into < 0 || into >= n) continue;
+      if (b.map_alignments[from] && !b.map_alignments[into]) {
+        b.map_alignments[into] = m.merges[i].T_current_merged * *b.map_alignments[from];
+      }
+      b.map_alignments[from].reset();
+    }
     const BimTimings& t = bim->timings();
     b.align_calls = t.align_calls;
     b.match_calls = t.match_calls;

@@ -83,6 +83,8 @@ slam::SystemOptions Distinct() {
   o.loop.min_age_s = 21.5;
   o.loop.consistency = 4;
   o.loop.min_matches = 45;
+  o.loop.min_hypothesis_inliers = 13;
+  o.loop.guided_radius_px = 8.5;
   o.loop.min_inliers = 41;
   o.loop.chi2_threshold = 10.5;
   o.loop.depth_noise_at_1m = 0.0071;
@@ -92,6 +94,7 @@ slam::SystemOptions Distinct() {
   o.loop.drift_slack_deg = 3.5;
   o.loop.min_covisibility_edge = 90;
   o.loop.pose_graph_iterations = 21;
+  o.loop.merge_maps = false;
   o.loop.seed = 7;
   o.walls.segmenter = "oracle";
   o.walls.oracle.miss_probability = 0.061;
@@ -178,6 +181,8 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.loop.min_age_s, b.loop.min_age_s);
   EXPECT_EQ(a.loop.consistency, b.loop.consistency);
   EXPECT_EQ(a.loop.min_matches, b.loop.min_matches);
+  EXPECT_EQ(a.loop.min_hypothesis_inliers, b.loop.min_hypothesis_inliers);
+  EXPECT_EQ(a.loop.guided_radius_px, b.loop.guided_radius_px);
   EXPECT_EQ(a.loop.min_inliers, b.loop.min_inliers);
   EXPECT_EQ(a.loop.chi2_threshold, b.loop.chi2_threshold);
   EXPECT_EQ(a.loop.depth_noise_at_1m, b.loop.depth_noise_at_1m);
@@ -187,6 +192,7 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.loop.drift_slack_deg, b.loop.drift_slack_deg);
   EXPECT_EQ(a.loop.min_covisibility_edge, b.loop.min_covisibility_edge);
   EXPECT_EQ(a.loop.pose_graph_iterations, b.loop.pose_graph_iterations);
+  EXPECT_EQ(a.loop.merge_maps, b.loop.merge_maps);
   EXPECT_EQ(a.loop.seed, b.loop.seed);
   EXPECT_EQ(a.walls.segmenter, b.walls.segmenter);
   EXPECT_EQ(a.walls.oracle.miss_probability, b.walls.oracle.miss_probability);
@@ -299,6 +305,8 @@ slam:
     min_age_s: 21.5
     consistency: 4
     min_matches: 45
+    min_hypothesis_inliers: 13
+    guided_radius_px: 8.5
     min_inliers: 41
     chi2_threshold: 10.5
     depth_noise_at_1m: 0.0071
@@ -308,6 +316,7 @@ slam:
     drift_slack_deg: 3.5
     min_covisibility_edge: 90
     pose_graph_iterations: 21
+    merge_maps: false
     seed: 7
   walls:
     segmenter: oracle

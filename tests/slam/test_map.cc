@@ -237,6 +237,56 @@ TEST(Map, AnErasedKeyFramesPoseFollowsItsParents) {
   ExpectConsistent(map);
 }
 
+// A map archived after a loss, absorbed later by the map that followed it: everything it held
+// comes over, moved into the new map's frame, erased keyframes' poses included; ids never clash
+// because the map that followed kept counting after Clear.
+TEST(Map, AbsorbedMapComesOverWholeInTheNewFrame) {
+  std::mt19937_64 rng(37);
+  Map map = SharedView(4, 30, rng);
+  map.EraseKeyFrame(3);  // its parent is keyframe 0: its pose follows it
+  const Pose T_3_w = *map.KeyFramePose(3);
+  MapWall wall;
+  wall.id = map.NextWallId();
+  wall.plane_w = Plane::FromPointNormal(Eigen::Vector3d(2.0, 0.0, 0.0), Eigen::Vector3d::UnitX());
+  wall.anchor_w = Eigen::Vector3d(2.0, 0.5, 1.0);
+  wall.along_min = -0.5;
+  wall.along_max = 1.5;
+  map.walls()[wall.id] = wall;
+  const Map old = map;
+  map.Clear();
+  // The new map: one keyframe seeing one point; its ids follow the old map's.
+  const KeyFrameId kf = map.AddKeyFrame(1000, CameraAt(1.0), RandomFeatures(5, rng)).id;
+  const PointId point = map.AddPoint(Eigen::Vector3d(1.0, 0.0, 3.0), kf, 0);
+  EXPECT_EQ(kf, 4);
+  EXPECT_EQ(point, 30);
+  EXPECT_EQ(map.NextWallId(), wall.id + 1);
+
+  const Pose T_new_old = Pose::Exp((Pose::Vector6() << 0.3, -0.2, 0.05, 0.0, 0.0, 0.2).finished());
+  Map absorbed = old;
+  map.Absorb(std::move(absorbed), T_new_old);
+  EXPECT_TRUE(absorbed.keyframes().empty() && absorbed.points().empty() && absorbed.walls().empty());
+  EXPECT_EQ(map.keyframes().size(), old.keyframes().size() + 1);
+  EXPECT_EQ(map.points().size(), old.points().size() + 1);
+  for (const auto& [id, before] : old.keyframes()) {
+    EXPECT_TRUE(map.keyframe(id)->T_c_w.IsApprox(before.T_c_w * T_new_old.Inverse(), 1e-12, 1e-12)) << id;
+    EXPECT_EQ(map.keyframe(id)->covisibility, before.covisibility);
+  }
+  for (const auto& [id, before] : old.points()) {
+    EXPECT_LT((map.point(id)->p_w - T_new_old * before.p_w).norm(), 1e-12) << id;
+    EXPECT_LT((map.point(id)->view_direction_w - T_new_old.rotation() * before.view_direction_w).norm(), 1e-12);
+    EXPECT_EQ(map.point(id)->observations, before.observations);
+  }
+  ASSERT_TRUE(map.KeyFramePose(3));
+  EXPECT_TRUE(map.KeyFramePose(3)->IsApprox(T_3_w * T_new_old.Inverse(), 1e-12, 1e-12));
+  EXPECT_TRUE(map.keyframe(kf)->T_c_w.IsApprox(CameraAt(1.0), 1e-12, 1e-12)) << "the new map's own stay";
+  ASSERT_EQ(map.walls().count(wall.id), 1u);
+  const MapWall& moved = map.walls().at(wall.id);
+  EXPECT_LT(std::abs(moved.plane_w.SignedDistance(T_new_old * Eigen::Vector3d(2.0, 0.7, 0.3))), 1e-12);
+  EXPECT_NEAR(moved.Length(), wall.Length(), 1e-12);
+  EXPECT_EQ(map.NextWallId(), wall.id + 2);
+  ExpectConsistent(map);
+}
+
 // Four keyframes that all share every point (equal covisibility, ties to the lowest id) erased
 // oldest first: each child must take an older parent, never the newer keyframe it shares the
 // most with, or the parents turn into a cycle and an erased keyframe's pose never resolves.

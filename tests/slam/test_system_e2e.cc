@@ -266,11 +266,14 @@ TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
     for (size_t i = 41; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i;
     EXPECT_EQ(r.frames.size(), frames.size());
     EXPECT_GE(r.maps, 1);
-    // Each frame and keyframe says which map it was tracked in: the first before the blackout,
-    // the last after it (the first again if relocalised).
-    for (size_t i = 0; i < 25; ++i) EXPECT_EQ(r.frames[i].map, 0) << i;
+    // Each frame and keyframe says which map it was in at the end: the first before the
+    // blackout, the last after it (the first again if relocalised); the last for all when the
+    // new map recognised the first and merged it (LoopOptions::merge_maps).
+    EXPECT_EQ(r.maps_at_end, r.maps - static_cast<int>(r.loops.merges.size()));
+    const int first = r.loops.merges.empty() ? 0 : r.maps - 1;
+    for (size_t i = 0; i < 25; ++i) EXPECT_EQ(r.frames[i].map, first) << i;
     for (size_t i = 40; i < r.frames.size(); ++i) EXPECT_EQ(r.frames[i].map, r.maps - 1) << i;
-    EXPECT_EQ(r.keyframes.front().map, 0);
+    EXPECT_EQ(r.keyframes.front().map, first);
     EXPECT_EQ(r.keyframes.back().map, r.maps - 1);
     EXPECT_EQ(r.wall_maps.size(), r.walls.size());
   }

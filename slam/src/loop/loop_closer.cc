@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "backend/pose_graph.h"
 #include "frontend/matcher.h"
@@ -62,6 +63,77 @@ std::vector<PointPair> MatchedPairs(const KeyFrame& candidate, const KeyFrame& c
   return pairs;
 }
 
+// The pairs a motion hypothesis T_b_a (a: the candidate's camera, b: the current one) finds:
+// the points of the candidate's neighbourhood (itself and its best covisible keyframes, in
+// `candidate_map`) projected into the current keyframe, each matched by descriptor near its
+// projection at its predicted scale, to a keypoint with depth. The loop's two keyframes share
+// few descriptor matches where keypoints are few, while their neighbourhoods' points seen
+// from the current camera are many: the verification counts those.
+std::vector<PointPair> GuidedPairs(const KeyFrame& candidate, const Map& candidate_map, const KeyFrame& current,
+                                   const Pose& T_b_a, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
+                                   double radius_px) {
+  const Pose T_b_w = T_b_a * candidate.T_c_w;  // the candidate map's world into the current camera
+  const Eigen::Vector3d centre = T_b_w.Inverse().translation();
+  std::vector<KeyFrameId> side{candidate.id};
+  for (KeyFrameId id : candidate_map.BestCovisible(candidate.id, kFuseNeighbours)) side.push_back(id);
+  std::set<PointId> considered;
+  std::vector<ProjectedPoint> points;
+  for (KeyFrameId id : side) {
+    const KeyFrame* kf = candidate_map.keyframe(id);
+    if (!kf) continue;
+    for (PointId pid : kf->points) {
+      const MapPoint* p = pid == kNoId ? nullptr : candidate_map.point(pid);
+      if (!p || !considered.insert(pid).second) continue;
+      Eigen::Vector2d uv;
+      if (!ProjectToPixel(T_b_w * p->p_w, intrinsics, &uv)) continue;
+      const int level = p->PredictLevel((p->p_w - centre).norm(), pyramid);
+      ProjectedPoint pp;
+      pp.id = pid;
+      pp.p_w = p->p_w;
+      pp.descriptor = p->descriptor;
+      pp.min_level = std::max(0, level - 1);
+      pp.max_level = std::min(pyramid.levels() - 1, level + 1);
+      pp.radius = radius_px * pyramid.scale[level];
+      points.push_back(pp);
+    }
+  }
+  std::vector<PointId> matches(current.features.size(), kNoId);
+  ProjectionSearch search;
+  search.max_distance = kDescriptorLow;
+  SearchByProjection(current.features, T_b_w, intrinsics, points, search, &matches);
+  std::vector<PointPair> pairs;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    const MapPoint* p = matches[i] == kNoId ? nullptr : candidate_map.point(matches[i]);
+    const Keypoint& kb = current.features.keypoints[i];
+    if (!p || !kb.has_depth()) continue;
+    // The map point stands in for its observation in the candidate's camera (its sigma: the
+    // finest level's, a fused point being at least as well placed as one measurement).
+    pairs.push_back({candidate.T_c_w * p->p_w, CameraPoint(kb, intrinsics), 1.0, pyramid.scale[kb.octave]});
+  }
+  return pairs;
+}
+
+// The descriptors of a keyframe's features that have map points (what the databases store).
+std::vector<Descriptor> PointDescriptors(const KeyFrame& kf) {
+  std::vector<Descriptor> descriptors;
+  for (size_t j = 0; j < kf.points.size(); ++j) {
+    if (kf.points[j] != kNoId) descriptors.push_back(kf.features.descriptors[j]);
+  }
+  return descriptors;
+}
+
+// The length of the path through a map's keyframes with ids in [from, to], in id order (the
+// order they were made in).
+double PathLength(const Map& map, KeyFrameId from, KeyFrameId to) {
+  double path_m = 0.0;
+  const KeyFrame* previous = nullptr;
+  for (auto it = map.keyframes().lower_bound(from); it != map.keyframes().end() && it->first <= to; ++it) {
+    if (previous) path_m += (it->second.Centre() - previous->Centre()).norm();
+    previous = &it->second;
+  }
+  return path_m;
+}
+
 }  // namespace
 
 LoopCloser::LoopCloser(const LoopOptions& options, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
@@ -71,6 +143,14 @@ LoopCloser::LoopCloser(const LoopOptions& options, const PinholeIntrinsics& intr
 void LoopCloser::Reset() {
   places_ = KeyFrameDatabase();
   groups_.clear();
+  merge_groups_.clear();
+}
+
+void LoopCloser::Archive(const Map& map, int index) {
+  if (!options_.merge_maps) return;
+  for (const auto& [id, kf] : map.keyframes()) {
+    if (!old_places_.Contains(id)) old_places_.Add(id, index, PointDescriptors(kf));
+  }
 }
 
 LoopReport LoopCloser::Report() const {
@@ -83,28 +163,30 @@ LoopReport LoopCloser::Report() const {
   return r;
 }
 
-std::vector<KeyFrameId> LoopCloser::ConsistentCandidates(const Map& map, const std::vector<PlaceCandidate>& candidates) {
+std::vector<PlaceCandidate> LoopCloser::ConsistentCandidates(
+    const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe, const std::vector<PlaceCandidate>& candidates,
+    std::vector<Group>* groups) const {
   // Each candidate's group continues the longest run of the last keyframe's groups it shares a
   // keyframe with.
-  std::vector<Group> groups;
-  std::vector<KeyFrameId> consistent;
+  std::vector<Group> next;
+  std::vector<PlaceCandidate> consistent;
   for (const PlaceCandidate& c : candidates) {
-    const KeyFrame* kf = map.keyframe(c.keyframe);
+    const KeyFrame* kf = keyframe(c);
     if (!kf) continue;
     Group g;
     g.keyframes.insert(c.keyframe);
     for (const auto& [other, weight] : kf->covisibility) g.keyframes.insert(other);
     int previous = 0;
-    for (const Group& old : groups_) {
+    for (const Group& old : *groups) {
       const bool shares = std::any_of(g.keyframes.begin(), g.keyframes.end(),
                                       [&](KeyFrameId id) { return old.keyframes.count(id) > 0; });
       if (shares) previous = std::max(previous, old.consistency);
     }
     g.consistency = previous + 1;
-    if (g.consistency >= options_.consistency) consistent.push_back(c.keyframe);
-    groups.push_back(std::move(g));
+    if (g.consistency >= options_.consistency) consistent.push_back(c);
+    next.push_back(std::move(g));
   }
-  groups_ = std::move(groups);
+  *groups = std::move(next);
   return consistent;
 }
 
@@ -113,12 +195,7 @@ bool LoopCloser::LooksLikeDrift(const Map& map, KeyFrameId candidate, KeyFrameId
   const KeyFrame& kf = *map.keyframe(current);
   *moved_m = (T_cur_w_new.Inverse().translation() - kf.Centre()).norm();
   *turned_deg = AngleDeg(T_cur_w_new * kf.T_c_w.Inverse());
-  double path_m = 0.0;
-  const KeyFrame* previous = nullptr;
-  for (auto it = map.keyframes().find(candidate); it != map.keyframes().end() && it->first <= current; ++it) {
-    if (previous) path_m += (it->second.Centre() - previous->Centre()).norm();
-    previous = &it->second;
-  }
+  const double path_m = PathLength(map, candidate, current);
   return *moved_m <= options_.max_drift_ratio * path_m + options_.drift_slack_m &&
          *turned_deg <= options_.max_drift_deg_per_m * path_m + options_.drift_slack_deg;
 }
@@ -136,10 +213,7 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
     const KeyFrame* kf = map.keyframe(kf_id);
     if (!kf) return false;
     places_.Retain([&](KeyFrameId id) { return map.keyframe(id) != nullptr; });
-    std::vector<Descriptor> descriptors;
-    for (size_t j = 0; j < kf->points.size(); ++j) {
-      if (kf->points[j] != kNoId) descriptors.push_back(kf->features.descriptors[j]);
-    }
+    const std::vector<Descriptor> descriptors = PointDescriptors(*kf);
     PlaceQuery query;
     query.max_candidates = options_.max_candidates;
     query.min_votes = options_.min_votes;
@@ -152,23 +226,19 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
     const std::vector<PlaceCandidate> candidates = places_.Query(descriptors, query);
     if (!places_.Contains(kf_id)) places_.Add(kf_id, 0, descriptors);
     ++report_.queries;
-    const std::vector<KeyFrameId> consistent = ConsistentCandidates(map, candidates);
+    const std::vector<PlaceCandidate> consistent = ConsistentCandidates(
+        [&](const PlaceCandidate& c) { return map.keyframe(c.keyframe); }, candidates, &groups_);
     if (!consistent.empty()) ++report_.detected;
-    for (KeyFrameId c : consistent) {
-      std::vector<PointPair> pairs = MatchedPairs(*map.keyframe(c), *kf, map, intrinsics_, pyramid_);
-      if (static_cast<int>(pairs.size()) >= options_.min_matches) verifications.push_back({c, std::move(pairs)});
+    for (const PlaceCandidate& c : consistent) {
+      std::vector<PointPair> pairs = MatchedPairs(*map.keyframe(c.keyframe), *kf, map, intrinsics_, pyramid_);
+      if (static_cast<int>(pairs.size()) >= options_.min_matches) verifications.push_back({c.keyframe, std::move(pairs)});
     }
   }
   // The geometric check unlocked: candidates in rank order, the first accepted wins.
-  GeometricCheckOptions check;
-  check.depth_noise_at_1m = options_.depth_noise_at_1m;
-  check.chi2_threshold = options_.chi2_threshold;
-  check.min_inliers = options_.min_inliers;
-  check.seed = options_.seed;
   KeyFrameId candidate = kNoId;
   GeometricCheckResult verified;
   for (const Verification& v : verifications) {
-    GeometricCheckResult r = CheckLoopGeometry(v.pairs, intrinsics_.fx, check);
+    GeometricCheckResult r = Verify(v.pairs, v.candidate, map, kf_id, map, mutex);
     if (!r.accepted()) continue;
     candidate = v.candidate;
     verified = std::move(r);
@@ -205,6 +275,104 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
   // The place is closed: the runs that led to it start over.
   groups_.clear();
   return true;
+}
+
+bool LoopCloser::MergeLooksLikeDrift(const Map& map, KeyFrameId current, const Atlas& atlas, int old,
+                                     KeyFrameId candidate, int current_index, const std::vector<double>& map_reach_m,
+                                     const Pose& T_current_old, double* moved_m, double* turned_deg) const {
+  // Where the verified motion puts the current keyframe in the older map's frame, against where
+  // it is: the maps' frames differ by the drift since the candidate and the gaps' error.
+  const Eigen::Vector3d centre = map.keyframe(current)->Centre();
+  *moved_m = (T_current_old.Inverse() * centre - centre).norm();
+  *turned_deg = AngleDeg(T_current_old);
+  double path_m = PathLength(atlas.at(old), candidate, std::numeric_limits<KeyFrameId>::max());
+  for (auto it = atlas.upper_bound(old); it != atlas.end() && it->first < current_index; ++it) {
+    path_m += PathLength(it->second, 0, std::numeric_limits<KeyFrameId>::max());
+  }
+  path_m += PathLength(map, 0, current);
+  double reach_m = 0.0;
+  for (int k = old + 1; k <= current_index; ++k) {
+    reach_m += k < static_cast<int>(map_reach_m.size()) ? map_reach_m[k] : std::numeric_limits<double>::infinity();
+  }
+  return *moved_m <= options_.max_drift_ratio * path_m + options_.drift_slack_m + reach_m &&
+         *turned_deg <= options_.max_drift_deg_per_m * path_m + options_.drift_slack_deg;
+}
+
+std::optional<MergeOutcome> LoopCloser::Merge(KeyFrameId kf_id, Map& map, int current, Atlas& atlas,
+                                              const std::vector<double>& map_reach_m, std::mutex& mutex,
+                                              const std::function<void(const MergeOutcome&)>& on_merged) {
+  if (!options_.merge_maps) return std::nullopt;
+  const auto t0 = Clock::now();
+  struct Verification {
+    PlaceCandidate candidate;
+    std::vector<PointPair> pairs;
+  };
+  std::vector<Verification> verifications;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const KeyFrame* kf = map.keyframe(kf_id);
+    if (!kf || atlas.empty() || old_places_.size() == 0) return std::nullopt;
+    PlaceQuery query;
+    query.max_candidates = options_.max_candidates;
+    query.min_votes = options_.min_votes;
+    const std::vector<PlaceCandidate> candidates = old_places_.Query(PointDescriptors(*kf), query);
+    const auto keyframe_of = [&](const PlaceCandidate& c) -> const KeyFrame* {
+      const auto it = atlas.find(c.map);
+      return it == atlas.end() ? nullptr : it->second.keyframe(c.keyframe);
+    };
+    const std::vector<PlaceCandidate> consistent = ConsistentCandidates(keyframe_of, candidates, &merge_groups_);
+    if (!consistent.empty()) ++report_.merge_detected;
+    for (const PlaceCandidate& c : consistent) {
+      std::vector<PointPair> pairs = MatchedPairs(*keyframe_of(c), *kf, atlas.at(c.map), intrinsics_, pyramid_);
+      if (static_cast<int>(pairs.size()) >= options_.min_matches) verifications.push_back({c, std::move(pairs)});
+    }
+  }
+  std::optional<PlaceCandidate> candidate;
+  GeometricCheckResult verified;
+  for (const Verification& v : verifications) {
+    GeometricCheckResult r = Verify(v.pairs, v.candidate.keyframe, atlas.at(v.candidate.map), kf_id, map, mutex);
+    if (!r.accepted()) continue;
+    candidate = v.candidate;
+    verified = std::move(r);
+    break;
+  }
+  query_ms_sum_ += MillisecondsSince(t0);
+  if (!candidate) return std::nullopt;
+  ++report_.merge_verified;
+
+  std::lock_guard<std::mutex> lock(mutex);
+  const KeyFrame* kf = map.keyframe(kf_id);
+  const auto old = atlas.find(candidate->map);
+  const KeyFrame* cand = old == atlas.end() ? nullptr : old->second.keyframe(candidate->keyframe);
+  if (!kf || !cand) return std::nullopt;
+  MergeOutcome outcome;
+  outcome.merged = candidate->map;
+  // p_current_w = T_kf_w^-1 T_b_a T_cand_w p_old_w (a: the candidate, b: the current keyframe).
+  outcome.T_current_merged = kf->T_c_w.Inverse() * verified.T_b_a * cand->T_c_w;
+  LoopRecord record;
+  record.t_ns = kf->t_ns;
+  record.loop_t_ns = cand->t_ns;
+  record.T_loop_current = verified.T_b_a.Inverse();
+  record.inliers = verified.inliers;
+  record.merged_map = candidate->map;
+  if (!MergeLooksLikeDrift(map, kf_id, atlas, candidate->map, candidate->keyframe, current, map_reach_m,
+                           outcome.T_current_merged, &record.correction_m, &record.correction_deg)) {
+    report_.refused_merges.push_back(record);
+    return std::nullopt;
+  }
+  // The older map's keyframes leave its database for the current map's.
+  for (const auto& [id, other] : old->second.keyframes()) {
+    old_places_.Remove(id);
+    if (!places_.Contains(id)) places_.Add(id, 0, PointDescriptors(other));
+  }
+  map.Absorb(std::move(old->second), outcome.T_current_merged);
+  atlas.erase(old);
+  report_.points_fused += FuseAcrossLoop(kf_id, candidate->keyframe, map);
+  report_.merges.push_back(record);
+  merge_groups_.clear();
+  groups_.clear();
+  if (on_merged) on_merged(outcome);
+  return outcome;
 }
 
 bool LoopCloser::Correct(KeyFrameId kf_id, KeyFrameId candidate, const Pose& T_cand_cur, Map& map, std::mutex& mutex,
@@ -303,6 +471,28 @@ void LoopCloser::ApplyCorrection(const LoopCorrection& correction, const LoopCor
     const auto it = first_seen.find(id);
     if (it != first_seen.end()) wall = MovedWall(wall, walls->Of(it->second));
   }
+}
+
+GeometricCheckResult LoopCloser::Verify(const std::vector<PointPair>& pairs, KeyFrameId candidate,
+                                        const Map& candidate_map, KeyFrameId current, const Map& map,
+                                        std::mutex& mutex) const {
+  GeometricCheckOptions check;
+  check.depth_noise_at_1m = options_.depth_noise_at_1m;
+  check.chi2_threshold = options_.chi2_threshold;
+  check.min_inliers = options_.min_hypothesis_inliers;
+  check.seed = options_.seed;
+  GeometricCheckResult hypothesis = CheckLoopGeometry(pairs, intrinsics_.fx, check);
+  if (!hypothesis.accepted()) return hypothesis;
+  std::vector<PointPair> guided;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const KeyFrame* a = candidate_map.keyframe(candidate);
+    const KeyFrame* b = map.keyframe(current);
+    if (!a || !b) return GeometricCheckResult{};
+    guided = GuidedPairs(*a, candidate_map, *b, hypothesis.T_b_a, intrinsics_, pyramid_, options_.guided_radius_px);
+  }
+  check.min_inliers = options_.min_inliers;
+  return CheckLoopGeometry(guided, intrinsics_.fx, check);
 }
 
 int LoopCloser::FuseAcrossLoop(KeyFrameId kf_id, KeyFrameId candidate, Map& map) const {

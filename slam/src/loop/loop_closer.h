@@ -15,6 +15,15 @@
 // with the correction of the first keyframe that saw it; the loop keyframe's neighbourhood's
 // points are fused into the current keyframe's neighbourhood, and the covisibility updated.
 //
+// Merging (LoopOptions::merge_maps): the maps a loss ended are kept whole (the atlas), their
+// keyframes in a second place database. After the loop search, each keyframe is looked up
+// there too; a candidate consistent over LoopOptions::consistency keyframes (its covisibility
+// group in its own map) and verified by the same 3-D check, whose motion looks like drift over
+// the path and the gaps between the two maps, has its whole map moved into the current map's
+// frame and taken into it (Map::Absorb); the points of the two keyframes' neighbourhoods are
+// fused across the weld, and from then on the map tracks, relocalises and closes loops in
+// both. The current map keeps its frame, so the tracker's pose stays as it is.
+//
 // Locking: the map is touched only under the caller's mutex; the geometric check and the pose
 // graph solve run unlocked, so tracking goes on meanwhile (keyframes and points made then move
 // with the current keyframe's correction).
@@ -24,6 +33,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <vector>
 
@@ -31,6 +41,7 @@
 #include "bimslam/slam/map.h"
 #include "bimslam/slam/options.h"
 #include "bimslam/slam/system.h"
+#include "loop/geometric_check.h"
 #include "loop/keyframe_database.h"
 
 namespace bimslam::slam {
@@ -46,6 +57,15 @@ struct LoopCorrection {
   }
 };
 
+// The maps a loss ended, by their index (FramePose::map); the current map is never among them.
+using Atlas = std::map<int, Map>;
+
+// A merge made: map `merged` (absorbed) moved into the current map's frame by T_current_merged.
+struct MergeOutcome {
+  int merged = -1;
+  Pose T_current_merged;
+};
+
 class LoopCloser {
  public:
   LoopCloser(const LoopOptions& options, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
@@ -58,6 +78,15 @@ class LoopCloser {
                const std::function<void(const LoopCorrection&)>& on_corrected = {});
   // A new map: forgets the database and the consistency groups (call with the map's mutex held).
   void Reset();
+  // The map about to be archived as `index`: its keyframes join the older maps' database (call
+  // with the map's mutex held, before Reset and before the map is cleared).
+  void Archive(const Map& map, int index);
+  // Looks for a place of an older map at keyframe `kf` of the current map (index `current`) and
+  // merges that map into it when one is accepted: `atlas` loses it. map_reach_m: per map index,
+  // Result::map_reach_m so far. `on_merged` runs with `mutex` held right after the merge.
+  std::optional<MergeOutcome> Merge(KeyFrameId kf, Map& map, int current, Atlas& atlas,
+                                    const std::vector<double>& map_reach_m, std::mutex& mutex,
+                                    const std::function<void(const MergeOutcome&)>& on_merged = {});
   // The counts and timings so far, and the accepted loops.
   LoopReport Report() const;
 
@@ -66,7 +95,16 @@ class LoopCloser {
     std::set<KeyFrameId> keyframes;
     int consistency = 0;
   };
-  std::vector<KeyFrameId> ConsistentCandidates(const Map& map, const std::vector<PlaceCandidate>& candidates);
+  // The candidates whose covisibility group (found through `keyframe`) continues a run of the
+  // last keyframe's `groups` for LoopOptions::consistency keyframes; `groups` becomes this one's.
+  std::vector<PlaceCandidate> ConsistentCandidates(const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe,
+                                                   const std::vector<PlaceCandidate>& candidates,
+                                                   std::vector<Group>* groups) const;
+  // The merge's drift bound: as LooksLikeDrift over the path from the candidate (in map `old`)
+  // to the current keyframe, through the maps between, plus the gaps' reach.
+  bool MergeLooksLikeDrift(const Map& map, KeyFrameId current, const Atlas& atlas, int old, KeyFrameId candidate,
+                           int current_index, const std::vector<double>& map_reach_m, const Pose& T_current_old,
+                           double* moved_m, double* turned_deg) const;
   // The drift bound (LoopOptions::max_drift_ratio and friends) for the keyframes from the
   // candidate to the current one.
   bool LooksLikeDrift(const Map& map, KeyFrameId candidate, KeyFrameId current, const Pose& T_cur_w_new,
@@ -79,6 +117,11 @@ class LoopCloser {
   // given) by that of the first keyframe that saw them.
   void ApplyCorrection(const LoopCorrection& correction, const LoopCorrection* walls, Map& map) const;
   int FuseAcrossLoop(KeyFrameId kf, KeyFrameId candidate, Map& map) const;
+  // The two-stage check (LoopOptions::min_hypothesis_inliers) of `candidate` (of
+  // `candidate_map`) against keyframe `current` of `map`, from their descriptor pairs; the
+  // maps are locked only to collect the guided pairs.
+  GeometricCheckResult Verify(const std::vector<PointPair>& pairs, KeyFrameId candidate, const Map& candidate_map,
+                              KeyFrameId current, const Map& map, std::mutex& mutex) const;
 
   LoopOptions options_;
   PinholeIntrinsics intrinsics_;
@@ -86,6 +129,8 @@ class LoopCloser {
   int solver_threads_;
   KeyFrameDatabase places_;
   std::vector<Group> groups_;  // of the last keyframe looked up
+  KeyFrameDatabase old_places_;  // the atlas's keyframes, tagged with their map's index
+  std::vector<Group> merge_groups_;
   LoopReport report_;
   double query_ms_sum_ = 0.0, pose_graph_ms_sum_ = 0.0, correction_ms_sum_ = 0.0;
 };

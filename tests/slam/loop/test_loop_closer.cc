@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <random>
@@ -70,9 +71,13 @@ class DriftingWalk {
     return Pose::Exp(xi);
   }
 
+  // From now on keyframes are placed in a frame `T` away (a new map after a loss, started where
+  // the gyro carried the camera: its frame off the older map's by the gap's error).
+  void SetFrame(const Pose& T) { frame_ = T; }
+
   KeyFrameId Add(int k) {
     const Pose T_c_w_true = TrueT_w_c(k).Inverse();
-    const Pose T_w_c_estimate = DriftAt(k) * TrueT_w_c(k);
+    const Pose T_w_c_estimate = frame_ * DriftAt(k) * TrueT_w_c(k);
     Features f;
     std::vector<int> seen;
     for (size_t j = 0; j < room_.p_w.size(); ++j) {
@@ -123,6 +128,7 @@ class DriftingWalk {
 
  private:
   Pose drift_;
+  Pose frame_;
   Map map_;
   Room room_;
   std::vector<PointId> point_of_;
@@ -249,18 +255,105 @@ TEST(LoopCloser, SameWalkGivesTheSameCorrection) {
   }
 }
 
+// A map ends after the first third of the turn (a loss); after a gap of 80 degrees (nothing
+// seen then is in either map) a new map goes on round the room in a frame off the first by the
+// gap's error, and comes back to where the first began.
+struct TwoMaps {
+  explicit TwoMaps(const Pose& gap, const ScalePyramid& pyramid) : walk(Pose(), pyramid), closer(LoopOptions{}, kIntrinsics, pyramid, 1) {
+    for (int k = 0; k < kFirstMapKeyFrames; ++k) walk.Add(k);
+    std::lock_guard<std::mutex> lock(mutex);
+    closer.Archive(walk.map(), 0);
+    atlas.emplace(0, walk.map());
+    walk.map().Clear();
+    closer.Reset();
+    walk.SetFrame(gap);
+  }
+  // Walks the second map until a merge (or a turn and a quarter); the keyframe index, -1: none.
+  int WalkUntilMerge(const std::vector<double>& reach) {
+    for (int k = kSecondMapStart; k < kKeyFramesPerTurn + kKeyFramesPerTurn / 4; ++k) {
+      const KeyFrameId id = walk.Add(k);
+      if (closer.Process(id, walk.map(), mutex)) return -2;  // no loop inside the second map
+      if (closer.Merge(id, walk.map(), 1, atlas, reach, mutex, [&](const MergeOutcome& m) { merged.push_back(m); })) return k;
+    }
+    return -1;
+  }
+  static constexpr int kFirstMapKeyFrames = 12;
+  static constexpr int kSecondMapStart = 20;
+  DriftingWalk walk;
+  LoopCloser closer;
+  std::mutex mutex;
+  Atlas atlas;
+  std::vector<MergeOutcome> merged;
+};
+
+TEST(LoopCloser, MergesAnOlderMapWhoseStartItRecognises) {
+  const ScalePyramid pyramid(8, 1.2);
+  // The gap left the new map 0.25 m and 3 degrees off the old one: within the gyro's reach.
+  const Pose gap = Drift(0.2, -0.15, 3.0);
+  TwoMaps maps(gap, pyramid);
+  const int k = maps.WalkUntilMerge({0.0, 0.5});
+  ASSERT_GE(k, kKeyFramesPerTurn - kShareWindow) << "the first map's start must be recognised";
+  ASSERT_EQ(maps.merged.size(), 1u);
+  EXPECT_EQ(maps.merged[0].merged, 0);
+  EXPECT_TRUE(maps.atlas.empty()) << "the older map is in the current one now";
+  // Noise-free depth, no drift within either map: the older map moved exactly by the gap.
+  EXPECT_TRUE(maps.merged[0].T_current_merged.IsApprox(gap, 1e-6));
+  const LoopReport report = maps.closer.Report();
+  ASSERT_EQ(report.merges.size(), 1u);
+  EXPECT_EQ(report.merges[0].merged_map, 0);
+  EXPECT_EQ(report.merge_verified, 1);
+  const int old_k = static_cast<int>(report.merges[0].loop_t_ns / 1'000'000'000);
+  EXPECT_LT(old_k, TwoMaps::kFirstMapKeyFrames);
+  const Pose T_true = TrueT_w_c(old_k).Inverse() * TrueT_w_c(k);
+  EXPECT_LT((report.merges[0].T_loop_current.translation() - T_true.translation()).norm(), 1e-6);
+  const Map& map = maps.walk.map();
+  const KeyFrame& current = map.keyframes().rbegin()->second;  // the last made
+  EXPECT_EQ(current.t_ns, static_cast<std::int64_t>(k) * 1'000'000'000);
+  EXPECT_NEAR(report.merges[0].correction_m, (gap.Inverse() * current.Centre() - current.Centre()).norm(), 1e-6);
+  // Every keyframe of both maps is in one map, in the current map's frame: where the gap put it.
+  ASSERT_EQ(map.keyframes().size(), static_cast<size_t>(TwoMaps::kFirstMapKeyFrames + k + 1 - TwoMaps::kSecondMapStart));
+  for (const auto& [id, kf] : map.keyframes()) {
+    const Eigen::Vector3d expected = (gap * TrueT_w_c(static_cast<int>(kf.t_ns / 1'000'000'000))).translation();
+    EXPECT_LT((kf.Centre() - expected).norm(), 1e-6) << "keyframe " << id;
+  }
+  for (const auto& [id, p] : map.points()) {
+    EXPECT_LT((p.p_w - gap * maps.walk.TruePoint(p)).norm(), 1e-6) << "point " << id;
+  }
+  // The duplicated points across the weld were fused: the two maps are linked.
+  EXPECT_GT(report.points_fused, 50);
+  EXPECT_TRUE(current.covisibility.count(old_k)) << "the older map's keyframe is covisible after fusion";
+}
+
+TEST(LoopCloser, RefusesAMergeThatAsksMoreThanTheGapsReach) {
+  // The same return seen 3 m off (a look-alike room), after a gap whose reach is 0.5 m: the
+  // check agrees, the drift bound does not.
+  const ScalePyramid pyramid(8, 1.2);
+  TwoMaps maps(Drift(3.0, 0.0, 0.0), pyramid);
+  EXPECT_EQ(maps.WalkUntilMerge({0.0, 0.5}), -1);
+  EXPECT_TRUE(maps.merged.empty());
+  ASSERT_EQ(maps.atlas.size(), 1u);
+  const LoopReport report = maps.closer.Report();
+  EXPECT_TRUE(report.merges.empty());
+  ASSERT_FALSE(report.refused_merges.empty());
+  EXPECT_NEAR(report.refused_merges[0].correction_m, 3.0, 1e-6);
+  // With a gap the gyro did not carry (infinite reach) the same place is merged.
+  TwoMaps unbounded(Drift(3.0, 0.0, 0.0), pyramid);
+  EXPECT_GE(unbounded.WalkUntilMerge({0.0, std::numeric_limits<double>::infinity()}), 0);
+}
+
 TEST(LoopOptions, ListsEveryProblem) {
   LoopOptions o;
   EXPECT_TRUE(o.Validate().empty());
   o.consistency = 0;
-  o.min_inliers = 50;
-  o.min_matches = 40;
+  o.min_hypothesis_inliers = 25;  // more than the 20 matches it is drawn from
+  o.guided_radius_px = 0.0;
   o.max_drift_ratio = -1.0;
   const std::vector<std::string> problems = o.Validate();
-  ASSERT_EQ(problems.size(), 3u);
+  ASSERT_EQ(problems.size(), 4u);
   EXPECT_NE(problems[0].find("consistency"), std::string::npos);
   EXPECT_NE(problems[1].find("min_matches"), std::string::npos);
-  EXPECT_NE(problems[2].find("max_drift_ratio"), std::string::npos);
+  EXPECT_NE(problems[2].find("guided_radius_px"), std::string::npos);
+  EXPECT_NE(problems[3].find("max_drift_ratio"), std::string::npos);
 }
 
 }  // namespace

@@ -48,10 +48,17 @@ struct LoopScore {
   // look-alike kept out, a correct one a loop lost.
   int refused_correct = 0, refused_false = 0;
   std::vector<ScoredLoop> refused;
-  // Correct over judged; nullopt without any judged.
+  // Merges of an older map into the current one (slam::LoopReport), judged as loops are.
+  int merge_detected = 0, merge_verified = 0;
+  int merges_correct = 0, merges_false = 0;
+  std::vector<ScoredLoop> merges;
+  int refused_merges_correct = 0, refused_merges_false = 0;
+  std::vector<ScoredLoop> refused_merges;
+  int maps_at_end = 0;  // slam::Result::maps_at_end
+  // Correct over judged, of the accepted loops and merges; nullopt without any judged.
   std::optional<double> Precision() const {
-    const int judged = correct + false_loops;
-    return judged > 0 ? std::optional<double>(static_cast<double>(correct) / judged) : std::nullopt;
+    const int good = correct + merges_correct, judged = good + false_loops + merges_false;
+    return judged > 0 ? std::optional<double>(static_cast<double>(good) / judged) : std::nullopt;
   }
 };
 

@@ -113,7 +113,14 @@ class Map {
   MapPoint* point(PointId id);
   const MapPoint* point(PointId id) const;
 
+  // Empties the map. Ids keep counting, so that a map started afterwards never reuses one
+  // and an older map's contents can later be absorbed into it.
   void Clear();
+  // Takes over every keyframe, point and wall of `other` (a map archived from this one, so its
+  // ids are all distinct from this map's), moved into this map's frame by T_this_other
+  // (p_this = T_this_other p_other). Observations, covisibility and parents come along as they
+  // are; no link to this map's keyframes is made here.
+  void Absorb(Map&& other, const Pose& T_this_other);
 
  private:
   ScalePyramid pyramid_;

@@ -119,8 +119,15 @@ struct LoopOptions {
   double min_age_s = 20.0;   // candidates at least this much older than the keyframe
   // Keyframes in a row whose candidates (or their covisible keyframes) agree.
   int consistency = 3;
-  int min_matches = 40;      // descriptor matches with depth on both sides for the check
-  int min_inliers = 40;      // of the 3-D to 3-D RANSAC
+  // The check in two stages. The two keyframes' descriptor matches with depth on both sides
+  // (at least min_matches) give a motion hypothesis by 3-D to 3-D RANSAC (at least
+  // min_hypothesis_inliers inliers); the candidate's neighbourhood's points, projected into
+  // the current keyframe by it and matched within guided_radius_px (at their scale), must
+  // then hold min_inliers inliers of the RANSAC run again on them.
+  int min_matches = 20;
+  int min_hypothesis_inliers = 12;
+  double guided_radius_px = 10.0;
+  int min_inliers = 40;
   double chi2_threshold = 11.34;   // its inlier bound (3 degrees of freedom, 99 %)
   double depth_noise_at_1m = 0.0075;  // sigma_z = noise z^2 (the D435i at 424x240)
   // The correction the loop asks of the keyframe must look like drift, not like a jump to a
@@ -135,6 +142,13 @@ struct LoopOptions {
   // Covisibility edges of the pose graph: keyframe pairs sharing at least this many points.
   int min_covisibility_edge = 100;
   int pose_graph_iterations = 20;
+  // Merging maps: after a loss the older maps stay in a place database of their own, and a
+  // keyframe of the current map that recognises one of their places (consistently, verified
+  // as a loop is) takes that whole map into the current one, moved by the verified motion, and
+  // fuses the points across the weld. The motion must look like drift too: bounded as a loop's,
+  // over the path walked since the older keyframe, plus each gap's reach between the maps
+  // (Result::map_reach_m; no bound on translation after a gap the gyro did not carry).
+  bool merge_maps = true;
   std::uint64_t seed = 1;  // of the RANSAC
   std::vector<std::string> Validate() const;
 };

@@ -108,6 +108,9 @@ struct LoopRecord {
   Pose T_loop_current;         // T_loop_w T_current_w^-1, measured
   int inliers = 0;
   double correction_m = 0.0, correction_deg = 0.0;  // how far the loop moved the current keyframe
+  // A merge (LoopOptions::merge_maps): the older map the current one recognised and absorbed
+  // (FramePose::map), and the correction is how far that map moved into the current one's frame.
+  int merged_map = -1;
 };
 
 struct LoopReport {
@@ -124,6 +127,12 @@ struct LoopReport {
   // Verified loops refused by the drift bound (LoopOptions::max_drift_ratio): a look-alike
   // place's, or drift beyond the bound.
   std::vector<LoopRecord> refused;
+  // Merges (LoopOptions::merge_maps): keyframes with a consistent candidate in an older map,
+  // of them those verified by the geometric check, and the merges made; `merges` the records,
+  // `refused_merges` the verified ones the drift bound refused.
+  int merge_detected = 0, merge_verified = 0;
+  std::vector<LoopRecord> merges;
+  std::vector<LoopRecord> refused_merges;
 };
 
 struct Result {
@@ -139,6 +148,7 @@ struct Result {
   std::optional<BimReport> bim;  // bim mode
   LoopReport loops;  // loop closure (LoopOptions::enabled)
   int maps = 0;  // 1 + new maps started after losses
+  int maps_at_end = 0;  // maps less those merged into later ones (LoopOptions::merge_maps)
   // Per map (FramePose::map): how far its first camera may be from where it started the map in
   // the one before's frame (KeyFrame::start_reach_m): 0 for the first map, infinite after a
   // loss the gyro did not carry.
