@@ -210,6 +210,8 @@ const std::vector<SlamKey>& SlamKeys() {
       BIMSLAM_SLAM_KEY("loop", loop.consistency, "consistency", 'i', int),
       BIMSLAM_SLAM_KEY("loop", loop.min_matches, "min_matches", 'i', int),
       BIMSLAM_SLAM_KEY("loop", loop.min_hypothesis_inliers, "min_hypothesis_inliers", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.merge_min_matches, "merge_min_matches", 'i', int),
+      BIMSLAM_SLAM_KEY("loop", loop.merge_min_hypothesis_inliers, "merge_min_hypothesis_inliers", 'i', int),
       BIMSLAM_SLAM_KEY("loop", loop.guided_radius_px, "guided_radius_px", 'd', double),
       BIMSLAM_SLAM_KEY("loop", loop.min_inliers, "min_inliers", 'i', int),
       BIMSLAM_SLAM_KEY("loop", loop.chi2_threshold, "chi2_threshold", 'd', double),

@@ -104,6 +104,9 @@ std::vector<std::string> LoopOptions::Validate() const {
   Require(min_hypothesis_inliers >= 3, "min_hypothesis_inliers", ">= 3", min_hypothesis_inliers, &p);
   Require(min_matches >= min_hypothesis_inliers, "min_matches", ">= min_hypothesis_inliers", min_matches, &p);
   Require(min_inliers >= min_hypothesis_inliers, "min_inliers", ">= min_hypothesis_inliers", min_inliers, &p);
+  Require(merge_min_hypothesis_inliers >= 3, "merge_min_hypothesis_inliers", ">= 3", merge_min_hypothesis_inliers, &p);
+  Require(merge_min_matches >= merge_min_hypothesis_inliers, "merge_min_matches", ">= merge_min_hypothesis_inliers",
+          merge_min_matches, &p);
   Require(guided_radius_px > 0.0, "guided_radius_px", "positive", guided_radius_px, &p);
   Require(chi2_threshold > 0.0, "chi2_threshold", "positive", chi2_threshold, &p);
   Require(depth_noise_at_1m > 0.0, "depth_noise_at_1m", "positive", depth_noise_at_1m, &p);

@@ -84,6 +84,8 @@ slam::SystemOptions Distinct() {
   o.loop.consistency = 4;
   o.loop.min_matches = 45;
   o.loop.min_hypothesis_inliers = 13;
+  o.loop.merge_min_matches = 22;
+  o.loop.merge_min_hypothesis_inliers = 11;
   o.loop.guided_radius_px = 8.5;
   o.loop.min_inliers = 41;
   o.loop.chi2_threshold = 10.5;
@@ -182,6 +184,8 @@ void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& 
   EXPECT_EQ(a.loop.consistency, b.loop.consistency);
   EXPECT_EQ(a.loop.min_matches, b.loop.min_matches);
   EXPECT_EQ(a.loop.min_hypothesis_inliers, b.loop.min_hypothesis_inliers);
+  EXPECT_EQ(a.loop.merge_min_matches, b.loop.merge_min_matches);
+  EXPECT_EQ(a.loop.merge_min_hypothesis_inliers, b.loop.merge_min_hypothesis_inliers);
   EXPECT_EQ(a.loop.guided_radius_px, b.loop.guided_radius_px);
   EXPECT_EQ(a.loop.min_inliers, b.loop.min_inliers);
   EXPECT_EQ(a.loop.chi2_threshold, b.loop.chi2_threshold);
@@ -306,6 +310,8 @@ slam:
     consistency: 4
     min_matches: 45
     min_hypothesis_inliers: 13
+    merge_min_matches: 22
+    merge_min_hypothesis_inliers: 11
     guided_radius_px: 8.5
     min_inliers: 41
     chi2_threshold: 10.5

@@ -238,7 +238,7 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
   KeyFrameId candidate = kNoId;
   GeometricCheckResult verified;
   for (const Verification& v : verifications) {
-    GeometricCheckResult r = Verify(v.pairs, v.candidate, map, kf_id, map, mutex);
+    GeometricCheckResult r = Verify(v.pairs, options_.min_hypothesis_inliers, v.candidate, map, kf_id, map, mutex);
     if (!r.accepted()) continue;
     candidate = v.candidate;
     verified = std::move(r);
@@ -324,13 +324,14 @@ std::optional<MergeOutcome> LoopCloser::Merge(KeyFrameId kf_id, Map& map, int cu
     if (!consistent.empty()) ++report_.merge_detected;
     for (const PlaceCandidate& c : consistent) {
       std::vector<PointPair> pairs = MatchedPairs(*keyframe_of(c), *kf, atlas.at(c.map), intrinsics_, pyramid_);
-      if (static_cast<int>(pairs.size()) >= options_.min_matches) verifications.push_back({c, std::move(pairs)});
+      if (static_cast<int>(pairs.size()) >= options_.merge_min_matches) verifications.push_back({c, std::move(pairs)});
     }
   }
   std::optional<PlaceCandidate> candidate;
   GeometricCheckResult verified;
   for (const Verification& v : verifications) {
-    GeometricCheckResult r = Verify(v.pairs, v.candidate.keyframe, atlas.at(v.candidate.map), kf_id, map, mutex);
+    GeometricCheckResult r = Verify(v.pairs, options_.merge_min_hypothesis_inliers, v.candidate.keyframe,
+                                    atlas.at(v.candidate.map), kf_id, map, mutex);
     if (!r.accepted()) continue;
     candidate = v.candidate;
     verified = std::move(r);
@@ -473,13 +474,13 @@ void LoopCloser::ApplyCorrection(const LoopCorrection& correction, const LoopCor
   }
 }
 
-GeometricCheckResult LoopCloser::Verify(const std::vector<PointPair>& pairs, KeyFrameId candidate,
-                                        const Map& candidate_map, KeyFrameId current, const Map& map,
-                                        std::mutex& mutex) const {
+GeometricCheckResult LoopCloser::Verify(const std::vector<PointPair>& pairs, int min_hypothesis_inliers,
+                                        KeyFrameId candidate, const Map& candidate_map, KeyFrameId current,
+                                        const Map& map, std::mutex& mutex) const {
   GeometricCheckOptions check;
   check.depth_noise_at_1m = options_.depth_noise_at_1m;
   check.chi2_threshold = options_.chi2_threshold;
-  check.min_inliers = options_.min_hypothesis_inliers;
+  check.min_inliers = min_hypothesis_inliers;
   check.seed = options_.seed;
   GeometricCheckResult hypothesis = CheckLoopGeometry(pairs, intrinsics_.fx, check);
   if (!hypothesis.accepted()) return hypothesis;

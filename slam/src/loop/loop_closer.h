@@ -117,11 +117,11 @@ class LoopCloser {
   // given) by that of the first keyframe that saw them.
   void ApplyCorrection(const LoopCorrection& correction, const LoopCorrection* walls, Map& map) const;
   int FuseAcrossLoop(KeyFrameId kf, KeyFrameId candidate, Map& map) const;
-  // The two-stage check (LoopOptions::min_hypothesis_inliers) of `candidate` (of
+  // The two-stage check (LoopOptions::min_hypothesis_inliers and friends) of `candidate` (of
   // `candidate_map`) against keyframe `current` of `map`, from their descriptor pairs; the
   // maps are locked only to collect the guided pairs.
-  GeometricCheckResult Verify(const std::vector<PointPair>& pairs, KeyFrameId candidate, const Map& candidate_map,
-                              KeyFrameId current, const Map& map, std::mutex& mutex) const;
+  GeometricCheckResult Verify(const std::vector<PointPair>& pairs, int min_hypothesis_inliers, KeyFrameId candidate,
+                              const Map& candidate_map, KeyFrameId current, const Map& map, std::mutex& mutex) const;
 
   LoopOptions options_;
   PinholeIntrinsics intrinsics_;

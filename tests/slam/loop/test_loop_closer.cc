@@ -345,13 +345,13 @@ TEST(LoopOptions, ListsEveryProblem) {
   LoopOptions o;
   EXPECT_TRUE(o.Validate().empty());
   o.consistency = 0;
-  o.min_hypothesis_inliers = 25;  // more than the 20 matches it is drawn from
+  o.merge_min_hypothesis_inliers = 25;  // more than the 20 matches it is drawn from
   o.guided_radius_px = 0.0;
   o.max_drift_ratio = -1.0;
   const std::vector<std::string> problems = o.Validate();
   ASSERT_EQ(problems.size(), 4u);
   EXPECT_NE(problems[0].find("consistency"), std::string::npos);
-  EXPECT_NE(problems[1].find("min_matches"), std::string::npos);
+  EXPECT_NE(problems[1].find("merge_min_matches"), std::string::npos);
   EXPECT_NE(problems[2].find("guided_radius_px"), std::string::npos);
   EXPECT_NE(problems[3].find("max_drift_ratio"), std::string::npos);
 }

@@ -57,7 +57,9 @@ struct FramePose {
   std::int64_t t_ns = 0;
   Pose T_w_c;
   TrackStatus status = TrackStatus::kNotInitialised;
-  int map = -1;  // the map it was tracked in: 0 the first, -1 before any
+  // The map it is in at the end: 0 the first, -1 before any; a map merged into a later one
+  // (LoopOptions::merge_maps) gives its frames and keyframes that map's index.
+  int map = -1;
 };
 
 struct Timings {
@@ -137,8 +139,9 @@ struct LoopReport {
 
 struct Result {
   // Every frame, in its map's final estimate (refined by the bundle adjustments since), in that
-  // map's frame: each map starts in the frame the one before ended in, or (the bim mode,
-  // BimOptions::merge_maps) all are in the first map's frame as the BIM places them.
+  // map's frame: each map starts in the frame the one before ended in, a map merged into a later
+  // one is in that one's, or (the bim mode, BimOptions::merge_maps) all are in the first map's
+  // frame as the BIM places them.
   std::vector<FramePose> frames;
   std::vector<FramePose> keyframes;
   std::vector<Eigen::Vector3d> map_points_w;
