@@ -123,14 +123,13 @@ struct LoopOptions {
   // (at least min_matches) give a motion hypothesis by 3-D to 3-D RANSAC (at least
   // min_hypothesis_inliers inliers); the candidate's neighbourhood's points, projected into
   // the current keyframe by it and matched within guided_radius_px (at their scale), must
-  // then hold min_inliers inliers of the RANSAC run again on them. A merge's hypothesis may
-  // come from fewer matches (merge_min_matches, merge_min_hypothesis_inliers): a map is lost
-  // where keypoints are few, and its place is recognised there again, where two keyframes
-  // share 10-40 matches with depth; a loop comes back to a place the map tracked through, and
-  // finds it at a keyframe that shares more. A loop's hypothesis from 20 matches lets
-  // repetitive sites' look-alikes through the drift bound (docs/decisions/0007).
-  int min_matches = 40;
-  int min_hypothesis_inliers = 40;
+  // then hold min_inliers inliers of the RANSAC run again on them. Where keypoints are few
+  // (where maps are lost, and found again) two keyframes of one place share 10-40 matches with
+  // depth, too few for a one-stage check of 40. Loops and merges have their own hypothesis
+  // thresholds; the strict loop hypothesis (40 and 40) kept repetitive sites' look-alikes out
+  // but lost more true loops and gave a worse mean trajectory (docs/decisions/0007).
+  int min_matches = 20;
+  int min_hypothesis_inliers = 12;
   int merge_min_matches = 20;
   int merge_min_hypothesis_inliers = 12;
   double guided_radius_px = 10.0;
