@@ -113,6 +113,12 @@ std::vector<PointPair> GuidedPairs(const KeyFrame& candidate, const Map& candida
   return pairs;
 }
 
+// A candidate and its descriptor pairs with the keyframe looked up, for the geometric check.
+struct Verification {
+  PlaceCandidate candidate;
+  std::vector<PointPair> pairs;
+};
+
 // The descriptors of a keyframe's features that have map points (what the databases store).
 std::vector<Descriptor> PointDescriptors(const KeyFrame& kf) {
   std::vector<Descriptor> descriptors;
@@ -196,17 +202,17 @@ bool LoopCloser::LooksLikeDrift(const Map& map, KeyFrameId candidate, KeyFrameId
   *moved_m = (T_cur_w_new.Inverse().translation() - kf.Centre()).norm();
   *turned_deg = AngleDeg(T_cur_w_new * kf.T_c_w.Inverse());
   const double path_m = PathLength(map, candidate, current);
-  return *moved_m <= options_.max_drift_ratio * path_m + options_.drift_slack_m &&
-         *turned_deg <= options_.max_drift_deg_per_m * path_m + options_.drift_slack_deg;
+  return WithinDrift(*moved_m, *turned_deg, path_m, 0.0);
+}
+
+bool LoopCloser::WithinDrift(double moved_m, double turned_deg, double path_m, double reach_m) const {
+  return moved_m <= options_.max_drift_ratio * path_m + options_.drift_slack_m + reach_m &&
+         turned_deg <= options_.max_drift_deg_per_m * path_m + options_.drift_slack_deg;
 }
 
 bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
                          const std::function<void(const LoopCorrection&)>& on_corrected) {
   const auto t0 = Clock::now();
-  struct Verification {
-    KeyFrameId candidate;
-    std::vector<PointPair> pairs;
-  };
   std::vector<Verification> verifications;
   {
     std::lock_guard<std::mutex> lock(mutex);
@@ -231,16 +237,16 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
     if (!consistent.empty()) ++report_.detected;
     for (const PlaceCandidate& c : consistent) {
       std::vector<PointPair> pairs = MatchedPairs(*map.keyframe(c.keyframe), *kf, map, intrinsics_, pyramid_);
-      if (static_cast<int>(pairs.size()) >= options_.min_matches) verifications.push_back({c.keyframe, std::move(pairs)});
+      if (static_cast<int>(pairs.size()) >= options_.min_matches) verifications.push_back({c, std::move(pairs)});
     }
   }
   // The geometric check unlocked: candidates in rank order, the first accepted wins.
   KeyFrameId candidate = kNoId;
   GeometricCheckResult verified;
   for (const Verification& v : verifications) {
-    GeometricCheckResult r = Verify(v.pairs, options_.min_hypothesis_inliers, v.candidate, map, kf_id, map, mutex);
+    GeometricCheckResult r = Verify(v.pairs, options_.min_hypothesis_inliers, v.candidate.keyframe, map, kf_id, map, mutex);
     if (!r.accepted()) continue;
-    candidate = v.candidate;
+    candidate = v.candidate.keyframe;
     verified = std::move(r);
     break;
   }
@@ -294,8 +300,7 @@ bool LoopCloser::MergeLooksLikeDrift(const Map& map, KeyFrameId current, const A
   for (int k = old + 1; k <= current_index; ++k) {
     reach_m += k < static_cast<int>(map_reach_m.size()) ? map_reach_m[k] : std::numeric_limits<double>::infinity();
   }
-  return *moved_m <= options_.max_drift_ratio * path_m + options_.drift_slack_m + reach_m &&
-         *turned_deg <= options_.max_drift_deg_per_m * path_m + options_.drift_slack_deg;
+  return WithinDrift(*moved_m, *turned_deg, path_m, reach_m);
 }
 
 std::optional<MergeOutcome> LoopCloser::Merge(KeyFrameId kf_id, Map& map, int current, Atlas& atlas,
@@ -303,10 +308,6 @@ std::optional<MergeOutcome> LoopCloser::Merge(KeyFrameId kf_id, Map& map, int cu
                                               const std::function<void(const MergeOutcome&)>& on_merged) {
   if (!options_.merge_maps) return std::nullopt;
   const auto t0 = Clock::now();
-  struct Verification {
-    PlaceCandidate candidate;
-    std::vector<PointPair> pairs;
-  };
   std::vector<Verification> verifications;
   {
     std::lock_guard<std::mutex> lock(mutex);

@@ -100,6 +100,9 @@ class LoopCloser {
   std::vector<PlaceCandidate> ConsistentCandidates(const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe,
                                                    const std::vector<PlaceCandidate>& candidates,
                                                    std::vector<Group>* groups) const;
+  // Whether a correction moving the keyframe moved_m and turning it turned_deg looks like the
+  // drift of a walk of path_m (LoopOptions::max_drift_ratio and friends), plus reach_m.
+  bool WithinDrift(double moved_m, double turned_deg, double path_m, double reach_m) const;
   // The merge's drift bound: as LooksLikeDrift over the path from the candidate (in map `old`)
   // to the current keyframe, through the maps between, plus the gaps' reach.
   bool MergeLooksLikeDrift(const Map& map, KeyFrameId current, const Atlas& atlas, int old, KeyFrameId candidate,
