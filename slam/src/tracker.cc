@@ -372,15 +372,7 @@ bool Tracker::TrackFromPrediction(Map& map, double radius_px) {
       Eigen::Vector2d uv;
       if (!ProjectToPixel(current_.T_c_w * p.p_w, intrinsics_, &uv)) continue;
       if (uv.x() < 0.0 || uv.y() < 0.0 || uv.x() >= camera_.width || uv.y() >= camera_.height) continue;
-      const int level = p.PredictLevel((p.p_w - centre).norm(), pyramid_);
-      ProjectedPoint pp;
-      pp.id = id;
-      pp.p_w = p.p_w;
-      pp.descriptor = p.descriptor;
-      pp.min_level = std::max(0, level - 1);
-      pp.max_level = std::min(pyramid_.levels() - 1, level + 1);
-      pp.radius = radius_px * pyramid_.scale[level];
-      candidates.push_back(pp);
+      candidates.push_back(AtPredictedScale(p, (p.p_w - centre).norm(), pyramid_, radius_px));
     }
   }
   std::fill(current_.points.begin(), current_.points.end(), kNoId);

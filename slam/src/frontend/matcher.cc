@@ -52,6 +52,18 @@ bool ProjectToPixel(const Eigen::Vector3d& p_c, const PinholeIntrinsics& k, Eige
   return true;
 }
 
+ProjectedPoint AtPredictedScale(const MapPoint& p, double distance_m, const ScalePyramid& pyramid, double radius_px) {
+  const int level = p.PredictLevel(distance_m, pyramid);
+  ProjectedPoint pp;
+  pp.id = p.id;
+  pp.p_w = p.p_w;
+  pp.descriptor = p.descriptor;
+  pp.min_level = std::max(0, level - 1);
+  pp.max_level = std::min(pyramid.levels() - 1, level + 1);
+  pp.radius = radius_px * pyramid.scale[level];
+  return pp;
+}
+
 int SearchByProjection(const Features& features, const Pose& T_c_w, const PinholeIntrinsics& k,
                        const std::vector<ProjectedPoint>& points, const ProjectionSearch& search,
                        std::vector<PointId>* matches) {

@@ -27,6 +27,10 @@ struct ProjectedPoint {
   double angle_deg = -1.0;            // observed orientation for the rotation check (< 0: none)
 };
 
+// A map point to search for from `distance_m` away: at its predicted pyramid level and the
+// levels either side, within radius_px scaled to that level.
+ProjectedPoint AtPredictedScale(const MapPoint& p, double distance_m, const ScalePyramid& pyramid, double radius_px);
+
 struct ProjectionSearch {
   int max_distance = kDescriptorHigh;
   double ratio = 1.0;          // best / second best (at the same level) below this; 1: off

@@ -86,15 +86,7 @@ std::vector<PointPair> GuidedPairs(const KeyFrame& candidate, const Map& candida
       if (!p || !considered.insert(pid).second) continue;
       Eigen::Vector2d uv;
       if (!ProjectToPixel(T_b_w * p->p_w, intrinsics, &uv)) continue;
-      const int level = p->PredictLevel((p->p_w - centre).norm(), pyramid);
-      ProjectedPoint pp;
-      pp.id = pid;
-      pp.p_w = p->p_w;
-      pp.descriptor = p->descriptor;
-      pp.min_level = std::max(0, level - 1);
-      pp.max_level = std::min(pyramid.levels() - 1, level + 1);
-      pp.radius = radius_px * pyramid.scale[level];
-      points.push_back(pp);
+      points.push_back(AtPredictedScale(*p, (p->p_w - centre).norm(), pyramid, radius_px));
     }
   }
   std::vector<PointId> matches(current.features.size(), kNoId);
@@ -112,12 +104,6 @@ std::vector<PointPair> GuidedPairs(const KeyFrame& candidate, const Map& candida
   }
   return pairs;
 }
-
-// A candidate and its descriptor pairs with the keyframe looked up, for the geometric check.
-struct Verification {
-  PlaceCandidate candidate;
-  std::vector<PointPair> pairs;
-};
 
 // The descriptors of a keyframe's features that have map points (what the databases store).
 std::vector<Descriptor> PointDescriptors(const KeyFrame& kf) {
@@ -241,17 +227,13 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
     }
   }
   // The geometric check unlocked: candidates in rank order, the first accepted wins.
-  KeyFrameId candidate = kNoId;
-  GeometricCheckResult verified;
-  for (const Verification& v : verifications) {
-    GeometricCheckResult r = Verify(v.pairs, options_.min_hypothesis_inliers, v.candidate.keyframe, map, kf_id, map, mutex);
-    if (!r.accepted()) continue;
-    candidate = v.candidate.keyframe;
-    verified = std::move(r);
-    break;
-  }
+  const std::optional<Verified> first = FirstVerified(
+      verifications, options_.min_hypothesis_inliers, [&](const PlaceCandidate&) -> const Map& { return map; }, kf_id,
+      map, mutex);
   query_ms_sum_ += MillisecondsSince(t0);
-  if (candidate == kNoId) return false;
+  if (!first) return false;
+  const KeyFrameId candidate = first->candidate.keyframe;
+  const GeometricCheckResult& verified = first->check;
   ++report_.verified;
   const auto t1 = Clock::now();
 
@@ -328,18 +310,13 @@ std::optional<MergeOutcome> LoopCloser::Merge(KeyFrameId kf_id, Map& map, int cu
       if (static_cast<int>(pairs.size()) >= options_.merge_min_matches) verifications.push_back({c, std::move(pairs)});
     }
   }
-  std::optional<PlaceCandidate> candidate;
-  GeometricCheckResult verified;
-  for (const Verification& v : verifications) {
-    GeometricCheckResult r = Verify(v.pairs, options_.merge_min_hypothesis_inliers, v.candidate.keyframe,
-                                    atlas.at(v.candidate.map), kf_id, map, mutex);
-    if (!r.accepted()) continue;
-    candidate = v.candidate;
-    verified = std::move(r);
-    break;
-  }
+  const std::optional<Verified> first = FirstVerified(
+      verifications, options_.merge_min_hypothesis_inliers,
+      [&](const PlaceCandidate& c) -> const Map& { return atlas.at(c.map); }, kf_id, map, mutex);
   query_ms_sum_ += MillisecondsSince(t0);
-  if (!candidate) return std::nullopt;
+  if (!first) return std::nullopt;
+  const PlaceCandidate* candidate = &first->candidate;
+  const GeometricCheckResult& verified = first->check;
   ++report_.merge_verified;
 
   std::lock_guard<std::mutex> lock(mutex);
@@ -473,6 +450,18 @@ void LoopCloser::ApplyCorrection(const LoopCorrection& correction, const LoopCor
     const auto it = first_seen.find(id);
     if (it != first_seen.end()) wall = MovedWall(wall, walls->Of(it->second));
   }
+}
+
+std::optional<LoopCloser::Verified> LoopCloser::FirstVerified(
+    const std::vector<Verification>& verifications, int min_hypothesis_inliers,
+    const std::function<const Map&(const PlaceCandidate&)>& map_of, KeyFrameId current, const Map& map,
+    std::mutex& mutex) const {
+  for (const Verification& v : verifications) {
+    GeometricCheckResult r = Verify(v.pairs, min_hypothesis_inliers, v.candidate.keyframe, map_of(v.candidate), current,
+                                    map, mutex);
+    if (r.accepted()) return Verified{v.candidate, std::move(r)};
+  }
+  return std::nullopt;
 }
 
 GeometricCheckResult LoopCloser::Verify(const std::vector<PointPair>& pairs, int min_hypothesis_inliers,

@@ -95,6 +95,16 @@ class LoopCloser {
     std::set<KeyFrameId> keyframes;
     int consistency = 0;
   };
+  // A candidate and its descriptor pairs with the keyframe looked up, for the geometric check.
+  struct Verification {
+    PlaceCandidate candidate;
+    std::vector<PointPair> pairs;
+  };
+  // A candidate the check accepted, with the check's result.
+  struct Verified {
+    PlaceCandidate candidate;
+    GeometricCheckResult check;
+  };
   // The candidates whose covisibility group (found through `keyframe`) continues a run of the
   // last keyframe's `groups` for LoopOptions::consistency keyframes; `groups` becomes this one's.
   std::vector<PlaceCandidate> ConsistentCandidates(const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe,
@@ -125,6 +135,11 @@ class LoopCloser {
   // maps are locked only to collect the guided pairs.
   GeometricCheckResult Verify(const std::vector<PointPair>& pairs, int min_hypothesis_inliers, KeyFrameId candidate,
                               const Map& candidate_map, KeyFrameId current, const Map& map, std::mutex& mutex) const;
+  // The first of `verifications` (in rank order) that Verify accepts, each candidate in the map
+  // `map_of` names; nullopt when none does.
+  std::optional<Verified> FirstVerified(const std::vector<Verification>& verifications, int min_hypothesis_inliers,
+                                        const std::function<const Map&(const PlaceCandidate&)>& map_of,
+                                        KeyFrameId current, const Map& map, std::mutex& mutex) const;
 
   LoopOptions options_;
   PinholeIntrinsics intrinsics_;
