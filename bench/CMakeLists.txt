@@ -22,6 +22,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/runner.cc
     src/scenario.cc
     src/sequence.cc
+    src/setup.cc
     src/slam_mode.cc
     src/sweep.cc
     src/walk_stats.cc

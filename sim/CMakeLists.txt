@@ -4,13 +4,14 @@ bimslam_add_library(bimslam_sim bimslam::sim
   INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include
   SOURCES
     src/bag_source.cc
+    src/building.cc
     src/d435i_profile.cc
     src/dataset_writer.cc
     src/depth_alignment.cc
+    src/export_source.cc
     src/frame_source.cc
     src/noise_stream.cc
     src/renderer.cc
-    src/sim_scenario.cc
     src/trajectory.cc)
 target_link_libraries(bimslam_sim
   PUBLIC bimslam::core bimslam::bim bimslam::scenes

@@ -15,7 +15,7 @@
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/trajectory_io.h"
 #include "bimslam/sim/bag_source.h"
-#include "bimslam/sim/dataset_writer.h"
+#include "bimslam/sim/export_source.h"
 #include "bimslam/sim/frame_source.h"
 
 namespace bimslam::cli {
@@ -36,8 +36,12 @@ std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
   }
   if (a.format == "icl") return std::make_unique<sim::IclSource>(a.input);
   if (a.format == "bimslam") {
-    return std::make_unique<sim::TumSource>(a.input, sim::CameraPreset(a.camera.empty() ? "d435i" : a.camera),
-                                            a.depth_factor > 0.0 ? a.depth_factor : sim::kExportDepthFactor);
+    // An export says what it is: its own calibration.yaml gives the camera and depth factor.
+    if (!a.camera.empty()) throw InputError(a.input, "an export's camera is its calibration.yaml's", 0, "--camera");
+    if (a.depth_factor > 0.0) {
+      throw InputError(a.input, "an export's depth factor is its calibration.yaml's", 0, "--depth-factor");
+    }
+    return std::make_unique<sim::ExportSource>(a.input);
   }
   if (a.format == "bag") return std::make_unique<sim::BagSource>(a.input);
   throw InputError("", "unknown format '" + a.format + "' (tum, icl, bimslam, bag)", 0, "--format");
@@ -98,8 +102,9 @@ void AddReplayCommand(CLI::App& app) {
   auto args = std::make_shared<ReplayArgs>();
   CLI::App* replay = app.add_subcommand("replay", "Run a recorded dataset through a mode or peer and score it");
   replay->add_option("dataset", args->input, "Dataset folder (or .bag file)")->required();
-  replay->add_option("--format", args->format, "tum, icl, bimslam (our exports) or bag");
-  replay->add_option("--camera", args->camera, "Camera preset: tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i");
+  replay->add_option("--format", args->format,
+                     "tum, icl, bimslam (our exports, with their own calibration.yaml and imu.txt) or bag");
+  replay->add_option("--camera", args->camera, "Camera preset of a tum folder: tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i");
   replay->add_option("--mode", args->mode, "orb, walls, open3d-odometry or opencv-odometry (bim needs a BIM; recordings carry none)");
   replay->add_option("--frames", args->frames, "At most this many frames");
   replay->add_option("--depth-factor", args->depth_factor,

@@ -13,7 +13,7 @@
 #include "bimslam/scenes/details.h"
 #include "bimslam/scenes/floor_plan.h"
 #include "bimslam/scenes/gltf_io.h"
-#include "bimslam/sim/sim_scenario.h"
+#include "bimslam/sim/building.h"
 
 namespace bimslam::cli {
 namespace {

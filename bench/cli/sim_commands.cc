@@ -9,20 +9,24 @@
 #include <memory>
 #include <thread>
 
+#include "bimslam/bench/scenario.h"
+#include "bimslam/bench/setup.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/sim/dataset_writer.h"
+#include "bimslam/sim/frame_source.h"
 #include "bimslam/sim/renderer.h"
-#include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::cli {
 namespace {
 
 struct SimArgs {
   std::string scenario;
+  std::vector<std::string> sets;  // --set key.path=value, as `run` takes them
   std::string out;
   size_t frames = 0;
   double at = 0.0;
+  int run = 0;  // which run of the scenario: noise seed = seed + run, as `run --first-run`
   int threads = 2;
 };
 
@@ -62,21 +66,24 @@ void Caption(cv::Mat& image, const std::string& text) {
 }
 
 void RunRender(const SimArgs& args) {
-  const sim::SimScenario scenario = sim::LoadSimScenario(args.scenario);
-  const sim::SimSetup setup = sim::BuildSimSetup(scenario);
+  const bench::Scenario scenario = bench::LoadScenario(args.scenario, args.sets);
+  const bench::SimulatedSetup setup = bench::BuildSimulated(scenario);
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(args.threads);
-  sim::RenderOptions options;
-  options.profile = scenario.sensor;
-  const sim::Renderer renderer(setup.scene, options, device, pool);
-  const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(args.at * 1e9));
+  const sim::Renderer renderer(setup.scene, bench::RenderOptionsOf(scenario), device, pool);
+  // The frame a run gives at that time: the nearest on the depth imager's clock, with that
+  // frame's noise in run `args.run`.
+  const double rate = scenario.sensor.depth.rate_hz;
+  const auto k = static_cast<size_t>(std::llround(std::max(0.0, args.at) * rate));
+  const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
   if (t > setup.trajectory.end_ns()) {
     throw InputError(args.scenario, "the walk lasts only " +
                                         std::to_string((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9) + " s",
                      0, "--at");
   }
+  const std::uint64_t seed = sim::FrameNoiseSeed(bench::ExportSettingsOf(scenario, args.run).seed, k);
   const sim::RenderedFrame f =
-      renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, scenario.seed);
+      renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, seed);
   cv::Mat colour(f.colour.height(), f.colour.width(), CV_8UC3);
   for (int v = 0; v < colour.rows; ++v) {
     for (int u = 0; u < colour.cols; ++u) {
@@ -101,15 +108,16 @@ void RunRender(const SimArgs& args) {
     throw InputError(args.out, "cannot encode an image of this type (use .png or .jpg)");
   }
   WriteFileAtomically(args.out, std::string(png.begin(), png.end()));
-  std::printf("wrote %s: frame at %.3f s\n", args.out.c_str(), args.at);
+  std::printf("wrote %s: frame %zu, at %.3f s\n", args.out.c_str(), k, (t - setup.trajectory.start_ns()) * 1e-9);
 }
 
 void RunExport(const SimArgs& args) {
-  const sim::SimScenario scenario = sim::LoadSimScenario(args.scenario);
-  const sim::SimSetup setup = sim::BuildSimSetup(scenario);
+  const bench::Scenario scenario = bench::LoadScenario(args.scenario, args.sets);
+  const bench::SimulatedSetup setup = bench::BuildSimulated(scenario);
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(args.threads);
-  const sim::ExportSummary s = sim::ExportDataset(setup, scenario, device, pool, args.out, args.frames);
+  const sim::ExportSummary s = sim::ExportDataset(setup.scene, setup.trajectory, bench::ExportSettingsOf(scenario, args.run),
+                                                  device, pool, args.out, args.frames);
   std::printf("wrote %s: %zu frames, %zu IMU samples, %.1f m walked, %.1f s\n", args.out.c_str(), s.frames,
               s.imu_samples, setup.trajectory.PathLength(), s.seconds);
 }
@@ -124,16 +132,22 @@ void AddSimCommands(CLI::App& app) {
   args->threads = std::min(cores, 2);
 
   CLI::App* exp = sim->add_subcommand("export", "Write a simulated sequence as a TUM-style dataset");
-  exp->add_option("scenario", args->scenario, "Scenario YAML (see sim/README.md)")->required();
+  exp->add_option("scenario", args->scenario, "Scenario YAML, as `run` reads it (scenarios/README.md)")->required();
   exp->add_option("--out", args->out, "New output folder")->required();
   exp->add_option("--frames", args->frames, "At most this many frames (default: the whole walk)");
+  exp->add_option("--set", args->sets, "Override a scenario key, as in `run`: key.path=value (repeatable)");
+  exp->add_option("--run", args->run, "Which run's frames: noise seed = the scenario's seed + RUN (default 0)")
+      ->check(CLI::NonNegativeNumber);
   exp->add_option("--threads", args->threads, "Rendering threads");
   exp->callback([args] { RunExport(*args); });
 
   CLI::App* render = sim->add_subcommand("render", "Contact sheet of one frame: colour, depth, labels");
-  render->add_option("scenario", args->scenario, "Scenario YAML")->required();
+  render->add_option("scenario", args->scenario, "Scenario YAML, as `run` reads it")->required();
   render->add_option("--at", args->at, "Time along the walk, seconds")->required();
   render->add_option("--out", args->out, "Output image (.png)")->required();
+  render->add_option("--set", args->sets, "Override a scenario key, as in `run`: key.path=value (repeatable)");
+  render->add_option("--run", args->run, "Which run's noise: seed = the scenario's seed + RUN (default 0)")
+      ->check(CLI::NonNegativeNumber);
   render->add_option("--threads", args->threads, "Rendering threads");
   render->callback([args] { RunRender(*args); });
 }

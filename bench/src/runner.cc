@@ -24,12 +24,12 @@
 #include "bimslam/bench/peers.h"
 #include "bimslam/bench/plots.h"
 #include "bimslam/bench/sequence.h"
+#include "bimslam/bench/setup.h"
 #include "bimslam/bench/point_cloud_io.h"
 #include "bimslam/bim/io.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/sim/dataset_writer.h"
-#include "bimslam/sim/sim_scenario.h"
 
 namespace bimslam::bench {
 std::vector<std::string> WallsAroundStart(const bim::Model& plan, const Eigen::Vector3d& start_w, double max_dot) {
@@ -77,35 +77,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Setup {
-  bim::Model plan;
-  scenes::Scene scene;
-  sim::Trajectory trajectory;
-};
-
-Setup Build(const Scenario& s) {
-  sim::Building building = sim::LoadBuilding(s.preset, s.bim, s.storey, s.seed, s.source);
-  for (const std::string& id : s.init_walls) {
-    if (!building.plan.FindWall(id)) throw InputError(s.source, "no wall '" + id + "' in the plan", 0, "init_walls");
-  }
-  for (const std::string& name : s.spaces) {
-    const bool known = std::any_of(building.spaces.begin(), building.spaces.end(),
-                                   [&](const scenes::Space& space) { return space.name == name; });
-    if (!known) {
-      std::string names;
-      for (const scenes::Space& space : building.spaces) names += (names.empty() ? "" : ", ") + space.name;
-      throw InputError(s.source, "no space '" + name + "' in the building (spaces: " +
-                                     (names.empty() ? "none" : names) + ")", 0, "trajectory.spaces");
-    }
-  }
-  scenes::SceneOptions options = s.as_built;
-  options.seed = s.seed;
-  options.stage = s.stage.value_or(building.stage);
-  scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, options);
-  sim::Trajectory trajectory = sim::WalkScene(scene, s.waypoints, s.walk, s.path_length_m, s.duration_s, s.spaces);
-  return {std::move(building.plan), std::move(scene), std::move(trajectory)};
-}
-
 // The sequence table: #W, #S, area, L and D per row, and with `named` the walls and spaces.
 std::string SequenceRows(const std::vector<std::pair<std::string, SequenceStats>>& rows, bool named) {
   std::ostringstream md;
@@ -130,13 +101,13 @@ std::string SequenceRows(const std::vector<std::pair<std::string, SequenceStats>
 }  // namespace
 
 SequenceStats DescribeScenario(const Scenario& scenario) {
-  const Setup setup = Build(scenario);
+  const SimulatedSetup setup = BuildSimulated(scenario);
   return DescribeSequence(setup.plan, setup.scene.spaces, setup.trajectory, ViewOf(scenario.sensor));
 }
 
 std::vector<std::string> InitWallsOf(const Scenario& scenario) {
   if (!scenario.init_walls.empty()) return scenario.init_walls;
-  const Setup setup = Build(scenario);
+  const SimulatedSetup setup = BuildSimulated(scenario);
   return WallsAroundStart(setup.plan, setup.trajectory.PoseAt(setup.trajectory.start_ns()).translation());
 }
 
@@ -382,11 +353,8 @@ PeerRun RunExternalPeer(const ExternalPeer& peer, const scenes::Scene& scene, co
   if (ec) throw InputError(run_dir.string(), "cannot be created: " + ec.message());
   const fs::path dataset = run_dir / "dataset";
   fs::remove_all(dataset, ec);  // a failed run's export: this run writes its own
-  sim::SimScenario frames_of;
-  frames_of.source = s.source;
-  frames_of.sensor = s.sensor;
+  sim::ExportSettings frames_of = ExportSettingsOf(s, 0);
   frames_of.seed = seed;
-  frames_of.timing = s.timing;
   sim::ExportDataset(scene, trajectory, frames_of, device, pool, dataset.string(), 0, progress);
   const ExportedFrames frames = ReadExportedFrames(dataset.string());
   PeerRun run;
@@ -410,7 +378,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
                       const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress) {
   // An external peer that is not installed fails the run here, before anything is built.
   const std::optional<ExternalPeer> external = MakeExternalPeer(mode);
-  const Setup setup = Build(s);
+  const SimulatedSetup setup = BuildSimulated(s);
   const std::uint64_t seed = s.seed + static_cast<std::uint64_t>(run_index);
   // The prior handed to the SLAM: the plan with walls omitted and moved (recorded per wall).
   bim::Model prior = bim::Omit(setup.plan, s.prior_omit, s.prior_seed);
@@ -443,9 +411,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   if (external) {
     run = RunExternalPeer(*external, setup.scene, setup.trajectory, s, seed, device, pool, out_dir, progress);
   } else {
-    sim::RenderOptions options;
-    options.profile = s.sensor;
-    const sim::Renderer renderer(setup.scene, options, device, pool);
+    const sim::Renderer renderer(setup.scene, RenderOptionsOf(s), device, pool);
     sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
     peer = MakePeer(mode, source.camera(), slam_options, &prior);
     slam_mode = dynamic_cast<const SlamMode*>(peer.get());
@@ -601,7 +567,7 @@ void WriteDetectionSheet(const RgbdFrame& frame, const slam::Segmentation& segme
 
 // Every `every`-th frame of a scenario's walk, rendered with the noise the run's source gives
 // that frame index: f(frame, T_w_colour), then progress(done, total).
-void ForEveryNthFrame(const Scenario& s, const Setup& setup, const sim::Renderer& renderer, size_t every,
+void ForEveryNthFrame(const Scenario& s, const SimulatedSetup& setup, const sim::Renderer& renderer, size_t every,
                       const Progress& progress, const std::function<void(RgbdFrame&, const Pose&)>& f) {
   const double rate = s.sensor.depth.rate_hz;
   const auto frames = static_cast<size_t>((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9 * rate) + 1;
@@ -624,10 +590,8 @@ DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const
                                           const sim::WorkerPool& pool, const Progress& progress,
                                           const std::string& sheet_dir) {
   using Clock = std::chrono::steady_clock;
-  const Setup setup = Build(s);
-  sim::RenderOptions render_options;
-  render_options.profile = s.sensor;
-  const sim::Renderer renderer(setup.scene, render_options, device, pool);
+  const SimulatedSetup setup = BuildSimulated(s);
+  const sim::Renderer renderer(setup.scene, RenderOptionsOf(s), device, pool);
   const CameraModel camera = renderer.colour_camera();
   const slam::WallsOptions& walls = s.slam.walls;
   const std::unique_ptr<slam::Segmenter> segmenter = slam::MakeSegmenter(walls);
@@ -1088,10 +1052,8 @@ void WriteSummary(const std::vector<RunResult>& results, const std::string& out_
 
 WalkStats MeasureScenarioWalk(const Scenario& s, size_t every, const sim::EmbreeDevice& device,
                               const sim::WorkerPool& pool, const WalkStatsOptions& options, const Progress& progress) {
-  const Setup setup = Build(s);
-  sim::RenderOptions render_options;
-  render_options.profile = s.sensor;
-  const sim::Renderer renderer(setup.scene, render_options, device, pool);
+  const SimulatedSetup setup = BuildSimulated(s);
+  const sim::Renderer renderer(setup.scene, RenderOptionsOf(s), device, pool);
   const ViewMeter meter(renderer.colour_camera(), options, s.slam.extractor);
   WalkStatsCollector collector(std::filesystem::path(s.source).stem().string(), options);
   StampedTrajectory poses;

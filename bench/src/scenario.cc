@@ -325,8 +325,8 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
   if (!root.IsMap()) throw InputError(source, "a scenario must be a YAML mapping");
   for (const std::string& o : overrides) ApplyOverride(root, o, source);
   const Reader r(source);
-  r.Keys(root, "", {"name", "building", "stage", "as_built", "trajectory", "sensor", "prior", "init_walls", "slam",
-                    "runs", "seed"});
+  r.Keys(root, "", {"name", "building", "stage", "as_built", "trajectory", "sensor", "render", "prior", "init_walls",
+                    "slam", "runs", "seed"});
   Scenario s;
   s.source = source;
   s.name = root["name"] ? r.Get<std::string>(root["name"], "name", "a string")
@@ -402,16 +402,18 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
     if (const YAML::Node w = t["walk"]) {
       r.Keys(w, "trajectory.walk", {"peak_speed", "peak_turn_rate", "eye_height", "gaze_pitch", "bob_amplitude",
                                     "step_frequency", "sway_amplitude", "look_amplitude", "look_period_s", "gaze_seek",
-                                    "gaze_wander_rate", "inspect_walls_m"});
+                                    "gaze_wander_rate", "inspect_walls_m", "pause_s", "corner_cut_m", "seed"});
       sim::WalkOptions& o = s.walk;
       for (const auto& [key, field] : std::initializer_list<std::pair<const char*, double*>>{
                {"peak_speed", &o.peak_speed}, {"peak_turn_rate", &o.peak_turn_rate}, {"eye_height", &o.eye_height},
                {"gaze_pitch", &o.gaze_pitch}, {"bob_amplitude", &o.bob_amplitude}, {"step_frequency", &o.step_frequency},
                {"sway_amplitude", &o.sway_amplitude}, {"look_amplitude", &o.look_amplitude},
                {"look_period_s", &o.look_period_s}, {"gaze_seek", &o.gaze_seek},
-               {"gaze_wander_rate", &o.gaze_wander_rate}, {"inspect_walls_m", &o.inspect_walls_m}}) {
+               {"gaze_wander_rate", &o.gaze_wander_rate}, {"inspect_walls_m", &o.inspect_walls_m},
+               {"pause_s", &o.pause_s}, {"corner_cut_m", &o.corner_cut_m}}) {
         if (w[key]) *field = r.Get<double>(w[key], std::string("trajectory.walk.") + key, "a number");
       }
+      if (w["seed"]) o.seed = r.Get<std::uint64_t>(w["seed"], "trajectory.walk.seed", "a non-negative integer");
       const auto problems = o.Validate();
       if (!problems.empty()) r.Fail(w, "trajectory.walk", problems.front());
     }
@@ -434,6 +436,15 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
       }
     } catch (const InputError& e) {
       r.Fail(sensor, "sensor" + (e.key().empty() ? std::string() : "." + e.key()), e.problem());
+    }
+  }
+  if (const YAML::Node render = root["render"]) {
+    r.Keys(render, "render", {"motion_blur_samples"});
+    if (const YAML::Node m = render["motion_blur_samples"]) {
+      s.motion_blur_samples = r.Get<int>(m, "render.motion_blur_samples", "an integer");
+      if (s.motion_blur_samples < 1 || s.motion_blur_samples > 16) {
+        r.Fail(m, "render.motion_blur_samples", "must be in [1, 16]");
+      }
     }
   }
   if (const YAML::Node p = root["prior"]) {

@@ -93,12 +93,7 @@ std::string OrbSlam3RgbdYaml(const SensorProfile& p, const OrbExtractorSettings&
   return b;
 }
 
-ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, const EmbreeDevice& device,
-                            const WorkerPool& pool, const std::string& folder, size_t max_frames) {
-  return ExportDataset(setup.scene, setup.trajectory, scenario, device, pool, folder, max_frames);
-}
-
-ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajectory, const SimScenario& scenario,
+ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajectory, const ExportSettings& settings,
                             const EmbreeDevice& device, const WorkerPool& pool, const std::string& folder,
                             size_t max_frames, const ExportProgress& progress) {
   const auto started = std::chrono::steady_clock::now();
@@ -114,10 +109,10 @@ ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajec
   }
   try {
     RenderOptions options;
-    options.profile = scenario.sensor;
-    options.motion_blur_samples = scenario.motion_blur_samples;
+    options.profile = settings.sensor;
+    options.motion_blur_samples = settings.motion_blur_samples;
     const Renderer renderer(scene, options, device, pool);
-    SimulatorSource source(renderer, trajectory, scenario.seed, max_frames, scenario.timing);
+    SimulatorSource source(renderer, trajectory, settings.seed, max_frames, settings.timing);
     std::ofstream rgb(work / "rgb.txt"), depth(work / "depth.txt"), assoc(work / "associations.txt"),
         truth(work / "groundtruth.txt");
     rgb << "# color images\n# timestamp filename\n";
@@ -163,8 +158,9 @@ ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajec
       if (progress) progress(summary.frames, source.size());
     }
     FormatTumTrajectory(truth, poses);
-    Rng imu_rng(scenario.seed ^ 0x1a2b3c4d5e6f7081ull);
-    const auto imu = SimulateImu(trajectory, scenario.sensor.imu, imu_rng, scenario.timing.jitter_sigma_s);
+    // The samples the run's SLAM gets (SimulatorSource's, one draw of the IMU per run), up to the
+    // last frame.
+    const std::vector<ImuSample>& imu = source.imu();
     std::ofstream imu_out(work / "imu.txt");
     imu_out << "# timestamp gx gy gz ax ay az (rad/s, m/s^2, depth camera frame)\n";
     char line[256];
@@ -179,8 +175,8 @@ ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajec
     nlohmann::json legend_json = nlohmann::json::object();
     for (const auto& [id, entry] : legend) legend_json[std::to_string(id)] = entry;
     std::ofstream(work / "labels.json") << legend_json.dump(2) << "\n";
-    std::ofstream(work / "calibration.yaml") << CalibrationYaml(scenario.sensor);
-    std::ofstream(work / "orbslam3_rgbd.yaml") << OrbSlam3RgbdYaml(scenario.sensor);
+    std::ofstream(work / "calibration.yaml") << CalibrationYaml(settings.sensor);
+    std::ofstream(work / "orbslam3_rgbd.yaml") << OrbSlam3RgbdYaml(settings.sensor);
     bim::SaveJson((work / "bim.json").string(), scene.plan);
     nlohmann::json built = nlohmann::json::array();
     for (const scenes::WallBuild& b : scene.walls) {

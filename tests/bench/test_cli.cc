@@ -204,18 +204,33 @@ TEST(CliScene, BadRequestsGiveOneClearError) {
 namespace bimslam {
 namespace {
 
-TEST(CliSim, RenderAndExport) {
+// sim render and sim export read the scenario `run` reads, --set included; an export at
+// 424x240 replays as written (its own calibration, its IMU).
+TEST(CliSim, RenderAndExportTheBenchmarksScenario) {
   TempDir dir;
-  WriteText(dir.File("s.yaml"), "preset: cs1\nsensor: d435i-640\nduration_s: 3\n");
+  WriteText(dir.File("s.yaml"), "building: {preset: cs1}\nsensor: {base: d435i-640}\ntrajectory: {duration_s: 3}\n");
   const auto render = RunCommand(kCli + " sim render " + dir.File("s.yaml") + " --at 1.5 --out " + dir.File("sheet.png"));
   ASSERT_EQ(render.exit_code, 0) << render.err;
   EXPECT_EQ(ReadText(dir.File("sheet.png")).substr(1, 3), "PNG");
-  const auto exp = RunCommand(kCli + " sim export " + dir.File("s.yaml") + " --out " + dir.File("ds") + " --frames 2");
+  EXPECT_NE(render.out.find("frame 45, at 1.500 s"), std::string::npos) << render.out;
+  const auto exp = RunCommand(kCli + " sim export " + dir.File("s.yaml") + " --out " + dir.File("ds") +
+                              " --frames 2 --set sensor.base=d435i-424 --set sensor.depth.rate_hz=15");
   ASSERT_EQ(exp.exit_code, 0) << exp.err;
   EXPECT_NE(exp.out.find("2 frames"), std::string::npos) << exp.out;
-  EXPECT_TRUE(std::filesystem::exists(dir.File("ds/associations.txt")));
+  EXPECT_NE(ReadText(dir.File("ds/calibration.yaml")).find("colour: {width: 424, height: 240"), std::string::npos);
+  const auto replay = RunCommand(kCli + " replay " + dir.File("ds") + " --format bimslam --mode orb");
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+  EXPECT_NE(replay.out.find("2 frames"), std::string::npos) << replay.out;
+  const auto preset = RunCommand(kCli + " replay " + dir.File("ds") + " --format bimslam --camera d435i");
+  EXPECT_EQ(preset.exit_code, 2);
+  EXPECT_NE(preset.err.find("key '--camera'"), std::string::npos) << preset.err;
+  // A paper scenario exports as it runs.
+  const auto paper = RunCommand(kCli + " sim export " + SourcePath("scenarios/paper/cs1.yaml") + " --out " +
+                                dir.File("cs1") + " --frames 1 --set sensor.base=d435i-424 --run 2");
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.File("cs1/bim.json")));
   // Bad input: one line, exit 2.
-  WriteText(dir.File("bad.yaml"), "preset: cs1\nsensr: d435i\n");
+  WriteText(dir.File("bad.yaml"), "building: {preset: cs1}\nsensr: d435i\n");
   const auto bad = RunCommand(kCli + " sim render " + dir.File("bad.yaml") + " --at 1 --out " + dir.File("x.png"));
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("bad.yaml:2: key 'sensr'"), std::string::npos) << bad.err;

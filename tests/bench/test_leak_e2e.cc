@@ -15,7 +15,7 @@
 #include "bimslam/bench/runner.h"
 #include "bimslam/bench/slam_mode.h"
 #include "bimslam/scenes/builder.h"
-#include "bimslam/sim/sim_scenario.h"
+#include "bimslam/sim/building.h"
 #include "support/test_support.h"
 
 namespace bimslam::bench {

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
+#include "bimslam/bench/setup.h"
+
 #include "bimslam/core/input_error.h"
 #include "support/test_support.h"
 
@@ -28,9 +32,10 @@ as_built:
 trajectory:
   path_length_m: 20
   duration_s: 100
-  walk: {peak_speed: 0.5}
+  walk: {peak_speed: 0.5, pause_s: 3, corner_cut_m: 0.5, seed: 9}
   timing: {jitter_sigma_s: 0.0005}
 sensor: {base: d435i-640, depth: {rate_hz: 15}}
+render: {motion_blur_samples: 3}
 prior: {omit: 0.25, deviate: moderate, seed: 3}
 init_walls: [W01, W04]
 slam: {mode: open3d-odometry}
@@ -48,6 +53,10 @@ runs: 3
   EXPECT_EQ(s.as_built.partial_fraction, 0.2);
   EXPECT_EQ(s.path_length_m, 20);
   EXPECT_EQ(s.walk.peak_speed, 0.5);
+  EXPECT_EQ(s.walk.pause_s, 3.0);
+  EXPECT_EQ(s.walk.corner_cut_m, 0.5);
+  EXPECT_EQ(s.walk.seed, 9u);
+  EXPECT_EQ(s.motion_blur_samples, 3);
   EXPECT_EQ(s.timing.jitter_sigma_s, 0.0005);
   EXPECT_EQ(s.sensor.depth.rate_hz, 15);
   EXPECT_EQ(s.prior_omit, 0.25);
@@ -78,6 +87,31 @@ TEST(Scenario, BadInputNamesFileLineAndKey) {
   ExpectError("building: {preset: cs1}\ninit_walls: [W01]\n", 2, "init_walls", "exactly two");
   ExpectError("building: {preset: cs1}\nsensor: {depth: {fps: 30}}\n", 2, "sensor.depth.fps", "unknown key");
   ExpectError("stage: cs-mid\n", 0, "building", "missing");
+  ExpectError("building: {preset: cs1}\nrender: {motion_blur_samples: 0}\n", 2, "render.motion_blur_samples", "[1, 16]");
+  ExpectError("building: {preset: cs1}\nrender: {blur: 2}\n", 2, "render.blur", "unknown key");
+  ExpectError("building: {preset: cs1}\ntrajectory: {walk: {pause_s: -1}}\n", 2, "trajectory.walk", "pause_s");
+  ExpectError("building: {preset: cs1}\ntrajectory: {walk: {seed: -1}}\n", 2, "trajectory.walk.seed", "non-negative");
+}
+
+// The simulator's first stage, which run, detect, walk-stats and sim export|render share.
+TEST(Scenario, SetupWalksTheRequestedLengthAndTime) {
+  const SimulatedSetup a =
+      BuildSimulated(ParseScenario("building: {preset: cs1}\ntrajectory: {path_length_m: 25, duration_s: 150}\n", "a.yaml"));
+  EXPECT_NEAR(a.trajectory.PathLength(), 25.0, 1e-9);
+  EXPECT_NEAR((a.trajectory.end_ns() - a.trajectory.start_ns()) * 1e-9, 150.0, 1e-6);
+  EXPECT_EQ(a.scene.plan.walls.size(), a.plan.walls.size());
+  const SimulatedSetup b =
+      BuildSimulated(ParseScenario("building: {preset: cs1}\ntrajectory: {waypoints: [[1, 1], [3, 1.5]]}\n", "b.yaml"));
+  EXPECT_NEAR(b.trajectory.PathLength(), std::hypot(2.0, 0.5), 1e-9);
+  EXPECT_NEAR(b.trajectory.PoseAt(b.trajectory.end_ns()).translation().x(), 3.0, 1e-9);
+  bimslam::testing::ExpectInputError(
+      [] { BuildSimulated(ParseScenario("building: {preset: cs1}\ninit_walls: [W01, X99]\n", "c.yaml")); }, "c.yaml", 0,
+      "init_walls", "no wall 'X99'", "");
+  // Run k's frames are those of noise seed seed + k, with the scenario's timing and blur.
+  const Scenario s = ParseScenario("building: {preset: cs1}\nseed: 4\nrender: {motion_blur_samples: 2}\n", "d.yaml");
+  EXPECT_EQ(ExportSettingsOf(s, 3).seed, 7u);
+  EXPECT_EQ(ExportSettingsOf(s, 0).motion_blur_samples, 2);
+  EXPECT_EQ(RenderOptionsOf(s).motion_blur_samples, 2);
 }
 
 TEST(Scenario, BundledScenariosParse) {

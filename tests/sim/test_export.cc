@@ -7,6 +7,9 @@
 #include "bimslam/bim/io.h"
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/gltf_io.h"
+#include "bimslam/scenes/builder.h"
+#include "bimslam/sim/building.h"
+#include "bimslam/sim/export_source.h"
 #include "bimslam/sim/frame_source.h"
 #include "support/orbslam3_settings.h"
 #include "support/test_support.h"
@@ -18,27 +21,40 @@ using bimslam::testing::ReadText;
 using bimslam::testing::TempDir;
 using bimslam::testing::WriteText;
 
-SimScenario Short() {
-  return ParseSimScenario("preset: cs2-mid\nseed: 3\nsensor: d435i-640\nduration_s: 4\n", "short.yaml");
+// Four seconds of cs2-mid at 640x480, built as the benchmark's scenarios build it.
+struct ShortWalk {
+  scenes::Scene scene;
+  Trajectory trajectory;
+  ExportSettings settings;
+};
+ShortWalk Short() {
+  const Building b = LoadBuilding("cs2-mid", "", "", 3, "short");
+  scenes::SceneOptions options;
+  options.seed = 3;
+  options.stage = b.stage;
+  ShortWalk w{scenes::BuildScene(b.plan, b.spaces, options), {}, {}};
+  w.trajectory = WalkScene(w.scene, {}, WalkOptions{}, 0.0, 4.0);
+  w.settings.sensor = NamedProfile("d435i-640");
+  w.settings.seed = 3;
+  return w;
 }
 
 TEST(Export, ReadsBackAsTheFramesThatWereRendered) {
   TempDir dir;
-  const SimScenario scenario = Short();
-  const SimSetup setup = BuildSimSetup(scenario);
+  const ShortWalk setup = Short();
   const EmbreeDevice device;
   const WorkerPool pool(2);
   const std::string out = dir.File("ds");
-  const ExportSummary summary = ExportDataset(setup, scenario, device, pool, out, 4);
+  const ExportSummary summary = ExportDataset(setup.scene, setup.trajectory, setup.settings, device, pool, out, 4);
   EXPECT_EQ(summary.frames, 4u);
   EXPECT_GT(summary.imu_samples, 15u);  // 0.1 s at 200 Hz
   EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
 
   // Render the same frames directly and compare with what the TUM reader gives back.
   RenderOptions options;
-  options.profile = scenario.sensor;
+  options.profile = setup.settings.sensor;
   const Renderer renderer(setup.scene, options, device, pool);
-  SimulatorSource direct(renderer, setup.trajectory, scenario.seed, 4);
+  SimulatorSource direct(renderer, setup.trajectory, setup.settings.seed, 4);
   CameraModel camera = CameraPreset("d435i");
   TumSource read(out, camera, kExportDepthFactor);
   ASSERT_EQ(read.size(), 4u);
@@ -114,52 +130,72 @@ TEST(Export, OrbSlam3SettingsCarryEveryKeyOrbSlam3V1Requires) {
             std::vector<std::string>{"Camera.width parameter must be an integer number"});
 }
 
+// An export replays as written: at 424x240 the camera is the export's own, not a preset's, and
+// the frames carry exactly the IMU samples the SLAM is given in a run (SimulatorSource's).
+TEST(Export, ReplaysAsWrittenWithItsCameraAndTheRunsImu) {
+  TempDir dir;
+  ShortWalk setup = Short();
+  setup.settings.sensor = NamedProfile("d435i-424");
+  const EmbreeDevice device;
+  const WorkerPool pool(2);
+  const std::string out = dir.File("ds");
+  ExportDataset(setup.scene, setup.trajectory, setup.settings, device, pool, out, 5);
+  ExportSource read(out);
+  const ColourCameraProfile& c = setup.settings.sensor.colour;
+  EXPECT_EQ(read.camera().width, 424);
+  EXPECT_EQ(read.camera().height, 240);
+  EXPECT_DOUBLE_EQ(read.camera().fx, c.fx);
+  EXPECT_DOUBLE_EQ(read.camera().cy, c.cy);
+  EXPECT_EQ(read.calibration().depth_factor, kExportDepthFactor);
+  RenderOptions options;
+  options.profile = setup.settings.sensor;
+  const Renderer renderer(setup.scene, options, device, pool);
+  SimulatorSource direct(renderer, setup.trajectory, setup.settings.seed, 5);
+  size_t frames = 0, samples = 0;
+  while (auto expected = direct.Next()) {
+    const auto got = read.Next();
+    ASSERT_TRUE(got);
+    ++frames;
+    ASSERT_EQ(got->frame.imu.size(), expected->frame.imu.size()) << "frame " << frames;
+    for (size_t i = 0; i < got->frame.imu.size(); ++i, ++samples) {
+      const ImuSample &a = got->frame.imu[i], &b = expected->frame.imu[i];
+      EXPECT_EQ(a.t_ns, b.t_ns);
+      EXPECT_LE((a.gyro - b.gyro).cwiseAbs().maxCoeff(), 5e-10);  // 9 decimals in the file
+      EXPECT_LE((a.accel - b.accel).cwiseAbs().maxCoeff(), 5e-10);
+    }
+  }
+  EXPECT_EQ(frames, 5u);
+  EXPECT_GT(samples, 50u);  // 4 frame periods at 15 Hz, the IMU at 200 Hz or more
+  EXPECT_FALSE(read.Next());
+}
+
+TEST(Export, ABrokenCalibrationOrImuNamesTheFileAndWhat) {
+  TempDir dir;
+  WriteText(dir.File("c.yaml"), "colour: {width: 424, height: 240, fx: 300, fy: 300, cx: 212}\ndepth_factor: 5000\n");
+  bimslam::testing::ExpectInputError([&] { ReadExportCalibration(dir.File("c.yaml")); }, dir.File("c.yaml"), 1,
+                                     "colour.cy", "missing", "");
+  WriteText(dir.File("d.yaml"), "colour: {width: 424, height: 240, fx: 300, fy: 300, cx: 212, cy: 120}\ndepth_factor: x\n");
+  bimslam::testing::ExpectInputError([&] { ReadExportCalibration(dir.File("d.yaml")); }, dir.File("d.yaml"), 2,
+                                     "depth_factor", "number", "");
+  WriteText(dir.File("imu.txt"), "# t gx gy gz ax ay az\n0.010 0 0 0 0 0 9.8\n0.005 0 0 0 0 0 9.8\n");
+  bimslam::testing::ExpectInputError([&] { ReadExportImu(dir.File("imu.txt")); }, dir.File("imu.txt"), 3, "",
+                                     "out of order", "");
+  WriteText(dir.File("nan.txt"), "0.010 0 nan 0 0 0 9.8\n");
+  bimslam::testing::ExpectInputError([&] { ReadExportImu(dir.File("nan.txt")); }, dir.File("nan.txt"), 1, "",
+                                     "not finite", "");
+  EXPECT_THROW(ExportSource(dir.File("nowhere")), InputError);
+}
+
 TEST(Export, NeverTouchesAFolderInUse) {
   TempDir dir;
-  const SimScenario scenario = Short();
-  const SimSetup setup = BuildSimSetup(scenario);
+  const ShortWalk setup = Short();
   const EmbreeDevice device;
   const WorkerPool pool(1);
   std::filesystem::create_directories(dir.File("busy"));
   WriteText(dir.File("busy/notes.txt"), "mine");
-  EXPECT_THROW(ExportDataset(setup, scenario, device, pool, dir.File("busy"), 1), InputError);
+  EXPECT_THROW(ExportDataset(setup.scene, setup.trajectory, setup.settings, device, pool, dir.File("busy"), 1),
+               InputError);
   EXPECT_EQ(ReadText(dir.File("busy/notes.txt")), "mine");
-}
-
-void ExpectScenarioError(const std::string& text, int line, const std::string& key, const std::string& words) {
-  bimslam::testing::ExpectInputError([&] { ParseSimScenario(text, "s.yaml"); }, "s.yaml", line, key, words, text);
-}
-
-TEST(SimScenario, StrictParsing) {
-  ExpectScenarioError("preset: cs1\ncolour: red\n", 2, "colour", "unknown key");
-  ExpectScenarioError("preset: cs1\nstage: painted\n", 2, "stage", "unknown stage");
-  ExpectScenarioError("preset: cs1\nseed: -4\n", 2, "seed", "non-negative integer");
-  ExpectScenarioError("preset: cs1\nwalk: {speed: 1}\n", 2, "walk.speed", "unknown key");
-  ExpectScenarioError("preset: cs1\nsensor: zed\n", 2, "sensor", "unknown sensor profile");
-  ExpectScenarioError("stage: cs-mid\n", 0, "preset/bim", "exactly one");
-  ExpectScenarioError("preset: cs1\nwaypoints: [[1, 2, 3]]\n", 2, "waypoints", "[x, y]");
-  ExpectScenarioError("preset: cs1\npath_length_m: 40\n", 0, "duration_s", "needs duration_s");
-  ExpectScenarioError("preset: cs1\ntiming: {jitter_sigma_s: 0.5}\n", 2, "timing", "jitter_sigma_s");
-  const SimScenario s = ParseSimScenario(
-      "preset: office1\nsensor: {base: d435i-848, depth: {subpixel_sigma_px: 0.1}}\nwalk: {peak_speed: 0.3}\n", "s.yaml");
-  EXPECT_EQ(s.sensor.depth.width, 848);
-  EXPECT_EQ(s.sensor.depth.subpixel_sigma_px, 0.1);
-  EXPECT_EQ(s.walk.peak_speed, 0.3);
-}
-
-}  // namespace
-}  // namespace bimslam::sim
-
-namespace bimslam::sim {
-namespace {
-
-TEST(SimScenario, SetupWalksTheRequestedLengthAndTime) {
-  const SimSetup a = BuildSimSetup(ParseSimScenario("preset: cs1\npath_length_m: 25\nduration_s: 150\n", "a.yaml"));
-  EXPECT_NEAR(a.trajectory.PathLength(), 25.0, 1e-9);
-  EXPECT_NEAR((a.trajectory.end_ns() - a.trajectory.start_ns()) * 1e-9, 150.0, 1e-6);
-  const SimSetup b = BuildSimSetup(ParseSimScenario("preset: cs1\nwaypoints: [[1, 1], [3, 1.5]]\n", "b.yaml"));
-  EXPECT_NEAR(b.trajectory.PathLength(), std::hypot(2.0, 0.5), 1e-9);
-  EXPECT_NEAR(b.trajectory.PoseAt(b.trajectory.end_ns()).translation().x(), 3.0, 1e-9);
 }
 
 }  // namespace

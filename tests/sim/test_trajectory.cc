@@ -9,7 +9,7 @@
 #include "bimslam/core/input_error.h"
 #include "bimslam/scenes/builder.h"
 #include "bimslam/scenes/floor_plan.h"
-#include "bimslam/sim/sim_scenario.h"
+#include "bimslam/sim/building.h"
 #include "support/test_support.h"
 
 namespace bimslam::sim {
@@ -548,15 +548,6 @@ TEST(Trajectory, WalksEveryPaperSequence) {
     ExpectHandheldSpeeds(t, what);
     EXPECT_FALSE(t.LookArounds().empty()) << what;
   }
-}
-
-TEST(SimScenario, ReadsTheWalksNewKeys) {
-  const SimScenario s = ParseSimScenario("preset: cs1\nwalk: {pause_s: 3, corner_cut_m: 0.5, seed: 9}\n", "w.yaml");
-  EXPECT_EQ(s.walk.pause_s, 3.0);
-  EXPECT_EQ(s.walk.corner_cut_m, 0.5);
-  EXPECT_EQ(s.walk.seed, 9u);
-  EXPECT_THROW(ParseSimScenario("preset: cs1\nwalk: {pause_s: -1}\n", "w.yaml"), InputError);
-  EXPECT_THROW(ParseSimScenario("preset: cs1\nwalk: {seed: -1}\n", "w.yaml"), InputError);
 }
 
 }  // namespace

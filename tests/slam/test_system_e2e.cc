@@ -14,7 +14,7 @@
 #include "bimslam/bench/scenario.h"
 #include "bimslam/scenes/builder.h"
 #include "bimslam/sim/frame_source.h"
-#include "bimslam/sim/sim_scenario.h"
+#include "bimslam/sim/building.h"
 #include "support/test_support.h"
 
 namespace bimslam::slam {

@@ -10,8 +10,9 @@
 #include <iostream>
 #include <set>
 
+#include "bimslam/scenes/builder.h"
+#include "bimslam/sim/building.h"
 #include "bimslam/sim/renderer.h"
-#include "bimslam/sim/sim_scenario.h"
 #include "bimslam/slam/walls.h"
 
 namespace bimslam::slam {
@@ -338,21 +339,24 @@ struct PixelCounts {
 // pixels of all frames.
 PixelCounts WallPixelCounts(const std::string& preset, const std::string& stage, double step_s, int seeds,
                             const NetworkSegmenterOptions& options) {
-  const sim::SimScenario scenario = sim::ParseSimScenario(
-      "preset: " + preset + "\nstage: " + stage + "\nseed: 1\nsensor: d435i-424\nduration_s: 120\n" +
-          "path_length_m: 20\nwalk: {peak_turn_rate: 1.5}\n",
-      preset);
-  const sim::SimSetup setup = sim::BuildSimSetup(scenario);
+  const sim::Building building = sim::LoadBuilding(preset, "", "", 1, preset);
+  scenes::SceneOptions scene_options;
+  scene_options.seed = 1;
+  if (!scenes::ParseStage(stage, &scene_options.stage)) ADD_FAILURE() << "no stage " << stage;
+  const scenes::Scene scene = scenes::BuildScene(building.plan, building.spaces, scene_options);
+  sim::WalkOptions walk;
+  walk.peak_turn_rate = 1.5;
+  const sim::Trajectory trajectory = sim::WalkScene(scene, {}, walk, 20.0, 120.0);
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(2);
   sim::RenderOptions render;
-  render.profile = scenario.sensor;
-  const sim::Renderer renderer(setup.scene, render, device, pool);
+  render.profile = sim::NamedProfile("d435i-424");
+  const sim::Renderer renderer(scene, render, device, pool);
   PixelCounts counts;
   const auto step_ns = static_cast<std::int64_t>(step_s * 1e9);
-  for (std::int64_t t = setup.trajectory.start_ns(); t < setup.trajectory.end_ns(); t += step_ns) {
+  for (std::int64_t t = trajectory.start_ns(); t < trajectory.end_ns(); t += step_ns) {
     const RgbdFrame f =
-        renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, 1).ToRgbdFrame();
+        renderer.Render([&](std::int64_t at) { return trajectory.PoseAt(at); }, t, 1).ToRgbdFrame();
     for (int seed = 0; seed < seeds; ++seed) {
       const Segmentation s = MakeNetworkSegmenter(options, 100 + seed)->Segment(f, renderer.colour_camera(), std::nullopt);
       for (int v = 0; v < s.region.height(); ++v) {

@@ -32,6 +32,7 @@ struct Scenario {
   sim::StreamTiming timing;
   // sensor
   sim::SensorProfile sensor = sim::NamedProfile("d435i-640");
+  int motion_blur_samples = 1;  // render: colour samples over the exposure (1: none)
   // the prior given to the SLAM
   double prior_omit = 0.0;
   bim::DeviationLevel prior_deviation{0.0, 0.0};

@@ -21,7 +21,7 @@
 #include <string>
 
 #include "bimslam/sim/renderer.h"
-#include "bimslam/sim/sim_scenario.h"
+#include "bimslam/sim/frame_source.h"
 
 namespace bimslam::sim {
 
@@ -34,12 +34,18 @@ struct ExportSummary {
 // progress(frames written, frames in all) after every frame.
 using ExportProgress = std::function<void(size_t, size_t)>;
 
+// The frames of one run of a simulated scenario: the sensor, the run's noise seed, the stream's
+// timing and the rendering's motion blur. The export holds exactly the frames and IMU samples a
+// SimulatorSource with these settings gives the SLAM in a run.
+struct ExportSettings {
+  SensorProfile sensor = NamedProfile("d435i-640");
+  std::uint64_t seed = 1;
+  StreamTiming timing;
+  int motion_blur_samples = 1;
+};
+
 // Throws InputError naming the folder when it exists and is not empty or cannot be written.
-ExportSummary ExportDataset(const SimSetup& setup, const SimScenario& scenario, const EmbreeDevice& device,
-                            const WorkerPool& pool, const std::string& folder, size_t max_frames);
-// The same for a scene and walk built elsewhere (the benchmark's scenarios): the frames are those
-// a SimulatorSource gives with scenario.sensor, seed and timing.
-ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajectory, const SimScenario& scenario,
+ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajectory, const ExportSettings& settings,
                             const EmbreeDevice& device, const WorkerPool& pool, const std::string& folder,
                             size_t max_frames, const ExportProgress& progress = {});
 

@@ -115,6 +115,8 @@ class SimulatorSource : public FrameSource {
   CameraModel camera() const override { return renderer_.colour_camera(); }
   // The turn-on bias this run's IMU drew (ground truth, for scoring and tests; never the SLAM's).
   const ImuBias& imu_turn_on_bias() const { return imu_bias_; }
+  // Every IMU sample of the walk, as the frames hand them out (the dataset export writes them).
+  const std::vector<ImuSample>& imu() const { return imu_; }
   std::optional<SourceFrame> Next() override;
   size_t size() const override { return count_; }
   // The full rendering of the last frame (raw depth, exact depth, both label images).
