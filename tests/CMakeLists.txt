@@ -82,7 +82,7 @@ bimslam_add_test(test_eval
     bench/test_sequence.cc
     bench/test_sweep.cc
     bench/test_walk_stats.cc
-  LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
+  LIBS bimslam::bench bimslam::scenes Open3D::Open3D opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(test_eval PRIVATE BIMSLAM_STANDIN="$<TARGET_FILE:rgbd_tum_standin>")
 add_dependencies(test_eval rgbd_tum_standin)
 

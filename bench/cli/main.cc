@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   bimslam::cli::AddReplayCommand(app);
   bimslam::cli::AddRunCommand(app);
   bimslam::cli::AddDetectCommand(app);
+  bimslam::cli::AddOptionsCommand(app);
   bimslam::cli::AddStatsCommand(app);
   bimslam::cli::AddSweepCommands(app);
   try {

@@ -65,7 +65,7 @@ void Run(const ReplayArgs& args) {
   // A SLAM mode's map, with the anchor and alignment of its trajectory.
   const auto* slam = dynamic_cast<const bench::SlamMode*>(peer.get());
   std::vector<Eigen::Vector3d> map_w;
-  if (slam && slam->result()) scores.gravity = slam->result()->gravity;
+  if (slam && slam->result()) scores.gravity = slam::ToString(slam->result()->gravity);
   if (slam) {
     const Pose T_w_estimate = ate ? ate->T_reference_estimate : Pose();
     for (const Eigen::Vector3d& p : slam->MapPoints(run.anchor.value_or(Pose()))) {

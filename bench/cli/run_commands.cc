@@ -113,7 +113,7 @@ void Detect(const DetectArgs& args) {
         args.sheets && !args.out.empty() ? (std::filesystem::path(args.out) / s.name / "sheets").string() : "");
     const bench::WallDetectionResult& r = e.result;
     std::printf("| %s | %s | %zu | %zu | %.1f %% | %.1f %% | %zu | %zu | %zu | %.2f | %.2f |\n", s.name.c_str(),
-                s.slam.walls.segmenter.c_str(), r.frames, r.detections, 100.0 * r.precision.value_or(0.0),
+                slam::ToString(s.slam.walls.segmenter), r.frames, r.detections, 100.0 * r.precision.value_or(0.0),
                 100.0 * r.recall.value_or(0.0), r.faces_in_view, r.not_a_wall, r.wrong_plane, e.segment_ms_mean,
                 e.detect_ms_mean);
     std::fflush(stdout);
@@ -163,6 +163,12 @@ void AddRunCommand(CLI::App& app) {
                 "Only print what each scenario's walk covers (walls in view, spaces, area, length, "
                 "duration), without rendering or running anything");
   run->callback([args] { Run(*args); });
+}
+
+void AddOptionsCommand(CLI::App& app) {
+  CLI::App* options = app.add_subcommand(
+      "options", "Every SLAM option a scenario's slam: (or --set slam.KEY=VALUE) takes, with its type and default");
+  options->callback([] { std::printf("%s", bench::SlamOptionsMarkdown().c_str()); });
 }
 
 }  // namespace bimslam::cli

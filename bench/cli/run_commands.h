@@ -8,5 +8,7 @@ namespace bimslam::cli {
 void AddRunCommand(CLI::App& app);
 // `bimslam detect`: the wall detector alone on simulated frames, scored against the labels.
 void AddDetectCommand(CLI::App& app);
+// `bimslam options`: every SLAM option key with its type and default.
+void AddOptionsCommand(CLI::App& app);
 
 }  // namespace bimslam::cli

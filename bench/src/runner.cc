@@ -441,7 +441,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   // A SLAM mode's map in the ground-truth frame: the anchor and alignment of its trajectory.
   std::vector<Eigen::Vector3d> map_w, dense_w;
   if (slam_mode && slam_mode->result()) {
-    r.gravity = slam_mode->result()->gravity;
+    r.gravity = slam::ToString(slam_mode->result()->gravity);
     if (slam_mode->options().loop.enabled) {
       r.loops = ScoreLoops(slam_mode->result()->loops, run.truth);
       r.loops->maps_at_end = slam_mode->result()->maps_at_end;

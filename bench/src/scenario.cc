@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <functional>
 #include <filesystem>
 #include <set>
+#include <type_traits>
 #include <sstream>
 
 #include "bimslam/core/atomic_file.h"
@@ -58,224 +58,173 @@ void ApplyOverride(YAML::Node root, const std::string& assignment, const std::st
   for (size_t i = chain.size() - 1; i > 0; --i) chain[i - 1][parts[i - 1]] = chain[i];
 }
 
-// One table of the SLAM options' YAML keys for reading and writing, so the two cannot disagree.
-struct SlamKey {
-  const char* section;  // "" for top level
-  const char* key;
-  std::function<void*(slam::SystemOptions&)> field;
-  char type;  // 'i'nt, 'd'ouble, 'b'ool
+// The SLAM options' YAML keys come from the options structs' own VisitFields: one reader, one
+// writer and one listing walk the same fields, so none can miss or misname one.
+
+template <typename T>
+constexpr bool kAlwaysFalse = false;
+
+// The type of an option in words, as the errors and the documentation give it.
+template <typename T>
+std::string TypeOf() {
+  if constexpr (std::is_same_v<T, bool>) {
+    return "true or false";
+  } else if constexpr (std::is_same_v<T, int>) {
+    return "an integer";
+  } else if constexpr (std::is_same_v<T, std::uint64_t>) {
+    return "a non-negative integer";
+  } else if constexpr (std::is_same_v<T, double>) {
+    return "a number";
+  } else if constexpr (slam::IsOptionEnum<T>::value) {
+    return slam::NamesOf<T>();
+  } else {
+    static_assert(kAlwaysFalse<T>, "an option of a type the scenario schema cannot spell");
+  }
+}
+
+// A value as the YAML writes it: numbers to full precision, enums by name.
+template <typename T>
+std::string TextOf(const T& value) {
+  if constexpr (std::is_same_v<T, bool>) {
+    return value ? "true" : "false";
+  } else if constexpr (std::is_same_v<T, double>) {
+    char text[40];
+    std::snprintf(text, sizeof text, "%.17g", value);
+    return text;
+  } else if constexpr (slam::IsOptionEnum<T>::value) {
+    return slam::ToString(value);
+  } else {
+    return std::to_string(value);
+  }
+}
+
+// Walks the options with the dotted path of each field below `slam:`.
+class PathVisitor {
+ protected:
+  std::string Path(const char* key) const { return prefix_ + key; }
+  template <typename O, typename Self>
+  void Descend(const char* key, O& options, Self& self) {
+    const std::string outer = prefix_;
+    prefix_ += std::string(key) + ".";
+    options.VisitFields(self);
+    prefix_ = outer;
+  }
+
+ private:
+  std::string prefix_;
 };
 
-#define BIMSLAM_SLAM_KEY(section, member, key, type_char, type)                                          \
-  SlamKey {                                                                                             \
-    section, key, [](slam::SystemOptions& o) -> void* { return static_cast<type*>(&o.member); }, type_char \
-  }
+// Reads the `slam:` mapping into the options: every field whose key is there, and an unknown key
+// anywhere is an error naming it.
+class SlamReader : public PathVisitor {
+ public:
+  SlamReader(const YAML::Node& slam, const Reader& r) : r_(r) { nodes_.push_back(slam); }
 
-const std::vector<SlamKey>& SlamKeys() {
-  static const std::vector<SlamKey> keys = {
-      BIMSLAM_SLAM_KEY("", threaded, "threaded", 'b', bool),
-      BIMSLAM_SLAM_KEY("extractor", extractor.features, "features", 'i', int),
-      BIMSLAM_SLAM_KEY("extractor", extractor.scale_factor, "scale_factor", 'd', double),
-      BIMSLAM_SLAM_KEY("extractor", extractor.levels, "levels", 'i', int),
-      BIMSLAM_SLAM_KEY("extractor", extractor.fast_threshold, "fast_threshold", 'i', int),
-      BIMSLAM_SLAM_KEY("extractor", extractor.fast_min_threshold, "fast_min_threshold", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.virtual_baseline_m, "virtual_baseline_m", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker", tracker.close_depth_baselines, "close_depth_baselines", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker", tracker.max_depth_m, "max_depth_m", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker", tracker.min_initial_keypoints, "min_initial_keypoints", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.min_inliers, "min_inliers", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.min_inliers_after_relocalisation, "min_inliers_after_relocalisation", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.keyframe_max_interval_frames, "keyframe_max_interval_frames", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.keyframe_tracked_ratio, "keyframe_tracked_ratio", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker", tracker.local_keyframes_max, "local_keyframes_max", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.relocalisation_candidates, "relocalisation_candidates", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.lost_frames_before_new_map, "lost_frames_before_new_map", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker", tracker.relocalisation_max_speed_m_s, "relocalisation_max_speed_m_s", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker", tracker.relocalisation_max_turn_rad_s, "relocalisation_max_turn_rad_s", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker", tracker.relocalisation_local_s, "relocalisation_local_s", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.enabled, "enabled", 'b', bool),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.working_width_px, "working_width_px", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.min_depth_m, "min_depth_m", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_depth_m, "max_depth_m", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_step_m, "max_step_m", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_step_rad, "max_step_rad", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.min_stability, "min_stability", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.noise_at_1m, "noise_at_1m", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.max_frames, "max_frames", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.frames_before_keyframe, "frames_before_keyframe", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker.dead_reckoning", tracker.dead_reckoning.min_keyframe_keypoints, "min_keyframe_keypoints", 'i', int),
-      BIMSLAM_SLAM_KEY("tracker.imu", tracker.imu.enabled, "enabled", 'b', bool),
-      BIMSLAM_SLAM_KEY("tracker.imu", tracker.imu.max_lost_s, "max_lost_s", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.imu", tracker.imu.max_extrapolated_s, "max_extrapolated_s", 'd', double),
-      BIMSLAM_SLAM_KEY("tracker.imu", tracker.imu.bias_time_constant_s, "bias_time_constant_s", 'd', double),
-      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_window, "local_ba_window", 'i', int),
-      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_max_fixed, "local_ba_max_fixed", 'i', int),
-      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_iterations, "local_ba_iterations", 'i', int),
-      BIMSLAM_SLAM_KEY("mapping", mapping.local_ba_refine_iterations, "local_ba_refine_iterations", 'i', int),
-      BIMSLAM_SLAM_KEY("mapping", mapping.triangulation_neighbours, "triangulation_neighbours", 'i', int),
-      BIMSLAM_SLAM_KEY("mapping", mapping.keyframe_redundancy, "keyframe_redundancy", 'd', double),
-      BIMSLAM_SLAM_KEY("mapping", mapping.cull_keyframes, "cull_keyframes", 'b', bool),
-      BIMSLAM_SLAM_KEY("walls", walls.segmenter, "segmenter", 's', std::string),
-      BIMSLAM_SLAM_KEY("walls", walls.associate_angle_deg, "associate_angle_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("walls", walls.point_on_wall, "point_on_wall", 'b', bool),
-      BIMSLAM_SLAM_KEY("walls", walls.point_on_wall_band_m, "point_on_wall_band_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls", walls.point_on_wall_sigma_m, "point_on_wall_sigma_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls", walls.associate_distance_m, "associate_distance_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls", walls.associate_gap_m, "associate_gap_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls", walls.wall_sigma_scale, "wall_sigma_scale", 'd', double),
-      BIMSLAM_SLAM_KEY("walls", walls.huber_width, "huber_width", 'd', double),
-      BIMSLAM_SLAM_KEY("walls", walls.structural_every_keyframes, "structural_every_keyframes", 'i', int),
-      BIMSLAM_SLAM_KEY("walls", walls.track_with_planes, "track_with_planes", 'b', bool),
-      BIMSLAM_SLAM_KEY("walls", walls.seed, "seed", 'u', std::uint64_t),
-      BIMSLAM_SLAM_KEY("walls.network", walls.network.border_pixels, "border_pixels", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.network", walls.network.miss_probability, "miss_probability", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.network", walls.network.small_wall_share, "small_wall_share", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.network", walls.network.clutter_miss_probability, "clutter_miss_probability", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.network", walls.network.false_positive_probability, "false_positive_probability", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.oracle", walls.oracle.miss_probability, "miss_probability", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.oracle", walls.oracle.hole_probability, "hole_probability", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.oracle", walls.oracle.border_pixels, "border_pixels", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.oracle", walls.oracle.bleed_probability, "bleed_probability", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.oracle", walls.oracle.false_positive_probability, "false_positive_probability", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.cell_pixels, "cell_pixels", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.noise_at_1m, "noise_at_1m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.max_depth_m, "max_depth_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.min_valid_fraction, "min_valid_fraction", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.planar_sigmas, "planar_sigmas", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.merge_sigmas, "merge_sigmas", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.pixel_sigmas, "pixel_sigmas", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.min_region_pixels, "min_region_pixels", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.min_top_above_camera_m, "min_top_above_camera_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.max_behind_share, "max_behind_share", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.edge_gap_pixels, "edge_gap_pixels", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.behind_min_m, "behind_min_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.max_before_wall_m, "max_before_wall_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.vertical_tolerance_deg, "vertical_tolerance_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.geometric", walls.geometric.floor_tolerance_deg, "floor_tolerance_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.sample_stride, "sample_stride", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.ransac_iterations, "ransac_iterations", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.noise_at_1m, "noise_at_1m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_inlier_band_m, "min_inlier_band_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_inlier_fraction, "min_inlier_fraction", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_points, "min_points", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_length_m, "min_length_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.min_height_m, "min_height_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_tilt_deg, "max_tilt_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_depth_m, "max_depth_m", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_normal_sigma_deg, "max_normal_sigma_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.max_planes_per_region, "max_planes_per_region", 'i', int),
-      BIMSLAM_SLAM_KEY("walls.detector", walls.detector.further_plane_min_share, "further_plane_min_share", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.tau_perpendicular, "tau_perpendicular", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.tau_init, "tau_init", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.tau_p, "tau_p", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.tau_c, "tau_c", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.alpha, "alpha", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.beta, "beta", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.score_floor, "score_floor", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.huber_width, "huber_width", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.lateral, "lateral", 's', std::string),
-      BIMSLAM_SLAM_KEY("bim", bim.taken_best, "taken_best", 's', std::string),
-      BIMSLAM_SLAM_KEY("bim", bim.min_observations, "min_observations", 'i', int),
-      BIMSLAM_SLAM_KEY("bim", bim.min_length_m, "min_length_m", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.validation_walls, "validation_walls", 'i', int),
-      BIMSLAM_SLAM_KEY("bim", bim.validation_angle_deg, "validation_angle_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.validation_offset_m, "validation_offset_m", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.unambiguous_later_maps, "unambiguous_later_maps", 'b', bool),
-      BIMSLAM_SLAM_KEY("bim", bim.carry_over, "carry_over", 'b', bool),
-      BIMSLAM_SLAM_KEY("bim", bim.align_near_prior, "align_near_prior", 'b', bool),
-      BIMSLAM_SLAM_KEY("bim", bim.prior_drift, "prior_drift", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.refine, "refine", 'b', bool),
-      BIMSLAM_SLAM_KEY("bim", bim.relabel_coplanar, "relabel_coplanar", 'b', bool),
-      BIMSLAM_SLAM_KEY("bim", bim.relabel_basis, "relabel_basis", 's', std::string),
-      BIMSLAM_SLAM_KEY("bim", bim.relabel_margin_share, "relabel_margin_share", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.relabel_margin_m, "relabel_margin_m", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.share_unseen_holder, "share_unseen_holder", 'b', bool),
-      BIMSLAM_SLAM_KEY("bim", bim.revoke_angle_deg, "revoke_angle_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("bim", bim.revoke_after, "revoke_after", 'i', int),
-      BIMSLAM_SLAM_KEY("bim", bim.floor, "floor", 'b', bool),
-      BIMSLAM_SLAM_KEY("bim", bim.merge_maps, "merge_maps", 'b', bool),
-      BIMSLAM_SLAM_KEY("gravity", gravity.from_accelerometer, "from_accelerometer", 'b', bool),
-      BIMSLAM_SLAM_KEY("gravity", gravity.accelerometer_window_s, "accelerometer_window_s", 'd', double),
-      BIMSLAM_SLAM_KEY("gravity", gravity.max_accelerometer_error_deg, "max_accelerometer_error_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("gravity", gravity.from_level_surfaces, "from_level_surfaces", 'b', bool),
-      BIMSLAM_SLAM_KEY("gravity", gravity.max_tilt_deg, "max_tilt_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("gravity", gravity.min_drop_m, "min_drop_m", 'd', double),
-      BIMSLAM_SLAM_KEY("gravity", gravity.max_spread_deg, "max_spread_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("gravity", gravity.min_cells, "min_cells", 'i', int),
-      BIMSLAM_SLAM_KEY("gravity", gravity.noise_at_1m, "noise_at_1m", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.enabled, "enabled", 'b', bool),
-      BIMSLAM_SLAM_KEY("loop", loop.max_candidates, "max_candidates", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.min_votes, "min_votes", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.min_age_s, "min_age_s", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.consistency, "consistency", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.min_matches, "min_matches", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.min_hypothesis_inliers, "min_hypothesis_inliers", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.merge_min_matches, "merge_min_matches", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.merge_min_hypothesis_inliers, "merge_min_hypothesis_inliers", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.guided_radius_px, "guided_radius_px", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.min_inliers, "min_inliers", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.chi2_threshold, "chi2_threshold", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.depth_noise_at_1m, "depth_noise_at_1m", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.max_drift_ratio, "max_drift_ratio", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.drift_slack_m, "drift_slack_m", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.max_drift_deg_per_m, "max_drift_deg_per_m", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.drift_slack_deg, "drift_slack_deg", 'd', double),
-      BIMSLAM_SLAM_KEY("loop", loop.min_covisibility_edge, "min_covisibility_edge", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.pose_graph_iterations, "pose_graph_iterations", 'i', int),
-      BIMSLAM_SLAM_KEY("loop", loop.merge_maps, "merge_maps", 'b', bool),
-      BIMSLAM_SLAM_KEY("loop", loop.seed, "seed", 'u', std::uint64_t),
-  };
-  return keys;
-}
-#undef BIMSLAM_SLAM_KEY
-
-std::string KeyPath(const SlamKey& k) { return *k.section ? std::string(k.section) + "." + k.key : std::string(k.key); }
-
-// The node at a dotted path below `root`, or an undefined node when a part is missing.
-YAML::Node NodeAt(const YAML::Node& root, const std::string& path) {
-  YAML::Node node;
-  node.reset(root);  // rebinds; assignment would overwrite the document's nodes
-  std::stringstream stream(path);
-  for (std::string part; std::getline(stream, part, '.');) {
-    const YAML::Node& current = node;
-    if (!current.IsMap() || !current[part]) return YAML::Node(YAML::NodeType::Undefined);
-    node.reset(current[part]);
-  }
-  return node;
-}
-
-// Every key below `node` (at `path`) must be a section or a field of the table.
-void CheckSlamKeys(const YAML::Node& node, const std::string& path, const Reader& r) {
-  for (const auto& item : node) {
-    const std::string key = item.first.as<std::string>();
-    const std::string full = path.empty() ? key : path + "." + key;
-    if (path.empty() && key == "mode") continue;
-    bool field = false, section = false;
-    for (const SlamKey& k : SlamKeys()) {
-      field = field || KeyPath(k) == full;
-      section = section || (std::string(k.section) + ".").rfind(full + ".", 0) == 0;
-    }
-    if (!field && !section) r.Fail(item.first, "slam." + full, "unknown key");
-    if (section) {
-      if (!item.second.IsMap()) r.Fail(item.second, "slam." + full, "must be a mapping");
-      CheckSlamKeys(item.second, full, r);
+  template <typename T>
+  void operator()(const char* key, T& field) {
+    known_.back().insert(key);
+    const YAML::Node& parent = nodes_.back();
+    if (!parent.IsMap() || !parent[key]) return;
+    const YAML::Node node = parent[key];
+    const std::string path = "slam." + Path(key);
+    if constexpr (slam::IsOptionEnum<T>::value) {
+      const std::string text = r_.Get<std::string>(node, path, "a name");
+      if (!slam::FromString(text, &field)) {
+        r_.Fail(node, path, Path(key) + " must be " + TypeOf<T>() + " (is " + text + ")");
+      }
+    } else {
+      const std::string what = TypeOf<T>();
+      field = r_.Get<T>(node, path, what.c_str());
     }
   }
-}
+
+  template <typename O>
+  void Section(const char* key, O& options) {
+    known_.back().insert(key);
+    const YAML::Node& parent = nodes_.back();
+    YAML::Node node(YAML::NodeType::Undefined);
+    if (parent.IsMap() && parent[key]) {
+      node.reset(parent[key]);
+      if (!node.IsMap()) r_.Fail(node, "slam." + Path(key), "must be a mapping");
+    }
+    nodes_.push_back(node);
+    known_.emplace_back();
+    Descend(key, options, *this);
+    CheckKnown(Path(key) + ".");
+    known_.pop_back();
+    nodes_.pop_back();
+  }
+
+  // After the top level's fields: its unknown keys (`mode` is the scenario's, not an option).
+  void Finish() {
+    known_.back().insert("mode");
+    CheckKnown("");
+  }
+
+ private:
+  void CheckKnown(const std::string& prefix) const {
+    const YAML::Node& node = nodes_.back();
+    if (!node.IsMap()) return;
+    for (const auto& item : node) {
+      const std::string key = item.first.as<std::string>();
+      if (!known_.back().count(key)) r_.Fail(item.first, "slam." + prefix + key, "unknown key");
+    }
+  }
+
+  const Reader& r_;
+  std::vector<YAML::Node> nodes_;
+  std::vector<std::set<std::string>> known_{{}};
+};
+
+// Writes every field, nested as the sections are.
+class SlamWriter : public PathVisitor {
+ public:
+  explicit SlamWriter(YAML::Node root) { nodes_.push_back(root); }
+
+  template <typename T>
+  void operator()(const char* key, T& field) {
+    YAML::Node parent = nodes_.back();
+    if constexpr (std::is_same_v<T, double>) {
+      parent[key] = YAML::Load(TextOf(field));
+    } else if constexpr (slam::IsOptionEnum<T>::value) {
+      parent[key] = std::string(slam::ToString(field));
+    } else {
+      parent[key] = field;
+    }
+  }
+
+  template <typename O>
+  void Section(const char* key, O& options) {
+    YAML::Node child(YAML::NodeType::Map);
+    nodes_.push_back(child);
+    Descend(key, options, *this);
+    nodes_.pop_back();
+    YAML::Node parent = nodes_.back();
+    parent[key] = child;
+  }
+
+ private:
+  std::vector<YAML::Node> nodes_;
+};
+
+// Lists every field: its dotted key, its type and its value.
+class SlamLister : public PathVisitor {
+ public:
+  template <typename T>
+  void operator()(const char* key, T& field) {
+    fields.push_back({Path(key), TypeOf<T>(), TextOf(field)});
+  }
+  template <typename O>
+  void Section(const char* key, O& options) {
+    Descend(key, options, *this);
+  }
+  std::vector<SlamOptionField> fields;
+};
 
 void ReadSlamOptions(const YAML::Node& slam, const Reader& r, slam::SystemOptions* options) {
-  CheckSlamKeys(slam, "", r);
-  for (const SlamKey& k : SlamKeys()) {
-    const YAML::Node node = NodeAt(slam, KeyPath(k));
-    if (!node.IsDefined()) continue;
-    const std::string path = "slam." + KeyPath(k);
-    void* field = k.field(*options);
-    if (k.type == 'i') *static_cast<int*>(field) = r.Get<int>(node, path, "an integer");
-    if (k.type == 'u') *static_cast<std::uint64_t*>(field) = r.Get<std::uint64_t>(node, path, "a non-negative integer");
-    if (k.type == 'd') *static_cast<double*>(field) = r.Get<double>(node, path, "a number");
-    if (k.type == 'b') *static_cast<bool*>(field) = r.Get<bool>(node, path, "true or false");
-    if (k.type == 's') *static_cast<std::string*>(field) = r.Get<std::string>(node, path, "a string");
-  }
+  SlamReader reader(slam, r);
+  options->VisitFields(reader);
+  reader.Finish();
   if (const auto problems = options->Validate(); !problems.empty()) {
     r.Fail(slam, "slam." + problems.front().substr(0, problems.front().find(' ')), problems.front());
   }
@@ -286,33 +235,27 @@ void ReadSlamOptions(const YAML::Node& slam, const Reader& r, slam::SystemOption
 std::string SlamOptionsYaml(const slam::SystemOptions& options) {
   slam::SystemOptions copy = options;
   YAML::Node root(YAML::NodeType::Map);
-  for (const SlamKey& k : SlamKeys()) {
-    std::vector<std::string> parts;
-    std::stringstream stream(KeyPath(k));
-    for (std::string part; std::getline(stream, part, '.');) parts.push_back(part);
-    std::vector<YAML::Node> chain{root};
-    for (size_t i = 0; i + 1 < parts.size(); ++i) {
-      YAML::Node next = chain.back()[parts[i]];
-      if (!next.IsDefined() || next.IsNull()) next = YAML::Node(YAML::NodeType::Map);
-      chain.push_back(next);
-    }
-    void* field = k.field(copy);
-    YAML::Node value;
-    if (k.type == 'i') value = *static_cast<int*>(field);
-    if (k.type == 'u') value = *static_cast<std::uint64_t*>(field);
-    if (k.type == 'b') value = *static_cast<bool*>(field);
-    if (k.type == 's') value = *static_cast<std::string*>(field);
-    if (k.type == 'd') {
-      char text[40];
-      std::snprintf(text, sizeof text, "%.17g", *static_cast<double*>(field));
-      value = YAML::Load(text);
-    }
-    chain.back()[parts.back()] = value;
-    for (size_t i = chain.size() - 1; i > 0; --i) chain[i - 1][parts[i - 1]] = chain[i];
-  }
+  SlamWriter writer(root);
+  copy.VisitFields(writer);
   YAML::Emitter out;
   out << root;
   return out.c_str();
+}
+
+std::vector<SlamOptionField> SlamOptionFields(const slam::SystemOptions& options) {
+  slam::SystemOptions copy = options;
+  SlamLister lister;
+  copy.VisitFields(lister);
+  return lister.fields;
+}
+
+std::string SlamOptionsMarkdown() {
+  std::ostringstream md;
+  md << "| key | type | default |\n|---|---|---|\n";
+  for (const SlamOptionField& f : SlamOptionFields({})) {
+    md << "| `slam." << f.key << "` | " << f.type << " | " << f.value << " |\n";
+  }
+  return md.str();
 }
 
 Scenario ParseScenario(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {

@@ -200,8 +200,6 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
 
 std::vector<std::string> WallsOptions::Validate() const {
   std::vector<std::string> p;
-  Require(segmenter == "geometric" || segmenter == "network" || segmenter == "oracle", "segmenter",
-          "geometric, network or oracle", segmenter, &p);
   Append("network.", network.Validate(), &p);
   Append("oracle.", oracle.Validate(), &p);
   Append("geometric.", geometric.Validate(), &p);

@@ -120,7 +120,7 @@ struct System::Impl {
   std::vector<int> merged_into;      // per merge, that map's index
   int maps = 0;
   std::vector<double> map_reach_m;  // per map, its first keyframe's start_reach_m
-  std::string gravity = "upright";  // where the map's up came from (Result::gravity)
+  UpSource gravity = UpSource::kUpright;  // where the map's up came from (Result::gravity)
   std::optional<std::int64_t> last_t_ns;
   std::optional<Clock::time_point> first_track;
   double extract_ms_sum = 0.0, track_ms_sum = 0.0, ba_ms_sum = 0.0, mapping_ms_sum = 0.0;
@@ -208,16 +208,16 @@ struct System::Impl {
           std::optional<Eigen::Vector3d> refined;
           if (level) refined = UpFromLevelSurfaces(frame, camera, g, *up_c, g.max_accelerometer_error_deg);
           tracker.SetInitialPose(UprightPose(refined.value_or(*up_c)));
-          gravity = refined ? "accelerometer + level surfaces" : "accelerometer";
+          gravity = refined ? UpSource::kAccelerometerAndLevelSurfaces : UpSource::kAccelerometer;
           return false;
         }
       }
     }
-    if (gravity == "upright" && level) {
+    if (gravity == UpSource::kUpright && level) {
       const Eigen::Vector3d upright(0.0, -1.0, 0.0);  // the camera's up when held level (y down)
       if (const auto up_c = UpFromLevelSurfaces(frame, camera, g, upright, g.max_tilt_deg)) {
         tracker.SetInitialPose(UprightPose(*up_c));
-        gravity = "level surfaces";
+        gravity = UpSource::kLevelSurfaces;
       }
     }
     return false;
@@ -304,7 +304,7 @@ System::~System() {
 void System::SetInitialPose(const Pose& T_w_c0) {
   std::lock_guard<std::mutex> lock(impl_->map_mutex);
   impl_->tracker.SetInitialPose(T_w_c0);
-  impl_->gravity = "given";
+  impl_->gravity = UpSource::kGiven;
 }
 
 std::optional<Pose> BimFrameOfMap(const BimReport& bim, int map, bool own_only) {
@@ -399,7 +399,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
 
   // Before the first map starts, with no attitude given: where the map's up comes from; the
   // frame may have to wait for the accelerometer's window.
-  const bool waiting = m.gravity != "given" && m.maps == 0 && m.map.keyframes().empty() && m.FindUp(frame);
+  const bool waiting = m.gravity != UpSource::kGiven && m.maps == 0 && m.map.keyframes().empty() && m.FindUp(frame);
   Frame input;
   input.t_ns = frame.t_ns;
   input.imu = frame.imu;
@@ -408,9 +408,9 @@ FrameReport System::Track(const RgbdFrame& frame) {
   const int keypoints = static_cast<int>(input.features.size());
   double segment_ms = 0.0, detect_ms = 0.0;
   if (m.detector && !m.segmenter) {
-    const std::string& kind = m.options.walls.segmenter;
-    if (kind != "geometric" && !frame.labels) {
-      throw std::invalid_argument("the " + kind + " wall segmenter needs frames with labels (frame at t=" +
+    const SegmenterKind kind = m.options.walls.segmenter;
+    if (kind != SegmenterKind::kGeometric && !frame.labels) {
+      throw std::invalid_argument(std::string("the ") + ToString(kind) + " wall segmenter needs frames with labels (frame at t=" +
                                   std::to_string(frame.t_ns) + " ns has none)");
     }
     m.segmenter = MakeSegmenter(m.options.walls);

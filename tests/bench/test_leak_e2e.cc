@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include "bimslam/bench/runner.h"
@@ -56,7 +57,7 @@ void Put(std::ostringstream& out, const Pose& p) {
 std::string Estimates(const SlamMode& mode) {
   std::ostringstream out;
   const slam::Result& r = *mode.result();
-  out << "gravity " << r.gravity << " maps " << r.maps << '\n';
+  out << "gravity " << slam::ToString(r.gravity) << " maps " << r.maps << '\n';
   for (const slam::FramePose& f : r.frames) {
     out << f.t_ns << ' ' << static_cast<int>(f.status) << ' ' << f.map << ' ';
     Put(out, f.T_w_c);
@@ -138,7 +139,7 @@ Sequence Make() {
 }
 
 // One run of a mode through the harness; with `withhold`, the frames lose their ground truth.
-std::string RunMode(const Sequence& s, const std::string& mode, const std::string& segmenter, bool withhold,
+std::string RunMode(const Sequence& s, const std::string& mode, std::optional<slam::SegmenterKind> segmenter, bool withhold,
                     const sim::EmbreeDevice& device, const sim::WorkerPool& pool) {
   sim::RenderOptions render;
   render.profile = s.scenario.sensor;
@@ -147,7 +148,7 @@ std::string RunMode(const Sequence& s, const std::string& mode, const std::strin
   WithheldTruth withheld(simulated);
   sim::FrameSource& source = withhold ? static_cast<sim::FrameSource&>(withheld) : simulated;
   slam::SystemOptions options = s.scenario.slam;
-  if (!segmenter.empty()) options.walls.segmenter = segmenter;  // empty: the scenario's (the default)
+  if (segmenter) options.walls.segmenter = *segmenter;  // none: the scenario's (the default)
   options.bim.init_walls = s.scenario.init_walls;
   auto peer = MakePeer(mode, source.camera(), options, &s.plan);
   RunPeer(source, *peer);
@@ -161,8 +162,8 @@ TEST(Leak, WallsAndBimModesEstimateTheSameWithoutAnyGroundTruth) {
   for (const std::string mode : {"walls", "bim"}) {
     SCOPED_TRACE(mode);
     // The scenario's own segmenter: the default, as every run uses it.
-    const std::string fed = RunMode(s, mode, "", /*withhold=*/false, device, pool);
-    const std::string withheld = RunMode(s, mode, "", /*withhold=*/true, device, pool);
+    const std::string fed = RunMode(s, mode, std::nullopt, /*withhold=*/false, device, pool);
+    const std::string withheld = RunMode(s, mode, std::nullopt, /*withhold=*/true, device, pool);
     // The run did something worth comparing: walls mapped, and in the bim mode the alignment tried.
     EXPECT_NE(fed.find("\nwall "), std::string::npos);
     if (mode == "bim") {
@@ -176,12 +177,12 @@ TEST(Leak, TheTestSeesASegmenterThatReadsTheLabels) {
   const Sequence s = Make();
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(2);
-  const std::string fed = RunMode(s, "walls", "oracle", /*withhold=*/false, device, pool);
+  const std::string fed = RunMode(s, "walls", slam::SegmenterKind::kOracle, /*withhold=*/false, device, pool);
   // Without labels the label-reading segmenter cannot run at all: the leak is caught either as
   // an error or as different estimates.
   std::string withheld;
   try {
-    withheld = RunMode(s, "walls", "oracle", /*withhold=*/true, device, pool);
+    withheld = RunMode(s, "walls", slam::SegmenterKind::kOracle, /*withhold=*/true, device, pool);
   } catch (const std::exception&) {
     withheld = "error";
   }

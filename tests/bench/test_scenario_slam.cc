@@ -1,8 +1,13 @@
 // The scenario's `slam:` options: every field through SlamOptionsYaml and back, and unknown or
 // invalid keys as InputErrors naming the key.
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
+#include <functional>
+
+#include <set>
 #include <sstream>
+#include <type_traits>
 
 #include "bimslam/bench/scenario.h"
 #include "bimslam/core/input_error.h"
@@ -11,9 +16,9 @@
 namespace bimslam::bench {
 namespace {
 
-// Every field differs from its default and from every other field of its type, so a field
-// written or read under another field's key changes the result.
-slam::SystemOptions Distinct() {
+// The values the hand-written scenario of EveryKeyReadsItsOwnField gives (each differs from its
+// default and from the other fields of its type).
+slam::SystemOptions Written() {
   slam::SystemOptions o;
   o.threaded = true;
   o.extractor.features = 1234;
@@ -47,8 +52,8 @@ slam::SystemOptions Distinct() {
   o.bim.beta = 0.011;
   o.bim.score_floor = 0.051;
   o.bim.huber_width = 1.1;
-  o.bim.lateral = "overlap";
-  o.bim.taken_best = "next";
+  o.bim.lateral = slam::LateralTerm::kOverlap;
+  o.bim.taken_best = slam::TakenBest::kNext;
   o.bim.min_observations = 13;
   o.bim.min_length_m = 0.79;
   o.bim.validation_walls = 14;
@@ -59,7 +64,7 @@ slam::SystemOptions Distinct() {
   o.bim.prior_drift = 0.049;
   o.bim.refine = true;
   o.bim.relabel_coplanar = false;
-  o.bim.relabel_basis = "length";
+  o.bim.relabel_basis = slam::RelabelBasis::kLength;
   o.bim.relabel_margin_share = 0.12;
   o.bim.relabel_margin_m = 0.11;
   o.bim.share_unseen_holder = false;
@@ -98,7 +103,7 @@ slam::SystemOptions Distinct() {
   o.loop.pose_graph_iterations = 21;
   o.loop.merge_maps = false;
   o.loop.seed = 7;
-  o.walls.segmenter = "oracle";
+  o.walls.segmenter = slam::SegmenterKind::kOracle;
   o.walls.oracle.miss_probability = 0.061;
   o.walls.oracle.hole_probability = 0.27;
   o.walls.oracle.border_pixels = 5;
@@ -114,103 +119,94 @@ slam::SystemOptions Distinct() {
   return o;
 }
 
+// Every option set to a value of its own: different from its default and, where its range
+// allows, from every other field of its type (numbers), the options still valid. A field written or read under another
+// field's key, or left out of either, then changes the result. Made by walking the fields, so a
+// field added to the options is covered without a line here.
+class Perturb {
+ public:
+  explicit Perturb(slam::SystemOptions* root) : root_(root) {}
+
+  template <typename T>
+  void operator()(const char* key, T& field) {
+    const T original = field;
+    // A value no other field of the type has, where the valid range leaves one (small counts
+    // share [1, 8] with many others); else any valid value but the default.
+    for (const bool distinct : {true, false}) {
+      for (int attempt = 1; attempt <= 400; ++attempt) {
+        field = Candidate(original, attempt);
+        if (!(field == original) && (!distinct || Unused(field)) && root_->Validate().empty()) {
+          Use(field);
+          return;
+        }
+      }
+    }
+    field = original;
+    ADD_FAILURE() << "no valid value other than the default for " << prefix_ << key;
+  }
+
+  template <typename O>
+  void Section(const char* key, O& options) {
+    const std::string outer = prefix_;
+    prefix_ += std::string(key) + ".";
+    options.VisitFields(*this);
+    prefix_ = outer;
+  }
+
+ private:
+  // Steps away from the default, alternately up and down, growing with the attempt.
+  template <typename T>
+  static T Candidate(const T& v, int attempt) {
+    const int step = (attempt + 1) / 2, sign = attempt % 2 ? 1 : -1;
+    if constexpr (std::is_same_v<T, bool>) {
+      return !v;
+    } else if constexpr (std::is_same_v<T, int>) {
+      return v + sign * step;
+    } else if constexpr (std::is_same_v<T, std::uint64_t>) {
+      return v + static_cast<std::uint64_t>(attempt);
+    } else if constexpr (std::is_same_v<T, double>) {
+      return v == 0.0 ? 1e-3 * step : v * (1.0 + sign * 1e-3 * step);
+    } else {
+      const auto& values = slam::EnumNames<T>::kValues;
+      return values[static_cast<size_t>(attempt) % values.size()].first;
+    }
+  }
+  template <typename T>
+  bool Unused(const T& v) const {
+    if constexpr (std::is_same_v<T, int>) return !ints_.count(v);
+    if constexpr (std::is_same_v<T, std::uint64_t>) return !uints_.count(v);
+    if constexpr (std::is_same_v<T, double>) return !doubles_.count(v);
+    return true;  // two-valued: bools and enums
+  }
+  template <typename T>
+  void Use(const T& v) {
+    if constexpr (std::is_same_v<T, int>) ints_.insert(v);
+    if constexpr (std::is_same_v<T, std::uint64_t>) uints_.insert(v);
+    if constexpr (std::is_same_v<T, double>) doubles_.insert(v);
+  }
+
+  slam::SystemOptions* root_;
+  std::string prefix_;
+  std::set<int> ints_;
+  std::set<std::uint64_t> uints_;
+  std::set<double> doubles_;
+};
+
+slam::SystemOptions Distinct() {
+  slam::SystemOptions o;
+  Perturb perturb(&o);
+  o.VisitFields(perturb);
+  return o;
+}
+
+// Equal in every option (SlamOptionFields lists them all), naming each that differs.
 void ExpectSameOptions(const slam::SystemOptions& a, const slam::SystemOptions& b) {
-  EXPECT_EQ(a.threaded, b.threaded);
-  EXPECT_EQ(a.extractor.features, b.extractor.features);
-  EXPECT_EQ(a.extractor.scale_factor, b.extractor.scale_factor);
-  EXPECT_EQ(a.extractor.levels, b.extractor.levels);
-  EXPECT_EQ(a.extractor.fast_threshold, b.extractor.fast_threshold);
-  EXPECT_EQ(a.extractor.fast_min_threshold, b.extractor.fast_min_threshold);
-  EXPECT_EQ(a.tracker.virtual_baseline_m, b.tracker.virtual_baseline_m);
-  EXPECT_EQ(a.tracker.close_depth_baselines, b.tracker.close_depth_baselines);
-  EXPECT_EQ(a.tracker.max_depth_m, b.tracker.max_depth_m);
-  EXPECT_EQ(a.tracker.min_initial_keypoints, b.tracker.min_initial_keypoints);
-  EXPECT_EQ(a.tracker.min_inliers, b.tracker.min_inliers);
-  EXPECT_EQ(a.tracker.min_inliers_after_relocalisation, b.tracker.min_inliers_after_relocalisation);
-  EXPECT_EQ(a.tracker.keyframe_max_interval_frames, b.tracker.keyframe_max_interval_frames);
-  EXPECT_EQ(a.tracker.keyframe_tracked_ratio, b.tracker.keyframe_tracked_ratio);
-  EXPECT_EQ(a.tracker.local_keyframes_max, b.tracker.local_keyframes_max);
-  EXPECT_EQ(a.tracker.relocalisation_candidates, b.tracker.relocalisation_candidates);
-  EXPECT_EQ(a.tracker.lost_frames_before_new_map, b.tracker.lost_frames_before_new_map);
-  EXPECT_EQ(a.mapping.local_ba_window, b.mapping.local_ba_window);
-  EXPECT_EQ(a.mapping.local_ba_max_fixed, b.mapping.local_ba_max_fixed);
-  EXPECT_EQ(a.mapping.local_ba_iterations, b.mapping.local_ba_iterations);
-  EXPECT_EQ(a.mapping.local_ba_refine_iterations, b.mapping.local_ba_refine_iterations);
-  EXPECT_EQ(a.mapping.triangulation_neighbours, b.mapping.triangulation_neighbours);
-  EXPECT_EQ(a.mapping.keyframe_redundancy, b.mapping.keyframe_redundancy);
-  EXPECT_EQ(a.mapping.cull_keyframes, b.mapping.cull_keyframes);
-  EXPECT_EQ(a.bim.tau_perpendicular, b.bim.tau_perpendicular);
-  EXPECT_EQ(a.bim.tau_init, b.bim.tau_init);
-  EXPECT_EQ(a.bim.tau_p, b.bim.tau_p);
-  EXPECT_EQ(a.bim.tau_c, b.bim.tau_c);
-  EXPECT_EQ(a.bim.alpha, b.bim.alpha);
-  EXPECT_EQ(a.bim.beta, b.bim.beta);
-  EXPECT_EQ(a.bim.score_floor, b.bim.score_floor);
-  EXPECT_EQ(a.bim.huber_width, b.bim.huber_width);
-  EXPECT_EQ(a.bim.lateral, b.bim.lateral);
-  EXPECT_EQ(a.bim.taken_best, b.bim.taken_best);
-  EXPECT_EQ(a.bim.min_observations, b.bim.min_observations);
-  EXPECT_EQ(a.bim.min_length_m, b.bim.min_length_m);
-  EXPECT_EQ(a.bim.validation_walls, b.bim.validation_walls);
-  EXPECT_EQ(a.bim.validation_angle_deg, b.bim.validation_angle_deg);
-  EXPECT_EQ(a.bim.validation_offset_m, b.bim.validation_offset_m);
-  EXPECT_EQ(a.bim.carry_over, b.bim.carry_over);
-  EXPECT_EQ(a.bim.align_near_prior, b.bim.align_near_prior);
-  EXPECT_EQ(a.bim.prior_drift, b.bim.prior_drift);
-  EXPECT_EQ(a.bim.refine, b.bim.refine);
-  EXPECT_EQ(a.bim.relabel_coplanar, b.bim.relabel_coplanar);
-  EXPECT_EQ(a.bim.relabel_basis, b.bim.relabel_basis);
-  EXPECT_EQ(a.bim.relabel_margin_share, b.bim.relabel_margin_share);
-  EXPECT_EQ(a.bim.relabel_margin_m, b.bim.relabel_margin_m);
-  EXPECT_EQ(a.bim.share_unseen_holder, b.bim.share_unseen_holder);
-  EXPECT_EQ(a.bim.revoke_angle_deg, b.bim.revoke_angle_deg);
-  EXPECT_EQ(a.bim.revoke_after, b.bim.revoke_after);
-  EXPECT_EQ(a.bim.floor, b.bim.floor);
-  EXPECT_EQ(a.bim.merge_maps, b.bim.merge_maps);
-  EXPECT_EQ(a.bim.unambiguous_later_maps, b.bim.unambiguous_later_maps);
-  EXPECT_EQ(a.gravity.from_accelerometer, b.gravity.from_accelerometer);
-  EXPECT_EQ(a.gravity.accelerometer_window_s, b.gravity.accelerometer_window_s);
-  EXPECT_EQ(a.gravity.max_accelerometer_error_deg, b.gravity.max_accelerometer_error_deg);
-  EXPECT_EQ(a.gravity.from_level_surfaces, b.gravity.from_level_surfaces);
-  EXPECT_EQ(a.gravity.max_tilt_deg, b.gravity.max_tilt_deg);
-  EXPECT_EQ(a.gravity.min_drop_m, b.gravity.min_drop_m);
-  EXPECT_EQ(a.gravity.max_spread_deg, b.gravity.max_spread_deg);
-  EXPECT_EQ(a.gravity.min_cells, b.gravity.min_cells);
-  EXPECT_EQ(a.gravity.noise_at_1m, b.gravity.noise_at_1m);
-  EXPECT_EQ(a.loop.enabled, b.loop.enabled);
-  EXPECT_EQ(a.loop.max_candidates, b.loop.max_candidates);
-  EXPECT_EQ(a.loop.min_votes, b.loop.min_votes);
-  EXPECT_EQ(a.loop.min_age_s, b.loop.min_age_s);
-  EXPECT_EQ(a.loop.consistency, b.loop.consistency);
-  EXPECT_EQ(a.loop.min_matches, b.loop.min_matches);
-  EXPECT_EQ(a.loop.min_hypothesis_inliers, b.loop.min_hypothesis_inliers);
-  EXPECT_EQ(a.loop.merge_min_matches, b.loop.merge_min_matches);
-  EXPECT_EQ(a.loop.merge_min_hypothesis_inliers, b.loop.merge_min_hypothesis_inliers);
-  EXPECT_EQ(a.loop.guided_radius_px, b.loop.guided_radius_px);
-  EXPECT_EQ(a.loop.min_inliers, b.loop.min_inliers);
-  EXPECT_EQ(a.loop.chi2_threshold, b.loop.chi2_threshold);
-  EXPECT_EQ(a.loop.depth_noise_at_1m, b.loop.depth_noise_at_1m);
-  EXPECT_EQ(a.loop.max_drift_ratio, b.loop.max_drift_ratio);
-  EXPECT_EQ(a.loop.drift_slack_m, b.loop.drift_slack_m);
-  EXPECT_EQ(a.loop.max_drift_deg_per_m, b.loop.max_drift_deg_per_m);
-  EXPECT_EQ(a.loop.drift_slack_deg, b.loop.drift_slack_deg);
-  EXPECT_EQ(a.loop.min_covisibility_edge, b.loop.min_covisibility_edge);
-  EXPECT_EQ(a.loop.pose_graph_iterations, b.loop.pose_graph_iterations);
-  EXPECT_EQ(a.loop.merge_maps, b.loop.merge_maps);
-  EXPECT_EQ(a.loop.seed, b.loop.seed);
-  EXPECT_EQ(a.walls.segmenter, b.walls.segmenter);
-  EXPECT_EQ(a.walls.oracle.miss_probability, b.walls.oracle.miss_probability);
-  EXPECT_EQ(a.walls.oracle.hole_probability, b.walls.oracle.hole_probability);
-  EXPECT_EQ(a.walls.oracle.border_pixels, b.walls.oracle.border_pixels);
-  EXPECT_EQ(a.walls.oracle.bleed_probability, b.walls.oracle.bleed_probability);
-  EXPECT_EQ(a.walls.oracle.false_positive_probability, b.walls.oracle.false_positive_probability);
-  EXPECT_EQ(a.walls.network.border_pixels, b.walls.network.border_pixels);
-  EXPECT_EQ(a.walls.network.miss_probability, b.walls.network.miss_probability);
-  EXPECT_EQ(a.walls.network.small_wall_share, b.walls.network.small_wall_share);
-  EXPECT_EQ(a.walls.network.clutter_miss_probability, b.walls.network.clutter_miss_probability);
-  EXPECT_EQ(a.walls.network.false_positive_probability, b.walls.network.false_positive_probability);
-  EXPECT_EQ(a.walls.detector.max_planes_per_region, b.walls.detector.max_planes_per_region);
-  EXPECT_EQ(a.walls.detector.further_plane_min_share, b.walls.detector.further_plane_min_share);
+  const std::vector<SlamOptionField> fa = SlamOptionFields(a), fb = SlamOptionFields(b);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (size_t i = 0; i < fa.size(); ++i) {
+    EXPECT_EQ(fa[i].key, fb[i].key);
+    EXPECT_EQ(fa[i].value, fb[i].value) << "slam." << fa[i].key;
+  }
 }
 
 // A scenario whose slam: mapping holds the mode and the given YAML (block style) indented.
@@ -225,6 +221,11 @@ std::string ScenarioWithSlam(const std::string& slam_yaml) {
 TEST(ScenarioSlam, EveryOptionRoundTripsThroughYaml) {
   const slam::SystemOptions distinct = Distinct();
   ASSERT_TRUE(distinct.Validate().empty());
+  // Every option takes part: each differs from its default.
+  const std::vector<SlamOptionField> defaults = SlamOptionFields({}), set = SlamOptionFields(distinct);
+  ASSERT_EQ(defaults.size(), set.size());
+  EXPECT_GT(set.size(), 140u);
+  for (size_t i = 0; i < set.size(); ++i) EXPECT_NE(set[i].value, defaults[i].value) << "slam." << set[i].key;
   const Scenario s = ParseScenario(ScenarioWithSlam(SlamOptionsYaml(distinct)), "s.yaml");
   EXPECT_EQ(s.mode, "orb");
   ExpectSameOptions(s.slam, distinct);
@@ -333,7 +334,7 @@ slam:
     detector: {max_planes_per_region: 2, further_plane_min_share: 0.13}
 )",
                                    "s.yaml");
-  ExpectSameOptions(s.slam, Distinct());
+  ExpectSameOptions(s.slam, Written());
 }
 
 TEST(ScenarioSlam, OptionsAreSetOneByOne) {
@@ -374,6 +375,35 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, walls: {segmenter: simulated}}", 2, "slam.walls.segmenter",
                "walls.segmenter must be geometric, network or oracle (is simulated)");
   expect_error("{mode: orb, walls: {simulated: {miss_probability: 0.1}}}", 2, "slam.walls.simulated", "unknown key");
+}
+
+// scenarios/README.md documents the options twice: a commented YAML block, which must name every
+// key with its default, and the table `bimslam options` prints, which must be the code's.
+TEST(ScenarioSlam, TheReadmeDocumentsEveryOption) {
+  const std::string readme = bimslam::testing::ReadText(bimslam::testing::SourcePath("scenarios/README.md"));
+  EXPECT_NE(readme.find(SlamOptionsMarkdown()), std::string::npos)
+      << "scenarios/README.md's table of SLAM options is stale: paste `bimslam options` in its place";
+  const size_t section = readme.find("### SLAM options (`slam:`)");
+  ASSERT_NE(section, std::string::npos);
+  const size_t begin = readme.find("```yaml\n", section) + 8, end = readme.find("```", begin);
+  const std::string block = readme.substr(begin, end - begin);
+  const Scenario s = ParseScenario("building: {preset: cs1}\n" + block, "README.md");
+  ExpectSameOptions(s.slam, slam::SystemOptions{});
+  std::set<std::string> documented;
+  const std::function<void(const YAML::Node&, const std::string&)> leaves = [&](const YAML::Node& n,
+                                                                                  const std::string& path) {
+    for (const auto& item : n) {
+      const std::string key = path + item.first.as<std::string>();
+      if (item.second.IsMap()) {
+        leaves(item.second, key + ".");
+      } else if (key != "mode") {
+        documented.insert(key);
+      }
+    }
+  };
+  leaves(YAML::Load(block)["slam"], "");
+  for (const SlamOptionField& f : SlamOptionFields({})) EXPECT_TRUE(documented.count(f.key)) << "slam." << f.key;
+  EXPECT_EQ(documented.size(), SlamOptionFields({}).size());
 }
 
 }  // namespace

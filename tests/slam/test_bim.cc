@@ -948,7 +948,7 @@ TEST(BimFaces, FacesInLineAreOnePlaneTheirOtherSidesAndCrossWallsAreNot) {
 TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
   const std::vector<BimFace> faces = FacesOf(SplitRoom());
   BimOptions by_length = AlignedRoom::Confirmed();
-  by_length.relabel_basis = "length";
+  by_length.relabel_basis = RelabelBasis::kLength;
   const BimFace& c1 = FaceOf(faces, "C1", 1);
   const BimFace& c2 = FaceOf(faces, "C2", 1);
   const auto match_of = [](const BimState& state, WallId id) -> std::optional<WallMatch> {
@@ -1315,7 +1315,7 @@ TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
   // asked to take the next face instead, it never takes A.
   EXPECT_FALSE(MatchWall(w, faces, taken, o, nullptr));
   BimOptions next = o;
-  next.taken_best = "next";
+  next.taken_best = TakenBest::kNext;
   const std::optional<WallMatch> without = MatchWall(w, faces, taken, next, nullptr);
   EXPECT_TRUE(!without || without->bim_wall != "A");
   // A taken face it does not score best on does not hold it back.

@@ -69,8 +69,6 @@ TEST(SlamOptions, ValidateReportsEveryBadField) {
       {"gravity.accelerometer_window_s", [](SystemOptions& o) { o.gravity.accelerometer_window_s = 0.0; }},
       {"gravity.max_accelerometer_error_deg", [](SystemOptions& o) { o.gravity.max_accelerometer_error_deg = 90.0; }},
       {"gravity.max_tilt_deg", [](SystemOptions& o) { o.gravity.max_tilt_deg = 0.0; }},
-      // The segmenter's old names (auto, simulated) are errors like any unknown one.
-      {"walls.segmenter", [](SystemOptions& o) { o.walls.segmenter = "simulated"; }},
       {"walls.network.border_pixels", [](SystemOptions& o) { o.walls.network.border_pixels = 21; }},
       {"walls.network.miss_probability", [](SystemOptions& o) { o.walls.network.miss_probability = -0.1; }},
       {"walls.network.small_wall_share", [](SystemOptions& o) { o.walls.network.small_wall_share = 1.0; }},

@@ -169,7 +169,7 @@ TEST(System, StillCameraTakesUpFromTheAccelerometer) {
   // And the bias is what is left: with it added the direction agrees far better.
   EXPECT_LT(AngleBetween(up_estimate, g * imu.up_c() + imu.accel_bias), 0.5 * imu.gyro_bias.norm() + 0.002);
   const Result result = system.Finish();
-  EXPECT_EQ(result.gravity, "accelerometer");
+  EXPECT_EQ(result.gravity, UpSource::kAccelerometer);
   EXPECT_EQ(result.frames.size(), 32u);
   EXPECT_EQ(result.maps, 1);
 }
@@ -182,7 +182,7 @@ TEST(System, WithoutImuOrWithAGivenAttitudeNothingWaits) {
     const FrameReport r = system.Track(TexturedFrame(0));
     EXPECT_EQ(r.status, TrackStatus::kInitialised);
     EXPECT_TRUE(r.T_w_c.IsApprox(UprightPose(Eigen::Vector3d(0, -1, 0))));
-    EXPECT_EQ(system.Finish().gravity, "upright");
+    EXPECT_EQ(system.Finish().gravity, UpSource::kUpright);
   }
   {
     StillImu imu;
@@ -194,7 +194,7 @@ TEST(System, WithoutImuOrWithAGivenAttitudeNothingWaits) {
     const FrameReport r = system.Track(f);
     EXPECT_EQ(r.status, TrackStatus::kInitialised);
     EXPECT_TRUE(r.T_w_c.IsApprox(given));
-    EXPECT_EQ(system.Finish().gravity, "given");
+    EXPECT_EQ(system.Finish().gravity, UpSource::kGiven);
   }
   {
     // The accelerometer switched off: the IMU's samples only reach the tracker's gyro.
@@ -205,7 +205,7 @@ TEST(System, WithoutImuOrWithAGivenAttitudeNothingWaits) {
     RgbdFrame f = TexturedFrame(0);
     f.imu = imu.Until(0);
     EXPECT_EQ(system.Track(f).status, TrackStatus::kInitialised);
-    EXPECT_EQ(system.Finish().gravity, "upright");
+    EXPECT_EQ(system.Finish().gravity, UpSource::kUpright);
   }
 }
 
@@ -224,7 +224,7 @@ TEST(System, ASilentImuDoesNotHoldTheMapBack) {
   EXPECT_GT(initialised_at, 4);
   EXPECT_LT(initialised_at, 10);  // within a few frames of the silence
   const Result result = system.Finish();
-  EXPECT_EQ(result.gravity, "accelerometer");
+  EXPECT_EQ(result.gravity, UpSource::kAccelerometer);
 }
 
 TEST(System, StatusNames) {

@@ -212,7 +212,7 @@ TEST(SystemE2e, TheMapsUpComesFromTheAccelerometerAndTheFloor) {
     options.walls.enabled = walls;
     std::vector<FrameReport> reports;
     const Result r = TrackAll(options, w.frames, w.camera, &reports);
-    EXPECT_EQ(r.gravity, walls ? "accelerometer + level surfaces" : "accelerometer");
+    EXPECT_EQ(r.gravity, walls ? UpSource::kAccelerometerAndLevelSurfaces : UpSource::kAccelerometer);
     size_t first = 0;
     while (first < reports.size() && reports[first].status == TrackStatus::kNotInitialised) ++first;
     ASSERT_LT(first, reports.size());

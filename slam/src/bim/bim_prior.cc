@@ -39,8 +39,6 @@ std::vector<std::string> BimOptions::Validate() const {
   if (!(beta > 0.0)) p.push_back("beta must be positive");
   if (!(score_floor > 0.0)) p.push_back("score_floor must be positive");
   if (!(huber_width > 0.0)) p.push_back("huber_width must be positive");
-  if (lateral != "centroid" && lateral != "overlap") p.push_back("lateral must be centroid or overlap");
-  if (taken_best != "wait" && taken_best != "next") p.push_back("taken_best must be wait or next");
   if (!(revoke_angle_deg > 0.0 && revoke_angle_deg < 90.0)) p.push_back("revoke_angle_deg must be in (0, 90)");
   if (revoke_after < 0) p.push_back("revoke_after must be non-negative");
   if (min_observations < 1) p.push_back("min_observations must be >= 1");
@@ -48,7 +46,6 @@ std::vector<std::string> BimOptions::Validate() const {
   if (validation_walls < 0) p.push_back("validation_walls must be >= 0");
   if (!(prior_drift >= 0.0 && prior_drift < 1.0)) p.push_back("prior_drift must be in [0, 1)");
   if (!(relabel_margin_m >= 0.0)) p.push_back("relabel_margin_m must be >= 0");
-  if (relabel_basis != "support" && relabel_basis != "length") p.push_back("relabel_basis must be support or length");
   if (!(relabel_margin_share >= 0.0 && relabel_margin_share < 1.0)) p.push_back("relabel_margin_share must be in [0, 1)");
   return p;
 }
@@ -513,7 +510,7 @@ bool OnOnePlane(const BimFace& a, const BimFace& b) {
 
 WallMatch ScoreMatch(const MapWall& wall, const BimFace& f, const BimOptions& o) {
   const double d_plane = Ominus(wall.plane_w, f.plane).norm();
-  const double d_lat = o.lateral == "overlap" ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
+  const double d_lat = o.lateral == LateralTerm::kOverlap ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
   return WallMatch{wall.id, f.wall_id, f.side, d_plane, d_lat, o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c};
 }
 
@@ -537,7 +534,7 @@ std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFac
     return best;
   };
   int index = -1;
-  if (o.taken_best == "wait") {
+  if (o.taken_best == TakenBest::kWait) {
     const std::optional<WallMatch> best = best_of(true, &index);
     if (!best || is_taken(index)) return std::nullopt;
     if (face_index) *face_index = index;

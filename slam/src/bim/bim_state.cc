@@ -327,7 +327,7 @@ std::map<WallId, SeenPoints> BimState::SeenPointsOf(const Map& map, const std::s
 
 void BimState::Relabel(const Map& map, const SeenTogether& together, size_t first, bool fresh) {
   if (!options_.relabel_coplanar) return;
-  const bool by_support = options_.relabel_basis == "support";
+  const bool by_support = options_.relabel_basis == RelabelBasis::kSupport;
   std::map<WallId, SeenPoints> seen;
   if (by_support) {
     std::set<WallId> on_shared_planes;  // only walls whose face has a neighbour on its plane

@@ -445,8 +445,8 @@ std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOption
 }
 
 std::unique_ptr<Segmenter> MakeSegmenter(const WallsOptions& options) {
-  if (options.segmenter == "network") return MakeNetworkSegmenter(options.network, options.seed);
-  if (options.segmenter == "oracle") return MakeOracleSegmenter(options.oracle, options.seed);
+  if (options.segmenter == SegmenterKind::kNetwork) return MakeNetworkSegmenter(options.network, options.seed);
+  if (options.segmenter == SegmenterKind::kOracle) return MakeOracleSegmenter(options.oracle, options.seed);
   return MakeGeometricSegmenter(options.geometric);
 }
 

@@ -55,4 +55,16 @@ Scenario LoadScenario(const std::string& path, const std::vector<std::string>& o
 // written; ParseScenario reads it back to the same options.
 std::string SlamOptionsYaml(const slam::SystemOptions& options);
 
+// One SLAM option as the scenario schema spells it: its key below `slam:` (dotted, as `--set
+// slam.KEY=...` takes it), its type in words ("a number", "geometric, network or oracle") and its
+// value in the options, as the YAML writes it. Every option, in the order of the structs.
+struct SlamOptionField {
+  std::string key, type, value;
+};
+std::vector<SlamOptionField> SlamOptionFields(const slam::SystemOptions& options);
+
+// The table of every SLAM option with its type and default (Markdown), as scenarios/README.md
+// holds it: `bimslam options` prints it.
+std::string SlamOptionsMarkdown();
+
 }  // namespace bimslam::bench

@@ -16,7 +16,31 @@
 
 namespace bimslam::slam {
 
+// The lateral term of the matching score: the centroid distance (the paper) or the gap between
+// the seen segment and the face along the wall (0 where they overlap).
+enum class LateralTerm { kCentroid, kOverlap };
+template <>
+struct EnumNames<LateralTerm> {
+  static constexpr std::array<std::pair<LateralTerm, const char*>, 2> kValues{
+      {{LateralTerm::kCentroid, "centroid"}, {LateralTerm::kOverlap, "overlap"}}};
+};
+// BimOptions::taken_best.
+enum class TakenBest { kWait, kNext };
+template <>
+struct EnumNames<TakenBest> {
+  static constexpr std::array<std::pair<TakenBest, const char*>, 2> kValues{
+      {{TakenBest::kWait, "wait"}, {TakenBest::kNext, "next"}}};
+};
+// BimOptions::relabel_basis.
+enum class RelabelBasis { kSupport, kLength };
+template <>
+struct EnumNames<RelabelBasis> {
+  static constexpr std::array<std::pair<RelabelBasis, const char*>, 2> kValues{
+      {{RelabelBasis::kSupport, "support"}, {RelabelBasis::kLength, "length"}}};
+};
+
 struct BimOptions {
+  // The mode's and the user's word, not option keys (left out of VisitFields).
   bool enabled = false;
   std::vector<std::string> init_walls;   // the two perpendicular BIM walls named by the user
   double tau_perpendicular = 0.17;       // rad: |angle - 90 deg| of the map wall pair
@@ -27,12 +51,12 @@ struct BimOptions {
   double beta = 1e-2;                    // covariance scale of the wall-to-BIM factor
   double score_floor = 0.05;             // s is floored here in the covariance beta * s
   double huber_width = 1.0;              // on the whitened wall-to-BIM residual
-  std::string lateral = "centroid";      // centroid (the paper) or overlap
+  LateralTerm lateral = LateralTerm::kCentroid;
   // When the face a map wall scores best on is already held by a distinct map wall: "wait" leaves
   // the wall unmatched (to be tried again at later keyframes), as such a wall is most often the
   // holder's own surface seen again after drift and not merged yet, which the next face's factor
   // would pull onto a wall it is not; "next" takes the best free face instead.
-  std::string taken_best = "wait";
+  TakenBest taken_best = TakenBest::kWait;
   int min_observations = 3;              // a map wall is stable when seen this often...
   double min_length_m = 0.8;             // ...and this long
   // Beyond the paper: after an alignment, this many new stable walls are checked against the
@@ -81,7 +105,7 @@ struct BimOptions {
   //   length: the seen segment's covered length (CoveredLength), by more than relabel_margin_m.
   //     A wall covering two faces whole goes to the longer one.
   bool relabel_coplanar = true;
-  std::string relabel_basis = "support";
+  RelabelBasis relabel_basis = RelabelBasis::kSupport;
   double relabel_margin_share = 0.1;
   double relabel_margin_m = 0.1;
   // Beyond the paper: a wall whose face a distinct map wall holds may still share it when the
@@ -113,6 +137,38 @@ struct BimOptions {
   // confirmed map's, as BimFrameOfMap): one trajectory and one map in one frame, as a place
   // recognition's map merge would give. Off: each map stays where its start put it.
   bool merge_maps = true;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("tau_perpendicular", tau_perpendicular);
+    v("tau_init", tau_init);
+    v("tau_p", tau_p);
+    v("tau_c", tau_c);
+    v("alpha", alpha);
+    v("beta", beta);
+    v("score_floor", score_floor);
+    v("huber_width", huber_width);
+    v("lateral", lateral);
+    v("taken_best", taken_best);
+    v("min_observations", min_observations);
+    v("min_length_m", min_length_m);
+    v("validation_walls", validation_walls);
+    v("validation_angle_deg", validation_angle_deg);
+    v("validation_offset_m", validation_offset_m);
+    v("unambiguous_later_maps", unambiguous_later_maps);
+    v("carry_over", carry_over);
+    v("align_near_prior", align_near_prior);
+    v("prior_drift", prior_drift);
+    v("refine", refine);
+    v("relabel_coplanar", relabel_coplanar);
+    v("relabel_basis", relabel_basis);
+    v("relabel_margin_share", relabel_margin_share);
+    v("relabel_margin_m", relabel_margin_m);
+    v("share_unseen_holder", share_unseen_holder);
+    v("revoke_angle_deg", revoke_angle_deg);
+    v("revoke_after", revoke_after);
+    v("floor", floor);
+    v("merge_maps", merge_maps);
+  }
   std::vector<std::string> Validate() const;
 };
 

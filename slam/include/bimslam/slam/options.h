@@ -17,6 +17,14 @@ struct ExtractorOptions {
   int levels = 8;
   int fast_threshold = 20;      // FAST threshold, and the lower one for cells with nothing
   int fast_min_threshold = 7;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("features", features);
+    v("scale_factor", scale_factor);
+    v("levels", levels);
+    v("fast_threshold", fast_threshold);
+    v("fast_min_threshold", fast_min_threshold);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -38,15 +46,29 @@ struct DeadReckoningOptions {
   // with the floor in view gives 0.1-0.3; one wall or a bare corridor 0 plus the noise's few
   // thousandths: refused.
   double min_stability = 0.03;
-  // Depth noise sigma_z = noise_at_1m z^2, for the planarity of the cells: the D435i at 424x240
-  // (0.08 px disparity noise, f = 212 px, b = 50 mm); at 848x480 it is half, a looser test.
-  double noise_at_1m = 0.0075;
+  // Depth noise sigma_z = noise_at_1m z^2, for the planarity of the cells (kDepthNoiseAt1m:
+  // the D435i at 424x240; at 848x480 it is half, and this a looser test).
+  double noise_at_1m = kDepthNoiseAt1m;
   int max_frames = 300;  // in a row (ICP drift grows with each step); then the camera is lost
   // Dead-reckoned frames before a keyframe is started where the camera is, and the keypoints
   // with depth it needs: fewer than a map's first (its pose is known), enough that the next
   // frames find min_inliers of them after matching losses.
   int frames_before_keyframe = 5;
   int min_keyframe_keypoints = 60;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("enabled", enabled);
+    v("working_width_px", working_width_px);
+    v("min_depth_m", min_depth_m);
+    v("max_depth_m", max_depth_m);
+    v("max_step_m", max_step_m);
+    v("max_step_rad", max_step_rad);
+    v("min_stability", min_stability);
+    v("noise_at_1m", noise_at_1m);
+    v("max_frames", max_frames);
+    v("frames_before_keyframe", frames_before_keyframe);
+    v("min_keyframe_keypoints", min_keyframe_keypoints);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -64,6 +86,13 @@ struct ImuOptions {
   double max_extrapolated_s = 3.0;
   // The online gyro bias estimate averages the difference to the tracked rotation over this long.
   double bias_time_constant_s = 10.0;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("enabled", enabled);
+    v("max_lost_s", max_lost_s);
+    v("max_extrapolated_s", max_extrapolated_s);
+    v("bias_time_constant_s", bias_time_constant_s);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -94,6 +123,25 @@ struct TrackerOptions {
   double relocalisation_local_s = 5.0;
   DeadReckoningOptions dead_reckoning;
   ImuOptions imu;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("virtual_baseline_m", virtual_baseline_m);
+    v("close_depth_baselines", close_depth_baselines);
+    v("max_depth_m", max_depth_m);
+    v("min_initial_keypoints", min_initial_keypoints);
+    v("min_inliers", min_inliers);
+    v("min_inliers_after_relocalisation", min_inliers_after_relocalisation);
+    v("keyframe_max_interval_frames", keyframe_max_interval_frames);
+    v("keyframe_tracked_ratio", keyframe_tracked_ratio);
+    v("local_keyframes_max", local_keyframes_max);
+    v("relocalisation_candidates", relocalisation_candidates);
+    v("lost_frames_before_new_map", lost_frames_before_new_map);
+    v("relocalisation_max_speed_m_s", relocalisation_max_speed_m_s);
+    v("relocalisation_max_turn_rad_s", relocalisation_max_turn_rad_s);
+    v("relocalisation_local_s", relocalisation_local_s);
+    v.Section("dead_reckoning", dead_reckoning);
+    v.Section("imu", imu);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -105,6 +153,16 @@ struct MappingOptions {
   int triangulation_neighbours = 10;
   double keyframe_redundancy = 0.9;  // culled when this share of its points is seen 3+ times
   bool cull_keyframes = true;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("local_ba_window", local_ba_window);
+    v("local_ba_max_fixed", local_ba_max_fixed);
+    v("local_ba_iterations", local_ba_iterations);
+    v("local_ba_refine_iterations", local_ba_refine_iterations);
+    v("triangulation_neighbours", triangulation_neighbours);
+    v("keyframe_redundancy", keyframe_redundancy);
+    v("cull_keyframes", cull_keyframes);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -135,7 +193,7 @@ struct LoopOptions {
   double guided_radius_px = 10.0;
   int min_inliers = 40;
   double chi2_threshold = 11.34;   // its inlier bound (3 degrees of freedom, 99 %)
-  double depth_noise_at_1m = 0.0075;  // sigma_z = noise z^2 (the D435i at 424x240)
+  double depth_noise_at_1m = kDepthNoiseAt1m;  // sigma_z = noise z^2
   // The correction the loop asks of the keyframe must look like drift, not like a jump to a
   // look-alike place: at most max_drift_ratio of the path walked since the candidate plus
   // drift_slack_m, and max_drift_deg_per_m of it plus drift_slack_deg in rotation. The orb
@@ -156,6 +214,30 @@ struct LoopOptions {
   // (Result::map_reach_m; no bound on translation after a gap the gyro did not carry).
   bool merge_maps = true;
   std::uint64_t seed = 1;  // of the RANSAC
+  template <typename V>
+  void VisitFields(V& v) {
+    v("enabled", enabled);
+    v("max_candidates", max_candidates);
+    v("min_votes", min_votes);
+    v("min_age_s", min_age_s);
+    v("consistency", consistency);
+    v("min_matches", min_matches);
+    v("min_hypothesis_inliers", min_hypothesis_inliers);
+    v("merge_min_matches", merge_min_matches);
+    v("merge_min_hypothesis_inliers", merge_min_hypothesis_inliers);
+    v("guided_radius_px", guided_radius_px);
+    v("min_inliers", min_inliers);
+    v("chi2_threshold", chi2_threshold);
+    v("depth_noise_at_1m", depth_noise_at_1m);
+    v("max_drift_ratio", max_drift_ratio);
+    v("drift_slack_m", drift_slack_m);
+    v("max_drift_deg_per_m", max_drift_deg_per_m);
+    v("drift_slack_deg", drift_slack_deg);
+    v("min_covisibility_edge", min_covisibility_edge);
+    v("pose_graph_iterations", pose_graph_iterations);
+    v("merge_maps", merge_maps);
+    v("seed", seed);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -181,7 +263,19 @@ struct GravityOptions {
   double min_drop_m = 0.3;       // a surface counts only this far below the camera
   double max_spread_deg = 5.0;   // cells this close to the mean normal count as level
   int min_cells = 12;            // 16x16-pixel planar cells on level surfaces needed
-  double noise_at_1m = 0.0075;   // depth noise sigma_z = noise_at_1m z^2, for the cells' planarity
+  double noise_at_1m = kDepthNoiseAt1m;  // depth noise sigma_z = noise_at_1m z^2, for the cells' planarity
+  template <typename V>
+  void VisitFields(V& v) {
+    v("from_accelerometer", from_accelerometer);
+    v("accelerometer_window_s", accelerometer_window_s);
+    v("max_accelerometer_error_deg", max_accelerometer_error_deg);
+    v("from_level_surfaces", from_level_surfaces);
+    v("max_tilt_deg", max_tilt_deg);
+    v("min_drop_m", min_drop_m);
+    v("max_spread_deg", max_spread_deg);
+    v("min_cells", min_cells);
+    v("noise_at_1m", noise_at_1m);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -196,6 +290,17 @@ struct SystemOptions {
   BimOptions bim;      // enabled (with walls): the bim mode
   GravityOptions gravity;
   LoopOptions loop;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("threaded", threaded);
+    v.Section("extractor", extractor);
+    v.Section("tracker", tracker);
+    v.Section("mapping", mapping);
+    v.Section("walls", walls);
+    v.Section("bim", bim);
+    v.Section("gravity", gravity);
+    v.Section("loop", loop);
+  }
   std::vector<std::string> Validate() const;
 };
 

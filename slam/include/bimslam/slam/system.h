@@ -22,6 +22,22 @@
 
 namespace bimslam::slam {
 
+// Where the map's up came from (SystemOptions::gravity): given (SetInitialPose), the
+// accelerometer (the mean specific force of the frames' IMU samples before the map started),
+// the accelerometer refined by level surfaces (the floor or a table in view near it), level
+// surfaces alone (without IMU samples: the floor or a table in the depth before the map
+// started), or upright (none of them: the camera taken as held level).
+enum class UpSource { kGiven, kAccelerometer, kAccelerometerAndLevelSurfaces, kLevelSurfaces, kUpright };
+template <>
+struct EnumNames<UpSource> {
+  static constexpr std::array<std::pair<UpSource, const char*>, 5> kValues{
+      {{UpSource::kGiven, "given"},
+       {UpSource::kAccelerometer, "accelerometer"},
+       {UpSource::kAccelerometerAndLevelSurfaces, "accelerometer + level surfaces"},
+       {UpSource::kLevelSurfaces, "level surfaces"},
+       {UpSource::kUpright, "upright"}}};
+};
+
 // A wall or floor plane as one frame detected it, for scoring against ground truth (walls mode):
 // the plane and its inliers' centroid in the camera frame, and the ground-truth surface most of
 // its inlier pixels show. The label is copied out of PlaneObservation::votes for evaluation only;
@@ -156,12 +172,7 @@ struct Result {
   // the one before's frame (KeyFrame::start_reach_m): 0 for the first map, infinite after a
   // loss the gyro did not carry.
   std::vector<double> map_reach_m;
-  // Where the map's up came from (SystemOptions::gravity): "given" (SetInitialPose),
-  // "accelerometer" (the mean specific force of the frames' IMU samples before the map started),
-  // "accelerometer + level surfaces" (refined by the floor or a table in view near it), "level
-  // surfaces" (without IMU samples: the floor or a table in the depth before the map started)
-  // or "upright" (none of them: the camera taken as held level).
-  std::string gravity;
+  UpSource gravity = UpSource::kUpright;  // where the map's up came from
   Timings timings;
 };
 

@@ -16,6 +16,7 @@
 #include "bimslam/core/pose.h"
 #include "bimslam/core/random.h"
 #include "bimslam/core/rgbd_frame.h"
+#include "bimslam/slam/option_fields.h"
 
 namespace bimslam::slam {
 
@@ -37,6 +38,14 @@ struct OracleSegmenterOptions {
   int border_pixels = 2;                // borders eroded or dilated by up to this many pixels
   double bleed_probability = 0.15;      // the wall label bleeding onto adjacent clutter
   double false_positive_probability = 0.3;  // wall-like planar clutter (cabinets, board stacks) called wall
+  template <typename V>
+  void VisitFields(V& v) {
+    v("miss_probability", miss_probability);
+    v("hole_probability", hole_probability);
+    v("border_pixels", border_pixels);
+    v("bleed_probability", bleed_probability);
+    v("false_positive_probability", false_positive_probability);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -73,6 +82,14 @@ struct NetworkSegmenterOptions {
   double small_wall_share = 0.02;            // image share at which size alone misses a segment with P = 1/e (0: off)
   double clutter_miss_probability = 0.5;     // added P(miss) of a segment whose bounding box were all clutter
   double false_positive_probability = 0.18;  // a piece of wall-like furniture or a board stack called wall
+  template <typename V>
+  void VisitFields(V& v) {
+    v("border_pixels", border_pixels);
+    v("miss_probability", miss_probability);
+    v("small_wall_share", small_wall_share);
+    v("clutter_miss_probability", clutter_miss_probability);
+    v("false_positive_probability", false_positive_probability);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -86,9 +103,7 @@ double NetworkMissProbability(const NetworkSegmenterOptions& options, double ima
 // are kept, vertical ones as walls, those facing up as floor (given up in the camera frame).
 struct GeometricSegmenterOptions {
   int cell_pixels = 8;
-  // sigma of 1/z (1/m), the depth noise sigma_z = noise_at_1m z^2: subpixel sigma / (f b), the
-  // D435 at 424x240 (0.08 px / (212 px x 0.05 m)); the 848x480 mode halves it.
-  double noise_at_1m = 0.0075;
+  double noise_at_1m = kDepthNoiseAt1m;  // sigma of 1/z (1/m): sigma_z = noise_at_1m z^2
   double max_depth_m = 6.0;              // pixels beyond are not used
   double min_valid_fraction = 0.6;       // of a cell's pixels with depth, for it to be fitted
   double planar_sigmas = 2.0;            // a cell is planar when its fit's RMS residual is this many sigma
@@ -118,6 +133,24 @@ struct GeometricSegmenterOptions {
   // and the walls it meets, which come towards the camera, or the far side of an opening, metres
   // away (0: no test).
   double max_before_wall_m = 1.0;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("cell_pixels", cell_pixels);
+    v("noise_at_1m", noise_at_1m);
+    v("max_depth_m", max_depth_m);
+    v("min_valid_fraction", min_valid_fraction);
+    v("planar_sigmas", planar_sigmas);
+    v("merge_sigmas", merge_sigmas);
+    v("pixel_sigmas", pixel_sigmas);
+    v("min_region_pixels", min_region_pixels);
+    v("min_top_above_camera_m", min_top_above_camera_m);
+    v("max_behind_share", max_behind_share);
+    v("edge_gap_pixels", edge_gap_pixels);
+    v("behind_min_m", behind_min_m);
+    v("max_before_wall_m", max_before_wall_m);
+    v("vertical_tolerance_deg", vertical_tolerance_deg);
+    v("floor_tolerance_deg", floor_tolerance_deg);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -161,6 +194,22 @@ struct WallDetectorOptions {
   // fitted to it are short and turned.
   int max_planes_per_region = 1;
   double further_plane_min_share = 0.2;
+  template <typename V>
+  void VisitFields(V& v) {
+    v("sample_stride", sample_stride);
+    v("ransac_iterations", ransac_iterations);
+    v("noise_at_1m", noise_at_1m);
+    v("min_inlier_band_m", min_inlier_band_m);
+    v("min_inlier_fraction", min_inlier_fraction);
+    v("min_points", min_points);
+    v("min_length_m", min_length_m);
+    v("min_height_m", min_height_m);
+    v("max_tilt_deg", max_tilt_deg);
+    v("max_depth_m", max_depth_m);
+    v("max_normal_sigma_deg", max_normal_sigma_deg);
+    v("max_planes_per_region", max_planes_per_region);
+    v("further_plane_min_share", further_plane_min_share);
+  }
   std::vector<std::string> Validate() const;
 };
 
@@ -225,12 +274,19 @@ Eigen::Vector3d AlongWall(const Plane& plane, const Eigen::Vector3d& up_w);
 // the extent along the wall keeps its length and the heights shift with the anchor.
 MapWall MovedWall(const MapWall& wall, const Pose& T_a_b);
 
+// Which pixels are wall: geometric (depth only, any source), or on labelled frames network (a
+// segmentation network's output from the semantic classes alone) or oracle (instance and face
+// ids: an upper bound, for comparison only).
+enum class SegmenterKind { kGeometric, kNetwork, kOracle };
+template <>
+struct EnumNames<SegmenterKind> {
+  static constexpr std::array<std::pair<SegmenterKind, const char*>, 3> kValues{
+      {{SegmenterKind::kGeometric, "geometric"}, {SegmenterKind::kNetwork, "network"}, {SegmenterKind::kOracle, "oracle"}}};
+};
+
 struct WallsOptions {
-  bool enabled = false;
-  // geometric (depth only, any source), or on labelled frames network (a segmentation
-  // network's output from the semantic classes alone) or oracle (instance and face ids: an
-  // upper bound, for comparison only).
-  std::string segmenter = "geometric";
+  bool enabled = false;  // the mode's, not an option key (left out of VisitFields)
+  SegmenterKind segmenter = SegmenterKind::kGeometric;
   NetworkSegmenterOptions network;
   OracleSegmenterOptions oracle;
   GeometricSegmenterOptions geometric;
@@ -251,6 +307,25 @@ struct WallsOptions {
   double point_on_wall_band_m = 0.05;
   double point_on_wall_sigma_m = 0.02;
   std::uint64_t seed = 11;                // segmentation errors and RANSAC
+  template <typename V>
+  void VisitFields(V& v) {
+    v("segmenter", segmenter);
+    v("associate_angle_deg", associate_angle_deg);
+    v("associate_distance_m", associate_distance_m);
+    v("associate_gap_m", associate_gap_m);
+    v("wall_sigma_scale", wall_sigma_scale);
+    v("huber_width", huber_width);
+    v("structural_every_keyframes", structural_every_keyframes);
+    v("track_with_planes", track_with_planes);
+    v("point_on_wall", point_on_wall);
+    v("point_on_wall_band_m", point_on_wall_band_m);
+    v("point_on_wall_sigma_m", point_on_wall_sigma_m);
+    v("seed", seed);
+    v.Section("network", network);
+    v.Section("oracle", oracle);
+    v.Section("geometric", geometric);
+    v.Section("detector", detector);
+  }
   std::vector<std::string> Validate() const;
 };
 
