@@ -24,6 +24,7 @@ bimslam_add_library(bimslam_bench bimslam::bench
     src/sequence.cc
     src/setup.cc
     src/slam_mode.cc
+    src/summary.cc
     src/sweep.cc
     src/walk_stats.cc
     src/wall_eval.cc)

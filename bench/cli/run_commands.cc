@@ -13,6 +13,7 @@
 
 #include "bimslam/bench/external_peer.h"
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/summary.h"
 #include "bimslam/bench/scenario.h"
 #include "bimslam/core/atomic_file.h"
 #include "bimslam/core/input_error.h"

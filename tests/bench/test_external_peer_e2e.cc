@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/summary.h"
 #include "bimslam/core/trajectory_io.h"
 #include "support/test_support.h"
 

@@ -16,6 +16,7 @@
 #include "bimslam/bench/overview.h"
 #include "bimslam/bench/point_cloud_io.h"
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/summary.h"
 #include "bimslam/bench/wall_eval.h"
 #include "bimslam/bim/perturb.h"
 #include "bimslam/core/input_error.h"

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "bimslam/bench/runner.h"
+#include "bimslam/bench/summary.h"
 #include "bimslam/bim/io.h"
 #include "bimslam/core/trajectory_io.h"
 #include "support/test_support.h"

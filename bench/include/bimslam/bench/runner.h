@@ -150,8 +150,6 @@ std::vector<std::string> InitWallsOf(const Scenario& scenario);
 
 // What a scenario's walk covers (its building, stage and walk built, nothing rendered).
 SequenceStats DescribeScenario(const Scenario& scenario);
-// The sequences table of summary.md for these scenarios, with the walls and spaces named.
-std::string SequencesMarkdown(const std::vector<Scenario>& scenarios);
 
 // One run (run_index selects the seed: scenario seed + index). With out_dir, writes there
 // metrics.json (MetricsJson), trajectory.tum, groundtruth.tum, bim_prior.json, plan_overlay.png,
@@ -163,14 +161,6 @@ RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run
                       const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
                       const std::string& out_dir, const Progress& progress = {});
 
-// summary.md: the ATE overview (one row per scenario, one column per mode, means over runs, the
-// best per row in bold, failed runs (tracked < 50 %) as a dash), the sequences (the paper's
-// table of them: visible walls, spaces, area, length, duration; simulated scenarios), then per scenario three tables
-// with one row per mode: trajectory and map accuracy, walls (detection, map-wall planes,
-// matching) and runtime; a value a mode does not have is a dash. summary.csv: one row per run.
-// The columns of both are documented in scenarios/README.md.
-void WriteSummary(const std::vector<RunResult>& results, const std::string& out_dir);
-std::string SummaryMarkdown(const std::vector<RunResult>& results);
 
 }  // namespace bimslam::bench
 
