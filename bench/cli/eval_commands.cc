@@ -42,7 +42,9 @@ void Run(const EvalArgs& args) {
   } catch (const InputError&) {
   }
   if (args.json) {
-    nlohmann::json out = {{"reference", args.reference}, {"estimate", args.estimate}, {"align", args.align},
+    nlohmann::json out = {{"reference", args.reference},
+                          {"estimate", args.estimate},
+                          {"align", args.align},
                           {"ate_m", ToJson(ate.stats)}};
     if (rpe_m) out["rpe_m_per_m"] = ToJson(*rpe_m);
     if (rpe_s) out["rpe_m_per_s"] = ToJson(*rpe_s);
@@ -51,9 +53,11 @@ void Run(const EvalArgs& args) {
   }
   std::printf("APE w.r.t. translation part (m), %s alignment, %zu matched poses\n",
               args.align == "se3" ? "SE(3) Umeyama" : "no", ate.stats.count);
-  std::printf("       max\t%.6f\n      mean\t%.6f\n    median\t%.6f\n       min\t%.6f\n      rmse\t%.6f\n       std\t%.6f\n",
-              ate.stats.max, ate.stats.mean, ate.stats.median, ate.stats.min, ate.stats.rmse, ate.stats.std);
-  if (rpe_m) std::printf("RPE translation per metre travelled: rmse %.6f m/m over %zu pairs\n", rpe_m->rmse, rpe_m->count);
+  std::printf(
+      "       max\t%.6f\n      mean\t%.6f\n    median\t%.6f\n       min\t%.6f\n      rmse\t%.6f\n       std\t%.6f\n",
+      ate.stats.max, ate.stats.mean, ate.stats.median, ate.stats.min, ate.stats.rmse, ate.stats.std);
+  if (rpe_m)
+    std::printf("RPE translation per metre travelled: rmse %.6f m/m over %zu pairs\n", rpe_m->rmse, rpe_m->count);
   if (rpe_s) std::printf("RPE translation per second: rmse %.6f m/s over %zu pairs\n", rpe_s->rmse, rpe_s->count);
 }
 
@@ -61,7 +65,8 @@ void Run(const EvalArgs& args) {
 
 void AddEvalCommand(CLI::App& app) {
   auto args = std::make_shared<EvalArgs>();
-  CLI::App* eval = app.add_subcommand("eval", "ATE and RPE of an estimated trajectory (TUM files), as evo computes them");
+  CLI::App* eval =
+      app.add_subcommand("eval", "ATE and RPE of an estimated trajectory (TUM files), as evo computes them");
   eval->add_option("reference", args->reference, "Ground-truth trajectory (TUM format)")->required();
   eval->add_option("estimate", args->estimate, "Estimated trajectory (TUM format)")->required();
   eval->add_option("--align", args->align, "se3 (Umeyama, like evo -a) or none");

@@ -13,8 +13,8 @@ namespace bimslam::cli {
 // A progress bar on a terminal; a plain line every 10 % otherwise (CI logs).
 class ProgressReport {
  public:
-  explicit ProgressReport(std::string label) : label_(std::move(label)), tty_(isatty(fileno(stderr))),
-                                               start_(std::chrono::steady_clock::now()) {}
+  explicit ProgressReport(std::string label)
+      : label_(std::move(label)), tty_(isatty(fileno(stderr))), start_(std::chrono::steady_clock::now()) {}
   void operator()(size_t done, size_t total) {
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     const double rate = done / std::max(elapsed, 1e-9);

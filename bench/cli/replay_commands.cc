@@ -31,8 +31,9 @@ struct ReplayArgs {
 std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
   if (a.format == "tum") {
     const std::string camera = a.camera.empty() ? "tum-fr1" : a.camera;
-    return std::make_unique<sim::TumSource>(a.input, sim::CameraPreset(camera),
-                                            a.depth_factor > 0.0 ? a.depth_factor : sim::CameraPresetDepthFactor(camera));
+    return std::make_unique<sim::TumSource>(
+        a.input, sim::CameraPreset(camera),
+        a.depth_factor > 0.0 ? a.depth_factor : sim::CameraPresetDepthFactor(camera));
   }
   if (a.format == "icl") return std::make_unique<sim::IclSource>(a.input);
   if (a.format == "bimslam") {
@@ -51,8 +52,9 @@ void Run(const ReplayArgs& args) {
   auto source = OpenSource(args);
   auto peer = bench::MakePeer(args.mode, source->camera());
   const bench::PeerRun run = bench::RunPeer(
-      *source, *peer, args.frames, [](size_t done, size_t total) { std::fprintf(stderr, "\rframe %zu/%zu", done, total); },
-      {}, args.gravity_from_truth);
+      *source, *peer, args.frames,
+      [](size_t done, size_t total) { std::fprintf(stderr, "\rframe %zu/%zu", done, total); }, {},
+      args.gravity_from_truth);
   std::fprintf(stderr, "\n");
   bench::RunResult scores;
   scores.scenario = args.input;
@@ -82,9 +84,10 @@ void Run(const ReplayArgs& args) {
     bench::OverviewContent overview;
     overview.map_points = map_w;
     overview.title = args.mode + " on " + std::filesystem::path(args.input).filename().string();
-    if (!run.truth.empty()) overview.paths.push_back(bench::TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"));
-    overview.paths.push_back(bench::TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
-                                                   ate ? "estimate (aligned)" : "estimate"));
+    if (!run.truth.empty())
+      overview.paths.push_back(bench::TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"));
+    overview.paths.push_back(bench::TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(),
+                                                   {220, 30, 30}, ate ? "estimate (aligned)" : "estimate"));
     bench::WriteOverview(overview, (out / "overview.png").string());
     if (slam) {
       WriteFileAtomically((out / "frames.csv").string(), slam->ReportsCsv());
@@ -104,16 +107,22 @@ void AddReplayCommand(CLI::App& app) {
   replay->add_option("dataset", args->input, "Dataset folder (or .bag file)")->required();
   replay->add_option("--format", args->format,
                      "tum, icl, bimslam (our exports, with their own calibration.yaml and imu.txt) or bag");
-  replay->add_option("--camera", args->camera, "Camera preset of a tum folder: tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i");
-  replay->add_option("--mode", args->mode, "orb, walls, open3d-odometry or opencv-odometry (bim needs a BIM; recordings carry none)");
+  replay->add_option("--camera", args->camera,
+                     "Camera preset of a tum folder: tum-fr1, tum-fr2, tum-fr3, icl-nuim, d435i");
+  replay->add_option("--mode", args->mode,
+                     "orb, walls, open3d-odometry or opencv-odometry (bim needs a BIM; recordings carry none)");
   replay->add_option("--frames", args->frames, "At most this many frames");
-  replay->add_option("--depth-factor", args->depth_factor,
-                     "Depth PNG units per metre (default: the camera preset's; 5000 as TUM stores them, 5208 for tum-fr2)")
+  replay
+      ->add_option(
+          "--depth-factor", args->depth_factor,
+          "Depth PNG units per metre (default: the camera preset's; 5000 as TUM stores them, 5208 for tum-fr2)")
       ->check(CLI::PositiveNumber);
   replay->add_flag("--gravity-from-truth", args->gravity_from_truth,
                    "Oracle: take up from the first ground-truth attitude (z-up ground truth, as TUM's) "
                    "instead of finding it (the frames' accelerometer, the level surfaces in the depth)");
-  replay->add_option("--out", args->out, "Write trajectory.tum, groundtruth.tum, metrics.json, overview.png (and for SLAM modes frames.csv, map.ply) here");
+  replay->add_option("--out", args->out,
+                     "Write trajectory.tum, groundtruth.tum, metrics.json, overview.png (and for SLAM modes "
+                     "frames.csv, map.ply) here");
   replay->callback([args] { Run(*args); });
 }
 

@@ -105,8 +105,10 @@ void Detect(const DetectArgs& args) {
   for (const std::string& path : args.scenarios) scenarios.push_back(bench::LoadScenario(path, args.overrides));
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(args.threads);
-  std::printf("| scenario | segmenter | frames | detections | precision | recall | faces in view | not a wall | wrong plane | segment ms | detect ms |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| scenario | segmenter | frames | detections | precision | recall | faces in view | not a wall | wrong plane | "
+      "segment ms | detect ms |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const bench::Scenario& s : scenarios) {
     ProgressReport progress(s.name + " detection");
     const bench::DetectionEvaluation e = bench::EvaluateWallDetection(
@@ -132,15 +134,18 @@ void Detect(const DetectArgs& args) {
 void AddDetectCommand(CLI::App& app) {
   auto args = std::make_shared<DetectArgs>();
   CLI::App* detect = app.add_subcommand(
-      "detect", "Score the wall detector alone (segmenter and plane fitting, the scenario's slam.walls options) "
-                "on every N-th frame of simulated scenarios, with the true up: the segmenter in isolation");
+      "detect",
+      "Score the wall detector alone (segmenter and plane fitting, the scenario's slam.walls options) "
+      "on every N-th frame of simulated scenarios, with the true up: the segmenter in isolation");
   detect->add_option("scenarios", args->scenarios, "Scenario YAML files (schema: scenarios/README.md)")->required();
   detect->add_option("--every", args->every, "Score every N-th frame (default 10)")->check(CLI::PositiveNumber);
   detect->add_option("--set", args->overrides, "Override a field: key.path=value (repeatable)");
-  detect->add_option("--out", args->out, "Folder for per-scenario faces.csv (each face in view: pixels, depth, "
-                                         "incidence, found) and detections.csv");
-  detect->add_flag("--sheets", args->sheets, "With --out: a PNG per scored frame (regions on the colour image, "
-                                            "beside the labels' wall faces)");
+  detect->add_option("--out", args->out,
+                     "Folder for per-scenario faces.csv (each face in view: pixels, depth, "
+                     "incidence, found) and detections.csv");
+  detect->add_flag("--sheets", args->sheets,
+                   "With --out: a PNG per scored frame (regions on the colour image, "
+                   "beside the labels' wall faces)");
   detect->add_option("--threads", args->threads, "Rendering threads");
   detect->callback([args] { Detect(*args); });
 }

@@ -36,8 +36,8 @@ struct SceneArgs {
 void RunBuild(const SceneArgs& args) {
   const int sources = !args.preset.empty() + !args.bim.empty() + (args.area > 0.0);
   if (sources != 1) {
-    throw InputError("", "give exactly one of --preset, --bim and --area (with --spaces, --walls)",
-                     0, "--preset/--bim/--area");
+    throw InputError("", "give exactly one of --preset, --bim and --area (with --spaces, --walls)", 0,
+                     "--preset/--bim/--area");
   }
   scenes::SceneOptions options;
   options.seed = args.seed;
@@ -64,16 +64,14 @@ void RunBuild(const SceneArgs& args) {
     options.stage = building.stage;
   }
   if (!args.stage.empty() && !scenes::ParseStage(args.stage, &options.stage)) {
-    throw InputError("", "unknown stage '" + args.stage + "' (finished, cs-early, cs-mid, cs-furn)",
-                     0, "--stage");
+    throw InputError("", "unknown stage '" + args.stage + "' (finished, cs-early, cs-mid, cs-furn)", 0, "--stage");
   }
   const scenes::Scene scene = scenes::BuildScene(plan, spaces, options);
   scenes::SaveGlb(args.out, scene);
   if (!args.plan.empty()) bim::WritePlan(plan, args.plan);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("wrote %s: %zu walls, %zu triangles, stage %s, %.2f s\n", args.out.c_str(),
-              plan.walls.size(), scene.TriangleCount(), scenes::ToString(scene.stage), seconds);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("wrote %s: %zu walls, %zu triangles, stage %s, %.2f s\n", args.out.c_str(), plan.walls.size(),
+              scene.TriangleCount(), scenes::ToString(scene.stage), seconds);
 }
 
 nlohmann::json Summary(const scenes::Scene& scene) {
@@ -89,18 +87,27 @@ nlohmann::json Summary(const scenes::Scene& scene) {
   }
   nlohmann::json materials = nlohmann::json::array();
   for (const scenes::Material& m : scene.materials) {
-    materials.push_back({{"name", m.name}, {"texel_size_m", m.texel_size_m},
-                         {"ir_reflectance", m.ir_reflectance}, {"specularity", m.specularity}});
+    materials.push_back({{"name", m.name},
+                         {"texel_size_m", m.texel_size_m},
+                         {"ir_reflectance", m.ir_reflectance},
+                         {"specularity", m.specularity}});
   }
   nlohmann::json details = nlohmann::json::array();
   for (const scenes::DetailCount& d : scenes::CountDetails(scene)) {
     details.push_back({{"kind", d.kind}, {"class", ToString(d.semantic)}, {"count", d.count}});
   }
-  return {{"triangles", scene.TriangleCount()}, {"walls_planned", scene.walls.size()},
-          {"walls_built", built}, {"walls_missing", missing}, {"walls_partial", partial},
-          {"deviations", deviations}, {"spaces", scene.spaces.size()},
-          {"area_m2", scene.FloorArea()}, {"stage", scenes::ToString(scene.stage)},
-          {"lights", scene.lights.size()}, {"materials", materials}, {"details", details}};
+  return {{"triangles", scene.TriangleCount()},
+          {"walls_planned", scene.walls.size()},
+          {"walls_built", built},
+          {"walls_missing", missing},
+          {"walls_partial", partial},
+          {"deviations", deviations},
+          {"spaces", scene.spaces.size()},
+          {"area_m2", scene.FloorArea()},
+          {"stage", scenes::ToString(scene.stage)},
+          {"lights", scene.lights.size()},
+          {"materials", materials},
+          {"details", details}};
 }
 
 void RunInfo(const SceneArgs& args) {
@@ -110,20 +117,20 @@ void RunInfo(const SceneArgs& args) {
     std::cout << s.dump(2) << "\n";
     return;
   }
-  std::printf("scene      %s\nstage      %s\ntriangles  %zu\nwalls      %zu planned, %zu built, "
-              "%zu partial, %zu missing\nspaces     %zu, %.1f m2\nlights     %zu\n",
-              args.input.c_str(), scenes::ToString(scene.stage), scene.TriangleCount(),
-              s["walls_planned"].get<size_t>(), s["walls_built"].get<size_t>(),
-              s["walls_partial"].get<size_t>(), s["walls_missing"].get<size_t>(),
-              scene.spaces.size(), scene.FloorArea(), scene.lights.size());
+  std::printf(
+      "scene      %s\nstage      %s\ntriangles  %zu\nwalls      %zu planned, %zu built, "
+      "%zu partial, %zu missing\nspaces     %zu, %.1f m2\nlights     %zu\n",
+      args.input.c_str(), scenes::ToString(scene.stage), scene.TriangleCount(), s["walls_planned"].get<size_t>(),
+      s["walls_built"].get<size_t>(), s["walls_partial"].get<size_t>(), s["walls_missing"].get<size_t>(),
+      scene.spaces.size(), scene.FloorArea(), scene.lights.size());
   std::printf("\n%-24s %-11s %9s\n", "detail", "class", "count");
   for (const scenes::DetailCount& d : scenes::CountDetails(scene)) {
     std::printf("%-24s %-11s %9zu\n", d.kind.c_str(), ToString(d.semantic), d.count);
   }
   std::printf("\n%-24s %-11s %9s %9s\n", "wall", "state", "offset m", "angle deg");
   for (const scenes::WallBuild& b : scene.walls) {
-    std::printf("%-24s %-11s %9.4f %9.3f%s\n", b.bim_id.c_str(), scenes::ToString(b.state),
-                b.offset_m, b.angle_rad * 180.0 / M_PI, b.studs_only ? "  studs only" : "");
+    std::printf("%-24s %-11s %9.4f %9.3f%s\n", b.bim_id.c_str(), scenes::ToString(b.state), b.offset_m,
+                b.angle_rad * 180.0 / M_PI, b.studs_only ? "  studs only" : "");
   }
 }
 

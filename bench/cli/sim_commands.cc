@@ -35,7 +35,8 @@ cv::Mat DepthColourMap(const Image<float>& depth, double max_m) {
   for (int v = 0; v < depth.height(); ++v) {
     for (int u = 0; u < depth.width(); ++u) {
       const float z = depth(u, v);
-      grey.at<std::uint8_t>(v, u) = std::isnan(z) ? 0 : static_cast<std::uint8_t>(std::clamp(1.0 + 254.0 * z / max_m, 1.0, 255.0));
+      grey.at<std::uint8_t>(v, u) =
+          std::isnan(z) ? 0 : static_cast<std::uint8_t>(std::clamp(1.0 + 254.0 * z / max_m, 1.0, 255.0));
     }
   }
   cv::Mat colour;
@@ -47,9 +48,9 @@ cv::Mat DepthColourMap(const Image<float>& depth, double max_m) {
 cv::Mat LabelMap(const PixelLabels& labels) {
   // A fixed colour per semantic class; wall faces A and B in two shades.
   static const cv::Vec3b kColours[kSemanticClassCount] = {
-      {0, 0, 0},     {60, 140, 230}, {90, 90, 90},   {200, 200, 200}, {40, 180, 40},
-      {230, 200, 60}, {150, 60, 150}, {40, 40, 200},  {20, 120, 160},  {0, 200, 255},
-      {200, 80, 20},  {255, 0, 255},  {120, 200, 120}, {160, 160, 60}, {0, 90, 255}};
+      {0, 0, 0},      {60, 140, 230}, {90, 90, 90},    {200, 200, 200}, {40, 180, 40},
+      {230, 200, 60}, {150, 60, 150}, {40, 40, 200},   {20, 120, 160},  {0, 200, 255},
+      {200, 80, 20},  {255, 0, 255},  {120, 200, 120}, {160, 160, 60},  {0, 90, 255}};
   cv::Mat out(labels.semantic.height(), labels.semantic.width(), CV_8UC3);
   for (int v = 0; v < out.rows; ++v) {
     for (int u = 0; u < out.cols; ++u) {
@@ -77,13 +78,13 @@ void RunRender(const SimArgs& args) {
   const auto k = static_cast<size_t>(std::llround(std::max(0.0, args.at) * rate));
   const std::int64_t t = setup.trajectory.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
   if (t > setup.trajectory.end_ns()) {
-    throw InputError(args.scenario, "the walk lasts only " +
-                                        std::to_string((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9) + " s",
+    throw InputError(args.scenario,
+                     "the walk lasts only " +
+                         std::to_string((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9) + " s",
                      0, "--at");
   }
   const std::uint64_t seed = sim::FrameNoiseSeed(bench::ExportSettingsOf(scenario, args.run).seed, k);
-  const sim::RenderedFrame f =
-      renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, seed);
+  const sim::RenderedFrame f = renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, seed);
   cv::Mat colour(f.colour.height(), f.colour.width(), CV_8UC3);
   for (int v = 0; v < colour.rows; ++v) {
     for (int u = 0; u < colour.cols; ++u) {
@@ -116,8 +117,8 @@ void RunExport(const SimArgs& args) {
   const bench::SimulatedSetup setup = bench::BuildSimulated(scenario);
   const sim::EmbreeDevice device;
   const sim::WorkerPool pool(args.threads);
-  const sim::ExportSummary s = sim::ExportDataset(setup.scene, setup.trajectory, bench::ExportSettingsOf(scenario, args.run),
-                                                  device, pool, args.out, args.frames);
+  const sim::ExportSummary s = sim::ExportDataset(
+      setup.scene, setup.trajectory, bench::ExportSettingsOf(scenario, args.run), device, pool, args.out, args.frames);
   std::printf("wrote %s: %zu frames, %zu IMU samples, %.1f m walked, %.1f s\n", args.out.c_str(), s.frames,
               s.imu_samples, setup.trajectory.PathLength(), s.seconds);
 }

@@ -44,7 +44,8 @@ bench::WalkStats MeasureInput(const std::string& input, const StatsArgs& args, c
     sim::TumSource source(path, sim::CameraPreset(camera), sim::CameraPresetDepthFactor(camera));
     const std::string gt = (std::filesystem::path(path) / "groundtruth.txt").string();
     const StampedTrajectory poses = std::filesystem::exists(gt) ? ReadTumTrajectory(gt) : StampedTrajectory{};
-    return bench::MeasureSource(std::filesystem::path(path).filename().string(), source, args.every, poses, options, orb);
+    return bench::MeasureSource(std::filesystem::path(path).filename().string(), source, args.every, poses, options,
+                                orb);
   }
   if (kind == "icl") {
     sim::IclSource source(path);
@@ -57,14 +58,16 @@ bench::WalkStats MeasureInput(const std::string& input, const StatsArgs& args, c
         poses.push_back(p);
       }
     }
-    return bench::MeasureSource(std::filesystem::path(path).filename().string(), source, args.every, poses, options, orb);
+    return bench::MeasureSource(std::filesystem::path(path).filename().string(), source, args.every, poses, options,
+                                orb);
   }
   if (kind == "trajectory") {
     bench::WalkStatsCollector collector(std::filesystem::path(path).stem().string(), options);
     collector.SetPoses(ReadTumTrajectory(path));
     return collector.Finish();
   }
-  if (!kind.empty()) throw InputError(input, "unknown input kind '" + kind + "' (tum:, icl:, trajectory: or a scenario YAML)");
+  if (!kind.empty())
+    throw InputError(input, "unknown input kind '" + kind + "' (tum:, icl:, trajectory: or a scenario YAML)");
   bench::Scenario s = bench::LoadScenario(path, args.overrides);
   if (args.features > 0) s.slam.extractor.features = args.features;
   ProgressReport progress(s.name + " walk statistics");
@@ -85,7 +88,8 @@ void Stats(const StatsArgs& args) {
     WriteFileAtomically((std::filesystem::path(args.out) / "walk_stats.md").string(), bench::WalkStatsMarkdown(stats));
     for (const bench::WalkStats& s : stats) {
       if (s.views.empty()) continue;
-      WriteFileAtomically((std::filesystem::path(args.out) / (s.name + ".frames.csv")).string(), bench::WalkFramesCsv(s));
+      WriteFileAtomically((std::filesystem::path(args.out) / (s.name + ".frames.csv")).string(),
+                          bench::WalkFramesCsv(s));
     }
   }
 }
@@ -95,20 +99,27 @@ void Stats(const StatsArgs& args) {
 void AddStatsCommand(CLI::App& app) {
   auto args = std::make_shared<StatsArgs>();
   CLI::App* stats = app.add_subcommand(
-      "walk-stats", "How hard a walk is, against real recordings: angular rate, speed, the distance to the surface "
-                    "faced, the share of the view its largest plane fills, ORB keypoints per frame and on vertical planes");
-  stats->add_option("inputs", args->inputs,
-                    "Scenario YAML files, recordings as tum:DIR[:camera] or icl:DIR, or ground truth alone as "
-                    "trajectory:FILE (TUM format; motion only)")
+      "walk-stats",
+      "How hard a walk is, against real recordings: angular rate, speed, the distance to the surface "
+      "faced, the share of the view its largest plane fills, ORB keypoints per frame and on vertical planes");
+  stats
+      ->add_option("inputs", args->inputs,
+                   "Scenario YAML files, recordings as tum:DIR[:camera] or icl:DIR, or ground truth alone as "
+                   "trajectory:FILE (TUM format; motion only)")
       ->required();
-  stats->add_option("--every", args->every, "View and texture on every N-th frame (default 15)")->check(CLI::PositiveNumber);
-  stats->add_option("--window", args->window_s, "Angular rate and speed over windows of this many seconds (default 0.5)")
+  stats->add_option("--every", args->every, "View and texture on every N-th frame (default 15)")
       ->check(CLI::PositiveNumber);
-  stats->add_option("--features", args->features,
-                    "ORB keypoints at most per frame (default: the SLAM's, 1000; a scenario's slam.extractor.features)")
+  stats
+      ->add_option("--window", args->window_s, "Angular rate and speed over windows of this many seconds (default 0.5)")
+      ->check(CLI::PositiveNumber);
+  stats
+      ->add_option("--features", args->features,
+                   "ORB keypoints at most per frame (default: the SLAM's, 1000; a scenario's slam.extractor.features)")
       ->check(CLI::PositiveNumber);
   stats->add_option("--set", args->overrides, "Override a scenario field: key.path=value (repeatable)");
-  stats->add_option("--out", args->out, "Write walk_stats.json, walk_stats.md and per source NAME.frames.csv (one line per measured frame) here");
+  stats->add_option(
+      "--out", args->out,
+      "Write walk_stats.json, walk_stats.md and per source NAME.frames.csv (one line per measured frame) here");
   stats->add_option("--threads", args->threads, "Render threads")->check(CLI::PositiveNumber);
   stats->callback([args] { Stats(*args); });
 }

@@ -55,8 +55,8 @@ std::string ReadLog(const std::string& path) {
 // A progress line over cells, with an ETA from the cells finished so far.
 class CellProgressLine {
  public:
-  explicit CellProgressLine(size_t total) : total_(total), tty_(isatty(fileno(stderr))),
-                                            start_(std::chrono::steady_clock::now()) {}
+  explicit CellProgressLine(size_t total)
+      : total_(total), tty_(isatty(fileno(stderr))), start_(std::chrono::steady_clock::now()) {}
   void Update(size_t done, size_t failed) {
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     const double eta = done ? elapsed / done * (total_ - done) : 0.0;
@@ -115,8 +115,9 @@ int RunLocal(const SweepArgs& args, const bench::SweepMatrix& matrix, const benc
   const std::vector<bench::LocalCellReport> reports = bench::RunLocalSweep(
       matrix, layout, todo, args.jobs,
       [&](const bench::SweepCell& cell) {
-        return std::vector<std::string>{self, "sweep-cell", layout.Matrix(), "--index", std::to_string(cell.index),
-                                        "--threads", std::to_string(threads)};
+        return std::vector<std::string>{
+            self,        "sweep-cell",           layout.Matrix(), "--index", std::to_string(cell.index),
+            "--threads", std::to_string(threads)};
       },
       [&](const bench::LocalCellReport& r) {
         ++done;
@@ -125,8 +126,9 @@ int RunLocal(const SweepArgs& args, const bench::SweepMatrix& matrix, const benc
       },
       &interrupted);
   if (interrupted.load()) {
-    std::printf("sweep: interrupted: the running cells were stopped (their partial folders are not results); "
-                "run the same command again to go on\n");
+    std::printf(
+        "sweep: interrupted: the running cells were stopped (their partial folders are not results); "
+        "run the same command again to go on\n");
     return 130;
   }
   size_t bad = 0;
@@ -155,11 +157,12 @@ ProcessText Capture(const std::vector<std::string>& argv, const bench::SweepLayo
   options.log_path = (fs::path(layout.LogDir()) / name).string();
   options.timeout_s = 120.0;
   const bench::ProcessOutcome outcome = bench::RunProcess(options);
-  return {outcome.ok(), outcome.kind == bench::ProcessOutcome::Kind::kNotStarted ? outcome.error : ReadLog(options.log_path)};
+  return {outcome.ok(),
+          outcome.kind == bench::ProcessOutcome::Kind::kNotStarted ? outcome.error : ReadLog(options.log_path)};
 }
 
 bool IsTerminalState(const std::string& state) {
-  static const std::set<std::string> terminal = {"COMPLETED", "FAILED",    "CANCELLED", "TIMEOUT",   "NODE_FAIL",
+  static const std::set<std::string> terminal = {"COMPLETED", "FAILED",    "CANCELLED", "TIMEOUT",      "NODE_FAIL",
                                                  "PREEMPTED", "BOOT_FAIL", "DEADLINE",  "OUT_OF_MEMORY"};
   return terminal.count(state.substr(0, state.find(' '))) > 0;
 }
@@ -190,8 +193,8 @@ bool WaitForJob(const std::string& job, const bench::SweepMatrix& matrix, const 
       }
       size_t done = 0;
       for (size_t i : indices) done += layout.Done(matrix.cells[i]) ? 1 : 0;
-      std::string now = "sweep: job " + job + ": " + std::to_string(done) + "/" + std::to_string(indices.size()) +
-                        " cells finished";
+      std::string now =
+          "sweep: job " + job + ": " + std::to_string(done) + "/" + std::to_string(indices.size()) + " cells finished";
       for (const auto& [state, n] : states) now += ", " + std::to_string(n) + " " + state;
       if (now != last) std::fprintf(stderr, "%s\n", now.c_str());
       last = now;
@@ -235,8 +238,8 @@ int RunSlurm(const SweepArgs& args, const bench::SweepMatrix& matrix, const benc
     if (layout.Done(cell)) continue;
     if (!bad) {
       // With accounting, sacct says how each task ended; without it, the folders say enough.
-      const ProcessText acct = Capture({"sacct", "-n", "-P", "-X", "-j", *job, "-o", "JobID,State,ExitCode"}, layout,
-                                       "sacct.log");
+      const ProcessText acct =
+          Capture({"sacct", "-n", "-P", "-X", "-j", *job, "-o", "JobID,State,ExitCode"}, layout, "sacct.log");
       std::istringstream lines(acct.ok ? acct.text : "");
       for (std::string line; std::getline(lines, line);) {
         const size_t bar = line.find('|');
@@ -294,8 +297,10 @@ void SweepCell(const CellArgs& args) {
     threads = slurm ? std::max(1, std::atoi(slurm)) : 1;
   }
   if (args.index >= matrix.cells.size()) {
-    throw InputError(args.matrix, "no cell " + std::to_string(args.index) + ": the matrix has " +
-                                      std::to_string(matrix.cells.size()), 0, "--index");
+    throw InputError(
+        args.matrix,
+        "no cell " + std::to_string(args.index) + ": the matrix has " + std::to_string(matrix.cells.size()), 0,
+        "--index");
   }
   const bench::SweepCell& cell = matrix.cells[args.index];
   std::printf("cell %zu %s: %s, mode %s, seed %d", cell.index, cell.id.c_str(), cell.scenario.c_str(),
@@ -331,15 +336,17 @@ void Report(const ReportArgs& args) {
 void AddSweepCommands(CLI::App& app) {
   auto sweep_args = std::make_shared<SweepArgs>();
   CLI::App* sweep = app.add_subcommand(
-      "sweep", "Run a sweep spec (scenarios x modes x seeds x a grid of --set overrides) cell by cell, resumably, "
-               "on this machine or as a Slurm job array (spec and folders: scenarios/README.md, \"Sweeps\")");
+      "sweep",
+      "Run a sweep spec (scenarios x modes x seeds x a grid of --set overrides) cell by cell, resumably, "
+      "on this machine or as a Slurm job array (spec and folders: scenarios/README.md, \"Sweeps\")");
   sweep->add_option("spec", sweep_args->spec, "Sweep spec YAML")->required();
   sweep->add_option("--out", sweep_args->out, "Sweep folder: matrix.json, cells/<id>/, logs/")->required();
   sweep->add_option("--jobs,-j", sweep_args->jobs, "Local executor: cells at a time (default 1)")
       ->check(CLI::PositiveNumber);
-  sweep->add_option("--threads", sweep_args->threads,
-                    "Rendering threads per cell (default: cores / jobs locally, 1 per Slurm task; "
-                    "on Slurm also --cpus-per-task)")
+  sweep
+      ->add_option("--threads", sweep_args->threads,
+                   "Rendering threads per cell (default: cores / jobs locally, 1 per Slurm task; "
+                   "on Slurm also --cpus-per-task)")
       ->check(CLI::NonNegativeNumber);
   sweep->add_option("--executor", sweep_args->executor, "local (default) or slurm")
       ->check(CLI::IsMember({"local", "slurm"}));
@@ -354,7 +361,8 @@ void AddSweepCommands(CLI::App& app) {
 
   auto cell_args = std::make_shared<CellArgs>();
   CLI::App* cell = app.add_subcommand(
-      "sweep-cell", "Run one cell of a sweep's matrix.json (what each Slurm array task runs); a finished cell is skipped");
+      "sweep-cell",
+      "Run one cell of a sweep's matrix.json (what each Slurm array task runs); a finished cell is skipped");
   cell->add_option("matrix", cell_args->matrix, "The sweep's matrix.json")->required();
   cell->add_option("--index", cell_args->index, "The cell's index (e.g. $SLURM_ARRAY_TASK_ID)")->required();
   cell->add_option("--threads", cell_args->threads, "Rendering threads (default $SLURM_CPUS_PER_TASK, else 1)")
@@ -363,9 +371,11 @@ void AddSweepCommands(CLI::App& app) {
 
   auto report_args = std::make_shared<ReportArgs>();
   CLI::App* report = app.add_subcommand(
-      "report", "Tabulate a sweep folder or any folder of run outputs over seeds: per-cell statistics, the paper's "
-                "tables, heat maps over swept keys; CSV, JSON, PNG and report.md");
-  report->add_option("dir", report_args->dir, "A sweep folder (with matrix.json) or a folder of run outputs")->required();
+      "report",
+      "Tabulate a sweep folder or any folder of run outputs over seeds: per-cell statistics, the paper's "
+      "tables, heat maps over swept keys; CSV, JSON, PNG and report.md");
+  report->add_option("dir", report_args->dir, "A sweep folder (with matrix.json) or a folder of run outputs")
+      ->required();
   report->add_option("--out", report_args->out, "Report folder (default DIR/report)");
   report->callback([report_args] { Report(*report_args); });
 }

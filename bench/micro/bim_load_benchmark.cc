@@ -9,9 +9,9 @@
 
 namespace {
 
-const char* const kModels[] = {"IfcOpenHouse_IFC4.ifc", "AC20-FZK-Haus.ifc", "duplex.ifc",
-                               "ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc", "example.ifc",
-                               "tested_sample_project.ifc"};
+const char* const kModels[] = {
+    "IfcOpenHouse_IFC4.ifc", "AC20-FZK-Haus.ifc",        "duplex.ifc", "ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc",
+    "example.ifc",           "tested_sample_project.ifc"};
 
 std::string SharedIfc(const char* name) {
   const char* root = std::getenv("BIMSLAM_SHARED_DATA");

@@ -39,8 +39,8 @@ const Sequence* Load(int which) {
   if (!std::filesystem::exists(folder)) return nullptr;
   std::unique_ptr<sim::FrameSource> source;
   if (which == 0) {
-    source = std::make_unique<sim::TumSource>(folder, sim::CameraPreset("tum-fr2"),
-                                                  sim::CameraPresetDepthFactor("tum-fr2"));
+    source =
+        std::make_unique<sim::TumSource>(folder, sim::CameraPreset("tum-fr2"), sim::CameraPresetDepthFactor("tum-fr2"));
   } else {
     source = std::make_unique<sim::IclSource>(folder);
   }

@@ -9,7 +9,8 @@
 namespace bimslam::bench {
 namespace {
 
-bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+bool SegmentsCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a,
+                   const Eigen::Vector2d& b) {
   const auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
   const double d1 = cross(q - p, a - p), d2 = cross(q - p, b - p), d3 = cross(b - a, p - a), d4 = cross(b - a, q - a);
   return d1 * d2 < 0.0 && d3 * d4 < 0.0;
@@ -37,7 +38,8 @@ std::optional<PlacedWall> WallInBimFrame(const slam::Result& result, slam::WallI
 std::vector<std::string> ViewModel::Validate() const {
   std::vector<std::string> p;
   if (!(half_fov_rad > 0.0 && half_fov_rad < 1.6)) p.push_back("half_fov_rad must be in (0, 1.6)");
-  if (!(min_range_m >= 0.0 && max_range_m > min_range_m)) p.push_back("ranges must satisfy 0 <= min_range_m < max_range_m");
+  if (!(min_range_m >= 0.0 && max_range_m > min_range_m))
+    p.push_back("ranges must satisfy 0 <= min_range_m < max_range_m");
   if (!(min_length_m > 0.0)) p.push_back("min_length_m must be positive");
   return p;
 }
@@ -87,10 +89,14 @@ std::vector<double> FaceViewSeconds(const bim::Model& model, const StampedTrajec
 
 const char* ToString(WallDeviation::Status status) {
   switch (status) {
-    case WallDeviation::Status::kMatched: return "matched";
-    case WallDeviation::Status::kSeen: return "seen, not matched";
-    case WallDeviation::Status::kNotBuilt: return "not built?";
-    case WallDeviation::Status::kNotInView: return "not in view";
+    case WallDeviation::Status::kMatched:
+      return "matched";
+    case WallDeviation::Status::kSeen:
+      return "seen, not matched";
+    case WallDeviation::Status::kNotBuilt:
+      return "not built?";
+    case WallDeviation::Status::kNotInView:
+      return "not in view";
   }
   return "?";
 }
@@ -149,7 +155,8 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
           if (overlap < 0.3) continue;
           for (int side : {1, -1}) {
             const AsBuilt deviation = AsBuiltDeviation(w, wall.face(side), T_bim_map);
-            if (deviation.angle_deg > gates.validation_angle_deg || std::abs(deviation.offset_m) > gates.validation_offset_m) {
+            if (deviation.angle_deg > gates.validation_angle_deg ||
+                std::abs(deviation.offset_m) > gates.validation_offset_m) {
               continue;
             }
             d.status = WallDeviation::Status::kSeen;
@@ -169,8 +176,8 @@ std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Mod
 std::string DeviationsJson(const std::vector<WallDeviation>& deviations) {
   nlohmann::json j = nlohmann::json::array();
   for (const WallDeviation& d : deviations) {
-    nlohmann::json e = {{"bim_wall", d.bim_wall}, {"status", ToString(d.status)}, {"face", d.face},
-                        {"in_view_s", d.in_view_s}};
+    nlohmann::json e = {
+        {"bim_wall", d.bim_wall}, {"status", ToString(d.status)}, {"face", d.face}, {"in_view_s", d.in_view_s}};
     if (d.map_wall) e["map_wall"] = *d.map_wall;
     if (d.offset_m) e["offset_m"] = *d.offset_m;
     if (d.angle_deg) e["angle_deg"] = *d.angle_deg;
@@ -193,11 +200,12 @@ std::vector<bim::PlanMark> DeviationMarks(const std::vector<WallDeviation>& devi
       std::snprintf(text, sizeof(text), "%+.0f cm", 100.0 * d.offset_m.value_or(0.0));
       const bool matched = d.status == WallDeviation::Status::kMatched;
       marks.push_back({e0, e1,
-                       matched ? std::array<std::uint8_t, 3>{30, 90, 220} : std::array<std::uint8_t, 3>{140, 140, 200}, text,
-                       matched ? "matched (as built)" : "seen, not matched"});
+                       matched ? std::array<std::uint8_t, 3>{30, 90, 220} : std::array<std::uint8_t, 3>{140, 140, 200},
+                       text, matched ? "matched (as built)" : "seen, not matched"});
     } else if (d.status == WallDeviation::Status::kNotBuilt) {
       const Eigen::Vector2d shift = 0.5 * wall->thickness * d.face * wall->normal.head<2>();
-      marks.push_back({wall->start.head<2>() + shift, wall->end.head<2>() + shift, {220, 30, 30}, "not built?", "not built?"});
+      marks.push_back(
+          {wall->start.head<2>() + shift, wall->end.head<2>() + shift, {220, 30, 30}, "not built?", "not built?"});
     }
   }
   return marks;
@@ -229,14 +237,16 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
   if (b.aligned) j["alignment"]["T_map_bim"] = pose_json(b.alignment.T_map_bim);
   // Each map's confirmed alignment, null for a map without one.
   j["map_alignments"] = nlohmann::json::array();
-  for (const std::optional<Pose>& T : b.map_alignments) j["map_alignments"].push_back(T ? pose_json(*T) : nlohmann::json());
+  for (const std::optional<Pose>& T : b.map_alignments)
+    j["map_alignments"].push_back(T ? pose_json(*T) : nlohmann::json());
   // Per map, how far its start may be from where the one before put it (null: unbounded).
   j["map_reach_m"] = nlohmann::json::array();
-  for (double reach : result.map_reach_m) j["map_reach_m"].push_back(std::isfinite(reach) ? nlohmann::json(reach) : nlohmann::json());
+  for (double reach : result.map_reach_m)
+    j["map_reach_m"].push_back(std::isfinite(reach) ? nlohmann::json(reach) : nlohmann::json());
   j["matches"] = nlohmann::json::array();
   for (const slam::WallMatch& m : b.matches) {
-    nlohmann::json e = {{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side},
-                        {"d_plane", m.d_plane}, {"d_lat", m.d_lat}, {"score", m.score}};
+    nlohmann::json e = {{"map_wall", m.wall},   {"bim_wall", m.bim_wall}, {"face", m.side},
+                        {"d_plane", m.d_plane}, {"d_lat", m.d_lat},       {"score", m.score}};
     const bim::Wall* w = prior.FindWall(m.bim_wall);
     const std::optional<PlacedWall> seen = WallInBimFrame(result, m.wall);
     if (w && seen) {
@@ -250,8 +260,13 @@ std::string BimMatchesJson(const slam::Result& result, const bim::Model& prior, 
   j["floor_map_walls"] = b.floor_walls;
   j["revoked"] = nlohmann::json::array();
   for (const auto& [m, angle_deg] : b.revoked) {
-    j["revoked"].push_back({{"map_wall", m.wall}, {"bim_wall", m.bim_wall}, {"face", m.side}, {"d_plane", m.d_plane},
-                            {"d_lat", m.d_lat}, {"score", m.score}, {"angle_deg", angle_deg}});
+    j["revoked"].push_back({{"map_wall", m.wall},
+                            {"bim_wall", m.bim_wall},
+                            {"face", m.side},
+                            {"d_plane", m.d_plane},
+                            {"d_lat", m.d_lat},
+                            {"score", m.score},
+                            {"angle_deg", angle_deg}});
   }
   return j.dump(2) + "\n";
 }

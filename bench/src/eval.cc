@@ -87,8 +87,8 @@ AteResult ComputeAte(const StampedTrajectory& reference, const StampedTrajectory
   return result;
 }
 
-ErrorStats ComputeRpe(const StampedTrajectory& reference, const StampedTrajectory& estimate, double delta,
-                      RpeUnit unit, double max_difference_s) {
+ErrorStats ComputeRpe(const StampedTrajectory& reference, const StampedTrajectory& estimate, double delta, RpeUnit unit,
+                      double max_difference_s) {
   const Association a = AssociateByTime(reference, estimate, max_difference_s);
   std::vector<Pose> ref, est;
   std::vector<double> along;  // metres travelled or seconds, from the first matched pose

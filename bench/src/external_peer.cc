@@ -57,8 +57,8 @@ class Reader : public YamlReader {
 
 // The placeholders of the command and environment, besides the peer file's `files`.
 const std::vector<std::string>& CommandPlaceholders() {
-  static const std::vector<std::string> names = {"exe", "dataset", "associations", "settings", "trajectory_out",
-                                                  "work", "frames"};
+  static const std::vector<std::string> names = {"exe",  "dataset", "associations", "settings", "trajectory_out",
+                                                 "work", "frames"};
   return names;
 }
 
@@ -115,8 +115,9 @@ PeerFile ParsePeerFile(const std::string& text, const std::string& source) {
   }
   if (!root.IsMap()) throw InputError(source, "a peer file must be a YAML mapping");
   const Reader r(source);
-  r.Keys(root, "", {"description", "root_env", "root", "executable", "files", "settings", "command", "environment",
-                    "trajectory", "timeout_s", "timeout_per_frame_s"});
+  r.Keys(root, "",
+         {"description", "root_env", "root", "executable", "files", "settings", "command", "environment", "trajectory",
+          "timeout_s", "timeout_per_frame_s"});
   PeerFile p;
   p.source = source;
   p.name = fs::path(source).stem().string();
@@ -128,8 +129,8 @@ PeerFile ParsePeerFile(const std::string& text, const std::string& source) {
   if (root["files"]) p.files = r.Pairs(root["files"], "files", /*names_are_placeholders=*/true);
   for (const auto& [name, path] : p.files) {
     if (std::find(CommandPlaceholders().begin(), CommandPlaceholders().end(), name) != CommandPlaceholders().end()) {
-      throw InputError(source, "'" + name + "' is a placeholder of its own; name the file otherwise", YamlLineOf(root["files"]),
-                       "files." + name);
+      throw InputError(source, "'" + name + "' is a placeholder of its own; name the file otherwise",
+                       YamlLineOf(root["files"]), "files." + name);
     }
     if (path.empty()) throw InputError(source, "must not be empty", YamlLineOf(root["files"]), "files." + name);
   }
@@ -147,14 +148,17 @@ PeerFile ParsePeerFile(const std::string& text, const std::string& source) {
   }
   if (!root["command"]) throw InputError(source, "is required: the program and its arguments", 0, "command");
   const YAML::Node command = root["command"];
-  if (!command.IsSequence() || command.size() == 0) r.Fail(command, "command", "must be a list: the program, then its arguments");
+  if (!command.IsSequence() || command.size() == 0)
+    r.Fail(command, "command", "must be a list: the program, then its arguments");
   for (const auto& word : command) p.command.push_back(r.Get<std::string>(word, "command", "a string"));
   if (p.command.front().empty()) r.Fail(command, "command", "the program must not be empty");
-  if (root["environment"]) p.environment = r.Pairs(root["environment"], "environment", /*names_are_placeholders=*/false);
+  if (root["environment"])
+    p.environment = r.Pairs(root["environment"], "environment", /*names_are_placeholders=*/false);
   if (!root["trajectory"]) throw InputError(source, "is required: {file: ..., format: tum}", 0, "trajectory");
   const YAML::Node trajectory = root["trajectory"];
   r.Keys(trajectory, "trajectory", {"file", "format"});
-  if (!trajectory["file"]) r.Fail(trajectory, "trajectory.file", "is required: where the program writes its trajectory");
+  if (!trajectory["file"])
+    r.Fail(trajectory, "trajectory.file", "is required: where the program writes its trajectory");
   p.trajectory_file = r.Text(trajectory["file"], "trajectory.file");
   if (fs::path(p.trajectory_file).is_absolute()) {
     r.Fail(trajectory["file"], "trajectory.file", "must be relative to the program's working folder");
@@ -208,8 +212,8 @@ std::string FindPeerFile(const std::string& name) {
   }
   std::sort(names.begin(), names.end());
   for (const std::string& n : names) known += (known.empty() ? "" : ", ") + n;
-  throw InputError("--mode", "no peer file " + path + " (peers in " + PeersFolder() + ": " +
-                                 (known.empty() ? "none" : known) + ")");
+  throw InputError(
+      "--mode", "no peer file " + path + " (peers in " + PeersFolder() + ": " + (known.empty() ? "none" : known) + ")");
 }
 
 ResolvedPeer ResolvePeer(const PeerFile& file) {
@@ -222,9 +226,11 @@ ResolvedPeer ResolvePeer(const PeerFile& file) {
   } else if (!file.root.empty()) {
     out.root = (peer_dir / file.root).lexically_normal().string();
   } else if (!file.root_env.empty()) {
-    throw InputError(file.source, "the environment variable " + file.root_env + " is not set: point it at the folder " +
-                                      "that holds " + file.executable + " (or give 'root'); " + PeerLabel(file) +
-                                      " cannot run without it", 0, "root_env");
+    throw InputError(file.source,
+                     "the environment variable " + file.root_env + " is not set: point it at the folder " +
+                         "that holds " + file.executable + " (or give 'root'); " + PeerLabel(file) +
+                         " cannot run without it",
+                     0, "root_env");
   } else {
     out.root = peer_dir.string();
   }
@@ -238,19 +244,22 @@ ResolvedPeer ResolvePeer(const PeerFile& file) {
     if (!exe && file.executable.find('/') == std::string::npos) exe = FindExecutable(file.executable);
   }
   if (!exe) {
-    const std::string looked = given.is_absolute() ? given.string() : (fs::path(out.root) / given).lexically_normal().string();
-    throw InputError(file.source, "the executable " + looked + " is not there or not executable: " + PeerLabel(file) +
-                                      " is not installed" +
-                                      (file.root_env.empty() ? std::string() : " (set " + file.root_env + " to its folder)"),
+    const std::string looked =
+        given.is_absolute() ? given.string() : (fs::path(out.root) / given).lexically_normal().string();
+    throw InputError(file.source,
+                     "the executable " + looked + " is not there or not executable: " + PeerLabel(file) +
+                         " is not installed" +
+                         (file.root_env.empty() ? std::string() : " (set " + file.root_env + " to its folder)"),
                      0, "executable");
   }
   out.paths["exe"] = fs::absolute(*exe).string();
   for (const auto& [name, path] : file.files) {
     const fs::path p = fs::path(path).is_absolute() ? fs::path(path) : fs::path(out.root) / path;
     if (!fs::exists(p)) {
-      throw InputError(file.source, "the file " + p.lexically_normal().string() + " is not there: " + PeerLabel(file) +
-                                        " is not installed" +
-                                        (file.root_env.empty() ? std::string() : " (set " + file.root_env + " to its folder)"),
+      throw InputError(file.source,
+                       "the file " + p.lexically_normal().string() + " is not there: " + PeerLabel(file) +
+                           " is not installed" +
+                           (file.root_env.empty() ? std::string() : " (set " + file.root_env + " to its folder)"),
                        0, "files." + name);
     }
     out.paths[name] = fs::absolute(p).lexically_normal().string();
@@ -268,8 +277,9 @@ ResolvedPeer ResolvePeer(const PeerFile& file) {
   const std::string program = FillTemplate(file.command.front(), fields, file.source, "command");
   const std::optional<std::string> found = FindExecutable(program);
   if (!found) {
-    throw InputError(file.source, "the command's program '" + program + "' is not installed (not found" +
-                                      (program.find('/') == std::string::npos ? std::string(" in PATH") : "") + ")",
+    throw InputError(file.source,
+                     "the command's program '" + program + "' is not installed (not found" +
+                         (program.find('/') == std::string::npos ? std::string(" in PATH") : "") + ")",
                      0, "command");
   }
   out.program = *found;
@@ -355,9 +365,11 @@ StampedTrajectory OnExportedFrames(const StampedTrajectory& trajectory, const Ex
       }
     }
     if (best == by_time.size()) {
-      throw InputError(source, "the time " + FormatNsAsSeconds(p.t_ns) + " is no frame of the export (none within 1 ms)");
+      throw InputError(source,
+                       "the time " + FormatNsAsSeconds(p.t_ns) + " is no frame of the export (none within 1 ms)");
     }
-    if (taken[best]) throw InputError(source, "two poses for the frame at " + FormatNsAsSeconds(frames.stamps_ns[best]));
+    if (taken[best])
+      throw InputError(source, "two poses for the frame at " + FormatNsAsSeconds(frames.stamps_ns[best]));
     taken[best] = true;
     out.push_back({frames.truth[best].t_ns, p.T_w_c});
   }
@@ -421,8 +433,8 @@ StampedTrajectory ExternalPeer::Run(const std::string& dataset, const std::strin
                                 strsignal(outcome.signal) + "); its output is in this log");
     case ProcessOutcome::Kind::kExited:
       if (outcome.exit_code != 0) {
-        throw InputError(log, who + " exited with status " + std::to_string(outcome.exit_code) +
-                                  "; its output is in this log");
+        throw InputError(
+            log, who + " exited with status " + std::to_string(outcome.exit_code) + "; its output is in this log");
       }
       break;
   }
@@ -434,8 +446,8 @@ StampedTrajectory ExternalPeer::Run(const std::string& dataset, const std::strin
   try {
     trajectory = ReadTumTrajectory(trajectory_path);
   } catch (const InputError& e) {
-    throw InputError(log, who + " wrote a malformed trajectory (" + std::string(e.what()) +
-                              "); its output is in this log");
+    throw InputError(log,
+                     who + " wrote a malformed trajectory (" + std::string(e.what()) + "); its output is in this log");
   }
   if (trajectory.empty()) {
     throw InputError(log, who + " wrote an empty trajectory " + trajectory_path + "; its output is in this log");
@@ -443,8 +455,8 @@ StampedTrajectory ExternalPeer::Run(const std::string& dataset, const std::strin
   try {
     return OnExportedFrames(trajectory, ReadExportedFrames(dataset), trajectory_path);
   } catch (const InputError& e) {
-    throw InputError(log, who + " wrote a malformed trajectory (" + std::string(e.what()) +
-                              "); its output is in this log");
+    throw InputError(log,
+                     who + " wrote a malformed trajectory (" + std::string(e.what()) + "); its output is in this log");
   }
 }
 

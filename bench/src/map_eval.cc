@@ -18,9 +18,7 @@ double Cross(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(
 
 // A point exactly on an edge shared by two triangles belongs to one of them only: the two
 // triangles run the edge in opposite directions, and only one direction passes this test.
-bool OwnsEdge(const Vec2& direction) {
-  return direction.y() < 0.0 || (direction.y() == 0.0 && direction.x() > 0.0);
-}
+bool OwnsEdge(const Vec2& direction) { return direction.y() < 0.0 || (direction.y() == 0.0 && direction.x() > 0.0); }
 
 bool Inside(const Vec2 (&t)[3], const Vec2& q) {
   for (int k = 0; k < 3; ++k) {

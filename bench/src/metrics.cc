@@ -46,9 +46,15 @@ json WallId(const std::optional<size_t>& index, const bim::Model* plan) {
 
 json WallMatchingJson(const std::optional<WallMatchingResult>& m, const bim::Model* plan) {
   if (!m) {
-    return {{"precision", nullptr}, {"precision_coplanar", nullptr}, {"match_rate", nullptr},
-            {"detected", nullptr},  {"matched", nullptr},            {"correct", nullptr},
-            {"correct_coplanar", nullptr}, {"matched_spread", nullptr}, {"matched_not_a_wall", nullptr},
+    return {{"precision", nullptr},
+            {"precision_coplanar", nullptr},
+            {"match_rate", nullptr},
+            {"detected", nullptr},
+            {"matched", nullptr},
+            {"correct", nullptr},
+            {"correct_coplanar", nullptr},
+            {"matched_spread", nullptr},
+            {"matched_not_a_wall", nullptr},
             {"walls", nullptr}};
   }
   json walls = json::array();
@@ -137,13 +143,18 @@ json MapWallPlanesJson(const std::optional<MapWallPlaneErrors>& m, const bim::Mo
   if (!m) return nullptr;
   json unlabelled = json::array();
   for (const UnlabelledMapWall& u : m->unlabelled_walls) {
-    unlabelled.push_back({{"map_wall", u.map_wall}, {"label", u.label}, {"observations", u.observations},
-                          {"length_m", u.length_m}, {"stable", u.stable}, {"votes", VoteShares(u.votes, plan)}});
+    unlabelled.push_back({{"map_wall", u.map_wall},
+                          {"label", u.label},
+                          {"observations", u.observations},
+                          {"length_m", u.length_m},
+                          {"stable", u.stable},
+                          {"votes", VoteShares(u.votes, plan)}});
   }
   json walls = json::array();
   for (const MapWallPlaneError& e : m->scored) {
     json w = {{"map_wall", e.map_wall}, {"label_share", e.label_share}, {"observations", e.observations},
-              {"length_m", e.length_m}, {"stable", e.stable}, {"angle_deg", e.angle_deg}, {"offset_m", e.offset_m}};
+              {"length_m", e.length_m}, {"stable", e.stable},           {"angle_deg", e.angle_deg},
+              {"offset_m", e.offset_m}};
     w.update(FaceJson(e.face, plan));
     w["votes"] = VoteShares(e.votes, plan);
     walls.push_back(w);
@@ -220,47 +231,46 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
   const json map_rmse = r.map_error_bim && r.map_error_bim->valid() ? json(r.map_error_bim->stats.rmse) : json(nullptr);
   const json dense_rmse =
       r.dense_error_bim && r.dense_error_bim->valid() ? json(r.dense_error_bim->stats.rmse) : json(nullptr);
-  const json metrics = {
-      {"version", BIMSLAM_VERSION},
-      {"scenario", r.scenario},
-      {"mode", r.mode},
-      {"seed", r.seed},
-      {"frames", r.frames},
-      {"tracked_fraction", r.tracked_fraction},
-      {"failed", r.failed()},
-      {"ate_rmse_m", NullOr(r.ate_rmse_m)},
-      {"ate_bim_frame_rmse_m", NullOr(r.ate_bim_frame_rmse_m)},
-      {"rpe_m_per_m", NullOr(r.rpe_m_per_m)},
-      {"ate_within_maps_rmse_m", NullOr(r.ate_within_maps_rmse_m)},
-      {"maps", MapsJson(r)},
-      {"loops", LoopsJson(r.loops)},
-      {"map_rmse_m", map_rmse},
-      {"dense_map_rmse_m", dense_rmse},
-      {"map",
-       {{"bim", MapJson(r.map_error_bim)},
-        {"as_built", MapJson(r.map_error_as_built)},
-        {"dense_bim", MapJson(r.dense_error_bim)},
-        {"dense_as_built", MapJson(r.dense_error_as_built)},
-        {"dense_keyframes", NullOr(r.dense_keyframes)}}},
-      {"wall_detection", WallDetectionJson(r.wall_detection, r.detection_tolerance)},
-      {"map_wall_planes", MapWallPlanesJson(r.map_wall_planes, plan)},
-      {"wall_matching", WallMatchingJson(r.wall_matching, plan)},
-      {"path_length_m", r.path_length_m},
-      {"duration_s", r.duration_s},
-      {"sequence", SequenceJson(r.sequence)},
-      {"gravity", NullOr(r.gravity)},
-      {"runtime",
-       {{"fps", r.fps},
-        {"align_ms", NullOr(r.runtime.align_ms)},
-        {"match_ms_mean", NullOr(r.runtime.match_ms_mean)},
-        {"relabel_ms_mean", NullOr(r.runtime.relabel_ms_mean)},
-        {"opt_ms_mean", NullOr(r.runtime.opt_ms_mean)},
-        {"opt_calls", NullOr(r.runtime.opt_calls)},
-        {"extract_ms_mean", NullOr(r.runtime.extract_ms_mean)},
-        {"track_ms_mean", NullOr(r.runtime.track_ms_mean)},
-        {"segment_ms_mean", NullOr(r.runtime.segment_ms_mean)},
-        {"detect_ms_mean", NullOr(r.runtime.detect_ms_mean)},
-        {"local_ba_ms_mean", NullOr(r.runtime.local_ba_ms_mean)}}}};
+  const json metrics = {{"version", BIMSLAM_VERSION},
+                        {"scenario", r.scenario},
+                        {"mode", r.mode},
+                        {"seed", r.seed},
+                        {"frames", r.frames},
+                        {"tracked_fraction", r.tracked_fraction},
+                        {"failed", r.failed()},
+                        {"ate_rmse_m", NullOr(r.ate_rmse_m)},
+                        {"ate_bim_frame_rmse_m", NullOr(r.ate_bim_frame_rmse_m)},
+                        {"rpe_m_per_m", NullOr(r.rpe_m_per_m)},
+                        {"ate_within_maps_rmse_m", NullOr(r.ate_within_maps_rmse_m)},
+                        {"maps", MapsJson(r)},
+                        {"loops", LoopsJson(r.loops)},
+                        {"map_rmse_m", map_rmse},
+                        {"dense_map_rmse_m", dense_rmse},
+                        {"map",
+                         {{"bim", MapJson(r.map_error_bim)},
+                          {"as_built", MapJson(r.map_error_as_built)},
+                          {"dense_bim", MapJson(r.dense_error_bim)},
+                          {"dense_as_built", MapJson(r.dense_error_as_built)},
+                          {"dense_keyframes", NullOr(r.dense_keyframes)}}},
+                        {"wall_detection", WallDetectionJson(r.wall_detection, r.detection_tolerance)},
+                        {"map_wall_planes", MapWallPlanesJson(r.map_wall_planes, plan)},
+                        {"wall_matching", WallMatchingJson(r.wall_matching, plan)},
+                        {"path_length_m", r.path_length_m},
+                        {"duration_s", r.duration_s},
+                        {"sequence", SequenceJson(r.sequence)},
+                        {"gravity", NullOr(r.gravity)},
+                        {"runtime",
+                         {{"fps", r.fps},
+                          {"align_ms", NullOr(r.runtime.align_ms)},
+                          {"match_ms_mean", NullOr(r.runtime.match_ms_mean)},
+                          {"relabel_ms_mean", NullOr(r.runtime.relabel_ms_mean)},
+                          {"opt_ms_mean", NullOr(r.runtime.opt_ms_mean)},
+                          {"opt_calls", NullOr(r.runtime.opt_calls)},
+                          {"extract_ms_mean", NullOr(r.runtime.extract_ms_mean)},
+                          {"track_ms_mean", NullOr(r.runtime.track_ms_mean)},
+                          {"segment_ms_mean", NullOr(r.runtime.segment_ms_mean)},
+                          {"detect_ms_mean", NullOr(r.runtime.detect_ms_mean)},
+                          {"local_ba_ms_mean", NullOr(r.runtime.local_ba_ms_mean)}}}};
   return metrics.dump(2) + "\n";
 }
 

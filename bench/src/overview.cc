@@ -245,10 +245,13 @@ OverviewPath TrajectoryPath(const StampedTrajectory& trajectory, const Pose& T_w
 
 std::vector<std::string> OverviewOptions::Validate() const {
   std::vector<std::string> problems;
-  if (width < 16 || height < 16 || width > 8192 || height > 8192) problems.push_back("width and height must be in [16, 8192]");
+  if (width < 16 || height < 16 || width > 8192 || height > 8192)
+    problems.push_back("width and height must be in [16, 8192]");
   if (supersample < 1 || supersample > 4) problems.push_back("supersample must be in [1, 4]");
-  if (!(elevation_rad > 0.0 && elevation_rad < 1.5707963267948966)) problems.push_back("elevation_rad must be in (0, pi/2)");
-  if (!(vertical_fov_rad > 0.05 && vertical_fov_rad < 2.5)) problems.push_back("vertical_fov_rad must be in (0.05, 2.5)");
+  if (!(elevation_rad > 0.0 && elevation_rad < 1.5707963267948966))
+    problems.push_back("elevation_rad must be in (0, pi/2)");
+  if (!(vertical_fov_rad > 0.05 && vertical_fov_rad < 2.5))
+    problems.push_back("vertical_fov_rad must be in (0.05, 2.5)");
   if (!(scene_opacity >= 0.0 && scene_opacity <= 1.0)) problems.push_back("scene_opacity must be in [0, 1]");
   return problems;
 }

@@ -19,8 +19,7 @@ constexpr double kMaxDepth = 4.0;
 
 class Open3dOdometry : public Peer {
  public:
-  explicit Open3dOdometry(const CameraModel& c)
-      : intrinsic_(c.width, c.height, c.fx, c.fy, c.cx, c.cy) {}
+  explicit Open3dOdometry(const CameraModel& c) : intrinsic_(c.width, c.height, c.fx, c.fy, c.cx, c.cy) {}
   std::string name() const override { return "open3d-odometry"; }
 
   std::optional<Pose> Track(const RgbdFrame& frame) override {
@@ -76,7 +75,8 @@ class OpenCvOdometry : public Peer {
     cv::Mat rgb(frame.colour.height(), frame.colour.width(), CV_8UC3, const_cast<Rgb8*>(frame.colour.data()));
     cv::Mat grey;
     cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
-    cv::Mat depth = cv::Mat(frame.depth.height(), frame.depth.width(), CV_32FC1, const_cast<float*>(frame.depth.data())).clone();
+    cv::Mat depth =
+        cv::Mat(frame.depth.height(), frame.depth.width(), CV_32FC1, const_cast<float*>(frame.depth.data())).clone();
     if (previous_grey_.empty()) {
       previous_grey_ = grey;
       previous_depth_ = depth;
@@ -140,8 +140,9 @@ std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camer
   if (name == "opencv-odometry") return std::make_unique<OpenCvOdometry>(camera);
   if (name.rfind("external:", 0) == 0) {
     // A batch peer: it needs the whole sequence exported first (external_peer.h), not frames.
-    throw InputError("--mode", "'" + name + "' is an external program: it runs on scenarios (bimslam run), "
-                               "not frame by frame");
+    throw InputError("--mode", "'" + name +
+                                   "' is an external program: it runs on scenarios (bimslam run), "
+                                   "not frame by frame");
   }
   std::string known;
   for (const std::string& n : ModeNames()) known += (known.empty() ? "" : ", ") + n;

@@ -144,9 +144,12 @@ FrameWallTruth CountWallFacePixels(const RgbdFrame& frame, const Pose& T_w_c, do
 
 const char* ToString(DetectionOutcomeKind kind) {
   switch (kind) {
-    case DetectionOutcomeKind::kTruePositive: return "true_positive";
-    case DetectionOutcomeKind::kNotAWall: return "not_a_wall";
-    case DetectionOutcomeKind::kWrongPlane: return "wrong_plane";
+    case DetectionOutcomeKind::kTruePositive:
+      return "true_positive";
+    case DetectionOutcomeKind::kNotAWall:
+      return "not_a_wall";
+    case DetectionOutcomeKind::kWrongPlane:
+      return "wrong_plane";
   }
   return "unknown";
 }

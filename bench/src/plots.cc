@@ -14,8 +14,7 @@
 namespace bimslam::bench {
 
 void WritePlanOverlay(const bim::Model& plan, const StampedTrajectory& truth, const StampedTrajectory& estimate,
-                      const Pose& T_truth_estimate, const std::string& path,
-                      const std::vector<bim::PlanMark>& marks) {
+                      const Pose& T_truth_estimate, const std::string& path, const std::vector<bim::PlanMark>& marks) {
   bim::PlanOptions options;
   options.title = "plan, ground truth and estimate";
   bim::PlanPath gt{{}, {0, 160, 0}, "ground truth"}, est{{}, {220, 30, 30}, "estimate (aligned)"};
@@ -42,12 +41,15 @@ void WriteAteOverTime(const AteResult& ate, const std::string& title, const std:
     std::snprintf(text, sizeof(text), "%.3f", e);
     cv::putText(image, text, {5, Y(e) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     std::snprintf(text, sizeof(text), "%.0f", t - t0);
-    cv::putText(image, text, {X(t) - 8, H - bottom + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(image, text, {X(t) - 8, H - bottom + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
   }
-  cv::putText(image, "time (s)", {W / 2 - 30, H - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(image, "time (s)", {W / 2 - 30, H - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
   cv::putText(image, "ATE (m)", {5, top - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   std::snprintf(text, sizeof(text), "  RMSE %.3f m", ate.stats.rmse);
-  cv::putText(image, title + text, {left + 90, top - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(image, title + text, {left + 90, top - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
   std::vector<cv::Point> points;
   for (size_t i = 0; i < ate.t_ns.size(); ++i) points.emplace_back(X(ate.t_ns[i] * 1e-9), Y(ate.errors_m[i]));
   cv::polylines(image, points, false, cv::Scalar(30, 30, 220), 2, cv::LINE_AA);

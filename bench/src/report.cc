@@ -216,9 +216,9 @@ ReportInputs CollectSweep(const fs::path& dir) {
   }
   std::string set;
   for (const std::string& s : matrix.set) set += (set.empty() ? "" : ", ") + std::string("`") + s + "`";
-  inputs.notes.push_back("Sweep `" + fs::path(matrix.spec).filename().string() + "`: " + std::to_string(matrix.cells.size()) +
-                         " cells, " + std::to_string(done) + " with results." +
-                         (set.empty() ? "" : " Fixed overrides: " + set + "."));
+  inputs.notes.push_back("Sweep `" + fs::path(matrix.spec).filename().string() +
+                         "`: " + std::to_string(matrix.cells.size()) + " cells, " + std::to_string(done) +
+                         " with results." + (set.empty() ? "" : " Fixed overrides: " + set + "."));
   return inputs;
 }
 
@@ -388,8 +388,8 @@ void CellFiles(const Cells& cells, std::map<std::string, std::string>* files) {
     }
     std::string seeds;
     for (int s : c.seeds) seeds += (seeds.empty() ? "" : " ") + std::to_string(s);
-    line.insert(line.end(), {seeds, std::to_string(c.seeds.size()), std::to_string(c.failed_runs),
-                             std::to_string(c.missing)});
+    line.insert(line.end(),
+                {seeds, std::to_string(c.seeds.size()), std::to_string(c.failed_runs), std::to_string(c.missing)});
     json metrics = json::object();
     for (const std::string& m : ReportMetricNames()) {
       const SeedSummary& s = c.metrics.at(m);
@@ -416,8 +416,8 @@ void CellFiles(const Cells& cells, std::map<std::string, std::string>* files) {
 std::string CellsMarkdown(const Cells& cells) {
   std::vector<std::string> header = {"scenario", "mode"};
   for (const std::string& k : cells.keys) header.push_back("`" + k + "`");
-  header.insert(header.end(), {"seeds", "failed", "ATE (mm)", "ATE 95 % (mm)", "map RMSE (mm)",
-                               "precision, strict (%)", "match rate (%)", "tracked (%)"});
+  header.insert(header.end(), {"seeds", "failed", "ATE (mm)", "ATE 95 % (mm)", "map RMSE (mm)", "precision, strict (%)",
+                               "match rate (%)", "tracked (%)"});
   std::vector<std::vector<std::string>> rows;
   for (const ReportCell& c : cells.all) {
     std::vector<std::string> row = {c.scenario, c.mode};
@@ -425,11 +425,11 @@ std::string CellsMarkdown(const Cells& cells) {
     std::string failures = std::to_string(c.failed_runs);
     if (c.missing) failures += " (+" + std::to_string(c.missing) + " without result)";
     const SeedSummary& ate = c.metrics.at("ate_rmse_m");
-    row.insert(row.end(), {std::to_string(c.seeds.size()), failures, MeanStd(ate, 1000.0),
-                           ate.ci95 ? "± " + Format("%.1f", 1000.0 * *ate.ci95) : kMissing,
-                           MeanStd(c.metrics.at("map_rmse_m"), 1000.0),
-                           MeanStd(c.metrics.at("matching_precision"), 100.0),
-                           MeanStd(c.metrics.at("match_rate"), 100.0), MeanStd(c.metrics.at("tracked_fraction"), 100.0)});
+    row.insert(row.end(),
+               {std::to_string(c.seeds.size()), failures, MeanStd(ate, 1000.0),
+                ate.ci95 ? "± " + Format("%.1f", 1000.0 * *ate.ci95) : kMissing,
+                MeanStd(c.metrics.at("map_rmse_m"), 1000.0), MeanStd(c.metrics.at("matching_precision"), 100.0),
+                MeanStd(c.metrics.at("match_rate"), 100.0), MeanStd(c.metrics.at("tracked_fraction"), 100.0)});
     rows.push_back(row);
   }
   return MarkdownTable(header, rows);
@@ -478,7 +478,8 @@ std::string ModeTables(const Cells& cells, const std::string& metric, const std:
       }
       json jrow = {{"scenario", s}, {"modes", jmodes}};
       if (diff) {
-        const std::optional<double> d = Diff(cells.Mean(s, "walls", config, metric), cells.Mean(s, "bim", config, metric));
+        const std::optional<double> d =
+            Diff(cells.Mean(s, "walls", config, metric), cells.Mean(s, "bim", config, metric));
         line.push_back(Csv(d));
         if (config_diff) {
           diffs.push_back(d);
@@ -545,16 +546,18 @@ std::string MatchingFiles(const Cells& cells, std::map<std::string, std::string>
                              Csv(m.at("matching_precision_coplanar").mean), Csv(m.at("match_rate").mean),
                              c.correct ? std::to_string(*c.correct) : "", c.matched ? std::to_string(*c.matched) : "",
                              Csv(m.at("detection_precision").mean), Csv(m.at("detection_recall").mean)});
-    row.insert(row.end(), {MeanStd(m.at("matching_precision"), 100.0), MeanStd(m.at("matching_precision_coplanar"), 100.0),
-                           MeanStd(m.at("match_rate"), 100.0),
-                           c.correct && c.matched ? std::to_string(*c.correct) + " / " + std::to_string(*c.matched) : kMissing,
-                           MeanStd(m.at("detection_precision"), 100.0), MeanStd(m.at("detection_recall"), 100.0)});
+    row.insert(row.end(),
+               {MeanStd(m.at("matching_precision"), 100.0), MeanStd(m.at("matching_precision_coplanar"), 100.0),
+                MeanStd(m.at("match_rate"), 100.0),
+                c.correct && c.matched ? std::to_string(*c.correct) + " / " + std::to_string(*c.matched) : kMissing,
+                MeanStd(m.at("detection_precision"), 100.0), MeanStd(m.at("detection_recall"), 100.0)});
     csv += CsvLine(line);
     md_rows.push_back(row);
     rows.push_back({{"scenario", c.scenario},
                     {"mode", c.mode},
                     {"config", config},
-                    {"precision", {{"mean", Json(m.at("matching_precision").mean)}, {"std", Json(m.at("matching_precision").std)}}},
+                    {"precision",
+                     {{"mean", Json(m.at("matching_precision").mean)}, {"std", Json(m.at("matching_precision").std)}}},
                     {"precision_coplanar", Json(m.at("matching_precision_coplanar").mean)},
                     {"match_rate", Json(m.at("match_rate").mean)},
                     {"correct_sum", c.correct ? json(*c.correct) : json(nullptr)},
@@ -666,12 +669,17 @@ std::string RobustnessTable(const Cells& cells, const PriorGroup& group, std::st
       const std::string name = PriorSettingName(group.perturbed[i]);
       *csv += CsvLine({group.others, name, scenario, Csv(base_ate.mean), Csv(base_mr), Csv(ate.mean), Csv(ate.std),
                        Csv(mr), Csv(change)});
-      jsettings.push_back({{"setting", name}, {"ate_mean_m", Json(ate.mean)}, {"ate_std_m", Json(ate.std)},
-                           {"match_rate", Json(mr)}, {"rel_err_percent", Json(change)}});
+      jsettings.push_back({{"setting", name},
+                           {"ate_mean_m", Json(ate.mean)},
+                           {"ate_std_m", Json(ate.std)},
+                           {"match_rate", Json(mr)},
+                           {"rel_err_percent", Json(change)}});
     }
     rows.push_back(row);
-    jrows.push_back({{"scenario", scenario}, {"nominal_ate_m", Json(base_ate.mean)},
-                     {"nominal_match_rate", Json(base_mr)}, {"settings", jsettings}});
+    jrows.push_back({{"scenario", scenario},
+                     {"nominal_ate_m", Json(base_ate.mean)},
+                     {"nominal_match_rate", Json(base_mr)},
+                     {"settings", jsettings}});
   }
   if (rows.empty()) return "";
   if (rows.size() > 1) {
@@ -766,12 +774,24 @@ std::vector<std::vector<GridPoint>> GridPoints(const GridSlice& slice) {
 // The slice's CSV, JSON and PNGs into `files`; its part of report.md (empty without values).
 std::string HeatMapOutputs(const GridSlice& slice, const std::vector<std::vector<GridPoint>>& points,
                            std::map<std::string, std::string>* files) {
-  HeatMap change{"ATE change (%) of " + slice.mode + " against each scenario's grid mean", slice.row_key,
-                 slice.column_key, "%", slice.rows, slice.columns, {}, true};
-  HeatMap precision{"Matching precision, strict (%), " + slice.mode, slice.row_key, slice.column_key, "%",
-                    slice.rows, slice.columns, {}, false};
-  std::string csv = CsvLine({slice.row_key, slice.column_key, "ate_change_percent", "ate_mean_m", "precision_mean",
-                             "scenarios"});
+  HeatMap change{"ATE change (%) of " + slice.mode + " against each scenario's grid mean",
+                 slice.row_key,
+                 slice.column_key,
+                 "%",
+                 slice.rows,
+                 slice.columns,
+                 {},
+                 true};
+  HeatMap precision{"Matching precision, strict (%), " + slice.mode,
+                    slice.row_key,
+                    slice.column_key,
+                    "%",
+                    slice.rows,
+                    slice.columns,
+                    {},
+                    false};
+  std::string csv =
+      CsvLine({slice.row_key, slice.column_key, "ate_change_percent", "ate_mean_m", "precision_mean", "scenarios"});
   json jpoints = json::array();
   bool any_ate = false, any_precision = false;
   for (size_t r = 0; r < points.size(); ++r) {
@@ -785,8 +805,10 @@ std::string HeatMapOutputs(const GridSlice& slice, const std::vector<std::vector
       any_precision = any_precision || p.precision;
       csv += CsvLine({slice.rows[r], slice.columns[c], Csv(p.ate_change_percent), Csv(p.ate_mean_m), Csv(p.precision),
                       std::to_string(p.scenarios)});
-      jpoints.push_back({{slice.row_key, slice.rows[r]}, {slice.column_key, slice.columns[c]},
-                         {"ate_change_percent", Json(p.ate_change_percent)}, {"ate_mean_m", Json(p.ate_mean_m)},
+      jpoints.push_back({{slice.row_key, slice.rows[r]},
+                         {slice.column_key, slice.columns[c]},
+                         {"ate_change_percent", Json(p.ate_change_percent)},
+                         {"ate_mean_m", Json(p.ate_mean_m)},
                          {"precision_mean", Json(p.precision)}});
     }
   }
@@ -941,16 +963,18 @@ std::map<std::string, std::string> MakeReport(const ReportInputs& inputs) {
   CellFiles(cells, &files);
   std::string md = "# bimslam report\n\n";
   for (const std::string& n : inputs.notes) md += n + "\n";
-  md += "\n" + std::to_string(inputs.runs.size()) + " runs in " + std::to_string(cells.all.size()) + " cells (scenario × mode";
+  md += "\n" + std::to_string(inputs.runs.size()) + " runs in " + std::to_string(cells.all.size()) +
+        " cells (scenario × mode";
   md += cells.keys.empty() ? "" : " × `" + [&] {
     std::string k;
     for (const std::string& key : cells.keys) k += (k.empty() ? "" : "` × `") + key;
     return k;
   }() + "`";
-  md += "), over seeds. Values are mean ± sample std over seeds; the 95 % interval of the mean uses Student's t. "
-        "ATE, RPE and map RMSE leave out the runs tracked on less than half their frames (\"failed\") and are a dash "
-        "when most of a cell's runs failed, as the paper's tables. Full ATE: every estimated frame, one SE(3) "
-        "alignment (metrics.json `ate_rmse_m`).\n";
+  md +=
+      "), over seeds. Values are mean ± sample std over seeds; the 95 % interval of the mean uses Student's t. "
+      "ATE, RPE and map RMSE leave out the runs tracked on less than half their frames (\"failed\") and are a dash "
+      "when most of a cell's runs failed, as the paper's tables. Full ATE: every estimated frame, one SE(3) "
+      "alignment (metrics.json `ate_rmse_m`).\n";
   if (!inputs.missing.empty()) {
     md += "\n**Cells without results** (" + std::to_string(inputs.missing.size()) + "):\n\n";
     std::vector<std::string> lines;
@@ -961,27 +985,34 @@ std::map<std::string, std::string> MakeReport(const ReportInputs& inputs) {
     std::sort(lines.begin(), lines.end());
     for (const std::string& l : lines) md += l;
   }
-  md += "\n## Per cell\n\n[cells.csv](cells.csv), [cells.json](cells.json) (every metric: mean, std, 95 % interval, n).\n\n";
+  md +=
+      "\n## Per cell\n\n[cells.csv](cells.csv), [cells.json](cells.json) (every metric: mean, std, 95 % interval, "
+      "n).\n\n";
   md += CellsMarkdown(cells);
-  md += "\n## ATE\n\nFull ATE (mm) per sequence and mode; Diff = (walls − bim) / walls, positive where bim is better "
-        "(the paper's Table III). [ate.csv](ate.csv), [ate.json](ate.json).\n";
+  md +=
+      "\n## ATE\n\nFull ATE (mm) per sequence and mode; Diff = (walls − bim) / walls, positive where bim is better "
+      "(the paper's Table III). [ate.csv](ate.csv), [ate.json](ate.json).\n";
   md += ModeTables(cells, "ate_rmse_m", "Full ATE (mm)", "ate", &files);
-  md += "\n## Map RMSE\n\nMap points against the BIM (mm), as the paper's point-cloud table. "
-        "[map_rmse.csv](map_rmse.csv), [map_rmse.json](map_rmse.json).\n";
+  md +=
+      "\n## Map RMSE\n\nMap points against the BIM (mm), as the paper's point-cloud table. "
+      "[map_rmse.csv](map_rmse.csv), [map_rmse.json](map_rmse.json).\n";
   md += ModeTables(cells, "map_rmse_m", "Map RMSE vs BIM (mm)", "map_rmse", &files);
-  md += "\n## Matching precision\n\nStrict: correct / matched against the pixel labels' face; coplanar also counts a "
-        "face in the same plane. [matching.csv](matching.csv), [matching.json](matching.json).\n";
+  md +=
+      "\n## Matching precision\n\nStrict: correct / matched against the pixel labels' face; coplanar also counts a "
+      "face in the same plane. [matching.csv](matching.csv), [matching.json](matching.json).\n";
   md += MatchingFiles(cells, &files);
   const std::string robustness = RobustnessFiles(cells, &files);
   if (!robustness.empty()) {
-    md += "\n## Robustness to the prior\n\n[robustness.csv](robustness.csv), [robustness.json](robustness.json).\n" + robustness;
+    md += "\n## Robustness to the prior\n\n[robustness.csv](robustness.csv), [robustness.json](robustness.json).\n" +
+          robustness;
   }
   const std::string heat = HeatMapFiles(cells, &files);
   if (!heat.empty()) {
-    md += "\n## Heat maps\n\nATE change: per scenario (mean ATE at the point − its mean over the grid) / that mean, in "
-          "per cent, then the mean over the scenarios (negative is better than the scenario's grid average). "
-          "Precision: strict matching precision, the mean over the scenarios. A grey point lacks a scenario's value.\n" +
-          heat;
+    md +=
+        "\n## Heat maps\n\nATE change: per scenario (mean ATE at the point − its mean over the grid) / that mean, in "
+        "per cent, then the mean over the scenarios (negative is better than the scenario's grid average). "
+        "Precision: strict matching precision, the mean over the scenarios. A grey point lacks a scenario's value.\n" +
+        heat;
   }
   files["report.md"] = md;
   return files;

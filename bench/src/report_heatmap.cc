@@ -83,9 +83,9 @@ std::string HeatMapPng(const HeatMap& map) {
       Text(image, Number(*v), (cell.tl() + cell.br()) / 2, 0.5, luminance > 128 ? kInk : kWhite, true);
     }
   }
-  const std::string scale = any ? "colour: " + Number(low) + " to " + Number(high) + " " + map.unit + ", brighter is " +
-                                      "better"
-                                : "no values";
+  const std::string scale =
+      any ? "colour: " + Number(low) + " to " + Number(high) + " " + map.unit + ", brighter is " + "better"
+          : "no values";
   Text(image, scale, {12, height - 20}, 0.45, kInk);
   std::vector<unsigned char> png;
   if (!cv::imencode(".png", image, png)) throw InputError(map.title, "the heat map could not be encoded as PNG");

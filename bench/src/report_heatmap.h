@@ -10,9 +10,9 @@ namespace bimslam::bench {
 
 struct HeatMap {
   std::string title, row_key, column_key, unit;
-  std::vector<std::string> rows, columns;               // the keys' values, top to bottom, left to right
+  std::vector<std::string> rows, columns;                  // the keys' values, top to bottom, left to right
   std::vector<std::vector<std::optional<double>>> values;  // [row][column]
-  bool lower_is_better = true;                          // the colour scale: dark is worse
+  bool lower_is_better = true;                             // the colour scale: dark is worse
 };
 
 std::string HeatMapPng(const HeatMap& map);

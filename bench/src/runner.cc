@@ -192,7 +192,8 @@ LoopScore ScoreLoops(const slam::LoopReport& report, const StampedTrajectory& tr
     }
     return s;
   };
-  for (const slam::LoopRecord& loop : report.loops) score.loops.push_back(judge(loop, &score.correct, &score.false_loops));
+  for (const slam::LoopRecord& loop : report.loops)
+    score.loops.push_back(judge(loop, &score.correct, &score.false_loops));
   for (const slam::LoopRecord& loop : report.refused) {
     score.refused.push_back(judge(loop, &score.refused_correct, &score.refused_false));
   }
@@ -319,8 +320,8 @@ PeerRun RunExternalPeer(const ExternalPeer& peer, const scenes::Scene& scene, co
   std::error_code ec;
   const bool temporary = out_dir.empty();
   const fs::path run_dir =
-      temporary ? fs::temp_directory_path() / ("bimslam-" + s.name + "-" + std::to_string(::getpid()) + "-" +
-                                               std::to_string(seed))
+      temporary ? fs::temp_directory_path() /
+                      ("bimslam-" + s.name + "-" + std::to_string(::getpid()) + "-" + std::to_string(seed))
                 : fs::path(out_dir);
   fs::create_directories(run_dir, ec);
   if (ec) throw InputError(run_dir.string(), "cannot be created: " + ec.message());
@@ -358,8 +359,9 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   // The two walls the user names for the initial alignment are walls of the prior they hold:
   // omission never takes them (the paper's omission robustness is about the other walls).
   const std::vector<std::string> init_walls =
-      s.init_walls.empty() ? WallsAroundStart(setup.plan, setup.trajectory.PoseAt(setup.trajectory.start_ns()).translation())
-                           : s.init_walls;
+      s.init_walls.empty()
+          ? WallsAroundStart(setup.plan, setup.trajectory.PoseAt(setup.trajectory.start_ns()).translation())
+          : s.init_walls;
   if (init_walls.empty() && mode == "bim") {
     throw InputError(s.source, "no two perpendicular walls are in view anywhere along the walk; name two in init_walls",
                      0, "init_walls");
@@ -373,7 +375,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     }
   }
   if (s.prior_deviation.max_offset_m > 0.0 || s.prior_deviation.max_angle_rad > 0.0) {
-    prior = bim::Deviate(prior, s.prior_deviation.max_offset_m, s.prior_deviation.max_angle_rad, s.prior_seed ^ 0x9e3779b97f4a7c15ull);
+    prior = bim::Deviate(prior, s.prior_deviation.max_offset_m, s.prior_deviation.max_angle_rad,
+                         s.prior_seed ^ 0x9e3779b97f4a7c15ull);
   }
   slam::SystemOptions slam_options = s.slam;
   slam_options.bim.init_walls = init_walls;
@@ -465,7 +468,8 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
     std::vector<bim::PlanMark> marks;
     // Only the maps whose own alignment was confirmed are judged; the whole trajectory is written
     // in the BIM frame, maps without one placed by the nearest that has one.
-    const StampedTrajectory confirmed = slam_mode ? slam_mode->BimFrameTrajectory(/*own_only=*/true) : StampedTrajectory{};
+    const StampedTrajectory confirmed =
+        slam_mode ? slam_mode->BimFrameTrajectory(/*own_only=*/true) : StampedTrajectory{};
     if (!confirmed.empty()) {
       const std::vector<WallDeviation> deviations =
           Deviations(*slam_mode->result(), prior, confirmed, ViewOf(s.sensor), 2.0, slam_mode->options().bim);
@@ -478,9 +482,9 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
                      (fs::path(out_dir) / "plan_overlay.png").string(), marks);
     if (ate) WriteAteOverTime(*ate, s.name + " " + mode, (fs::path(out_dir) / "ate_over_time.png").string());
     OverviewContent overview{&setup.scene, &setup.plan, map_w, {}, {}, s.name + " " + mode};
-    overview.paths = {TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"),
-                      TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30},
-                                     "estimate (aligned)")};
+    overview.paths = {
+        TrajectoryPath(run.truth, Pose(), {0, 160, 0}, "ground truth"),
+        TrajectoryPath(run.estimate, ate ? ate->T_reference_estimate : Pose(), {220, 30, 30}, "estimate (aligned)")};
     WriteOverview(overview, (fs::path(out_dir) / "overview.png").string());
     if (slam_mode && slam_mode->result()->bim) {
       WriteFileAtomically((fs::path(out_dir) / "bim_matches.json").string(),
@@ -608,8 +612,8 @@ DetectionEvaluation EvaluateWallDetection(const Scenario& s, size_t every, const
     for (int v = 0; v < frame.depth.height(); ++v) {
       for (int u = 0; u < frame.depth.width(); ++u) {
         const float z = frame.depth(u, v);
-        if (labels.semantic(u, v) != SemanticClass::kWall || labels.wall_index(u, v) < 0 || labels.wall_face(u, v) == 0 ||
-            !(std::isfinite(z) && z > 0.f && z <= out.tolerance.max_depth_m)) {
+        if (labels.semantic(u, v) != SemanticClass::kWall || labels.wall_index(u, v) < 0 ||
+            labels.wall_face(u, v) == 0 || !(std::isfinite(z) && z > 0.f && z <= out.tolerance.max_depth_m)) {
           continue;
         }
         const WallFace face{static_cast<size_t>(labels.wall_index(u, v)), labels.wall_face(u, v) > 0 ? +1 : -1};

@@ -268,8 +268,9 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
   if (!root.IsMap()) throw InputError(source, "a scenario must be a YAML mapping");
   for (const std::string& o : overrides) ApplyOverride(root, o, source);
   const Reader r(source);
-  r.Keys(root, "", {"name", "building", "stage", "as_built", "trajectory", "sensor", "render", "prior", "init_walls",
-                    "slam", "runs", "seed"});
+  r.Keys(root, "",
+         {"name", "building", "stage", "as_built", "trajectory", "sensor", "render", "prior", "init_walls", "slam",
+          "runs", "seed"});
   Scenario s;
   s.source = source;
   s.name = root["name"] ? r.Get<std::string>(root["name"], "name", "a string")
@@ -299,24 +300,33 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
     if (s.runs < 1 || s.runs > 100) r.Fail(root["runs"], "runs", "must be in [1, 100]");
   }
   if (const YAML::Node a = root["as_built"]) {
-    r.Keys(a, "as_built", {"tolerance_offset_m", "tolerance_angle_deg", "deviations", "not_built",
-                           "not_built_fraction", "partial", "partial_fraction", "clutter_density"});
+    r.Keys(a, "as_built",
+           {"tolerance_offset_m", "tolerance_angle_deg", "deviations", "not_built", "not_built_fraction", "partial",
+            "partial_fraction", "clutter_density"});
     scenes::SceneOptions& o = s.as_built;
-    if (a["tolerance_offset_m"]) o.tolerance_offset_m = r.Get<double>(a["tolerance_offset_m"], "as_built.tolerance_offset_m", "a number");
-    if (a["tolerance_angle_deg"]) o.tolerance_angle_rad = kDegree * r.Get<double>(a["tolerance_angle_deg"], "as_built.tolerance_angle_deg", "a number");
+    if (a["tolerance_offset_m"])
+      o.tolerance_offset_m = r.Get<double>(a["tolerance_offset_m"], "as_built.tolerance_offset_m", "a number");
+    if (a["tolerance_angle_deg"])
+      o.tolerance_angle_rad =
+          kDegree * r.Get<double>(a["tolerance_angle_deg"], "as_built.tolerance_angle_deg", "a number");
     if (a["not_built"]) o.not_built = r.Ids(a["not_built"], "as_built.not_built");
     if (a["partial"]) o.partial = r.Ids(a["partial"], "as_built.partial");
-    if (a["not_built_fraction"]) o.not_built_fraction = r.Get<double>(a["not_built_fraction"], "as_built.not_built_fraction", "a number");
-    if (a["partial_fraction"]) o.partial_fraction = r.Get<double>(a["partial_fraction"], "as_built.partial_fraction", "a number");
-    if (a["clutter_density"]) o.clutter_density = r.Get<double>(a["clutter_density"], "as_built.clutter_density", "a number");
+    if (a["not_built_fraction"])
+      o.not_built_fraction = r.Get<double>(a["not_built_fraction"], "as_built.not_built_fraction", "a number");
+    if (a["partial_fraction"])
+      o.partial_fraction = r.Get<double>(a["partial_fraction"], "as_built.partial_fraction", "a number");
+    if (a["clutter_density"])
+      o.clutter_density = r.Get<double>(a["clutter_density"], "as_built.clutter_density", "a number");
     if (const YAML::Node d = a["deviations"]) {
       if (!d.IsSequence()) r.Fail(d, "as_built.deviations", "must be a list");
       for (const auto& item : d) {
         r.Keys(item, "as_built.deviations[]", {"id", "offset_m", "angle_deg"});
         scenes::WallDeviation dev;
         dev.id = r.Get<std::string>(item["id"], "as_built.deviations[].id", "a wall id");
-        if (item["offset_m"]) dev.offset_m = r.Get<double>(item["offset_m"], "as_built.deviations[].offset_m", "a number");
-        if (item["angle_deg"]) dev.angle_rad = kDegree * r.Get<double>(item["angle_deg"], "as_built.deviations[].angle_deg", "a number");
+        if (item["offset_m"])
+          dev.offset_m = r.Get<double>(item["offset_m"], "as_built.deviations[].offset_m", "a number");
+        if (item["angle_deg"])
+          dev.angle_rad = kDegree * r.Get<double>(item["angle_deg"], "as_built.deviations[].angle_deg", "a number");
         o.deviations.push_back(dev);
       }
     }
@@ -328,7 +338,8 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
     if (t["path_length_m"]) s.path_length_m = r.Get<double>(t["path_length_m"], "trajectory.path_length_m", "a number");
     if (t["duration_s"]) s.duration_s = r.Get<double>(t["duration_s"], "trajectory.duration_s", "a number");
     if (s.path_length_m < 0.0 || s.duration_s < 0.0) r.Fail(t, "trajectory", "lengths and durations must be >= 0");
-    if (s.path_length_m > 0.0 && !(s.duration_s > 0.0)) r.Fail(t, "trajectory.duration_s", "path_length_m needs duration_s");
+    if (s.path_length_m > 0.0 && !(s.duration_s > 0.0))
+      r.Fail(t, "trajectory.duration_s", "path_length_m needs duration_s");
     if (const YAML::Node w = t["waypoints"]) {
       if (!w.IsSequence()) r.Fail(w, "trajectory.waypoints", "must be a list of [x, y]");
       for (const auto& p : w) {
@@ -343,17 +354,26 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
       if (!s.waypoints.empty()) r.Fail(sp, "trajectory.spaces", "give waypoints or spaces, not both");
     }
     if (const YAML::Node w = t["walk"]) {
-      r.Keys(w, "trajectory.walk", {"peak_speed", "peak_turn_rate", "eye_height", "gaze_pitch", "bob_amplitude",
-                                    "step_frequency", "sway_amplitude", "look_amplitude", "look_period_s", "gaze_seek",
-                                    "gaze_wander_rate", "inspect_walls_m", "pause_s", "corner_cut_m", "seed"});
+      r.Keys(w, "trajectory.walk",
+             {"peak_speed", "peak_turn_rate", "eye_height", "gaze_pitch", "bob_amplitude", "step_frequency",
+              "sway_amplitude", "look_amplitude", "look_period_s", "gaze_seek", "gaze_wander_rate", "inspect_walls_m",
+              "pause_s", "corner_cut_m", "seed"});
       sim::WalkOptions& o = s.walk;
-      for (const auto& [key, field] : std::initializer_list<std::pair<const char*, double*>>{
-               {"peak_speed", &o.peak_speed}, {"peak_turn_rate", &o.peak_turn_rate}, {"eye_height", &o.eye_height},
-               {"gaze_pitch", &o.gaze_pitch}, {"bob_amplitude", &o.bob_amplitude}, {"step_frequency", &o.step_frequency},
-               {"sway_amplitude", &o.sway_amplitude}, {"look_amplitude", &o.look_amplitude},
-               {"look_period_s", &o.look_period_s}, {"gaze_seek", &o.gaze_seek},
-               {"gaze_wander_rate", &o.gaze_wander_rate}, {"inspect_walls_m", &o.inspect_walls_m},
-               {"pause_s", &o.pause_s}, {"corner_cut_m", &o.corner_cut_m}}) {
+      for (const auto& [key, field] :
+           std::initializer_list<std::pair<const char*, double*>>{{"peak_speed", &o.peak_speed},
+                                                                  {"peak_turn_rate", &o.peak_turn_rate},
+                                                                  {"eye_height", &o.eye_height},
+                                                                  {"gaze_pitch", &o.gaze_pitch},
+                                                                  {"bob_amplitude", &o.bob_amplitude},
+                                                                  {"step_frequency", &o.step_frequency},
+                                                                  {"sway_amplitude", &o.sway_amplitude},
+                                                                  {"look_amplitude", &o.look_amplitude},
+                                                                  {"look_period_s", &o.look_period_s},
+                                                                  {"gaze_seek", &o.gaze_seek},
+                                                                  {"gaze_wander_rate", &o.gaze_wander_rate},
+                                                                  {"inspect_walls_m", &o.inspect_walls_m},
+                                                                  {"pause_s", &o.pause_s},
+                                                                  {"corner_cut_m", &o.corner_cut_m}}) {
         if (w[key]) *field = r.Get<double>(w[key], std::string("trajectory.walk.") + key, "a number");
       }
       if (w["seed"]) o.seed = r.Get<std::uint64_t>(w["seed"], "trajectory.walk.seed", "a non-negative integer");
@@ -362,8 +382,11 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
     }
     if (const YAML::Node tm = t["timing"]) {
       r.Keys(tm, "trajectory.timing", {"jitter_sigma_s", "drop_probability"});
-      if (tm["jitter_sigma_s"]) s.timing.jitter_sigma_s = r.Get<double>(tm["jitter_sigma_s"], "trajectory.timing.jitter_sigma_s", "a number");
-      if (tm["drop_probability"]) s.timing.drop_probability = r.Get<double>(tm["drop_probability"], "trajectory.timing.drop_probability", "a number");
+      if (tm["jitter_sigma_s"])
+        s.timing.jitter_sigma_s = r.Get<double>(tm["jitter_sigma_s"], "trajectory.timing.jitter_sigma_s", "a number");
+      if (tm["drop_probability"])
+        s.timing.drop_probability =
+            r.Get<double>(tm["drop_probability"], "trajectory.timing.drop_probability", "a number");
       const auto problems = s.timing.Validate();
       if (!problems.empty()) r.Fail(tm, "trajectory.timing", problems.front());
     }
@@ -402,7 +425,8 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
       } else if (d.IsScalar() && d.as<std::string>() == "severe") {
         s.prior_deviation = bim::kSevereDeviation;
       } else if (d.IsSequence() && d.size() == 2) {
-        s.prior_deviation = {r.Get<double>(d[0], "prior.deviate", "a number"), kDegree * r.Get<double>(d[1], "prior.deviate", "a number")};
+        s.prior_deviation = {r.Get<double>(d[0], "prior.deviate", "a number"),
+                             kDegree * r.Get<double>(d[1], "prior.deviate", "a number")};
       } else {
         r.Fail(d, "prior.deviate", "must be moderate, severe or [offset_m, angle_deg]");
       }

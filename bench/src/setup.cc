@@ -19,8 +19,9 @@ SimulatedSetup BuildSimulated(const Scenario& s) {
     if (!known) {
       std::string names;
       for (const scenes::Space& space : building.spaces) names += (names.empty() ? "" : ", ") + space.name;
-      throw InputError(s.source, "no space '" + name + "' in the building (spaces: " +
-                                     (names.empty() ? "none" : names) + ")", 0, "trajectory.spaces");
+      throw InputError(s.source,
+                       "no space '" + name + "' in the building (spaces: " + (names.empty() ? "none" : names) + ")", 0,
+                       "trajectory.spaces");
     }
   }
   scenes::SceneOptions options = s.as_built;

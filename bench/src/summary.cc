@@ -203,9 +203,8 @@ void Table(std::ostringstream& md, const Cells& cells, const std::string& scenar
 
 // A column of one value: its mean, scaled and formatted.
 Column One(std::string title, Value value, Over over, double scale, const char* format) {
-  return {std::move(title), [=](const std::vector<const RunResult*>* runs) {
-            return Format(Mean(runs, value, over), scale, format);
-          }};
+  return {std::move(title),
+          [=](const std::vector<const RunResult*>* runs) { return Format(Mean(runs, value, over), scale, format); }};
 }
 // A column of several values joined by " / ".
 Column Several(std::string title, std::vector<Value> values, Over over, double scale, const char* format) {
@@ -234,73 +233,102 @@ void ScenarioTables(std::ostringstream& md, const Cells& cells, const std::strin
      << "map RMSE over points within 0.5 m of a wall face: the map's points, and the dense cloud "
      << "of keyframe depth at the final poses)\n\n";
   Table(md, cells, sc,
-        {One("full ATE", [](R r) { return r.ate_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
-         One("ATE, BIM frame", [](R r) { return r.ate_bim_frame_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
-         One("RPE m/m", [](R r) { return r.rpe_m_per_m; }, Over::kTracked, 1.0, "%.3f"),
-         One("tracked", [](R r) { return std::optional<double>(r.tracked_fraction); }, Over::kAll, 100.0, "%.1f %%"),
-         One("map vs BIM, points", [](R r) { return Rmse(r.map_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
-         One("map vs BIM, dense", [](R r) { return Rmse(r.dense_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
-         One("map vs as-built, points", [](R r) { return Rmse(r.map_error_as_built); }, Over::kTracked, 1000.0, "%.0f"),
-         One("map vs as-built, dense", [](R r) { return Rmse(r.dense_error_as_built); }, Over::kTracked, 1000.0,
+        {One(
+             "full ATE", [](R r) { return r.ate_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
+         One(
+             "ATE, BIM frame", [](R r) { return r.ate_bim_frame_rmse_m; }, Over::kTracked, 1000.0, "%.1f"),
+         One(
+             "RPE m/m", [](R r) { return r.rpe_m_per_m; }, Over::kTracked, 1.0, "%.3f"),
+         One(
+             "tracked", [](R r) { return std::optional<double>(r.tracked_fraction); }, Over::kAll, 100.0, "%.1f %%"),
+         One(
+             "map vs BIM, points", [](R r) { return Rmse(r.map_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
+         One(
+             "map vs BIM, dense", [](R r) { return Rmse(r.dense_error_bim); }, Over::kTracked, 1000.0, "%.0f"),
+         One(
+             "map vs as-built, points", [](R r) { return Rmse(r.map_error_as_built); }, Over::kTracked, 1000.0, "%.0f"),
+         One(
+             "map vs as-built, dense", [](R r) { return Rmse(r.dense_error_as_built); }, Over::kTracked, 1000.0,
              "%.0f")});
   md << "\nWalls (detection per frame against the labels; map walls against the as-built faces they show; "
         "matching against the BIM)\n\n";
-  Table(md, cells, sc,
-        {One("detection precision", [](R r) { return Detection(r, &WallDetectionResult::precision); }, Over::kAll,
-             100.0, "%.1f %%"),
-         One("detection recall", [](R r) { return Detection(r, &WallDetectionResult::recall); }, Over::kAll, 100.0,
-             "%.1f %%"),
-         Several("detections: all / not a wall / wrong plane",
-                 {[](R r) { return DetectionCount(r, &WallDetectionResult::detections); },
-                  [](R r) { return DetectionCount(r, &WallDetectionResult::not_a_wall); },
-                  [](R r) { return DetectionCount(r, &WallDetectionResult::wrong_plane); }},
-                 Over::kAll, 1.0, "%.0f"),
-         Several("map walls: stable / scored / all",
-                 {[](R r) { return MapWallsStable(r); }, [](R r) { return MapWallsScored(r); },
-                  [](R r) { return MapWalls(r); }},
-                 Over::kAll, 1.0, "%.0f"),
-         PlaneColumn("stable walls: angle deg, mean / median / max", &MapWallPlaneErrors::stable_angle_deg, 1.0,
-                     "%.2f"),
-         PlaneColumn("stable walls: offset mm, mean / median / max", &MapWallPlaneErrors::stable_offset_m, 1000.0,
-                     "%.0f"),
-         PlaneColumn("all walls: angle deg, mean / median / max", &MapWallPlaneErrors::angle_deg, 1.0, "%.2f"),
-         PlaneColumn("all walls: offset mm, mean / median / max", &MapWallPlaneErrors::offset_m, 1000.0, "%.0f"),
-         Several("matching precision / coplanar / MR",
-                 {[](R r) { return Matching(r, &WallMatchingResult::precision); },
-                  [](R r) { return Matching(r, &WallMatchingResult::precision_coplanar); },
-                  [](R r) { return Matching(r, &WallMatchingResult::match_rate); }},
-                 Over::kAll, 100.0, "%.1f %%")});
+  Table(
+      md, cells, sc,
+      {One(
+           "detection precision", [](R r) { return Detection(r, &WallDetectionResult::precision); }, Over::kAll, 100.0,
+           "%.1f %%"),
+       One(
+           "detection recall", [](R r) { return Detection(r, &WallDetectionResult::recall); }, Over::kAll, 100.0,
+           "%.1f %%"),
+       Several("detections: all / not a wall / wrong plane",
+               {[](R r) { return DetectionCount(r, &WallDetectionResult::detections); },
+                [](R r) { return DetectionCount(r, &WallDetectionResult::not_a_wall); },
+                [](R r) { return DetectionCount(r, &WallDetectionResult::wrong_plane); }},
+               Over::kAll, 1.0, "%.0f"),
+       Several("map walls: stable / scored / all",
+               {[](R r) { return MapWallsStable(r); }, [](R r) { return MapWallsScored(r); },
+                [](R r) { return MapWalls(r); }},
+               Over::kAll, 1.0, "%.0f"),
+       PlaneColumn("stable walls: angle deg, mean / median / max", &MapWallPlaneErrors::stable_angle_deg, 1.0, "%.2f"),
+       PlaneColumn("stable walls: offset mm, mean / median / max", &MapWallPlaneErrors::stable_offset_m, 1000.0,
+                   "%.0f"),
+       PlaneColumn("all walls: angle deg, mean / median / max", &MapWallPlaneErrors::angle_deg, 1.0, "%.2f"),
+       PlaneColumn("all walls: offset mm, mean / median / max", &MapWallPlaneErrors::offset_m, 1000.0, "%.0f"),
+       Several("matching precision / coplanar / MR",
+               {[](R r) { return Matching(r, &WallMatchingResult::precision); },
+                [](R r) { return Matching(r, &WallMatchingResult::precision_coplanar); },
+                [](R r) { return Matching(r, &WallMatchingResult::match_rate); }},
+               Over::kAll, 100.0, "%.1f %%")});
   md << "\nRuntime (ms; per frame: extraction, whole frame, segmentation, detection; per keyframe: local BA; per "
         "call: structural optimisation, matching; per BIM update: relabelling; alignment per attempt)\n\n";
   Table(md, cells, sc,
-        {One("frames/s", [](R r) { return std::optional<double>(r.fps); }, Over::kAll, 1.0, "%.1f"),
-         One("extract", [](R r) { return r.runtime.extract_ms_mean; }, Over::kAll, 1.0, "%.1f"),
-         One("frame", [](R r) { return r.runtime.track_ms_mean; }, Over::kAll, 1.0, "%.1f"),
-         One("segment", [](R r) { return r.runtime.segment_ms_mean; }, Over::kAll, 1.0, "%.1f"),
-         One("detect", [](R r) { return r.runtime.detect_ms_mean; }, Over::kAll, 1.0, "%.1f"),
-         One("local BA", [](R r) { return r.runtime.local_ba_ms_mean; }, Over::kAll, 1.0, "%.1f"),
-         One("structure opt", [](R r) { return r.runtime.opt_ms_mean; }, Over::kAll, 1.0, "%.1f"),
-         One("calls", [](R r) { return AsDouble(r.runtime.opt_calls); }, Over::kAll, 1.0, "%.0f"),
-         One("match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
-         One("relabel", [](R r) { return r.runtime.relabel_ms_mean; }, Over::kAll, 1.0, "%.3f"),
-         One("align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
+        {One(
+             "frames/s", [](R r) { return std::optional<double>(r.fps); }, Over::kAll, 1.0, "%.1f"),
+         One(
+             "extract", [](R r) { return r.runtime.extract_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One(
+             "frame", [](R r) { return r.runtime.track_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One(
+             "segment", [](R r) { return r.runtime.segment_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One(
+             "detect", [](R r) { return r.runtime.detect_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One(
+             "local BA", [](R r) { return r.runtime.local_ba_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One(
+             "structure opt", [](R r) { return r.runtime.opt_ms_mean; }, Over::kAll, 1.0, "%.1f"),
+         One(
+             "calls", [](R r) { return AsDouble(r.runtime.opt_calls); }, Over::kAll, 1.0, "%.0f"),
+         One(
+             "match", [](R r) { return r.runtime.match_ms_mean; }, Over::kAll, 1.0, "%.4f"),
+         One(
+             "relabel", [](R r) { return r.runtime.relabel_ms_mean; }, Over::kAll, 1.0, "%.3f"),
+         One(
+             "align", [](R r) { return r.runtime.align_ms; }, Over::kAll, 1.0, "%.3f")});
   md << "\nLoop closure (loops detected / verified / accepted, accepted ones false against the ground truth: "
         "relative pose off by more than 0.3 m or 5 deg; ms per keyframe for the query, per accepted loop for the "
         "pose graph)\n\n";
   Table(md, cells, sc,
-        {One("detected", [](R r) { return Loops(r, &LoopScore::detected); }, Over::kAll, 1.0, "%.0f"),
-         One("verified", [](R r) { return Loops(r, &LoopScore::verified); }, Over::kAll, 1.0, "%.0f"),
-         One("accepted", [](R r) { return Loops(r, &LoopScore::accepted); }, Over::kAll, 1.0, "%.0f"),
-         One("false", [](R r) { return Loops(r, &LoopScore::false_loops); }, Over::kAll, 1.0, "%.0f"),
-         One("query", [](R r) { return LoopMs(r, &LoopScore::query_ms_mean); }, Over::kAll, 1.0, "%.2f"),
-         One("pose graph", [](R r) { return LoopMs(r, &LoopScore::pose_graph_ms_mean); }, Over::kAll, 1.0, "%.1f")});
+        {One(
+             "detected", [](R r) { return Loops(r, &LoopScore::detected); }, Over::kAll, 1.0, "%.0f"),
+         One(
+             "verified", [](R r) { return Loops(r, &LoopScore::verified); }, Over::kAll, 1.0, "%.0f"),
+         One(
+             "accepted", [](R r) { return Loops(r, &LoopScore::accepted); }, Over::kAll, 1.0, "%.0f"),
+         One(
+             "false", [](R r) { return Loops(r, &LoopScore::false_loops); }, Over::kAll, 1.0, "%.0f"),
+         One(
+             "query", [](R r) { return LoopMs(r, &LoopScore::query_ms_mean); }, Over::kAll, 1.0, "%.2f"),
+         One(
+             "pose graph", [](R r) { return LoopMs(r, &LoopScore::pose_graph_ms_mean); }, Over::kAll, 1.0, "%.1f")});
   // Last and labelled as what it is: it drops the dead-reckoned frames and the error of how the
   // maps lie against each other, so it flatters a run that lost track (issue #21).
   md << "\nDiagnostic, not a result (maps: how many the run started after losses; ATE within maps: each map aligned "
         "by itself, dead-reckoned frames dropped; not comparable to the paper, whose ATE is the full one above)\n\n";
   Table(md, cells, sc,
-        {One("maps", [](R r) { return MapCount(r); }, Over::kAll, 1.0, "%.0f"),
-         One("ATE within maps (diagnostic: each map aligned by itself; not comparable to the paper)",
+        {One(
+             "maps", [](R r) { return MapCount(r); }, Over::kAll, 1.0, "%.0f"),
+         One(
+             "ATE within maps (diagnostic: each map aligned by itself; not comparable to the paper)",
              [](R r) { return r.ate_within_maps_rmse_m; }, Over::kTracked, 1000.0, "%.1f")});
 }
 

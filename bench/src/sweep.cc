@@ -65,8 +65,8 @@ std::string Hex32(std::uint64_t hash) {
 std::string Sanitised(const std::string& text) {
   std::string out = text;
   for (char& c : out) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-                    c == '_' || c == '-';
+    const bool ok =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-';
     if (!ok) c = '_';
   }
   return out;
@@ -140,8 +140,8 @@ std::vector<SweepAxis> ReadGrid(const YamlReader& r, const YAML::Node& node, con
 const SweepValue* ValueOfError(const InputError& e, const std::vector<const SweepValue*>& values) {
   const SweepValue* best = nullptr;
   for (const SweepValue* v : values) {
-    const bool related = e.key() == v->key || e.key().rfind(v->key + ".", 0) == 0 ||
-                         v->key.rfind(e.key() + ".", 0) == 0;
+    const bool related =
+        e.key() == v->key || e.key().rfind(v->key + ".", 0) == 0 || v->key.rfind(e.key() + ".", 0) == 0;
     if (related && (!best || v->key.size() > best->key.size())) best = v;
   }
   return best;
@@ -194,8 +194,9 @@ std::string ScenarioNameWith(const SweepSpec& spec, const SweepSpec::ScenarioRef
   } catch (const InputError& e) {
     const SweepValue* culprit = ValueOfError(e, values);
     if (!culprit) throw InputError(spec.source, "scenario " + ref.path + ": " + e.what(), ref.line, "scenarios");
-    throw InputError(spec.source, culprit->key + ": " + culprit->value + ": " + e.problem() + " (in scenario " +
-                                      fs::path(ref.path).filename().string() + ")",
+    throw InputError(spec.source,
+                     culprit->key + ": " + culprit->value + ": " + e.problem() + " (in scenario " +
+                         fs::path(ref.path).filename().string() + ")",
                      culprit->line, culprit->key);
   }
 }
@@ -257,7 +258,8 @@ std::string SweepCellId(const std::string& scenario_name, const std::string& mod
     hash ^= c;
     hash *= 1099511628211ull;
   }
-  return Sanitised(scenario_name) + "-" + Sanitised(mode) + "-seed" + std::to_string(seed) + "-" + Hex32(hash ^ (hash >> 32));
+  return Sanitised(scenario_name) + "-" + Sanitised(mode) + "-seed" + std::to_string(seed) + "-" +
+         Hex32(hash ^ (hash >> 32));
 }
 
 SweepMatrix ExpandSweep(const SweepSpec& spec) {
@@ -281,8 +283,9 @@ SweepMatrix ExpandSweep(const SweepSpec& spec) {
       for (const SweepValue* v : values) overrides.push_back(v->Assignment());
       const std::string name = ScenarioNameWith(spec, ref, values, overrides);
       if (file_of_name.count(name) && file_of_name[name] != ref.path) {
-        throw InputError(spec.source, "scenarios " + file_of_name[name] + " and " + ref.path + " share the name '" +
-                                          name + "': cells and tables are named by it",
+        throw InputError(spec.source,
+                         "scenarios " + file_of_name[name] + " and " + ref.path + " share the name '" + name +
+                             "': cells and tables are named by it",
                          ref.line, "scenarios");
       }
       file_of_name[name] = ref.path;
@@ -350,7 +353,8 @@ SweepMatrix ParseMatrixJson(const std::string& text, const std::string& source) 
       cell.scenario_name = c.at("scenario_name").get<std::string>();
       cell.mode = c.at("mode").get<std::string>();
       cell.seed = c.at("seed").get<int>();
-      for (const json& g : c.at("grid")) cell.grid.emplace_back(g.at("key").get<std::string>(), g.at("value").get<std::string>());
+      for (const json& g : c.at("grid"))
+        cell.grid.emplace_back(g.at("key").get<std::string>(), g.at("value").get<std::string>());
       cell.overrides = c.at("overrides").get<std::vector<std::string>>();
       if (cell.index != m.cells.size()) throw InputError(source, "cell indices out of order", 0, "cells");
       m.cells.push_back(cell);
@@ -372,7 +376,9 @@ std::string SweepLayout::FailureRecord(const SweepCell& cell) const {
   return (fs::path(dir) / "failed" / (cell.id + ".json")).string();
 }
 std::string SweepLayout::LogDir() const { return (fs::path(dir) / "logs").string(); }
-bool SweepLayout::Done(const SweepCell& cell) const { return fs::is_regular_file(fs::path(CellDir(cell)) / "cell.json"); }
+bool SweepLayout::Done(const SweepCell& cell) const {
+  return fs::is_regular_file(fs::path(CellDir(cell)) / "cell.json");
+}
 
 std::vector<size_t> UnfinishedCells(const SweepMatrix& matrix, const SweepLayout& layout) {
   std::vector<size_t> out;
@@ -394,8 +400,10 @@ void WriteMatrix(const SweepMatrix& matrix, const SweepLayout& layout) {
 CellOutcome RunSweepCell(const SweepMatrix& matrix, size_t index, const SweepLayout& layout, int threads,
                          const CellProgress& progress) {
   if (index >= matrix.cells.size()) {
-    throw InputError(layout.Matrix(), "no cell " + std::to_string(index) + " (the matrix has " +
-                                          std::to_string(matrix.cells.size()) + ")", 0, "--index");
+    throw InputError(
+        layout.Matrix(),
+        "no cell " + std::to_string(index) + " (the matrix has " + std::to_string(matrix.cells.size()) + ")", 0,
+        "--index");
   }
   const SweepCell& cell = matrix.cells[index];
   if (layout.Done(cell)) return CellOutcome::kSkipped;
@@ -403,37 +411,40 @@ CellOutcome RunSweepCell(const SweepMatrix& matrix, size_t index, const SweepLay
   char host[256] = "?";
   ::gethostname(host, sizeof host - 1);
   if (const std::optional<int> pid = RunningPid(partial / "running.json", host)) {
-    throw InputError(partial.string(), "cell " + cell.id + " is being run by process " + std::to_string(*pid) +
-                                           " on " + host + "; stop it first, or wait", 0, "--index");
+    throw InputError(partial.string(),
+                     "cell " + cell.id + " is being run by process " + std::to_string(*pid) + " on " + host +
+                         "; stop it first, or wait",
+                     0, "--index");
   }
   std::error_code ec;
   fs::remove_all(partial, ec);  // what a killed attempt left
   fs::create_directories(partial, ec);
   if (ec) throw InputError(partial.string(), "cannot create the cell's folder: " + ec.message());
-  WriteFileAtomically((partial / "running.json").string(),
-                      json({{"pid", ::getpid()}, {"host", host}}).dump() + "\n");
+  WriteFileAtomically((partial / "running.json").string(), json({{"pid", ::getpid()}, {"host", host}}).dump() + "\n");
   const auto started = std::chrono::steady_clock::now();
   try {
     const Scenario scenario = LoadScenario(cell.scenario, cell.overrides);
     const sim::EmbreeDevice device;
     const sim::WorkerPool pool(std::max(1, threads));
-    const RunResult result = RunScenario(scenario, cell.mode, cell.run_index(), device, pool, partial.string(), progress);
+    const RunResult result =
+        RunScenario(scenario, cell.mode, cell.run_index(), device, pool, partial.string(), progress);
     json grid = json::object();
     for (const auto& [key, value] : cell.grid) grid[key] = value;
-    const json record = {{"sweep_cell", cell.id},
-                         {"index", cell.index},
-                         {"scenario", cell.scenario_name},
-                         {"scenario_file", fs::path(cell.scenario).filename().string()},
-                         {"mode", cell.mode},
-                         {"seed", cell.seed},
-                         {"run_index", cell.run_index()},
-                         {"grid", grid},
-                         {"set", matrix.set},
-                         {"overrides", cell.overrides},
-                         {"frames", result.frames},
-                         {"host", host},
-                         {"threads", threads},
-                         {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()}};
+    const json record = {
+        {"sweep_cell", cell.id},
+        {"index", cell.index},
+        {"scenario", cell.scenario_name},
+        {"scenario_file", fs::path(cell.scenario).filename().string()},
+        {"mode", cell.mode},
+        {"seed", cell.seed},
+        {"run_index", cell.run_index()},
+        {"grid", grid},
+        {"set", matrix.set},
+        {"overrides", cell.overrides},
+        {"frames", result.frames},
+        {"host", host},
+        {"threads", threads},
+        {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()}};
     fs::remove(partial / "running.json", ec);
     WriteFileAtomically((partial / "cell.json").string(), record.dump(2) + "\n");
   } catch (const std::exception& e) {
@@ -453,7 +464,8 @@ CellOutcome RunSweepCell(const SweepMatrix& matrix, size_t index, const SweepLay
     // Another attempt at the same cell finished first: its result stands.
     std::error_code ignored;
     fs::remove_all(partial, ignored);
-    if (!layout.Done(cell)) throw InputError(layout.CellDir(cell), "cannot move the finished cell into place: " + ec.message());
+    if (!layout.Done(cell))
+      throw InputError(layout.CellDir(cell), "cannot move the finished cell into place: " + ec.message());
   }
   fs::remove(layout.FailureRecord(cell), ec);
   return CellOutcome::kRan;
@@ -486,7 +498,8 @@ std::vector<LocalCellReport> RunLocalSweep(const SweepMatrix& matrix, const Swee
       if (!report.ok) {
         switch (outcome.kind) {
           case ProcessOutcome::Kind::kExited:
-            report.problem = outcome.exit_code == 0 ? "exited without a result" : "exit status " + std::to_string(outcome.exit_code);
+            report.problem =
+                outcome.exit_code == 0 ? "exited without a result" : "exit status " + std::to_string(outcome.exit_code);
             break;
           case ProcessOutcome::Kind::kSignalled:
             report.problem = "killed by signal " + std::to_string(outcome.signal);
@@ -507,7 +520,8 @@ std::vector<LocalCellReport> RunLocalSweep(const SweepMatrix& matrix, const Swee
   std::vector<std::thread> workers;
   for (int i = 0; i < std::max(1, std::min<int>(jobs, static_cast<int>(cells.size()))); ++i) workers.emplace_back(work);
   for (std::thread& t : workers) t.join();
-  std::sort(reports.begin(), reports.end(), [](const LocalCellReport& a, const LocalCellReport& b) { return a.index < b.index; });
+  std::sort(reports.begin(), reports.end(),
+            [](const LocalCellReport& a, const LocalCellReport& b) { return a.index < b.index; });
   return reports;
 }
 
@@ -553,7 +567,8 @@ std::optional<std::string> ParseSbatchJobId(const std::string& output) {
     std::string candidate = line.rfind(prefix, 0) == 0 ? line.substr(prefix.size()) : line;
     candidate = candidate.substr(0, candidate.find(';'));
     while (!candidate.empty() && (candidate.back() == '\r' || candidate.back() == ' ')) candidate.pop_back();
-    if (!candidate.empty() && std::all_of(candidate.begin(), candidate.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    if (!candidate.empty() &&
+        std::all_of(candidate.begin(), candidate.end(), [](char c) { return c >= '0' && c <= '9'; })) {
       return candidate;
     }
   }

@@ -74,7 +74,8 @@ struct ViewMeter::Impl {
   CameraModel camera;
   WalkStatsOptions options;
   slam::OrbExtractor orb;
-  Impl(const CameraModel& c, const WalkStatsOptions& o, const slam::ExtractorOptions& e) : camera(c), options(o), orb(e, c) {}
+  Impl(const CameraModel& c, const WalkStatsOptions& o, const slam::ExtractorOptions& e)
+      : camera(c), options(o), orb(e, c) {}
 };
 
 ViewMeter::ViewMeter(const CameraModel& camera, const WalkStatsOptions& options, const slam::ExtractorOptions& orb)
@@ -281,9 +282,8 @@ std::string WalkFramesCsv(const WalkStats& stats) {
   for (const ViewStats& v : stats.views) {
     char line[160];
     std::snprintf(line, sizeof line, "%.3f,%s,%.4f,%zu,%s\n", v.t_ns * 1e-9,
-                  v.facing_distance_m ? std::to_string(*v.facing_distance_m).c_str() : "",
-                  v.largest_plane_share, v.keypoints,
-                  v.vertical_keypoint_share ? std::to_string(*v.vertical_keypoint_share).c_str() : "");
+                  v.facing_distance_m ? std::to_string(*v.facing_distance_m).c_str() : "", v.largest_plane_share,
+                  v.keypoints, v.vertical_keypoint_share ? std::to_string(*v.vertical_keypoint_share).c_str() : "");
     csv << line;
   }
   return csv.str();

@@ -43,8 +43,8 @@ WallMatchingResult ScoreWallMatching(const std::vector<WallMatchRecord>& records
       assert(*plane_wall < plan.walls.size());
       const bool faces_known = plane_face != 0 && r.predicted_face != 0;
       o.correct_coplanar = o.correct || predicts(*plane_wall, plane_face) ||
-                           (faces_known && FacesCoplanar(plan.walls[*plane_wall], plane_face, plan.walls[*r.predicted_wall],
-                                                         r.predicted_face, tolerance));
+                           (faces_known && FacesCoplanar(plan.walls[*plane_wall], plane_face,
+                                                         plan.walls[*r.predicted_wall], r.predicted_face, tolerance));
     }
     if (o.matched && !r.truth_wall) ++(plane_wall ? result.matched_spread : result.matched_not_a_wall);
     result.matched += o.matched;
@@ -90,7 +90,8 @@ std::optional<std::pair<size_t, int>> WallLabelVotes::CoplanarMajority(const bim
     size_t plane = 0;
     for (const auto& [other, other_count] : votes_) {
       if (other.first < 0 || other.second == 0) continue;
-      if (other == key || FacesCoplanar(plan.walls[key.first], key.second, plan.walls[other.first], other.second, tolerance)) {
+      if (other == key ||
+          FacesCoplanar(plan.walls[key.first], key.second, plan.walls[other.first], other.second, tolerance)) {
         plane += other_count;
       }
     }

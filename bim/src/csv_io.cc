@@ -25,8 +25,7 @@ namespace bimslam::bim {
 namespace {
 
 constexpr double kDefaultCsvWallHeight = 3.0;  // m, a typical storey's clear height
-constexpr const char* kRequired[] = {"TAG",   "X-min", "Y-min",  "Z-min",
-                                     "X-nor", "Y-nor", "Length", "thickness"};
+constexpr const char* kRequired[] = {"TAG", "X-min", "Y-min", "Z-min", "X-nor", "Y-nor", "Length", "thickness"};
 constexpr const char* kOptional[] = {"Height", "Name", "Storey"};
 
 std::string Trim(const std::string& text) {
@@ -87,14 +86,15 @@ class CsvReader {
     const std::vector<std::string> cells = SplitCells(line);
     for (size_t i = 0; i < std::size(kRequired); ++i) {
       if (i >= cells.size()) {
-        throw LoadError(source_, std::string("missing column '") + kRequired[i] +
-                                     "' (header must be TAG,X-min,Y-min,Z-min,X-nor,Y-nor,"
-                                     "Length,thickness)",
+        throw LoadError(source_,
+                        std::string("missing column '") + kRequired[i] +
+                            "' (header must be TAG,X-min,Y-min,Z-min,X-nor,Y-nor,"
+                            "Length,thickness)",
                         line_number_);
       }
       if (Lower(cells[i]) != Lower(kRequired[i])) {
-        throw LoadError(source_, "column " + std::to_string(i + 1) + " is '" + cells[i] +
-                                     "', expected '" + kRequired[i] + "'",
+        throw LoadError(source_,
+                        "column " + std::to_string(i + 1) + " is '" + cells[i] + "', expected '" + kRequired[i] + "'",
                         line_number_);
       }
     }
@@ -107,8 +107,10 @@ class CsvReader {
         }
       }
       if (!known) {
-        throw LoadError(source_, "unknown column '" + cells[i] + "' (optional columns: Height, "
-                                 "Name, Storey)",
+        throw LoadError(source_,
+                        "unknown column '" + cells[i] +
+                            "' (optional columns: Height, "
+                            "Name, Storey)",
                         line_number_);
       }
     }
@@ -120,8 +122,7 @@ class CsvReader {
     char* end = nullptr;
     const double value = std::strtod(text.c_str(), &end);
     if (text.empty() || *end != '\0' || !std::isfinite(value)) {
-      throw LoadError(source_, std::string("column '") + name + "': '" + text +
-                                   "' is not a finite number",
+      throw LoadError(source_, std::string("column '") + name + "': '" + text + "' is not a finite number",
                       line_number_);
     }
     return value;
@@ -130,8 +131,7 @@ class CsvReader {
   Wall ReadRow(const std::string& line) {
     const std::vector<std::string> cells = SplitCells(line);
     if (cells.size() != columns_) {
-      throw LoadError(source_, "expected " + std::to_string(columns_) + " cells, found " +
-                                   std::to_string(cells.size()),
+      throw LoadError(source_, "expected " + std::to_string(columns_) + " cells, found " + std::to_string(cells.size()),
                       line_number_);
     }
     Wall wall;
@@ -205,11 +205,9 @@ void SaveCsv(const std::string& path, const Model& model) {
     char buffer[512];
     for (const Wall& wall : model.walls) {
       const Eigen::Vector2d n = wall.normal.head<2>();
-      const Eigen::Vector2d corner =
-          wall.start.head<2>() + MinCornerOffset(n, wall.length(), wall.thickness);
-      std::snprintf(buffer, sizeof(buffer), "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g",
-                    corner.x(), corner.y(), wall.base_elevation(), n.x(), n.y(), wall.length(),
-                    wall.thickness, wall.height);
+      const Eigen::Vector2d corner = wall.start.head<2>() + MinCornerOffset(n, wall.length(), wall.thickness);
+      std::snprintf(buffer, sizeof(buffer), "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g", corner.x(), corner.y(),
+                    wall.base_elevation(), n.x(), n.y(), wall.length(), wall.thickness, wall.height);
       out << wall.id << ',' << buffer << ',' << wall.name << ',' << wall.storey << '\n';
     }
   });

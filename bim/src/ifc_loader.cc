@@ -42,17 +42,15 @@ std::string GlobalIdOf(const IfcRoot& root) {
   return root.m_GlobalId ? Narrow(root.m_GlobalId->m_value) : std::string();
 }
 
-std::string NameOf(const IfcRoot& root) {
-  return root.m_Name ? Narrow(root.m_Name->m_value) : std::string();
-}
+std::string NameOf(const IfcRoot& root) { return root.m_Name ? Narrow(root.m_Name->m_value) : std::string(); }
 
 std::string UnitName(double metres_per_unit) {
   struct Known {
     double factor;
     const char* name;
   };
-  for (const Known& k : {Known{1.0, "m"}, Known{0.1, "dm"}, Known{0.01, "cm"},
-                         Known{0.001, "mm"}, Known{0.3048, "ft"}, Known{0.0254, "in"}}) {
+  for (const Known& k : {Known{1.0, "m"}, Known{0.1, "dm"}, Known{0.01, "cm"}, Known{0.001, "mm"}, Known{0.3048, "ft"},
+                         Known{0.0254, "in"}}) {
     if (std::abs(metres_per_unit - k.factor) <= 1e-9 * k.factor) return k.name;
   }
   std::ostringstream s;
@@ -128,9 +126,7 @@ Eigen::Vector3d PlacementXAxis(ProductShapeData& shape) {
 
 class IfcImporter {
  public:
-  IfcImporter(const std::string& bytes, const std::string& source) : source_(source) {
-    Parse(bytes);
-  }
+  IfcImporter(const std::string& bytes, const std::string& source) : source_(source) { Parse(bytes); }
 
   Model Import() {
     Model model;
@@ -143,8 +139,9 @@ class IfcImporter {
       if (auto wall = dynamic_pointer_cast<IfcWall>(entity)) walls.push_back(wall);
     }
     if (walls.empty()) {
-      throw LoadError(source_, "the IFC model has no wall entities (IfcWall, IfcWallStandardCase, "
-                               "IfcWallElementedCase)");
+      throw LoadError(source_,
+                      "the IFC model has no wall entities (IfcWall, IfcWallStandardCase, "
+                      "IfcWallElementedCase)");
     }
     converter_ = std::make_shared<GeometryConverter>(ifc_);
     converter_->convertGeometry();
@@ -159,8 +156,9 @@ class IfcImporter {
       // Leading white space or a BOM is tolerated; anything else is not a STEP file.
       const size_t first = bytes.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
       if (first == std::string::npos || bytes.compare(first, 13, "ISO-10303-21;") != 0) {
-        throw LoadError(source_, "not an IFC file: a STEP physical file starts with "
-                                 "'ISO-10303-21;'");
+        throw LoadError(source_,
+                        "not an IFC file: a STEP physical file starts with "
+                        "'ISO-10303-21;'");
       }
     }
     if (!HasStepTrailer(bytes)) {
@@ -178,12 +176,10 @@ class IfcImporter {
       throw LoadError(source_, std::string("IFC parse error: ") + e.what());
     }
     if (ifc_->getMapIfcEntities().empty()) {
-      std::string why = collector.errors.empty() ? "no entities could be read"
-                                                 : collector.errors.front();
+      std::string why = collector.errors.empty() ? "no entities could be read" : collector.errors.front();
       throw LoadError(source_, "IFC parse error: " + why);
     }
-    metres_per_unit_ = ifc_->getUnitConverter() ? ifc_->getUnitConverter()->getLengthInMeterFactor()
-                                                : 1.0;
+    metres_per_unit_ = ifc_->getUnitConverter() ? ifc_->getUnitConverter()->getLengthInMeterFactor() : 1.0;
   }
 
   void CollectStoreys(Model* model) {

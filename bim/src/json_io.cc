@@ -30,15 +30,13 @@ class JsonReader {
     } catch (const json::parse_error& e) {
       throw LoadError(source_, std::string("invalid JSON: ") + e.what(), LineOf(text, e.byte));
     }
-    RequireObject(root, "", {"format", "version", "source", "schema", "units", "storeys", "walls",
-                             "skipped", "perturbation"});
+    RequireObject(root, "",
+                  {"format", "version", "source", "schema", "units", "storeys", "walls", "skipped", "perturbation"});
     if (String(root, "format", "") != kFormat) {
-      throw LoadError(source_, std::string("not a bimslam BIM file (\"format\" must be \"") +
-                                   kFormat + "\")",
-                      0, "format");
+      throw LoadError(source_, std::string("not a bimslam BIM file (\"format\" must be \"") + kFormat + "\")", 0,
+                      "format");
     }
-    if (!root.contains("version") || !root["version"].is_number_integer() ||
-        root["version"].get<int>() != kVersion) {
+    if (!root.contains("version") || !root["version"].is_number_integer() || root["version"].get<int>() != kVersion) {
       throw LoadError(source_, "unsupported version (this build reads version 1)", 0, "version");
     }
     Model model;
@@ -50,8 +48,7 @@ class JsonReader {
       const json& s = storeys[i];
       const std::string path = "storeys[" + std::to_string(i) + "]";
       RequireObject(s, path, {"id", "name", "elevation"});
-      model.storeys.push_back(
-          {String(s, "id", path), OptionalString(s, "name", path), Number(s, "elevation", path)});
+      model.storeys.push_back({String(s, "id", path), OptionalString(s, "name", path), Number(s, "elevation", path)});
     }
     const json& walls = Array(root, "walls", "", true);
     for (size_t i = 0; i < walls.size(); ++i) {
@@ -62,8 +59,7 @@ class JsonReader {
       const json& s = skipped[i];
       const std::string path = "skipped[" + std::to_string(i) + "]";
       RequireObject(s, path, {"id", "type", "reason"});
-      model.skipped.push_back(
-          {String(s, "id", path), String(s, "type", path), String(s, "reason", path)});
+      model.skipped.push_back({String(s, "id", path), String(s, "type", path), String(s, "reason", path)});
     }
     const json& perturbation = Array(root, "perturbation", "", false);
     for (size_t i = 0; i < perturbation.size(); ++i) {
@@ -72,8 +68,8 @@ class JsonReader {
       RequireObject(p, path, {"id", "omitted", "offset", "angle"});
       const json& omitted = Field(p, "omitted", path);
       if (!omitted.is_boolean()) Fail(path + ".omitted", "must be true or false");
-      model.perturbation.push_back({String(p, "id", path), omitted.get<bool>(),
-                                    Number(p, "offset", path), Number(p, "angle", path)});
+      model.perturbation.push_back(
+          {String(p, "id", path), omitted.get<bool>(), Number(p, "offset", path), Number(p, "angle", path)});
     }
     return model;
   }
@@ -93,8 +89,7 @@ class JsonReader {
     throw LoadError(source_, problem, 0, key_path);
   }
 
-  void RequireObject(const json& j, const std::string& path,
-                     std::initializer_list<const char*> allowed) const {
+  void RequireObject(const json& j, const std::string& path, std::initializer_list<const char*> allowed) const {
     if (!j.is_object()) Fail(path.empty() ? "<root>" : path, "must be an object");
     const std::set<std::string> keys(allowed.begin(), allowed.end());
     for (const auto& item : j.items()) {
@@ -125,8 +120,7 @@ class JsonReader {
 
   Eigen::Vector3d Vector(const json& j, const char* key, const std::string& path) const {
     const json& v = Field(j, key, path);
-    if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() ||
-        !v[2].is_number()) {
+    if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number()) {
       Fail(Join(path, key), "must be an array of 3 numbers");
     }
     return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
@@ -144,8 +138,9 @@ class JsonReader {
   }
 
   Wall ReadWall(const json& w, const std::string& path) {
-    RequireObject(w, path, {"id", "name", "start", "end", "height", "thickness", "normal",
-                            "storey", "openings", "centroid", "length"});
+    RequireObject(
+        w, path,
+        {"id", "name", "start", "end", "height", "thickness", "normal", "storey", "openings", "centroid", "length"});
     Wall wall;
     wall.id = String(w, "id", path);
     wall.name = OptionalString(w, "name", path);
@@ -154,8 +149,7 @@ class JsonReader {
     wall.height = Number(w, "height", path);
     wall.thickness = Number(w, "thickness", path);
     wall.storey = OptionalString(w, "storey", path);
-    wall.normal = w.contains("normal") ? Vector(w, "normal", path)
-                                       : Wall::NormalFor(wall.start, wall.end);
+    wall.normal = w.contains("normal") ? Vector(w, "normal", path) : Wall::NormalFor(wall.start, wall.end);
     const json& openings = Array(w, "openings", path, false);
     for (size_t i = 0; i < openings.size(); ++i) {
       const json& o = openings[i];
@@ -177,8 +171,7 @@ class JsonReader {
     if (w.contains("length") && std::abs(Number(w, "length", path) - wall.length()) > kDerivedTolerance) {
       Fail(path + ".length", "does not match the distance from start to end");
     }
-    if (w.contains("centroid") &&
-        (Vector(w, "centroid", path) - wall.centroid()).norm() > kDerivedTolerance) {
+    if (w.contains("centroid") && (Vector(w, "centroid", path) - wall.centroid()).norm() > kDerivedTolerance) {
       Fail(path + ".centroid", "does not match start, end and height");
     }
     return wall;
@@ -211,16 +204,10 @@ std::string ToJson(const Model& model) {
   }
   root["walls"] = json::array();
   for (const Wall& w : model.walls) {
-    json wall = {{"id", w.id},
-                 {"name", w.name},
-                 {"start", Vec(w.start)},
-                 {"end", Vec(w.end)},
-                 {"height", w.height},
-                 {"thickness", w.thickness},
-                 {"normal", Vec(w.normal)},
-                 {"centroid", Vec(w.centroid())},
-                 {"length", w.length()},
-                 {"storey", w.storey}};
+    json wall = {
+        {"id", w.id},           {"name", w.name},           {"start", Vec(w.start)},   {"end", Vec(w.end)},
+        {"height", w.height},   {"thickness", w.thickness}, {"normal", Vec(w.normal)}, {"centroid", Vec(w.centroid())},
+        {"length", w.length()}, {"storey", w.storey}};
     wall["openings"] = json::array();
     for (const Opening& o : w.openings) {
       wall["openings"].push_back({{"id", o.id},
@@ -239,15 +226,12 @@ std::string ToJson(const Model& model) {
   if (!model.perturbation.empty()) {
     root["perturbation"] = json::array();
     for (const WallPerturbation& p : model.perturbation) {
-      root["perturbation"].push_back(
-          {{"id", p.id}, {"omitted", p.omitted}, {"offset", p.offset}, {"angle", p.angle}});
+      root["perturbation"].push_back({{"id", p.id}, {"omitted", p.omitted}, {"offset", p.offset}, {"angle", p.angle}});
     }
   }
   return root.dump(2) + "\n";
 }
 
-void SaveJson(const std::string& path, const Model& model) {
-  WriteFileAtomically(path, ToJson(model));
-}
+void SaveJson(const std::string& path, const Model& model) { WriteFileAtomically(path, ToJson(model)); }
 
 }  // namespace bimslam::bim

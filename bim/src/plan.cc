@@ -87,19 +87,28 @@ std::string Format(double value) {
 
 std::string TitleOf(const Model& model, const PlanOptions& options) {
   if (!options.title.empty()) return options.title;
-  return std::filesystem::path(model.source).filename().string() + " - " +
-         std::to_string(model.walls.size()) + " walls";
+  return std::filesystem::path(model.source).filename().string() + " - " + std::to_string(model.walls.size()) +
+         " walls";
 }
 
 std::string XmlEscape(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -130,8 +139,7 @@ cv::Mat DrawPng(const Model& model, const PlanOptions& options) {
     for (const Opening& o : wall.openings) {
       const bool door = o.kind == OpeningKind::kDoor || o.sill <= 1e-3;
       std::vector<cv::Point> outline = ToCv(frame, Footprint(wall, o.offset, o.offset + o.width));
-      cv::polylines(image, outline, true, door ? door_colour : window_colour, door ? 2 : 3,
-                    cv::LINE_AA);
+      cv::polylines(image, outline, true, door ? door_colour : window_colour, door ? 2 : 3, cv::LINE_AA);
     }
   }
   if (options.show_ids) {
@@ -140,13 +148,10 @@ cv::Mat DrawPng(const Model& model, const PlanOptions& options) {
       const double font = 0.5;
       int baseline = 0;
       const cv::Size size = cv::getTextSize(wall.id, cv::FONT_HERSHEY_SIMPLEX, font, 1, &baseline);
-      const cv::Point origin(static_cast<int>(p.x() - size.width / 2),
-                             static_cast<int>(p.y() + size.height / 2));
-      cv::rectangle(image, origin + cv::Point(-2, baseline),
-                    origin + cv::Point(size.width + 2, -size.height - 2), cv::Scalar(255, 255, 255),
-                    cv::FILLED);
-      cv::putText(image, wall.id, origin, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(160, 30, 30),
-                  1, cv::LINE_AA);
+      const cv::Point origin(static_cast<int>(p.x() - size.width / 2), static_cast<int>(p.y() + size.height / 2));
+      cv::rectangle(image, origin + cv::Point(-2, baseline), origin + cv::Point(size.width + 2, -size.height - 2),
+                    cv::Scalar(255, 255, 255), cv::FILLED);
+      cv::putText(image, wall.id, origin, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(160, 30, 30), 1, cv::LINE_AA);
     }
   }
   int legend_x = frame.margin() + 420;
@@ -173,7 +178,8 @@ cv::Mat DrawPng(const Model& model, const PlanOptions& options) {
     const cv::Point a = pixel(mark.a), b = pixel(mark.b);
     cv::line(image, a, b, colour, 4, cv::LINE_AA);
     if (!mark.text.empty()) {
-      cv::putText(image, mark.text, (a + b) / 2 + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv::LINE_AA);
+      cv::putText(image, mark.text, (a + b) / 2 + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1,
+                  cv::LINE_AA);
     }
     if (mark.legend.empty() || std::find(legends.begin(), legends.end(), mark.legend) != legends.end()) continue;
     legends.push_back(mark.legend);
@@ -182,25 +188,23 @@ cv::Mat DrawPng(const Model& model, const PlanOptions& options) {
                 cv::LINE_AA);
     legend_x += 60 + 9 * static_cast<int>(mark.legend.size());
   }
-  cv::putText(image, TitleOf(model, options), cv::Point(frame.margin(), 30),
-              cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(image, TitleOf(model, options), cv::Point(frame.margin(), 30), cv::FONT_HERSHEY_SIMPLEX, 0.6,
+              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   // Scale bar, bottom left.
   const double bar_m = ScaleBarLength((frame.width() - 2 * frame.margin()) / frame.scale());
   const int bar_px = static_cast<int>(std::lround(bar_m * frame.scale()));
   const cv::Point bar0(frame.margin(), frame.height() - 25);
   cv::rectangle(image, bar0, bar0 + cv::Point(bar_px, 6), cv::Scalar(0, 0, 0), cv::FILLED);
-  cv::putText(image, Format(bar_m) + " m", bar0 + cv::Point(bar_px + 8, 8),
-              cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(image, Format(bar_m) + " m", bar0 + cv::Point(bar_px + 8, 8), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   // Axes, bottom right: x to the right (red), y up (green).
   const cv::Point origin(frame.width() - frame.margin() - 40, frame.height() - 15);
-  cv::arrowedLine(image, origin, origin + cv::Point(30, 0), cv::Scalar(0, 0, 220), 2,
-                  cv::LINE_AA, 0, 0.25);
-  cv::arrowedLine(image, origin, origin + cv::Point(0, -30), cv::Scalar(0, 160, 0), 2,
-                  cv::LINE_AA, 0, 0.25);
-  cv::putText(image, "x", origin + cv::Point(34, 5), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              cv::Scalar(0, 0, 220), 1, cv::LINE_AA);
-  cv::putText(image, "y", origin + cv::Point(-4, -34), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              cv::Scalar(0, 160, 0), 1, cv::LINE_AA);
+  cv::arrowedLine(image, origin, origin + cv::Point(30, 0), cv::Scalar(0, 0, 220), 2, cv::LINE_AA, 0, 0.25);
+  cv::arrowedLine(image, origin, origin + cv::Point(0, -30), cv::Scalar(0, 160, 0), 2, cv::LINE_AA, 0, 0.25);
+  cv::putText(image, "x", origin + cv::Point(34, 5), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 220), 1,
+              cv::LINE_AA);
+  cv::putText(image, "y", origin + cv::Point(-4, -34), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 160, 0), 1,
+              cv::LINE_AA);
   return image;
 }
 
@@ -227,24 +231,21 @@ std::vector<std::string> PlanOptions::Validate() const {
 std::string PlanSvg(const Model& model, const PlanOptions& options) {
   const PlanFrame frame(model, options);
   std::ostringstream svg;
-  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << frame.width() << "\" height=\""
-      << frame.height() << "\" viewBox=\"0 0 " << frame.width() << ' ' << frame.height()
-      << "\" font-family=\"sans-serif\">\n";
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << frame.width() << "\" height=\"" << frame.height()
+      << "\" viewBox=\"0 0 " << frame.width() << ' ' << frame.height() << "\" font-family=\"sans-serif\">\n";
   svg << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  svg << "<text x=\"" << frame.margin() << "\" y=\"30\" font-size=\"16\">"
-      << XmlEscape(TitleOf(model, options)) << "</text>\n";
+  svg << "<text x=\"" << frame.margin() << "\" y=\"30\" font-size=\"16\">" << XmlEscape(TitleOf(model, options))
+      << "</text>\n";
   for (const Wall& wall : model.walls) {
     svg << "<g id=\"wall-" << XmlEscape(wall.id) << "\">\n";
     for (const auto& [a0, a1] : SolidStretches(wall)) {
-      svg << "  <polygon points=\"" << PointsAttribute(frame, Footprint(wall, a0, a1))
-          << "\" fill=\"#3c3c3c\"/>\n";
+      svg << "  <polygon points=\"" << PointsAttribute(frame, Footprint(wall, a0, a1)) << "\" fill=\"#3c3c3c\"/>\n";
     }
     for (const Opening& o : wall.openings) {
       const bool door = o.kind == OpeningKind::kDoor || o.sill <= 1e-3;
       svg << "  <polygon class=\"" << ToString(o.kind) << "\" points=\""
-          << PointsAttribute(frame, Footprint(wall, o.offset, o.offset + o.width))
-          << "\" fill=\"none\" stroke=\"" << (door ? "#e68c28" : "#2878c8") << "\" stroke-width=\""
-          << (door ? 2 : 3) << "\"/>\n";
+          << PointsAttribute(frame, Footprint(wall, o.offset, o.offset + o.width)) << "\" fill=\"none\" stroke=\""
+          << (door ? "#e68c28" : "#2878c8") << "\" stroke-width=\"" << (door ? 2 : 3) << "\"/>\n";
     }
     if (options.show_ids) {
       const Eigen::Vector2d p = frame.ToPixel(LabelPoint(wall, frame.scale()));
@@ -252,8 +253,8 @@ std::string PlanSvg(const Model& model, const PlanOptions& options) {
       if (angle > 90.0) angle -= 180.0;
       if (angle < -90.0) angle += 180.0;
       svg << "  <text x=\"" << p.x() << "\" y=\"" << p.y() << "\" font-size=\"11\" fill=\"#1e1ea0\" "
-          << "text-anchor=\"middle\" dominant-baseline=\"middle\" transform=\"rotate(" << angle
-          << ' ' << p.x() << ' ' << p.y() << ")\">" << XmlEscape(wall.id) << "</text>\n";
+          << "text-anchor=\"middle\" dominant-baseline=\"middle\" transform=\"rotate(" << angle << ' ' << p.x() << ' '
+          << p.y() << ")\">" << XmlEscape(wall.id) << "</text>\n";
     }
     svg << "</g>\n";
   }
@@ -262,8 +263,8 @@ std::string PlanSvg(const Model& model, const PlanOptions& options) {
   const int bar_y = frame.height() - 25;
   svg << "<rect x=\"" << frame.margin() << "\" y=\"" << bar_y << "\" width=\"" << bar_px
       << "\" height=\"6\" fill=\"black\"/>\n";
-  svg << "<text x=\"" << frame.margin() + bar_px + 8 << "\" y=\"" << bar_y + 8
-      << "\" font-size=\"13\">" << Format(bar_m) << " m</text>\n";
+  svg << "<text x=\"" << frame.margin() + bar_px + 8 << "\" y=\"" << bar_y + 8 << "\" font-size=\"13\">"
+      << Format(bar_m) << " m</text>\n";
   const int ox = frame.width() - frame.margin() - 40;
   svg << "<line x1=\"" << ox << "\" y1=\"" << bar_y << "\" x2=\"" << ox + 30 << "\" y2=\"" << bar_y
       << "\" stroke=\"#dc0000\" stroke-width=\"2\"/><text x=\"" << ox + 34 << "\" y=\"" << bar_y + 5

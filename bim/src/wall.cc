@@ -78,8 +78,7 @@ std::vector<std::string> Wall::Validate() const {
   if (!(thickness > 0.0)) problems.push_back(who + "thickness must be positive");
   if (length() >= 1e-6 && (normal - NormalFor(start, end)).norm() > 1e-6) {
     std::ostringstream text;
-    text << who << "normal (" << normal.transpose()
-         << ") must be the horizontal unit vector left of start->end ("
+    text << who << "normal (" << normal.transpose() << ") must be the horizontal unit vector left of start->end ("
          << NormalFor(start, end).transpose() << ")";
     problems.push_back(text.str());
   }

@@ -45,10 +45,9 @@ struct Rect {
 // One slab of wall material between across-offsets v0 < v1 (from the centre line, along the
 // normal), over [0, length] x [0, height], with rectangular holes. Faces at v1 and v0 get the
 // labels `plus` and `minus`; ends, top and reveals get `edge`.
-void AddSlab(SceneAssembler& out, const std::string& name, const bim::Wall& w, double length,
-             double height, double v0, double v1, const std::vector<Rect>& holes,
-             MaterialKind material, const SurfaceLabel& plus, const SurfaceLabel& minus,
-             const SurfaceLabel& edge) {
+void AddSlab(SceneAssembler& out, const std::string& name, const bim::Wall& w, double length, double height, double v0,
+             double v1, const std::vector<Rect>& holes, MaterialKind material, const SurfaceLabel& plus,
+             const SurfaceLabel& minus, const SurfaceLabel& edge) {
   const V3 d = w.direction(), n = w.normal, up = V3::UnitZ();
   const auto P = [&](double a, double v, double z) { return w.start + a * d + v * n + z * up; };
   MeshBuilder face_plus = out.NewMesh(name + "/face+", material, plus);
@@ -114,14 +113,13 @@ void AddSlab(SceneAssembler& out, const std::string& name, const bim::Wall& w, d
 }
 
 // Metal studs at 0.6 m centres with top and bottom tracks: a partition not yet boarded.
-void AddStuds(SceneAssembler& out, const std::string& name, const bim::Wall& w, double length,
-              double height, const std::vector<Rect>& holes, const SurfaceLabel& label) {
+void AddStuds(SceneAssembler& out, const std::string& name, const bim::Wall& w, double length, double height,
+              const std::vector<Rect>& holes, const SurfaceLabel& label) {
   MeshBuilder studs = out.NewMesh(name + "/studs", MaterialKind::kMetal, label);
   const V3 d = w.direction(), n = w.normal, up = V3::UnitZ();
   const double depth = std::max(0.05, w.thickness - 0.025);
   const auto stud = [&](double a, double z0, double z1) {
-    studs.Parallelepiped(w.start + (a - 0.025) * d - 0.5 * depth * n + z0 * up, 0.05 * d,
-                         depth * n, (z1 - z0) * up);
+    studs.Parallelepiped(w.start + (a - 0.025) * d - 0.5 * depth * n + z0 * up, 0.05 * d, depth * n, (z1 - z0) * up);
   };
   for (double a = 0.025; a < length; a += 0.6) {
     bool in_hole = false;
@@ -154,8 +152,8 @@ bool IsExterior(const bim::Wall& w, const std::vector<Space>& spaces, const Eige
   if (spaces.empty()) {
     const Eigen::Vector2d c = w.centroid().head<2>();
     const double margin = w.thickness + 0.05;
-    return c.x() < box.min().x() + margin || c.x() > box.max().x() - margin ||
-           c.y() < box.min().y() + margin || c.y() > box.max().y() - margin;
+    return c.x() < box.min().x() + margin || c.x() > box.max().x() - margin || c.y() < box.min().y() + margin ||
+           c.y() > box.max().y() - margin;
   }
   for (int side : {-1, 1}) {
     const Eigen::Vector2d probe = (w.face_centroid(side) + 0.3 * side * w.normal).head<2>();
@@ -168,7 +166,6 @@ bool IsExterior(const bim::Wall& w, const std::vector<Space>& spaces, const Eige
 
 // --- clutter -------------------------------------------------------------------------------
 // --- clutter -------------------------------------------------------------------------------
-
 
 // What an office in use keeps on its furniture: books on open shelves, papers, a keyboard,
 // books and a mug on desks. Real office frames get most of their keypoints from
@@ -261,7 +258,7 @@ void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticC
   constexpr double kBoard = 0.02, kDepth = 0.3;
   MeshBuilder shelf = c.out.NewMesh("bookshelf", material, label);
   for (double x : {0.0, width - kBoard}) AddBoxAt(shelf, *a, x, 0.0, 0.0, kBoard, kDepth, height);  // sides
-  AddBoxAt(shelf, *a, kBoard, 0.0, 0.0, width - 2 * kBoard, 0.01, height);                           // back
+  AddBoxAt(shelf, *a, kBoard, 0.0, 0.0, width - 2 * kBoard, 0.01, height);                          // back
   MeshBuilder books = MorePart(c, "books", MaterialKind::kPrint, label);
   double z = 0.0;
   for (;;) {
@@ -270,7 +267,8 @@ void AddShelf(ClutterContext& c, double height, MaterialKind material, SemanticC
     const double gap = UniformReal(rng, 0.33, 0.38);
     if (z + gap > height - kBoard) {
       AddBoxAt(shelf, *a, kBoard, 0.0, height - kBoard, width - 2 * kBoard, kDepth, kBoard);  // top
-      if (height - kBoard - z > 0.2) AddBookRow(books, *a, kBoard, width - kBoard, z, height - kBoard - z - 0.01, kDepth - 0.02, rng);
+      if (height - kBoard - z > 0.2)
+        AddBookRow(books, *a, kBoard, width - kBoard, z, height - kBoard - z - 0.01, kDepth - 0.02, rng);
       break;
     }
     if (UniformUnit(rng) < 0.85) AddBookRow(books, *a, kBoard, width - kBoard, z, gap - 0.02, kDepth - 0.02, rng);
@@ -378,7 +376,8 @@ void AddClutter(ClutterContext& c, Stage stage) {
   switch (stage) {
     case Stage::kFinished:
       for (int i = Count(c, 1.6); i > 0; --i) AddDesk(c, true);
-      for (int i = Count(c, 1.4); i > 0; --i) AddShelf(c, UniformReal(c.rng, 0.8, 2.0), MaterialKind::kWood, SemanticClass::kFurniture, true);
+      for (int i = Count(c, 1.4); i > 0; --i)
+        AddShelf(c, UniformReal(c.rng, 0.8, 2.0), MaterialKind::kWood, SemanticClass::kFurniture, true);
       break;
     case Stage::kCsEarly:
       AddServices(c);
@@ -395,7 +394,8 @@ void AddClutter(ClutterContext& c, Stage stage) {
       break;
     case Stage::kCsFurn:
       for (int i = Count(c, 0.8); i > 0; --i) AddDesk(c, false);
-      for (int i = Count(c, 0.8); i > 0; --i) AddShelf(c, UniformReal(c.rng, 1.6, 2.1), MaterialKind::kPaint, SemanticClass::kFurniture);
+      for (int i = Count(c, 0.8); i > 0; --i)
+        AddShelf(c, UniformReal(c.rng, 1.6, 2.1), MaterialKind::kPaint, SemanticClass::kFurniture);
       for (int i = Count(c, 0.6); i > 0; --i) AddPanel(c);
       for (int i = Count(c, 0.4); i > 0; --i) AddBucket(c);
       break;
@@ -414,10 +414,14 @@ std::vector<size_t> ChooseFraction(const std::vector<size_t>& candidates, double
 
 const char* ToString(Stage stage) {
   switch (stage) {
-    case Stage::kFinished: return "finished";
-    case Stage::kCsEarly: return "cs-early";
-    case Stage::kCsMid: return "cs-mid";
-    case Stage::kCsFurn: return "cs-furn";
+    case Stage::kFinished:
+      return "finished";
+    case Stage::kCsEarly:
+      return "cs-early";
+    case Stage::kCsMid:
+      return "cs-mid";
+    case Stage::kCsFurn:
+      return "cs-furn";
   }
   return "finished";
 }
@@ -434,19 +438,26 @@ bool ParseStage(const std::string& text, Stage* stage) {
 
 const char* ToString(WallBuild::State state) {
   switch (state) {
-    case WallBuild::State::kAsPlanned: return "as-planned";
-    case WallBuild::State::kDeviated: return "deviated";
-    case WallBuild::State::kPartial: return "partial";
-    case WallBuild::State::kMissing: return "missing";
+    case WallBuild::State::kAsPlanned:
+      return "as-planned";
+    case WallBuild::State::kDeviated:
+      return "deviated";
+    case WallBuild::State::kPartial:
+      return "partial";
+    case WallBuild::State::kMissing:
+      return "missing";
   }
   return "as-planned";
 }
 
 std::vector<std::string> SceneOptions::Validate() const {
   std::vector<std::string> problems;
-  if (!(tolerance_offset_m >= 0.0 && tolerance_offset_m <= 0.5)) problems.push_back("tolerance_offset_m must be in [0, 0.5]");
-  if (!(tolerance_angle_rad >= 0.0 && tolerance_angle_rad <= 0.5)) problems.push_back("tolerance_angle_rad must be in [0, 0.5]");
-  if (!(not_built_fraction >= 0.0 && not_built_fraction <= 1.0)) problems.push_back("not_built_fraction must be in [0, 1]");
+  if (!(tolerance_offset_m >= 0.0 && tolerance_offset_m <= 0.5))
+    problems.push_back("tolerance_offset_m must be in [0, 0.5]");
+  if (!(tolerance_angle_rad >= 0.0 && tolerance_angle_rad <= 0.5))
+    problems.push_back("tolerance_angle_rad must be in [0, 0.5]");
+  if (!(not_built_fraction >= 0.0 && not_built_fraction <= 1.0))
+    problems.push_back("not_built_fraction must be in [0, 1]");
   if (!(partial_fraction >= 0.0 && partial_fraction <= 1.0)) problems.push_back("partial_fraction must be in [0, 1]");
   if (!(clutter_density >= 0.0 && clutter_density <= 10.0)) problems.push_back("clutter_density must be in [0, 10]");
   return problems;
@@ -499,7 +510,8 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     if (!missing.count(i) && !partial.count(i)) others.push_back(i);
   }
   for (size_t i : ChooseFraction(others, options.not_built_fraction, build_rng)) missing.insert(i);
-  others.erase(std::remove_if(others.begin(), others.end(), [&](size_t i) { return missing.count(i) > 0; }), others.end());
+  others.erase(std::remove_if(others.begin(), others.end(), [&](size_t i) { return missing.count(i) > 0; }),
+               others.end());
   for (size_t i : ChooseFraction(others, options.partial_fraction, build_rng)) partial.insert(i);
   for (size_t i : missing) scene.walls[i].state = WallBuild::State::kMissing;
   for (size_t i : partial) {
@@ -553,7 +565,8 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     const SurfaceLabel edge{SemanticClass::kWall, instance, static_cast<std::int32_t>(i), 0};
     const double t = planned.thickness;
     if (b.studs_only) {
-      AddStuds(out, planned.id, built[i], length, height, holes, {SemanticClass::kStud, instance, static_cast<std::int32_t>(i), 0});
+      AddStuds(out, planned.id, built[i], length, height, holes,
+               {SemanticClass::kStud, instance, static_cast<std::int32_t>(i), 0});
     } else {
       wall_material[i] = WallMaterial(options.stage, exterior[i], build_rng);
       AddSlab(out, planned.id, built[i], length, height, -t / 2, t / 2, holes, wall_material[i], face_a, face_b, edge);
@@ -562,7 +575,8 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     if (options.stage == Stage::kFinished || options.stage == Stage::kCsFurn) {
       for (const bim::Opening& o : planned.openings) {
         if (o.kind != bim::OpeningKind::kWindow || o.sill + o.height > height || o.offset + o.width > length) continue;
-        MeshBuilder glass = out.NewMesh(o.id + "/glass", MaterialKind::kGlass, {SemanticClass::kWindow, out.NextInstance(), -1, 0});
+        MeshBuilder glass =
+            out.NewMesh(o.id + "/glass", MaterialKind::kGlass, {SemanticClass::kWindow, out.NextInstance(), -1, 0});
         const bim::Wall& w = built[i];
         glass.Parallelepiped(w.start + o.offset * w.direction() - 0.005 * w.normal + o.sill * V3::UnitZ(),
                              o.width * w.direction(), 0.01 * w.normal, o.height * V3::UnitZ());
@@ -613,7 +627,8 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
     const int ny = std::max(1, static_cast<int>(std::round(size.y() / 4.0)));
     for (int ix = 0; ix < nx; ++ix) {
       for (int iy = 0; iy < ny; ++iy) {
-        fixtures.push_back(box.min().head<2>() + Eigen::Vector2d((ix + 0.5) * size.x() / nx, (iy + 0.5) * size.y() / ny));
+        fixtures.push_back(box.min().head<2>() +
+                           Eigen::Vector2d((ix + 0.5) * size.x() / nx, (iy + 0.5) * size.y() / ny));
       }
     }
   }
@@ -628,9 +643,9 @@ Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const
   }
   // Groups that received no triangles (a skirting with no free wall, say) are dropped: glTF
   // accessors must not be empty.
-  scene.meshes.erase(std::remove_if(scene.meshes.begin(), scene.meshes.end(),
-                                    [](const Mesh& m) { return m.triangles.empty(); }),
-                     scene.meshes.end());
+  scene.meshes.erase(
+      std::remove_if(scene.meshes.begin(), scene.meshes.end(), [](const Mesh& m) { return m.triangles.empty(); }),
+      scene.meshes.end());
 
   Light sun;
   sun.kind = Light::Kind::kDirectional;

@@ -84,7 +84,8 @@ std::vector<std::pair<double, double>> RunsBetweenDoors(const bim::Wall& w, doub
 // Is the height z at `a` along the wall inside one of its openings?
 bool InOpening(const bim::Wall& w, double a, double z, double margin) {
   for (const bim::Opening& o : w.openings) {
-    if (a > o.offset - margin && a < o.offset + o.width + margin && z > o.sill - margin && z < o.sill + o.height + margin) {
+    if (a > o.offset - margin && a < o.offset + o.width + margin && z > o.sill - margin &&
+        z < o.sill + o.height + margin) {
       return true;
     }
   }
@@ -94,7 +95,8 @@ bool InOpening(const bim::Wall& w, double a, double z, double margin) {
 // Maximal runs of [from, to] clear of `blocked`, sampled every `step` or less; runs shorter than
 // `min_length` are dropped.
 template <typename Blocked>
-std::vector<std::pair<double, double>> FreeRuns(double from, double to, double step, double min_length, Blocked blocked) {
+std::vector<std::pair<double, double>> FreeRuns(double from, double to, double step, double min_length,
+                                                Blocked blocked) {
   std::vector<std::pair<double, double>> runs;
   const int n = std::max(1, static_cast<int>(std::ceil((to - from) / step)));
   int first = -1;
@@ -136,8 +138,8 @@ void AddDoorDetails(ClutterContext& c, const DetailSite& site) {
       if (!IsDoorway(o) || !OpeningStands(*w, b, o)) continue;
       const double width = finished ? 0.07 : 0.05, proud = finished ? 0.015 : 0.008;
       const double left = LeftX(side, o.offset, o.offset + o.width);
-      MeshBuilder frame = NewDetail(c, finished ? "architrave" : "door-frame", finished ? MaterialKind::kWood : MaterialKind::kMetal,
-                                    SemanticClass::kDoor);
+      MeshBuilder frame = NewDetail(c, finished ? "architrave" : "door-frame",
+                                    finished ? MaterialKind::kWood : MaterialKind::kMetal, SemanticClass::kDoor);
       AddBoxAt(frame, f, left - width, 0.0, 0.0, width, proud, o.height);
       AddBoxAt(frame, f, left + o.width, 0.0, 0.0, width, proud, o.height);
       AddBoxAt(frame, f, left - width, 0.0, o.height, o.width + 2 * width, proud, width);
@@ -227,8 +229,8 @@ void AddNoticeBoards(ClutterContext& c, double per_10m) {
       const bool landscape = UniformUnit(c.rng) < 0.3;
       const double pw = landscape ? 0.297 : 0.21, ph = landscape ? 0.21 : 0.297;
       if (pw > width - 0.04 || ph > height - 0.04) continue;
-      AddBoxAt(papers, *a, UniformReal(c.rng, 0.02, width - pw - 0.02), 0.012, z + UniformReal(c.rng, 0.02, height - ph - 0.02),
-               pw, 0.001, ph);
+      AddBoxAt(papers, *a, UniformReal(c.rng, 0.02, width - pw - 0.02), 0.012,
+               z + UniformReal(c.rng, 0.02, height - ph - 0.02), pw, 0.001, ph);
     }
   }
 }
@@ -280,7 +282,8 @@ void AddChalkLines(ClutterContext& c, const DetailSite& site) {
     for (const auto& [r0, r1] : RunsBetweenDoors(*w, length)) {
       if (r1 - r0 < 0.3) continue;
       // Windows cut the line too.
-      for (const auto& [a0, a1] : FreeRuns(r0 + 0.05, r1 - 0.05, 0.05, 0.2, [&](double a) { return InOpening(*w, a, 1.0, 0.05); })) {
+      for (const auto& [a0, a1] :
+           FreeRuns(r0 + 0.05, r1 - 0.05, 0.05, 0.2, [&](double a) { return InOpening(*w, a, 1.0, 0.05); })) {
         WallStrip(datum, f, AlongX(side, a0), 1.0, AlongX(side, a1), 1.0, 0.005);
       }
       for (double a = r0 + UniformReal(c.rng, 0.3, 1.0); a < r1 - 0.2; a += UniformReal(c.rng, 0.8, 1.6)) {
@@ -332,7 +335,8 @@ void AddFormworkTraces(ClutterContext& c, const DetailSite& site) {
     const double phase = UniformReal(c.rng, 0.0, panel);
     MeshBuilder joints = NewDetail(c, "formwork-joint", MaterialKind::kRubber, SemanticClass::kMark);
     for (double a = phase; a < length - 0.05; a += panel) {
-      for (const auto& [z0, z1] : FreeRuns(0.0, height, 0.05, 0.1, [&](double z) { return InOpening(*w, a, z, 0.01); })) {
+      for (const auto& [z0, z1] :
+           FreeRuns(0.0, height, 0.05, 0.1, [&](double z) { return InOpening(*w, a, z, 0.01); })) {
         WallStrip(joints, f, AlongX(side, a), z0, AlongX(side, a), z1, 0.003);
       }
     }
@@ -418,7 +422,8 @@ void AddMaterialStacks(ClutterContext& c, double per_10m, bool studs) {
       const int per_layer = 4 + static_cast<int>(UniformIndex(c.rng, 3));
       const int layers = 1 + static_cast<int>(UniformIndex(c.rng, 3));
       for (int l = 0; l < layers; ++l) {
-        for (int k = 0; k < per_layer; ++k) AddBoxAt(bundle, *a, 0.0, 0.04 + 0.055 * k, 0.06 + 0.052 * l, length, 0.05, 0.05);
+        for (int k = 0; k < per_layer; ++k)
+          AddBoxAt(bundle, *a, 0.0, 0.04 + 0.055 * k, 0.06 + 0.052 * l, length, 0.05, 0.05);
       }
       continue;
     }
@@ -429,7 +434,8 @@ void AddMaterialStacks(ClutterContext& c, double per_10m, bool studs) {
       const int courses = 2 + static_cast<int>(UniformIndex(c.rng, 4));
       for (int l = 0; l < courses; ++l) {
         for (int col = 0; col < 3; ++col) {
-          for (int row = 0; row < 2; ++row) AddBoxAt(blocks, *a, 0.02 + 0.4 * col, 0.02 + 0.2 * row, 0.195 * l, 0.39, 0.19, 0.19);
+          for (int row = 0; row < 2; ++row)
+            AddBoxAt(blocks, *a, 0.02 + 0.4 * col, 0.02 + 0.2 * row, 0.195 * l, 0.39, 0.19, 0.19);
         }
       }
     } else {
@@ -437,8 +443,8 @@ void AddMaterialStacks(ClutterContext& c, double per_10m, bool studs) {
       if (!a) continue;
       MeshBuilder bags = NewDetail(c, "material-stack", MaterialKind::kDocument, SemanticClass::kClutter);
       for (int l = 2 + static_cast<int>(UniformIndex(c.rng, 6)); l > 0; --l) {
-        AddBoxAt(bags, *a, 0.05 + UniformReal(c.rng, -0.03, 0.03), 0.05 + UniformReal(c.rng, -0.03, 0.03), 0.11 * (l - 1), 0.42, 0.62,
-                 0.11);
+        AddBoxAt(bags, *a, 0.05 + UniformReal(c.rng, -0.03, 0.03), 0.05 + UniformReal(c.rng, -0.03, 0.03),
+                 0.11 * (l - 1), 0.42, 0.62, 0.11);
       }
     }
   }
@@ -454,7 +460,8 @@ void AddSurfaceDetails(ClutterContext& c, const DetailSite& site) {
       AddRadiators(c, site);
       AddSockets(c, 3.0);
       AddNoticeBoards(c, 0.4);
-      for (int i = Count(c, 1.0); i > 0; --i) AddOnWall(c, "poster", 0.6, 0.85, UniformReal(c.rng, 1.1, 1.5), 0.005, MaterialKind::kPrint);
+      for (int i = Count(c, 1.0); i > 0; --i)
+        AddOnWall(c, "poster", 0.6, 0.85, UniformReal(c.rng, 1.1, 1.5), 0.005, MaterialKind::kPrint);
       for (int i = Count(c, 0.6); i > 0; --i) AddOnWall(c, "sign", 0.3, 0.15, 1.9, 0.01, MaterialKind::kPrint);
       AddExtinguishers(c, 0.25);
       AddScuffs(c, 4.0);

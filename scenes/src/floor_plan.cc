@@ -11,10 +11,10 @@
 namespace bimslam::scenes {
 namespace {
 
-constexpr double kMinRoom = 2.5;        // m, smallest room dimension
+constexpr double kMinRoom = 2.5;  // m, smallest room dimension
 constexpr double kDoorWidth = 0.9;
 constexpr double kDoorHeight = 2.1;
-constexpr double kDoorClearance = 0.25; // m between a door and a wall junction
+constexpr double kDoorClearance = 0.25;  // m between a door and a wall junction
 
 struct Segment {
   Eigen::Vector2d a, b;
@@ -28,8 +28,7 @@ struct Hole {
 };
 
 // Splits a straight wall a->b at the given positions along it (metres from a).
-std::vector<Segment> Split(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double t,
-                           std::vector<double> cuts) {
+std::vector<Segment> Split(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double t, std::vector<double> cuts) {
   std::sort(cuts.begin(), cuts.end());
   std::vector<Segment> out;
   const Eigen::Vector2d d = (b - a).normalized();
@@ -67,8 +66,7 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
   const int rooms = corridor ? n - 1 : n;
   const double t_ext = UniformReal(rng, 0.25, 0.30);
   const double t_int = UniformReal(rng, 0.10, 0.15);
-  const double height =
-      options.storey_height > 0.0 ? options.storey_height : UniformReal(rng, 2.6, 3.2);
+  const double height = options.storey_height > 0.0 ? options.storey_height : UniformReal(rng, 2.6, 3.2);
   // Footprint W x D with the rooms in a row along W: rooms need W >= rooms * 2.5 (+ walls) and
   // a depth D - c >= 2.5. The corridor gets 1.2-2.0 m, as much of that as the area allows.
   const double A = options.area_m2;
@@ -87,8 +85,7 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
   if (w_lo > w_hi + 1e-9) {
     std::ostringstream why;
     why << "impossible layout: " << n << " spaces in " << A
-        << " m2 leave rooms under 2.5 m across (need at least about "
-        << std::ceil(min_width * min_depth) << " m2)";
+        << " m2 leave rooms under 2.5 m across (need at least about " << std::ceil(min_width * min_depth) << " m2)";
     throw InputError("floor plan", why.str());
   }
   const double W = UniformReal(rng, w_lo, std::max(w_lo, w_hi));
@@ -111,12 +108,14 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
   const std::vector<double> partitions(xs.begin() + 1, xs.end() - 1);
   // Base layout: exterior walls split at the junctions, corridor wall split at the partitions.
   std::vector<Segment> south = Split({0, 0}, {W, 0}, t_ext, partitions);
-  std::vector<Segment> east = Split({W, 0}, {W, D}, t_ext, corridor ? std::vector<double>{y_corr} : std::vector<double>{});
-  std::vector<Segment> north = Split({W, D}, {0, D}, t_ext, corridor ? std::vector<double>{} : [&] {
-    std::vector<double> cuts;
-    for (double x : partitions) cuts.push_back(W - x);
-    return cuts;
-  }());
+  std::vector<Segment> east =
+      Split({W, 0}, {W, D}, t_ext, corridor ? std::vector<double>{y_corr} : std::vector<double>{});
+  std::vector<Segment> north = Split(
+      {W, D}, {0, D}, t_ext, corridor ? std::vector<double>{} : [&] {
+        std::vector<double> cuts;
+        for (double x : partitions) cuts.push_back(W - x);
+        return cuts;
+      }());
   std::vector<Segment> west = Split({0, D}, {0, 0}, t_ext, corridor ? std::vector<double>{c} : std::vector<double>{});
   std::vector<Segment> corridor_wall =
       corridor ? Split({0, y_corr}, {W, y_corr}, t_int, partitions) : std::vector<Segment>{};
@@ -141,17 +140,18 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
   const double room_depth_hi = y_corr - t_int / 2 - kDoorClearance - kDoorWidth / 2;
   if (!corridor) {
     for (double x : partitions) {
-      holes.push_back({{x, UniformReal(rng, room_depth_lo, room_depth_hi)}, bim::OpeningKind::kDoor, kDoorWidth, 0.0, kDoorHeight});
+      holes.push_back(
+          {{x, UniformReal(rng, room_depth_lo, room_depth_hi)}, bim::OpeningKind::kDoor, kDoorWidth, 0.0, kDoorHeight});
     }
-    holes.push_back({{0.0, UniformReal(rng, room_depth_lo, room_depth_hi)}, bim::OpeningKind::kDoor, kDoorWidth, 0.0, kDoorHeight});
+    holes.push_back(
+        {{0.0, UniformReal(rng, room_depth_lo, room_depth_hi)}, bim::OpeningKind::kDoor, kDoorWidth, 0.0, kDoorHeight});
   } else {
     holes.push_back({{0.0, y_corr + c / 2}, bim::OpeningKind::kDoor, std::min(kDoorWidth, c - 0.2), 0.0, kDoorHeight});
   }
 
   // Adjust to the target wall count: merge collinear splits first, then split long walls.
   auto count = [&] {
-    return south.size() + east.size() + north.size() + west.size() + corridor_wall.size() +
-           inner.size();
+    return south.size() + east.size() + north.size() + west.size() + corridor_wall.size() + inner.size();
   };
   auto merge = [](std::vector<Segment>& walls) {
     if (walls.size() > 1) walls = {{walls.front().a, walls.back().b, walls.front().thickness}};
@@ -163,8 +163,8 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
   }
   if (count() > static_cast<size_t>(options.walls)) {
     throw InputError("floor plan", "impossible layout: " + std::to_string(n) + " spaces need at least " +
-                                       std::to_string(count()) + " walls, " +
-                                       std::to_string(options.walls) + " requested");
+                                       std::to_string(count()) + " walls, " + std::to_string(options.walls) +
+                                       " requested");
   }
   // A split point on a segment that keeps clear of its openings, or nullopt.
   auto split_point = [&](const Segment& seg) -> std::optional<double> {
@@ -202,8 +202,8 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
       }
     }
     if (!best_group) {
-      throw InputError("floor plan", "cannot reach " + std::to_string(options.walls) +
-                                         " walls: no wall left long enough to split");
+      throw InputError("floor plan",
+                       "cannot reach " + std::to_string(options.walls) + " walls: no wall left long enough to split");
     }
     const Segment s = (*best_group)[best];
     const Eigen::Vector2d cut = s.a + best_at * (s.b - s.a).normalized();
@@ -237,8 +237,7 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
         const double across = std::abs(rel.x() * d.y() - rel.y() * d.x());
         if (across > 1e-6 || along - h.width / 2 < -1e-9 || along + h.width / 2 > SegmentLength(s) + 1e-9) continue;
         bim::Opening o;
-        o.id = w.id + (h.kind == bim::OpeningKind::kDoor ? "-door" : "-window") +
-               std::to_string(w.openings.size() + 1);
+        o.id = w.id + (h.kind == bim::OpeningKind::kDoor ? "-door" : "-window") + std::to_string(w.openings.size() + 1);
         o.kind = h.kind;
         o.offset = along - h.width / 2;
         o.width = h.width;
@@ -260,8 +259,7 @@ FloorPlan GenerateFloorPlan(const FloorPlanOptions& options) {
     Space s;
     s.name = "room " + std::to_string(i + 1);
     s.min = {xs[i] + (i == 0 ? t_ext : t_int) / 2, t_ext / 2};
-    s.max = {xs[i + 1] - (i + 1 == rooms ? t_ext : t_int) / 2,
-             corridor ? y_corr - t_int / 2 : D - t_ext / 2};
+    s.max = {xs[i + 1] - (i + 1 == rooms ? t_ext : t_int) / 2, corridor ? y_corr - t_int / 2 : D - t_ext / 2};
     plan.spaces.push_back(s);
   }
   if (corridor) {

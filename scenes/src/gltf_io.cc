@@ -61,8 +61,7 @@ int AddAccessor(tinygltf::Model& model, const std::vector<Vec>& values, int type
   return static_cast<int>(model.accessors.size() - 1);
 }
 
-static_assert(sizeof(Eigen::Vector3f) == 12 && sizeof(Eigen::Vector2f) == 8,
-              "glTF needs tightly packed float vectors");
+static_assert(sizeof(Eigen::Vector3f) == 12 && sizeof(Eigen::Vector2f) == 8, "glTF needs tightly packed float vectors");
 
 tinygltf::Model ToModel(const Scene& scene) {
   tinygltf::Model model;
@@ -112,8 +111,8 @@ tinygltf::Model ToModel(const Scene& scene) {
     primitive.attributes["NORMAL"] = AddAccessor(model, mesh.normals, TINYGLTF_TYPE_VEC3, false);
     primitive.attributes["TEXCOORD_0"] = AddAccessor(model, mesh.uvs, TINYGLTF_TYPE_VEC2, false);
     tinygltf::Accessor indices;
-    indices.bufferView = AddView(model, mesh.triangles.data(), mesh.triangles.size() * 12,
-                                 TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    indices.bufferView =
+        AddView(model, mesh.triangles.data(), mesh.triangles.size() * 12, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
     indices.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
     indices.count = mesh.triangles.size() * 3;
     indices.type = TINYGLTF_TYPE_SCALAR;
@@ -150,10 +149,11 @@ tinygltf::Model ToModel(const Scene& scene) {
     // glTF lights shine along the node's -z.
     const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(-Eigen::Vector3d::UnitZ(), l.direction);
     node.rotation = {q.x(), q.y(), q.z(), q.w()};
-    node.extensions["KHR_lights_punctual"] = Value(Value::Object{{"light", Int(static_cast<int>(model.lights.size() - 1))}});
+    node.extensions["KHR_lights_punctual"] =
+        Value(Value::Object{{"light", Int(static_cast<int>(model.lights.size() - 1))}});
     // Exact values for bimslam's own reader (the rotation above loses the last bits).
-    node.extras = Value(Value::Object{{"position", Vec(l.position)}, {"direction", Vec(l.direction)},
-                                      {"colour", Vec(l.colour)}});
+    node.extras =
+        Value(Value::Object{{"position", Vec(l.position)}, {"direction", Vec(l.direction)}, {"colour", Vec(l.colour)}});
     model.nodes.push_back(node);
     root.nodes.push_back(static_cast<int>(model.nodes.size() - 1));
   }
@@ -170,18 +170,17 @@ tinygltf::Model ToModel(const Scene& scene) {
   }
   Value::Array spaces;
   for (const Space& s : scene.spaces) {
-    spaces.push_back(Value(Value::Object{{"name", Str(s.name)}, {"corridor", Value(s.corridor)},
-                                         {"min", Vec2(s.min)}, {"max", Vec2(s.max)}}));
+    spaces.push_back(Value(Value::Object{
+        {"name", Str(s.name)}, {"corridor", Value(s.corridor)}, {"min", Vec2(s.min)}, {"max", Vec2(s.max)}}));
   }
   root.name = "bimslam scene";
-  root.extras = Value(Value::Object{
-      {"bimslam", Value(Value::Object{{"version", Int(kFormatVersion)},
-                                      {"stage", Str(ToString(scene.stage))},
-                                      // 64-bit seeds do not fit glTF's numbers exactly.
-                                      {"seed", Str(std::to_string(scene.seed))},
-                                      {"walls", Value(walls)},
-                                      {"spaces", Value(spaces)},
-                                      {"plan", Str(bim::ToJson(scene.plan))}})}});
+  root.extras = Value(Value::Object{{"bimslam", Value(Value::Object{{"version", Int(kFormatVersion)},
+                                                                    {"stage", Str(ToString(scene.stage))},
+                                                                    // 64-bit seeds do not fit glTF's numbers exactly.
+                                                                    {"seed", Str(std::to_string(scene.seed))},
+                                                                    {"walls", Value(walls)},
+                                                                    {"spaces", Value(spaces)},
+                                                                    {"plan", Str(bim::ToJson(scene.plan))}})}});
   model.scenes.push_back(root);
   model.defaultScene = 0;
   return model;
@@ -222,8 +221,8 @@ Eigen::Vector2d GetVec2(const Value& o, const char* key, const std::string& path
 }
 
 template <typename T>
-std::vector<T> ReadAccessor(const tinygltf::Model& model, int index, int type, int component,
-                            size_t element_bytes, const std::string& path) {
+std::vector<T> ReadAccessor(const tinygltf::Model& model, int index, int type, int component, size_t element_bytes,
+                            const std::string& path) {
   if (index < 0 || index >= static_cast<int>(model.accessors.size())) Corrupt(path, "bad accessor");
   const tinygltf::Accessor& a = model.accessors[index];
   if (a.type != type || a.componentType != component || a.bufferView < 0 ||
@@ -240,8 +239,8 @@ std::vector<T> ReadAccessor(const tinygltf::Model& model, int index, int type, i
   std::vector<T> out(a.count * (element_bytes / sizeof(T)) / (sizeof(T) == element_bytes ? 1 : 1));
   out.resize(a.count * element_bytes / sizeof(T));
   for (size_t i = 0; i < a.count; ++i) {
-    std::memcpy(reinterpret_cast<unsigned char*>(out.data()) + i * element_bytes,
-                buffer.data() + begin + i * stride, element_bytes);
+    std::memcpy(reinterpret_cast<unsigned char*>(out.data()) + i * element_bytes, buffer.data() + begin + i * stride,
+                element_bytes);
   }
   return out;
 }
@@ -282,8 +281,8 @@ Scene FromModel(const tinygltf::Model& model, const std::string& path) {
   const Value& spaces = meta.Has("spaces") ? meta.Get("spaces") : no_spaces;
   for (size_t i = 0; i < spaces.ArrayLen(); ++i) {
     const Value& s = spaces.Get(static_cast<int>(i));
-    scene.spaces.push_back({GetString(s, "name", path), GetBool(s, "corridor", path),
-                            GetVec2(s, "min", path), GetVec2(s, "max", path)});
+    scene.spaces.push_back(
+        {GetString(s, "name", path), GetBool(s, "corridor", path), GetVec2(s, "min", path), GetVec2(s, "max", path)});
   }
 
   for (const tinygltf::Material& m : model.materials) {
@@ -322,10 +321,14 @@ Scene FromModel(const tinygltf::Model& model, const std::string& path) {
         if (it == p.attributes.end()) Corrupt(path, std::string("mesh without ") + name);
         return it->second;
       };
-      mesh.positions = ReadAccessor<Eigen::Vector3f>(model, attribute("POSITION"), TINYGLTF_TYPE_VEC3, TINYGLTF_COMPONENT_TYPE_FLOAT, 12, path);
-      mesh.normals = ReadAccessor<Eigen::Vector3f>(model, attribute("NORMAL"), TINYGLTF_TYPE_VEC3, TINYGLTF_COMPONENT_TYPE_FLOAT, 12, path);
-      mesh.uvs = ReadAccessor<Eigen::Vector2f>(model, attribute("TEXCOORD_0"), TINYGLTF_TYPE_VEC2, TINYGLTF_COMPONENT_TYPE_FLOAT, 8, path);
-      const auto indices = ReadAccessor<std::uint32_t>(model, p.indices, TINYGLTF_TYPE_SCALAR, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, 4, path);
+      mesh.positions = ReadAccessor<Eigen::Vector3f>(model, attribute("POSITION"), TINYGLTF_TYPE_VEC3,
+                                                     TINYGLTF_COMPONENT_TYPE_FLOAT, 12, path);
+      mesh.normals = ReadAccessor<Eigen::Vector3f>(model, attribute("NORMAL"), TINYGLTF_TYPE_VEC3,
+                                                   TINYGLTF_COMPONENT_TYPE_FLOAT, 12, path);
+      mesh.uvs = ReadAccessor<Eigen::Vector2f>(model, attribute("TEXCOORD_0"), TINYGLTF_TYPE_VEC2,
+                                               TINYGLTF_COMPONENT_TYPE_FLOAT, 8, path);
+      const auto indices = ReadAccessor<std::uint32_t>(model, p.indices, TINYGLTF_TYPE_SCALAR,
+                                                       TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, 4, path);
       if (indices.size() % 3) Corrupt(path, "index count is not a multiple of 3");
       for (size_t i = 0; i < indices.size(); i += 3) {
         for (size_t k = 0; k < 3; ++k) {
@@ -345,7 +348,9 @@ Scene FromModel(const tinygltf::Model& model, const std::string& path) {
       const tinygltf::Light& l = model.lights.at(index);
       Light light;
       light.name = l.name;
-      light.kind = l.type == "point" ? Light::Kind::kPoint : l.type == "spot" ? Light::Kind::kSpot : Light::Kind::kDirectional;
+      light.kind = l.type == "point"  ? Light::Kind::kPoint
+                   : l.type == "spot" ? Light::Kind::kSpot
+                                      : Light::Kind::kDirectional;
       light.intensity = l.intensity;
       light.position = GetVec(node.extras, "position", path);
       light.direction = GetVec(node.extras, "direction", path);
@@ -375,8 +380,7 @@ Scene LoadGlb(const std::string& path) {
   tinygltf::TinyGLTF loader;
   tinygltf::Model model;
   std::string error, warning;
-  if (!loader.LoadBinaryFromMemory(&model, &error, &warning,
-                                   reinterpret_cast<const unsigned char*>(bytes.data()),
+  if (!loader.LoadBinaryFromMemory(&model, &error, &warning, reinterpret_cast<const unsigned char*>(bytes.data()),
                                    static_cast<unsigned int>(bytes.size()))) {
     throw InputError(path, "cannot read glTF binary: " + (error.empty() ? std::string("invalid file") : error));
   }

@@ -61,7 +61,7 @@ std::vector<TileableNoise> Octaves(Rng& rng, int base_cells, int count) {
 
 struct Spec {
   const char* name;
-  int size;            // texels per side
+  int size;  // texels per side
   double texel_m;
   double ir;
   double specular;
@@ -70,29 +70,52 @@ struct Spec {
 
 Spec SpecOf(MaterialKind kind) {
   switch (kind) {
-    case MaterialKind::kBareConcrete: return {"bare-concrete", 256, 0.006, 0.55, 0.03, {150, 148, 142}};
-    case MaterialKind::kGypsumBoard: return {"gypsum-board", 256, 0.005, 0.80, 0.02, {214, 212, 205}};
-    case MaterialKind::kMasonry: return {"masonry-blocks", 256, 0.004, 0.50, 0.02, {168, 160, 150}};
-    case MaterialKind::kPaint: return {"paint", 128, 0.01, 0.85, 0.06, {226, 223, 214}};
-    case MaterialKind::kFormworkPlywood: return {"formwork-plywood", 256, 0.005, 0.60, 0.08, {190, 150, 90}};
-    case MaterialKind::kScreed: return {"screed", 256, 0.006, 0.50, 0.04, {125, 122, 118}};
-    case MaterialKind::kTiles: return {"tiles", 256, 0.0025, 0.65, 0.30, {200, 198, 190}};
-    case MaterialKind::kMetal: return {"galvanised-metal", 64, 0.01, 0.45, 0.55, {170, 174, 178}};
-    case MaterialKind::kWood: return {"wood", 128, 0.004, 0.60, 0.05, {160, 120, 75}};
-    case MaterialKind::kPlastic: return {"plastic", 64, 0.01, 0.70, 0.15, {220, 120, 40}};
-    case MaterialKind::kPrint: return {"print", 256, 0.002, 0.70, 0.10, {240, 240, 240}};
-    case MaterialKind::kGlass: return {"glass", 16, 0.05, 0.05, 0.95, {160, 190, 200}};
-    case MaterialKind::kFitting: return {"fitting-plastic", 64, 0.002, 0.80, 0.20, {248, 248, 245}};
-    case MaterialKind::kDocument: return {"printed-paper", 256, 0.001, 0.80, 0.05, {244, 243, 238}};
-    case MaterialKind::kRadiator: return {"radiator-enamel", 128, 0.002, 0.80, 0.25, {238, 237, 232}};
-    case MaterialKind::kSignalRed: return {"signal-red", 64, 0.004, 0.60, 0.30, {196, 32, 28}};
-    case MaterialKind::kChalk: return {"chalk-line", 64, 0.002, 0.70, 0.02, {70, 112, 196}};
-    case MaterialKind::kSprayPaint: return {"spray-paint", 64, 0.003, 0.60, 0.05, {250, 96, 24}};
-    case MaterialKind::kTape: return {"tape", 64, 0.002, 0.70, 0.25, {232, 198, 44}};
-    case MaterialKind::kScuff: return {"scuff-marks", 128, 0.002, 0.80, 0.05, {226, 223, 214}};
-    case MaterialKind::kCork: return {"cork", 128, 0.002, 0.50, 0.02, {172, 124, 76}};
-    case MaterialKind::kRubber: return {"black-rubber", 32, 0.005, 0.20, 0.10, {46, 46, 48}};
-    case MaterialKind::kCeilingTile: return {"ceiling-tiles", 256, 0.0025, 0.80, 0.02, {228, 228, 224}};
+    case MaterialKind::kBareConcrete:
+      return {"bare-concrete", 256, 0.006, 0.55, 0.03, {150, 148, 142}};
+    case MaterialKind::kGypsumBoard:
+      return {"gypsum-board", 256, 0.005, 0.80, 0.02, {214, 212, 205}};
+    case MaterialKind::kMasonry:
+      return {"masonry-blocks", 256, 0.004, 0.50, 0.02, {168, 160, 150}};
+    case MaterialKind::kPaint:
+      return {"paint", 128, 0.01, 0.85, 0.06, {226, 223, 214}};
+    case MaterialKind::kFormworkPlywood:
+      return {"formwork-plywood", 256, 0.005, 0.60, 0.08, {190, 150, 90}};
+    case MaterialKind::kScreed:
+      return {"screed", 256, 0.006, 0.50, 0.04, {125, 122, 118}};
+    case MaterialKind::kTiles:
+      return {"tiles", 256, 0.0025, 0.65, 0.30, {200, 198, 190}};
+    case MaterialKind::kMetal:
+      return {"galvanised-metal", 64, 0.01, 0.45, 0.55, {170, 174, 178}};
+    case MaterialKind::kWood:
+      return {"wood", 128, 0.004, 0.60, 0.05, {160, 120, 75}};
+    case MaterialKind::kPlastic:
+      return {"plastic", 64, 0.01, 0.70, 0.15, {220, 120, 40}};
+    case MaterialKind::kPrint:
+      return {"print", 256, 0.002, 0.70, 0.10, {240, 240, 240}};
+    case MaterialKind::kGlass:
+      return {"glass", 16, 0.05, 0.05, 0.95, {160, 190, 200}};
+    case MaterialKind::kFitting:
+      return {"fitting-plastic", 64, 0.002, 0.80, 0.20, {248, 248, 245}};
+    case MaterialKind::kDocument:
+      return {"printed-paper", 256, 0.001, 0.80, 0.05, {244, 243, 238}};
+    case MaterialKind::kRadiator:
+      return {"radiator-enamel", 128, 0.002, 0.80, 0.25, {238, 237, 232}};
+    case MaterialKind::kSignalRed:
+      return {"signal-red", 64, 0.004, 0.60, 0.30, {196, 32, 28}};
+    case MaterialKind::kChalk:
+      return {"chalk-line", 64, 0.002, 0.70, 0.02, {70, 112, 196}};
+    case MaterialKind::kSprayPaint:
+      return {"spray-paint", 64, 0.003, 0.60, 0.05, {250, 96, 24}};
+    case MaterialKind::kTape:
+      return {"tape", 64, 0.002, 0.70, 0.25, {232, 198, 44}};
+    case MaterialKind::kScuff:
+      return {"scuff-marks", 128, 0.002, 0.80, 0.05, {226, 223, 214}};
+    case MaterialKind::kCork:
+      return {"cork", 128, 0.002, 0.50, 0.02, {172, 124, 76}};
+    case MaterialKind::kRubber:
+      return {"black-rubber", 32, 0.005, 0.20, 0.10, {46, 46, 48}};
+    case MaterialKind::kCeilingTile:
+      return {"ceiling-tiles", 256, 0.0025, 0.80, 0.02, {228, 228, 224}};
   }
   return {"unknown", 16, 0.05, 0.5, 0.05, {128, 128, 128}};
 }
@@ -122,8 +145,8 @@ TextRows LayOutText(int n, Rng& rng) {
 
 double DocumentShade(int u, int v, const TextRows& rows, double f) {
   const int line = v / 6, within = v % 6;
-  const bool glyph = line < static_cast<int>(rows.ink.size()) && within >= 1 && within <= 3 &&
-                     rows.ink[line][u] && ((u * 7 + v * 3) % 5 != 0);
+  const bool glyph = line < static_cast<int>(rows.ink.size()) && within >= 1 && within <= 3 && rows.ink[line][u] &&
+                     ((u * 7 + v * 3) % 5 != 0);
   return glyph ? 0.2 + 0.1 * f : 0.98 + 0.03 * (f - 0.5);
 }
 
@@ -170,11 +193,14 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
           }
           for (int stud : {0, n / 2}) {
             for (int row = 0; row < 5; ++row) {
-              const double su = stud + 4.0 * (screws[row].x() - 0.5), sv = (row + 0.5) * n / 5.0 + 6.0 * (screws[row].y() - 0.5);
+              const double su = stud + 4.0 * (screws[row].x() - 0.5),
+                           sv = (row + 0.5) * n / 5.0 + 6.0 * (screws[row].y() - 0.5);
               const double du = std::min(std::abs(u - su), n - std::abs(u - su)), dv = std::abs(v - sv);
               const double r = std::hypot(du, dv);
-              if (r < 1.2) shade *= 0.7;
-              else if (r < 5.0) shade *= 1.05;
+              if (r < 1.2)
+                shade *= 0.7;
+              else if (r < 5.0)
+                shade *= 1.05;
             }
           }
           break;

@@ -17,16 +17,14 @@ void MeshBuilder::Quad(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const
   for (const Eigen::Vector3d* p : {&a, &b, &c, &d}) {
     m.positions.push_back(p->cast<float>());
     m.normals.push_back(n.cast<float>());
-    m.uvs.emplace_back(static_cast<float>(u.dot(*p) / repeat_),
-                            static_cast<float>(v.dot(*p) / repeat_));
+    m.uvs.emplace_back(static_cast<float>(u.dot(*p) / repeat_), static_cast<float>(v.dot(*p) / repeat_));
   }
   m.triangles.push_back({base, base + 1, base + 2});
   m.triangles.push_back({base, base + 2, base + 3});
 }
 
-void MeshBuilder::OrientedQuad(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                               const Eigen::Vector3d& c, const Eigen::Vector3d& d,
-                               const Eigen::Vector3d& normal, const Eigen::Vector3d& u_axis) {
+void MeshBuilder::OrientedQuad(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                               const Eigen::Vector3d& d, const Eigen::Vector3d& normal, const Eigen::Vector3d& u_axis) {
   if ((b - a).cross(d - a).dot(normal) >= 0.0) {
     Quad(a, b, c, d, u_axis);
   } else {
@@ -34,11 +32,10 @@ void MeshBuilder::OrientedQuad(const Eigen::Vector3d& a, const Eigen::Vector3d& 
   }
 }
 
-void MeshBuilder::Parallelepiped(const Eigen::Vector3d& o, const Eigen::Vector3d& ex,
-                                 const Eigen::Vector3d& ey, const Eigen::Vector3d& ez) {
+void MeshBuilder::Parallelepiped(const Eigen::Vector3d& o, const Eigen::Vector3d& ex, const Eigen::Vector3d& ey,
+                                 const Eigen::Vector3d& ez) {
   const Eigen::Vector3d p000 = o, p100 = o + ex, p010 = o + ey, p110 = o + ex + ey;
-  const Eigen::Vector3d p001 = o + ez, p101 = o + ex + ez, p011 = o + ey + ez,
-                        p111 = o + ex + ey + ez;
+  const Eigen::Vector3d p001 = o + ez, p101 = o + ex + ez, p011 = o + ey + ez, p111 = o + ex + ey + ez;
   Quad(p000, p100, p101, p001, ex);  // -y
   Quad(p110, p010, p011, p111, ex);  // +y
   Quad(p100, p110, p111, p101, ey);  // +x
@@ -49,13 +46,11 @@ void MeshBuilder::Parallelepiped(const Eigen::Vector3d& o, const Eigen::Vector3d
 
 void MeshBuilder::Box(const Eigen::Vector3d& centre, const Eigen::Vector3d& half, double yaw) {
   const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  const Eigen::Vector3d ex = R.col(0) * 2 * half.x(), ey = R.col(1) * 2 * half.y(),
-                        ez = R.col(2) * 2 * half.z();
+  const Eigen::Vector3d ex = R.col(0) * 2 * half.x(), ey = R.col(1) * 2 * half.y(), ez = R.col(2) * 2 * half.z();
   Parallelepiped(centre - 0.5 * (ex + ey + ez), ex, ey, ez);
 }
 
-void MeshBuilder::Cylinder(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius,
-                           int sides) {
+void MeshBuilder::Cylinder(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius, int sides) {
   const Eigen::Vector3d axis = (b - a).normalized();
   const Eigen::Vector3d e1 = axis.unitOrthogonal(), e2 = axis.cross(e1);
   std::vector<Eigen::Vector3d> ring;

@@ -43,7 +43,6 @@ class SceneAssembler {
   std::uint32_t next_instance_ = 1;
 };
 
-
 // A place in front of a wall face for an item: the item's frame has x along the wall, y out of
 // the face into the room, z up, origin on the face at the item's left end, floor level.
 struct Anchor {
@@ -54,8 +53,7 @@ struct Anchor {
 
 class ClutterPlacer {
  public:
-  ClutterPlacer(const Scene& scene, const std::vector<bim::Wall>& built,
-                const std::vector<bool>& standing, Rng& rng)
+  ClutterPlacer(const Scene& scene, const std::vector<bim::Wall>& built, const std::vector<bool>& standing, Rng& rng)
       : scene_(scene), built_(built), standing_(standing), rng_(&rng) {
     for (size_t i = 0; i < built.size(); ++i) {
       if (!standing[i]) continue;
@@ -151,12 +149,10 @@ class ClutterPlacer {
 };
 
 // Point in an anchor's frame.
-inline V3 At(const Anchor& a, double x, double y, double z) {
-  return a.origin + x * a.x + y * a.y + z * V3::UnitZ();
-}
+inline V3 At(const Anchor& a, double x, double y, double z) { return a.origin + x * a.x + y * a.y + z * V3::UnitZ(); }
 
-inline void AddBoxAt(MeshBuilder& b, const Anchor& a, double x0, double y0, double z0, double sx,
-              double sy, double sz) {
+inline void AddBoxAt(MeshBuilder& b, const Anchor& a, double x0, double y0, double z0, double sx, double sy,
+                     double sz) {
   b.Parallelepiped(At(a, x0, y0, z0), sx * a.x, sy * a.y, sz * V3::UnitZ());
 }
 
@@ -174,7 +170,8 @@ inline SurfaceLabel ItemLabel(ClutterContext& c, SemanticClass semantic) {
 }
 
 // A further part of an item, counted as a detail of `kind` (`scene info`), with its label.
-inline MeshBuilder MorePart(ClutterContext& c, const std::string& kind, MaterialKind material, const SurfaceLabel& label) {
+inline MeshBuilder MorePart(ClutterContext& c, const std::string& kind, MaterialKind material,
+                            const SurfaceLabel& label) {
   return c.out.NewMesh(kDetailMeshPrefix + kind, material, label);
 }
 
@@ -186,8 +183,8 @@ inline int Count(ClutterContext& c, double per_10m) {
 
 // The walls as built, for the details that follow doors, windows and wall finishes.
 struct DetailSite {
-  const std::vector<bim::Wall>& built;           // one per plan wall (moved as built)
-  const std::vector<WallBuild>& builds;          // how each stands
+  const std::vector<bim::Wall>& built;             // one per plan wall (moved as built)
+  const std::vector<WallBuild>& builds;            // how each stands
   const std::vector<MaterialKind>& wall_material;  // the finish of each standing slab
   Stage stage;
 };

@@ -95,7 +95,8 @@ Pose ParseTransform(const std::vector<std::uint8_t>& bytes, const std::string& w
   Reader r(bytes, where);
   const double tx = r.Get<double>(), ty = r.Get<double>(), tz = r.Get<double>();
   const double qx = r.Get<double>(), qy = r.Get<double>(), qz = r.Get<double>(), qw = r.Get<double>();
-  if (std::abs(Eigen::Quaterniond(qw, qx, qy, qz).norm() - 1.0) > 1e-3) throw InputError(where, "extrinsics rotation is not a unit quaternion");
+  if (std::abs(Eigen::Quaterniond(qw, qx, qy, qz).norm() - 1.0) > 1e-3)
+    throw InputError(where, "extrinsics rotation is not a unit quaternion");
   return Pose(Eigen::Quaterniond(qw, qx, qy, qz), Eigen::Vector3d(tx, ty, tz));
 }
 
@@ -177,7 +178,8 @@ BagSource::BagSource(const std::string& path) : impl_(std::make_unique<Impl>()),
     const double tc = impl_->colour[c].getTime().toSec();
     size_t best = 0;
     for (size_t d = 1; d < impl_->depth.size(); ++d) {
-      if (std::abs(impl_->depth[d].getTime().toSec() - tc) < std::abs(impl_->depth[best].getTime().toSec() - tc)) best = d;
+      if (std::abs(impl_->depth[d].getTime().toSec() - tc) < std::abs(impl_->depth[best].getTime().toSec() - tc))
+        best = d;
     }
     if (std::abs(impl_->depth[best].getTime().toSec() - tc) <= limit) pairs_.emplace_back(c, best);
   }

@@ -43,9 +43,8 @@ Building LoadBuilding(const std::string& preset_name, const std::string& bim_pat
   return b;
 }
 
-Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints,
-                     const WalkOptions& walk, double path_length_m, double duration_s,
-                     const std::vector<std::string>& spaces) {
+Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints, const WalkOptions& walk,
+                     double path_length_m, double duration_s, const std::vector<std::string>& spaces) {
   std::vector<Eigen::Vector3d> points;
   const double floor_z = scene.plan.walls.front().base_elevation();
   if (!waypoints.empty()) {

@@ -26,24 +26,40 @@ std::vector<Field> FieldsOf(SensorProfile& p) {
   ColourCameraProfile& c = p.colour;
   ImuProfile& i = p.imu;
   return {
-      {"depth", "width", &d.width}, {"depth", "height", &d.height}, {"depth", "fx", &d.fx},
-      {"depth", "fy", &d.fy}, {"depth", "cx", &d.cx}, {"depth", "cy", &d.cy},
-      {"depth", "baseline_m", &d.baseline_m}, {"depth", "subpixel_sigma_px", &d.subpixel_sigma_px},
+      {"depth", "width", &d.width},
+      {"depth", "height", &d.height},
+      {"depth", "fx", &d.fx},
+      {"depth", "fy", &d.fy},
+      {"depth", "cx", &d.cx},
+      {"depth", "cy", &d.cy},
+      {"depth", "baseline_m", &d.baseline_m},
+      {"depth", "subpixel_sigma_px", &d.subpixel_sigma_px},
       {"depth", "disparity_search_px", &d.disparity_search_px},
-      {"depth", "depth_unit_m", &d.depth_unit_m}, {"depth", "rate_hz", &d.rate_hz},
-      {"depth", "dropout_start_m", &d.dropout_start_m}, {"depth", "dropout_per_m", &d.dropout_per_m},
-      {"depth", "max_range_m", &d.max_range_m}, {"depth", "min_ir_reflectance", &d.min_ir_reflectance},
+      {"depth", "depth_unit_m", &d.depth_unit_m},
+      {"depth", "rate_hz", &d.rate_hz},
+      {"depth", "dropout_start_m", &d.dropout_start_m},
+      {"depth", "dropout_per_m", &d.dropout_per_m},
+      {"depth", "max_range_m", &d.max_range_m},
+      {"depth", "min_ir_reflectance", &d.min_ir_reflectance},
       {"depth", "max_specularity", &d.max_specularity},
-      {"colour", "width", &c.width}, {"colour", "height", &c.height}, {"colour", "fx", &c.fx},
-      {"colour", "fy", &c.fy}, {"colour", "cx", &c.cx}, {"colour", "cy", &c.cy},
+      {"colour", "width", &c.width},
+      {"colour", "height", &c.height},
+      {"colour", "fx", &c.fx},
+      {"colour", "fy", &c.fy},
+      {"colour", "cx", &c.cx},
+      {"colour", "cy", &c.cy},
       {"colour", "t_depth_colour", &c.t_depth_colour},
-      {"colour", "rolling_shutter_s", &c.rolling_shutter_s}, {"colour", "exposure_s", &c.exposure_s},
-      {"colour", "read_noise_dn", &c.read_noise_dn}, {"colour", "full_well_e", &c.full_well_e},
-      {"imu", "rate_hz", &i.rate_hz}, {"imu", "gyro_noise_density", &i.gyro_noise_density},
+      {"colour", "rolling_shutter_s", &c.rolling_shutter_s},
+      {"colour", "exposure_s", &c.exposure_s},
+      {"colour", "read_noise_dn", &c.read_noise_dn},
+      {"colour", "full_well_e", &c.full_well_e},
+      {"imu", "rate_hz", &i.rate_hz},
+      {"imu", "gyro_noise_density", &i.gyro_noise_density},
       {"imu", "accel_noise_density", &i.accel_noise_density},
       {"imu", "gyro_bias_random_walk", &i.gyro_bias_random_walk},
       {"imu", "accel_bias_random_walk", &i.accel_bias_random_walk},
-      {"imu", "accel_bias_sigma", &i.accel_bias_sigma}, {"imu", "gyro_bias_sigma", &i.gyro_bias_sigma},
+      {"imu", "accel_bias_sigma", &i.accel_bias_sigma},
+      {"imu", "gyro_bias_sigma", &i.gyro_bias_sigma},
   };
 }
 
@@ -191,9 +207,10 @@ SensorProfile ParseProfileYaml(const std::string& text, const std::string& sourc
               Eigen::Vector3d(v[0].as<double>(), v[1].as<double>(), v[2].as<double>());
         }
       } catch (const YAML::Exception&) {
-        throw InputError(source, std::get_if<int*>(&field->target) ? "must be an integer"
-                                 : std::get_if<double*>(&field->target) ? "must be a number"
-                                                                         : "must be [x, y, z]",
+        throw InputError(source,
+                         std::get_if<int*>(&field->target)      ? "must be an integer"
+                         : std::get_if<double*>(&field->target) ? "must be a number"
+                                                                : "must be [x, y, z]",
                          LineOf(item.second), path);
       }
     }

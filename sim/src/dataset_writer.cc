@@ -57,8 +57,8 @@ std::string CalibrationYaml(const SensorProfile& p) {
                 "fps: %d   # frames per second of the sequence (the depth imager's rate)\n"
                 "T_depth_colour: {translation: [%.17g, %.17g, %.17g], rotation_xyzw: [0, 0, 0, 1]}\n"
                 "imu_frame: depth\n",
-                p.name.c_str(), c.width, c.height, c.fx, c.fy, c.cx, c.cy, d.width, d.height, d.fx, d.fy, d.cx,
-                d.cy, d.baseline_m, kExportDepthFactor, SequenceFps(p), c.t_depth_colour.x(), c.t_depth_colour.y(),
+                p.name.c_str(), c.width, c.height, c.fx, c.fy, c.cx, c.cy, d.width, d.height, d.fx, d.fy, d.cx, d.cy,
+                d.baseline_m, kExportDepthFactor, SequenceFps(p), c.t_depth_colour.x(), c.t_depth_colour.y(),
                 c.t_depth_colour.z());
   return b;
 }
@@ -180,12 +180,16 @@ ExportSummary ExportDataset(const scenes::Scene& scene, const Trajectory& trajec
     bim::SaveJson((work / "bim.json").string(), scene.plan);
     nlohmann::json built = nlohmann::json::array();
     for (const scenes::WallBuild& b : scene.walls) {
-      built.push_back({{"bim_id", b.bim_id}, {"state", ToString(b.state)}, {"offset_m", b.offset_m},
-                       {"angle_rad", b.angle_rad}, {"built_length_fraction", b.built_length_fraction},
-                       {"built_height_fraction", b.built_height_fraction}, {"studs_only", b.studs_only}});
+      built.push_back({{"bim_id", b.bim_id},
+                       {"state", ToString(b.state)},
+                       {"offset_m", b.offset_m},
+                       {"angle_rad", b.angle_rad},
+                       {"built_length_fraction", b.built_length_fraction},
+                       {"built_height_fraction", b.built_height_fraction},
+                       {"studs_only", b.studs_only}});
     }
-    std::ofstream(work / "as_built.json") << nlohmann::json{{"stage", ToString(scene.stage)}, {"walls", built}}.dump(2)
-                                          << "\n";
+    std::ofstream(work / "as_built.json")
+        << nlohmann::json{{"stage", ToString(scene.stage)}, {"walls", built}}.dump(2) << "\n";
     scenes::SaveGlb((work / "scene.glb").string(), scene);
     for (std::ofstream* s : {&rgb, &depth, &assoc, &truth, &imu_out}) {
       s->close();

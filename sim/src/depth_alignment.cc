@@ -17,7 +17,8 @@ DepthAligner::DepthAligner(const CameraModel& depth_camera, const CameraModel& c
   corners_.resize(static_cast<size_t>(w) * h);
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
-      corners_[v * w + u] = T_colour_depth.quaternion() * depth_camera.Unproject(Eigen::Vector2d(u - 0.5, v - 0.5), 1.0);
+      corners_[v * w + u] =
+          T_colour_depth.quaternion() * depth_camera.Unproject(Eigen::Vector2d(u - 0.5, v - 0.5), 1.0);
     }
   }
   pinhole_translation_ = T_colour_depth.quaternion().coeffs() == Eigen::Quaterniond::Identity().coeffs() &&

@@ -40,9 +40,10 @@ ExportCalibration ReadExportCalibration(const std::string& path) {
   const YAML::Node colour = root["colour"];
   if (!colour || !colour.IsMap()) throw InputError(path, "missing or not a mapping", LineOf(root), "colour");
   ExportCalibration c;
-  c.colour = CameraModel::Pinhole(Field<int>(colour, "width", "colour", path), Field<int>(colour, "height", "colour", path),
-                                  Field<double>(colour, "fx", "colour", path), Field<double>(colour, "fy", "colour", path),
-                                  Field<double>(colour, "cx", "colour", path), Field<double>(colour, "cy", "colour", path));
+  c.colour =
+      CameraModel::Pinhole(Field<int>(colour, "width", "colour", path), Field<int>(colour, "height", "colour", path),
+                           Field<double>(colour, "fx", "colour", path), Field<double>(colour, "fy", "colour", path),
+                           Field<double>(colour, "cx", "colour", path), Field<double>(colour, "cy", "colour", path));
   if (c.colour.width <= 0 || c.colour.height <= 0 || !(c.colour.fx > 0.0) || !(c.colour.fy > 0.0)) {
     throw InputError(path, "needs a positive size and focal length", LineOf(colour), "colour");
   }

@@ -40,8 +40,8 @@ std::vector<Stamped> ReadList(const std::string& path) {
       throw InputError(path, "expected 'timestamp filename'", number);
     }
     if (!list.empty() && s.t_ns <= list.back().t_ns) {
-      throw InputError(path, "timestamps must increase (" + stamp + " after " +
-                                 FormatNsAsSeconds(list.back().t_ns) + ")", number);
+      throw InputError(
+          path, "timestamps must increase (" + stamp + " after " + FormatNsAsSeconds(list.back().t_ns) + ")", number);
     }
     s.file = file;
     list.push_back(s);
@@ -53,8 +53,8 @@ std::vector<Stamped> ReadList(const std::string& path) {
 // Index of the entry nearest to t within max_ns, or -1.
 template <typename T, typename Time>
 long Nearest(const std::vector<T>& sorted, std::int64_t t, std::int64_t max_ns, Time time_of) {
-  const auto it = std::lower_bound(sorted.begin(), sorted.end(), t,
-                                   [&](const T& e, std::int64_t x) { return time_of(e) < x; });
+  const auto it =
+      std::lower_bound(sorted.begin(), sorted.end(), t, [&](const T& e, std::int64_t x) { return time_of(e) < x; });
   long best = -1;
   std::int64_t best_gap = max_ns + 1;
   for (auto c : {it, it == sorted.begin() ? it : std::prev(it)}) {
@@ -107,8 +107,7 @@ Image<float> ReadDepthPng(const std::string& path, double depth_factor, const Ca
   for (int v = 0; v < m.rows; ++v) {
     const auto* row = m.ptr<std::uint16_t>(v);
     for (int u = 0; u < m.cols; ++u) {
-      depth(u, v) = row[u] == 0 ? std::numeric_limits<float>::quiet_NaN()
-                                : static_cast<float>(row[u] / depth_factor);
+      depth(u, v) = row[u] == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(row[u] / depth_factor);
     }
   }
   return depth;
@@ -130,8 +129,7 @@ Image<Rgb8> ReadColourPng(const std::string& path, const CameraModel& camera) {
   return colour;
 }
 
-TumSource::TumSource(const std::string& folder, const CameraModel& camera, double depth_factor,
-                     double max_difference_s)
+TumSource::TumSource(const std::string& folder, const CameraModel& camera, double depth_factor, double max_difference_s)
     : folder_(folder), camera_(camera), depth_factor_(depth_factor) {
   const auto rgb = ReadList(Join(folder, "rgb.txt"));
   const auto depth = ReadList(Join(folder, "depth.txt"));
@@ -161,8 +159,7 @@ std::optional<SourceFrame> TumSource::Next() {
   return f;
 }
 
-IclSource::IclSource(const std::string& folder, bool reflect_y)
-    : folder_(folder), camera_(CameraPreset("icl-nuim")) {
+IclSource::IclSource(const std::string& folder, bool reflect_y) : folder_(folder), camera_(CameraPreset("icl-nuim")) {
   const std::string assoc_path = Join(folder, "associations.txt");
   std::istringstream in(ReadFileBytes(assoc_path));
   std::string line;
@@ -214,7 +211,10 @@ std::vector<std::string> StreamTiming::Validate() const {
 
 SimulatorSource::SimulatorSource(const Renderer& renderer, const Trajectory& trajectory, std::uint64_t seed,
                                  size_t max_frames, const StreamTiming& timing)
-    : renderer_(renderer), trajectory_(trajectory), seed_(seed), timing_(timing),
+    : renderer_(renderer),
+      trajectory_(trajectory),
+      seed_(seed),
+      timing_(timing),
       timing_rng_(seed ^ 0x7f4a7c159e3779b9ull) {
   const auto problems = timing.Validate();
   if (!problems.empty()) throw InputError("stream timing", problems.front());
@@ -237,8 +237,8 @@ std::optional<SourceFrame> SimulatorSource::Next() {
     if (k > 0 && drop < timing_.drop_probability) continue;  // the first frame always arrives
     const std::int64_t capture = trajectory_.start_ns() + static_cast<std::int64_t>(std::llround(k * 1e9 / rate));
     // Into last_, whose images are reused from frame to frame.
-    renderer_.Render([this](std::int64_t at) { return trajectory_.PoseAt(at); }, capture,
-                     FrameNoiseSeed(seed_, k), last_);
+    renderer_.Render([this](std::int64_t at) { return trajectory_.PoseAt(at); }, capture, FrameNoiseSeed(seed_, k),
+                     last_);
     SourceFrame f;
     f.frame = last_.ToRgbdFrame();
     // Reported time: capture plus jitter, kept increasing (jitter is far below the period) and
@@ -247,7 +247,8 @@ std::optional<SourceFrame> SimulatorSource::Next() {
                              trajectory_.start_ns()});
     last_reported_ns_ = f.frame.t_ns;
     // The samples since the last delivered frame (a dropped frame's go to the next one).
-    for (; imu_next_ < imu_.size() && imu_[imu_next_].t_ns <= f.frame.t_ns; ++imu_next_) f.frame.imu.push_back(imu_[imu_next_]);
+    for (; imu_next_ < imu_.size() && imu_[imu_next_].t_ns <= f.frame.t_ns; ++imu_next_)
+      f.frame.imu.push_back(imu_[imu_next_]);
     f.T_w_c = last_.T_w_colour;
     return f;
   }

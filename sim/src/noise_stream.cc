@@ -26,8 +26,8 @@ __attribute__((target_clones("avx2", "default"))) void NormalPairs(std::uint64_t
                       1.57079632679489662f;
       const float z = a * a;
       const float s = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * a + a;
-      const float c = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z -
-                      0.5f * z + 1.0f;
+      const float c =
+          ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
       // Rotate (c, s) by quadrant * 90 degrees: swap for odd quadrants, then the signs
       // (+, +), (-, +), (-, -), (+, -) by flipping sign bits.
       const std::uint32_t swap = 0u - (quadrant & 1u);

@@ -174,7 +174,7 @@ struct RowPose {
 // (tx * 8 + k % 8, ty * 8 + k / 8).
 struct TileHits {
   alignas(64) float dx[kTilePixels], dy[kTilePixels], dz[kTilePixels];  // world direction, camera z = 1
-  alignas(64) float t[kTilePixels];  // along the ray: camera z
+  alignas(64) float t[kTilePixels];                                     // along the ray: camera z
   alignas(64) float bu[kTilePixels], bv[kTilePixels];
   alignas(64) int mesh[kTilePixels];  // -1: nothing (or outside the image)
   alignas(64) int triangle[kTilePixels];
@@ -352,8 +352,8 @@ struct Renderer::Impl {
     for (const scenes::Material& m : s.materials) textures.emplace_back(m);
     for (const scenes::Mesh& mesh : s.meshes) {
       const scenes::Material& m = s.materials[mesh.material];
-      meshes.push_back({mesh.label, &textures[mesh.material], mesh.normals.data(), mesh.uvs.data(), mesh.triangles.data(),
-                        m.ir_reflectance, m.specularity});
+      meshes.push_back({mesh.label, &textures[mesh.material], mesh.normals.data(), mesh.uvs.data(),
+                        mesh.triangles.data(), m.ir_reflectance, m.specularity});
     }
     for (const scenes::Light& l : s.lights) {
       if (l.kind == scenes::Light::Kind::kDirectional) continue;  // daylight needs windows and shadows
@@ -452,7 +452,7 @@ struct Renderer::Impl {
   // Occlusion of up to 16 segments from (x, y, z)[k] -> to (one packet); blocked[k] is set for
   // each active one. Returns the number of rays cast.
   BIMSLAM_KERNEL int OccludedPacket(const float* x, const float* y, const float* z, const bool* active, const float* to,
-                     bool* blocked) const {
+                                    bool* blocked) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -494,7 +494,8 @@ struct Renderer::Impl {
 
   // The right imager's visibility rays for the hits of one depth tile; seen[k] tells whether
   // the right imager sees pixel k's point (inside its image and unoccluded).
-  BIMSLAM_KERNEL int RightImagerSees(const TileHits& hits, const RowPose& T, int tx, int ty, const float* right, bool* seen) const {
+  BIMSLAM_KERNEL int RightImagerSees(const TileHits& hits, const RowPose& T, int tx, int ty, const float* right,
+                                     bool* seen) const {
     const DepthImagerProfile& p = options.profile.depth;
     const int W = depth_cam.width, H = depth_cam.height;
     alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels];
@@ -521,7 +522,8 @@ struct Renderer::Impl {
     }
     bool blocked[kTilePixels];
     int cast = 0;
-    for (int k = 0; k < kTilePixels; k += 16) cast += OccludedPacket(px + k, py + k, pz + k, candidate + k, right, blocked + k);
+    for (int k = 0; k < kTilePixels; k += 16)
+      cast += OccludedPacket(px + k, py + k, pz + k, candidate + k, right, blocked + k);
     for (int k = 0; k < kTilePixels; ++k) seen[k] = candidate[k] && !blocked[k];
     return cast;
   }
@@ -531,7 +533,8 @@ struct Renderer::Impl {
                                   const double* drop, float* z_measured) const {
     const DepthImagerProfile& p = options.profile.depth;
     if (options.noise) {
-      for (int k = 0; k < kTilePixels; ++k) z_measured[k] = MeasureDepthWith(p, z_true[k], ir[k], spec[k], dn[k], drop[k]);
+      for (int k = 0; k < kTilePixels; ++k)
+        z_measured[k] = MeasureDepthWith(p, z_true[k], ir[k], spec[k], dn[k], drop[k]);
     } else {
       for (int k = 0; k < kTilePixels; ++k) {
         z_measured[k] = static_cast<float>(RoundNonNegative(z_true[k] / p.depth_unit_m) * p.depth_unit_m);
@@ -572,8 +575,7 @@ struct Renderer::Impl {
         cast += CastTile(depth_cam, depth_rows.data(), depth_ray_xf.data(), depth_ray_yf.data(), tx, ty, hits);
         cast += RightImagerSees(hits, depth_rows[0], tx, ty, right, seen);
         // Gather per pixel, then the physics over the whole tile (a loop that vectorises).
-        alignas(64) double z_true[kTilePixels], ir[kTilePixels], spec[kTilePixels], dn[kTilePixels],
-            drop[kTilePixels];
+        alignas(64) double z_true[kTilePixels], ir[kTilePixels], spec[kTilePixels], dn[kTilePixels], drop[kTilePixels];
         alignas(64) float z_measured[kTilePixels];
         for (int k = 0; k < kTilePixels; ++k) {
           const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
@@ -714,10 +716,12 @@ struct Renderer::Impl {
       const int l = e < top ? e : top;
       const int n = size0[k] >> l;  // the levels halve
       const float un = uvx[k] * static_cast<float>(n), vn = uvy[k] * static_cast<float>(n);
-      const int ok = pow2[k] & static_cast<int>(std::fabs(un) < 4194304.0f) & static_cast<int>(std::fabs(vn) < 4194304.0f);
+      const int ok =
+          pow2[k] & static_cast<int>(std::fabs(un) < 4194304.0f) & static_cast<int>(std::fabs(vn) < 4194304.0f);
       const float x = ok ? un - 0.5f : 0.0f, y = ok ? vn - 0.5f : 0.0f;
       const int xt = static_cast<int>(x), yt = static_cast<int>(y);
-      const int xi = xt - static_cast<int>(x < static_cast<float>(xt)), yi = yt - static_cast<int>(y < static_cast<float>(yt));
+      const int xi = xt - static_cast<int>(x < static_cast<float>(xt)),
+                yi = yt - static_cast<int>(y < static_cast<float>(yt));
       level[k] = l;
       size[k] = n;
       fast[k] = ok;
@@ -732,8 +736,8 @@ struct Renderer::Impl {
       const MipTexture* tex = texture[k];
       __m128 albedo = _mm_setzero_ps();
       if (tex && fast[k]) {
-        albedo = MipTexture::Blend(tex->texels.data() + tex->offsets[level[k]], size[k], tx0[k], ty0[k], tx1[k],
-                                   ty1[k], wx[k], wy[k]);
+        albedo = MipTexture::Blend(tex->texels.data() + tex->offsets[level[k]], size[k], tx0[k], ty0[k], tx1[k], ty1[k],
+                                   wx[k], wy[k]);
       } else if (tex) {
         albedo = tex->Sample(uvx[k], uvy[k], ratio[k]);
       }
@@ -821,41 +825,41 @@ struct Renderer::Impl {
     constexpr int kTilesPerTask = 8;
     const int tasks_x = (tiles_x + kTilesPerTask - 1) / kTilesPerTask;
     pool.Run(tasks_x * tiles_y, [&](int task) {
-     const int ty = task / tasks_x;
-     const int tx_begin = (task % tasks_x) * kTilesPerTask, tx_end = std::min(tiles_x, tx_begin + kTilesPerTask);
-     std::uint64_t cast = 0;
-     for (int tx = tx_begin; tx < tx_end; ++tx) {
-      const int tile = ty * tiles_x + tx;
-      TileHits hits;
-      alignas(64) float rgb[4 * kTilePixels], sum[4 * kTilePixels];
-      for (int s = 0; s < samples; ++s) {
-        const RowPose* rows = colour_rows.data() + static_cast<size_t>(s) * H;
-        cast += CastTile(colour_cam, rows, colour_ray_xf.data(), colour_ray_yf.data(), tx, ty, hits);
-        if (s == middle) {
-          for (int k = 0; k < kTilePixels; ++k) {
-            const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
-            if (u >= W || v >= H) continue;
-            const size_t index = static_cast<size_t>(v) * W + u;
-            f.depth_aligned_gt.data()[index] = hits.mesh[k] >= 0 ? hits.t[k] : kNaN;
-            WriteLabel(hits.mesh[k], f.labels_colour, index);
+      const int ty = task / tasks_x;
+      const int tx_begin = (task % tasks_x) * kTilesPerTask, tx_end = std::min(tiles_x, tx_begin + kTilesPerTask);
+      std::uint64_t cast = 0;
+      for (int tx = tx_begin; tx < tx_end; ++tx) {
+        const int tile = ty * tiles_x + tx;
+        TileHits hits;
+        alignas(64) float rgb[4 * kTilePixels], sum[4 * kTilePixels];
+        for (int s = 0; s < samples; ++s) {
+          const RowPose* rows = colour_rows.data() + static_cast<size_t>(s) * H;
+          cast += CastTile(colour_cam, rows, colour_ray_xf.data(), colour_ray_yf.data(), tx, ty, hits);
+          if (s == middle) {
+            for (int k = 0; k < kTilePixels; ++k) {
+              const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+              if (u >= W || v >= H) continue;
+              const size_t index = static_cast<size_t>(v) * W + u;
+              f.depth_aligned_gt.data()[index] = hits.mesh[k] >= 0 ? hits.t[k] : kNaN;
+              WriteLabel(hits.mesh[k], f.labels_colour, index);
+            }
           }
+          ShadeTile(hits, rows, ty, rgb);
+          for (int i = 0; i < 4 * kTilePixels; ++i) sum[i] = (s == 0 ? 0.0f : sum[i]) + weight * rgb[i];
         }
-        ShadeTile(hits, rows, ty, rgb);
-        for (int i = 0; i < 4 * kTilePixels; ++i) sum[i] = (s == 0 ? 0.0f : sum[i]) + weight * rgb[i];
+        double tile_sum = 0.0;
+        for (int k = 0; k < kTilePixels; ++k) {
+          const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
+          if (u >= W || v >= H) continue;
+          float* out = radiance.row(v) + 3 * u;
+          out[0] = sum[4 * k];
+          out[1] = sum[4 * k + 1];
+          out[2] = sum[4 * k + 2];
+          tile_sum += (sum[4 * k] + sum[4 * k + 1] + sum[4 * k + 2]) / 3.0f;
+        }
+        tile_sums[tile] = tile_sum;
       }
-      double tile_sum = 0.0;
-      for (int k = 0; k < kTilePixels; ++k) {
-        const int u = tx * kTile + k % kTile, v = ty * kTile + k / kTile;
-        if (u >= W || v >= H) continue;
-        float* out = radiance.row(v) + 3 * u;
-        out[0] = sum[4 * k];
-        out[1] = sum[4 * k + 1];
-        out[2] = sum[4 * k + 2];
-        tile_sum += (sum[4 * k] + sum[4 * k + 1] + sum[4 * k + 2]) / 3.0f;
-      }
-      tile_sums[tile] = tile_sum;
-     }
-     cast_total += cast;
+      cast_total += cast;
     });
     // Auto-exposure to a mid-grey mean (tile sums added in tile order: thread-independent),
     // vignetting, sensor noise, gamma, 8 bits.
@@ -918,7 +922,7 @@ std::uint64_t Renderer::TraceOnly(const Pose& T_w_d) const {
   pool_->Run(ctx * cty, [&](int tile) {
     TileHits hits;
     cast_total += im.CastTile(cc, im.colour_rows.data(), im.colour_ray_xf.data(), im.colour_ray_yf.data(), tile % ctx,
-                        tile / ctx, hits);
+                              tile / ctx, hits);
   });
   im.rays = cast_total.load();
   return im.rays.load();

@@ -15,23 +15,23 @@ namespace bimslam::sim {
 namespace {
 
 constexpr double kGravity = 9.81;
-constexpr double kAccel = 0.35;            // m/s^2, peak along-path acceleration of a speed ramp
+constexpr double kAccel = 0.35;                  // m/s^2, peak along-path acceleration of a speed ramp
 constexpr double kRampK = 2.0 * kAccel / 1.875;  // v1^2 - v0^2 = kRampK * ramp length
-constexpr double kSharpTurn = 1.75;        // rad: sharper corners are stops with a turn on the spot
-constexpr double kMinBlendSpeed = 0.12;    // m/s: tighter corners (at peak_turn_rate) are stops
-constexpr double kClearance = 0.32;        // m kept from the walls by the corner blends
-constexpr double kMinCut = 0.08;           // m: smaller blends are stops instead
-constexpr double kGazeStep = 0.25;        // s between the gaze seek's B-spline knots
-constexpr double kRefSpeed = 0.45;         // m/s at which bob and sway have their amplitudes
-constexpr double kHandheldSpeed = 0.6;     // m/s
-constexpr double kMinCruise = 0.15;        // m/s, WalkFor's slowest cruise
-constexpr double kPauseFraction = 0.2;     // of WalkFor's time, left for pauses when it can be
-constexpr double kMaxRun = 10.0;           // m walked without a pause, where a straight allows one
+constexpr double kSharpTurn = 1.75;              // rad: sharper corners are stops with a turn on the spot
+constexpr double kMinBlendSpeed = 0.12;          // m/s: tighter corners (at peak_turn_rate) are stops
+constexpr double kClearance = 0.32;              // m kept from the walls by the corner blends
+constexpr double kMinCut = 0.08;                 // m: smaller blends are stops instead
+constexpr double kGazeStep = 0.25;               // s between the gaze seek's B-spline knots
+constexpr double kRefSpeed = 0.45;               // m/s at which bob and sway have their amplitudes
+constexpr double kHandheldSpeed = 0.6;           // m/s
+constexpr double kMinCruise = 0.15;              // m/s, WalkFor's slowest cruise
+constexpr double kPauseFraction = 0.2;           // of WalkFor's time, left for pauses when it can be
+constexpr double kMaxRun = 10.0;                 // m walked without a pause, where a straight allows one
 constexpr int kBlendNodes = 32;
-constexpr double kMinRamp = 1.0;          // s: shortest speed ramp
-constexpr double kEndRoom = 0.1;          // m: a cut this close after a blend makes its corner a stop
-constexpr double kMinRound = 1.6;         // m: the smallest side of a room's round (WalkThroughSpaces)
-constexpr double kMaxRound = 3.0;         // m: the largest
+constexpr double kMinRamp = 1.0;   // s: shortest speed ramp
+constexpr double kEndRoom = 0.1;   // m: a cut this close after a blend makes its corner a stop
+constexpr double kMinRound = 1.6;  // m: the smallest side of a room's round (WalkThroughSpaces)
+constexpr double kMaxRound = 3.0;  // m: the largest
 
 // Quintic ease 0 -> 1 on [0, 1] with zero first and second derivatives at both ends.
 struct Ease {
@@ -322,7 +322,8 @@ struct TrajectoryBuilder {
         if (!scene.empty()) {
           const Piece b = MakeBlend(q[i] - D * Heading(h[i - 1]), h[i - 1], turn[i], length, 0.0);
           bool clear = true;
-          for (int k = 0; k <= 24 && clear; ++k) clear = scene.Clearance(EvalPiece(b, length * k / 24.0).p) >= kClearance;
+          for (int k = 0; k <= 24 && clear; ++k)
+            clear = scene.Clearance(EvalPiece(b, length * k / 24.0).p) >= kClearance;
           if (!clear) continue;
         }
         cut[i] = D;
@@ -467,7 +468,8 @@ struct TrajectoryBuilder {
       double next = 0.0;
       for (std::ptrdiff_t j = static_cast<std::ptrdiff_t>(last) - 1; j >= 1; j -= 2) {
         const double lambda = zones[j + 1].s1 - zones[j + 1].s0;
-        const double reach = j + 1 == static_cast<std::ptrdiff_t>(last) ? from_rest(lambda) : std::sqrt(next * next + kRampK * lambda);
+        const double reach =
+            j + 1 == static_cast<std::ptrdiff_t>(last) ? from_rest(lambda) : std::sqrt(next * next + kRampK * lambda);
         if (reach < zones[j].cap) zones[j].cap = reach, changed = true;
         next = zones[j].cap;
       }
@@ -581,7 +583,8 @@ struct TrajectoryBuilder {
     // The piece of this knot interval's run: at a run's end (a corner with a stop) the piece
     // arriving there, not the one leaving.
     const double s_lookup = k1.s > k0.s ? std::clamp(b.s, k0.s, k1.s) : b.s;
-    const auto pit = std::upper_bound(pieces.begin(), pieces.end(), s_lookup, [](double v, const Piece& p) { return v < p.s0; });
+    const auto pit =
+        std::upper_bound(pieces.begin(), pieces.end(), s_lookup, [](double v, const Piece& p) { return v < p.s0; });
     std::ptrdiff_t j = std::max<std::ptrdiff_t>(pit - pieces.begin() - 1, 0);
     if (k1.s > k0.s && j > 0 && pieces[j].s0 >= k1.s) --j;
     const Piece& piece = pieces[j];
@@ -593,7 +596,8 @@ struct TrajectoryBuilder {
     b.yaw = pp.heading;
     b.yaw_rate = pp.kappa * b.speed;
     const auto& stops = tr.stops_;
-    const auto sit = std::upper_bound(stops.begin(), stops.end(), t, [](double v, const Trajectory::Stop& s) { return v < s.t0; });
+    const auto sit =
+        std::upper_bound(stops.begin(), stops.end(), t, [](double v, const Trajectory::Stop& s) { return v < s.t0; });
     if (sit != stops.begin()) {
       const Trajectory::Stop& st = *std::prev(sit);
       if (t <= st.t0 + st.duration) {
@@ -670,12 +674,13 @@ struct TrajectoryBuilder {
           Eigen::Vector2d n = Eigen::Vector2d::Zero();
           const double d = scene.Cast(b.p, dir, &wall, &n);
           const bool inspect = o.inspect_walls_m > 0.0;
-          if (!(d >= (inspect ? 0.4 : 1.0) && d <= (inspect ? o.inspect_walls_m : 5.0)) || !scene.walls[wall].target) continue;
+          if (!(d >= (inspect ? 0.4 : 1.0) && d <= (inspect ? o.inspect_walls_m : 5.0)) || !scene.walls[wall].target)
+            continue;
           const double incidence = -dir.dot(n);
           if (incidence < 0.5) continue;
           if (!inspect && !StructureInView(scene, b.p, b.yaw + alpha)) continue;
-          candidates.push_back({incidence + 0.5 * (alpha * side > 0.0) + 0.3 * UniformUnit(rng), alpha,
-                                b.p + d * dir, wall});
+          candidates.push_back(
+              {incidence + 0.5 * (alpha * side > 0.0) + 0.3 * UniformUnit(rng), alpha, b.p + d * dir, wall});
         }
         std::sort(candidates.begin(), candidates.end(),
                   [](const Candidate& x, const Candidate& y) { return x.score > y.score; });
@@ -830,7 +835,8 @@ struct TrajectoryBuilder {
     for (int k = 0; k < n; ++k) {
       for (int i = -half; i <= half; ++i) {
         const int j = std::clamp(k + i, 0, n - 1);
-        smooth[static_cast<size_t>(k)] += kernel[static_cast<size_t>(i + half)] * wanted[static_cast<size_t>(j)] / total;
+        smooth[static_cast<size_t>(k)] +=
+            kernel[static_cast<size_t>(i + half)] * wanted[static_cast<size_t>(j)] / total;
       }
     }
     // Rate limit (both ways, so that it stays symmetric in time).
@@ -856,8 +862,11 @@ struct TrajectoryBuilder {
     const auto c = [&](int j) { return tr.gaze_[static_cast<size_t>(std::clamp(j, 0, n - 1))]; };
     const double p0 = c(i - 1), p1 = c(i), p2 = c(i + 1), p3 = c(i + 2);
     const double u2 = u * u, u3 = u2 * u;
-    *yaw = ((1 - u) * (1 - u) * (1 - u) * p0 + (3 * u3 - 6 * u2 + 4) * p1 + (-3 * u3 + 3 * u2 + 3 * u + 1) * p2 + u3 * p3) / 6.0;
-    *yaw_rate = (-(1 - u) * (1 - u) * p0 + (3 * u2 - 4 * u) * p1 + (-3 * u2 + 2 * u + 1) * p2 + u2 * p3) / (2.0 * kGazeStep);
+    *yaw = ((1 - u) * (1 - u) * (1 - u) * p0 + (3 * u3 - 6 * u2 + 4) * p1 + (-3 * u3 + 3 * u2 + 3 * u + 1) * p2 +
+            u3 * p3) /
+           6.0;
+    *yaw_rate =
+        (-(1 - u) * (1 - u) * p0 + (3 * u2 - 4 * u) * p1 + (-3 * u2 + 2 * u + 1) * p2 + u2 * p3) / (2.0 * kGazeStep);
   }
 
   static void WanderAt(const std::vector<Trajectory::Wander>& axis, double t, double* angle, double* rate) {
@@ -931,7 +940,8 @@ std::vector<std::string> WalkOptions::Validate() const {
   if (!(pause_s >= 0.0 && pause_s <= 600.0)) problems.push_back("pause_s must be in [0, 600] s");
   if (!(corner_cut_m >= 0.0 && corner_cut_m <= 5.0)) problems.push_back("corner_cut_m must be in [0, 5] m");
   if (!(gaze_seek >= 0.0 && gaze_seek <= 1.6)) problems.push_back("gaze_seek must be in [0, 1.6] rad");
-  if (!(gaze_wander_rate >= 0.0 && gaze_wander_rate <= 1.0)) problems.push_back("gaze_wander_rate must be in [0, 1] rad/s");
+  if (!(gaze_wander_rate >= 0.0 && gaze_wander_rate <= 1.0))
+    problems.push_back("gaze_wander_rate must be in [0, 1] rad/s");
   if (!(inspect_walls_m >= 0.0 && inspect_walls_m <= 5.0)) problems.push_back("inspect_walls_m must be in [0, 5] m");
   if (!(std::abs(bob_amplitude) <= 0.1) || !(std::abs(sway_amplitude) <= 0.3)) {
     problems.push_back("bob_amplitude must be within 0.1 m and sway_amplitude within 0.3 rad");
@@ -1035,9 +1045,7 @@ Trajectory Trajectory::WalkFor(const std::vector<Eigen::Vector3d>& floor_points,
   return t;
 }
 
-std::int64_t Trajectory::end_ns() const {
-  return start_ns_ + static_cast<std::int64_t>(std::floor(end_s_ * 1e9));
-}
+std::int64_t Trajectory::end_ns() const { return start_ns_ + static_cast<std::int64_t>(std::floor(end_s_ * 1e9)); }
 
 double Trajectory::PathLength() const { return TrajectoryBuilder::BaseAt(*this, end_s_).s; }
 
@@ -1080,8 +1088,7 @@ MotionState Trajectory::StateAt(std::int64_t t_ns) const {
   const Eigen::Matrix3d Ry = Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()).toRotationMatrix();
   const Eigen::Matrix3d Rx = Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()).toRotationMatrix();
   const Eigen::Matrix3d R_w_b = Rz * Ry * Rx;
-  const Eigen::Vector3d omega_w = yaw_rate * Eigen::Vector3d::UnitZ() +
-                                  pitch_rate * (Rz * Eigen::Vector3d::UnitY()) +
+  const Eigen::Vector3d omega_w = yaw_rate * Eigen::Vector3d::UnitZ() + pitch_rate * (Rz * Eigen::Vector3d::UnitY()) +
                                   roll_rate * (Rz * Ry * Eigen::Vector3d::UnitX());
   const Eigen::Matrix3d R_w_c = R_w_b * BodyToCamera();
   MotionState state;
@@ -1144,8 +1151,7 @@ std::vector<ImuSample> SimulateImu(const Trajectory& trajectory, const ImuProfil
     const double jitter = timestamp_jitter_s > 0.0 ? timestamp_jitter_s * StandardNormal(rng) : 0.0;
     sample.t_ns = std::max(t + static_cast<std::int64_t>(std::llround(jitter * 1e9)),
                            samples.empty() ? trajectory.start_ns() : samples.back().t_ns + 1);
-    sample.accel = R_c_w * (s.acceleration_w + Eigen::Vector3d(0, 0, kGravity)) + accel_bias +
-                   accel_sigma * normal3();
+    sample.accel = R_c_w * (s.acceleration_w + Eigen::Vector3d(0, 0, kGravity)) + accel_bias + accel_sigma * normal3();
     sample.gyro = s.angular_velocity_c + gyro_bias + gyro_sigma * normal3();
     samples.push_back(sample);
     gyro_bias += gyro_walk * normal3();
@@ -1272,8 +1278,9 @@ std::vector<Eigen::Vector3d> WalkThroughSpaces(const scenes::Scene& scene, const
   if (path.size() > 1 && (path.back() - path.front()).norm() > 0.2) path.push_back(path.front());
   const size_t wanted = static_cast<size_t>(std::count(allowed.begin(), allowed.end(), true));
   if (visited.size() != wanted) {
-    throw InputError(scene.plan.source, only.empty() ? "not every space is reachable through doors"
-                                                     : "the named spaces are not connected by doors among themselves",
+    throw InputError(scene.plan.source,
+                     only.empty() ? "not every space is reachable through doors"
+                                  : "the named spaces are not connected by doors among themselves",
                      0, only.empty() ? "" : "spaces");
   }
   if (visited.size() == 1) {

@@ -47,7 +47,8 @@ double ReprojectionChi2(const Eigen::Vector3d& p_w, const KeyFrame& kf, int feat
   if (!*in_front) return std::numeric_limits<double>::infinity();
   const Keypoint& k = kf.features.keypoints[feature];
   const double u = in.fx * p_c.x() / p_c.z() + in.cx, v = in.fy * p_c.y() / p_c.z() + in.cy;
-  double e2 = (u - k.uv_undistorted.x()) * (u - k.uv_undistorted.x()) + (v - k.uv_undistorted.y()) * (v - k.uv_undistorted.y());
+  double e2 =
+      (u - k.uv_undistorted.x()) * (u - k.uv_undistorted.x()) + (v - k.uv_undistorted.y()) * (v - k.uv_undistorted.y());
   if (k.has_depth()) {
     const double ur = u - in.baseline_fx / p_c.z();
     e2 += (ur - k.u_right) * (ur - k.u_right);
@@ -149,7 +150,8 @@ void LocalMapper::Triangulate(KeyFrameId kf_id, Map& map, MappingStats* stats) {
       const double chi1 = ReprojectionChi2(p_w, kf1, pair.index1, intrinsics_, pyramid_, &front1);
       const double chi2 = ReprojectionChi2(p_w, kf2, pair.index2, intrinsics_, pyramid_, &front2);
       if (!front1 || !front2) continue;
-      if (chi1 > (k1.has_depth() ? kChi2Stereo : kChi2Mono) || chi2 > (k2.has_depth() ? kChi2Stereo : kChi2Mono)) continue;
+      if (chi1 > (k1.has_depth() ? kChi2Stereo : kChi2Mono) || chi2 > (k2.has_depth() ? kChi2Stereo : kChi2Mono))
+        continue;
       // The two keypoints' scales must agree with the two distances.
       const double d1 = (p_w - o1).norm(), d2 = (p_w - o2).norm();
       if (d1 <= 0.0 || d2 <= 0.0) continue;
@@ -427,9 +429,9 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
     Eigen::Matrix<double, 6, 6> information =
         RelativePoseInformation(kf_i.T_c_w, kf_j.T_c_w, points, intrinsics, pyramid);
     const double sigma_t = sigmas.t, sigma_r = sigmas.r;
-    information.diagonal() += Eigen::Matrix<double, 6, 1>(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
-                                                          1 / (sigma_t * sigma_t), 1 / (sigma_r * sigma_r),
-                                                          1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r));
+    information.diagonal() +=
+        Eigen::Matrix<double, 6, 1>(1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t), 1 / (sigma_t * sigma_t),
+                                    1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r), 1 / (sigma_r * sigma_r));
     edges.push_back({pair.first, pair.second, LinkMeasurement(kf_i, kf_j), information});
   }
   return edges;

@@ -34,11 +34,11 @@ Pose LinkMeasurement(const KeyFrame& kf_i, const KeyFrame& kf_j);
 // Fuses points into keyframe `target`: each point projected there, matched by descriptor near
 // its projection at its predicted scale, becomes an observation of the keypoint, or replaces
 // (or is replaced by) the point the keypoint already has. Returns the points fused.
-int FusePointsInto(KeyFrameId target, const std::vector<PointId>& points, Map& map,
-                   const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid);
+int FusePointsInto(KeyFrameId target, const std::vector<PointId>& points, Map& map, const PinholeIntrinsics& intrinsics,
+                   const ScalePyramid& pyramid);
 
 struct MappingStats {
-  double local_ba_ms = 0.0;  // of the last call
+  double local_ba_ms = 0.0;   // of the last call
   double structure_ms = 0.0;  // of the structural optimisation, when it ran (walls mode)
   bool structure_ran = false;
   bool new_bim_matches = false;

@@ -6,8 +6,7 @@
 
 namespace bimslam::slam {
 
-ScalePyramid::ScalePyramid(int levels, double factor)
-    : scale_factor(factor), log_scale_factor(std::log(factor)) {
+ScalePyramid::ScalePyramid(int levels, double factor) : scale_factor(factor), log_scale_factor(std::log(factor)) {
   assert(levels > 0 && factor > 1.0);
   scale.resize(levels);
   inv_scale.resize(levels);

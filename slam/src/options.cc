@@ -26,7 +26,8 @@ std::vector<std::string> ExtractorOptions::Validate() const {
 
 std::vector<std::string> TrackerOptions::Validate() const {
   std::vector<std::string> p;
-  Require(virtual_baseline_m > 0.0 && virtual_baseline_m < 1.0, "virtual_baseline_m", "in (0, 1)", virtual_baseline_m, &p);
+  Require(virtual_baseline_m > 0.0 && virtual_baseline_m < 1.0, "virtual_baseline_m", "in (0, 1)", virtual_baseline_m,
+          &p);
   Require(close_depth_baselines > 0.0, "close_depth_baselines", "positive", close_depth_baselines, &p);
   Require(max_depth_m > 0.0, "max_depth_m", "positive", max_depth_m, &p);
   Require(min_initial_keypoints >= 10, "min_initial_keypoints", ">= 10", min_initial_keypoints, &p);
@@ -39,8 +40,10 @@ std::vector<std::string> TrackerOptions::Validate() const {
   Require(local_keyframes_max >= 1, "local_keyframes_max", ">= 1", local_keyframes_max, &p);
   Require(relocalisation_candidates >= 1, "relocalisation_candidates", ">= 1", relocalisation_candidates, &p);
   Require(lost_frames_before_new_map >= 0, "lost_frames_before_new_map", ">= 0", lost_frames_before_new_map, &p);
-  Require(relocalisation_max_speed_m_s > 0.0, "relocalisation_max_speed_m_s", "positive", relocalisation_max_speed_m_s, &p);
-  Require(relocalisation_max_turn_rad_s > 0.0, "relocalisation_max_turn_rad_s", "positive", relocalisation_max_turn_rad_s, &p);
+  Require(relocalisation_max_speed_m_s > 0.0, "relocalisation_max_speed_m_s", "positive", relocalisation_max_speed_m_s,
+          &p);
+  Require(relocalisation_max_turn_rad_s > 0.0, "relocalisation_max_turn_rad_s", "positive",
+          relocalisation_max_turn_rad_s, &p);
   Require(relocalisation_local_s >= 0.0, "relocalisation_local_s", ">= 0", relocalisation_local_s, &p);
   for (const std::string& q : dead_reckoning.Validate()) p.push_back("dead_reckoning." + q);
   for (const std::string& q : imu.Validate()) p.push_back("imu." + q);
@@ -161,7 +164,8 @@ std::vector<std::string> GeometricSegmenterOptions::Validate() const {
   Require(cell_pixels >= 4 && cell_pixels <= 64, "cell_pixels", "in [4, 64]", cell_pixels, &p);
   Require(noise_at_1m > 0.0, "noise_at_1m", "positive", noise_at_1m, &p);
   Require(max_depth_m > 0.0, "max_depth_m", "positive", max_depth_m, &p);
-  Require(min_valid_fraction > 0.0 && min_valid_fraction <= 1.0, "min_valid_fraction", "in (0, 1]", min_valid_fraction, &p);
+  Require(min_valid_fraction > 0.0 && min_valid_fraction <= 1.0, "min_valid_fraction", "in (0, 1]", min_valid_fraction,
+          &p);
   Require(planar_sigmas > 0.0, "planar_sigmas", "positive", planar_sigmas, &p);
   Require(merge_sigmas > 0.0, "merge_sigmas", "positive", merge_sigmas, &p);
   Require(pixel_sigmas > 0.0, "pixel_sigmas", "positive", pixel_sigmas, &p);

@@ -141,7 +141,8 @@ struct OrbExtractor::Impl {
           kp.pt.x += static_cast<float>(cx0);
           kp.pt.y += static_cast<float>(cy0);
           // Keep a corner once: only in the cell that owns it (not in the overlap).
-          if (kp.pt.x < kEdge || kp.pt.y < kEdge || kp.pt.x >= image.cols - kEdge || kp.pt.y >= image.rows - kEdge) continue;
+          if (kp.pt.x < kEdge || kp.pt.y < kEdge || kp.pt.x >= image.cols - kEdge || kp.pt.y >= image.rows - kEdge)
+            continue;
           if (c + 1 < cols && kp.pt.x >= x0 + (c + 1) * cw) continue;
           if (r + 1 < rows && kp.pt.y >= y0 + (r + 1) * ch) continue;
           kp.octave = level;
@@ -149,7 +150,8 @@ struct OrbExtractor::Impl {
         }
       }
     }
-    return Spread(std::move(all), per_level[level], cv::Rect(kEdge, kEdge, image.cols - 2 * kEdge, image.rows - 2 * kEdge));
+    return Spread(std::move(all), per_level[level],
+                  cv::Rect(kEdge, kEdge, image.cols - 2 * kEdge, image.rows - 2 * kEdge));
   }
 };
 
@@ -184,7 +186,8 @@ OrbExtractor::OrbExtractor(const ExtractorOptions& options, const CameraModel& c
   m.min_v = 0.0;
   m.max_v = camera.height;
   if (camera.HasDistortion()) {
-    std::vector<cv::Point2f> corners{{0.f, 0.f}, {static_cast<float>(camera.width), 0.f},
+    std::vector<cv::Point2f> corners{{0.f, 0.f},
+                                     {static_cast<float>(camera.width), 0.f},
                                      {0.f, static_cast<float>(camera.height)},
                                      {static_cast<float>(camera.width), static_cast<float>(camera.height)}};
     std::vector<cv::Point2f> undistorted;
@@ -265,8 +268,7 @@ Features OrbExtractor::Extract(const RgbdFrame& frame, double baseline_fx, doubl
   return out;
 }
 
-FeatureGrid::FeatureGrid(const std::vector<Keypoint>& keypoints, double min_u, double max_u, double min_v,
-                         double max_v)
+FeatureGrid::FeatureGrid(const std::vector<Keypoint>& keypoints, double min_u, double max_u, double min_v, double max_v)
     : min_u_(min_u),
       min_v_(min_v),
       cell_w_inv_(kCols / std::max(max_u - min_u, 1e-9)),

@@ -50,14 +50,22 @@ DetectedPlane ReportedPlane(const PlaneObservation& o) {
 
 const char* ToString(TrackStatus status) {
   switch (status) {
-    case TrackStatus::kNotInitialised: return "not_initialised";
-    case TrackStatus::kInitialised: return "initialised";
-    case TrackStatus::kTracked: return "tracked";
-    case TrackStatus::kRelocalised: return "relocalised";
-    case TrackStatus::kLost: return "lost";
-    case TrackStatus::kNewMap: return "new_map";
-    case TrackStatus::kDeadReckoned: return "dead_reckoned";
-    case TrackStatus::kReanchored: return "reanchored";
+    case TrackStatus::kNotInitialised:
+      return "not_initialised";
+    case TrackStatus::kInitialised:
+      return "initialised";
+    case TrackStatus::kTracked:
+      return "tracked";
+    case TrackStatus::kRelocalised:
+      return "relocalised";
+    case TrackStatus::kLost:
+      return "lost";
+    case TrackStatus::kNewMap:
+      return "new_map";
+    case TrackStatus::kDeadReckoned:
+      return "dead_reckoned";
+    case TrackStatus::kReanchored:
+      return "reanchored";
   }
   return "unknown";
 }
@@ -88,7 +96,8 @@ struct System::Impl {
       loop = std::make_unique<LoopCloser>(o.loop, tracker.intrinsics(), extractor.pyramid(), o.threaded ? 2 : 1);
     }
     if (o.tracker.dead_reckoning.enabled) odometry = std::make_unique<DepthOdometry>(c, o.tracker.dead_reckoning);
-    if (o.gravity.from_accelerometer) accelerometer = std::make_unique<AccelerometerUp>(o.gravity.accelerometer_window_s);
+    if (o.gravity.from_accelerometer)
+      accelerometer = std::make_unique<AccelerometerUp>(o.gravity.accelerometer_window_s);
     // Until told otherwise (or the level surfaces say) the camera starts upright: world x
     // ahead, z up.
     tracker.SetInitialPose(UprightPose(Eigen::Vector3d(0.0, -1.0, 0.0)));
@@ -106,9 +115,9 @@ struct System::Impl {
   std::unique_ptr<LoopCloser> loop;
   std::unique_ptr<Segmenter> segmenter;
   std::unique_ptr<PlaneDetector> detector;
-  std::unique_ptr<DepthOdometry> odometry;  // dead reckoning where the features fail
+  std::unique_ptr<DepthOdometry> odometry;         // dead reckoning where the features fail
   std::unique_ptr<AccelerometerUp> accelerometer;  // up before the first map (GravityOptions)
-  std::optional<std::int64_t> first_wait_ns;  // the first frame that waited for the accelerometer
+  std::optional<std::int64_t> first_wait_ns;       // the first frame that waited for the accelerometer
   double segment_ms_sum = 0.0, detect_ms_sum = 0.0, structure_ms_sum = 0.0;
   int structure_calls = 0;
 
@@ -119,7 +128,7 @@ struct System::Impl {
   std::vector<MergeOutcome> merges;  // in the order made; each into the map current then
   std::vector<int> merged_into;      // per merge, that map's index
   int maps = 0;
-  std::vector<double> map_reach_m;  // per map, its first keyframe's start_reach_m
+  std::vector<double> map_reach_m;        // per map, its first keyframe's start_reach_m
   UpSource gravity = UpSource::kUpright;  // where the map's up came from (Result::gravity)
   std::optional<std::int64_t> last_t_ns;
   std::optional<Clock::time_point> first_track;
@@ -146,7 +155,8 @@ struct System::Impl {
                            [this](const MergeOutcome& merge) { OnMerged(merge); })
                    .has_value();
     }
-    const double structure_ms = closed && options.walls.enabled ? mapper.RunStructuralOptimisation(map, map_mutex) : 0.0;
+    const double structure_ms =
+        closed && options.walls.enabled ? mapper.RunStructuralOptimisation(map, map_mutex) : 0.0;
     std::lock_guard<std::mutex> lock(queue_mutex);
     ba_ms_sum += stats.local_ba_ms;
     mapping_ms_sum += stats.total_ms;
@@ -239,7 +249,8 @@ struct System::Impl {
 
   // Appends a map's keyframes, points and walls (with its index).
   static void KeepMap(const Map& kept, int index, Result* result) {
-    for (const auto& [id, kf] : kept.keyframes()) result->keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked, index});
+    for (const auto& [id, kf] : kept.keyframes())
+      result->keyframes.push_back({kf.t_ns, kf.T_c_w.Inverse(), TrackStatus::kTracked, index});
     for (const auto& [id, p] : kept.points()) {
       result->map_points_w.push_back(p.p_w);
       result->point_maps.push_back(index);
@@ -319,7 +330,6 @@ std::optional<Pose> BimFrameOfMap(const BimReport& bim, int map, bool own_only) 
   return std::nullopt;
 }
 
-
 int PlaceMapsByBim(Result* result) {
   if (!result->bim) return 0;
   BimReport& bim = *result->bim;
@@ -345,10 +355,12 @@ int PlaceMapsByBim(Result* result) {
     }
   }
   for (size_t i = 0; i < result->map_points_w.size() && i < result->point_maps.size(); ++i) {
-    if (const std::optional<Pose>& T = *move_of(result->point_maps[i])) result->map_points_w[i] = *T * result->map_points_w[i];
+    if (const std::optional<Pose>& T = *move_of(result->point_maps[i]))
+      result->map_points_w[i] = *T * result->map_points_w[i];
   }
   for (size_t i = 0; i < result->walls.size(); ++i) {
-    if (const std::optional<Pose>& T = *move_of(MapOfWall(*result, i))) result->walls[i] = MovedWall(result->walls[i], *T);
+    if (const std::optional<Pose>& T = *move_of(MapOfWall(*result, i)))
+      result->walls[i] = MovedWall(result->walls[i], *T);
   }
   for (int k = 0; k < n; ++k) {
     if (bim.map_alignments[k] && T_0_k[k]) bim.map_alignments[k] = *T_0_k[k] * *bim.map_alignments[k];
@@ -386,12 +398,13 @@ FrameReport System::Track(const RgbdFrame& frame) {
                                 ", the camera is " + std::to_string(m.camera.width) + "x" +
                                 std::to_string(m.camera.height));
   }
-  if (!frame.depth.empty() && (frame.depth.width() != frame.colour.width() || frame.depth.height() != frame.colour.height())) {
+  if (!frame.depth.empty() &&
+      (frame.depth.width() != frame.colour.width() || frame.depth.height() != frame.colour.height())) {
     throw std::invalid_argument("frame at t=" + std::to_string(frame.t_ns) + " ns: depth and colour differ in size");
   }
   if (m.last_t_ns && frame.t_ns <= *m.last_t_ns) {
-    throw std::invalid_argument("frame at t=" + std::to_string(frame.t_ns) + " ns does not come after the one at t=" +
-                                std::to_string(*m.last_t_ns) + " ns");
+    throw std::invalid_argument("frame at t=" + std::to_string(frame.t_ns) +
+                                " ns does not come after the one at t=" + std::to_string(*m.last_t_ns) + " ns");
   }
   m.last_t_ns = frame.t_ns;
   const auto t0 = Clock::now();
@@ -410,8 +423,9 @@ FrameReport System::Track(const RgbdFrame& frame) {
   if (m.detector && !m.segmenter) {
     const SegmenterKind kind = m.options.walls.segmenter;
     if (kind != SegmenterKind::kGeometric && !frame.labels) {
-      throw std::invalid_argument(std::string("the ") + ToString(kind) + " wall segmenter needs frames with labels (frame at t=" +
-                                  std::to_string(frame.t_ns) + " ns has none)");
+      throw std::invalid_argument(std::string("the ") + ToString(kind) +
+                                  " wall segmenter needs frames with labels (frame at t=" + std::to_string(frame.t_ns) +
+                                  " ns has none)");
     }
     m.segmenter = MakeSegmenter(m.options.walls);
   }
@@ -446,7 +460,8 @@ FrameReport System::Track(const RgbdFrame& frame) {
       outcome = m.tracker.Track(std::move(input), m.map, idle);
     }
     if (outcome.status == TrackStatus::kLost && m.odometry && m.tracker.CanDeadReckon()) {
-      if (const auto motion = m.odometry->Motion(m.tracker.PredictedMotion()); motion && m.tracker.AgreesWithPropagation(*motion)) {
+      if (const auto motion = m.odometry->Motion(m.tracker.PredictedMotion());
+          motion && m.tracker.AgreesWithPropagation(*motion)) {
         outcome = m.tracker.DeadReckon(*motion);
       }
     }

@@ -378,7 +378,8 @@ bool Tracker::TrackFromPrediction(Map& map, double radius_px) {
   std::fill(current_.points.begin(), current_.points.end(), kNoId);
   ProjectionSearch search;
   search.check_orientation = true;
-  const int n = SearchByProjection(current_.features, current_.T_c_w, intrinsics_, candidates, search, &current_.points);
+  const int n =
+      SearchByProjection(current_.features, current_.T_c_w, intrinsics_, candidates, search, &current_.points);
   if (n < 20 && PlaneConstraints(map).size() < 2) return false;
   const Pose predicted = current_.T_c_w;
   if (const int in_map = OptimiseAndDropOutliers(map); in_map >= 10 || (in_map >= 5 && plane_inliers_ >= 2)) {
@@ -676,7 +677,8 @@ bool Tracker::Relocalise(const Map& map) {
   query.min_votes = 5;
   const std::vector<PlaceCandidate> candidates = places_.Query(f.descriptors, query);
 
-  const cv::Mat K = (cv::Mat_<double>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0, intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0, intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
   for (const PlaceCandidate& candidate : candidates) {
     const KeyFrameId kf_id = candidate.keyframe;
     const KeyFrame& kf = *map.keyframe(kf_id);

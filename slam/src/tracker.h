@@ -148,8 +148,8 @@ class Tracker {
   int plane_inliers_ = 0;
   std::vector<KeyFrameId> local_keyframes_;
   GyroIntegrator gyro_;
-  std::optional<Eigen::Matrix3d> gyro_step_;  // R_prev_cur of the current frame
-  std::optional<Eigen::Matrix3d> R_last_cur_;  // the gyro's rotation from last_ to the current frame
+  std::optional<Eigen::Matrix3d> gyro_step_;              // R_prev_cur of the current frame
+  std::optional<Eigen::Matrix3d> R_last_cur_;             // the gyro's rotation from last_ to the current frame
   Eigen::Vector3d velocity_w_ = Eigen::Vector3d::Zero();  // the camera centre's, m/s
   // Points from the last frame's depth that are not in the map, for the motion model only
   // (ORB-SLAM's visual-odometry points); ids kTemporaryBase - index.

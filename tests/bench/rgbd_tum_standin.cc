@@ -142,8 +142,8 @@ int main(int argc, char** argv) {
     const Eigen::Vector3d t = T_c0_c.translation() + (i == skip ? Eigen::Vector3d::Zero() : wobble);
     const Eigen::Quaterniond q = T_c0_c.quaternion();
     char line[256];
-    std::snprintf(line, sizeof line, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", frames[i].stamp.c_str(), t.x(),
-                  t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+    std::snprintf(line, sizeof line, "%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", frames[i].stamp.c_str(), t.x(), t.y(),
+                  t.z(), q.x(), q.y(), q.z(), q.w());
     out << line;
   }
   std::cout << "Saving camera trajectory to CameraTrajectory.txt ...\n";

@@ -22,7 +22,8 @@ TEST(Cli, VersionAndHelp) {
   const auto version = RunCommand(kCli + " --version");
   EXPECT_EQ(version.exit_code, 0);
   EXPECT_NE(version.out.find("bimslam 0."), std::string::npos) << version.out;
-  for (const char* command : {"", " bim", " bim info", " bim convert", " bim plan", " bim perturb", " sweep", " sweep-cell", " report"}) {
+  for (const char* command :
+       {"", " bim", " bim info", " bim convert", " bim plan", " bim perturb", " sweep", " sweep-cell", " report"}) {
     const auto help = RunCommand(kCli + command + " --help");
     EXPECT_EQ(help.exit_code, 0) << command;
     EXPECT_NE(help.out.find("Usage"), std::string::npos) << command;
@@ -67,17 +68,17 @@ TEST(Cli, ConvertPlanPerturb) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_GT(ReadText(dir.File(plan)).size(), 1000u);
   }
-  const auto perturb = RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("p.json") +
-                           " --omit 0.3 --deviate moderate --seed 5");
+  const auto perturb =
+      RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("p.json") + " --omit 0.3 --deviate moderate --seed 5");
   ASSERT_EQ(perturb.exit_code, 0) << perturb.err;
   const bim::Model p = bim::LoadJson(dir.File("p.json"));
   EXPECT_EQ(p.walls.size(), 5u);  // round(0.3 * 7) = 2 omitted
   EXPECT_EQ(p.perturbation.size(), 7u);
-  const auto again = RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("q.json") +
-                         " --omit 0.3 --deviate moderate --seed 5");
+  const auto again =
+      RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("q.json") + " --omit 0.3 --deviate moderate --seed 5");
   EXPECT_EQ(ReadText(dir.File("p.json")), ReadText(dir.File("q.json")));
-  const auto custom = RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("c.json") +
-                          " --deviate 0.05,2 --seed 1");
+  const auto custom =
+      RunCommand(kCli + " bim perturb " + kDemo + " " + dir.File("c.json") + " --deviate 0.05,2 --seed 1");
   ASSERT_EQ(custom.exit_code, 0) << custom.err;
   for (const auto& w : bim::LoadJson(dir.File("c.json")).perturbation) {
     EXPECT_LE(std::abs(w.offset), 0.05);
@@ -86,8 +87,7 @@ TEST(Cli, ConvertPlanPerturb) {
 }
 
 // Bad input: one line naming the file, exit status 2, and the output left as it was.
-void ExpectCleanFailure(const std::string& args, const std::string& named,
-                        const std::string& words) {
+void ExpectCleanFailure(const std::string& args, const std::string& named, const std::string& words) {
   TempDir dir;
   const std::string out = dir.File("out.json");
   WriteText(out, "previous result\n");
@@ -104,19 +104,14 @@ void ExpectCleanFailure(const std::string& args, const std::string& named,
 
 TEST(Cli, BadInputGivesOneClearErrorAndWritesNothing) {
   TempDir dir;
-  ExpectCleanFailure("bim convert /nonexistent/model.ifc", "/nonexistent/model.ifc",
-                     "no such file");
+  ExpectCleanFailure("bim convert /nonexistent/model.ifc", "/nonexistent/model.ifc", "no such file");
   WriteText(dir.File("notifc.ifc"), "hello\n");
-  ExpectCleanFailure("bim convert " + dir.File("notifc.ifc"), dir.File("notifc.ifc"),
-                     "not an IFC file");
-  WriteText(dir.File("bad.csv"),
-            "TAG,X-min,Y-min,Z-min,X-nor,Y-nor,Length,thickness\nw1,1,x,0,0,1,8,0.2\n");
-  ExpectCleanFailure("bim convert " + dir.File("bad.csv"), dir.File("bad.csv") + ":2",
-                     "'x' is not a finite number");
+  ExpectCleanFailure("bim convert " + dir.File("notifc.ifc"), dir.File("notifc.ifc"), "not an IFC file");
+  WriteText(dir.File("bad.csv"), "TAG,X-min,Y-min,Z-min,X-nor,Y-nor,Length,thickness\nw1,1,x,0,0,1,8,0.2\n");
+  ExpectCleanFailure("bim convert " + dir.File("bad.csv"), dir.File("bad.csv") + ":2", "'x' is not a finite number");
   WriteText(dir.File("bad.json"), R"({"format": "bimslam-bim", "version": 1, "walls": [], "x": 1})");
   ExpectCleanFailure("bim convert " + dir.File("bad.json"), dir.File("bad.json"), "key 'x'");
-  ExpectCleanFailure("bim perturb " + kDemo + " --seed 1 --deviate wild", "--deviate",
-                     "is not moderate");
+  ExpectCleanFailure("bim perturb " + kDemo + " --seed 1 --deviate wild", "--deviate", "is not moderate");
   ExpectCleanFailure("bim convert --storey Attic " + kDemo, "--storey", "no storey 'Attic'");
 }
 
@@ -147,10 +142,10 @@ TEST(CliScene, BuildIsDeterministicAndInfoSummarises) {
   EXPECT_NE(ReadText(dir.File("a.glb")), ReadText(dir.File("c.glb")));
   const auto info = RunCommand(kCli + " scene info --json " + dir.File("a.glb"));
   ASSERT_EQ(info.exit_code, 0) << info.err;
-  for (const char* key : {"\"triangles\"", "\"walls_planned\": 16", "\"walls_built\": 16",
-                          "\"walls_missing\": 0", "\"walls_partial\"", "\"deviations\"",
-                          "\"spaces\": 5", "\"area_m2\"", "\"materials\"", "\"details\"",
-                          "\"kind\": \"chalk-line\"", "\"class\": \"mark\"", "\"kind\": \"tie-holes\""}) {
+  for (const char* key :
+       {"\"triangles\"", "\"walls_planned\": 16", "\"walls_built\": 16", "\"walls_missing\": 0", "\"walls_partial\"",
+        "\"deviations\"", "\"spaces\": 5", "\"area_m2\"", "\"materials\"", "\"details\"", "\"kind\": \"chalk-line\"",
+        "\"class\": \"mark\"", "\"kind\": \"tie-holes\""}) {
     EXPECT_NE(info.out.find(key), std::string::npos) << key << "\n" << info.out;
   }
   const auto table = RunCommand(kCli + " scene info " + dir.File("a.glb"));
@@ -178,10 +173,8 @@ TEST(CliScene, BadRequestsGiveOneClearError) {
   struct Case {
     std::string args, words;
   } cases[] = {
-      {"--preset office9", "unknown preset 'office9'"},
-      {"--preset cs1 --stage painted", "unknown stage 'painted'"},
-      {"--bim " + dir.File("empty.json"), "no walls"},
-      {"--area 20 --spaces 40 --walls 150", "impossible layout"},
+      {"--preset office9", "unknown preset 'office9'"},  {"--preset cs1 --stage painted", "unknown stage 'painted'"},
+      {"--bim " + dir.File("empty.json"), "no walls"},   {"--area 20 --spaces 40 --walls 150", "impossible layout"},
       {"--preset cs1 --bim " + kDemo, "exactly one of"},
   };
   for (const Case& c : cases) {
@@ -209,7 +202,8 @@ namespace {
 TEST(CliSim, RenderAndExportTheBenchmarksScenario) {
   TempDir dir;
   WriteText(dir.File("s.yaml"), "building: {preset: cs1}\nsensor: {base: d435i-640}\ntrajectory: {duration_s: 3}\n");
-  const auto render = RunCommand(kCli + " sim render " + dir.File("s.yaml") + " --at 1.5 --out " + dir.File("sheet.png"));
+  const auto render =
+      RunCommand(kCli + " sim render " + dir.File("s.yaml") + " --at 1.5 --out " + dir.File("sheet.png"));
   ASSERT_EQ(render.exit_code, 0) << render.err;
   EXPECT_EQ(ReadText(dir.File("sheet.png")).substr(1, 3), "PNG");
   EXPECT_NE(render.out.find("frame 45, at 1.500 s"), std::string::npos) << render.out;
@@ -254,7 +248,8 @@ TEST(CliRun, FirstRunPicksTheNoiseSeedOfThatRun) {
   TempDir dir;
   const auto run = RunCommand(kCli + " run " + SourcePath("scenarios/default.yaml") +
                               " --mode opencv-odometry --first-run 2 --runs 1 --set trajectory.duration_s=1"
-                              " --set trajectory.path_length_m=0 --out " + dir.File("out"));
+                              " --set trajectory.path_length_m=0 --out " +
+                              dir.File("out"));
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("default opencv-odometry run 2:"), std::string::npos) << run.out;
   EXPECT_NE(run.out.find("full ATE"), std::string::npos) << run.out;

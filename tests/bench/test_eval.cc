@@ -52,7 +52,8 @@ TEST(Ate, RmseOfAKnownErrorPattern) {
   StampedTrajectory noisy = gt;
   // +-1 cm alternating along z: RMSE 1 cm exactly without alignment.
   for (size_t i = 0; i < noisy.size(); ++i) {
-    noisy[i].T_w_c = Pose(noisy[i].T_w_c.quaternion(), noisy[i].T_w_c.translation() + Eigen::Vector3d(0, 0, i % 2 ? 0.01 : -0.01));
+    noisy[i].T_w_c =
+        Pose(noisy[i].T_w_c.quaternion(), noisy[i].T_w_c.translation() + Eigen::Vector3d(0, 0, i % 2 ? 0.01 : -0.01));
   }
   const AteResult r = ComputeAte(gt, noisy, Alignment::kNone);
   EXPECT_NEAR(r.stats.rmse, 0.01, 1e-12);
@@ -113,10 +114,10 @@ double HornAte(const StampedTrajectory& ref, const StampedTrajectory& est, const
     S += (est[a.estimate[i]].T_w_c.translation() - me) * (ref[a.reference[i]].T_w_c.translation() - mr).transpose();
   }
   Eigen::Matrix4d N;
-  N << S(0, 0) + S(1, 1) + S(2, 2), S(1, 2) - S(2, 1), S(2, 0) - S(0, 2), S(0, 1) - S(1, 0),
-      S(1, 2) - S(2, 1), S(0, 0) - S(1, 1) - S(2, 2), S(0, 1) + S(1, 0), S(2, 0) + S(0, 2),
-      S(2, 0) - S(0, 2), S(0, 1) + S(1, 0), -S(0, 0) + S(1, 1) - S(2, 2), S(1, 2) + S(2, 1),
-      S(0, 1) - S(1, 0), S(2, 0) + S(0, 2), S(1, 2) + S(2, 1), -S(0, 0) - S(1, 1) + S(2, 2);
+  N << S(0, 0) + S(1, 1) + S(2, 2), S(1, 2) - S(2, 1), S(2, 0) - S(0, 2), S(0, 1) - S(1, 0), S(1, 2) - S(2, 1),
+      S(0, 0) - S(1, 1) - S(2, 2), S(0, 1) + S(1, 0), S(2, 0) + S(0, 2), S(2, 0) - S(0, 2), S(0, 1) + S(1, 0),
+      -S(0, 0) + S(1, 1) - S(2, 2), S(1, 2) + S(2, 1), S(0, 1) - S(1, 0), S(2, 0) + S(0, 2), S(1, 2) + S(2, 1),
+      -S(0, 0) - S(1, 1) + S(2, 2);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> solver(N);
   const Eigen::Vector4d v = solver.eigenvectors().col(3);
   const Eigen::Matrix3d R = Eigen::Quaterniond(v(0), v(1), v(2), v(3)).normalized().toRotationMatrix();
@@ -153,9 +154,9 @@ TEST(AtePerMap, EachMapAlignedByItself) {
   for (size_t i = 0; i < truth.size(); ++i) {
     slam::FrameReport& r = reports[i];
     r.t_ns = truth[i].t_ns;
-    r.status = i == 0 ? slam::TrackStatus::kInitialised
-               : i < 200 ? slam::TrackStatus::kTracked
-               : i < 230 ? slam::TrackStatus::kLost
+    r.status = i == 0     ? slam::TrackStatus::kInitialised
+               : i < 200  ? slam::TrackStatus::kTracked
+               : i < 230  ? slam::TrackStatus::kLost
                : i == 230 ? slam::TrackStatus::kNewMap
                           : slam::TrackStatus::kTracked;
     if (i == 100) r.status = slam::TrackStatus::kLost;  // lost and found again within the first map

@@ -61,7 +61,8 @@ TEST(PeerFile, TheShippedOrbSlam3FileReadsAsItsInterfaceSays) {
   EXPECT_EQ(p.files[0].first, "vocabulary");
   EXPECT_EQ(p.settings_export, "orbslam3_rgbd.yaml");
   // rgbd_tum VOCABULARY SETTINGS SEQUENCE ASSOCIATIONS, writing CameraTrajectory.txt where it runs.
-  EXPECT_EQ(p.command, (std::vector<std::string>{"{exe}", "{vocabulary}", "{settings}", "{dataset}", "{associations}"}));
+  EXPECT_EQ(p.command,
+            (std::vector<std::string>{"{exe}", "{vocabulary}", "{settings}", "{dataset}", "{associations}"}));
   EXPECT_EQ(p.trajectory_file, "CameraTrajectory.txt");
   EXPECT_EQ(p.trajectory_format, "tum");
   EXPECT_GT(p.timeout_s, 0.0);
@@ -112,8 +113,8 @@ TEST(PeerFile, StrictParsing) {
                       "unknown placeholder {settings}");
   ExpectPeerFileError(std::string(kMinimal) + "settings: {export: a.yaml, template: b.yaml}\n", 4, "settings",
                       "exactly one of");
-  ExpectPeerFileError(std::string(kMinimal) + "settings: {export: a.yaml, fields: {x: 1}}\n", 4,
-                      "settings.fields", "template only");
+  ExpectPeerFileError(std::string(kMinimal) + "settings: {export: a.yaml, fields: {x: 1}}\n", 4, "settings.fields",
+                      "template only");
   ExpectPeerFileError(std::string(kMinimal) + "settings: {expor: a.yaml}\n", 4, "settings.expor", "unknown key");
   ExpectPeerFileError("executable: x\ncommand: ['{exe}']\ntrajectory: {file: t, format: kitti}\n", 3,
                       "trajectory.format", "unknown format");
@@ -128,8 +129,8 @@ TEST(PeerFile, StrictParsing) {
 }
 
 TEST(PeerFile, UnknownKeyInTheTrajectorySectionNamesIt) {
-  ExpectPeerFileError("executable: x\ncommand: ['{exe}']\ntrajectory: {file: t, frame: world}\n", 3,
-                      "trajectory.frame", "unknown key");
+  ExpectPeerFileError("executable: x\ncommand: ['{exe}']\ntrajectory: {file: t, frame: world}\n", 3, "trajectory.frame",
+                      "unknown key");
 }
 
 TEST(PeerFile, FoundByNameInThePeersFolderOrByPath) {
@@ -150,8 +151,8 @@ TEST(ResolvePeer, APeerThatIsNotInstalledIsOneErrorNamingThePeerFileAndTheExecut
   const std::string orbslam3 = SourcePath("scenarios/peers/orbslam3.yaml");
   {
     const ScopedEnv root("ORBSLAM3_ROOT", nullptr);
-    ExpectInputError([&] { ResolvePeer(LoadPeerFile(orbslam3)); }, orbslam3, 0, "root_env",
-                     "ORBSLAM3_ROOT is not set", "unset root");
+    ExpectInputError([&] { ResolvePeer(LoadPeerFile(orbslam3)); }, orbslam3, 0, "root_env", "ORBSLAM3_ROOT is not set",
+                     "unset root");
   }
   {
     const ScopedEnv root("ORBSLAM3_ROOT", "/nonexistent/ORB_SLAM3");
@@ -162,7 +163,8 @@ TEST(ResolvePeer, APeerThatIsNotInstalledIsOneErrorNamingThePeerFileAndTheExecut
   WriteText(dir.File("p.yaml"), "executable: bin/slam\ncommand: ['{exe}']\ntrajectory: {file: t}\n");
   ExpectInputError([&] { ResolvePeer(LoadPeerFile(dir.File("p.yaml"))); }, dir.File("p.yaml"), 0, "executable",
                    "not installed", "relative to the peer file");
-  WriteText(dir.File("q.yaml"), "executable: " BIMSLAM_STANDIN "\nfiles: {vocabulary: voc.txt}\n"
+  WriteText(dir.File("q.yaml"), "executable: " BIMSLAM_STANDIN
+                                "\nfiles: {vocabulary: voc.txt}\n"
                                 "command: ['{exe}', '{vocabulary}']\ntrajectory: {file: t}\n");
   ExpectInputError([&] { ResolvePeer(LoadPeerFile(dir.File("q.yaml"))); }, dir.File("q.yaml"), 0, "files.vocabulary",
                    "voc.txt is not there", "no vocabulary");
@@ -173,13 +175,15 @@ TEST(ResolvePeer, APeerThatIsNotInstalledIsOneErrorNamingThePeerFileAndTheExecut
   EXPECT_EQ(found.paths.at("vocabulary"), dir.File("voc.txt"));
   EXPECT_EQ(found.program, BIMSLAM_STANDIN);
   // A wrapper must be installed too.
-  WriteText(dir.File("w.yaml"), "executable: " BIMSLAM_STANDIN "\ncommand: [no-such-wrapper-x7, '{exe}']\n"
+  WriteText(dir.File("w.yaml"), "executable: " BIMSLAM_STANDIN
+                                "\ncommand: [no-such-wrapper-x7, '{exe}']\n"
                                 "trajectory: {file: t}\n");
   ExpectInputError([&] { ResolvePeer(LoadPeerFile(dir.File("w.yaml"))); }, dir.File("w.yaml"), 0, "command",
                    "'no-such-wrapper-x7' is not installed (not found in PATH)", "wrapper");
   // The root from its variable, which wins over `root`.
-  WriteText(dir.File("r.yaml"), "root_env: STANDIN_TEST_ROOT\nroot: /nonexistent\nexecutable: voc.txt\n"
-                                "command: [/bin/sh]\ntrajectory: {file: t}\n");
+  WriteText(dir.File("r.yaml"),
+            "root_env: STANDIN_TEST_ROOT\nroot: /nonexistent\nexecutable: voc.txt\n"
+            "command: [/bin/sh]\ntrajectory: {file: t}\n");
   const ScopedEnv root("STANDIN_TEST_ROOT", dir.path().c_str());
   ExpectInputError([&] { ResolvePeer(LoadPeerFile(dir.File("r.yaml"))); }, dir.File("r.yaml"), 0, "executable",
                    "the executable " + dir.File("voc.txt") + " is not there or not executable", "not executable");
@@ -189,7 +193,8 @@ TEST(SettingsTemplate, FieldsAreFilledAndUnknownOnesNamed) {
   const std::map<std::string, std::string> fields = {{"fx", "383.5"}, {"width", "640"}};
   EXPECT_EQ(FillTemplate("Camera1.fx: {fx}\nCamera.width: {width}\n", fields, "t.yaml", ""),
             "Camera1.fx: 383.5\nCamera.width: 640\n");
-  EXPECT_EQ(FillTemplate("m: {a: 1, b: {fx}}\nliteral: {{fx}}\n", fields, "t.yaml", ""), "m: {a: 1, b: 383.5}\nliteral: {fx}\n");
+  EXPECT_EQ(FillTemplate("m: {a: 1, b: {fx}}\nliteral: {{fx}}\n", fields, "t.yaml", ""),
+            "m: {a: 1, b: 383.5}\nliteral: {fx}\n");
   ExpectInputError([&] { FillTemplate("x: {fy}\n", fields, "t.yaml", "k"); }, "t.yaml", 0, "k",
                    "unknown placeholder {fy} (known: fx, width)", "unknown field");
 }
@@ -281,7 +286,7 @@ TEST(Process, ExecutablesAreFoundInPathOrByTheirPath) {
   EXPECT_EQ(FindExecutable("/bin/sh"), "/bin/sh");
   EXPECT_FALSE(FindExecutable("no-such-program-x7"));
   EXPECT_FALSE(FindExecutable("/etc/passwd"));  // not executable
-  EXPECT_FALSE(FindExecutable("/bin"));          // a folder
+  EXPECT_FALSE(FindExecutable("/bin"));         // a folder
 }
 
 ExportedFrames ThreeFrames() {
@@ -301,10 +306,16 @@ TEST(ExportedFrames, APeersStampsAreMatchedToTheFramesExactTimes) {
   EXPECT_EQ(got[0].t_ns, 66'666'667);
   EXPECT_EQ(got[1].t_ns, 133'333'333);
   EXPECT_TRUE(got[1].T_w_c.IsApprox(moved));
-  ExpectInputError([&] { OnExportedFrames({{40'000'000, Pose()}}, frames, "t.txt"); }, "t.txt", 0, "",
-                   "the time 0.040000000 is no frame of the export", "between frames");
-  ExpectInputError([&] { OnExportedFrames({{0, Pose()}, {100, Pose()}}, frames, "t.txt"); }, "t.txt", 0, "",
-                   "two poses for the frame at 0.000000000", "twice");
+  ExpectInputError(
+      [&] {
+        OnExportedFrames({{40'000'000, Pose()}}, frames, "t.txt");
+      },
+      "t.txt", 0, "", "the time 0.040000000 is no frame of the export", "between frames");
+  ExpectInputError(
+      [&] {
+        OnExportedFrames({{0, Pose()}, {100, Pose()}}, frames, "t.txt");
+      },
+      "t.txt", 0, "", "two poses for the frame at 0.000000000", "twice");
 }
 
 TEST(ExportedFrames, AreReadFromTheAssociationsAndTheGroundTruth) {

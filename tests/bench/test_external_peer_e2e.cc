@@ -31,16 +31,23 @@ constexpr size_t kFrames = 46;
 
 // A peers folder with the stand-in as `NAME`, told to behave so, and its vocabulary.
 std::string WritePeer(const TempDir& dir, const std::string& name, const std::string& behaviour,
-                      const std::string& extra = "timeout_s: 30\n", const std::string& settings = "{export: orbslam3_rgbd.yaml}") {
+                      const std::string& extra = "timeout_s: 30\n",
+                      const std::string& settings = "{export: orbslam3_rgbd.yaml}") {
   fs::create_directories(dir.path() / "peers");
   WriteText(dir.File("peers/vocabulary.txt"), "a vocabulary\n");
   const std::string path = dir.File("peers/" + name + ".yaml");
-  WriteText(path, "executable: " BIMSLAM_STANDIN "\n"
+  WriteText(path, "executable: " BIMSLAM_STANDIN
+                  "\n"
                   "files: {vocabulary: vocabulary.txt}\n"
-                  "settings: " + settings + "\n"
-                  "command: ['{exe}', '{vocabulary}', '{settings}', '{dataset}', '{associations}']\n"
-                  "environment: {STANDIN_BEHAVIOUR: " + behaviour + ", STANDIN_SKIP_FIRST: '3'}\n"
-                  "trajectory: {file: CameraTrajectory.txt, format: tum}\n" + extra);
+                  "settings: " +
+                      settings +
+                      "\n"
+                      "command: ['{exe}', '{vocabulary}', '{settings}', '{dataset}', '{associations}']\n"
+                      "environment: {STANDIN_BEHAVIOUR: " +
+                      behaviour +
+                      ", STANDIN_SKIP_FIRST: '3'}\n"
+                      "trajectory: {file: CameraTrajectory.txt, format: tum}\n" +
+                      extra);
   return path;
 }
 
@@ -180,8 +187,9 @@ TEST(ExternalPeerE2e, IncompleteSettingsFailAsOrbSlam3Would) {
 TEST(ExternalPeerE2e, AMissingProgramFailsBeforeAnythingIsRendered) {
   TempDir dir;
   fs::create_directories(dir.path() / "peers");
-  WriteText(dir.File("peers/absent.yaml"), "executable: /nonexistent/bin/rgbd_tum\n"
-                                           "command: ['{exe}', '{dataset}']\ntrajectory: {file: t.txt}\n");
+  WriteText(dir.File("peers/absent.yaml"),
+            "executable: /nonexistent/bin/rgbd_tum\n"
+            "command: ['{exe}', '{dataset}']\ntrajectory: {file: t.txt}\n");
   const std::string absent = dir.File("peers/absent.yaml");
   const std::string orbslam3 = SourcePath("scenarios/peers/orbslam3.yaml");
   struct Case {
@@ -193,8 +201,8 @@ TEST(ExternalPeerE2e, AMissingProgramFailsBeforeAnythingIsRendered) {
       // The shipped peer, looked up by name in the source tree's scenarios/peers.
       {"external:orbslam3", "env -u BIMSLAM_PEERS -u ORBSLAM3_ROOT", "scenarios/peers/orbslam3.yaml",
        "the environment variable ORBSLAM3_ROOT is not set"},
-      {"external:orbslam3", "env -u BIMSLAM_PEERS ORBSLAM3_ROOT=/nonexistent/ORB_SLAM3", "scenarios/peers/orbslam3.yaml",
-       "the executable /nonexistent/ORB_SLAM3/Examples/RGB-D/rgbd_tum is not there"},
+      {"external:orbslam3", "env -u BIMSLAM_PEERS ORBSLAM3_ROOT=/nonexistent/ORB_SLAM3",
+       "scenarios/peers/orbslam3.yaml", "the executable /nonexistent/ORB_SLAM3/Examples/RGB-D/rgbd_tum is not there"},
   };
   for (const Case& c : cases) {
     const std::string env = c.env.empty() ? "env BIMSLAM_PEERS=" + dir.File("peers") : c.env;

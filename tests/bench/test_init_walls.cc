@@ -23,7 +23,7 @@ bim::Wall Wall(const std::string& id, Eigen::Vector2d a, Eigen::Vector2d b) {
 bim::Model TwoRooms() {
   bim::Model plan;
   plan.walls = {Wall("next", {6, -3}, {6, 6}), Wall("south", {0, 0}, {4, 0}), Wall("east", {4, 0}, {4, 3}),
-                Wall("north", {4, 3}, {0, 3}), Wall("west", {0, 3}, {0, 0}), Wall("next_south", {4, 0}, {6, 0})};
+                Wall("north", {4, 3}, {0, 3}), Wall("west", {0, 3}, {0, 0}),  Wall("next_south", {4, 0}, {6, 0})};
   return plan;
 }
 

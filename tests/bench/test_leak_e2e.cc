@@ -99,8 +99,10 @@ std::string Estimates(const SlamMode& mode) {
     Put(out, bim.alignment.residual);
     for (const std::string& why : bim.rejections) out << why << ';';
     for (const auto& T : bim.map_alignments) {
-      if (T) Put(out, *T);
-      else out << "none ";
+      if (T)
+        Put(out, *T);
+      else
+        out << "none ";
     }
     for (const slam::WallId id : bim.floor_walls) out << id << ' ';
     for (const auto& [m, angle] : bim.revoked) {
@@ -126,8 +128,8 @@ Sequence Make() {
   Sequence s;
   s.scenario = LoadScenario(bimslam::testing::SourcePath("scenarios/default.yaml"),
                             {"trajectory.duration_s=10", "trajectory.path_length_m=1.5"});
-  sim::Building building = sim::LoadBuilding(s.scenario.preset, s.scenario.bim, s.scenario.storey, s.scenario.seed,
-                                             s.scenario.source);
+  sim::Building building =
+      sim::LoadBuilding(s.scenario.preset, s.scenario.bim, s.scenario.storey, s.scenario.seed, s.scenario.source);
   scenes::SceneOptions options = s.scenario.as_built;
   options.seed = s.scenario.seed;
   options.stage = s.scenario.stage.value_or(building.stage);
@@ -139,8 +141,8 @@ Sequence Make() {
 }
 
 // One run of a mode through the harness; with `withhold`, the frames lose their ground truth.
-std::string RunMode(const Sequence& s, const std::string& mode, std::optional<slam::SegmenterKind> segmenter, bool withhold,
-                    const sim::EmbreeDevice& device, const sim::WorkerPool& pool) {
+std::string RunMode(const Sequence& s, const std::string& mode, std::optional<slam::SegmenterKind> segmenter,
+                    bool withhold, const sim::EmbreeDevice& device, const sim::WorkerPool& pool) {
   sim::RenderOptions render;
   render.profile = s.scenario.sensor;
   const sim::Renderer renderer(s.scene, render, device, pool);

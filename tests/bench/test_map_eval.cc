@@ -227,8 +227,8 @@ bim::Model FourWalls() {
 }
 
 // A record with its strict truth only (the plane truth unset: the strict one stands for it).
-WallMatchRecord Record(const std::string& id, std::optional<size_t> truth, int truth_face, std::optional<size_t> predicted,
-                       int predicted_face) {
+WallMatchRecord Record(const std::string& id, std::optional<size_t> truth, int truth_face,
+                       std::optional<size_t> predicted, int predicted_face) {
   WallMatchRecord r;
   r.detected_id = id;
   r.truth_wall = truth;
@@ -241,12 +241,12 @@ WallMatchRecord Record(const std::string& id, std::optional<size_t> truth, int t
 TEST(WallMatching, PrecisionCoplanarPrecisionAndMatchRateOfAHandMadeCase) {
   const bim::Model plan = FourWalls();
   const std::vector<WallMatchRecord> records = {
-      Record("A", 0, +1, 0, +1),                       // right
-      Record("B", 0, +1, 1, +1),                       // the coplanar neighbour
-      Record("C", 0, +1, 2, +1),                       // a parallel wall 4 m away
-      Record("D", 3, -1, std::nullopt, 0),             // not matched
-      Record("E", std::nullopt, 0, 3, +1),             // matched, but no BIM wall is there
-      Record("F", 1, +1, 1, -1),                       // the right wall's other face
+      Record("A", 0, +1, 0, +1),            // right
+      Record("B", 0, +1, 1, +1),            // the coplanar neighbour
+      Record("C", 0, +1, 2, +1),            // a parallel wall 4 m away
+      Record("D", 3, -1, std::nullopt, 0),  // not matched
+      Record("E", std::nullopt, 0, 3, +1),  // matched, but no BIM wall is there
+      Record("F", 1, +1, 1, -1),            // the right wall's other face
   };
   const WallMatchingResult r = ScoreWallMatching(records, plan);
   EXPECT_EQ(r.detected, 6u);
@@ -260,9 +260,9 @@ TEST(WallMatching, PrecisionCoplanarPrecisionAndMatchRateOfAHandMadeCase) {
   EXPECT_DOUBLE_EQ(*r.precision_coplanar, 0.4);
   EXPECT_DOUBLE_EQ(*r.match_rate, 5.0 / 6.0);
   ASSERT_EQ(r.walls.size(), 6u);
-  const std::vector<std::tuple<bool, bool, bool>> expected = {{true, true, true},    {true, false, true},
-                                                              {true, false, false},  {false, false, false},
-                                                              {true, false, false},  {true, false, false}};
+  const std::vector<std::tuple<bool, bool, bool>> expected = {{true, true, true},   {true, false, true},
+                                                              {true, false, false}, {false, false, false},
+                                                              {true, false, false}, {true, false, false}};
   for (size_t i = 0; i < records.size(); ++i) {
     EXPECT_EQ(r.walls[i].record.detected_id, records[i].detected_id);
     EXPECT_EQ(std::make_tuple(r.walls[i].matched, r.walls[i].correct, r.walls[i].correct_coplanar), expected[i])
@@ -370,11 +370,11 @@ TEST(PointCloudPly, BinaryAndAsciiReadBackByOpen3d) {
     for (const bool coloured : {false, true}) {
       const std::string path = dir.File("cloud.ply");
       WritePointCloudPly(path, points, coloured ? colours : std::vector<Rgb8>{}, encoding);
-      EXPECT_EQ(bimslam::testing::ReadText(path).rfind(encoding == PlyEncoding::kAscii
-                                                           ? "ply\nformat ascii 1.0\n"
-                                                           : "ply\nformat binary_little_endian 1.0\n",
-                                                       0),
-                0u);
+      EXPECT_EQ(
+          bimslam::testing::ReadText(path).rfind(
+              encoding == PlyEncoding::kAscii ? "ply\nformat ascii 1.0\n" : "ply\nformat binary_little_endian 1.0\n",
+              0),
+          0u);
       open3d::geometry::PointCloud cloud;
       ASSERT_TRUE(open3d::io::ReadPointCloud(path, cloud));
       ASSERT_EQ(cloud.points_.size(), points.size());
@@ -442,7 +442,7 @@ TEST(Overview, ShowsTheTrajectoriesOverTheSceneAndIsWrittenAsPng) {
   ASSERT_EQ(image.height(), 240);
   EXPECT_GT(CountNear(image, green, 40), 50u);
   EXPECT_GT(CountNear(image, red, 40), 50u);
-  EXPECT_GT(CountNear(image, {255, 255, 255}, 0), 1000u);  // background
+  EXPECT_GT(CountNear(image, {255, 255, 255}, 0), 1000u);                 // background
   EXPECT_LT(CountNear(image, {255, 255, 255}, 0), 320u * 240u * 9 / 10);  // the scene is in view
 
   bimslam::testing::TempDir dir;
@@ -484,8 +484,9 @@ TEST(ScoreLoops, ALoopOffTheTruthByMoreThanTheBoundsIsFalse) {
   near.t_ns = far.t_ns = turned.t_ns = 1'000'000'000;
   near.T_loop_current = T_0_1 * Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.29, 0.0, 0.0));
   far.T_loop_current = T_0_1 * Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.31, 0.0));
-  turned.T_loop_current = T_0_1 * Pose(Eigen::AngleAxisd(5.1 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
-                                       Eigen::Vector3d::Zero());
+  turned.T_loop_current =
+      T_0_1 *
+      Pose(Eigen::AngleAxisd(5.1 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d::Zero());
   untimed.t_ns = 500'000'000;  // no truth at that time: not judged
   report.loops = {near, far, turned, untimed};
   report.refused = {far};
@@ -540,7 +541,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   slam.ate_bim_frame_rmse_m = 0.2;
   SurfaceSampling sampling;
   sampling.spacing_m = 0.01;
-  slam.map_error_bim = ComputeMapError(PointsInFrontOfFace(0.05, 100), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
+  slam.map_error_bim =
+      ComputeMapError(PointsInFrontOfFace(0.05, 100), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
   slam.map_error_as_built = MapError{};  // an empty map: counts, no statistics
   slam.wall_matching = ScoreWallMatching({Record("7", 0, +1, 1, +1), Record("8", 2, -1, std::nullopt, 0)}, plan);
   slam.runtime.align_ms = 0.2;
@@ -647,7 +649,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
             std::string::npos)
       << csv;
   EXPECT_NE(csv.find(",0.200000," + std::to_string(slam.map_error_bim->stats.rmse) + ",0.000000,1.000000,0.500000,," +
-                     std::to_string(slam.dense_error_bim->stats.rmse) + ",,3,0.750000,0.400000,4,3,0,1,5,2,3,2,2.000000,"
+                     std::to_string(slam.dense_error_bim->stats.rmse) +
+                     ",,3,0.750000,0.400000,4,3,0,1,5,2,3,2,2.000000,"
                      "2.000000,3.000000,0.030000,0.030000,0.040000,1,1.000000,1.000000,1.000000,0.020000,0.020000,"
                      "0.020000,,,,,,40.000000,12,0.050000,0.003000,0.200000,2,0.018028,,,,,,\n"),
             std::string::npos)
@@ -675,7 +678,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
             std::string::npos)
       << md;
   EXPECT_NE(md.find("| opencv-odometry | – | – | – | – | – | – | – | – | – |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| bim | 30.0 | – | – | – | – | – | 40.0 | 12 | 0.0500 | 0.003 | 0.200 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bim | 30.0 | – | – | – | – | – | 40.0 | 12 | 0.0500 | 0.003 | 0.200 |"), std::string::npos)
+      << md;
 }
 
 // Issue #21: the headline is the full ATE (every estimated frame, one alignment); the ATE within
@@ -709,9 +713,9 @@ TEST(Summary, FirstTableIsTheFullAteAndWithinMapsOnlyADiagnostic) {
   EXPECT_EQ(md.substr(0, diagnostic).find("ATE within maps"), std::string::npos) << md;
   // The diagnostic table is the last one and says what the figure is.
   EXPECT_EQ(md.find("\n### ", diagnostic), std::string::npos) << md;
-  EXPECT_NE(md.find("ATE within maps (diagnostic: each map aligned by itself; not comparable to the paper)",
-                    diagnostic),
-            std::string::npos)
+  EXPECT_NE(
+      md.find("ATE within maps (diagnostic: each map aligned by itself; not comparable to the paper)", diagnostic),
+      std::string::npos)
       << md;
   EXPECT_NE(md.find("| bim | 2 | 71.0 |", diagnostic), std::string::npos) << md;
 }

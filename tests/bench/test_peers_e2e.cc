@@ -49,9 +49,7 @@ TEST(PeersE2e, Open3dOdometryOnTumFr2Desk) {
   EXPECT_LT(s.ate, 0.015);
 }
 
-TEST(Peers, UnknownModeIsAnError) {
-  EXPECT_THROW(MakePeer("orb-slam2", sim::CameraPreset("tum-fr1")), InputError);
-}
+TEST(Peers, UnknownModeIsAnError) { EXPECT_THROW(MakePeer("orb-slam2", sim::CameraPreset("tum-fr1")), InputError); }
 
 }  // namespace
 }  // namespace bimslam::bench

@@ -29,8 +29,8 @@ bim::Wall WallAlongX(double length = 4.0) {
 }
 
 // A labelled quad a-b-c-d (two triangles, wound a-b-c, a-c-d).
-scenes::Mesh Quad(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, SemanticClass semantic,
-                  std::int32_t wall, int face) {
+scenes::Mesh Quad(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, SemanticClass semantic, std::int32_t wall,
+                  int face) {
   scenes::Mesh m;
   m.label = {semantic, 1, wall, static_cast<std::int8_t>(face)};
   for (const Vec3* p : {&a, &b, &c, &d}) {
@@ -164,14 +164,14 @@ TEST(WallDetectionScorer, RightAndWrongDetectionsOfAHandMadeFrame) {
     return Detection(Plane::FromPointNormal(on_wall_c, n), on_wall_c, front, share);
   };
   std::vector<slam::DetectedPlane> detections = {
-      Detection(truth_c, on_wall_c, front, 0.9),       // right
-      shifted(0.9 * offset_tol, 0.6),                  // right, inside the band
-      turned(0.9 * angle_tol, 0.8),                    // right, inside the angle
-      shifted(1.1 * offset_tol, 0.9),                  // off the face
-      turned(1.1 * angle_tol, 0.9),                    // turned too far
-      Detection(truth_c, on_wall_c, back, 0.9),        // labelled as the other face
-      Detection(truth_c, on_wall_c, front, 0.45),      // no majority
-      Detection(truth_c, on_wall_c, furniture, 1.0),   // a cabinet
+      Detection(truth_c, on_wall_c, front, 0.9),      // right
+      shifted(0.9 * offset_tol, 0.6),                 // right, inside the band
+      turned(0.9 * angle_tol, 0.8),                   // right, inside the angle
+      shifted(1.1 * offset_tol, 0.9),                 // off the face
+      turned(1.1 * angle_tol, 0.9),                   // turned too far
+      Detection(truth_c, on_wall_c, back, 0.9),       // labelled as the other face
+      Detection(truth_c, on_wall_c, front, 0.45),     // no majority
+      Detection(truth_c, on_wall_c, furniture, 1.0),  // a cabinet
   };
   slam::DetectedPlane floor = Detection(truth_c, on_wall_c, front, 1.0);
   floor.floor = true;
@@ -222,11 +222,11 @@ TEST(CountWallFacePixels, LabelledFacePixelsWithValidDepthInRange) {
   labels.instance = Image<std::uint32_t>(4, 2, 1);
   labels.wall_index = Image<std::int32_t>(4, 2, 3);
   labels.wall_face = Image<std::int8_t>(4, 2, +1);
-  labels.wall_face(1, 0) = -1;                                      // the other face
-  frame.depth(2, 0) = std::numeric_limits<float>::quiet_NaN();      // no depth
-  frame.depth(3, 0) = 6.5f;                                         // beyond range
-  labels.wall_face(0, 1) = 0;                                       // an end or bare studs
-  labels.semantic(1, 1) = SemanticClass::kFurniture;                // not a wall
+  labels.wall_face(1, 0) = -1;                                  // the other face
+  frame.depth(2, 0) = std::numeric_limits<float>::quiet_NaN();  // no depth
+  frame.depth(3, 0) = 6.5f;                                     // beyond range
+  labels.wall_face(0, 1) = 0;                                   // an end or bare studs
+  labels.semantic(1, 1) = SemanticClass::kFurniture;            // not a wall
   labels.wall_index(1, 1) = -1;
   labels.wall_face(1, 1) = 0;
   frame.labels = labels;
@@ -269,11 +269,11 @@ TEST(ScoreMapWallPlanes, AngleAndOffsetOfAMapWallAgainstItsFace) {
   slam::MapWall floor = in_map(9, Vec3(2, 2, 0), Vec3::UnitZ(), {{1, 10}});
   floor.floor = true;
   slam::MapWall once = in_map(4, Vec3(2.0, -0.1, 1.5), -Vec3::UnitY(), {{0, 5}});  // exactly face -1
-  once.observations = 1;  // seen once: not stable
+  once.observations = 1;                                                           // seen once: not stable
   const std::vector<slam::MapWall> walls = {
-      in_map(3, centre_w, normal_w, {{1, 70}, {-2, 30}}),         // face +1, 70 %
+      in_map(3, centre_w, normal_w, {{1, 70}, {-2, 30}}),  // face +1, 70 %
       once,
-      in_map(5, Vec3(1.5, 0.6, 0.5), Vec3::UnitY(), {{-10, 60}, {1, 40}}),  // the cabinet (furniture)
+      in_map(5, Vec3(1.5, 0.6, 0.5), Vec3::UnitY(), {{-10, 60}, {1, 40}}),          // the cabinet (furniture)
       in_map(6, Vec3(1.5, 0.1, 0.5), Vec3::UnitY(), {{1, 45}, {0, 30}, {-2, 25}}),  // no majority
       floor,
   };

@@ -17,21 +17,21 @@ namespace bimslam::bench {
 namespace {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using bimslam::testing::TempDir;
 using bimslam::testing::WriteText;
+using nlohmann::json;
 
 ReportRun MakeRun(const std::string& scenario, const std::string& mode, int seed, ReportConfig config, double ate,
-              double precision = 0.5, bool failed = false) {
+                  double precision = 0.5, bool failed = false) {
   ReportRun r;
   r.scenario = scenario;
   r.mode = mode;
   r.seed = seed;
   r.config = std::move(config);
   r.failed = failed;
-  r.values = {{"ate_rmse_m", ate}, {"map_rmse_m", 2.0 * ate}, {"matching_precision", precision},
-              {"match_rate", 0.8}, {"matched", 10.0},          {"correct", 10.0 * precision},
-              {"tracked_fraction", failed ? 0.3 : 0.95}};
+  r.values = {
+      {"ate_rmse_m", ate}, {"map_rmse_m", 2.0 * ate},     {"matching_precision", precision},        {"match_rate", 0.8},
+      {"matched", 10.0},   {"correct", 10.0 * precision}, {"tracked_fraction", failed ? 0.3 : 0.95}};
   return r;
 }
 
@@ -173,10 +173,14 @@ TEST(ReportCollect, AFolderOfRunsWithCellRecords) {
   const auto write_run = [&](const std::string& folder, const std::string& alpha, int seed, double ate) {
     const fs::path p = dir.path() / folder;
     fs::create_directories(p);
-    WriteText((p / "metrics.json").string(),
-              json({{"scenario", "cs1"}, {"mode", "bim"}, {"seed", 100 + seed}, {"failed", false},
-                    {"ate_rmse_m", ate}, {"tracked_fraction", 0.9}, {"wall_matching", {{"precision", nullptr}}}})
-                  .dump());
+    WriteText((p / "metrics.json").string(), json({{"scenario", "cs1"},
+                                                   {"mode", "bim"},
+                                                   {"seed", 100 + seed},
+                                                   {"failed", false},
+                                                   {"ate_rmse_m", ate},
+                                                   {"tracked_fraction", 0.9},
+                                                   {"wall_matching", {{"precision", nullptr}}}})
+                                                 .dump());
     WriteText((p / "cell.json").string(),
               json({{"seed", seed}, {"grid", {{"slam.bim.alpha", alpha}, {"trajectory.duration_s", "60"}}}}).dump());
   };

@@ -58,11 +58,11 @@ TEST(RunE2e, DefaultScenarioWithAPeer) {
   EXPECT_LT(r.dense_error_bim->stats.median, 0.1);
   EXPECT_LT(r.dense_error_as_built->stats.median, 0.1);
   const std::string metrics = bimslam::testing::ReadText(dir.File("run/metrics.json"));
-  for (const char* key : {"\"scenario\": \"default\"", "\"mode\": \"bim\"", "\"tracked_fraction\"",
-                          "\"ate_rmse_m\"", "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"",
-                          "\"wall_matching\"", "\"precision_coplanar\"", "\"match_rate\"", "\"opt_calls\"",
-                          "\"align_ms\"", "\"runtime\"", "\"version\"", "\"dense_map_rmse_m\"", "\"wall_detection\"",
-                          "\"recall\"", "\"map_wall_planes\"", "\"stable_angle_deg\""}) {
+  for (const char* key :
+       {"\"scenario\": \"default\"", "\"mode\": \"bim\"", "\"tracked_fraction\"", "\"ate_rmse_m\"",
+        "\"ate_bim_frame_rmse_m\"", "\"rpe_m_per_m\"", "\"map_rmse_m\"", "\"wall_matching\"", "\"precision_coplanar\"",
+        "\"match_rate\"", "\"opt_calls\"", "\"align_ms\"", "\"runtime\"", "\"version\"", "\"dense_map_rmse_m\"",
+        "\"wall_detection\"", "\"recall\"", "\"map_wall_planes\"", "\"stable_angle_deg\""}) {
     EXPECT_NE(metrics.find(key), std::string::npos) << key;
   }
   EXPECT_EQ(ReadTumTrajectory(dir.File("run/trajectory.tum")).size(), 106u);  // from the second on

@@ -14,7 +14,8 @@ namespace {
 
 void ExpectError(const std::string& text, int line, const std::string& key, const std::string& words,
                  const std::vector<std::string>& overrides = {}) {
-  bimslam::testing::ExpectInputError([&] { ParseScenario(text, "s.yaml", overrides); }, "s.yaml", line, key, words, text);
+  bimslam::testing::ExpectInputError([&] { ParseScenario(text, "s.yaml", overrides); }, "s.yaml", line, key, words,
+                                     text);
 }
 
 TEST(Scenario, ReadsEveryField) {
@@ -40,7 +41,8 @@ prior: {omit: 0.25, deviate: moderate, seed: 3}
 init_walls: [W01, W04]
 slam: {mode: open3d-odometry}
 runs: 3
-)", "s.yaml");
+)",
+                                   "s.yaml");
   EXPECT_EQ(s.name, "test");
   EXPECT_EQ(s.preset, "cs2-mid");
   EXPECT_EQ(*s.stage, scenes::Stage::kCsMid);
@@ -68,8 +70,8 @@ runs: 3
 
 TEST(Scenario, SetOverridesAnyField) {
   const std::string base = "building: {preset: cs1}\ntrajectory: {duration_s: 30}\n";
-  const Scenario s = ParseScenario(base, "s.yaml",
-                                   {"trajectory.duration_s=12", "sensor.depth.rate_hz=6", "stage=cs-mid", "runs=2"});
+  const Scenario s =
+      ParseScenario(base, "s.yaml", {"trajectory.duration_s=12", "sensor.depth.rate_hz=6", "stage=cs-mid", "runs=2"});
   EXPECT_EQ(s.duration_s, 12);
   EXPECT_EQ(s.sensor.depth.rate_hz, 6);
   EXPECT_EQ(*s.stage, scenes::Stage::kCsMid);
@@ -82,12 +84,14 @@ TEST(Scenario, BadInputNamesFileLineAndKey) {
   ExpectError("building: {preset: cs1}\ncolor: red\n", 2, "color", "unknown key");
   ExpectError("building: {preset: cs1, bim: x.ifc}\n", 1, "building", "exactly one");
   ExpectError("building: {preset: cs1}\nruns: many\n", 2, "runs", "must be an integer");
-  ExpectError("building: {preset: cs1}\ntrajectory: {path_length_m: 10}\n", 2, "trajectory.duration_s", "needs duration_s");
+  ExpectError("building: {preset: cs1}\ntrajectory: {path_length_m: 10}\n", 2, "trajectory.duration_s",
+              "needs duration_s");
   ExpectError("building: {preset: cs1}\nprior: {deviate: extreme}\n", 2, "prior.deviate", "moderate, severe");
   ExpectError("building: {preset: cs1}\ninit_walls: [W01]\n", 2, "init_walls", "exactly two");
   ExpectError("building: {preset: cs1}\nsensor: {depth: {fps: 30}}\n", 2, "sensor.depth.fps", "unknown key");
   ExpectError("stage: cs-mid\n", 0, "building", "missing");
-  ExpectError("building: {preset: cs1}\nrender: {motion_blur_samples: 0}\n", 2, "render.motion_blur_samples", "[1, 16]");
+  ExpectError("building: {preset: cs1}\nrender: {motion_blur_samples: 0}\n", 2, "render.motion_blur_samples",
+              "[1, 16]");
   ExpectError("building: {preset: cs1}\nrender: {blur: 2}\n", 2, "render.blur", "unknown key");
   ExpectError("building: {preset: cs1}\ntrajectory: {walk: {pause_s: -1}}\n", 2, "trajectory.walk", "pause_s");
   ExpectError("building: {preset: cs1}\ntrajectory: {walk: {seed: -1}}\n", 2, "trajectory.walk.seed", "non-negative");
@@ -95,8 +99,8 @@ TEST(Scenario, BadInputNamesFileLineAndKey) {
 
 // The simulator's first stage, which run, detect, walk-stats and sim export|render share.
 TEST(Scenario, SetupWalksTheRequestedLengthAndTime) {
-  const SimulatedSetup a =
-      BuildSimulated(ParseScenario("building: {preset: cs1}\ntrajectory: {path_length_m: 25, duration_s: 150}\n", "a.yaml"));
+  const SimulatedSetup a = BuildSimulated(
+      ParseScenario("building: {preset: cs1}\ntrajectory: {path_length_m: 25, duration_s: 150}\n", "a.yaml"));
   EXPECT_NEAR(a.trajectory.PathLength(), 25.0, 1e-9);
   EXPECT_NEAR((a.trajectory.end_ns() - a.trajectory.start_ns()) * 1e-9, 150.0, 1e-6);
   EXPECT_EQ(a.scene.plan.walls.size(), a.plan.walls.size());
@@ -115,7 +119,8 @@ TEST(Scenario, SetupWalksTheRequestedLengthAndTime) {
 }
 
 TEST(Scenario, BundledScenariosParse) {
-  for (const char* path : {"scenarios/default.yaml", "scenarios/paper/office1-1.yaml", "scenarios/paper/cs3-furn.yaml"}) {
+  for (const char* path :
+       {"scenarios/default.yaml", "scenarios/paper/office1-1.yaml", "scenarios/paper/cs3-furn.yaml"}) {
     const Scenario s = LoadScenario(bimslam::testing::SourcePath(path));
     EXPECT_FALSE(s.preset.empty()) << path;
   }

@@ -362,8 +362,10 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, extractor: {levels: 0}}", 2, "slam.extractor.levels", "levels must be in [1, 12]");
   expect_error("{mode: orb, bim: {taken_best: later}}", 2, "slam.bim.taken_best", "taken_best must be wait or next");
   expect_error("{mode: orb, bim: {revoke_after: -1}}", 2, "slam.bim.revoke_after", "must be non-negative");
-  expect_error("{mode: orb, bim: {relabel_margin_m: -0.1}}", 2, "slam.bim.relabel_margin_m", "relabel_margin_m must be >= 0");
-  expect_error("{mode: orb, bim: {relabel_basis: pixels}}", 2, "slam.bim.relabel_basis", "relabel_basis must be support or length");
+  expect_error("{mode: orb, bim: {relabel_margin_m: -0.1}}", 2, "slam.bim.relabel_margin_m",
+               "relabel_margin_m must be >= 0");
+  expect_error("{mode: orb, bim: {relabel_basis: pixels}}", 2, "slam.bim.relabel_basis",
+               "relabel_basis must be support or length");
   expect_error("{mode: orb, bim: {relabel_margin_share: 1.0}}", 2, "slam.bim.relabel_margin_share",
                "relabel_margin_share must be in [0, 1)");
   expect_error("{mode: orb, bim: {share_unseen_holder: often}}", 2, "slam.bim.share_unseen_holder", "true or false");
@@ -391,7 +393,7 @@ TEST(ScenarioSlam, TheReadmeDocumentsEveryOption) {
   ExpectSameOptions(s.slam, slam::SystemOptions{});
   std::set<std::string> documented;
   const std::function<void(const YAML::Node&, const std::string&)> leaves = [&](const YAML::Node& n,
-                                                                                  const std::string& path) {
+                                                                                const std::string& path) {
     for (const auto& item : n) {
       const std::string key = path + item.first.as<std::string>();
       if (item.second.IsMap()) {

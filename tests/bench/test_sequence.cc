@@ -34,8 +34,9 @@ TEST(DescribeSequence, RoundOfOneRoom) {
     const bool along_x = std::abs(a.y() - b.y()) < 1e-9;
     const double gap = along_x ? std::min(std::abs(mid.y() - room.min.y()), std::abs(mid.y() - room.max.y()))
                                : std::min(std::abs(mid.x() - room.min.x()), std::abs(mid.x() - room.max.x()));
-    const bool spans = along_x ? std::max(a.x(), b.x()) > room.min.x() + 0.5 && std::min(a.x(), b.x()) < room.max.x() - 0.5
-                               : std::max(a.y(), b.y()) > room.min.y() + 0.5 && std::min(a.y(), b.y()) < room.max.y() - 0.5;
+    const bool spans = along_x
+                           ? std::max(a.x(), b.x()) > room.min.x() + 0.5 && std::min(a.x(), b.x()) < room.max.x() - 0.5
+                           : std::max(a.y(), b.y()) > room.min.y() + 0.5 && std::min(a.y(), b.y()) < room.max.y() - 0.5;
     if (gap <= 0.5 * w.thickness + 1e-6 && spans) bounding.push_back(w.id);
   }
   ASSERT_EQ(bounding.size(), 4u);
@@ -61,8 +62,9 @@ TEST(PaperScenarios, WalksCoverWhatTheirHeadersSay) {
     std::smatch paper, simulated;
     ASSERT_TRUE(std::regex_search(header, paper, std::regex(R"(: (\d+) visible walls,\n# (\d+) spaces, (\d+) m2)")))
         << entry.path();
-    ASSERT_TRUE(std::regex_search(header, simulated,
-                                  std::regex(R"(Simulated \(`bimslam run --sequences`\): (\d+) walls in view, (\d+) spaces, (\d+) m2)")))
+    ASSERT_TRUE(std::regex_search(
+        header, simulated,
+        std::regex(R"(Simulated \(`bimslam run --sequences`\): (\d+) walls in view, (\d+) spaces, (\d+) m2)")))
         << entry.path();
     const SequenceStats q = DescribeScenario(LoadScenario(entry.path().string()));
     EXPECT_EQ(q.spaces.size(), std::stoul(paper[2])) << entry.path();
@@ -75,7 +77,10 @@ TEST(PaperScenarios, WalksCoverWhatTheirHeadersSay) {
 
 TEST(Scenario, NamedSpacesAreChecked) {
   bimslam::testing::ExpectInputError(
-      [] { ParseScenario("building: {preset: cs1}\ntrajectory: {waypoints: [[1, 1], [2, 2]], spaces: [corridor]}\n", "s.yaml"); },
+      [] {
+        ParseScenario("building: {preset: cs1}\ntrajectory: {waypoints: [[1, 1], [2, 2]], spaces: [corridor]}\n",
+                      "s.yaml");
+      },
       "s.yaml", 2, "trajectory.spaces", "not both", "waypoints and spaces");
   const Scenario s = ParseScenario("building: {preset: office1}\ntrajectory: {spaces: [corridor, lobby]}\n", "s.yaml");
   bimslam::testing::ExpectInputError([&] { DescribeScenario(s); }, "s.yaml", 0, "trajectory.spaces",

@@ -59,8 +59,9 @@ TEST(SweepSpec, TheIssueExampleParses) {
 
 TEST(SweepSpec, SeedsDefaultToOneAndListValuesKeepTheirShape) {
   const SpecFolder f;
-  const SweepSpec spec = LoadSweepSpec(f.Spec("scenarios: [../default.yaml]\nmodes: [bim]\n"
-                                              "grid:\n  prior.deviate: [moderate, [0.1, 2]]\n"));
+  const SweepSpec spec =
+      LoadSweepSpec(f.Spec("scenarios: [../default.yaml]\nmodes: [bim]\n"
+                           "grid:\n  prior.deviate: [moderate, [0.1, 2]]\n"));
   EXPECT_EQ(spec.seeds, std::vector<int>{1});
   ASSERT_EQ(spec.grid.size(), 1u);
   EXPECT_EQ(spec.grid[0].values[1].Assignment(), "prior.deviate=[0.1, 2]");
@@ -76,7 +77,8 @@ TEST(SweepSpec, MalformedSpecsNameFileLineAndKey) {
   };
   expect("scenarios: [../default.yaml]\nmodes: [bim]\nsed: [1]\n", 3, "sed", "unknown key");
   expect("scenarios: [../default.yaml]\nmodes: [bim]\ngrid: {}\n", 3, "grid", "empty");
-  expect("scenarios: [../default.yaml]\nmodes: [bim]\ngrid:\n  slam.bim.alpha: []\n", 4, "grid.slam.bim.alpha", "empty");
+  expect("scenarios: [../default.yaml]\nmodes: [bim]\ngrid:\n  slam.bim.alpha: []\n", 4, "grid.slam.bim.alpha",
+         "empty");
   expect("scenarios: [../default.yaml]\nmodes: [bim]\ngrid:\n  slam.bim.alpha: 0.5\n", 4, "grid.slam.bim.alpha",
          "must be a list");
   expect("scenarios: [../default.yaml]\nmodes: [bim]\nseeds: [1, two]\n", 3, "seeds", "an integer");
@@ -107,10 +109,10 @@ TEST(SweepExpand, CellsAreTheCartesianProductInOrder) {
   EXPECT_EQ(m.cells[1].seed, 2);
   EXPECT_EQ(m.cells[1].run_index(), 1);
   EXPECT_EQ(m.cells[3].mode, "bim");
-  EXPECT_EQ(m.cells[6].grid, (std::vector<std::pair<std::string, std::string>>{{"slam.bim.alpha", "0.5"},
-                                                                                 {"slam.bim.tau_p", "0.77"}}));
-  EXPECT_EQ(m.cells[6].overrides, (std::vector<std::string>{"trajectory.duration_s=60", "slam.bim.alpha=0.5",
-                                                            "slam.bim.tau_p=0.77"}));
+  EXPECT_EQ(m.cells[6].grid,
+            (std::vector<std::pair<std::string, std::string>>{{"slam.bim.alpha", "0.5"}, {"slam.bim.tau_p", "0.77"}}));
+  EXPECT_EQ(m.cells[6].overrides,
+            (std::vector<std::string>{"trajectory.duration_s=60", "slam.bim.alpha=0.5", "slam.bim.tau_p=0.77"}));
   EXPECT_EQ(m.cells[0].scenario_name, "default");
 }
 
@@ -118,9 +120,9 @@ TEST(SweepExpand, IdsAreStableAndNameTheirCell) {
   const SpecFolder f;
   const SweepMatrix a = ExpandSweep(LoadSweepSpec(f.Spec(kExample)));
   // The same cells from a spec that lists the grid's keys the other way round: the same ids.
-  const SweepMatrix b = ExpandSweep(LoadSweepSpec(f.Spec(
-      "scenarios: [../default.yaml]\nmodes: [bim, walls]\nseeds: [3, 2, 1]\nset: {trajectory.duration_s: 60}\n"
-      "grid: {slam.bim.tau_p: [0.77, 0.4], slam.bim.alpha: [0.9, 0.7, 0.5]}\n")));
+  const SweepMatrix b = ExpandSweep(LoadSweepSpec(
+      f.Spec("scenarios: [../default.yaml]\nmodes: [bim, walls]\nseeds: [3, 2, 1]\nset: {trajectory.duration_s: 60}\n"
+             "grid: {slam.bim.tau_p: [0.77, 0.4], slam.bim.alpha: [0.9, 0.7, 0.5]}\n")));
   std::set<std::string> ids_a, ids_b;
   for (const SweepCell& c : a.cells) ids_a.insert(c.id);
   for (const SweepCell& c : b.cells) ids_b.insert(c.id);
@@ -128,8 +130,8 @@ TEST(SweepExpand, IdsAreStableAndNameTheirCell) {
   EXPECT_EQ(a.cells[0].id.rfind("default-walls-seed1-", 0), 0u) << a.cells[0].id;
   EXPECT_EQ(a.cells[0].id.size(), std::string("default-walls-seed1-").size() + 8);
   // Any other fixed override makes other cells.
-  const std::string changed = SweepCellId("default", "walls", 1, {"trajectory.duration_s=30", "slam.bim.alpha=0.5",
-                                                                   "slam.bim.tau_p=0.4"});
+  const std::string changed =
+      SweepCellId("default", "walls", 1, {"trajectory.duration_s=30", "slam.bim.alpha=0.5", "slam.bim.tau_p=0.4"});
   EXPECT_EQ(ids_a.count(changed), 0u);
   EXPECT_EQ(SweepCellId("x", "external:orbslam3", 1, {}).find(':'), std::string::npos);
 }
@@ -170,8 +172,8 @@ TEST(SweepMatrix, JsonRoundTrip) {
     EXPECT_EQ(back.cells[i].overrides, m.cells[i].overrides);
   }
   EXPECT_EQ(MatrixJson(back), MatrixJson(m));
-  ExpectInputError([] { ParseMatrixJson("{\"format\": \"other\"}", "m.json"); }, "m.json", 0, "format", "not a sweep matrix",
-                   "wrong format");
+  ExpectInputError([] { ParseMatrixJson("{\"format\": \"other\"}", "m.json"); }, "m.json", 0, "format",
+                   "not a sweep matrix", "wrong format");
 }
 
 TEST(SweepSlurm, ArrayScriptAndJobId) {
@@ -198,8 +200,8 @@ TEST(SweepSlurm, ArrayScriptAndJobId) {
 TEST(SweepCellRun, AFailedCellLeavesNoResultAndARecord) {
   const SpecFolder f;
   // Too long a walk for the time: the scenario reads, the run fails when it builds the walk.
-  const SweepMatrix m = ExpandSweep(LoadSweepSpec(
-      f.Spec("scenarios: [../default.yaml]\nmodes: [bim]\nset: {trajectory.duration_s: 2, trajectory.path_length_m: 20}\n")));
+  const SweepMatrix m = ExpandSweep(LoadSweepSpec(f.Spec(
+      "scenarios: [../default.yaml]\nmodes: [bim]\nset: {trajectory.duration_s: 2, trajectory.path_length_m: 20}\n")));
   const SweepLayout layout{f.dir.File("out")};
   WriteMatrix(m, layout);
   EXPECT_THROW(RunSweepCell(m, 0, layout, 1), InputError);
@@ -213,7 +215,8 @@ TEST(SweepCellRun, AFailedCellLeavesNoResultAndARecord) {
 
 TEST(SweepCellRun, APartialFolderIsNotAResult) {
   const SpecFolder f;
-  const SweepMatrix m = ExpandSweep(LoadSweepSpec(f.Spec("scenarios: [../default.yaml]\nmodes: [bim]\nseeds: [1, 2]\n")));
+  const SweepMatrix m =
+      ExpandSweep(LoadSweepSpec(f.Spec("scenarios: [../default.yaml]\nmodes: [bim]\nseeds: [1, 2]\n")));
   const SweepLayout layout{f.dir.File("out")};
   WriteMatrix(m, layout);
   // What a cell killed while writing leaves: its partial folder, even with a metrics.json.

@@ -43,10 +43,10 @@ std::string ClusterProblem() {
   return "";
 }
 
-#define REQUIRE_CLUSTER()                               \
-  do {                                                  \
-    const std::string problem = ClusterProblem();       \
-    ASSERT_TRUE(problem.empty()) << problem;            \
+#define REQUIRE_CLUSTER()                         \
+  do {                                            \
+    const std::string problem = ClusterProblem(); \
+    ASSERT_TRUE(problem.empty()) << problem;      \
   } while (false)
 
 std::map<std::string, std::string> FilesUnder(const fs::path& dir) {
@@ -96,8 +96,8 @@ TEST(SlurmSweep, AKilledCellIsTheOneCellARerunRuns) {
   TempDir dir;
   const fs::path out = dir.path() / "sweep";
   const std::string log = dir.File("first.out"), status = dir.File("first.status");
-  ASSERT_EQ(std::system(("(" + Sweep(kTiny, out, "--executor slurm --wait --poll 0.3") + " >" + log + " 2>&1; echo $? >" +
-                         status + ") </dev/null &")
+  ASSERT_EQ(std::system(("(" + Sweep(kTiny, out, "--executor slurm --wait --poll 0.3") + " >" + log +
+                         " 2>&1; echo $? >" + status + ") </dev/null &")
                             .c_str()),
             0);
   // A cell at work: its partial folder names the process; kill it as a pre-emption would.

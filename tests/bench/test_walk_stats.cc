@@ -52,7 +52,7 @@ TEST(MotionRates, AGapInTheRecordingIsNotAWindow) {
   poses.push_back({100'000'000, Pose()});
   // 5 s without motion capture, then a jump: no window spans it.
   poses.push_back({5'100'000'000, Pose(Eigen::Quaterniond(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ())),
-                                        Eigen::Vector3d(3, 0, 0))});
+                                       Eigen::Vector3d(3, 0, 0))});
   std::vector<double> rates, speeds;
   MotionRates(poses, 0.1, &rates, &speeds);
   ASSERT_EQ(rates.size(), 1u);

@@ -81,20 +81,16 @@ void ExpectJsonError(const std::string& text, const std::string& key, const std:
 
 TEST(Json, StrictReadingNamesTheKey) {
   const std::string head = R"({"format": "bimslam-bim", "version": 1, )";
-  const std::string wall =
-      R"({"id": "a", "start": [0, 0, 0], "end": [4, 0, 0], "height": 3, "thickness": 0.2)";
+  const std::string wall = R"({"id": "a", "start": [0, 0, 0], "end": [4, 0, 0], "height": 3, "thickness": 0.2)";
   ExpectJsonError(head + R"("walls": [], "colour": 1})", "colour", "unknown key");
-  ExpectJsonError(head + R"("walls": [)" + wall + R"(, "hieght": 3}]})", "walls[0].hieght",
-                  "unknown key");
+  ExpectJsonError(head + R"("walls": [)" + wall + R"(, "hieght": 3}]})", "walls[0].hieght", "unknown key");
   ExpectJsonError(head + R"("walls": [{"id": "a", "start": [0, 0], "end": [4, 0, 0], "height": 3,
                   "thickness": 0.2}]})",
                   "walls[0].start", "3 numbers");
-  ExpectJsonError(head + R"("walls": [)" + wall + R"(, "normal": [0, -1, 0]}]})", "walls[0]",
-                  "normal");
+  ExpectJsonError(head + R"("walls": [)" + wall + R"(, "normal": [0, -1, 0]}]})", "walls[0]", "normal");
   ExpectJsonError(R"({"format": "other", "version": 1, "walls": []})", "format", "not a bimslam");
   ExpectJsonError(head + R"("walls": [{"id": "a"}]})", "walls[0].start", "missing");
-  ExpectJsonError(head + R"("walls": [)" + wall + R"(, "height": "3"}]})", "walls[0].height",
-                  "must be a number");
+  ExpectJsonError(head + R"("walls": [)" + wall + R"(, "height": "3"}]})", "walls[0].height", "must be a number");
 }
 
 TEST(Json, SyntaxErrorNamesTheLine) {

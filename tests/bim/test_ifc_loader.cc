@@ -15,10 +15,8 @@ using bimslam::testing::WriteText;
 
 // Wall entities counted straight from the STEP text, independently of IFC++.
 size_t CountWallEntities(const std::string& text) {
-  static const std::regex kWall(R"(=\s*IFCWALL(STANDARDCASE|ELEMENTEDCASE)?\s*\()",
-                                std::regex::icase);
-  return std::distance(std::sregex_iterator(text.begin(), text.end(), kWall),
-                       std::sregex_iterator());
+  static const std::regex kWall(R"(=\s*IFCWALL(STANDARDCASE|ELEMENTEDCASE)?\s*\()", std::regex::icase);
+  return std::distance(std::sregex_iterator(text.begin(), text.end(), kWall), std::sregex_iterator());
 }
 
 class SharedIfcModel : public ::testing::TestWithParam<const char*> {};
@@ -53,10 +51,9 @@ TEST_P(SharedIfcModel, EveryWallEntityIsLoadedOrSkippedWithAReason) {
 }
 
 INSTANTIATE_TEST_SUITE_P(All, SharedIfcModel,
-                         ::testing::Values("IfcOpenHouse_IFC4.ifc", "AC20-FZK-Haus.ifc",
-                                           "duplex.ifc",
-                                           "ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc",
-                                           "example.ifc", "tested_sample_project.ifc"));
+                         ::testing::Values("IfcOpenHouse_IFC4.ifc", "AC20-FZK-Haus.ifc", "duplex.ifc",
+                                           "ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc", "example.ifc",
+                                           "tested_sample_project.ifc"));
 
 TEST(IfcLoader, IfcOpenHouseNorthWall) {
   const std::string path = SharedData("ifc/IfcOpenHouse_IFC4.ifc");
@@ -110,8 +107,8 @@ TEST(IfcLoader, MultiStoreyModelKeepsStoreys) {
   // Walls start within their storey's band: not far below its elevation (foundations reach
   // down), and below the next storey's.
   for (const Wall& w : model.walls) {
-    const auto s = std::find_if(model.storeys.begin(), model.storeys.end(),
-                                [&](const Storey& x) { return x.id == w.storey; });
+    const auto s =
+        std::find_if(model.storeys.begin(), model.storeys.end(), [&](const Storey& x) { return x.id == w.storey; });
     ASSERT_NE(s, model.storeys.end()) << w.id;
     EXPECT_GE(w.base_elevation(), s->elevation - 1.5) << w.id;
     if (s + 1 != model.storeys.end()) {

@@ -90,8 +90,7 @@ TEST(Deviate, OffsetsAndAnglesAreWithinBoundsAndMatchTheGeometry) {
     EXPECT_NEAR(shift.dot(before.normal), p.offset, 1e-12);
     EXPECT_NEAR(shift.dot(before.direction()), 0.0, 1e-12);
     // The wall turned by the recorded angle about z.
-    const double turned = std::atan2(before.normal.cross(after.normal).z(),
-                                     before.normal.dot(after.normal));
+    const double turned = std::atan2(before.normal.cross(after.normal).z(), before.normal.dot(after.normal));
     EXPECT_NEAR(turned, p.angle, 1e-12);
     EXPECT_NEAR(after.length(), before.length(), 1e-12);
     EXPECT_TRUE(after.Validate().empty());

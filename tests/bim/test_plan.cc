@@ -44,9 +44,9 @@ TEST(Plan, SvgHasEveryWallIdOpeningAndTheScaleBar) {
     openings += w.openings.size();
   }
   const std::regex door(R"re(class="(door|window|opening)")re");
-  EXPECT_EQ(static_cast<size_t>(std::distance(std::sregex_iterator(svg.begin(), svg.end(), door),
-                                              std::sregex_iterator())),
-            openings);
+  EXPECT_EQ(
+      static_cast<size_t>(std::distance(std::sregex_iterator(svg.begin(), svg.end(), door), std::sregex_iterator())),
+      openings);
   EXPECT_NE(svg.find(" m</text>"), std::string::npos);
 }
 

@@ -35,8 +35,7 @@ inline bool SegmentHitsScene(const Scene& scene, const Eigen::Vector3d& a, const
 inline double FaceArea(const Scene& scene, int wall_index, int face) {
   double area = 0.0;
   for (const Mesh& m : scene.meshes) {
-    if (m.label.semantic == SemanticClass::kWall && m.label.wall_index == wall_index &&
-        m.label.face == face) {
+    if (m.label.semantic == SemanticClass::kWall && m.label.wall_index == wall_index && m.label.face == face) {
       area += m.Area();
     }
   }

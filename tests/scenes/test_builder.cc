@@ -40,8 +40,10 @@ TEST(SceneBuilder, AnotherSeedMovesWallsAndClutter) {
   const Scene a = Build(plan, Stage::kCsEarly, 1), b = Build(plan, Stage::kCsEarly, 2);
   EXPECT_NE(a.walls[0].offset_m, b.walls[0].offset_m);
   std::vector<Eigen::Vector3f> clutter_a, clutter_b;
-  for (const Mesh& m : a.meshes) if (m.label.wall_index < 0 && !m.positions.empty()) clutter_a.push_back(m.positions[0]);
-  for (const Mesh& m : b.meshes) if (m.label.wall_index < 0 && !m.positions.empty()) clutter_b.push_back(m.positions[0]);
+  for (const Mesh& m : a.meshes)
+    if (m.label.wall_index < 0 && !m.positions.empty()) clutter_a.push_back(m.positions[0]);
+  for (const Mesh& m : b.meshes)
+    if (m.label.wall_index < 0 && !m.positions.empty()) clutter_b.push_back(m.positions[0]);
   EXPECT_NE(clutter_a, clutter_b);
 }
 
@@ -101,8 +103,8 @@ TEST(SceneBuilder, DoorsAreOpenForARayThroughTheirCentre) {
       for (const bim::Wall& w : plan.model.walls) {
         for (const bim::Opening& o : w.openings) {
           if (o.kind != bim::OpeningKind::kDoor) continue;
-          const Eigen::Vector3d centre = w.start + (o.offset + o.width / 2) * w.direction() +
-                                         Eigen::Vector3d(0, 0, o.sill + o.height / 2);
+          const Eigen::Vector3d centre =
+              w.start + (o.offset + o.width / 2) * w.direction() + Eigen::Vector3d(0, 0, o.sill + o.height / 2);
           EXPECT_FALSE(testing::SegmentHitsScene(scene, centre - 1.0 * w.normal, centre + 1.0 * w.normal))
               << preset.name << " " << ToString(stage) << " door " << o.id;
           ++doors;
@@ -174,7 +176,8 @@ TEST(SceneBuilder, LabelsAreComplete) {
 TEST(SceneBuilder, StagesHaveTheirOwnContent) {
   const FloorPlan plan = PresetPlan("cs2-mid");
   const auto has = [](const Scene& s, SemanticClass c) {
-    for (const Mesh& m : s.meshes) if (m.label.semantic == c) return true;
+    for (const Mesh& m : s.meshes)
+      if (m.label.semantic == c) return true;
     return false;
   };
   const Scene early = Build(plan, Stage::kCsEarly), mid = Build(plan, Stage::kCsMid),
@@ -201,9 +204,9 @@ TEST(SceneBuilder, BadInputIsAnError) {
 }
 
 TEST(SceneBuilder, RealIfcModelsBuildStoreyByStorey) {
-  const char* models[] = {"IfcOpenHouse_IFC4.ifc", "AC20-FZK-Haus.ifc", "duplex.ifc",
-                          "ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc", "example.ifc",
-                          "tested_sample_project.ifc"};
+  const char* models[] = {
+      "IfcOpenHouse_IFC4.ifc", "AC20-FZK-Haus.ifc",        "duplex.ifc", "ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc",
+      "example.ifc",           "tested_sample_project.ifc"};
   for (const char* name : models) {
     const std::string path = bimslam::testing::SharedData(std::string("ifc/") + name);
     BIMSLAM_REQUIRE_SHARED(path);

@@ -44,7 +44,8 @@ TEST(SurfaceDetails, EachStageHasItsOwn) {
     EXPECT_FALSE(finished.count(kind)) << kind << " in a finished office";
   }
   const auto early = CountsByKind(BuildPreset("cs1", Stage::kCsEarly));
-  for (const char* kind : {"chalk-line", "spray-mark", "tie-holes", "formwork-joint", "anchor", "cable", "material-stack"}) {
+  for (const char* kind :
+       {"chalk-line", "spray-mark", "tie-holes", "formwork-joint", "anchor", "cable", "material-stack"}) {
     ASSERT_TRUE(early.count(kind)) << kind;
     EXPECT_GT(early.at(kind).count, 0u) << kind;
   }
@@ -65,13 +66,17 @@ TEST(SurfaceDetails, EachStageHasItsOwn) {
 
 TEST(SurfaceDetails, AreLabelledWithTheirClassNeverAsWall) {
   const std::map<std::string, SemanticClass> expected = {
-      {"socket", SemanticClass::kFixture},   {"radiator", SemanticClass::kFixture}, {"architrave", SemanticClass::kDoor},
-      {"door-frame", SemanticClass::kDoor},  {"scuff", SemanticClass::kMark},       {"chalk-line", SemanticClass::kMark},
-      {"tie-holes", SemanticClass::kMark},   {"tape", SemanticClass::kMark},        {"cable", SemanticClass::kPipe},
-      {"material-stack", SemanticClass::kClutter}, {"books", SemanticClass::kFurniture},
-      {"keyboard", SemanticClass::kFurniture}, {"mug", SemanticClass::kFurniture}};
-  for (const auto& [preset, stage] : std::vector<std::pair<std::string, Stage>>{
-           {"office1", Stage::kFinished}, {"cs1", Stage::kCsEarly}, {"cs2-mid", Stage::kCsMid}, {"cs3-furn", Stage::kCsFurn}}) {
+      {"socket", SemanticClass::kFixture},  {"radiator", SemanticClass::kFixture},
+      {"architrave", SemanticClass::kDoor}, {"door-frame", SemanticClass::kDoor},
+      {"scuff", SemanticClass::kMark},      {"chalk-line", SemanticClass::kMark},
+      {"tie-holes", SemanticClass::kMark},  {"tape", SemanticClass::kMark},
+      {"cable", SemanticClass::kPipe},      {"material-stack", SemanticClass::kClutter},
+      {"books", SemanticClass::kFurniture}, {"keyboard", SemanticClass::kFurniture},
+      {"mug", SemanticClass::kFurniture}};
+  for (const auto& [preset, stage] : std::vector<std::pair<std::string, Stage>>{{"office1", Stage::kFinished},
+                                                                                {"cs1", Stage::kCsEarly},
+                                                                                {"cs2-mid", Stage::kCsMid},
+                                                                                {"cs3-furn", Stage::kCsFurn}}) {
     const Scene scene = BuildPreset(preset, stage);
     size_t details = 0;
     for (const Mesh& m : scene.meshes) {
@@ -151,10 +156,12 @@ struct View {
 
 // Nothing between a camera `distance` out along n and the item, nor the wall round it (a
 // hand's width to either side and above).
-bool ConeIsClear(const Scene& scene, const Eigen::Vector3d& centre, const Eigen::Vector3d& n, double proud, double distance) {
+bool ConeIsClear(const Scene& scene, const Eigen::Vector3d& centre, const Eigen::Vector3d& n, double proud,
+                 double distance) {
   const Eigen::Vector3d eye = centre + distance * n, side = Eigen::Vector3d::UnitZ().cross(n).normalized();
   if (testing::SegmentHitsScene(scene, centre + proud * n, eye)) return false;
-  for (const Eigen::Vector3d& offset : {Eigen::Vector3d(0.2 * side), Eigen::Vector3d(-0.2 * side), Eigen::Vector3d(0.2 * Eigen::Vector3d::UnitZ())}) {
+  for (const Eigen::Vector3d& offset :
+       {Eigen::Vector3d(0.2 * side), Eigen::Vector3d(-0.2 * side), Eigen::Vector3d(0.2 * Eigen::Vector3d::UnitZ())}) {
     if (testing::SegmentHitsScene(scene, centre + offset + proud * n, eye)) return false;
   }
   return true;
@@ -233,7 +240,8 @@ TEST(SurfaceDetails, RenderedPixelsCarryTheDetailsClassAndTheWallsBesideThem) {
     for (int dv = -200; dv <= 200; dv += 4) {
       for (int du = -300; du <= 300; du += 4) {
         const int uu = u + du, vv = v + dv;
-        if (uu < 0 || vv < 0 || uu >= f.labels_depth.semantic.width() || vv >= f.labels_depth.semantic.height()) continue;
+        if (uu < 0 || vv < 0 || uu >= f.labels_depth.semantic.width() || vv >= f.labels_depth.semantic.height())
+          continue;
         wall += f.labels_depth.semantic(uu, vv) == SemanticClass::kWall && f.labels_depth.wall_face(uu, vv) != 0;
         detail += f.labels_depth.instance(uu, vv) == view->instance;
       }

@@ -41,8 +41,7 @@ TEST(Gltf, RoundTripPreservesGeometryMaterialsAndLabels) {
     EXPECT_EQ(a.specularity, b.specularity);
     ASSERT_EQ(a.texture.width(), b.texture.width());
     ASSERT_EQ(a.texture.height(), b.texture.height());
-    EXPECT_EQ(0, std::memcmp(a.texture.data(), b.texture.data(), 3 * a.texture.width() * a.texture.height()))
-        << a.name;
+    EXPECT_EQ(0, std::memcmp(a.texture.data(), b.texture.data(), 3 * a.texture.width() * a.texture.height())) << a.name;
   }
   ASSERT_EQ(back.meshes.size(), scene.meshes.size());
   for (size_t i = 0; i < scene.meshes.size(); ++i) {

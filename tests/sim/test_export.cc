@@ -174,7 +174,8 @@ TEST(Export, ABrokenCalibrationOrImuNamesTheFileAndWhat) {
   WriteText(dir.File("c.yaml"), "colour: {width: 424, height: 240, fx: 300, fy: 300, cx: 212}\ndepth_factor: 5000\n");
   bimslam::testing::ExpectInputError([&] { ReadExportCalibration(dir.File("c.yaml")); }, dir.File("c.yaml"), 1,
                                      "colour.cy", "missing", "");
-  WriteText(dir.File("d.yaml"), "colour: {width: 424, height: 240, fx: 300, fy: 300, cx: 212, cy: 120}\ndepth_factor: x\n");
+  WriteText(dir.File("d.yaml"),
+            "colour: {width: 424, height: 240, fx: 300, fy: 300, cx: 212, cy: 120}\ndepth_factor: x\n");
   bimslam::testing::ExpectInputError([&] { ReadExportCalibration(dir.File("d.yaml")); }, dir.File("d.yaml"), 2,
                                      "depth_factor", "number", "");
   WriteText(dir.File("imu.txt"), "# t gx gy gz ax ay az\n0.010 0 0 0 0 0 9.8\n0.005 0 0 0 0 0 9.8\n");

@@ -166,9 +166,9 @@ TEST(SimulatorSource, StreamsFramesWithGroundTruth) {
   while (auto f = source.Next()) {
     ++frames;
     ASSERT_TRUE(f->T_w_c);
-    EXPECT_TRUE(f->T_w_c->IsApprox(walk.PoseAt(f->frame.t_ns) * Pose(Eigen::Quaterniond::Identity(),
-                                                                        render.profile.colour.t_depth_colour),
-                                   1e-9, 1e-9));
+    EXPECT_TRUE(f->T_w_c->IsApprox(
+        walk.PoseAt(f->frame.t_ns) * Pose(Eigen::Quaterniond::Identity(), render.profile.colour.t_depth_colour), 1e-9,
+        1e-9));
     EXPECT_EQ(f->frame.t_ns, std::llround((frames - 1) * 1e9 / 30.0));  // nearest nanosecond
     ASSERT_TRUE(f->frame.labels);
   }
@@ -257,14 +257,18 @@ TEST(Renderer, MotionBlurAveragesTheExposure) {
   sharp.motion_blur_samples = 1;
   const Renderer a(sim.scene, sharp, sim.device, sim.pool), b(sim.scene, blurred, sim.device, sim.pool);
   // Standing still, blur changes nothing (up to rounding); turning fast, it does.
-  const auto still = [](std::int64_t) { return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())), Eigen::Vector3d(2, 2, 1.5)); };
+  const auto still = [](std::int64_t) {
+    return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())), Eigen::Vector3d(2, 2, 1.5));
+  };
   const RenderedFrame s1 = a.Render(still, 0, 1), s5 = b.Render(still, 0, 1);
   int max_diff = 0;
-  for (int i = 0; i < 160 * 120; ++i) max_diff = std::max(max_diff, std::abs(int(s1.colour.data()[i].g) - int(s5.colour.data()[i].g)));
+  for (int i = 0; i < 160 * 120; ++i)
+    max_diff = std::max(max_diff, std::abs(int(s1.colour.data()[i].g) - int(s5.colour.data()[i].g)));
   EXPECT_LE(max_diff, 1);
   const auto turning = [](std::int64_t t) {
     const double yaw = 20.0 * t * 1e-9;  // 20 rad/s: a whip pan
-    return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())),
+    return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                                   Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX())),
                 Eigen::Vector3d(2, 2, 1.5));
   };
   const RenderedFrame t1 = a.Render(turning, 0, 1), t5 = b.Render(turning, 0, 1);

@@ -24,7 +24,8 @@ TEST(Trajectory, DerivativesMatchFiniteDifferences) {
   const std::int64_t h = 100000;  // 0.1 ms
   Rng rng(3);
   for (int i = 0; i < 300; ++i) {
-    const std::int64_t at = t.start_ns() + h + static_cast<std::int64_t>(UniformIndex(rng, t.end_ns() - t.start_ns() - 2 * h));
+    const std::int64_t at =
+        t.start_ns() + h + static_cast<std::int64_t>(UniformIndex(rng, t.end_ns() - t.start_ns() - 2 * h));
     const MotionState s = t.StateAt(at), before = t.StateAt(at - h), after = t.StateAt(at + h);
     const double dt = 2e-9 * h;
     // Central differences are exact to O(h^2 * third derivative): ~1e-7 here.
@@ -258,8 +259,11 @@ TEST(WalkThroughSpaces, NamedSpacesOnly) {
   // Unknown names and rooms with no door between them (their doors open onto the corridor).
   bimslam::testing::ExpectInputError([&] { WalkThroughSpaces(scene, {"room 9"}); }, scene.plan.source, 0, "spaces",
                                      "no space 'room 9'", "room 9");
-  bimslam::testing::ExpectInputError([&] { WalkThroughSpaces(scene, {"room 1", "room 2"}); }, scene.plan.source, 0,
-                                     "spaces", "not connected", "room 1 and room 2");
+  bimslam::testing::ExpectInputError(
+      [&] {
+        WalkThroughSpaces(scene, {"room 1", "room 2"});
+      },
+      scene.plan.source, 0, "spaces", "not connected", "room 1 and room 2");
 }
 
 }  // namespace
@@ -310,9 +314,9 @@ TEST(Trajectory, ReproducesAPapersPathLengthAndDuration) {
   EXPECT_GT(moving_time, 0.5 * 670.0);
   ExpectHandheldSpeeds(t, "office1-1");
   // Faster than a person walks with a camera: refused, saying how much of the time turning takes.
-  bimslam::testing::ExpectInputError([&] { Trajectory::WalkFor(points, WalkOptions{}, 90.0, 100.0); }, "walk", 0, "",
-                                     "walking 90 m in 100 s needs more than a handheld walk's 0.6 m/s: its turns alone take",
-                                     "90 m in 100 s");
+  bimslam::testing::ExpectInputError(
+      [&] { Trajectory::WalkFor(points, WalkOptions{}, 90.0, 100.0); }, "walk", 0, "",
+      "walking 90 m in 100 s needs more than a handheld walk's 0.6 m/s: its turns alone take", "90 m in 100 s");
   // A brisk one needs the top speed, a short one is exact too.
   const Trajectory brisk = Trajectory::WalkFor(points, WalkOptions{}, 40.0, 110.0);
   EXPECT_NEAR(brisk.PathLength(), 40.0, 1e-9);
@@ -424,7 +428,8 @@ TEST(WalkThroughSpaces, SceneWalksKeepClearOfWallsAndPassDoorCentres) {
       double clearance = 1e9;
       for (std::int64_t at = t->start_ns(); at <= t->end_ns(); at += 10000000) {
         path.push_back(t->PoseAt(at).translation().head<2>());
-        for (const bim::Wall& w : p.plan.model.walls) clearance = std::min(clearance, DistanceToWallSolid(w, path.back()));
+        for (const bim::Wall& w : p.plan.model.walls)
+          clearance = std::min(clearance, DistanceToWallSolid(w, path.back()));
       }
       EXPECT_GE(clearance, 0.3) << what;
       ExpectHandheldSpeeds(*t, what);
@@ -481,12 +486,14 @@ TEST(Trajectory, LooksAroundAtTheWallsOfTheScene) {
         ++samples;
         // (A wall, something on it, or furniture standing against it.)
         const double wall_distance = (l.target_w - pose.translation()).head<2>().norm() / axis.head<2>().norm();
-        on_wall += hit && (hit->label.semantic == SemanticClass::kWall || hit->label.semantic == SemanticClass::kFixture ||
-                           (hit->label.semantic == SemanticClass::kFurniture && distance > wall_distance - 0.7));
+        on_wall +=
+            hit && (hit->label.semantic == SemanticClass::kWall || hit->label.semantic == SemanticClass::kFixture ||
+                    (hit->label.semantic == SemanticClass::kFurniture && distance > wall_distance - 0.7));
         // How far the look turns from the way ahead (the velocity's direction while walking).
         const Eigen::Vector3d v = t.StateAt(at).velocity_w;
         if (v.head<2>().norm() > 0.05) {
-          turned = std::max(turned, std::acos(std::clamp(v.head<2>().normalized().dot(axis.head<2>().normalized()), -1.0, 1.0)));
+          turned = std::max(
+              turned, std::acos(std::clamp(v.head<2>().normalized().dot(axis.head<2>().normalized()), -1.0, 1.0)));
         }
       }
     }
@@ -528,11 +535,11 @@ TEST(Trajectory, WalksEveryPaperSequence) {
     double length, duration;
   };
   using scenes::Stage;
-  const Sequence sequences[] = {{"cs1", Stage::kCsEarly, 51, 377},       {"cs2-mid", Stage::kCsMid, 46, 215},
-                                {"cs3-furn", Stage::kCsFurn, 30, 180},   {"office1", Stage::kFinished, 90, 670},
-                                {"office1", Stage::kFinished, 48, 265},  {"office1", Stage::kFinished, 99, 524},
-                                {"office1", Stage::kFinished, 37, 169},  {"office2", Stage::kFinished, 68, 268},
-                                {"office2", Stage::kFinished, 73, 370},  {"office2", Stage::kFinished, 41, 172},
+  const Sequence sequences[] = {{"cs1", Stage::kCsEarly, 51, 377},      {"cs2-mid", Stage::kCsMid, 46, 215},
+                                {"cs3-furn", Stage::kCsFurn, 30, 180},  {"office1", Stage::kFinished, 90, 670},
+                                {"office1", Stage::kFinished, 48, 265}, {"office1", Stage::kFinished, 99, 524},
+                                {"office1", Stage::kFinished, 37, 169}, {"office2", Stage::kFinished, 68, 268},
+                                {"office2", Stage::kFinished, 73, 370}, {"office2", Stage::kFinished, 41, 172},
                                 {"office2", Stage::kFinished, 53, 260}};
   WalkOptions walk;
   walk.peak_turn_rate = 1.5;  // as the paper's scenario files set it

@@ -33,8 +33,8 @@ bim::Wall MakeWall(const std::string& id, const Eigen::Vector3d& a, const Eigen:
 // A room 6 x 4 m: A along x at y = 0, B along y at x = 0, C along x at y = 4, D along y at x = 6.
 bim::Model Room() {
   bim::Model m;
-  m.walls = {MakeWall("A", {0, 0, 0}, {6, 0, 0}), MakeWall("B", {0, 4, 0}, {0, 0, 0}), MakeWall("C", {6, 4, 0}, {0, 4, 0}),
-             MakeWall("D", {6, 0, 0}, {6, 4, 0})};
+  m.walls = {MakeWall("A", {0, 0, 0}, {6, 0, 0}), MakeWall("B", {0, 4, 0}, {0, 0, 0}),
+             MakeWall("C", {6, 4, 0}, {0, 4, 0}), MakeWall("D", {6, 0, 0}, {6, 4, 0})};
   return m;
 }
 
@@ -84,7 +84,8 @@ BimOptions Options() {
 TEST(BimAlignment, RecoversAKnownTransformFromTwoNoisyPerpendicularWalls) {
   const std::vector<BimFace> faces = FacesOf(Room());
   // The room's inner faces: A's +1 (normal +y), B's +1 (normal +x).
-  const Pose T_map_bim(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(2.0, -1.0, 0.0));
+  const Pose T_map_bim(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ())),
+                       Eigen::Vector3d(2.0, -1.0, 0.0));
   for (int trial = 0; trial < 10; ++trial) {
     Rng rng(trial);
     // Detected walls in the other order than named, seen over parts of the walls.
@@ -107,7 +108,8 @@ TEST(BimAlignment, RejectsANonPerpendicularOrMismatchedPair) {
   Rng rng(1);
   const Pose T;
   // Two parallel walls (A and C): no perpendicular pair at all.
-  const std::vector<MapWall> parallel = {Seen(1, FaceOf(faces, "A", 1), T, 1, 3, rng), Seen(2, FaceOf(faces, "C", 1), T, 1, 3, rng)};
+  const std::vector<MapWall> parallel = {Seen(1, FaceOf(faces, "A", 1), T, 1, 3, rng),
+                                         Seen(2, FaceOf(faces, "C", 1), T, 1, 3, rng)};
   EXPECT_FALSE(AlignToBim(parallel, faces, Options(), 0.0).accepted);
   // A 6 m wall seen over 5 m next to a 4 m wall seen over 3.9 m, named the other way round
   // (init walls B, A swapped against a room where B is the long one): the seen segments reach
@@ -131,11 +133,11 @@ TEST(BimFreeSpace, CamerasInsideWallsOrOutsideTheBuildingAreCounted) {
   door.height = 2.1;
   model.walls[0].openings.push_back(door);  // a door in A at x in [2, 3]
   const std::vector<BimFace> faces = FacesOf(model);
-  EXPECT_EQ(CamerasInWalls(faces, {{3.0, 2.0, 1.5}}, Pose()), 0);   // in the room
-  EXPECT_EQ(CamerasInWalls(faces, {{4.0, 0.0, 1.5}}, Pose()), 1);   // inside A's slab
-  EXPECT_EQ(CamerasInWalls(faces, {{2.5, 0.0, 1.5}}, Pose()), 0);   // in A's door
-  EXPECT_EQ(CamerasInWalls(faces, {{3.0, -0.3, 1.5}}, Pose()), 0);  // just outside A, within the margin
-  EXPECT_EQ(CamerasInWalls(faces, {{10.0, 10.0, 1.5}}, Pose()), 1); // far outside the building
+  EXPECT_EQ(CamerasInWalls(faces, {{3.0, 2.0, 1.5}}, Pose()), 0);    // in the room
+  EXPECT_EQ(CamerasInWalls(faces, {{4.0, 0.0, 1.5}}, Pose()), 1);    // inside A's slab
+  EXPECT_EQ(CamerasInWalls(faces, {{2.5, 0.0, 1.5}}, Pose()), 0);    // in A's door
+  EXPECT_EQ(CamerasInWalls(faces, {{3.0, -0.3, 1.5}}, Pose()), 0);   // just outside A, within the margin
+  EXPECT_EQ(CamerasInWalls(faces, {{10.0, 10.0, 1.5}}, Pose()), 1);  // far outside the building
 }
 
 TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
@@ -173,7 +175,7 @@ TEST(BimState, ValidationRejectsAWrongAlignmentAndTriesAnotherPair) {
   add(Seen(7, FaceOf(faces, "F", 1), T, 0.2, 1.8, rng));
   state.Update(map);
   EXPECT_EQ(state.rejected_alignments(), 2);  // the pair, both ways round
-  ASSERT_EQ(state.rejections().size(), 1u);    // reported once, with why
+  ASSERT_EQ(state.rejections().size(), 1u);   // reported once, with why
   EXPECT_NE(state.rejections()[0].find("walls found no BIM face"), std::string::npos) << state.rejections()[0];
   // The next update tries again and finds the true pair (A = map wall 5, B = 2).
   state.Update(map);
@@ -246,7 +248,8 @@ struct TurnedRoom {
     return m;
   }();
   const std::vector<BimFace> faces = FacesOf(model);
-  const Pose turned{Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(6.0, 4.0, 0.0)};
+  const Pose turned{Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+                    Eigen::Vector3d(6.0, 4.0, 0.0)};
   Rng rng{7};
   MapWall c = Seen(1, FaceOf(faces, "C", 1), Pose(), 1.0, 5.0, rng);
   MapWall d = Seen(2, FaceOf(faces, "D", 1), Pose(), 0.5, 3.5, rng);
@@ -379,7 +382,8 @@ TEST(BimState, AConfirmedAlignmentIsCarriedToANewMapAndCheckedAgain) {
     } else {
       EXPECT_FALSE(state.aligned());
       EXPECT_EQ(state.rejected_alignments(), 2);
-      EXPECT_NE(state.rejections().back().find("walls found no BIM face"), std::string::npos) << state.rejections().back();
+      EXPECT_NE(state.rejections().back().find("walls found no BIM face"), std::string::npos)
+          << state.rejections().back();
       EXPECT_EQ(state.AllMatches().size(), first_map_matches);
     }
   }
@@ -436,7 +440,8 @@ TEST(BimAlignNearPrior, TheNamedPairsLookAlikeInTheNextOfficeFitsAsWellThePriorT
   const Pose T(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(1.0, 2.0, 0.0));
   const Eigen::Vector3d camera = T * Eigen::Vector3d(6.5, 2.0, 1.5);  // in office 1
   // The prior: the truth with 0.8 m and 0.3 m of propagation error and a 2 degree turn.
-  const Pose error(Eigen::Quaterniond(Eigen::AngleAxisd(0.035, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0.8, -0.3, 0.0));
+  const Pose error(Eigen::Quaterniond(Eigen::AngleAxisd(0.035, Eigen::Vector3d::UnitZ())),
+                   Eigen::Vector3d(0.8, -0.3, 0.0));
   const Pose T_prior = T * error;
   for (int trial = 0; trial < 5; ++trial) {
     Rng rng(100 + trial);
@@ -463,7 +468,8 @@ TEST(BimAlignNearPrior, TheNamedPairsLookAlikeInTheNextOfficeFitsAsWellThePriorT
     EXPECT_LT(Apart(wide.T_map_bim, T, camera), 0.05);
 
     // A reach short of the prior's error leaves no planned corner within it.
-    const AlignmentResult short_reach = AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T_prior, 0.4}, {}, {camera});
+    const AlignmentResult short_reach =
+        AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T_prior, 0.4}, {}, {camera});
     EXPECT_FALSE(short_reach.accepted);
   }
 }
@@ -475,7 +481,8 @@ TEST(BimAlignNearPrior, TheFitIsOnTheFacesTheWallsWereSeenOnNotTheirOtherSides) 
   const Pose T;
   Rng rng(3);
   const std::vector<MapWall> walls = SeenInOffice1(faces, T, 1, rng);
-  const AlignmentResult r = AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T, 1.0}, {}, {Eigen::Vector3d(6.5, 2, 1.5)});
+  const AlignmentResult r =
+      AlignNearPrior(walls, faces, OfficeOptions(), 0.0, {T, 1.0}, {}, {Eigen::Vector3d(6.5, 2, 1.5)});
   ASSERT_TRUE(r.accepted) << r.reason;
   EXPECT_LT(Apart(r.T_map_bim, T, Eigen::Vector3d(6.5, 2, 1.5)), 0.05);  // the other face is 0.2 m off
   // Each wall of the pair on the face it was seen on.
@@ -490,7 +497,8 @@ TEST(BimRefineAlignment, AllTheWallsOnPlannedFacesRefineAnAlignmentFromTwo) {
   const Eigen::Vector3d camera = T * Eigen::Vector3d(6.5, 2.0, 1.5);
   // An alignment 0.15 m, 0.1 m and 1.5 degrees off, as a pair of short walls can leave it:
   // within the validation's gates (0.35 m, 6 degrees) for every wall.
-  const Pose off = T * Pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.026, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0.15, 0.1, 0.0));
+  const Pose off =
+      T * Pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.026, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0.15, 0.1, 0.0));
   ASSERT_NEAR(Apart(off, T, camera), 0.2, 0.1);
   for (int trial = 0; trial < 5; ++trial) {
     Rng rng(200 + trial);
@@ -540,8 +548,10 @@ TEST(BimState, WithRefineOnAConfirmedAlignmentIsRefinedByItsWalls) {
     ASSERT_TRUE(state.aligned() && state.validated());
     // An office is the same turned half round about its centre (2.25, 2): without cameras in the
     // map the walls cannot tell the two placements apart, and the one they fit is the reference.
-    const Pose turned(Eigen::Matrix3d(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(4.5, 4.0, 0.0));
-    apart[refine] = std::min(Apart(state.alignment().T_map_bim, T, camera), Apart(state.alignment().T_map_bim, turned, camera));
+    const Pose turned(Eigen::Matrix3d(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ())),
+                      Eigen::Vector3d(4.5, 4.0, 0.0));
+    apart[refine] =
+        std::min(Apart(state.alignment().T_map_bim, T, camera), Apart(state.alignment().T_map_bim, turned, camera));
     refined[refine] = state.refined();
   }
   EXPECT_EQ(refined[0], 0);
@@ -1001,7 +1011,7 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     SeenFromOneKeyFrame(room.map, 1, {3, 4});  // side by side
     room.state.Update(room.map);
     EXPECT_EQ(face_of(room.state, 4), "none");  // C2 is on the surface wall 3 holds
-    see(room, 5.6);  // x 3.8-0.4: 2.6 m on C2
+    see(room, 5.6);                             // x 3.8-0.4: 2.6 m on C2
     EXPECT_EQ(face_of(room.state, 3), "C2");
     EXPECT_EQ(face_of(room.state, 4), "none");  // nor the face wall 3 left
   }
@@ -1018,8 +1028,9 @@ TEST(BimState, AMatchMovesToTheFaceOnItsPlaneItsWallCoversMost) {
     ASSERT_NO_FATAL_FAILURE(first_seen(room));
     // Turned off C1 beyond revoke_angle_deg at two optimisations in a row: revoked.
     const MapWall seen = room.map.walls()[3];
-    const Eigen::Vector3d n = Eigen::AngleAxisd(1.1 * room.options.revoke_angle_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()) *
-                              seen.plane_w.normal();
+    const Eigen::Vector3d n =
+        Eigen::AngleAxisd(1.1 * room.options.revoke_angle_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()) *
+        seen.plane_w.normal();
     room.map.walls()[3].plane_w = Plane::FromPointNormal(seen.anchor_w, n);
     EXPECT_EQ(room.state.CheckMatches(room.map), 0);
     EXPECT_EQ(room.state.CheckMatches(room.map), 1);
@@ -1334,8 +1345,10 @@ TEST(BimMatching, GatesAndScoreOnHandComputedCases) {
 TEST(WallToBimResidual, JacobianMatchesNumericalDerivatives) {
   Rng rng(4);
   for (int trial = 0; trial < 10; ++trial) {
-    const Plane bim(Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), 0.05 * StandardNormal(rng)), 2.0 * StandardNormal(rng));
-    const Plane wall = bim.Oplus(Eigen::Vector3d(0.05 * StandardNormal(rng), 0.05 * StandardNormal(rng), 0.1 * StandardNormal(rng)));
+    const Plane bim(Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), 0.05 * StandardNormal(rng)),
+                    2.0 * StandardNormal(rng));
+    const Plane wall =
+        bim.Oplus(Eigen::Vector3d(0.05 * StandardNormal(rng), 0.05 * StandardNormal(rng), 0.1 * StandardNormal(rng)));
     std::unique_ptr<ceres::CostFunction> cost(WallToBimResidual::Create(bim, 1.0 / std::sqrt(1e-2 * 0.2)));
     std::unique_ptr<ceres::Manifold> manifold(NewPlaneManifold());
     const std::vector<const ceres::Manifold*> manifolds{manifold.get()};

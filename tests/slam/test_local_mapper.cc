@@ -49,7 +49,8 @@ Map TwoGroups(const ScalePyramid& pyramid) {
         f.keypoints.push_back(Seen(T_c_w, p));
         f.descriptors.push_back({rng(), rng(), rng(), rng()});
       }
-      KeyFrame& kf = map.AddKeyFrame(static_cast<std::int64_t>(ids.size() + 3 * group) * 100000000, T_c_w, std::move(f));
+      KeyFrame& kf =
+          map.AddKeyFrame(static_cast<std::int64_t>(ids.size() + 3 * group) * 100000000, T_c_w, std::move(f));
       kf.parent = k > 0 ? ids.back() : kNoId;
       ids.push_back(kf.id);
       for (size_t p = 0; p < points.size(); ++p) {
@@ -122,7 +123,9 @@ TEST(StructureEdges, AcrossAGapTheLinkHoldsTheMotionMeasuredThen) {
 // Across a gap, dead-reckoned or bridged by the gyro, the link holds the motion measured then;
 // without a gap link from this very keyframe, the current relative pose.
 TEST(LinkMeasurement, TheMotionMeasuredAcrossTheGapOrTheCurrentRelativePose) {
-  const auto camera = [](double x, double z) { return Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, 0.0, z)).Inverse(); };
+  const auto camera = [](double x, double z) {
+    return Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, 0.0, z)).Inverse();
+  };
   KeyFrame before, after;
   before.id = 7;
   after.id = 9;

@@ -159,13 +159,27 @@ TEST(Map, RandomOperationsKeepTheInvariants) {
     const KeyFrameId kf = kfs[rng() % kfs.size()];
     const PointId a = points[rng() % points.size()], b = points[rng() % points.size()];
     switch (op(rng)) {
-      case 0: map.AddObservation(a, kf, feature(rng)); break;
-      case 1: map.EraseObservation(a, kf); break;
-      case 2: if (step % 5 == 0) map.ErasePoint(a); break;
-      case 3: map.ReplacePoint(a, b); break;
-      case 4: map.AddPoint(Eigen::Vector3d(0, 0, 2), kf, feature(rng)); break;
-      case 5: map.UpdateCovisibility(kf); break;
-      case 6: if (step % 40 == 0 && kf != kfs.front()) map.EraseKeyFrame(kf); break;
+      case 0:
+        map.AddObservation(a, kf, feature(rng));
+        break;
+      case 1:
+        map.EraseObservation(a, kf);
+        break;
+      case 2:
+        if (step % 5 == 0) map.ErasePoint(a);
+        break;
+      case 3:
+        map.ReplacePoint(a, b);
+        break;
+      case 4:
+        map.AddPoint(Eigen::Vector3d(0, 0, 2), kf, feature(rng));
+        break;
+      case 5:
+        map.UpdateCovisibility(kf);
+        break;
+      case 6:
+        if (step % 40 == 0 && kf != kfs.front()) map.EraseKeyFrame(kf);
+        break;
     }
     ExpectConsistent(map);
     if (::testing::Test::HasFailure()) {

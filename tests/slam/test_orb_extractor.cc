@@ -15,8 +15,8 @@ const CameraModel kCamera = CameraModel::Pinhole(640, 480, 615.0, 615.0, 319.5, 
 constexpr double kBaselineFx = 0.075 * 615.0;
 
 // Depth regions of the test frame (u ranges): a slanted plane, invalid depth, then a step.
-constexpr int kNanBegin = 400, kNanEnd = 480;  // NaN in [400, 480)
-constexpr int kStep = 560;                     // 2.5 m left of it, 4.5 m right of it (u >= 480)
+constexpr int kNanBegin = 400, kNanEnd = 480;           // NaN in [400, 480)
+constexpr int kStep = 560;                              // 2.5 m left of it, 4.5 m right of it (u >= 480)
 double SlantedDepth(int u) { return 1.5 + 0.002 * u; }  // 2 mm per pixel: smooth
 
 // Blocks of random grey at three sizes: corners at every pyramid level.

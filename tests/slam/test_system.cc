@@ -101,9 +101,9 @@ TEST(System, BlackFramesAreNotInitialisedNotACrash) {
 // IMU: 200 Hz, the BMI055's white noise and a turn-on bias of ~50 mg per axis.
 struct StillImu {
   Eigen::Matrix3d R_w_c;
-  Eigen::Vector3d accel_bias = Eigen::Vector3d(0.45, -0.3, 0.5);  // m/s^2
+  Eigen::Vector3d accel_bias = Eigen::Vector3d(0.45, -0.3, 0.5);     // m/s^2
   Eigen::Vector3d gyro_bias = Eigen::Vector3d(0.01, -0.015, 0.005);  // rad/s (~0.6-0.9 deg/s)
-  double accel_sigma = 1.47e-3 * std::sqrt(200.0);  // per sample
+  double accel_sigma = 1.47e-3 * std::sqrt(200.0);                   // per sample
   double gyro_sigma = 2.44e-4 * std::sqrt(200.0);
   std::mt19937_64 rng{9};
   std::int64_t next_ns = 0;
@@ -163,8 +163,8 @@ TEST(System, StillCameraTakesUpFromTheAccelerometer) {
   EXPECT_EQ(waited, 31);  // the frames to 1.000 s, whose samples reach 995 ms
   const Eigen::Vector3d up_estimate = first->T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
   const double g = 9.80665;
-  const double tolerance = imu.accel_bias.norm() / g + 4.0 * imu.accel_sigma / std::sqrt(201.0) / g +
-                           imu.gyro_bias.norm() * 1.0;
+  const double tolerance =
+      imu.accel_bias.norm() / g + 4.0 * imu.accel_sigma / std::sqrt(201.0) / g + imu.gyro_bias.norm() * 1.0;
   EXPECT_LT(AngleBetween(up_estimate, imu.up_c()), tolerance);
   // And the bias is what is left: with it added the direction agrees far better.
   EXPECT_LT(AngleBetween(up_estimate, g * imu.up_c() + imu.accel_bias), 0.5 * imu.gyro_bias.norm() + 0.002);

@@ -67,7 +67,7 @@ const RenderedWalk& Walk() {
 }
 
 Result TrackAll(const SystemOptions& options, const std::vector<sim::SourceFrame>& frames, const CameraModel& camera,
-           std::vector<FrameReport>* reports = nullptr) {
+                std::vector<FrameReport>* reports = nullptr) {
   System system(options, camera);
   for (const sim::SourceFrame& f : frames) {
     const FrameReport r = system.Track(f.frame);
@@ -194,7 +194,8 @@ TEST(SystemE2e, TracksARenderedWalk) {
   // The first frame is the map's origin: align it as the harness does (SE(3) Umeyama).
   const double ate = bench::ComputeAte(w.truth, estimate).stats.rmse;
   EXPECT_LT(ate, kRenderedAteBound);
-  std::printf("rendered walk: %zu frames, %zu keyframes, ATE %.1f mm\n", w.frames.size(), r.keyframes.size(), 1000 * ate);
+  std::printf("rendered walk: %zu frames, %zu keyframes, ATE %.1f mm\n", w.frames.size(), r.keyframes.size(),
+              1000 * ate);
 }
 
 // The simulated D435i's accelerometer (BMI055 noise and a turn-on bias of 70 mg per axis, one
@@ -288,7 +289,8 @@ TEST(SystemE2e, TheGyroCarriesABlackoutInTheSameMap) {
   const std::vector<sim::SourceFrame> frames = WithBlackout(w, 25, 40);
   std::vector<FrameReport> reports;
   const Result r = TrackAll(FromTheFirstFrame(), frames, w.camera, &reports);
-  for (size_t i = 25; i < 40; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kLost) << i << " " << ToString(reports[i].status);
+  for (size_t i = 25; i < 40; ++i)
+    EXPECT_EQ(reports[i].status, TrackStatus::kLost) << i << " " << ToString(reports[i].status);
   EXPECT_EQ(reports[40].status, TrackStatus::kRelocalised) << ToString(reports[40].status);
   for (size_t i = 41; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i;
   EXPECT_EQ(r.maps, 1);
@@ -357,7 +359,8 @@ TEST(SystemE2e, WhereTheMapIsNotFoundTheGyroReanchorsInTheSameMap) {
   for (size_t i = 25; i < 40; ++i) reanchored += reports[i].status == TrackStatus::kReanchored ? 1 : 0;
   EXPECT_GE(reanchored, 1);
   EXPECT_EQ(r.maps, 1);
-  for (size_t i = 41; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i << " " << ToString(reports[i].status);
+  for (size_t i = 41; i < reports.size(); ++i)
+    EXPECT_TRUE(IsTracked(reports[i].status)) << i << " " << ToString(reports[i].status);
   // The link across the gap is the gyro's rotation and the extrapolated velocity: over the
   // first lost frames (1/3 s at up to ~0.3 m/s^2 of acceleration) it adds ~2 cm to the frames
   // after it, and the RMS over the walk stays within the walk's bound.
@@ -408,8 +411,10 @@ TEST(SystemE2e, FeaturelessFramesAreDeadReckonedOnTheDepth) {
   std::vector<sim::SourceFrame> frames = WithFlatColour(w, 30, 42);
   std::vector<FrameReport> reports;
   const Result r = TrackAll(FromTheFirstFrame(), frames, w.camera, &reports);
-  for (size_t i = 30; i < 42; ++i) EXPECT_EQ(reports[i].status, TrackStatus::kDeadReckoned) << i << " " << ToString(reports[i].status);
-  for (size_t i = 42; i < reports.size(); ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i << " " << ToString(reports[i].status);
+  for (size_t i = 30; i < 42; ++i)
+    EXPECT_EQ(reports[i].status, TrackStatus::kDeadReckoned) << i << " " << ToString(reports[i].status);
+  for (size_t i = 42; i < reports.size(); ++i)
+    EXPECT_TRUE(IsTracked(reports[i].status)) << i << " " << ToString(reports[i].status);
   EXPECT_EQ(r.maps, 1);
   StampedTrajectory with_pose;
   for (const FramePose& f : r.frames) {

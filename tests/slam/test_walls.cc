@@ -118,7 +118,8 @@ TEST(PoseWallResidual, JacobiansMatchNumericalDerivatives) {
 TEST(PointOnWallResidual, IsTheWhitenedDistanceWithNumericalJacobians) {
   Rng rng(8);
   for (int trial = 0; trial < 10; ++trial) {
-    const Plane wall(Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), 0.1 * StandardNormal(rng)), 2.0 * StandardNormal(rng));
+    const Plane wall(Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), 0.1 * StandardNormal(rng)),
+                     2.0 * StandardNormal(rng));
     const Eigen::Vector3d p(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
     std::unique_ptr<ceres::CostFunction> cost(PointOnWallResidual::Create(0.02));
     std::unique_ptr<ceres::Manifold> plane_manifold(NewPlaneManifold());
@@ -164,8 +165,9 @@ TEST(PlaneDetector, RenderedWallAtTwoMetresWithinADegreeAndTwoCentimetres) {
     return p.cast<float>();
   };
   AddQuad(scene, {corner(-4, -2), corner(4, -2), corner(4, 0.8), corner(-4, 0.8)}, SemanticClass::kWall, 1, 0);
-  AddQuad(scene, {Eigen::Vector3f(-5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 6),
-                  Eigen::Vector3f(-5, 0.8f, 6)},
+  AddQuad(scene,
+          {Eigen::Vector3f(-5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 6),
+           Eigen::Vector3f(-5, 0.8f, 6)},
           SemanticClass::kFloor, 2, -1);
   const Plane wall_w = Plane::FromPointNormal(centre, n_w);
   const Plane floor_w(Eigen::Vector3d(0, -1, 0), 0.8);
@@ -232,9 +234,11 @@ TEST(PlaneDetector, FurtherPlanesPerRegionFindBothWallsOfACornerInOneRegion) {
     return (corner + s * along + Eigen::Vector3d(0, y, 0)).cast<float>();
   };
   AddQuad(scene, {at(left, 0, -2), at(left, 4, -2), at(left, 4, 0.8), at(left, 0, 0.8)}, SemanticClass::kWall, 1, 0);
-  AddQuad(scene, {at(right, 0, -2), at(right, 4, -2), at(right, 4, 0.8), at(right, 0, 0.8)}, SemanticClass::kWall, 2, 1);
-  AddQuad(scene, {Eigen::Vector3f(-5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 6),
-                  Eigen::Vector3f(-5, 0.8f, 6)},
+  AddQuad(scene, {at(right, 0, -2), at(right, 4, -2), at(right, 4, 0.8), at(right, 0, 0.8)}, SemanticClass::kWall, 2,
+          1);
+  AddQuad(scene,
+          {Eigen::Vector3f(-5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 0.2f), Eigen::Vector3f(5, 0.8f, 6),
+           Eigen::Vector3f(-5, 0.8f, 6)},
           SemanticClass::kFloor, 3, -1);
   const Plane left_w = Plane::FromPointNormal(corner, Eigen::Vector3d(1, 0, -1).normalized());
   const Plane right_w = Plane::FromPointNormal(corner, Eigen::Vector3d(-1, 0, -1).normalized());
@@ -346,7 +350,8 @@ TEST(WallMapper, AssociatesGrowsKeepsFacesApartAndMerges) {
 // hit(z, id) for each surface the pixel ray r = (x, y, 1) meets at depth z; the nearest (beyond
 // 0.1 m) is the pixel's, and its id goes into `truth` (0: none).
 template <typename Surfaces>
-RgbdFrame NoisyDepth(const CameraModel& camera, double k, std::uint64_t seed, Image<int>* truth, const Surfaces& surfaces) {
+RgbdFrame NoisyDepth(const CameraModel& camera, double k, std::uint64_t seed, Image<int>* truth,
+                     const Surfaces& surfaces) {
   RgbdFrame f;
   f.depth = Image<float>(camera.width, camera.height, std::numeric_limits<float>::quiet_NaN());
   *truth = Image<int>(camera.width, camera.height, 0);
@@ -464,12 +469,15 @@ TEST(GeometricSegmenter, AnObjectBelowEyeLevelBeforeAWallIsNoWall) {
   // without them the desk front is a vertical plane like any wall.
   options.max_before_wall_m = 0.0;
   options.max_behind_share = 1.0;
-  EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
+  EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second,
+            RegionKind::kWall);
   options.max_behind_share = GeometricSegmenterOptions{}.max_behind_share;
   options.min_top_above_camera_m = -std::numeric_limits<double>::infinity();
-  EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
+  EXPECT_NE(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second,
+            RegionKind::kWall);
   options.max_behind_share = 1.0;
-  EXPECT_EQ(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second, RegionKind::kWall);
+  EXPECT_EQ(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth).at(5).second,
+            RegionKind::kWall);
 }
 
 // A cabinet 0.42 m deep against a wall 2.5 m away, 1 m wide, seen straight on by a camera 1.4 m

@@ -22,17 +22,15 @@ inline std::string SharedData(const std::string& relative) {
 }
 
 // Skips the current test with a clear message when a shared file is absent.
-#define BIMSLAM_REQUIRE_SHARED(path)                                                   \
-  do {                                                                                 \
-    if (!std::filesystem::exists(path)) {                                              \
-      GTEST_SKIP() << "shared test data not found: " << (path)                        \
-                   << " (tests that need ../shared/data are skipped without it)";     \
-    }                                                                                  \
+#define BIMSLAM_REQUIRE_SHARED(path)                                              \
+  do {                                                                            \
+    if (!std::filesystem::exists(path)) {                                         \
+      GTEST_SKIP() << "shared test data not found: " << (path)                    \
+                   << " (tests that need ../shared/data are skipped without it)"; \
+    }                                                                             \
   } while (0)
 
-inline std::string SourcePath(const std::string& relative) {
-  return std::string(BIMSLAM_SOURCE_DIR) + "/" + relative;
-}
+inline std::string SourcePath(const std::string& relative) { return std::string(BIMSLAM_SOURCE_DIR) + "/" + relative; }
 
 inline std::string ReadText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

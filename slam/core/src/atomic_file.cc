@@ -16,8 +16,7 @@ void WriteFileAtomically(const std::string& path, const std::string& bytes) {
   WriteFileAtomically(path, [&bytes](std::ostream& os) { os.write(bytes.data(), bytes.size()); });
 }
 
-void WriteFileAtomically(const std::string& path,
-                         const std::function<void(std::ostream&)>& writer) {
+void WriteFileAtomically(const std::string& path, const std::function<void(std::ostream&)>& writer) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   if (fs::is_directory(target)) throw InputError(path, "is a directory, not a file");

@@ -98,8 +98,8 @@ std::vector<std::string> CameraModel::Validate() const {
 }
 
 std::ostream& operator<<(std::ostream& os, const CameraModel& c) {
-  os << "CameraModel(" << c.width << "x" << c.height << ", fx=" << c.fx << ", fy=" << c.fy
-     << ", cx=" << c.cx << ", cy=" << c.cy << ", k1..k3=[";
+  os << "CameraModel(" << c.width << "x" << c.height << ", fx=" << c.fx << ", fy=" << c.fy << ", cx=" << c.cx
+     << ", cy=" << c.cy << ", k1..k3=[";
   for (size_t i = 0; i < c.distortion.size(); ++i) os << (i ? ", " : "") << c.distortion[i];
   return os << "])";
 }

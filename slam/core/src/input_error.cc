@@ -5,8 +5,7 @@
 namespace bimslam {
 namespace {
 
-std::string Format(const std::string& file, const std::string& problem, int line,
-                   const std::string& key) {
+std::string Format(const std::string& file, const std::string& problem, int line, const std::string& key) {
   std::string where = file.empty() ? std::string("<input>") : file;
   if (line > 0) where += ":" + std::to_string(line);
   if (!key.empty()) where += ": key '" + key + "'";

@@ -70,8 +70,7 @@ Eigen::Vector3d Ominus(const Plane& a, const Plane& b) {
 
 std::ostream& operator<<(std::ostream& os, const Plane& plane) {
   const auto& n = plane.normal();
-  return os << "Plane(n=[" << n.x() << ", " << n.y() << ", " << n.z() << "], d=" << plane.d()
-            << ")";
+  return os << "Plane(n=[" << n.x() << ", " << n.y() << ", " << n.z() << "], d=" << plane.d() << ")";
 }
 
 }  // namespace bimslam

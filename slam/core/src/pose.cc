@@ -75,8 +75,7 @@ Pose::Pose(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) : q_(q.normali
   assert(q.norm() > 0.0);
 }
 
-Pose::Pose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t)
-    : q_(Eigen::Quaterniond(R).normalized()), t_(t) {}
+Pose::Pose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) : q_(Eigen::Quaterniond(R).normalized()), t_(t) {}
 
 Pose Pose::Exp(const Vector6& xi) {
   const Eigen::Vector3d rho = xi.head<3>();
@@ -108,9 +107,7 @@ Pose Pose::Inverse() const {
   return Pose(q_inv, -(q_inv * t_));
 }
 
-Pose Pose::operator*(const Pose& other) const {
-  return Pose(q_ * other.q_, q_ * other.t_ + t_);
-}
+Pose Pose::operator*(const Pose& other) const { return Pose(q_ * other.q_, q_ * other.t_ + t_); }
 
 bool Pose::IsApprox(const Pose& other, double tol_translation, double tol_rotation) const {
   const double angle = q_.angularDistance(other.q_);
@@ -120,8 +117,8 @@ bool Pose::IsApprox(const Pose& other, double tol_translation, double tol_rotati
 std::ostream& operator<<(std::ostream& os, const Pose& pose) {
   const auto& q = pose.quaternion();
   const auto& t = pose.translation();
-  return os << "Pose(t=[" << t.x() << ", " << t.y() << ", " << t.z() << "], q(xyzw)=[" << q.x()
-            << ", " << q.y() << ", " << q.z() << ", " << q.w() << "])";
+  return os << "Pose(t=[" << t.x() << ", " << t.y() << ", " << t.z() << "], q(xyzw)=[" << q.x() << ", " << q.y() << ", "
+            << q.z() << ", " << q.w() << "])";
 }
 
 }  // namespace bimslam

@@ -4,21 +4,36 @@ namespace bimslam {
 
 const char* ToString(SemanticClass c) {
   switch (c) {
-    case SemanticClass::kUnknown: return "unknown";
-    case SemanticClass::kWall: return "wall";
-    case SemanticClass::kFloor: return "floor";
-    case SemanticClass::kCeiling: return "ceiling";
-    case SemanticClass::kDoor: return "door";
-    case SemanticClass::kWindow: return "window";
-    case SemanticClass::kColumn: return "column";
-    case SemanticClass::kClutter: return "clutter";
-    case SemanticClass::kFurniture: return "furniture";
-    case SemanticClass::kScaffold: return "scaffold";
-    case SemanticClass::kPipe: return "pipe";
-    case SemanticClass::kFixture: return "fixture";
-    case SemanticClass::kBoardStack: return "board_stack";
-    case SemanticClass::kStud: return "stud";
-    case SemanticClass::kMark: return "mark";
+    case SemanticClass::kUnknown:
+      return "unknown";
+    case SemanticClass::kWall:
+      return "wall";
+    case SemanticClass::kFloor:
+      return "floor";
+    case SemanticClass::kCeiling:
+      return "ceiling";
+    case SemanticClass::kDoor:
+      return "door";
+    case SemanticClass::kWindow:
+      return "window";
+    case SemanticClass::kColumn:
+      return "column";
+    case SemanticClass::kClutter:
+      return "clutter";
+    case SemanticClass::kFurniture:
+      return "furniture";
+    case SemanticClass::kScaffold:
+      return "scaffold";
+    case SemanticClass::kPipe:
+      return "pipe";
+    case SemanticClass::kFixture:
+      return "fixture";
+    case SemanticClass::kBoardStack:
+      return "board_stack";
+    case SemanticClass::kStud:
+      return "stud";
+    case SemanticClass::kMark:
+      return "mark";
   }
   return "unknown";
 }

@@ -66,8 +66,8 @@ std::string FormatNsAsSeconds(std::int64_t t_ns) {
   const std::uint64_t magnitude =
       negative ? static_cast<std::uint64_t>(-(t_ns + 1)) + 1 : static_cast<std::uint64_t>(t_ns);
   char buffer[40];
-  std::snprintf(buffer, sizeof(buffer), "%s%" PRIu64 ".%09" PRIu64, negative ? "-" : "",
-                magnitude / 1000000000u, magnitude % 1000000000u);
+  std::snprintf(buffer, sizeof(buffer), "%s%" PRIu64 ".%09" PRIu64, negative ? "-" : "", magnitude / 1000000000u,
+                magnitude % 1000000000u);
   return buffer;
 }
 
@@ -85,8 +85,7 @@ StampedTrajectory ParseTumTrajectory(std::istream& in, const std::string& source
     if (tokens.empty()) continue;
     if (tokens.size() != 8) {
       throw InputError(source_name,
-                       "expected 8 fields 'timestamp tx ty tz qx qy qz qw', found " +
-                           std::to_string(tokens.size()),
+                       "expected 8 fields 'timestamp tx ty tz qx qy qz qw', found " + std::to_string(tokens.size()),
                        line_number);
     }
     StampedPose sample;
@@ -96,15 +95,15 @@ StampedTrajectory ParseTumTrajectory(std::istream& in, const std::string& source
     double v[7];
     for (int k = 0; k < 7; ++k) {
       if (!ParseDouble(tokens[k + 1], &v[k])) {
-        throw InputError(source_name, "field " + std::to_string(k + 2) + " '" + tokens[k + 1] +
-                                          "' is not a finite number",
+        throw InputError(source_name,
+                         "field " + std::to_string(k + 2) + " '" + tokens[k + 1] + "' is not a finite number",
                          line_number);
       }
     }
     const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
     if (std::abs(q.norm() - 1.0) > kQuaternionNormTolerance) {
-      throw InputError(source_name, "quaternion norm " + std::to_string(q.norm()) +
-                                        " is not 1 (expected order qx qy qz qw)",
+      throw InputError(source_name,
+                       "quaternion norm " + std::to_string(q.norm()) + " is not 1 (expected order qx qy qz qw)",
                        line_number);
     }
     sample.T_w_c = Pose(q, Eigen::Vector3d(v[0], v[1], v[2]));
@@ -124,8 +123,8 @@ void FormatTumTrajectory(std::ostream& out, const StampedTrajectory& trajectory)
   for (const StampedPose& sample : trajectory) {
     const Eigen::Vector3d& t = sample.T_w_c.translation();
     const Eigen::Quaterniond& q = sample.T_w_c.quaternion();
-    std::snprintf(buffer, sizeof(buffer), " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t.x(), t.y(),
-                  t.z(), q.x(), q.y(), q.z(), q.w());
+    std::snprintf(buffer, sizeof(buffer), " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t.x(), t.y(), t.z(), q.x(), q.y(),
+                  q.z(), q.w());
     out << FormatNsAsSeconds(sample.t_ns) << buffer;
   }
 }

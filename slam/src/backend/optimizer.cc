@@ -30,7 +30,7 @@ double Chi2(const PoseBlock& pose, const Eigen::Vector3d& p_w, const Measurement
   if (IsStereo(m)) {
     double r[3];
     StereoReprojection(Eigen::Vector3d(m.uv.x(), m.uv.y(), m.u_right), k, inv_sigma)(pose.data(), pose.data() + 4,
-                                                                                      p_w.data(), r);
+                                                                                     p_w.data(), r);
     return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
   }
   double r[2];
@@ -67,7 +67,8 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
       costs[i].reset(FixedPoint<StereoReprojection, 3>::Create(
           StereoReprojection(Eigen::Vector3d(m.uv.x(), m.uv.y(), m.u_right), k, inv_sigma), observations[i].p_w));
     } else {
-      costs[i].reset(FixedPoint<MonoReprojection, 2>::Create(MonoReprojection(m.uv, k, inv_sigma), observations[i].p_w));
+      costs[i].reset(
+          FixedPoint<MonoReprojection, 2>::Create(MonoReprojection(m.uv, k, inv_sigma), observations[i].p_w));
     }
   }
   ceres::HuberLoss huber_mono(std::sqrt(kChi2Mono)), huber_stereo(std::sqrt(kChi2Stereo));
@@ -114,8 +115,8 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
     for (int i = 0; i < n; ++i) {
-      out.inlier[i] = Chi2(pose, observations[i].p_w, observations[i].measurement, k, pyramid) <=
-                      Gate(observations[i].measurement);
+      out.inlier[i] =
+          Chi2(pose, observations[i].p_w, observations[i].measurement, k, pyramid) <= Gate(observations[i].measurement);
     }
     for (int i = 0; i < np; ++i) out.plane_inlier[i] = plane_chi2(i) <= kChi2Stereo;
   }
@@ -345,7 +346,8 @@ StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings&
     if (!pose_index.count(e.i) || !pose_index.count(e.j)) continue;
     add_pose(e.i);
     add_pose(e.j);
-    const Eigen::Matrix<double, 6, 6> sqrt_information = Eigen::LLT<Eigen::Matrix<double, 6, 6>>(e.information).matrixU();
+    const Eigen::Matrix<double, 6, 6> sqrt_information =
+        Eigen::LLT<Eigen::Matrix<double, 6, 6>>(e.information).matrixU();
     problem.AddResidualBlock(RelativePoseResidual::Create(e.T_i_j, sqrt_information), nullptr, pose_of(e.i).data(),
                              pose_of(e.i).data() + 4, pose_of(e.j).data(), pose_of(e.j).data() + 4);
   }

@@ -48,7 +48,7 @@ PoseOptimization OptimizePose(const Pose& initial_T_c_w, const std::vector<PoseO
 
 struct BundleProblem {
   std::map<KeyFrameId, Pose> T_c_w;  // every keyframe with observations below
-  std::set<KeyFrameId> fixed;         // those held fixed
+  std::set<KeyFrameId> fixed;        // those held fixed
   std::map<PointId, Eigen::Vector3d> p_w;
   struct Observation {
     KeyFrameId keyframe;
@@ -139,7 +139,7 @@ StructureResult SolveStructure(const StructureProblem& problem, const BundleSett
 
 // Local BA: a robust pass, then outliers (chi-square, or behind the camera) removed and a
 // refinement without the kernel.
-BundleResult SolveBundle(const BundleProblem& problem, const PinholeIntrinsics& intrinsics,
-                         const ScalePyramid& pyramid, const BundleSettings& settings);
+BundleResult SolveBundle(const BundleProblem& problem, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
+                         const BundleSettings& settings);
 
 }  // namespace bimslam::slam

@@ -113,7 +113,8 @@ struct PoseWallResidual {
   }
 
   static ceres::CostFunction* Create(const PlaneObservation& observation, double sigma_scale) {
-    return new ceres::AutoDiffCostFunction<PoseWallResidual, 3, 4, 3, 4>(new PoseWallResidual(observation, sigma_scale));
+    return new ceres::AutoDiffCostFunction<PoseWallResidual, 3, 4, 3, 4>(
+        new PoseWallResidual(observation, sigma_scale));
   }
 
  private:
@@ -174,7 +175,8 @@ struct WallToBimResidual {
   }
 
   static ceres::CostFunction* Create(const Plane& bim_face_map, double sqrt_information) {
-    return new ceres::AutoDiffCostFunction<WallToBimResidual, 3, 4>(new WallToBimResidual(bim_face_map, sqrt_information));
+    return new ceres::AutoDiffCostFunction<WallToBimResidual, 3, 4>(
+        new WallToBimResidual(bim_face_map, sqrt_information));
   }
 
  private:

@@ -36,7 +36,8 @@ struct StereoReprojection {
   }
 
   static ceres::CostFunction* Create(const Eigen::Vector3d& observed, const PinholeIntrinsics& k, double inv_sigma) {
-    return new ceres::AutoDiffCostFunction<StereoReprojection, 3, 4, 3, 3>(new StereoReprojection(observed, k, inv_sigma));
+    return new ceres::AutoDiffCostFunction<StereoReprojection, 3, 4, 3, 3>(
+        new StereoReprojection(observed, k, inv_sigma));
   }
 
  private:

@@ -46,7 +46,8 @@ std::vector<std::string> BimOptions::Validate() const {
   if (validation_walls < 0) p.push_back("validation_walls must be >= 0");
   if (!(prior_drift >= 0.0 && prior_drift < 1.0)) p.push_back("prior_drift must be in [0, 1)");
   if (!(relabel_margin_m >= 0.0)) p.push_back("relabel_margin_m must be >= 0");
-  if (!(relabel_margin_share >= 0.0 && relabel_margin_share < 1.0)) p.push_back("relabel_margin_share must be in [0, 1)");
+  if (!(relabel_margin_share >= 0.0 && relabel_margin_share < 1.0))
+    p.push_back("relabel_margin_share must be in [0, 1)");
   return p;
 }
 
@@ -97,7 +98,7 @@ int CamerasInWalls(const std::vector<BimFace>& faces, const std::vector<Eigen::V
     for (size_t i = 0; i + 1 < faces.size() && !inside; ++i) {
       const BimFace& a = faces[i];
       const BimFace& b = faces[i + 1];
-      if (a.wall_id != b.wall_id || a.side != 1 || b.side != -1) continue;  // the two faces of one wall
+      if (a.wall_id != b.wall_id || a.side != 1 || b.side != -1) continue;                 // the two faces of one wall
       if (a.plane.SignedDistance(c) >= 0.0 || b.plane.SignedDistance(c) >= 0.0) continue;  // not between them
       const Eigen::Vector2d d = (a.end - a.start).head<2>();
       const double length = d.norm();
@@ -312,7 +313,8 @@ int LookAlikeSupport(const std::vector<MapWall>& map_walls, const std::vector<Bi
   const std::vector<const MapWall*> stable = StableOf(map_walls, o);
   const Pose T_bim_map = alignment.T_map_bim.Inverse();
   // Where the alignment puts the map's cameras (its origin when none is given).
-  const std::vector<Eigen::Vector3d> probes = cameras_map.empty() ? std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero()} : cameras_map;
+  const std::vector<Eigen::Vector3d> probes =
+      cameras_map.empty() ? std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero()} : cameras_map;
   int best = -1;
   for (const BimFace& fa : faces) {
     for (const BimFace& fb : faces) {
@@ -323,7 +325,8 @@ int LookAlikeSupport(const std::vector<MapWall>& map_walls, const std::vector<Bi
       // The same placement (within the validation's gates) is not a look-alike of itself.
       const Pose T_bim_map_other = fit->T_map_bim.Inverse();
       double moved = 0.0;
-      for (const Eigen::Vector3d& c : probes) moved = std::max(moved, (T_bim_map_other * c - T_bim_map * c).head<2>().norm());
+      for (const Eigen::Vector3d& c : probes)
+        moved = std::max(moved, (T_bim_map_other * c - T_bim_map * c).head<2>().norm());
       if (moved <= o.validation_offset_m) continue;
       if (CamerasInWalls(faces, cameras_map, T_bim_map_other) > 0) continue;  // an impossible placement
       best = std::max(best, SupportOf(stable, faces, fit->T_map_bim, o));
@@ -393,7 +396,8 @@ std::optional<Pose> RefineAlignment(const std::vector<MapWall>& map_walls, const
   // How far the correction moves the walls' placement in the BIM (at their mean centre).
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (const MapWall* w : stable) centre += w->Centre(kUp) / static_cast<double>(stable.size());
-  if (((T.Inverse() * centre) - (T_map_bim.Inverse() * centre)).head<2>().norm() > o.validation_offset_m) return std::nullopt;
+  if (((T.Inverse() * centre) - (T_map_bim.Inverse() * centre)).head<2>().norm() > o.validation_offset_m)
+    return std::nullopt;
   return T;
 }
 
@@ -510,8 +514,10 @@ bool OnOnePlane(const BimFace& a, const BimFace& b) {
 
 WallMatch ScoreMatch(const MapWall& wall, const BimFace& f, const BimOptions& o) {
   const double d_plane = Ominus(wall.plane_w, f.plane).norm();
-  const double d_lat = o.lateral == LateralTerm::kOverlap ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
-  return WallMatch{wall.id, f.wall_id, f.side, d_plane, d_lat, o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c};
+  const double d_lat =
+      o.lateral == LateralTerm::kOverlap ? LateralOverlapGap(wall, f) : LateralCentroidDistance(wall, f);
+  return WallMatch{wall.id, f.wall_id, f.side,
+                   d_plane, d_lat,     o.alpha * d_plane / o.tau_p + (1.0 - o.alpha) * d_lat / o.tau_c};
 }
 
 std::optional<WallMatch> MatchWall(const MapWall& wall, const std::vector<BimFace>& faces_map,

@@ -91,10 +91,10 @@ void BimState::Reject(const std::string& why) {
   rejected_.emplace_back(alignment_.wall_a, alignment_.wall_b);
   rejected_.emplace_back(alignment_.wall_b, alignment_.wall_a);
   char text[256];
-  std::snprintf(text, sizeof(text), "map walls %lld/%lld on %s%+d/%s%+d, residual %.3f m: ",
-                static_cast<long long>(alignment_.wall_a), static_cast<long long>(alignment_.wall_b),
-                alignment_.bim_a.c_str(), alignment_.side_a, alignment_.bim_b.c_str(), alignment_.side_b,
-                alignment_.residual);
+  std::snprintf(text, sizeof(text),
+                "map walls %lld/%lld on %s%+d/%s%+d, residual %.3f m: ", static_cast<long long>(alignment_.wall_a),
+                static_cast<long long>(alignment_.wall_b), alignment_.bim_a.c_str(), alignment_.side_a,
+                alignment_.bim_b.c_str(), alignment_.side_b, alignment_.residual);
   rejections_.push_back(text + why);
   Reset();  // keeps the rejected pairs: they are not offered again
   alignment_.reason = "rejected: " + why;
@@ -118,14 +118,15 @@ bool BimState::AlongPlannedDirection(const MapWall& wall) const {
 bool BimState::OnPlane(const MapWall& wall, const Plane& plane) const { return LiesOnPlane(wall, plane, options_); }
 
 BimState::Standing BimState::StandingTo(const MapWall& wall, const MapWall& holder, bool seen_beside,
-                                         const Plane& face) const {
+                                        const Plane& face) const {
   if (!OnPlane(wall, holder.plane_w)) return Standing::kApart;
   if (!seen_beside || AlongOverlap(holder, wall) <= 0.0) return Standing::kSameSurface;
   // The centre on the wall's own plane (its anchor stays where it was first seen as the plane moves).
   const Eigen::Vector3d centre = wall.Centre(Eigen::Vector3d::UnitZ());
   const Eigen::Vector3d on_plane = centre - wall.plane_w.normal() * wall.plane_w.SignedDistance(centre);
   // Along the face's normal, out of the face.
-  const double offset = holder.plane_w.SignedDistance(on_plane) * (holder.plane_w.normal().dot(face.normal()) >= 0.0 ? 1.0 : -1.0);
+  const double offset =
+      holder.plane_w.SignedDistance(on_plane) * (holder.plane_w.normal().dot(face.normal()) >= 0.0 ? 1.0 : -1.0);
   if (std::abs(offset) <= same_surface_m_) return Standing::kSameSurface;
   return offset < 0.0 ? Standing::kBehind : Standing::kBefore;
 }
@@ -260,7 +261,8 @@ bool BimState::Update(const Map& map) {
         // A prior with omitted walls leaves some true walls without a face; a wrong alignment
         // leaves nearly all of them without: reject at three quarters.
         if (4 * failed_ >= 3 * checked_) {
-          Reject(std::to_string(failed_) + " of the next " + std::to_string(checked_) + " walls found no BIM face under it");
+          Reject(std::to_string(failed_) + " of the next " + std::to_string(checked_) +
+                 " walls found no BIM face under it");
           return false;
         }
         bool ambiguous = false;
@@ -343,12 +345,16 @@ void BimState::Relabel(const Map& map, const SeenTogether& together, size_t firs
     const MapWall& wall = map.walls().at(matches_[i].wall);
     const auto it = seen.find(wall.id);
     const SeenPoints& points = it == seen.end() ? kUnseen : it->second;
-    const auto measure = [&](int k) { return by_support ? SupportOn(points, faces_map_[k]) : CoveredLength(wall, faces_map_[k]); };
+    const auto measure = [&](int k) {
+      return by_support ? SupportOn(points, faces_map_[k]) : CoveredLength(wall, faces_map_[k]);
+    };
     const std::vector<bool> taken = TakenFor(wall, map, together);
     int best = match_face_[i];
     std::optional<WallMatch> moved;
     // A match held so far moves by a margin only; a new one has no face to keep.
-    const double margin = fresh ? 0.0 : by_support ? options_.relabel_margin_share * points.total : options_.relabel_margin_m;
+    const double margin = fresh        ? 0.0
+                          : by_support ? options_.relabel_margin_share * points.total
+                                       : options_.relabel_margin_m;
     double covered = measure(best) + margin;
     for (int k : coplanar_[match_face_[i]]) {
       if (k == match_face_[i] || taken[k]) continue;
@@ -416,7 +422,8 @@ std::map<WallId, std::pair<Plane, double>> BimState::Targets() const {
   std::map<WallId, std::pair<Plane, double>> out;
   if (!aligned_ || !validated_) return out;  // nothing pulls the map before the alignment is confirmed
   for (size_t i = 0; i < matches_.size(); ++i) {
-    out.emplace(matches_[i].wall, std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(match_weight_score_[i])));
+    out.emplace(matches_[i].wall,
+                std::make_pair(faces_map_[match_face_[i]].plane, SqrtInformation(match_weight_score_[i])));
   }
   // The floor at the best score's covariance: the planned level is no guess.
   for (WallId id : floor_walls_) out.emplace(id, std::make_pair(floor_map_, SqrtInformation(options_.score_floor)));
@@ -432,7 +439,8 @@ int BimState::CheckMatches(const Map& map) {
       ++i;
       continue;
     }
-    const double angle_deg = AngleBetween(wall->second.plane_w.normal(), faces_map_[match_face_[i]].plane.normal()) / kDegree;
+    const double angle_deg =
+        AngleBetween(wall->second.plane_w.normal(), faces_map_[match_face_[i]].plane.normal()) / kDegree;
     match_misfits_[i] = angle_deg > options_.revoke_angle_deg ? match_misfits_[i] + 1 : 0;
     if (match_misfits_[i] < options_.revoke_after) {
       ++i;

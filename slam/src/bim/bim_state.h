@@ -157,11 +157,11 @@ class BimState {
   std::vector<std::pair<WallId, WallId>> rejected_;
   std::vector<std::string> rejections_;
   std::vector<WallMatch> matches_;
-  std::vector<WallMatch> archived_matches_;  // of earlier maps, under confirmed alignments
+  std::vector<WallMatch> archived_matches_;      // of earlier maps, under confirmed alignments
   std::vector<std::optional<Pose>> ended_maps_;  // the earlier maps' confirmed alignments
-  std::vector<int> match_face_;  // face index per match
-  std::vector<std::vector<int>> coplanar_;  // per face, the faces OnOnePlane with it (itself first)
-  std::vector<int> match_misfits_;  // optimisations in a row that left the match an outlier
+  std::vector<int> match_face_;                  // face index per match
+  std::vector<std::vector<int>> coplanar_;       // per face, the faces OnOnePlane with it (itself first)
+  std::vector<int> match_misfits_;               // optimisations in a row that left the match an outlier
   // Per match, the score it was made with (the best over the faces then, its plane's among
   // them): its factor's weight. Moving it along its plane (Relabel) leaves the constraint as it
   // was: faces on one plane constrain a wall alike.

@@ -21,7 +21,8 @@ struct CellPlane {
   double weight;
 };
 
-std::vector<CellPlane> CellPlanes(const cv::Mat& depth, double fx, double fy, double cx, double cy, double noise_at_1m) {
+std::vector<CellPlane> CellPlanes(const cv::Mat& depth, double fx, double fy, double cx, double cy,
+                                  double noise_at_1m) {
   constexpr int kCell = 16;
   std::vector<CellPlane> cells;
   for (int v0 = 0; v0 + kCell <= depth.rows; v0 += kCell) {
@@ -62,8 +63,8 @@ std::vector<CellPlane> CellPlanes(const cv::Mat& depth, double fx, double fy, do
 double GeometricStability(const cv::Mat& depth, const cv::Mat& K, double noise_at_1m) {
   Eigen::Matrix3d scatter_n = Eigen::Matrix3d::Zero();
   double weight_sum = 0.0;
-  for (const CellPlane& c : CellPlanes(depth, K.at<float>(0, 0), K.at<float>(1, 1), K.at<float>(0, 2),
-                                       K.at<float>(1, 2), noise_at_1m)) {
+  for (const CellPlane& c :
+       CellPlanes(depth, K.at<float>(0, 0), K.at<float>(1, 1), K.at<float>(0, 2), K.at<float>(1, 2), noise_at_1m)) {
     scatter_n += c.weight * c.normal * c.normal.transpose();
     weight_sum += c.weight;
   }
@@ -130,7 +131,8 @@ std::optional<Pose> DepthOdometry::Motion(const Pose& guess_T_current_previous) 
     for (int r = 0; r < 4; ++r) {
       for (int k = 0; k < 4; ++k) init.at<double>(r, k) = guess(r, k);
     }
-    solved = odometry_->compute(grey_, depth_, cv::Mat(), previous_grey_, previous_depth_, cv::Mat(), Rt, init) && !Rt.empty();
+    solved = odometry_->compute(grey_, depth_, cv::Mat(), previous_grey_, previous_depth_, cv::Mat(), Rt, init) &&
+             !Rt.empty();
     if (solved) break;
   }
   if (!solved) return std::nullopt;
@@ -148,7 +150,6 @@ std::optional<Pose> DepthOdometry::Motion(const Pose& guess_T_current_previous) 
   }
   return T_previous_current.Inverse();
 }
-
 
 std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const CameraModel& camera,
                                                    const GravityOptions& options, const Eigen::Vector3d& prior_up_c,
@@ -184,7 +185,8 @@ std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const
       if (count < kCell * kCell / 2) continue;
       const Eigen::Vector3d g = AtA.ldlt().solve(Atw);
       const double rss = std::max(0.0, wtw - 2.0 * g.dot(Atw) + g.dot(AtA * g));
-      if (!g.allFinite() || !(g.norm() > 0.0) || rss / count > 4.0 * options.noise_at_1m * options.noise_at_1m) continue;
+      if (!g.allFinite() || !(g.norm() > 0.0) || rss / count > 4.0 * options.noise_at_1m * options.noise_at_1m)
+        continue;
       const Eigen::Vector3d n = -g.normalized();  // towards the camera
       const double drop = 1.0 / g.norm();         // the camera's distance from the plane
       const double z = centroid.z() / count;

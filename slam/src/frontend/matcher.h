@@ -33,9 +33,9 @@ ProjectedPoint AtPredictedScale(const MapPoint& p, double distance_m, const Scal
 
 struct ProjectionSearch {
   int max_distance = kDescriptorHigh;
-  double ratio = 1.0;          // best / second best (at the same level) below this; 1: off
+  double ratio = 1.0;  // best / second best (at the same level) below this; 1: off
   bool check_orientation = false;
-  bool check_depth = true;     // the keypoint's u_r must agree with the projection's
+  bool check_depth = true;  // the keypoint's u_r must agree with the projection's
 };
 
 // Matches each point to the best free keypoint near its projection. `matches` holds a PointId

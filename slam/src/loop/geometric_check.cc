@@ -84,7 +84,8 @@ Eigen::Matrix3d PointCovariance(const Eigen::Vector3d& p_c, double focal_px, dou
   // p = z (x_n, y_n, 1): a pixel step moves it by z / f across the ray, a depth step by p / z.
   const double z = p_c.z();
   const double lateral = pixel_sigma * z / focal_px;
-  const double sigma_z2 = std::pow(options.depth_noise_at_1m * z * z, 2) + options.depth_unit_m * options.depth_unit_m / 12.0;
+  const double sigma_z2 =
+      std::pow(options.depth_noise_at_1m * z * z, 2) + options.depth_unit_m * options.depth_unit_m / 12.0;
   const Eigen::Vector3d ray = p_c / z;
   Eigen::Matrix3d covariance = sigma_z2 * ray * ray.transpose();
   covariance(0, 0) += lateral * lateral;
@@ -135,8 +136,10 @@ GeometricCheckResult CheckLoopGeometry(const std::vector<PointPair>& pairs, doub
   for (int it = 0; it < needed && it < options.max_iterations; ++it) {
     out.iterations = it + 1;
     sample[0] = static_cast<int>(rng() % n);
-    do sample[1] = static_cast<int>(rng() % n); while (sample[1] == sample[0]);
-    do sample[2] = static_cast<int>(rng() % n); while (sample[2] == sample[0] || sample[2] == sample[1]);
+    do sample[1] = static_cast<int>(rng() % n);
+    while (sample[1] == sample[0]);
+    do sample[2] = static_cast<int>(rng() % n);
+    while (sample[2] == sample[0] || sample[2] == sample[1]);
     const PointPair &s0 = pairs[sample[0]], &s1 = pairs[sample[1]], &s2 = pairs[sample[2]];
     if (TriangleArea(s0.p_a, s1.p_a, s2.p_a) < options.min_sample_area_m2 ||
         TriangleArea(s0.p_b, s1.p_b, s2.p_b) < options.min_sample_area_m2) {
@@ -153,8 +156,8 @@ GeometricCheckResult CheckLoopGeometry(const std::vector<PointPair>& pairs, doub
       if (miss <= 0.0) {
         needed = it + 1;
       } else {
-        needed = static_cast<int>(std::min<double>(options.max_iterations,
-                                                   std::ceil(std::log(1.0 - options.confidence) / std::log(miss))));
+        needed = static_cast<int>(
+            std::min<double>(options.max_iterations, std::ceil(std::log(1.0 - options.confidence) / std::log(miss))));
       }
     }
   }
@@ -196,7 +199,8 @@ GeometricCheckResult CheckLoopGeometry(const std::vector<PointPair>& pairs, doub
   out.T_b_a = best_T;
   out.inliers = best.inliers;
   out.inlier = inlier;
-  out.status = out.inliers >= options.min_inliers ? GeometricCheckStatus::kAccepted : GeometricCheckStatus::kTooFewInliers;
+  out.status =
+      out.inliers >= options.min_inliers ? GeometricCheckStatus::kAccepted : GeometricCheckStatus::kTooFewInliers;
   return out;
 }
 

@@ -51,7 +51,7 @@ enum class GeometricCheckStatus { kAccepted, kTooFewPairs, kTooFewInliers };
 
 struct GeometricCheckResult {
   GeometricCheckStatus status = GeometricCheckStatus::kTooFewPairs;
-  Pose T_b_a;                // the best motion found (also when rejected)
+  Pose T_b_a;  // the best motion found (also when rejected)
   int inliers = 0;
   std::vector<bool> inlier;  // per pair
   int iterations = 0;

@@ -65,7 +65,8 @@ std::uint64_t Mix(std::uint64_t a, std::uint64_t b) {
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("popcnt", "default")))
 #endif
-size_t KeepWithin(const Descriptor& d, const Descriptor* data, int max_hamming, std::vector<Row>* rows) {
+size_t
+KeepWithin(const Descriptor& d, const Descriptor* data, int max_hamming, std::vector<Row>* rows) {
   size_t kept = 0;
   for (const Row row : *rows) {
     const Descriptor& x = data[row];
@@ -87,11 +88,13 @@ std::vector<std::string> KeyFrameDatabaseOptions::Validate() const {
   Require(max_query_descriptors >= 1, "max_query_descriptors", ">= 1", max_query_descriptors, &p);
   Require(max_hamming >= 0 && max_hamming <= 256, "max_hamming", "in [0, 256]", max_hamming, &p);
   Require(lsh_tables >= 1 && lsh_tables <= 64, "lsh_tables", "in [1, 64]", lsh_tables, &p);
-  Require(lsh_multi_probe_level >= 0 && lsh_multi_probe_level <= 2, "lsh_multi_probe_level", "in [0, 2]", lsh_multi_probe_level, &p);
+  Require(lsh_multi_probe_level >= 0 && lsh_multi_probe_level <= 2, "lsh_multi_probe_level", "in [0, 2]",
+          lsh_multi_probe_level, &p);
   Require(extra_key_bits >= -4 && extra_key_bits <= 8, "extra_key_bits", "in [-4, 8]", extra_key_bits, &p);
   // FLANN may keep an array or a bitset of 2^bits keys per table.
   Require(min_key_bits >= 1 && min_key_bits <= 28, "min_key_bits", "in [1, 28]", min_key_bits, &p);
-  Require(max_key_bits >= min_key_bits && max_key_bits <= 28, "max_key_bits", "in [min_key_bits, 28]", max_key_bits, &p);
+  Require(max_key_bits >= min_key_bits && max_key_bits <= 28, "max_key_bits", "in [min_key_bits, 28]", max_key_bits,
+          &p);
   Require(max_bucket_rows >= 1, "max_bucket_rows", ">= 1", max_bucket_rows, &p);
   return p;
 }
@@ -229,8 +232,8 @@ int KeyFrameDatabase::size() const { return static_cast<int>(impl_->slot_of.size
 int KeyFrameDatabase::rebuilds() const { return impl_->rebuilds; }
 int KeyFrameDatabase::key_bits() const { return impl_->key_bits; }
 
-std::vector<PlaceCandidate> KeyFrameDatabase::Query(const std::vector<Descriptor>& descriptors,
-                                                    const PlaceQuery& query, QueryStats* stats) const {
+std::vector<PlaceCandidate> KeyFrameDatabase::Query(const std::vector<Descriptor>& descriptors, const PlaceQuery& query,
+                                                    QueryStats* stats) const {
   const Impl& m = *impl_;
   std::vector<PlaceCandidate> out;
   if (descriptors.empty() || m.slot_of.empty() || query.max_candidates <= 0) return out;

@@ -90,9 +90,9 @@ class KeyFrameDatabase {
   // in step with a map: the keyframes the map has culled).
   void Retain(const std::function<bool(KeyFrameId)>& keep);
   bool Contains(KeyFrameId keyframe) const;
-  int size() const;         // live keyframes
-  int rebuilds() const;     // times the tables were built
-  int key_bits() const;     // of the tables now (0 before the first keyframe)
+  int size() const;      // live keyframes
+  int rebuilds() const;  // times the tables were built
+  int key_bits() const;  // of the tables now (0 before the first keyframe)
 
   // What a query cost, for benchmarks.
   struct QueryStats {

@@ -25,8 +25,8 @@ constexpr int kFuseNeighbours = 10;
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 Eigen::Vector3d CameraPoint(const Keypoint& k, const PinholeIntrinsics& in) {
-  return Eigen::Vector3d((k.uv_undistorted.x() - in.cx) / in.fx * k.depth, (k.uv_undistorted.y() - in.cy) / in.fy * k.depth,
-                         k.depth);
+  return Eigen::Vector3d((k.uv_undistorted.x() - in.cx) / in.fx * k.depth,
+                         (k.uv_undistorted.y() - in.cy) / in.fy * k.depth, k.depth);
 }
 
 double AngleDeg(const Pose& T) { return Eigen::AngleAxisd(T.quaternion()).angle() * kRadToDeg; }
@@ -47,7 +47,8 @@ Eigen::Matrix<double, 6, 6> EdgeInformation() {
 std::vector<PointPair> MatchedPairs(const KeyFrame& candidate, const KeyFrame& current, const Map& map,
                                     const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid) {
   int matched = 0;
-  const std::vector<PointId> matches = MatchByDescriptor(candidate.features, candidate.points, current.features, 0.75, &matched);
+  const std::vector<PointId> matches =
+      MatchByDescriptor(candidate.features, candidate.points, current.features, 0.75, &matched);
   std::vector<PointPair> pairs;
   for (size_t i = 0; i < matches.size(); ++i) {
     const MapPoint* p = matches[i] == kNoId ? nullptr : map.point(matches[i]);
@@ -57,8 +58,8 @@ std::vector<PointPair> MatchedPairs(const KeyFrame& candidate, const KeyFrame& c
     const Keypoint& ka = candidate.features.keypoints[in_candidate->second];
     const Keypoint& kb = current.features.keypoints[i];
     if (!ka.has_depth() || !kb.has_depth()) continue;
-    pairs.push_back({CameraPoint(ka, intrinsics), CameraPoint(kb, intrinsics), pyramid.scale[ka.octave],
-                     pyramid.scale[kb.octave]});
+    pairs.push_back(
+        {CameraPoint(ka, intrinsics), CameraPoint(kb, intrinsics), pyramid.scale[ka.octave], pyramid.scale[kb.octave]});
   }
   return pairs;
 }
@@ -156,8 +157,8 @@ LoopReport LoopCloser::Report() const {
 }
 
 std::vector<PlaceCandidate> LoopCloser::ConsistentCandidates(
-    const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe, const std::vector<PlaceCandidate>& candidates,
-    std::vector<Group>* groups) const {
+    const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe,
+    const std::vector<PlaceCandidate>& candidates, std::vector<Group>* groups) const {
   // Each candidate's group continues the longest run of the last keyframe's groups it shares a
   // keyframe with.
   std::vector<Group> next;
@@ -218,8 +219,8 @@ bool LoopCloser::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex,
     const std::vector<PlaceCandidate> candidates = places_.Query(descriptors, query);
     if (!places_.Contains(kf_id)) places_.Add(kf_id, 0, descriptors);
     ++report_.queries;
-    const std::vector<PlaceCandidate> consistent = ConsistentCandidates(
-        [&](const PlaceCandidate& c) { return map.keyframe(c.keyframe); }, candidates, &groups_);
+    const std::vector<PlaceCandidate> consistent =
+        ConsistentCandidates([&](const PlaceCandidate& c) { return map.keyframe(c.keyframe); }, candidates, &groups_);
     if (!consistent.empty()) ++report_.detected;
     for (const PlaceCandidate& c : consistent) {
       std::vector<PointPair> pairs = MatchedPairs(*map.keyframe(c.keyframe), *kf, map, intrinsics_, pyramid_);
@@ -391,9 +392,10 @@ bool LoopCloser::Correct(KeyFrameId kf_id, KeyFrameId candidate, const Pose& T_c
     // The loop edge as stiff as one step along the walk, which the covisibility edges make
     // several links in parallel: held by one base link, it would keep the share of the error
     // of those parallel links instead of about 1 / (loop length).
-    const double links_per_step = static_cast<double>(problem.edges.size()) / std::max<size_t>(1, map.keyframes().size());
-    problem.edges.push_back({candidate, kf_id, T_cand_cur, std::max(1.0, links_per_step) * information,
-                             PoseGraphEdge::Kind::kLoop});
+    const double links_per_step =
+        static_cast<double>(problem.edges.size()) / std::max<size_t>(1, map.keyframes().size());
+    problem.edges.push_back(
+        {candidate, kf_id, T_cand_cur, std::max(1.0, links_per_step) * information, PoseGraphEdge::Kind::kLoop});
     problem.fixed = map.keyframes().begin()->first;
 
     // The current keyframe's neighbourhood (and keyframes made since) moves rigidly onto the
@@ -457,8 +459,8 @@ std::optional<LoopCloser::Verified> LoopCloser::FirstVerified(
     const std::function<const Map&(const PlaceCandidate&)>& map_of, KeyFrameId current, const Map& map,
     std::mutex& mutex) const {
   for (const Verification& v : verifications) {
-    GeometricCheckResult r = Verify(v.pairs, min_hypothesis_inliers, v.candidate.keyframe, map_of(v.candidate), current,
-                                    map, mutex);
+    GeometricCheckResult r =
+        Verify(v.pairs, min_hypothesis_inliers, v.candidate.keyframe, map_of(v.candidate), current, map, mutex);
     if (r.accepted()) return Verified{v.candidate, std::move(r)};
   }
   return std::nullopt;

@@ -107,9 +107,9 @@ class LoopCloser {
   };
   // The candidates whose covisibility group (found through `keyframe`) continues a run of the
   // last keyframe's `groups` for LoopOptions::consistency keyframes; `groups` becomes this one's.
-  std::vector<PlaceCandidate> ConsistentCandidates(const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe,
-                                                   const std::vector<PlaceCandidate>& candidates,
-                                                   std::vector<Group>* groups) const;
+  std::vector<PlaceCandidate> ConsistentCandidates(
+      const std::function<const KeyFrame*(const PlaceCandidate&)>& keyframe,
+      const std::vector<PlaceCandidate>& candidates, std::vector<Group>* groups) const;
   // Whether a correction moving the keyframe moved_m and turning it turned_deg looks like the
   // drift of a walk of path_m (LoopOptions::max_drift_ratio and friends), plus reach_m.
   bool WithinDrift(double moved_m, double turned_deg, double path_m, double reach_m) const;
@@ -146,7 +146,7 @@ class LoopCloser {
   ScalePyramid pyramid_;
   int solver_threads_;
   KeyFrameDatabase places_;
-  std::vector<Group> groups_;  // of the last keyframe looked up
+  std::vector<Group> groups_;    // of the last keyframe looked up
   KeyFrameDatabase old_places_;  // the atlas's keyframes, tagged with their map's index
   std::vector<Group> merge_groups_;
   LoopReport report_;

@@ -89,7 +89,9 @@ struct RansacFit {
 
 RansacFit Ransac(const RegionPoints& r, const std::vector<int>& candidates, int iterations, Rng& rng) {
   const int n = static_cast<int>(candidates.size());
-  const auto distance = [&](const Eigen::Vector3d& normal, double d, int i) { return std::abs(normal.dot(r.p[i]) + d); };
+  const auto distance = [&](const Eigen::Vector3d& normal, double d, int i) {
+    return std::abs(normal.dot(r.p[i]) + d);
+  };
   int best_count = 0;
   RansacFit fit;
   for (int it = 0; it < iterations; ++it) {
@@ -189,8 +191,8 @@ std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, cons
   // Subsampled neighbouring pixels are not independent, and the model ignores bias: scale by
   // the reduced chi-square when it exceeds one, and keep a floor for unmodelled error.
   const double dof = std::max<double>(1.0, static_cast<double>(inliers.size()) - 3.0);
-  Eigen::Matrix3d covariance = information.inverse() * std::max(1.0, chi2 / dof) * options.sample_stride *
-                               options.sample_stride;
+  Eigen::Matrix3d covariance =
+      information.inverse() * std::max(1.0, chi2 / dof) * options.sample_stride * options.sample_stride;
   const Eigen::Vector3d floor_sigma(0.3 * kDegree, 0.3 * kDegree, 0.005);
   covariance += floor_sigma.cwiseAbs2().asDiagonal();
   // (-) flips the distance component: true (-) true.Oplus(delta) = (d_az, d_el, -d_dist).
@@ -269,7 +271,8 @@ std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, cons
     }
     if (fits.empty() || explained < options_.min_inlier_fraction * n) continue;
     for (const std::vector<int>& inliers : fits) {
-      if (auto o = Observe(options_, frame, region, inliers, seg.kinds[r] == RegionKind::kFloor, up_c)) out.push_back(std::move(*o));
+      if (auto o = Observe(options_, frame, region, inliers, seg.kinds[r] == RegionKind::kFloor, up_c))
+        out.push_back(std::move(*o));
     }
   }
   return out;

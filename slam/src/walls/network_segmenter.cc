@@ -123,8 +123,10 @@ class NetworkSegmenter : public Segmenter {
     const std::int32_t* label = c.labels.ptr<std::int32_t>();
     std::int32_t* region = out.region.data();
     for (int i = 0; i < wall.rows * wall.cols; ++i) {
-      if (label[i] > 0) region[i] = index[label[i] - 1];
-      else if (has_floor && floor.data[i]) region[i] = index[walls];
+      if (label[i] > 0)
+        region[i] = index[label[i] - 1];
+      else if (has_floor && floor.data[i])
+        region[i] = index[walls];
     }
     return out;
   }

@@ -71,7 +71,8 @@ class OracleSegmenter : public Segmenter {
       mask.setTo(0);
       for (int p : g.pixels) mask.data[p] = 255;
       if (border != 0) {
-        const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * std::abs(border) + 1, 2 * std::abs(border) + 1));
+        const cv::Mat kernel =
+            cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * std::abs(border) + 1, 2 * std::abs(border) + 1));
         if (border < 0) cv::erode(mask, mask, kernel);
         if (border > 0) cv::dilate(mask, mask, kernel);
       }
@@ -81,7 +82,8 @@ class OracleSegmenter : public Segmenter {
       }
       if (g.kind == RegionKind::kWall && bleed < options_.bleed_probability) {
         cv::Mat grown;
-        cv::dilate(mask, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * bleed_pixels + 1, 2 * bleed_pixels + 1)));
+        cv::dilate(mask, grown,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * bleed_pixels + 1, 2 * bleed_pixels + 1)));
         for (int i = 0; i < w * h; ++i) {
           if (grown.data[i] && IsClutter(labels.semantic.data()[i])) mask.data[i] = 255;
         }
@@ -95,8 +97,11 @@ class OracleSegmenter : public Segmenter {
           ++count;
         }
       }
-      if (count > 0) out.kinds.push_back(g.kind);
-      else for (int i = 0; i < w * h; ++i) if (out.region.data()[i] == index) out.region.data()[i] = -1;
+      if (count > 0)
+        out.kinds.push_back(g.kind);
+      else
+        for (int i = 0; i < w * h; ++i)
+          if (out.region.data()[i] == index) out.region.data()[i] = -1;
     }
     return out;
   }
@@ -125,7 +130,9 @@ class GeometricSegmenter : public Segmenter {
     const int cols = w / cs, rows = h / cs;
     const double k = options_.noise_at_1m;
     const double max_z = options_.max_depth_m;
-    const auto ray = [&](int u, int v) { return Eigen::Vector3d((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0); };
+    const auto ray = [&](int u, int v) {
+      return Eigen::Vector3d((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
+    };
     const auto inverse_depth = [&](int u, int v) {
       const float z = frame.depth(u, v);
       return std::isfinite(z) && z > 0.f && z <= max_z ? 1.0 / z : 0.0;
@@ -144,7 +151,8 @@ class GeometricSegmenter : public Segmenter {
           }
         }
         if (m.n < min_valid) continue;
-        if (const auto theta = m.Solve()) cell_rms[r * cols + c] = std::sqrt(m.MeanSquare(*theta) * m.n / (m.n - 3)) / k;
+        if (const auto theta = m.Solve())
+          cell_rms[r * cols + c] = std::sqrt(m.MeanSquare(*theta) * m.n / (m.n - 3)) / k;
       }
     }
     const auto planar = [&](int i) { return cell_rms[i] <= options_.planar_sigmas; };  // rms in sigmas

@@ -11,7 +11,9 @@
 namespace bimslam::slam {
 
 // Wall-like: flat faces a network takes for wall (cabinet fronts, shelves, panels, board stacks).
-inline bool IsPlanarClutter(SemanticClass c) { return c == SemanticClass::kFurniture || c == SemanticClass::kBoardStack; }
+inline bool IsPlanarClutter(SemanticClass c) {
+  return c == SemanticClass::kFurniture || c == SemanticClass::kBoardStack;
+}
 
 // Anything standing in front of a wall that is not building structure.
 inline bool IsClutter(SemanticClass c) {
@@ -22,7 +24,8 @@ inline bool IsClutter(SemanticClass c) {
 // A frame's own generator, so that the errors do not depend on which frames came before.
 inline Rng FrameRng(std::uint64_t seed, std::int64_t t_ns) {
   std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
-                    static_cast<std::uint32_t>(t_ns), static_cast<std::uint32_t>(static_cast<std::uint64_t>(t_ns) >> 32)};
+                    static_cast<std::uint32_t>(t_ns),
+                    static_cast<std::uint32_t>(static_cast<std::uint64_t>(t_ns) >> 32)};
   return Rng(seq);
 }
 

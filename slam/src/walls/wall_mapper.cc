@@ -30,7 +30,8 @@ WorldObservation ToWorld(const PlaneObservation& o, const Pose& T_c_w) {
   return w;
 }
 
-Interval Along(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& anchor, const Eigen::Vector3d& along) {
+Interval Along(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& anchor,
+               const Eigen::Vector3d& along) {
   Interval i;
   for (const auto& p : points) {
     const double s = along.dot(p - anchor);

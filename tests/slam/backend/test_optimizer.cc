@@ -64,19 +64,20 @@ Eigen::Matrix<double, 6, 1> TangentError(const Pose& estimate, const Pose& truth
 Eigen::Matrix<double, 6, 6> PoseInformation(const Pose& T_c_w, const std::vector<PoseObservation>& observations) {
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
   const Eigen::Quaterniond& q = T_c_w.quaternion();
-  double block[7] = {q.x(), q.y(), q.z(), q.w(), T_c_w.translation().x(), T_c_w.translation().y(),
-                     T_c_w.translation().z()};
+  double block[7] = {
+      q.x(), q.y(), q.z(), q.w(), T_c_w.translation().x(), T_c_w.translation().y(), T_c_w.translation().z()};
   const ceres::EigenQuaternionManifold manifold;
   Eigen::Matrix<double, 4, 3, Eigen::RowMajor> plus_jacobian;
   manifold.PlusJacobian(block, plus_jacobian.data());
   for (const PoseObservation& o : observations) {
     const bool stereo = o.measurement.u_right >= 0.0;
     std::unique_ptr<ceres::CostFunction> cost(
-        stereo ? FixedPoint<StereoReprojection, 3>::Create(
-                     StereoReprojection(Eigen::Vector3d(o.measurement.uv.x(), o.measurement.uv.y(), o.measurement.u_right),
-                                        kIntrinsics, 1.0),
-                     o.p_w)
-               : FixedPoint<MonoReprojection, 2>::Create(MonoReprojection(o.measurement.uv, kIntrinsics, 1.0), o.p_w));
+        stereo
+            ? FixedPoint<StereoReprojection, 3>::Create(
+                  StereoReprojection(Eigen::Vector3d(o.measurement.uv.x(), o.measurement.uv.y(), o.measurement.u_right),
+                                     kIntrinsics, 1.0),
+                  o.p_w)
+            : FixedPoint<MonoReprojection, 2>::Create(MonoReprojection(o.measurement.uv, kIntrinsics, 1.0), o.p_w));
     const int n = stereo ? 3 : 2;
     double residual[3];
     const double* parameters[] = {block, block + 4};
@@ -126,7 +127,8 @@ TEST(OptimizePose, WithPixelNoiseLiesWithinItsCovariance) {
   constexpr int kTrials = 20;
   for (int trial = 0; trial < kTrials; ++trial) {
     const PoseScene s = MakePoseScene(150, 1.0, rng);
-    const PoseOptimization result = OptimizePose(Perturbed(s.truth, 0.05, 0.03, rng), s.observations, kIntrinsics, pyramid);
+    const PoseOptimization result =
+        OptimizePose(Perturbed(s.truth, 0.05, 0.03, rng), s.observations, kIntrinsics, pyramid);
     // With 1 px noise the estimate's error e has covariance (J^T J)^-1: e^T (J^T J) e follows a
     // chi-square with 6 degrees of freedom. 16.81 is its 99 % quantile.
     const Eigen::Matrix<double, 6, 1> e = TangentError(result.T_c_w, s.truth);
@@ -155,7 +157,8 @@ TEST(OptimizePose, RejectsInjectedOutliersByChiSquare) {
     if (m.u_right >= 0.0) m.u_right += shift.x();
     injected[i] = true;
   }
-  const PoseOptimization result = OptimizePose(Perturbed(s.truth, 0.05, 0.03, rng), s.observations, kIntrinsics, pyramid);
+  const PoseOptimization result =
+      OptimizePose(Perturbed(s.truth, 0.05, 0.03, rng), s.observations, kIntrinsics, pyramid);
   int good_inliers = 0, good_count = 0;
   for (size_t i = 0; i < s.observations.size(); ++i) {
     if (injected[i]) {
@@ -205,8 +208,8 @@ double TotalChi2(const std::map<KeyFrameId, Pose>& poses, const std::map<PointId
     const double block[7] = {q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(), T.translation().z()};
     double r[3] = {0.0, 0.0, 0.0};
     if (o.measurement.u_right >= 0.0) {
-      StereoReprojection(Eigen::Vector3d(o.measurement.uv.x(), o.measurement.uv.y(), o.measurement.u_right), kIntrinsics,
-                         1.0)(block, block + 4, points.at(o.point).data(), r);
+      StereoReprojection(Eigen::Vector3d(o.measurement.uv.x(), o.measurement.uv.y(), o.measurement.u_right),
+                         kIntrinsics, 1.0)(block, block + 4, points.at(o.point).data(), r);
     } else {
       MonoReprojection(o.measurement.uv, kIntrinsics, 1.0)(block, block + 4, points.at(o.point).data(), r);
     }
@@ -287,7 +290,8 @@ TEST(SolveBundle, GivesTheSameBitsWhereverTheHeapPutsItsBlocks) {
   std::mt19937_64 rng(24);
   BundleScene s = MakeBundleScene(rng);
   s.problem.fixed = {0};
-  for (auto& o : s.problem.observations) o.measurement.uv += Eigen::Vector2d(0.7, -0.4) * ((o.point * 7 + o.keyframe) % 5 - 2);
+  for (auto& o : s.problem.observations)
+    o.measurement.uv += Eigen::Vector2d(0.7, -0.4) * ((o.point * 7 + o.keyframe) % 5 - 2);
   // Three walls seen by every keyframe (a little off), the first matched to a BIM face.
   const std::array<Plane, 3> walls = {Plane(Eigen::Vector3d::UnitZ(), -4.0), Plane(Eigen::Vector3d::UnitX(), -2.0),
                                       Plane(-Eigen::Vector3d::UnitX(), -2.5)};
@@ -307,7 +311,8 @@ TEST(SolveBundle, GivesTheSameBitsWhereverTheHeapPutsItsBlocks) {
   std::optional<BundleResult> first;
   std::vector<std::unique_ptr<char[]>> live;
   for (int trial = 0; trial < 12; ++trial) {
-    for (int i = 0; i < 4 + 3 * trial; ++i) live.emplace_back(new char[static_cast<size_t>(32 + 56 * (i % 9) + 32 * trial)]);
+    for (int i = 0; i < 4 + 3 * trial; ++i)
+      live.emplace_back(new char[static_cast<size_t>(32 + 56 * (i % 9) + 32 * trial)]);
     for (size_t i = trial % 2; i < live.size(); i += 2) live[i].reset();
     const BundleResult r = SolveBundle(s.problem, kIntrinsics, pyramid, settings);
     ASSERT_TRUE(r.usable);
@@ -316,7 +321,8 @@ TEST(SolveBundle, GivesTheSameBitsWhereverTheHeapPutsItsBlocks) {
       continue;
     }
     for (const auto& [k, T] : first->T_c_w) {
-      EXPECT_EQ(T.quaternion().coeffs(), r.T_c_w.at(k).quaternion().coeffs()) << "trial " << trial << ", keyframe " << k;
+      EXPECT_EQ(T.quaternion().coeffs(), r.T_c_w.at(k).quaternion().coeffs())
+          << "trial " << trial << ", keyframe " << k;
       EXPECT_EQ(T.translation(), r.T_c_w.at(k).translation()) << "trial " << trial << ", keyframe " << k;
     }
     for (const auto& [w, plane] : first->walls) {
@@ -350,7 +356,8 @@ Eigen::Matrix<double, 6, 1> RelativeError(const Pose& T_i_w, const Pose& T_j_tru
   const RelativePoseResidual residual(T_i_w * T_j_true.Inverse(), Eigen::Matrix<double, 6, 6>::Identity());
   const auto block = [](const Pose& T) {
     const Eigen::Quaterniond& q = T.quaternion();
-    return std::array<double, 7>{q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(), T.translation().z()};
+    return std::array<double, 7>{
+        q.x(), q.y(), q.z(), q.w(), T.translation().x(), T.translation().y(), T.translation().z()};
   };
   const std::array<double, 7> i = block(T_i_w), j = block(T_j_estimate);
   Eigen::Matrix<double, 6, 1> e;
@@ -371,7 +378,8 @@ TEST(RelativePoseInformation, IsTheInverseCovarianceOfTheTwoViewEstimate) {
     shared.push_back({s.points[p], Measure(s.T_i_w, s.points[p], stereo, 0.0, rng),
                       Measure(s.T_j_w, s.points[p], stereo, 0.0, rng)});
   }
-  const Eigen::Matrix<double, 6, 6> information = RelativePoseInformation(s.T_i_w, s.T_j_w, shared, kIntrinsics, pyramid);
+  const Eigen::Matrix<double, 6, 6> information =
+      RelativePoseInformation(s.T_i_w, s.T_j_w, shared, kIntrinsics, pyramid);
   constexpr int kTrials = 120;
   double sum = 0.0;
   int within = 0;

@@ -33,9 +33,9 @@ std::vector<Pose> SquareWalk() {
   return T_w_c;
 }
 
-constexpr double kOdometrySigma = 0.01;  // m, and rad unless the rotations are stiff
+constexpr double kOdometrySigma = 0.01;       // m, and rad unless the rotations are stiff
 constexpr double kStiffRotationSigma = 1e-4;  // rad: rotations as a gyro measures them
-constexpr double kLoopWeight = 100.0;    // the loop edge's information over an odometry edge's
+constexpr double kLoopWeight = 100.0;         // the loop edge's information over an odometry edge's
 
 struct Graph {
   std::vector<Pose> truth;  // T_c_w
@@ -136,7 +136,8 @@ TEST(PoseGraph, ClosesTheLoopWhenRotationsGiveWayToo) {
   std::vector<double> odometry;
   double loop_m = 0.0;
   for (const PoseGraphEdge& e : g.problem.edges) {
-    const double t = PoseGraphEdgeError(e, r.T_c_w.at(e.i), r.T_c_w.at(e.j)).head<3>().norm() / std::sqrt(e.information(0, 0));
+    const double t =
+        PoseGraphEdgeError(e, r.T_c_w.at(e.i), r.T_c_w.at(e.j)).head<3>().norm() / std::sqrt(e.information(0, 0));
     if (e.kind == PoseGraphEdge::Kind::kOdometry) {
       odometry.push_back(t);
     } else {

@@ -34,8 +34,7 @@ TEST(Pose, ExpLogRoundTripForTinyAngles) {
     Pose::Vector6 xi = RandomTangent(rng, 1.0);
     xi.tail<3>() = xi.tail<3>().normalized() * angle;
     // Rounding only: a few ulps of the translation's magnitude.
-    EXPECT_LT((Pose::Exp(xi).Log() - xi).norm(), 1e-15 * (1.0 + 100.0 * xi.norm()))
-        << "angle " << angle;
+    EXPECT_LT((Pose::Exp(xi).Log() - xi).norm(), 1e-15 * (1.0 + 100.0 * xi.norm())) << "angle " << angle;
   }
 }
 

@@ -90,9 +90,7 @@ TEST(TrajectoryIo, MalformedLinesNameFileAndLine) {
   ExpectLineError("1 0 0 0 0 0 0 2\n", 1, "quaternion norm");
 }
 
-TEST(TrajectoryIo, MissingFileIsAnError) {
-  EXPECT_THROW(ReadTumTrajectory("/nonexistent/trajectory.txt"), InputError);
-}
+TEST(TrajectoryIo, MissingFileIsAnError) { EXPECT_THROW(ReadTumTrajectory("/nonexistent/trajectory.txt"), InputError); }
 
 TEST(TrajectoryIo, ReadsRealTumFiles) {
   const std::string path = testing::SharedData("trajectories/freiburg1_xyz-groundtruth.txt");

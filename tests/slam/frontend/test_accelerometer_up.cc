@@ -104,7 +104,8 @@ TEST(AccelerometerUp, TurnsEverySampleIntoTheCurrentAxes) {
 
 TEST(AccelerometerUp, NoDirectionInFreeFall) {
   AccelerometerUp up(0.5);
-  up.Add({{0, Eigen::Vector3d(0.01, 0, 0), Eigen::Vector3d::Zero()}, {kStepNs, Eigen::Vector3d(-0.01, 0, 0), Eigen::Vector3d::Zero()}});
+  up.Add({{0, Eigen::Vector3d(0.01, 0, 0), Eigen::Vector3d::Zero()},
+          {kStepNs, Eigen::Vector3d(-0.01, 0, 0), Eigen::Vector3d::Zero()}});
   EXPECT_FALSE(up.UpAt(kStepNs));
 }
 

@@ -28,7 +28,8 @@ struct Plane3 {
   Eigen::Vector3d n;
   double d;  // n.p = d
 };
-const std::vector<Plane3> kCorner = {{Eigen::Vector3d::UnitX(), 3.0}, {Eigen::Vector3d::UnitY(), 2.5}, {Eigen::Vector3d::UnitZ(), 0.0}};
+const std::vector<Plane3> kCorner = {
+    {Eigen::Vector3d::UnitX(), 3.0}, {Eigen::Vector3d::UnitY(), 2.5}, {Eigen::Vector3d::UnitZ(), 0.0}};
 
 RgbdFrame Render(const CameraModel& c, const Pose& T_w_c, const std::vector<Plane3>& planes = kCorner) {
   RgbdFrame f;
@@ -70,8 +71,9 @@ TEST(DepthOdometry, RecoversAHandheldStepInACorner) {
   const CameraModel c = Camera();
   const Pose T_w_a = Start();
   // 3 cm and 2 degrees: a brisk handheld step between two frames at 15 Hz.
-  const Pose step(Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.2, 1.0, 0.1).normalized())),
-                  Eigen::Vector3d(0.02, -0.01, 0.02));
+  const Pose step(
+      Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.2, 1.0, 0.1).normalized())),
+      Eigen::Vector3d(0.02, -0.01, 0.02));
   const Pose T_w_b = T_w_a * step;
   DeadReckoningOptions options;
   DepthOdometry odometry(c, options);
@@ -179,16 +181,20 @@ TEST(UpFromLevelSurfaces, FindsTheFloorsNormalAndNothingWithoutALevelSurface) {
   }
   const GravityOptions options;
   const Eigen::Vector3d upright(0, -1, 0);
-  const auto find = [&](const RgbdFrame& f) { return UpFromLevelSurfaces(f, c, options, upright, options.max_tilt_deg); };
+  const auto find = [&](const RgbdFrame& f) {
+    return UpFromLevelSurfaces(f, c, options, upright, options.max_tilt_deg);
+  };
   const std::optional<Eigen::Vector3d> up = find(frame);
   ASSERT_TRUE(up);
   const Eigen::Vector3d truth = T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
-  EXPECT_LT(std::acos(std::min(1.0, up->dot(truth))), 0.5 * M_PI / 180.0) << up->transpose() << " vs " << truth.transpose();
+  EXPECT_LT(std::acos(std::min(1.0, up->dot(truth))), 0.5 * M_PI / 180.0)
+      << up->transpose() << " vs " << truth.transpose();
   // Two walls and no floor: nothing level in view.
   const std::vector<Plane3> walls(kCorner.begin(), kCorner.begin() + 2);
   EXPECT_FALSE(find(Render(c, T_w_c, walls)));
   // The floor seen by a camera rolled 60 degrees is not taken for level: a hand does not hold it so.
-  const Pose on_side(Eigen::Quaterniond(Eigen::AngleAxisd(60.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
+  const Pose on_side(Eigen::Quaterniond(Eigen::AngleAxisd(60.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
+                     Eigen::Vector3d::Zero());
   EXPECT_FALSE(find(Render(c, Start() * on_side, {kCorner[2]})));
 }
 
@@ -197,7 +203,8 @@ TEST(UpFromLevelSurfaces, FindsTheFloorsNormalAndNothingWithoutALevelSurface) {
 // typical zero-g offset tilts it by ~4 deg), to the floor's precision, not the prior's.
 TEST(UpFromLevelSurfaces, SearchesAroundThePriorUp) {
   const CameraModel c = Camera();
-  const Pose on_side(Eigen::Quaterniond(Eigen::AngleAxisd(60.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
+  const Pose on_side(Eigen::Quaterniond(Eigen::AngleAxisd(60.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
+                     Eigen::Vector3d::Zero());
   const Pose T_w_c = Start() * on_side;
   const RgbdFrame floor = Render(c, T_w_c, {kCorner[2]});
   const Eigen::Vector3d truth = T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();

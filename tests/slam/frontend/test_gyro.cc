@@ -16,7 +16,8 @@ constexpr std::int64_t kImuStepNs = 5'000'000;     // 200 Hz, the D435i's gyro r
 constexpr std::int64_t kFrameStepNs = 66'666'667;  // 15 Hz
 
 Eigen::Matrix3d Exp(const Eigen::Vector3d& w) {
-  return w.norm() < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  return w.norm() < 1e-15 ? Eigen::Matrix3d::Identity()
+                          : Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
 }
 
 double Angle(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
@@ -98,7 +99,9 @@ TEST(GyroIntegrator, TheBiasIsLearntFromTheTrackedRotation) {
   // frame's rate error (sigma / dt): its noise is (sigma / dt) sqrt(g / (2 - g)) per axis,
   // 0.9 mrad/s, and after 60 s (6 tau) e^-6 of the bias is left, 0.02 mrad/s.
   const Eigen::Vector3d bias(0.009, -0.006, 0.008);
-  const auto truth = [](std::int64_t t) { return Eigen::Vector3d(0.4 * std::sin(t * 1e-9), 0.3, -0.2 * std::cos(2e-9 * t)); };
+  const auto truth = [](std::int64_t t) {
+    return Eigen::Vector3d(0.4 * std::sin(t * 1e-9), 0.3, -0.2 * std::cos(2e-9 * t));
+  };
   GyroIntegrator gyro(10.0);
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0.0, 1e-3);

@@ -17,7 +17,9 @@ namespace {
 // A D435 depth camera at 424x240.
 constexpr double kFocal = 212.0, kCx = 212.0, kCy = 120.0;
 
-Eigen::Vector3d Backproject(double u, double v, double z) { return {(u - kCx) / kFocal * z, (v - kCy) / kFocal * z, z}; }
+Eigen::Vector3d Backproject(double u, double v, double z) {
+  return {(u - kCx) / kFocal * z, (v - kCy) / kFocal * z, z};
+}
 
 Eigen::Vector3d Noisy(const Eigen::Vector3d& p, const GeometricCheckOptions& o, std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
@@ -60,7 +62,8 @@ Pairs MakePairs(std::uint64_t seed, double depth_scale) {
     out.true_inlier.push_back(inlier);
     if (inlier) {
       const Eigen::Matrix3d R = kTrueT_b_a.rotation();
-      const Eigen::Matrix3d cov = PointCovariance(p_b, kFocal, 1.0, o) + R * PointCovariance(p_a, kFocal, 1.0, o) * R.transpose();
+      const Eigen::Matrix3d cov =
+          PointCovariance(p_b, kFocal, 1.0, o) + R * PointCovariance(p_a, kFocal, 1.0, o) * R.transpose();
       out.pair_sigma_rms += cov.trace();
       centroid += p_a;
       ++out.inliers;

@@ -61,7 +61,10 @@ Room MakeRoom() {
 class DriftingWalk {
  public:
   DriftingWalk(const Pose& drift_per_turn, const ScalePyramid& pyramid)
-      : drift_(drift_per_turn), map_(pyramid), room_(MakeRoom()), point_of_(room_.p_w.size(), kNoId),
+      : drift_(drift_per_turn),
+        map_(pyramid),
+        room_(MakeRoom()),
+        point_of_(room_.p_w.size(), kNoId),
         made_at_(room_.p_w.size(), -1) {}
 
   // The estimate's drift at keyframe k (world frame): a share k / 36 of the drift per turn.
@@ -97,7 +100,8 @@ class DriftingWalk {
     }
     f.grid = FeatureGrid(f.keypoints, 0.0, kWidth, 0.0, kHeight);
     const Features features = f;
-    KeyFrame& kf = map_.AddKeyFrame(static_cast<std::int64_t>(k) * 1'000'000'000, T_w_c_estimate.Inverse(), std::move(f));
+    KeyFrame& kf =
+        map_.AddKeyFrame(static_cast<std::int64_t>(k) * 1'000'000'000, T_w_c_estimate.Inverse(), std::move(f));
     const KeyFrameId id = kf.id;
     kf.parent = k > 0 ? id - 1 : kNoId;
     for (int i = 0; i < static_cast<int>(seen.size()); ++i) {
@@ -190,7 +194,8 @@ TEST(LoopCloser, FindsTheRevisitAndSpreadsTheDriftOverTheWalk) {
   double before = 0.0, after = 0.0;
   for (const auto& [id, kf] : map.keyframes()) {
     const Eigen::Vector3d truth = TrueT_w_c(static_cast<int>(id)).translation();
-    before += ((walk.DriftAt(static_cast<int>(id)) * TrueT_w_c(static_cast<int>(id))).translation() - truth).squaredNorm();
+    before +=
+        ((walk.DriftAt(static_cast<int>(id)) * TrueT_w_c(static_cast<int>(id))).translation() - truth).squaredNorm();
     after += (kf.Centre() - truth).squaredNorm();
   }
   EXPECT_LT(after, 0.5 * 0.5 * before) << "the RMS keyframe error at least halves";
@@ -259,7 +264,8 @@ TEST(LoopCloser, SameWalkGivesTheSameCorrection) {
 // seen then is in either map) a new map goes on round the room in a frame off the first by the
 // gap's error, and comes back to where the first began.
 struct TwoMaps {
-  explicit TwoMaps(const Pose& gap, const ScalePyramid& pyramid) : walk(Pose(), pyramid), closer(LoopOptions{}, kIntrinsics, pyramid, 1) {
+  explicit TwoMaps(const Pose& gap, const ScalePyramid& pyramid)
+      : walk(Pose(), pyramid), closer(LoopOptions{}, kIntrinsics, pyramid, 1) {
     for (int k = 0; k < kFirstMapKeyFrames; ++k) walk.Add(k);
     std::lock_guard<std::mutex> lock(mutex);
     closer.Archive(walk.map(), 0);
@@ -273,7 +279,8 @@ struct TwoMaps {
     for (int k = kSecondMapStart; k < kKeyFramesPerTurn + kKeyFramesPerTurn / 4; ++k) {
       const KeyFrameId id = walk.Add(k);
       if (closer.Process(id, walk.map(), mutex)) return -2;  // no loop inside the second map
-      if (closer.Merge(id, walk.map(), 1, atlas, reach, mutex, [&](const MergeOutcome& m) { merged.push_back(m); })) return k;
+      if (closer.Merge(id, walk.map(), 1, atlas, reach, mutex, [&](const MergeOutcome& m) { merged.push_back(m); }))
+        return k;
     }
     return -1;
   }
@@ -311,7 +318,8 @@ TEST(LoopCloser, MergesAnOlderMapWhoseStartItRecognises) {
   EXPECT_EQ(current.t_ns, static_cast<std::int64_t>(k) * 1'000'000'000);
   EXPECT_NEAR(report.merges[0].correction_m, (gap.Inverse() * current.Centre() - current.Centre()).norm(), 1e-6);
   // Every keyframe of both maps is in one map, in the current map's frame: where the gap put it.
-  ASSERT_EQ(map.keyframes().size(), static_cast<size_t>(TwoMaps::kFirstMapKeyFrames + k + 1 - TwoMaps::kSecondMapStart));
+  ASSERT_EQ(map.keyframes().size(),
+            static_cast<size_t>(TwoMaps::kFirstMapKeyFrames + k + 1 - TwoMaps::kSecondMapStart));
   for (const auto& [id, kf] : map.keyframes()) {
     const Eigen::Vector3d expected = (gap * TrueT_w_c(static_cast<int>(kf.t_ns / 1'000'000'000))).translation();
     EXPECT_LT((kf.Centre() - expected).norm(), 1e-6) << "keyframe " << id;

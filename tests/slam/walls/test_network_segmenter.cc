@@ -136,8 +136,8 @@ TEST(NetworkSegmenter, MissesGrowAsWallsAreSmallOrClutteredAtTheSetRates) {
     int width, height;
     bool cluttered;
   };
-  for (const Family& family : {Family{"large", 120, 80, false}, Family{"small", 48, 32, false},
-                               Family{"cluttered", 120, 80, true}}) {
+  for (const Family& family :
+       {Family{"large", 120, 80, false}, Family{"small", 48, 32, false}, Family{"cluttered", 120, 80, true}}) {
     const auto segmenter = MakeNetworkSegmenter(o, 3);
     std::vector<Box> walls;
     for (int k = 0; k < 4; ++k) {
@@ -225,7 +225,7 @@ RgbdFrame BusyFrame(std::int64_t t_ns) {
   Paint(f, {0, 20, 120, 180}, SemanticClass::kWall, 2, 0);
   Paint(f, {120, 20, 200, 180}, SemanticClass::kWall, 3, 1);  // meets wall 0 at a corner
   Paint(f, {210, 20, kWidth, 180}, SemanticClass::kWall, 4, 2);
-  Paint(f, {250, 20, 265, 180}, SemanticClass::kColumn, 5);   // splits wall 2 in two
+  Paint(f, {250, 20, 265, 180}, SemanticClass::kColumn, 5);  // splits wall 2 in two
   Paint(f, {20, 120, 70, 180}, SemanticClass::kFurniture, 6);
   Paint(f, {140, 130, 190, 180}, SemanticClass::kBoardStack, 7);
   Paint(f, {280, 150, 300, 180}, SemanticClass::kClutter, 8);
@@ -233,7 +233,8 @@ RgbdFrame BusyFrame(std::int64_t t_ns) {
 }
 
 bool SameSegmentation(const Segmentation& a, const Segmentation& b) {
-  if (a.kinds != b.kinds || a.region.width() != b.region.width() || a.region.height() != b.region.height()) return false;
+  if (a.kinds != b.kinds || a.region.width() != b.region.width() || a.region.height() != b.region.height())
+    return false;
   return std::equal(a.region.data(), a.region.data() + a.region.width() * a.region.height(), b.region.data());
 }
 
@@ -264,7 +265,8 @@ TEST(NetworkSegmenter, SameSeedAndTimeGiveTheSameOutputWhateverCameBefore) {
   // Flicker: the same view at other times, or with another seed, comes out otherwise.
   int differing = 0;
   for (int i = 0; i < 10; ++i) {
-    differing += SameSegmentation(first, used->Segment(BusyFrame(FrameTime(20 + i)), CameraModel{}, std::nullopt)) ? 0 : 1;
+    differing +=
+        SameSegmentation(first, used->Segment(BusyFrame(FrameTime(20 + i)), CameraModel{}, std::nullopt)) ? 0 : 1;
   }
   EXPECT_GE(differing, 8);
   EXPECT_FALSE(SameSegmentation(first, MakeNetworkSegmenter({}, 12)->Segment(f, CameraModel{}, std::nullopt)));
@@ -355,10 +357,10 @@ PixelCounts WallPixelCounts(const std::string& preset, const std::string& stage,
   PixelCounts counts;
   const auto step_ns = static_cast<std::int64_t>(step_s * 1e9);
   for (std::int64_t t = trajectory.start_ns(); t < trajectory.end_ns(); t += step_ns) {
-    const RgbdFrame f =
-        renderer.Render([&](std::int64_t at) { return trajectory.PoseAt(at); }, t, 1).ToRgbdFrame();
+    const RgbdFrame f = renderer.Render([&](std::int64_t at) { return trajectory.PoseAt(at); }, t, 1).ToRgbdFrame();
     for (int seed = 0; seed < seeds; ++seed) {
-      const Segmentation s = MakeNetworkSegmenter(options, 100 + seed)->Segment(f, renderer.colour_camera(), std::nullopt);
+      const Segmentation s =
+          MakeNetworkSegmenter(options, 100 + seed)->Segment(f, renderer.colour_camera(), std::nullopt);
       for (int v = 0; v < s.region.height(); ++v) {
         for (int u = 0; u < s.region.width(); ++u) {
           const bool truth = f.labels->semantic(u, v) == SemanticClass::kWall, called = IsWallRegion(s, u, v);
@@ -393,9 +395,9 @@ TEST(NetworkSegmenter, DefaultsGiveThePublishedWallIouOnFurnishedRooms) {
     furnished.fn += c.fn;
   }
   const PixelCounts site = WallPixelCounts("cs1", "cs-early", 2.0, kSeeds, {});
-  std::cout << "furnished rooms: wall IoU " << furnished.Iou() << " (FP " << furnished.fp / (furnished.tp + furnished.fp)
-            << ", FN " << furnished.fn / (furnished.tp + furnished.fn) << "); the default scenario's site: " << site.Iou()
-            << "\n";
+  std::cout << "furnished rooms: wall IoU " << furnished.Iou() << " (FP "
+            << furnished.fp / (furnished.tp + furnished.fp) << ", FN " << furnished.fn / (furnished.tp + furnished.fn)
+            << "); the default scenario's site: " << site.Iou() << "\n";
   EXPECT_NEAR(furnished.Iou(), 0.827, 0.02);
   EXPECT_GT(site.Iou(), furnished.Iou());
 }

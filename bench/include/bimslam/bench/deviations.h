@@ -21,10 +21,10 @@ namespace bimslam::bench {
 // height): sample points every 0.25 m along the face within the horizontal field of view, in
 // range, the face turned towards the camera and no other wall of the model in between.
 struct ViewModel {
-  double half_fov_rad = 0.6;     // half the horizontal field of view
+  double half_fov_rad = 0.6;  // half the horizontal field of view
   double min_range_m = 0.3;
-  double max_range_m = 4.0;      // where the depth is still good enough to detect a wall
-  double min_length_m = 1.0;     // of the face in view for the pose to count
+  double max_range_m = 4.0;   // where the depth is still good enough to detect a wall
+  double min_length_m = 1.0;  // of the face in view for the pose to count
   std::vector<std::string> Validate() const;
 };
 
@@ -38,10 +38,10 @@ struct WallDeviation {
   // kSeen: not matched, but a map wall lies on one of its faces (the matcher gave that wall to a
   // coplanar neighbour, or its gates kept it out): built, as far as the map can tell.
   enum class Status { kMatched, kSeen, kNotBuilt, kNotInView } status = Status::kNotInView;
-  int face = 0;                       // the matched face, or the face most in view
+  int face = 0;  // the matched face, or the face most in view
   std::optional<slam::WallId> map_wall;
   std::optional<double> offset_m, angle_deg;  // matched walls: the as-built deviation
-  double in_view_s = 0.0;             // of that face
+  double in_view_s = 0.0;                     // of that face
 };
 const char* ToString(WallDeviation::Status status);
 
@@ -67,8 +67,8 @@ std::optional<PlacedWall> WallInBimFrame(const slam::Result& result, slam::WallI
 // plane, the bim mode's validation gates from `gates`, and an overlap of at least 0.3 m along the
 // wall) are "not built?".
 std::vector<WallDeviation> Deviations(const slam::Result& result, const bim::Model& prior,
-                                      const StampedTrajectory& T_bim_c, const ViewModel& view,
-                                      double min_view_s = 2.0, const slam::BimOptions& gates = {});
+                                      const StampedTrajectory& T_bim_c, const ViewModel& view, double min_view_s = 2.0,
+                                      const slam::BimOptions& gates = {});
 std::string DeviationsJson(const std::vector<WallDeviation>& deviations);
 // bim_matches.json: the alignment (with the rejected ones), each map's confirmed alignment,
 // every match with its score, its wall's as-built deviation and the ends of the part of the

@@ -28,9 +28,9 @@ ErrorStats Statistics(std::vector<double> errors);
 
 struct AteResult {
   ErrorStats stats;
-  Pose T_reference_estimate;           // the alignment applied (identity without alignment)
-  std::vector<std::int64_t> t_ns;      // per matched pose
-  std::vector<double> errors_m;        // translation error per matched pose (ATE over time)
+  Pose T_reference_estimate;       // the alignment applied (identity without alignment)
+  std::vector<std::int64_t> t_ns;  // per matched pose
+  std::vector<double> errors_m;    // translation error per matched pose (ATE over time)
 };
 
 enum class Alignment { kSe3, kNone };
@@ -44,8 +44,8 @@ AteResult ComputeAte(const StampedTrajectory& reference, const StampedTrajectory
 // Relative translation error between pose pairs `delta` apart: in metres travelled along the
 // reference (error per metre) or in seconds (error per second).
 enum class RpeUnit { kMetres, kSeconds };
-ErrorStats ComputeRpe(const StampedTrajectory& reference, const StampedTrajectory& estimate, double delta,
-                      RpeUnit unit, double max_difference_s = 0.01);
+ErrorStats ComputeRpe(const StampedTrajectory& reference, const StampedTrajectory& estimate, double delta, RpeUnit unit,
+                      double max_difference_s = 0.01);
 
 // Fraction of `frames` that have an estimated pose; below 0.5 a run counts as failed.
 double TrackedFraction(size_t estimated_poses, size_t frames);

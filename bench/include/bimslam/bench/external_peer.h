@@ -63,7 +63,7 @@ std::string FindPeerFile(const std::string& name);
 struct ResolvedPeer {
   PeerFile file;
   std::string root;
-  std::string program;  // the command's first word, found (FindExecutable)
+  std::string program;                       // the command's first word, found (FindExecutable)
   std::map<std::string, std::string> paths;  // exe and every `files` entry, absolute
 };
 // Throws one InputError naming the peer file and what is missing (the root's variable unset,

@@ -63,10 +63,10 @@ struct MapErrorOptions {
 };
 
 struct MapError {
-  ErrorStats stats;             // nearest-neighbour distances of the counted points (m)
-  size_t points = 0;            // map points given
-  size_t inliers = 0;           // points within max_distance_m (all points without a limit)
-  double inlier_fraction = 0.0; // inliers / points (0 for an empty map)
+  ErrorStats stats;              // nearest-neighbour distances of the counted points (m)
+  size_t points = 0;             // map points given
+  size_t inliers = 0;            // points within max_distance_m (all points without a limit)
+  double inlier_fraction = 0.0;  // inliers / points (0 for an empty map)
   bool valid() const { return stats.count > 0; }
 };
 

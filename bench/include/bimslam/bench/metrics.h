@@ -16,10 +16,10 @@ struct RunResult;
 // The paper's runtime table. fps is RunResult::fps (every mode has it); these come from the
 // SLAM's own timers and stay nullopt for the odometry peers.
 struct RuntimeStats {
-  std::optional<double> align_ms;       // the initial BIM alignment, once
-  std::optional<double> match_ms_mean;  // continuous wall matching, per call
+  std::optional<double> align_ms;         // the initial BIM alignment, once
+  std::optional<double> match_ms_mean;    // continuous wall matching, per call
   std::optional<double> relabel_ms_mean;  // matches moved along their planes, per BIM update
-  std::optional<double> opt_ms_mean;    // BIM-constrained optimisation, per call
+  std::optional<double> opt_ms_mean;      // BIM-constrained optimisation, per call
   std::optional<size_t> opt_calls;
   // The SLAM modes' stages, per frame (extraction, the whole frame, wall segmentation and
   // plane detection) and per keyframe (local BA).

@@ -19,7 +19,7 @@ namespace bimslam::bench {
 struct OverviewPath {
   std::vector<Eigen::Vector3d> points;  // world frame
   Rgb8 colour;
-  std::string label;                    // for the legend
+  std::string label;  // for the legend
 };
 
 // A trajectory's camera positions, moved by T_world_trajectory (e.g. the ATE alignment).

@@ -80,18 +80,18 @@ std::string NonFaceLabelOfVoteKey(std::int64_t key);
 struct DetectionTolerance {
   double noise_per_m = 0.08 / (424.0 * 0.05);  // k, the D435i at 848x480
   double band_sigmas = 3.0;
-  double min_offset_m = 0.01;      // the detector's min_inlier_band_m
-  double lever_arm_m = 0.2;        // half of min(min_length_m, min_height_m)
-  double max_angle_deg = 8.0;      // the walls' associate_angle_deg
-  double min_label_share = 0.5;    // of a detection's votes, for its majority label
+  double min_offset_m = 0.01;    // the detector's min_inlier_band_m
+  double lever_arm_m = 0.2;      // half of min(min_length_m, min_height_m)
+  double max_angle_deg = 8.0;    // the walls' associate_angle_deg
+  double min_label_share = 0.5;  // of a detection's votes, for its majority label
   // A face is in view with at least this many labelled pixels of valid depth up to max_depth_m:
   // the smallest region the detector can fit alone, min_points samples at sample_stride.
   size_t min_face_pixels = 600;
-  double max_depth_m = 6.0;        // the detector's max_depth_m
+  double max_depth_m = 6.0;  // the detector's max_depth_m
   std::vector<std::string> Validate() const;
 
-  double OffsetAt(double z) const;     // m, at depth z (m)
-  double AngleDegAt(double z) const;   // deg, at depth z
+  double OffsetAt(double z) const;    // m, at depth z (m)
+  double AngleDegAt(double z) const;  // deg, at depth z
 
   // From the simulated sensor's depth imager and the SLAM's wall options.
   static DetectionTolerance For(const sim::DepthImagerProfile& depth, const slam::WallsOptions& walls);
@@ -120,7 +120,7 @@ struct DetectionOutcome {
   // min_label_share), a NonFaceLabelOfVoteKey name (most of it is on that), "unlabelled".
   std::string not_a_wall_label;
   double label_share = 0.0;
-  double depth_m = 0.0;          // the detection centroid's z
+  double depth_m = 0.0;                       // the detection centroid's z
   std::optional<double> angle_deg, offset_m;  // against the majority face, when there is one
   double angle_tolerance_deg = 0.0, offset_tolerance_m = 0.0;
   DetectionOutcomeKind kind = DetectionOutcomeKind::kNotAWall;
@@ -128,11 +128,11 @@ struct DetectionOutcome {
 
 struct WallDetectionResult {
   size_t frames = 0, detections = 0, true_positives = 0;
-  size_t not_a_wall = 0, wrong_plane = 0;  // the false positives by cause
+  size_t not_a_wall = 0, wrong_plane = 0;             // the false positives by cause
   std::map<std::string, size_t> not_a_wall_by_label;  // DetectionOutcome::not_a_wall_label
   size_t faces_in_view = 0, faces_found = 0;
-  std::optional<double> precision;  // nullopt without detections
-  std::optional<double> recall;     // nullopt without faces in view
+  std::optional<double> precision;         // nullopt without detections
+  std::optional<double> recall;            // nullopt without faces in view
   std::vector<DetectionOutcome> outcomes;  // every detection, in order
 };
 
@@ -173,8 +173,8 @@ struct UnlabelledMapWall {
 };
 
 struct MapWallPlaneErrors {
-  size_t walls = 0;       // map walls (floors left out)
-  size_t unlabelled = 0;  // of them, without a majority as-built face
+  size_t walls = 0;                                   // map walls (floors left out)
+  size_t unlabelled = 0;                              // of them, without a majority as-built face
   std::map<std::string, size_t> unlabelled_by_label;  // as DetectionOutcome::not_a_wall_label
   std::vector<UnlabelledMapWall> unlabelled_walls;
   std::vector<MapWallPlaneError> scored;  // the others, in map order

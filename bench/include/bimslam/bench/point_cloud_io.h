@@ -16,8 +16,7 @@ enum class PlyEncoding { kBinaryLittleEndian, kAscii };
 // colours is empty or one per point (asserted). Throws InputError naming the path when the file
 // cannot be written.
 void WritePointCloudPly(const std::string& path, const std::vector<Eigen::Vector3d>& points,
-                        const std::vector<Rgb8>& colours = {},
-                        PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian);
+                        const std::vector<Rgb8>& colours = {}, PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian);
 
 // The PLY file's bytes, as WritePointCloudPly writes them.
 std::string PointCloudPly(const std::vector<Eigen::Vector3d>& points, const std::vector<Rgb8>& colours = {},

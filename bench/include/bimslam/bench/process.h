@@ -29,10 +29,10 @@ struct ProcessOptions {
 struct ProcessOutcome {
   enum class Kind { kExited, kSignalled, kTimedOut, kNotStarted };
   Kind kind = Kind::kNotStarted;
-  int exit_code = 0;   // kExited
-  int signal = 0;      // kSignalled
+  int exit_code = 0;     // kExited
+  int signal = 0;        // kSignalled
   double seconds = 0.0;  // wall time
-  std::string error;   // kNotStarted: why (the log or folder could not be opened, exec failed)
+  std::string error;     // kNotStarted: why (the log or folder could not be opened, exec failed)
   bool ok() const { return kind == Kind::kExited && exit_code == 0; }
 };
 

@@ -34,8 +34,8 @@ struct ScoredLoop {
   double t_s = 0.0, loop_t_s = 0.0;  // the current and the older keyframe's times
   int inliers = 0;
   double correction_m = 0.0, correction_deg = 0.0;  // how far it moved the current keyframe
-  std::optional<double> error_m, error_deg;  // nullopt: no truth at one of the times
-  bool correct = false;  // within the bounds (see ScoreLoops)
+  std::optional<double> error_m, error_deg;         // nullopt: no truth at one of the times
+  bool correct = false;                             // within the bounds (see ScoreLoops)
 };
 
 // The loop closure's counts and timings (slam::LoopReport) and its loops judged.
@@ -157,10 +157,8 @@ SequenceStats DescribeScenario(const Scenario& scenario);
 // a map, detections.csv when it detects walls). An external peer's mode ("external:NAME",
 // external_peer.h) runs its program on an export of the same frames in out_dir (a temporary
 // folder without one), with peer.log and the program's work/ folder beside the outputs.
-RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run_index,
-                      const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
-                      const std::string& out_dir, const Progress& progress = {});
-
+RunResult RunScenario(const Scenario& scenario, const std::string& mode, int run_index, const sim::EmbreeDevice& device,
+                      const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress = {});
 
 }  // namespace bimslam::bench
 

@@ -56,7 +56,7 @@ struct SweepCell {
   std::string mode;
   int seed = 1;  // suite seed S >= 1: run index S-1, the sensor-noise seed scenario seed + S-1
   std::vector<std::pair<std::string, std::string>> grid;  // this cell's grid values, in axis order
-  std::vector<std::string> overrides;  // set, then grid, as "key=value" (what --set takes)
+  std::vector<std::string> overrides;                     // set, then grid, as "key=value" (what --set takes)
   int run_index() const { return seed - 1; }
 };
 

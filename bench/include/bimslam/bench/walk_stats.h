@@ -26,13 +26,13 @@
 namespace bimslam::bench {
 
 struct WalkStatsOptions {
-  double window_s = 0.5;              // angular rate and speed over windows of this length (motion capture jitter averages out)
-  double patch_fraction = 0.2;        // the central patch: this share of the width and the height
-  double min_patch_valid = 0.3;       // a patch with fewer valid depths has no facing distance
-  double fill_threshold = 0.8;        // a frame is "filled" when one plane covers more than this
-  double plane_threshold_m = 0.02;    // RgbdPlane's fit threshold at 1 m (grows as z^2 with its error model)
-  double sensor_error_a = 0.0075;     // RgbdPlane's quadratic depth error, sigma = a z^2 (m^-1)
-  int plane_blocks_across = 16;       // RgbdPlane's block: the image width over this
+  double window_s = 0.5;  // angular rate and speed over windows of this length (motion capture jitter averages out)
+  double patch_fraction = 0.2;           // the central patch: this share of the width and the height
+  double min_patch_valid = 0.3;          // a patch with fewer valid depths has no facing distance
+  double fill_threshold = 0.8;           // a frame is "filled" when one plane covers more than this
+  double plane_threshold_m = 0.02;       // RgbdPlane's fit threshold at 1 m (grows as z^2 with its error model)
+  double sensor_error_a = 0.0075;        // RgbdPlane's quadratic depth error, sigma = a z^2 (m^-1)
+  int plane_blocks_across = 16;          // RgbdPlane's block: the image width over this
   double vertical_tolerance_deg = 15.0;  // a plane is vertical when its normal is this close to level
   std::vector<std::string> Validate() const;
 };
@@ -41,7 +41,7 @@ struct WalkStatsOptions {
 struct ViewStats {
   std::int64_t t_ns = 0;
   std::optional<double> facing_distance_m;  // none: too little valid depth in the central patch
-  double largest_plane_share = 0.0;          // of every pixel of the image
+  double largest_plane_share = 0.0;         // of every pixel of the image
   size_t keypoints = 0;
   std::optional<double> vertical_keypoint_share;  // none: no up known, or no keypoints
 };
@@ -57,9 +57,9 @@ struct WalkStats {
   std::string name;
   Distribution angular_rate_deg_s, speed_m_s;
   Distribution facing_distance_m, largest_plane_share, keypoints, vertical_keypoint_share;
-  size_t frames = 0;                 // frames measured for view and texture
-  double filled_frame_share = 0.0;   // frames whose largest plane covers > fill_threshold
-  std::vector<ViewStats> views;      // per measured frame, in time order
+  size_t frames = 0;                // frames measured for view and texture
+  double filled_frame_share = 0.0;  // frames whose largest plane covers > fill_threshold
+  std::vector<ViewStats> views;     // per measured frame, in time order
 };
 
 // Angular rate (deg/s) and speed (m/s) over consecutive windows of window_s: from each window's
@@ -84,7 +84,8 @@ class ViewMeter {
 // Collects frames and poses into WalkStats.
 class WalkStatsCollector {
  public:
-  explicit WalkStatsCollector(std::string name, WalkStatsOptions options = {}) : name_(std::move(name)), options_(options) {}
+  explicit WalkStatsCollector(std::string name, WalkStatsOptions options = {})
+      : name_(std::move(name)), options_(options) {}
   void AddView(const ViewStats& v) { views_.push_back(v); }
   void SetPoses(StampedTrajectory poses) { poses_ = std::move(poses); }
   WalkStats Finish() const;

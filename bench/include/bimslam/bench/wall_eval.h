@@ -32,11 +32,11 @@
 namespace bimslam::bench {
 
 struct WallMatchRecord {
-  std::string detected_id;                 // the SLAM's id of the detected (map) wall
-  std::optional<size_t> truth_wall;        // from the pixel labels; nullopt: not a BIM wall
-  int truth_face = 0;                      // +1 / -1; 0 when unknown (any face is right)
-  std::optional<size_t> predicted_wall;    // nullopt: not matched
-  int predicted_face = 0;                  // +1 / -1 for the BIM face it was matched to
+  std::string detected_id;               // the SLAM's id of the detected (map) wall
+  std::optional<size_t> truth_wall;      // from the pixel labels; nullopt: not a BIM wall
+  int truth_face = 0;                    // +1 / -1; 0 when unknown (any face is right)
+  std::optional<size_t> predicted_wall;  // nullopt: not matched
+  int predicted_face = 0;                // +1 / -1 for the BIM face it was matched to
   // The face of the true plane (WallLabelVotes::CoplanarMajority), for precision_coplanar;
   // nullopt: not on a BIM wall's plane. Unset, the truth above stands for it.
   std::optional<size_t> plane_wall;
@@ -68,11 +68,12 @@ struct WallMatchingResult {
   // those on no BIM wall (furniture, a board stack).
   size_t matched_spread = 0, matched_not_a_wall = 0;
   std::optional<double> precision, precision_coplanar;  // nullopt when nothing was matched
-  std::optional<double> match_rate;                      // nullopt when nothing was detected
-  std::vector<WallMatchOutcome> walls;                   // one per record, in order
+  std::optional<double> match_rate;                     // nullopt when nothing was detected
+  std::vector<WallMatchOutcome> walls;                  // one per record, in order
 };
 
-bool FacesCoplanar(const bim::Wall& a, int face_a, const bim::Wall& b, int face_b, const CoplanarTolerance& tolerance = {});
+bool FacesCoplanar(const bim::Wall& a, int face_a, const bim::Wall& b, int face_b,
+                   const CoplanarTolerance& tolerance = {});
 
 // Wall indices in the records must index plan.walls (asserted).
 WallMatchingResult ScoreWallMatching(const std::vector<WallMatchRecord>& records, const bim::Model& plan,

@@ -11,7 +11,7 @@
 namespace bimslam::bim {
 
 struct Storey {
-  std::string id;    // IFC GlobalId of the IfcBuildingStorey, or the name used in CSV/JSON
+  std::string id;  // IFC GlobalId of the IfcBuildingStorey, or the name used in CSV/JSON
   std::string name;
   double elevation = 0.0;  // m
 };

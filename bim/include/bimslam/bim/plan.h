@@ -29,10 +29,10 @@ struct PlanMark {
 };
 
 struct PlanOptions {
-  int max_size_px = 1600;     // longer side of the drawing area, excluding margins
+  int max_size_px = 1600;  // longer side of the drawing area, excluding margins
   int margin_px = 60;
   bool show_ids = true;
-  std::string title;          // drawn at the top; empty: the model's source file name
+  std::string title;            // drawn at the top; empty: the model's source file name
   std::vector<PlanPath> paths;  // drawn over the walls, with a legend
   std::vector<PlanMark> marks;  // drawn over the walls and paths (PNG)
   std::vector<std::string> Validate() const;

@@ -38,10 +38,10 @@ struct Wall {
   std::string name;  // human-readable, may be empty
   Eigen::Vector3d start = Eigen::Vector3d::Zero();
   Eigen::Vector3d end = Eigen::Vector3d::UnitX();
-  double height = 3.0;      // m
-  double thickness = 0.2;   // m
+  double height = 3.0;                                // m
+  double thickness = 0.2;                             // m
   Eigen::Vector3d normal = Eigen::Vector3d::UnitY();  // horizontal, unit, left of start -> end
-  std::string storey;       // storey id (empty when the source has none)
+  std::string storey;                                 // storey id (empty when the source has none)
   std::vector<Opening> openings;
 
   double base_elevation() const { return start.z(); }

@@ -30,12 +30,11 @@ struct SceneOptions {
   double not_built_fraction = 0.0;        // of the remaining walls, chosen at random
   std::vector<std::string> partial;       // wall ids built only in part
   double partial_fraction = 0.0;
-  double clutter_density = 1.0;           // 0: bare walls and slabs only
+  double clutter_density = 1.0;  // 0: bare walls and slabs only
   std::vector<std::string> Validate() const;
 };
 
 // Throws InputError for a plan with no walls, unknown wall ids or invalid options.
-Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces,
-                 const SceneOptions& options);
+Scene BuildScene(const bim::Model& plan, const std::vector<Space>& spaces, const SceneOptions& options);
 
 }  // namespace bimslam::scenes

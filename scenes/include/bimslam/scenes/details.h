@@ -19,9 +19,9 @@ namespace bimslam::scenes {
 inline constexpr const char* kDetailMeshPrefix = "detail/";
 
 struct DetailCount {
-  std::string kind;         // e.g. "socket", "chalk-line"
-  SemanticClass semantic;   // the class its pixels carry
-  size_t count = 0;         // items (instances), not meshes
+  std::string kind;        // e.g. "socket", "chalk-line"
+  SemanticClass semantic;  // the class its pixels carry
+  size_t count = 0;        // items (instances), not meshes
 };
 
 // The scene's details per kind, sorted by kind.

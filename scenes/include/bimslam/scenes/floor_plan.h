@@ -14,10 +14,10 @@
 namespace bimslam::scenes {
 
 struct FloorPlanOptions {
-  double area_m2 = 100.0;     // footprint (wall centre lines)
-  int spaces = 4;             // rooms + corridor
-  int walls = 13;             // target wall count (BIM wall segments)
-  double storey_height = 0.0; // 0: drawn from [2.6, 3.2] m
+  double area_m2 = 100.0;      // footprint (wall centre lines)
+  int spaces = 4;              // rooms + corridor
+  int walls = 13;              // target wall count (BIM wall segments)
+  double storey_height = 0.0;  // 0: drawn from [2.6, 3.2] m
   std::uint64_t seed = 1;
   std::vector<std::string> Validate() const;
 };

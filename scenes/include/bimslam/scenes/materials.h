@@ -21,22 +21,22 @@ enum class MaterialKind {
   kFormworkPlywood,
   kScreed,
   kTiles,
-  kMetal,      // studs, scaffold tubes, ducts, cable trays
-  kWood,       // furniture, pallets
-  kPlastic,    // buckets, sockets, signs
-  kPrint,      // posters and signs: busy printed patterns
-  kGlass,      // windows: specular, transparent to depth
+  kMetal,    // studs, scaffold tubes, ducts, cable trays
+  kWood,     // furniture, pallets
+  kPlastic,  // buckets, sockets, signs
+  kPrint,    // posters and signs: busy printed patterns
+  kGlass,    // windows: specular, transparent to depth
   // Surface details (details.h):
-  kFitting,    // white plastic of sockets, switches, boxes
-  kDocument,   // printed paper: notices, room signs, labels
-  kRadiator,   // white enamel panel with vertical channels
-  kSignalRed,  // extinguishers and safety signs
-  kChalk,      // snapped chalk lines
-  kSprayPaint, // sprayed site markings
-  kTape,       // adhesive tape
-  kScuff,      // rub and scuff marks on paint
-  kCork,       // notice boards
-  kRubber,     // black cable sheaths, plugs, open tie holes
+  kFitting,      // white plastic of sockets, switches, boxes
+  kDocument,     // printed paper: notices, room signs, labels
+  kRadiator,     // white enamel panel with vertical channels
+  kSignalRed,    // extinguishers and safety signs
+  kChalk,        // snapped chalk lines
+  kSprayPaint,   // sprayed site markings
+  kTape,         // adhesive tape
+  kScuff,        // rub and scuff marks on paint
+  kCork,         // notice boards
+  kRubber,       // black cable sheaths, plugs, open tie holes
   kCeilingTile,  // suspended ceilings of finished offices: fissured mineral tiles in a T-bar grid
 };
 inline constexpr int kMaterialKindCount = 23;

@@ -20,23 +20,22 @@ const char* ToString(Stage stage);
 bool ParseStage(const std::string& text, Stage* stage);
 
 struct Material {
-  std::string name;            // e.g. "bare-concrete"
-  Image<Rgb8> texture;         // albedo, tiled over surfaces
-  double texel_size_m = 0.005; // edge of one texel on the surface: physical texture density
-  double ir_reflectance = 0.6; // at the D435i's 850 nm projector/emitter, 0..1
-  double specularity = 0.05;   // 0 matte .. 1 mirror; high values drop stereo depth
+  std::string name;             // e.g. "bare-concrete"
+  Image<Rgb8> texture;          // albedo, tiled over surfaces
+  double texel_size_m = 0.005;  // edge of one texel on the surface: physical texture density
+  double ir_reflectance = 0.6;  // at the D435i's 850 nm projector/emitter, 0..1
+  double specularity = 0.05;    // 0 matte .. 1 mirror; high values drop stereo depth
 };
 
 // What a group of triangles is. face: +1 (A, the side the BIM wall's normal points to),
 // -1 (B), 0 (not a wall face: ends, top, reveals, or not a wall at all).
 struct SurfaceLabel {
   SemanticClass semantic = SemanticClass::kUnknown;
-  std::uint32_t instance = 0;  // one physical object (a wall, a desk, a pipe run)
+  std::uint32_t instance = 0;    // one physical object (a wall, a desk, a pipe run)
   std::int32_t wall_index = -1;  // index into Scene::plan.walls, -1 when not a BIM wall
   std::int8_t face = 0;
   bool operator==(const SurfaceLabel& o) const {
-    return semantic == o.semantic && instance == o.instance && wall_index == o.wall_index &&
-           face == o.face;
+    return semantic == o.semantic && instance == o.instance && wall_index == o.wall_index && face == o.face;
   }
 };
 
@@ -60,8 +59,8 @@ struct Light {
   std::string name;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Vector3d direction = -Eigen::Vector3d::UnitZ();  // for spot and directional lights
-  Eigen::Vector3d colour = Eigen::Vector3d::Ones();        // linear RGB, 0..1
-  double intensity = 1.0;  // candela for point/spot, lux for directional (glTF's units)
+  Eigen::Vector3d colour = Eigen::Vector3d::Ones();       // linear RGB, 0..1
+  double intensity = 1.0;                                 // candela for point/spot, lux for directional (glTF's units)
 };
 
 // How one BIM wall stands on site.
@@ -69,11 +68,11 @@ struct WallBuild {
   enum class State { kAsPlanned, kDeviated, kPartial, kMissing };
   std::string bim_id;
   State state = State::kAsPlanned;
-  double offset_m = 0.0;    // along the planned normal
-  double angle_rad = 0.0;   // about the vertical through the planned centroid, CCW
+  double offset_m = 0.0;               // along the planned normal
+  double angle_rad = 0.0;              // about the vertical through the planned centroid, CCW
   double built_length_fraction = 1.0;  // partial walls: how much of the length stands
   double built_height_fraction = 1.0;  // and how high
-  bool studs_only = false;  // cs-mid: a partition that is only its metal studs so far
+  bool studs_only = false;             // cs-mid: a partition that is only its metal studs so far
 };
 const char* ToString(WallBuild::State state);
 
@@ -89,7 +88,7 @@ struct Space {
 };
 
 struct Scene {
-  bim::Model plan;            // the as-planned walls the scene was built from
+  bim::Model plan;  // the as-planned walls the scene was built from
   Stage stage = Stage::kFinished;
   std::uint64_t seed = 0;
   std::vector<Material> materials;

@@ -31,8 +31,7 @@ Building LoadBuilding(const std::string& preset, const std::string& bim_path, co
 // named `spaces`) and their doors, else (a BIM without spaces) across the footprint's diagonal; exactly path_length_m long in
 // duration_s when a length is given, else cut at duration_s (0: whole). The walk keeps its
 // corners clear of the scene's walls and looks around at them.
-Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints,
-                     const WalkOptions& walk, double path_length_m, double duration_s,
-                     const std::vector<std::string>& spaces = {});
+Trajectory WalkScene(const scenes::Scene& scene, const std::vector<Eigen::Vector2d>& waypoints, const WalkOptions& walk,
+                     double path_length_m, double duration_s, const std::vector<std::string>& spaces = {});
 
 }  // namespace bimslam::sim

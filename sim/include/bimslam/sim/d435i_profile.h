@@ -21,16 +21,16 @@ struct DepthImagerProfile {
   double fy = 424.0;
   double cx = 423.5;
   double cy = 239.5;
-  double baseline_m = 0.050;           // left to right imager (structured light: to projector)
-  double subpixel_sigma_px = 0.08;     // RMS disparity noise
-  int disparity_search_px = 126;       // larger disparities (too close) are invalid
+  double baseline_m = 0.050;        // left to right imager (structured light: to projector)
+  double subpixel_sigma_px = 0.08;  // RMS disparity noise
+  int disparity_search_px = 126;    // larger disparities (too close) are invalid
   double depth_unit_m = 0.001;
   double rate_hz = 30.0;
-  double dropout_start_m = 4.0;        // beyond this the return weakens and pixels drop out
-  double dropout_per_m = 0.12;         // added dropout probability per metre past the start
-  double max_range_m = 10.0;           // nothing valid beyond
-  double min_ir_reflectance = 0.08;    // darker surfaces give no depth
-  double max_specularity = 0.8;        // shinier surfaces give no depth
+  double dropout_start_m = 4.0;      // beyond this the return weakens and pixels drop out
+  double dropout_per_m = 0.12;       // added dropout probability per metre past the start
+  double max_range_m = 10.0;         // nothing valid beyond
+  double min_ir_reflectance = 0.08;  // darker surfaces give no depth
+  double max_specularity = 0.8;      // shinier surfaces give no depth
 };
 
 struct ColourCameraProfile {
@@ -42,16 +42,16 @@ struct ColourCameraProfile {
   double cy = 239.5;
   // Colour camera centre in the depth camera frame (x right): ~15 mm to the side.
   Eigen::Vector3d t_depth_colour = Eigen::Vector3d(0.015, 0.0, 0.0);
-  double rolling_shutter_s = 0.0165;   // first to last row
+  double rolling_shutter_s = 0.0165;  // first to last row
   double exposure_s = 0.008;
-  double read_noise_dn = 1.5;          // digital numbers RMS
-  double full_well_e = 6000.0;         // electrons at saturation (shot noise)
+  double read_noise_dn = 1.5;   // digital numbers RMS
+  double full_well_e = 6000.0;  // electrons at saturation (shot noise)
 };
 
 struct ImuProfile {
   double rate_hz = 200.0;
-  double gyro_noise_density = 2.44e-4;   // rad/s/sqrt(Hz)
-  double accel_noise_density = 1.47e-3;  // m/s^2/sqrt(Hz)
+  double gyro_noise_density = 2.44e-4;     // rad/s/sqrt(Hz)
+  double accel_noise_density = 1.47e-3;    // m/s^2/sqrt(Hz)
   double gyro_bias_random_walk = 1.0e-5;   // rad/s^2/sqrt(Hz)
   double accel_bias_random_walk = 1.0e-4;  // m/s^3/sqrt(Hz)
   // The turn-on bias, drawn once per run (each axis N(0, sigma)); the random walk starts from

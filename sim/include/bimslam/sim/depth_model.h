@@ -17,9 +17,7 @@
 namespace bimslam::sim {
 
 // Smallest measurable depth: the disparity search range's limit f*b/d_max.
-inline double MinDepth(const DepthImagerProfile& p) {
-  return p.fx * p.baseline_m / p.disparity_search_px;
-}
+inline double MinDepth(const DepthImagerProfile& p) { return p.fx * p.baseline_m / p.disparity_search_px; }
 
 // RMS depth error at depth z from the subpixel disparity noise.
 inline double DepthErrorRms(const DepthImagerProfile& p, double z) {
@@ -28,9 +26,7 @@ inline double DepthErrorRms(const DepthImagerProfile& p, double z) {
 
 // Width in pixels of the band at the left edge of the left imager that the right imager cannot
 // see, for a scene at depth z: the disparity b*f/z.
-inline double LeftInvalidBandPx(const DepthImagerProfile& p, double z) {
-  return p.fx * p.baseline_m / z;
-}
+inline double LeftInvalidBandPx(const DepthImagerProfile& p, double z) { return p.fx * p.baseline_m / z; }
 
 // Probability that a valid-looking return at depth z is dropped (range falloff).
 inline double DropoutProbability(const DepthImagerProfile& p, double z) {
@@ -69,8 +65,7 @@ inline float MeasureDepthWith(const DepthImagerProfile& p, double z, double ir_r
 // The same, drawing from rng: every random number in a fixed order whatever the outcome, so
 // that one pixel's validity never shifts the noise of the next (determinism across small scene
 // changes).
-inline float MeasureDepth(const DepthImagerProfile& p, double z, double ir_reflectance,
-                          double specularity, Rng& rng) {
+inline float MeasureDepth(const DepthImagerProfile& p, double z, double ir_reflectance, double specularity, Rng& rng) {
   const double noise = StandardNormal(rng);
   const double drop = UniformUnit(rng);
   return MeasureDepthWith(p, z, ir_reflectance, specularity, noise, drop);

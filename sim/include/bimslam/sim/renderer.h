@@ -60,9 +60,9 @@ class WorkerPool {
 
 struct RenderOptions {
   SensorProfile profile;
-  bool noise = true;          // off: exact depth (still quantised) and noiseless colour
+  bool noise = true;  // off: exact depth (still quantised) and noiseless colour
   bool flying_pixels = true;
-  double ambient = 0.3;       // fraction of the light that reaches every surface
+  double ambient = 0.3;  // fraction of the light that reaches every surface
   // Instants over the colour exposure averaged for motion blur (1: none; each costs a ray cast).
   int motion_blur_samples = 1;
   std::vector<std::string> Validate() const;
@@ -70,11 +70,11 @@ struct RenderOptions {
 
 struct RenderedFrame {
   std::int64_t t_ns = 0;
-  Pose T_w_depth;             // depth camera at t_ns (global shutter)
-  Pose T_w_colour;            // colour camera at its first row's time
-  Image<float> depth;         // depth imager, metres, NaN where invalid
-  Image<float> depth_gt;      // depth imager, exact, NaN where nothing is hit
-  Image<float> depth_aligned; // measured depth registered to the colour camera
+  Pose T_w_depth;                 // depth camera at t_ns (global shutter)
+  Pose T_w_colour;                // colour camera at its first row's time
+  Image<float> depth;             // depth imager, metres, NaN where invalid
+  Image<float> depth_gt;          // depth imager, exact, NaN where nothing is hit
+  Image<float> depth_aligned;     // measured depth registered to the colour camera
   Image<float> depth_aligned_gt;  // exact depth along the colour camera's rays
   Image<Rgb8> colour;
   PixelLabels labels_depth;

@@ -38,18 +38,18 @@
 namespace bimslam::sim {
 
 struct WalkOptions {
-  double peak_speed = 0.45;        // m/s: cruise on straights (each varies by +-15 %, within 0.6)
-  double peak_turn_rate = 0.9;     // rad/s: turns on the spot, rounded corners, look-arounds
-  double eye_height = 1.5;         // m above the floor
-  double gaze_pitch = 0.12;        // rad, looking slightly down
-  double bob_amplitude = 0.012;    // m, vertical, at 0.45 m/s (proportional to the speed)
-  double step_frequency = 1.8;     // Hz
-  double sway_amplitude = 0.02;    // rad of roll at half the step frequency, at 0.45 m/s
-  double look_amplitude = 1.2;     // rad: largest look-around away from the way ahead while
-                                   // walking (twice that, at most 2.6, while standing); 0: none
-  double look_period_s = 9.0;      // mean time from one look-around to the next
-  double pause_s = 1.5;            // s standing at each stop of Walk (WalkFor fills its spare time)
-  double corner_cut_m = 1.0;       // m: how far before a corner its blend may start
+  double peak_speed = 0.45;      // m/s: cruise on straights (each varies by +-15 %, within 0.6)
+  double peak_turn_rate = 0.9;   // rad/s: turns on the spot, rounded corners, look-arounds
+  double eye_height = 1.5;       // m above the floor
+  double gaze_pitch = 0.12;      // rad, looking slightly down
+  double bob_amplitude = 0.012;  // m, vertical, at 0.45 m/s (proportional to the speed)
+  double step_frequency = 1.8;   // Hz
+  double sway_amplitude = 0.02;  // rad of roll at half the step frequency, at 0.45 m/s
+  double look_amplitude = 1.2;   // rad: largest look-around away from the way ahead while
+                                 // walking (twice that, at most 2.6, while standing); 0: none
+  double look_period_s = 9.0;    // mean time from one look-around to the next
+  double pause_s = 1.5;          // s standing at each stop of Walk (WalkFor fills its spare time)
+  double corner_cut_m = 1.0;     // m: how far before a corner its blend may start
   // Where a person points a camera (with a scene): away from a wall that would fill the view,
   // by the least turn (at most this, rad) that brings the room, a door or a corner into it;
   // the turn starts before the wall comes into view, as a person's gaze leads. 0: the camera
@@ -59,14 +59,14 @@ struct WalkOptions {
   // Stress options, off by default: look-arounds that inspect a wall close up (hold the view
   // on a wall point at most this far, m, with nothing else in view, and no gaze seek). 0: off.
   double inspect_walls_m = 0.0;
-  std::uint64_t seed = 1;          // speed variations, look-around choices and the wander
+  std::uint64_t seed = 1;  // speed variations, look-around choices and the wander
   std::vector<std::string> Validate() const;
 };
 
 struct MotionState {
   Pose T_w_c;
-  Eigen::Vector3d velocity_w = Eigen::Vector3d::Zero();      // m/s
-  Eigen::Vector3d acceleration_w = Eigen::Vector3d::Zero();  // m/s^2
+  Eigen::Vector3d velocity_w = Eigen::Vector3d::Zero();          // m/s
+  Eigen::Vector3d acceleration_w = Eigen::Vector3d::Zero();      // m/s^2
   Eigen::Vector3d angular_velocity_c = Eigen::Vector3d::Zero();  // rad/s, in the camera frame
 };
 
@@ -85,8 +85,7 @@ class Trajectory {
   // early (wherever it is then). With a scene (optional), corners keep >= 0.3 m from its walls
   // and door centres stay on the path, and look-arounds aim at its walls.
   static Trajectory Walk(const std::vector<Eigen::Vector3d>& floor_points, const WalkOptions& options,
-                         std::int64_t start_ns = 0, double max_duration_s = 0.0,
-                         const scenes::Scene* scene = nullptr);
+                         std::int64_t start_ns = 0, double max_duration_s = 0.0, const scenes::Scene* scene = nullptr);
 
   // A walk along the points (repeated there and back as often as needed) of exactly
   // `path_length_m`, lasting `duration_s`: the cruise speed (0.15-0.6 m/s) is chosen so that
@@ -109,11 +108,11 @@ class Trajectory {
 
   // Pieces of the path (public for the implementation's helpers; not part of the API).
   struct Piece {
-    double s0 = 0.0, length = 0.0;    // arc length at the start (from the walk's start), length
+    double s0 = 0.0, length = 0.0;  // arc length at the start (from the walk's start), length
     Eigen::Vector2d start = Eigen::Vector2d::Zero();
-    double heading0 = 0.0;            // rad, unwrapped
-    double turn = 0.0;                // rad over the full blend; 0 for a straight
-    double full_length = 0.0;         // of the full blend (a truncated blend is shorter)
+    double heading0 = 0.0;               // rad, unwrapped
+    double turn = 0.0;                   // rad over the full blend; 0 for a straight
+    double full_length = 0.0;            // of the full blend (a truncated blend is shorter)
     std::vector<Eigen::Vector2d> table;  // blend: position at kBlendNodes + 1 nodes
   };
   struct Knot {  // speed profile: quintic speed ramps between knots

@@ -42,23 +42,23 @@ struct EnumNames<RelabelBasis> {
 struct BimOptions {
   // The mode's and the user's word, not option keys (left out of VisitFields).
   bool enabled = false;
-  std::vector<std::string> init_walls;   // the two perpendicular BIM walls named by the user
-  double tau_perpendicular = 0.17;       // rad: |angle - 90 deg| of the map wall pair
-  double tau_init = 0.30;                // m: largest alignment residual accepted
-  double tau_p = 0.77;                   // plane-difference gate of matching
-  double tau_c = 6.0;                    // m: lateral gate of matching
-  double alpha = 0.70;                   // weight of the plane difference in the score
-  double beta = 1e-2;                    // covariance scale of the wall-to-BIM factor
-  double score_floor = 0.05;             // s is floored here in the covariance beta * s
-  double huber_width = 1.0;              // on the whitened wall-to-BIM residual
+  std::vector<std::string> init_walls;  // the two perpendicular BIM walls named by the user
+  double tau_perpendicular = 0.17;      // rad: |angle - 90 deg| of the map wall pair
+  double tau_init = 0.30;               // m: largest alignment residual accepted
+  double tau_p = 0.77;                  // plane-difference gate of matching
+  double tau_c = 6.0;                   // m: lateral gate of matching
+  double alpha = 0.70;                  // weight of the plane difference in the score
+  double beta = 1e-2;                   // covariance scale of the wall-to-BIM factor
+  double score_floor = 0.05;            // s is floored here in the covariance beta * s
+  double huber_width = 1.0;             // on the whitened wall-to-BIM residual
   LateralTerm lateral = LateralTerm::kCentroid;
   // When the face a map wall scores best on is already held by a distinct map wall: "wait" leaves
   // the wall unmatched (to be tried again at later keyframes), as such a wall is most often the
   // holder's own surface seen again after drift and not merged yet, which the next face's factor
   // would pull onto a wall it is not; "next" takes the best free face instead.
   TakenBest taken_best = TakenBest::kWait;
-  int min_observations = 3;              // a map wall is stable when seen this often...
-  double min_length_m = 0.8;             // ...and this long
+  int min_observations = 3;   // a map wall is stable when seen this often...
+  double min_length_m = 0.8;  // ...and this long
   // Beyond the paper: after an alignment, this many new stable walls are checked against the
   // BIM; if three quarters of them find no face within validation_angle / validation_offset, it
   // is rejected (an omitted wall has no face either, hence not at the first miss). Walls on one

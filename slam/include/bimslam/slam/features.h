@@ -14,8 +14,8 @@ namespace bimslam::slam {
 using Descriptor = std::array<std::uint64_t, 4>;
 
 inline int HammingDistance(const Descriptor& a, const Descriptor& b) {
-  return __builtin_popcountll(a[0] ^ b[0]) + __builtin_popcountll(a[1] ^ b[1]) +
-         __builtin_popcountll(a[2] ^ b[2]) + __builtin_popcountll(a[3] ^ b[3]);
+  return __builtin_popcountll(a[0] ^ b[0]) + __builtin_popcountll(a[1] ^ b[1]) + __builtin_popcountll(a[2] ^ b[2]) +
+         __builtin_popcountll(a[3] ^ b[3]);
 }
 
 // The image pyramid's geometry: level l is the image shrunk by scale_factor^l. A keypoint's
@@ -46,12 +46,11 @@ struct Keypoint {
 class FeatureGrid {
  public:
   FeatureGrid() = default;
-  FeatureGrid(const std::vector<Keypoint>& keypoints, double min_u, double max_u, double min_v,
-              double max_v);
+  FeatureGrid(const std::vector<Keypoint>& keypoints, double min_u, double max_u, double min_v, double max_v);
   // Indices of keypoints within `radius` pixels (square window) of (u, v) whose octave lies in
   // [min_level, max_level] (max_level < 0: any); in increasing index order.
-  std::vector<int> InArea(const std::vector<Keypoint>& keypoints, double u, double v, double radius,
-                          int min_level = 0, int max_level = -1) const;
+  std::vector<int> InArea(const std::vector<Keypoint>& keypoints, double u, double v, double radius, int min_level = 0,
+                          int max_level = -1) const;
 
  private:
   static constexpr int kCols = 64;

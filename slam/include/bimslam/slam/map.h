@@ -27,10 +27,10 @@ inline constexpr std::int64_t kNoId = -1;
 struct MapPoint {
   PointId id = kNoId;
   Eigen::Vector3d p_w = Eigen::Vector3d::Zero();
-  Descriptor descriptor{};               // the observation most like the others
+  Descriptor descriptor{};                                      // the observation most like the others
   Eigen::Vector3d view_direction_w = Eigen::Vector3d::UnitZ();  // mean, unit
-  double min_distance = 0.0, max_distance = 0.0;  // where its scale lets it be matched
-  std::map<KeyFrameId, int> observations;         // keyframe -> feature index
+  double min_distance = 0.0, max_distance = 0.0;                // where its scale lets it be matched
+  std::map<KeyFrameId, int> observations;                       // keyframe -> feature index
   KeyFrameId reference_keyframe = kNoId;
   KeyFrameId first_keyframe = kNoId;
   int visible = 1;  // frames in which it was predicted in view

@@ -12,10 +12,10 @@
 namespace bimslam::slam {
 
 struct ExtractorOptions {
-  int features = 1000;          // per frame, spread over the image and the pyramid
+  int features = 1000;  // per frame, spread over the image and the pyramid
   double scale_factor = 1.2;
   int levels = 8;
-  int fast_threshold = 20;      // FAST threshold, and the lower one for cells with nothing
+  int fast_threshold = 20;  // FAST threshold, and the lower one for cells with nothing
   int fast_min_threshold = 7;
   template <typename V>
   void VisitFields(V& v) {
@@ -102,11 +102,11 @@ struct TrackerOptions {
   double virtual_baseline_m = 0.075;
   // Points closer than this many baselines are "close": their depth is trusted (40 b ~ 3 m).
   double close_depth_baselines = 40.0;
-  double max_depth_m = 10.0;            // depth beyond this is ignored
+  double max_depth_m = 10.0;  // depth beyond this is ignored
   // Keypoints with depth to start a map. ORB-SLAM asks 500 of 1000 on 640x480; bare site walls at
   // lower resolution give a few hundred at best, and tracking needs only min_inliers.
   int min_initial_keypoints = 150;
-  int min_inliers = 30;                 // to call a frame tracked
+  int min_inliers = 30;  // to call a frame tracked
   int min_inliers_after_relocalisation = 50;
   int keyframe_max_interval_frames = 30;  // a keyframe at least this often (at ~30 Hz: 1 s)
   double keyframe_tracked_ratio = 0.75;   // of the reference keyframe's points
@@ -146,9 +146,9 @@ struct TrackerOptions {
 };
 
 struct MappingOptions {
-  int local_ba_window = 10;          // covisible keyframes optimised with the new one
-  int local_ba_max_fixed = 20;       // keyframes that see the window's points, held fixed
-  int local_ba_iterations = 5;       // with the robust kernel, then again without outliers
+  int local_ba_window = 10;     // covisible keyframes optimised with the new one
+  int local_ba_max_fixed = 20;  // keyframes that see the window's points, held fixed
+  int local_ba_iterations = 5;  // with the robust kernel, then again without outliers
   int local_ba_refine_iterations = 10;
   int triangulation_neighbours = 10;
   double keyframe_redundancy = 0.9;  // culled when this share of its points is seen 3+ times
@@ -172,9 +172,9 @@ struct MappingOptions {
 // 3-D RANSAC on the keypoints' depth, then the map is corrected by a pose graph.
 struct LoopOptions {
   bool enabled = true;
-  int max_candidates = 5;    // of the place database per keyframe
-  int min_votes = 15;        // query descriptors matched in a candidate, at least
-  double min_age_s = 20.0;   // candidates at least this much older than the keyframe
+  int max_candidates = 5;   // of the place database per keyframe
+  int min_votes = 15;       // query descriptors matched in a candidate, at least
+  double min_age_s = 20.0;  // candidates at least this much older than the keyframe
   // Keyframes in a row whose candidates (or their covisible keyframes) agree.
   int consistency = 3;
   // The check in two stages. The two keyframes' descriptor matches with depth on both sides
@@ -192,7 +192,7 @@ struct LoopOptions {
   int merge_min_hypothesis_inliers = 12;
   double guided_radius_px = 10.0;
   int min_inliers = 40;
-  double chi2_threshold = 11.34;   // its inlier bound (3 degrees of freedom, 99 %)
+  double chi2_threshold = 11.34;               // its inlier bound (3 degrees of freedom, 99 %)
   double depth_noise_at_1m = kDepthNoiseAt1m;  // sigma_z = noise z^2
   // The correction the loop asks of the keyframe must look like drift, not like a jump to a
   // look-alike place: at most max_drift_ratio of the path walked since the candidate plus
@@ -260,9 +260,9 @@ struct GravityOptions {
   bool from_level_surfaces = true;
   // Of the camera from upright, without an accelerometer: a handheld camera is held roughly level.
   double max_tilt_deg = 35.0;
-  double min_drop_m = 0.3;       // a surface counts only this far below the camera
-  double max_spread_deg = 5.0;   // cells this close to the mean normal count as level
-  int min_cells = 12;            // 16x16-pixel planar cells on level surfaces needed
+  double min_drop_m = 0.3;               // a surface counts only this far below the camera
+  double max_spread_deg = 5.0;           // cells this close to the mean normal count as level
+  int min_cells = 12;                    // 16x16-pixel planar cells on level surfaces needed
   double noise_at_1m = kDepthNoiseAt1m;  // depth noise sigma_z = noise_at_1m z^2, for the cells' planarity
   template <typename V>
   void VisitFields(V& v) {

@@ -59,10 +59,10 @@ DetectedPlane ReportedPlane(const PlaneObservation& observation);
 struct FrameReport {
   std::int64_t t_ns = 0;
   TrackStatus status = TrackStatus::kNotInitialised;
-  Pose T_w_c;         // the estimate at this frame (the last good one while lost)
+  Pose T_w_c;  // the estimate at this frame (the last good one while lost)
   int keypoints = 0;
-  int inliers = 0;    // map points matched after pose optimisation
-  int planes = 0;     // walls and floor detected (walls mode)
+  int inliers = 0;        // map points matched after pose optimisation
+  int planes = 0;         // walls and floor detected (walls mode)
   int plane_inliers = 0;  // of them, matched to map walls and kept by the pose optimisation
   bool keyframe = false;
   double extract_ms = 0.0, track_ms = 0.0;
@@ -79,7 +79,7 @@ struct FramePose {
 };
 
 struct Timings {
-  double extract_ms_mean = 0.0, track_ms_mean = 0.0;  // per frame (track includes extract)
+  double extract_ms_mean = 0.0, track_ms_mean = 0.0;     // per frame (track includes extract)
   double local_ba_ms_mean = 0.0, mapping_ms_mean = 0.0;  // per keyframe
   int local_ba_calls = 0;
   double segment_ms_mean = 0.0, detect_ms_mean = 0.0;  // per frame (walls mode)
@@ -93,12 +93,12 @@ struct BimReport {
   bool aligned = false;  // accepted and confirmed by the next walls
   AlignmentResult alignment;
   int rejected_alignments = 0;
-  int carried_over = 0;  // alignments carried over to a new map (BimOptions::carry_over)
-  int aligned_near_prior = 0;  // alignments found near the earlier maps' (BimOptions::align_near_prior)
-  int refined = 0;  // confirmed alignments refined by their walls (BimOptions::refine)
-  int relabelled = 0;  // matches moved to a face on their plane (BimOptions::relabel_coplanar)
-  int yielded = 0;  // matches given up by walls standing before the wall that took their face
-  int maps_placed = 0;  // maps moved into the first map's frame by the BIM (BimOptions::merge_maps)
+  int carried_over = 0;                 // alignments carried over to a new map (BimOptions::carry_over)
+  int aligned_near_prior = 0;           // alignments found near the earlier maps' (BimOptions::align_near_prior)
+  int refined = 0;                      // confirmed alignments refined by their walls (BimOptions::refine)
+  int relabelled = 0;                   // matches moved to a face on their plane (BimOptions::relabel_coplanar)
+  int yielded = 0;                      // matches given up by walls standing before the wall that took their face
+  int maps_placed = 0;                  // maps moved into the first map's frame by the BIM (BimOptions::merge_maps)
   std::vector<std::string> rejections;  // each rejected alignment in words
   std::vector<WallMatch> matches;
   // Matches revoked after optimisations left their walls off their faces
@@ -161,13 +161,13 @@ struct Result {
   std::vector<FramePose> frames;
   std::vector<FramePose> keyframes;
   std::vector<Eigen::Vector3d> map_points_w;
-  std::vector<int> point_maps;  // the map each of `map_points_w` was in (as FramePose::map)
-  std::vector<MapWall> walls;  // walls mode: the map's walls and floor
-  std::vector<int> wall_maps;  // the map each of `walls` was in (as FramePose::map)
+  std::vector<int> point_maps;   // the map each of `map_points_w` was in (as FramePose::map)
+  std::vector<MapWall> walls;    // walls mode: the map's walls and floor
+  std::vector<int> wall_maps;    // the map each of `walls` was in (as FramePose::map)
   std::optional<BimReport> bim;  // bim mode
-  LoopReport loops;  // loop closure (LoopOptions::enabled)
-  int maps = 0;  // 1 + new maps started after losses
-  int maps_at_end = 0;  // maps less those merged into later ones (LoopOptions::merge_maps)
+  LoopReport loops;              // loop closure (LoopOptions::enabled)
+  int maps = 0;                  // 1 + new maps started after losses
+  int maps_at_end = 0;           // maps less those merged into later ones (LoopOptions::merge_maps)
   // Per map (FramePose::map): how far its first camera may be from where it started the map in
   // the one before's frame (KeyFrame::start_reach_m): 0 for the first map, infinite after a
   // loss the gyro did not carry.

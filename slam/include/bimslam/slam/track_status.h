@@ -8,11 +8,11 @@ enum class TrackStatus {
   kNotInitialised,  // no map yet (too few keypoints with depth)
   kInitialised,     // a map was started at this frame
   kTracked,
-  kRelocalised,     // found again in the map after being lost
+  kRelocalised,  // found again in the map after being lost
   kLost,
-  kNewMap,          // relocalisation failed for long: a new map started where the camera was last
-  kDeadReckoned,    // too few features for the map: the pose carried on by RGB-D odometry
-  kReanchored,      // after dead reckoning, a keyframe started where the camera is, in the same map
+  kNewMap,        // relocalisation failed for long: a new map started where the camera was last
+  kDeadReckoned,  // too few features for the map: the pose carried on by RGB-D odometry
+  kReanchored,    // after dead reckoning, a keyframe started where the camera is, in the same map
 };
 const char* ToString(TrackStatus status);
 inline bool IsTracked(TrackStatus s) {

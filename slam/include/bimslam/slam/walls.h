@@ -25,7 +25,7 @@ namespace bimslam::slam {
 enum class RegionKind : std::uint8_t { kWall, kFloor };
 
 struct Segmentation {
-  Image<std::int32_t> region;  // per pixel: region index, -1 for none
+  Image<std::int32_t> region;     // per pixel: region index, -1 for none
   std::vector<RegionKind> kinds;  // per region
 };
 
@@ -33,10 +33,10 @@ struct Segmentation {
 // know them), with the errors such a network makes on top. An upper bound on segmentation, for
 // comparison only, never a default. Rates are per wall region and frame.
 struct OracleSegmenterOptions {
-  double miss_probability = 0.05;       // a whole wall region not found
-  double hole_probability = 0.25;       // a blob of the region missed
-  int border_pixels = 2;                // borders eroded or dilated by up to this many pixels
-  double bleed_probability = 0.15;      // the wall label bleeding onto adjacent clutter
+  double miss_probability = 0.05;           // a whole wall region not found
+  double hole_probability = 0.25;           // a blob of the region missed
+  int border_pixels = 2;                    // borders eroded or dilated by up to this many pixels
+  double bleed_probability = 0.15;          // the wall label bleeding onto adjacent clutter
   double false_positive_probability = 0.3;  // wall-like planar clutter (cabinets, board stacks) called wall
   template <typename V>
   void VisitFields(V& v) {
@@ -107,7 +107,8 @@ struct GeometricSegmenterOptions {
   double max_depth_m = 6.0;              // pixels beyond are not used
   double min_valid_fraction = 0.6;       // of a cell's pixels with depth, for it to be fitted
   double planar_sigmas = 2.0;            // a cell is planar when its fit's RMS residual is this many sigma
-  double merge_sigmas = 2.0;             // a planar cell joins a region when its pixels' RMS residual to the region's plane is this
+  double merge_sigmas =
+      2.0;  // a planar cell joins a region when its pixels' RMS residual to the region's plane is this
   double pixel_sigmas = 3.0;             // a border pixel joins a neighbouring region within this
   int min_region_pixels = 600;           // the smallest region kept (the detector's min_points x sample_stride^2)
   double vertical_tolerance_deg = 12.0;  // wall normals this close to horizontal
@@ -170,7 +171,7 @@ std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOption
 // ---- detection -----------------------------------------------------------------------------
 
 struct WallDetectorOptions {
-  int sample_stride = 2;               // every n-th pixel in u and v
+  int sample_stride = 2;  // every n-th pixel in u and v
   int ransac_iterations = 60;
   // Depth noise sigma_z = noise_at_1m * z^2 (structured light and stereo both grow with z^2);
   // the RANSAC inlier band is 3 sigma at the sample's depth, at least min_inlier_band_m.
@@ -180,7 +181,7 @@ struct WallDetectorOptions {
   int min_points = 150;
   double min_length_m = 0.4;
   double min_height_m = 0.4;
-  double max_tilt_deg = 8.0;           // walls: normal this close to horizontal
+  double max_tilt_deg = 8.0;  // walls: normal this close to horizontal
   double max_depth_m = 6.0;
   // Walls whose fitted normal has a larger standard deviation (azimuth or elevation, from the
   // fit's covariance) are dropped: three of them span the map's association angle.
@@ -281,7 +282,9 @@ enum class SegmenterKind { kGeometric, kNetwork, kOracle };
 template <>
 struct EnumNames<SegmenterKind> {
   static constexpr std::array<std::pair<SegmenterKind, const char*>, 3> kValues{
-      {{SegmenterKind::kGeometric, "geometric"}, {SegmenterKind::kNetwork, "network"}, {SegmenterKind::kOracle, "oracle"}}};
+      {{SegmenterKind::kGeometric, "geometric"},
+       {SegmenterKind::kNetwork, "network"},
+       {SegmenterKind::kOracle, "oracle"}}};
 };
 
 struct WallsOptions {
@@ -296,17 +299,17 @@ struct WallsOptions {
   double associate_angle_deg = 8.0;
   double associate_distance_m = 0.15;
   double associate_gap_m = 0.5;
-  double wall_sigma_scale = 1.0;          // on the fit's covariance in the factors
-  double huber_width = 2.0;               // on the whitened pose-wall residual
-  int structural_every_keyframes = 5;     // the structural optimisation's period
-  bool track_with_planes = true;          // frame pose optimisation uses walls and floor too
+  double wall_sigma_scale = 1.0;       // on the fit's covariance in the factors
+  double huber_width = 2.0;            // on the whitened pose-wall residual
+  int structural_every_keyframes = 5;  // the structural optimisation's period
+  bool track_with_planes = true;       // frame pose optimisation uses walls and floor too
   // Optional point-on-wall factors in the local BA: map points within point_on_wall_band_m of a
   // wall's plane and inside its seen extent are held on it with sigma point_on_wall_sigma_m
   // (the flatness of a built wall, a centimetre or two, plus the points' own error).
   bool point_on_wall = false;
   double point_on_wall_band_m = 0.05;
   double point_on_wall_sigma_m = 0.02;
-  std::uint64_t seed = 11;                // segmentation errors and RANSAC
+  std::uint64_t seed = 11;  // segmentation errors and RANSAC
   template <typename V>
   void VisitFields(V& v) {
     v("segmenter", segmenter);

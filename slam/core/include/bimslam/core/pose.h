@@ -40,8 +40,7 @@ class Pose {
   Eigen::Vector3d operator*(const Eigen::Vector3d& p) const { return q_ * p + t_; }
 
   // Same transform within tolerances on translation (metres) and rotation angle (radians).
-  bool IsApprox(const Pose& other, double tol_translation = 1e-9,
-                double tol_rotation = 1e-9) const;
+  bool IsApprox(const Pose& other, double tol_translation = 1e-9, double tol_rotation = 1e-9) const;
 
  private:
   Eigen::Quaterniond q_;

@@ -14,9 +14,7 @@ using Rng = std::mt19937_64;
 // Uniform in [0, 1) with 53 random bits.
 inline double UniformUnit(Rng& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 
-inline double UniformReal(Rng& rng, double lo, double hi) {
-  return lo + (hi - lo) * UniformUnit(rng);
-}
+inline double UniformReal(Rng& rng, double lo, double hi) { return lo + (hi - lo) * UniformUnit(rng); }
 
 // Uniform integer in [0, n) without modulo bias; n > 0.
 inline std::uint64_t UniformIndex(Rng& rng, std::uint64_t n) {

@@ -20,14 +20,14 @@ enum class SemanticClass : std::uint8_t {
   kDoor = 4,
   kWindow = 5,
   kColumn = 6,
-  kClutter = 7,       // anything loose: debris, buckets, pallets, boxes
-  kFurniture = 8,     // desks, chairs, shelves, cabinets
+  kClutter = 7,    // anything loose: debris, buckets, pallets, boxes
+  kFurniture = 8,  // desks, chairs, shelves, cabinets
   kScaffold = 9,
-  kPipe = 10,         // pipes, ducts and cable trays of the building services
-  kFixture = 11,      // on-wall items: skirting, posters, signs, sockets, switches, radiators
-  kBoardStack = 12,   // drywall and board stacks, panels leaning on walls
-  kStud = 13,         // metal studs of unfinished partitions
-  kMark = 14,         // flat marks on a surface: chalk lines, tape, spray paint, scuffs, tie holes
+  kPipe = 10,        // pipes, ducts and cable trays of the building services
+  kFixture = 11,     // on-wall items: skirting, posters, signs, sockets, switches, radiators
+  kBoardStack = 12,  // drywall and board stacks, panels leaning on walls
+  kStud = 13,        // metal studs of unfinished partitions
+  kMark = 14,        // flat marks on a surface: chalk lines, tape, spray paint, scuffs, tie holes
 };
 inline constexpr int kSemanticClassCount = 15;
 
