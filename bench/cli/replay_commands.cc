@@ -50,7 +50,9 @@ std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
 
 void Run(const ReplayArgs& args) {
   auto source = OpenSource(args);
-  auto peer = bench::MakePeer(args.mode, source->camera());
+  std::unique_ptr<bench::SlamMode> slam_mode = bench::MakeSlamMode(args.mode, source->camera());
+  const bench::SlamMode* slam = slam_mode.get();
+  std::unique_ptr<bench::Peer> peer = slam_mode ? std::move(slam_mode) : bench::MakePeer(args.mode, source->camera());
   const bench::PeerRun run = bench::RunPeer(
       *source, *peer, args.frames,
       [](size_t done, size_t total) { std::fprintf(stderr, "\rframe %zu/%zu", done, total); }, {},
@@ -65,7 +67,6 @@ void Run(const ReplayArgs& args) {
   }
   if (!run.truth.empty()) scores.duration_s = (run.truth.back().t_ns - run.truth.front().t_ns) * 1e-9;
   // A SLAM mode's map, with the anchor and alignment of its trajectory.
-  const auto* slam = dynamic_cast<const bench::SlamMode*>(peer.get());
   std::vector<Eigen::Vector3d> map_w;
   if (slam && slam->result()) scores.gravity = slam::ToString(slam->result()->gravity);
   if (slam) {

@@ -117,8 +117,8 @@ class OpenCvOdometry : public Peer {
 std::vector<std::string> PeerNames() { return {"open3d-odometry", "opencv-odometry"}; }
 std::vector<std::string> ModeNames() { return {"orb", "walls", "bim"}; }
 
-std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options, const bim::Model* prior) {
+std::unique_ptr<SlamMode> MakeSlamMode(const std::string& name, const CameraModel& camera,
+                                       const slam::SystemOptions& slam_options, const bim::Model* prior) {
   if (name == "orb") {
     slam::SystemOptions o = slam_options;
     o.walls.enabled = false;
@@ -136,6 +136,12 @@ std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camer
     if (o.bim.enabled) mode->SetBimPrior(*prior);
     return mode;
   }
+  return nullptr;
+}
+
+std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
+                               const slam::SystemOptions& slam_options, const bim::Model* prior) {
+  if (std::unique_ptr<SlamMode> mode = MakeSlamMode(name, camera, slam_options, prior)) return mode;
   if (name == "open3d-odometry") return std::make_unique<Open3dOdometry>(camera);
   if (name == "opencv-odometry") return std::make_unique<OpenCvOdometry>(camera);
   if (name.rfind("external:", 0) == 0) {

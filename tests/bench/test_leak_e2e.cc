@@ -152,9 +152,9 @@ std::string RunMode(const Sequence& s, const std::string& mode, std::optional<sl
   slam::SystemOptions options = s.scenario.slam;
   if (segmenter) options.walls.segmenter = *segmenter;  // none: the scenario's (the default)
   options.bim.init_walls = s.scenario.init_walls;
-  auto peer = MakePeer(mode, source.camera(), options, &s.plan);
+  const std::unique_ptr<SlamMode> peer = MakeSlamMode(mode, source.camera(), options, &s.plan);
   RunPeer(source, *peer);
-  return Estimates(dynamic_cast<const SlamMode&>(*peer));
+  return Estimates(*peer);
 }
 
 TEST(Leak, WallsAndBimModesEstimateTheSameWithoutAnyGroundTruth) {

@@ -48,4 +48,11 @@ std::vector<std::string> PeerNames();
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
                                const slam::SystemOptions& slam_options = {}, const bim::Model* prior = nullptr);
 
+class SlamMode;  // slam_mode.h
+// The SLAM core's mode of that name ("orb", "walls", "bim"), with the options the mode sets, as
+// MakePeer makes it; nullptr for any other name. Callers that score the SLAM's own outputs (its
+// map, walls, loops) take the mode from here instead of asking a Peer what it is.
+std::unique_ptr<SlamMode> MakeSlamMode(const std::string& name, const CameraModel& camera,
+                                       const slam::SystemOptions& slam_options = {}, const bim::Model* prior = nullptr);
+
 }  // namespace bimslam::bench
