@@ -81,6 +81,24 @@ BimOptions Options() {
   return o;
 }
 
+// A placement that puts a keyframe outside the building is impossible, and the reason says so
+// rather than that no perpendicular pair was found.
+TEST(BimAlignment, SaysWhenEveryPlacementPutsCamerasInWalls) {
+  const std::vector<BimFace> faces = FacesOf(Room());
+  const Pose T_map_bim(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ())),
+                       Eigen::Vector3d(2.0, -1.0, 0.0));
+  Rng rng(1);
+  const std::vector<MapWall> walls = {Seen(7, FaceOf(faces, "B", 1), T_map_bim, 0.5, 3.0, rng, 0.005, 0.01),
+                                      Seen(3, FaceOf(faces, "A", 1), T_map_bim, 1.0, 4.0, rng, 0.005, 0.01)};
+  const Eigen::Vector3d inside = T_map_bim * Eigen::Vector3d(3.0, 2.0, 1.5);  // in the room
+  const Eigen::Vector3d away = T_map_bim * Eigen::Vector3d(40.0, 30.0, 1.5);  // far outside it
+  EXPECT_TRUE(AlignToBim(walls, faces, Options(), 0.0, {}, {inside}).accepted);
+  const AlignmentResult r = AlignToBim(walls, faces, Options(), 0.0, {}, {inside, away});
+  EXPECT_FALSE(r.accepted);
+  EXPECT_NE(r.reason.find("inside planned walls or outside the building"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.reason.find("no pair"), std::string::npos) << r.reason;
+}
+
 TEST(BimAlignment, RecoversAKnownTransformFromTwoNoisyPerpendicularWalls) {
   const std::vector<BimFace> faces = FacesOf(Room());
   // The room's inner faces: A's +1 (normal +y), B's +1 (normal +x).

@@ -252,6 +252,7 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
   const std::vector<const MapWall*> stable = StableOf(map_walls, o);
   const MapWall* floor = FloorOf(map_walls);
   double best_residual = std::numeric_limits<double>::infinity();
+  int impossible = 0;  // placements refused for the cameras they put in walls
   ForEachPerpendicularPair(stable, rejected, o.tau_perpendicular, [&](size_t i, size_t j) {
     const MapWall& wi = *stable[i];
     const MapWall& wj = *stable[j];
@@ -262,14 +263,22 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
           const BimFace* const f[2] = {fa, fb};
           const std::optional<PairFit> fit = FitPair(m, f, floor, bim_floor_z, o.tau_perpendicular);
           if (!fit || !(fit->residual < best_residual)) continue;
-          if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
+          if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) {  // an impossible placement
+            ++impossible;
+            continue;
+          }
           best_residual = fit->residual;
           Record(*fit, m, f, &best);
         }
       }
     }
   });
-  if (std::isfinite(best_residual)) Accept(&best, o.tau_init);
+  if (std::isfinite(best_residual)) {
+    Accept(&best, o.tau_init);
+  } else if (impossible > 0) {
+    best.reason = "every placement of the named pair puts keyframes inside planned walls or outside the building (" +
+                  std::to_string(impossible) + " refused)";
+  }
   return best;
 }
 
