@@ -379,6 +379,27 @@ TEST(ScenarioSlam, UnknownOrInvalidKeysAreInputErrorsNamingTheKey) {
   expect_error("{mode: orb, walls: {simulated: {miss_probability: 0.1}}}", 2, "slam.walls.simulated", "unknown key");
 }
 
+// The paper's method alone: its parameters, and exactly the rules beyond it switched off.
+TEST(ScenarioSlam, ThePaperPresetTurnsOffOnlyTheRulesBeyondThePaper) {
+  slam::SystemOptions paper;
+  paper.bim = slam::BimOptions::Paper();
+  EXPECT_TRUE(paper.Validate().empty());
+  const std::vector<SlamOptionField> a = SlamOptionFields({}), b = SlamOptionFields(paper);
+  std::set<std::string> changed;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].value != b[i].value) changed.insert(a[i].key);
+  }
+  EXPECT_EQ(changed, (std::set<std::string>{"bim.validation_walls", "bim.unambiguous_later_maps", "bim.carry_over",
+                                            "bim.align_near_prior", "bim.relabel_coplanar", "bim.share_unseen_holder",
+                                            "bim.revoke_after", "bim.floor", "bim.merge_maps"}));
+  // The paper's Table "Key Parameters".
+  EXPECT_DOUBLE_EQ(paper.bim.tau_p, 0.77);
+  EXPECT_DOUBLE_EQ(paper.bim.tau_c, 6.0);
+  EXPECT_DOUBLE_EQ(paper.bim.alpha, 0.70);
+  EXPECT_EQ(paper.bim.lateral, slam::LateralTerm::kCentroid);
+  EXPECT_FALSE(paper.bim.refine);
+}
+
 // scenarios/README.md documents the options twice: a commented YAML block, which must name every
 // key with its default, and the table `bimslam options` prints, which must be the code's.
 TEST(ScenarioSlam, TheReadmeDocumentsEveryOption) {

@@ -51,6 +51,21 @@ std::vector<std::string> BimOptions::Validate() const {
   return p;
 }
 
+BimOptions BimOptions::Paper() {
+  BimOptions o;
+  o.validation_walls = 0;
+  o.unambiguous_later_maps = false;
+  o.carry_over = false;
+  o.align_near_prior = false;
+  o.refine = false;
+  o.relabel_coplanar = false;
+  o.share_unseen_holder = false;
+  o.revoke_after = 0;
+  o.floor = false;
+  o.merge_maps = false;
+  return o;
+}
+
 std::vector<BimFace> FacesOf(const bim::Model& model) {
   std::vector<BimFace> faces;
   for (const bim::Wall& w : model.walls) {

@@ -137,6 +137,14 @@ struct BimOptions {
   // confirmed map's, as BimFrameOfMap): one trajectory and one map in one frame, as a place
   // recognition's map merge would give. Off: each map stays where its start put it.
   bool merge_maps = true;
+
+  // The method as the paper gives it: its parameters (the defaults above) with every rule
+  // beyond it switched off (validation, the later maps' look-alike test, carry-over,
+  // AlignNearPrior, refinement, relabelling, sharing an unseen holder's face, revoking, the
+  // floor, placing maps by their alignments): the baseline the ablation of those rules measures
+  // them against.
+  static BimOptions Paper();
+
   template <typename V>
   void VisitFields(V& v) {
     v("tau_perpendicular", tau_perpendicular);
