@@ -83,7 +83,7 @@ void RunRender(const SimArgs& args) {
                          std::to_string((setup.trajectory.end_ns() - setup.trajectory.start_ns()) * 1e-9) + " s",
                      0, "--at");
   }
-  const std::uint64_t seed = sim::FrameNoiseSeed(bench::ExportSettingsOf(scenario, args.run).seed, k);
+  const std::uint64_t seed = sim::FrameNoiseSeed(bench::RunSeed(scenario, args.run), k);
   const sim::RenderedFrame f = renderer.Render([&](std::int64_t at) { return setup.trajectory.PoseAt(at); }, t, seed);
   cv::Mat colour(f.colour.height(), f.colour.width(), CV_8UC3);
   for (int v = 0; v < colour.rows; ++v) {

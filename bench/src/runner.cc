@@ -315,20 +315,19 @@ namespace {
 // (its frames are many times the size of everything else); after a failure it stays for
 // running the program by hand.
 PeerRun RunExternalPeer(const ExternalPeer& peer, const scenes::Scene& scene, const sim::Trajectory& trajectory,
-                        const Scenario& s, std::uint64_t seed, const sim::EmbreeDevice& device,
-                        const sim::WorkerPool& pool, const std::string& out_dir, const Progress& progress) {
+                        const Scenario& s, int run_index, const sim::EmbreeDevice& device, const sim::WorkerPool& pool,
+                        const std::string& out_dir, const Progress& progress) {
+  const sim::ExportSettings frames_of = ExportSettingsOf(s, run_index);
   std::error_code ec;
   const bool temporary = out_dir.empty();
   const fs::path run_dir =
       temporary ? fs::temp_directory_path() /
-                      ("bimslam-" + s.name + "-" + std::to_string(::getpid()) + "-" + std::to_string(seed))
+                      ("bimslam-" + s.name + "-" + std::to_string(::getpid()) + "-" + std::to_string(frames_of.seed))
                 : fs::path(out_dir);
   fs::create_directories(run_dir, ec);
   if (ec) throw InputError(run_dir.string(), "cannot be created: " + ec.message());
   const fs::path dataset = run_dir / "dataset";
   fs::remove_all(dataset, ec);  // a failed run's export: this run writes its own
-  sim::ExportSettings frames_of = ExportSettingsOf(s, 0);
-  frames_of.seed = seed;
   sim::ExportDataset(scene, trajectory, frames_of, device, pool, dataset.string(), 0, progress);
   const ExportedFrames frames = ReadExportedFrames(dataset.string());
   PeerRun run;
@@ -353,7 +352,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   // An external peer that is not installed fails the run here, before anything is built.
   const std::optional<ExternalPeer> external = MakeExternalPeer(mode);
   const SimulatedSetup setup = BuildSimulated(s);
-  const std::uint64_t seed = s.seed + static_cast<std::uint64_t>(run_index);
+  const std::uint64_t seed = RunSeed(s, run_index);
   // The prior handed to the SLAM: the plan with walls omitted and moved (recorded per wall).
   bim::Model prior = bim::Omit(setup.plan, s.prior_omit, s.prior_seed);
   // The two walls the user names for the initial alignment are walls of the prior they hold:
@@ -385,7 +384,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   std::vector<FrameWallTruth> wall_truth;
   PeerRun run;
   if (external) {
-    run = RunExternalPeer(*external, setup.scene, setup.trajectory, s, seed, device, pool, out_dir, progress);
+    run = RunExternalPeer(*external, setup.scene, setup.trajectory, s, run_index, device, pool, out_dir, progress);
   } else {
     const sim::Renderer renderer(setup.scene, RenderOptionsOf(s), device, pool);
     sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);

@@ -39,10 +39,12 @@ sim::RenderOptions RenderOptionsOf(const Scenario& s) {
   return options;
 }
 
+std::uint64_t RunSeed(const Scenario& s, int run) { return s.seed + static_cast<std::uint64_t>(run); }
+
 sim::ExportSettings ExportSettingsOf(const Scenario& s, int run) {
   sim::ExportSettings settings;
   settings.sensor = s.sensor;
-  settings.seed = s.seed + static_cast<std::uint64_t>(run);
+  settings.seed = RunSeed(s, run);
   settings.timing = s.timing;
   settings.motion_blur_samples = s.motion_blur_samples;
   return settings;

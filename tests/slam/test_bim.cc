@@ -97,6 +97,12 @@ TEST(BimAlignment, SaysWhenEveryPlacementPutsCamerasInWalls) {
   EXPECT_FALSE(r.accepted);
   EXPECT_NE(r.reason.find("inside planned walls or outside the building"), std::string::npos) << r.reason;
   EXPECT_EQ(r.reason.find("no pair"), std::string::npos) << r.reason;
+  // Near a prior (the truth, within reach) alike.
+  const AlignmentPrior prior{T_map_bim, 1.0};
+  EXPECT_TRUE(AlignNearPrior(walls, faces, Options(), 0.0, prior, {}, {inside}).accepted);
+  const AlignmentResult near = AlignNearPrior(walls, faces, Options(), 0.0, prior, {}, {inside, away});
+  EXPECT_FALSE(near.accepted);
+  EXPECT_NE(near.reason.find("inside planned walls or outside the building"), std::string::npos) << near.reason;
 }
 
 TEST(BimAlignment, RecoversAKnownTransformFromTwoNoisyPerpendicularWalls) {

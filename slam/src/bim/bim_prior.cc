@@ -237,6 +237,12 @@ void Record(const PairFit& fit, const MapWall* const m[2], const BimFace* const 
   r->bim_b = f[1]->wall_id;
 }
 
+// The reason when every placement that fitted was refused for the cameras it puts in walls.
+std::string AllPlacementsImpossible(int refused) {
+  return "every placement of the named pair puts keyframes inside planned walls or outside the building (" +
+         std::to_string(refused) + " refused)";
+}
+
 void Accept(AlignmentResult* r, double tau_init) {
   r->accepted = r->residual <= tau_init;
   r->reason = r->accepted ? "" : "residual above tau_init";
@@ -291,8 +297,7 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
   if (std::isfinite(best_residual)) {
     Accept(&best, o.tau_init);
   } else if (impossible > 0) {
-    best.reason = "every placement of the named pair puts keyframes inside planned walls or outside the building (" +
-                  std::to_string(impossible) + " refused)";
+    best.reason = AllPlacementsImpossible(impossible);
   }
   return best;
 }
@@ -455,6 +460,7 @@ AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std:
   const Eigen::Vector3d anchor_prior = prior.T_map_bim.Inverse() * anchor_map;
   int best_support = -1;
   double best_moved = std::numeric_limits<double>::infinity();
+  int impossible = 0;  // placements refused for the cameras they put in walls
   ForEachPerpendicularPair(stable, rejected, o.tau_perpendicular, [&](size_t i, size_t j) {
     const MapWall& wi = *stable[i];
     const MapWall& wj = *stable[j];
@@ -479,14 +485,21 @@ AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std:
           }
         }
         if (support < best_support || (support == best_support && !(moved < best_moved))) continue;
-        if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) continue;  // an impossible placement
+        if (CamerasInWalls(faces, cameras_map, fit->T_map_bim.Inverse()) > 0) {  // an impossible placement
+          ++impossible;
+          continue;
+        }
         best_support = support;
         best_moved = moved;
         Record(*fit, m, f, &best);
       }
     }
   });
-  if (best_support >= 0) Accept(&best, o.tau_init);
+  if (best_support >= 0) {
+    Accept(&best, o.tau_init);
+  } else if (impossible > 0) {
+    best.reason = AllPlacementsImpossible(impossible);
+  }
   return best;
 }
 

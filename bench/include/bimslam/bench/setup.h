@@ -28,8 +28,11 @@ SimulatedSetup BuildSimulated(const Scenario& s);
 // How the scenario's frames are rendered: its sensor and motion blur.
 sim::RenderOptions RenderOptionsOf(const Scenario& s);
 
+// The sensor-noise seed of run `run` of the scenario: s.seed + run (the building and walk stay).
+std::uint64_t RunSeed(const Scenario& s, int run);
+
 // The frames of run `run` of the scenario, as a run gives them to the SLAM: noise seed
-// s.seed + run, the scenario's timing and rendering.
+// RunSeed, the scenario's timing and rendering.
 sim::ExportSettings ExportSettingsOf(const Scenario& s, int run);
 
 }  // namespace bimslam::bench
