@@ -174,6 +174,8 @@ std::vector<std::string> GeometricSegmenterOptions::Validate() const {
   Require(edge_gap_pixels >= 1 && edge_gap_pixels <= 16, "edge_gap_pixels", "in [1, 16]", edge_gap_pixels, &p);
   Require(behind_min_m >= 0.0, "behind_min_m", ">= 0", behind_min_m, &p);
   Require(max_before_wall_m >= 0.0, "max_before_wall_m", ">= 0", max_before_wall_m, &p);
+  Require(before_wall_sigmas >= 0.0, "before_wall_sigmas", ">= 0", before_wall_sigmas, &p);
+  Require(before_wall_min_m >= 0.0, "before_wall_min_m", ">= 0", before_wall_min_m, &p);
   Require(vertical_tolerance_deg > 0.0 && vertical_tolerance_deg < 45.0, "vertical_tolerance_deg", "in (0, 45)",
           vertical_tolerance_deg, &p);
   Require(floor_tolerance_deg > 0.0 && floor_tolerance_deg < 45.0, "floor_tolerance_deg", "in (0, 45)",

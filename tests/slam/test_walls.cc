@@ -504,12 +504,13 @@ RgbdFrame CabinetBeforeWall(const CameraModel& camera, double k, double top_y, I
 TEST(GeometricSegmenter, AnObjectWithTheWallShowingAroundItIsNoWall) {
   const CameraModel camera = CameraModel::Pinhole(424, 240, 307.5, 307.5, 211.5, 119.5);
   const Eigen::Vector3d up(0, -1, 0);
-  // Two cabinets the earlier cues let through: one 0.2 m below the eye (above the height cue's
-  // -0.3 m), whose top surface, not the wall, shows just above its front's edge; and one whose
-  // top the view cuts, which leaves those cues nothing to look at.
+  // Two cabinets the earlier cues let through: one 0.2 m below the eye, whose top surface, not
+  // the wall, shows just above its front's edge (the height cue is off here, to see this cue
+  // alone); and one whose top the view cuts, which leaves those cues nothing to look at.
   for (const double top_y : {0.2, -1.0}) {
     SCOPED_TRACE(top_y);
     GeometricSegmenterOptions options;
+    options.min_top_above_camera_m = -std::numeric_limits<double>::infinity();
     Image<int> truth;
     const RgbdFrame frame = CabinetBeforeWall(camera, options.noise_at_1m, top_y, &truth, 3);
     const auto with_cue = Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up), truth);
@@ -522,6 +523,36 @@ TEST(GeometricSegmenter, AnObjectWithTheWallShowingAroundItIsNoWall) {
     EXPECT_EQ(without.at(5).second, RegionKind::kWall);
     EXPECT_EQ(without.at(1).second, RegionKind::kWall);
   }
+}
+
+// A notice board 12 mm proud of a wall 0.6 m away, seen from below with its top out of view: its
+// own region (12 mm is 4 sigma_z here), vertical, large and cut by the image's top edge, as a
+// wall close by is; only the wall around it, farther by more than one sigma_z, tells it apart.
+// (Farther away, where 12 mm is within the noise, it grows into the wall's region, the wall's
+// surface as far as depth can tell.)
+RgbdFrame BoardOnWall(const CameraModel& camera, double k, double proud_m, Image<int>* truth, std::uint64_t seed) {
+  constexpr double kWall = 0.6, kHalfWidth = 0.15, kBottom = 0.05;  // y down
+  return NoisyDepth(camera, k, seed, truth, [&](const Eigen::Vector3d& r, const auto& hit) {
+    hit(kWall, 1);
+    const Eigen::Vector3d p = r * (kWall - proud_m);
+    if (std::abs(p.x()) <= kHalfWidth && p.y() <= kBottom) hit(kWall - proud_m, 2);
+  });
+}
+
+TEST(GeometricSegmenter, ABoardOnAWallIsNoWallAndTheWallStays) {
+  const CameraModel camera = CameraModel::Pinhole(424, 240, 307.5, 307.5, 211.5, 119.5);
+  const Eigen::Vector3d up(0, -1, 0);
+  const GeometricSegmenterOptions options;
+  Image<int> truth;
+  const RgbdFrame board = BoardOnWall(camera, options.noise_at_1m, 0.012, &truth, 5);
+  const auto coverage = Coverage(MakeGeometricSegmenter(options)->Segment(board, camera, up), truth);
+  EXPECT_EQ(coverage.at(1).second, RegionKind::kWall);
+  EXPECT_LT(coverage.at(2).first, 0.1);  // hardly a pixel of it in any region
+  // Flush with the wall (proud by less than before_wall_min_m) it is the wall's surface.
+  const RgbdFrame flush = BoardOnWall(camera, options.noise_at_1m, 0.001, &truth, 5);
+  const auto flush_coverage = Coverage(MakeGeometricSegmenter(options)->Segment(flush, camera, up), truth);
+  EXPECT_EQ(flush_coverage.at(1).second, RegionKind::kWall);
+  EXPECT_EQ(flush_coverage.at(2).second, RegionKind::kWall);
 }
 
 // ---- the geometric segmenter on real walls ----------------------------------------------------------

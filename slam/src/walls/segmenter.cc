@@ -289,7 +289,7 @@ class GeometricSegmenter : public Segmenter {
       }
     }
     const double sin_vertical = std::sin(options_.vertical_tolerance_deg * kDegree);
-    const std::vector<char> before_wall = BeforeAWall(frame, regions, pixel_region, ray, up, sin_vertical);
+    const std::vector<char> before_wall = BeforeAWall(frame, regions, pixel_region, pixels_of, ray, up, sin_vertical);
     std::vector<std::int32_t> label(regions.size(), -1);
     const double cos_floor = std::cos(options_.floor_tolerance_deg * kDegree);
     for (size_t id = 0; id < regions.size(); ++id) {
@@ -301,7 +301,7 @@ class GeometricSegmenter : public Segmenter {
       const bool floor = along_up > cos_floor;
       if (!wall && !floor) continue;
       if (wall && !cut_at_top[id] && top[id] < options_.min_top_above_camera_m) continue;
-      if (wall && options_.max_behind_share < 1.0 &&
+      if (wall && options_.max_behind_share < 1.0 && farther_above[id] + joined_above[id] >= cs &&
           farther_above[id] > options_.max_behind_share * (farther_above[id] + joined_above[id])) {
         continue;
       }
@@ -323,15 +323,16 @@ class GeometricSegmenter : public Segmenter {
   // behind_min_m.
   double BehindStep(double z) const { return std::max(options_.behind_min_m, 3.0 * options_.noise_at_1m * z * z); }
 
-  // Per region, whether a wall shows behind it above it, or both left and right of it: along
-  // most of the columns (rows) of that side that reach another region within two cells beyond
-  // its edge, the first such region is a vertical plane parallel to it, between the behind step
-  // and max_before_wall_m farther away at that pixel (both planes evaluated there, not the
-  // pixel's noisy depth).
+  // Per region, whether a wall shows behind it above or below it, or both left and right of it:
+  // along most of the columns (rows) of that side that reach another region within two cells
+  // beyond its edge, the first such region is a vertical plane parallel to it, between
+  // max(before_wall_min_m, before_wall_sigmas sigma_z) and max_before_wall_m farther away at that
+  // pixel (both fitted planes evaluated there, not the pixel's noisy depth). Regions smaller
+  // than min_region_pixels are looked through.
   template <typename Ray>
   std::vector<char> BeforeAWall(const RgbdFrame& frame, const std::vector<Region>& regions,
-                                const std::vector<std::int32_t>& pixel_region, const Ray& ray,
-                                const Eigen::Vector3d& up, double sin_vertical) const {
+                                const std::vector<std::int32_t>& pixel_region, const std::vector<int>& pixels_of,
+                                const Ray& ray, const Eigen::Vector3d& up, double sin_vertical) const {
     std::vector<char> before(regions.size(), 0);
     if (options_.max_before_wall_m <= 0.0) return before;
     const int w = frame.depth.width(), h = frame.depth.height();
@@ -339,23 +340,42 @@ class GeometricSegmenter : public Segmenter {
     const int gap = std::max(1, options_.edge_gap_pixels), reach = 2 * options_.cell_pixels;
     std::vector<Eigen::Vector3d> normal(regions.size());
     for (size_t id = 0; id < regions.size(); ++id) normal[id] = -regions[id].theta.normalized();
+    // Regions looked through: those too small to be kept, and strips one cell thick (fewer cells
+    // than twice their longer side, in cells), the ramps that the cells along an edge between two
+    // surfaces fit, on neither of them.
+    std::vector<char> through(regions.size(), 0);
+    const int cols = w / options_.cell_pixels;
+    for (size_t id = 0; id < regions.size(); ++id) {
+      int r0 = std::numeric_limits<int>::max(), r1 = -1, c0 = std::numeric_limits<int>::max(), c1 = -1;
+      for (int i : regions[id].cells) {
+        r0 = std::min(r0, i / cols);
+        r1 = std::max(r1, i / cols);
+        c0 = std::min(c0, i % cols);
+        c1 = std::max(c1, i % cols);
+      }
+      const int longer = std::max(r1 - r0, c1 - c0) + 1;
+      through[id] =
+          pixels_of[id] < options_.min_region_pixels || static_cast<int>(regions[id].cells.size()) < 2 * longer;
+    }
     const auto wall_behind = [&](std::int32_t id, std::int32_t other, int u, int v) {
       if (std::abs(normal[other].dot(up)) >= sin_vertical || normal[id].dot(normal[other]) < cos_parallel) return false;
       const Eigen::Vector3d r = ray(u, v);
       const double w_id = regions[id].theta.dot(r), w_other = regions[other].theta.dot(r);
       if (!(w_id > 0.0 && w_other > 0.0)) return false;
       const double z = 1.0 / w_id, behind = 1.0 / w_other - z;
-      return behind >= BehindStep(z) && behind <= options_.max_before_wall_m;
+      const double step =
+          std::max(options_.before_wall_min_m, options_.before_wall_sigmas * options_.noise_at_1m * z * z);
+      return behind >= step && behind <= options_.max_before_wall_m;
     };
-    enum { kLeft, kRight, kTop };
-    std::vector<std::array<int, 3>> reached(regions.size(), {0, 0, 0}), shows(regions.size(), {0, 0, 0});
+    enum { kLeft, kRight, kTop, kBottom };
+    std::vector<std::array<int, 4>> reached(regions.size(), {0, 0, 0, 0}), shows(regions.size(), {0, 0, 0, 0});
     // From an edge pixel (u, v) of region id outward along (du, dv): the first other region.
     const auto look = [&](std::int32_t id, int u, int v, int du, int dv, int side) {
       for (int step = gap; step <= reach; ++step) {
         const int uu = u + step * du, vv = v + step * dv;
-        if (uu < 0 || uu >= w || vv < 0) return;  // the image's edge cuts the region here
+        if (uu < 0 || uu >= w || vv < 0 || vv >= h) return;  // the image's edge cuts the region here
         const std::int32_t other = pixel_region[vv * w + uu];
-        if (other < 0 || other == id) continue;
+        if (other < 0 || other == id || through[other]) continue;
         ++reached[id][side];
         shows[id][side] += wall_behind(id, other, uu, vv);
         return;
@@ -388,12 +408,21 @@ class GeometricSegmenter : public Segmenter {
         look(id, u, v, 0, -1, kTop);
       }
     }
+    std::fill(seen.begin(), seen.end(), -1);
+    for (int u = 0; u < w; ++u) {
+      for (int v = h - 1; v >= 0; --v) {  // bottommost
+        const std::int32_t id = pixel_region[v * w + u];
+        if (id < 0 || seen[id] == u) continue;
+        seen[id] = u;
+        look(id, u, v, 0, +1, kBottom);
+      }
+    }
     for (size_t id = 0; id < regions.size(); ++id) {
       // "Most" of a side that at least one cell's height (width) of its lines reach.
       const auto shows_wall = [&](int side) {
         return reached[id][side] >= options_.cell_pixels && 2 * shows[id][side] > reached[id][side];
       };
-      before[id] = shows_wall(kTop) || (shows_wall(kLeft) && shows_wall(kRight));
+      before[id] = shows_wall(kTop) || shows_wall(kBottom) || (shows_wall(kLeft) && shows_wall(kRight));
     }
     return before;
   }

@@ -115,25 +115,33 @@ struct GeometricSegmenterOptions {
   double floor_tolerance_deg = 12.0;     // floor normals this close to up
   // A wall rises to the ceiling, above the desks, cabinets and stacks that stand before walls: a
   // vertical region whose top the image shows (the image's top edge does not cut it) is a wall
-  // only when it reaches this high relative to the camera (up positive; -inf: no test). A
-  // handheld camera is at 1.2-1.7 m, desks 0.75 m, low cabinets and panel stacks 1.0-1.3 m.
-  double min_top_above_camera_m = -0.3;
+  // only when it reaches this high relative to the camera (up positive; -inf: no test). Rooms
+  // are at least 2.5 m high (workplace rules, e.g. Germany's ASR A1.2 for rooms up to 50 m2)
+  // and a handheld camera is at 1.2-1.7 m, so a wall's top is at least 0.8 m above it; desks
+  // are at 0.75 m, cabinets, shelves and panel stacks at 1.0-2.0 m. A masonry wall still being
+  // laid, its top below that, is not taken until it is.
+  double min_top_above_camera_m = 0.8;
   // Nor is a vertical region a wall when, along most of its top edges (more than this share of
-  // the edge pixels that have depth above them), a surface farther away shows just above it
-  // (edge_gap_pixels up, farther by 3 sigma_z and at least behind_min_m): the wall behind an
-  // object that stands before it (1: no test).
+  // the edge pixels that have depth above them, when they are at least a cell wide), a surface
+  // farther away shows just above it (edge_gap_pixels up, farther by 3 sigma_z and at least
+  // behind_min_m): the wall behind an object that stands before it (1: no test).
   double max_behind_share = 0.5;
   int edge_gap_pixels = 2;
   double behind_min_m = 0.1;
-  // Nor when a wall shows around it: above it, or both left and right of it. On a side, along
-  // most of the rows (columns) that reach another region within two cells beyond the edge, the
-  // first such region is a vertical plane parallel to it (within vertical_tolerance_deg), behind
-  // it by at least the step above and at most max_before_wall_m. That is an object standing
-  // before a wall: a cabinet whose top the view cuts, or one below the eye whose top surface
-  // hides the wall just above its edge from the test above. A wall's neighbours are the ceiling
-  // and the walls it meets, which come towards the camera, or the far side of an opening, metres
-  // away (0: no test).
+  // Nor when a wall shows around it: above or below it, or both left and right of it. On a
+  // side, along most of the rows (columns) that reach another region within two cells beyond
+  // the edge, the first such region is a vertical plane parallel to it (within
+  // vertical_tolerance_deg), behind it by at least before_wall_sigmas sigma_z and
+  // before_wall_min_m and at most max_before_wall_m, the two fitted planes compared at the edge.
+  // That is an object standing before a wall: a cabinet whose top the view cuts, one below the
+  // eye whose top surface hides the wall just above its edge from the test above, a notice
+  // board or a radiator on a wall. A plane fitted over a region's hundreds of pixels is known
+  // far better than one pixel's sigma_z, so one sigma_z tells a board 12 mm proud of its wall.
+  // A wall's neighbours are the ceiling, the floor and the walls it meets, which come towards
+  // the camera, or the far side of an opening, metres away (max_before_wall_m 0: no test).
   double max_before_wall_m = 1.0;
+  double before_wall_sigmas = 1.0;
+  double before_wall_min_m = 0.005;
   template <typename V>
   void VisitFields(V& v) {
     v("cell_pixels", cell_pixels);
@@ -149,6 +157,8 @@ struct GeometricSegmenterOptions {
     v("edge_gap_pixels", edge_gap_pixels);
     v("behind_min_m", behind_min_m);
     v("max_before_wall_m", max_before_wall_m);
+    v("before_wall_sigmas", before_wall_sigmas);
+    v("before_wall_min_m", before_wall_min_m);
     v("vertical_tolerance_deg", vertical_tolerance_deg);
     v("floor_tolerance_deg", floor_tolerance_deg);
   }
