@@ -50,9 +50,8 @@ std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
 
 void Run(const ReplayArgs& args) {
   auto source = OpenSource(args);
-  std::unique_ptr<bench::SlamMode> slam_mode = bench::MakeSlamMode(args.mode, source->camera());
-  const bench::SlamMode* slam = slam_mode.get();
-  std::unique_ptr<bench::Peer> peer = slam_mode ? std::move(slam_mode) : bench::MakePeer(args.mode, source->camera());
+  const bench::SlamMode* slam = nullptr;
+  const std::unique_ptr<bench::Peer> peer = bench::MakePeer(args.mode, source->camera(), {}, nullptr, &slam);
   const bench::PeerRun run = bench::RunPeer(
       *source, *peer, args.frames,
       [](size_t done, size_t total) { std::fprintf(stderr, "\rframe %zu/%zu", done, total); }, {},

@@ -140,8 +140,11 @@ std::unique_ptr<SlamMode> MakeSlamMode(const std::string& name, const CameraMode
 }
 
 std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options, const bim::Model* prior) {
-  if (std::unique_ptr<SlamMode> mode = MakeSlamMode(name, camera, slam_options, prior)) return mode;
+                               const slam::SystemOptions& slam_options, const bim::Model* prior,
+                               const SlamMode** slam_mode) {
+  std::unique_ptr<SlamMode> mode = MakeSlamMode(name, camera, slam_options, prior);
+  if (slam_mode) *slam_mode = mode.get();
+  if (mode) return mode;
   if (name == "open3d-odometry") return std::make_unique<Open3dOdometry>(camera);
   if (name == "opencv-odometry") return std::make_unique<OpenCvOdometry>(camera);
   if (name.rfind("external:", 0) == 0) {

@@ -388,12 +388,7 @@ RunResult RunScenario(const Scenario& s, const std::string& mode, int run_index,
   } else {
     const sim::Renderer renderer(setup.scene, RenderOptionsOf(s), device, pool);
     sim::SimulatorSource source(renderer, setup.trajectory, seed, 0, s.timing);
-    if (std::unique_ptr<SlamMode> slam = MakeSlamMode(mode, source.camera(), slam_options, &prior)) {
-      slam_mode = slam.get();
-      peer = std::move(slam);
-    } else {
-      peer = MakePeer(mode, source.camera(), slam_options, &prior);
-    }
+    peer = MakePeer(mode, source.camera(), slam_options, &prior, &slam_mode);
     FrameObserver observe;
     if (slam_mode && slam_mode->options().walls.enabled) {
       const double max_depth_m = DetectionTolerance::For(s.sensor.depth, slam_mode->options().walls).max_depth_m;

@@ -237,15 +237,17 @@ void Record(const PairFit& fit, const MapWall* const m[2], const BimFace* const 
   r->bim_b = f[1]->wall_id;
 }
 
-// The reason when every placement that fitted was refused for the cameras it puts in walls.
-std::string AllPlacementsImpossible(int refused) {
-  return "every placement of the named pair puts keyframes inside planned walls or outside the building (" +
-         std::to_string(refused) + " refused)";
-}
-
-void Accept(AlignmentResult* r, double tau_init) {
-  r->accepted = r->residual <= tau_init;
-  r->reason = r->accepted ? "" : "residual above tau_init";
+// A search's end: the best placement found is accepted or not by tau_init; with none found, the
+// reason when every placement that fitted was refused (`refused` of them) for the cameras it
+// puts in walls.
+void Conclude(bool found, int refused, double tau_init, AlignmentResult* r) {
+  if (found) {
+    r->accepted = r->residual <= tau_init;
+    r->reason = r->accepted ? "" : "residual above tau_init";
+  } else if (refused > 0) {
+    r->reason = "every placement of the named pair puts keyframes inside planned walls or outside the building (" +
+                std::to_string(refused) + " refused)";
+  }
 }
 
 }  // namespace
@@ -294,11 +296,7 @@ AlignmentResult AlignToBim(const std::vector<MapWall>& map_walls, const std::vec
       }
     }
   });
-  if (std::isfinite(best_residual)) {
-    Accept(&best, o.tau_init);
-  } else if (impossible > 0) {
-    best.reason = AllPlacementsImpossible(impossible);
-  }
+  Conclude(std::isfinite(best_residual), impossible, o.tau_init, &best);
   return best;
 }
 
@@ -495,11 +493,7 @@ AlignmentResult AlignNearPrior(const std::vector<MapWall>& map_walls, const std:
       }
     }
   });
-  if (best_support >= 0) {
-    Accept(&best, o.tau_init);
-  } else if (impossible > 0) {
-    best.reason = AllPlacementsImpossible(impossible);
-  }
+  Conclude(best_support >= 0, impossible, o.tau_init, &best);
   return best;
 }
 

@@ -327,8 +327,8 @@ class GeometricSegmenter : public Segmenter {
   // along most of the columns (rows) of that side that reach another region within two cells
   // beyond its edge, the first such region is a vertical plane parallel to it, between
   // max(before_wall_min_m, before_wall_sigmas sigma_z) and max_before_wall_m farther away at that
-  // pixel (both fitted planes evaluated there, not the pixel's noisy depth). Regions smaller
-  // than min_region_pixels are looked through.
+  // pixel (both fitted planes evaluated there, not the pixel's noisy depth). Regions too small
+  // to be kept, and strips one cell thick, are looked through.
   template <typename Ray>
   std::vector<char> BeforeAWall(const RgbdFrame& frame, const std::vector<Region>& regions,
                                 const std::vector<std::int32_t>& pixel_region, const std::vector<int>& pixels_of,
@@ -381,40 +381,24 @@ class GeometricSegmenter : public Segmenter {
         return;
       }
     };
+    // Each region's outermost pixel towards each side on every line across it (each row for left
+    // and right, each column for top and bottom), found scanning in from that side's image edge.
+    constexpr int kOutward[4][2] = {{-1, 0}, {+1, 0}, {0, -1}, {0, +1}};  // (du, dv) per side
     std::vector<int> seen(regions.size(), -1);
-    for (int v = 0; v < h; ++v) {
-      for (int u = 0; u < w; ++u) {  // leftmost pixel of each region in this row
-        const std::int32_t id = pixel_region[v * w + u];
-        if (id < 0 || seen[id] == v) continue;
-        seen[id] = v;
-        look(id, u, v, -1, 0, kLeft);
-      }
-    }
-    std::fill(seen.begin(), seen.end(), -1);
-    for (int v = 0; v < h; ++v) {
-      for (int u = w - 1; u >= 0; --u) {  // rightmost
-        const std::int32_t id = pixel_region[v * w + u];
-        if (id < 0 || seen[id] == v) continue;
-        seen[id] = v;
-        look(id, u, v, +1, 0, kRight);
-      }
-    }
-    std::fill(seen.begin(), seen.end(), -1);
-    for (int u = 0; u < w; ++u) {
-      for (int v = 0; v < h; ++v) {  // topmost
-        const std::int32_t id = pixel_region[v * w + u];
-        if (id < 0 || seen[id] == u) continue;
-        seen[id] = u;
-        look(id, u, v, 0, -1, kTop);
-      }
-    }
-    std::fill(seen.begin(), seen.end(), -1);
-    for (int u = 0; u < w; ++u) {
-      for (int v = h - 1; v >= 0; --v) {  // bottommost
-        const std::int32_t id = pixel_region[v * w + u];
-        if (id < 0 || seen[id] == u) continue;
-        seen[id] = u;
-        look(id, u, v, 0, +1, kBottom);
+    for (int side = kLeft; side <= kBottom; ++side) {
+      const int du = kOutward[side][0], dv = kOutward[side][1];
+      const bool rows = dv == 0;
+      const int lines = rows ? h : w, length = rows ? w : h;
+      std::fill(seen.begin(), seen.end(), -1);
+      for (int line = 0; line < lines; ++line) {
+        for (int k = 0; k < length; ++k) {
+          const int along = du + dv < 0 ? k : length - 1 - k;
+          const int u = rows ? along : line, v = rows ? line : along;
+          const std::int32_t id = pixel_region[v * w + u];
+          if (id < 0 || seen[id] == line) continue;
+          seen[id] = line;
+          look(id, u, v, du, dv, side);
+        }
       }
     }
     for (size_t id = 0; id < regions.size(); ++id) {

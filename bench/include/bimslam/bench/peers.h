@@ -45,10 +45,13 @@ std::vector<std::string> PeerNames();
 // The walls and bim modes segment walls as slam_options.walls.segmenter says, on every source
 // alike (geometric by default: labelled frames do not choose a segmenter that reads them).
 // The bim mode needs `prior` (the BIM as handed to the SLAM) and slam_options.bim.init_walls.
-std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
-                               const slam::SystemOptions& slam_options = {}, const bim::Model* prior = nullptr);
-
+// With slam_mode, *slam_mode is the peer as a SLAM mode (MakeSlamMode below), nullptr for any
+// other peer: for callers that score the SLAM's own outputs (its map, walls, loops).
 class SlamMode;  // slam_mode.h
+std::unique_ptr<Peer> MakePeer(const std::string& name, const CameraModel& camera,
+                               const slam::SystemOptions& slam_options = {}, const bim::Model* prior = nullptr,
+                               const SlamMode** slam_mode = nullptr);
+
 // The SLAM core's mode of that name ("orb", "walls", "bim"), with the options the mode sets, as
 // MakePeer makes it; nullptr for any other name. Callers that score the SLAM's own outputs (its
 // map, walls, loops) take the mode from here instead of asking a Peer what it is.
