@@ -33,7 +33,8 @@ std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
     const std::string camera = a.camera.empty() ? "tum-fr1" : a.camera;
     return std::make_unique<sim::TumSource>(
         a.input, sim::CameraPreset(camera),
-        a.depth_factor > 0.0 ? a.depth_factor : sim::CameraPresetDepthFactor(camera));
+        a.depth_factor > 0.0 ? a.depth_factor : sim::CameraPresetDepthFactor(camera), 0.02,
+        sim::CameraPresetDepthNoise(camera));
   }
   if (a.format == "icl") return std::make_unique<sim::IclSource>(a.input);
   if (a.format == "bimslam") {
@@ -51,7 +52,9 @@ std::unique_ptr<sim::FrameSource> OpenSource(const ReplayArgs& a) {
 void Run(const ReplayArgs& args) {
   auto source = OpenSource(args);
   const bench::SlamMode* slam = nullptr;
-  const std::unique_ptr<bench::Peer> peer = bench::MakePeer(args.mode, source->camera(), {}, nullptr, &slam);
+  slam::SystemOptions options;
+  if (const std::optional<double> k = source->depth_noise_at_1m()) options.SetDepthNoise(*k);
+  const std::unique_ptr<bench::Peer> peer = bench::MakePeer(args.mode, source->camera(), options, nullptr, &slam);
   const bench::PeerRun run = bench::RunPeer(
       *source, *peer, args.frames,
       [](size_t done, size_t total) { std::fprintf(stderr, "\rframe %zu/%zu", done, total); }, {},

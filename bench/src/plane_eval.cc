@@ -112,7 +112,7 @@ double DetectionTolerance::AngleDegAt(double z) const {
 
 DetectionTolerance DetectionTolerance::For(const sim::DepthImagerProfile& depth, const slam::WallsOptions& walls) {
   DetectionTolerance t;
-  t.noise_per_m = depth.subpixel_sigma_px / (depth.fx * depth.baseline_m);
+  t.noise_per_m = depth.NoiseAt1m();
   t.min_offset_m = walls.detector.min_inlier_band_m;
   t.lever_arm_m = 0.5 * std::min(walls.detector.min_length_m, walls.detector.min_height_m);
   t.max_angle_deg = walls.associate_angle_deg;

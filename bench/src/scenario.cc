@@ -404,6 +404,8 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
       r.Fail(sensor, "sensor" + (e.key().empty() ? std::string() : "." + e.key()), e.problem());
     }
   }
+  // The SLAM models the depth noise of the sensor it is given, unless the slam section says otherwise.
+  s.slam.SetDepthNoise(s.sensor.depth.NoiseAt1m());
   if (const YAML::Node render = root["render"]) {
     r.Keys(render, "render", {"motion_blur_samples"});
     if (const YAML::Node m = render["motion_blur_samples"]) {

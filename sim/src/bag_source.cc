@@ -221,4 +221,9 @@ std::optional<SourceFrame> BagSource::Next() {
   return f;
 }
 
+std::optional<double> BagSource::depth_noise_at_1m() const {
+  const DepthImagerProfile datasheet = NamedProfile("d435i-848").depth;
+  return datasheet.subpixel_sigma_px / (depth_camera_.fx * datasheet.baseline_m);
+}
+
 }  // namespace bimslam::sim

@@ -52,14 +52,15 @@ std::string CalibrationYaml(const SensorProfile& p) {
                 "colour: {width: %d, height: %d, fx: %.17g, fy: %.17g, cx: %.17g, cy: %.17g}\n"
                 "depth_imager: {width: %d, height: %d, fx: %.17g, fy: %.17g, cx: %.17g, cy: %.17g}\n"
                 "baseline_m: %.17g\n"
+                "disparity_sigma_px: %.17g   # RMS disparity noise: sigma_z = sigma / (fx_depth baseline) z^2\n"
                 "depth_factor: %.17g   # exported depth PNG units per metre (registered to colour)\n"
                 "depth_raw_factor: 1000  # depth_raw PNG units per metre\n"
                 "fps: %d   # frames per second of the sequence (the depth imager's rate)\n"
                 "T_depth_colour: {translation: [%.17g, %.17g, %.17g], rotation_xyzw: [0, 0, 0, 1]}\n"
                 "imu_frame: depth\n",
                 p.name.c_str(), c.width, c.height, c.fx, c.fy, c.cx, c.cy, d.width, d.height, d.fx, d.fy, d.cx, d.cy,
-                d.baseline_m, kExportDepthFactor, SequenceFps(p), c.t_depth_colour.x(), c.t_depth_colour.y(),
-                c.t_depth_colour.z());
+                d.baseline_m, d.subpixel_sigma_px, kExportDepthFactor, SequenceFps(p), c.t_depth_colour.x(),
+                c.t_depth_colour.y(), c.t_depth_colour.z());
   return b;
 }
 

@@ -49,6 +49,18 @@ ExportCalibration ReadExportCalibration(const std::string& path) {
   }
   c.depth_factor = Field<double>(root, "depth_factor", "", path);
   if (!(c.depth_factor > 0.0)) throw InputError(path, "must be positive", LineOf(root["depth_factor"]), "depth_factor");
+  if (root["disparity_sigma_px"]) {
+    const YAML::Node imager = root["depth_imager"];
+    if (!imager || !imager.IsMap()) throw InputError(path, "missing or not a mapping", LineOf(root), "depth_imager");
+    const double sigma = Field<double>(root, "disparity_sigma_px", "", path);
+    const double fx = Field<double>(imager, "fx", "depth_imager", path);
+    const double baseline = Field<double>(root, "baseline_m", "", path);
+    if (!(sigma > 0.0) || !(fx > 0.0) || !(baseline > 0.0)) {
+      throw InputError(path, "disparity_sigma_px, depth_imager.fx and baseline_m must be positive", LineOf(root),
+                       "disparity_sigma_px");
+    }
+    c.depth_noise_at_1m = sigma / (fx * baseline);
+  }
   return c;
 }
 
@@ -83,7 +95,8 @@ std::vector<ImuSample> ReadExportImu(const std::string& path) {
 
 ExportSource::ExportSource(const std::string& folder)
     : calibration_(ReadExportCalibration((std::filesystem::path(folder) / "calibration.yaml").string())),
-      frames_(std::make_unique<TumSource>(folder, calibration_.colour, calibration_.depth_factor)) {
+      frames_(std::make_unique<TumSource>(folder, calibration_.colour, calibration_.depth_factor, 0.02,
+                                          calibration_.depth_noise_at_1m)) {
   const std::filesystem::path imu = std::filesystem::path(folder) / "imu.txt";
   if (std::filesystem::exists(imu)) imu_ = ReadExportImu(imu.string());
 }

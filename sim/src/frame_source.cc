@@ -89,6 +89,11 @@ CameraModel CameraPreset(const std::string& name) {
   throw InputError("--camera", "unknown camera preset '" + name + "' (known: " + known + ")");
 }
 
+double CameraPresetDepthNoise(const std::string& name) {
+  CameraPreset(name);  // rejects unknown names with the list of known ones
+  return NamedProfile(name == "d435i" ? "d435i-640" : "kinect-v1").depth.NoiseAt1m();
+}
+
 double CameraPresetDepthFactor(const std::string& name) {
   CameraPreset(name);  // rejects unknown names with the list of known ones
   return name == "tum-fr2" ? 5208.0 : 5000.0;
@@ -129,8 +134,9 @@ Image<Rgb8> ReadColourPng(const std::string& path, const CameraModel& camera) {
   return colour;
 }
 
-TumSource::TumSource(const std::string& folder, const CameraModel& camera, double depth_factor, double max_difference_s)
-    : folder_(folder), camera_(camera), depth_factor_(depth_factor) {
+TumSource::TumSource(const std::string& folder, const CameraModel& camera, double depth_factor, double max_difference_s,
+                     std::optional<double> depth_noise_at_1m)
+    : folder_(folder), camera_(camera), depth_factor_(depth_factor), depth_noise_at_1m_(depth_noise_at_1m) {
   const auto rgb = ReadList(Join(folder, "rgb.txt"));
   const auto depth = ReadList(Join(folder, "depth.txt"));
   StampedTrajectory truth;

@@ -85,6 +85,14 @@ std::vector<std::string> MappingOptions::Validate() const {
   return p;
 }
 
+void SystemOptions::SetDepthNoise(double noise_at_1m) {
+  tracker.dead_reckoning.noise_at_1m = noise_at_1m;
+  walls.geometric.noise_at_1m = noise_at_1m;
+  walls.detector.noise_at_1m = noise_at_1m;
+  gravity.noise_at_1m = noise_at_1m;
+  loop.depth_noise_at_1m = noise_at_1m;
+}
+
 std::vector<std::string> SystemOptions::Validate() const {
   std::vector<std::string> p;
   Append("extractor.", extractor.Validate(), &p);
@@ -189,6 +197,7 @@ std::vector<std::string> WallDetectorOptions::Validate() const {
   Require(ransac_iterations >= 1, "ransac_iterations", ">= 1", ransac_iterations, &p);
   Require(noise_at_1m > 0.0, "noise_at_1m", "positive", noise_at_1m, &p);
   Require(min_inlier_band_m > 0.0, "min_inlier_band_m", "positive", min_inlier_band_m, &p);
+  Require(inlier_band_sigmas > 0.0, "inlier_band_sigmas", "positive", inlier_band_sigmas, &p);
   Require(min_inlier_fraction > 0.0 && min_inlier_fraction <= 1.0, "min_inlier_fraction", "in (0, 1]",
           min_inlier_fraction, &p);
   Require(min_points >= 3, "min_points", ">= 3", min_points, &p);

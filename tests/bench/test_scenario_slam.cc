@@ -18,8 +18,16 @@ namespace {
 
 // The values the hand-written scenario of EveryKeyReadsItsOwnField gives (each differs from its
 // default and from the other fields of its type).
-slam::SystemOptions Written() {
+// The options of a scenario that sets none: the defaults, with the depth noise of its sensor
+// (d435i-640 when it names none).
+slam::SystemOptions DefaultsFor(const std::string& sensor = "d435i-640") {
   slam::SystemOptions o;
+  o.SetDepthNoise(sim::NamedProfile(sensor).depth.NoiseAt1m());
+  return o;
+}
+
+slam::SystemOptions Written() {
+  slam::SystemOptions o = DefaultsFor();
   o.threaded = true;
   o.extractor.features = 1234;
   o.extractor.scale_factor = 1.25;
@@ -231,7 +239,7 @@ TEST(ScenarioSlam, EveryOptionRoundTripsThroughYaml) {
   ExpectSameOptions(s.slam, distinct);
   // The defaults as well, and a scenario without slam options keeps them.
   ExpectSameOptions(ParseScenario(ScenarioWithSlam(SlamOptionsYaml({})), "s.yaml").slam, slam::SystemOptions{});
-  ExpectSameOptions(ParseScenario("building: {preset: cs1}\n", "s.yaml").slam, slam::SystemOptions{});
+  ExpectSameOptions(ParseScenario("building: {preset: cs1}\n", "s.yaml").slam, DefaultsFor());
 }
 
 // The keys as a user writes them (scenarios/README.md), independent of the table that both
@@ -340,7 +348,7 @@ slam:
 TEST(ScenarioSlam, OptionsAreSetOneByOne) {
   const Scenario s = ParseScenario("building: {preset: cs1}\nslam: {mode: orb, tracker: {min_inliers: 40}}\n", "s.yaml",
                                    {"slam.mapping.local_ba_window=7", "slam.threaded=true"});
-  slam::SystemOptions expected;
+  slam::SystemOptions expected = DefaultsFor();
   expected.tracker.min_inliers = 40;
   expected.tracker.min_inliers_after_relocalisation = 50;
   expected.mapping.local_ba_window = 7;
@@ -398,6 +406,25 @@ TEST(ScenarioSlam, ThePaperPresetTurnsOffOnlyTheRulesBeyondThePaper) {
   EXPECT_DOUBLE_EQ(paper.bim.alpha, 0.70);
   EXPECT_EQ(paper.bim.lateral, slam::LateralTerm::kCentroid);
   EXPECT_FALSE(paper.bim.refine);
+}
+
+// The SLAM models the noise of the depth it is given: k = subpixel sigma / (f b) of the scenario's
+// depth imager, in every part that models it, unless the scenario sets a part's own.
+TEST(ScenarioSlam, TheDepthNoiseIsTheSensors) {
+  const auto noise_of = [](const slam::SystemOptions& o) {
+    return std::vector<double>{o.tracker.dead_reckoning.noise_at_1m, o.walls.geometric.noise_at_1m,
+                               o.walls.detector.noise_at_1m, o.gravity.noise_at_1m, o.loop.depth_noise_at_1m};
+  };
+  const Scenario low = ParseScenario("building: {preset: cs1}\nsensor: {base: d435i-424}\n", "low.yaml");
+  const Scenario high = ParseScenario("building: {preset: cs1}\nsensor: {base: d435i-848}\n", "high.yaml");
+  // The D435's 0.08 px disparity noise over its 50 mm baseline at fx 212 and 424 px.
+  for (const double k : noise_of(low.slam)) EXPECT_NEAR(k, 0.08 / (212.0 * 0.05), 1e-12);
+  for (const double k : noise_of(high.slam)) EXPECT_NEAR(k, 0.08 / (424.0 * 0.05), 1e-12);
+  const Scenario own = ParseScenario(
+      "building: {preset: cs1}\nsensor: {base: d435i-848}\nslam: {walls: {geometric: {noise_at_1m: 0.002}}}\n",
+      "own.yaml");
+  EXPECT_EQ(own.slam.walls.geometric.noise_at_1m, 0.002);
+  EXPECT_NEAR(own.slam.walls.detector.noise_at_1m, 0.08 / (424.0 * 0.05), 1e-12);
 }
 
 // scenarios/README.md documents the options twice: a commented YAML block, which must name every

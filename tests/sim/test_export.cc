@@ -147,10 +147,14 @@ TEST(Export, ReplaysAsWrittenWithItsCameraAndTheRunsImu) {
   EXPECT_DOUBLE_EQ(read.camera().fx, c.fx);
   EXPECT_DOUBLE_EQ(read.camera().cy, c.cy);
   EXPECT_EQ(read.calibration().depth_factor, kExportDepthFactor);
+  // The depth noise a replay is told: the depth imager's, as the run's SLAM is told it.
+  ASSERT_TRUE(read.depth_noise_at_1m());
+  EXPECT_DOUBLE_EQ(*read.depth_noise_at_1m(), setup.settings.sensor.depth.NoiseAt1m());
   RenderOptions options;
   options.profile = setup.settings.sensor;
   const Renderer renderer(setup.scene, options, device, pool);
   SimulatorSource direct(renderer, setup.trajectory, setup.settings.seed, 5);
+  EXPECT_EQ(direct.depth_noise_at_1m(), read.depth_noise_at_1m());
   size_t frames = 0, samples = 0;
   while (auto expected = direct.Next()) {
     const auto got = read.Next();

@@ -141,6 +141,12 @@ TEST(CameraPresets, DepthIsReadAtEachCamerasCalibratedScale) {
   // TUM stores 5000 units per metre; freiburg2's published correction reads the same code as 4 % nearer.
   EXPECT_EQ(CameraPresetDepthFactor("tum-fr1"), 5000.0);
   EXPECT_EQ(CameraPresetDepthFactor("tum-fr2"), 5208.0);
+  // The Kinect v1 (0.07 px over 75 mm at f 525) for TUM and ICL-NUIM; the D435's 640x480 depth
+  // mode (0.08 px over 50 mm at f 383) for d435i.
+  EXPECT_NEAR(CameraPresetDepthNoise("tum-fr1"), 0.07 / (525.0 * 0.075), 1e-12);
+  EXPECT_NEAR(CameraPresetDepthNoise("icl-nuim"), 0.07 / (525.0 * 0.075), 1e-12);
+  EXPECT_NEAR(CameraPresetDepthNoise("d435i"), 0.08 / (383.0 * 0.05), 1e-12);
+  EXPECT_THROW(CameraPresetDepthNoise("kinect-v9"), InputError);
   const Image<float> fr1 = ReadDepthPng(dir.File("d.png"), CameraPresetDepthFactor("tum-fr1"), CameraPreset("tum-fr1"));
   const Image<float> fr2 = ReadDepthPng(dir.File("d.png"), CameraPresetDepthFactor("tum-fr2"), CameraPreset("tum-fr2"));
   EXPECT_FLOAT_EQ(fr1(5, 5), 5208.0f / 5000.0f);

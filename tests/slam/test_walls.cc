@@ -602,5 +602,101 @@ TEST(GeometricSegmenter, IclOfficeWallsAgreeAcrossFramesUnderGroundTruthPoses) {
   EXPECT_GE(agreeing, 0.8 * compared) << agreeing << " of " << compared;
 }
 
+// ---- the detector's fit on synthetic depth ------------------------------------------------------
+
+// A vertical panel `width` x 2 m, centred `distance` ahead at eye level, turned `yaw` about the
+// vertical from facing the camera; stereo noise k on 1/z. Its pixels are the one wall region.
+RgbdFrame PanelAhead(const CameraModel& camera, double k, double distance, double yaw, double width, std::uint64_t seed,
+                     Plane* plane_c, Segmentation* segmentation) {
+  const Eigen::Vector3d normal(std::sin(yaw), 0.0, -std::cos(yaw));  // towards the camera
+  const Eigen::Vector3d along(std::cos(yaw), 0.0, std::sin(yaw)), centre(0.0, 0.0, distance);
+  *plane_c = Plane::FromPointNormal(centre, normal);
+  Image<int> truth;
+  RgbdFrame f = NoisyDepth(camera, k, seed, &truth, [&](const Eigen::Vector3d& r, const auto& hit) {
+    const double towards = normal.dot(r);
+    if (towards >= 0.0) return;
+    const double z = -plane_c->d() / towards;
+    const Eigen::Vector3d p = z * r - centre;
+    if (std::abs(along.dot(p)) <= 0.5 * width && std::abs(p.y()) <= 1.0) hit(z, 1);
+  });
+  segmentation->region = Image<std::int32_t>(camera.width, camera.height, -1);
+  segmentation->kinds = {RegionKind::kWall};
+  for (int i = 0; i < camera.width * camera.height; ++i) {
+    if (truth.data()[i] == 1) {
+      segmentation->region.data()[i] = 0;
+    } else {
+      f.depth.data()[i] = std::numeric_limits<float>::quiet_NaN();  // nothing else in view
+    }
+  }
+  return f;
+}
+
+// The covariance the detector gives a wall is the scatter of its fits. On a slanted wall a depth
+// error along the ray moves a point only |n . ray| of itself off the plane: weighting every point
+// by sigma_z alone would overstate the normal's sigma by 1 / |n . ray| (2 at 60 degrees).
+TEST(PlaneDetector, TheNormalsSigmaIsTheScatterOfItsFitsOnASlantedWall) {
+  const CameraModel camera = CameraModel::Pinhole(424, 240, 212.0, 212.0, 211.5, 119.5);
+  WallDetectorOptions options;  // the sensor's noise: k = 0.0075 at 424x240
+  const PlaneDetector detector(camera, options);
+  const Eigen::Vector3d up_c(0, -1, 0);
+  constexpr int kTrials = 80;
+  for (const double yaw_deg : {0.0, 60.0}) {
+    double squared_error = 0.0, reported = 0.0;
+    int fits = 0;
+    for (int trial = 0; trial < kTrials; ++trial) {
+      Plane truth(Eigen::Vector3d::UnitZ(), 1.0);
+      Segmentation segmentation;
+      const RgbdFrame frame =
+          PanelAhead(camera, options.noise_at_1m, 4.0, yaw_deg * kDegree, 1.2, 100 + trial, &truth, &segmentation);
+      Rng rng(trial);
+      const std::vector<PlaneObservation> planes = detector.Detect(frame, segmentation, up_c, rng);
+      if (planes.size() != 1) continue;
+      const PlaneObservation& o = planes.front();
+      squared_error += std::pow(AngleBetween(o.plane_c.normal(), truth.normal()), 2);
+      // The angular part, less the floor kept for unmodelled error, per independent sample: the
+      // detector counts every sample as standing for sample_stride^2 correlated pixels, which
+      // this depth (independent per pixel) does not have.
+      const double floor = 2.0 * std::pow(0.3 * kDegree, 2);
+      reported += (o.covariance(0, 0) + o.covariance(1, 1) - floor) / (options.sample_stride * options.sample_stride);
+      ++fits;
+    }
+    ASSERT_GE(fits, kTrials - 2) << "yaw " << yaw_deg;
+    // Mean squared angle over ~2 x 80 degrees of freedom: within +-34 % (3 sigma of a
+    // chi-square mean with 160 degrees of freedom).
+    const double ratio = squared_error / reported;
+    EXPECT_GT(ratio, 0.66) << "yaw " << yaw_deg << ": the covariance overstates the scatter";
+    EXPECT_LT(ratio, 1.34) << "yaw " << yaw_deg << ": the covariance understates the scatter";
+    std::printf("yaw %.0f: scatter / covariance %.2f\n", yaw_deg, ratio);
+  }
+}
+
+// A wall's length is what the camera saw of it: the inliers' rays met with the fitted plane, not
+// their noisy points, which the depth noise scatters along the rays. At 2 m (sigma_z 3 cm) a
+// strip 0.3 m wide turned 70 degrees would otherwise measure about 0.45 m (its inliers reach
+// 3 sigma_z along rays at sin 70 deg to it, at both ends), longer than the detector's 0.4 m
+// minimum, as a door's reveal does.
+TEST(PlaneDetector, AStripNarrowerThanTheMinimumLengthIsNoWall) {
+  const CameraModel camera = CameraModel::Pinhole(424, 240, 212.0, 212.0, 211.5, 119.5);
+  const WallDetectorOptions options;
+  ASSERT_DOUBLE_EQ(options.min_length_m, 0.4);
+  const PlaneDetector detector(camera, options);
+  const Eigen::Vector3d up_c(0, -1, 0);
+  int narrow = 0, wide = 0;
+  constexpr int kTrials = 10;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    Plane truth(Eigen::Vector3d::UnitZ(), 1.0);
+    Segmentation segmentation;
+    Rng rng(trial);
+    const RgbdFrame strip =
+        PanelAhead(camera, options.noise_at_1m, 2.0, 70.0 * kDegree, 0.3, 200 + trial, &truth, &segmentation);
+    narrow += static_cast<int>(detector.Detect(strip, segmentation, up_c, rng).size());
+    const RgbdFrame panel =
+        PanelAhead(camera, options.noise_at_1m, 2.0, 70.0 * kDegree, 0.6, 300 + trial, &truth, &segmentation);
+    wide += static_cast<int>(detector.Detect(panel, segmentation, up_c, rng).size());
+  }
+  EXPECT_EQ(narrow, 0) << "a 0.3 m strip taken for a wall";
+  EXPECT_EQ(wide, kTrials) << "the same wall 0.6 m wide, where only its length differs";
+}
+
 }  // namespace
 }  // namespace bimslam::slam

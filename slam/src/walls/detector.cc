@@ -13,6 +13,7 @@ namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 constexpr int kMaxExtentPoints = 300;
+constexpr double kMinSlant = 0.1;  // |n . ray| at most ~84 deg from the normal, for the weights
 
 // Of the identity and quarter turns about x and y, the rotation that puts the normal closest
 // to the equator of the minimal form (away from its poles at +-z).
@@ -116,6 +117,47 @@ RansacFit Ransac(const RegionPoints& r, const std::vector<int>& candidates, int 
   return fit;
 }
 
+// The plane by least squares in inverse depth over `inliers` (see Observe), as n . p + d = 0.
+bool InverseDepthPlane(const RegionPoints& r, const std::vector<int>& inliers, Eigen::Vector3d* normal, double* d) {
+  Eigen::Matrix3d rr = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rw = Eigen::Vector3d::Zero();
+  for (int i : inliers) {
+    const Eigen::Vector3d ray = r.p[i] / r.p[i].z();
+    rr.noalias() += ray * ray.transpose();
+    rw += ray / r.p[i].z();
+  }
+  const Eigen::Vector3d theta = rr.ldlt().solve(rw);
+  if (!theta.allFinite() || !(theta.dot(rw) > 0.0)) return false;
+  *normal = -theta.normalized();
+  *d = 1.0 / theta.norm();
+  return true;
+}
+
+// RANSAC's inliers taken again, twice, within 3 sigma of the least-squares plane of the last ones
+// (sigma along the normal: sigma_z |n . r|, as in Observe). RANSAC's narrow band finds the plane;
+// a least squares on the points within it would be a trimmed estimate, both biased towards the
+// noisy plane of three points that won and, trimmed at ~1 sigma, several times noisier than the
+// points allow.
+void Refine(const RegionPoints& r, const std::vector<int>& candidates, const WallDetectorOptions& options,
+            RansacFit* fit) {
+  for (int round = 0; round < 2 && fit->inliers.size() >= 3; ++round) {
+    Eigen::Vector3d normal;
+    double d;
+    if (!InverseDepthPlane(r, fit->inliers, &normal, &d)) return;
+    std::vector<int> inliers;
+    for (int i : candidates) {
+      const Eigen::Vector3d& p = r.p[i];
+      const double slant = std::max(kMinSlant, std::abs(normal.dot(p)) / p.z());
+      const double band = std::max(options.min_inlier_band_m, 3.0 * options.noise_at_1m * p.z() * p.z() * slant);
+      if (std::abs(normal.dot(p) + d) <= band) inliers.push_back(i);
+    }
+    if (inliers.size() < 3) return;
+    fit->normal = normal;
+    fit->d = d;
+    fit->inliers = std::move(inliers);
+  }
+}
+
 // Weighted least squares on one RANSAC fit's inliers, its checks (tilt, extent), covariance,
 // extent points and label votes; nothing when a check fails.
 std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, const RgbdFrame& frame,
@@ -159,13 +201,18 @@ std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, cons
   o.centroid_c = mean;
   o.inliers = static_cast<int>(inliers.size());
 
-  // Extent checks (walls): horizontal length and height of the inliers.
+  // Extent checks (walls): horizontal length and height of the inliers where their rays meet
+  // the fitted plane. Their measured points would not do: the depth noise scatters them along
+  // the rays, and on a slanted plane that reads as extent (at 3 m a door's reveal, 0.2 m deep,
+  // would measure 0.5 m long).
   if (!floor) {
     const Eigen::Vector3d up = up_c ? up_c->normalized() : Eigen::Vector3d(0, -1, 0);
     const Eigen::Vector3d along = up.cross(normal).normalized();
     double s0 = 1e9, s1 = -1e9, z0 = 1e9, z1 = -1e9;
     for (int i : inliers) {
-      const double s = along.dot(p[i]), z = up.dot(p[i]);
+      const double towards = normal.dot(p[i]);  // < 0: the ray meets the plane's front
+      const Eigen::Vector3d q = towards < 0.0 ? Eigen::Vector3d(p[i] * (-d / towards)) : p[i];
+      const double s = along.dot(q), z = up.dot(q);
       s0 = std::min(s0, s);
       s1 = std::max(s1, s);
       z0 = std::min(z0, z);
@@ -179,14 +226,19 @@ std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, cons
   o.R_fit_c = FitFrame(normal);
   const Plane in_fit = o.plane_c.Transformed(Pose(o.R_fit_c, Eigen::Vector3d::Zero()));
   const Eigen::Matrix3d basis = in_fit.Basis();
+  // A depth error dz moves a point dz r off along its ray r = p / z (z component 1), so n . r dz
+  // off the plane: the residual's sigma is sigma_z |n . r| (at least a tenth of sigma_z, at grazing
+  // incidence, where the pixel's footprint, not its depth, limits it).
   Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
   double chi2 = 0.0;
   for (int i : inliers) {
     const Eigen::Vector3d q = o.R_fit_c * p[i];
     const Eigen::Vector3d J(basis.col(1).dot(q), basis.col(2).dot(q), -1.0);
-    information += weight[i] * J * J.transpose();
+    const double slant = std::max(kMinSlant, std::abs(normal.dot(p[i])) / p[i].z());
+    const double w = weight[i] / (slant * slant);
+    information += w * J * J.transpose();
     const double residual = in_fit.SignedDistance(q);
-    chi2 += weight[i] * residual * residual;
+    chi2 += w * residual * residual;
   }
   // Subsampled neighbouring pixels are not independent, and the model ignores bias: scale by
   // the reduced chi-square when it exceeds one, and keep a floor for unmodelled error.
@@ -247,7 +299,7 @@ std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, cons
     for (int i = 0; i < n; ++i) {
       const double z = frame.depth.data()[region.pixels[i]];
       region.p[i] = rays_[region.pixels[i]].cast<double>() * z;
-      region.band[i] = std::max(options_.min_inlier_band_m, 3.0 * options_.noise_at_1m * z * z);
+      region.band[i] = std::max(options_.min_inlier_band_m, options_.inlier_band_sigmas * options_.noise_at_1m * z * z);
     }
     // Plane after plane on the points the earlier ones left (a segment over a corner is one
     // region), each with at least min_points inliers and, after the first, further_plane_min_share
@@ -260,6 +312,7 @@ std::vector<PlaneObservation> PlaneDetector::Detect(const RgbdFrame& frame, cons
     while (static_cast<int>(fits.size()) < options_.max_planes_per_region &&
            static_cast<int>(remaining.size()) >= options_.min_points) {
       RansacFit fit = Ransac(region, remaining, options_.ransac_iterations, rng);
+      Refine(region, remaining, options_, &fit);
       const int count = static_cast<int>(fit.inliers.size());
       if (count < options_.min_points || (!fits.empty() && count < options_.further_plane_min_share * n)) break;
       explained += count;

@@ -21,6 +21,8 @@ class BagSource : public FrameSource {
 
   CameraModel camera() const override { return colour_camera_; }
   CameraModel depth_camera() const { return depth_camera_; }
+  // The D435(i)'s: its datasheet's disparity noise and baseline at the recorded depth imager's fx.
+  std::optional<double> depth_noise_at_1m() const override;
   double depth_unit_m() const { return depth_unit_m_; }
   Pose T_colour_depth() const { return T_colour_depth_; }
   std::optional<SourceFrame> Next() override;

@@ -31,6 +31,8 @@ struct DepthImagerProfile {
   double max_range_m = 10.0;         // nothing valid beyond
   double min_ir_reflectance = 0.08;  // darker surfaces give no depth
   double max_specularity = 0.8;      // shinier surfaces give no depth
+  // k in sigma_z = k z^2: one disparity sigma is subpixel_sigma_px / (fx baseline) of inverse depth.
+  double NoiseAt1m() const { return subpixel_sigma_px / (fx * baseline_m); }
 };
 
 struct ColourCameraProfile {

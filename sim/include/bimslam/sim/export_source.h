@@ -19,6 +19,9 @@ namespace bimslam::sim {
 struct ExportCalibration {
   CameraModel colour;
   double depth_factor = 0.0;  // depth PNG units per metre
+  // k of sigma_z = k z^2, from the depth imager's fx, baseline_m and disparity_sigma_px (exports
+  // written before that key have none).
+  std::optional<double> depth_noise_at_1m;
 };
 // Strict: a missing file, a missing or malformed field is an InputError naming the file and key.
 ExportCalibration ReadExportCalibration(const std::string& path);
@@ -32,6 +35,7 @@ class ExportSource : public FrameSource {
   // Without imu.txt the frames carry no IMU samples (exports always write one).
   explicit ExportSource(const std::string& folder);
   CameraModel camera() const override { return calibration_.colour; }
+  std::optional<double> depth_noise_at_1m() const override { return calibration_.depth_noise_at_1m; }
   std::optional<SourceFrame> Next() override;
   size_t size() const override { return frames_->size(); }
   const ExportCalibration& calibration() const { return calibration_; }

@@ -32,6 +32,9 @@ class FrameSource {
   virtual std::optional<SourceFrame> Next() = 0;
   // How many frames the source has in all.
   virtual size_t size() const = 0;
+  // k of the depth sensor's noise sigma_z = k z^2, where the source knows what recorded it (a
+  // calibration, a camera make): the SLAM is told it as a user would read it off the datasheet.
+  virtual std::optional<double> depth_noise_at_1m() const { return std::nullopt; }
 };
 
 // Camera presets of the real recordings and of the simulated D435i colour camera:
@@ -43,6 +46,10 @@ std::vector<std::string> CameraPresetNames();
 // settings (Mur-Artal and Tardos, 2017) correct it with 5208 per metre, and so does this.
 // Throws InputError for an unknown name.
 double CameraPresetDepthFactor(const std::string& name);
+// The depth noise k (sigma_z = k z^2) of the sensor a preset's recordings come from: the Kinect
+// v1 for TUM and ICL-NUIM (whose synthetic noise follows it), the D435i's 640x480 depth mode for
+// d435i. Throws InputError for an unknown name.
+double CameraPresetDepthNoise(const std::string& name);
 
 // A TUM RGB-D folder: rgb.txt and depth.txt (timestamp filename), depth PNGs in units of
 // 1/depth_factor m (5000 for TUM), groundtruth.txt in TUM format. Colour and depth are paired by
@@ -50,8 +57,9 @@ double CameraPresetDepthFactor(const std::string& name);
 class TumSource : public FrameSource {
  public:
   TumSource(const std::string& folder, const CameraModel& camera, double depth_factor = 5000.0,
-            double max_difference_s = 0.02);
+            double max_difference_s = 0.02, std::optional<double> depth_noise_at_1m = std::nullopt);
   CameraModel camera() const override { return camera_; }
+  std::optional<double> depth_noise_at_1m() const override { return depth_noise_at_1m_; }
   std::optional<SourceFrame> Next() override;
   size_t size() const override { return pairs_.size(); }
 
@@ -64,6 +72,7 @@ class TumSource : public FrameSource {
   std::string folder_;
   CameraModel camera_;
   double depth_factor_;
+  std::optional<double> depth_noise_at_1m_;
   std::vector<Pair> pairs_;
   size_t next_ = 0;
 };
@@ -76,6 +85,7 @@ class IclSource : public FrameSource {
  public:
   explicit IclSource(const std::string& folder, bool reflect_y = true);
   CameraModel camera() const override { return camera_; }
+  std::optional<double> depth_noise_at_1m() const override { return CameraPresetDepthNoise("icl-nuim"); }
   std::optional<SourceFrame> Next() override;
   size_t size() const override { return entries_.size(); }
 
@@ -113,6 +123,7 @@ class SimulatorSource : public FrameSource {
   SimulatorSource(const Renderer& renderer, const Trajectory& trajectory, std::uint64_t seed,
                   size_t max_frames = 0 /* 0: the whole trajectory */, const StreamTiming& timing = {});
   CameraModel camera() const override { return renderer_.colour_camera(); }
+  std::optional<double> depth_noise_at_1m() const override { return renderer_.options().profile.depth.NoiseAt1m(); }
   // The turn-on bias this run's IMU drew (ground truth, for scoring and tests; never the SLAM's).
   const ImuBias& imu_turn_on_bias() const { return imu_bias_; }
   // Every IMU sample of the walk, as the frames hand them out (the dataset export writes them).

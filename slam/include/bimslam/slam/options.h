@@ -302,6 +302,10 @@ struct SystemOptions {
     v.Section("loop", loop);
   }
   std::vector<std::string> Validate() const;
+  // The depth sensor's noise, k in sigma_z = k z^2 (k = disparity sigma / (f b) for a stereo
+  // camera, f of its depth imager), into every part that models it: the dead reckoning, the wall
+  // segmenter and detector, gravity from depth, and the loop closer's geometric check.
+  void SetDepthNoise(double noise_at_1m);
 };
 
 }  // namespace bimslam::slam

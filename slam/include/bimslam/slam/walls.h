@@ -183,9 +183,15 @@ std::unique_ptr<Segmenter> MakeGeometricSegmenter(const GeometricSegmenterOption
 struct WallDetectorOptions {
   int sample_stride = 2;  // every n-th pixel in u and v
   int ransac_iterations = 60;
-  // Depth noise sigma_z = noise_at_1m * z^2 (structured light and stereo both grow with z^2);
-  // the RANSAC inlier band is 3 sigma at the sample's depth, at least min_inlier_band_m.
-  double noise_at_1m = 0.003;
+  // Depth noise sigma_z = noise_at_1m * z^2 (structured light and stereo both grow with z^2): the
+  // sensor's, for the fit's weights and covariance. Along a plane's normal a depth error counts
+  // |n . ray| of itself, so a slanted wall's points are weighted by that too.
+  double noise_at_1m = kDepthNoiseAt1m;
+  // The RANSAC inlier band: inlier_band_sigmas sigma_z at the sample's depth, at least
+  // min_inlier_band_m. Narrower than the noise's 3 sigma on purpose: RANSAC then seeks the
+  // densest plane, and at range, where 3 sigma_z is half a metre, a wider band takes in the desks
+  // and cabinets standing before a far wall, and the plane through both wins.
+  double inlier_band_sigmas = 1.2;
   double min_inlier_band_m = 0.01;
   double min_inlier_fraction = 0.6;
   int min_points = 150;
@@ -210,6 +216,7 @@ struct WallDetectorOptions {
     v("sample_stride", sample_stride);
     v("ransac_iterations", ransac_iterations);
     v("noise_at_1m", noise_at_1m);
+    v("inlier_band_sigmas", inlier_band_sigmas);
     v("min_inlier_band_m", min_inlier_band_m);
     v("min_inlier_fraction", min_inlier_fraction);
     v("min_points", min_points);
