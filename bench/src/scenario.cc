@@ -404,8 +404,9 @@ Scenario ParseScenario(const std::string& text, const std::string& source, const
       r.Fail(sensor, "sensor" + (e.key().empty() ? std::string() : "." + e.key()), e.problem());
     }
   }
-  // The SLAM models the depth noise of the sensor it is given, unless the slam section says otherwise.
-  s.slam.SetDepthNoise(s.sensor.depth.NoiseAt1m());
+  // The SLAM models the depth noise of the sensor it is given, unless the slam section says
+  // otherwise; a noise-free sensor's depth is still quantised (sigma unit / sqrt(12), as at 1 m).
+  s.slam.SetDepthNoise(std::max(s.sensor.depth.NoiseAt1m(), s.sensor.depth.depth_unit_m / std::sqrt(12.0)));
   if (const YAML::Node render = root["render"]) {
     r.Keys(render, "render", {"motion_blur_samples"});
     if (const YAML::Node m = render["motion_blur_samples"]) {

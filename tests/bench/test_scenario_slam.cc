@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <functional>
 
 #include <set>
@@ -425,6 +426,12 @@ TEST(ScenarioSlam, TheDepthNoiseIsTheSensors) {
       "own.yaml");
   EXPECT_EQ(own.slam.walls.geometric.noise_at_1m, 0.002);
   EXPECT_NEAR(own.slam.walls.detector.noise_at_1m, 0.08 / (424.0 * 0.05), 1e-12);
+  // A noise-free sensor's depth is still quantised: 1 mm steps, sigma 1 mm / sqrt(12).
+  const Scenario exact = ParseScenario(
+      "building: {preset: cs1}\nsensor: {base: d435i-848, depth: {subpixel_sigma_px: 0}}\nslam: {mode: walls}\n",
+      "exact.yaml");
+  for (const double k : noise_of(exact.slam)) EXPECT_NEAR(k, 0.001 / std::sqrt(12.0), 1e-12);
+  EXPECT_TRUE(exact.slam.Validate().empty());
 }
 
 // scenarios/README.md documents the options twice: a commented YAML block, which must name every
