@@ -222,8 +222,9 @@ std::optional<SourceFrame> BagSource::Next() {
 }
 
 std::optional<double> BagSource::depth_noise_at_1m() const {
-  const DepthImagerProfile datasheet = NamedProfile("d435i-848").depth;
-  return datasheet.subpixel_sigma_px / (depth_camera_.fx * datasheet.baseline_m);
+  DepthImagerProfile recorded = NamedProfile("d435i-848").depth;  // the datasheet's noise and baseline
+  recorded.fx = depth_camera_.fx;
+  return recorded.NoiseAt1m();
 }
 
 }  // namespace bimslam::sim

@@ -17,16 +17,16 @@
 namespace bimslam::bench {
 namespace {
 
-// The values the hand-written scenario of EveryKeyReadsItsOwnField gives (each differs from its
-// default and from the other fields of its type).
-// The options of a scenario that sets none: the defaults, with the depth noise of its sensor
-// (d435i-640 when it names none).
-slam::SystemOptions DefaultsFor(const std::string& sensor = "d435i-640") {
+// The options of a scenario that sets none: the defaults, with the depth noise of its sensor,
+// d435i-640 when it names none.
+slam::SystemOptions DefaultsFor() {
   slam::SystemOptions o;
-  o.SetDepthNoise(sim::NamedProfile(sensor).depth.NoiseAt1m());
+  o.SetDepthNoise(sim::NamedProfile("d435i-640").depth.NoiseAt1m());
   return o;
 }
 
+// The values the hand-written scenario of EveryKeyReadsItsOwnField gives (each differs from its
+// default and from the other fields of its type).
 slam::SystemOptions Written() {
   slam::SystemOptions o = DefaultsFor();
   o.threaded = true;

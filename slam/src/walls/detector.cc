@@ -15,6 +15,13 @@ constexpr double kDegree = 3.14159265358979323846 / 180.0;
 constexpr int kMaxExtentPoints = 300;
 constexpr double kMinSlant = 0.1;  // |n . ray| at most ~84 deg from the normal, for the weights
 
+// A depth error dz moves point p by dz r along its ray r = p / z (z component 1), so n . r dz off
+// a plane of normal n: the residual's sigma is sigma_z |n . r|, at least a tenth of sigma_z (at
+// grazing incidence the pixel's footprint, not its depth, limits it).
+double Slant(const Eigen::Vector3d& normal, const Eigen::Vector3d& p) {
+  return std::max(kMinSlant, std::abs(normal.dot(p)) / p.z());
+}
+
 // Of the identity and quarter turns about x and y, the rotation that puts the normal closest
 // to the equator of the minimal form (away from its poles at +-z).
 Eigen::Matrix3d FitFrame(const Eigen::Vector3d& n) {
@@ -117,7 +124,11 @@ RansacFit Ransac(const RegionPoints& r, const std::vector<int>& candidates, int 
   return fit;
 }
 
-// The plane by least squares in inverse depth over `inliers` (see Observe), as n . p + d = 0.
+// The plane by least squares in inverse depth over `inliers`, as n . p + d = 0 oriented towards
+// the camera (d = 1 / |theta| > 0). A point z r (r the pixel's ray, z = 1) on the plane
+// theta . p = 1 has 1/z = theta . r, linear in theta, and the stereo noise is one sigma on 1/z
+// everywhere, so ordinary least squares is unbiased. A total least squares on the 3D points would
+// tilt a far plane towards the rays, along which the noise runs.
 bool InverseDepthPlane(const RegionPoints& r, const std::vector<int>& inliers, Eigen::Vector3d* normal, double* d) {
   Eigen::Matrix3d rr = Eigen::Matrix3d::Zero();
   Eigen::Vector3d rw = Eigen::Vector3d::Zero();
@@ -134,7 +145,7 @@ bool InverseDepthPlane(const RegionPoints& r, const std::vector<int>& inliers, E
 }
 
 // RANSAC's inliers taken again, twice, within 3 sigma of the least-squares plane of the last ones
-// (sigma along the normal: sigma_z |n . r|, as in Observe). RANSAC's narrow band finds the plane;
+// (sigma along the normal: Slant). RANSAC's narrow band finds the plane;
 // a least squares on the points within it would be a trimmed estimate, both biased towards the
 // noisy plane of three points that won and, trimmed at ~1 sigma, several times noisier than the
 // points allow.
@@ -147,8 +158,8 @@ void Refine(const RegionPoints& r, const std::vector<int>& candidates, const Wal
     std::vector<int> inliers;
     for (int i : candidates) {
       const Eigen::Vector3d& p = r.p[i];
-      const double slant = std::max(kMinSlant, std::abs(normal.dot(p)) / p.z());
-      const double band = std::max(options.min_inlier_band_m, 3.0 * options.noise_at_1m * p.z() * p.z() * slant);
+      const double band =
+          std::max(options.min_inlier_band_m, 3.0 * options.noise_at_1m * p.z() * p.z() * Slant(normal, p));
       if (std::abs(normal.dot(p) + d) <= band) inliers.push_back(i);
     }
     if (inliers.size() < 3) return;
@@ -174,22 +185,9 @@ std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, cons
     mean += weight[i] * p[i];
   }
   mean /= weight_sum;
-  // The plane itself by least squares in inverse depth: a point z r (r the pixel's ray, z = 1)
-  // on the plane theta . p = 1 has 1/z = theta . r, linear in theta, and the stereo noise is one
-  // sigma on 1/z everywhere, so ordinary least squares is unbiased. A total least squares on the
-  // 3D points would tilt a far plane towards the rays, along which the noise runs.
-  Eigen::Matrix3d rr = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d rw = Eigen::Vector3d::Zero();
-  for (int i : inliers) {
-    const Eigen::Vector3d ray = p[i] / p[i].z();
-    rr.noalias() += ray * ray.transpose();
-    rw += ray / p[i].z();
-  }
-  const Eigen::Vector3d theta = rr.ldlt().solve(rw);
-  if (!theta.allFinite() || !(theta.dot(rw) > 0.0)) return std::nullopt;
-  // Oriented towards the camera: n . p + d = 0 with d = 1 / |theta| > 0.
-  const Eigen::Vector3d normal = -theta.normalized();
-  const double d = 1.0 / theta.norm();
+  Eigen::Vector3d normal;
+  double d;
+  if (!InverseDepthPlane(r, inliers, &normal, &d)) return std::nullopt;
   if (up_c) {
     const double along_up = normal.dot(up_c->normalized());
     if (floor && along_up < std::cos(options.max_tilt_deg * kDegree)) return std::nullopt;
@@ -226,15 +224,13 @@ std::optional<PlaneObservation> Observe(const WallDetectorOptions& options, cons
   o.R_fit_c = FitFrame(normal);
   const Plane in_fit = o.plane_c.Transformed(Pose(o.R_fit_c, Eigen::Vector3d::Zero()));
   const Eigen::Matrix3d basis = in_fit.Basis();
-  // A depth error dz moves a point dz r off along its ray r = p / z (z component 1), so n . r dz
-  // off the plane: the residual's sigma is sigma_z |n . r| (at least a tenth of sigma_z, at grazing
-  // incidence, where the pixel's footprint, not its depth, limits it).
+  // Each residual's sigma is sigma_z along the normal (Slant).
   Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
   double chi2 = 0.0;
   for (int i : inliers) {
     const Eigen::Vector3d q = o.R_fit_c * p[i];
     const Eigen::Vector3d J(basis.col(1).dot(q), basis.col(2).dot(q), -1.0);
-    const double slant = std::max(kMinSlant, std::abs(normal.dot(p[i])) / p[i].z());
+    const double slant = Slant(normal, p[i]);
     const double w = weight[i] / (slant * slant);
     information += w * J * J.transpose();
     const double residual = in_fit.SignedDistance(q);
