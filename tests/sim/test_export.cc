@@ -182,6 +182,18 @@ TEST(Export, ABrokenCalibrationOrImuNamesTheFileAndWhat) {
             "colour: {width: 424, height: 240, fx: 300, fy: 300, cx: 212, cy: 120}\ndepth_factor: x\n");
   bimslam::testing::ExpectInputError([&] { ReadExportCalibration(dir.File("d.yaml")); }, dir.File("d.yaml"), 2,
                                      "depth_factor", "number", "");
+  // The depth noise needs the depth imager's fx and the baseline, all positive.
+  const std::string calibration =
+      "colour: {width: 424, height: 240, fx: 300, fy: 300, cx: 212, cy: 120}\n"
+      "depth_factor: 5000\nbaseline_m: 0.05\ndisparity_sigma_px: ";
+  WriteText(dir.File("e.yaml"), calibration + "0.08\n");
+  bimslam::testing::ExpectInputError([&] { ReadExportCalibration(dir.File("e.yaml")); }, dir.File("e.yaml"), 1,
+                                     "depth_imager", "missing", "");
+  WriteText(dir.File("f.yaml"), calibration +
+                                    "0\ndepth_imager: {width: 424, height: 240, fx: 212, fy: 212, "
+                                    "cx: 212, cy: 120}\n");
+  bimslam::testing::ExpectInputError([&] { ReadExportCalibration(dir.File("f.yaml")); }, dir.File("f.yaml"), 1,
+                                     "disparity_sigma_px", "positive", "");
   WriteText(dir.File("imu.txt"), "# t gx gy gz ax ay az\n0.010 0 0 0 0 0 9.8\n0.005 0 0 0 0 0 9.8\n");
   bimslam::testing::ExpectInputError([&] { ReadExportImu(dir.File("imu.txt")); }, dir.File("imu.txt"), 3, "",
                                      "out of order", "");
