@@ -32,10 +32,7 @@ using V3 = Eigen::Vector3d;
 // Independent random streams, so that e.g. more clutter leaves the deviations unchanged.
 enum Stream : std::uint64_t { kBuildStream = 1, kClutterStream = 2, kMaterialStream = 3, kDetailStream = 4 };
 std::uint64_t StreamSeed(std::uint64_t seed, Stream stream) {
-  std::uint64_t z = seed + 0x9e3779b97f4a7c15ull * (stream + 1);  // splitmix64
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
+  return Mix64(seed + 0x9e3779b97f4a7c15ull * (stream + 1));
 }
 
 struct Rect {

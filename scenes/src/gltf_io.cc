@@ -76,29 +76,37 @@ tinygltf::Model ToModel(const Scene& scene) {
   model.samplers.push_back(sampler);
 
   for (const Material& m : scene.materials) {
-    tinygltf::Image image;
-    image.name = m.name;
-    image.width = m.texture.width();
-    image.height = m.texture.height();
-    image.component = 3;
-    image.bits = 8;
-    image.pixel_type = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
-    image.mimeType = "image/png";
-    const auto* bytes = reinterpret_cast<const unsigned char*>(m.texture.data());
-    image.image.assign(bytes, bytes + 3 * static_cast<size_t>(image.width) * image.height);
-    model.images.push_back(image);
-    tinygltf::Texture texture;
-    texture.source = static_cast<int>(model.images.size() - 1);
-    texture.sampler = 0;
-    model.textures.push_back(texture);
+    // The first texture is the base colour a glTF viewer shows; the others (the variants of
+    // the repeat cells) are listed in the material's extras.
+    Value::Array variants;
+    for (size_t k = 0; k < m.textures.size(); ++k) {
+      tinygltf::Image image;
+      image.name = m.name + (k == 0 ? "" : "-" + std::to_string(k));
+      image.width = m.textures[k].width();
+      image.height = m.textures[k].height();
+      image.component = 3;
+      image.bits = 8;
+      image.pixel_type = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+      image.mimeType = "image/png";
+      const auto* bytes = reinterpret_cast<const unsigned char*>(m.textures[k].data());
+      image.image.assign(bytes, bytes + 3 * static_cast<size_t>(image.width) * image.height);
+      model.images.push_back(image);
+      tinygltf::Texture texture;
+      texture.source = static_cast<int>(model.images.size() - 1);
+      texture.sampler = 0;
+      model.textures.push_back(texture);
+      if (k > 0) variants.push_back(Int(static_cast<int>(model.textures.size() - 1)));
+    }
     tinygltf::Material material;
     material.name = m.name;
-    material.pbrMetallicRoughness.baseColorTexture.index = static_cast<int>(model.textures.size() - 1);
+    material.pbrMetallicRoughness.baseColorTexture.index = static_cast<int>(model.textures.size() - m.textures.size());
     material.pbrMetallicRoughness.metallicFactor = 0.0;
     material.pbrMetallicRoughness.roughnessFactor = 1.0 - m.specularity;
-    material.extras = Value(Value::Object{{"texel_size_m", Num(m.texel_size_m)},
-                                          {"ir_reflectance", Num(m.ir_reflectance)},
-                                          {"specularity", Num(m.specularity)}});
+    Value::Object extras{{"texel_size_m", Num(m.texel_size_m)},
+                         {"ir_reflectance", Num(m.ir_reflectance)},
+                         {"specularity", Num(m.specularity)}};
+    if (!variants.empty()) extras.emplace("texture_variants", Value(std::move(variants)));
+    material.extras = Value(std::move(extras));
     model.materials.push_back(material);
   }
 
@@ -291,19 +299,44 @@ Scene FromModel(const tinygltf::Model& model, const std::string& path) {
     material.texel_size_m = GetNumber(m.extras, "texel_size_m", path);
     material.ir_reflectance = GetNumber(m.extras, "ir_reflectance", path);
     material.specularity = GetNumber(m.extras, "specularity", path);
-    const int texture = m.pbrMetallicRoughness.baseColorTexture.index;
-    if (texture < 0 || texture >= static_cast<int>(model.textures.size())) Corrupt(path, "material without texture");
-    const tinygltf::Image& image = model.images.at(model.textures[texture].source);
-    const size_t pixels = static_cast<size_t>(image.width) * image.height;
-    // stb decodes to RGB or RGBA depending on the loader's request; take the colour channels.
-    if ((image.component != 3 && image.component != 4) || image.bits != 8 ||
-        image.image.size() != image.component * pixels) {
-      Corrupt(path, "texture '" + image.name + "' is not 8-bit RGB");
+    std::vector<int> textures{m.pbrMetallicRoughness.baseColorTexture.index};
+    // tinygltf leaves empty arrays out of extras: no "texture_variants" is one texture.
+    if (m.extras.Has("texture_variants")) {
+      const Value& variants = m.extras.Get("texture_variants");
+      if (!variants.IsArray()) Corrupt(path, "material '" + m.name + "': 'texture_variants' is not an array");
+      for (size_t k = 0; k < variants.ArrayLen(); ++k) {
+        const Value& index = variants.Get(static_cast<int>(k));
+        if (!index.IsInt()) Corrupt(path, "material '" + m.name + "': 'texture_variants' holds a non-integer");
+        textures.push_back(index.GetNumberAsInt());
+      }
     }
-    material.texture = Image<Rgb8>(image.width, image.height);
-    for (size_t i = 0; i < pixels; ++i) {
-      const unsigned char* px = image.image.data() + i * image.component;
-      material.texture.data()[i] = {px[0], px[1], px[2]};
+    if ((textures.size() & (textures.size() - 1)) != 0) {
+      Corrupt(path,
+              "material '" + m.name + "' has " + std::to_string(textures.size()) + " textures, not a power of two");
+    }
+    for (int texture : textures) {
+      if (texture < 0 || texture >= static_cast<int>(model.textures.size())) {
+        Corrupt(path, "material '" + m.name + "' without texture");
+      }
+      const int source = model.textures[texture].source;
+      if (source < 0 || source >= static_cast<int>(model.images.size())) Corrupt(path, "bad image index");
+      const tinygltf::Image& image = model.images[source];
+      const size_t pixels = static_cast<size_t>(image.width) * image.height;
+      // stb decodes to RGB or RGBA depending on the loader's request; take the colour channels.
+      if ((image.component != 3 && image.component != 4) || image.bits != 8 ||
+          image.image.size() != image.component * pixels) {
+        Corrupt(path, "texture '" + image.name + "' is not 8-bit RGB");
+      }
+      if (image.width != image.height ||
+          (!material.textures.empty() && image.width != material.textures.front().width())) {
+        Corrupt(path, "material '" + m.name + "': its textures are not square and of one size");
+      }
+      Image<Rgb8> rgb(image.width, image.height);
+      for (size_t i = 0; i < pixels; ++i) {
+        const unsigned char* px = image.image.data() + i * image.component;
+        rgb.data()[i] = {px[0], px[1], px[2]};
+      }
+      material.textures.push_back(std::move(rgb));
     }
     scene.materials.push_back(std::move(material));
   }

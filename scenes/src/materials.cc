@@ -150,11 +150,17 @@ double DocumentShade(int u, int v, const TextRows& rows, double f) {
   return glyph ? 0.2 + 0.1 * f : 0.98 + 0.03 * (f - 0.5);
 }
 
-void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
+// One texture of the kind: its layout (joints, grids, studs) from the texel coordinates, its
+// shading over tens of centimetres from `coarse` (the same for every variant, so that the seams
+// between the repeat cells of a surface are no more than a fine-grain step), its fine grain and
+// random detail (shades, screws, pores, print, a panel's wood grain) from `rng`.
+Image<Rgb8> Fill(const Spec& spec, MaterialKind kind, Rng& rng, const std::vector<TileableNoise>& coarse) {
   const int n = spec.size;
-  m->texture = Image<Rgb8>(n, n);
+  Image<Rgb8> texture(n, n);
   const auto fine = Octaves(rng, 8, 5);
-  const auto coarse = Octaves(rng, 2, 3);
+  // This variant's own coarse layer, for what is one piece per repeat cell (a formwork panel,
+  // its seams along the cell's edges): the first variant's is `coarse`.
+  const auto own = Octaves(rng, 2, 3);
   // Kind-specific random layout (block jitter, print blobs) drawn once, before the pixels.
   std::vector<double> block_shade(64);
   for (double& s : block_shade) s = 0.85 + 0.3 * UniformUnit(rng);
@@ -221,7 +227,8 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
           shade = 0.97 + 0.05 * (c - 0.5) + 0.02 * (f - 0.5);
           break;
         case MaterialKind::kFormworkPlywood: {
-          const double grain = std::sin((y * 40.0 + 6.0 * c) * 2.0 * M_PI);
+          // One panel per repeat, its own grain.
+          const double grain = std::sin((y * 40.0 + 6.0 * Fractal(own, x, y)) * 2.0 * M_PI);
           shade = 0.85 + 0.1 * grain + 0.15 * (f - 0.5);
           if (v < 2 || u < 2) shade *= 0.5;  // panel seams
           break;
@@ -305,9 +312,10 @@ void Fill(Material* m, const Spec& spec, MaterialKind kind, Rng& rng) {
           break;
         }
       }
-      m->texture(u, v) = Shade(colour, shade);
+      texture(u, v) = Shade(colour, shade);
     }
   }
+  return texture;
 }
 
 }  // namespace
@@ -321,8 +329,14 @@ Material MakeMaterial(MaterialKind kind, std::uint64_t seed) {
   m.texel_size_m = spec.texel_m;
   m.ir_reflectance = spec.ir;
   m.specularity = spec.specular;
-  Rng rng(seed ^ (0x51ed2701ull * (static_cast<std::uint64_t>(kind) + 1)));
-  Fill(&m, spec, kind, rng);
+  const std::uint64_t kind_seed = seed ^ (0x51ed2701ull * (static_cast<std::uint64_t>(kind) + 1));
+  Rng first(kind_seed);
+  Octaves(first, 8, 5);
+  const std::vector<TileableNoise> coarse = Octaves(first, 2, 3);
+  for (int variant = 0; variant < kTextureVariants; ++variant) {
+    Rng rng(variant == 0 ? kind_seed : Mix64(kind_seed + 0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(variant)));
+    m.textures.push_back(Fill(spec, kind, rng, coarse));
+  }
   return m;
 }
 

@@ -33,7 +33,7 @@ class SceneAssembler {
     mesh.label = label;
     scene_->meshes.push_back(std::move(mesh));
     const Material& m = scene_->materials[static_cast<size_t>(material)];
-    return MeshBuilder(&scene_->meshes, scene_->meshes.size() - 1, m.texel_size_m * m.texture.width());
+    return MeshBuilder(&scene_->meshes, scene_->meshes.size() - 1, m.texel_size_m * m.textures.front().width());
   }
 
   std::uint32_t NextInstance() { return next_instance_++; }

@@ -12,10 +12,13 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "bimslam/core/input_error.h"
 #include "bimslam/core/random.h"
+#include "bimslam/scenes/materials.h"
 #include "bimslam/sim/depth_alignment.h"
 #include "bimslam/sim/depth_model.h"
 #include "bimslam/sim/noise_stream.h"
@@ -59,31 +62,59 @@ struct alignas(16) Texel {
   float r, g, b, pad;
 };
 
-// A material's texture with box-filtered mip levels, in linear [0, 1] RGB, all levels in one
-// array.
+// A material's textures (its variants, Material::textures) with box-filtered mip levels, in
+// linear [0, 1] RGB: each variant's levels in one run of `texels`, the variants one after the
+// other, variant_stride texels apart.
 struct MipTexture {
   static constexpr int kMaxLevels = 32;
   std::vector<Texel> texels;
   int offsets[kMaxLevels] = {}, sizes[kMaxLevels] = {};
   int levels = 0;
+  int log2_size = 0;          // of level 0, when power_of_two
   bool power_of_two = false;  // every level's size: wrap by masks
+  int variant_mask = 0;       // variants - 1
+  int variant_stride = 0;
   float inv_texel_m = 200.0f;
 
   explicit MipTexture(const scenes::Material& m) : inv_texel_m(static_cast<float>(1.0 / m.texel_size_m)) {
-    const int n = m.texture.width();
+    const size_t variants = m.textures.size();
+    if (variants == 0 || (variants & (variants - 1)) != 0) {
+      throw std::invalid_argument("material '" + m.name + "': " + std::to_string(variants) +
+                                  " textures, not a power of two");
+    }
+    const int n = m.textures.front().width();
+    for (const Image<Rgb8>& t : m.textures) {
+      if (t.width() != n || t.height() != n) {
+        throw std::invalid_argument("material '" + m.name + "': its textures are not all square and of one size");
+      }
+    }
     power_of_two = n > 0 && (n & (n - 1)) == 0;
+    while ((1 << log2_size) < n) ++log2_size;
+    variant_mask = static_cast<int>(variants) - 1;
+    for (size_t variant = 0; variant < variants; ++variant) {
+      AddPyramid(m.textures[variant], variant == 0);
+      if (variant == 0) variant_stride = static_cast<int>(texels.size());
+    }
+  }
+
+ private:
+  void AddPyramid(const Image<Rgb8>& texture, bool first) {
+    const int n = texture.width();
     std::vector<Texel> level(static_cast<size_t>(n) * n);
     for (int v = 0; v < n; ++v) {
       for (int u = 0; u < n; ++u) {
-        const Rgb8& p = m.texture(u, std::min(v, m.texture.height() - 1));
+        const Rgb8& p = texture(u, v);
         level[v * n + u] = {std::pow(p.r / 255.0f, 2.2f), std::pow(p.g / 255.0f, 2.2f), std::pow(p.b / 255.0f, 2.2f),
                             0.0f};
       }
     }
-    for (int size = n; levels < kMaxLevels; size /= 2) {
-      offsets[levels] = static_cast<int>(texels.size());
-      sizes[levels] = size;
-      ++levels;
+    const size_t base = texels.size();
+    for (int l = 0, size = n; l < kMaxLevels; size /= 2, ++l) {
+      if (first) {
+        offsets[l] = static_cast<int>(texels.size() - base);
+        sizes[l] = size;
+        ++levels;
+      }
       texels.insert(texels.end(), level.begin(), level.end());
       if (size <= 1) break;
       const int s = size / 2;
@@ -102,6 +133,7 @@ struct MipTexture {
     }
   }
 
+ public:
   // Bilinear lookup (wrapping) at uv in texture repeats, on the level whose texel matches a
   // footprint of `ratio` texels (footprint / texel size): floor(log2(ratio)), clamped to the
   // levels. The result's lanes are R, G, B and 0.
@@ -111,13 +143,13 @@ struct MipTexture {
     std::memcpy(&bits, &ratio, sizeof bits);
     const int level = std::min(static_cast<int>(bits >> 23) - 127, levels - 1);
     const int n = sizes[level];
-    const Texel* t = texels.data() + offsets[level];
-    int x0, y0, x1, y1;
+    int x0, y0, x1, y1, cell_u, cell_v;
     float fx, fy;
     const float un = u * n, vn = v * n;
     if (power_of_two && std::fabs(un) < 4194304.0f && std::fabs(vn) < 4194304.0f) {
       // u * n and the half-texel shift are exact here, so this is the same position as
-      // frac(u) * n - 0.5; the masks wrap (also -1 to n - 1).
+      // frac(u) * n - 0.5; the masks wrap (also -1 to n - 1), and the cell is the one of the
+      // texel (x0, y0).
       const float x = un - 0.5f, y = vn - 0.5f;
       const int xi = FloorSmall(x), yi = FloorSmall(y);
       fx = x - xi;
@@ -126,7 +158,11 @@ struct MipTexture {
       y0 = yi & (n - 1);
       x1 = (xi + 1) & (n - 1);
       y1 = (yi + 1) & (n - 1);
+      cell_u = xi >> (log2_size - level);
+      cell_v = yi >> (log2_size - level);
     } else {
+      cell_u = static_cast<int>(std::floor(u));
+      cell_v = static_cast<int>(std::floor(v));
       const float x = Frac(u) * n - 0.5f, y = Frac(v) * n - 0.5f;
       x0 = FloorSmall(x);
       y0 = FloorSmall(y);
@@ -139,7 +175,8 @@ struct MipTexture {
       x1 = x1 >= n ? x1 - n : x1;
       y1 = y1 >= n ? y1 - n : y1;
     }
-    return Blend(t, n, x0, y0, x1, y1, fx, fy);
+    const int variant = static_cast<int>(scenes::TextureCellHash(cell_u, cell_v)) & variant_mask;
+    return Blend(texels.data() + variant * variant_stride + offsets[level], n, x0, y0, x1, y1, fx, fy);
   }
 
   // The bilinear blend of texels (x0, y0) .. (x1, y1) of a level of size n starting at t.
@@ -644,7 +681,8 @@ struct Renderer::Impl {
     alignas(64) float nx[kTilePixels], ny[kTilePixels], nz[kTilePixels], ratio[kTilePixels];
     alignas(64) float px[kTilePixels], py[kTilePixels], pz[kTilePixels], light[kTilePixels];
     const MipTexture* texture[kTilePixels];
-    alignas(64) int top_level[kTilePixels], size0[kTilePixels], pow2[kTilePixels];
+    alignas(64) int top_level[kTilePixels], size0[kTilePixels], log2_size0[kTilePixels], pow2[kTilePixels],
+        variant_mask[kTilePixels];
     // What the hit surfaces are: texture coordinates and the flat normal.
     for (int k = 0; k < kTilePixels; ++k) {
       const int mesh = hits.mesh[k];
@@ -654,7 +692,9 @@ struct Renderer::Impl {
         texture[k] = nullptr;
         top_level[k] = 0;
         size0[k] = 1;
+        log2_size0[k] = 0;
         pow2[k] = 0;
+        variant_mask[k] = 0;
         continue;
       }
       const MeshInfo& m = meshes[mesh];
@@ -671,7 +711,9 @@ struct Renderer::Impl {
       inv_texel[k] = m.texture->inv_texel_m;
       top_level[k] = m.texture->levels - 1;
       size0[k] = m.texture->sizes[0];
+      log2_size0[k] = m.texture->log2_size;
       pow2[k] = m.texture->power_of_two ? 1 : 0;
+      variant_mask[k] = m.texture->variant_mask;
     }
     // The view: footprint in texels, the point, and the face towards the camera (vectorised).
     const float fx = static_cast<float>(colour_cam.fx);
@@ -703,7 +745,7 @@ struct Renderer::Impl {
     // the whole tile in one loop that vectorises (MipTexture::Sample's arithmetic), then the
     // blends; other textures (or huge coordinates) through Sample itself.
     alignas(64) int level[kTilePixels], size[kTilePixels], tx0[kTilePixels], ty0[kTilePixels], tx1[kTilePixels],
-        ty1[kTilePixels], fast[kTilePixels];
+        ty1[kTilePixels], fast[kTilePixels], variant[kTilePixels];
     alignas(64) float wx[kTilePixels], wy[kTilePixels];
     // (Plain selects and integer arithmetic rather than std::min, std::max and branches: GCC then
     // vectorises it; the values are those of Sample.)
@@ -731,13 +773,16 @@ struct Renderer::Impl {
       ty0[k] = yi & (n - 1);
       tx1[k] = (xi + 1) & (n - 1);
       ty1[k] = (yi + 1) & (n - 1);
+      // The repeat cell of texel (xi, yi), and so the variant (scenes::TextureCellHash).
+      const int shift = ok ? log2_size0[k] - l : 0;  // (a power of two's levels: l <= log2 size)
+      variant[k] = static_cast<int>(scenes::TextureCellHash(xi >> shift, yi >> shift)) & variant_mask[k];
     }
     for (int k = 0; k < kTilePixels; ++k) {
       const MipTexture* tex = texture[k];
       __m128 albedo = _mm_setzero_ps();
       if (tex && fast[k]) {
-        albedo = MipTexture::Blend(tex->texels.data() + tex->offsets[level[k]], size[k], tx0[k], ty0[k], tx1[k], ty1[k],
-                                   wx[k], wy[k]);
+        albedo = MipTexture::Blend(tex->texels.data() + variant[k] * tex->variant_stride + tex->offsets[level[k]],
+                                   size[k], tx0[k], ty0[k], tx1[k], ty1[k], wx[k], wy[k]);
       } else if (tex) {
         albedo = tex->Sample(uvx[k], uvy[k], ratio[k]);
       }

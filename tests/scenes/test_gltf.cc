@@ -39,9 +39,13 @@ TEST(Gltf, RoundTripPreservesGeometryMaterialsAndLabels) {
     EXPECT_EQ(a.texel_size_m, b.texel_size_m);
     EXPECT_EQ(a.ir_reflectance, b.ir_reflectance);
     EXPECT_EQ(a.specularity, b.specularity);
-    ASSERT_EQ(a.texture.width(), b.texture.width());
-    ASSERT_EQ(a.texture.height(), b.texture.height());
-    EXPECT_EQ(0, std::memcmp(a.texture.data(), b.texture.data(), 3 * a.texture.width() * a.texture.height())) << a.name;
+    ASSERT_EQ(a.textures.size(), b.textures.size()) << a.name;
+    for (size_t k = 0; k < a.textures.size(); ++k) {
+      const Image<Rgb8>&ta = a.textures[k], &tb = b.textures[k];
+      ASSERT_EQ(ta.width(), tb.width());
+      ASSERT_EQ(ta.height(), tb.height());
+      EXPECT_EQ(0, std::memcmp(ta.data(), tb.data(), 3 * ta.width() * ta.height())) << a.name << " " << k;
+    }
   }
   ASSERT_EQ(back.meshes.size(), scene.meshes.size());
   for (size_t i = 0; i < scene.meshes.size(); ++i) {

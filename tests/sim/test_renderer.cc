@@ -173,6 +173,72 @@ TEST(Renderer, AlignedDepthAgreesWithTheColourCamerasOwnRays) {
   EXPECT_GT(compared, 2000);
 }
 
+// The Laplacian of the colour image's grey levels over its central part: the fine detail a
+// corner detector and a descriptor see.
+std::vector<double> CentralLaplacian(const Image<Rgb8>& c) {
+  const auto grey = [&](int u, int v) { return (c(u, v).r + c(u, v).g + c(u, v).b) / 3.0; };
+  std::vector<double> l;
+  for (int v = c.height() / 4; v < 3 * c.height() / 4; ++v) {
+    for (int u = c.width() / 4; u < 3 * c.width() / 4; ++u) {
+      l.push_back(4 * grey(u, v) - grey(u - 1, v) - grey(u + 1, v) - grey(u, v - 1) - grey(u, v + 1));
+    }
+  }
+  return l;
+}
+
+double Correlation(const std::vector<double>& a, const std::vector<double>& b) {
+  double ma = 0, mb = 0, ab = 0, aa = 0, bb = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ma += a[i] / a.size();
+    mb += b[i] / b.size();
+  }
+  for (size_t i = 0; i < a.size(); ++i) {
+    ab += (a[i] - ma) * (b[i] - mb);
+    aa += (a[i] - ma) * (a[i] - ma);
+    bb += (b[i] - mb) * (b[i] - mb);
+  }
+  return ab / std::sqrt(aa * bb);
+}
+
+TEST(Renderer, AWallSomeTextureRepeatsAlongIsNoCopyOfThisStretch) {
+  // A bare-concrete wall 2 m ahead, textured in world metres as the scene builder does, seen
+  // without noise from the origin and from k = 1..8 texture repeats (1.5 m each) along it. With
+  // one texture every such view is the same image. With the variants, a repeat cell in view
+  // takes its counterpart's variant with probability 1/8: the view's 2 x 2 cells give a
+  // correlation of the fine detail of 1/4 per coinciding cell and ~0 elsewhere, 1/8 in the
+  // mean, with a standard deviation of 0.16 for one k and 0.06 for the mean of eight. The same
+  // view again is the same image.
+  scenes::Scene scene;
+  scene.materials.push_back(scenes::MakeMaterial(scenes::MaterialKind::kBareConcrete, 1));
+  const scenes::Material& concrete = scene.materials[0];
+  const double repeat = concrete.texel_size_m * concrete.textures.front().width();
+  AddFacingPlane(scene, 2.0, -50.0, 50.0, 1);
+  scenes::Mesh& wall = scene.meshes[0];
+  for (size_t i = 0; i < wall.positions.size(); ++i) {
+    wall.uvs[i] = Eigen::Vector2f(static_cast<float>(wall.positions[i].x() / repeat),
+                                  static_cast<float>(wall.positions[i].y() / repeat));
+  }
+  RenderOptions options;
+  options.noise = false;
+  static const EmbreeDevice device;
+  static const WorkerPool pool(2);
+  const auto view = [&](const scenes::Scene& s, double x) {
+    const Renderer renderer(s, options, device, pool);
+    const Pose at(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, 0.0, 0.0));
+    return CentralLaplacian(renderer.Render([&](std::int64_t) { return at; }, 0, 7).colour);
+  };
+  const std::vector<double> here = view(scene, 0.0);
+  EXPECT_GT(Correlation(here, view(scene, 0.0)), 0.999);
+  double mean = 0.0;
+  for (int k = 1; k <= 8; ++k) mean += Correlation(here, view(scene, k * repeat)) / 8.0;
+  EXPECT_LT(mean, 0.125 + 3 * 0.06);
+  // What the variants change: with the first texture alone, the stretch one repeat along is a
+  // copy.
+  scenes::Scene one = scene;
+  one.materials[0].textures.resize(1);
+  EXPECT_GT(Correlation(view(one, 0.0), view(one, repeat)), 0.99);
+}
+
 TEST(NoiseStream, NormalPairsAreIndependentStandardNormals) {
   // 1M pairs from one row key: moments, tails and the correlation within pairs.
   constexpr int kPairs = 1000000;

@@ -20,8 +20,13 @@ const char* ToString(Stage stage);
 bool ParseStage(const std::string& text, Stage* stage);
 
 struct Material {
-  std::string name;             // e.g. "bare-concrete"
-  Image<Rgb8> texture;          // albedo, tiled over surfaces
+  std::string name;  // e.g. "bare-concrete"
+  // Albedo, tiled over surfaces: 2^k square variants of one layout (joints, grids, studs in the
+  // same places), each repeat cell of a surface (a unit square of uv) taking one by
+  // TextureCellHash. One texture repeated would make every stretch of wall a copy of the next,
+  // one repeat (about a metre) along: a look-alike for place recognition that no real surface
+  // offers.
+  std::vector<Image<Rgb8>> textures;
   double texel_size_m = 0.005;  // edge of one texel on the surface: physical texture density
   double ir_reflectance = 0.6;  // at the D435i's 850 nm projector/emitter, 0..1
   double specularity = 0.05;    // 0 matte .. 1 mirror; high values drop stereo depth

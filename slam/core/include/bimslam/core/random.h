@@ -53,6 +53,14 @@ class NormalPairs {
   bool has_spare_ = false;
 };
 
+// SplitMix64's output function: a 64-bit value whose bits all depend on every bit of z, for
+// deriving independent seeds (z = seed + k * 0x9e3779b97f4a7c15 for stream k).
+inline std::uint64_t Mix64(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
 // +1 or -1 with equal probability.
 inline double RandomSign(Rng& rng) { return (rng() >> 63) ? 1.0 : -1.0; }
 
