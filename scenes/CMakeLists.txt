@@ -10,4 +10,4 @@ bimslam_add_library(bimslam_scenes bimslam::scenes
     src/scene.cc)
 target_link_libraries(bimslam_scenes
   PUBLIC bimslam::core bimslam::bim
-  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json Threads::Threads)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 
 #include "bimslam/core/random.h"
 
@@ -18,6 +19,7 @@ Rgb8 Shade(const Rgb8& base, double factor) {
 // texture edge so tiled surfaces show no seams.
 class TileableNoise {
  public:
+  // cells: a power of two (the wrap is a mask).
   TileableNoise(int cells, Rng& rng) : cells_(cells), values_(cells * cells) {
     for (double& v : values_) v = UniformUnit(rng);
   }
@@ -34,9 +36,7 @@ class TileableNoise {
  private:
   static double Smooth(double t) { return t * t * (3.0 - 2.0 * t); }
   double Value(int x, int y) const {
-    x = ((x % cells_) + cells_) % cells_;
-    y = ((y % cells_) + cells_) % cells_;
-    return values_[y * cells_ + x];
+    return values_[(y & (cells_ - 1)) * cells_ + (x & (cells_ - 1))];
   }
   int cells_;
   std::vector<double> values_;
@@ -154,7 +154,7 @@ double DocumentShade(int u, int v, const TextRows& rows, double f) {
 // shading over tens of centimetres from `coarse` (the same for every variant, so that the seams
 // between the repeat cells of a surface are no more than a fine-grain step), its fine grain and
 // random detail (shades, screws, pores, print, a panel's wood grain) from `rng`.
-Image<Rgb8> Fill(const Spec& spec, MaterialKind kind, Rng& rng, const std::vector<TileableNoise>& coarse) {
+Image<Rgb8> Fill(const Spec& spec, MaterialKind kind, Rng& rng, const std::vector<double>& coarse) {
   const int n = spec.size;
   Image<Rgb8> texture(n, n);
   const auto fine = Octaves(rng, 8, 5);
@@ -177,7 +177,7 @@ Image<Rgb8> Fill(const Spec& spec, MaterialKind kind, Rng& rng, const std::vecto
   for (int v = 0; v < n; ++v) {
     for (int u = 0; u < n; ++u) {
       const double x = (u + 0.5) / n, y = (v + 0.5) / n;
-      const double f = Fractal(fine, x, y), c = Fractal(coarse, x, y);
+      const double f = Fractal(fine, x, y), c = coarse[static_cast<size_t>(v) * n + u];
       double shade = 1.0;
       Rgb8 colour = spec.base;
       switch (kind) {
@@ -198,6 +198,7 @@ Image<Rgb8> Fill(const Spec& spec, MaterialKind kind, Rng& rng, const std::vecto
             if (from_joint < 0.08) shade *= 1.0 + 0.05 * (1.0 - from_joint / 0.08) * (0.6 + 0.8 * c);
           }
           for (int stud : {0, n / 2}) {
+            if (std::min(std::abs(u - stud), n - std::abs(u - stud)) > 7) continue;  // no screw within 5 texels
             for (int row = 0; row < 5; ++row) {
               const double su = stud + 4.0 * (screws[row].x() - 0.5),
                            sv = (row + 0.5) * n / 5.0 + 6.0 * (screws[row].y() - 0.5);
@@ -287,7 +288,7 @@ Image<Rgb8> Fill(const Spec& spec, MaterialKind kind, Rng& rng, const std::vecto
           break;
         case MaterialKind::kScuff: {
           // Streaks along u on the paint's colour: rubbed-off rubber and dirt.
-          const double streak = Fractal(fine, x, 0.25 * y + 0.75 * Fractal(coarse, x, y));
+          const double streak = Fractal(fine, x, 0.25 * y + 0.75 * c);
           if (streak > 0.58) colour = {90, 86, 80};
           shade = streak > 0.58 ? 0.8 + 0.8 * (streak - 0.58) : 0.99 + 0.02 * (f - 0.5);
           break;
@@ -332,11 +333,22 @@ Material MakeMaterial(MaterialKind kind, std::uint64_t seed) {
   const std::uint64_t kind_seed = seed ^ (0x51ed2701ull * (static_cast<std::uint64_t>(kind) + 1));
   Rng first(kind_seed);
   Octaves(first, 8, 5);
-  const std::vector<TileableNoise> coarse = Octaves(first, 2, 3);
-  for (int variant = 0; variant < kTextureVariants; ++variant) {
-    Rng rng(variant == 0 ? kind_seed : Mix64(kind_seed + 0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(variant)));
-    m.textures.push_back(Fill(spec, kind, rng, coarse));
+  const std::vector<TileableNoise> octaves = Octaves(first, 2, 3);
+  std::vector<double> coarse(static_cast<size_t>(spec.size) * spec.size);  // at the texel centres
+  for (int v = 0; v < spec.size; ++v) {
+    for (int u = 0; u < spec.size; ++u) {
+      coarse[static_cast<size_t>(v) * spec.size + u] = Fractal(octaves, (u + 0.5) / spec.size, (v + 0.5) / spec.size);
+    }
   }
+  // The variants are independent draws: made in parallel, each from its own seed.
+  std::vector<std::future<Image<Rgb8>>> variants;
+  for (int variant = 0; variant < kTextureVariants; ++variant) {
+    variants.push_back(std::async(std::launch::async, [&, variant] {
+      Rng rng(variant == 0 ? kind_seed : Mix64(kind_seed + 0x9e3779b97f4a7c15ull * static_cast<std::uint64_t>(variant)));
+      return Fill(spec, kind, rng, coarse);
+    }));
+  }
+  for (auto& variant : variants) m.textures.push_back(variant.get());
   return m;
 }
 
