@@ -58,8 +58,10 @@ if(BIMSLAM_BUILD_BENCHMARKS)
     micro/render_benchmark.cc
     micro/scene_benchmark.cc
     micro/slam_benchmark.cc)
-  target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::slam bimslam::sim bimslam::scenes bimslam::bim
-    benchmark::benchmark)
+  target_link_libraries(bimslam_micro_benchmarks PRIVATE bimslam::bench bimslam::slam bimslam::sim bimslam::scenes
+    bimslam::bim benchmark::benchmark)
+  # The simulated walk's scenario (scenarios/paper/).
+  target_compile_definitions(bimslam_micro_benchmarks PRIVATE BIMSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # The place-recognition benchmark times the SLAM core's internal keyframe database.
   target_include_directories(bimslam_micro_benchmarks PRIVATE ${PROJECT_SOURCE_DIR}/slam/src)
   bimslam_set_warnings(bimslam_micro_benchmarks)

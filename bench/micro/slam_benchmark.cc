@@ -1,5 +1,6 @@
 // Tracking frames/s of the SLAM core's orb mode at 640x480, inline (deterministic) and threaded,
-// on the shared real recordings held in memory (no image decoding timed); and the time per
+// on the shared real recordings and on a simulated walk with a loop, held in memory (no image
+// decoding or rendering timed); and the time per
 // local bundle adjustment; and the place-recognition query with 2,000 keyframes stored. Run
 // from the repository root: build/bench/bimslam_micro_benchmarks
 #include <benchmark/benchmark.h>
@@ -11,7 +12,12 @@
 #include <random>
 #include <string>
 
+#include "bimslam/bench/peers.h"
+#include "bimslam/bench/scenario.h"
+#include "bimslam/bench/setup.h"
+#include "bimslam/bench/slam_mode.h"
 #include "bimslam/sim/frame_source.h"
+#include "bimslam/sim/renderer.h"
 #include "bimslam/slam/orb_extractor.h"
 #include "bimslam/slam/system.h"
 #include "loop/keyframe_database.h"
@@ -89,6 +95,69 @@ BENCHMARK(BM_OrbTrackSequence)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(3);
+
+// A simulated D435i walk at 640x480 and 30 Hz, the camera's own RGB-D mode: the first 45 s of
+// cs2-mid (seed 1), whose first loop closes after about 35 s. Rendered once, into memory, so that
+// only the SLAM is timed.
+struct SimulatedWalk {
+  CameraModel camera;
+  slam::SystemOptions options;  // the orb mode's, with the sensor's depth noise
+  std::vector<RgbdFrame> frames;
+};
+
+const SimulatedWalk& Cs2Mid640() {
+  static const std::unique_ptr<SimulatedWalk> walk = [] {
+    const bench::Scenario s = bench::LoadScenario(std::string(BIMSLAM_SOURCE_DIR) + "/scenarios/paper/cs2-mid.yaml",
+                                                  {"sensor.base=d435i-640", "sensor.depth.rate_hz=30"});
+    const bench::SimulatedSetup setup = bench::BuildSimulated(s);
+    const sim::EmbreeDevice device;
+    const sim::WorkerPool pool(2);
+    const sim::Renderer renderer(setup.scene, bench::RenderOptionsOf(s), device, pool);
+    const std::int64_t end_ns = setup.trajectory.start_ns() + 45'000'000'000;
+    sim::SimulatorSource source(renderer, setup.trajectory, bench::RunSeed(s, 0), 0, s.timing);
+    auto w = std::make_unique<SimulatedWalk>();
+    w->camera = source.camera();
+    w->options = bench::MakeSlamMode("orb", w->camera, s.slam)->options();  // as `bimslam run --mode orb`
+    while (auto f = source.Next()) {
+      if (f->frame.t_ns > end_ns) break;
+      f->frame.labels.reset();  // ground truth: never the SLAM's
+      w->frames.push_back(std::move(f->frame));
+    }
+    return w;
+  }();
+  return *walk;
+}
+
+// orb mode (loop closure on, as by default) over that walk, threaded (the live setting) or
+// inline; one iteration is the walk through a fresh System, Finish included.
+void BM_OrbSimulatedWalk640(benchmark::State& state) {
+  const bool threaded = state.range(0) != 0;
+  const SimulatedWalk& walk = Cs2Mid640();
+  state.SetLabel(std::string("cs2-mid 640x480 30 Hz, first 45 s") + (threaded ? " threaded" : " inline"));
+  slam::SystemOptions options = walk.options;
+  options.threaded = threaded;
+  std::int64_t frames = 0;
+  double track_ms = 0.0, query_ms = 0.0;
+  int loops = 0, keyframes = 0, runs = 0;
+  for (auto _ : state) {
+    slam::System system(options, walk.camera);
+    for (const RgbdFrame& frame : walk.frames) benchmark::DoNotOptimize(system.Track(frame));
+    const slam::Result result = system.Finish();
+    frames += static_cast<std::int64_t>(walk.frames.size());
+    track_ms += result.timings.track_ms_mean;
+    query_ms += result.loops.query_ms_mean;
+    loops += result.loops.accepted;
+    keyframes += static_cast<int>(result.keyframes.size());
+    ++runs;
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+  state.counters["track_ms"] = track_ms / std::max(runs, 1);
+  state.counters["loop_query_ms"] = query_ms / std::max(runs, 1);
+  state.counters["loops"] = static_cast<double>(loops) / std::max(runs, 1);
+  state.counters["keyframes"] = static_cast<double>(keyframes) / std::max(runs, 1);
+  state.counters["frames"] = static_cast<double>(walk.frames.size());
+}
+BENCHMARK(BM_OrbSimulatedWalk640)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 // The ORB descriptors of the shared real recordings' frames (150: TUM fr2/desk, ICL kt3), as
 // the tracker extracts them (default options).
