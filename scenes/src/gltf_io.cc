@@ -310,10 +310,6 @@ Scene FromModel(const tinygltf::Model& model, const std::string& path) {
         textures.push_back(index.GetNumberAsInt());
       }
     }
-    if ((textures.size() & (textures.size() - 1)) != 0) {
-      Corrupt(path,
-              "material '" + m.name + "' has " + std::to_string(textures.size()) + " textures, not a power of two");
-    }
     for (int texture : textures) {
       if (texture < 0 || texture >= static_cast<int>(model.textures.size())) {
         Corrupt(path, "material '" + m.name + "' without texture");
@@ -327,16 +323,15 @@ Scene FromModel(const tinygltf::Model& model, const std::string& path) {
           image.image.size() != image.component * pixels) {
         Corrupt(path, "texture '" + image.name + "' is not 8-bit RGB");
       }
-      if (image.width != image.height ||
-          (!material.textures.empty() && image.width != material.textures.front().width())) {
-        Corrupt(path, "material '" + m.name + "': its textures are not square and of one size");
-      }
       Image<Rgb8> rgb(image.width, image.height);
       for (size_t i = 0; i < pixels; ++i) {
         const unsigned char* px = image.image.data() + i * image.component;
         rgb.data()[i] = {px[0], px[1], px[2]};
       }
       material.textures.push_back(std::move(rgb));
+    }
+    if (const std::string problem = TexturesProblem(material); !problem.empty()) {
+      Corrupt(path, "material '" + m.name + "': " + problem);
     }
     scene.materials.push_back(std::move(material));
   }

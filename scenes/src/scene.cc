@@ -1,6 +1,19 @@
 #include "bimslam/scenes/scene.h"
 
+#include <string>
+
 namespace bimslam::scenes {
+
+std::string TexturesProblem(const Material& m) {
+  const size_t n = m.textures.size();
+  if (n == 0 || (n & (n - 1)) != 0) return std::to_string(n) + " textures, not a power of two";
+  for (const Image<Rgb8>& t : m.textures) {
+    if (t.width() != t.height() || t.width() != m.textures.front().width()) {
+      return "its textures are not all square and of one size";
+    }
+  }
+  return "";
+}
 
 double Mesh::Area() const {
   double area = 0.0;

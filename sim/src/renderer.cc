@@ -77,17 +77,11 @@ struct MipTexture {
   float inv_texel_m = 200.0f;
 
   explicit MipTexture(const scenes::Material& m) : inv_texel_m(static_cast<float>(1.0 / m.texel_size_m)) {
+    if (const std::string problem = scenes::TexturesProblem(m); !problem.empty()) {
+      throw std::invalid_argument("material '" + m.name + "': " + problem);
+    }
     const size_t variants = m.textures.size();
-    if (variants == 0 || (variants & (variants - 1)) != 0) {
-      throw std::invalid_argument("material '" + m.name + "': " + std::to_string(variants) +
-                                  " textures, not a power of two");
-    }
     const int n = m.textures.front().width();
-    for (const Image<Rgb8>& t : m.textures) {
-      if (t.width() != n || t.height() != n) {
-        throw std::invalid_argument("material '" + m.name + "': its textures are not all square and of one size");
-      }
-    }
     power_of_two = n > 0 && (n & (n - 1)) == 0;
     while ((1 << log2_size) < n) ++log2_size;
     variant_mask = static_cast<int>(variants) - 1;

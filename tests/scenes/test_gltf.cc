@@ -114,6 +114,19 @@ TEST(Gltf, CorruptOrForeignFilesAreErrors) {
   WriteText(dir.File("text.glb"), "hello");
   EXPECT_THROW(LoadGlb(dir.File("text.glb")), InputError);
   EXPECT_THROW(LoadGlb(dir.File("absent.glb")), InputError);
+  // A material's textures must be a power of two of one square size (the repeat cells' hash
+  // selects among them): three, or one of another size, is a corrupt scene naming the material.
+  Scene three = Sample();
+  three.materials[0].textures.resize(3);
+  SaveGlb(dir.File("three.glb"), three);
+  bimslam::testing::ExpectInputError([&] { LoadGlb(dir.File("three.glb")); }, dir.File("three.glb"), 0, "",
+                                     "3 textures, not a power of two", "three textures");
+  Scene mixed = Sample();
+  mixed.materials[0].textures.resize(1);
+  mixed.materials[0].textures.push_back(Image<Rgb8>(4, 4));
+  SaveGlb(dir.File("mixed.glb"), mixed);
+  bimslam::testing::ExpectInputError([&] { LoadGlb(dir.File("mixed.glb")); }, dir.File("mixed.glb"), 0, "",
+                                     "not all square and of one size", "textures of two sizes");
 }
 
 }  // namespace

@@ -6,24 +6,17 @@
 #include <cstring>
 #include <vector>
 
+#include "support/image_stats.h"
+
 namespace bimslam::scenes {
 namespace {
 
 // Texture busyness: mean absolute Laplacian of the grey image per metre of surface. Corner-
 // and edge-based features grow with it, so it orders materials as a feature detector would.
 double Busyness(const Material& m) {
-  const Image<Rgb8>& t = m.textures.front();
   double sum = 0.0;
-  const auto grey = [&](int u, int v) {
-    const Rgb8& p = t((u + t.width()) % t.width(), (v + t.height()) % t.height());
-    return (p.r + p.g + p.b) / 3.0;
-  };
-  for (int v = 0; v < t.height(); ++v) {
-    for (int u = 0; u < t.width(); ++u) {
-      sum += std::abs(4 * grey(u, v) - grey(u - 1, v) - grey(u + 1, v) - grey(u, v - 1) - grey(u, v + 1));
-    }
-  }
-  return sum / (t.width() * t.height());
+  for (double l : testing::GreyLaplacian(m.textures.front())) sum += std::abs(l);
+  return sum / (m.textures.front().width() * m.textures.front().height());
 }
 
 TEST(Materials, SameSeedSamePixels) {
@@ -60,43 +53,6 @@ TEST(Materials, FeatureDensitySpansBareToBusy) {
   EXPECT_GT(masonry, 5.0 * gypsum);
 }
 
-// Grey levels of a texture, and their Laplacian (the detail a corner detector fires on).
-std::vector<double> Grey(const Image<Rgb8>& t) {
-  std::vector<double> g(static_cast<size_t>(t.width()) * t.height());
-  for (int v = 0; v < t.height(); ++v) {
-    for (int u = 0; u < t.width(); ++u) g[v * t.width() + u] = (t(u, v).r + t(u, v).g + t(u, v).b) / 3.0;
-  }
-  return g;
-}
-
-std::vector<double> Laplacian(const Image<Rgb8>& t) {
-  const std::vector<double> g = Grey(t);
-  const int n = t.width();
-  const auto at = [&](int u, int v) { return g[((v + n) % n) * n + (u + n) % n]; };
-  std::vector<double> l(g.size());
-  for (int v = 0; v < n; ++v) {
-    for (int u = 0; u < n; ++u) l[v * n + u] = 4 * at(u, v) - at(u - 1, v) - at(u + 1, v) - at(u, v - 1) - at(u, v + 1);
-  }
-  return l;
-}
-
-double Correlation(const std::vector<double>& a, const std::vector<double>& b) {
-  double ma = 0, mb = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    ma += a[i];
-    mb += b[i];
-  }
-  ma /= a.size();
-  mb /= b.size();
-  double ab = 0, aa = 0, bb = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    ab += (a[i] - ma) * (b[i] - mb);
-    aa += (a[i] - ma) * (a[i] - ma);
-    bb += (b[i] - mb) * (b[i] - mb);
-  }
-  return ab / std::sqrt(aa * bb);
-}
-
 // A surface's repeat cells take different variants, so that no stretch of wall copies the next
 // one. The variants must differ where a feature detector looks, in the fine grain: independent
 // draws, so that their Laplacians are uncorrelated up to sampling error (a few hundredths over
@@ -110,7 +66,9 @@ TEST(Materials, TheVariantsDifferInTheirGrainAndShareTheirLayout) {
     const Material m = MakeMaterial(kind, 3);
     for (size_t i = 0; i < m.textures.size(); ++i) {
       for (size_t j = i + 1; j < m.textures.size(); ++j) {
-        EXPECT_LT(std::abs(Correlation(Laplacian(m.textures[i]), Laplacian(m.textures[j]))), 0.1)
+        EXPECT_LT(std::abs(testing::Correlation(testing::GreyLaplacian(m.textures[i]),
+                                                testing::GreyLaplacian(m.textures[j]))),
+                  0.1)
             << m.name << " variants " << i << ", " << j;
       }
     }

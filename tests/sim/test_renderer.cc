@@ -12,6 +12,7 @@
 #include "bimslam/sim/depth_model.h"
 #include "bimslam/sim/noise_stream.h"
 #include "bimslam/sim/trajectory.h"
+#include "support/image_stats.h"
 
 namespace bimslam::sim {
 namespace {
@@ -173,31 +174,9 @@ TEST(Renderer, AlignedDepthAgreesWithTheColourCamerasOwnRays) {
   EXPECT_GT(compared, 2000);
 }
 
-// The Laplacian of the colour image's grey levels over its central part: the fine detail a
-// corner detector and a descriptor see.
+// The fine detail of a colour image's central half in each direction.
 std::vector<double> CentralLaplacian(const Image<Rgb8>& c) {
-  const auto grey = [&](int u, int v) { return (c(u, v).r + c(u, v).g + c(u, v).b) / 3.0; };
-  std::vector<double> l;
-  for (int v = c.height() / 4; v < 3 * c.height() / 4; ++v) {
-    for (int u = c.width() / 4; u < 3 * c.width() / 4; ++u) {
-      l.push_back(4 * grey(u, v) - grey(u - 1, v) - grey(u + 1, v) - grey(u, v - 1) - grey(u, v + 1));
-    }
-  }
-  return l;
-}
-
-double Correlation(const std::vector<double>& a, const std::vector<double>& b) {
-  double ma = 0, mb = 0, ab = 0, aa = 0, bb = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    ma += a[i] / a.size();
-    mb += b[i] / b.size();
-  }
-  for (size_t i = 0; i < a.size(); ++i) {
-    ab += (a[i] - ma) * (b[i] - mb);
-    aa += (a[i] - ma) * (a[i] - ma);
-    bb += (b[i] - mb) * (b[i] - mb);
-  }
-  return ab / std::sqrt(aa * bb);
+  return testing::GreyLaplacian(c, c.width() / 4, c.height() / 4, 3 * c.width() / 4, 3 * c.height() / 4);
 }
 
 TEST(Renderer, AWallSomeTextureRepeatsAlongIsNoCopyOfThisStretch) {
@@ -228,15 +207,15 @@ TEST(Renderer, AWallSomeTextureRepeatsAlongIsNoCopyOfThisStretch) {
     return CentralLaplacian(renderer.Render([&](std::int64_t) { return at; }, 0, 7).colour);
   };
   const std::vector<double> here = view(scene, 0.0);
-  EXPECT_GT(Correlation(here, view(scene, 0.0)), 0.999);
+  EXPECT_GT(testing::Correlation(here, view(scene, 0.0)), 0.999);
   double mean = 0.0;
-  for (int k = 1; k <= 8; ++k) mean += Correlation(here, view(scene, k * repeat)) / 8.0;
+  for (int k = 1; k <= 8; ++k) mean += testing::Correlation(here, view(scene, k * repeat)) / 8.0;
   EXPECT_LT(mean, 0.125 + 3 * 0.06);
   // What the variants change: with the first texture alone, the stretch one repeat along is a
   // copy.
   scenes::Scene one = scene;
   one.materials[0].textures.resize(1);
-  EXPECT_GT(Correlation(view(one, 0.0), view(one, repeat)), 0.99);
+  EXPECT_GT(testing::Correlation(view(one, 0.0), view(one, repeat)), 0.99);
 }
 
 TEST(NoiseStream, NormalPairsAreIndependentStandardNormals) {

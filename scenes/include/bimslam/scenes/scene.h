@@ -32,6 +32,10 @@ struct Material {
   double specularity = 0.05;    // 0 matte .. 1 mirror; high values drop stereo depth
 };
 
+// What keeps a material's textures from being sampled as TextureCellHash selects them (a power
+// of two of them, at least one, all square and of one size), or empty when nothing does.
+std::string TexturesProblem(const Material& m);
+
 // What a group of triangles is. face: +1 (A, the side the BIM wall's normal points to),
 // -1 (B), 0 (not a wall face: ends, top, reveals, or not a wall at all).
 struct SurfaceLabel {
