@@ -196,13 +196,21 @@ struct LoopOptions {
   double depth_noise_at_1m = kDepthNoiseAt1m;  // sigma_z = noise z^2
   // The correction the loop asks of the keyframe must look like drift, not like a jump to a
   // look-alike place: at most max_drift_ratio of the path walked since the candidate plus
-  // drift_slack_m, and max_drift_deg_per_m of it plus drift_slack_deg in rotation. The orb
-  // mode's yaw drifts up to ~1.5 degrees a metre in the offices (office2-1: 15 degrees over
-  // about 10 m, every such loop true), while a look-alike room is metres away.
+  // drift_slack_m, plus what each loss on the way left unknown (the propagation bound of the
+  // keyframes started after one), and max_drift_deg_per_m of it plus drift_slack_deg in
+  // rotation. The orb mode's yaw drifts up to ~1.5 degrees a metre in the offices, while a
+  // look-alike room is metres away (docs/decisions/0006-loop-closure.md).
   double max_drift_ratio = 0.1;
   double drift_slack_m = 0.3;
   double max_drift_deg_per_m = 2.0;
   double drift_slack_deg = 5.0;
+  // The drift bound's allowance for the losses on the way (above); off: path and slack alone.
+  bool drift_bound_counts_gaps = true;
+  // The pose graph's links across a loss or dead-reckoned frames held as loosely as the
+  // structural optimisation holds them, instead of as tracked links. Off: the propagation bound
+  // is a worst case, not a sigma, and as one it let the loops tear cs1's and cs2-mid's maps at
+  // their short losses (docs/decisions/0010-losses-and-the-drift-bound.md).
+  bool pose_graph_loose_gaps = false;
   // Covisibility edges of the pose graph: keyframe pairs sharing at least this many points.
   int min_covisibility_edge = 100;
   int pose_graph_iterations = 20;
@@ -233,6 +241,8 @@ struct LoopOptions {
     v("drift_slack_m", drift_slack_m);
     v("max_drift_deg_per_m", max_drift_deg_per_m);
     v("drift_slack_deg", drift_slack_deg);
+    v("drift_bound_counts_gaps", drift_bound_counts_gaps);
+    v("pose_graph_loose_gaps", pose_graph_loose_gaps);
     v("min_covisibility_edge", min_covisibility_edge);
     v("pose_graph_iterations", pose_graph_iterations);
     v("merge_maps", merge_maps);
