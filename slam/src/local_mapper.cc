@@ -363,21 +363,6 @@ Pose LinkMeasurement(const KeyFrame& kf_i, const KeyFrame& kf_j) {
   return kf_i.T_c_w * kf_j.T_c_w.Inverse();
 }
 
-LinkSigmas WalkLinkSigmas(const KeyFrame& kf) {
-  // Across a dead-reckoned gap the link is the odometry's: its error grows like a random walk
-  // over the frames (a few millimetres and ~0.1 degree per frame on the D435i). Across a
-  // gyro-propagated one the rotation is the gyro's (good to the prior's 0.5 degree over
-  // seconds) and the translation is known to a change of walking speed over the gap.
-  // A loss after dead-reckoned frames adds both (in quadrature).
-  if (kf.propagated_sigma_m > 0.0) {
-    const double dr = std::sqrt(static_cast<double>(kf.dead_reckoned_frames));
-    return {std::max(std::hypot(kf.propagated_sigma_m, kStructurePriorSigmaT * dr), kStructurePriorSigmaT),
-            std::hypot(kStructurePriorSigmaR, kStructurePriorSigmaR * dr)};
-  }
-  const double gap = std::sqrt(static_cast<double>(std::max(kf.dead_reckoned_frames, 1)));
-  return {kStructurePriorSigmaT * gap, kStructurePriorSigmaR * gap};
-}
-
 std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const PinholeIntrinsics& intrinsics,
                                                    const ScalePyramid& pyramid) {
   // Each keyframe to its best covisible ones, to its parent and to the keyframe before it, each
@@ -385,12 +370,26 @@ std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const Pinhole
   // keyframe before (the tracking went from one to the other) keeps the graph connected: best
   // covisible neighbours alone can split it into groups, and culled keyframes' children can
   // adopt each other, leaving a group with no factor to the rest, free to slide along its walls.
-  std::map<std::pair<KeyFrameId, KeyFrameId>, LinkSigmas> pairs;  // -> the prior's sigmas
-  const LinkSigmas tracked;
+  struct Sigmas {
+    double t, r;
+  };
+  std::map<std::pair<KeyFrameId, KeyFrameId>, Sigmas> pairs;  // -> the prior's sigmas
+  const Sigmas tracked{kStructurePriorSigmaT, kStructurePriorSigmaR};
   KeyFrameId previous = kNoId;
   for (const auto& [id, kf] : map.keyframes()) {
     for (KeyFrameId other : map.BestCovisible(id, 3)) pairs.emplace(std::minmax(id, other), tracked);
-    const LinkSigmas link = WalkLinkSigmas(kf);
+    // Across a dead-reckoned gap the link is the odometry's: its error grows like a random walk
+    // over the frames (a few millimetres and ~0.1 degree per frame on the D435i). Across a
+    // gyro-propagated one the rotation is the gyro's (good to the prior's 0.5 degree over
+    // seconds) and the translation is known to a change of walking speed over the gap.
+    // A loss after dead-reckoned frames adds both (in quadrature).
+    const double gap = std::sqrt(static_cast<double>(std::max(kf.dead_reckoned_frames, 1)));
+    Sigmas link{kStructurePriorSigmaT * gap, kStructurePriorSigmaR * gap};
+    if (kf.propagated_sigma_m > 0.0) {
+      const double dr = std::sqrt(static_cast<double>(kf.dead_reckoned_frames));
+      link = {std::max(std::hypot(kf.propagated_sigma_m, kStructurePriorSigmaT * dr), kStructurePriorSigmaT),
+              std::hypot(kStructurePriorSigmaR, kStructurePriorSigmaR * dr)};
+    }
     if (kf.parent != kNoId && map.keyframe(kf.parent)) pairs[std::minmax(id, kf.parent)] = link;
     if (previous != kNoId) pairs.emplace(std::minmax(previous, id), link);
     previous = id;

@@ -27,15 +27,6 @@ inline constexpr double kStructurePriorSigmaR = 0.5 * 3.14159265358979323846 / 1
 std::vector<StructureProblem::Edge> StructureEdges(const Map& map, const PinholeIntrinsics& intrinsics,
                                                    const ScalePyramid& pyramid);
 
-// The sigmas of the link from a keyframe to the one before it along the walk (its parent, or
-// the keyframe made before it): the prior's for a keyframe tracked in the map, grown across the
-// gap for one that started after dead reckoning or a loss (KeyFrame::dead_reckoned_frames,
-// KeyFrame::propagated_sigma_m). Translation in m, rotation in rad.
-struct LinkSigmas {
-  double t = kStructurePriorSigmaT, r = kStructurePriorSigmaR;
-};
-LinkSigmas WalkLinkSigmas(const KeyFrame& kf);
-
 // The relative pose T_i_j a link holds (kf_i the earlier keyframe): the current one, but for a
 // keyframe started across a gap from kf_i (KeyFrame::gap_link), what was measured then.
 Pose LinkMeasurement(const KeyFrame& kf_i, const KeyFrame& kf_j);

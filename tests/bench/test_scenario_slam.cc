@@ -109,7 +109,6 @@ slam::SystemOptions Written() {
   o.loop.max_drift_deg_per_m = 0.45;
   o.loop.drift_slack_deg = 3.5;
   o.loop.drift_bound_counts_gaps = false;
-  o.loop.pose_graph_loose_gaps = true;
   o.loop.min_covisibility_edge = 90;
   o.loop.pose_graph_iterations = 21;
   o.loop.merge_maps = false;
@@ -333,7 +332,6 @@ slam:
     max_drift_deg_per_m: 0.45
     drift_slack_deg: 3.5
     drift_bound_counts_gaps: false
-    pose_graph_loose_gaps: true
     min_covisibility_edge: 90
     pose_graph_iterations: 21
     merge_maps: false

@@ -31,14 +31,13 @@ Eigen::Vector3d CameraPoint(const Keypoint& k, const PinholeIntrinsics& in) {
 
 double AngleDeg(const Pose& T) { return Eigen::AngleAxisd(T.quaternion()).angle() * kRadToDeg; }
 
-// The information of a pose-graph edge: the tracking's prior on a relative keyframe pose (the
-// structural optimisation's), the same for every tracked link, so that a loop's error spreads
-// evenly over the tracked links of the loop. With LoopOptions::pose_graph_loose_gaps a link
-// across a loss or dead-reckoned frames is as loose as the structural optimisation holds it.
-Eigen::Matrix<double, 6, 6> EdgeInformation(const LinkSigmas& sigmas = {}) {
+// The information of every pose-graph edge: the tracking's prior on a relative keyframe pose
+// (the structural optimisation's). One weight for all edges spreads a loop's error evenly
+// over the links of the loop.
+Eigen::Matrix<double, 6, 6> EdgeInformation() {
   Eigen::Matrix<double, 6, 1> d;
-  const double t = 1.0 / (sigmas.t * sigmas.t);
-  const double r = 1.0 / (sigmas.r * sigmas.r);
+  const double t = 1.0 / (kStructurePriorSigmaT * kStructurePriorSigmaT);
+  const double r = 1.0 / (kStructurePriorSigmaR * kStructurePriorSigmaR);
   d << t, t, t, r, r, r;
   return d.asDiagonal();
 }
@@ -116,27 +115,29 @@ std::vector<Descriptor> PointDescriptors(const KeyFrame& kf) {
   return descriptors;
 }
 
-// The length of the path through a map's keyframes with ids in [from, to], in id order (the
-// order they were made in).
-double PathLength(const Map& map, KeyFrameId from, KeyFrameId to) {
-  double path_m = 0.0;
+// The way through a map's keyframes with ids in [from, to], in id order (the order they were
+// made in): its length, and how far the losses on it let the map be off beyond its drift. A
+// keyframe on the way that started after a loss, at the pose the gyro carried the camera to, is
+// placed only to its propagation bound (KeyFrame::propagated_sigma_m), as a merge's maps are to
+// their gaps' reach.
+struct Way {
+  double length_m = 0.0, gaps_m = 0.0;
+  void Add(const Way& w) {
+    length_m += w.length_m;
+    gaps_m += w.gaps_m;
+  }
+};
+Way WayThrough(const Map& map, KeyFrameId from, KeyFrameId to) {
+  Way way;
   const KeyFrame* previous = nullptr;
   for (auto it = map.keyframes().lower_bound(from); it != map.keyframes().end() && it->first <= to; ++it) {
-    if (previous) path_m += (it->second.Centre() - previous->Centre()).norm();
+    if (previous) {
+      way.length_m += (it->second.Centre() - previous->Centre()).norm();
+      way.gaps_m += it->second.propagated_sigma_m;
+    }
     previous = &it->second;
   }
-  return path_m;
-}
-
-// How far the losses on the way let the map be off beyond its drift: a keyframe started after a
-// loss, at the pose the gyro carried the camera to, is placed only to its propagation bound
-// (KeyFrame::propagated_sigma_m), as a merge's maps are to their gaps' reach.
-double GapReach(const Map& map, KeyFrameId from, KeyFrameId to) {
-  double reach_m = 0.0;
-  for (auto it = map.keyframes().upper_bound(from); it != map.keyframes().end() && it->first <= to; ++it) {
-    reach_m += it->second.propagated_sigma_m;
-  }
-  return reach_m;
+  return way;
 }
 
 }  // namespace
@@ -200,8 +201,8 @@ bool LoopCloser::LooksLikeDrift(const Map& map, KeyFrameId candidate, KeyFrameId
   const KeyFrame& kf = *map.keyframe(current);
   *moved_m = (T_cur_w_new.Inverse().translation() - kf.Centre()).norm();
   *turned_deg = AngleDeg(T_cur_w_new * kf.T_c_w.Inverse());
-  const double reach_m = options_.drift_bound_counts_gaps ? GapReach(map, candidate, current) : 0.0;
-  return WithinDrift(*moved_m, *turned_deg, PathLength(map, candidate, current), reach_m);
+  const Way way = WayThrough(map, candidate, current);
+  return WithinDrift(*moved_m, *turned_deg, way.length_m, options_.drift_bound_counts_gaps ? way.gaps_m : 0.0);
 }
 
 bool LoopCloser::WithinDrift(double moved_m, double turned_deg, double path_m, double reach_m) const {
@@ -287,19 +288,16 @@ bool LoopCloser::MergeLooksLikeDrift(const Map& map, KeyFrameId current, const A
   *moved_m = (T_current_old.Inverse() * centre - centre).norm();
   *turned_deg = AngleDeg(T_current_old);
   constexpr KeyFrameId kLast = std::numeric_limits<KeyFrameId>::max();
-  double path_m = PathLength(atlas.at(old), candidate, kLast);
-  double gaps_m = GapReach(atlas.at(old), candidate, kLast);
+  Way way = WayThrough(atlas.at(old), candidate, kLast);
   for (auto it = atlas.upper_bound(old); it != atlas.end() && it->first < current_index; ++it) {
-    path_m += PathLength(it->second, 0, kLast);
-    gaps_m += GapReach(it->second, 0, kLast);
+    way.Add(WayThrough(it->second, 0, kLast));
   }
-  path_m += PathLength(map, 0, current);
-  gaps_m += GapReach(map, 0, current);
-  double reach_m = options_.drift_bound_counts_gaps ? gaps_m : 0.0;
+  way.Add(WayThrough(map, 0, current));
+  double reach_m = options_.drift_bound_counts_gaps ? way.gaps_m : 0.0;
   for (int k = old + 1; k <= current_index; ++k) {
     reach_m += k < static_cast<int>(map_reach_m.size()) ? map_reach_m[k] : std::numeric_limits<double>::infinity();
   }
-  return WithinDrift(*moved_m, *turned_deg, path_m, reach_m);
+  return WithinDrift(*moved_m, *turned_deg, way.length_m, reach_m);
 }
 
 std::optional<MergeOutcome> LoopCloser::Merge(KeyFrameId kf_id, Map& map, int current, Atlas& atlas,
@@ -383,39 +381,26 @@ bool LoopCloser::Correct(KeyFrameId kf_id, KeyFrameId candidate, const Pose& T_c
     const Eigen::Matrix<double, 6, 6> information = EdgeInformation();
     // The edges hold the relative poses as tracking and mapping left them.
     std::set<std::pair<KeyFrameId, KeyFrameId>> linked;
-    const auto add = [&](const KeyFrame& a, const KeyFrame& b, PoseGraphEdge::Kind kind, const Pose& T_i_j,
-                         const Eigen::Matrix<double, 6, 6>& info) {
+    const auto add = [&](const KeyFrame& a, const KeyFrame& b, PoseGraphEdge::Kind kind, const Pose& T_i_j) {
       if (a.id == b.id || !linked.insert(std::minmax(a.id, b.id)).second) return;
-      problem.edges.push_back({a.id, b.id, T_i_j, info, kind});
-    };
-    // The spanning tree: the parent and the keyframe before (as StructureEdges links them). With
-    // pose_graph_loose_gaps a keyframe started across a gap holds its link with the gap's
-    // sigmas, unless the two share points enough for a covisibility edge (the tracking found the
-    // old points again).
-    const auto walk_information = [&](const KeyFrame& later, const KeyFrame& before) {
-      const auto shared = later.covisibility.find(before.id);
-      const bool covisible = shared != later.covisibility.end() && shared->second >= options_.min_covisibility_edge;
-      return options_.pose_graph_loose_gaps && !covisible ? EdgeInformation(WalkLinkSigmas(later)) : information;
+      problem.edges.push_back({a.id, b.id, T_i_j, information, kind});
     };
     const KeyFrame* previous = nullptr;
     for (const auto& [id, other] : map.keyframes()) {
+      // The spanning tree: the parent and the keyframe before (as StructureEdges links them).
       if (const KeyFrame* parent = other.parent == kNoId ? nullptr : map.keyframe(other.parent)) {
         const KeyFrame& first = parent->id < id ? *parent : other;
         const KeyFrame& second = parent->id < id ? other : *parent;
-        add(first, second, PoseGraphEdge::Kind::kOdometry, LinkMeasurement(first, second),
-            walk_information(other, *parent));
+        add(first, second, PoseGraphEdge::Kind::kOdometry, LinkMeasurement(first, second));
       }
-      if (previous) {
-        add(*previous, other, PoseGraphEdge::Kind::kOdometry, LinkMeasurement(*previous, other),
-            walk_information(other, *previous));
-      }
+      if (previous) add(*previous, other, PoseGraphEdge::Kind::kOdometry, LinkMeasurement(*previous, other));
       previous = &other;
     }
     for (const auto& [id, other] : map.keyframes()) {
       for (const auto& [neighbour, weight] : other.covisibility) {
         const KeyFrame* o = map.keyframe(neighbour);
         if (neighbour <= id || weight < options_.min_covisibility_edge || !o) continue;
-        add(other, *o, PoseGraphEdge::Kind::kCovisibility, other.T_c_w * o->T_c_w.Inverse(), information);
+        add(other, *o, PoseGraphEdge::Kind::kCovisibility, other.T_c_w * o->T_c_w.Inverse());
       }
     }
     // The loop edge as stiff as one step along the walk, which the covisibility edges make

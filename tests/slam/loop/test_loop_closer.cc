@@ -268,52 +268,6 @@ TEST(LoopCloser, AcceptsWhatALossOnTheWayLeftUnknown) {
   }
 }
 
-TEST(LoopCloser, PutsALossErrorAtTheLoss) {
-  // Tracked without drift for a third of the turn, then lost for 80 degrees (nothing seen then
-  // is in the map): a keyframe starts where the gyro carried the camera, 0.4 m and 1 degree
-  // off, its translation known to 0.5 m (KeyFrame::propagated_sigma_m), and the walk goes on
-  // round the room, tracked again, to where it began. The whole error is at the loss. With the
-  // link across it as loose as that (LoopOptions::pose_graph_loose_gaps, off by default, as
-  // docs/decisions/0010 says why), the pose graph corrects it there and leaves both tracked
-  // stretches as they were: every keyframe ends within what the gyro's 1 degree, spread over
-  // the loop, moves a camera 2 m from the centre (3.5 cm). Held as a tracked link, the error is
-  // spread over the whole loop instead, and keyframes near the loss stay a good part of the
-  // 0.4 m off.
-  const ScalePyramid pyramid(8, 1.2);
-  for (const bool loose : {true, false}) {
-    DriftingWalk walk(Pose(), pyramid);
-    LoopOptions options;
-    options.pose_graph_loose_gaps = loose;
-    LoopCloser closer(options, kIntrinsics, pyramid, 1);
-    std::mutex mutex;
-    std::map<KeyFrameId, int> k_of;
-    bool closed = false;
-    for (int k = 0; k < kKeyFramesPerTurn + kKeyFramesPerTurn / 4 && !closed; ++k) {
-      if (k >= 12 && k < 20) continue;
-      if (k == 20) walk.SetFrame(Drift(0.4, 0.0, 1.0));
-      const KeyFrameId id = walk.Add(k);
-      k_of[id] = k;
-      if (k == 20) {
-        KeyFrame& kf = *walk.map().keyframe(id);
-        const KeyFrame& before = *walk.map().keyframe(kf.parent);
-        kf.propagated_sigma_m = 0.5;
-        kf.gap_link = std::make_pair(before.id, kf.T_c_w * before.T_c_w.Inverse());
-      }
-      closed = closer.Process(id, walk.map(), mutex);
-    }
-    ASSERT_TRUE(closed) << "loose " << loose;
-    double worst_m = 0.0;
-    for (const auto& [id, kf] : walk.map().keyframes()) {
-      worst_m = std::max(worst_m, (kf.Centre() - TrueT_w_c(k_of.at(id)).translation()).norm());
-    }
-    if (loose) {
-      EXPECT_LT(worst_m, 0.035);
-    } else {
-      EXPECT_GT(worst_m, 0.1);
-    }
-  }
-}
-
 TEST(LoopCloser, SameWalkGivesTheSameCorrection) {
   const ScalePyramid pyramid(8, 1.2);
   std::vector<Pose> poses[2];

@@ -204,13 +204,9 @@ struct LoopOptions {
   double drift_slack_m = 0.3;
   double max_drift_deg_per_m = 2.0;
   double drift_slack_deg = 5.0;
-  // The drift bound's allowance for the losses on the way (above); off: path and slack alone.
+  // The drift bound's allowance for the losses on the way (above); off: path and slack alone
+  // (docs/decisions/0010-losses-and-the-drift-bound.md).
   bool drift_bound_counts_gaps = true;
-  // The pose graph's links across a loss or dead-reckoned frames held as loosely as the
-  // structural optimisation holds them, instead of as tracked links. Off: the propagation bound
-  // is a worst case, not a sigma, and as one it let the loops tear cs1's and cs2-mid's maps at
-  // their short losses (docs/decisions/0010-losses-and-the-drift-bound.md).
-  bool pose_graph_loose_gaps = false;
   // Covisibility edges of the pose graph: keyframe pairs sharing at least this many points.
   int min_covisibility_edge = 100;
   int pose_graph_iterations = 20;
@@ -242,7 +238,6 @@ struct LoopOptions {
     v("max_drift_deg_per_m", max_drift_deg_per_m);
     v("drift_slack_deg", drift_slack_deg);
     v("drift_bound_counts_gaps", drift_bound_counts_gaps);
-    v("pose_graph_loose_gaps", pose_graph_loose_gaps);
     v("min_covisibility_edge", min_covisibility_edge);
     v("pose_graph_iterations", pose_graph_iterations);
     v("merge_maps", merge_maps);
