@@ -10,7 +10,7 @@ stage: finished
 seed: 1
 trajectory:
   path_length_m: 90
-  walk: {peak_turn_rate: 0.5}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
+  walk: {peak_turn_rate: 0.3}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
   duration_s: 670
 sensor:
   base: d435i-848

@@ -11,7 +11,7 @@ seed: 1
 trajectory:
   spaces: [corridor, room 2, room 3]   # the spaces this sequence walks through
   path_length_m: 41
-  walk: {peak_turn_rate: 0.5}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
+  walk: {peak_turn_rate: 0.3}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
   duration_s: 172
 sensor:
   base: d435i-848

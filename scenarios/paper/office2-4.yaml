@@ -1,7 +1,7 @@
 # office2-4 of the ivS-Graphs paper (Table "Summary of evaluation sequences"): 4 visible walls,
 # 4 spaces, 40 m2, 53 m walked in 260 s. Environment preset office2, stage finished;
 # run by the bim mode with the paper's parameters (Table "Key Parameters", the defaults).
-# Simulated (`bimslam run --sequences`): 12 walls in view, 4 spaces, 156 m2.
+# Simulated (`bimslam run --sequences`): 11 walls in view, 4 spaces, 156 m2.
 # One office2 layout stands for all four of its sequences; the walk through all of its spaces
 # comes closest to the table (walls in view: a face in the camera's field, within 4 m, for 2 s).
 name: office2-4
@@ -10,7 +10,7 @@ stage: finished
 seed: 1
 trajectory:
   path_length_m: 53
-  walk: {peak_turn_rate: 0.5}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
+  walk: {peak_turn_rate: 0.3}   # the turns of handheld recordings (bench/RESULTS.md, walk statistics)
   duration_s: 260
 sensor:
   base: d435i-848

@@ -28,10 +28,12 @@ constexpr double kMinCruise = 0.15;              // m/s, WalkFor's slowest cruis
 constexpr double kPauseFraction = 0.2;           // of WalkFor's time, left for pauses when it can be
 constexpr double kMaxRun = 10.0;                 // m walked without a pause, where a straight allows one
 constexpr int kBlendNodes = 32;
-constexpr double kMinRamp = 1.0;   // s: shortest speed ramp
-constexpr double kEndRoom = 0.1;   // m: a cut this close after a blend makes its corner a stop
-constexpr double kMinRound = 1.6;  // m: the smallest side of a room's round (WalkThroughSpaces)
-constexpr double kMaxRound = 3.0;  // m: the largest
+constexpr double kMinRamp = 1.0;    // s: shortest speed ramp
+constexpr double kEndRoom = 0.1;    // m: a cut this close after a blend makes its corner a stop
+constexpr double kTurnRamp = 1.0;   // s over which a turn on the spot or a look-around's rate rises (and falls)
+constexpr double kBlendRamp = 0.3;  // of a corner blend's length, over which its curvature rises (and falls)
+constexpr double kMinRound = 1.6;   // m: the smallest side of a room's round (WalkThroughSpaces)
+constexpr double kMaxRound = 3.0;   // m: the largest
 
 // Quintic ease 0 -> 1 on [0, 1] with zero first and second derivatives at both ends.
 struct Ease {
@@ -49,6 +51,30 @@ double QuinticEaseIntegral(double tau) {
   const double t4 = tau * tau * tau * tau;
   return t4 * (2.5 - 3.0 * tau + tau * tau);
 }
+
+// A turn's ease 0 -> 1 on [0, 1]. Its rate rises over the first fraction `ramp` (in (0, 0.5])
+// by a quintic ease, so that the angular acceleration and its derivative are continuous too,
+// holds, and falls over the last `ramp` the same way. The peak rate is 1 / (1 - ramp) times the
+// mean: a person turns at a steady rate once under way, not with a single peak.
+Ease TurnEase(double tau, double ramp) {
+  tau = std::clamp(tau, 0.0, 1.0);
+  if (tau > 0.5) {
+    const Ease mirror = TurnEase(1.0 - tau, ramp);
+    return {1.0 - mirror.h, mirror.dh, -mirror.ddh};
+  }
+  const double c = 1.0 / (1.0 - ramp);
+  if (tau < ramp) {
+    const Ease rate = QuinticEase(tau / ramp);
+    return {c * ramp * QuinticEaseIntegral(tau / ramp), c * rate.h, c * rate.dh / ramp};
+  }
+  return {c * (0.5 * ramp + (tau - ramp)), c, 0.0};
+}
+constexpr double kBlendPeak = 1.0 / (1.0 - kBlendRamp);  // a blend's peak curvature over its mean
+
+// How long a turn by `angle` takes at `rate` (rad/s) with ramps of kTurnRamp, and the fraction
+// of it each ramp takes (TurnEase). A turn too small to reach the rate ramps up and down only.
+double TurnSeconds(double angle, double rate) { return std::max(std::abs(angle) / rate + kTurnRamp, 2.0 * kTurnRamp); }
+double TurnRampFraction(double duration) { return std::min(0.5, kTurnRamp / duration); }
 
 double WrapAngle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
@@ -76,7 +102,8 @@ constexpr double kGaussW[8] = {0.05061426814518813, 0.11119051722668724, 0.15685
 Eigen::Vector2d BlendDisplacement(const Piece& b, double x0, double x1) {
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
   const double h = x1 - x0;
-  for (int k = 0; k < 8; ++k) sum += kGaussW[k] * Heading(b.heading0 + b.turn * QuinticEase(x0 + h * kGaussX[k]).h);
+  for (int k = 0; k < 8; ++k)
+    sum += kGaussW[k] * Heading(b.heading0 + b.turn * TurnEase(x0 + h * kGaussX[k], kBlendRamp).h);
   return b.full_length * h * sum;
 }
 
@@ -122,7 +149,7 @@ PathPoint EvalPiece(const Piece& pc, double sigma) {
   const double x = sigma / pc.full_length;
   const int j = std::clamp(static_cast<int>(std::floor(x * kBlendNodes)), 0, kBlendNodes - 1);
   out.p = pc.table[j] + BlendDisplacement(pc, double(j) / kBlendNodes, x);
-  const Ease e = QuinticEase(x);
+  const Ease e = TurnEase(x, kBlendRamp);
   out.heading = pc.heading0 + pc.turn * e.h;
   out.tangent = Heading(out.heading);
   out.kappa = pc.turn * e.dh / pc.full_length;
@@ -318,7 +345,7 @@ struct TrajectoryBuilder {
       }
       for (; D >= kMinCut; D *= 0.75) {
         const double length = D / shape.cut;
-        if (o.peak_turn_rate * length / (1.875 * std::abs(turn[i])) < kMinBlendSpeed) break;
+        if (o.peak_turn_rate * length / (kBlendPeak * std::abs(turn[i])) < kMinBlendSpeed) break;
         if (!scene.empty()) {
           const Piece b = MakeBlend(q[i] - D * Heading(h[i - 1]), h[i - 1], turn[i], length, 0.0);
           bool clear = true;
@@ -412,7 +439,7 @@ struct TrajectoryBuilder {
   }
 
   static double BlendSpeed(const Piece& p, const WalkOptions& o) {
-    return o.peak_turn_rate * p.full_length / (1.875 * std::abs(p.turn));
+    return o.peak_turn_rate * p.full_length / (kBlendPeak * std::abs(p.turn));
   }
 
   // The speed profile of the run from rest at arc length a to rest at b, at cruise speed
@@ -529,7 +556,7 @@ struct TrajectoryBuilder {
     return t;
   }
   static double TurnDuration(const GeoStop& s, const WalkOptions& o) {
-    return std::abs(s.turn) > 1e-9 ? 1.875 * std::abs(s.turn) / o.peak_turn_rate : 0.0;
+    return std::abs(s.turn) > 1e-9 ? TurnSeconds(s.turn, o.peak_turn_rate) : 0.0;
   }
   static double TurnTime(const Geometry& g, const WalkOptions& o) {
     double t = 0.0;
@@ -604,7 +631,7 @@ struct TrajectoryBuilder {
         b.yaw = st.yaw0;
         b.yaw_rate = 0.0;
         if (st.turn_duration > 0.0) {
-          const Ease turn = QuinticEase((t - st.t0) / st.turn_duration);
+          const Ease turn = TurnEase((t - st.t0) / st.turn_duration, TurnRampFraction(st.turn_duration));
           b.yaw += st.turn * turn.h;
           b.yaw_rate = st.turn * turn.dh / st.turn_duration;
         }
@@ -618,12 +645,12 @@ struct TrajectoryBuilder {
     *dw = 0.0;
     if (u <= 0.0 || u >= 2.0 * l.rise + l.hold) return 0.0;
     if (u < l.rise) {
-      const Ease e = QuinticEase(u / l.rise);
+      const Ease e = TurnEase(u / l.rise, TurnRampFraction(l.rise));
       *dw = e.dh / l.rise;
       return e.h;
     }
     if (u <= l.rise + l.hold) return 1.0;
-    const Ease e = QuinticEase((u - l.rise - l.hold) / l.rise);
+    const Ease e = TurnEase((u - l.rise - l.hold) / l.rise, TurnRampFraction(l.rise));
     *dw = -e.dh / l.rise;
     return 1.0 - e.h;
   }
@@ -685,7 +712,7 @@ struct TrajectoryBuilder {
         std::sort(candidates.begin(), candidates.end(),
                   [](const Candidate& x, const Candidate& y) { return x.score > y.score; });
         for (size_t c = 0; c < std::min<size_t>(candidates.size(), 4) && !accepted; ++c) {
-          const double rise = std::max(1.0, 1.875 * (std::abs(candidates[c].alpha) + 0.3) / o.peak_turn_rate);
+          const double rise = TurnSeconds(std::abs(candidates[c].alpha) + 0.3, o.peak_turn_rate);
           const Look l{centre - 0.5 * hold - rise, rise, hold, true, candidates[c].target, 0.0};
           if (l.t0 < last_end + 0.3 || LookEnd(l) > tr.end_s_ || !Valid(tr, scene, l, candidates[c].wall)) continue;
           tr.looks_.push_back(l);
@@ -694,7 +721,7 @@ struct TrajectoryBuilder {
         }
       } else {
         const double offset = side * limit * UniformReal(rng, 0.6, 1.0);
-        const double rise = std::max(1.0, 1.875 * std::abs(offset) / o.peak_turn_rate);
+        const double rise = TurnSeconds(offset, o.peak_turn_rate);
         const Look l{centre - 0.5 * hold - rise, rise, hold, false, Eigen::Vector2d::Zero(), offset};
         if (l.t0 >= last_end + 0.3 && LookEnd(l) <= tr.end_s_) {
           tr.looks_.push_back(l);
@@ -917,7 +944,8 @@ struct TrajectoryBuilder {
       previous = delta;
       double yaw, yaw_rate;
       LookYaw(l, b, t, &yaw, &yaw_rate);
-      if (std::abs(yaw_rate) > 1.5 * rate) return false;
+      // The camera as a whole (the way's turn and the look's) turns no faster than the rate.
+      if (std::abs(b.yaw_rate + yaw_rate) > rate) return false;
       if (t >= l.t0 + l.rise && t <= l.t0 + l.rise + l.hold) {
         int hit = -1;
         Eigen::Vector2d normal = Eigen::Vector2d::Zero();

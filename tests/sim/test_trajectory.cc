@@ -484,11 +484,13 @@ TEST(Trajectory, LooksAroundAtTheWallsOfTheScene) {
         double distance;
         const scenes::Mesh* hit = FirstHit(p.scene, pose.translation(), axis, &distance);
         ++samples;
-        // (A wall, something on it, or furniture standing against it.)
+        // (A wall, something on it, furniture standing against it, or a door's frame or leaf in
+        // the wall's face: within the 5 cm an architrave stands out of it.)
         const double wall_distance = (l.target_w - pose.translation()).head<2>().norm() / axis.head<2>().norm();
         on_wall +=
             hit && (hit->label.semantic == SemanticClass::kWall || hit->label.semantic == SemanticClass::kFixture ||
-                    (hit->label.semantic == SemanticClass::kFurniture && distance > wall_distance - 0.7));
+                    (hit->label.semantic == SemanticClass::kFurniture && distance > wall_distance - 0.7) ||
+                    (hit->label.semantic == SemanticClass::kDoor && distance > wall_distance - 0.05));
         // How far the look turns from the way ahead (the velocity's direction while walking).
         const Eigen::Vector3d v = t.StateAt(at).velocity_w;
         if (v.head<2>().norm() > 0.05) {
