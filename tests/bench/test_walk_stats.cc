@@ -153,9 +153,12 @@ TEST(WalkStats, APaperWalkTurnsAndFacesWallsAsHandheldRecordingsDo) {
   EXPECT_LE(walk.angular_rate_deg_s.median, 13.0);
   EXPECT_GE(walk.angular_rate_deg_s.p10, 2.0);  // a hand is never quite still
   // Turns as slow as a person filming turns: the real references' p90 is 15.5-18.6 deg/s
-  // (bench/RESULTS.md); the rooms' rounds and 0.5 rad/s turns bring the walk to about 27, and
-  // turning back on the spot at 0.8 rad/s gave 43.
-  EXPECT_LT(walk.angular_rate_deg_s.p90, 32.0);
+  // (bench/RESULTS.md). The walk turns at a steady peak_turn_rate once under way (0.3 rad/s,
+  // 17.2 deg/s), and the hand's wander (0.08 rad/s RMS, 4.6 deg/s) adds to it: the p90 of the
+  // sum is under the rate plus 1.5 sigma of the wander (0.5 rad/s with a single-peaked turn
+  // profile gave 27, turning back on the spot at 0.8 rad/s 43).
+  const double rate_deg_s = 0.3 * 180.0 / M_PI, wander_deg_s = 0.08 * 180.0 / M_PI;
+  EXPECT_LT(walk.angular_rate_deg_s.p90, rate_deg_s + 1.5 * wander_deg_s);
   EXPECT_LT(walk.filled_frame_share, 0.05);
   EXPECT_LT(walk.largest_plane_share.median, 0.45);
   // Without the gaze seek the camera stares at the walls it walks towards; the stress option

@@ -396,6 +396,54 @@ void ExpectExactDerivatives(const Trajectory& t, const std::vector<std::int64_t>
   EXPECT_LT(worst_w, 1e-5) << what;
 }
 
+// A turn on the spot rises to peak_turn_rate over a second, turns at that rate, and falls
+// back over a second, as a person turns: the rate never exceeds it, and the turn takes the
+// angle over the rate plus one ramp.
+TEST(Trajectory, TurnsOnTheSpotAtASteadyRate) {
+  WalkOptions options;
+  options.peak_turn_rate = 0.3;
+  options.look_amplitude = 0.0;
+  options.gaze_wander_rate = 0.0;
+  options.sway_amplitude = 0.0;
+  const Trajectory back = Trajectory::Walk({{0, 0, 0}, {3, 0, 0}, {0, 0.2, 0}}, options);
+  const double angle = std::abs(std::atan2(0.2, -3.0));  // the turn at (3, 0): back towards (0, 0.2)
+  double peak = 0.0, at_rate = 0.0;
+  const std::int64_t step = 1000000;
+  for (std::int64_t at = back.start_ns(); at <= back.end_ns(); at += step) {
+    const MotionState s = back.StateAt(at);
+    if (s.velocity_w.norm() > 1e-9) continue;  // the turn on the spot only
+    const double rate = s.angular_velocity_c.norm();
+    peak = std::max(peak, rate);
+    if (rate > options.peak_turn_rate * (1.0 - 1e-9)) at_rate += step * 1e-9;
+  }
+  EXPECT_LE(peak, options.peak_turn_rate * (1.0 + 1e-9));
+  // At the rate for the turn's duration, angle / rate + 1 s (each 1 s ramp turns half of what
+  // the rate would in it), less its two ramps.
+  EXPECT_NEAR(at_rate, angle / options.peak_turn_rate - 1.0, 0.01);
+}
+
+// With the hand's wander and the gaze seek off, the camera as a whole (the way's turns and the
+// look-arounds together) turns no faster than peak_turn_rate.
+TEST(Trajectory, LookAroundsKeepTheCameraWithinThePeakTurnRate) {
+  WalkOptions options;
+  options.peak_turn_rate = 0.3;
+  options.gaze_wander_rate = 0.0;
+  options.gaze_seek = 0.0;
+  options.sway_amplitude = 0.0;
+  for (const PresetScene& p : PresetScenes()) {
+    const Trajectory t = Trajectory::WalkFor(WalkThroughSpaces(p.scene), options, 40.0, 240.0, 0, &p.scene);
+    ASSERT_FALSE(t.LookArounds().empty()) << p.name;
+    double peak = 0.0;
+    for (std::int64_t at = t.start_ns(); at <= t.end_ns(); at += 10000000) {
+      // The yaw rate: the angular velocity about the world's vertical.
+      const MotionState s = t.StateAt(at);
+      peak = std::max(peak, std::abs((s.T_w_c.rotation() * s.angular_velocity_c).z()));
+    }
+    // The looks are checked every 50 ms, between which an aimed look's rate can creep up.
+    EXPECT_LE(peak, options.peak_turn_rate * 1.02) << p.name;
+  }
+}
+
 TEST(Trajectory, DerivativesAreExactAlongWholeSceneWalks) {
   const PresetScene& p = PresetScenes().front();
   const Trajectory walk = Trajectory::Walk(WalkThroughSpaces(p.scene), WalkOptions{}, 0, 0.0, &p.scene);
