@@ -274,7 +274,11 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
     for (const auto& [kf, n] : outside) ranked.emplace_back(-n, kf);
     std::sort(ranked.begin(), ranked.end());
     if (static_cast<int>(ranked.size()) > options_.local_ba_max_fixed) ranked.resize(options_.local_ba_max_fixed);
-    for (KeyFrameId id : window) problem.T_c_w[id] = map.keyframe(id)->T_c_w;
+    for (KeyFrameId id : window) {
+      const KeyFrame& kf = *map.keyframe(id);
+      problem.T_c_w[id] = kf.T_c_w;
+      if (kf.level_up) problem.level_ups[id] = *kf.level_up;
+    }
     for (const auto& [n, id] : ranked) {
       problem.T_c_w[id] = map.keyframe(id)->T_c_w;
       problem.fixed.insert(id);
@@ -443,7 +447,10 @@ double LocalMapper::StructuralOptimisation(Map& map, std::mutex& mutex) {
   {
     std::lock_guard<std::mutex> lock(mutex);
     if (map.walls().empty() || map.keyframes().size() < 3) return 0.0;
-    for (const auto& [id, kf] : map.keyframes()) problem.T_c_w[id] = kf.T_c_w;
+    for (const auto& [id, kf] : map.keyframes()) {
+      problem.T_c_w[id] = kf.T_c_w;
+      if (kf.level_up) problem.level_ups[id] = *kf.level_up;
+    }
     problem.fixed = map.keyframes().begin()->first;
     problem.edges = StructureEdges(map, intrinsics_, pyramid_);
     for (const auto& [id, kf] : map.keyframes()) {

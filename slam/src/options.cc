@@ -142,6 +142,8 @@ std::vector<std::string> GravityOptions::Validate() const {
   Require(max_spread_deg > 0.0 && max_spread_deg < 45.0, "max_spread_deg", "in (0, 45)", max_spread_deg, &p);
   Require(min_cells >= 1, "min_cells", ">= 1", min_cells, &p);
   Require(noise_at_1m > 0.0, "noise_at_1m", "positive", noise_at_1m, &p);
+  Require(level_max_deg > 0.0 && level_max_deg < 90.0, "level_max_deg", "in (0, 90)", level_max_deg, &p);
+  Require(level_sigma_floor_deg > 0.0, "level_sigma_floor_deg", "positive", level_sigma_floor_deg, &p);
   return p;
 }
 

@@ -209,7 +209,8 @@ struct System::Impl {
   // while the frame must wait for the accelerometer's window.
   bool FindUp(const RgbdFrame& frame) {
     const GravityOptions& g = options.gravity;
-    const bool level = options.walls.enabled && g.from_level_surfaces;
+    // With level keyframes, the start's up from the same surfaces the keyframes will hold.
+    const bool level = (options.walls.enabled || g.level_keyframes) && g.from_level_surfaces;
     if (accelerometer) {
       accelerometer->Add(frame.imu);
       if (!accelerometer->empty()) {
@@ -231,6 +232,19 @@ struct System::Impl {
       }
     }
     return false;
+  }
+
+  // A new keyframe's up from the level surfaces in its depth, near the up its pose gives, for
+  // the optimisations to hold (GravityOptions::level_keyframes). Called with the map locked.
+  void MeasureLevel(const RgbdFrame& frame, KeyFrameId id) {
+    const GravityOptions& g = options.gravity;
+    KeyFrame* kf = map.keyframe(id);
+    if (!g.level_keyframes || !kf) return;
+    const Eigen::Vector3d up_c = kf->T_c_w.quaternion() * Eigen::Vector3d::UnitZ();
+    double sigma = 0.0;
+    if (const auto level = UpFromLevelSurfaces(frame, camera, g, up_c, g.level_max_deg, &sigma)) {
+      kf->level_up = LevelUp{*level, sigma};
+    }
   }
 
   // Frames wait until the accelerometer's samples span its window, but never for long: not once
@@ -492,6 +506,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
       record.T_w_c = outcome.T_c_w.Inverse();
     }
     m.records.push_back(record);
+    if (outcome.new_keyframe != kNoId) m.MeasureLevel(frame, outcome.new_keyframe);
   }
 
   if (outcome.new_keyframe != kNoId) {

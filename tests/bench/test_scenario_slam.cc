@@ -91,6 +91,9 @@ slam::SystemOptions Written() {
   o.gravity.max_spread_deg = 4.5;
   o.gravity.min_cells = 17;
   o.gravity.noise_at_1m = 0.0081;
+  o.gravity.level_keyframes = true;
+  o.gravity.level_max_deg = 17.5;
+  o.gravity.level_sigma_floor_deg = 0.75;
   o.loop.enabled = false;
   o.loop.max_candidates = 6;
   o.loop.min_votes = 17;
@@ -313,6 +316,9 @@ slam:
     max_spread_deg: 4.5
     min_cells: 17
     noise_at_1m: 0.0081
+    level_keyframes: true
+    level_max_deg: 17.5
+    level_sigma_floor_deg: 0.75
   loop:
     enabled: false
     max_candidates: 6

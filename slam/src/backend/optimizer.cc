@@ -5,6 +5,8 @@
 #include <array>
 #include <memory>
 
+#include "backend/up_factor.h"
+
 namespace bimslam::slam {
 namespace {
 
@@ -156,6 +158,7 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
   if (fixed.empty() && !bp.T_c_w.empty()) fixed.insert(bp.T_c_w.begin()->first);
 
   ceres::HuberLoss huber_mono(std::sqrt(kChi2Mono)), huber_stereo(std::sqrt(kChi2Stereo));
+  ceres::HuberLoss huber_up(kUpHuber);
   ceres::HuberLoss huber_wall(settings.wall_huber), huber_bim(settings.bim_huber);
   std::vector<PlaneBlock> wall_blocks;  // in id order too
   std::map<WallId, size_t> wall_index;
@@ -210,6 +213,10 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
       if (it == wall_index.end() || !problem.HasParameterBlock(wall_blocks[it->second].data())) continue;
       problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim,
                                wall_blocks[it->second].data());
+    }
+    for (const auto& [id, level] : bp.level_ups) {
+      if (!used_poses.count(id) || fixed.count(id)) continue;
+      problem.AddResidualBlock(UpResidual::Create(level.up_c, level.sigma_rad), &huber_up, pose_of(id).data());
     }
     for (const auto& pw : bp.points_on_walls) {
       const auto w = wall_index.find(pw.wall);
@@ -364,6 +371,11 @@ StructureResult SolveStructure(const StructureProblem& sp, const BundleSettings&
     if (it == wall_index.end() || !problem.HasParameterBlock(wall_blocks[it->second].data())) continue;
     problem.AddResidualBlock(WallToBimResidual::Create(target.first, target.second), &huber_bim,
                              wall_blocks[it->second].data());
+  }
+  ceres::HuberLoss huber_up(kUpHuber);
+  for (const auto& [id, level] : sp.level_ups) {
+    if (id == sp.fixed || !pose_index.count(id) || !problem.HasParameterBlock(pose_of(id).data())) continue;
+    problem.AddResidualBlock(UpResidual::Create(level.up_c, level.sigma_rad), &huber_up, pose_of(id).data());
   }
   StructureResult out;
   if (problem.NumResidualBlocks() == 0) return out;

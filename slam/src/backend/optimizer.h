@@ -73,6 +73,8 @@ struct BundleProblem {
     double sigma;
   };
   std::vector<PointOnWall> points_on_walls;
+  // Keyframes' measured up (UpResidual), for the free keyframes above.
+  std::map<KeyFrameId, LevelUp> level_ups;
 };
 
 struct BundleResult {
@@ -127,6 +129,7 @@ struct StructureProblem {
   std::map<WallId, Plane> walls;
   std::vector<BundleProblem::WallObservation> wall_observations;
   std::map<WallId, std::pair<Plane, double>> bim_targets;
+  std::map<KeyFrameId, LevelUp> level_ups;  // keyframes' measured up (UpResidual)
 };
 
 struct StructureResult {

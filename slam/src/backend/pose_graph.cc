@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "backend/plane_factor.h"
+#include "backend/up_factor.h"
 
 namespace bimslam::slam {
 namespace {
@@ -80,6 +81,13 @@ PoseGraphResult OptimisePoseGraph(const PoseGraphProblem& problem, const PoseGra
     ceres::LossFunction* loss = e.kind == PoseGraphEdge::Kind::kLoop ? loop_loss.get() : nullptr;
     ceres_problem.AddResidualBlock(RelativePoseResidual::Create(e.T_i_j, SqrtInformation(e)), loss, bi.data(),
                                    bi.data() + 4, bj.data(), bj.data() + 4);
+  }
+  ceres::HuberLoss up_loss(kUpHuber);
+  for (const auto& [id, level] : problem.level_ups) {
+    const auto it = index.find(id);
+    if (it == index.end() || id == fixed) continue;
+    ceres_problem.AddResidualBlock(UpResidual::Create(level.up_c, level.sigma_rad), &up_loss,
+                                   blocks[it->second].data());
   }
   if (ceres_problem.NumResidualBlocks() == 0) {
     out.T_c_w = problem.T_c_w;

@@ -28,6 +28,8 @@ struct PoseGraphProblem {
   std::map<KeyFrameId, Pose> T_c_w;  // the initial estimates
   std::vector<PoseGraphEdge> edges;
   KeyFrameId fixed = kNoId;  // kNoId: the lowest id
+  // Keyframes' measured up (UpResidual), so that a correction keeps the map level.
+  std::map<KeyFrameId, LevelUp> level_ups;
 };
 
 struct PoseGraphSettings {

@@ -153,7 +153,7 @@ std::optional<Pose> DepthOdometry::Motion(const Pose& guess_T_current_previous) 
 
 std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const CameraModel& camera,
                                                    const GravityOptions& options, const Eigen::Vector3d& prior_up_c,
-                                                   double max_angle_deg) {
+                                                   double max_angle_deg, double* sigma_rad) {
   constexpr double kDegree = M_PI / 180.0;
   constexpr int kCell = 16;
   if (frame.depth.empty() || !(prior_up_c.norm() > 0.0)) return std::nullopt;
@@ -210,9 +210,20 @@ std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const
     if (!(kept > 0.0)) return std::nullopt;
     up = sum.normalized();
   }
-  double cells = 0.0;
-  for (const CellPlane& c : below) cells += c.normal.dot(up) >= std::cos(options.max_spread_deg * kDegree);
+  double cells = 0.0, w = 0.0, w2_angle2 = 0.0;
+  for (const CellPlane& c : below) {
+    if (c.normal.dot(up) < std::cos(options.max_spread_deg * kDegree)) continue;
+    ++cells;
+    w += c.weight;
+    w2_angle2 += c.weight * c.weight * c.normal.cross(up).squaredNorm();
+  }
   if (cells < options.min_cells) return std::nullopt;
+  if (sigma_rad) {
+    // The weighted mean's variance from the cells' own deviations (the sandwich estimate,
+    // sum w^2 d^2 / (sum w)^2: the far cells weigh more and scatter more), over two axes.
+    const double per_axis = std::sqrt(0.5 * w2_angle2) / w;
+    *sigma_rad = std::max(per_axis, options.level_sigma_floor_deg * kDegree);
+  }
   return up;
 }
 

@@ -47,9 +47,11 @@ class DepthOdometry {
 // of `prior_up_c`, at least min_drop_m below it), refined over the cells within max_spread_deg
 // of it; nullopt with fewer than min_cells such cells. The prior is the accelerometer's up
 // (GravityOptions::max_accelerometer_error_deg) or, without one, the camera's -y, the camera
-// held upright (GravityOptions::max_tilt_deg).
+// held upright (GravityOptions::max_tilt_deg). With `sigma_rad`, also the direction's standard
+// deviation per axis, from the kept cells' deviations from it (sum w^2 d^2 / (sum w)^2), at
+// least GravityOptions::level_sigma_floor_deg.
 std::optional<Eigen::Vector3d> UpFromLevelSurfaces(const RgbdFrame& frame, const CameraModel& camera,
                                                    const GravityOptions& options, const Eigen::Vector3d& prior_up_c,
-                                                   double max_angle_deg);
+                                                   double max_angle_deg, double* sigma_rad = nullptr);
 
 }  // namespace bimslam::slam

@@ -426,7 +426,10 @@ bool LoopCloser::Correct(KeyFrameId kf_id, KeyFrameId candidate, const Pose& T_c
     ApplyCorrection(rigid, nullptr, map);
     if (on_corrected) on_corrected(rigid);
     report_.points_fused += FuseAcrossLoop(kf_id, candidate, map);
-    for (const auto& [id, other] : map.keyframes()) problem.T_c_w[id] = other.T_c_w;
+    for (const auto& [id, other] : map.keyframes()) {
+      problem.T_c_w[id] = other.T_c_w;
+      if (other.level_up) problem.level_ups[id] = *other.level_up;
+    }
   }
   PoseGraphSettings settings;
   settings.iterations = options_.pose_graph_iterations;

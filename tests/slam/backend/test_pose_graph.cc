@@ -152,6 +152,59 @@ TEST(PoseGraph, ClosesTheLoopWhenRotationsGiveWayToo) {
   EXPECT_LT(loop_m, 2.0 * *hi / kLoopWeight);
 }
 
+// The angle between two poses' views of the world's up.
+double TiltBetween(const Pose& T_c_w, const Pose& truth) {
+  const Eigen::Vector3d a = T_c_w.rotation() * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d b = truth.rotation() * Eigen::Vector3d::UnitZ();
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+// An odometry that tilts the camera by delta about its x axis at every step, a rotation drift
+// that no loop corrects, and every pose's up measured (the level surfaces in its depth): the
+// up factors hold the tilt. Each step's drift is shared between the odometry edge and the up
+// factors over the ~sigma_up / sigma_odometry steps in which the up factors outweigh the
+// odometry, so the tilt stays within delta (sigma_up / sigma_odometry + 1) (a factor 2 of
+// margin below), where the odometry alone reaches n delta.
+TEST(PoseGraph, MeasuredUpHoldsTheTiltAnOdometryDrifts) {
+  // A straight walk, one pose per metre, looking along it: the tilt about the camera's x axis
+  // adds up.
+  std::vector<Pose> T_w_c;
+  Eigen::Matrix3d R_w_level;
+  R_w_level.col(0) = -Eigen::Vector3d::UnitY();
+  R_w_level.col(1) = -Eigen::Vector3d::UnitZ();
+  R_w_level.col(2) = Eigen::Vector3d::UnitX();
+  for (int k = 0; k < 16; ++k) T_w_c.emplace_back(R_w_level, Eigen::Vector3d(k, 0.0, 1.5));
+  const int n = static_cast<int>(T_w_c.size());
+  const double delta = 0.5 * M_PI / 180.0, sigma_up = 1.0 * M_PI / 180.0;
+  const Pose tilt(Eigen::Quaterniond(Eigen::AngleAxisd(delta, Eigen::Vector3d::UnitX())), Eigen::Vector3d::Zero());
+  std::vector<Pose> truth;
+  for (const Pose& T : T_w_c) truth.push_back(T.Inverse());
+  PoseGraphProblem problem;
+  problem.T_c_w[0] = truth[0];
+  Pose estimate_w_c = T_w_c[0];
+  for (int k = 0; k + 1 < n; ++k) {
+    PoseGraphEdge e;
+    e.i = k;
+    e.j = k + 1;
+    e.T_i_j = truth[k] * T_w_c[k + 1] * tilt;
+    e.information = Matrix6d::Identity() / (kOdometrySigma * kOdometrySigma);
+    problem.edges.push_back(e);
+    estimate_w_c = estimate_w_c * e.T_i_j;
+    problem.T_c_w[k + 1] = estimate_w_c.Inverse();
+  }
+  double before = 0.0;
+  for (int k = 0; k < n; ++k) before = std::max(before, TiltBetween(problem.T_c_w.at(k), truth[k]));
+  EXPECT_NEAR(before, (n - 1) * delta, 1e-9);
+
+  for (int k = 0; k < n; ++k) problem.level_ups[k] = LevelUp{truth[k].rotation() * Eigen::Vector3d::UnitZ(), sigma_up};
+  const PoseGraphResult r = OptimisePoseGraph(problem, PoseGraphSettings{});
+  ASSERT_TRUE(r.usable);
+  double after = 0.0;
+  for (int k = 0; k < n; ++k) after = std::max(after, TiltBetween(r.T_c_w.at(k), truth[k]));
+  EXPECT_LT(after, 2.0 * delta * (sigma_up / kOdometrySigma + 1.0));
+  EXPECT_LT(after, 0.5 * before);
+}
+
 TEST(PoseGraph, WithoutALoopEdgeNothingMoves) {
   Graph g = DriftingSquare(Eigen::Vector3d(0.02, 0.01, 0.0));
   g.problem.edges.pop_back();

@@ -198,6 +198,45 @@ TEST(UpFromLevelSurfaces, FindsTheFloorsNormalAndNothingWithoutALevelSurface) {
   EXPECT_FALSE(find(Render(c, Start() * on_side, {kCorner[2]})));
 }
 
+// The sigma that comes with the up is the scale of its error: over noise draws, the error's RMS
+// per axis is within a factor of two of the mean sigma (here 1.6 times it: the 5 deg trim
+// narrows the kept cells' scatter more than the mean's error, and the depth noise's second-order
+// bias, 0.3 deg here, is in the error and not in the scatter). A sigma that forgot the number
+// of cells (about a hundred) would be ten times too small. The floor of the sigma (slabs are not
+// perfectly level) is what it cannot go under.
+TEST(UpFromLevelSurfaces, ItsSigmaIsTheScatterOfTheUp) {
+  const CameraModel c = Camera();
+  const Pose rolled(Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
+  const Pose T_w_c = Start() * rolled;
+  const RgbdFrame clean = Render(c, T_w_c);
+  const Eigen::Vector3d truth = T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
+  GravityOptions options;
+  options.level_sigma_floor_deg = 1e-6;
+  double squared = 0.0, sigmas = 0.0;
+  constexpr int kDraws = 40;
+  for (int draw = 0; draw < kDraws; ++draw) {
+    RgbdFrame frame = clean;
+    std::mt19937 rng(100 + draw);
+    for (int v = 0; v < c.height; ++v) {
+      for (int u = 0; u < c.width; ++u) {
+        const float z = frame.depth(u, v);
+        frame.depth(u, v) = z + static_cast<float>(0.0075 * z * z * std::normal_distribution<double>()(rng));
+      }
+    }
+    double sigma = 0.0;
+    const auto up = UpFromLevelSurfaces(frame, c, options, truth, options.level_max_deg, &sigma);
+    ASSERT_TRUE(up) << "draw " << draw;
+    squared += 0.5 * up->cross(truth).squaredNorm();  // per axis
+    sigmas += sigma;
+  }
+  const double rms = std::sqrt(squared / kDraws), mean_sigma = sigmas / kDraws;
+  EXPECT_GT(rms / mean_sigma, 0.5) << rms << " vs " << mean_sigma;
+  EXPECT_LT(rms / mean_sigma, 2.0) << rms << " vs " << mean_sigma;
+  double floored = 0.0;
+  ASSERT_TRUE(UpFromLevelSurfaces(clean, c, GravityOptions{}, truth, 20.0, &floored));
+  EXPECT_DOUBLE_EQ(floored, GravityOptions{}.level_sigma_floor_deg * M_PI / 180.0);
+}
+
 // With the accelerometer's up as the prior the floor is searched around it, not around upright:
 // the camera rolled 60 deg finds the floor from an accelerometer 5 deg off (the BMI055's
 // typical zero-g offset tilts it by ~4 deg), to the floor's precision, not the prior's.

@@ -40,6 +40,13 @@ struct MapPoint {
   int PredictLevel(double distance, const ScalePyramid& pyramid) const;
 };
 
+// A keyframe's up, measured in its own frame: the mean normal of the level surfaces in its
+// depth (UpFromLevelSurfaces), and the standard deviation of that direction per axis.
+struct LevelUp {
+  Eigen::Vector3d up_c = Eigen::Vector3d::UnitZ();
+  double sigma_rad = 0.0;
+};
+
 struct KeyFrame {
   KeyFrameId id = kNoId;
   std::int64_t t_ns = 0;
@@ -66,6 +73,9 @@ struct KeyFrame {
   // infinite without a gyro (the new map is then turned against the old one by whatever the
   // camera turned). 0 on the first map's.
   double start_reach_m = 0.0;
+  // The level surfaces' up seen from here (GravityOptions::level_keyframes), held by the
+  // optimisations against the map's up; nullopt where none was in view or the option is off.
+  std::optional<LevelUp> level_up;
   // Walls and floor seen from here, with the map wall each was associated with.
   std::vector<std::pair<WallId, PlaneObservation>> walls;
   Eigen::Vector3d Centre() const { return T_c_w.Inverse().translation(); }

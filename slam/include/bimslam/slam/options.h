@@ -269,6 +269,17 @@ struct GravityOptions {
   double max_spread_deg = 5.0;           // cells this close to the mean normal count as level
   int min_cells = 12;                    // 16x16-pixel planar cells on level surfaces needed
   double noise_at_1m = kDepthNoiseAt1m;  // depth noise sigma_z = noise_at_1m z^2, for the cells' planarity
+  // After the start, only the walls (vertical, in the walls modes) keep the map's up from
+  // drifting; with this, every keyframe's level surfaces in view (the floor, table tops) are
+  // held as a measurement of its up in the local bundle adjustment, the structural optimisation
+  // and the loop closer's pose graph, and the map's start takes its up from them too.
+  bool level_keyframes = false;
+  // A keyframe's level surfaces within this angle of the up its tracked pose gives: the tilt a
+  // gyro's 1 deg/s bias leaves after seconds lost, and no slope steeper than a ramp's.
+  double level_max_deg = 20.0;
+  // The least sigma (per axis) of a keyframe's up: floor slabs are level to ~0.1 deg (5 mm over
+  // 3 m), and the cells' mean leaves the depth's structured error.
+  double level_sigma_floor_deg = 0.5;
   template <typename V>
   void VisitFields(V& v) {
     v("from_accelerometer", from_accelerometer);
@@ -280,6 +291,9 @@ struct GravityOptions {
     v("max_spread_deg", max_spread_deg);
     v("min_cells", min_cells);
     v("noise_at_1m", noise_at_1m);
+    v("level_keyframes", level_keyframes);
+    v("level_max_deg", level_max_deg);
+    v("level_sigma_floor_deg", level_sigma_floor_deg);
   }
   std::vector<std::string> Validate() const;
 };
