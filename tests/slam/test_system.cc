@@ -174,6 +174,51 @@ TEST(System, StillCameraTakesUpFromTheAccelerometer) {
   EXPECT_EQ(result.maps, 1);
 }
 
+// The floor 1.5 m below a camera with the attitude R_w_c, textured with random blocks of grey
+// (the blocks fixed on the floor's image, as in TexturedFrame).
+RgbdFrame FloorFrame(std::int64_t t_ns, const Eigen::Matrix3d& R_w_c) {
+  RgbdFrame f = TexturedFrame(t_ns);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const Eigen::Vector3d ray_c((u - 319.5) / 615.0, (v - 239.5) / 615.0, 1.0);
+      const double down = -(R_w_c * ray_c).z();  // per unit of depth
+      f.depth(u, v) = down > 1e-3 ? static_cast<float>(1.5 / down) : std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+  return f;
+}
+
+// With level keyframes the map's start takes its up from the level surfaces in the depth, in
+// every mode (without, the orb mode keeps the accelerometer's). The accelerometer's up carries
+// its bias (|b| / g, 4.3 deg here); the noise-free floor's is exact but for the depth's float
+// rounding, well within a tenth of that.
+TEST(System, LevelKeyframesStartFromTheFloor) {
+  for (const bool level : {false, true}) {
+    StillImu imu;
+    SystemOptions options;
+    options.gravity.level_keyframes = level;
+    System system(options, kCamera);
+    std::optional<FrameReport> first;
+    for (int i = 0; i < 40 && !first; ++i) {
+      RgbdFrame f = FloorFrame(i * 33'333'333, imu.R_w_c);
+      f.imu = imu.Until(f.t_ns);
+      const FrameReport r = system.Track(f);
+      if (r.status != TrackStatus::kNotInitialised) first = r;
+    }
+    ASSERT_TRUE(first) << level;
+    const Eigen::Vector3d up_estimate = first->T_w_c.rotation().transpose() * Eigen::Vector3d::UnitZ();
+    const double bias_tilt = imu.accel_bias.norm() / 9.80665;
+    const Result result = system.Finish();
+    if (level) {
+      EXPECT_EQ(result.gravity, UpSource::kAccelerometerAndLevelSurfaces);
+      EXPECT_LT(AngleBetween(up_estimate, imu.up_c()), 0.1 * bias_tilt);
+    } else {
+      EXPECT_EQ(result.gravity, UpSource::kAccelerometer);
+      EXPECT_GT(AngleBetween(up_estimate, imu.up_c()), 0.5 * bias_tilt);
+    }
+  }
+}
+
 // Without IMU samples nothing waits: the first frame starts the map, upright (as before the
 // accelerometer was read); and an attitude given is taken as it is, IMU or not.
 TEST(System, WithoutImuOrWithAGivenAttitudeNothingWaits) {
