@@ -234,17 +234,17 @@ struct System::Impl {
     return false;
   }
 
-  // A new keyframe's up from the level surfaces in its depth, near the up its pose gives, for
-  // the optimisations to hold (GravityOptions::level_keyframes). Called with the map locked.
-  void MeasureLevel(const RgbdFrame& frame, KeyFrameId id) {
+  // A new keyframe's up from the level surfaces in its depth, near the up its pose T_c_w gives,
+  // for the optimisations to hold (GravityOptions::level_keyframes); reads the frame only, so
+  // that it runs without the map locked.
+  std::optional<LevelUp> MeasureLevel(const RgbdFrame& frame, const Pose& T_c_w) const {
     const GravityOptions& g = options.gravity;
-    KeyFrame* kf = map.keyframe(id);
-    if (!g.level_keyframes || !kf) return;
-    const Eigen::Vector3d up_c = kf->T_c_w.quaternion() * Eigen::Vector3d::UnitZ();
+    if (!g.level_keyframes) return std::nullopt;
     double sigma = 0.0;
-    if (const auto level = UpFromLevelSurfaces(frame, camera, g, up_c, g.level_max_deg, &sigma)) {
-      kf->level_up = LevelUp{*level, sigma};
-    }
+    const auto level =
+        UpFromLevelSurfaces(frame, camera, g, T_c_w.quaternion() * Eigen::Vector3d::UnitZ(), g.level_max_deg, &sigma);
+    if (!level) return std::nullopt;
+    return LevelUp{*level, sigma};
   }
 
   // Frames wait until the accelerometer's samples span its window, but never for long: not once
@@ -506,10 +506,14 @@ FrameReport System::Track(const RgbdFrame& frame) {
       record.T_w_c = outcome.T_c_w.Inverse();
     }
     m.records.push_back(record);
-    if (outcome.new_keyframe != kNoId) m.MeasureLevel(frame, outcome.new_keyframe);
   }
 
   if (outcome.new_keyframe != kNoId) {
+    // The keyframe was made at the frame's pose; its up is set before mapping is given it.
+    if (const std::optional<LevelUp> level = m.MeasureLevel(frame, outcome.T_c_w)) {
+      std::lock_guard<std::mutex> lock(m.map_mutex);
+      if (KeyFrame* kf = m.map.keyframe(outcome.new_keyframe)) kf->level_up = *level;
+    }
     if (m.options.threaded) {
       {
         std::lock_guard<std::mutex> q(m.queue_mutex);

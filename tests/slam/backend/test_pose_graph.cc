@@ -14,13 +14,20 @@ namespace {
 
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
-// A camera walking a 4 m square, one pose per metre (16 poses, 0 and 15 one metre apart),
-// looking along its way, held level (OpenCV camera frame: z forward, y down).
-std::vector<Pose> SquareWalk() {
-  Eigen::Matrix3d R_w_level;  // camera axes in the world when looking along x
+// The camera axes in the world of a camera held level looking along x (OpenCV camera frame:
+// z forward, y down).
+Eigen::Matrix3d LevelAlongX() {
+  Eigen::Matrix3d R_w_level;
   R_w_level.col(0) = -Eigen::Vector3d::UnitY();
   R_w_level.col(1) = -Eigen::Vector3d::UnitZ();
   R_w_level.col(2) = Eigen::Vector3d::UnitX();
+  return R_w_level;
+}
+
+// A camera walking a 4 m square, one pose per metre (16 poses, 0 and 15 one metre apart),
+// looking along its way, held level.
+std::vector<Pose> SquareWalk() {
+  const Eigen::Matrix3d R_w_level = LevelAlongX();
   std::vector<Pose> T_w_c;
   Eigen::Vector3d c(0.0, 0.0, 1.5);
   for (int side = 0; side < 4; ++side) {
@@ -169,11 +176,7 @@ TEST(PoseGraph, MeasuredUpHoldsTheTiltAnOdometryDrifts) {
   // A straight walk, one pose per metre, looking along it: the tilt about the camera's x axis
   // adds up.
   std::vector<Pose> T_w_c;
-  Eigen::Matrix3d R_w_level;
-  R_w_level.col(0) = -Eigen::Vector3d::UnitY();
-  R_w_level.col(1) = -Eigen::Vector3d::UnitZ();
-  R_w_level.col(2) = Eigen::Vector3d::UnitX();
-  for (int k = 0; k < 16; ++k) T_w_c.emplace_back(R_w_level, Eigen::Vector3d(k, 0.0, 1.5));
+  for (int k = 0; k < 16; ++k) T_w_c.emplace_back(LevelAlongX(), Eigen::Vector3d(k, 0.0, 1.5));
   const int n = static_cast<int>(T_w_c.size());
   const double delta = 0.5 * M_PI / 180.0, sigma_up = 1.0 * M_PI / 180.0;
   const Pose tilt(Eigen::Quaterniond(Eigen::AngleAxisd(delta, Eigen::Vector3d::UnitX())), Eigen::Vector3d::Zero());
