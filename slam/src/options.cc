@@ -180,6 +180,7 @@ std::vector<std::string> GeometricSegmenterOptions::Validate() const {
   Require(merge_sigmas > 0.0, "merge_sigmas", "positive", merge_sigmas, &p);
   Require(pixel_sigmas > 0.0, "pixel_sigmas", "positive", pixel_sigmas, &p);
   Require(min_region_pixels >= 1, "min_region_pixels", ">= 1", min_region_pixels, &p);
+  Require(min_floor_below_camera_m >= 0.0, "min_floor_below_camera_m", ">= 0", min_floor_below_camera_m, &p);
   Require(max_behind_share > 0.0 && max_behind_share <= 1.0, "max_behind_share", "in (0, 1]", max_behind_share, &p);
   Require(edge_gap_pixels >= 1 && edge_gap_pixels <= 16, "edge_gap_pixels", "in [1, 16]", edge_gap_pixels, &p);
   Require(behind_min_m >= 0.0, "behind_min_m", ">= 0", behind_min_m, &p);

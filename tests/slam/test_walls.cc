@@ -480,6 +480,46 @@ TEST(GeometricSegmenter, AnObjectBelowEyeLevelBeforeAWallIsNoWall) {
             RegionKind::kWall);
 }
 
+// A desk 0.75 m high, 1.6 m wide, 1-2 m ahead, before a wall 4 m ahead, seen by a camera 1.5 m
+// above the floor looking down by `pitch` (camera frame: x right, y down, z ahead). Surfaces: 1
+// the wall, 2 the floor, 3 the desk's top, 4 its front.
+Eigen::Matrix3d LookingDown(double pitch) {
+  return Eigen::AngleAxisd(-pitch, Eigen::Vector3d::UnitX()).toRotationMatrix();  // R_level_c
+}
+RgbdFrame DeskBeforeWall(const CameraModel& camera, double k, double pitch, Image<int>* truth, std::uint64_t seed) {
+  const Eigen::Matrix3d R_level_c = LookingDown(pitch);
+  return NoisyDepth(camera, k, seed, truth, [&](const Eigen::Vector3d& r_c, const auto& hit) {
+    // The camera's depth of a point is its parameter along r_c (z = 1), the same along r.
+    const Eigen::Vector3d r = R_level_c * r_c;
+    if (r.z() > 0) hit(4.0 / r.z(), 1);
+    if (r.y() > 0) hit(1.5 / r.y(), 2);
+    if (r.y() > 0) {
+      const Eigen::Vector3d p = r * (0.75 / r.y());
+      if (std::abs(p.x()) < 0.8 && p.z() > 1.0 && p.z() < 2.0) hit(0.75 / r.y(), 3);
+    }
+    if (r.z() > 0) {
+      const Eigen::Vector3d p = r * (1.0 / r.z());
+      if (std::abs(p.x()) < 0.8 && p.y() > 0.75 && p.y() < 1.5) hit(1.0 / r.z(), 4);
+    }
+  });
+}
+
+TEST(GeometricSegmenter, ADeskTopIsNoFloor) {
+  const CameraModel camera = CameraModel::Pinhole(424, 240, 307.5, 307.5, 211.5, 119.5);
+  const double pitch = 35.0 * kDegree;
+  const Eigen::Vector3d up_c = LookingDown(pitch).transpose() * Eigen::Vector3d(0.0, -1.0, 0.0);
+  GeometricSegmenterOptions options;
+  Image<int> truth;
+  const RgbdFrame frame = DeskBeforeWall(camera, options.noise_at_1m, pitch, &truth, 4);
+  const auto coverage = Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up_c), truth);
+  EXPECT_EQ(coverage.at(2).second, RegionKind::kFloor);  // the floor, 1.5 m below the camera
+  EXPECT_NE(coverage.at(3).second, RegionKind::kFloor);  // the desk's top, 0.75 m below it
+  // Without the test the desk's top faces up like the floor and is taken for it.
+  options.min_floor_below_camera_m = 0.0;
+  EXPECT_EQ(Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up_c), truth).at(3).second,
+            RegionKind::kFloor);
+}
+
 // A cabinet 0.42 m deep against a wall 2.5 m away, 1 m wide, seen straight on by a camera 1.4 m
 // above the floor; its top at top_y (camera frame, y down). Surfaces: 1 the wall, 2 the floor,
 // 3 the ceiling, 4 the side walls, 5 the cabinet's front, 6 its top, 7 its sides.

@@ -298,7 +298,8 @@ class GeometricSegmenter : public Segmenter {
       const Eigen::Vector3d n = -regions[id].theta.normalized();
       const double along_up = n.dot(up);
       const bool wall = std::abs(along_up) < sin_vertical;
-      const bool floor = along_up > cos_floor;
+      // The plane's distance from the camera: theta = n_away / h.
+      const bool floor = along_up > cos_floor && 1.0 / regions[id].theta.norm() >= options_.min_floor_below_camera_m;
       if (!wall && !floor) continue;
       if (wall && !cut_at_top[id] && top[id] < options_.min_top_above_camera_m) continue;
       if (wall && options_.max_behind_share < 1.0 && farther_above[id] + joined_above[id] >= cs &&

@@ -121,6 +121,12 @@ struct GeometricSegmenterOptions {
   // are at 0.75 m, cabinets, shelves and panel stacks at 1.0-2.0 m. A masonry wall still being
   // laid, its top below that, is not taken until it is.
   double min_top_above_camera_m = 0.8;
+  // The floor lies as far below the camera as the camera is carried (1.2-1.7 m, as above); the
+  // tops of desks (0.72-0.76 m high), tables and counters (up to 0.9 m) lie less than 1.0 m below
+  // it. A region facing up is the floor only when its plane is at least this far below the
+  // camera: nearer, it is furniture, and taken for the floor it would pull the map's height by
+  // the furniture's (0: no test).
+  double min_floor_below_camera_m = 1.1;
   // Nor is a vertical region a wall when, along most of its top edges (more than this share of
   // the edge pixels that have depth above them, when they are at least a cell wide), a surface
   // farther away shows just above it (edge_gap_pixels up, farther by 3 sigma_z and at least
@@ -153,6 +159,7 @@ struct GeometricSegmenterOptions {
     v("pixel_sigmas", pixel_sigmas);
     v("min_region_pixels", min_region_pixels);
     v("min_top_above_camera_m", min_top_above_camera_m);
+    v("min_floor_below_camera_m", min_floor_below_camera_m);
     v("max_behind_share", max_behind_share);
     v("edge_gap_pixels", edge_gap_pixels);
     v("behind_min_m", behind_min_m);
