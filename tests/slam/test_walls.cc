@@ -509,6 +509,7 @@ TEST(GeometricSegmenter, ADeskTopIsNoFloor) {
   const double pitch = 35.0 * kDegree;
   const Eigen::Vector3d up_c = LookingDown(pitch).transpose() * Eigen::Vector3d(0.0, -1.0, 0.0);
   GeometricSegmenterOptions options;
+  options.min_floor_below_camera_m = 1.1;  // the heights' value (decision 0013)
   Image<int> truth;
   const RgbdFrame frame = DeskBeforeWall(camera, options.noise_at_1m, pitch, &truth, 4);
   const auto coverage = Coverage(MakeGeometricSegmenter(options)->Segment(frame, camera, up_c), truth);

@@ -125,8 +125,9 @@ struct GeometricSegmenterOptions {
   // tops of desks (0.72-0.76 m high), tables and counters (up to 0.9 m) lie less than 1.0 m below
   // it. A region facing up is the floor only when its plane is at least this far below the
   // camera: nearer, it is furniture, and taken for the floor it would pull the map's height by
-  // the furniture's (0: no test).
-  double min_floor_below_camera_m = 1.1;
+  // the furniture's. 0 (the default): no test, until its ablation over the suite is positive
+  // (docs/decisions/0013-the-floor-is-below-the-desks.md); 1.1 m is the value derived above.
+  double min_floor_below_camera_m = 0.0;
   // Nor is a vertical region a wall when, along most of its top edges (more than this share of
   // the edge pixels that have depth above them, when they are at least a cell wide), a surface
   // farther away shows just above it (edge_gap_pixels up, farther by 3 sigma_z and at least
