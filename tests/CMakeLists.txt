@@ -109,6 +109,7 @@ bimslam_add_test(test_slam
     slam/frontend/test_depth_odometry.cc
     slam/frontend/test_gyro.cc
     slam/frontend/test_matcher.cc
+    slam/frontend/test_tracker.cc
     slam/loop/test_geometric_check.cc
     slam/loop/test_keyframe_database.cc
     slam/loop/test_loop_closer.cc

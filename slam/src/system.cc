@@ -447,6 +447,7 @@ FrameReport System::Track(const RgbdFrame& frame) {
     Pose expected;
     {
       std::lock_guard<std::mutex> lock(m.map_mutex);
+      m.tracker.FollowMap(m.map);
       expected = m.tracker.ExpectedPose();
     }
     const Eigen::Vector3d up_c = expected.quaternion() * Eigen::Vector3d::UnitZ();

@@ -85,6 +85,29 @@ const Eigen::Vector3d* Tracker::PointPosition(const Map& map, PointId id) const 
 }
 
 TrackOutcome Tracker::Track(Frame frame, Map& map, bool mapping_idle) {
+  FollowMap(map);
+  TrackOutcome out = TrackFrame(std::move(frame), map, mapping_idle);
+  const KeyFrame* reference = map.keyframe(reference_keyframe_);
+  if (reference) {
+    reference_seen_ = std::make_pair(reference_keyframe_, reference->T_c_w);
+  } else {
+    reference_seen_.reset();
+  }
+  return out;
+}
+
+void Tracker::FollowMap(const Map& map) {
+  if (!reference_seen_) return;
+  const KeyFrame* kf = map.keyframe(reference_seen_->first);
+  if (!kf) return;
+  const Pose& then = reference_seen_->second;
+  if (kf->T_c_w.quaternion().coeffs() == then.quaternion().coeffs() && kf->T_c_w.translation() == then.translation()) {
+    return;
+  }
+  ApplyCorrection(kf->T_c_w.Inverse() * then);
+}
+
+TrackOutcome Tracker::TrackFrame(Frame frame, Map& map, bool mapping_idle) {
   current_ = std::move(frame);
   current_.points.assign(current_.features.size(), kNoId);
   current_.outlier.assign(current_.features.size(), false);
@@ -231,6 +254,7 @@ TrackOutcome Tracker::StartNewMap(Map& map) {
   velocity_.reset();
   temporary_points_.clear();
   reference_keyframe_ = last_keyframe_ = kNoId;
+  reference_seen_.reset();
   TrackOutcome out;
   out.map_reset = true;
   const double reach = Reach();
@@ -634,6 +658,7 @@ void Tracker::ApplyCorrection(const Pose& T_new_old) {
   current_.T_c_w = current_.T_c_w * T_old_new;
   for (Eigen::Vector3d& p : temporary_points_) p = T_new_old * p;
   velocity_w_ = T_new_old.rotation() * velocity_w_;
+  if (reference_seen_) reference_seen_->second = reference_seen_->second * T_old_new;
 }
 
 void Tracker::MakeTemporaryPoints(const Map& map) {

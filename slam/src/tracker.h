@@ -75,8 +75,14 @@ class Tracker {
   // The map moved under the tracker (a loop correction): T_new_old, the correction of the
   // reference keyframe, carries the last pose, the visual-odometry points and the velocity.
   void ApplyCorrection(const Pose& T_new_old);
+  // Whatever else moved the reference keyframe since the last pose was estimated (local BA,
+  // the structural optimisation) moves the last pose with it, as ApplyCorrection does. Track
+  // calls it first; callers that read ExpectedPose before Track call it before that.
+  void FollowMap(const Map& map);
 
  private:
+  // Track's work on the frame, once the last pose has followed the map.
+  TrackOutcome TrackFrame(Frame frame, Map& map, bool mapping_idle);
   enum class State { kNoMap, kOk, kDeadReckoning, kLost };
 
   bool Initialise(Map& map, TrackOutcome* out);
@@ -137,6 +143,11 @@ class Tracker {
   Pose initial_T_c_w_;
   KeyFrameId reference_keyframe_ = kNoId;
   KeyFrameId last_keyframe_ = kNoId;
+  // The reference keyframe and its pose when the last pose was estimated. The mapper moves
+  // keyframes between frames (local BA, the structural optimisation, loop corrections); the
+  // last pose is relative to the map around it, so it follows its reference keyframe's move
+  // (FollowMap) before the next frame is predicted from it.
+  std::optional<std::pair<KeyFrameId, Pose>> reference_seen_;
   int frames_since_keyframe_ = 0;
   int frames_since_relocalisation_ = 1 << 20;
   int lost_frames_ = 0;

@@ -259,8 +259,12 @@ TEST(SystemE2e, ABlackoutIsLostThenRecoveredNeverACrash) {
     for (size_t i = 0; i < 25; ++i) EXPECT_TRUE(IsTracked(reports[i].status)) << i;
     for (size_t i = 25; i < 40; ++i) {
       EXPECT_EQ(reports[i].status, TrackStatus::kLost) << "frame " << i << " is " << ToString(reports[i].status);
-      // While lost the estimate stays at the last good pose.
-      EXPECT_TRUE(reports[i].T_w_c.IsApprox(reports[24].T_w_c, 1e-12, 1e-12)) << i;
+      // While lost the estimate stays at the last good pose, as the mapper still refines the
+      // map under it (the tracker follows its reference keyframe): by no more than the
+      // tracking error the local BA corrects.
+      const Pose step = reports[24].T_w_c.Inverse() * reports[i].T_w_c;
+      EXPECT_LT(step.translation().norm(), kRenderedAteBound) << i;
+      EXPECT_LT(Eigen::AngleAxisd(step.quaternion()).angle(), 1.0 * M_PI / 180.0) << i;
     }
     EXPECT_TRUE(reports[40].status == TrackStatus::kRelocalised || reports[40].status == TrackStatus::kNewMap)
         << ToString(reports[40].status);
