@@ -270,7 +270,8 @@ std::string MetricsJson(const RunResult& r, const bim::Model* plan) {
                           {"track_ms_mean", NullOr(r.runtime.track_ms_mean)},
                           {"segment_ms_mean", NullOr(r.runtime.segment_ms_mean)},
                           {"detect_ms_mean", NullOr(r.runtime.detect_ms_mean)},
-                          {"local_ba_ms_mean", NullOr(r.runtime.local_ba_ms_mean)}}}};
+                          {"local_ba_ms_mean", NullOr(r.runtime.local_ba_ms_mean)},
+                          {"local_ba_refused", NullOr(r.runtime.local_ba_refused)}}}};
   return metrics.dump(2) + "\n";
 }
 

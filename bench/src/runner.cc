@@ -231,7 +231,10 @@ void ScoreSlamExtras(const SlamMode& slam_mode, const PeerRun& run, const bim::M
     r->runtime.segment_ms_mean = result.timings.segment_ms_mean;
     r->runtime.detect_ms_mean = result.timings.detect_ms_mean;
   }
-  if (result.timings.local_ba_calls > 0) r->runtime.local_ba_ms_mean = result.timings.local_ba_ms_mean;
+  if (result.timings.local_ba_calls > 0) {
+    r->runtime.local_ba_ms_mean = result.timings.local_ba_ms_mean;
+    r->runtime.local_ba_refused = static_cast<size_t>(result.timings.local_ba_refused);
+  }
   r->runtime.opt_calls = static_cast<size_t>(result.timings.structure_calls);
   if (result.timings.structure_calls > 0) r->runtime.opt_ms_mean = result.timings.structure_ms_mean;
   if (!result.bim) return;

@@ -84,7 +84,7 @@ MappingStats LocalMapper::Process(KeyFrameId kf_id, Map& map, std::mutex& mutex)
     Fuse(kf_id, map);
     if (bim_) stats.new_bim_matches = bim_->Update(map);
   }
-  stats.local_ba_ms = LocalBundleAdjustment(kf_id, map, mutex);
+  stats.local_ba_ms = LocalBundleAdjustment(kf_id, map, mutex, &stats);
   ++keyframes_processed_;
   // The structural optimisation runs periodically, and at once when the BIM newly holds walls
   // (new matches under a confirmed alignment, or its confirmation).
@@ -249,7 +249,7 @@ void LocalMapper::Fuse(KeyFrameId kf_id, Map& map) {
   map.UpdateCovisibility(kf_id);
 }
 
-double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex& mutex) {
+double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex& mutex, MappingStats* stats) {
   BundleProblem problem;
   {
     std::lock_guard<std::mutex> lock(mutex);
@@ -335,6 +335,8 @@ double LocalMapper::LocalBundleAdjustment(KeyFrameId kf_id, Map& map, std::mutex
   if (bim_) settings.bim_huber = bim_->options().huber_width;
   const BundleResult result = SolveBundle(problem, intrinsics_, pyramid_, settings);
   const double ms = MillisecondsSince(t0);
+  // A refused solution leaves the map as it was, its outlier flags too.
+  stats->local_ba_refused = result.refused;
   if (!result.usable) return ms;
 
   std::lock_guard<std::mutex> lock(mutex);

@@ -42,6 +42,7 @@ struct MappingStats {
   double structure_ms = 0.0;  // of the structural optimisation, when it ran (walls mode)
   bool structure_ran = false;
   bool new_bim_matches = false;
+  bool local_ba_refused = false;  // its solution was refused (BundleResult::refused): the map kept
   double total_ms = 0.0;
   int points_created = 0, points_culled = 0, keyframes_culled = 0;
 };
@@ -75,7 +76,7 @@ class LocalMapper {
   void Fuse(KeyFrameId kf, Map& map);
   int FuseInto(KeyFrameId target, const std::vector<PointId>& points, Map& map) const;
   void CullKeyFrames(KeyFrameId kf, Map& map, MappingStats* stats);
-  double LocalBundleAdjustment(KeyFrameId kf, Map& map, std::mutex& mutex);
+  double LocalBundleAdjustment(KeyFrameId kf, Map& map, std::mutex& mutex, MappingStats* stats);
   double StructuralOptimisation(Map& map, std::mutex& mutex);
 
   MappingOptions options_;

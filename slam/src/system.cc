@@ -133,6 +133,7 @@ struct System::Impl {
   std::optional<std::int64_t> last_t_ns;
   std::optional<Clock::time_point> first_track;
   double extract_ms_sum = 0.0, track_ms_sum = 0.0, ba_ms_sum = 0.0, mapping_ms_sum = 0.0;
+  int local_ba_refused = 0;
   int mapping_calls = 0;
 
   // The mapping thread (threaded mode only).
@@ -159,6 +160,7 @@ struct System::Impl {
         closed && options.walls.enabled ? mapper.RunStructuralOptimisation(map, map_mutex) : 0.0;
     std::lock_guard<std::mutex> lock(queue_mutex);
     ba_ms_sum += stats.local_ba_ms;
+    local_ba_refused += stats.local_ba_refused ? 1 : 0;
     mapping_ms_sum += stats.total_ms;
     ++mapping_calls;
     if (stats.structure_ran) {
@@ -614,6 +616,7 @@ Result System::Finish() {
   {
     std::lock_guard<std::mutex> q(m.queue_mutex);
     result.timings.local_ba_calls = m.mapping_calls;
+    result.timings.local_ba_refused = m.local_ba_refused;
     if (m.mapping_calls > 0) {
       result.timings.local_ba_ms_mean = m.ba_ms_sum / m.mapping_calls;
       result.timings.mapping_ms_mean = m.mapping_ms_sum / m.mapping_calls;

@@ -527,7 +527,8 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
                           "matched_not_a_wall", "walls"}) {
     EXPECT_TRUE(p.at("wall_matching").at(key).is_null()) << key;
   }
-  for (const char* key : {"align_ms", "match_ms_mean", "relabel_ms_mean", "opt_ms_mean", "opt_calls"}) {
+  for (const char* key :
+       {"align_ms", "match_ms_mean", "relabel_ms_mean", "opt_ms_mean", "opt_calls", "local_ba_refused"}) {
     EXPECT_TRUE(p.at("runtime").at(key).is_null()) << key;
   }
   EXPECT_EQ(p.at("runtime").at("fps").get<double>(), 30.0);
@@ -550,6 +551,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   slam.runtime.relabel_ms_mean = 0.003;
   slam.runtime.opt_ms_mean = 40.0;
   slam.runtime.opt_calls = 12;
+  slam.runtime.local_ba_refused = 1;
   slam.dense_error_bim =
       ComputeMapError(PointsInFrontOfFace(0.02, 50), ReferenceCloud(SampleBimWalls(OneWallModel(), sampling)));
   slam.dense_keyframes = 3;
@@ -627,6 +629,7 @@ TEST(MetricsJson, NullWhereAModeHasNoValueAndEveryValueWhereItHas) {
   EXPECT_EQ(w.at("walls")[0].at("predicted_wall_id"), "w1");
   EXPECT_TRUE(w.at("walls")[1].at("predicted_wall").is_null());
   EXPECT_EQ(j.at("runtime").at("opt_calls").get<size_t>(), 12u);
+  EXPECT_EQ(j.at("runtime").at("local_ba_refused").get<size_t>(), 1u);
   EXPECT_EQ(j.at("runtime").at("match_ms_mean").get<double>(), 0.05);
   EXPECT_EQ(j.at("runtime").at("relabel_ms_mean").get<double>(), 0.003);
 

@@ -237,18 +237,30 @@ BundleResult SolveBundle(const BundleProblem& bp, const PinholeIntrinsics& k, co
     ceres::Solve(options, &problem, &summary);
     return summary.IsSolutionUsable();
   };
-  auto classify = [&]() {
+  auto classify = [&](std::vector<bool>* within) {
     for (int i = 0; i < n; ++i) {
       const auto& o = bp.observations[i];
-      inlier[i] = Chi2(pose_of(o.keyframe), point_of(o.point), o.measurement, k, pyramid) <= Gate(o.measurement);
+      (*within)[i] = Chi2(pose_of(o.keyframe), point_of(o.point), o.measurement, k, pyramid) <= Gate(o.measurement);
     }
   };
+  // What the starting estimate explains (every observation still takes part in the robust pass).
+  std::vector<bool> explained(n, false);
+  classify(&explained);
 
   out.usable = true;
   if (settings.robust_iterations > 0) out.usable = solve(true, settings.robust_iterations);
-  classify();
+  classify(&inlier);
   if (out.usable && settings.refine_iterations > 0) out.usable = solve(false, settings.refine_iterations);
-  classify();
+  classify(&inlier);
+  int explained_before = 0, explained_after = 0;
+  for (int i = 0; i < n; ++i) {
+    explained_before += explained[i] ? 1 : 0;
+    explained_after += explained[i] && inlier[i] ? 1 : 0;
+  }
+  if (out.usable && 2 * explained_after < explained_before) {
+    out.usable = false;
+    out.refused = true;
+  }
 
   out.outlier.resize(n);
   for (int i = 0; i < n; ++i) out.outlier[i] = !inlier[i];

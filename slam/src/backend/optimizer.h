@@ -83,6 +83,9 @@ struct BundleResult {
   std::vector<bool> outlier;  // per observation, after the refinement
   std::map<WallId, Plane> walls;
   bool usable = false;
+  // The solution disowned most of the observations the starting estimate explained (see
+  // SolveBundle); it is not usable.
+  bool refused = false;
 };
 
 struct BundleSettings {
@@ -141,7 +144,11 @@ struct StructureResult {
 StructureResult SolveStructure(const StructureProblem& problem, const BundleSettings& settings, int iterations);
 
 // Local BA: a robust pass, then outliers (chi-square, or behind the camera) removed and a
-// refinement without the kernel.
+// refinement without the kernel. A solution under which fewer than half of the observations
+// the starting estimate explained (within the chi-square gate) are still explained is refused
+// (BundleResult::refused): least squares refines an estimate near its basin, and one that
+// throws away most of its own evidence has been dragged into another (a keyframe pulled metres
+// off by a wrong constraint, its points left behind), not refined.
 BundleResult SolveBundle(const BundleProblem& problem, const PinholeIntrinsics& intrinsics, const ScalePyramid& pyramid,
                          const BundleSettings& settings);
 

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <array>
 #include <map>
 #include <memory>
@@ -278,6 +279,50 @@ TEST(SolveBundle, FlagsInjectedOutliers) {
   }
   EXPECT_EQ(false_alarms, 0);  // noise-free: every clean observation fits exactly
   for (const auto& [k, T] : result.T_c_w) EXPECT_TRUE(T.IsApprox(s.truth.at(k), 1e-4, 1e-5)) << k;
+}
+
+// A local BA after a wrong constraint (a false loop, a wall matched to the wrong face) can drag
+// keyframes metres off while their points stay with the rest of the map; most of the
+// observations the map explained are then outliers. Such a solution is refused, not applied.
+// Here each free keyframe sees a wall of its own 1 m from where the (BIM-held) wall is, each in
+// a different direction, so the points cannot follow them all: they stay with the fixed
+// keyframe, and the free keyframes' observations (three quarters) are lost.
+TEST(SolveBundle, RefusesASolutionThatDisownsMostOfWhatTheMapExplained) {
+  std::mt19937_64 rng(25);
+  const ScalePyramid pyramid(8, 1.2);
+  const std::array<Plane, 3> walls = {Plane(Eigen::Vector3d::UnitX(), -2.0), Plane(-Eigen::Vector3d::UnitX(), -2.5),
+                                      Plane(Eigen::Vector3d::UnitY(), -3.0)};
+  const auto solve = [&](double offset_m) {
+    BundleScene s = MakeBundleScene(rng);
+    s.problem.fixed = {0};
+    s.problem.T_c_w = s.truth;  // the map explains every observation at the start
+    s.problem.p_w = s.points;
+    for (WallId w = 0; w < 3; ++w) {
+      const KeyFrameId k = w + 1;
+      s.problem.walls.emplace(w, walls[w]);
+      PlaneObservation o;
+      o.plane_c = Plane(walls[w].normal(), walls[w].d() - offset_m).Transformed(s.truth.at(k));
+      o.covariance = Eigen::Vector3d(1e-10, 1e-10, 1e-10).asDiagonal();  // a constraint that wins
+      s.problem.wall_observations.push_back({k, w, o});
+      s.problem.bim_targets.emplace(w, std::make_pair(walls[w], 1e5));
+    }
+    BundleSettings settings;
+    settings.bim_huber = 1e9;
+    return std::make_pair(s, SolveBundle(s.problem, kIntrinsics, pyramid, settings));
+  };
+  // Consistent walls: an ordinary solve, usable, at the truth.
+  const auto [consistent, kept] = solve(0.0);
+  ASSERT_TRUE(kept.usable);
+  EXPECT_FALSE(kept.refused);
+  for (const auto& [k, T] : kept.T_c_w) EXPECT_TRUE(T.IsApprox(consistent.truth.at(k), 1e-4, 1e-5)) << k;
+  // Walls 1 m off: the solution would keep only the fixed keyframe's quarter; it is refused.
+  const auto [wrong, refused] = solve(1.0);
+  EXPECT_TRUE(refused.refused);
+  EXPECT_FALSE(refused.usable);
+  // The refusal is the solution's own verdict: under it, fewer than half are still explained.
+  ASSERT_EQ(refused.outlier.size(), wrong.problem.observations.size());
+  const auto lost = std::count(refused.outlier.begin(), refused.outlier.end(), true);
+  EXPECT_GT(2 * lost, static_cast<long>(refused.outlier.size()));
 }
 
 // Deterministic mode's promise reaches into the solver: the same problem gives the same bits

@@ -24,6 +24,7 @@ struct RuntimeStats {
   // The SLAM modes' stages, per frame (extraction, the whole frame, wall segmentation and
   // plane detection) and per keyframe (local BA).
   std::optional<double> extract_ms_mean, track_ms_mean, segment_ms_mean, detect_ms_mean, local_ba_ms_mean;
+  std::optional<size_t> local_ba_refused;  // local BAs whose solution was refused (the map kept)
 };
 
 // The JSON text (with a final newline). plan, when given, is the as-planned model the wall

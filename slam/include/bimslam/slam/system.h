@@ -82,6 +82,7 @@ struct Timings {
   double extract_ms_mean = 0.0, track_ms_mean = 0.0;     // per frame (track includes extract)
   double local_ba_ms_mean = 0.0, mapping_ms_mean = 0.0;  // per keyframe
   int local_ba_calls = 0;
+  int local_ba_refused = 0;  // local BAs whose solution was refused (the map kept; SolveBundle)
   double segment_ms_mean = 0.0, detect_ms_mean = 0.0;  // per frame (walls mode)
   double structure_ms_mean = 0.0;                      // per structural optimisation
   int structure_calls = 0;
