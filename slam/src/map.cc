@@ -112,6 +112,17 @@ void Map::ErasePoint(PointId point_id) {
 void Map::EraseKeyFrame(KeyFrameId kf_id) {
   KeyFrame* kf = keyframe(kf_id);
   if (!kf) return;
+  // Where the erased keyframe's pose chain goes on (KeyFramePose): its parent, or for one
+  // without (a map's first keyframe, which a merge leaves unprotected once an older map's come
+  // before it) the keyframe that shares most points with it. Its frames then keep moving with
+  // the map under later corrections; only a keyframe sharing nothing keeps its last absolute
+  // pose. Each record names a keyframe alive when it is made, so the chains have no cycle.
+  const KeyFrame* anchor = keyframe(kf->parent);
+  if (!anchor) {
+    const std::vector<KeyFrameId> best = BestCovisible(kf_id, 1);
+    if (!best.empty()) anchor = keyframe(best.front());
+  }
+  const Erased record = anchor ? Erased{anchor->id, kf->T_c_w * anchor->T_c_w.Inverse()} : Erased{kNoId, kf->T_c_w};
   const std::vector<PointId> seen = kf->points;
   for (PointId id : seen) {
     if (id != kNoId) EraseObservation(id, kf_id);
@@ -126,7 +137,7 @@ void Map::EraseKeyFrame(KeyFrameId kf_id) {
   }
   // Children adopt the best covisible keyframe still there and older than they are as their
   // parent, or else the erased one's parent: a parent is always older than its child, so the
-  // parents never form a cycle and an erased keyframe's chain (KeyFramePose) always ends.
+  // parents never form a cycle.
   for (auto& [id, other] : keyframes_) {
     if (other.parent != kf_id) continue;
     other.parent = kNoId;
@@ -138,12 +149,7 @@ void Map::EraseKeyFrame(KeyFrameId kf_id) {
     }
     if (other.parent == kNoId) other.parent = kf->parent;
   }
-  const KeyFrame* parent = keyframe(kf->parent);
-  if (parent) {
-    erased_[kf_id] = {parent->id, kf->T_c_w * parent->T_c_w.Inverse()};
-  } else {
-    erased_[kf_id] = {kNoId, kf->T_c_w};
-  }
+  erased_[kf_id] = record;
   keyframes_.erase(kf_id);
 }
 

@@ -214,6 +214,25 @@ TEST(Map, CovisibilityIsSymmetricAndCountsSharedPoints) {
   EXPECT_EQ(map.keyframe(0)->covisibility.count(1), 0u);
 }
 
+// A map's first keyframe has no parent. Once it may be culled (a merge puts an older map's
+// keyframes before it), its frames and its children's must still follow later corrections of
+// the map: its chain goes on through the keyframe sharing most points with it.
+TEST(Map, AnErasedFirstKeyFrameStillFollowsTheMap) {
+  std::mt19937_64 rng(36);
+  Map map = SharedView(4, 30, rng);
+  ASSERT_EQ(map.keyframe(0)->parent, kNoId);
+  ASSERT_EQ(map.keyframe(2)->parent, 0);
+  const Pose T_0_w = map.keyframe(0)->T_c_w, T_2_w = map.keyframe(2)->T_c_w;
+  map.EraseKeyFrame(2);  // chains to 0
+  map.EraseKeyFrame(0);  // no parent: chains to its best covisible keyframe
+  // A loop correction moves the whole map (every keyframe left) by the same T_w_old_new.
+  const Pose T_old_new = Pose::Exp((Pose::Vector6() << 1.5, -0.4, 0.0, 0.0, 0.0, 0.9).finished());
+  for (const auto& [id, kf] : map.keyframes()) map.keyframe(id)->T_c_w = kf.T_c_w * T_old_new.Inverse();
+  ASSERT_TRUE(map.KeyFramePose(0) && map.KeyFramePose(2));
+  EXPECT_TRUE(map.KeyFramePose(0)->IsApprox(T_0_w * T_old_new.Inverse(), 1e-12, 1e-12));
+  EXPECT_TRUE(map.KeyFramePose(2)->IsApprox(T_2_w * T_old_new.Inverse(), 1e-12, 1e-12));
+}
+
 TEST(Map, AnErasedKeyFramesPoseFollowsItsParents) {
   std::mt19937_64 rng(35);
   Map map = SharedView(4, 30, rng);

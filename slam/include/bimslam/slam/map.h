@@ -99,7 +99,8 @@ class Map {
   void EraseObservation(PointId point, KeyFrameId kf);
   void ErasePoint(PointId point);
   // Removes the keyframe and its observations (its points keep their others). Its pose relative
-  // to its parent is kept, so that frames tracked against it still have a pose.
+  // to its parent (without one, to the keyframe sharing most points with it) is kept, so that
+  // frames tracked against it still have a pose, and move with the map.
   void EraseKeyFrame(KeyFrameId kf);
   // T_kf_w of a keyframe, also of an erased one (through its parents); nullopt for an unknown id.
   std::optional<Pose> KeyFramePose(KeyFrameId kf) const;
@@ -137,7 +138,7 @@ class Map {
   std::map<KeyFrameId, KeyFrame> keyframes_;
   std::map<PointId, MapPoint> points_;
   struct Erased {
-    KeyFrameId parent;  // kNoId: T_kf_parent is T_kf_w
+    KeyFrameId parent;  // where its chain goes on (see EraseKeyFrame); kNoId: T_kf_parent is T_kf_w
     Pose T_kf_parent;
   };
   std::map<KeyFrameId, Erased> erased_;
