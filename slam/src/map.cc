@@ -113,7 +113,7 @@ void Map::EraseKeyFrame(KeyFrameId kf_id) {
   KeyFrame* kf = keyframe(kf_id);
   if (!kf) return;
   // Where the erased keyframe's pose chain goes on (KeyFramePose): its parent, or for one
-  // without (a map's first keyframe, which a merge leaves unprotected once an older map's come
+  // without (a map's first keyframe, unprotected once a merge puts an older map's keyframes
   // before it) the keyframe that shares most points with it. Its frames then keep moving with
   // the map under later corrections; only a keyframe sharing nothing keeps its last absolute
   // pose. Each record names a keyframe alive when it is made, so the chains have no cycle.
